@@ -1,0 +1,222 @@
+//! Command-line arguments.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// Actuator failure detection with the interaction-matrix method: identify a model from
+/// healthy records, synthesize one detection equation per actuator, monitor test runs.
+#[derive(Debug, Parser)]
+#[command(name = "fdi", version, about, long_about = None)]
+#[command(
+    after_help = "Examples:\n  fdi demo\n  fdi simulate smd --faulty --out run.csv --model-out model.json\n  fdi synthesize model.json --out detector.json\n  fdi monitor detector.json run.csv --out residuals.csv"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Simulate one of the built-in test beds and write its record (data CSV).
+    #[command(
+        after_help = "Example:\n  fdi simulate smd --faulty --noise 0.001 --seed 3 --out run.csv --model-out model.json"
+    )]
+    Simulate(SimulateArgs),
+    /// Build the detection equations (one per actuator) from a model file.
+    #[command(
+        after_help = "Example:\n  fdi synthesize model.json --horizon 6 --out detector.json"
+    )]
+    Synthesize(SynthesizeArgs),
+    /// Run the detection equations over a record and write the residuals.
+    #[command(after_help = "Example:\n  fdi monitor detector.json run.csv --out residuals.csv")]
+    Monitor(MonitorArgs),
+    /// Run the whole chain on the paper's Section III system and print a report.
+    #[command(after_help = "Example:\n  fdi demo --out-dir demo")]
+    Demo(DemoArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Test bed: `smd`, the paper's three-mass system (Section III).
+    #[arg(value_enum)]
+    pub testbed: Testbed,
+    /// Data CSV to write (columns t, u1.., y1..; the inputs are the commanded ones).
+    #[arg(long, value_name = "DATA.csv")]
+    pub out: PathBuf,
+    /// Also write the exact discrete model (model file).
+    #[arg(long, value_name = "MODEL.json")]
+    pub model_out: Option<PathBuf>,
+    /// Apply the paper's failure profile (Fig. 2): failed actuators apply no force.
+    #[arg(long)]
+    pub faulty: bool,
+    /// Output noise, as a fraction of each output's RMS (e.g. 0.01 for 1%).
+    #[arg(long, value_name = "F", default_value_t = 0.0)]
+    pub noise: f64,
+    /// Random seed of the commanded inputs and the noise.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub seed: u64,
+    /// Record length in seconds.
+    #[arg(long, value_name = "S", default_value_t = 50.0)]
+    pub seconds: f64,
+    /// What the sensors measure.
+    #[arg(long, value_enum, default_value_t = Measure::Displacement)]
+    pub measure: Measure,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum Testbed {
+    /// The three-mass spring-mass-damper system of the paper's Section III.
+    Smd,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Measure {
+    /// Mass displacements (D = 0).
+    Displacement,
+    /// Mass accelerations (D != 0).
+    Acceleration,
+}
+
+#[derive(Debug, Args)]
+pub struct SynthesizeArgs {
+    /// Model file (JSON with dt, inputs, outputs, a, b, c, d).
+    #[arg(value_name = "MODEL.json")]
+    pub model: PathBuf,
+    /// Horizon p; default: the smallest that satisfies the existence condition.
+    #[arg(long, value_name = "P")]
+    pub horizon: Option<usize>,
+    /// Which detection equations: displacement (Eq. 20, D = 0) or acceleration (Eq. 28);
+    /// auto picks from D.
+    #[arg(long, value_enum, default_value_t = VariantArg::Auto)]
+    pub variant: VariantArg,
+    /// Relative singular-value cut-off of the minimum-norm solve of Eq. 9.
+    #[arg(long, value_name = "TOL", default_value_t = imatrix::SynthesisParams::default().rel_tol)]
+    pub rel_tol: f64,
+    /// Detector file to write.
+    #[arg(long, value_name = "DETECTOR.json")]
+    pub out: PathBuf,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum VariantArg {
+    /// Acceleration when D is numerically nonzero, displacement otherwise.
+    Auto,
+    /// Eq. 9-22 (D = 0).
+    Displacement,
+    /// Eq. 25-28 (D != 0).
+    Acceleration,
+}
+
+#[derive(Debug, Args)]
+pub struct MonitorArgs {
+    /// Detector file written by `fdi synthesize`.
+    #[arg(value_name = "DETECTOR.json")]
+    pub detector: PathBuf,
+    /// Data CSV with the detector's output and input channels.
+    #[arg(value_name = "DATA.csv")]
+    pub data: PathBuf,
+    /// Residuals CSV to write (columns t and one per actuator).
+    #[arg(long, value_name = "RESIDUALS.csv")]
+    pub out: PathBuf,
+    /// Sample time in seconds, for data without a time column.
+    #[arg(long, value_name = "S")]
+    pub dt: Option<f64>,
+}
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Folder for the demo's files (record, model, detector, residuals); none are written
+    /// without it.
+    #[arg(long, value_name = "DIR")]
+    pub out_dir: Option<PathBuf>,
+    /// Random seed.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub seed: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(args: &[&str]) -> Result<Cli, clap::Error> {
+        Cli::try_parse_from(std::iter::once("fdi").chain(args.iter().copied()))
+    }
+
+    #[test]
+    fn verify_the_command_definition() {
+        use clap::CommandFactory;
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn simulate_flags() {
+        let cli = parse(&[
+            "simulate",
+            "smd",
+            "--out",
+            "d.csv",
+            "--model-out",
+            "m.json",
+            "--faulty",
+            "--noise",
+            "0.01",
+            "--seed",
+            "7",
+        ])
+        .unwrap();
+        let Command::Simulate(a) = cli.command else {
+            panic!()
+        };
+        assert!(a.faulty && a.noise == 0.01 && a.seed == 7);
+        assert_eq!(a.model_out.unwrap(), PathBuf::from("m.json"));
+        assert!(parse(&["simulate", "smd"]).is_err(), "--out is required");
+        assert!(parse(&["simulate", "beam", "--out", "d.csv"]).is_err());
+    }
+
+    #[test]
+    fn synthesize_flags() {
+        let cli = parse(&[
+            "synthesize",
+            "m.json",
+            "--horizon",
+            "6",
+            "--variant",
+            "acceleration",
+            "--out",
+            "d.json",
+        ])
+        .unwrap();
+        let Command::Synthesize(a) = cli.command else {
+            panic!()
+        };
+        assert_eq!(a.horizon, Some(6));
+        assert_eq!(a.variant, VariantArg::Acceleration);
+        assert!(parse(&[
+            "synthesize",
+            "m.json",
+            "--variant",
+            "velocity",
+            "--out",
+            "d.json"
+        ])
+        .is_err());
+        assert!(parse(&["synthesize", "m.json", "--horizon", "-1", "--out", "d.json"]).is_err());
+    }
+
+    #[test]
+    fn monitor_and_demo_flags() {
+        let cli = parse(&[
+            "monitor", "d.json", "x.csv", "--out", "r.csv", "--dt", "0.001",
+        ])
+        .unwrap();
+        let Command::Monitor(a) = cli.command else {
+            panic!()
+        };
+        assert_eq!(a.dt, Some(0.001));
+        let cli = parse(&["demo", "--out-dir", "o"]).unwrap();
+        let Command::Demo(a) = cli.command else {
+            panic!()
+        };
+        assert_eq!(a.out_dir.unwrap(), PathBuf::from("o"));
+    }
+}

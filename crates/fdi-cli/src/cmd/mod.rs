@@ -1,0 +1,17 @@
+//! One module per subcommand.
+
+mod demo;
+mod monitor;
+mod simulate;
+mod synthesize;
+
+use crate::args::{Cli, Command};
+
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Simulate(a) => simulate::run(&a),
+        Command::Synthesize(a) => synthesize::run(&a),
+        Command::Monitor(a) => monitor::run(&a),
+        Command::Demo(a) => demo::run(&a),
+    }
+}

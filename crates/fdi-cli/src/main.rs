@@ -1,0 +1,28 @@
+//! `fdi`: actuator failure detection from input/output records.
+//!
+//! The binary parses arguments, reads and writes files, and prints; the work is done by the
+//! library crates (`lti`, `imatrix`, `testbeds`).
+
+mod args;
+mod cmd;
+mod report;
+
+use clap::Parser;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = args::Cli::parse();
+    match cmd::run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            // A closed pipe (`fdi ... | head`) is not a failure.
+            if let Some(io) = err.root_cause().downcast_ref::<std::io::Error>() {
+                if io.kind() == std::io::ErrorKind::BrokenPipe {
+                    return ExitCode::SUCCESS;
+                }
+            }
+            eprintln!("error: {err:#}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,308 @@
+//! End-to-end tests: the real `fdi` binary on real files.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn fdi(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fdi"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run fdi")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Asserts exit code 2, a message containing every `needle`, and no file at `out`.
+fn assert_fails(o: &Output, needles: &[&str], out: &Path) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    for n in needles {
+        assert!(err.contains(n), "expected {n:?} in: {err}");
+    }
+    assert!(!out.exists(), "{} was written", out.display());
+    // No temporary file left behind either.
+    let dir = out.parent().unwrap();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let name = entry.unwrap().file_name();
+        assert!(
+            !name.to_string_lossy().ends_with(".tmp"),
+            "temporary file {name:?} left"
+        );
+    }
+}
+
+fn setup() -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().to_owned();
+    let o = fdi(
+        &[
+            "simulate",
+            "smd",
+            "--faulty",
+            "--out",
+            "run.csv",
+            "--model-out",
+            "model.json",
+        ],
+        &p,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    (dir, p)
+}
+
+#[test]
+fn simulate_synthesize_monitor_pipeline() {
+    let (_keep, dir) = setup();
+    let o = fdi(&["synthesize", "model.json", "--out", "det.json"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = fdi(
+        &["monitor", "det.json", "run.csv", "--out", "res.csv"],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(dir.join("res.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("t,u1,u2,u3"));
+    // 501 samples, p = 4: the first row is at t0 + p dt = 0.4 s.
+    let first: Vec<f64> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!((first[0] - 0.4).abs() < 1e-12, "{first:?}");
+    assert!(
+        first[1..].iter().all(|e| e.abs() < 1e-10),
+        "healthy start: {first:?}"
+    );
+    assert_eq!(text.lines().count(), 1 + 501 - 4);
+    // Rows during actuator 3's failure (15-35 s) light only its residual... and actuator 1's
+    // in 30-35 s; at t = 20 s only u3 is failed.
+    let row20: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap())
+                .collect::<Vec<f64>>()
+        })
+        .find(|r| (r[0] - 20.0).abs() < 1e-9)
+        .unwrap();
+    assert!(
+        row20[1].abs() < 1e-10 && row20[2].abs() < 1e-10 && row20[3].abs() > 1e-4,
+        "{row20:?}"
+    );
+}
+
+#[test]
+fn monitor_with_dt_for_data_without_time() {
+    let (_keep, dir) = setup();
+    assert!(
+        fdi(&["synthesize", "model.json", "--out", "det.json"], &dir)
+            .status
+            .success()
+    );
+    // Drop the time column and shuffle the channel order.
+    let text = std::fs::read_to_string(dir.join("run.csv")).unwrap();
+    let mut out = String::new();
+    for line in text.lines() {
+        let f: Vec<&str> = line.split(',').collect();
+        // An extra text column is ignored.
+        out.push_str(&format!(
+            "{},{},{},{},{},{},status\n",
+            f[6], f[5], f[4], f[3], f[2], f[1]
+        ));
+    }
+    std::fs::write(dir.join("nt.csv"), out).unwrap();
+    // Without --dt: a clear error and no file.
+    let o = fdi(&["monitor", "det.json", "nt.csv", "--out", "r.csv"], &dir);
+    assert_fails(
+        &o,
+        &["nt.csv", "no time column", "--dt"],
+        &dir.join("r.csv"),
+    );
+    let o = fdi(
+        &[
+            "monitor", "det.json", "nt.csv", "--out", "r.csv", "--dt", "0.1",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = fdi(
+        &[
+            "monitor", "det.json", "nt.csv", "--out", "r2.csv", "--dt", "0.01",
+        ],
+        &dir,
+    );
+    assert_fails(
+        &o,
+        &["sample time 0.01 s differs from the detector's 0.1 s"],
+        &dir.join("r2.csv"),
+    );
+}
+
+#[test]
+fn infeasible_horizon_is_exit_2_and_no_file() {
+    let (_keep, dir) = setup();
+    let o = fdi(
+        &[
+            "synthesize",
+            "model.json",
+            "--horizon",
+            "3",
+            "--out",
+            "det.json",
+        ],
+        &dir,
+    );
+    assert_fails(
+        &o,
+        &["horizon p = 3 is too short", "--horizon 4"],
+        &dir.join("det.json"),
+    );
+}
+
+const TWO_OUT_THREE_IN: &str = r#"{"dt": 0.1, "inputs": ["a", "b", "c"], "outputs": ["y1", "y2"],
+  "a": [[0.5, 0], [0, 0.25]], "b": [[1, 0, 1], [0, 1, 1]], "c": [[1, 0], [0, 1]],
+  "d": [[0, 0, 0], [0, 0, 0]]}"#;
+
+#[test]
+fn fewer_sensors_than_actuators() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("m.json"), TWO_OUT_THREE_IN).unwrap();
+    let o = fdi(&["synthesize", "m.json", "--out", "d.json"], dir.path());
+    assert_fails(
+        &o,
+        &["m.json", "q = 2 outputs and r = 3 actuators"],
+        &dir.path().join("d.json"),
+    );
+}
+
+#[test]
+fn actuator_that_cannot_be_isolated() {
+    let dir = tempfile::tempdir().unwrap();
+    // Input c pushes exactly like a + b.
+    let text = TWO_OUT_THREE_IN
+        .replace(
+            r#""outputs": ["y1", "y2"]"#,
+            r#""outputs": ["y1", "y2", "y3"]"#,
+        )
+        .replace(
+            r#""c": [[1, 0], [0, 1]]"#,
+            r#""c": [[1, 0], [0, 1], [1, 1]]"#,
+        )
+        .replace(
+            r#""d": [[0, 0, 0], [0, 0, 0]]"#,
+            r#""d": [[0, 0, 0], [0, 0, 0], [0, 0, 0]]"#,
+        );
+    std::fs::write(dir.path().join("m.json"), text).unwrap();
+    let o = fdi(&["synthesize", "m.json", "--out", "d.json"], dir.path());
+    assert_fails(&o, &["cannot be isolated"], &dir.path().join("d.json"));
+}
+
+#[test]
+fn malformed_model_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            TWO_OUT_THREE_IN.replace("[[0.5, 0], [0, 0.25]]", "[[0.5, 0], [0]]"),
+            "\"a\" row 1 has 1 entries, expected 2",
+        ),
+        (
+            TWO_OUT_THREE_IN.replace("\"dt\": 0.1,", ""),
+            "missing field `dt`",
+        ),
+        (
+            TWO_OUT_THREE_IN.replace("0.25", "1e999"),
+            "not a valid model file",
+        ),
+        (
+            TWO_OUT_THREE_IN.replace("\"dt\": 0.1", "\"dt\": -1"),
+            "sample time dt = -1",
+        ),
+        ("{".to_string(), "not a valid model file"),
+    ];
+    for (k, (text, needle)) in cases.iter().enumerate() {
+        let m = format!("m{k}.json");
+        std::fs::write(dir.path().join(&m), text).unwrap();
+        let o = fdi(&["synthesize", &m, "--out", "d.json"], dir.path());
+        assert_fails(&o, &[&m, needle], &dir.path().join("d.json"));
+    }
+}
+
+#[test]
+fn data_missing_a_channel() {
+    let (_keep, dir) = setup();
+    assert!(
+        fdi(&["synthesize", "model.json", "--out", "det.json"], &dir)
+            .status
+            .success()
+    );
+    let text = std::fs::read_to_string(dir.join("run.csv"))
+        .unwrap()
+        .replacen("y2", "y9", 1);
+    std::fs::write(dir.join("bad.csv"), text).unwrap();
+    let o = fdi(&["monitor", "det.json", "bad.csv", "--out", "r.csv"], &dir);
+    assert_fails(
+        &o,
+        &["bad.csv", "no column named \"y2\"", "y9"],
+        &dir.join("r.csv"),
+    );
+}
+
+#[test]
+fn data_with_a_bad_value() {
+    let (_keep, dir) = setup();
+    assert!(
+        fdi(&["synthesize", "model.json", "--out", "det.json"], &dir)
+            .status
+            .success()
+    );
+    let text = std::fs::read_to_string(dir.join("run.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    let mut f: Vec<&str> = lines[10].split(',').collect();
+    f[2] = "NaN";
+    lines[10] = f.join(",");
+    std::fs::write(dir.join("nan.csv"), lines.join("\n")).unwrap();
+    let o = fdi(&["monitor", "det.json", "nan.csv", "--out", "r.csv"], &dir);
+    assert_fails(
+        &o,
+        &["nan.csv", "line 11", "\"u2\"", "not finite"],
+        &dir.join("r.csv"),
+    );
+}
+
+#[test]
+fn demo_runs_and_reports() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = fdi(&["demo", "--out-dir", "out"], dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        stdout.matches("failures detected, isolated").count(),
+        3,
+        "{stdout}"
+    );
+    for f in ["record.csv", "model.json", "detector.json", "residuals.csv"] {
+        assert!(dir.path().join("out").join(f).exists(), "{f}");
+    }
+}
+
+#[test]
+fn help_shows_examples() {
+    for args in [
+        vec!["--help"],
+        vec!["simulate", "--help"],
+        vec!["synthesize", "--help"],
+        vec!["monitor", "--help"],
+        vec!["demo", "--help"],
+    ] {
+        let o = fdi(&args, Path::new("."));
+        assert!(o.status.success());
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(text.contains("Example"), "{args:?}: {text}");
+    }
+}

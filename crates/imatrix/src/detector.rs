@@ -1,0 +1,264 @@
+//! The detector: one detection equation per actuator, and its file (JSON).
+//!
+//! The file format is documented in `docs/file-formats.md`.
+
+use crate::Variant;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// The detector-file format version this crate reads and writes.
+pub const DETECTOR_FILE_VERSION: u64 = 1;
+
+/// Detection equations for every actuator of a model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Detector {
+    /// Sample time the equations were built for, seconds.
+    pub dt: f64,
+    /// Which equations (Eq. 20 or Eq. 28).
+    pub variant: Variant,
+    /// Horizon `p`.
+    pub horizon: usize,
+    /// Number of states of the model they were built from.
+    pub states: usize,
+    /// Input channel names (the commanded inputs), in model order.
+    pub inputs: Vec<String>,
+    /// Output channel names, in model order: `a_m` has one entry per output.
+    pub outputs: Vec<String>,
+    /// The singular-value cut-off used.
+    pub rel_tol: f64,
+    /// One equation per input, in the order of `inputs`.
+    pub actuators: Vec<ActuatorEquation>,
+}
+
+/// The detection equation of one actuator (Eq. 20, with `b_0` of Eq. 28):
+/// `e(k) = sum_m a[m] . y(k - m) + sum_m b[m] ubar(k - m)`, `m = 0..p`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ActuatorEquation {
+    /// The actuator's input channel name.
+    pub name: String,
+    /// `N_i` (unit length, one entry per output), Eq. 14.
+    pub n: Vec<f64>,
+    /// `a_0 .. a_p`, each one entry per output.
+    pub a: Vec<Vec<f64>>,
+    /// `b_0 .. b_p` (`b_0 = 0` for displacement output).
+    pub b: Vec<f64>,
+    /// How the equation came out.
+    pub diagnostics: Diagnostics,
+}
+
+/// What the synthesis of one equation reports beside it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Diagnostics {
+    /// `||CM_i G - R||_F / ||R||_F`: how well Eq. 9 holds (about `1e-14` for an exact model
+    /// with a well-posed system).
+    pub eq9_residual: f64,
+    /// Singular values kept in the minimum-norm solve.
+    pub rank: usize,
+    /// Unknowns per row of `CM_i` (`p q`).
+    pub unknowns: usize,
+    /// Equations per row (`n + (r-1) m_u`).
+    pub equations: usize,
+    /// Absolute singular-value cut-off used.
+    pub cutoff: f64,
+    /// All singular values of the interaction system, largest first.
+    pub singular_values: Vec<f64>,
+    /// `|N_i' C B_i|` (displacement) or `|N_i' D_i|` (acceleration): the gain from the
+    /// actuator's own error to its residual, one step (or no step) later.
+    pub gain: f64,
+    /// `||D||_F` of a model synthesized with the displacement variant (its `D` is ignored).
+    #[serde(default)]
+    pub ignored_direct_term: f64,
+}
+
+/// Why a detector file cannot be read or written.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum DetectorFileError {
+    /// The file could not be opened, read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file is not a detector file.
+    #[error("{path}: not a valid detector file: {message} (make one with `fdi synthesize`)")]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// The file is a detector file of an unknown version.
+    #[error("{path}: detector-file version {found} is not supported (this fdi reads version {DETECTOR_FILE_VERSION}); synthesize it again")]
+    Version {
+        /// The file.
+        path: PathBuf,
+        /// The version found.
+        found: serde_json::Value,
+    },
+    /// The equations are inconsistent (wrong lengths, non-finite numbers).
+    #[error("{path}: {message}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+#[derive(Serialize, Deserialize)]
+struct FileForm {
+    format: String,
+    version: serde_json::Value,
+    #[serde(flatten)]
+    detector: Detector,
+}
+
+const FORMAT: &str = "fdi-detector";
+
+impl Detector {
+    /// Checks the shapes and values of the equations; returns a message for the first problem.
+    pub fn validate(&self) -> Result<(), String> {
+        let (p, q) = (self.horizon, self.outputs.len());
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(format!(
+                "dt = {} is not a positive number of seconds",
+                self.dt
+            ));
+        }
+        if p == 0 {
+            return Err("horizon 0: a detection equation needs p >= 1".into());
+        }
+        if q == 0 || self.inputs.is_empty() {
+            return Err("a detector needs at least one input and one output channel".into());
+        }
+        if self.actuators.len() != self.inputs.len() {
+            return Err(format!(
+                "{} actuator equations for {} inputs",
+                self.actuators.len(),
+                self.inputs.len()
+            ));
+        }
+        for (names, kind) in [(&self.inputs, "input"), (&self.outputs, "output")] {
+            for (k, nm) in names.iter().enumerate() {
+                if nm.is_empty() || names[..k].contains(nm) {
+                    return Err(format!("{kind} name {nm:?} is empty or duplicated"));
+                }
+            }
+        }
+        for (eq, input) in self.actuators.iter().zip(&self.inputs) {
+            if &eq.name != input {
+                return Err(format!(
+                    "actuator equation {:?} is listed where input {input:?} is expected",
+                    eq.name
+                ));
+            }
+            if eq.a.len() != p + 1 || eq.b.len() != p + 1 {
+                return Err(format!(
+                    "actuator {:?}: expected {} coefficients a_0..a_p and b_0..b_p (p = {p}), found {} and {}",
+                    eq.name,
+                    p + 1,
+                    eq.a.len(),
+                    eq.b.len()
+                ));
+            }
+            if eq.n.len() != q {
+                return Err(format!(
+                    "actuator {:?}: n has {} entries, expected {q}",
+                    eq.name,
+                    eq.n.len()
+                ));
+            }
+            for (m, am) in eq.a.iter().enumerate() {
+                if am.len() != q {
+                    return Err(format!(
+                        "actuator {:?}: a_{m} has {} entries, expected one per output ({q})",
+                        eq.name,
+                        am.len()
+                    ));
+                }
+            }
+            let finite =
+                eq.a.iter()
+                    .flatten()
+                    .chain(&eq.b)
+                    .chain(&eq.n)
+                    .all(|v| v.is_finite());
+            if !finite {
+                return Err(format!(
+                    "actuator {:?}: a coefficient is not finite",
+                    eq.name
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Parses a detector file; `path` names it in errors.
+    pub fn from_json(text: &str, path: &Path) -> Result<Self, DetectorFileError> {
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| DetectorFileError::Json {
+                path: path.to_owned(),
+                message: e.to_string(),
+            })?;
+        if value.get("format").and_then(|f| f.as_str()) != Some(FORMAT) {
+            return Err(DetectorFileError::Json {
+                path: path.to_owned(),
+                message: format!("no \"format\": \"{FORMAT}\" field"),
+            });
+        }
+        let version = value
+            .get("version")
+            .cloned()
+            .unwrap_or(serde_json::Value::Null);
+        if version.as_u64() != Some(DETECTOR_FILE_VERSION) {
+            return Err(DetectorFileError::Version {
+                path: path.to_owned(),
+                found: version,
+            });
+        }
+        let form: FileForm =
+            serde_json::from_value(value).map_err(|e| DetectorFileError::Json {
+                path: path.to_owned(),
+                message: e.to_string(),
+            })?;
+        form.detector
+            .validate()
+            .map_err(|message| DetectorFileError::Invalid {
+                path: path.to_owned(),
+                message,
+            })?;
+        Ok(form.detector)
+    }
+
+    /// Reads a detector file.
+    pub fn read(path: &Path) -> Result<Self, DetectorFileError> {
+        let text = std::fs::read_to_string(path).map_err(|source| DetectorFileError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::from_json(&text, path)
+    }
+
+    /// The file's JSON text.
+    pub fn to_json(&self) -> String {
+        let form = FileForm {
+            format: FORMAT.into(),
+            version: DETECTOR_FILE_VERSION.into(),
+            detector: self.clone(),
+        };
+        // Plain data with finite numbers: serialisation cannot fail.
+        serde_json::to_string_pretty(&form).unwrap_or_default() + "\n"
+    }
+
+    /// Writes the file atomically.
+    pub fn write(&self, path: &Path) -> Result<(), DetectorFileError> {
+        lti::atomic::write_string(path, &self.to_json()).map_err(|source| DetectorFileError::Io {
+            path: path.to_owned(),
+            source,
+        })
+    }
+}

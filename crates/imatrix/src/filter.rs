@@ -1,0 +1,221 @@
+//! Residual filters: Eq. 20 (Eq. 28) evaluated on data.
+//!
+//! Both forms compute, for each actuator and each sample `k >= p`,
+//!
+//! $$e_i(k) = \sum_{c=1}^{q} \langle \alpha_c, y_c(k-p..k) \rangle
+//!          + \langle \beta, \bar u_i(k-p..k) \rangle$$
+//!
+//! where `alpha_c[t] = a_(p-t)[c]` and `beta[t] = b_(p-t)` are the coefficients ordered oldest
+//! sample first, so that each term is one inner product over a contiguous window. The
+//! streaming form keeps each channel's last `p + 1` samples twice over in a buffer of
+//! `2 (p + 1)`, so that the window is always contiguous: constant memory, constant work and
+//! no allocation per sample. The batch form takes its windows straight from the record's
+//! columns. Both call the same kernel on windows in the same order, so they agree bit for bit.
+
+use crate::kernel::dot;
+use crate::Detector;
+use rayon::prelude::*;
+use thiserror::Error;
+
+/// Why a filter cannot run on the data given.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum FilterError {
+    /// Wrong number of channels.
+    #[error("{what}: {found} channels given, the detector has {expected}")]
+    Channels {
+        /// `outputs` or `inputs`.
+        what: &'static str,
+        /// Found.
+        found: usize,
+        /// Expected.
+        expected: usize,
+    },
+    /// Channels of different lengths.
+    #[error("channels have different lengths ({0} and {1} samples)")]
+    Lengths(usize, usize),
+    /// The record is shorter than one full history.
+    #[error("the record has {found} samples; horizon p = {p} needs at least {} for one residual", .p + 1)]
+    TooShort {
+        /// Samples.
+        found: usize,
+        /// Horizon.
+        p: usize,
+    },
+}
+
+/// Coefficients laid out for the inner products, oldest sample first.
+#[derive(Debug, Clone)]
+struct Layout {
+    /// Window length `p + 1`.
+    len: usize,
+    q: usize,
+    r: usize,
+    /// `alpha[(i * q + c) * len + t] = a_(p - t)[c]` of actuator `i`.
+    alpha: Vec<f64>,
+    /// `beta[i * len + t] = b_(p - t)` of actuator `i`.
+    beta: Vec<f64>,
+}
+
+impl Layout {
+    fn new(det: &Detector) -> Self {
+        let (p, q, r) = (det.horizon, det.outputs.len(), det.actuators.len());
+        let len = p + 1;
+        let mut alpha = vec![0.0; r * q * len];
+        let mut beta = vec![0.0; r * len];
+        for (i, eq) in det.actuators.iter().enumerate() {
+            for t in 0..len {
+                for c in 0..q {
+                    alpha[(i * q + c) * len + t] = eq.a[p - t][c];
+                }
+                beta[i * len + t] = eq.b[p - t];
+            }
+        }
+        Self {
+            len,
+            q,
+            r,
+            alpha,
+            beta,
+        }
+    }
+
+    fn alpha(&self, i: usize, c: usize) -> &[f64] {
+        let s = (i * self.q + c) * self.len;
+        &self.alpha[s..s + self.len]
+    }
+
+    fn beta(&self, i: usize) -> &[f64] {
+        &self.beta[i * self.len..(i + 1) * self.len]
+    }
+
+    /// Residual of actuator `i` from its windows (`y_window(c)` for output `c`).
+    #[inline]
+    fn residual<'w>(
+        &self,
+        i: usize,
+        y_window: impl Fn(usize) -> &'w [f64],
+        u_window: &[f64],
+    ) -> f64 {
+        let mut e = 0.0;
+        for c in 0..self.q {
+            e += dot(self.alpha(i, c), y_window(c));
+        }
+        e + dot(self.beta(i), u_window)
+    }
+}
+
+/// Streaming residual filter: push one sample of outputs and commanded inputs, get every
+/// actuator's residual back once `p + 1` samples have been seen.
+#[derive(Debug, Clone)]
+pub struct ResidualFilter {
+    layout: Layout,
+    /// `q` output buffers then `r` input buffers, each `2 (p + 1)` long.
+    history: Vec<f64>,
+    /// Index (in `0..p+1`) of the next write.
+    head: usize,
+    /// Samples pushed, saturating at `p + 1`.
+    seen: usize,
+    out: Vec<f64>,
+}
+
+impl ResidualFilter {
+    /// A filter for the detector, with an empty history.
+    pub fn new(det: &Detector) -> Self {
+        let layout = Layout::new(det);
+        let channels = layout.q + layout.r;
+        Self {
+            history: vec![0.0; channels * 2 * layout.len],
+            head: 0,
+            seen: 0,
+            out: vec![0.0; layout.r],
+            layout,
+        }
+    }
+
+    /// Forgets the history (the next `p` pushes return `None` again).
+    pub fn reset(&mut self) {
+        self.history.fill(0.0);
+        self.head = 0;
+        self.seen = 0;
+    }
+
+    /// Pushes one sample: `y` has one value per detector output, `u` one commanded value per
+    /// detector input, both in the detector's channel order. Returns the residuals (one per
+    /// actuator) of this sample once the history is full, `None` for the first `p` samples.
+    ///
+    /// # Panics
+    /// If `y` or `u` has the wrong length (a programming error: check once, outside the loop).
+    pub fn push(&mut self, y: &[f64], u: &[f64]) -> Option<&[f64]> {
+        let l = &self.layout;
+        assert_eq!(y.len(), l.q, "ResidualFilter::push: one value per output");
+        assert_eq!(u.len(), l.r, "ResidualFilter::push: one value per input");
+        let len = l.len;
+        let h = self.head;
+        for (ch, v) in y.iter().chain(u).enumerate() {
+            let base = ch * 2 * len;
+            self.history[base + h] = *v;
+            self.history[base + h + len] = *v;
+        }
+        self.head = if h + 1 == len { 0 } else { h + 1 };
+        if self.seen < len {
+            self.seen += 1;
+            if self.seen < len {
+                return None;
+            }
+        }
+        // The window of the last `len` samples, oldest first, is [h + 1, h + 1 + len).
+        let start = h + 1;
+        let hist = &self.history;
+        let window = |ch: usize| {
+            let base = ch * 2 * len + start;
+            &hist[base..base + len]
+        };
+        for i in 0..l.r {
+            self.out[i] = l.residual(i, window, window(l.q + i));
+        }
+        Some(&self.out)
+    }
+}
+
+/// Residuals of a whole record: one vector per actuator, of `N - p` values, the first for
+/// sample `p` (the first with a full history). `outputs` and `inputs` hold one slice per
+/// detector channel, in the detector's order. Actuators run in parallel.
+pub fn residuals(
+    det: &Detector,
+    outputs: &[&[f64]],
+    inputs: &[&[f64]],
+) -> Result<Vec<Vec<f64>>, FilterError> {
+    let layout = Layout::new(det);
+    if outputs.len() != layout.q {
+        return Err(FilterError::Channels {
+            what: "outputs",
+            found: outputs.len(),
+            expected: layout.q,
+        });
+    }
+    if inputs.len() != layout.r {
+        return Err(FilterError::Channels {
+            what: "inputs",
+            found: inputs.len(),
+            expected: layout.r,
+        });
+    }
+    let n = outputs[0].len();
+    if let Some(bad) = outputs.iter().chain(inputs).find(|c| c.len() != n) {
+        return Err(FilterError::Lengths(n, bad.len()));
+    }
+    let len = layout.len;
+    if n < len {
+        return Err(FilterError::TooShort {
+            found: n,
+            p: det.horizon,
+        });
+    }
+    let one = |i: usize| -> Vec<f64> {
+        (0..=n - len)
+            .map(|s| layout.residual(i, |c| &outputs[c][s..s + len], &inputs[i][s..s + len]))
+            .collect()
+    };
+    Ok((0..layout.r).into_par_iter().map(one).collect())
+}

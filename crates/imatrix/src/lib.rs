@@ -1,0 +1,35 @@
+//! Interaction-matrix actuator failure detection (Koh, Li, Dharap, Nagarajaiah, Phan 2005).
+//!
+//! From a discrete model `(A, B, C, D)` this crate builds, for each actuator `i`, one scalar
+//! input/output equation (Eq. 20)
+//!
+//! $$e_i(k) = \sum_{m=0}^{p} a_m\, y(k-m) + \sum_{m=0}^{p} b_m\, \bar u_i(k-m)$$
+//!
+//! that involves the measured outputs and actuator `i`'s commanded input alone. While the
+//! actuator does what it is told, `e_i` is zero whatever the other actuators do (Eq. 17);
+//! when it does not, `e_i` lights up.
+//!
+//! - [`synthesize`] computes the equations (Eq. 9-22 for displacement output, `D = 0`;
+//!   Eq. 25-28 for acceleration output, `D != 0`) with diagnostics.
+//! - [`Detector`] holds them and reads/writes the detector file.
+//! - [`ResidualFilter`] runs them on a stream, one sample at a time; [`residuals`] runs them
+//!   on a whole record, actuators in parallel. Both give bit-identical numbers.
+//!
+//! # References
+//! - B. H. Koh, Z. Li, P. Dharap, S. Nagarajaiah, M. Q. Phan, "Actuator failure detection
+//!   through interaction matrix formulation", J. Guidance, Control, and Dynamics 28(5),
+//!   2005, doi:10.2514/1.12384.
+#![deny(missing_docs)]
+
+mod detector;
+mod error;
+mod filter;
+mod kernel;
+mod synthesis;
+
+pub use detector::{
+    ActuatorEquation, Detector, DetectorFileError, Diagnostics, DETECTOR_FILE_VERSION,
+};
+pub use error::SynthesisError;
+pub use filter::{residuals, FilterError, ResidualFilter};
+pub use synthesis::{minimal_horizon, synthesize, SynthesisParams, Variant};

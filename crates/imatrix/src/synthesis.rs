@@ -1,0 +1,435 @@
+//! Synthesis of the detection equations.
+//!
+//! Notation of `method.md` sections 2 and 3: `Y_0`, `Y_k = C A^(k-1) B` the Markov
+//! parameters, `Y_k^j` their column `j`, `O` the `pq x n` observability matrix with block
+//! rows `C A^a`, `a = 0..p-1`.
+//!
+//! For each actuator `i`, the interaction system (Eq. 9-10)
+//!
+//! $$CM_i\,[O,\ T_j\ (j \ne i)] = -[C A^p,\ C\mathcal{C}_j\ (j \ne i)]$$
+//!
+//! with, per other actuator `j`, `m_u` columns (`m_u = p - 1` for displacement output,
+//! `m_u = p` for acceleration output): column `b` of `T_j` has block row `a` equal to
+//! `Y_(a-b)^j` for `a >= b` (with `Y_0 = 0` in the displacement variant, Eq. 6; `Y_0 = D`
+//! in the acceleration variant, Eq. 25) and zero above; column `b` of `C C_j` is
+//! `Y_(p-b)^j`. It is solved for the minimum-norm `CM_i` (SVD pseudo-inverse with a relative
+//! cut-off). `N_i` is the unit projection of `Y_s^i` onto the orthogonal complement of the
+//! other actuators' `Y_s^j` (Eq. 14), `s = 1` (`C B`) for displacement and `s = 0` (`D`) for
+//! acceleration output. The coefficients follow Eq. 21-22 (Eq. 28 for acceleration):
+//! `[a_p .. a_1, a_0] = [N_i' CM_i, N_i']`, `[b_p .. b_1] = -N_i'(C C_i + CM_i T_i)` (the last
+//! of these is `-N_i' C B_i` in the displacement variant), and `b_0 = -N_i' D_i` (zero for
+//! displacement output).
+//!
+//! The existence condition (Eq. 12 and its acceleration analogue) is that the interaction
+//! system has at least as many unknowns per row as equations: `p q >= n + (r - 1) m_u`, i.e.
+//! `p (q - r + 1) >= n - r + 1` (displacement) or `p (q - r + 1) >= n` (acceleration).
+
+use crate::detector::{ActuatorEquation, Detector, Diagnostics};
+use crate::SynthesisError;
+use faer::Mat;
+use lti::StateSpace;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Which detection equations to build.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Variant {
+    /// Displacement or velocity output, `D = 0` (Eq. 2-22).
+    Displacement,
+    /// Acceleration output, `D != 0` (Eq. 25-28).
+    Acceleration,
+}
+
+impl Variant {
+    /// `displacement` or `acceleration`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::Displacement => "displacement",
+            Variant::Acceleration => "acceleration",
+        }
+    }
+
+    /// Columns per other actuator in the interaction system.
+    fn input_columns(self, p: usize) -> usize {
+        match self {
+            Variant::Displacement => p.saturating_sub(1),
+            Variant::Acceleration => p,
+        }
+    }
+}
+
+/// Settings of [`synthesize`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthesisParams {
+    /// Horizon `p`; `None` picks the smallest that satisfies the existence condition.
+    pub horizon: Option<usize>,
+    /// Variant; `None` picks [`Variant::Acceleration`] when `D` is numerically nonzero
+    /// (see `direct_term_tol`) and [`Variant::Displacement`] otherwise.
+    pub variant: Option<Variant>,
+    /// Relative singular-value cut-off of the minimum-norm solve of Eq. 9: singular values
+    /// below `rel_tol * s_max` are treated as zero. Default `1e-10`: well above the rounding
+    /// level of the system matrix (about `1e-16 * max(pq, m)`), so directions that are zero in
+    /// exact arithmetic are not inverted, and well below the information in an identified
+    /// model.
+    pub rel_tol: f64,
+    /// `D` counts as numerically zero when `||D||_F <= direct_term_tol * (||D||_F + ||C B||_F)`.
+    /// Default `1e-8`.
+    pub direct_term_tol: f64,
+    /// An actuator is isolable when the part of its `C B_i` (or `D_i`) orthogonal to the other
+    /// actuators' is larger than `isolation_tol` times the whole. Default `1e-8`.
+    pub isolation_tol: f64,
+    /// Solve the actuators' systems in parallel (rayon). Default `true`.
+    pub parallel: bool,
+}
+
+impl Default for SynthesisParams {
+    fn default() -> Self {
+        Self {
+            horizon: None,
+            variant: None,
+            rel_tol: 1e-10,
+            direct_term_tol: 1e-8,
+            isolation_tol: 1e-8,
+            parallel: true,
+        }
+    }
+}
+
+/// The smallest horizon `p >= 1` that satisfies the existence condition: Eq. 12,
+/// `p (q - r + 1) >= n - r + 1`, for displacement output, `p (q - r + 1) >= n` for
+/// acceleration output.
+pub fn minimal_horizon(
+    n: usize,
+    r: usize,
+    q: usize,
+    variant: Variant,
+) -> Result<usize, SynthesisError> {
+    if q < r || r == 0 {
+        return Err(SynthesisError::TooFewOutputs { q, r });
+    }
+    let need = match variant {
+        Variant::Displacement => (n + 1).saturating_sub(r),
+        Variant::Acceleration => n,
+    };
+    Ok(need.div_ceil(q - r + 1).max(1))
+}
+
+fn frobenius(m: &Mat<f64>) -> f64 {
+    m.norm_l2()
+}
+
+fn pick_variant(model: &StateSpace, params: &SynthesisParams) -> Variant {
+    if let Some(v) = params.variant {
+        return v;
+    }
+    let d = frobenius(model.d());
+    let cb = frobenius(&(model.c() * model.b()));
+    if d > params.direct_term_tol * (d + cb) {
+        Variant::Acceleration
+    } else {
+        Variant::Displacement
+    }
+}
+
+/// Builds the detection equation of every actuator of `model` (Eq. 9-22, or Eq. 25-28 for
+/// acceleration output).
+///
+/// Errors: fewer outputs than inputs, a horizon below the existence condition, an actuator
+/// whose direct influence lies in the span of the others'.
+pub fn synthesize(
+    model: &StateSpace,
+    params: &SynthesisParams,
+) -> Result<Detector, SynthesisError> {
+    let (n, r, q) = (model.n(), model.r(), model.q());
+    if !(params.rel_tol.is_finite() && (0.0..1.0).contains(&params.rel_tol)) {
+        return Err(SynthesisError::BadParameter(format!(
+            "rel_tol = {} must be in [0, 1)",
+            params.rel_tol
+        )));
+    }
+    let variant = pick_variant(model, params);
+    let minimal = minimal_horizon(n, r, q, variant)?;
+    let p = params.horizon.unwrap_or(minimal);
+    if p < minimal {
+        return Err(SynthesisError::InfeasibleHorizon {
+            p,
+            minimal,
+            n,
+            q,
+            r,
+            variant: variant.name(),
+            condition: match variant {
+                Variant::Displacement => "p (q - r + 1) >= n - r + 1, Eq. 12",
+                Variant::Acceleration => "p (q - r + 1) >= n",
+            },
+        });
+    }
+
+    // Markov parameters Y_0 .. Y_p, with Y_0 = 0 in the displacement variant.
+    let mut markov = model.markov(p + 1);
+    let ignored_d = match variant {
+        Variant::Displacement => {
+            let norm = frobenius(&markov[0]);
+            markov[0] = Mat::zeros(q, r);
+            norm
+        }
+        Variant::Acceleration => 0.0,
+    };
+
+    // O (pq x n) and C A^p, one product by A per block row.
+    let mut obs = Mat::<f64>::zeros(p * q, n);
+    let mut cak = model.c().clone();
+    for a in 0..p {
+        obs.submatrix_mut(a * q, 0, q, n).copy_from(&cak);
+        cak = &cak * model.a();
+    }
+    let cap = cak;
+
+    let shared = Shared {
+        model,
+        variant,
+        p,
+        markov: &markov,
+        obs: &obs,
+        cap: &cap,
+        params,
+    };
+    let solve = |i: usize| shared.actuator(i);
+    let results: Vec<Result<ActuatorEquation, SynthesisError>> = if params.parallel {
+        (0..r).into_par_iter().map(solve).collect()
+    } else {
+        (0..r).map(solve).collect()
+    };
+    // The first failing actuator in input order, whatever the thread schedule.
+    let mut actuators = results.into_iter().collect::<Result<Vec<_>, _>>()?;
+    if ignored_d > 0.0 {
+        for a in &mut actuators {
+            a.diagnostics.ignored_direct_term = ignored_d;
+        }
+    }
+    Ok(Detector {
+        dt: model.dt(),
+        variant,
+        horizon: p,
+        states: n,
+        inputs: model.inputs().to_vec(),
+        outputs: model.outputs().to_vec(),
+        rel_tol: params.rel_tol,
+        actuators,
+    })
+}
+
+struct Shared<'a> {
+    model: &'a StateSpace,
+    variant: Variant,
+    p: usize,
+    markov: &'a [Mat<f64>],
+    obs: &'a Mat<f64>,
+    cap: &'a Mat<f64>,
+    params: &'a SynthesisParams,
+}
+
+impl Shared<'_> {
+    /// Column `j` of `Y_k`.
+    fn y(&self, k: usize, j: usize) -> faer::ColRef<'_, f64> {
+        self.markov[k].col(j)
+    }
+
+    fn actuator(&self, i: usize) -> Result<ActuatorEquation, SynthesisError> {
+        let (n, r, q, p) = (self.model.n(), self.model.r(), self.model.q(), self.p);
+        let name = self.model.inputs()[i].clone();
+        let mu = self.variant.input_columns(p);
+        let m = n + (r - 1) * mu;
+
+        // G = [O, T_j (j != i)] (pq x m) and R = -[C A^p, C C_j (j != i)] (q x m).
+        let mut g = Mat::<f64>::zeros(p * q, m);
+        let mut rhs = Mat::<f64>::zeros(q, m);
+        g.submatrix_mut(0, 0, p * q, n).copy_from(self.obs);
+        for col in 0..n {
+            for row in 0..q {
+                rhs[(row, col)] = -self.cap[(row, col)];
+            }
+        }
+        let mut col = n;
+        for j in (0..r).filter(|&j| j != i) {
+            for b in 0..mu {
+                for a in b..p {
+                    let yk = self.y(a - b, j);
+                    for row in 0..q {
+                        g[(a * q + row, col)] = yk[row];
+                    }
+                }
+                let yk = self.y(p - b, j);
+                for row in 0..q {
+                    rhs[(row, col)] = -yk[row];
+                }
+                col += 1;
+            }
+        }
+
+        // Each column of G and R is one scalar equation per row of CM_i; scaling an
+        // equation changes neither the solution set nor its minimum-norm member, and unit
+        // columns make the SVD's rounding (and the cut-off) independent of the state basis's
+        // and the Markov parameters' scales.
+        let rhs_norm = frobenius(&rhs);
+        let mut col_norms = vec![1.0; m];
+        for (col, cn) in col_norms.iter_mut().enumerate() {
+            let norm = g.col(col).norm_l2();
+            if norm > 0.0 {
+                *cn = norm;
+                let inv = 1.0 / norm;
+                for row in 0..p * q {
+                    g[(row, col)] *= inv;
+                }
+                for row in 0..q {
+                    rhs[(row, col)] *= inv;
+                }
+            }
+        }
+        // Minimum-norm solution CM_i = R G^+ with a relative cut-off.
+        let svd = g.thin_svd().map_err(|_| SynthesisError::Svd {
+            name: name.clone(),
+            rows: p * q,
+            cols: m,
+        })?;
+        let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
+        let smax = s.first().copied().unwrap_or(0.0);
+        let cutoff = self.params.rel_tol * smax;
+        let rank = s.iter().take_while(|&&v| v > cutoff && v > 0.0).count();
+        let (u, v) = (svd.U(), svd.V());
+        // (R V_k S_k^-1) U_k'
+        let mut rv = &rhs * v.subcols(0, rank);
+        for k in 0..rank {
+            let inv = 1.0 / s[k];
+            for row in 0..q {
+                rv[(row, k)] *= inv;
+            }
+        }
+        let cm = &rv * u.subcols(0, rank).transpose();
+        // The residual of the equations as posed (unscaled columns).
+        let mut resid = &(&cm * &g) - &rhs;
+        for col in 0..m {
+            let norm = col_norms[col];
+            for row in 0..q {
+                resid[(row, col)] *= norm;
+            }
+        }
+        let eq9_residual = if rhs_norm > 0.0 {
+            frobenius(&resid) / rhs_norm
+        } else {
+            frobenius(&resid)
+        };
+
+        // N_i (Eq. 14): projection of Y_s^i onto the complement of the other Y_s^j.
+        let s_idx = match self.variant {
+            Variant::Displacement => 1,
+            Variant::Acceleration => 0,
+        };
+        let what = match self.variant {
+            Variant::Displacement => "C B_i",
+            Variant::Acceleration => "D_i",
+        };
+        let own: Vec<f64> = (0..q).map(|row| self.y(s_idx, i)[row]).collect();
+        let own_norm = own.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let mut nvec = own.clone();
+        if r > 1 {
+            let others = Mat::from_fn(q, r - 1, |row, c| {
+                let j = if c < i { c } else { c + 1 };
+                self.y(s_idx, j)[row]
+            });
+            let osvd = others.thin_svd().map_err(|_| SynthesisError::Svd {
+                name: name.clone(),
+                rows: q,
+                cols: r - 1,
+            })?;
+            let os = osvd.S();
+            let omax = if os.dim() > 0 { os[0] } else { 0.0 };
+            let ou = osvd.U();
+            for k in 0..os.dim() {
+                if os[k] > 1e-12 * omax && os[k] > 0.0 {
+                    let proj: f64 = (0..q).map(|row| ou[(row, k)] * own[row]).sum();
+                    for (row, nv) in nvec.iter_mut().enumerate() {
+                        *nv -= proj * ou[(row, k)];
+                    }
+                }
+            }
+        }
+        let n_norm = nvec.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let ratio = if own_norm > 0.0 {
+            n_norm / own_norm
+        } else {
+            0.0
+        };
+        if !(own_norm > 0.0 && ratio > self.params.isolation_tol) {
+            return Err(SynthesisError::NotIsolable { name, what, ratio });
+        }
+        for v in &mut nvec {
+            *v /= n_norm;
+        }
+        let gain: f64 = nvec.iter().zip(&own).map(|(a, b)| a * b).sum::<f64>().abs();
+
+        // Coefficients, Eq. 21-22 (Eq. 28): a_0 = N', block m of N' CM_i is a_(p-m).
+        let ncm: Vec<f64> = (0..p * q)
+            .map(|c| (0..q).map(|row| nvec[row] * cm[(row, c)]).sum())
+            .collect();
+        let mut a = vec![vec![0.0; q]; p + 1];
+        a[0].clone_from(&nvec);
+        for blk in 0..p {
+            a[p - blk].copy_from_slice(&ncm[blk * q..(blk + 1) * q]);
+        }
+        // beta column b (input u_i(k - p + b)) = -(N' Y_(p-b)^i + sum_(a >= b) ncm_a Y_(a-b)^i);
+        // with Y_0 = 0 (displacement) the last one is -N' C B_i, as Eq. 22 has it.
+        let ndot = |x: &[f64], k: usize| -> f64 {
+            let y = self.y(k, i);
+            (0..q).map(|row| x[row] * y[row]).sum()
+        };
+        let mut bcoef = vec![0.0; p + 1];
+        for b in 0..p {
+            let mut v = ndot(&nvec, p - b);
+            for blk in b..p {
+                v += ndot(&ncm[blk * q..(blk + 1) * q], blk - b);
+            }
+            bcoef[p - b] = -v;
+        }
+        bcoef[0] = -ndot(&nvec, 0);
+
+        Ok(ActuatorEquation {
+            name,
+            n: nvec,
+            a,
+            b: bcoef,
+            diagnostics: Diagnostics {
+                eq9_residual,
+                rank,
+                unknowns: p * q,
+                equations: m,
+                cutoff,
+                singular_values: s,
+                gain,
+                ignored_direct_term: 0.0,
+            },
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimal_horizon_matches_the_paper() {
+        // Section III: n = 6, q = r = 3, p >= 4.
+        assert_eq!(minimal_horizon(6, 3, 3, Variant::Displacement), Ok(4));
+        // Acceleration: p (q - r + 1) >= n, so p >= 6.
+        assert_eq!(minimal_horizon(6, 3, 3, Variant::Acceleration), Ok(6));
+        // The truss: n = 160, q = r = 2.
+        assert_eq!(minimal_horizon(160, 2, 2, Variant::Acceleration), Ok(160));
+        assert_eq!(minimal_horizon(160, 2, 2, Variant::Displacement), Ok(159));
+        assert_eq!(minimal_horizon(10, 2, 4, Variant::Acceleration), Ok(4));
+        assert!(matches!(
+            minimal_horizon(4, 3, 2, Variant::Displacement),
+            Err(SynthesisError::TooFewOutputs { q: 2, r: 3 })
+        ));
+    }
+}

@@ -1,0 +1,636 @@
+//! The data CSV: a header row of channel names, then one row per sample.
+//!
+//! - Channels are found by name, in any order; extra columns are ignored.
+//! - A time column named `t` or `time` (any case) gives the sample times in seconds. It must
+//!   increase with a uniform step: every step may differ from the mean step by at most
+//!   [`TIME_STEP_TOLERANCE`] of it. Without a time column the sample time comes from the
+//!   caller (`--dt`), and the first sample is at `t = 0`.
+//! - Fields are trimmed; lines starting with `#` are comments; every value must be a finite
+//!   number.
+
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// Largest allowed deviation of one time step from the mean step, as a fraction of it.
+pub const TIME_STEP_TOLERANCE: f64 = 1e-3;
+
+/// A record read from a data CSV: named channels of equal length.
+#[derive(Debug, Clone)]
+pub struct Record {
+    /// Where the record came from (for messages).
+    pub source: PathBuf,
+    /// Channel names, in file order (the time column excluded).
+    pub names: Vec<String>,
+    /// One vector per channel.
+    pub columns: Vec<Vec<f64>>,
+    /// The time column, if the file has one.
+    pub time: Option<Vec<f64>>,
+}
+
+/// Why a data CSV cannot be used.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum RecordError {
+    /// The file could not be opened or read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file is empty or has a header and no data rows.
+    #[error("{path}: {what}; a data CSV needs a header row of channel names and at least one row of samples")]
+    Empty {
+        /// The file.
+        path: PathBuf,
+        /// `the file is empty` or `the file has a header but no data rows`.
+        what: &'static str,
+    },
+    /// Two header columns share a name, or a header field is empty.
+    #[error(
+        "{path}: header column {column} is {problem}: {name:?}; give every column a distinct name"
+    )]
+    BadHeader {
+        /// The file.
+        path: PathBuf,
+        /// 1-based column.
+        column: usize,
+        /// The name.
+        name: String,
+        /// `duplicated` or `empty`.
+        problem: &'static str,
+    },
+    /// A row has a different number of fields from the header.
+    #[error("{path}: line {line} has {found} fields but the header has {expected}; every row needs one value per column")]
+    Ragged {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: u64,
+        /// Fields found.
+        found: usize,
+        /// Fields in the header.
+        expected: usize,
+    },
+    /// A field is not a number.
+    #[error("{path}: line {line}, column {column:?}: {value:?} is not a number")]
+    NotNumber {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: u64,
+        /// Column name.
+        column: String,
+        /// The field.
+        value: String,
+    },
+    /// A field is NaN or infinite.
+    #[error("{path}: line {line}, column {column:?}: {value:?} is not finite; remove or repair the sample (fdi does not interpolate)")]
+    NonFinite {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: u64,
+        /// Column name.
+        column: String,
+        /// The field.
+        value: String,
+    },
+    /// A channel the caller needs is not in the file.
+    #[error("{path}: no column named {name:?} (the file has: {available}); check the channel names or the header")]
+    MissingChannel {
+        /// The file.
+        path: PathBuf,
+        /// The missing name.
+        name: String,
+        /// The file's column names, comma-separated.
+        available: String,
+    },
+    /// No time column and no sample time given.
+    #[error("{path}: no time column (`t` or `time`); add one or pass --dt SECONDS")]
+    NoTime {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The time column does not strictly increase.
+    #[error(
+        "{path}: line {line}: time {time} does not increase from the previous row ({previous})"
+    )]
+    TimeNotIncreasing {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: u64,
+        /// This row's time.
+        time: f64,
+        /// The previous row's time.
+        previous: f64,
+    },
+    /// The time column is not uniformly spaced.
+    #[error("{path}: line {line}: time step {step} s differs from the median step {median} s by more than {tol} of it; fdi needs uniformly sampled data (resample first)")]
+    TimeNotUniform {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: u64,
+        /// The step ending at this line.
+        step: f64,
+        /// The median step.
+        median: f64,
+        /// The tolerance used.
+        tol: f64,
+    },
+    /// `--dt` disagrees with the time column.
+    #[error("{path}: --dt {given} s disagrees with the time column's step {found} s; drop --dt or fix it")]
+    DtConflict {
+        /// The file.
+        path: PathBuf,
+        /// The sample time given.
+        given: f64,
+        /// The step of the time column.
+        found: f64,
+    },
+    /// The sample time given is not usable.
+    #[error("--dt {0} is not a positive finite number of seconds")]
+    BadDt(f64),
+    /// A record has fewer samples than the step needs.
+    #[error("{path}: {found} samples, but {needed} are needed ({why})")]
+    TooShort {
+        /// The file.
+        path: PathBuf,
+        /// Samples found.
+        found: usize,
+        /// Samples needed.
+        needed: usize,
+        /// What needs them.
+        why: String,
+    },
+}
+
+/// True for the names the time column may have.
+pub fn is_time_name(name: &str) -> bool {
+    name.eq_ignore_ascii_case("t") || name.eq_ignore_ascii_case("time")
+}
+
+impl Record {
+    /// Reads a data CSV, every column.
+    pub fn read_csv(path: &Path) -> Result<Self, RecordError> {
+        Self::read_csv_channels(path, None)
+    }
+
+    /// Reads the time column and the channels `wanted` (every column when `None`) of a data
+    /// CSV. Other columns are skipped unparsed, so they may hold anything (a status text, a
+    /// date). A wanted channel missing from the header is an error before any row is read.
+    pub fn read_csv_channels(path: &Path, wanted: Option<&[String]>) -> Result<Self, RecordError> {
+        let file = std::fs::File::open(path).map_err(|source| RecordError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::from_reader(std::io::BufReader::new(file), path, wanted)
+    }
+
+    /// Reads a data CSV from any reader; `path` names it in errors. See
+    /// [`Record::read_csv_channels`].
+    pub fn from_reader(
+        reader: impl std::io::Read,
+        path: &Path,
+        wanted: Option<&[String]>,
+    ) -> Result<Self, RecordError> {
+        let mut rdr = csv_reader(reader);
+        let header = match read_header(&mut rdr, path)? {
+            Some(h) => h,
+            None => {
+                return Err(RecordError::Empty {
+                    path: path.to_owned(),
+                    what: "the file is empty",
+                })
+            }
+        };
+        let time_col = header.iter().position(|h| is_time_name(h));
+        // (column index, name) of every channel kept.
+        let kept: Vec<(usize, String)> = match wanted {
+            None => header
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| Some(*i) != time_col)
+                .map(|(i, h)| (i, h.clone()))
+                .collect(),
+            Some(names) => {
+                let mut kept = Vec::with_capacity(names.len());
+                for name in names {
+                    match header.iter().position(|h| h == name) {
+                        Some(i) if Some(i) != time_col => kept.push((i, name.clone())),
+                        _ => {
+                            return Err(RecordError::MissingChannel {
+                                path: path.to_owned(),
+                                name: name.clone(),
+                                available: header
+                                    .iter()
+                                    .filter(|h| !is_time_name(h))
+                                    .cloned()
+                                    .collect::<Vec<_>>()
+                                    .join(", "),
+                            })
+                        }
+                    }
+                }
+                kept
+            }
+        };
+        let mut columns = vec![Vec::new(); kept.len()];
+        let mut time = time_col.map(|_| Vec::new());
+        let mut row = csv::StringRecord::new();
+        loop {
+            match rdr.read_record(&mut row) {
+                Ok(false) => break,
+                Ok(true) => {}
+                Err(e) => return Err(csv_error(e, path, header.len())),
+            }
+            let line = row.position().map_or(0, |p| p.line());
+            if row.len() != header.len() {
+                return Err(RecordError::Ragged {
+                    path: path.to_owned(),
+                    line,
+                    found: row.len(),
+                    expected: header.len(),
+                });
+            }
+            if let (Some(tc), Some(t)) = (time_col, time.as_mut()) {
+                t.push(parse_field(&row[tc], &header[tc], line, path)?);
+            }
+            for ((i, name), col) in kept.iter().zip(columns.iter_mut()) {
+                col.push(parse_field(&row[*i], name, line, path)?);
+            }
+        }
+        let len = time.as_ref().map_or_else(
+            || columns.first().map_or(0, |c: &Vec<f64>| c.len()),
+            |t| t.len(),
+        );
+        if len == 0 && (time.is_some() || !columns.is_empty()) {
+            return Err(RecordError::Empty {
+                path: path.to_owned(),
+                what: "the file has a header but no data rows",
+            });
+        }
+        Ok(Self {
+            source: path.to_owned(),
+            names: kept.into_iter().map(|(_, n)| n).collect(),
+            columns,
+            time,
+        })
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.time
+            .as_ref()
+            .map_or_else(|| self.columns.first().map_or(0, Vec::len), Vec::len)
+    }
+
+    /// True when the record has no samples.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The channel called `name`.
+    pub fn channel(&self, name: &str) -> Result<&[f64], RecordError> {
+        match self.names.iter().position(|n| n == name) {
+            Some(i) => Ok(&self.columns[i]),
+            None => Err(RecordError::MissingChannel {
+                path: self.source.clone(),
+                name: name.to_owned(),
+                available: self.names.join(", "),
+            }),
+        }
+    }
+
+    /// The channels called `names`, in that order.
+    pub fn channels(&self, names: &[String]) -> Result<Vec<&[f64]>, RecordError> {
+        names.iter().map(|n| self.channel(n)).collect()
+    }
+
+    /// The sample time and the time of the first sample: from the time column (checked for
+    /// uniform spacing, and against `given` when both exist) or from `given` (first sample at 0).
+    pub fn timing(&self, given: Option<f64>) -> Result<(f64, f64), RecordError> {
+        if let Some(g) = given {
+            if !(g.is_finite() && g > 0.0) {
+                return Err(RecordError::BadDt(g));
+            }
+        }
+        let Some(t) = &self.time else {
+            return match given {
+                Some(dt) => Ok((dt, 0.0)),
+                None => Err(RecordError::NoTime {
+                    path: self.source.clone(),
+                }),
+            };
+        };
+        if t.len() < 2 {
+            return match given {
+                Some(dt) => Ok((dt, t[0])),
+                None => Err(RecordError::TooShort {
+                    path: self.source.clone(),
+                    found: t.len(),
+                    needed: 2,
+                    why: "two time stamps give the sample time; or pass --dt".into(),
+                }),
+            };
+        }
+        // Line numbers in messages count the header as line 1.
+        for (k, w) in t.windows(2).enumerate() {
+            if w[1] <= w[0] {
+                return Err(RecordError::TimeNotIncreasing {
+                    path: self.source.clone(),
+                    line: k as u64 + 3,
+                    time: w[1],
+                    previous: w[0],
+                });
+            }
+        }
+        // The median step is the reference, so that one gap is reported where it is; the
+        // sample time is the mean step, the more precise for rounded time stamps.
+        let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+        let mid = steps.len() / 2;
+        let median = *steps.select_nth_unstable_by(mid, f64::total_cmp).1;
+        let mean = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
+        for (k, w) in t.windows(2).enumerate() {
+            let step = w[1] - w[0];
+            if (step - median).abs() > TIME_STEP_TOLERANCE * median {
+                return Err(RecordError::TimeNotUniform {
+                    path: self.source.clone(),
+                    line: k as u64 + 3,
+                    step,
+                    median,
+                    tol: TIME_STEP_TOLERANCE,
+                });
+            }
+        }
+        if let Some(g) = given {
+            if (g - mean).abs() > TIME_STEP_TOLERANCE * mean {
+                return Err(RecordError::DtConflict {
+                    path: self.source.clone(),
+                    given: g,
+                    found: mean,
+                });
+            }
+        }
+        Ok((mean, t[0]))
+    }
+}
+
+/// The CSV reader settings of every data file: trimmed fields, `#` comments, strict row
+/// lengths (a ragged row is an error).
+pub fn csv_reader<R: std::io::Read>(reader: R) -> csv::Reader<R> {
+    csv::ReaderBuilder::new()
+        .has_headers(false)
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .flexible(false)
+        .from_reader(reader)
+}
+
+/// Reads and checks the header row (`None` for an empty input).
+pub fn read_header<R: std::io::Read>(
+    rdr: &mut csv::Reader<R>,
+    path: &Path,
+) -> Result<Option<Vec<String>>, RecordError> {
+    let mut row = csv::StringRecord::new();
+    match rdr.read_record(&mut row) {
+        Ok(false) => return Ok(None),
+        Ok(true) => {}
+        Err(e) => return Err(csv_error(e, path, 0)),
+    }
+    let header: Vec<String> = row.iter().map(str::to_owned).collect();
+    for (i, h) in header.iter().enumerate() {
+        let problem = if h.is_empty() {
+            Some("empty")
+        } else if header[..i].contains(h)
+            || (is_time_name(h) && header[..i].iter().any(|p| is_time_name(p)))
+        {
+            Some("duplicated")
+        } else {
+            None
+        };
+        if let Some(problem) = problem {
+            return Err(RecordError::BadHeader {
+                path: path.to_owned(),
+                column: i + 1,
+                name: h.clone(),
+                problem,
+            });
+        }
+    }
+    Ok(Some(header))
+}
+
+/// Parses one field of column `column` at `line`: a finite number, or an error that says
+/// which and why.
+pub fn parse_field(field: &str, column: &str, line: u64, path: &Path) -> Result<f64, RecordError> {
+    let x: f64 = field.parse().map_err(|_| RecordError::NotNumber {
+        path: path.to_owned(),
+        line,
+        column: column.to_owned(),
+        value: field.to_owned(),
+    })?;
+    if !x.is_finite() {
+        return Err(RecordError::NonFinite {
+            path: path.to_owned(),
+            line,
+            column: column.to_owned(),
+            value: field.to_owned(),
+        });
+    }
+    Ok(x)
+}
+
+/// Maps a csv crate error to a record error.
+pub fn csv_error(e: csv::Error, path: &Path, expected: usize) -> RecordError {
+    let line = e.position().map_or(0, |p| p.line());
+    match e.into_kind() {
+        csv::ErrorKind::UnequalLengths {
+            expected_len, len, ..
+        } => RecordError::Ragged {
+            path: path.to_owned(),
+            line,
+            found: len as usize,
+            expected: if expected > 0 {
+                expected
+            } else {
+                expected_len as usize
+            },
+        },
+        csv::ErrorKind::Io(source) => RecordError::Io {
+            path: path.to_owned(),
+            source,
+        },
+        other => RecordError::Io {
+            path: path.to_owned(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("line {line}: {other:?}"),
+            ),
+        },
+    }
+}
+
+/// Shortest decimal form that reads back to the same `f64` (`1e-17`, `0.25`, `3.0`).
+/// Non-finite values are written as `NaN`/`inf` so that a reader rejects them loudly;
+/// fdi's own outputs never contain them.
+pub fn format_number(buf: &mut ryu::Buffer, v: f64) -> &str {
+    if v.is_finite() {
+        buf.format_finite(v)
+    } else if v.is_nan() {
+        "NaN"
+    } else if v > 0.0 {
+        "inf"
+    } else {
+        "-inf"
+    }
+}
+
+/// Writes a CSV with a header and one row per sample, full precision (shortest round-trip
+/// decimal form), atomically.
+pub fn write_csv(path: &Path, header: &[String], columns: &[&[f64]]) -> std::io::Result<()> {
+    crate::atomic::write_with(path, |w| write_csv_to(w, header, columns))
+}
+
+/// Writes the CSV of [`write_csv`] to any writer.
+pub fn write_csv_to(
+    w: &mut dyn std::io::Write,
+    header: &[String],
+    columns: &[&[f64]],
+) -> std::io::Result<()> {
+    writeln!(w, "{}", header.join(","))?;
+    let len = columns.first().map_or(0, |c| c.len());
+    let mut line = String::new();
+    let mut buf = ryu::Buffer::new();
+    for k in 0..len {
+        line.clear();
+        for (j, c) in columns.iter().enumerate() {
+            if j > 0 {
+                line.push(',');
+            }
+            line.push_str(format_number(&mut buf, c[k]));
+        }
+        line.push('\n');
+        w.write_all(line.as_bytes())?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Record, RecordError> {
+        Record::from_reader(text.as_bytes(), Path::new("d.csv"), None)
+    }
+
+    #[test]
+    fn reads_channels_by_name_in_any_order() {
+        let r = parse("y1, t ,u1\n1,0,3\n2,0.1,4\n# a comment\n5,0.2,6\n").unwrap();
+        assert_eq!(r.names, vec!["y1", "u1"]);
+        assert_eq!(r.channel("u1").unwrap(), &[3.0, 4.0, 6.0]);
+        let (dt, t0) = r.timing(None).unwrap();
+        assert!((dt - 0.1).abs() < 1e-15 && t0 == 0.0);
+    }
+
+    #[test]
+    fn names_the_line_and_column_of_bad_fields() {
+        let msg = parse("t,y\n0,1\n0.1,abc\n").unwrap_err().to_string();
+        assert!(
+            msg.contains("line 3") && msg.contains("\"y\"") && msg.contains("abc"),
+            "{msg}"
+        );
+        let msg = parse("t,y\n0,1\n0.1,NaN\n").unwrap_err().to_string();
+        assert!(msg.contains("not finite"), "{msg}");
+        let err = parse("t,y\n0,1\n0.1\n").unwrap_err();
+        assert!(
+            matches!(
+                err,
+                RecordError::Ragged {
+                    line: 3,
+                    found: 1,
+                    expected: 2,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn rejects_empty_files_and_bad_headers() {
+        assert!(matches!(parse(""), Err(RecordError::Empty { .. })));
+        assert!(matches!(parse("t,y\n"), Err(RecordError::Empty { .. })));
+        assert!(matches!(
+            parse("t,y,y\n0,1,2\n"),
+            Err(RecordError::BadHeader { column: 3, .. })
+        ));
+        assert!(matches!(
+            parse("t,time\n0,1\n"),
+            Err(RecordError::BadHeader { column: 2, .. })
+        ));
+    }
+
+    #[test]
+    fn checks_the_time_column() {
+        let r = parse("t,y\n0,1\n0.1,1\n0.2,1\n0.4,1\n0.5,1\n").unwrap();
+        assert!(matches!(
+            r.timing(None),
+            Err(RecordError::TimeNotUniform { line: 5, .. })
+        ));
+        let r = parse("t,y\n0,1\n0.1,1\n0.1,1\n").unwrap();
+        assert!(matches!(
+            r.timing(None),
+            Err(RecordError::TimeNotIncreasing { line: 4, .. })
+        ));
+        let r = parse("t,y\n0,1\n0.1,1\n0.2,1\n").unwrap();
+        assert!(matches!(
+            r.timing(Some(0.2)),
+            Err(RecordError::DtConflict { .. })
+        ));
+        let r = parse("y\n1\n2\n").unwrap();
+        assert!(matches!(r.timing(None), Err(RecordError::NoTime { .. })));
+        assert_eq!(r.timing(Some(0.01)).unwrap(), (0.01, 0.0));
+    }
+
+    #[test]
+    fn columns_not_asked_for_are_not_parsed() {
+        let wanted = ["b".to_string()];
+        let r = Record::from_reader(
+            "t,a,b\n0,ok,2\n1,fine,3\n".as_bytes(),
+            Path::new("d.csv"),
+            Some(&wanted),
+        )
+        .unwrap();
+        assert_eq!(r.channel("b").unwrap(), &[2.0, 3.0]);
+        let wanted = ["c".to_string()];
+        let err = Record::from_reader(
+            "t,a,b\n0,1,2\n".as_bytes(),
+            Path::new("d.csv"),
+            Some(&wanted),
+        )
+        .unwrap_err();
+        assert!(matches!(err, RecordError::MissingChannel { .. }), "{err}");
+    }
+
+    #[test]
+    fn missing_channel_lists_what_exists() {
+        let r = parse("t,a,b\n0,1,2\n").unwrap();
+        let msg = r.channel("c").unwrap_err().to_string();
+        assert!(msg.contains("\"c\"") && msg.contains("a, b"), "{msg}");
+    }
+
+    #[test]
+    fn write_then_read_is_exact() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("x.csv");
+        let t = [0.0, 0.1, 0.2];
+        let y = [1.0 / 3.0, -2.5e-17, 1e300];
+        write_csv(&p, &["t".into(), "y".into()], &[&t, &y]).unwrap();
+        let r = Record::read_csv(&p).unwrap();
+        assert_eq!(r.channel("y").unwrap(), &y);
+    }
+}

@@ -1,0 +1,11 @@
+//! The paper's test beds, as models and simulated records.
+//!
+//! - [`smd`]: the three-mass spring-mass-damper system of Section III (method.md section 4)
+//!   and the failure profile of Fig. 2.
+//! - [`faults`]: failure intervals and what a failed actuator does.
+//! - [`signals`]: seeded random commanded inputs and measurement noise.
+#![deny(missing_docs)]
+
+pub mod faults;
+pub mod signals;
+pub mod smd;
