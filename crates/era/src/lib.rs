@@ -1,0 +1,196 @@
+//! Eigensystem realization algorithm (ERA) and modal parameters.
+//!
+//! From the Markov parameters `Y_0 = D`, `Y_k = C A^(k-1) B`, the block Hankel matrices
+//! `H(s)` of `alpha x beta` blocks, block `(a, b) = Y_(a+b+1+s)`, give with the thin SVD
+//! `H(0) = U S V'`, truncated to `n` states,
+//!
+//! $$A = S_n^{-1/2} U_n' H(1) V_n S_n^{-1/2},\quad B = (S_n^{1/2} V_n')_{[:, :r]},\quad
+//!   C = (U_n S_n^{1/2})_{[:q, :]},\quad D = Y_0.$$
+//!
+//! [`realize`] returns the model with all Hankel singular values; [`modes`] the modal
+//! parameters with their confidence indicators (MPC, EMAC).
+//!
+//! # References
+//! - J.-N. Juang, R. S. Pappa, "An eigensystem realization algorithm for modal parameter
+//!   identification and model reduction", J. Guidance, Control, and Dynamics 8(5), 1985,
+//!   doi:10.2514/3.20031.
+//! - R. S. Pappa, K. B. Elliott, A. Schenk, "Consistent-mode indicator for the eigensystem
+//!   realization algorithm", J. Guidance, Control, and Dynamics 16(5), 1993,
+//!   doi:10.2514/3.21092.
+#![deny(missing_docs)]
+
+mod modes;
+mod order;
+
+pub use modes::{modes, Mode};
+pub use order::choose_order;
+
+use faer::Mat;
+use thiserror::Error;
+
+/// Settings of [`realize`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EraParams {
+    /// Model order `n`; `None` applies [`choose_order`] to the Hankel singular values.
+    pub order: Option<usize>,
+    /// Block rows `alpha`; `None`: half the Markov parameters after `Y_0`, rounded up.
+    pub alpha: Option<usize>,
+    /// Block columns `beta`; `None`: the Markov parameters after `Y_0` not used by `alpha`.
+    pub beta: Option<usize>,
+}
+
+/// A realization and what ERA saw on the way.
+#[derive(Debug, Clone)]
+pub struct Realization {
+    /// State matrix (`n x n`).
+    pub a: Mat<f64>,
+    /// Input matrix (`n x r`).
+    pub b: Mat<f64>,
+    /// Output matrix (`q x n`).
+    pub c: Mat<f64>,
+    /// Direct term `Y_0` (`q x r`).
+    pub d: Mat<f64>,
+    /// All singular values of `H(0)`, largest first.
+    pub hankel_singular_values: Vec<f64>,
+    /// Block rows used.
+    pub alpha: usize,
+    /// Block columns used.
+    pub beta: usize,
+    /// `U_n S_n^{1/2}` (`alpha q x n`): the identified observability matrix.
+    pub observability: Mat<f64>,
+    /// `S_n^{1/2} V_n'` (`n x beta r`): the identified controllability matrix.
+    pub controllability: Mat<f64>,
+}
+
+impl Realization {
+    /// Model order `n`.
+    pub fn order(&self) -> usize {
+        self.a.nrows()
+    }
+}
+
+/// Why a realization cannot be computed.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum EraError {
+    /// Not enough Markov parameters for the Hankel matrices asked for.
+    #[error("{available} Markov parameters after Y_0, but alpha = {alpha} and beta = {beta} need {needed}")]
+    TooFewMarkov {
+        /// `Y_1 ..` available.
+        available: usize,
+        /// Block rows.
+        alpha: usize,
+        /// Block columns.
+        beta: usize,
+        /// `alpha + beta` needed.
+        needed: usize,
+    },
+    /// The order asked for exceeds what the Hankel matrix can hold.
+    #[error("order {order} is larger than the Hankel matrix allows ({max}: alpha q = {rows}, beta r = {cols}); lower the order or raise the observer order / Hankel size")]
+    OrderTooLarge {
+        /// Order asked for.
+        order: usize,
+        /// Largest order possible.
+        max: usize,
+        /// `alpha q`.
+        rows: usize,
+        /// `beta r`.
+        cols: usize,
+    },
+    /// The Markov parameters are inconsistent in shape or not finite.
+    #[error("invalid Markov parameters: {0}")]
+    BadMarkov(String),
+    /// The Hankel matrix is zero: nothing to realize.
+    #[error("the Hankel matrix is zero (the outputs do not respond to the inputs)")]
+    ZeroHankel,
+    /// An SVD or eigendecomposition did not converge.
+    #[error("the {0} did not converge")]
+    NoConvergence(&'static str),
+}
+
+/// The block Hankel matrix `H(s)`, `alpha q x beta r`, block `(a, b) = Y_(a+b+1+s)`.
+pub fn hankel(markov: &[Mat<f64>], alpha: usize, beta: usize, shift: usize) -> Mat<f64> {
+    let (q, r) = (markov[0].nrows(), markov[0].ncols());
+    Mat::from_fn(alpha * q, beta * r, |i, j| {
+        markov[i / q + j / r + 1 + shift][(i % q, j % r)]
+    })
+}
+
+/// Realizes a state-space model from the Markov parameters `Y_0, Y_1, ...` (Juang & Pappa 1985).
+pub fn realize(markov: &[Mat<f64>], params: &EraParams) -> Result<Realization, EraError> {
+    let first = markov
+        .first()
+        .ok_or_else(|| EraError::BadMarkov("no Markov parameters".into()))?;
+    let (q, r) = (first.nrows(), first.ncols());
+    if q == 0 || r == 0 {
+        return Err(EraError::BadMarkov(format!("Y_0 is {q}x{r}")));
+    }
+    for (k, y) in markov.iter().enumerate() {
+        if y.nrows() != q || y.ncols() != r {
+            return Err(EraError::BadMarkov(format!(
+                "Y_{k} is {}x{}, Y_0 is {q}x{r}",
+                y.nrows(),
+                y.ncols()
+            )));
+        }
+        for j in 0..r {
+            for i in 0..q {
+                if !y[(i, j)].is_finite() {
+                    return Err(EraError::BadMarkov(format!("Y_{k} has a non-finite entry")));
+                }
+            }
+        }
+    }
+    let available = markov.len() - 1;
+    let alpha = params.alpha.unwrap_or(available.div_ceil(2)).max(1);
+    let beta = params
+        .beta
+        .unwrap_or(available.saturating_sub(alpha))
+        .max(1);
+    if alpha + beta > available {
+        return Err(EraError::TooFewMarkov {
+            available,
+            alpha,
+            beta,
+            needed: alpha + beta,
+        });
+    }
+    let h0 = hankel(markov, alpha, beta, 0);
+    let svd = h0
+        .thin_svd()
+        .map_err(|_| EraError::NoConvergence("SVD of the Hankel matrix"))?;
+    let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
+    if s.first().is_none_or(|&v| v == 0.0) {
+        return Err(EraError::ZeroHankel);
+    }
+    let max = s.iter().take_while(|&&v| v > 0.0).count();
+    let n = params.order.unwrap_or_else(|| choose_order(&s));
+    if n > max || n == 0 {
+        return Err(EraError::OrderTooLarge {
+            order: n,
+            max,
+            rows: alpha * q,
+            cols: beta * r,
+        });
+    }
+    let (u, v) = (svd.U().subcols(0, n), svd.V().subcols(0, n));
+    let sq: Vec<f64> = s[..n].iter().map(|x| x.sqrt()).collect();
+    let obs = Mat::from_fn(alpha * q, n, |i, k| u[(i, k)] * sq[k]);
+    let ctrb = Mat::from_fn(n, beta * r, |k, j| v[(j, k)] * sq[k]);
+    let h1 = hankel(markov, alpha, beta, 1);
+    let core = u.transpose() * &h1 * v;
+    let a = Mat::from_fn(n, n, |i, j| core[(i, j)] / (sq[i] * sq[j]));
+    let b = ctrb.submatrix(0, 0, n, r).to_owned();
+    let c = obs.submatrix(0, 0, q, n).to_owned();
+    Ok(Realization {
+        a,
+        b,
+        c,
+        d: first.clone(),
+        hankel_singular_values: s,
+        alpha,
+        beta,
+        observability: obs,
+        controllability: ctrb,
+    })
+}

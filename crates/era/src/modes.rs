@@ -1,0 +1,144 @@
+//! Modal parameters of a realization and their confidence indicators.
+//!
+//! For each eigenvalue `lambda` of `A` (one of each complex pair, the one with positive
+//! imaginary part): `s = ln(lambda) / dt`, frequency `f = |s| / (2 pi)`, damping ratio
+//! `zeta = -Re(s) / |s|`, and the mode shape at the outputs `C phi` (`phi` the eigenvector),
+//! scaled so that its largest entry is `1`.
+//!
+//! - **MPC**, modal phase collinearity (Pappa, Elliott & Schenk 1993): with `x` and `y` the
+//!   real and imaginary parts of the shape, `MPC = ((Sxx - Syy)^2 + 4 Sxy^2) / (Sxx + Syy)^2`
+//!   (`Sxx = x'x`, `Syy = y'y`, `Sxy = x'y`): 1 for a real (monophase) mode, as a
+//!   proportionally damped structure has, 0 for a shape whose parts are equal and
+//!   orthogonal.
+//! - **EMAC**, extended modal amplitude coherence (same reference): the identified
+//!   observability matrix in modal coordinates has block rows `C phi lambda^a`; EMAC compares
+//!   its last block row with the first propagated over `alpha - 1` steps (output EMAC), and
+//!   likewise the last block column of the controllability matrix with the first (input
+//!   EMAC). Per entry, the amplitude ratio (at most 1) times the phase weight
+//!   `max(0, 1 - |dphi| / (pi/4))`, averaged with weights `|entry|^2`; EMAC is the product of
+//!   output and input EMAC: near 1 for a mode that the data carry consistently through the
+//!   whole Hankel matrix, near 0 for a noise mode.
+
+use crate::{EraError, Realization};
+use faer::{c64, Mat};
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// One mode of a realization.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Mode {
+    /// Natural frequency, Hz.
+    pub frequency_hz: f64,
+    /// Damping ratio (fraction of critical).
+    pub damping_ratio: f64,
+    /// Discrete eigenvalue `[re, im]`.
+    pub eigenvalue: [f64; 2],
+    /// Mode shape at the outputs, `[re, im]` per output, largest entry `1`.
+    pub shape: Vec<[f64; 2]>,
+    /// Modal phase collinearity, 0..1.
+    pub mpc: f64,
+    /// Extended modal amplitude coherence, 0..1.
+    pub emac: f64,
+}
+
+fn to_complex(m: &Mat<f64>) -> Mat<c64> {
+    Mat::from_fn(m.nrows(), m.ncols(), |i, j| c64::new(m[(i, j)], 0.0))
+}
+
+fn coherence(identified: &[c64], predicted: &[c64]) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for (a, b) in identified.iter().zip(predicted) {
+        let (ma, mb) = (a.norm(), b.norm());
+        let weight = mb * mb;
+        den += weight;
+        if ma == 0.0 || mb == 0.0 {
+            continue;
+        }
+        let ratio = (ma / mb).min(mb / ma);
+        let dphi = (a / b).arg();
+        let w = (1.0 - dphi.abs() / (PI / 4.0)).max(0.0);
+        num += weight * ratio * w;
+    }
+    if den > 0.0 {
+        num / den
+    } else {
+        0.0
+    }
+}
+
+/// The modes of a realization sampled at `dt` seconds, sorted by frequency.
+pub fn modes(real: &Realization, dt: f64) -> Result<Vec<Mode>, EraError> {
+    let n = real.order();
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    let (q, r) = (real.c.nrows(), real.b.ncols());
+    let evd = real
+        .a
+        .eigen()
+        .map_err(|_| EraError::NoConvergence("eigendecomposition of A"))?;
+    let (phi, lam) = (evd.U(), evd.S());
+    let phi = phi.to_owned();
+    // Modal controllability needs phi^-1.
+    let phi_inv = {
+        use faer::linalg::solvers::Solve;
+        phi.partial_piv_lu().solve(Mat::<c64>::identity(n, n))
+    };
+    let obs = &to_complex(&real.observability) * &phi; // alpha q x n
+    let ctrb = &phi_inv * &to_complex(&real.controllability); // n x beta r
+    let (alpha, beta) = (real.alpha, real.beta);
+    let mut out = Vec::new();
+    for k in 0..n {
+        let l = lam[k];
+        if l.im < 0.0 {
+            continue;
+        }
+        let s = l.ln() / dt;
+        let frequency_hz = s.norm() / (2.0 * PI);
+        let damping_ratio = if s.norm() > 0.0 {
+            -s.re / s.norm()
+        } else {
+            1.0
+        };
+        let shape: Vec<c64> = (0..q).map(|i| obs[(i, k)]).collect();
+        // Scale: largest entry 1.
+        let big =
+            shape.iter().copied().fold(
+                c64::new(0.0, 0.0),
+                |m, v| if v.norm() > m.norm() { v } else { m },
+            );
+        let unit: Vec<c64> = if big.norm() > 0.0 {
+            shape.iter().map(|v| v / big).collect()
+        } else {
+            shape.clone()
+        };
+        let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+        for v in &unit {
+            sxx += v.re * v.re;
+            syy += v.im * v.im;
+            sxy += v.re * v.im;
+        }
+        let mpc = if sxx + syy > 0.0 {
+            ((sxx - syy).powi(2) + 4.0 * sxy * sxy) / (sxx + syy).powi(2)
+        } else {
+            0.0
+        };
+        let la = l.powu((alpha - 1) as u32);
+        let lb = l.powu((beta - 1) as u32);
+        let out_pred: Vec<c64> = shape.iter().map(|v| v * la).collect();
+        let out_id: Vec<c64> = (0..q).map(|i| obs[((alpha - 1) * q + i, k)]).collect();
+        let in_first: Vec<c64> = (0..r).map(|j| ctrb[(k, j)] * lb).collect();
+        let in_id: Vec<c64> = (0..r).map(|j| ctrb[(k, (beta - 1) * r + j)]).collect();
+        let emac = coherence(&out_id, &out_pred) * coherence(&in_id, &in_first);
+        out.push(Mode {
+            frequency_hz,
+            damping_ratio,
+            eigenvalue: [l.re, l.im],
+            shape: unit.iter().map(|v| [v.re, v.im]).collect(),
+            mpc,
+            emac,
+        });
+    }
+    out.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
+    Ok(out)
+}

@@ -1,0 +1,325 @@
+//! Observer/Kalman filter identification (OKID).
+//!
+//! With `v(k) = [u(k); y(k)]` and observer order `l`, the observer model
+//!
+//! $$y(k) = D u(k) + \sum_{j=1}^{l} \left(\bar Y^{(1)}_j u(k-j) + \bar Y^{(2)}_j y(k-j)\right)$$
+//!
+//! (`Ybar1_j = C Abar^(j-1) (B + G D)`, `Ybar2_j = -C Abar^(j-1) G`, `Abar = A + G C`) is fitted by
+//! least squares over `k = l .. N-1` of every record (no lag runs across two records). The
+//! system Markov parameters follow by the recursion
+//!
+//! $$Y_0 = D, \qquad Y_k = \bar Y^{(1)}_k + \sum_{i=1}^{k} \bar Y^{(2)}_i Y_{k-i}
+//!   \quad (\bar Y^{(1)}_k = 0,\ \bar Y^{(2)}_k = 0 \text{ for } k > l),$$
+//!
+//! whose last term `Ybar2_k Y_0 = Ybar2_k D` is the one that is easy to drop; and the
+//! observer-gain Markov parameters `Yo_k = C A^(k-1) G` by
+//! `Yo_1 = -Ybar2_1`, `Yo_k = -Ybar2_k + sum_{i=1..k-1} Ybar2_i Yo_(k-i)`.
+//!
+//! # How the least squares is solved
+//! The regressor's Gram matrix is a block matrix of lagged correlations of `v`. It is
+//! accumulated without forming the data matrix: the first block row by correlations over
+//! each record (`O(N l (r+q)^2)`), every other block from its diagonal neighbour by adding
+//! the sample that enters the window and removing the one that leaves (`O(l^2 (r+q)^2)`).
+//! The Gram matrix is scaled to unit diagonal and factored by Cholesky. When it is
+//! near-singular (the factorisation fails, or the condition estimate exceeds
+//! [`OkidParams::cond_limit`]), or on request, an orthogonal solve is used instead:
+//! Householder QR of the data matrix, built and reduced block by block so that memory stays
+//! at a few times the Gram matrix, then a rank-revealing SVD of the triangular factor with a
+//! relative cut-off, giving the minimum-norm solution. Noise-free data with `l q > n` always
+//! takes this path: its regression is rank-deficient by construction.
+//!
+//! # References
+//! - J.-N. Juang, M. Phan, L. G. Horta, R. W. Longman, "Identification of observer/Kalman
+//!   filter Markov parameters: theory and experiments", J. Guidance, Control, and Dynamics
+//!   16(2), 1993, doi:10.2514/3.21006.
+//! - J.-N. Juang, *Applied System Identification*, Prentice Hall, 1994, ch. 6.
+#![deny(missing_docs)]
+
+mod gram;
+mod markov;
+mod solve;
+
+pub use markov::Markov;
+
+use faer::Mat;
+use thiserror::Error;
+
+/// One input/output record: `inputs[j]` and `outputs[c]` are channels of equal length.
+#[derive(Debug, Clone, Copy)]
+pub struct IoRecord<'a> {
+    /// Input channels (`r` of them).
+    pub inputs: &'a [&'a [f64]],
+    /// Output channels (`q` of them).
+    pub outputs: &'a [&'a [f64]],
+}
+
+/// Which least-squares solve to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Solver {
+    /// Cholesky of the Gram matrix, or the orthogonal solve when it is near-singular.
+    #[default]
+    Auto,
+    /// Cholesky of the Gram matrix (an error if it is not positive definite).
+    Cholesky,
+    /// Householder QR of the data matrix and a rank-revealing SVD of its triangular factor.
+    Orthogonal,
+}
+
+/// Settings of [`identify`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct OkidParams {
+    /// Observer order `l` (number of observer Markov parameters). `None` applies
+    /// [`default_observer_order`].
+    pub observer_order: Option<usize>,
+    /// Model order the caller expects, if known; only used by the default observer order.
+    pub expected_order: Option<usize>,
+    /// The least-squares solve.
+    pub solver: Solver,
+    /// [`Solver::Auto`] leaves Cholesky for the orthogonal solve when the estimated condition
+    /// number of the (unit-diagonal) Gram matrix exceeds this. Default `1e8`, so that the
+    /// Cholesky path loses at most about eight digits of the sixteen.
+    pub cond_limit: f64,
+    /// Relative singular-value cut-off of the orthogonal solve. Default `1e-10`.
+    pub rel_tol: f64,
+    /// Lags of the whiteness measure of the prediction error. Default 20.
+    pub whiteness_lags: usize,
+}
+
+impl Default for OkidParams {
+    fn default() -> Self {
+        Self {
+            observer_order: None,
+            expected_order: None,
+            solver: Solver::Auto,
+            cond_limit: 1e8,
+            rel_tol: 1e-10,
+            whiteness_lags: 20,
+        }
+    }
+}
+
+/// The observer order used when none is given: as many lags as the data supports with at
+/// least ten samples per unknown of each output's regression, `l = N_total / (10 (r + q))`,
+/// at most 1000 and at least `ceil(n / q)` when the model order `n` is known (the
+/// observer must be able to place all poles at the origin, `l q >= n`), and at least 1.
+///
+/// Long records of lightly damped structures get long observers (1000 for 50 s at 1 kHz with
+/// two inputs and two outputs), which the Kalman-filter interpretation of OKID needs there;
+/// short records get observers they can fit.
+pub fn default_observer_order(
+    total_samples: usize,
+    r: usize,
+    q: usize,
+    order: Option<usize>,
+) -> usize {
+    let by_data = total_samples / (10 * (r + q)).max(1);
+    let floor = order.map_or(1, |n| n.div_ceil(q.max(1)).max(1));
+    by_data.min(1000).max(floor)
+}
+
+/// What the fit reports beside the Markov parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Diagnostics {
+    /// Observer order used.
+    pub observer_order: usize,
+    /// Equations (samples) in the least squares.
+    pub equations: usize,
+    /// Unknowns per output (`r + l (r + q)`).
+    pub unknowns: usize,
+    /// The solve used: Cholesky or orthogonal.
+    pub solver: Solver,
+    /// Estimated 2-norm condition number of the unit-diagonal Gram matrix (30 power
+    /// iterations on it and on its inverse: a lower bound); infinite when Cholesky fails.
+    pub gram_condition: f64,
+    /// Rank kept by the orthogonal solve (`unknowns` on the Cholesky path).
+    pub rank: usize,
+    /// One-step prediction error of the observer per output, RMS over RMS of the output.
+    pub prediction_error: Vec<f64>,
+    /// Whiteness of the prediction error per output: the largest `|rho(tau)|` of its
+    /// normalised autocorrelation over `tau = 1 ..= whiteness_lags`.
+    pub whiteness_max: Vec<f64>,
+    /// Per output, the fraction of those lags with `|rho(tau)| > 1.96 / sqrt(N)` (about 0.05
+    /// for a white error).
+    pub whiteness_outside: Vec<f64>,
+}
+
+/// Why OKID cannot run on the records given.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum OkidError {
+    /// No records, or records without inputs or outputs.
+    #[error("no data: {0}")]
+    NoData(String),
+    /// A record's channels differ in length or count.
+    #[error("record {record}: {message}")]
+    Shape {
+        /// 0-based record.
+        record: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A non-finite sample.
+    #[error("record {record}, channel {channel}, sample {sample}: value is not finite")]
+    NonFinite {
+        /// 0-based record.
+        record: usize,
+        /// 0-based channel (inputs first, then outputs).
+        channel: usize,
+        /// 0-based sample.
+        sample: usize,
+    },
+    /// An input channel that does not vary carries no information on its influence.
+    #[error("input {input} is {what} in every record; OKID cannot identify the influence of an input that does not vary (drop the channel or excite it)")]
+    DeadInput {
+        /// 0-based input.
+        input: usize,
+        /// `all zero` or `constant`.
+        what: &'static str,
+    },
+    /// Too few samples for the observer order.
+    #[error("{equations} usable samples for {unknowns} unknowns per output at observer order {observer_order}; use a smaller observer order (at most {max_order}) or more data")]
+    TooLittleData {
+        /// Samples in the regression.
+        equations: usize,
+        /// Unknowns per output.
+        unknowns: usize,
+        /// Observer order asked for.
+        observer_order: usize,
+        /// The largest observer order the data allows.
+        max_order: usize,
+    },
+    /// Cholesky was asked for and the Gram matrix is not positive definite.
+    #[error("the Gram matrix is not positive definite (the data do not excite all {unknowns} regressors); use the orthogonal solve")]
+    NotPositiveDefinite {
+        /// Unknowns.
+        unknowns: usize,
+    },
+    /// A numerical routine failed to converge.
+    #[error("the {0} did not converge")]
+    NoConvergence(&'static str),
+    /// A parameter is out of range.
+    #[error("invalid OKID parameter: {0}")]
+    BadParameter(String),
+}
+
+/// Fits the observer model to the records and returns its Markov parameters.
+pub fn identify(records: &[IoRecord<'_>], params: &OkidParams) -> Result<Markov, OkidError> {
+    let (r, q) = check(records)?;
+    let total: usize = records.iter().map(|rec| rec.outputs[0].len()).sum();
+    let l = match params.observer_order {
+        Some(0) => {
+            return Err(OkidError::BadParameter(
+                "observer order must be at least 1".into(),
+            ))
+        }
+        Some(l) => l,
+        None => default_observer_order(total, r, q, params.expected_order),
+    };
+    let unknowns = r + l * (r + q);
+    let equations: usize = records
+        .iter()
+        .map(|rec| rec.outputs[0].len().saturating_sub(l))
+        .sum();
+    if equations < unknowns {
+        // Largest l with sum(N_i - l) >= r + l (r + q).
+        let max_order = (1..=l)
+            .rev()
+            .find(|&k| {
+                records
+                    .iter()
+                    .map(|rec| rec.outputs[0].len().saturating_sub(k))
+                    .sum::<usize>()
+                    >= r + k * (r + q)
+            })
+            .unwrap_or(0);
+        return Err(OkidError::TooLittleData {
+            equations,
+            unknowns,
+            observer_order: l,
+            max_order,
+        });
+    }
+    let fit = solve::fit(records, r, q, l, params)?;
+    Ok(Markov::from_fit(
+        fit,
+        r,
+        q,
+        l,
+        params.whiteness_lags,
+        records,
+    ))
+}
+
+fn check(records: &[IoRecord<'_>]) -> Result<(usize, usize), OkidError> {
+    let first = records
+        .first()
+        .ok_or_else(|| OkidError::NoData("no records".into()))?;
+    let (r, q) = (first.inputs.len(), first.outputs.len());
+    if r == 0 || q == 0 {
+        return Err(OkidError::NoData(format!(
+            "{r} inputs and {q} outputs; OKID needs at least one of each"
+        )));
+    }
+    for (k, rec) in records.iter().enumerate() {
+        if rec.inputs.len() != r || rec.outputs.len() != q {
+            return Err(OkidError::Shape {
+                record: k,
+                message: format!(
+                    "{} inputs and {} outputs, the first record has {r} and {q}",
+                    rec.inputs.len(),
+                    rec.outputs.len()
+                ),
+            });
+        }
+        let len = rec.outputs[0].len();
+        for (c, ch) in rec.inputs.iter().chain(rec.outputs).enumerate() {
+            if ch.len() != len {
+                return Err(OkidError::Shape {
+                    record: k,
+                    message: format!(
+                        "channel {c} has {} samples, channel 0 of the outputs has {len}",
+                        ch.len()
+                    ),
+                });
+            }
+            if let Some(s) = ch.iter().position(|v| !v.is_finite()) {
+                return Err(OkidError::NonFinite {
+                    record: k,
+                    channel: c,
+                    sample: s,
+                });
+            }
+        }
+    }
+    for j in 0..r {
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for rec in records {
+            for &v in rec.inputs[j] {
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+        if hi == lo {
+            return Err(OkidError::DeadInput {
+                input: j,
+                what: if hi == 0.0 { "all zero" } else { "constant" },
+            });
+        }
+    }
+    Ok((r, q))
+}
+
+/// The fitted observer: `D` and `Ybar1_j`, `Ybar2_j` for `j = 1..l`.
+#[derive(Debug, Clone)]
+pub(crate) struct Fit {
+    pub d: Mat<f64>,
+    pub ybar1: Vec<Mat<f64>>,
+    pub ybar2: Vec<Mat<f64>>,
+    pub solver: Solver,
+    pub gram_condition: f64,
+    pub rank: usize,
+    pub equations: usize,
+    /// `theta` (`q x m`), regressor order `[u(k); u(k-1); y(k-1); ...]`.
+    pub theta: Mat<f64>,
+}

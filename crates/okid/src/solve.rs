@@ -1,0 +1,236 @@
+//! The least-squares fit of the observer model: Cholesky of the Gram matrix, or an
+//! orthogonal solve when that is near-singular.
+
+use crate::gram::{channel, full_gram};
+use crate::{Fit, IoRecord, OkidError, OkidParams, Solver};
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+
+/// Position of regressor `t` in the full Gram matrix: `u(k)` (lag 0, inputs) first, then
+/// `u(k-j), y(k-j)` for `j = 1..l`.
+fn regressors(r: usize, q: usize, l: usize) -> Vec<(usize, usize)> {
+    let w = r + q;
+    let mut idx: Vec<(usize, usize)> = (0..r).map(|a| (0, a)).collect();
+    for i in 1..=l {
+        for a in 0..w {
+            idx.push((i, a));
+        }
+    }
+    idx
+}
+
+pub(crate) fn fit(
+    records: &[IoRecord<'_>],
+    r: usize,
+    q: usize,
+    l: usize,
+    params: &OkidParams,
+) -> Result<Fit, OkidError> {
+    let w = r + q;
+    let idx = regressors(r, q, l);
+    let m = idx.len();
+    let g = full_gram(records, r, q, l);
+    let pos = |(i, a): (usize, usize)| i * w + a;
+    // Unit-diagonal scaling (a zero column, e.g. an output that is identically zero, is
+    // left unscaled: the orthogonal solve then drops it).
+    let scale: Vec<f64> = idx
+        .iter()
+        .map(|&t| {
+            let d = g[(pos(t), pos(t))].sqrt();
+            if d > 0.0 {
+                d
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let equations: usize = records.iter().map(|rec| rec.outputs[0].len() - l).sum();
+
+    let mut gram_condition = f64::INFINITY;
+    let mut solution: Option<Mat<f64>> = None; // scaled X (m x q)
+    if params.solver != Solver::Orthogonal {
+        let gs = Mat::from_fn(m, m, |s, t| {
+            g[(pos(idx[s]), pos(idx[t]))] / (scale[s] * scale[t])
+        });
+        let bs = Mat::from_fn(m, q, |s, c| g[(pos(idx[s]), r + c)] / scale[s]);
+        match gs.llt(faer::Side::Lower) {
+            Ok(llt) => {
+                gram_condition = condition_estimate(&gs, &llt);
+                if params.solver == Solver::Cholesky || gram_condition <= params.cond_limit {
+                    solution = Some(llt.solve(&bs));
+                }
+            }
+            Err(_) => {
+                if params.solver == Solver::Cholesky {
+                    return Err(OkidError::NotPositiveDefinite { unknowns: m });
+                }
+            }
+        }
+    }
+    let (xs, solver, rank) = match solution {
+        Some(x) => (x, Solver::Cholesky, m),
+        None => {
+            let (x, rank) = orthogonal(records, r, q, l, &idx, &scale, params.rel_tol)?;
+            (x, Solver::Orthogonal, rank)
+        }
+    };
+    let theta = Mat::from_fn(q, m, |c, s| xs[(s, c)] / scale[s]);
+    let d = Mat::from_fn(q, r, |c, j| theta[(c, j)]);
+    let mut ybar1 = Vec::with_capacity(l);
+    let mut ybar2 = Vec::with_capacity(l);
+    for j in 1..=l {
+        let off = r + (j - 1) * w;
+        ybar1.push(Mat::from_fn(q, r, |c, a| theta[(c, off + a)]));
+        ybar2.push(Mat::from_fn(q, q, |c, b| theta[(c, off + r + b)]));
+    }
+    Ok(Fit {
+        d,
+        ybar1,
+        ybar2,
+        solver,
+        gram_condition,
+        rank,
+        equations,
+        theta,
+    })
+}
+
+/// Estimate of the 2-norm condition number of the symmetric positive definite `g`:
+/// `lambda_max` by power iteration on `g`, `lambda_min` by power iteration on `g^-1`
+/// (solves with its Cholesky factor), 30 steps each from a fixed start. Both estimates
+/// approach their eigenvalue from inside, so the result is a lower bound that is tight
+/// for a well-separated extreme spectrum; a rank-deficient `g` that Cholesky got through by
+/// rounding shows up as `1e14` or more. Cost: `O(m^2)` per step.
+fn condition_estimate(g: &Mat<f64>, llt: &faer::linalg::solvers::Llt<f64>) -> f64 {
+    let m = g.nrows();
+    if m == 0 {
+        return 1.0;
+    }
+    let start = Mat::from_fn(m, 1, |i, _| 1.0 + 0.5 * ((i as f64) * 0.618_034).fract());
+    let normalize = |x: &mut Mat<f64>| -> f64 {
+        let n = x.norm_l2();
+        if n > 0.0 && n.is_finite() {
+            *x = Mat::from_fn(m, 1, |i, _| x[(i, 0)] / n);
+        }
+        n
+    };
+    let mut x = start.clone();
+    normalize(&mut x);
+    let mut lmax = 0.0;
+    for _ in 0..30 {
+        x = g * &x;
+        lmax = normalize(&mut x);
+    }
+    let mut x = start;
+    normalize(&mut x);
+    let mut inv_lmin = 0.0;
+    for _ in 0..30 {
+        x = llt.solve(&x);
+        inv_lmin = normalize(&mut x);
+        if !inv_lmin.is_finite() {
+            return f64::INFINITY;
+        }
+    }
+    lmax * inv_lmin
+}
+
+/// Minimum-norm least squares by Householder QR of the (scaled) data matrix, reduced block
+/// by block, then an SVD of the triangular factor with a relative cut-off.
+fn orthogonal(
+    records: &[IoRecord<'_>],
+    r: usize,
+    q: usize,
+    l: usize,
+    idx: &[(usize, usize)],
+    scale: &[f64],
+    rel_tol: f64,
+) -> Result<(Mat<f64>, usize), OkidError> {
+    let m = idx.len();
+    let width = m + q;
+    let chunk = (2 * width).max(256);
+    let mut tri = Mat::<f64>::zeros(0, width);
+    let reduce = |rows: &[(usize, usize)], tri: &mut Mat<f64>| {
+        // rows: (record, k) of the samples in this block.
+        let top = tri.nrows();
+        let mut block = Mat::<f64>::zeros(top + rows.len(), width);
+        block.submatrix_mut(0, 0, top, width).copy_from(&*tri);
+        for (t, &(rec, k)) in rows.iter().enumerate() {
+            let rec = &records[rec];
+            for (s, &(i, a)) in idx.iter().enumerate() {
+                block[(top + t, s)] = channel(rec, r, a)[k - i] / scale[s];
+            }
+            for c in 0..q {
+                block[(top + t, m + c)] = rec.outputs[c][k];
+            }
+        }
+        let qr = block.qr();
+        let rr = qr.thin_R();
+        *tri = rr.to_owned();
+    };
+    let mut pending = Vec::with_capacity(chunk);
+    for (ri, rec) in records.iter().enumerate() {
+        for k in l..rec.outputs[0].len() {
+            pending.push((ri, k));
+            if pending.len() == chunk {
+                reduce(&pending, &mut tri);
+                pending.clear();
+            }
+        }
+    }
+    if !pending.is_empty() {
+        reduce(&pending, &mut tri);
+    }
+    // tri is (min(rows, width)) x width upper trapezoidal; rows >= m is guaranteed.
+    let r11 = tri.submatrix(0, 0, m, m).to_owned();
+    let r12 = tri.submatrix(0, m, m, q).to_owned();
+    let svd = r11
+        .thin_svd()
+        .map_err(|_| OkidError::NoConvergence("SVD of the QR factor"))?;
+    let s = svd.S();
+    let smax = if m > 0 { s[0] } else { 0.0 };
+    let rank = (0..m)
+        .take_while(|&k| s[k] > rel_tol * smax && s[k] > 0.0)
+        .count();
+    let (u, v) = (svd.U(), svd.V());
+    let mut ut_b = u.subcols(0, rank).transpose() * &r12;
+    for k in 0..rank {
+        let inv = 1.0 / s[k];
+        for c in 0..q {
+            ut_b[(k, c)] *= inv;
+        }
+    }
+    Ok((v.subcols(0, rank) * &ut_b, rank))
+}
+
+/// One-step prediction errors of the fitted observer, per record and output.
+pub(crate) fn prediction_errors(
+    records: &[IoRecord<'_>],
+    fit: &Fit,
+    r: usize,
+    q: usize,
+    l: usize,
+) -> Vec<Vec<Vec<f64>>> {
+    let idx = regressors(r, q, l);
+    records
+        .iter()
+        .map(|rec| {
+            let n = rec.outputs[0].len();
+            (0..q)
+                .map(|c| {
+                    let mut e = rec.outputs[c][l..n].to_vec();
+                    for (s, &(i, a)) in idx.iter().enumerate() {
+                        let t = fit.theta[(c, s)];
+                        if t == 0.0 {
+                            continue;
+                        }
+                        let z = &channel(rec, r, a)[l - i..n - i];
+                        for (ek, zk) in e.iter_mut().zip(z) {
+                            *ek -= t * zk;
+                        }
+                    }
+                    e
+                })
+                .collect()
+        })
+        .collect()
+}
