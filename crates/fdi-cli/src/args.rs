@@ -22,6 +22,11 @@ pub enum Command {
         after_help = "Example:\n  fdi simulate smd --faulty --noise 0.001 --seed 3 --out run.csv --model-out model.json"
     )]
     Simulate(SimulateArgs),
+    /// Identify a state-space model from healthy input/output records (OKID + ERA).
+    #[command(
+        after_help = "Example:\n  fdi identify healthy.csv --inputs u1,u2,u3 --outputs y1,y2,y3 --order 6 --out model.json"
+    )]
+    Identify(IdentifyArgs),
     /// Build the detection equations (one per actuator) from a model file.
     #[command(
         after_help = "Example:\n  fdi synthesize model.json --horizon 6 --out detector.json"
@@ -75,6 +80,38 @@ pub enum Measure {
     Displacement,
     /// Mass accelerations (D != 0).
     Acceleration,
+}
+
+#[derive(Debug, Args)]
+pub struct IdentifyArgs {
+    /// Healthy records (data CSV); several records are fitted together, each from its own
+    /// start.
+    #[arg(value_name = "DATA.csv", required = true)]
+    pub data: Vec<PathBuf>,
+    /// Input (actuator force) channels, comma-separated.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',', required = true)]
+    pub inputs: Vec<String>,
+    /// Output (sensor) channels, comma-separated.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',', required = true)]
+    pub outputs: Vec<String>,
+    /// Model order n; default: the largest gap of the Hankel singular values.
+    #[arg(long, value_name = "N")]
+    pub order: Option<usize>,
+    /// Observer order l (OKID); default: N / (10 (r + q)), at most 1000, at least n / q.
+    #[arg(long, value_name = "L")]
+    pub observer_order: Option<usize>,
+    /// Hankel block rows; default: ceil(l / 2) (raised to hold the order).
+    #[arg(long, value_name = "A")]
+    pub alpha: Option<usize>,
+    /// Hankel block columns; default: ceil(l / 2) (raised to hold the order).
+    #[arg(long, value_name = "B")]
+    pub beta: Option<usize>,
+    /// Sample time in seconds, for data without a time column.
+    #[arg(long, value_name = "S")]
+    pub dt: Option<f64>,
+    /// Model file to write.
+    #[arg(long, value_name = "MODEL.json")]
+    pub out: PathBuf,
 }
 
 #[derive(Debug, Args)]
@@ -171,6 +208,50 @@ mod tests {
         assert_eq!(a.model_out.unwrap(), PathBuf::from("m.json"));
         assert!(parse(&["simulate", "smd"]).is_err(), "--out is required");
         assert!(parse(&["simulate", "beam", "--out", "d.csv"]).is_err());
+    }
+
+    #[test]
+    fn identify_flags() {
+        let cli = parse(&[
+            "identify",
+            "a.csv",
+            "b.csv",
+            "--inputs",
+            "u1,u2",
+            "--outputs",
+            "a1,a4",
+            "--order",
+            "6",
+            "--observer-order",
+            "40",
+            "--out",
+            "m.json",
+        ])
+        .unwrap();
+        let Command::Identify(a) = cli.command else {
+            panic!()
+        };
+        assert_eq!(a.data.len(), 2);
+        assert_eq!(a.inputs, vec!["u1", "u2"]);
+        assert_eq!(a.outputs, vec!["a1", "a4"]);
+        assert_eq!((a.order, a.observer_order), (Some(6), Some(40)));
+        assert!(
+            parse(&[
+                "identify",
+                "--inputs",
+                "u",
+                "--outputs",
+                "y",
+                "--out",
+                "m.json"
+            ])
+            .is_err(),
+            "a record is required"
+        );
+        assert!(
+            parse(&["identify", "a.csv", "--outputs", "y", "--out", "m.json"]).is_err(),
+            "--inputs is required"
+        );
     }
 
     #[test]

@@ -101,3 +101,42 @@ pub fn against_truth(
     }
     all_ok
 }
+
+/// The mode table and fit after identification.
+pub fn identification(id: &sysid::Identified) {
+    let s = &id.settings;
+    println!(
+        "model of order {}{}, observer order {}, Hankel {} x {} blocks, {} solve (Gram condition {:.1e})",
+        s.order,
+        if s.order_chosen { " (chosen from the Hankel singular values)" } else { "" },
+        s.observer_order,
+        s.alpha,
+        s.beta,
+        s.solver,
+        s.gram_condition
+    );
+    println!(
+        "{:>4} {:>12} {:>10} {:>7} {:>7}",
+        "mode", "freq (Hz)", "damp (%)", "MPC", "EMAC"
+    );
+    for (k, m) in id.modes.iter().enumerate() {
+        println!(
+            "{:>4} {:>12.5} {:>10.4} {:>7.3} {:>7.3}",
+            k + 1,
+            m.frequency_hz,
+            100.0 * m.damping_ratio,
+            m.mpc,
+            m.emac
+        );
+    }
+    println!(
+        "{:<12} {:>16} {:>16}",
+        "output", "simulated NRMSE", "observer NRMSE"
+    );
+    for f in &id.fit {
+        let sim = f
+            .simulation_nrmse
+            .map_or("unstable".to_string(), |v| format!("{v:.4e}"));
+        println!("{:<12} {:>16} {:>16.4e}", f.output, sim, f.observer_nrmse);
+    }
+}

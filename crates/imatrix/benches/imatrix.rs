@@ -3,35 +3,14 @@
 //! `cargo bench -p imatrix`
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use faer::Mat;
 use imatrix::{synthesize, ResidualFilter, SynthesisParams, Variant};
-use lti::StateSpace;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use std::hint::black_box;
 
-/// A lightly damped modal system: `n / 2` modes from 10 to 400 Hz at 1 ms, like the truss.
-fn structure(n: usize, r: usize, q: usize, seed: u64) -> StateSpace {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut normal = move || -> f64 { StandardNormal.sample(&mut rng) };
-    let dt = 1e-3;
-    let modes = n / 2;
-    let mut a = Mat::<f64>::zeros(n, n);
-    for k in 0..modes {
-        let f = 10.0 * (40.0f64).powf(k as f64 / (modes.max(2) - 1) as f64);
-        let (w, zeta) = (2.0 * std::f64::consts::PI * f, 0.01);
-        let (re, im) = (-zeta * w * dt, w * dt * (1.0 - zeta * zeta).sqrt());
-        let (mag, c, s) = (re.exp(), im.cos(), im.sin());
-        a[(2 * k, 2 * k)] = mag * c;
-        a[(2 * k, 2 * k + 1)] = -mag * s;
-        a[(2 * k + 1, 2 * k)] = mag * s;
-        a[(2 * k + 1, 2 * k + 1)] = mag * c;
-    }
-    let b = Mat::from_fn(n, r, |_, _| normal());
-    let c = Mat::from_fn(q, n, |_, _| normal());
-    let d = Mat::from_fn(q, r, |_, _| normal());
-    StateSpace::with_default_names(a, b, c, d, dt).unwrap()
+fn structure(n: usize, r: usize, q: usize, seed: u64) -> lti::StateSpace {
+    testbeds::random::structure(n, r, q, true, seed)
 }
 
 fn bench_synthesis(c: &mut Criterion) {

@@ -4,8 +4,10 @@
 //!   and the failure profile of Fig. 2.
 //! - [`faults`]: failure intervals and what a failed actuator does.
 //! - [`signals`]: seeded random commanded inputs and measurement noise.
+//! - [`random`]: seeded random systems for tests and benchmarks.
 #![deny(missing_docs)]
 
 pub mod faults;
+pub mod random;
 pub mod signals;
 pub mod smd;

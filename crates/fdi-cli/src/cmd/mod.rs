@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 mod demo;
+mod identify;
 mod monitor;
 mod simulate;
 mod synthesize;
@@ -10,6 +11,7 @@ use crate::args::{Cli, Command};
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate::run(&a),
+        Command::Identify(a) => identify::run(&a),
         Command::Synthesize(a) => synthesize::run(&a),
         Command::Monitor(a) => monitor::run(&a),
         Command::Demo(a) => demo::run(&a),

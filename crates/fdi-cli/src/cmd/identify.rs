@@ -1,0 +1,106 @@
+//! `fdi identify`.
+
+use crate::args::IdentifyArgs;
+use anyhow::{bail, Context};
+use lti::model_file::ModelFile;
+use lti::record::{Record, TIME_STEP_TOLERANCE};
+use okid::IoRecord;
+use sysid::IdentifyParams;
+
+/// The input and output channels of one record.
+type Channels<'a> = (Vec<&'a [f64]>, Vec<&'a [f64]>);
+
+pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
+    let mut wanted = args.inputs.clone();
+    wanted.extend(args.outputs.iter().cloned());
+    for (k, name) in wanted.iter().enumerate() {
+        if wanted[..k].contains(name) {
+            bail!("channel {name:?} is named twice in --inputs/--outputs; each channel is an input or an output, once");
+        }
+    }
+    let mut records = Vec::with_capacity(args.data.len());
+    let mut dt: Option<(f64, &std::path::Path)> = None;
+    for path in &args.data {
+        let rec = Record::read_csv_channels(path, Some(&wanted))?;
+        let (step, _) = rec.timing(args.dt)?;
+        match dt {
+            None => dt = Some((step, path)),
+            Some((first, first_path)) if (step - first).abs() > TIME_STEP_TOLERANCE * first => bail!(
+                "{}: sample time {step} s differs from {}'s {first} s; records identified together need one sample time",
+                path.display(),
+                first_path.display()
+            ),
+            Some(_) => {}
+        }
+        records.push(rec);
+    }
+    let Some((dt, _)) = dt else {
+        bail!("no records given")
+    };
+    let chans: Vec<Channels> = records
+        .iter()
+        .map(|rec| Ok((rec.channels(&args.inputs)?, rec.channels(&args.outputs)?)))
+        .collect::<Result<_, lti::record::RecordError>>()?;
+    let io: Vec<IoRecord> = chans
+        .iter()
+        .map(|(u, y)| IoRecord {
+            inputs: u,
+            outputs: y,
+        })
+        .collect();
+    let params = IdentifyParams {
+        order: args.order,
+        observer_order: args.observer_order,
+        alpha: args.alpha,
+        beta: args.beta,
+        ..Default::default()
+    };
+    let files = args
+        .data
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let id = sysid::identify(&io, dt, args.inputs.clone(), args.outputs.clone(), &params)
+        .map_err(|e| explain(e, args))
+        .with_context(|| format!("identifying a model from {files}"))?;
+
+    crate::report::identification(&id);
+    if id.spectral_radius >= 1.0 {
+        let bad: Vec<String> = id
+            .model
+            .poles()
+            .iter()
+            .filter(|l| l.norm() >= 1.0)
+            .map(|l| format!("{:.6}{:+.6}i (|.| = {:.6})", l.re, l.im, l.norm()))
+            .collect();
+        eprintln!(
+            "warning: the identified model is unstable: eigenvalues {}; try another --order or a larger --observer-order",
+            bad.join(", ")
+        );
+    }
+    let mut file = ModelFile::new(id.model.clone());
+    file.extra.insert("identification".into(), id.metadata());
+    file.extra.insert(
+        "records".into(),
+        serde_json::json!(args
+            .data
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()),
+    );
+    file.write(&args.out)?;
+    eprintln!("wrote {}", args.out.display());
+    Ok(())
+}
+
+/// Puts channel names on the errors that carry channel indices.
+fn explain(e: sysid::SysidError, args: &IdentifyArgs) -> anyhow::Error {
+    if let sysid::SysidError::Okid(okid::OkidError::DeadInput { input, what }) = &e {
+        return anyhow::anyhow!(
+            "input channel {:?} is {what} in every record; OKID cannot identify the influence of an input that does not vary (drop it from --inputs or excite it)",
+            args.inputs[*input]
+        );
+    }
+    e.into()
+}

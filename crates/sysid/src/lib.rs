@@ -1,0 +1,228 @@
+//! Identification of a discrete state-space model from input/output records, with no
+//! physical model: OKID (observer Markov parameters, then system Markov parameters), ERA
+//! (realization of order `n`), the modes of the result and its fit on the data.
+//!
+//! [`identify`] is the whole chain with documented defaults; its parts are the `okid` and
+//! `era` crates.
+#![deny(missing_docs)]
+
+use era::{EraParams, Mode};
+use lti::StateSpace;
+use okid::{IoRecord, OkidParams};
+use serde::Serialize;
+use thiserror::Error;
+
+/// Settings of [`identify`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct IdentifyParams {
+    /// Model order `n`; `None`: [`era::choose_order`] on the Hankel singular values.
+    pub order: Option<usize>,
+    /// Observer order `l`; `None`: [`okid::default_observer_order`].
+    pub observer_order: Option<usize>,
+    /// Hankel block rows; `None`: see [`hankel_size`].
+    pub alpha: Option<usize>,
+    /// Hankel block columns; `None`: see [`hankel_size`].
+    pub beta: Option<usize>,
+    /// The rest of the OKID settings (the observer order above takes precedence).
+    pub okid: OkidParams,
+}
+
+/// The default Hankel size for observer order `l`: `alpha = beta = ceil(l / 2)`, raised so
+/// that `alpha q > n` and `beta r > n` when the order `n` is known. The Hankel matrix then
+/// uses the Markov parameters `Y_1 .. Y_(alpha+beta)`, about as many as the observer has
+/// coefficients, so it grows with the observer order, which grows with the data.
+pub fn hankel_size(l: usize, r: usize, q: usize, order: Option<usize>) -> (usize, usize) {
+    let base = l.div_ceil(2).max(1);
+    match order {
+        Some(n) => (base.max(n / q + 1), base.max(n / r + 1)),
+        None => (base, base),
+    }
+}
+
+/// Fit of the identified model on one output channel.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ChannelFit {
+    /// Output channel name.
+    pub output: String,
+    /// RMS of (model simulated from rest on the records' inputs - measured) over RMS of the
+    /// measured output; `None` when the model is unstable.
+    pub simulation_nrmse: Option<f64>,
+    /// RMS of the OKID observer's one-step prediction error over RMS of the output.
+    pub observer_nrmse: f64,
+}
+
+/// The settings actually used.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Settings {
+    /// Model order.
+    pub order: usize,
+    /// Whether the order was chosen from the singular values.
+    pub order_chosen: bool,
+    /// Observer order.
+    pub observer_order: usize,
+    /// Hankel block rows.
+    pub alpha: usize,
+    /// Hankel block columns.
+    pub beta: usize,
+    /// Least-squares solve: `cholesky` or `orthogonal`.
+    pub solver: String,
+    /// Condition estimate of the unit-diagonal Gram matrix.
+    pub gram_condition: f64,
+    /// Rank kept by the least squares.
+    pub rank: usize,
+    /// Unknowns per output.
+    pub unknowns: usize,
+    /// Samples in the least squares.
+    pub equations: usize,
+    /// Whiteness of the observer's prediction error per output (largest |autocorrelation|
+    /// over 20 lags).
+    pub whiteness_max: Vec<f64>,
+}
+
+/// An identified model with what was learnt on the way.
+#[derive(Debug, Clone)]
+pub struct Identified {
+    /// The model.
+    pub model: StateSpace,
+    /// All singular values of the Hankel matrix.
+    pub hankel_singular_values: Vec<f64>,
+    /// The modes of the model, by frequency.
+    pub modes: Vec<Mode>,
+    /// Fit per output.
+    pub fit: Vec<ChannelFit>,
+    /// Settings used.
+    pub settings: Settings,
+    /// Spectral radius of `A` (`>= 1`: unstable).
+    pub spectral_radius: f64,
+}
+
+impl Identified {
+    /// The metadata written beside the model in the model file.
+    pub fn metadata(&self) -> serde_json::Value {
+        serde_json::json!({
+            "settings": self.settings,
+            "hankel_singular_values": self.hankel_singular_values,
+            "modes": self.modes,
+            "fit": self.fit,
+            "spectral_radius": self.spectral_radius,
+        })
+    }
+}
+
+/// Why identification failed.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum SysidError {
+    /// OKID could not fit the records.
+    #[error(transparent)]
+    Okid(#[from] okid::OkidError),
+    /// ERA could not realize a model.
+    #[error(transparent)]
+    Era(#[from] era::EraError),
+    /// The realized model is not a valid model (non-finite entries).
+    #[error("the realized model is invalid: {0}")]
+    Model(#[from] lti::ModelError),
+}
+
+/// Identifies a model of order `n` from the records (OKID, then ERA), sampled at `dt`, with
+/// the given channel names.
+pub fn identify(
+    records: &[IoRecord<'_>],
+    dt: f64,
+    inputs: Vec<String>,
+    outputs: Vec<String>,
+    params: &IdentifyParams,
+) -> Result<Identified, SysidError> {
+    let okid_params = OkidParams {
+        observer_order: params.observer_order,
+        expected_order: params.order,
+        ..params.okid.clone()
+    };
+    let markov = okid::identify(records, &okid_params)?;
+    let (r, q) = (inputs.len(), outputs.len());
+    let l = markov.observer_order();
+    let (da, db) = hankel_size(l, r, q, params.order);
+    let alpha = params.alpha.unwrap_or(da);
+    let beta = params.beta.unwrap_or(db);
+    let ys = markov.system(alpha + beta + 1);
+    let real = era::realize(
+        &ys,
+        &EraParams {
+            order: params.order,
+            alpha: Some(alpha),
+            beta: Some(beta),
+        },
+    )?;
+    let modes = era::modes(&real, dt)?;
+    let n = real.order();
+    let model = StateSpace::new(
+        real.a.clone(),
+        real.b.clone(),
+        real.c.clone(),
+        real.d.clone(),
+        dt,
+        inputs,
+        outputs,
+    )?;
+    let spectral_radius = model.spectral_radius();
+    let diag = &markov.diagnostics;
+    let sim = if spectral_radius < 1.0 {
+        Some(simulation_nrmse(&model, records))
+    } else {
+        None
+    };
+    let fit = (0..q)
+        .map(|c| ChannelFit {
+            output: model.outputs()[c].clone(),
+            simulation_nrmse: sim.as_ref().map(|s| s[c]),
+            observer_nrmse: diag.prediction_error[c],
+        })
+        .collect();
+    Ok(Identified {
+        settings: Settings {
+            order: n,
+            order_chosen: params.order.is_none(),
+            observer_order: l,
+            alpha,
+            beta,
+            solver: match diag.solver {
+                okid::Solver::Orthogonal => "orthogonal".into(),
+                _ => "cholesky".into(),
+            },
+            gram_condition: diag.gram_condition,
+            rank: diag.rank,
+            unknowns: diag.unknowns,
+            equations: diag.equations,
+            whiteness_max: diag.whiteness_max.clone(),
+        },
+        model,
+        hankel_singular_values: real.hankel_singular_values,
+        modes,
+        fit,
+        spectral_radius,
+    })
+}
+
+/// Normalised RMS error of the model simulated from rest on each record's inputs.
+fn simulation_nrmse(model: &StateSpace, records: &[IoRecord<'_>]) -> Vec<f64> {
+    let q = model.q();
+    let (mut err, mut energy) = (vec![0.0; q], vec![0.0; q]);
+    for rec in records {
+        let y = model.simulate(rec.inputs, None);
+        for c in 0..q {
+            for (a, b) in y[c].iter().zip(rec.outputs[c]) {
+                err[c] += (a - b) * (a - b);
+                energy[c] += b * b;
+            }
+        }
+    }
+    (0..q)
+        .map(|c| {
+            if energy[c] > 0.0 {
+                (err[c] / energy[c]).sqrt()
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}

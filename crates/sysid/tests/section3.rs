@@ -1,0 +1,164 @@
+//! Identification of the paper's Section III system from simulated records.
+
+use lti::StateSpace;
+use okid::IoRecord;
+use std::f64::consts::PI;
+use sysid::{identify, IdentifyParams};
+use testbeds::smd::{self, Output, SimOptions};
+
+/// Exact natural frequencies (Hz) and damping ratios from the continuous model.
+fn exact_modes() -> Vec<(f64, f64)> {
+    let (ac, ..) = smd::continuous(Output::Displacement);
+    let mut m: Vec<(f64, f64)> = ac
+        .eigenvalues()
+        .unwrap()
+        .iter()
+        .filter(|s| s.im > 0.0)
+        .map(|s| (s.norm() / (2.0 * PI), -s.re / s.norm()))
+        .collect();
+    m.sort_by(|a, b| a.0.total_cmp(&b.0));
+    m
+}
+
+fn record(model: &StateSpace, seconds: f64, noise: f64, seed: u64, faulty: bool) -> smd::SimRecord {
+    smd::simulate(
+        model,
+        &SimOptions {
+            seconds,
+            noise,
+            seed,
+            faults: if faulty {
+                smd::fig2_faults()
+            } else {
+                Vec::new()
+            },
+            ..Default::default()
+        },
+    )
+}
+
+fn names(p: &str) -> Vec<String> {
+    (1..=3).map(|i| format!("{p}{i}")).collect()
+}
+
+#[test]
+fn frequencies_within_005_percent_and_damping_within_10_percent() {
+    let model = smd::model(Output::Displacement);
+    let exact = exact_modes();
+    for seed in [1u64, 2, 3] {
+        // 5,000 samples: 499.9 s at 0.1 s.
+        let rec = record(&model, 499.9, 0.01, seed, false);
+        assert_eq!(rec.t.len(), 5000);
+        let u: Vec<&[f64]> = rec.commanded.iter().map(Vec::as_slice).collect();
+        let y: Vec<&[f64]> = rec.outputs.iter().map(Vec::as_slice).collect();
+        let id = identify(
+            &[IoRecord {
+                inputs: &u,
+                outputs: &y,
+            }],
+            smd::DT,
+            names("u"),
+            names("y"),
+            &IdentifyParams {
+                order: Some(6),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(id.modes.len(), 3, "{:?}", id.modes);
+        for (m, (f, z)) in id.modes.iter().zip(&exact) {
+            let df = (m.frequency_hz - f).abs() / f;
+            let dz = (m.damping_ratio - z).abs() / z;
+            assert!(
+                df < 5e-4,
+                "seed {seed}: {} Hz vs {f} Hz ({df:e})",
+                m.frequency_hz
+            );
+            assert!(
+                dz < 0.1,
+                "seed {seed}: damping {} vs {z} ({dz:e})",
+                m.damping_ratio
+            );
+        }
+        for fit in &id.fit {
+            assert!(fit.simulation_nrmse.unwrap() < 0.05, "{fit:?}");
+        }
+    }
+}
+
+#[test]
+fn acceleration_output_identifies_d_and_the_detector_works() {
+    let model = smd::model(Output::Acceleration);
+    let healthy = smd::simulate(
+        &model,
+        &SimOptions {
+            output: Output::Acceleration,
+            seconds: 499.9,
+            noise: 0.001,
+            seed: 4,
+            ..Default::default()
+        },
+    );
+    let u: Vec<&[f64]> = healthy.commanded.iter().map(Vec::as_slice).collect();
+    let y: Vec<&[f64]> = healthy.outputs.iter().map(Vec::as_slice).collect();
+    let id = identify(
+        &[IoRecord {
+            inputs: &u,
+            outputs: &y,
+        }],
+        smd::DT,
+        names("u"),
+        names("y"),
+        &IdentifyParams {
+            order: Some(6),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    // D = M^-1 = I, identified rather than assumed.
+    let d = id.model.d();
+    for i in 0..3 {
+        for j in 0..3 {
+            let exact = if i == j { 1.0 } else { 0.0 };
+            assert!(
+                (d[(i, j)] - exact).abs() < 0.01,
+                "D[{i},{j}] = {}",
+                d[(i, j)]
+            );
+        }
+    }
+    let det = imatrix::synthesize(&id.model, &Default::default()).unwrap();
+    assert_eq!(det.variant, imatrix::Variant::Acceleration);
+    let faulty = smd::simulate(
+        &model,
+        &SimOptions {
+            output: Output::Acceleration,
+            noise: 0.001,
+            seed: 5,
+            faults: smd::fig2_faults(),
+            ..Default::default()
+        },
+    );
+    let u: Vec<&[f64]> = faulty.commanded.iter().map(Vec::as_slice).collect();
+    let y: Vec<&[f64]> = faulty.outputs.iter().map(Vec::as_slice).collect();
+    let e = imatrix::residuals(&det, &y, &u).unwrap();
+    let p = det.horizon;
+    for (i, res) in e.iter().enumerate() {
+        let (mut on, mut off) = (Vec::new(), Vec::new());
+        for (k, v) in res.iter().enumerate() {
+            let s = k + p;
+            let failed = (s - p..=s).any(|t| faulty.applied[i][t] != faulty.commanded[i][t]);
+            if failed {
+                off.push(*v)
+            } else {
+                on.push(*v)
+            }
+        }
+        let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+        let ratio = rms(&off) / rms(&on);
+        assert!(
+            ratio > 10.0,
+            "actuator {i}: failed/healthy RMS ratio {ratio}"
+        );
+    }
+}
