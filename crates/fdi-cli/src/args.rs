@@ -35,35 +35,51 @@ pub enum Command {
     /// Run the detection equations over a record and write the residuals.
     #[command(after_help = "Example:\n  fdi monitor detector.json run.csv --out residuals.csv")]
     Monitor(MonitorArgs),
-    /// Run the whole chain on the paper's Section III system and print a report.
-    #[command(after_help = "Example:\n  fdi demo --out-dir demo")]
+    /// Run the paper's experiment end to end on a built-in test bed and print a report.
+    #[command(
+        after_help = "Examples:\n  fdi demo\n  fdi demo --out-dir demo\n  fdi demo --testbed smd"
+    )]
     Demo(DemoArgs),
 }
 
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Test bed: `smd`, the paper's three-mass system (Section III).
+    /// Test bed: `smd`, the paper's three-mass system (Section III), or `truss`, the
+    /// eight-bay truss (Section IV).
     #[arg(value_enum)]
     pub testbed: Testbed,
-    /// Data CSV to write (columns t, u1.., y1..; the inputs are the commanded ones).
+    /// Data CSV to write (columns t, the commanded inputs u1.., the outputs: y1..y3 for smd,
+    /// a1..a4 for the truss).
     #[arg(long, value_name = "DATA.csv")]
     pub out: PathBuf,
     /// Also write the exact discrete model (model file).
     #[arg(long, value_name = "MODEL.json")]
     pub model_out: Option<PathBuf>,
-    /// Apply the paper's failure profile (Fig. 2): failed actuators apply no force.
+    /// Apply the paper's failure profile (smd: Fig. 2; truss: shaker 1 off 20-40 s, shaker 2
+    /// off 10-15 s and 30-40 s): failed actuators apply no force, their command goes on.
     #[arg(long)]
     pub faulty: bool,
-    /// Output noise, as a fraction of each output's RMS (e.g. 0.01 for 1%).
-    #[arg(long, value_name = "F", default_value_t = 0.0)]
-    pub noise: f64,
+    /// Output (sensor) noise, as a fraction of each output's RMS (0.01 is 1%); default 0 for
+    /// smd, 0.01 for the truss.
+    #[arg(long, value_name = "F")]
+    pub noise: Option<f64>,
+    /// Force-transducer noise on the recorded inputs, fraction of their RMS (truss only;
+    /// default 0.01).
+    #[arg(long, value_name = "F")]
+    pub force_noise: Option<f64>,
+    /// Band limit of the shaker forces, Hz (truss only; 4th-order Butterworth low-pass).
+    #[arg(long, value_name = "HZ")]
+    pub band: Option<f64>,
+    /// Also write the fault intervals and the FE modes (truss) as JSON.
+    #[arg(long, value_name = "TRUTH.json")]
+    pub truth_out: Option<PathBuf>,
     /// Random seed of the commanded inputs and the noise.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seed: u64,
     /// Record length in seconds.
     #[arg(long, value_name = "S", default_value_t = 50.0)]
     pub seconds: f64,
-    /// What the sensors measure.
+    /// What the sensors measure (smd only; the truss has accelerometers).
     #[arg(long, value_enum, default_value_t = Measure::Displacement)]
     pub measure: Measure,
 }
@@ -72,6 +88,8 @@ pub struct SimulateArgs {
 pub enum Testbed {
     /// The three-mass spring-mass-damper system of the paper's Section III.
     Smd,
+    /// The cantilevered eight-bay truss of the paper's Section IV.
+    Truss,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -162,7 +180,13 @@ pub struct MonitorArgs {
 
 #[derive(Debug, Args)]
 pub struct DemoArgs {
-    /// Folder for the demo's files (record, model, detector, residuals); none are written
+    /// `truss`: simulate healthy and faulty records of the eight-bay truss, identify a
+    /// 160-state model from the healthy one for sensor set A, synthesize, monitor the faulty
+    /// one (the paper's Section IV, Fig. 5). `smd`: the Section III system from its exact
+    /// model (Fig. 2).
+    #[arg(long, value_enum, default_value_t = Testbed::Truss)]
+    pub testbed: Testbed,
+    /// Folder for the demo's files (records, model, detector, residuals); none are written
     /// without it.
     #[arg(long, value_name = "DIR")]
     pub out_dir: Option<PathBuf>,
@@ -204,8 +228,23 @@ mod tests {
         let Command::Simulate(a) = cli.command else {
             panic!()
         };
-        assert!(a.faulty && a.noise == 0.01 && a.seed == 7);
-        assert_eq!(a.model_out.unwrap(), PathBuf::from("m.json"));
+        assert!(a.faulty && a.noise == Some(0.01) && a.seed == 7);
+        let cli = parse(&[
+            "simulate",
+            "truss",
+            "--out",
+            "d.csv",
+            "--truth-out",
+            "t.json",
+            "--force-noise",
+            "0.02",
+        ])
+        .unwrap();
+        let Command::Simulate(a) = cli.command else {
+            panic!()
+        };
+        assert!(matches!(a.testbed, Testbed::Truss) && a.force_noise == Some(0.02));
+        assert_eq!(a.truth_out.unwrap(), PathBuf::from("t.json"));
         assert!(parse(&["simulate", "smd"]).is_err(), "--out is required");
         assert!(parse(&["simulate", "beam", "--out", "d.csv"]).is_err());
     }

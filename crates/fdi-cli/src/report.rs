@@ -2,12 +2,7 @@
 
 use imatrix::Detector;
 
-fn rms(x: &[f64]) -> f64 {
-    if x.is_empty() {
-        return 0.0;
-    }
-    (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt()
-}
+use testbeds::signals::rms;
 
 /// One line per actuator after synthesis.
 pub fn synthesis(det: &Detector) {
@@ -50,52 +45,35 @@ pub fn monitor(det: &Detector, residuals: &[Vec<f64>]) {
     }
 }
 
-/// Residual level of each actuator inside and outside its known failure intervals.
+/// Residual level of each actuator inside and outside its known failure intervals; true
+/// when every actuator's RMS while failed is over ten times its largest value while healthy.
 pub fn against_truth(
     det: &Detector,
     time: &[f64],
     residuals: &[Vec<f64>],
     faults: &[testbeds::faults::FaultInterval],
 ) -> bool {
-    let p = det.horizon as f64 * det.dt;
+    let window = det.horizon as f64 * det.dt;
     println!(
-        "{:<10} {:>16} {:>16} {:>12}  verdict",
-        "actuator", "RMS while failed", "max while ok", "ratio"
+        "{:<10} {:>16} {:>16} {:>16} {:>10}  verdict",
+        "actuator", "RMS while failed", "RMS while ok", "max while ok", "ratio"
     );
     let mut all_ok = true;
     for (i, (a, e)) in det.actuators.iter().zip(residuals).enumerate() {
-        let mine: Vec<_> = faults.iter().filter(|f| f.actuator == i).collect();
-        // A residual sample at t sees the actuator's errors from t - p dt to t.
-        let failed_at = |t: f64| mine.iter().any(|f| t >= f.start && t - p < f.end);
-        let inside: Vec<f64> = time
-            .iter()
-            .zip(e)
-            .filter(|(t, _)| failed_at(**t))
-            .map(|(_, v)| *v)
-            .collect();
-        let ok_max = time
-            .iter()
-            .zip(e)
-            .filter(|(t, _)| !failed_at(**t))
-            .fold(0.0f64, |m, (_, v)| m.max(v.abs()));
-        let failed_rms = rms(&inside);
-        let ratio = if ok_max > 0.0 {
-            failed_rms / ok_max
-        } else {
-            f64::INFINITY
-        };
-        let ok = !inside.is_empty() && ratio > 10.0;
+        let s = testbeds::faults::separation(e, time, faults, i, window);
+        let ok = s.failed_samples > 0 && s.ratio > 10.0;
         all_ok &= ok;
         println!(
-            "{:<10} {:>16.4e} {:>16.4e} {:>12.3e}  {}",
+            "{:<10} {:>16.4e} {:>16.4e} {:>16.4e} {:>10.2}  {}",
             a.name,
-            failed_rms,
-            ok_max,
-            ratio,
+            s.rms_failed,
+            s.rms_healthy,
+            s.max_healthy,
+            s.ratio,
             if ok {
                 "failures detected, isolated"
             } else {
-                "NOT separated"
+                "NOT separated (ratio <= 10)"
             }
         );
     }

@@ -276,9 +276,53 @@ fn data_with_a_bad_value() {
 }
 
 #[test]
-fn demo_runs_and_reports() {
+fn demo_runs_the_truss_experiment() {
     let dir = tempfile::tempdir().unwrap();
     let o = fdi(&["demo", "--out-dir", "out"], dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        stdout.matches("failures detected, isolated").count(),
+        2,
+        "{stdout}"
+    );
+    assert!(stdout.contains("160 states"), "{stdout}");
+    let out = dir.path().join("out");
+    for f in [
+        "healthy.csv",
+        "faulty.csv",
+        "truth.json",
+        "model.json",
+        "detector.json",
+        "residuals.csv",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    // The written files chain through the CLI as the demo did.
+    let o = fdi(
+        &[
+            "monitor",
+            "detector.json",
+            "faulty.csv",
+            "--out",
+            "again.csv",
+        ],
+        &out,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(out.join("again.csv")).unwrap(),
+        std::fs::read_to_string(out.join("residuals.csv")).unwrap()
+    );
+}
+
+#[test]
+fn demo_of_the_section_3_system() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = fdi(
+        &["demo", "--testbed", "smd", "--out-dir", "out"],
+        dir.path(),
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(

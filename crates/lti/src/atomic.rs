@@ -20,10 +20,16 @@ where
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    let tmp = tempfile::Builder::new()
-        .prefix(".fdi-")
-        .suffix(".tmp")
-        .tempfile_in(dir)?;
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".fdi-").suffix(".tmp");
+    // A temporary file is private (0600) by default; an output file is an ordinary file
+    // (0666 less the umask, as any program's output).
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let tmp = builder.tempfile_in(dir)?;
     let mut w = BufWriter::new(tmp);
     fill(&mut w)?;
     w.flush()?;

@@ -46,9 +46,90 @@ pub fn applied_inputs(
     applied
 }
 
+/// How well a residual separates an actuator's failure intervals from its healthy running.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Separation {
+    /// RMS of the residual over the samples whose whole window lies inside a failure interval
+    /// of the actuator.
+    pub rms_failed: f64,
+    /// Largest `|residual|` over the samples whose window touches none of its intervals.
+    pub max_healthy: f64,
+    /// RMS over those healthy samples.
+    pub rms_healthy: f64,
+    /// `rms_failed / max_healthy` (infinite when `max_healthy` is 0).
+    pub ratio: f64,
+    /// Samples in each class.
+    pub failed_samples: usize,
+    /// Samples in each class.
+    pub healthy_samples: usize,
+}
+
+/// The separation of actuator `actuator`'s residual `e` (sample `k` at time `time[k]`): a
+/// residual at `t` depends on the actuator's errors over `[t - window, t]`, so a sample
+/// counts as failed when that window lies inside one of its intervals and as healthy when
+/// the window touches none of them; samples in between (the edges) are in neither class.
+pub fn separation(
+    e: &[f64],
+    time: &[f64],
+    faults: &[FaultInterval],
+    actuator: usize,
+    window: f64,
+) -> Separation {
+    let mine: Vec<&FaultInterval> = faults.iter().filter(|f| f.actuator == actuator).collect();
+    let (mut sf, mut nf, mut sh, mut nh, mut mh) = (0.0, 0usize, 0.0, 0usize, 0.0f64);
+    for (&t, &v) in time.iter().zip(e) {
+        let (lo, hi) = (t - window, t);
+        if mine.iter().any(|f| lo >= f.start && hi < f.end) {
+            sf += v * v;
+            nf += 1;
+        } else if !mine.iter().any(|f| hi >= f.start && lo < f.end) {
+            sh += v * v;
+            nh += 1;
+            mh = mh.max(v.abs());
+        }
+    }
+    let rms = |s: f64, n: usize| if n > 0 { (s / n as f64).sqrt() } else { 0.0 };
+    let rms_failed = rms(sf, nf);
+    Separation {
+        rms_failed,
+        max_healthy: mh,
+        rms_healthy: rms(sh, nh),
+        ratio: if mh > 0.0 {
+            rms_failed / mh
+        } else {
+            f64::INFINITY
+        },
+        failed_samples: nf,
+        healthy_samples: nh,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn separation_classifies_by_window() {
+        let time: Vec<f64> = (0..100).map(|k| k as f64 * 0.1).collect();
+        let e: Vec<f64> = time
+            .iter()
+            .map(|&t| if (3.0..6.0).contains(&t) { 10.0 } else { 0.5 })
+            .collect();
+        let f = [FaultInterval {
+            actuator: 0,
+            start: 3.0,
+            end: 6.0,
+        }];
+        let s = separation(&e, &time, &f, 0, 0.5);
+        assert_eq!(s.rms_failed, 10.0);
+        assert_eq!(s.max_healthy, 0.5);
+        assert_eq!(s.ratio, 20.0);
+        // Windows ending in [3.0, 3.5) start before the interval: neither class.
+        assert_eq!(s.failed_samples, 25);
+        assert!(s.healthy_samples < 100 - 25);
+        // Another actuator's interval does not count.
+        assert_eq!(separation(&e, &time, &f, 1, 0.5).failed_samples, 0);
+    }
 
     #[test]
     fn zeroes_only_the_failed_actuator_inside_its_interval() {

@@ -1,13 +1,156 @@
-//! `fdi demo`: the paper's Section III example, end to end.
+//! `fdi demo`: the paper's experiments, end to end.
 
-use crate::args::DemoArgs;
+use crate::args::{DemoArgs, Testbed};
 use crate::cmd::{monitor, simulate};
 use anyhow::{bail, Context};
 use imatrix::SynthesisParams;
 use lti::model_file::ModelFile;
-use testbeds::smd;
+use lti::record::Record;
+use okid::IoRecord;
+use testbeds::{smd, truss};
 
 pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
+    if let Some(dir) = &args.out_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let ok = match args.testbed {
+        Testbed::Truss => truss_demo(args)?,
+        Testbed::Smd => smd_demo(args)?,
+    };
+    if !ok {
+        bail!("the demo's residuals did not separate failed from healthy actuators");
+    }
+    Ok(())
+}
+
+/// A record held in memory as a data CSV would hold it.
+fn as_record(source: &str, t: &[f64], names: &[&[String]], columns: &[&[Vec<f64>]]) -> Record {
+    Record {
+        source: source.into(),
+        names: names.iter().flat_map(|n| n.iter().cloned()).collect(),
+        columns: columns.iter().flat_map(|c| c.iter().cloned()).collect(),
+        time: Some(t.to_vec()),
+    }
+}
+
+fn truss_demo(args: &DemoArgs) -> anyhow::Result<bool> {
+    let set = truss::sensor_set('A').context("sensor set A")?;
+    println!("fdi demo: the paper's Section IV experiment on the simulated eight-bay truss");
+    println!("two shakers (u1 at the free end, u2 mid-span), accelerometers at bays 4 and 8 (sensor set A), 1 kHz, 50 s records,");
+    println!("1% sensor and force-transducer noise; faulty run: shaker 1 off 20-40 s, shaker 2 off 10-15 s and 30-40 s.\n");
+    let healthy = truss::simulate(&truss::SimOptions {
+        seed: args.seed,
+        ..Default::default()
+    });
+    let faults = truss::paper_faults();
+    let faulty = truss::simulate(&truss::SimOptions {
+        seed: args.seed + 1,
+        faults: faults.clone(),
+        ..Default::default()
+    });
+    let inputs = vec!["u1".to_string(), "u2".to_string()];
+    let outputs: Vec<String> = set.iter().map(|k| format!("a{}", k + 1)).collect();
+    let u: Vec<&[f64]> = healthy.forces.iter().map(Vec::as_slice).collect();
+    let y: Vec<&[f64]> = set
+        .iter()
+        .map(|&k| healthy.accelerations[k].as_slice())
+        .collect();
+    let id = sysid::identify(
+        &[IoRecord {
+            inputs: &u,
+            outputs: &y,
+        }],
+        truss::DT,
+        inputs.clone(),
+        outputs.clone(),
+        &sysid::IdentifyParams {
+            order: Some(160),
+            ..Default::default()
+        },
+    )
+    .context("identifying the truss from the healthy record")?;
+    let s = &id.settings;
+    println!(
+        "identified from the healthy record: {} states (OKID observer order {}, ERA Hankel {} x {} blocks)",
+        s.order, s.observer_order, s.alpha, s.beta
+    );
+    let fe = truss::fe_model();
+    println!(
+        "{:<28} {:>10} {:>12} {:>8}",
+        "horizontal bending mode", "FE (Hz)", "fdi (Hz)", "error"
+    );
+    for (k, f) in truss::bending_frequencies(&fe, 3).iter().enumerate() {
+        let m = id
+            .modes
+            .iter()
+            .min_by(|a, b| {
+                (a.frequency_hz - f)
+                    .abs()
+                    .total_cmp(&(b.frequency_hz - f).abs())
+            })
+            .context("no identified modes")?;
+        println!(
+            "{:<28} {:>10.3} {:>12.3} {:>7.3}%",
+            k + 1,
+            f,
+            m.frequency_hz,
+            100.0 * (m.frequency_hz - f) / f
+        );
+    }
+    println!();
+    let det = imatrix::synthesize(&id.model, &SynthesisParams::default())?;
+    crate::report::synthesis(&det);
+    let faulty_outputs: Vec<Vec<f64>> = set
+        .iter()
+        .map(|&k| faulty.accelerations[k].clone())
+        .collect();
+    let record = as_record(
+        "simulated faulty truss record",
+        &faulty.t,
+        &[&inputs, &outputs],
+        &[&faulty.forces, &faulty_outputs],
+    );
+    let res = monitor::residuals(&det, &record, None)?;
+    println!();
+    let ok = crate::report::against_truth(&det, &res.time, &res.residuals, &faults);
+    if let Some(dir) = &args.out_dir {
+        let all: Vec<String> = (1..=4).map(|i| format!("a{i}")).collect();
+        simulate::write_record(
+            &dir.join("healthy.csv"),
+            &healthy.t,
+            &inputs,
+            &healthy.forces,
+            &all,
+            &healthy.accelerations,
+        )?;
+        simulate::write_record(
+            &dir.join("faulty.csv"),
+            &faulty.t,
+            &inputs,
+            &faulty.forces,
+            &all,
+            &faulty.accelerations,
+        )?;
+        simulate::write_truth(
+            &dir.join("truth.json"),
+            &inputs,
+            &faults,
+            serde_json::to_value(truss::fe_modes(&fe))?,
+        )?;
+        let mut file = ModelFile::new(id.model.clone());
+        file.extra.insert("identification".into(), id.metadata());
+        file.write(&dir.join("model.json"))?;
+        det.write(&dir.join("detector.json"))?;
+        monitor::write(&dir.join("residuals.csv"), &det, &res)?;
+        println!(
+            "\nwrote healthy.csv, faulty.csv, truth.json, model.json, detector.json, residuals.csv to {}",
+            dir.display()
+        );
+    }
+    Ok(ok)
+}
+
+fn smd_demo(args: &DemoArgs) -> anyhow::Result<bool> {
     let model = smd::model(smd::Output::Displacement);
     let faults = smd::fig2_faults();
     let rec = smd::simulate(
@@ -22,25 +165,24 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     println!("Fig. 2 profile: actuator 1 off 10-15 s and 30-35 s, actuator 2 off 10-15 s, actuator 3 off 15-35 s.\n");
     let det = imatrix::synthesize(&model, &SynthesisParams::default())?;
     crate::report::synthesis(&det);
-
-    // Monitor through the same path as `fdi monitor`: the record as a data CSV would be.
-    let mut names = model.inputs().to_vec();
-    names.extend(model.outputs().iter().cloned());
-    let mut columns = rec.commanded.clone();
-    columns.extend(rec.outputs.iter().cloned());
-    let record = lti::record::Record {
-        source: "simulated Section III record".into(),
-        names,
-        columns,
-        time: Some(rec.t.clone()),
-    };
+    let record = as_record(
+        "simulated Section III record",
+        &rec.t,
+        &[model.inputs(), model.outputs()],
+        &[&rec.commanded, &rec.outputs],
+    );
     let res = monitor::residuals(&det, &record, None)?;
     println!();
     let ok = crate::report::against_truth(&det, &res.time, &res.residuals, &faults);
-
     if let Some(dir) = &args.out_dir {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        simulate::write_record(&dir.join("record.csv"), &model, &rec)?;
+        simulate::write_record(
+            &dir.join("record.csv"),
+            &rec.t,
+            model.inputs(),
+            &rec.commanded,
+            model.outputs(),
+            &rec.outputs,
+        )?;
         ModelFile::new(model.clone()).write(&dir.join("model.json"))?;
         det.write(&dir.join("detector.json"))?;
         monitor::write(&dir.join("residuals.csv"), &det, &res)?;
@@ -49,8 +191,5 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
             dir.display()
         );
     }
-    if !ok {
-        bail!("the demo's residuals did not separate failed from healthy actuators");
-    }
-    Ok(())
+    Ok(ok)
 }

@@ -3,62 +3,151 @@
 use crate::args::{Measure, SimulateArgs, Testbed};
 use anyhow::{bail, Context};
 use lti::model_file::ModelFile;
-use testbeds::smd;
+use std::path::Path;
+use testbeds::faults::FaultInterval;
+use testbeds::{smd, truss};
+
+fn fraction(name: &str, v: f64) -> anyhow::Result<f64> {
+    if !(v.is_finite() && v >= 0.0) {
+        bail!("{name} {v} must be a non-negative fraction (0.01 is 1% of the channel's RMS)");
+    }
+    Ok(v)
+}
 
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
-    if !(args.noise.is_finite() && args.noise >= 0.0) {
-        bail!(
-            "--noise {} must be a non-negative fraction (0.01 is 1% of each output's RMS)",
-            args.noise
-        );
-    }
     if !(args.seconds.is_finite() && args.seconds > 0.0) {
         bail!("--seconds {} must be a positive number", args.seconds);
     }
     match args.testbed {
-        Testbed::Smd => {
-            let output = match args.measure {
-                Measure::Displacement => smd::Output::Displacement,
-                Measure::Acceleration => smd::Output::Acceleration,
-            };
-            let model = smd::model(output);
-            let rec = smd::simulate(
-                &model,
-                &smd::SimOptions {
-                    output,
-                    seconds: args.seconds,
-                    noise: args.noise,
-                    faults: if args.faulty {
-                        smd::fig2_faults()
-                    } else {
-                        Vec::new()
-                    },
-                    seed: args.seed,
-                    ..Default::default()
-                },
-            );
-            write_record(&args.out, &model, &rec)?;
-            if let Some(path) = &args.model_out {
-                let mut file = ModelFile::new(model.clone());
-                file.extra.insert(
-                    "source".into(),
-                    serde_json::json!(format!("fdi simulate smd: exact ZOH model of the paper's Section III system, {} output", args.measure.name())),
-                );
-                file.write(path)?;
-            }
-            eprintln!(
-                "wrote {} ({} samples, dt = {} s{})",
-                args.out.display(),
-                rec.t.len(),
-                model.dt(),
-                if args.faulty {
-                    ", Fig. 2 failure profile"
-                } else {
-                    ", healthy"
-                }
-            );
-        }
+        Testbed::Smd => simulate_smd(args),
+        Testbed::Truss => simulate_truss(args),
     }
+}
+
+fn simulate_smd(args: &SimulateArgs) -> anyhow::Result<()> {
+    let noise = fraction("--noise", args.noise.unwrap_or(0.0))?;
+    let output = match args.measure {
+        Measure::Displacement => smd::Output::Displacement,
+        Measure::Acceleration => smd::Output::Acceleration,
+    };
+    let model = smd::model(output);
+    let faults = if args.faulty {
+        smd::fig2_faults()
+    } else {
+        Vec::new()
+    };
+    let rec = smd::simulate(
+        &model,
+        &smd::SimOptions {
+            output,
+            seconds: args.seconds,
+            noise,
+            faults: faults.clone(),
+            seed: args.seed,
+            ..Default::default()
+        },
+    );
+    write_record(
+        &args.out,
+        &rec.t,
+        model.inputs(),
+        &rec.commanded,
+        model.outputs(),
+        &rec.outputs,
+    )?;
+    if let Some(path) = &args.model_out {
+        let mut file = ModelFile::new(model.clone());
+        file.extra.insert(
+            "source".into(),
+            serde_json::json!(format!(
+                "fdi simulate smd: exact ZOH model of the paper's Section III system, {} output",
+                args.measure.name()
+            )),
+        );
+        file.write(path)?;
+    }
+    if let Some(path) = &args.truth_out {
+        write_truth(path, model.inputs(), &faults, serde_json::Value::Null)?;
+    }
+    eprintln!(
+        "wrote {} ({} samples, dt = {} s{})",
+        args.out.display(),
+        rec.t.len(),
+        model.dt(),
+        if args.faulty {
+            ", Fig. 2 failure profile"
+        } else {
+            ", healthy"
+        }
+    );
+    Ok(())
+}
+
+fn simulate_truss(args: &SimulateArgs) -> anyhow::Result<()> {
+    if args.measure != Measure::Displacement {
+        bail!("--measure applies to smd only: the truss has accelerometers");
+    }
+    let faults = if args.faulty {
+        truss::paper_faults()
+    } else {
+        Vec::new()
+    };
+    let defaults = truss::SimOptions::default();
+    let band_hz = args.band.unwrap_or(defaults.band_hz);
+    if !(band_hz > 0.0 && band_hz < 0.5 / truss::DT) {
+        bail!(
+            "--band {band_hz} Hz must be between 0 and the Nyquist frequency, {} Hz",
+            0.5 / truss::DT
+        );
+    }
+    let opts = truss::SimOptions {
+        band_hz,
+        seconds: args.seconds,
+        sensor_noise: fraction("--noise", args.noise.unwrap_or(0.01))?,
+        force_noise: fraction("--force-noise", args.force_noise.unwrap_or(0.01))?,
+        faults: faults.clone(),
+        seed: args.seed,
+        ..defaults
+    };
+    let rec = truss::simulate(&opts);
+    let inputs = ["u1".to_string(), "u2".to_string()];
+    let outputs: Vec<String> = (1..=4).map(|i| format!("a{i}")).collect();
+    write_record(
+        &args.out,
+        &rec.t,
+        &inputs,
+        &rec.forces,
+        &outputs,
+        &rec.accelerations,
+    )?;
+    let fe = truss::fe_model();
+    if let Some(path) = &args.model_out {
+        let mut file = ModelFile::new(truss::model(&fe, &[0, 1, 2, 3]));
+        file.extra.insert(
+            "source".into(),
+            serde_json::json!("fdi simulate truss: the FE truss's modal model (modes below 400 Hz), ZOH at 1 ms, all four accelerometers"),
+        );
+        file.write(path)?;
+    }
+    if let Some(path) = &args.truth_out {
+        write_truth(
+            path,
+            &inputs,
+            &faults,
+            serde_json::to_value(truss::fe_modes(&fe))?,
+        )?;
+    }
+    eprintln!(
+        "wrote {} ({} samples, dt = {} s{})",
+        args.out.display(),
+        rec.t.len(),
+        truss::DT,
+        if args.faulty {
+            ", shaker 1 off 20-40 s, shaker 2 off 10-15 s and 30-40 s"
+        } else {
+            ", healthy"
+        }
+    );
     Ok(())
 }
 
@@ -71,18 +160,40 @@ impl Measure {
     }
 }
 
-/// Writes `t`, the commanded inputs and the outputs of a simulated record.
+/// Writes `t`, the (commanded) inputs and the outputs of a simulated record.
 pub fn write_record(
-    path: &std::path::Path,
-    model: &lti::StateSpace,
-    rec: &smd::SimRecord,
+    path: &Path,
+    t: &[f64],
+    input_names: &[String],
+    inputs: &[Vec<f64>],
+    output_names: &[String],
+    outputs: &[Vec<f64>],
 ) -> anyhow::Result<()> {
     let mut header = vec!["t".to_string()];
-    header.extend(model.inputs().iter().cloned());
-    header.extend(model.outputs().iter().cloned());
-    let mut cols: Vec<&[f64]> = vec![&rec.t];
-    cols.extend(rec.commanded.iter().map(Vec::as_slice));
-    cols.extend(rec.outputs.iter().map(Vec::as_slice));
+    header.extend(input_names.iter().cloned());
+    header.extend(output_names.iter().cloned());
+    let mut cols: Vec<&[f64]> = vec![t];
+    cols.extend(inputs.iter().map(Vec::as_slice));
+    cols.extend(outputs.iter().map(Vec::as_slice));
     lti::record::write_csv(path, &header, &cols)
         .with_context(|| format!("writing {}", path.display()))
+}
+
+/// The truth file: fault intervals by input name, and the test bed's modes.
+pub fn write_truth(
+    path: &Path,
+    inputs: &[String],
+    faults: &[FaultInterval],
+    modes: serde_json::Value,
+) -> anyhow::Result<()> {
+    let faults: Vec<serde_json::Value> = faults
+        .iter()
+        .map(
+            |f| serde_json::json!({"actuator": inputs[f.actuator], "start": f.start, "end": f.end}),
+        )
+        .collect();
+    let text =
+        serde_json::to_string_pretty(&serde_json::json!({"faults": faults, "modes": modes}))?
+            + "\n";
+    lti::atomic::write_string(path, &text).with_context(|| format!("writing {}", path.display()))
 }

@@ -1,0 +1,78 @@
+//! The paper's Section IV experiment on the simulated truss: sensor sets A, B and C.
+
+use okid::IoRecord;
+use sysid::{identify, IdentifyParams};
+use testbeds::faults::separation;
+use testbeds::truss;
+
+#[test]
+fn sensor_sets_a_b_c_identify_and_isolate() {
+    let fe = truss::fe_model();
+    let bending = truss::bending_frequencies(&fe, 2);
+    let healthy = truss::simulate(&truss::SimOptions {
+        seed: 11,
+        ..Default::default()
+    });
+    let faults = truss::paper_faults();
+    let faulty = truss::simulate(&truss::SimOptions {
+        seed: 12,
+        faults: faults.clone(),
+        ..Default::default()
+    });
+    for set in ['A', 'B', 'C'] {
+        let sensors = truss::sensor_set(set).unwrap();
+        let outputs: Vec<String> = sensors.iter().map(|k| format!("a{}", k + 1)).collect();
+        let u: Vec<&[f64]> = healthy.forces.iter().map(Vec::as_slice).collect();
+        let y: Vec<&[f64]> = sensors
+            .iter()
+            .map(|&k| healthy.accelerations[k].as_slice())
+            .collect();
+        let id = identify(
+            &[IoRecord {
+                inputs: &u,
+                outputs: &y,
+            }],
+            truss::DT,
+            vec!["u1".into(), "u2".into()],
+            outputs,
+            &IdentifyParams {
+                order: Some(160),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(id.model.n(), 160);
+        // The first two horizontal bending modes within 0.5% of the FE model's.
+        for f in &bending {
+            let nearest = id
+                .modes
+                .iter()
+                .map(|m| m.frequency_hz)
+                .min_by(|a, b| (a - f).abs().total_cmp(&(b - f).abs()))
+                .unwrap();
+            assert!(
+                (nearest - f).abs() < 0.005 * f,
+                "set {set}: FE {f} Hz, identified {nearest} Hz"
+            );
+        }
+        let det = imatrix::synthesize(&id.model, &Default::default()).unwrap();
+        let u: Vec<&[f64]> = faulty.forces.iter().map(Vec::as_slice).collect();
+        let y: Vec<&[f64]> = sensors
+            .iter()
+            .map(|&k| faulty.accelerations[k].as_slice())
+            .collect();
+        let e = imatrix::residuals(&det, &y, &u).unwrap();
+        let time: Vec<f64> = faulty.t[det.horizon..].to_vec();
+        for (i, res) in e.iter().enumerate() {
+            let s = separation(res, &time, &faults, i, det.horizon as f64 * truss::DT);
+            eprintln!("set {set} shaker {}: {s:?}", i + 1);
+            assert!(
+                s.ratio > 10.0,
+                "set {set}, shaker {}: RMS while off {:e}, max while on {:e}",
+                i + 1,
+                s.rms_failed,
+                s.max_healthy
+            );
+        }
+    }
+}
