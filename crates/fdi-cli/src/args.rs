@@ -33,7 +33,9 @@ pub enum Command {
     )]
     Synthesize(SynthesizeArgs),
     /// Run the detection equations over a record and write the residuals.
-    #[command(after_help = "Example:\n  fdi monitor detector.json run.csv --out residuals.csv")]
+    #[command(
+        after_help = "Example:\n  fdi monitor detector.json run.csv --out residuals.csv --plot residuals.png"
+    )]
     Monitor(MonitorArgs),
     /// Run the paper's experiment end to end on a built-in test bed and print a report.
     #[command(
@@ -176,6 +178,13 @@ pub struct MonitorArgs {
     /// Sample time in seconds, for data without a time column.
     #[arg(long, value_name = "S")]
     pub dt: Option<f64>,
+    /// Also plot the residuals, one panel per actuator (.png or .svg).
+    #[arg(long, value_name = "PLOT.png")]
+    pub plot: Option<PathBuf>,
+    /// Known fault intervals (the JSON of `fdi simulate --truth-out`): report each actuator's
+    /// residual while failed against its level while healthy, and shade them in the plot.
+    #[arg(long, value_name = "TRUTH.json")]
+    pub truth: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

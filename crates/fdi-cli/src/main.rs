@@ -5,6 +5,7 @@
 
 mod args;
 mod cmd;
+mod plot;
 mod report;
 
 use clap::Parser;

@@ -350,3 +350,21 @@ fn help_shows_examples() {
         assert!(text.contains("Example"), "{args:?}: {text}");
     }
 }
+
+#[test]
+fn accepts_a_hand_written_model_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let fixture =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/hand-written-model.json");
+    let o = fdi(
+        &["synthesize", fixture.to_str().unwrap(), "--out", "d.json"],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let det: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("d.json")).unwrap()).unwrap();
+    assert_eq!(det["inputs"], serde_json::json!(["f1", "f2"]));
+    assert_eq!(det["variant"], "displacement");
+    // n = 4, q = r = 2: p (q - r + 1) >= n - r + 1 gives p = 3.
+    assert_eq!(det["horizon"], 3);
+}

@@ -231,3 +231,89 @@ fn bad_identification_requests() {
     );
     assert_fails(&o, &["slow.csv", "sample time 0.2 s differs"], &out);
 }
+
+#[test]
+fn monitor_plots_and_scores_against_the_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let ok = |o: Output| assert!(o.status.success(), "{}", stderr(&o));
+    ok(fdi(
+        &[
+            "simulate",
+            "smd",
+            "--faulty",
+            "--out",
+            "run.csv",
+            "--model-out",
+            "m.json",
+            "--truth-out",
+            "truth.json",
+        ],
+        d,
+    ));
+    ok(fdi(&["synthesize", "m.json", "--out", "det.json"], d));
+    let o = fdi(
+        &[
+            "monitor",
+            "det.json",
+            "run.csv",
+            "--out",
+            "r.csv",
+            "--truth",
+            "truth.json",
+            "--plot",
+            "r.png",
+        ],
+        d,
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    ok(o);
+    assert_eq!(
+        stdout.matches("failures detected, isolated").count(),
+        3,
+        "{stdout}"
+    );
+    let png = std::fs::read(d.join("r.png")).unwrap();
+    assert!(
+        png.len() > 10_000 && png.starts_with(b"\x89PNG"),
+        "a PNG of {} bytes",
+        png.len()
+    );
+    let o = fdi(
+        &[
+            "monitor", "det.json", "run.csv", "--out", "r2.csv", "--plot", "r2.svg",
+        ],
+        d,
+    );
+    ok(o);
+    assert!(std::fs::read_to_string(d.join("r2.svg"))
+        .unwrap()
+        .contains("<svg"));
+    // A plot format fdi does not write: exit 2, nothing written.
+    let o = fdi(
+        &[
+            "monitor", "det.json", "run.csv", "--out", "r3.csv", "--plot", "r3.jpg",
+        ],
+        d,
+    );
+    assert_fails(&o, &["r3.jpg", ".png or .svg"], &d.join("r3.csv"));
+    // A truth file naming an actuator the detector does not have.
+    std::fs::write(
+        d.join("bad-truth.json"),
+        r#"{"faults": [{"actuator": "u9", "start": 1, "end": 2}]}"#,
+    )
+    .unwrap();
+    let o = fdi(
+        &[
+            "monitor",
+            "det.json",
+            "run.csv",
+            "--out",
+            "r4.csv",
+            "--truth",
+            "bad-truth.json",
+        ],
+        d,
+    );
+    assert_fails(&o, &["bad-truth.json", "\"u9\""], &d.join("r4.csv"));
+}

@@ -142,8 +142,16 @@ fn truss_demo(args: &DemoArgs) -> anyhow::Result<bool> {
         file.write(&dir.join("model.json"))?;
         det.write(&dir.join("detector.json"))?;
         monitor::write(&dir.join("residuals.csv"), &det, &res)?;
+        plot(
+            &dir.join("residuals.png"),
+            "truss, sensor set A (bays 4 and 8): residuals, shaker-off intervals shaded",
+            "residual (m/s^2)",
+            &det,
+            &res,
+            &faults,
+        )?;
         println!(
-            "\nwrote healthy.csv, faulty.csv, truth.json, model.json, detector.json, residuals.csv to {}",
+            "\nwrote healthy.csv, faulty.csv, truth.json, model.json, detector.json, residuals.csv, residuals.png to {}",
             dir.display()
         );
     }
@@ -186,10 +194,44 @@ fn smd_demo(args: &DemoArgs) -> anyhow::Result<bool> {
         ModelFile::new(model.clone()).write(&dir.join("model.json"))?;
         det.write(&dir.join("detector.json"))?;
         monitor::write(&dir.join("residuals.csv"), &det, &res)?;
+        plot(
+            &dir.join("residuals.png"),
+            "Section III system (exact model): residuals, failure intervals shaded",
+            "residual (m)",
+            &det,
+            &res,
+            &faults,
+        )?;
         println!(
-            "\nwrote record.csv, model.json, detector.json, residuals.csv to {}",
+            "\nwrote record.csv, model.json, detector.json, residuals.csv, residuals.png to {}",
             dir.display()
         );
     }
     Ok(ok)
+}
+
+/// The residual plot with the known failure intervals shaded.
+fn plot(
+    path: &std::path::Path,
+    title: &str,
+    y_label: &str,
+    det: &imatrix::Detector,
+    res: &monitor::Residuals,
+    faults: &[testbeds::faults::FaultInterval],
+) -> anyhow::Result<()> {
+    let shaded: Vec<(usize, f64, f64)> = faults
+        .iter()
+        .map(|f| (f.actuator, f.start, f.end))
+        .collect();
+    crate::plot::residuals(
+        path,
+        &crate::plot::ResidualPlot {
+            title,
+            y_label,
+            time: &res.time,
+            residuals: &res.residuals,
+            names: &det.inputs,
+            shaded: &shaded,
+        },
+    )
 }

@@ -67,16 +67,30 @@ pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
 
     crate::report::identification(&id);
     if id.spectral_radius >= 1.0 {
-        let bad: Vec<String> = id
+        let mut bad: Vec<faer::c64> = id
             .model
             .poles()
+            .into_iter()
+            .filter(|l| l.norm() >= 1.0 && l.im >= 0.0)
+            .collect();
+        bad.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
+        let shown: Vec<String> = bad
             .iter()
-            .filter(|l| l.norm() >= 1.0)
-            .map(|l| format!("{:.6}{:+.6}i (|.| = {:.6})", l.re, l.im, l.norm()))
+            .take(4)
+            .map(|l| {
+                let s = l.ln() / id.model.dt();
+                format!(
+                    "{:.2} Hz (|lambda| = {:.6})",
+                    s.im.abs() / (2.0 * std::f64::consts::PI),
+                    l.norm()
+                )
+            })
             .collect();
         eprintln!(
-            "warning: the identified model is unstable: eigenvalues {}; try another --order or a larger --observer-order",
-            bad.join(", ")
+            "warning: the identified model is unstable: {} mode(s) with |lambda| >= 1, the largest at {}{}; usually noise modes at frequencies the inputs do not excite (check the mode table's EMAC); try another --order or a larger --observer-order",
+            bad.len(),
+            shown.join(", "),
+            if bad.len() > 4 { ", ..." } else { "" }
         );
     }
     let mut file = ModelFile::new(id.model.clone());

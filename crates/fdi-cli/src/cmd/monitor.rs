@@ -12,10 +12,90 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     wanted.extend(det.inputs.iter().cloned());
     let rec = Record::read_csv_channels(&args.data, Some(&wanted))?;
     let out = residuals(&det, &rec, args.dt)?;
+    if let Some(plot) = &args.plot {
+        // Check the extension before any work is written.
+        crate::plot::check_extension(plot)?;
+    }
+    let faults = match &args.truth {
+        Some(path) => read_truth(path, &det)?,
+        None => Vec::new(),
+    };
     write(&args.out, &det, &out)?;
+    if let Some(plot) = &args.plot {
+        let name = |p: &Path| {
+            p.file_name().map_or_else(
+                || p.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            )
+        };
+        let title = format!(
+            "residuals of {} (detector {})",
+            name(&args.data),
+            name(&args.detector)
+        );
+        crate::plot::residuals(
+            plot,
+            &crate::plot::ResidualPlot {
+                title: &title,
+                y_label: "residual (output units)",
+                time: &out.time,
+                residuals: &out.residuals,
+                names: &det.inputs,
+                shaded: &faults
+                    .iter()
+                    .map(|f| (f.actuator, f.start, f.end))
+                    .collect::<Vec<_>>(),
+            },
+        )?;
+    }
+    if args.truth.is_some() {
+        crate::report::against_truth(&det, &out.time, &out.residuals, &faults);
+    }
     crate::report::monitor(&det, &out.residuals);
     eprintln!("wrote {} ({} rows)", args.out.display(), out.time.len());
     Ok(())
+}
+
+/// The fault intervals of a truth file, by the detector's input names.
+fn read_truth(path: &Path, det: &Detector) -> anyhow::Result<Vec<testbeds::faults::FaultInterval>> {
+    #[derive(serde::Deserialize)]
+    struct Fault {
+        actuator: String,
+        start: f64,
+        end: f64,
+    }
+    #[derive(serde::Deserialize)]
+    struct Truth {
+        faults: Vec<Fault>,
+    }
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let truth: Truth = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a truth file (expected {{\"faults\": [{{\"actuator\", \"start\", \"end\"}}]}})", path.display()))?;
+    truth
+        .faults
+        .into_iter()
+        .map(|f| match det.inputs.iter().position(|n| *n == f.actuator) {
+            Some(actuator) if f.start.is_finite() && f.end.is_finite() => {
+                Ok(testbeds::faults::FaultInterval {
+                    actuator,
+                    start: f.start,
+                    end: f.end,
+                })
+            }
+            Some(_) => bail!(
+                "{}: fault of {:?} has a non-finite start or end",
+                path.display(),
+                f.actuator
+            ),
+            None => bail!(
+                "{}: fault of {:?}, which is not one of the detector's inputs ({})",
+                path.display(),
+                f.actuator,
+                det.inputs.join(", ")
+            ),
+        })
+        .collect()
 }
 
 /// Residuals of a record with their times.

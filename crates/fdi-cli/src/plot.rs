@@ -1,0 +1,193 @@
+//! Residual plots like the paper's Figs. 2 and 5-7: one panel per actuator, residual against
+//! time, known failure intervals shaded. PNG or SVG by the file's extension.
+
+use anyhow::{bail, Context};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::Once;
+
+/// DejaVu Sans (Bitstream Vera licence, see `assets/DejaVuSans-LICENSE`), embedded so that
+/// plots render the same on every machine, with no system font library.
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The embedded file is a valid TrueType font; a failure leaves text unrendered.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// What to draw.
+pub struct ResidualPlot<'a> {
+    /// Title above the panels (the record's name).
+    pub title: &'a str,
+    /// Label of the residual axis (with units).
+    pub y_label: &'a str,
+    /// Time of each residual sample, s.
+    pub time: &'a [f64],
+    /// One residual per actuator.
+    pub residuals: &'a [Vec<f64>],
+    /// Actuator names (panel titles).
+    pub names: &'a [String],
+    /// Intervals to shade per actuator: `(actuator, start, end)`.
+    pub shaded: &'a [(usize, f64, f64)],
+}
+
+/// Min/max decimation to at most `2 * buckets` points, keeping every peak.
+fn decimate(t: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
+    let n = t.len();
+    if n <= 2 * buckets {
+        return t.iter().copied().zip(y.iter().copied()).collect();
+    }
+    let size = n.div_ceil(buckets);
+    let mut out = Vec::with_capacity(2 * buckets);
+    for chunk in (0..n).step_by(size) {
+        let end = (chunk + size).min(n);
+        let (mut lo, mut hi) = (chunk, chunk);
+        for k in chunk..end {
+            if y[k] < y[lo] {
+                lo = k;
+            }
+            if y[k] > y[hi] {
+                hi = k;
+            }
+        }
+        let (a, b) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        out.push((t[a], y[a]));
+        if b != a {
+            out.push((t[b], y[b]));
+        }
+    }
+    out
+}
+
+/// An error unless `path` ends in `.png` or `.svg`.
+pub fn check_extension(path: &Path) -> anyhow::Result<&'static str> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("png") => Ok(".png"),
+        Some("svg") => Ok(".svg"),
+        _ => bail!(
+            "{}: plots are written as .png or .svg; use one of these extensions",
+            path.display()
+        ),
+    }
+}
+
+/// Writes the plot to `path` (`.png` or `.svg`).
+pub fn residuals(path: &Path, plot: &ResidualPlot<'_>) -> anyhow::Result<()> {
+    register_font();
+    let height = 60 + 220 * plot.residuals.len() as u32;
+    let size = (1200, height);
+    // Draw into a temporary file beside the target and rename it, like every output.
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let suffix = check_extension(path)?;
+    let tmp = tempfile::Builder::new()
+        .prefix(".fdi-plot-")
+        .suffix(suffix)
+        .tempfile_in(dir)
+        .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
+    let tmp_path = tmp.path().to_owned();
+    if suffix == ".png" {
+        let root = BitMapBackend::new(&tmp_path, size).into_drawing_area();
+        draw(&root, plot)?;
+        root.present()
+            .map_err(|e| anyhow::anyhow!("rendering {}: {e}", path.display()))?;
+    } else {
+        let root = SVGBackend::new(&tmp_path, size).into_drawing_area();
+        draw(&root, plot)?;
+        root.present()
+            .map_err(|e| anyhow::anyhow!("rendering {}: {e}", path.display()))?;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let _ = std::fs::set_permissions(&tmp_path, std::fs::Permissions::from_mode(0o644));
+    }
+    tmp.persist(path)
+        .map_err(|e| e.error)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    plot: &ResidualPlot<'_>,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("drawing the plot: {e:?}");
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(plot.title, ("sans-serif", 26)).map_err(err)?;
+    let panels = root.split_evenly((plot.residuals.len().max(1), 1));
+    let (t0, t1) = match (plot.time.first(), plot.time.last()) {
+        (Some(&a), Some(&b)) if b > a => (a, b),
+        _ => (0.0, 1.0),
+    };
+    for (i, (panel, e)) in panels.iter().zip(plot.residuals).enumerate() {
+        let peak = e.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let lim = if peak > 0.0 { 1.08 * peak } else { 1.0 };
+        let mut chart = ChartBuilder::on(panel)
+            .caption(format!("actuator {}", plot.names[i]), ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(90)
+            .build_cartesian_2d(t0..t1, -lim..lim)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc(plot.y_label)
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 16))
+            .y_label_formatter(&|v| {
+                if v.abs() < 1e-9 * lim {
+                    "0".to_string()
+                } else {
+                    format!("{v:.2e}")
+                }
+            })
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(err)?;
+        for &(_, a, b) in plot.shaded.iter().filter(|s| s.0 == i) {
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(a, -lim), (b, lim)],
+                    RGBColor(255, 205, 205).filled(),
+                )))
+                .map_err(err)?;
+        }
+        chart
+            .draw_series(LineSeries::new(
+                decimate(plot.time, e, 3000),
+                BLUE.stroke_width(1),
+            ))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn decimation_keeps_the_peaks() {
+        let t: Vec<f64> = (0..100_000).map(|k| k as f64).collect();
+        let mut y = vec![0.0; 100_000];
+        y[77_777] = 5.0;
+        y[12_345] = -3.0;
+        let d = super::decimate(&t, &y, 1000);
+        assert!(d.len() <= 2000);
+        assert!(d.contains(&(77_777.0, 5.0)) && d.contains(&(12_345.0, -3.0)));
+    }
+}

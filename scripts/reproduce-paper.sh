@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# Reproduces the paper's results with fdi: the Section III system (Fig. 2) and the truss
+# experiment with sensor sets A, B and C (Figs. 5-7). Writes the figures and a table that
+# puts the paper's numbers beside fdi's into docs/reproduction.md.
+#
+#   scripts/reproduce-paper.sh [SEED]
+#
+# Needs the Rust toolchain and python3 (standard library only, for the table).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seed=${1:-1}
+cargo build --release -q -p fdi-cli
+fdi=target/release/fdi
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fig=docs/figures
+mkdir -p "$fig"
+
+echo "== Section III system (Fig. 2), exact model"
+$fdi simulate smd --faulty --seed "$seed" --out "$work/smd.csv" --model-out "$work/smd-model.json" --truth-out "$work/smd-truth.json"
+$fdi synthesize "$work/smd-model.json" --out "$work/smd-det.json" > "$work/smd-synth.txt"
+$fdi monitor "$work/smd-det.json" "$work/smd.csv" --out "$work/smd-res.csv" --truth "$work/smd-truth.json" \
+  --plot "$fig/fig2-section3.png" | tee "$work/smd-monitor.txt"
+
+echo "== Truss: healthy and faulty records (50 s, 1 kHz, 1% sensor and force noise)"
+$fdi simulate truss --seed "$seed" --out "$work/healthy.csv"
+$fdi simulate truss --faulty --seed "$((seed + 1))" --out "$work/faulty.csv" --truth-out "$work/truth.json"
+for set in A B C; do
+  case $set in A) outs=a1,a4; figure=5 ;; B) outs=a2,a3; figure=6 ;; C) outs=a2,a4; figure=7 ;; esac
+  echo "== Sensor set $set ($outs), Fig. $figure"
+  $fdi identify "$work/healthy.csv" --inputs u1,u2 --outputs "$outs" --order 160 --out "$work/model-$set.json" > "$work/id-$set.txt"
+  head -1 "$work/id-$set.txt"
+  $fdi synthesize "$work/model-$set.json" --out "$work/det-$set.json" > /dev/null
+  $fdi monitor "$work/det-$set.json" "$work/faulty.csv" --out "$work/res-$set.csv" --truth "$work/truth.json" \
+    --plot "$fig/fig$figure-set-$set.png" | tee "$work/monitor-$set.txt"
+done
+
+python3 - "$work" "$seed" > docs/reproduction.md <<'PY'
+import json, sys, re
+work, seed = sys.argv[1], sys.argv[2]
+def separation(path):
+    rows = {}
+    for line in open(path):
+        m = re.match(r"^(u\d)\s+([-+0-9.e]+)\s+([-+0-9.e]+)\s+([-+0-9.e]+)\s+([-+0-9.e]+)\s+(.*)$", line.strip())
+        if m and "failures" in line or (m and "NOT" in line):
+            rows[m.group(1)] = (float(m.group(2)), float(m.group(4)), float(m.group(5)))
+    return rows
+truth = json.load(open(f"{work}/truth.json"))
+fe = [m["frequency_hz"] for m in truth["modes"] if m["horizontal_bending"]][:2]
+print("# The paper's results, reproduced by fdi\n")
+print(f"Made by `scripts/reproduce-paper.sh {seed}`; rerun it to regenerate this page and the figures.")
+print("Simulated records (the paper's are measured): the truss is fdi's finite-element model")
+print("(`crates/testbeds/src/truss.rs`), 50 s at 1 kHz, 1% accelerometer and force-transducer")
+print("noise; the faulty run switches shaker 1 off for 20-40 s and shaker 2 off for 10-15 s and 30-40 s.")
+print("The model of each sensor set is identified from the healthy record alone (OKID + ERA, 160 states).\n")
+print("## Identified first horizontal bending modes (Hz)\n")
+print("| sensor set | paper (identified) | FE model | fdi (identified) | fdi vs FE |")
+print("|---|---|---|---|---|")
+paper = [13.1, 61.3]
+for s in "ABC":
+    model = json.load(open(f"{work}/model-{s}.json"))
+    ident = [m["frequency_hz"] for m in model["identification"]["modes"]]
+    for k, f in enumerate(fe):
+        near = min(ident, key=lambda x: abs(x - f))
+        print(f"| {s} | {paper[k]} | {f:.3f} | {near:.3f} | {100*(near-f)/f:+.3f}% |")
+print("\n## Residuals: each shaker's level while off against its largest value while it runs\n")
+print("The paper shows the residuals as figures (Figs. 5-7: \"each scalar function independently generates")
+print("nonzero error signal corresponding to the correct failure instants\"); fdi's figures are below and")
+print("the table gives the numbers: RMS of the residual inside the off-intervals over its largest")
+print("absolute value while the shaker runs (samples whose horizon window touches an off-interval are")
+print("in neither class).\n")
+print("| record | actuator | RMS while failed | max while healthy | ratio | figure |")
+print("|---|---|---|---|---|---|")
+for name, path, figure in [("Section III (Fig. 2)", "smd-monitor.txt", "figures/fig2-section3.png")] + [
+        (f"truss, set {s} (Fig. {f})", f"monitor-{s}.txt", f"figures/fig{f}-set-{s}.png") for s, f in zip("ABC", (5, 6, 7))]:
+    for act, (rms_f, max_h, ratio) in sorted(separation(f"{work}/{path}").items()):
+        print(f"| {name} | {act} | {rms_f:.3e} | {max_h:.3e} | {ratio:.3g} | [png]({figure}) |")
+print("\n## Figures\n")
+print("![Fig. 2](figures/fig2-section3.png)\n")
+for s, f in zip("ABC", (5, 6, 7)):
+    print(f"![Fig. {f}, set {s}](figures/fig{f}-set-{s}.png)\n")
+PY
+echo "wrote docs/reproduction.md and $fig/"
