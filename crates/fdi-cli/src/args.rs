@@ -152,6 +152,19 @@ pub struct SynthesizeArgs {
     /// Detector file to write.
     #[arg(long, value_name = "DETECTOR.json")]
     pub out: PathBuf,
+    /// Healthy records (data CSV) to calibrate alarm thresholds on; the detector then
+    /// carries them (records other than the one the model was identified from).
+    #[arg(long, value_name = "HEALTHY.csv", num_args = 1..)]
+    pub calibrate: Vec<PathBuf>,
+    /// Target false alarms per hour of monitoring, for the calibration.
+    #[arg(long, value_name = "R", default_value_t = imatrix::alarm::CalibrationParams::default().false_alarm_rate, requires = "calibrate")]
+    pub false_alarm_rate: f64,
+    /// Window of the RMS statistic, samples (the alarm hold is the same).
+    #[arg(long, value_name = "W", default_value_t = imatrix::alarm::CalibrationParams::default().window, requires = "calibrate")]
+    pub window: usize,
+    /// Sample time in seconds, for calibration records without a time column.
+    #[arg(long, value_name = "S", requires = "calibrate")]
+    pub dt: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -169,12 +182,20 @@ pub struct MonitorArgs {
     /// Detector file written by `fdi synthesize`.
     #[arg(value_name = "DETECTOR.json")]
     pub detector: PathBuf,
-    /// Data CSV with the detector's output and input channels.
+    /// Data CSV with the detector's output and input channels (`-` with --stream: standard
+    /// input).
     #[arg(value_name = "DATA.csv")]
     pub data: PathBuf,
-    /// Residuals CSV to write (columns t and one per actuator).
-    #[arg(long, value_name = "RESIDUALS.csv")]
-    pub out: PathBuf,
+    /// Residuals CSV to write (columns t and one per actuator); required unless --stream.
+    #[arg(long, value_name = "RESIDUALS.csv", required_unless_present = "stream")]
+    pub out: Option<PathBuf>,
+    /// Alarms (JSON) to write; needs a detector calibrated with `synthesize --calibrate`.
+    #[arg(long, value_name = "EVENTS.json")]
+    pub events: Option<PathBuf>,
+    /// Real-time mode: read CSV rows as they arrive (a header first), write each residual row
+    /// and each alarm change (a `# alarm ...` line) to standard output at once.
+    #[arg(long, conflicts_with_all = ["out", "plot", "truth"])]
+    pub stream: bool,
     /// Sample time in seconds, for data without a time column.
     #[arg(long, value_name = "S")]
     pub dt: Option<f64>,
@@ -347,5 +368,40 @@ mod tests {
             panic!()
         };
         assert_eq!(a.out_dir.unwrap(), PathBuf::from("o"));
+    }
+
+    #[test]
+    fn stream_events_and_calibration_flags() {
+        let cli = parse(&["monitor", "d.json", "-", "--stream", "--events", "e.json"]).unwrap();
+        let Command::Monitor(a) = cli.command else {
+            panic!()
+        };
+        assert!(a.stream && a.out.is_none() && a.events.is_some());
+        assert!(
+            parse(&["monitor", "d.json", "x.csv"]).is_err(),
+            "--out or --stream"
+        );
+        assert!(parse(&["monitor", "d.json", "-", "--stream", "--out", "r.csv"]).is_err());
+        let cli = parse(&[
+            "synthesize",
+            "m.json",
+            "--out",
+            "d.json",
+            "--calibrate",
+            "h1.csv",
+            "h2.csv",
+            "--false-alarm-rate",
+            "1",
+        ])
+        .unwrap();
+        let Command::Synthesize(a) = cli.command else {
+            panic!()
+        };
+        assert_eq!(a.calibrate.len(), 2);
+        assert_eq!(a.false_alarm_rate, 1.0);
+        assert!(
+            parse(&["synthesize", "m.json", "--out", "d.json", "--window", "8"]).is_err(),
+            "--window needs --calibrate"
+        );
     }
 }

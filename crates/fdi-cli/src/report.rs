@@ -6,6 +6,26 @@ use testbeds::signals::rms;
 
 /// One line per actuator after synthesis.
 pub fn synthesis(det: &Detector) {
+    synthesis_table(det);
+    if let Some(cal) = &det.calibration {
+        println!(
+            "calibrated on {} healthy samples: windowed RMS over {} samples, {} false alarms per hour targeted",
+            cal.samples, cal.window, cal.false_alarm_rate_per_hour
+        );
+        println!(
+            "{:<12} {:>14} {:>14} {:>8}",
+            "actuator", "healthy RMS", "threshold", "dof"
+        );
+        for a in &cal.actuators {
+            println!(
+                "{:<12} {:>14.4e} {:>14.4e} {:>8.1}",
+                a.name, a.healthy_rms, a.threshold, a.dof
+            );
+        }
+    }
+}
+
+fn synthesis_table(det: &Detector) {
     println!(
         "{} detectors, {} variant, horizon p = {}, model of {} states, {} outputs",
         det.actuators.len(),
@@ -116,5 +136,40 @@ pub fn identification(id: &sysid::Identified) {
             .simulation_nrmse
             .map_or("unstable".to_string(), |v| format!("{v:.4e}"));
         println!("{:<12} {:>16} {:>16.4e}", f.output, sim, f.observer_nrmse);
+    }
+}
+
+/// One line per actuator: its alarms.
+pub fn alarms(cal: &imatrix::alarm::Calibration, found: &[Vec<imatrix::alarm::Alarm>]) {
+    println!(
+        "{:<12} {:>12} {:>7}  alarms (start-end s, peak)",
+        "actuator", "threshold", "count"
+    );
+    for (a, list) in cal.actuators.iter().zip(found) {
+        let text: Vec<String> = list
+            .iter()
+            .take(6)
+            .map(|al| match al.end {
+                Some(end) => format!("{:.3}-{:.3} ({:.3e})", al.start, end, al.peak),
+                None => format!("{:.3}-on ({:.3e})", al.start, al.peak),
+            })
+            .collect();
+        let more = if list.len() > 6 {
+            format!(" and {} more", list.len() - 6)
+        } else {
+            String::new()
+        };
+        println!(
+            "{:<12} {:>12.4e} {:>7}  {}{}",
+            a.name,
+            a.threshold,
+            list.len(),
+            if list.is_empty() {
+                "none".to_string()
+            } else {
+                text.join(", ")
+            },
+            more
+        );
     }
 }

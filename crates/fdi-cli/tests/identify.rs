@@ -317,3 +317,250 @@ fn monitor_plots_and_scores_against_the_truth() {
     );
     assert_fails(&o, &["bad-truth.json", "\"u9\""], &d.join("r4.csv"));
 }
+
+/// Healthy identification and calibration records and a faulty run of the Section III system.
+fn calibrated(d: &Path) {
+    let ok = |o: Output| assert!(o.status.success(), "{}", stderr(&o));
+    ok(fdi(
+        &[
+            "simulate",
+            "smd",
+            "--seconds",
+            "499.9",
+            "--noise",
+            "0.001",
+            "--seed",
+            "5",
+            "--out",
+            "h1.csv",
+        ],
+        d,
+    ));
+    ok(fdi(
+        &[
+            "simulate",
+            "smd",
+            "--seconds",
+            "499.9",
+            "--noise",
+            "0.001",
+            "--seed",
+            "6",
+            "--out",
+            "h2.csv",
+        ],
+        d,
+    ));
+    ok(fdi(
+        &[
+            "simulate", "smd", "--faulty", "--noise", "0.001", "--seed", "7", "--out", "run.csv",
+        ],
+        d,
+    ));
+    ok(fdi(
+        &with_io(
+            &["identify", "h1.csv"],
+            &["--order", "6", "--out", "m.json"],
+        ),
+        d,
+    ));
+    ok(fdi(
+        &[
+            "synthesize",
+            "m.json",
+            "--calibrate",
+            "h2.csv",
+            "--out",
+            "det.json",
+        ],
+        d,
+    ));
+}
+
+#[test]
+fn events_file_has_one_alarm_per_fault() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    calibrated(d);
+    let o = fdi(
+        &[
+            "monitor", "det.json", "run.csv", "--out", "r.csv", "--events", "e.json",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(d.join("e.json")).unwrap();
+    let ev: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let acts = ev["actuators"].as_array().unwrap();
+    assert_eq!(acts.len(), 3);
+    let counts: Vec<usize> = acts
+        .iter()
+        .map(|a| a["alarms"].as_array().unwrap().len())
+        .collect();
+    assert_eq!(counts, vec![2, 1, 1], "{text}");
+    // The contract's keys, in order.
+    assert!(text.find("\"name\"").unwrap() < text.find("\"threshold\"").unwrap());
+    assert!(text.find("\"start\"").unwrap() < text.find("\"end\"").unwrap());
+    for (a, starts) in acts.iter().zip([vec![10.0, 30.0], vec![10.0], vec![15.0]]) {
+        assert!(a["threshold"].as_f64().unwrap() > 0.0);
+        for (al, s) in a["alarms"].as_array().unwrap().iter().zip(starts) {
+            let start = al["start"].as_f64().unwrap();
+            assert!(start >= s && start <= s + 1.0, "{al}");
+            assert!(
+                al["end"].as_f64().unwrap() > start
+                    && al["peak"].as_f64().unwrap() > a["threshold"].as_f64().unwrap()
+            );
+        }
+    }
+    // Without thresholds there is nothing to decide with.
+    assert!(fdi(&["synthesize", "m.json", "--out", "plain.json"], d)
+        .status
+        .success());
+    let o = fdi(
+        &[
+            "monitor",
+            "plain.json",
+            "run.csv",
+            "--out",
+            "r2.csv",
+            "--events",
+            "e2.json",
+        ],
+        d,
+    );
+    assert_fails(
+        &o,
+        &["no alarm thresholds", "--calibrate"],
+        &d.join("r2.csv"),
+    );
+}
+
+#[test]
+fn stream_through_a_pipe_equals_batch() {
+    use std::io::{BufRead, Write};
+    use std::process::Stdio;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    calibrated(d);
+    assert!(
+        fdi(&["monitor", "det.json", "run.csv", "--out", "batch.csv"], d)
+            .status
+            .success()
+    );
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fdi"))
+        .args([
+            "monitor", "det.json", "-", "--stream", "--events", "se.json",
+        ])
+        .current_dir(d)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // A watchdog: a stream that stops answering fails the test instead of hanging it.
+    let pid = child.id();
+    std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_secs(60));
+        let _ = Command::new("kill").arg(pid.to_string()).status();
+    });
+    let text = std::fs::read_to_string(d.join("run.csv")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let mut stdin = child.stdin.take().unwrap();
+    let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());
+    // Row by row: after the header and p + 1 samples, a residual row is available at once,
+    // while the writer keeps the pipe open.
+    let det: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("det.json")).unwrap()).unwrap();
+    let p = det["horizon"].as_u64().unwrap() as usize;
+    for l in &lines[..p + 2] {
+        writeln!(stdin, "{l}").unwrap();
+    }
+    stdin.flush().unwrap();
+    let mut first = String::new();
+    stdout.read_line(&mut first).unwrap();
+    assert_eq!(first.trim(), "t,u1,u2,u3");
+    let mut row = String::new();
+    stdout.read_line(&mut row).unwrap();
+    let t: f64 = row.split(',').next().unwrap().parse().unwrap();
+    assert!(
+        (t - p as f64 * 0.1).abs() < 1e-9,
+        "first residual at t0 + p dt: {row}"
+    );
+    for l in &lines[p + 2..] {
+        writeln!(stdin, "{l}").unwrap();
+    }
+    drop(stdin);
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stdout, &mut rest).unwrap();
+    assert!(child.wait().unwrap().success());
+    let streamed: String = std::iter::once(first)
+        .chain(std::iter::once(row))
+        .chain(rest.lines().map(|l| format!("{l}\n")))
+        .filter(|l| !l.starts_with('#'))
+        .collect();
+    assert_eq!(
+        streamed,
+        std::fs::read_to_string(d.join("batch.csv")).unwrap(),
+        "stream and batch residuals differ"
+    );
+    assert!(rest.contains("# alarm on u3"), "{rest}");
+    let ev: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("se.json")).unwrap()).unwrap();
+    assert_eq!(ev["actuators"][0]["alarms"].as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn bad_row_stops_the_stream_and_keeps_what_was_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    calibrated(d);
+    let text = std::fs::read_to_string(d.join("run.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    lines[30] = lines[30]
+        .replacen(',', ",oops,", 1)
+        .split(',')
+        .take(7)
+        .collect::<Vec<_>>()
+        .join(",");
+    std::fs::write(d.join("bad.csv"), lines.join("\n") + "\n").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_fdi"))
+        .args(["monitor", "det.json", "-", "--stream"])
+        .current_dir(d)
+        .stdin(std::fs::File::open(d.join("bad.csv")).unwrap())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.contains("line 31") && err.contains("oops"), "{err}");
+    let out = String::from_utf8_lossy(&o.stdout);
+    // Header, then the residuals of samples p..=28 (lines p + 2 ..= 30).
+    let det: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("det.json")).unwrap()).unwrap();
+    let p = det["horizon"].as_u64().unwrap() as usize;
+    assert_eq!(
+        out.lines().filter(|l| !l.starts_with('#')).count(),
+        1 + 29 - p,
+        "{out}"
+    );
+    // A row with a missing field.
+    lines[30] = text
+        .lines()
+        .nth(30)
+        .unwrap()
+        .rsplit_once(',')
+        .unwrap()
+        .0
+        .to_owned();
+    std::fs::write(d.join("short.csv"), lines.join("\n") + "\n").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_fdi"))
+        .args(["monitor", "det.json", "-", "--stream"])
+        .current_dir(d)
+        .stdin(std::fs::File::open(d.join("short.csv")).unwrap())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("line 31 has 6 fields but the header has 7"),
+        "{}",
+        stderr(&o)
+    );
+}

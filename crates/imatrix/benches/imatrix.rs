@@ -66,4 +66,46 @@ fn bench_filter(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench_synthesis, bench_filter);
-criterion_main!(benches);
+
+/// The real-time path per sample at the truss size: filter push plus alarm logic.
+fn bench_stream(c: &mut Criterion) {
+    use imatrix::alarm::{calibrate, AlarmMonitor, CalibrationParams};
+    let sys = structure(160, 2, 2, 4);
+    let det = synthesize(
+        &sys,
+        &SynthesisParams {
+            horizon: Some(160),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let len = 100_000;
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut noise = |_| -> Vec<f64> { (0..len).map(|_| StandardNormal.sample(&mut rng)).collect() };
+    let y: Vec<Vec<f64>> = (0..2).map(&mut noise).collect();
+    let u: Vec<Vec<f64>> = (0..2).map(&mut noise).collect();
+    let yr: Vec<&[f64]> = y.iter().map(Vec::as_slice).collect();
+    let ur: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
+    let e = imatrix::residuals(&det, &yr, &ur).unwrap();
+    let cal = calibrate(&det, &[e], &CalibrationParams::default()).unwrap();
+    let mut g = c.benchmark_group("stream p=160 q=2 r=2");
+    g.throughput(Throughput::Elements(len as u64));
+    g.bench_function("filter + alarms, per sample", |b| {
+        let mut f = ResidualFilter::new(&det);
+        let mut mon = AlarmMonitor::new(&cal);
+        b.iter(|| {
+            f.reset();
+            let mut n = 0usize;
+            for k in 0..len {
+                if let Some(e) = f.push(&[y[0][k], y[1][k]], &[u[0][k], u[1][k]]) {
+                    n += mon.push(k as f64 * 1e-3, e).len();
+                }
+            }
+            black_box(n)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(stream, bench_stream);
+criterion_main!(benches, stream);

@@ -29,6 +29,9 @@ pub struct Detector {
     pub rel_tol: f64,
     /// One equation per input, in the order of `inputs`.
     pub actuators: Vec<ActuatorEquation>,
+    /// Thresholds calibrated on healthy records, if any (see [`crate::alarm`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<crate::alarm::Calibration>,
 }
 
 /// The detection equation of one actuator (Eq. 20, with `b_0` of Eq. 28):
@@ -147,6 +150,26 @@ impl Detector {
                 if nm.is_empty() || names[..k].contains(nm) {
                     return Err(format!("{kind} name {nm:?} is empty or duplicated"));
                 }
+            }
+        }
+        if let Some(cal) = &self.calibration {
+            let names: Vec<&String> = cal.actuators.iter().map(|a| &a.name).collect();
+            if names != self.inputs.iter().collect::<Vec<_>>() {
+                return Err(
+                    "calibration: one entry per input, in the order of inputs, is expected".into(),
+                );
+            }
+            if cal.window == 0 || cal.hold == 0 || !(cal.release > 0.0 && cal.release <= 1.0) {
+                return Err(
+                    "calibration: window and hold must be at least 1 and release in (0, 1]".into(),
+                );
+            }
+            if cal
+                .actuators
+                .iter()
+                .any(|a| !(a.threshold.is_finite() && a.threshold > 0.0))
+            {
+                return Err("calibration: every threshold must be a positive number".into());
             }
         }
         for (eq, input) in self.actuators.iter().zip(&self.inputs) {

@@ -12,6 +12,8 @@
 //! - [`synthesize`] computes the equations (Eq. 9-22 for displacement output, `D = 0`;
 //!   Eq. 25-28 for acceleration output, `D != 0`) with diagnostics.
 //! - [`Detector`] holds them and reads/writes the detector file.
+//! - [`alarm`] turns residuals into decisions: calibrated thresholds, alarm intervals,
+//!   scoring against known faults.
 //! - [`ResidualFilter`] runs them on a stream, one sample at a time; [`residuals`] runs them
 //!   on a whole record, actuators in parallel. Both give bit-identical numbers.
 //!
@@ -21,6 +23,7 @@
 //!   2005, doi:10.2514/1.12384.
 #![deny(missing_docs)]
 
+pub mod alarm;
 mod detector;
 mod error;
 mod filter;

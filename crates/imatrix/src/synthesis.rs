@@ -217,6 +217,7 @@ pub fn synthesize(
         outputs: model.outputs().to_vec(),
         rel_tol: params.rel_tol,
         actuators,
+        calibration: None,
     })
 }
 

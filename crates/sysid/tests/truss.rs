@@ -1,5 +1,6 @@
 //! The paper's Section IV experiment on the simulated truss: sensor sets A, B and C.
 
+use imatrix::alarm::{alarms, calibrate, score, CalibrationParams};
 use okid::IoRecord;
 use sysid::{identify, IdentifyParams};
 use testbeds::faults::separation;
@@ -19,6 +20,14 @@ fn sensor_sets_a_b_c_identify_and_isolate() {
         faults: faults.clone(),
         ..Default::default()
     });
+    let second = truss::simulate(&truss::SimOptions {
+        seed: 13,
+        ..Default::default()
+    });
+    let mut truth = vec![Vec::new(); 2];
+    for f in &faults {
+        truth[f.actuator].push((f.start, f.end));
+    }
     for set in ['A', 'B', 'C'] {
         let sensors = truss::sensor_set(set).unwrap();
         let outputs: Vec<String> = sensors.iter().map(|k| format!("a{}", k + 1)).collect();
@@ -72,6 +81,38 @@ fn sensor_sets_a_b_c_identify_and_isolate() {
                 i + 1,
                 s.rms_failed,
                 s.max_healthy
+            );
+        }
+        // Calibrated on a second healthy record, the alarms: every shaker-off interval
+        // alarmed within 0.1 s of its onset, ended within 0.5 s of the restart, and no
+        // alarm elsewhere or on the wrong shaker.
+        let u: Vec<&[f64]> = second.forces.iter().map(Vec::as_slice).collect();
+        let y: Vec<&[f64]> = sensors
+            .iter()
+            .map(|&k| second.accelerations[k].as_slice())
+            .collect();
+        let cal = calibrate(
+            &det,
+            &[imatrix::residuals(&det, &y, &u).unwrap()],
+            &CalibrationParams::default(),
+        )
+        .unwrap();
+        let found = alarms(&cal, &time, &e);
+        let sc = score(&found, &truth, 0.5, 50.0);
+        eprintln!("set {set}: {sc:?}");
+        assert_eq!(
+            (sc.missed, sc.split, sc.false_alarms, sc.isolation_errors),
+            (0, 0, 0, 0),
+            "set {set}: {found:?}"
+        );
+        for d in &sc.delays {
+            assert!((0.0..=0.1).contains(d), "set {set}: onset delay {d} s");
+        }
+        for l in &sc.end_lags {
+            let l = l.expect("every alarm ends after its shaker restarts");
+            assert!(
+                (0.0..=0.5).contains(&l),
+                "set {set}: alarm ends {l} s after the restart"
             );
         }
     }

@@ -23,6 +23,18 @@ pub fn white_noise(rng: &mut ChaCha8Rng, channels: usize, len: usize, std: f64) 
         .collect()
 }
 
+/// Sample times `k dt`, `k = 0..len`, computed as `k / rate` when the rate `1 / dt` is a
+/// whole number, so that they print as the decimals they are (`40.172`, not
+/// `40.172000000000004`).
+pub fn sample_times(len: usize, dt: f64) -> Vec<f64> {
+    let rate = 1.0 / dt;
+    if (rate - rate.round()).abs() < 1e-9 * rate {
+        (0..len).map(|k| k as f64 / rate.round()).collect()
+    } else {
+        (0..len).map(|k| k as f64 * dt).collect()
+    }
+}
+
 /// Root mean square of a signal (0 for an empty one).
 pub fn rms(x: &[f64]) -> f64 {
     if x.is_empty() {

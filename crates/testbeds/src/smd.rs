@@ -159,7 +159,7 @@ pub fn simulate(model: &StateSpace, opts: &SimOptions) -> SimRecord {
     let mut outputs = model.simulate(&refs, None);
     signals::add_relative_noise(&mut rng, &mut outputs, opts.noise);
     SimRecord {
-        t: (0..len).map(|k| k as f64 * dt).collect(),
+        t: signals::sample_times(len, dt),
         commanded,
         applied,
         outputs,

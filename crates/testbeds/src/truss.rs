@@ -486,7 +486,7 @@ pub fn simulate(opts: &SimOptions) -> SimRecord {
         }
     }
     SimRecord {
-        t: (0..len).map(|k| k as f64 * DT).collect(),
+        t: signals::sample_times(len, DT),
         forces,
         applied,
         accelerations,

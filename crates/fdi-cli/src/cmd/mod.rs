@@ -4,6 +4,7 @@ mod demo;
 mod identify;
 mod monitor;
 mod simulate;
+mod stream;
 mod synthesize;
 
 use crate::args::{Cli, Command};

@@ -8,10 +8,18 @@ use std::path::Path;
 
 pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     let det = Detector::read(&args.detector)?;
-    let mut wanted = det.outputs.clone();
-    wanted.extend(det.inputs.iter().cloned());
-    let rec = Record::read_csv_channels(&args.data, Some(&wanted))?;
-    let out = residuals(&det, &rec, args.dt)?;
+    if args.events.is_some() && det.calibration.is_none() {
+        bail!(
+            "{}: the detector has no alarm thresholds, so --events has nothing to decide with; make it with `fdi synthesize MODEL.json --calibrate HEALTHY.csv ...`",
+            args.detector.display()
+        );
+    }
+    if args.stream {
+        return crate::cmd::stream::run(&det, args);
+    }
+    let Some(out_path) = &args.out else {
+        bail!("--out RESIDUALS.csv is required (or --stream)")
+    };
     if let Some(plot) = &args.plot {
         // Check the extension before any work is written.
         crate::plot::check_extension(plot)?;
@@ -20,7 +28,16 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         Some(path) => read_truth(path, &det)?,
         None => Vec::new(),
     };
-    write(&args.out, &det, &out)?;
+    let rec = read_for(&det, &args.data)?;
+    let out = residuals(&det, &rec, args.dt)?;
+    let found = det
+        .calibration
+        .as_ref()
+        .map(|cal| imatrix::alarm::alarms(cal, &out.time, &out.residuals));
+    write(out_path, &det, &out)?;
+    if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &found) {
+        write_events(path, cal, found)?;
+    }
     if let Some(plot) = &args.plot {
         let name = |p: &Path| {
             p.file_name().map_or_else(
@@ -48,12 +65,56 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
             },
         )?;
     }
+    crate::report::monitor(&det, &out.residuals);
+    if let (Some(cal), Some(found)) = (&det.calibration, &found) {
+        crate::report::alarms(cal, found);
+    }
     if args.truth.is_some() {
         crate::report::against_truth(&det, &out.time, &out.residuals, &faults);
     }
-    crate::report::monitor(&det, &out.residuals);
-    eprintln!("wrote {} ({} rows)", args.out.display(), out.time.len());
+    eprintln!("wrote {} ({} rows)", out_path.display(), out.time.len());
     Ok(())
+}
+
+/// Reads the detector's channels (and the time column) of a data CSV.
+pub fn read_for(det: &Detector, path: &Path) -> anyhow::Result<Record> {
+    let mut wanted = det.outputs.clone();
+    wanted.extend(det.inputs.iter().cloned());
+    Ok(Record::read_csv_channels(path, Some(&wanted))?)
+}
+
+/// Writes the events file, keys in this order:
+/// `{"actuators": [{"name", "threshold", "alarms": [{"start", "end", "peak"}]}]}`
+/// (`end` is null for an alarm still on at the end of the record).
+pub fn write_events(
+    path: &Path,
+    cal: &imatrix::alarm::Calibration,
+    alarms: &[Vec<imatrix::alarm::Alarm>],
+) -> anyhow::Result<()> {
+    #[derive(serde::Serialize)]
+    struct Events<'a> {
+        actuators: Vec<Actuator<'a>>,
+    }
+    #[derive(serde::Serialize)]
+    struct Actuator<'a> {
+        name: &'a str,
+        threshold: f64,
+        alarms: &'a [imatrix::alarm::Alarm],
+    }
+    let events = Events {
+        actuators: cal
+            .actuators
+            .iter()
+            .zip(alarms)
+            .map(|(a, list)| Actuator {
+                name: &a.name,
+                threshold: a.threshold,
+                alarms: list,
+            })
+            .collect(),
+    };
+    let text = serde_json::to_string_pretty(&events)? + "\n";
+    lti::atomic::write_string(path, &text).with_context(|| format!("writing {}", path.display()))
 }
 
 /// The fault intervals of a truth file, by the detector's input names.

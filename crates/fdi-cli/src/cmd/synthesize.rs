@@ -2,6 +2,7 @@
 
 use crate::args::{SynthesizeArgs, VariantArg};
 use anyhow::Context;
+use imatrix::alarm::CalibrationParams;
 use imatrix::{SynthesisParams, Variant};
 use lti::model_file::ModelFile;
 
@@ -17,8 +18,26 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
         rel_tol: args.rel_tol,
         ..Default::default()
     };
-    let det = imatrix::synthesize(&file.model, &params)
+    let mut det = imatrix::synthesize(&file.model, &params)
         .with_context(|| format!("synthesizing detectors from {}", args.model.display()))?;
+    if !args.calibrate.is_empty() {
+        let mut residuals = Vec::with_capacity(args.calibrate.len());
+        for path in &args.calibrate {
+            let rec = crate::cmd::monitor::read_for(&det, path)?;
+            residuals.push(crate::cmd::monitor::residuals(&det, &rec, args.dt)?.residuals);
+        }
+        let cal = imatrix::alarm::calibrate(
+            &det,
+            &residuals,
+            &CalibrationParams {
+                window: args.window,
+                false_alarm_rate: args.false_alarm_rate,
+                ..Default::default()
+            },
+        )
+        .context("calibrating the alarm thresholds")?;
+        det.calibration = Some(cal);
+    }
     det.write(&args.out)?;
     crate::report::synthesis(&det);
     eprintln!("wrote {}", args.out.display());
