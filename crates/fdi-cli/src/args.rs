@@ -129,6 +129,9 @@ pub struct IdentifyArgs {
     /// Sample time in seconds, for data without a time column.
     #[arg(long, value_name = "S")]
     pub dt: Option<f64>,
+    /// Refuse an unstable identified model (an error, no file) instead of warning.
+    #[arg(long)]
+    pub strict: bool,
     /// Model file to write.
     #[arg(long, value_name = "MODEL.json")]
     pub out: PathBuf,

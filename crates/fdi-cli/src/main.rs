@@ -13,6 +13,13 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let cli = args::Cli::parse();
+    // Ctrl-C or SIGTERM: remove the temporary files of outputs under way (no destination is
+    // ever written before it is complete) and exit with 130.
+    let _ = ctrlc::set_handler(|| {
+        lti::atomic::remove_pending();
+        eprintln!("fdi: interrupted; no output file was written");
+        std::process::exit(130);
+    });
     match cmd::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {

@@ -97,13 +97,27 @@ pub fn residuals(path: &Path, plot: &ResidualPlot<'_>) -> anyhow::Result<()> {
         .tempfile_in(dir)
         .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
     let tmp_path = tmp.path().to_owned();
+    lti::atomic::track(&tmp_path);
+    let result = render(path, plot, tmp, &tmp_path, suffix, size);
+    lti::atomic::untrack(&tmp_path);
+    result
+}
+
+fn render(
+    path: &Path,
+    plot: &ResidualPlot<'_>,
+    tmp: tempfile::NamedTempFile,
+    tmp_path: &Path,
+    suffix: &str,
+    size: (u32, u32),
+) -> anyhow::Result<()> {
     if suffix == ".png" {
-        let root = BitMapBackend::new(&tmp_path, size).into_drawing_area();
+        let root = BitMapBackend::new(tmp_path, size).into_drawing_area();
         draw(&root, plot)?;
         root.present()
             .map_err(|e| anyhow::anyhow!("rendering {}: {e}", path.display()))?;
     } else {
-        let root = SVGBackend::new(&tmp_path, size).into_drawing_area();
+        let root = SVGBackend::new(tmp_path, size).into_drawing_area();
         draw(&root, plot)?;
         root.present()
             .map_err(|e| anyhow::anyhow!("rendering {}: {e}", path.display()))?;
@@ -111,7 +125,7 @@ pub fn residuals(path: &Path, plot: &ResidualPlot<'_>) -> anyhow::Result<()> {
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;
-        let _ = std::fs::set_permissions(&tmp_path, std::fs::Permissions::from_mode(0o644));
+        let _ = std::fs::set_permissions(tmp_path, std::fs::Permissions::from_mode(0o644));
     }
     tmp.persist(path)
         .map_err(|e| e.error)

@@ -2,8 +2,6 @@
 
 use imatrix::Detector;
 
-use testbeds::signals::rms;
-
 /// One line per actuator after synthesis.
 pub fn synthesis(det: &Detector) {
     synthesis_table(det);
@@ -56,12 +54,11 @@ fn synthesis_table(det: &Detector) {
     }
 }
 
-/// One line per actuator after monitoring.
-pub fn monitor(det: &Detector, residuals: &[Vec<f64>]) {
+/// One line per actuator after monitoring: `(RMS, max |e|)` of each residual.
+pub fn monitor(det: &Detector, stats: &[(f64, f64)]) {
     println!("{:<12} {:>12} {:>12}", "actuator", "RMS", "max |e|");
-    for (a, e) in det.actuators.iter().zip(residuals) {
-        let max = e.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        println!("{:<12} {:>12.4e} {:>12.4e}", a.name, rms(e), max);
+    for (a, (rms, max)) in det.actuators.iter().zip(stats) {
+        println!("{:<12} {:>12.4e} {:>12.4e}", a.name, rms, max);
     }
 }
 

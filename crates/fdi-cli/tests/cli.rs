@@ -139,7 +139,7 @@ fn monitor_with_dt_for_data_without_time() {
     );
     assert_fails(
         &o,
-        &["sample time 0.01 s differs from the detector's 0.1 s"],
+        &["0.01 s differs from the detector's 0.1 s"],
         &dir.join("r2.csv"),
     );
 }

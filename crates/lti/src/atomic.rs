@@ -5,7 +5,36 @@
 //! half-way leaves no partial file (the temporary file is removed when dropped).
 
 use std::io::{self, BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// Temporary files being written, so that an interrupted program can remove them.
+static PENDING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// Registers a temporary file under way (see [`remove_pending`]).
+pub fn track(path: &Path) {
+    if let Ok(mut p) = PENDING.lock() {
+        p.push(path.to_owned());
+    }
+}
+
+/// Forgets a temporary file (renamed into place, or already removed).
+pub fn untrack(path: &Path) {
+    if let Ok(mut p) = PENDING.lock() {
+        p.retain(|q| q != path);
+    }
+}
+
+/// Removes every temporary file under way. A program calls this from its interrupt
+/// (Ctrl-C, SIGTERM) handler before it exits, so that an interrupted run leaves nothing
+/// behind: the destination is never written until complete, and the temporary file goes.
+pub fn remove_pending() {
+    if let Ok(mut p) = PENDING.lock() {
+        for path in p.drain(..) {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+}
 
 /// Writes `path` by calling `fill` on a buffered writer to a temporary file beside it, then
 /// renaming it into place. If `fill` fails, nothing is left behind.
@@ -30,13 +59,19 @@ where
         builder.permissions(std::fs::Permissions::from_mode(0o666));
     }
     let tmp = builder.tempfile_in(dir)?;
-    let mut w = BufWriter::new(tmp);
-    fill(&mut w)?;
-    w.flush()?;
-    let tmp = w.into_inner().map_err(|e| e.into_error())?;
-    tmp.as_file().sync_all()?;
-    tmp.persist(path).map_err(|e| e.error)?;
-    Ok(())
+    let tmp_path = tmp.path().to_owned();
+    track(&tmp_path);
+    let result = (|| {
+        let mut w = BufWriter::new(tmp);
+        fill(&mut w)?;
+        w.flush()?;
+        let tmp = w.into_inner().map_err(|e| e.into_error())?;
+        tmp.as_file().sync_all()?;
+        tmp.persist(path).map_err(|e| e.error)?;
+        Ok(())
+    })();
+    untrack(&tmp_path);
+    result
 }
 
 /// Writes a string to `path` atomically.

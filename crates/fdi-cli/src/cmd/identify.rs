@@ -86,12 +86,16 @@ pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
                 )
             })
             .collect();
-        eprintln!(
-            "warning: the identified model is unstable: {} mode(s) with |lambda| >= 1, the largest at {}{}; usually noise modes at frequencies the inputs do not excite (check the mode table's EMAC); try another --order or a larger --observer-order",
+        let message = format!(
+            "the identified model is unstable: {} mode(s) with |lambda| >= 1, the largest at {}{}; usually noise modes at frequencies the inputs do not excite (check the mode table's EMAC); try another --order or a larger --observer-order",
             bad.len(),
             shown.join(", "),
             if bad.len() > 4 { ", ..." } else { "" }
         );
+        if args.strict {
+            bail!("{message} (--strict: no model written)");
+        }
+        eprintln!("warning: {message}");
     }
     let mut file = ModelFile::new(id.model.clone());
     file.extra.insert("identification".into(), id.metadata());

@@ -20,6 +20,9 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     let Some(out_path) = &args.out else {
         bail!("--out RESIDUALS.csv is required (or --stream)")
     };
+    if args.plot.is_none() && args.truth.is_none() {
+        return bounded(&det, args, out_path);
+    }
     if let Some(plot) = &args.plot {
         // Check the extension before any work is written.
         crate::plot::check_extension(plot)?;
@@ -65,7 +68,17 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
             },
         )?;
     }
-    crate::report::monitor(&det, &out.residuals);
+    let stats: Vec<(f64, f64)> = out
+        .residuals
+        .iter()
+        .map(|e| {
+            (
+                testbeds::signals::rms(e),
+                e.iter().fold(0.0f64, |m, v| m.max(v.abs())),
+            )
+        })
+        .collect();
+    crate::report::monitor(&det, &stats);
     if let (Some(cal), Some(found)) = (&det.calibration, &found) {
         crate::report::alarms(cal, found);
     }
@@ -73,6 +86,47 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         crate::report::against_truth(&det, &out.time, &out.residuals, &faults);
     }
     eprintln!("wrote {} ({} rows)", out_path.display(), out.time.len());
+    Ok(())
+}
+
+/// `fdi monitor` without a plot or truth: one pass over the rows, memory independent of the
+/// record's length, residuals written to a temporary file renamed when complete.
+fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Result<()> {
+    let file = std::fs::File::open(&args.data).map_err(|source| lti::record::RecordError::Io {
+        path: args.data.clone(),
+        source,
+    })?;
+    let mut outcome = crate::cmd::stream::Outcome::default();
+    lti::atomic::write_with(out_path, |w| -> anyhow::Result<()> {
+        let mut sink = crate::cmd::stream::Sink {
+            out: w,
+            flush_each_row: false,
+            alarm_lines: false,
+        };
+        crate::cmd::stream::process(
+            det,
+            std::io::BufReader::with_capacity(1 << 16, file),
+            &args.data,
+            args.dt,
+            &mut sink,
+            &mut outcome,
+        )
+    })
+    .with_context(|| format!("monitoring {}", args.data.display()))?;
+    if let (Some(path), Some(cal)) = (&args.events, &det.calibration) {
+        write_events(path, cal, &outcome.alarms)?;
+    }
+    let stats: Vec<(f64, f64)> = outcome
+        .sum_sq
+        .iter()
+        .zip(&outcome.max_abs)
+        .map(|(s, m)| ((s / outcome.rows.max(1) as f64).sqrt(), *m))
+        .collect();
+    crate::report::monitor(det, &stats);
+    if let Some(cal) = &det.calibration {
+        crate::report::alarms(cal, &outcome.alarms);
+    }
+    eprintln!("wrote {} ({} rows)", out_path.display(), outcome.rows);
     Ok(())
 }
 

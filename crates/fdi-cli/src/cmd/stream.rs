@@ -1,54 +1,75 @@
-//! `fdi monitor DETECTOR.json - --stream`: the real-time mode.
+//! Row-by-row monitoring: the real-time mode (`fdi monitor DETECTOR.json - --stream`) and
+//! the bounded-memory batch mode of `fdi monitor` share this loop.
 //!
-//! Reads CSV rows from standard input as they arrive (a header first), and writes to standard
-//! output, flushed at once: the header `t,<inputs>`, one residual row per sample from the
-//! first with a full history, and each alarm change as a comment line,
-//! `# alarm on <name> t=<s> level=<x>` or `# alarm off <name> start=<s> end=<s> peak=<x>`,
-//! which CSV readers that skip `#` lines ignore. Memory and work per row are constant. A bad
-//! row stops the stream with its line number on standard error (exit 2); everything written
-//! before it stays written.
+//! Rows are read as they arrive (a header first). For each sample from the first with a full
+//! history it writes one residual row (`t,<inputs>`) and, with a calibrated detector, each
+//! alarm change as a comment line, `# alarm on <name> t=<s> level=<x>` or
+//! `# alarm off <name> start=<s> end=<s> peak=<x>`, which CSV readers that skip `#` lines
+//! ignore (batch files get no comment lines: their alarms go to `--events`). Memory and work
+//! per row are constant. A bad row stops the loop with its line number; in the real-time
+//! mode everything written before it stays written.
 
 use crate::args::MonitorArgs;
 use anyhow::{bail, Context};
-use imatrix::alarm::{AlarmChange, AlarmMonitor};
+use imatrix::alarm::{Alarm, AlarmChange, AlarmMonitor};
 use imatrix::{Detector, ResidualFilter};
 use lti::record::{
     csv_error, csv_reader, format_number, is_time_name, parse_field, read_header, RecordError,
     TIME_STEP_TOLERANCE,
 };
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-pub fn run(det: &Detector, args: &MonitorArgs) -> anyhow::Result<()> {
-    let stdin = std::io::stdin();
-    let source = if args.data.as_os_str() == "-" {
-        Path::new("<stdin>").to_owned()
-    } else {
-        args.data.clone()
-    };
-    let input: Box<dyn std::io::Read> = if args.data.as_os_str() == "-" {
-        Box::new(stdin.lock())
-    } else {
-        Box::new(
-            std::fs::File::open(&args.data).map_err(|source| RecordError::Io {
-                path: args.data.clone(),
-                source,
-            })?,
-        )
-    };
+/// What a pass over the rows saw.
+#[derive(Debug, Default)]
+pub struct Outcome {
+    /// Residual rows written.
+    pub rows: usize,
+    /// Per actuator: sum of squares and largest |e| of the residual.
+    pub sum_sq: Vec<f64>,
+    /// Per actuator: largest |e|.
+    pub max_abs: Vec<f64>,
+    /// Per actuator: the alarms (with a calibrated detector), open ones last with no end.
+    pub alarms: Vec<Vec<Alarm>>,
+}
+
+/// How the loop writes.
+pub struct Sink<'a> {
+    /// Where the residual rows go.
+    pub out: &'a mut dyn Write,
+    /// Flush after every row (real time).
+    pub flush_each_row: bool,
+    /// Write alarm changes as `# alarm` lines.
+    pub alarm_lines: bool,
+}
+
+/// Runs the detector over CSV rows from `input`; `source` names it in messages.
+pub fn process(
+    det: &Detector,
+    input: impl std::io::Read,
+    source: &Path,
+    dt: Option<f64>,
+    sink: &mut Sink<'_>,
+    outcome: &mut Outcome,
+) -> anyhow::Result<()> {
     let mut rdr = csv_reader(input);
-    let header = read_header(&mut rdr, &source)?.ok_or_else(|| RecordError::Empty {
-        path: source.clone(),
-        what: "the stream is empty",
+    let header = read_header(&mut rdr, source)?.ok_or_else(|| RecordError::Empty {
+        path: source.to_owned(),
+        what: "the file is empty",
     })?;
     let find = |name: &str| {
         header
             .iter()
             .position(|h| h == name)
             .ok_or_else(|| RecordError::MissingChannel {
-                path: source.clone(),
+                path: source.to_owned(),
                 name: name.to_owned(),
-                available: header.join(", "),
+                available: header
+                    .iter()
+                    .filter(|h| !is_time_name(h))
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(", "),
             })
     };
     let ycols = det
@@ -62,123 +83,184 @@ pub fn run(det: &Detector, args: &MonitorArgs) -> anyhow::Result<()> {
         .map(|n| find(n))
         .collect::<Result<Vec<_>, _>>()?;
     let tcol = header.iter().position(|h| is_time_name(h));
-    if tcol.is_none() && args.dt.is_none() {
-        bail!(RecordError::NoTime { path: source });
-    }
-    if let Some(dt) = args.dt {
+    if let Some(dt) = dt {
+        if !(dt.is_finite() && dt > 0.0) {
+            bail!(RecordError::BadDt(dt));
+        }
         if (dt - det.dt).abs() > TIME_STEP_TOLERANCE * det.dt {
-            bail!("--dt {dt} s differs from the detector's {} s", det.dt);
+            bail!("--dt {dt} s differs from the detector's {} s; the equations hold at the sample time they were built for", det.dt);
         }
     }
-
+    if tcol.is_none() && dt.is_none() {
+        bail!(RecordError::NoTime {
+            path: source.to_owned()
+        });
+    }
+    let r = det.inputs.len();
+    outcome.sum_sq = vec![0.0; r];
+    outcome.max_abs = vec![0.0; r];
+    outcome.alarms = vec![Vec::new(); r];
     let mut filter = ResidualFilter::new(det);
-    let mut alarms = det.calibration.as_ref().map(AlarmMonitor::new);
-    let mut found: Vec<Vec<imatrix::alarm::Alarm>> = vec![Vec::new(); det.inputs.len()];
-    let out = std::io::stdout();
-    let mut out = std::io::BufWriter::new(out.lock());
-    writeln!(out, "t,{}", det.inputs.join(","))?;
-    out.flush()?;
+    let mut monitor = det.calibration.as_ref().map(AlarmMonitor::new);
+    writeln!(sink.out, "t,{}", det.inputs.join(","))?;
+    if sink.flush_each_row {
+        sink.out.flush()?;
+    }
     let (mut y, mut u) = (vec![0.0; ycols.len()], vec![0.0; ucols.len()]);
     let mut row = csv::StringRecord::new();
     let mut line_buf = String::new();
-    let mut num = ryu_buffer();
+    let mut num = ryu::Buffer::new();
     let mut k: u64 = 0;
     let mut last_t: Option<f64> = None;
-    let result = loop {
+    let step = dt.unwrap_or(det.dt);
+    loop {
         match rdr.read_record(&mut row) {
-            Ok(false) => break Ok(()),
+            Ok(false) => break,
             Ok(true) => {}
-            Err(e) => break Err(csv_error(e, &source, header.len()).into()),
+            Err(e) => return Err(csv_error(e, source, header.len()).into()),
         }
         let line = row.position().map_or(0, |p| p.line());
         if row.len() != header.len() {
-            break Err(RecordError::Ragged {
-                path: source.clone(),
+            return Err(RecordError::Ragged {
+                path: source.to_owned(),
                 line,
                 found: row.len(),
                 expected: header.len(),
             }
             .into());
         }
-        let parsed = (|| -> Result<f64, RecordError> {
-            for (v, &c) in y.iter_mut().zip(&ycols) {
-                *v = parse_field(&row[c], &header[c], line, &source)?;
-            }
-            for (v, &c) in u.iter_mut().zip(&ucols) {
-                *v = parse_field(&row[c], &header[c], line, &source)?;
-            }
-            match (tcol, args.dt) {
-                (Some(c), _) => parse_field(&row[c], &header[c], line, &source),
-                (None, Some(dt)) => Ok(k as f64 * dt),
-                (None, None) => unreachable!("checked above"),
-            }
-        })();
-        let t = match parsed {
-            Ok(t) => t,
-            Err(e) => break Err(e.into()),
+        for (v, &c) in y.iter_mut().zip(&ycols) {
+            *v = parse_field(&row[c], &header[c], line, source)?;
+        }
+        for (v, &c) in u.iter_mut().zip(&ucols) {
+            *v = parse_field(&row[c], &header[c], line, source)?;
+        }
+        let t = match tcol {
+            Some(c) => parse_field(&row[c], &header[c], line, source)?,
+            None => k as f64 * step,
         };
         if let Some(prev) = last_t {
-            let step = t - prev;
-            if step <= 0.0 || (step - det.dt).abs() > TIME_STEP_TOLERANCE * det.dt {
-                break Err(anyhow::anyhow!(
-                    "{}: line {line}: time step {step} s from the previous row, the detector's sample time is {} s",
+            let dt_row = t - prev;
+            if dt_row <= 0.0 {
+                bail!(RecordError::TimeNotIncreasing {
+                    path: source.to_owned(),
+                    line,
+                    time: t,
+                    previous: prev
+                });
+            }
+            if (dt_row - det.dt).abs() > TIME_STEP_TOLERANCE * det.dt {
+                bail!(
+                    "{}: line {line}: time step {dt_row} s from the previous row, but the detector's sample time is {} s (tolerance {TIME_STEP_TOLERANCE} of it); resample the data or identify at this rate",
                     source.display(),
                     det.dt
-                ));
+                );
             }
         }
         last_t = Some(t);
         k += 1;
-        if let Some(e) = filter.push(&y, &u) {
-            line_buf.clear();
-            line_buf.push_str(format_number(&mut num, t));
-            for v in e {
-                line_buf.push(',');
-                line_buf.push_str(format_number(&mut num, *v));
-            }
-            line_buf.push('\n');
-            out.write_all(line_buf.as_bytes())?;
-            if let Some(mon) = alarms.as_mut() {
-                for change in mon.push(t, e) {
-                    match *change {
-                        AlarmChange::On { actuator, t, level } => writeln!(
-                            out,
-                            "# alarm on {} t={} level={:.6e}",
-                            det.inputs[actuator], t, level
-                        )?,
-                        AlarmChange::Off { actuator, alarm } => {
-                            found[actuator].push(alarm);
+        let Some(e) = filter.push(&y, &u) else {
+            continue;
+        };
+        line_buf.clear();
+        line_buf.push_str(format_number(&mut num, t));
+        for (i, v) in e.iter().enumerate() {
+            line_buf.push(',');
+            line_buf.push_str(format_number(&mut num, *v));
+            outcome.sum_sq[i] += v * v;
+            outcome.max_abs[i] = outcome.max_abs[i].max(v.abs());
+        }
+        line_buf.push('\n');
+        sink.out.write_all(line_buf.as_bytes())?;
+        outcome.rows += 1;
+        if let Some(mon) = monitor.as_mut() {
+            for change in mon.push(t, e) {
+                match *change {
+                    AlarmChange::On { actuator, t, level } => {
+                        if sink.alarm_lines {
                             writeln!(
-                                out,
+                                sink.out,
+                                "# alarm on {} t={} level={:.6e}",
+                                det.inputs[actuator], t, level
+                            )?;
+                        }
+                    }
+                    AlarmChange::Off { actuator, alarm } => {
+                        outcome.alarms[actuator].push(alarm);
+                        if sink.alarm_lines {
+                            let end = alarm.end.unwrap_or(t);
+                            writeln!(
+                                sink.out,
                                 "# alarm off {} start={} end={} peak={:.6e}",
-                                det.inputs[actuator],
-                                alarm.start,
-                                alarm.end.unwrap_or(t),
-                                alarm.peak
-                            )?
+                                det.inputs[actuator], alarm.start, end, alarm.peak
+                            )?;
                         }
                     }
                 }
             }
-            out.flush()?;
         }
-    };
-    out.flush()?;
-    if let (Some(mon), Some(cal)) = (&alarms, &det.calibration) {
-        for (i, open) in mon.open_alarms().into_iter().enumerate() {
-            if let Some(a) = open {
-                found[i].push(a);
-            }
-        }
-        if let Some(path) = &args.events {
-            // Also on a stopped stream: the alarms up to the bad row are real.
-            crate::cmd::monitor::write_events(path, cal, &found)
-                .context("writing the events of the stream")?;
+        if sink.flush_each_row {
+            sink.out.flush()?;
         }
     }
-    result
+    if let Some(mon) = &monitor {
+        for (i, open) in mon.open_alarms().into_iter().enumerate() {
+            if let Some(a) = open {
+                outcome.alarms[i].push(a);
+            }
+        }
+    }
+    if k == 0 {
+        bail!(RecordError::Empty {
+            path: source.to_owned(),
+            what: "the file has a header but no data rows"
+        });
+    }
+    if outcome.rows == 0 {
+        bail!(RecordError::TooShort {
+            path: source.to_owned(),
+            found: k as usize,
+            needed: det.horizon + 1,
+            why: format!(
+                "horizon p = {} needs p + 1 samples for one residual",
+                det.horizon
+            ),
+        });
+    }
+    Ok(())
 }
 
-fn ryu_buffer() -> ryu::Buffer {
-    ryu::Buffer::new()
+/// The real-time mode.
+pub fn run(det: &Detector, args: &MonitorArgs) -> anyhow::Result<()> {
+    let (source, input): (PathBuf, Box<dyn std::io::Read>) = if args.data.as_os_str() == "-" {
+        ("<stdin>".into(), Box::new(std::io::stdin().lock()))
+    } else {
+        let f = std::fs::File::open(&args.data).map_err(|source| RecordError::Io {
+            path: args.data.clone(),
+            source,
+        })?;
+        (args.data.clone(), Box::new(f))
+    };
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    let mut outcome = Outcome::default();
+    let result = process(
+        det,
+        input,
+        &source,
+        args.dt,
+        &mut Sink {
+            out: &mut out,
+            flush_each_row: true,
+            alarm_lines: true,
+        },
+        &mut outcome,
+    );
+    out.flush()?;
+    if let (Some(path), Some(cal)) = (&args.events, &det.calibration) {
+        // Also for a stream stopped by a bad row: the alarms up to it are real.
+        crate::cmd::monitor::write_events(path, cal, &outcome.alarms)
+            .context("writing the events of the stream")?;
+    }
+    result
 }

@@ -1,0 +1,255 @@
+//! Bad input, interruption: exit 2 (or 130), a message naming the problem, no output file.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+fn fdi(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fdi"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run fdi")
+}
+
+fn assert_fails(o: &Output, needles: &[&str], out: &Path) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    for n in needles {
+        assert!(err.contains(n), "expected {n:?} in: {err}");
+    }
+    assert!(!out.exists(), "{} was written", out.display());
+    for entry in std::fs::read_dir(out.parent().unwrap()).unwrap() {
+        let name = entry.unwrap().file_name();
+        assert!(
+            !name.to_string_lossy().ends_with(".tmp"),
+            "temporary file {name:?} left"
+        );
+    }
+}
+
+fn detector(d: &Path) {
+    assert!(fdi(
+        &[
+            "simulate",
+            "smd",
+            "--faulty",
+            "--out",
+            "run.csv",
+            "--model-out",
+            "m.json"
+        ],
+        d
+    )
+    .status
+    .success());
+    assert!(fdi(&["synthesize", "m.json", "--out", "det.json"], d)
+        .status
+        .success());
+}
+
+#[test]
+fn bad_data_files_for_monitor() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    detector(d);
+    let run = std::fs::read_to_string(d.join("run.csv")).unwrap();
+    let rows: Vec<&str> = run.lines().collect();
+    let cases: Vec<(&str, String, Vec<&str>)> = vec![
+        (
+            "empty.csv",
+            String::new(),
+            vec!["empty.csv", "the file is empty"],
+        ),
+        (
+            "header.csv",
+            format!("{}\n", rows[0]),
+            vec!["header.csv", "no data rows"],
+        ),
+        (
+            "dup.csv",
+            run.replacen("y3", "y2", 1),
+            vec!["dup.csv", "duplicated", "\"y2\""],
+        ),
+        (
+            "gap.csv",
+            rows.iter()
+                .enumerate()
+                .filter(|(k, _)| *k != 100)
+                .map(|(_, l)| format!("{l}\n"))
+                .collect(),
+            vec!["gap.csv", "line 101", "time step"],
+        ),
+        (
+            "back.csv",
+            {
+                // Line 52 repeats line 51's time.
+                let mut v: Vec<String> = rows.iter().map(|l| l.to_string()).collect();
+                let t51 = rows[50].split(',').next().unwrap();
+                let rest = rows[51].split_once(',').unwrap().1;
+                v[51] = format!("{t51},{rest}");
+                v.join("\n")
+            },
+            vec!["back.csv", "does not increase"],
+        ),
+        (
+            "text.csv",
+            run.replacen(
+                &rows[5].to_string(),
+                &rows[5]
+                    .replacen(',', ",x,", 1)
+                    .splitn(8, ',')
+                    .take(7)
+                    .collect::<Vec<_>>()
+                    .join(","),
+                1,
+            ),
+            vec!["text.csv", "line 6", "\"x\" is not a number"],
+        ),
+    ];
+    for (name, text, needles) in cases {
+        std::fs::write(d.join(name), text).unwrap();
+        let o = fdi(&["monitor", "det.json", name, "--out", "r.csv"], d);
+        assert_fails(&o, &needles, &d.join("r.csv"));
+    }
+    // --dt in conflict with the time column, and with the detector.
+    let o = fdi(
+        &[
+            "monitor", "det.json", "run.csv", "--out", "r.csv", "--dt", "0.2",
+        ],
+        d,
+    );
+    assert_fails(
+        &o,
+        &["0.2 s differs from the detector's 0.1 s"],
+        &d.join("r.csv"),
+    );
+    // Fewer samples than the horizon needs.
+    std::fs::write(d.join("few.csv"), rows[..4].join("\n")).unwrap();
+    let o = fdi(&["monitor", "det.json", "few.csv", "--out", "r.csv"], d);
+    assert_fails(&o, &["few.csv", "3 samples", "p + 1"], &d.join("r.csv"));
+}
+
+#[test]
+fn bad_model_and_detector_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    detector(d);
+    let model = std::fs::read_to_string(d.join("m.json")).unwrap();
+    std::fs::write(
+        d.join("v9.json"),
+        model.replacen("\"version\": 1", "\"version\": 9", 1),
+    )
+    .unwrap();
+    let o = fdi(&["synthesize", "v9.json", "--out", "x.json"], d);
+    assert_fails(
+        &o,
+        &["v9.json", "version 9 is not supported"],
+        &d.join("x.json"),
+    );
+    let det = std::fs::read_to_string(d.join("det.json")).unwrap();
+    std::fs::write(
+        d.join("dv.json"),
+        det.replacen("\"version\": 1", "\"version\": 2", 1),
+    )
+    .unwrap();
+    let o = fdi(&["monitor", "dv.json", "run.csv", "--out", "r.csv"], d);
+    assert_fails(
+        &o,
+        &["dv.json", "version 2 is not supported"],
+        &d.join("r.csv"),
+    );
+    std::fs::write(d.join("notdet.json"), &model).unwrap();
+    let o = fdi(&["monitor", "notdet.json", "run.csv", "--out", "r.csv"], d);
+    assert_fails(
+        &o,
+        &["notdet.json", "not a valid detector file"],
+        &d.join("r.csv"),
+    );
+    let o = fdi(&["monitor", "missing.json", "run.csv", "--out", "r.csv"], d);
+    assert_fails(&o, &["missing.json"], &d.join("r.csv"));
+}
+
+#[test]
+fn strict_refuses_an_unstable_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A short noisy record, a short observer and a generous order give unstable noise
+    // modes: a warning, and with --strict an error and no file.
+    assert!(fdi(
+        &[
+            "simulate",
+            "smd",
+            "--seconds",
+            "100",
+            "--noise",
+            "0.05",
+            "--out",
+            "h.csv"
+        ],
+        d
+    )
+    .status
+    .success());
+    let io = ["--inputs", "u1,u2,u3", "--outputs", "y1,y2,y3"];
+    let mut args = vec!["identify", "h.csv"];
+    args.extend(io);
+    args.extend(["--order", "30", "--observer-order", "20", "--out", "m.json"]);
+    let o = fdi(&args, d);
+    assert!(o.status.success());
+    let warned =
+        String::from_utf8_lossy(&o.stderr).contains("warning: the identified model is unstable");
+    let _ = std::fs::remove_file(d.join("m.json"));
+    args.push("--strict");
+    let o = fdi(&args, d);
+    assert!(
+        warned,
+        "this record and order give an unstable model (seed 1)"
+    );
+    assert_fails(&o, &["unstable", "--strict"], &d.join("m.json"));
+}
+
+#[test]
+fn an_interrupted_run_leaves_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    detector(d);
+    let run = std::fs::read_to_string(d.join("run.csv")).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fdi"))
+        .args(["monitor", "det.json", "/dev/stdin", "--out", "r.csv"])
+        .current_dir(d)
+        .stdin(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    use std::io::Write;
+    // Half the record, then wait until the output's temporary file exists.
+    let half: String = run.lines().take(250).map(|l| format!("{l}\n")).collect();
+    stdin.write_all(half.as_bytes()).unwrap();
+    stdin.flush().unwrap();
+    let tmp_exists = || {
+        std::fs::read_dir(d)
+            .unwrap()
+            .any(|e| e.unwrap().file_name().to_string_lossy().ends_with(".tmp"))
+    };
+    let start = std::time::Instant::now();
+    while !tmp_exists() {
+        assert!(start.elapsed().as_secs() < 30, "no temporary file appeared");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let status = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    drop(stdin);
+    assert!(!d.join("r.csv").exists());
+    assert!(!tmp_exists(), "the temporary file was removed");
+}
