@@ -21,6 +21,7 @@
 
 mod modes;
 mod order;
+pub mod stabilization;
 
 pub use modes::{modes, Mode};
 pub use order::choose_order;

@@ -132,6 +132,9 @@ pub struct IdentifyArgs {
     /// Refuse an unstable identified model (an error, no file) instead of warning.
     #[arg(long)]
     pub strict: bool,
+    /// Also plot the Hankel singular values and a stabilization diagram (.png or .svg).
+    #[arg(long, value_name = "PLOT.png")]
+    pub plot: Option<PathBuf>,
     /// Model file to write.
     #[arg(long, value_name = "MODEL.json")]
     pub out: PathBuf,

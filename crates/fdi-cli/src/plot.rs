@@ -205,3 +205,153 @@ mod tests {
         assert!(d.contains(&(77_777.0, 5.0)) && d.contains(&(12_345.0, -3.0)));
     }
 }
+
+/// The identification picture: Hankel singular values (log scale, chosen order marked) and
+/// the stabilization diagram (frequency against order; classes of `era::stabilization`).
+pub fn identification(
+    path: &Path,
+    title: &str,
+    singular_values: &[f64],
+    order: usize,
+    stab: &era::stabilization::Stabilization,
+    nyquist: f64,
+) -> anyhow::Result<()> {
+    register_font();
+    let suffix = check_extension(path)?;
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let tmp = tempfile::Builder::new()
+        .prefix(".fdi-plot-")
+        .suffix(suffix)
+        .tempfile_in(dir)
+        .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
+    let tmp_path = tmp.path().to_owned();
+    lti::atomic::track(&tmp_path);
+    let size = (1200, 1000);
+    let result = (|| -> anyhow::Result<()> {
+        if suffix == ".png" {
+            let root = BitMapBackend::new(&tmp_path, size).into_drawing_area();
+            draw_identification(&root, title, singular_values, order, stab, nyquist)?;
+            root.present()
+                .map_err(|e| anyhow::anyhow!("rendering {}: {e}", path.display()))?;
+        } else {
+            let root = SVGBackend::new(&tmp_path, size).into_drawing_area();
+            draw_identification(&root, title, singular_values, order, stab, nyquist)?;
+            root.present()
+                .map_err(|e| anyhow::anyhow!("rendering {}: {e}", path.display()))?;
+        }
+        Ok(())
+    })();
+    lti::atomic::untrack(&tmp_path);
+    result?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let _ = std::fs::set_permissions(&tmp_path, std::fs::Permissions::from_mode(0o644));
+    }
+    tmp.persist(path)
+        .map_err(|e| e.error)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+fn draw_identification<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    sv: &[f64],
+    order: usize,
+    stab: &era::stabilization::Stabilization,
+    nyquist: f64,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    use era::stabilization::PoleClass;
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("drawing the plot: {e:?}");
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 26)).map_err(err)?;
+    let (top, bottom) = root.split_vertically(380);
+    let shown: Vec<(f64, f64)> = sv
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| **v > 0.0)
+        .map(|(k, v)| ((k + 1) as f64, *v))
+        .collect();
+    let (lo, hi) = shown
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), (_, v)| {
+            (lo.min(*v), hi.max(*v))
+        });
+    let (lo, hi) = if lo.is_finite() && hi > 0.0 {
+        (lo / 2.0, hi * 2.0)
+    } else {
+        (1e-16, 1.0)
+    };
+    let kmax = shown.len().max(2) as f64;
+    let mut chart = ChartBuilder::on(&top)
+        .caption(
+            format!("Hankel singular values (order {order} marked)"),
+            ("sans-serif", 20),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(90)
+        .build_cartesian_2d(0.0..kmax + 1.0, (lo..hi).log_scale())
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("index")
+        .y_desc("singular value")
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 16))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .draw()
+        .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(shown.iter().copied(), BLUE.stroke_width(2)))
+        .map_err(err)?;
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            vec![(order as f64, lo), (order as f64, hi)],
+            RED.stroke_width(2),
+        )))
+        .map_err(err)?;
+    let omax = stab.orders.last().copied().unwrap_or(2) as f64;
+    let mut chart = ChartBuilder::on(&bottom)
+        .caption("stabilization diagram: filled = stable (f 1%, damping 5%, MAC 0.98), ring = frequency only, dot = new", ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(90)
+        .build_cartesian_2d(0.0..nyquist, 0.0..omax + 2.0)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("frequency (Hz)")
+        .y_desc("model order")
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 16))
+        .draw()
+        .map_err(err)?;
+    for (n, poles) in stab.orders.iter().zip(&stab.poles) {
+        let y = *n as f64;
+        chart
+            .draw_series(poles.iter().filter(|p| p.frequency_hz <= nyquist).map(|p| {
+                let at = (p.frequency_hz, y);
+                match p.class {
+                    PoleClass::Stable => Circle::new(at, 4, RGBColor(0, 130, 0).filled()),
+                    PoleClass::Frequency => Circle::new(at, 4, BLUE.stroke_width(1)),
+                    PoleClass::New => Circle::new(at, 1, RGBColor(150, 150, 150).filled()),
+                }
+            }))
+            .map_err(err)?;
+    }
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            vec![(0.0, order as f64), (nyquist, order as f64)],
+            RED.mix(0.5).stroke_width(1),
+        )))
+        .map_err(err)?;
+    Ok(())
+}

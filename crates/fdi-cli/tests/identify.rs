@@ -564,3 +564,46 @@ fn bad_row_stops_the_stream_and_keeps_what_was_written() {
         stderr(&o)
     );
 }
+
+#[test]
+fn identify_plots_singular_values_and_stabilization() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(fdi(
+        &[
+            "simulate",
+            "smd",
+            "--seconds",
+            "300",
+            "--noise",
+            "0.01",
+            "--out",
+            "h.csv"
+        ],
+        d
+    )
+    .status
+    .success());
+    let o = fdi(
+        &with_io(
+            &["identify", "h.csv"],
+            &["--order", "6", "--plot", "id.png", "--out", "m.json"],
+        ),
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = std::fs::read(d.join("id.png")).unwrap();
+    assert!(
+        png.starts_with(b"\x89PNG") && png.len() > 20_000,
+        "{} bytes",
+        png.len()
+    );
+    let o = fdi(
+        &with_io(
+            &["identify", "h.csv"],
+            &["--order", "6", "--plot", "id.gif", "--out", "m2.json"],
+        ),
+        d,
+    );
+    assert_fails(&o, &["id.gif", ".png or .svg"], &d.join("m2.json"));
+}

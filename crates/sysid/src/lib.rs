@@ -94,6 +94,8 @@ pub struct Identified {
     pub settings: Settings,
     /// Spectral radius of `A` (`>= 1`: unstable).
     pub spectral_radius: f64,
+    /// The system Markov parameters `Y_0 .. Y_(alpha+beta)` ERA was given.
+    pub markov: Vec<faer::Mat<f64>>,
 }
 
 impl Identified {
@@ -200,6 +202,7 @@ pub fn identify(
         modes,
         fit,
         spectral_radius,
+        markov: ys,
     })
 }
 

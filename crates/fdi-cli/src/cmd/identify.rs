@@ -11,6 +11,9 @@ use sysid::IdentifyParams;
 type Channels<'a> = (Vec<&'a [f64]>, Vec<&'a [f64]>);
 
 pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
+    if let Some(plot) = &args.plot {
+        crate::plot::check_extension(plot)?;
+    }
     let mut wanted = args.inputs.clone();
     wanted.extend(args.outputs.iter().cloned());
     for (k, name) in wanted.iter().enumerate() {
@@ -109,6 +112,35 @@ pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
     );
     file.write(&args.out)?;
     eprintln!("wrote {}", args.out.display());
+    if let Some(plot) = &args.plot {
+        let s = &id.settings;
+        let usable = id
+            .hankel_singular_values
+            .iter()
+            .filter(|v| **v > 0.0)
+            .count();
+        let top = (s.order + s.order / 4).max(4).min(usable);
+        let step = (top / 60).max(1) * 2;
+        let orders: Vec<usize> = (1..).map(|k| k * step).take_while(|&n| n <= top).collect();
+        let stab = era::stabilization::stabilization(&id.markov, s.alpha, s.beta, &orders, dt)
+            .context("computing the stabilization diagram")?;
+        let name = args
+            .data
+            .iter()
+            .filter_map(|p| p.file_name())
+            .map(|n| n.to_string_lossy().into_owned())
+            .collect::<Vec<_>>()
+            .join(", ");
+        crate::plot::identification(
+            plot,
+            &format!("identification from {name}"),
+            &id.hankel_singular_values,
+            s.order,
+            &stab,
+            0.5 / dt,
+        )?;
+        eprintln!("wrote {}", plot.display());
+    }
     Ok(())
 }
 

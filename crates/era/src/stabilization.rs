@@ -1,0 +1,216 @@
+//! Stabilization diagram: the poles of the realizations of a sweep of orders.
+//!
+//! All orders come from one SVD of `H(0)`: the realization of order `n` uses the leading `n`
+//! singular triplets, so `A_n` is the leading `n x n` block of `S^-1/2 U' H(1) V S^-1/2`.
+//! A pole of order `n` is compared with the nearest pole (in frequency) of the previous order
+//! of the sweep and classed as
+//! - **stable**: frequency within [`FREQ_TOL`], damping within [`DAMP_TOL`] and mode-shape
+//!   MAC at least [`MAC_TOL`];
+//! - **frequency**: frequency within tolerance only (damping or shape not yet settled);
+//! - **new**: no pole of the previous order near it.
+//!
+//! Physical modes line up as columns of stable poles as the order grows; noise modes wander.
+
+use crate::{hankel, EraError};
+use faer::{c64, Mat};
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// Relative frequency tolerance of a stable pole.
+pub const FREQ_TOL: f64 = 0.01;
+/// Relative damping tolerance of a stable pole.
+pub const DAMP_TOL: f64 = 0.05;
+/// Smallest modal assurance criterion of a stable pole's shape.
+pub const MAC_TOL: f64 = 0.98;
+
+/// How a pole compares with the previous order's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PoleClass {
+    /// No pole of the previous order near it.
+    New,
+    /// Frequency consistent only.
+    Frequency,
+    /// Frequency, damping and shape consistent.
+    Stable,
+}
+
+/// One pole of one order.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Pole {
+    /// Natural frequency, Hz.
+    pub frequency_hz: f64,
+    /// Damping ratio.
+    pub damping_ratio: f64,
+    /// Class against the previous order.
+    pub class: PoleClass,
+}
+
+/// The poles of each order of the sweep.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Stabilization {
+    /// Orders, ascending.
+    pub orders: Vec<usize>,
+    /// Poles of each order (one per complex pair).
+    pub poles: Vec<Vec<Pole>>,
+}
+
+fn mac(a: &[c64], b: &[c64]) -> f64 {
+    let ab: c64 = a.iter().zip(b).map(|(x, y)| x.conj() * y).sum();
+    let aa: f64 = a.iter().map(|x| x.norm_sqr()).sum();
+    let bb: f64 = b.iter().map(|x| x.norm_sqr()).sum();
+    if aa > 0.0 && bb > 0.0 {
+        ab.norm_sqr() / (aa * bb)
+    } else {
+        0.0
+    }
+}
+
+/// The stabilization diagram for `orders` (ascending, each at most `min(alpha q, beta r)`).
+pub fn stabilization(
+    markov: &[Mat<f64>],
+    alpha: usize,
+    beta: usize,
+    orders: &[usize],
+    dt: f64,
+) -> Result<Stabilization, EraError> {
+    let first = markov
+        .first()
+        .ok_or_else(|| EraError::BadMarkov("no Markov parameters".into()))?;
+    let q = first.nrows();
+    if alpha + beta + 1 > markov.len() {
+        return Err(EraError::TooFewMarkov {
+            available: markov.len().saturating_sub(1),
+            alpha,
+            beta,
+            needed: alpha + beta,
+        });
+    }
+    let nmax = orders.iter().copied().max().unwrap_or(0);
+    let h0 = hankel(markov, alpha, beta, 0);
+    let svd = h0
+        .thin_svd()
+        .map_err(|_| EraError::NoConvergence("SVD of the Hankel matrix"))?;
+    let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
+    let usable = s.iter().take_while(|&&v| v > 0.0).count();
+    if nmax > usable {
+        return Err(EraError::OrderTooLarge {
+            order: nmax,
+            max: usable,
+            rows: h0.nrows(),
+            cols: h0.ncols(),
+        });
+    }
+    let (u, v) = (svd.U().subcols(0, nmax), svd.V().subcols(0, nmax));
+    let core = u.transpose() * &hankel(markov, alpha, beta, 1) * v;
+    let sq: Vec<f64> = s[..nmax].iter().map(|x| x.sqrt()).collect();
+    let mut out = Stabilization {
+        orders: Vec::new(),
+        poles: Vec::new(),
+    };
+    let mut previous: Vec<(f64, f64, Vec<c64>)> = Vec::new();
+    for &n in orders {
+        if n == 0 {
+            continue;
+        }
+        let a = Mat::from_fn(n, n, |i, j| core[(i, j)] / (sq[i] * sq[j]));
+        let evd = a
+            .eigen()
+            .map_err(|_| EraError::NoConvergence("eigendecomposition of A"))?;
+        let (phi, lam) = (evd.U(), evd.S());
+        let mut current = Vec::new();
+        let mut poles = Vec::new();
+        for k in 0..n {
+            let l = lam[k];
+            if l.im < 0.0 || l.norm() == 0.0 {
+                continue;
+            }
+            let sc = l.ln() / dt;
+            let f = sc.norm() / (2.0 * PI);
+            let z = -sc.re / sc.norm();
+            let shape: Vec<c64> = (0..q)
+                .map(|i| {
+                    (0..n)
+                        .map(|j| c64::new(u[(i, j)] * sq[j], 0.0) * phi[(j, k)])
+                        .sum()
+                })
+                .collect();
+            let near = previous
+                .iter()
+                .min_by(|x, y| (x.0 - f).abs().total_cmp(&(y.0 - f).abs()));
+            let class = match near {
+                Some((pf, pz, ps)) if (pf - f).abs() <= FREQ_TOL * f => {
+                    if (pz - z).abs() <= DAMP_TOL * z.abs().max(1e-6) && mac(ps, &shape) >= MAC_TOL
+                    {
+                        PoleClass::Stable
+                    } else {
+                        PoleClass::Frequency
+                    }
+                }
+                _ => PoleClass::New,
+            };
+            poles.push(Pole {
+                frequency_hz: f,
+                damping_ratio: z,
+                class,
+            });
+            current.push((f, z, shape));
+        }
+        previous = current;
+        out.orders.push(n);
+        out.poles.push(poles);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_true_mode_is_stable_across_orders() {
+        // Two modes at 5 and 12 Hz sampled at 100 Hz.
+        let dt = 0.01;
+        let mut a = Mat::<f64>::zeros(4, 4);
+        for (k, (f, z)) in [(5.0, 0.02), (12.0, 0.01)].into_iter().enumerate() {
+            let w = 2.0 * PI * f;
+            let (re, im) = (-z * w * dt, w * dt * (1.0 - z * z).sqrt());
+            let m = re.exp();
+            a[(2 * k, 2 * k)] = m * im.cos();
+            a[(2 * k, 2 * k + 1)] = -m * im.sin();
+            a[(2 * k + 1, 2 * k)] = m * im.sin();
+            a[(2 * k + 1, 2 * k + 1)] = m * im.cos();
+        }
+        let b = Mat::from_fn(4, 1, |i, _| [1.0, 0.3, -0.5, 0.8][i]);
+        let c = Mat::from_fn(2, 4, |i, j| {
+            [[1.0, 0.2, 0.7, -0.4], [0.1, 1.0, -0.3, 0.5]][i][j]
+        });
+        let mut markov = vec![Mat::<f64>::zeros(2, 1)];
+        let mut akb = b.clone();
+        for k in 0..60 {
+            // A small deterministic "noise" so that orders past 4 have something to fit.
+            let noise = Mat::from_fn(2, 1, |i, _| 1e-7 * ((k * 7 + i * 3) as f64).sin());
+            markov.push(&(&c * &akb) + &noise);
+            akb = &a * &akb;
+        }
+        let st = stabilization(&markov, 20, 20, &[2, 4, 6, 8], dt).unwrap();
+        assert_eq!(st.orders, vec![2, 4, 6, 8]);
+        // At orders 6 and 8 both true modes are present and stable.
+        for poles in &st.poles[2..] {
+            for f in [5.0, 12.0] {
+                let p = poles
+                    .iter()
+                    .min_by(|x, y| {
+                        (x.frequency_hz - f)
+                            .abs()
+                            .total_cmp(&(y.frequency_hz - f).abs())
+                    })
+                    .unwrap();
+                assert!(
+                    (p.frequency_hz - f).abs() < 1e-4 && p.class == PoleClass::Stable,
+                    "{p:?}"
+                );
+            }
+        }
+    }
+}
