@@ -192,20 +192,6 @@ where
     Ok(())
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn decimation_keeps_the_peaks() {
-        let t: Vec<f64> = (0..100_000).map(|k| k as f64).collect();
-        let mut y = vec![0.0; 100_000];
-        y[77_777] = 5.0;
-        y[12_345] = -3.0;
-        let d = super::decimate(&t, &y, 1000);
-        assert!(d.len() <= 2000);
-        assert!(d.contains(&(77_777.0, 5.0)) && d.contains(&(12_345.0, -3.0)));
-    }
-}
-
 /// The identification picture: Hankel singular values (log scale, chosen order marked) and
 /// the stabilization diagram (frequency against order; classes of `era::stabilization`).
 pub fn identification(
@@ -354,4 +340,18 @@ where
         )))
         .map_err(err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn decimation_keeps_the_peaks() {
+        let t: Vec<f64> = (0..100_000).map(|k| k as f64).collect();
+        let mut y = vec![0.0; 100_000];
+        y[77_777] = 5.0;
+        y[12_345] = -3.0;
+        let d = super::decimate(&t, &y, 1000);
+        assert!(d.len() <= 2000);
+        assert!(d.contains(&(77_777.0, 5.0)) && d.contains(&(12_345.0, -3.0)));
+    }
 }
