@@ -104,8 +104,8 @@ pub enum Measure {
 
 #[derive(Debug, Args)]
 pub struct IdentifyArgs {
-    /// Healthy records (data CSV); several records are fitted together, each from its own
-    /// start.
+    /// Healthy records (data CSV, or MAT v5 by the .mat extension); several records are
+    /// fitted together, each from its own start.
     #[arg(value_name = "DATA.csv", required = true)]
     pub data: Vec<PathBuf>,
     /// Input (actuator force) channels, comma-separated.
@@ -129,6 +129,9 @@ pub struct IdentifyArgs {
     /// Sample time in seconds, for data without a time column.
     #[arg(long, value_name = "S")]
     pub dt: Option<f64>,
+    /// For MAT files holding one matrix: the names of its columns (or rows), comma-separated.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    pub columns: Option<Vec<String>>,
     /// Refuse an unstable identified model (an error, no file) instead of warning.
     #[arg(long)]
     pub strict: bool,
@@ -188,13 +191,16 @@ pub struct MonitorArgs {
     /// Detector file written by `fdi synthesize`.
     #[arg(value_name = "DETECTOR.json")]
     pub detector: PathBuf,
-    /// Data CSV with the detector's output and input channels (`-` with --stream: standard
-    /// input).
+    /// Data CSV (or MAT v5, by the .mat extension) with the detector's output and input
+    /// channels (`-` with --stream: standard input).
     #[arg(value_name = "DATA.csv")]
     pub data: PathBuf,
     /// Residuals CSV to write (columns t and one per actuator); required unless --stream.
     #[arg(long, value_name = "RESIDUALS.csv", required_unless_present = "stream")]
     pub out: Option<PathBuf>,
+    /// For a MAT file holding one matrix: the names of its columns (or rows), comma-separated.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    pub columns: Option<Vec<String>>,
     /// Alarms (JSON) to write; needs a detector calibrated with `synthesize --calibrate`.
     #[arg(long, value_name = "EVENTS.json")]
     pub events: Option<PathBuf>,

@@ -607,3 +607,104 @@ fn identify_plots_singular_values_and_stabilization() {
     );
     assert_fails(&o, &["id.gif", ".png or .svg"], &d.join("m2.json"));
 }
+
+#[test]
+fn mat_files_written_by_scipy_give_the_same_model_and_residuals_as_the_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
+    let f = |name: &str| fixtures.join(name).to_str().unwrap().to_owned();
+    let ok = |o: Output| assert!(o.status.success(), "{}", stderr(&o));
+    let (csv, vars, matrix) = (
+        f("smd-record.csv"),
+        f("smd-record-vars.mat"),
+        f("smd-record-matrix.mat"),
+    );
+    ok(fdi(
+        &with_io(
+            &["identify", &csv],
+            &["--order", "6", "--out", "m-csv.json"],
+        ),
+        d,
+    ));
+    ok(fdi(
+        &with_io(
+            &["identify", &vars],
+            &["--order", "6", "--out", "m-vars.json"],
+        ),
+        d,
+    ));
+    ok(fdi(
+        &with_io(
+            &["identify", &matrix],
+            &[
+                "--order",
+                "6",
+                "--columns",
+                "t,u1,u2,u3,y1,y2,y3",
+                "--out",
+                "m-matrix.json",
+            ],
+        ),
+        d,
+    ));
+    let model = |n: &str| {
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join(n)).unwrap()).unwrap();
+        (
+            v["a"].clone(),
+            v["b"].clone(),
+            v["c"].clone(),
+            v["d"].clone(),
+        )
+    };
+    assert_eq!(model("m-csv.json"), model("m-vars.json"));
+    assert_eq!(model("m-csv.json"), model("m-matrix.json"));
+    ok(fdi(&["synthesize", "m-csv.json", "--out", "det.json"], d));
+    ok(fdi(&["monitor", "det.json", &csv, "--out", "r-csv.csv"], d));
+    ok(fdi(
+        &["monitor", "det.json", &vars, "--out", "r-vars.csv"],
+        d,
+    ));
+    ok(fdi(
+        &[
+            "monitor",
+            "det.json",
+            &matrix,
+            "--columns",
+            "t,u1,u2,u3,y1,y2,y3",
+            "--out",
+            "r-matrix.csv",
+        ],
+        d,
+    ));
+    let read = |n: &str| std::fs::read_to_string(d.join(n)).unwrap();
+    assert_eq!(read("r-csv.csv"), read("r-vars.csv"));
+    assert_eq!(read("r-csv.csv"), read("r-matrix.csv"));
+    // A matrix without --columns, a wrong column count, a file that is not MAT v5.
+    let o = fdi(&with_io(&["identify", &matrix], &["--out", "x.json"]), d);
+    assert_fails(
+        &o,
+        &["smd-record-matrix.mat", "--columns"],
+        &d.join("x.json"),
+    );
+    let o = fdi(
+        &with_io(
+            &["identify", &matrix],
+            &["--columns", "t,u1", "--out", "x.json"],
+        ),
+        d,
+    );
+    assert_fails(&o, &["3001 x 7", "2 channels"], &d.join("x.json"));
+    std::fs::write(
+        d.join("fake.mat"),
+        "MATLAB 7.3 MAT-file, Platform: GLNXA64, HDF5",
+    )
+    .unwrap();
+    let o = fdi(&with_io(&["identify", "fake.mat"], &["--out", "x.json"]), d);
+    assert_fails(
+        &o,
+        &["fake.mat", "v7.3 (HDF5) files are not supported"],
+        &d.join("x.json"),
+    );
+}

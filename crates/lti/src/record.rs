@@ -151,6 +151,14 @@ pub enum RecordError {
         /// The step of the time column.
         found: f64,
     },
+    /// A MAT file that cannot be used.
+    #[error("{path}: {message}")]
+    Mat {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong and what to do.
+        message: String,
+    },
     /// The sample time given is not usable.
     #[error("--dt {0} is not a positive finite number of seconds")]
     BadDt(f64),
@@ -277,6 +285,178 @@ impl Record {
             source: path.to_owned(),
             names: kept.into_iter().map(|(_, n)| n).collect(),
             columns,
+            time,
+        })
+    }
+
+    /// Reads a data file by its extension: MAT (`.mat`, see [`Record::read_mat`]) or CSV.
+    pub fn read_any(
+        path: &Path,
+        wanted: Option<&[String]>,
+        columns: Option<&[String]>,
+    ) -> Result<Self, RecordError> {
+        let is_mat = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("mat"));
+        if is_mat {
+            Self::read_mat(path, columns)
+        } else if columns.is_some() {
+            Err(RecordError::Mat { path: path.to_owned(), message: "--columns names the columns of a matrix in a MAT file; a CSV names its columns in its header".into() })
+        } else {
+            Self::read_csv_channels(path, wanted)
+        }
+    }
+
+    /// Reads a MATLAB MAT v5 file (compressed or not, as MATLAB's `save -v7` and scipy's
+    /// `savemat` write): every real numeric vector (`1 x N` or `N x 1`, any numeric class)
+    /// is a channel named after its variable, `t` or `time` the time column; or, with
+    /// `columns`, the file's one two-dimensional matrix (`N x C` or `C x N`) gives one channel
+    /// per name. Not supported: v7.3 (HDF5) files, complex data, structs and cell arrays
+    /// (skipped), UFF 58.
+    pub fn read_mat(path: &Path, columns: Option<&[String]>) -> Result<Self, RecordError> {
+        let err = |message: String| RecordError::Mat {
+            path: path.to_owned(),
+            message,
+        };
+        let bytes = std::fs::read(path).map_err(|source| RecordError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        if bytes.starts_with(b"MATLAB 7.3 MAT-file") {
+            return Err(err("MAT v7.3 (HDF5) files are not supported; save with `save(..., '-v7')` in MATLAB or export a CSV".into()));
+        }
+        if !bytes.starts_with(b"MATLAB 5.0 MAT-file") {
+            return Err(err(
+                "not a MAT v5 file (no 'MATLAB 5.0 MAT-file' header)".into()
+            ));
+        }
+        let mat = matfile::MatFile::parse(&bytes[..])
+            .map_err(|e| err(format!("cannot parse the MAT file: {e}")))?;
+        let real = |a: &matfile::Array| -> Result<Vec<f64>, RecordError> {
+            use matfile::NumericData as N;
+            let complex = || {
+                err(format!(
+                    "variable {:?} is complex; fdi reads real data",
+                    a.name()
+                ))
+            };
+            Ok(match a.data() {
+                N::Double { real, imag } => {
+                    if imag.is_some() {
+                        return Err(complex());
+                    }
+                    real.clone()
+                }
+                N::Single { real, imag } => {
+                    if imag.is_some() {
+                        return Err(complex());
+                    }
+                    real.iter().map(|&v| f64::from(v)).collect()
+                }
+                N::Int8 { real, .. } => real.iter().map(|&v| f64::from(v)).collect(),
+                N::UInt8 { real, .. } => real.iter().map(|&v| f64::from(v)).collect(),
+                N::Int16 { real, .. } => real.iter().map(|&v| f64::from(v)).collect(),
+                N::UInt16 { real, .. } => real.iter().map(|&v| f64::from(v)).collect(),
+                N::Int32 { real, .. } => real.iter().map(|&v| f64::from(v)).collect(),
+                N::UInt32 { real, .. } => real.iter().map(|&v| f64::from(v)).collect(),
+                N::Int64 { real, .. } => real.iter().map(|&v| v as f64).collect(),
+                N::UInt64 { real, .. } => real.iter().map(|&v| v as f64).collect(),
+            })
+        };
+        let mut names = Vec::new();
+        let mut cols: Vec<Vec<f64>> = Vec::new();
+        match columns {
+            None => {
+                for a in mat.arrays() {
+                    let size = a.size();
+                    if size.len() == 2 && (size[0] == 1 || size[1] == 1) && size[0] * size[1] > 1 {
+                        names.push(a.name().to_owned());
+                        cols.push(real(a)?);
+                    }
+                }
+                if names.is_empty() {
+                    return Err(err("no numeric vector variables; store one vector per channel, or pass --columns NAMES for a matrix".into()));
+                }
+            }
+            Some(wanted) => {
+                let matrices: Vec<&matfile::Array> = mat
+                    .arrays()
+                    .iter()
+                    .filter(|a| a.size().len() == 2 && a.size()[0] > 1 && a.size()[1] > 1)
+                    .collect();
+                let [m] = matrices[..] else {
+                    let found: Vec<&str> = matrices.iter().map(|a| a.name()).collect();
+                    return Err(err(format!(
+                        "--columns needs exactly one matrix in the file, found {} ({})",
+                        found.len(),
+                        found.join(", ")
+                    )));
+                };
+                let (r, c) = (m.size()[0], m.size()[1]);
+                let data = real(m)?;
+                // Column-major: element (i, j) at i + j r.
+                let (len, by_columns) = if c == wanted.len() {
+                    (r, true)
+                } else if r == wanted.len() {
+                    (c, false)
+                } else {
+                    return Err(err(format!(
+                        "matrix {:?} is {r} x {c}, but --columns names {} channels",
+                        m.name(),
+                        wanted.len()
+                    )));
+                };
+                for (j, name) in wanted.iter().enumerate() {
+                    names.push(name.clone());
+                    cols.push(
+                        (0..len)
+                            .map(|i| {
+                                if by_columns {
+                                    data[i + j * r]
+                                } else {
+                                    data[j + i * r]
+                                }
+                            })
+                            .collect(),
+                    );
+                }
+            }
+        }
+        let len = cols[0].len();
+        for (n, c) in names.iter().zip(&cols) {
+            if c.len() != len {
+                return Err(err(format!(
+                    "variable {n:?} has {} samples, {:?} has {len}",
+                    c.len(),
+                    names[0]
+                )));
+            }
+            if let Some(k) = c.iter().position(|v| !v.is_finite()) {
+                return Err(err(format!("variable {n:?}, sample {}: {} is not finite; remove or repair the sample (fdi does not interpolate)", k + 1, c[k])));
+            }
+        }
+        for (k, n) in names.iter().enumerate() {
+            if names[..k].contains(n)
+                || (is_time_name(n) && names[..k].iter().any(|p| is_time_name(p)))
+            {
+                return Err(RecordError::BadHeader {
+                    path: path.to_owned(),
+                    column: k + 1,
+                    name: n.clone(),
+                    problem: "duplicated",
+                });
+            }
+        }
+        let time_idx = names.iter().position(|n| is_time_name(n));
+        let time = time_idx.map(|i| {
+            names.remove(i);
+            cols.remove(i)
+        });
+        Ok(Self {
+            source: path.to_owned(),
+            names,
+            columns: cols,
             time,
         })
     }
@@ -459,6 +639,13 @@ pub fn csv_error(e: csv::Error, path: &Path, expected: usize) -> RecordError {
             } else {
                 expected_len as usize
             },
+        },
+        csv::ErrorKind::Utf8 { .. } => RecordError::Io {
+            path: path.to_owned(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("line {line} is not UTF-8 text; is this a binary file? (MAT files are read by their .mat extension)"),
+            ),
         },
         csv::ErrorKind::Io(source) => RecordError::Io {
             path: path.to_owned(),

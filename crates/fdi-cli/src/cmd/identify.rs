@@ -24,7 +24,7 @@ pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
     let mut records = Vec::with_capacity(args.data.len());
     let mut dt: Option<(f64, &std::path::Path)> = None;
     for path in &args.data {
-        let rec = Record::read_csv_channels(path, Some(&wanted))?;
+        let rec = Record::read_any(path, Some(&wanted), args.columns.as_deref())?;
         let (step, _) = rec.timing(args.dt)?;
         match dt {
             None => dt = Some((step, path)),

@@ -20,7 +20,12 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     let Some(out_path) = &args.out else {
         bail!("--out RESIDUALS.csv is required (or --stream)")
     };
-    if args.plot.is_none() && args.truth.is_none() {
+    let is_mat = args
+        .data
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("mat"));
+    if args.plot.is_none() && args.truth.is_none() && !is_mat && args.columns.is_none() {
         return bounded(&det, args, out_path);
     }
     if let Some(plot) = &args.plot {
@@ -31,7 +36,7 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         Some(path) => read_truth(path, &det)?,
         None => Vec::new(),
     };
-    let rec = read_for(&det, &args.data)?;
+    let rec = read_for(&det, &args.data, args.columns.as_deref())?;
     let out = residuals(&det, &rec, args.dt)?;
     let found = det
         .calibration
@@ -130,11 +135,11 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
     Ok(())
 }
 
-/// Reads the detector's channels (and the time column) of a data CSV.
-pub fn read_for(det: &Detector, path: &Path) -> anyhow::Result<Record> {
+/// Reads the detector's channels (and the time column) of a data CSV or MAT file.
+pub fn read_for(det: &Detector, path: &Path, columns: Option<&[String]>) -> anyhow::Result<Record> {
     let mut wanted = det.outputs.clone();
     wanted.extend(det.inputs.iter().cloned());
-    Ok(Record::read_csv_channels(path, Some(&wanted))?)
+    Ok(Record::read_any(path, Some(&wanted), columns)?)
 }
 
 /// Writes the events file, keys in this order:

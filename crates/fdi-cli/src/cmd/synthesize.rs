@@ -23,7 +23,7 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
     if !args.calibrate.is_empty() {
         let mut residuals = Vec::with_capacity(args.calibrate.len());
         for path in &args.calibrate {
-            let rec = crate::cmd::monitor::read_for(&det, path)?;
+            let rec = crate::cmd::monitor::read_for(&det, path, None)?;
             residuals.push(crate::cmd::monitor::residuals(&det, &rec, args.dt)?.residuals);
         }
         let cal = imatrix::alarm::calibrate(
