@@ -11,6 +11,13 @@ use std::path::PathBuf;
     after_help = "Examples:\n  fdi demo\n  fdi simulate smd --faulty --out run.csv --model-out model.json\n  fdi synthesize model.json --out detector.json\n  fdi monitor detector.json run.csv --out residuals.csv"
 )]
 pub struct Cli {
+    /// No progress bars (they are shown on standard error only when it is a terminal).
+    #[arg(long, short, global = true)]
+    pub quiet: bool,
+    /// More diagnostics (condition numbers, singular values used, whiteness of the
+    /// observer's prediction error).
+    #[arg(long, short, global = true, action = clap::ArgAction::Count)]
+    pub verbose: u8,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -415,5 +422,15 @@ mod tests {
             parse(&["synthesize", "m.json", "--out", "d.json", "--window", "8"]).is_err(),
             "--window needs --calibrate"
         );
+    }
+
+    #[test]
+    fn global_quiet_and_verbose() {
+        let cli = parse(&[
+            "-v", "-v", "monitor", "d.json", "x.csv", "--out", "r.csv", "--quiet",
+        ])
+        .unwrap();
+        assert!(cli.quiet);
+        assert_eq!(cli.verbose, 2);
     }
 }

@@ -6,6 +6,7 @@
 mod args;
 mod cmd;
 mod plot;
+mod progress;
 mod report;
 
 use clap::Parser;
@@ -13,6 +14,7 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let cli = args::Cli::parse();
+    progress::configure(cli.quiet, cli.verbose);
     // Ctrl-C or SIGTERM: remove the temporary files of outputs under way (no destination is
     // ever written before it is complete) and exit with 130.
     let _ = ctrlc::set_handler(|| {

@@ -24,6 +24,16 @@ pub fn synthesis(det: &Detector) {
 }
 
 fn synthesis_table(det: &Detector) {
+    if crate::progress::verbose() {
+        for a in &det.actuators {
+            let d = &a.diagnostics;
+            let (s1, sn) = (
+                d.singular_values.first().copied().unwrap_or(0.0),
+                d.singular_values.last().copied().unwrap_or(0.0),
+            );
+            eprintln!("{}: interaction system {} x {}, singular values {:.3e} .. {:.3e}, cut-off {:.3e}, rank {}", a.name, d.unknowns, d.equations, s1, sn, d.cutoff, d.rank);
+        }
+    }
     println!(
         "{} detectors, {} variant, horizon p = {}, model of {} states, {} outputs",
         det.actuators.len(),
@@ -167,6 +177,31 @@ pub fn alarms(cal: &imatrix::alarm::Calibration, found: &[Vec<imatrix::alarm::Al
                 text.join(", ")
             },
             more
+        );
+    }
+}
+
+/// `-v`: the least-squares and realization diagnostics.
+pub fn identification_details(id: &sysid::Identified) {
+    let s = &id.settings;
+    eprintln!(
+        "OKID: {} equations, {} unknowns per output, rank {}, {} solve, Gram condition estimate {:.3e}",
+        s.equations, s.unknowns, s.rank, s.solver, s.gram_condition
+    );
+    for (f, w) in id.fit.iter().zip(&s.whiteness_max) {
+        eprintln!("  {}: observer prediction error {:.3e} of the output RMS, largest |autocorrelation| over 20 lags {:.3}", f.output, f.observer_nrmse, w);
+    }
+    let sv = &id.hankel_singular_values;
+    let n = s.order;
+    if n > 0 && n <= sv.len() {
+        eprintln!(
+            "ERA: Hankel {} x {} blocks, singular values s_1 = {:.3e}, s_n = {:.3e}, s_(n+1) = {:.3e}, spectral radius {:.6}",
+            s.alpha,
+            s.beta,
+            sv[0],
+            sv[n - 1],
+            sv.get(n).copied().unwrap_or(0.0),
+            id.spectral_radius
         );
     }
 }

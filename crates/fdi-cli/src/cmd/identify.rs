@@ -64,11 +64,17 @@ pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
         .map(|p| p.display().to_string())
         .collect::<Vec<_>>()
         .join(", ");
+    let spin =
+        crate::progress::spinner("identifying: OKID (Gram matrix, least squares), ERA, modes, fit");
     let id = sysid::identify(&io, dt, args.inputs.clone(), args.outputs.clone(), &params)
         .map_err(|e| explain(e, args))
         .with_context(|| format!("identifying a model from {files}"))?;
 
+    spin.finish_and_clear();
     crate::report::identification(&id);
+    if crate::progress::verbose() {
+        crate::report::identification_details(&id);
+    }
     if id.spectral_radius >= 1.0 {
         let mut bad: Vec<faer::c64> = id
             .model
@@ -122,8 +128,10 @@ pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
         let top = (s.order + s.order / 4).max(4).min(usable);
         let step = (top / 60).max(1) * 2;
         let orders: Vec<usize> = (1..).map(|k| k * step).take_while(|&n| n <= top).collect();
+        let spin = crate::progress::spinner("stabilization diagram");
         let stab = era::stabilization::stabilization(&id.markov, s.alpha, s.beta, &orders, dt)
             .context("computing the stabilization diagram")?;
+        spin.finish_and_clear();
         let name = args
             .data
             .iter()

@@ -101,6 +101,9 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
         path: args.data.clone(),
         source,
     })?;
+    let size = file.metadata().map(|m| m.len()).unwrap_or(0);
+    let bar = crate::progress::bytes(size, "monitoring");
+    let file = bar.wrap_read(file);
     let mut outcome = crate::cmd::stream::Outcome::default();
     lti::atomic::write_with(out_path, |w| -> anyhow::Result<()> {
         let mut sink = crate::cmd::stream::Sink {
@@ -118,6 +121,7 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
         )
     })
     .with_context(|| format!("monitoring {}", args.data.display()))?;
+    bar.finish_and_clear();
     if let (Some(path), Some(cal)) = (&args.events, &det.calibration) {
         write_events(path, cal, &outcome.alarms)?;
     }
