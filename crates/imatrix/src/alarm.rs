@@ -289,7 +289,7 @@ pub fn calibrate(
         hold: params.hold.unwrap_or(w),
         release: params.release,
         false_alarm_rate_per_hour: params.false_alarm_rate,
-        samples: samples / r.max(1),
+        samples,
         actuators,
     })
 }

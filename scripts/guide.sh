@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Runs the commands of docs/guide.md (the truss from raw records to alarms) and writes its
+# figures into docs/figures/. Rerun after changing fdi so that the guide shows what fdi does.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release -q -p fdi-cli
+fdi=$PWD/target/release/fdi
+fig=$PWD/docs/figures
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cd "$work"
+# 1. Records: two healthy runs and a test run with the shakers switched off.
+$fdi simulate truss --seed 1 --out healthy.csv
+$fdi simulate truss --seed 3 --out healthy2.csv
+$fdi simulate truss --seed 2 --faulty --out test.csv --truth-out truth.json
+# 2. A model from the first healthy run alone, with the picture to check the order.
+$fdi identify healthy.csv --inputs u1,u2 --outputs a1,a4 --order 160 --plot "$fig/guide-identify.png" --out model.json
+# 3. Detectors, with thresholds calibrated on the second healthy run.
+$fdi synthesize model.json --calibrate healthy2.csv --out detector.json
+# 4. The test run: residuals, alarms, a plot with the true fault intervals shaded.
+$fdi monitor detector.json test.csv --out residuals.csv --events events.json --truth truth.json --plot "$fig/guide-residuals.png"
+cat events.json
