@@ -31,8 +31,12 @@ pub struct ResidualPlot<'a> {
     pub residuals: &'a [Vec<f64>],
     /// Actuator names (panel titles).
     pub names: &'a [String],
-    /// Intervals to shade per actuator: `(actuator, start, end)`.
+    /// Intervals to shade per actuator: `(actuator, start, end)` (known faults).
     pub shaded: &'a [(usize, f64, f64)],
+    /// Alarm intervals per actuator, drawn as a bar along the top of the panel.
+    pub alarms: &'a [(usize, f64, f64)],
+    /// The windowed RMS statistic and the threshold of each actuator, when calibrated.
+    pub statistic: Option<(&'a [Vec<f64>], &'a [f64])>,
 }
 
 /// Min/max decimation to at most `2 * buckets` points, keeping every peak.
@@ -150,9 +154,17 @@ where
     };
     for (i, (panel, e)) in panels.iter().zip(plot.residuals).enumerate() {
         let peak = e.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let caption = if plot.statistic.is_some() {
+            format!(
+                "actuator {} (green: windowed RMS, red: threshold, orange bar: alarms)",
+                plot.names[i]
+            )
+        } else {
+            format!("actuator {}", plot.names[i])
+        };
         let lim = if peak > 0.0 { 1.08 * peak } else { 1.0 };
         let mut chart = ChartBuilder::on(panel)
-            .caption(format!("actuator {}", plot.names[i]), ("sans-serif", 20))
+            .caption(caption, ("sans-serif", 20))
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(90)
@@ -182,12 +194,35 @@ where
                 )))
                 .map_err(err)?;
         }
+        for &(_, a, b) in plot.alarms.iter().filter(|s| s.0 == i) {
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(a, 0.9 * lim), (b, lim)],
+                    RGBColor(255, 140, 0).filled(),
+                )))
+                .map_err(err)?;
+        }
         chart
             .draw_series(LineSeries::new(
                 decimate(plot.time, e, 3000),
                 BLUE.stroke_width(1),
             ))
             .map_err(err)?;
+        if let Some((levels, thresholds)) = plot.statistic {
+            chart
+                .draw_series(LineSeries::new(
+                    decimate(plot.time, &levels[i], 3000),
+                    RGBColor(0, 140, 0).stroke_width(2),
+                ))
+                .map_err(err)?;
+            let thr = thresholds[i];
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(t0, thr), (t1, thr)],
+                    RED.stroke_width(2),
+                )))
+                .map_err(err)?;
+        }
     }
     Ok(())
 }

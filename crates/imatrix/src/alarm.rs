@@ -461,6 +461,18 @@ impl AlarmMonitor {
     }
 }
 
+/// The windowed RMS statistic of each residual, sample by sample (what the thresholds
+/// apply to).
+pub fn levels(cal: &Calibration, residuals: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    residuals
+        .iter()
+        .map(|e| {
+            let mut m = MeanSquare::new(cal.window);
+            e.iter().map(|&v| m.push(v).sqrt()).collect()
+        })
+        .collect()
+}
+
 /// The alarms of a whole record (`time[k]`, `residuals[actuator][k]`), per actuator.
 pub fn alarms(cal: &Calibration, time: &[f64], residuals: &[Vec<f64>]) -> Vec<Vec<Alarm>> {
     let r = cal.actuators.len();

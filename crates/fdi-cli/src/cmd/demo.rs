@@ -232,6 +232,8 @@ fn plot(
             residuals: &res.residuals,
             names: &det.inputs,
             shaded: &shaded,
+            alarms: &[],
+            statistic: None,
         },
     )
 }

@@ -46,6 +46,24 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &found) {
         write_events(path, cal, found)?;
     }
+    let alarm_bands: Vec<(usize, f64, f64)> = found
+        .iter()
+        .flat_map(|f| {
+            f.iter().enumerate().flat_map(|(i, list)| {
+                list.iter()
+                    .map(move |a| (i, a.start, a.end.unwrap_or(f64::INFINITY)))
+            })
+        })
+        .map(|(i, a, b)| (i, a, b.min(out.time.last().copied().unwrap_or(a))))
+        .collect();
+    let levels = det
+        .calibration
+        .as_ref()
+        .map(|cal| imatrix::alarm::levels(cal, &out.residuals));
+    let thresholds: Option<Vec<f64>> = det
+        .calibration
+        .as_ref()
+        .map(|cal| cal.actuators.iter().map(|a| a.threshold).collect());
     if let Some(plot) = &args.plot {
         let name = |p: &Path| {
             p.file_name().map_or_else(
@@ -70,6 +88,11 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
                     .iter()
                     .map(|f| (f.actuator, f.start, f.end))
                     .collect::<Vec<_>>(),
+                alarms: &alarm_bands,
+                statistic: levels
+                    .as_ref()
+                    .zip(thresholds.as_ref())
+                    .map(|(l, t)| (l.as_slice(), t.as_slice())),
             },
         )?;
     }
