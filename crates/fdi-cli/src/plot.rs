@@ -84,17 +84,37 @@ pub fn check_extension(path: &Path) -> anyhow::Result<&'static str> {
     }
 }
 
-/// Writes the plot to `path` (`.png` or `.svg`).
-pub fn residuals(path: &Path, plot: &ResidualPlot<'_>) -> anyhow::Result<()> {
+/// A picture that can be drawn on any plotters backend.
+trait Figure {
+    /// Canvas size, pixels.
+    fn size(&self) -> (u32, u32);
+    /// Draws the picture.
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static;
+}
+
+impl Figure for ResidualPlot<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1200, 60 + 220 * self.residuals.len() as u32)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(root, self)
+    }
+}
+
+/// Renders `fig` into a temporary file beside `path` (tracked, so that an interrupt removes
+/// it) and renames it into place, like every output of fdi.
+fn write_figure(path: &Path, fig: &impl Figure) -> anyhow::Result<()> {
     register_font();
-    let height = 60 + 220 * plot.residuals.len() as u32;
-    let size = (1200, height);
-    // Draw into a temporary file beside the target and rename it, like every output.
+    let suffix = check_extension(path)?;
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    let suffix = check_extension(path)?;
     let tmp = tempfile::Builder::new()
         .prefix(".fdi-plot-")
         .suffix(suffix)
@@ -102,39 +122,35 @@ pub fn residuals(path: &Path, plot: &ResidualPlot<'_>) -> anyhow::Result<()> {
         .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
     let tmp_path = tmp.path().to_owned();
     lti::atomic::track(&tmp_path);
-    let result = render(path, plot, tmp, &tmp_path, suffix, size);
+    let rendered = (|| -> anyhow::Result<()> {
+        let failed =
+            |e: &dyn std::fmt::Display| anyhow::anyhow!("rendering {}: {e}", path.display());
+        if suffix == ".png" {
+            let root = BitMapBackend::new(&tmp_path, fig.size()).into_drawing_area();
+            fig.draw(&root)?;
+            root.present().map_err(|e| failed(&e))?;
+        } else {
+            let root = SVGBackend::new(&tmp_path, fig.size()).into_drawing_area();
+            fig.draw(&root)?;
+            root.present().map_err(|e| failed(&e))?;
+        }
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&tmp_path, std::fs::Permissions::from_mode(0o644));
+        }
+        tmp.persist(path)
+            .map_err(|e| e.error)
+            .with_context(|| format!("writing {}", path.display()))?;
+        Ok(())
+    })();
     lti::atomic::untrack(&tmp_path);
-    result
+    rendered
 }
 
-fn render(
-    path: &Path,
-    plot: &ResidualPlot<'_>,
-    tmp: tempfile::NamedTempFile,
-    tmp_path: &Path,
-    suffix: &str,
-    size: (u32, u32),
-) -> anyhow::Result<()> {
-    if suffix == ".png" {
-        let root = BitMapBackend::new(tmp_path, size).into_drawing_area();
-        draw(&root, plot)?;
-        root.present()
-            .map_err(|e| anyhow::anyhow!("rendering {}: {e}", path.display()))?;
-    } else {
-        let root = SVGBackend::new(tmp_path, size).into_drawing_area();
-        draw(&root, plot)?;
-        root.present()
-            .map_err(|e| anyhow::anyhow!("rendering {}: {e}", path.display()))?;
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        let _ = std::fs::set_permissions(tmp_path, std::fs::Permissions::from_mode(0o644));
-    }
-    tmp.persist(path)
-        .map_err(|e| e.error)
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
+/// Writes the residual plot to `path` (`.png` or `.svg`).
+pub fn residuals(path: &Path, plot: &ResidualPlot<'_>) -> anyhow::Result<()> {
+    write_figure(path, plot)
 }
 
 fn draw<DB: DrawingBackend>(
@@ -227,6 +243,33 @@ where
     Ok(())
 }
 
+struct IdentificationPlot<'a> {
+    title: &'a str,
+    singular_values: &'a [f64],
+    order: usize,
+    stab: &'a era::stabilization::Stabilization,
+    nyquist: f64,
+}
+
+impl Figure for IdentificationPlot<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1200, 1000)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw_identification(
+            root,
+            self.title,
+            self.singular_values,
+            self.order,
+            self.stab,
+            self.nyquist,
+        )
+    }
+}
+
 /// The identification picture: Hankel singular values (log scale, chosen order marked) and
 /// the stabilization diagram (frequency against order; classes of `era::stabilization`).
 pub fn identification(
@@ -237,45 +280,16 @@ pub fn identification(
     stab: &era::stabilization::Stabilization,
     nyquist: f64,
 ) -> anyhow::Result<()> {
-    register_font();
-    let suffix = check_extension(path)?;
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let tmp = tempfile::Builder::new()
-        .prefix(".fdi-plot-")
-        .suffix(suffix)
-        .tempfile_in(dir)
-        .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
-    let tmp_path = tmp.path().to_owned();
-    lti::atomic::track(&tmp_path);
-    let size = (1200, 1000);
-    let result = (|| -> anyhow::Result<()> {
-        if suffix == ".png" {
-            let root = BitMapBackend::new(&tmp_path, size).into_drawing_area();
-            draw_identification(&root, title, singular_values, order, stab, nyquist)?;
-            root.present()
-                .map_err(|e| anyhow::anyhow!("rendering {}: {e}", path.display()))?;
-        } else {
-            let root = SVGBackend::new(&tmp_path, size).into_drawing_area();
-            draw_identification(&root, title, singular_values, order, stab, nyquist)?;
-            root.present()
-                .map_err(|e| anyhow::anyhow!("rendering {}: {e}", path.display()))?;
-        }
-        Ok(())
-    })();
-    lti::atomic::untrack(&tmp_path);
-    result?;
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        let _ = std::fs::set_permissions(&tmp_path, std::fs::Permissions::from_mode(0o644));
-    }
-    tmp.persist(path)
-        .map_err(|e| e.error)
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
+    write_figure(
+        path,
+        &IdentificationPlot {
+            title,
+            singular_values,
+            order,
+            stab,
+            nyquist,
+        },
+    )
 }
 
 fn draw_identification<DB: DrawingBackend>(

@@ -1,38 +1,9 @@
 //! End-to-end tests: the real `fdi` binary on real files.
 
+mod common;
+
+use common::{assert_fails, fdi, stderr};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn fdi(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fdi"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run fdi")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// Asserts exit code 2, a message containing every `needle`, and no file at `out`.
-fn assert_fails(o: &Output, needles: &[&str], out: &Path) {
-    let err = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
-    for n in needles {
-        assert!(err.contains(n), "expected {n:?} in: {err}");
-    }
-    assert!(!out.exists(), "{} was written", out.display());
-    // No temporary file left behind either.
-    let dir = out.parent().unwrap();
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let name = entry.unwrap().file_name();
-        assert!(
-            !name.to_string_lossy().ends_with(".tmp"),
-            "temporary file {name:?} left"
-        );
-    }
-}
 
 fn setup() -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();

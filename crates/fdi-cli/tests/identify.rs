@@ -1,28 +1,10 @@
 //! End-to-end tests of `fdi identify`.
 
+mod common;
+
+use common::{assert_fails, fdi, stderr};
 use std::path::Path;
 use std::process::{Command, Output};
-
-fn fdi(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fdi"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run fdi")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn assert_fails(o: &Output, needles: &[&str], out: &Path) {
-    let err = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
-    for n in needles {
-        assert!(err.contains(n), "expected {n:?} in: {err}");
-    }
-    assert!(!out.exists(), "{} was written", out.display());
-}
 
 const IO: [&str; 4] = ["--inputs", "u1,u2,u3", "--outputs", "y1,y2,y3"];
 

@@ -1,31 +1,10 @@
 //! Bad input, interruption: exit 2 (or 130), a message naming the problem, no output file.
 
+mod common;
+
+use common::{assert_fails, fdi};
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
-
-fn fdi(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fdi"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run fdi")
-}
-
-fn assert_fails(o: &Output, needles: &[&str], out: &Path) {
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
-    for n in needles {
-        assert!(err.contains(n), "expected {n:?} in: {err}");
-    }
-    assert!(!out.exists(), "{} was written", out.display());
-    for entry in std::fs::read_dir(out.parent().unwrap()).unwrap() {
-        let name = entry.unwrap().file_name();
-        assert!(
-            !name.to_string_lossy().ends_with(".tmp"),
-            "temporary file {name:?} left"
-        );
-    }
-}
+use std::process::{Command, Stdio};
 
 fn detector(d: &Path) {
     assert!(fdi(

@@ -1,0 +1,38 @@
+//! Helpers of the end-to-end tests: run the real binary, check failures.
+#![allow(dead_code)]
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+/// Runs `fdi` with `args` in `dir`.
+pub fn fdi(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fdi"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run fdi")
+}
+
+/// Standard error as text.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Asserts exit code 2, a message containing every needle, no file at `out` and no
+/// temporary file beside it.
+pub fn assert_fails(o: &Output, needles: &[&str], out: &Path) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    for n in needles {
+        assert!(err.contains(n), "expected {n:?} in: {err}");
+    }
+    assert!(!out.exists(), "{} was written", out.display());
+    let dir = out.parent().unwrap();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let name = entry.unwrap().file_name();
+        assert!(
+            !name.to_string_lossy().ends_with(".tmp"),
+            "temporary file {name:?} left"
+        );
+    }
+}
