@@ -142,8 +142,7 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
             &mut sink,
             &mut outcome,
         )
-    })
-    .with_context(|| format!("monitoring {}", args.data.display()))?;
+    })?;
     bar.finish_and_clear();
     if let (Some(path), Some(cal)) = (&args.events, &det.calibration) {
         write_events(path, cal, &outcome.alarms)?;
