@@ -551,24 +551,12 @@ fn bad_row_stops_the_stream_and_keeps_what_was_written() {
 fn identify_plots_singular_values_and_stabilization() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    assert!(fdi(
-        &[
-            "simulate",
-            "smd",
-            "--seconds",
-            "300",
-            "--noise",
-            "0.01",
-            "--out",
-            "h.csv"
-        ],
-        d
-    )
-    .status
-    .success());
+    // The committed fixture record, as the guide's figures come from committed commands.
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/smd-record.csv");
+    let h = fixture.to_str().unwrap();
     let o = fdi(
         &with_io(
-            &["identify", "h.csv"],
+            &["identify", h],
             &["--order", "6", "--plot", "id.png", "--out", "m.json"],
         ),
         d,
@@ -582,7 +570,7 @@ fn identify_plots_singular_values_and_stabilization() {
     );
     let o = fdi(
         &with_io(
-            &["identify", "h.csv"],
+            &["identify", h],
             &["--order", "6", "--plot", "id.gif", "--out", "m2.json"],
         ),
         d,
