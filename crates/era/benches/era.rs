@@ -16,6 +16,7 @@ fn bench(c: &mut Criterion) {
             order: Some(160),
             alpha: Some(blocks),
             beta: Some(blocks),
+            data_correlation: None,
         };
         g.bench_with_input(
             BenchmarkId::new("realize, Hankel blocks", blocks),

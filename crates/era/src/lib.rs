@@ -38,6 +38,9 @@ pub struct EraParams {
     pub alpha: Option<usize>,
     /// Block columns `beta`; `None`: the Markov parameters after `Y_0` not used by `alpha`.
     pub beta: Option<usize>,
+    /// ERA with data correlations (ERA/DC, Juang, Cooper & Wright 1988) with `xi` block
+    /// lags: `None` for plain ERA. See [`realize`].
+    pub data_correlation: Option<usize>,
 }
 
 /// A realization and what ERA saw on the way.
@@ -117,7 +120,72 @@ pub fn hankel(markov: &[Mat<f64>], alpha: usize, beta: usize, shift: usize) -> M
     })
 }
 
-/// Realizes a state-space model from the Markov parameters `Y_0, Y_1, ...` (Juang & Pappa 1985).
+/// ERA/DC: with `R(k) = H(k) H(0)'` and the block correlation matrices
+/// `C(s)`, block `(i, j) = R(i + j + s)`, `i, j = 0..=xi`, the SVD `C(0) = U S V'` gives
+/// `A = S_n^-1/2 U_n' C(1) V_n S_n^-1/2`, `C = (U_n S_n^1/2)[:q, :]` and
+/// `B = (S_n^-1/2 U_n' [H(0); ...; H(xi)])[:, :r]` (all in one state basis: if `H(0) = P Q`,
+/// then `C(0) = P_xi W` and the realization is similar to `(A, B, C)`). Correlating with
+/// `H(0)'` averages uncorrelated noise out of the Hankel matrix; the reported singular values
+/// are those of `C(0)`.
+fn realize_dc(
+    markov: &[Mat<f64>],
+    order: Option<usize>,
+    alpha: usize,
+    beta: usize,
+    xi: usize,
+) -> Result<Realization, EraError> {
+    let (q, r) = (markov[0].nrows(), markov[0].ncols());
+    let h: Vec<Mat<f64>> = (0..=2 * xi + 1)
+        .map(|k| hankel(markov, alpha, beta, k))
+        .collect();
+    let r_k: Vec<Mat<f64>> = h.iter().map(|hk| hk * h[0].transpose()).collect();
+    let rows = alpha * q;
+    let block = |shift: usize| {
+        Mat::from_fn((xi + 1) * rows, (xi + 1) * rows, |i, j| {
+            r_k[i / rows + j / rows + shift][(i % rows, j % rows)]
+        })
+    };
+    let c0 = block(0);
+    let svd = c0
+        .thin_svd()
+        .map_err(|_| EraError::NoConvergence("SVD of the data-correlation matrix"))?;
+    let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
+    if s.first().is_none_or(|&v| v == 0.0) {
+        return Err(EraError::ZeroHankel);
+    }
+    let max = s.iter().take_while(|&&v| v > 0.0).count().min(beta * r);
+    let n = order.unwrap_or_else(|| choose_order(&s));
+    if n > max || n == 0 {
+        return Err(EraError::OrderTooLarge {
+            order: n,
+            max,
+            rows,
+            cols: beta * r,
+        });
+    }
+    let (u, v) = (svd.U().subcols(0, n), svd.V().subcols(0, n));
+    let sq: Vec<f64> = s[..n].iter().map(|x| x.sqrt()).collect();
+    let core = u.transpose() * &block(1) * v;
+    let a = Mat::from_fn(n, n, |i, j| core[(i, j)] / (sq[i] * sq[j]));
+    let stacked = Mat::from_fn((xi + 1) * rows, beta * r, |i, j| h[i / rows][(i % rows, j)]);
+    let ut_h = u.transpose() * &stacked;
+    let ctrb = Mat::from_fn(n, beta * r, |k, j| ut_h[(k, j)] / sq[k]);
+    let obs = Mat::from_fn(rows, n, |i, k| u[(i, k)] * sq[k]);
+    Ok(Realization {
+        a,
+        b: ctrb.submatrix(0, 0, n, r).to_owned(),
+        c: obs.submatrix(0, 0, q, n).to_owned(),
+        d: markov[0].clone(),
+        hankel_singular_values: s,
+        alpha,
+        beta,
+        observability: obs,
+        controllability: ctrb,
+    })
+}
+
+/// Realizes a state-space model from the Markov parameters `Y_0, Y_1, ...` (Juang & Pappa 1985),
+/// or with [`EraParams::data_correlation`] by ERA/DC.
 pub fn realize(markov: &[Mat<f64>], params: &EraParams) -> Result<Realization, EraError> {
     let first = markov
         .first()
@@ -148,13 +216,18 @@ pub fn realize(markov: &[Mat<f64>], params: &EraParams) -> Result<Realization, E
         .beta
         .unwrap_or(available.saturating_sub(alpha))
         .max(1);
-    if alpha + beta > available {
+    let xi = params.data_correlation;
+    let extra = xi.map_or(0, |x| 2 * x + 1);
+    if alpha + beta + extra > available {
         return Err(EraError::TooFewMarkov {
             available,
             alpha,
             beta,
-            needed: alpha + beta,
+            needed: alpha + beta + extra,
         });
+    }
+    if let Some(xi) = xi {
+        return realize_dc(markov, params.order, alpha, beta, xi);
     }
     let h0 = hankel(markov, alpha, beta, 0);
     let svd = h0

@@ -147,6 +147,7 @@ fn okid_then_era_on_noise_free_records() {
                 order: Some(n),
                 alpha: Some(alpha),
                 beta: Some(beta),
+                data_correlation: None,
             },
         )
         .unwrap();
@@ -176,6 +177,7 @@ fn order_beyond_the_hankel_is_an_error() {
             order: Some(6),
             alpha: Some(4),
             beta: Some(4),
+            data_correlation: None,
         },
     )
     .unwrap_err();
@@ -249,4 +251,41 @@ fn modes_of_a_known_oscillator() {
         m.mpc,
         m.emac
     );
+}
+
+#[test]
+fn era_dc_on_noise_free_okid_markov_parameters() {
+    for seed in 0..20u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(900 + seed);
+        let n = rng.random_range(2..=30);
+        let r = rng.random_range(1..=3);
+        let q = rng.random_range(1..=4);
+        let sys = random_system(&mut rng, n, r, q, seed % 2 == 0);
+        let alpha = n.div_ceil(q) + 10;
+        let beta = n.div_ceil(r) + 10;
+        let xi = 1 + (seed as usize % 3);
+        let markov = sys.markov(alpha + beta + 2 * xi + 2);
+        let real = era::realize(
+            &markov,
+            &era::EraParams {
+                order: Some(n),
+                alpha: Some(alpha),
+                beta: Some(beta),
+                data_correlation: Some(xi),
+            },
+        )
+        .unwrap();
+        let id = StateSpace::with_default_names(real.a, real.b, real.c, real.d, 0.01).unwrap();
+        let dist = eig_distance(&id.poles(), &sys.poles());
+        assert!(
+            dist < 1e-8,
+            "seed {seed} n {n}: ERA/DC eigenvalues off by {dist:e}"
+        );
+        let (got, exact) = (id.markov(3 * n + 1), sys.markov(3 * n + 1));
+        let scale = exact.iter().map(|m| m.norm_l2()).fold(0.0, f64::max);
+        for k in 0..=3 * n {
+            let err = (&got[k] - &exact[k]).norm_l2() / scale;
+            assert!(err < 1e-8, "seed {seed}: ERA/DC Y_{k} off by {err:e}");
+        }
+    }
 }

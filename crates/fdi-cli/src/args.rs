@@ -133,6 +133,9 @@ pub struct IdentifyArgs {
     /// Hankel block columns; default: ceil(l / 2) (raised to hold the order).
     #[arg(long, value_name = "B")]
     pub beta: Option<usize>,
+    /// Realize with ERA/DC (data correlations over XI block lags) instead of plain ERA.
+    #[arg(long, value_name = "XI")]
+    pub era_dc: Option<usize>,
     /// Sample time in seconds, for data without a time column.
     #[arg(long, value_name = "S")]
     pub dt: Option<f64>,

@@ -23,6 +23,8 @@ pub struct IdentifyParams {
     pub alpha: Option<usize>,
     /// Hankel block columns; `None`: see [`hankel_size`].
     pub beta: Option<usize>,
+    /// ERA/DC with this many block lags of data correlation (`None`: plain ERA).
+    pub data_correlation: Option<usize>,
     /// The rest of the OKID settings (the observer order above takes precedence).
     pub okid: OkidParams,
 }
@@ -146,13 +148,15 @@ pub fn identify(
     let (da, db) = hankel_size(l, r, q, params.order);
     let alpha = params.alpha.unwrap_or(da);
     let beta = params.beta.unwrap_or(db);
-    let ys = markov.system(alpha + beta + 1);
+    let extra = params.data_correlation.map_or(0, |xi| 2 * xi + 1);
+    let ys = markov.system(alpha + beta + extra + 1);
     let real = era::realize(
         &ys,
         &EraParams {
             order: params.order,
             alpha: Some(alpha),
             beta: Some(beta),
+            data_correlation: params.data_correlation,
         },
     )?;
     let modes = era::modes(&real, dt)?;

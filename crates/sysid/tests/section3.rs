@@ -162,3 +162,40 @@ fn acceleration_output_identifies_d_and_the_detector_works() {
         );
     }
 }
+
+#[test]
+fn era_dc_gives_the_same_modes() {
+    let model = smd::model(Output::Displacement);
+    let exact = exact_modes();
+    let rec = record(&model, 499.9, 0.01, 7, false);
+    let u: Vec<&[f64]> = rec.commanded.iter().map(Vec::as_slice).collect();
+    let y: Vec<&[f64]> = rec.outputs.iter().map(Vec::as_slice).collect();
+    let id = identify(
+        &[IoRecord {
+            inputs: &u,
+            outputs: &y,
+        }],
+        smd::DT,
+        names("u"),
+        names("y"),
+        &IdentifyParams {
+            order: Some(6),
+            data_correlation: Some(2),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(id.modes.len(), 3);
+    for (m, (f, z)) in id.modes.iter().zip(&exact) {
+        assert!(
+            (m.frequency_hz - f).abs() < 5e-4 * f,
+            "{} Hz vs {f} Hz",
+            m.frequency_hz
+        );
+        assert!(
+            (m.damping_ratio - z).abs() < 0.1 * z,
+            "damping {} vs {z}",
+            m.damping_ratio
+        );
+    }
+}

@@ -56,6 +56,7 @@ pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
         observer_order: args.observer_order,
         alpha: args.alpha,
         beta: args.beta,
+        data_correlation: args.era_dc,
         ..Default::default()
     };
     let files = args
