@@ -66,10 +66,11 @@ wall, rss, _ = run([FDI, "--quiet", "identify", data, "--inputs", "u1,u2", "--ou
 m = json.load(open(os.path.join(work, "m.json")))
 fa, fb, fc, fd = (np.array(m[k]) for k in "abcd")
 fdi_err = err(markov(fa, fb, fc, fd, MARKOV + 1), exact)
+fdi_okid_err = err(np.array(m["identification"]["system_markov"]), exact)
 true_f = sorted(10.0 * 40.0 ** (k / (NX // 2 - 1)) for k in range(NX // 2))
 ident = [md["frequency_hz"] for md in m["identification"]["modes"]]
 found = sum(1 for f in true_f if min(abs(g - f) / f for g in ident) < 0.01)
-rows.append(("fdi identify (OKID l = 200 + ERA n = 160, whole CLI run incl. CSV parse and fit)", wall, rss, fdi_err, f"{found} of {len(true_f)}"))
+rows.append(("fdi identify (OKID l = 200 + ERA n = 160, whole CLI run incl. CSV parse and fit)", wall, rss, fdi_okid_err, f"{found} of {len(true_f)}"))
 
 # mdof's OKID alone, and the same least squares with the corrected recovery.
 mdof_code = f"""
@@ -133,5 +134,6 @@ t_mdof, m_mdof = rows[1][1], rows[1][2]
 print(f"\nfdi / mdof: {t_mdof / t_fdi:.1f} times faster, {m_mdof / m_fdi:.1f} times less memory.")
 print("mdof 0.0.23's recovery loop (`for i in range(k-1)` where the sum needs `range(k)`) drops the")
 print("term `Ybar2_k Y_1` from `Y_(k+1)`, so `Y_2 = C A B` and every later Markov parameter is wrong;")
-print("the corrected row is the same least squares with the full sum. fdi's error is that of the")
-print("Markov parameters of its realized 160-state model (after ERA), not of the OKID stage.")
+print("the corrected row is the same least squares with the full sum. fdi's error is that of its")
+print(f"OKID stage (the model file's `identification.system_markov`); its realized 160-state model's")
+print(f"Markov parameters are off by {fdi_err:.3e}.")

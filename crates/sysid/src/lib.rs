@@ -109,6 +109,9 @@ impl Identified {
             "modes": self.modes,
             "fit": self.fit,
             "spectral_radius": self.spectral_radius,
+            // The OKID stage's system Markov parameters Y_0 .. Y_(alpha+beta), each q x r,
+            // row-major: what ERA realized from.
+            "system_markov": self.markov.iter().map(lti::model_file::to_rows).collect::<Vec<_>>(),
         })
     }
 }
