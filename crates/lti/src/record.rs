@@ -227,21 +227,7 @@ impl Record {
             Some(names) => {
                 let mut kept = Vec::with_capacity(names.len());
                 for name in names {
-                    match header.iter().position(|h| h == name) {
-                        Some(i) if Some(i) != time_col => kept.push((i, name.clone())),
-                        _ => {
-                            return Err(RecordError::MissingChannel {
-                                path: path.to_owned(),
-                                name: name.clone(),
-                                available: header
-                                    .iter()
-                                    .filter(|h| !is_time_name(h))
-                                    .cloned()
-                                    .collect::<Vec<_>>()
-                                    .join(", "),
-                            })
-                        }
-                    }
+                    kept.push((header_column(&header, name, path)?, name.clone()));
                 }
                 kept
             }
@@ -568,6 +554,24 @@ pub fn csv_reader<R: std::io::Read>(reader: R) -> csv::Reader<R> {
         .comment(Some(b'#'))
         .flexible(false)
         .from_reader(reader)
+}
+
+/// The column of channel `name` in `header` (never the time column), or an error that
+/// lists the channels the file has.
+pub fn header_column(header: &[String], name: &str, path: &Path) -> Result<usize, RecordError> {
+    match header.iter().position(|h| h == name) {
+        Some(i) if !is_time_name(&header[i]) => Ok(i),
+        _ => Err(RecordError::MissingChannel {
+            path: path.to_owned(),
+            name: name.to_owned(),
+            available: header
+                .iter()
+                .filter(|h| !is_time_name(h))
+                .cloned()
+                .collect::<Vec<_>>()
+                .join(", "),
+        }),
+    }
 }
 
 /// Reads and checks the header row (`None` for an empty input).

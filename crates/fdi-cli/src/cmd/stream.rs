@@ -14,8 +14,8 @@ use anyhow::{bail, Context};
 use imatrix::alarm::{Alarm, AlarmChange, AlarmMonitor};
 use imatrix::{Detector, ResidualFilter};
 use lti::record::{
-    csv_error, csv_reader, format_number, is_time_name, parse_field, read_header, RecordError,
-    TIME_STEP_TOLERANCE,
+    csv_error, csv_reader, format_number, header_column, is_time_name, parse_field, read_header,
+    RecordError, TIME_STEP_TOLERANCE,
 };
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 pub struct Outcome {
     /// Residual rows written.
     pub rows: usize,
-    /// Per actuator: sum of squares and largest |e| of the residual.
+    /// Per actuator: sum of squares of the residual.
     pub sum_sq: Vec<f64>,
     /// Per actuator: largest |e|.
     pub max_abs: Vec<f64>,
@@ -57,21 +57,7 @@ pub fn process(
         path: source.to_owned(),
         what: "the file is empty",
     })?;
-    let find = |name: &str| {
-        header
-            .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| RecordError::MissingChannel {
-                path: source.to_owned(),
-                name: name.to_owned(),
-                available: header
-                    .iter()
-                    .filter(|h| !is_time_name(h))
-                    .cloned()
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            })
-    };
+    let find = |name: &str| header_column(&header, name, source);
     let ycols = det
         .outputs
         .iter()
