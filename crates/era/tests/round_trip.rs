@@ -153,9 +153,21 @@ fn okid_then_era_on_noise_free_records() {
         .unwrap();
         let id = StateSpace::with_default_names(real.a, real.b, real.c, real.d, 0.01).unwrap();
         let dist = eig_distance(&id.poles(), &sys.poles());
+        let okid_err = {
+            let (got, exact) = (markov.system(3 * n + 1), sys.markov(3 * n + 1));
+            let scale = exact.iter().map(|m| m.norm_l2()).fold(0.0, f64::max);
+            (0..=3 * n)
+                .map(|k| (&got[k] - &exact[k]).norm_l2() / scale)
+                .fold(0.0, f64::max)
+        };
+        // Noise-free data with l q > n are rank-deficient, so OKID takes its orthogonal
+        // solve, whose Markov parameters are good to about 1e-9 here (relative cut-off 1e-10
+        // times the spread of the singular values); eigenvalues of these lightly damped
+        // random systems amplify that about tenfold. A wrong formula is off by 1e-2 or more.
         assert!(
-            dist < 1e-8,
-            "seed {seed} n {n} r {r} q {q}: eigenvalues off by {dist:e}"
+            dist < 5e-8,
+            "seed {seed} n {n} r {r} q {q}: eigenvalues off by {dist:e} (OKID Markov error {okid_err:e}, {:?} solve, condition {:e})",
+            markov.diagnostics.solver, markov.diagnostics.gram_condition
         );
         let (got, exact) = (id.markov(3 * n + 1), sys.markov(3 * n + 1));
         let scale = exact.iter().map(|m| m.norm_l2()).fold(0.0, f64::max);

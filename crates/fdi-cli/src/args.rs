@@ -136,6 +136,10 @@ pub struct IdentifyArgs {
     /// Realize with ERA/DC (data correlations over XI block lags) instead of plain ERA.
     #[arg(long, value_name = "XI")]
     pub era_dc: Option<usize>,
+    /// Each record starts with the structure at rest and unforced: fit every sample, with zero
+    /// history, instead of leaving the first L as history (wrong if it was already moving).
+    #[arg(long)]
+    pub from_rest: bool,
     /// Sample time in seconds, for data without a time column.
     #[arg(long, value_name = "S")]
     pub dt: Option<f64>,

@@ -678,3 +678,43 @@ fn mat_files_written_by_scipy_give_the_same_model_and_residuals_as_the_csv() {
         &d.join("x.json"),
     );
 }
+
+#[test]
+fn from_rest_fits_every_sample() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = fdi(
+        &[
+            "simulate",
+            "smd",
+            "--seconds",
+            "50",
+            "--seed",
+            "4",
+            "--out",
+            "h.csv",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = std::fs::read_to_string(d.join("h.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    let settings = |extra: &[&str]| {
+        let mut tail = vec!["--order", "6", "--observer-order", "20", "--out", "m.json"];
+        tail.extend_from_slice(extra);
+        let o = fdi(&with_io(&["identify", "h.csv"], &tail), d);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let model: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("m.json")).unwrap()).unwrap();
+        model["identification"]["settings"].clone()
+    };
+    let unknown = settings(&[]);
+    assert_eq!(unknown["initial_state"], "unknown");
+    assert_eq!(unknown["equations"], rows - 20);
+    let rest = settings(&["--from-rest"]);
+    assert_eq!(rest["initial_state"], "rest");
+    assert_eq!(rest["equations"], rows);
+}

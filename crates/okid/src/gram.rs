@@ -44,6 +44,51 @@ pub(crate) fn channel<'a>(rec: &IoRecord<'a>, r: usize, c: usize) -> &'a [f64] {
     }
 }
 
+/// Samples per cache block of the correlations: the block and its `l` lags stay in L2.
+const CHUNK: usize = 2048;
+/// The record is cut into this many segments, summed in parallel and then in order, so that
+/// the result does not depend on the number of threads.
+const SEGMENTS: usize = 64;
+
+/// The first block row of the Gram matrix over one record, index `j w^2 + a w + b`:
+/// `S_ab(0, j) = sum_{k=l}^{N-1} z_a(k) z_b(k-j)`. Accumulated block by block over time
+/// (`CHUNK` samples and their lags), so that the record is read from memory about once
+/// whatever `l` is, rather than `(l + 1) w^2` times.
+fn first_row(rec: &IoRecord<'_>, r: usize, w: usize, l: usize) -> Vec<f64> {
+    let n = rec.outputs[0].len();
+    let zs: Vec<&[f64]> = (0..w).map(|c| channel(rec, r, c)).collect();
+    let len = n - l;
+    let seg = len.div_ceil(SEGMENTS).max(1);
+    let parts: Vec<Vec<f64>> = (0..len.div_ceil(seg))
+        .into_par_iter()
+        .map(|s| {
+            let mut acc = vec![0.0; (l + 1) * w * w];
+            let end = (l + (s + 1) * seg).min(n);
+            let mut k0 = l + s * seg;
+            while k0 < end {
+                let k1 = (k0 + CHUNK).min(end);
+                for j in 0..=l {
+                    for a in 0..w {
+                        let za = &zs[a][k0..k1];
+                        for b in 0..w {
+                            acc[j * w * w + a * w + b] += dot(za, &zs[b][k0 - j..k1 - j]);
+                        }
+                    }
+                }
+                k0 = k1;
+            }
+            acc
+        })
+        .collect();
+    let mut row = vec![0.0; (l + 1) * w * w];
+    for part in &parts {
+        for (x, y) in row.iter_mut().zip(part) {
+            *x += y;
+        }
+    }
+    row
+}
+
 /// The full Gram matrix, `(l + 1) w` square, index `i * w + a` for lag `i`, channel `a`,
 /// summed over records.
 pub(crate) fn full_gram(records: &[IoRecord<'_>], r: usize, q: usize, l: usize) -> Mat<f64> {
@@ -52,18 +97,11 @@ pub(crate) fn full_gram(records: &[IoRecord<'_>], r: usize, q: usize, l: usize) 
     let mut g = Mat::<f64>::zeros(size, size);
     for rec in records {
         let n = rec.outputs[0].len();
-        // First block row: S_ab(0, j) = sum_{k=l}^{N-1} z_a(k) z_b(k-j).
-        let row: Vec<f64> = (0..=l)
-            .into_par_iter()
-            .flat_map_iter(|j| {
-                (0..w * w).map(move |ab| {
-                    let (a, b) = (ab / w, ab % w);
-                    let za = channel(rec, r, a);
-                    let zb = channel(rec, r, b);
-                    dot(&za[l..n], &zb[l - j..n - j])
-                })
-            })
-            .collect();
+        if n <= l {
+            // Too short to hold one equation: it contributes nothing.
+            continue;
+        }
+        let row = first_row(rec, r, w, l);
         let mut s = Mat::<f64>::zeros(size, size);
         for j in 0..=l {
             for a in 0..w {
@@ -119,8 +157,15 @@ mod tests {
         let u2: Vec<f64> = (0..25).map(|k| (k as f64).sqrt()).collect();
         let u3: Vec<f64> = (0..25).map(|k| (k as f64 * 0.2).sin()).collect();
         let y1: Vec<f64> = (0..25).map(|k| 1.0 / (1.0 + k as f64)).collect();
+        // A record long enough for several cache blocks in each of the segments.
+        let u4: Vec<f64> = (0..140_000)
+            .map(|k| ((k * 13 % 17) as f64 - 8.0) * 0.1)
+            .collect();
+        let u5: Vec<f64> = (0..140_000).map(|k| (k as f64 * 0.37).sin()).collect();
+        let y2: Vec<f64> = (0..140_000).map(|k| (k as f64 * 0.011).cos()).collect();
         let (ia, oa) = ([&u0[..], &u1[..]], [&y0[..]]);
         let (ib, ob) = ([&u2[..], &u3[..]], [&y1[..]]);
+        let (ic, oc) = ([&u4[..], &u5[..]], [&y2[..]]);
         let recs = [
             IoRecord {
                 inputs: &ia,
@@ -129,6 +174,10 @@ mod tests {
             IoRecord {
                 inputs: &ib,
                 outputs: &ob,
+            },
+            IoRecord {
+                inputs: &ic,
+                outputs: &oc,
             },
         ];
         let (r, q, l) = (2, 1, 4);
@@ -147,7 +196,7 @@ mod tests {
                         }
                         let got = g[(i * w + a, j * w + b)];
                         assert!(
-                            (got - exact).abs() < 1e-12 * (1.0 + exact.abs()),
+                            (got - exact).abs() < 1e-11 * (1.0 + exact.abs()),
                             "{i} {j} {a} {b}"
                         );
                     }

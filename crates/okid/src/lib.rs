@@ -65,6 +65,21 @@ pub enum Solver {
     Orthogonal,
 }
 
+/// What the fit assumes about the samples before the start of each record.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum InitialState {
+    /// Nothing: the first `l` samples of each record serve only as history, and the least
+    /// squares runs over `k = l .. N-1`. Right for any record, whatever came before it.
+    #[default]
+    Unknown,
+    /// The structure is at rest and unforced before the record starts (inputs and outputs
+    /// are zero for `k < 0`), so every sample `k = 0 .. N-1` is an equation, its missing
+    /// history zero. `l` more equations per record than [`InitialState::Unknown`], exact for a
+    /// record that starts from rest (a simulation, a test that starts the shaker with the
+    /// recording), biased for one that does not.
+    Rest,
+}
+
 /// Settings of [`identify`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct OkidParams {
@@ -83,6 +98,8 @@ pub struct OkidParams {
     pub rel_tol: f64,
     /// Lags of the whiteness measure of the prediction error. Default 20.
     pub whiteness_lags: usize,
+    /// What is assumed before each record starts. Default [`InitialState::Unknown`].
+    pub initial_state: InitialState,
 }
 
 impl Default for OkidParams {
@@ -94,6 +111,7 @@ impl Default for OkidParams {
             cond_limit: 1e8,
             rel_tol: 1e-10,
             whiteness_lags: 20,
+            initial_state: InitialState::Unknown,
         }
     }
 }
@@ -215,6 +233,41 @@ pub fn identify(records: &[IoRecord<'_>], params: &OkidParams) -> Result<Markov,
         Some(l) => l,
         None => default_observer_order(total, r, q, params.expected_order),
     };
+    if params.initial_state == InitialState::Rest {
+        // Zero history: each channel with l zeros in front, then the fit over k = l ..
+        // N + l - 1 of the padded record is the fit over k = 0 .. N-1 of the record.
+        let padded: Vec<Vec<Vec<f64>>> = records
+            .iter()
+            .map(|rec| {
+                rec.inputs
+                    .iter()
+                    .chain(rec.outputs)
+                    .map(|ch| {
+                        let mut v = vec![0.0; l + ch.len()];
+                        v[l..].copy_from_slice(ch);
+                        v
+                    })
+                    .collect()
+            })
+            .collect();
+        let slices: Vec<Vec<&[f64]>> = padded
+            .iter()
+            .map(|rec| rec.iter().map(Vec::as_slice).collect())
+            .collect();
+        let recs: Vec<IoRecord<'_>> = slices
+            .iter()
+            .map(|chs| IoRecord {
+                inputs: &chs[..r],
+                outputs: &chs[r..],
+            })
+            .collect();
+        let unknown = OkidParams {
+            observer_order: Some(l),
+            initial_state: InitialState::Unknown,
+            ..params.clone()
+        };
+        return identify(&recs, &unknown);
+    }
     let unknowns = r + l * (r + q);
     let equations: usize = records
         .iter()

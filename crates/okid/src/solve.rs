@@ -5,6 +5,7 @@ use crate::gram::{channel, full_gram};
 use crate::{Fit, IoRecord, OkidError, OkidParams, Solver};
 use faer::linalg::solvers::Solve;
 use faer::Mat;
+use rayon::prelude::*;
 
 /// Position of regressor `t` in the full Gram matrix: `u(k)` (lag 0, inputs) first, then
 /// `u(k-j), y(k-j)` for `j = 1..l`.
@@ -44,7 +45,10 @@ pub(crate) fn fit(
             }
         })
         .collect();
-    let equations: usize = records.iter().map(|rec| rec.outputs[0].len() - l).sum();
+    let equations: usize = records
+        .iter()
+        .map(|rec| rec.outputs[0].len().saturating_sub(l))
+        .sum();
 
     let mut gram_condition = f64::INFINITY;
     let mut solution: Option<Mat<f64>> = None; // scaled X (m x q)
@@ -202,7 +206,9 @@ fn orthogonal(
     Ok((v.subcols(0, rank) * &ut_b, rank))
 }
 
-/// One-step prediction errors of the fitted observer, per record and output.
+/// One-step prediction errors of the fitted observer, per record and output. Computed in
+/// blocks of samples (in parallel), each block's regressor windows read from cache; every
+/// sample's error is the same sum in the same order as one pass over the whole record.
 pub(crate) fn prediction_errors(
     records: &[IoRecord<'_>],
     fit: &Fit,
@@ -210,6 +216,7 @@ pub(crate) fn prediction_errors(
     q: usize,
     l: usize,
 ) -> Vec<Vec<Vec<f64>>> {
+    const CHUNK: usize = 4096;
     let idx = regressors(r, q, l);
     records
         .iter()
@@ -217,17 +224,24 @@ pub(crate) fn prediction_errors(
             let n = rec.outputs[0].len();
             (0..q)
                 .map(|c| {
-                    let mut e = rec.outputs[c][l..n].to_vec();
-                    for (s, &(i, a)) in idx.iter().enumerate() {
-                        let t = fit.theta[(c, s)];
-                        if t == 0.0 {
-                            continue;
-                        }
-                        let z = &channel(rec, r, a)[l - i..n - i];
-                        for (ek, zk) in e.iter_mut().zip(z) {
-                            *ek -= t * zk;
-                        }
-                    }
+                    let mut e = vec![0.0; n.saturating_sub(l)];
+                    e.par_chunks_mut(CHUNK)
+                        .enumerate()
+                        .for_each(|(block, ech)| {
+                            let k0 = l + block * CHUNK;
+                            let k1 = k0 + ech.len();
+                            ech.copy_from_slice(&rec.outputs[c][k0..k1]);
+                            for (s, &(i, a)) in idx.iter().enumerate() {
+                                let t = fit.theta[(c, s)];
+                                if t == 0.0 {
+                                    continue;
+                                }
+                                let z = &channel(rec, r, a)[k0 - i..k1 - i];
+                                for (ek, zk) in ech.iter_mut().zip(z) {
+                                    *ek -= t * zk;
+                                }
+                            }
+                        });
                     e
                 })
                 .collect()

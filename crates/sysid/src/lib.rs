@@ -76,6 +76,8 @@ pub struct Settings {
     pub unknowns: usize,
     /// Samples in the least squares.
     pub equations: usize,
+    /// What the least squares assumed before each record: `unknown` or `rest`.
+    pub initial_state: String,
     /// Whiteness of the observer's prediction error per output (largest |autocorrelation|
     /// over 20 lags).
     pub whiteness_max: Vec<f64>,
@@ -202,6 +204,10 @@ pub fn identify(
             rank: diag.rank,
             unknowns: diag.unknowns,
             equations: diag.equations,
+            initial_state: match okid_params.initial_state {
+                okid::InitialState::Rest => "rest".into(),
+                _ => "unknown".into(),
+            },
             whiteness_max: diag.whiteness_max.clone(),
         },
         model,

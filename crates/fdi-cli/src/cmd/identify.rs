@@ -57,7 +57,14 @@ pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
         alpha: args.alpha,
         beta: args.beta,
         data_correlation: args.era_dc,
-        ..Default::default()
+        okid: okid::OkidParams {
+            initial_state: if args.from_rest {
+                okid::InitialState::Rest
+            } else {
+                okid::InitialState::Unknown
+            },
+            ..Default::default()
+        },
     };
     let files = args
         .data
