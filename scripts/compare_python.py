@@ -235,6 +235,9 @@ def main():
           f"what came before a record and uses the N - l samples with a full history ({L} fewer "
           "here); `--from-rest` makes the zero-padded assumption and then solves the same least "
           "squares (the two agree to the solver's rounding). Both records here do start at rest.")
+    print("- Wall times on a shared 2-core machine vary between runs (mdof's OKID stage took 15 to 35 s "
+          "in different runs here); the ratios within one run, where every tool saw the same machine, "
+          "are what the criteria use. fdi's first run in each table also reads the record cold.")
     print("- python-control's `markov` is a plain impulse-response least squares with no observer: "
           "it needs as many parameters as the impulse response is long, which for 1% damping at "
           "10 Hz is far more than 401; its truncation error is what the table shows.")

@@ -72,8 +72,18 @@ impl Curve {
 
     /// Least-squares slope and intercept of `log t` against `log x`.
     fn fit(&self) -> (f64, f64) {
-        let lx: Vec<f64> = self.xs.iter().map(|x| x.ln()).collect();
-        let ly: Vec<f64> = self.ts.iter().map(|t| t.ln()).collect();
+        self.fit_from(0)
+    }
+
+    /// Slope over the upper half of the points (from the middle one on), where fixed
+    /// overheads no longer count.
+    fn upper_slope(&self) -> f64 {
+        self.fit_from((self.xs.len() - 1) / 2).0
+    }
+
+    fn fit_from(&self, first: usize) -> (f64, f64) {
+        let lx: Vec<f64> = self.xs[first..].iter().map(|x| x.ln()).collect();
+        let ly: Vec<f64> = self.ts[first..].iter().map(|t| t.ln()).collect();
         let n = lx.len() as f64;
         let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
         let sxy: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
@@ -103,9 +113,22 @@ impl Curve {
     }
 }
 
+/// Axis label: plain below 10^5 for whole numbers, else `1e-3` style.
+fn tick(v: &f64) -> String {
+    if *v >= 1.0 && *v < 1e5 && v.fract() == 0.0 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.0e}")
+    }
+}
+
 fn plot(curves: &[Curve], path: &Path) -> Result<()> {
     let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
-    let tmp = path.with_extension("png.tmp");
+    // Beside the target, with the .png extension the backend picks its format by.
+    let name = path
+        .file_name()
+        .map_or("scaling.png".into(), |n| n.to_string_lossy());
+    let tmp = path.with_file_name(format!(".{name}.tmp.png"));
     {
         let root = BitMapBackend::new(&tmp, (1400, 1500)).into_drawing_area();
         root.fill(&WHITE)?;
@@ -117,7 +140,11 @@ fn plot(curves: &[Curve], path: &Path) -> Result<()> {
             let tmax = curve.ts.iter().cloned().fold(0.0, f64::max);
             let mut chart = ChartBuilder::on(&area)
                 .caption(
-                    format!("{}: time ~ x^{slope:.2}", curve.title),
+                    format!(
+                        "{}: t ~ x^{slope:.2} (upper half {:.2})",
+                        curve.title,
+                        curve.upper_slope()
+                    ),
                     ("sans-serif", 20),
                 )
                 .margin(12)
@@ -128,8 +155,11 @@ fn plot(curves: &[Curve], path: &Path) -> Result<()> {
                 .configure_mesh()
                 .x_desc(curve.x_label)
                 .y_desc("median time (s)")
-                .y_label_formatter(&|v| format!("{v:.0e}"))
-                .x_label_formatter(&|v| format!("{v:.0e}"))
+                .x_labels(6)
+                .y_labels(6)
+                .light_line_style(WHITE)
+                .y_label_formatter(&tick)
+                .x_label_formatter(&tick)
                 .label_style(("sans-serif", 14))
                 .draw()?;
             let fit = [x0, x1].map(|x| (x, (icpt + slope * x.ln()).exp()));
@@ -283,17 +313,18 @@ fn main() -> Result<()> {
          **{bandwidth:.1} GB/s**.\n"
     );
     println!("![scaling curves](figures/scaling.png)\n");
-    println!("| curve | points | largest point (s) | exponent | at the largest point |");
-    println!("|---|---|---|---|---|");
+    println!("| curve | points | largest point (s) | exponent, all points | exponent, upper half | at the largest point |");
+    println!("|---|---|---|---|---|---|");
     for c in &curves {
         let (slope, _) = c.fit();
         let k = c.xs.len() - 1;
         println!(
-            "| {} | {:.0} .. {:.0} | {:.3} | {slope:.2} | {} |",
+            "| {} | {:.0} .. {:.0} | {:.3} | {slope:.2} | {:.2} | {} |",
             c.title,
             c.xs[0],
             c.xs[k],
             c.ts[k],
+            c.upper_slope(),
             c.against(peak)
         );
     }
@@ -309,38 +340,56 @@ fn main() -> Result<()> {
     );
     println!("Where the time goes, and how far it is from the machine:\n");
     println!(
-        "- **OKID** is linear in the record length: the first block row of the Gram matrix \
-         (`N (l+1) w^2` multiply-adds) and one prediction pass; the Cholesky factor does not depend \
-         on N. At 10^7 samples the record is {record_mb:.0} MB and the fit runs at {:.1} GFLOP/s, \
-         {:.0}% of the dense product's rate. Its inner products of length N do one multiply-add per \
-         two loads from cache-resident blocks, so about half the product's rate is their ceiling; \
-         memory is not the limit ({bandwidth:.1} GB/s streams the record {:.0} times a second). \
-         Against the observer order the time grows from linear (correlations, at small l) towards \
-         cubic (Cholesky of the `m x m` Gram matrix takes over past l of several hundred).",
+        "- **OKID** is linear in the record length (exponent {:.2} over the upper half): the first \
+         block row of the Gram matrix (`N (l+1) w^2` multiply-adds, in cache blocks of 2048 \
+         samples and their lags) and one prediction pass; the Cholesky factor and the condition \
+         estimate do not depend on N, which is the overhead at the small end. At 10^7 samples the \
+         record is {record_mb:.0} MB and the fit runs at {:.1} GFLOP/s, {:.0}% of the dense \
+         product's rate: inner products do one multiply-add per two loads, where a product reuses \
+         every load many times. Memory is not the limit: {bandwidth:.1} GB/s would stream the \
+         record {:.0} times a second. Against the observer order the time grows from linear \
+         (correlations) towards cubic (Cholesky of the `m x m` Gram matrix, `m = r + l w`): \
+         exponent {:.2} over the upper half.",
+        okid_len.upper_slope(),
         okid_len.rate(),
         100.0 * okid_len.rate() / peak,
-        bandwidth * 1e3 / record_mb
+        bandwidth * 1e3 / record_mb,
+        curves[1].upper_slope()
     );
     println!(
-        "- **ERA** is one SVD of the `2n x 2n` Hankel matrix plus products of its factors, cubic in \
-         the order. At n = 640 it costs {:.1} dense products of its size: the Householder \
-         bidiagonalisation alone is 1.3 products' worth of flops, half of them matrix-vector \
-         products that run at memory speed, and the singular vectors cost as much again.",
+        "- **ERA** is one SVD of the `2n x 2n` Hankel matrix plus products of its factors: \
+         exponent {:.2} over the upper half (3 for a dense SVD). At n = 640 it costs {:.1} dense \
+         products of its size; the Householder bidiagonalisation alone is 1.3 products' worth of \
+         flops, half of them matrix-vector products that run at memory speed, and the \
+         bidiagonal SVD and the singular vectors come on top.",
+        curves[2].upper_slope(),
         peak / curves[2].rate()
     );
     println!(
         "- **Synthesis** is one SVD per actuator (plus a small one for N_i), actuators in \
-         parallel: cubic in n at fixed r and q (the interaction system is `2n x 2n` for \
-         r = q = 2, {:.1} products' worth at n = 640); against r at q = r + 1 it grows about as \
-         r^4 (r systems of size about r p); against q at the minimal horizon it falls, because more \
-         outputs shorten the horizon `p = n / (q - r + 1)` and with it the system.",
-        peak / curves[3].rate()
+         parallel. Against n (r = q = 2, system `2n x 2n`): exponent {:.2} over the upper half, \
+         {:.1} products' worth at n = 640. Against r at q = r + 1 (r systems of about `32 r` \
+         square, so r^4 in the limit): {:.2} over the upper half. Against q at the minimal horizon \
+         it falls ({:.2}): more outputs shorten the horizon `p = n / (q - r + 1)` and with it the \
+         system.",
+        curves[3].upper_slope(),
+        peak / curves[3].rate(),
+        curves[4].upper_slope(),
+        curves[5].fit().0
     );
     println!(
         "- **The residual filter** is one inner product of length `(p + 1)(q + r)` per sample and \
-         actuator over a history that stays in cache: linear in p and in q, {:.1} and {:.1} \
-         GFLOP/s at the largest points ({:.0}% and {:.0}% of the product's rate, against a ceiling \
-         of about half for inner products), with the two actuators on the two cores.\n",
+         actuator over a history that stays in cache, the two actuators on the two cores: \
+         exponents {:.2} in p and {:.2} in q over the upper half. Throughput (samples of all \
+         channels, both actuators) from {:.1} M samples/s at p = 20 to {:.1} M at p = 640, and \
+         from {:.1} M at q = 2 to {:.1} M at q = 32; {:.1} and {:.1} GFLOP/s at the largest points \
+         ({:.0}% and {:.0}% of the product's rate).\n",
+        curves[6].upper_slope(),
+        curves[7].upper_slope(),
+        0.2 / curves[6].ts[0],
+        0.2 / curves[6].ts[curves[6].ts.len() - 1],
+        0.2 / curves[7].ts[0],
+        0.2 / curves[7].ts[curves[7].ts.len() - 1],
         curves[6].rate(),
         curves[7].rate(),
         100.0 * curves[6].rate() / peak,
