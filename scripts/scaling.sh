@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs the scaling and large-problem criterion benchmarks (crates/perf), then plots the
 # curves (docs/figures/scaling.png), fits their exponents, checks the large problems for
-# correctness and writes the scaling section of docs/performance.md. About 25 minutes on
+# correctness and writes the scaling section of docs/performance.md. About 20 minutes on
 # 2 cores; run it on an otherwise idle machine.
 #
 #   scripts/scaling.sh            # benchmarks and report
