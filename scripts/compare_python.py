@@ -136,7 +136,12 @@ def compare(title, u, y, exact, true_f, dt, inputs, outputs):
     np.save(os.path.join(work, "u.npy"), u.T)
     np.save(os.path.join(work, "y.npy"), y.T)
     rows = []
-    for extra, label in (([], "history unknown (default)"), (["--from-rest"], "`--from-rest`")):
+    fdi_cmd = [FDI, "--quiet", "identify", data, "--inputs", ",".join(inputs), "--outputs",
+               ",".join(outputs), "--order", str(ORDER), "--observer-order", str(L)]
+    # One untimed run first, so that no timed run reads the record cold.
+    run(fdi_cmd + ["--out", os.path.join(work, "warm.json")])
+    for extra, label in ((["--from-rest"], "`--from-rest` (mdof's assumption: the record starts at rest)"),
+                         ([], "default (nothing assumed before the record)")):
         out = os.path.join(work, "m.json")
         wall, rss, _ = run([FDI, "--quiet", "identify", data, "--inputs", ",".join(inputs),
                             "--outputs", ",".join(outputs), "--order", str(ORDER),
@@ -204,7 +209,6 @@ def main():
           "`||Y_k,true||_F` (fdi: its OKID stage, the model file's `identification.system_markov`). "
           "Modes within 1%: true natural frequencies matched within 1% by an eigenvalue of the "
           f"tool's order-{ORDER} realization.\n")
-    summary = []
     for title, rows, modes in cases:
         print(f"### {title}\n")
         print("| tool | wall time (s) | stages (s) | peak RSS (MB) | Markov error (first 50) | modes within 1% |")
@@ -212,19 +216,20 @@ def main():
         for w in rows:
             print(f"| {w['tool']} | {w['wall']:.2f} | {w['stages']} | {w['rss']:.0f} | {w['err']:.4e} | "
                   f"{w['found']} of {modes} |")
-        fdi, mdof, corr = rows[0], rows[2], rows[3]
-        print(f"\nfdi (whole run) against mdof's OKID stage alone: {mdof['okid'] / fdi['wall']:.1f} times "
-              f"faster; against mdof's whole process: {mdof['wall'] / fdi['wall']:.1f} times faster, "
-              f"{mdof['rss'] / fdi['rss']:.1f} times less memory. Markov error relative to the corrected "
-              f"formula's: fdi `--from-rest` {rows[1]['err'] / corr['err'] - 1:+.1e} (the same least "
-              f"squares), fdi default {fdi['err'] / corr['err'] - 1:+.2%}.\n")
-        best = min(fdi["err"], rows[1]["err"])
-        checks = [("fdi at least 30 times faster than mdof's OKID stage", mdof["okid"] / fdi["wall"] >= 30),
-                  ("at most one twentieth of mdof's memory", fdi["rss"] * 20 <= mdof["rss"]),
-                  ("Markov parameters as accurate as the corrected formula's (to 1e-6 relative)",
-                   best <= corr["err"] * (1 + 1e-6))]
+        rest, default, mdof, corr = rows[0], rows[1], rows[2], rows[3]
+        wall = max(rest["wall"], default["wall"])
+        rss = max(rest["rss"], default["rss"])
+        print(f"\nfdi (the slower of its two runs, whole CLI) against mdof's OKID stage alone: "
+              f"{mdof['okid'] / wall:.1f} times faster; against mdof's whole process: "
+              f"{mdof['wall'] / wall:.1f} times faster, {mdof['rss'] / rss:.1f} times less memory. "
+              f"Markov error relative to the corrected formula's: fdi `--from-rest` "
+              f"{rest['err'] / corr['err'] - 1:+.1e} (the same least squares, the same assumption), "
+              f"fdi default {default['err'] / corr['err'] - 1:+.2%}.\n")
+        checks = [("fdi at least 30 times faster than mdof's OKID stage", mdof["okid"] / wall >= 30),
+                  ("at most one twentieth of mdof's memory", rss * 20 <= mdof["rss"]),
+                  ("Markov parameters, under mdof's assumption, as accurate as the corrected formula's "
+                   "(to 1e-6 relative)", rest["err"] <= corr["err"] * (1 + 1e-6))]
         print("Criteria: " + "; ".join(f"{name}: {'yes' if ok else 'NO'}" for name, ok in checks) + ".\n")
-        summary.append((title, fdi, rows[1], mdof, corr))
     print("Notes:\n")
     print("- mdof 0.0.23's recovery loop (`for i in range(k-1)` where the sum needs `range(k)`) drops "
           "the term `Ybar2_k Y_1` from `Y_(k+1)`, so `Y_2 = C A B` and every later Markov parameter "
@@ -237,7 +242,7 @@ def main():
           "squares (the two agree to the solver's rounding). Both records here do start at rest.")
     print("- Wall times on a shared 2-core machine vary between runs (mdof's OKID stage took 15 to 35 s "
           "in different runs here); the ratios within one run, where every tool saw the same machine, "
-          "are what the criteria use. fdi's first run in each table also reads the record cold.")
+          "are what the criteria use. fdi is run once untimed before its two timed runs, so neither reads the record cold.")
     print("- python-control's `markov` is a plain impulse-response least squares with no observer: "
           "it needs as many parameters as the impulse response is long, which for 1% damping at "
           "10 Hz is far more than 401; its truncation error is what the table shows.")
