@@ -234,6 +234,31 @@ pub fn identify(records: &[IoRecord<'_>], params: &OkidParams) -> Result<Markov,
         Some(l) => l,
         None => default_observer_order(total, r, q, params.expected_order),
     };
+    let unknowns = r + l * (r + q);
+    // Equations at observer order k: the samples with k of history, or all of them from rest.
+    let usable = |k: usize| -> usize {
+        records
+            .iter()
+            .map(|rec| match params.initial_state {
+                InitialState::Unknown => rec.outputs[0].len().saturating_sub(k),
+                InitialState::Rest => rec.outputs[0].len(),
+            })
+            .sum()
+    };
+    let equations = usable(l);
+    if equations < unknowns {
+        // Largest k with usable(k) >= r + k (r + q).
+        let max_order = (1..=l)
+            .rev()
+            .find(|&k| usable(k) >= r + k * (r + q))
+            .unwrap_or(0);
+        return Err(OkidError::TooLittleData {
+            equations,
+            unknowns,
+            observer_order: l,
+            max_order,
+        });
+    }
     if params.initial_state == InitialState::Rest {
         // Zero history: each channel with l zeros in front, then the fit over k = l ..
         // N + l - 1 of the padded record is the fit over k = 0 .. N-1 of the record.
@@ -268,30 +293,6 @@ pub fn identify(records: &[IoRecord<'_>], params: &OkidParams) -> Result<Markov,
             ..params.clone()
         };
         return identify(&recs, &unknown);
-    }
-    let unknowns = r + l * (r + q);
-    let equations: usize = records
-        .iter()
-        .map(|rec| rec.outputs[0].len().saturating_sub(l))
-        .sum();
-    if equations < unknowns {
-        // Largest l with sum(N_i - l) >= r + l (r + q).
-        let max_order = (1..=l)
-            .rev()
-            .find(|&k| {
-                records
-                    .iter()
-                    .map(|rec| rec.outputs[0].len().saturating_sub(k))
-                    .sum::<usize>()
-                    >= r + k * (r + q)
-            })
-            .unwrap_or(0);
-        return Err(OkidError::TooLittleData {
-            equations,
-            unknowns,
-            observer_order: l,
-            max_order,
-        });
     }
     let fit = solve::fit(records, r, q, l, params)?;
     Ok(Markov::from_fit(

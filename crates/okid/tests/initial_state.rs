@@ -200,3 +200,40 @@ fn a_record_shorter_than_the_observer_contributes_nothing() {
         }
     }
 }
+
+#[test]
+fn too_little_data_names_the_largest_order_for_each_assumption() {
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let sys = system(&mut rng);
+    let (u, y) = record(&sys, &mut rng, 30, None, 0.05);
+    let (ur, yr) = (slices(&u), slices(&y));
+    let rec = [IoRecord {
+        inputs: &ur,
+        outputs: &yr,
+    }];
+    // l = 10: 42 unknowns per output. Unknown history: 30 - k >= 2 + 4k up to k = 5;
+    // from rest: 30 >= 2 + 4k up to k = 7.
+    for (state, equations, max_order) in
+        [(InitialState::Unknown, 20, 5), (InitialState::Rest, 30, 7)]
+    {
+        let err = identify(
+            &rec,
+            &OkidParams {
+                observer_order: Some(10),
+                initial_state: state,
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
+        assert_eq!(
+            err,
+            okid::OkidError::TooLittleData {
+                equations,
+                unknowns: 42,
+                observer_order: 10,
+                max_order
+            },
+            "{state:?}"
+        );
+    }
+}
