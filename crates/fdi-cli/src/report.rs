@@ -185,8 +185,14 @@ pub fn alarms(cal: &imatrix::alarm::Calibration, found: &[Vec<imatrix::alarm::Al
 pub fn identification_details(id: &sysid::Identified) {
     let s = &id.settings;
     eprintln!(
-        "OKID: {} equations ({} history before each record), {} unknowns per output, rank {}, {} solve, Gram condition estimate {:.3e}",
-        s.equations, s.initial_state, s.unknowns, s.rank, s.solver, s.gram_condition
+        "OKID: {} equations ({}), {} unknowns per output, rank {}, {} solve, Gram condition estimate {:.3e}",
+        s.equations,
+        if s.initial_state == "rest" {
+            "every sample, zero history before each record".to_string()
+        } else {
+            format!("the first {} samples of each record as history", s.observer_order)
+        },
+        s.unknowns, s.rank, s.solver, s.gram_condition
     );
     for (f, w) in id.fit.iter().zip(&s.whiteness_max) {
         eprintln!("  {}: observer prediction error {:.3e} of the output RMS, largest |autocorrelation| over 20 lags {:.3}", f.output, f.observer_nrmse, w);
