@@ -6,6 +6,7 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use faer::{Accum, Mat, Par};
+use fdi_perf::sweep::*;
 use fdi_perf::{okid_record, structure, white};
 use imatrix::{synthesize, SynthesisParams};
 use okid::{IoRecord, OkidParams, Solver};
@@ -58,7 +59,7 @@ fn okid_length(c: &mut Criterion) {
         let yr: Vec<&[f64]> = y.iter().map(|ch| &ch[..n]).collect();
         g.throughput(Throughput::Elements(n as u64));
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
-            b.iter(|| okid_fit(black_box(&ur), black_box(&yr), 100))
+            b.iter(|| okid_fit(black_box(&ur), black_box(&yr), OKID_LAGS))
         });
     }
     g.finish();
@@ -66,11 +67,11 @@ fn okid_length(c: &mut Criterion) {
 
 /// OKID on 200,000 samples, `r = q = 2`, against the observer order.
 fn okid_order(c: &mut Criterion) {
-    let (u, y) = okid_record(200_000, 2, 2, 2);
+    let (u, y) = okid_record(OKID_ORDER_SAMPLES, 2, 2, 2);
     let ur: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
     let yr: Vec<&[f64]> = y.iter().map(Vec::as_slice).collect();
     let mut g = slow(c, "okid-order");
-    for l in [25usize, 50, 100, 200, 400, 800] {
+    for l in OKID_ORDER {
         g.bench_with_input(BenchmarkId::from_parameter(l), &l, |b, &l| {
             b.iter(|| okid_fit(black_box(&ur), black_box(&yr), l))
         });
@@ -81,7 +82,7 @@ fn okid_order(c: &mut Criterion) {
 /// ERA of order `n` from exact Markov parameters, Hankel `n x n` blocks, `r = q = 2`.
 fn era_order(c: &mut Criterion) {
     let mut g = slow(c, "era-order");
-    for n in [20usize, 40, 80, 160, 320, 640] {
+    for n in ERA_ORDER {
         let sys = structure(n, 2, 2, 3);
         let ys = sys.markov(2 * n + 2);
         let params = era::EraParams {
@@ -131,7 +132,7 @@ fn synthesis(c: &mut Criterion) {
 /// Batch residual filter over 200,000 samples (rayon over actuators), `r = 2`: against the
 /// horizon `p` (`q = 2`) and against `q` (`p = 40`).
 fn monitor(c: &mut Criterion) {
-    let len = 200_000;
+    let len = MONITOR_SAMPLES;
     let run = |c: &mut Criterion, name: &str, cases: &[(usize, usize, usize)]| {
         let mut g = slow(c, name);
         g.throughput(Throughput::Elements(len as u64));
@@ -160,7 +161,7 @@ fn monitor(c: &mut Criterion) {
         .map(|&p| (p, p, 2))
         .collect();
     run(c, "monitor-p", &by_p);
-    let by_q: Vec<_> = [2usize, 4, 8, 16, 32].iter().map(|&q| (q, 40, q)).collect();
+    let by_q: Vec<_> = MONITOR_Q.iter().map(|&q| (q, 40, q)).collect();
     run(c, "monitor-q", &by_q);
 }
 

@@ -8,6 +8,34 @@
 use lti::StateSpace;
 use testbeds::signals;
 
+/// The parameter values of each scaling curve, shared by the benchmarks and the report.
+pub mod sweep {
+    /// OKID record lengths (observer order [`OKID_LAGS`], `r = q = 2`).
+    pub const OKID_LENGTH: [usize; 7] = [
+        10_000, 30_000, 100_000, 300_000, 1_000_000, 3_000_000, 10_000_000,
+    ];
+    /// Observer order of the record-length curve.
+    pub const OKID_LAGS: usize = 100;
+    /// OKID observer orders (on [`OKID_ORDER_SAMPLES`] samples).
+    pub const OKID_ORDER: [usize; 6] = [25, 50, 100, 200, 400, 800];
+    /// Record length of the observer-order curve.
+    pub const OKID_ORDER_SAMPLES: usize = 200_000;
+    /// ERA orders (Hankel `n x n` blocks, `r = q = 2`).
+    pub const ERA_ORDER: [usize; 6] = [20, 40, 80, 160, 320, 640];
+    /// Synthesis states (`r = q = 2`).
+    pub const SYNTHESIS_N: [usize; 5] = [40, 80, 160, 320, 640];
+    /// Synthesis actuators (`n = 64`, `q = r + 1`).
+    pub const SYNTHESIS_R: [usize; 5] = [1, 2, 4, 8, 16];
+    /// Synthesis outputs (`n = 160`, `r = 2`).
+    pub const SYNTHESIS_Q: [usize; 6] = [2, 3, 5, 9, 17, 33];
+    /// Filter horizons (`q = r = 2`).
+    pub const MONITOR_P: [usize; 6] = [20, 40, 80, 160, 320, 640];
+    /// Filter outputs (`p = 40`, `r = 2`).
+    pub const MONITOR_Q: [usize; 5] = [2, 4, 8, 16, 32];
+    /// Samples per filter run.
+    pub const MONITOR_SAMPLES: usize = 200_000;
+}
+
 /// `channels` channels of `len` seeded standard normal samples.
 pub fn white(channels: usize, len: usize, seed: u64) -> Vec<Vec<f64>> {
     signals::white_noise(&mut signals::rng(seed), channels, len, 1.0)

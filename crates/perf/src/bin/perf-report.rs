@@ -7,6 +7,7 @@
 //! (defaults `target/criterion` and `docs/figures/scaling.png`); `scripts/scaling.sh` runs it.
 
 use anyhow::{bail, Context, Result};
+use fdi_perf::sweep::*;
 use fdi_perf::{
     filter_flops, interaction_size, isolation_check, okid_flops, product_flops, structure,
 };
@@ -202,27 +203,25 @@ fn main() -> Result<()> {
             "okid-length",
             "OKID vs record length (l = 100, r = q = 2)",
             "samples N",
-            &[
-                10_000, 30_000, 100_000, 300_000, 1_000_000, 3_000_000, 10_000_000,
-            ],
+            &OKID_LENGTH,
             false,
-            |n| okid_flops(n, 100, 2, 2),
+            |n| okid_flops(n, OKID_LAGS, 2, 2),
         )?,
         Curve::read(
             &dir,
             "okid-order",
             "OKID vs observer order (N = 2e5)",
             "observer order l",
-            &[25, 50, 100, 200, 400, 800],
+            &OKID_ORDER,
             false,
-            |l| okid_flops(200_000, l, 2, 2),
+            |l| okid_flops(OKID_ORDER_SAMPLES, l, 2, 2),
         )?,
         Curve::read(
             &dir,
             "era-order",
             "ERA vs order (Hankel n x n blocks, r = q = 2)",
             "order n",
-            &[20, 40, 80, 160, 320, 640],
+            &ERA_ORDER,
             true,
             |n| product_flops(2 * n, 2 * n),
         )?,
@@ -231,7 +230,7 @@ fn main() -> Result<()> {
             "synthesis-n",
             "synthesis vs n (r = q = 2, p = n)",
             "states n",
-            &[40, 80, 160, 320, 640],
+            &SYNTHESIS_N,
             true,
             |n| syn_flops(n, 2, 2),
         )?,
@@ -240,7 +239,7 @@ fn main() -> Result<()> {
             "synthesis-r",
             "synthesis vs r (n = 64, q = r + 1)",
             "actuators r",
-            &[1, 2, 4, 8, 16],
+            &SYNTHESIS_R,
             true,
             |r| syn_flops(64, r, r + 1),
         )?,
@@ -249,7 +248,7 @@ fn main() -> Result<()> {
             "synthesis-q",
             "synthesis vs q (n = 160, r = 2)",
             "outputs q",
-            &[2, 3, 5, 9, 17, 33],
+            &SYNTHESIS_Q,
             true,
             |q| syn_flops(160, 2, q),
         )?,
@@ -258,18 +257,18 @@ fn main() -> Result<()> {
             "monitor-p",
             "residual filter vs p (2e5 samples, q = r = 2)",
             "horizon p",
-            &[20, 40, 80, 160, 320, 640],
+            &MONITOR_P,
             false,
-            |p| 200_000.0 * 2.0 * filter_flops(p, 2, 2),
+            |p| MONITOR_SAMPLES as f64 * 2.0 * filter_flops(p, 2, 2),
         )?,
         Curve::read(
             &dir,
             "monitor-q",
             "residual filter vs q (2e5 samples, p = 40, r = 2)",
             "outputs q",
-            &[2, 4, 8, 16, 32],
+            &MONITOR_Q,
             false,
-            |q| 200_000.0 * 2.0 * filter_flops(40, 2, q),
+            |q| MONITOR_SAMPLES as f64 * 2.0 * filter_flops(40, 2, q),
         )?,
     ];
     plot(&curves, &figure)?;
@@ -377,6 +376,7 @@ fn main() -> Result<()> {
         curves[4].upper_slope(),
         curves[5].fit().0
     );
+    let mega = MONITOR_SAMPLES as f64 * 1e-6;
     println!(
         "- **The residual filter** is one inner product of length `(p + 1)(q + r)` per sample and \
          actuator over a history that stays in cache, the two actuators on the two cores: \
@@ -386,10 +386,10 @@ fn main() -> Result<()> {
          ({:.0}% and {:.0}% of the product's rate).\n",
         curves[6].upper_slope(),
         curves[7].upper_slope(),
-        0.2 / curves[6].ts[0],
-        0.2 / curves[6].ts[curves[6].ts.len() - 1],
-        0.2 / curves[7].ts[0],
-        0.2 / curves[7].ts[curves[7].ts.len() - 1],
+        mega / curves[6].ts[0],
+        mega / curves[6].ts[curves[6].ts.len() - 1],
+        mega / curves[7].ts[0],
+        mega / curves[7].ts[curves[7].ts.len() - 1],
         curves[6].rate(),
         curves[7].rate(),
         100.0 * curves[6].rate() / peak,
