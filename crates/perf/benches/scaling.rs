@@ -43,16 +43,8 @@ fn okid_fit(u: &[&[f64]], y: &[&[f64]], l: usize) -> okid::Markov {
 
 /// OKID at `l = 100`, `r = q = 2`, against the record length.
 fn okid_length(c: &mut Criterion) {
-    let lengths = [
-        10_000usize,
-        30_000,
-        100_000,
-        300_000,
-        1_000_000,
-        3_000_000,
-        10_000_000,
-    ];
-    let (u, y) = okid_record(*lengths.last().unwrap_or(&0), 2, 2, 1);
+    let lengths = OKID_LENGTH;
+    let (u, y) = okid_record(lengths[lengths.len() - 1], 2, 2, 1);
     let mut g = slow(c, "okid-length");
     for &n in &lengths {
         let ur: Vec<&[f64]> = u.iter().map(|ch| &ch[..n]).collect();
