@@ -348,7 +348,9 @@ fn main() -> Result<()> {
          every load many times. Memory is not the limit: {bandwidth:.1} GB/s would stream the \
          record {:.0} times a second. Against the observer order the time grows from linear \
          (correlations) towards cubic (Cholesky of the `m x m` Gram matrix, `m = r + l w`): \
-         exponent {:.2} over the upper half.",
+         exponent {:.2} over the upper half. At l = 800 (m = 3202) four parts share it: the \
+         correlations, the Cholesky factor, the condition estimate (60 matrix-vector passes over \
+         the 82 MB Gram matrix or its factor, bound by memory bandwidth) and the prediction pass.",
         okid_len.upper_slope(),
         okid_len.rate(),
         100.0 * okid_len.rate() / peak,
