@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Runs the scaling and large-problem criterion benchmarks (crates/perf), then plots the
+# Runs the scaling and large-problem criterion benchmarks (crates/perf) and the end-to-end
+# `fdi monitor` benchmark (crates/fdi-cli), then plots the
 # curves (docs/figures/scaling.png), fits their exponents, checks the large problems for
 # correctness and writes the scaling section of docs/performance.md. About 20 minutes on
 # 2 cores; run it on an otherwise idle machine.
@@ -10,6 +11,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ "${1:-}" != "--report" ]; then
   cargo bench -p fdi-perf --bench scaling --bench large
+  cargo bench -p fdi-cli --bench monitor_file
 fi
 cargo build --release -q -p fdi-perf --bin perf-report
 out=$(mktemp)

@@ -232,3 +232,96 @@ fn an_interrupted_run_leaves_no_file() {
     assert!(!d.join("r.csv").exists());
     assert!(!tmp_exists(), "the temporary file was removed");
 }
+
+/// Runs `fdi` with a watchdog: a run that has not ended after a minute is killed and fails
+/// the test (a reader thread left blocked would hang here rather than in CI's timeout).
+/// Its standard output and error go to files (a pipe nobody reads would block it).
+fn fdi_within_a_minute(args: &[&str], d: &Path) -> std::process::Output {
+    let (out_path, err_path) = (d.join(".stdout"), d.join(".stderr"));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fdi"))
+        .args(args)
+        .current_dir(d)
+        .stdout(std::fs::File::create(&out_path).unwrap())
+        .stderr(std::fs::File::create(&err_path).unwrap())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if start.elapsed() > std::time::Duration::from_secs(60) {
+            child.kill().unwrap();
+            panic!("fdi {args:?} did not finish within a minute");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    std::process::Output {
+        status,
+        stdout: std::fs::read(&out_path).unwrap(),
+        stderr: std::fs::read(&err_path).unwrap(),
+    }
+}
+
+#[test]
+fn long_files_give_the_row_by_row_result_and_stop_at_a_bad_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // 10,001 rows: the file path parses them in blocks on a second thread.
+    let o = fdi(
+        &[
+            "simulate",
+            "smd",
+            "--faulty",
+            "--seconds",
+            "1000",
+            "--out",
+            "long.csv",
+            "--model-out",
+            "m.json",
+        ],
+        d,
+    );
+    assert!(o.status.success());
+    assert!(fdi(&["synthesize", "m.json", "--out", "det.json"], d)
+        .status
+        .success());
+    let o = fdi_within_a_minute(&["monitor", "det.json", "long.csv", "--out", "r.csv"], d);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let o = fdi_within_a_minute(&["monitor", "det.json", "long.csv", "--stream"], d);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let file = std::fs::read_to_string(d.join("r.csv")).unwrap();
+    let det: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("det.json")).unwrap()).unwrap();
+    let p = det["horizon"].as_u64().unwrap() as usize;
+    // The header and one row per sample from the first with a full history.
+    assert_eq!(file.lines().count(), 1 + 10_001 - p);
+    assert_eq!(file, String::from_utf8(o.stdout).unwrap());
+
+    let rows: Vec<String> = std::fs::read_to_string(d.join("long.csv"))
+        .unwrap()
+        .lines()
+        .map(str::to_owned)
+        .collect();
+    // A field that is not a number in the fifth block (found by the parsing thread), and a
+    // time step that is wrong in the seventh (found by the filter's): each is named, and
+    // no output file is left.
+    let mut text = rows.clone();
+    text[4999] = text[4999].replacen(',', ",x", 1);
+    std::fs::write(d.join("text.csv"), text.join("\n")).unwrap();
+    let o = fdi_within_a_minute(&["monitor", "det.json", "text.csv", "--out", "r2.csv"], d);
+    assert_fails(
+        &o,
+        &["text.csv", "line 5000", "is not a number"],
+        &d.join("r2.csv"),
+    );
+    let mut gap = rows;
+    gap.remove(6999);
+    std::fs::write(d.join("gap.csv"), gap.join("\n")).unwrap();
+    let o = fdi_within_a_minute(&["monitor", "det.json", "gap.csv", "--out", "r3.csv"], d);
+    assert_fails(
+        &o,
+        &["gap.csv", "line 7000", "time step"],
+        &d.join("r3.csv"),
+    );
+}

@@ -545,12 +545,13 @@ impl Record {
     }
 }
 
-/// The CSV reader settings of every data file: trimmed fields, `#` comments, strict row
-/// lengths (a ragged row is an error).
+/// The CSV reader settings of every data file: `#` comments, strict row lengths (a ragged row
+/// is an error). Fields are trimmed where they are used ([`read_header`], [`parse_field`]),
+/// not by the reader, which would copy every record to do it.
 pub fn csv_reader<R: std::io::Read>(reader: R) -> csv::Reader<R> {
     csv::ReaderBuilder::new()
         .has_headers(false)
-        .trim(csv::Trim::All)
+        .trim(csv::Trim::None)
         .comment(Some(b'#'))
         .flexible(false)
         .from_reader(reader)
@@ -585,7 +586,7 @@ pub fn read_header<R: std::io::Read>(
         Ok(true) => {}
         Err(e) => return Err(csv_error(e, path, 0)),
     }
-    let header: Vec<String> = row.iter().map(str::to_owned).collect();
+    let header: Vec<String> = row.iter().map(|h| h.trim().to_owned()).collect();
     for (i, h) in header.iter().enumerate() {
         let problem = if h.is_empty() {
             Some("empty")
@@ -611,6 +612,7 @@ pub fn read_header<R: std::io::Read>(
 /// Parses one field of column `column` at `line`: a finite number, or an error that says
 /// which and why.
 pub fn parse_field(field: &str, column: &str, line: u64, path: &Path) -> Result<f64, RecordError> {
+    let field = field.trim();
     let x: f64 = field.parse().map_err(|_| RecordError::NotNumber {
         path: path.to_owned(),
         line,
@@ -720,7 +722,8 @@ mod tests {
 
     #[test]
     fn reads_channels_by_name_in_any_order() {
-        let r = parse("y1, t ,u1\n1,0,3\n2,0.1,4\n# a comment\n5,0.2,6\n").unwrap();
+        // Names and values are trimmed of blanks and tabs.
+        let r = parse("y1, t ,u1\n1,0,3\n2, 0.1 ,\t4\n# a comment\n5,0.2,6\n").unwrap();
         assert_eq!(r.names, vec!["y1", "u1"]);
         assert_eq!(r.channel("u1").unwrap(), &[3.0, 4.0, 6.0]);
         let (dt, t0) = r.timing(None).unwrap();

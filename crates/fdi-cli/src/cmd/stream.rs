@@ -46,7 +46,7 @@ pub struct Sink<'a> {
 /// Runs the detector over CSV rows from `input`; `source` names it in messages.
 pub fn process(
     det: &Detector,
-    input: impl std::io::Read,
+    input: impl std::io::Read + Send,
     source: &Path,
     dt: Option<f64>,
     sink: &mut Sink<'_>,
@@ -86,46 +86,200 @@ pub fn process(
     outcome.sum_sq = vec![0.0; r];
     outcome.max_abs = vec![0.0; r];
     outcome.alarms = vec![Vec::new(); r];
-    let mut filter = ResidualFilter::new(det);
-    let mut monitor = det.calibration.as_ref().map(AlarmMonitor::new);
     writeln!(sink.out, "t,{}", det.inputs.join(","))?;
     if sink.flush_each_row {
         sink.out.flush()?;
     }
-    let (mut y, mut u) = (vec![0.0; ycols.len()], vec![0.0; ucols.len()]);
-    let mut row = csv::StringRecord::new();
-    let mut line_buf = String::new();
-    let mut num = ryu::Buffer::new();
-    let mut k: u64 = 0;
-    let mut last_t: Option<f64> = None;
-    let step = dt.unwrap_or(det.dt);
-    loop {
-        match rdr.read_record(&mut row) {
-            Ok(false) => break,
-            Ok(true) => {}
-            Err(e) => return Err(csv_error(e, source, header.len()).into()),
+    let cols = Columns {
+        header,
+        ycols,
+        ucols,
+        tcol,
+        step: dt.unwrap_or(det.dt),
+    };
+    let mut rows = Rows {
+        det,
+        source,
+        filter: ResidualFilter::new(det),
+        monitor: det.calibration.as_ref().map(AlarmMonitor::new),
+        samples: 0,
+        last_t: None,
+        line_buf: String::new(),
+        num: ryu::Buffer::new(),
+        sink,
+        outcome,
+    };
+    if rows.sink.flush_each_row {
+        // Real time: each row is written before the next is read.
+        let (mut y, mut u) = (vec![0.0; cols.ycols.len()], vec![0.0; cols.ucols.len()]);
+        let mut record = csv::StringRecord::new();
+        let mut k = 0u64;
+        while let Some(line) = cols.read(&mut rdr, &mut record, source)? {
+            let t = cols.parse(&record, line, k, source, &mut y, &mut u)?;
+            k += 1;
+            rows.push(t, &y, &u, line)?;
         }
-        let line = row.position().map_or(0, |p| p.line());
-        if row.len() != header.len() {
+    } else {
+        pipelined(&cols, rdr, source, &mut rows)?;
+    }
+    rows.finish()
+}
+
+/// Rows parsed on one thread while the filter runs on this one (files: nothing waits on a
+/// row there), in blocks of this many rows.
+const BLOCK: usize = 1024;
+
+/// A block of parsed rows: per row `t`, the outputs, the inputs (`width` values), and its line.
+struct Block {
+    values: Vec<f64>,
+    lines: Vec<u64>,
+}
+
+/// Reads and parses on a second thread, in blocks sent over a bounded channel (so memory stays
+/// bounded), and runs the filter on this one. A bad row ends the blocks with its error, after
+/// the rows before it: what they produce is written first, as in the row-by-row loop.
+fn pipelined<R: std::io::Read + Send>(
+    cols: &Columns,
+    mut rdr: csv::Reader<R>,
+    source: &Path,
+    rows: &mut Rows<'_, '_>,
+) -> anyhow::Result<()> {
+    let (q, r) = (cols.ycols.len(), cols.ucols.len());
+    let width = 1 + q + r;
+    std::thread::scope(|scope| -> anyhow::Result<()> {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<anyhow::Result<Block>>(8);
+        scope.spawn(move || {
+            let mut record = csv::StringRecord::new();
+            let (mut y, mut u) = (vec![0.0; q], vec![0.0; r]);
+            let mut k = 0u64;
+            let mut block = Block {
+                values: Vec::with_capacity(BLOCK * width),
+                lines: Vec::with_capacity(BLOCK),
+            };
+            let mut step = |block: &mut Block| -> anyhow::Result<bool> {
+                let Some(line) = cols.read(&mut rdr, &mut record, source)? else {
+                    return Ok(false);
+                };
+                let t = cols.parse(&record, line, k, source, &mut y, &mut u)?;
+                k += 1;
+                block.values.push(t);
+                block.values.extend_from_slice(&y);
+                block.values.extend_from_slice(&u);
+                block.lines.push(line);
+                Ok(true)
+            };
+            loop {
+                let more = step(&mut block);
+                let done = !matches!(more, Ok(true));
+                if done || block.lines.len() == BLOCK {
+                    let full = std::mem::replace(
+                        &mut block,
+                        Block {
+                            values: Vec::with_capacity(BLOCK * width),
+                            lines: Vec::with_capacity(BLOCK),
+                        },
+                    );
+                    // A closed channel means the consumer stopped (an error of its own).
+                    if !full.lines.is_empty() && tx.send(Ok(full)).is_err() {
+                        return;
+                    }
+                }
+                if done {
+                    if let Err(e) = more {
+                        let _ = tx.send(Err(e));
+                    }
+                    return;
+                }
+            }
+        });
+        for block in rx {
+            let block = block?;
+            for (row, &line) in block.values.chunks_exact(width).zip(&block.lines) {
+                rows.push(row[0], &row[1..1 + q], &row[1 + q..], line)?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Where the detector's channels are in each row, and the sample time for files without a
+/// time column.
+struct Columns {
+    header: Vec<String>,
+    ycols: Vec<usize>,
+    ucols: Vec<usize>,
+    tcol: Option<usize>,
+    step: f64,
+}
+
+impl Columns {
+    /// The next record and its line, `None` at the end.
+    fn read<R: std::io::Read>(
+        &self,
+        rdr: &mut csv::Reader<R>,
+        record: &mut csv::StringRecord,
+        source: &Path,
+    ) -> anyhow::Result<Option<u64>> {
+        match rdr.read_record(record) {
+            Ok(false) => Ok(None),
+            Ok(true) => Ok(Some(record.position().map_or(0, |p| p.line()))),
+            Err(e) => Err(csv_error(e, source, self.header.len()).into()),
+        }
+    }
+
+    /// Parses row number `k` (line `line`) into `y` and `u`; returns its time.
+    fn parse(
+        &self,
+        record: &csv::StringRecord,
+        line: u64,
+        k: u64,
+        source: &Path,
+        y: &mut [f64],
+        u: &mut [f64],
+    ) -> anyhow::Result<f64> {
+        let header = &self.header;
+        if record.len() != header.len() {
             return Err(RecordError::Ragged {
                 path: source.to_owned(),
                 line,
-                found: row.len(),
+                found: record.len(),
                 expected: header.len(),
             }
             .into());
         }
-        for (v, &c) in y.iter_mut().zip(&ycols) {
-            *v = parse_field(&row[c], &header[c], line, source)?;
+        for (v, &c) in y.iter_mut().zip(&self.ycols) {
+            *v = parse_field(&record[c], &header[c], line, source)?;
         }
-        for (v, &c) in u.iter_mut().zip(&ucols) {
-            *v = parse_field(&row[c], &header[c], line, source)?;
+        for (v, &c) in u.iter_mut().zip(&self.ucols) {
+            *v = parse_field(&record[c], &header[c], line, source)?;
         }
-        let t = match tcol {
-            Some(c) => parse_field(&row[c], &header[c], line, source)?,
-            None => k as f64 * step,
-        };
-        if let Some(prev) = last_t {
+        Ok(match self.tcol {
+            Some(c) => parse_field(&record[c], &header[c], line, source)?,
+            None => k as f64 * self.step,
+        })
+    }
+}
+
+/// The filter, the alarms and the writer, fed one parsed row at a time.
+struct Rows<'d, 's> {
+    det: &'d Detector,
+    source: &'d Path,
+    filter: ResidualFilter,
+    monitor: Option<AlarmMonitor>,
+    samples: u64,
+    last_t: Option<f64>,
+    line_buf: String,
+    num: ryu::Buffer,
+    sink: &'d mut Sink<'s>,
+    outcome: &'d mut Outcome,
+}
+
+impl Rows<'_, '_> {
+    /// One sample: checks its time step, runs the filter, writes the residual row and any
+    /// alarm change.
+    fn push(&mut self, t: f64, y: &[f64], u: &[f64], line: u64) -> anyhow::Result<()> {
+        let (det, source) = (self.det, self.source);
+        if let Some(prev) = self.last_t {
             let dt_row = t - prev;
             if dt_row <= 0.0 {
                 bail!(RecordError::TimeNotIncreasing {
@@ -143,23 +297,24 @@ pub fn process(
                 );
             }
         }
-        last_t = Some(t);
-        k += 1;
-        let Some(e) = filter.push(&y, &u) else {
-            continue;
+        self.last_t = Some(t);
+        self.samples += 1;
+        let Some(e) = self.filter.push(y, u) else {
+            return Ok(());
         };
-        line_buf.clear();
-        line_buf.push_str(format_number(&mut num, t));
+        let (sink, outcome) = (&mut *self.sink, &mut *self.outcome);
+        self.line_buf.clear();
+        self.line_buf.push_str(format_number(&mut self.num, t));
         for (i, v) in e.iter().enumerate() {
-            line_buf.push(',');
-            line_buf.push_str(format_number(&mut num, *v));
+            self.line_buf.push(',');
+            self.line_buf.push_str(format_number(&mut self.num, *v));
             outcome.sum_sq[i] += v * v;
             outcome.max_abs[i] = outcome.max_abs[i].max(v.abs());
         }
-        line_buf.push('\n');
-        sink.out.write_all(line_buf.as_bytes())?;
+        self.line_buf.push('\n');
+        sink.out.write_all(self.line_buf.as_bytes())?;
         outcome.rows += 1;
-        if let Some(mon) = monitor.as_mut() {
+        if let Some(mon) = self.monitor.as_mut() {
             for change in mon.push(t, e) {
                 match *change {
                     AlarmChange::On { actuator, t, level } => {
@@ -188,38 +343,46 @@ pub fn process(
         if sink.flush_each_row {
             sink.out.flush()?;
         }
+        Ok(())
     }
-    if let Some(mon) = &monitor {
-        for (i, open) in mon.open_alarms().into_iter().enumerate() {
-            if let Some(a) = open {
-                outcome.alarms[i].push(a);
+
+    /// After the last row: the alarms still open, and the errors of a record too short for
+    /// one residual.
+    fn finish(self) -> anyhow::Result<()> {
+        let (det, source) = (self.det, self.source);
+        if let Some(mon) = &self.monitor {
+            for (i, open) in mon.open_alarms().into_iter().enumerate() {
+                if let Some(a) = open {
+                    self.outcome.alarms[i].push(a);
+                }
             }
         }
+        if self.samples == 0 {
+            bail!(RecordError::Empty {
+                path: source.to_owned(),
+                what: "the file has a header but no data rows"
+            });
+        }
+        if self.outcome.rows == 0 {
+            bail!(RecordError::TooShort {
+                path: source.to_owned(),
+                found: self.samples as usize,
+                needed: det.horizon + 1,
+                why: format!(
+                    "horizon p = {} needs p + 1 samples for one residual",
+                    det.horizon
+                ),
+            });
+        }
+        Ok(())
     }
-    if k == 0 {
-        bail!(RecordError::Empty {
-            path: source.to_owned(),
-            what: "the file has a header but no data rows"
-        });
-    }
-    if outcome.rows == 0 {
-        bail!(RecordError::TooShort {
-            path: source.to_owned(),
-            found: k as usize,
-            needed: det.horizon + 1,
-            why: format!(
-                "horizon p = {} needs p + 1 samples for one residual",
-                det.horizon
-            ),
-        });
-    }
-    Ok(())
 }
 
 /// The real-time mode.
 pub fn run(det: &Detector, args: &MonitorArgs) -> anyhow::Result<()> {
-    let (source, input): (PathBuf, Box<dyn std::io::Read>) = if args.data.as_os_str() == "-" {
-        ("<stdin>".into(), Box::new(std::io::stdin().lock()))
+    let (source, input): (PathBuf, Box<dyn std::io::Read + Send>) = if args.data.as_os_str() == "-"
+    {
+        ("<stdin>".into(), Box::new(std::io::stdin()))
     } else {
         let f = std::fs::File::open(&args.data).map_err(|source| RecordError::Io {
             path: args.data.clone(),

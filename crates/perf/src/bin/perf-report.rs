@@ -275,6 +275,7 @@ fn main() -> Result<()> {
 
     let syn_large = median(&dir, "large", "synthesis-n1000-r8-q16")?;
     let mon_large = median(&dir, "large", "monitor-q10-r8-10M")?;
+    let mon_file = median(&dir, "monitor-file", "q10-r8-200k-rows")?;
     let check = isolation_check(&structure(1000, 8, 16, 11), 1500, 800)?;
     let (p_large, leak, faulty) = (check.horizon, check.leak, check.faulty);
     let p_mon = minimal_horizon(64, 8, 10, Variant::Acceleration)?;
@@ -302,7 +303,7 @@ fn main() -> Result<()> {
     println!("## Scaling\n");
     println!(
         "Made by `scripts/scaling.sh` (criterion benchmarks `cargo bench -p fdi-perf --bench scaling \
-         --bench large`, then `perf-report`) on {cpu}, {threads} threads, {mem_gib:.0} GiB. Median \
+         --bench large` and `cargo bench -p fdi-cli --bench monitor_file`, then `perf-report`) on {cpu}, {threads} threads, {mem_gib:.0} GiB. Median \
          of 10 samples per point; exponents are least-squares slopes of log time against log \
          parameter over all points shown, so fixed overheads pull them down at the small end.\n"
     );
@@ -413,10 +414,22 @@ fn main() -> Result<()> {
         "- **Monitoring, 10 outputs, 8 actuators, 10^7 samples** (64-state model, p = {p_mon}; \
          residual filter and alarm statistic, batch): median **{mon_large:.2} s**, {:.2} M \
          samples/s: **{:.0} times real time** for 1 kHz data (10^7 samples are 10^4 s), {:.1} \
-         GFLOP/s in the filter.\n",
+         GFLOP/s in the filter.",
         1e7 / mon_large * 1e-6,
         1e4 / mon_large,
         1e7 * 8.0 * filter_flops(p_mon, 8, 10) / mon_large * 1e-9
+    );
+    let file_rate = 2e5 / mon_file;
+    println!(
+        "- **The same through `fdi monitor` from a data CSV** (criterion `cargo bench -p fdi-cli \
+         --bench monitor_file`: the whole command, 200,000 rows of 19 full-precision columns, 76 \
+         MB): median {mon_file:.3} s, {:.0} k rows/s, **{:.0} times real time**; a 10^7-row file \
+         of this shape (3.8 GB) would take about {:.0} s. The command parses on one thread while \
+         the filter and the writer run on the other, and parsing the text is the bound; a program \
+         that has the samples in memory gets the library's figure above.\n",
+        file_rate * 1e-3,
+        file_rate / 1e3,
+        1e7 / file_rate
     );
     if leak > 1e-6 {
         bail!("large synthesis is not correct: healthy residual {leak:e} of the faulty one");
