@@ -32,5 +32,20 @@ $fdi synthesize exact.json --out det.json > /dev/null 2>&1
     fi
     rm -f rec.csv res.csv
   done
+  cat <<'TEXT'
+
+`fdi monitor` on CSV streams: one thread parses rows in blocks of 1024, at most eight blocks
+wait for the other, which filters and writes; its memory is those blocks, the detector's
+history (`2 (p + 1)` samples per channel) and I/O buffers, independent of the record's length.
+With `--plot`, `--truth` or a MAT file it holds the record and its residuals in memory.
+
+`fdi identify` holds the records' channels (`8 (r + q)` bytes per sample: 32 MB for the
+1 M-sample, two-input, two-output record above) and, instead of the `N x (r + l (r + q))`
+data matrix (32 GB here), the Gram matrix of `(l + 1)(r + q)` lagged channels and its
+Cholesky factor: about `4 x 8 ((l + 1)(r + q))^2` bytes, 512 MB at `l = 1000`. ERA adds the
+Hankel matrix and its SVD (`alpha q x beta r`). The orthogonal fallback (only for
+near-singular Gram matrices, e.g. noise-free data) reduces the data matrix block by block,
+keeping at most about three times the Gram matrix.
+TEXT
 } > "$OLDPWD/docs/memory.md"
 cat "$OLDPWD/docs/memory.md"
