@@ -2,13 +2,13 @@
 
 mod common;
 
-use common::{assert_fails, fdi, stderr};
+use common::{assert_fails, fdi, fdi_ok};
 use std::path::{Path, PathBuf};
 
 fn setup() -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().to_owned();
-    let o = fdi(
+    fdi_ok(
         &[
             "simulate",
             "smd",
@@ -20,20 +20,17 @@ fn setup() -> (tempfile::TempDir, PathBuf) {
         ],
         &p,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     (dir, p)
 }
 
 #[test]
 fn simulate_synthesize_monitor_pipeline() {
     let (_keep, dir) = setup();
-    let o = fdi(&["synthesize", "model.json", "--out", "det.json"], &dir);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let o = fdi(
+    fdi_ok(&["synthesize", "model.json", "--out", "det.json"], &dir);
+    fdi_ok(
         &["monitor", "det.json", "run.csv", "--out", "res.csv"],
         &dir,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(dir.join("res.csv")).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next(), Some("t,u1,u2,u3"));
@@ -95,13 +92,12 @@ fn monitor_with_dt_for_data_without_time() {
         &["nt.csv", "no time column", "--dt"],
         &dir.join("r.csv"),
     );
-    let o = fdi(
+    fdi_ok(
         &[
             "monitor", "det.json", "nt.csv", "--out", "r.csv", "--dt", "0.1",
         ],
         &dir,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     let o = fdi(
         &[
             "monitor", "det.json", "nt.csv", "--out", "r2.csv", "--dt", "0.01",
@@ -249,8 +245,7 @@ fn data_with_a_bad_value() {
 #[test]
 fn demo_runs_the_truss_experiment() {
     let dir = tempfile::tempdir().unwrap();
-    let o = fdi(&["demo", "--out-dir", "out"], dir.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = fdi_ok(&["demo", "--out-dir", "out"], dir.path());
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(
         stdout.matches("failures detected, isolated").count(),
@@ -270,7 +265,7 @@ fn demo_runs_the_truss_experiment() {
         assert!(out.join(f).exists(), "{f}");
     }
     // The written files chain through the CLI as the demo did.
-    let o = fdi(
+    fdi_ok(
         &[
             "monitor",
             "detector.json",
@@ -280,7 +275,6 @@ fn demo_runs_the_truss_experiment() {
         ],
         &out,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         std::fs::read_to_string(out.join("again.csv")).unwrap(),
         std::fs::read_to_string(out.join("residuals.csv")).unwrap()
@@ -290,11 +284,10 @@ fn demo_runs_the_truss_experiment() {
 #[test]
 fn demo_of_the_section_3_system() {
     let dir = tempfile::tempdir().unwrap();
-    let o = fdi(
+    let o = fdi_ok(
         &["demo", "--testbed", "smd", "--out-dir", "out"],
         dir.path(),
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(
         stdout.matches("failures detected, isolated").count(),
@@ -327,11 +320,10 @@ fn accepts_a_hand_written_model_file() {
     let dir = tempfile::tempdir().unwrap();
     let fixture =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/hand-written-model.json");
-    let o = fdi(
+    fdi_ok(
         &["synthesize", fixture.to_str().unwrap(), "--out", "d.json"],
         dir.path(),
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     let det: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("d.json")).unwrap()).unwrap();
     assert_eq!(det["inputs"], serde_json::json!(["f1", "f2"]));

@@ -2,9 +2,9 @@
 
 mod common;
 
-use common::{assert_fails, fdi, stderr};
+use common::{assert_fails, fdi, fdi_ok, stderr};
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
 const IO: [&str; 4] = ["--inputs", "u1,u2,u3", "--outputs", "y1,y2,y3"];
 
@@ -16,7 +16,7 @@ fn with_io<'a>(head: &[&'a str], tail: &[&'a str]) -> Vec<&'a str> {
 fn identify_synthesize_monitor_from_records_alone() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    assert!(fdi(
+    fdi_ok(
         &[
             "simulate",
             "smd",
@@ -27,26 +27,23 @@ fn identify_synthesize_monitor_from_records_alone() {
             "--seed",
             "2",
             "--out",
-            "healthy.csv"
+            "healthy.csv",
         ],
-        d
-    )
-    .status
-    .success());
-    assert!(fdi(
-        &["simulate", "smd", "--faulty", "--noise", "0.001", "--seed", "3", "--out", "run.csv"],
-        d
-    )
-    .status
-    .success());
-    let o = fdi(
+        d,
+    );
+    fdi_ok(
+        &[
+            "simulate", "smd", "--faulty", "--noise", "0.001", "--seed", "3", "--out", "run.csv",
+        ],
+        d,
+    );
+    let o = fdi_ok(
         &with_io(
             &["identify", "healthy.csv"],
             &["--order", "6", "--out", "model.json"],
         ),
         d,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
         stdout.contains("freq (Hz)") && stdout.contains("EMAC"),
@@ -67,10 +64,8 @@ fn identify_synthesize_monitor_from_records_alone() {
             .len()
             >= 6
     );
-    let o = fdi(&["synthesize", "model.json", "--out", "det.json"], d);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let o = fdi(&["monitor", "det.json", "run.csv", "--out", "res.csv"], d);
-    assert!(o.status.success(), "{}", stderr(&o));
+    fdi_ok(&["synthesize", "model.json", "--out", "det.json"], d);
+    fdi_ok(&["monitor", "det.json", "run.csv", "--out", "res.csv"], d);
     // At t = 20 s only actuator 3 is failed; at t = 45 s none is.
     let text = std::fs::read_to_string(d.join("res.csv")).unwrap();
     let rows: Vec<Vec<f64>> = text
@@ -99,12 +94,10 @@ fn identify_synthesize_monitor_from_records_alone() {
 fn bad_identification_requests() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    assert!(fdi(
+    fdi_ok(
         &["simulate", "smd", "--seconds", "20", "--out", "short.csv"],
-        d
-    )
-    .status
-    .success());
+        d,
+    );
     let out = d.join("m.json");
     // 201 samples cannot carry an observer of order 50.
     let o = fdi(
@@ -218,8 +211,7 @@ fn bad_identification_requests() {
 fn monitor_plots_and_scores_against_the_truth() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let ok = |o: Output| assert!(o.status.success(), "{}", stderr(&o));
-    ok(fdi(
+    fdi_ok(
         &[
             "simulate",
             "smd",
@@ -232,9 +224,9 @@ fn monitor_plots_and_scores_against_the_truth() {
             "truth.json",
         ],
         d,
-    ));
-    ok(fdi(&["synthesize", "m.json", "--out", "det.json"], d));
-    let o = fdi(
+    );
+    fdi_ok(&["synthesize", "m.json", "--out", "det.json"], d);
+    let o = fdi_ok(
         &[
             "monitor",
             "det.json",
@@ -249,7 +241,6 @@ fn monitor_plots_and_scores_against_the_truth() {
         d,
     );
     let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
-    ok(o);
     assert_eq!(
         stdout.matches("failures detected, isolated").count(),
         3,
@@ -261,13 +252,12 @@ fn monitor_plots_and_scores_against_the_truth() {
         "a PNG of {} bytes",
         png.len()
     );
-    let o = fdi(
+    fdi_ok(
         &[
             "monitor", "det.json", "run.csv", "--out", "r2.csv", "--plot", "r2.svg",
         ],
         d,
     );
-    ok(o);
     assert!(std::fs::read_to_string(d.join("r2.svg"))
         .unwrap()
         .contains("<svg"));
@@ -302,8 +292,7 @@ fn monitor_plots_and_scores_against_the_truth() {
 
 /// Healthy identification and calibration records and a faulty run of the Section III system.
 fn calibrated(d: &Path) {
-    let ok = |o: Output| assert!(o.status.success(), "{}", stderr(&o));
-    ok(fdi(
+    fdi_ok(
         &[
             "simulate",
             "smd",
@@ -317,8 +306,8 @@ fn calibrated(d: &Path) {
             "h1.csv",
         ],
         d,
-    ));
-    ok(fdi(
+    );
+    fdi_ok(
         &[
             "simulate",
             "smd",
@@ -332,21 +321,21 @@ fn calibrated(d: &Path) {
             "h2.csv",
         ],
         d,
-    ));
-    ok(fdi(
+    );
+    fdi_ok(
         &[
             "simulate", "smd", "--faulty", "--noise", "0.001", "--seed", "7", "--out", "run.csv",
         ],
         d,
-    ));
-    ok(fdi(
+    );
+    fdi_ok(
         &with_io(
             &["identify", "h1.csv"],
             &["--order", "6", "--out", "m.json"],
         ),
         d,
-    ));
-    ok(fdi(
+    );
+    fdi_ok(
         &[
             "synthesize",
             "m.json",
@@ -356,7 +345,7 @@ fn calibrated(d: &Path) {
             "det.json",
         ],
         d,
-    ));
+    );
 }
 
 #[test]
@@ -364,13 +353,12 @@ fn events_file_has_one_alarm_per_fault() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     calibrated(d);
-    let o = fdi(
+    fdi_ok(
         &[
             "monitor", "det.json", "run.csv", "--out", "r.csv", "--events", "e.json",
         ],
         d,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(d.join("e.json")).unwrap();
     let ev: serde_json::Value = serde_json::from_str(&text).unwrap();
     let acts = ev["actuators"].as_array().unwrap();
@@ -395,9 +383,7 @@ fn events_file_has_one_alarm_per_fault() {
         }
     }
     // Without thresholds there is nothing to decide with.
-    assert!(fdi(&["synthesize", "m.json", "--out", "plain.json"], d)
-        .status
-        .success());
+    fdi_ok(&["synthesize", "m.json", "--out", "plain.json"], d);
     let o = fdi(
         &[
             "monitor",
@@ -554,14 +540,13 @@ fn identify_plots_singular_values_and_stabilization() {
     // The committed fixture record, as the guide's figures come from committed commands.
     let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/smd-record.csv");
     let h = fixture.to_str().unwrap();
-    let o = fdi(
+    fdi_ok(
         &with_io(
             &["identify", h],
             &["--order", "6", "--plot", "id.png", "--out", "m.json"],
         ),
         d,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     let png = std::fs::read(d.join("id.png")).unwrap();
     assert!(
         png.starts_with(b"\x89PNG") && png.len() > 20_000,
@@ -584,27 +569,26 @@ fn mat_files_written_by_scipy_give_the_same_model_and_residuals_as_the_csv() {
     let d = dir.path();
     let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
     let f = |name: &str| fixtures.join(name).to_str().unwrap().to_owned();
-    let ok = |o: Output| assert!(o.status.success(), "{}", stderr(&o));
     let (csv, vars, matrix) = (
         f("smd-record.csv"),
         f("smd-record-vars.mat"),
         f("smd-record-matrix.mat"),
     );
-    ok(fdi(
+    fdi_ok(
         &with_io(
             &["identify", &csv],
             &["--order", "6", "--out", "m-csv.json"],
         ),
         d,
-    ));
-    ok(fdi(
+    );
+    fdi_ok(
         &with_io(
             &["identify", &vars],
             &["--order", "6", "--out", "m-vars.json"],
         ),
         d,
-    ));
-    ok(fdi(
+    );
+    fdi_ok(
         &with_io(
             &["identify", &matrix],
             &[
@@ -617,7 +601,7 @@ fn mat_files_written_by_scipy_give_the_same_model_and_residuals_as_the_csv() {
             ],
         ),
         d,
-    ));
+    );
     let model = |n: &str| {
         let v: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(d.join(n)).unwrap()).unwrap();
@@ -630,13 +614,10 @@ fn mat_files_written_by_scipy_give_the_same_model_and_residuals_as_the_csv() {
     };
     assert_eq!(model("m-csv.json"), model("m-vars.json"));
     assert_eq!(model("m-csv.json"), model("m-matrix.json"));
-    ok(fdi(&["synthesize", "m-csv.json", "--out", "det.json"], d));
-    ok(fdi(&["monitor", "det.json", &csv, "--out", "r-csv.csv"], d));
-    ok(fdi(
-        &["monitor", "det.json", &vars, "--out", "r-vars.csv"],
-        d,
-    ));
-    ok(fdi(
+    fdi_ok(&["synthesize", "m-csv.json", "--out", "det.json"], d);
+    fdi_ok(&["monitor", "det.json", &csv, "--out", "r-csv.csv"], d);
+    fdi_ok(&["monitor", "det.json", &vars, "--out", "r-vars.csv"], d);
+    fdi_ok(
         &[
             "monitor",
             "det.json",
@@ -647,7 +628,7 @@ fn mat_files_written_by_scipy_give_the_same_model_and_residuals_as_the_csv() {
             "r-matrix.csv",
         ],
         d,
-    ));
+    );
     let read = |n: &str| std::fs::read_to_string(d.join(n)).unwrap();
     assert_eq!(read("r-csv.csv"), read("r-vars.csv"));
     assert_eq!(read("r-csv.csv"), read("r-matrix.csv"));
@@ -683,7 +664,7 @@ fn mat_files_written_by_scipy_give_the_same_model_and_residuals_as_the_csv() {
 fn from_rest_fits_every_sample() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let o = fdi(
+    fdi_ok(
         &[
             "simulate",
             "smd",
@@ -696,7 +677,6 @@ fn from_rest_fits_every_sample() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     let rows = std::fs::read_to_string(d.join("h.csv"))
         .unwrap()
         .lines()
@@ -705,8 +685,7 @@ fn from_rest_fits_every_sample() {
     let settings = |extra: &[&str]| {
         let mut tail = vec!["--order", "6", "--observer-order", "20", "--out", "m.json"];
         tail.extend_from_slice(extra);
-        let o = fdi(&with_io(&["identify", "h.csv"], &tail), d);
-        assert!(o.status.success(), "{}", stderr(&o));
+        fdi_ok(&with_io(&["identify", "h.csv"], &tail), d);
         let model: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(d.join("m.json")).unwrap()).unwrap();
         model["identification"]["settings"].clone()

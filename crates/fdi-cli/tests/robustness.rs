@@ -2,12 +2,12 @@
 
 mod common;
 
-use common::{assert_fails, fdi};
+use common::{assert_fails, fdi, fdi_ok};
 use std::path::Path;
 use std::process::{Command, Stdio};
 
 fn detector(d: &Path) {
-    assert!(fdi(
+    fdi_ok(
         &[
             "simulate",
             "smd",
@@ -15,15 +15,11 @@ fn detector(d: &Path) {
             "--out",
             "run.csv",
             "--model-out",
-            "m.json"
+            "m.json",
         ],
-        d
-    )
-    .status
-    .success());
-    assert!(fdi(&["synthesize", "m.json", "--out", "det.json"], d)
-        .status
-        .success());
+        d,
+    );
+    fdi_ok(&["synthesize", "m.json", "--out", "det.json"], d);
 }
 
 #[test]
@@ -154,7 +150,7 @@ fn strict_refuses_an_unstable_model() {
     let d = dir.path();
     // A short noisy record, a short observer and a generous order give unstable noise
     // modes: a warning, and with --strict an error and no file.
-    assert!(fdi(
+    fdi_ok(
         &[
             "simulate",
             "smd",
@@ -163,12 +159,10 @@ fn strict_refuses_an_unstable_model() {
             "--noise",
             "0.05",
             "--out",
-            "h.csv"
+            "h.csv",
         ],
-        d
-    )
-    .status
-    .success());
+        d,
+    );
     let io = ["--inputs", "u1,u2,u3", "--outputs", "y1,y2,y3"];
     let mut args = vec!["identify", "h.csv"];
     args.extend(io);
@@ -283,9 +277,7 @@ fn long_files_give_the_row_by_row_result_and_stop_at_a_bad_row() {
         d,
     );
     assert!(o.status.success());
-    assert!(fdi(&["synthesize", "m.json", "--out", "det.json"], d)
-        .status
-        .success());
+    fdi_ok(&["synthesize", "m.json", "--out", "det.json"], d);
     let o = fdi_within_a_minute(&["monitor", "det.json", "long.csv", "--out", "r.csv"], d);
     assert!(o.status.success(), "{}", common::stderr(&o));
     let o = fdi_within_a_minute(&["monitor", "det.json", "long.csv", "--stream"], d);

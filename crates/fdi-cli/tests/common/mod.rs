@@ -13,6 +13,14 @@ pub fn fdi(args: &[&str], dir: &Path) -> Output {
         .expect("run fdi")
 }
 
+/// Runs `fdi` with `args` in `dir` and asserts that it succeeded (showing its standard
+/// error if not).
+pub fn fdi_ok(args: &[&str], dir: &Path) -> Output {
+    let o = fdi(args, dir);
+    assert!(o.status.success(), "fdi {args:?}: {}", stderr(&o));
+    o
+}
+
 /// Standard error as text.
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
