@@ -1,21 +1,14 @@
 //! Decisions from identified models: calibrated thresholds, one alarm per failure.
 
-use imatrix::alarm::{alarms, calibrate, score, CalibrationParams};
-use okid::IoRecord;
-use sysid::{identify, IdentifyParams};
-use testbeds::smd::{self, Output, SimOptions};
+mod common;
 
-fn channels(rec: &smd::SimRecord) -> (Vec<&[f64]>, Vec<&[f64]>) {
-    (
-        rec.commanded.iter().map(Vec::as_slice).collect(),
-        rec.outputs.iter().map(Vec::as_slice).collect(),
-    )
-}
+use common::{channels, identify_smd, order6};
+use imatrix::alarm::{alarms, calibrate, score, CalibrationParams};
+use testbeds::smd::{self, Output, SimOptions};
 
 #[test]
 fn section3_identified_calibrated_one_alarm_per_fault_over_ten_seeds() {
     let model = smd::model(Output::Displacement);
-    let names = |p: &str| (1..=3).map(|i| format!("{p}{i}")).collect::<Vec<_>>();
     for seed in 0..10u64 {
         let sim = |seconds: f64, s: u64, faults| {
             smd::simulate(
@@ -30,21 +23,7 @@ fn section3_identified_calibrated_one_alarm_per_fault_over_ten_seeds() {
             )
         };
         let healthy = sim(499.9, 100 + seed, Vec::new());
-        let (u, y) = channels(&healthy);
-        let id = identify(
-            &[IoRecord {
-                inputs: &u,
-                outputs: &y,
-            }],
-            smd::DT,
-            names("u"),
-            names("y"),
-            &IdentifyParams {
-                order: Some(6),
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let id = identify_smd(&healthy, &order6());
         let det = imatrix::synthesize(&id.model, &Default::default()).unwrap();
         let second = sim(499.9, 200 + seed, Vec::new());
         let (u, y) = channels(&second);

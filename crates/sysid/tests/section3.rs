@@ -1,9 +1,11 @@
 //! Identification of the paper's Section III system from simulated records.
 
+mod common;
+
+use common::{channels, identify_smd, order6};
 use lti::StateSpace;
-use okid::IoRecord;
 use std::f64::consts::PI;
-use sysid::{identify, IdentifyParams};
+use sysid::IdentifyParams;
 use testbeds::smd::{self, Output, SimOptions};
 
 /// Exact natural frequencies (Hz) and damping ratios from the continuous model.
@@ -37,10 +39,6 @@ fn record(model: &StateSpace, seconds: f64, noise: f64, seed: u64, faulty: bool)
     )
 }
 
-fn names(p: &str) -> Vec<String> {
-    (1..=3).map(|i| format!("{p}{i}")).collect()
-}
-
 #[test]
 fn frequencies_within_005_percent_and_damping_within_10_percent() {
     let model = smd::model(Output::Displacement);
@@ -49,22 +47,7 @@ fn frequencies_within_005_percent_and_damping_within_10_percent() {
         // 5,000 samples: 499.9 s at 0.1 s.
         let rec = record(&model, 499.9, 0.01, seed, false);
         assert_eq!(rec.t.len(), 5000);
-        let u: Vec<&[f64]> = rec.commanded.iter().map(Vec::as_slice).collect();
-        let y: Vec<&[f64]> = rec.outputs.iter().map(Vec::as_slice).collect();
-        let id = identify(
-            &[IoRecord {
-                inputs: &u,
-                outputs: &y,
-            }],
-            smd::DT,
-            names("u"),
-            names("y"),
-            &IdentifyParams {
-                order: Some(6),
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let id = identify_smd(&rec, &order6());
         assert_eq!(id.modes.len(), 3, "{:?}", id.modes);
         for (m, (f, z)) in id.modes.iter().zip(&exact) {
             let df = (m.frequency_hz - f).abs() / f;
@@ -99,22 +82,7 @@ fn acceleration_output_identifies_d_and_the_detector_works() {
             ..Default::default()
         },
     );
-    let u: Vec<&[f64]> = healthy.commanded.iter().map(Vec::as_slice).collect();
-    let y: Vec<&[f64]> = healthy.outputs.iter().map(Vec::as_slice).collect();
-    let id = identify(
-        &[IoRecord {
-            inputs: &u,
-            outputs: &y,
-        }],
-        smd::DT,
-        names("u"),
-        names("y"),
-        &IdentifyParams {
-            order: Some(6),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let id = identify_smd(&healthy, &order6());
     // D = M^-1 = I, identified rather than assumed.
     let d = id.model.d();
     for i in 0..3 {
@@ -139,8 +107,7 @@ fn acceleration_output_identifies_d_and_the_detector_works() {
             ..Default::default()
         },
     );
-    let u: Vec<&[f64]> = faulty.commanded.iter().map(Vec::as_slice).collect();
-    let y: Vec<&[f64]> = faulty.outputs.iter().map(Vec::as_slice).collect();
+    let (u, y) = channels(&faulty);
     let e = imatrix::residuals(&det, &y, &u).unwrap();
     let p = det.horizon;
     for (i, res) in e.iter().enumerate() {
@@ -168,23 +135,13 @@ fn era_dc_gives_the_same_modes() {
     let model = smd::model(Output::Displacement);
     let exact = exact_modes();
     let rec = record(&model, 499.9, 0.01, 7, false);
-    let u: Vec<&[f64]> = rec.commanded.iter().map(Vec::as_slice).collect();
-    let y: Vec<&[f64]> = rec.outputs.iter().map(Vec::as_slice).collect();
-    let id = identify(
-        &[IoRecord {
-            inputs: &u,
-            outputs: &y,
-        }],
-        smd::DT,
-        names("u"),
-        names("y"),
+    let id = identify_smd(
+        &rec,
         &IdentifyParams {
-            order: Some(6),
             data_correlation: Some(2),
-            ..Default::default()
+            ..order6()
         },
-    )
-    .unwrap();
+    );
     assert_eq!(id.modes.len(), 3);
     for (m, (f, z)) in id.modes.iter().zip(&exact) {
         assert!(
