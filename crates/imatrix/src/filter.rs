@@ -12,8 +12,8 @@
 //! no allocation per sample. The batch form takes its windows straight from the record's
 //! columns. Both call the same kernel on windows in the same order, so they agree bit for bit.
 
-use crate::kernel::dot;
 use crate::Detector;
+use lti::kernel::dot;
 use rayon::prelude::*;
 use thiserror::Error;
 

@@ -27,7 +27,6 @@ pub mod alarm;
 mod detector;
 mod error;
 mod filter;
-mod kernel;
 mod synthesis;
 
 pub use detector::{

@@ -12,13 +12,15 @@
 //!   exponential of the augmented matrix;
 //! - [`model_file`]: the model file (JSON) every fdi command reads and writes;
 //! - [`record`]: the data CSV (a header of channel names, one row per sample);
-//! - [`atomic`]: output files written to a temporary file and renamed when complete.
+//! - [`atomic`]: output files written to a temporary file and renamed when complete;
+//! - [`kernel`]: the inner product the residual filters and OKID's correlations share.
 //!
 //! Matrices are [`faer::Mat<f64>`] throughout.
 #![deny(missing_docs)]
 
 pub mod atomic;
 mod error;
+pub mod kernel;
 pub mod model_file;
 pub mod record;
 mod statespace;

@@ -15,25 +15,8 @@
 
 use crate::IoRecord;
 use faer::Mat;
+use lti::kernel::dot;
 use rayon::prelude::*;
-
-/// Inner product with eight partial sums (vectorises).
-#[inline]
-pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 8];
-    let ca = a.chunks_exact(8);
-    let cb = b.chunks_exact(8);
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for t in 0..8 {
-            acc[t] += x[t] * y[t];
-        }
-    }
-    for (t, (x, y)) in ra.iter().zip(rb).enumerate() {
-        acc[t] += x * y;
-    }
-    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]))
-}
 
 /// Channel `c` of `z = [u; y]`.
 pub(crate) fn channel<'a>(rec: &IoRecord<'a>, r: usize, c: usize) -> &'a [f64] {

@@ -1,9 +1,9 @@
 //! Observer, system and observer-gain Markov parameters.
 
-use crate::gram::dot;
 use crate::solve::prediction_errors;
 use crate::{Diagnostics, Fit, IoRecord};
 use faer::Mat;
+use lti::kernel::dot;
 
 /// The result of [`crate::identify`]: the observer Markov parameters, and from them the
 /// system and observer-gain Markov parameters on demand.

@@ -1,4 +1,4 @@
-//! The one inner product every residual is made of.
+//! The one inner product the residual filters and the OKID correlations are made of.
 
 /// Inner product with eight independent partial sums, so the compiler can keep them in
 /// vector registers. The summation order depends on the length only, so the streaming and
