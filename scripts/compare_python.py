@@ -143,9 +143,7 @@ def compare(title, u, y, exact, true_f, dt, inputs, outputs):
     for extra, label in ((["--from-rest"], "`--from-rest` (mdof's assumption: the record starts at rest)"),
                          ([], "default (nothing assumed before the record)")):
         out = os.path.join(work, "m.json")
-        wall, rss, _ = run([FDI, "--quiet", "identify", data, "--inputs", ",".join(inputs),
-                            "--outputs", ",".join(outputs), "--order", str(ORDER),
-                            "--observer-order", str(L), "--out", out] + extra)
+        wall, rss, _ = run(fdi_cmd + ["--out", out] + extra)
         m = json.load(open(out))
         fa = np.array(m["a"])
         e = err(np.array(m["identification"]["system_markov"]), exact)

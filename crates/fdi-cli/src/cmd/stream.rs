@@ -135,6 +135,15 @@ struct Block {
     lines: Vec<u64>,
 }
 
+impl Block {
+    fn with_width(width: usize) -> Self {
+        Self {
+            values: Vec::with_capacity(BLOCK * width),
+            lines: Vec::with_capacity(BLOCK),
+        }
+    }
+}
+
 /// Reads and parses on a second thread, in blocks sent over a bounded channel (so memory stays
 /// bounded), and runs the filter on this one. A bad row ends the blocks with its error, after
 /// the rows before it: what they produce is written first, as in the row-by-row loop.
@@ -152,10 +161,7 @@ fn pipelined<R: std::io::Read + Send>(
             let mut record = csv::StringRecord::new();
             let (mut y, mut u) = (vec![0.0; q], vec![0.0; r]);
             let mut k = 0u64;
-            let mut block = Block {
-                values: Vec::with_capacity(BLOCK * width),
-                lines: Vec::with_capacity(BLOCK),
-            };
+            let mut block = Block::with_width(width);
             let mut step = |block: &mut Block| -> anyhow::Result<bool> {
                 let Some(line) = cols.read(&mut rdr, &mut record, source)? else {
                     return Ok(false);
@@ -172,13 +178,7 @@ fn pipelined<R: std::io::Read + Send>(
                 let more = step(&mut block);
                 let done = !matches!(more, Ok(true));
                 if done || block.lines.len() == BLOCK {
-                    let full = std::mem::replace(
-                        &mut block,
-                        Block {
-                            values: Vec::with_capacity(BLOCK * width),
-                            lines: Vec::with_capacity(BLOCK),
-                        },
-                    );
+                    let full = std::mem::replace(&mut block, Block::with_width(width));
                     // A closed channel means the consumer stopped (an error of its own).
                     if !full.lines.is_empty() && tx.send(Ok(full)).is_err() {
                         return;
