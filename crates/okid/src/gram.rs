@@ -80,10 +80,6 @@ pub(crate) fn full_gram(records: &[IoRecord<'_>], r: usize, q: usize, l: usize) 
     let mut g = Mat::<f64>::zeros(size, size);
     for rec in records {
         let n = rec.outputs[0].len();
-        if n <= l {
-            // Too short to hold one equation: it contributes nothing.
-            continue;
-        }
         let row = first_row(rec, r, w, l);
         let mut s = Mat::<f64>::zeros(size, size);
         for j in 0..=l {

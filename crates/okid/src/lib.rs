@@ -294,14 +294,21 @@ pub fn identify(records: &[IoRecord<'_>], params: &OkidParams) -> Result<Markov,
         };
         return identify(&recs, &unknown);
     }
-    let fit = solve::fit(records, r, q, l, params)?;
+    // A record no longer than the observer order holds no equation: leave it out here, so
+    // that nothing below has to allow for it.
+    let records: Vec<IoRecord<'_>> = records
+        .iter()
+        .filter(|rec| rec.outputs[0].len() > l)
+        .copied()
+        .collect();
+    let fit = solve::fit(&records, r, q, l, params)?;
     Ok(Markov::from_fit(
         fit,
         r,
         q,
         l,
         params.whiteness_lags,
-        records,
+        &records,
     ))
 }
 

@@ -33,9 +33,6 @@ impl Markov {
             let (mut ee, mut yy, mut count) = (0.0, 0.0, 0usize);
             for (rec, e) in records.iter().zip(&errors) {
                 let n = rec.outputs[0].len();
-                if n <= l {
-                    continue;
-                }
                 ee += dot(&e[c], &e[c]);
                 yy += dot(&rec.outputs[c][l..n], &rec.outputs[c][l..n]);
                 count += e[c].len();

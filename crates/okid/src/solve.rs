@@ -45,10 +45,7 @@ pub(crate) fn fit(
             }
         })
         .collect();
-    let equations: usize = records
-        .iter()
-        .map(|rec| rec.outputs[0].len().saturating_sub(l))
-        .sum();
+    let equations: usize = records.iter().map(|rec| rec.outputs[0].len() - l).sum();
 
     let mut gram_condition = f64::INFINITY;
     let mut solution: Option<Mat<f64>> = None; // scaled X (m x q)
@@ -224,7 +221,7 @@ pub(crate) fn prediction_errors(
             let n = rec.outputs[0].len();
             (0..q)
                 .map(|c| {
-                    let mut e = vec![0.0; n.saturating_sub(l)];
+                    let mut e = vec![0.0; n - l];
                     e.par_chunks_mut(CHUNK)
                         .enumerate()
                         .for_each(|(block, ech)| {
