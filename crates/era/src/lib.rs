@@ -23,7 +23,7 @@ mod modes;
 mod order;
 pub mod stabilization;
 
-pub use modes::{modes, Mode};
+pub use modes::{modes, pole_frequency_damping, Mode};
 pub use order::choose_order;
 
 use faer::Mat;
@@ -101,6 +101,20 @@ pub enum EraError {
         /// `beta r`.
         cols: usize,
     },
+    /// The Hankel size asked for makes a matrix above [`MAX_HANKEL_ENTRIES`].
+    #[error("alpha = {alpha} and beta = {beta} block rows and columns make a {what} of {} x {} entries, above the limit of {MAX_HANKEL_ENTRIES} entries", rows.map_or("more than 2^64".to_string(), |v| v.to_string()), cols.map_or("more than 2^64".to_string(), |v| v.to_string()))]
+    TooLarge {
+        /// `Hankel matrix` or `data-correlation matrix (ERA/DC)`.
+        what: &'static str,
+        /// Its rows (`None`: more than `usize` holds).
+        rows: Option<usize>,
+        /// Its columns.
+        cols: Option<usize>,
+        /// Block rows asked for.
+        alpha: usize,
+        /// Block columns asked for.
+        beta: usize,
+    },
     /// The Markov parameters are inconsistent in shape or not finite.
     #[error("invalid Markov parameters: {0}")]
     BadMarkov(String),
@@ -110,6 +124,58 @@ pub enum EraError {
     /// An SVD or eigendecomposition did not converge.
     #[error("the {0} did not converge")]
     NoConvergence(&'static str),
+}
+
+/// The largest Hankel (or ERA/DC correlation) matrix [`realize`] builds: `2^25` entries
+/// (256 MiB of `f64`; its SVD takes minutes). Larger ones are refused before allocation.
+pub const MAX_HANKEL_ENTRIES: usize = 1 << 25;
+
+/// Checks that `alpha x beta` blocks of `q x r` Markov parameters (with `xi` block lags of
+/// ERA/DC) make matrices within [`MAX_HANKEL_ENTRIES`], and returns the Markov parameters
+/// after `Y_0` they need (`alpha + beta`, plus `2 xi + 1` for ERA/DC).
+pub fn check_size(
+    q: usize,
+    r: usize,
+    alpha: usize,
+    beta: usize,
+    xi: Option<usize>,
+) -> Result<usize, EraError> {
+    let too_large =
+        |what: &'static str, rows: Option<usize>, cols: Option<usize>| EraError::TooLarge {
+            what,
+            rows,
+            cols,
+            alpha,
+            beta,
+        };
+    let fits = |rows: Option<usize>, cols: Option<usize>| {
+        rows.zip(cols)
+            .and_then(|(a, b)| a.checked_mul(b))
+            .is_some_and(|e| e <= MAX_HANKEL_ENTRIES)
+    };
+    let (rows, cols) = (alpha.checked_mul(q), beta.checked_mul(r));
+    if !fits(rows, cols) {
+        return Err(too_large("Hankel matrix", rows, cols));
+    }
+    let extra = match xi {
+        None => Some(0),
+        Some(xi) => xi.checked_mul(2).and_then(|x| x.checked_add(1)),
+    };
+    if let Some(xi) = xi {
+        // 2 xi + 2 Hankel matrices, and the (xi + 1) alpha q square correlation matrix.
+        let side = xi.checked_add(1).and_then(|x| x.checked_mul(alpha * q));
+        let stack = extra
+            .and_then(|x| x.checked_add(1))
+            .and_then(|x| x.checked_mul(alpha * q));
+        if !fits(side, side) || !fits(stack, cols) {
+            return Err(too_large("data-correlation matrix (ERA/DC)", side, side));
+        }
+    }
+    alpha
+        .checked_add(beta)
+        .zip(extra)
+        .and_then(|(a, x)| a.checked_add(x))
+        .ok_or_else(|| too_large("Hankel matrix", rows, cols))
 }
 
 /// The block Hankel matrix `H(s)`, `alpha q x beta r`, block `(a, b) = Y_(a+b+1+s)`.
@@ -217,13 +283,13 @@ pub fn realize(markov: &[Mat<f64>], params: &EraParams) -> Result<Realization, E
         .unwrap_or(available.saturating_sub(alpha))
         .max(1);
     let xi = params.data_correlation;
-    let extra = xi.map_or(0, |x| 2 * x + 1);
-    if alpha + beta + extra > available {
+    let needed = check_size(q, r, alpha, beta, xi)?;
+    if needed > available {
         return Err(EraError::TooFewMarkov {
             available,
             alpha,
             beta,
-            needed: alpha + beta + extra,
+            needed,
         });
     }
     if let Some(xi) = xi {

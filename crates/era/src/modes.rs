@@ -24,6 +24,19 @@ use faer::{c64, Mat};
 use serde::Serialize;
 use std::f64::consts::PI;
 
+/// Natural frequency (Hz) and damping ratio of the discrete pole `lambda` sampled at `dt`:
+/// `s = ln(lambda) / dt`, `f = |s| / (2 pi)`, `zeta = -Re(s) / |s|`. The zero pole (no
+/// continuous counterpart) gives `(0, 1)`.
+pub fn pole_frequency_damping(lambda: c64, dt: f64) -> (f64, f64) {
+    if lambda.norm() == 0.0 {
+        return (0.0, 1.0);
+    }
+    let s = lambda.ln() / dt;
+    let w = s.norm();
+    let zeta = if w > 0.0 { -s.re / w } else { 1.0 };
+    (w / (2.0 * PI), zeta)
+}
+
 /// One mode of a realization.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Mode {
@@ -93,13 +106,7 @@ pub fn modes(real: &Realization, dt: f64) -> Result<Vec<Mode>, EraError> {
         if l.im < 0.0 {
             continue;
         }
-        let s = l.ln() / dt;
-        let frequency_hz = s.norm() / (2.0 * PI);
-        let damping_ratio = if s.norm() > 0.0 {
-            -s.re / s.norm()
-        } else {
-            1.0
-        };
+        let (frequency_hz, damping_ratio) = pole_frequency_damping(l, dt);
         let shape: Vec<c64> = (0..q).map(|i| obs[(i, k)]).collect();
         // Scale: largest entry 1.
         let big =
@@ -141,4 +148,30 @@ pub fn modes(real: &Realization, dt: f64) -> Result<Vec<Mode>, EraError> {
     }
     out.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
     Ok(out)
+}
+
+#[cfg(test)]
+mod pole_tests {
+    use super::*;
+
+    #[test]
+    fn a_pole_gives_its_continuous_frequency_and_damping() {
+        // lambda = exp(s dt) with s = -zeta w + i w sqrt(1 - zeta^2).
+        let (f, zeta, dt) = (12.5, 0.03, 1e-3);
+        let w = 2.0 * PI * f;
+        let s = c64::new(-zeta * w, w * (1.0 - zeta * zeta).sqrt());
+        let lambda = c64::new(
+            (s.re * dt).exp() * (s.im * dt).cos(),
+            (s.re * dt).exp() * (s.im * dt).sin(),
+        );
+        let (fg, zg) = pole_frequency_damping(lambda, dt);
+        assert!(
+            (fg - f).abs() < 1e-9 * f && (zg - zeta).abs() < 1e-9,
+            "{fg} {zg}"
+        );
+        // A real pole in (0, 1) is an overdamped (first-order) one: damping 1.
+        let (_, z) = pole_frequency_damping(c64::new(0.5, 0.0), dt);
+        assert!((z - 1.0).abs() < 1e-12);
+        assert_eq!(pole_frequency_damping(c64::new(0.0, 0.0), dt), (0.0, 1.0));
+    }
 }

@@ -14,7 +14,6 @@
 use crate::{hankel, EraError};
 use faer::{c64, Mat};
 use serde::Serialize;
-use std::f64::consts::PI;
 
 /// Relative frequency tolerance of a stable pole.
 pub const FREQ_TOL: f64 = 0.01;
@@ -125,9 +124,7 @@ pub fn stabilization(
             if l.im < 0.0 || l.norm() == 0.0 {
                 continue;
             }
-            let sc = l.ln() / dt;
-            let f = sc.norm() / (2.0 * PI);
-            let z = -sc.re / sc.norm();
+            let (f, z) = crate::pole_frequency_damping(l, dt);
             let shape: Vec<c64> = (0..q)
                 .map(|i| {
                     (0..n)
@@ -166,6 +163,7 @@ pub fn stabilization(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     #[test]
     fn a_true_mode_is_stable_across_orders() {

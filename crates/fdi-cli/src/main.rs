@@ -5,6 +5,8 @@
 
 mod args;
 mod cmd;
+mod hints;
+mod io;
 mod plot;
 mod progress;
 mod report;
@@ -32,6 +34,9 @@ fn main() -> ExitCode {
                 }
             }
             eprintln!("error: {err:#}");
+            if let Some(hint) = hints::for_error(&err) {
+                eprintln!("hint: {hint}");
+            }
             ExitCode::from(2)
         }
     }

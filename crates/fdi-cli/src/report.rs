@@ -65,9 +65,13 @@ fn synthesis_table(det: &Detector) {
 }
 
 /// One line per actuator after monitoring: `(RMS, max |e|)` of each residual.
-pub fn monitor(det: &Detector, stats: &[(f64, f64)]) {
+pub fn monitor(det: &Detector, summary: &imatrix::monitor::Summary) {
     println!("{:<12} {:>12} {:>12}", "actuator", "RMS", "max |e|");
-    for (a, (rms, max)) in det.actuators.iter().zip(stats) {
+    for (a, (rms, max)) in det
+        .actuators
+        .iter()
+        .zip(summary.rms.iter().zip(&summary.max_abs))
+    {
         println!("{:<12} {:>12.4e} {:>12.4e}", a.name, rms, max);
     }
 }

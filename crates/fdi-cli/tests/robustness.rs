@@ -7,18 +7,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 
 fn detector(d: &Path) {
-    fdi_ok(
-        &[
-            "simulate",
-            "smd",
-            "--faulty",
-            "--out",
-            "run.csv",
-            "--model-out",
-            "m.json",
-        ],
-        d,
-    );
+    common::simulate_smd(d, &["--faulty"]);
     fdi_ok(&["synthesize", "m.json", "--out", "det.json"], d);
 }
 

@@ -50,7 +50,7 @@ fn bench_filter(c: &mut Criterion) {
         b.iter(|| imatrix::residuals(black_box(&det), &yr, &ur).unwrap())
     });
     g.bench_function(BenchmarkId::new("streaming (one thread)", len), |b| {
-        let mut f = ResidualFilter::new(&det);
+        let mut f = ResidualFilter::new(&det).unwrap();
         let mut acc = 0.0;
         b.iter(|| {
             f.reset();
@@ -91,7 +91,7 @@ fn bench_stream(c: &mut Criterion) {
     let mut g = c.benchmark_group("stream p=160 q=2 r=2");
     g.throughput(Throughput::Elements(len as u64));
     g.bench_function("filter + alarms, per sample", |b| {
-        let mut f = ResidualFilter::new(&det);
+        let mut f = ResidualFilter::new(&det).unwrap();
         let mut mon = AlarmMonitor::new(&cal);
         b.iter(|| {
             f.reset();

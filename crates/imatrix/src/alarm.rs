@@ -18,8 +18,7 @@
 //! `P = R W dt / 3600`, and the threshold is `sqrt(mean(m) chi2_(1-P)(nu) / nu)`, raised to
 //! at least [`CALIBRATION_MARGIN`] times the largest `s` seen on the calibration records (so
 //! that heavier-than-Gaussian tails from model error cannot alarm on healthy data).
-//! Chi-square quantiles use the Wilson-Hilferty transformation, accurate to about 1% in
-//! the quantile for `nu >= 3`.
+//! Quantiles come from statrs (the exact laws, not an approximation).
 //!
 //! # Alarms ([`AlarmMonitor`], [`alarms`])
 //! An alarm starts at the first sample with `s >= threshold`, and ends once `s` has stayed
@@ -34,6 +33,11 @@ use thiserror::Error;
 /// The calibration threshold is at least this many times the largest windowed RMS seen on
 /// the calibration records.
 pub const CALIBRATION_MARGIN: f64 = 1.25;
+
+/// The longest window (and hold) of the alarm statistic, samples: `2^22`, 70 minutes at
+/// 1 kHz. The statistic keeps its window in memory (8 bytes a sample per actuator), so a
+/// longer one is refused rather than allocated.
+pub const MAX_WINDOW: usize = 1 << 22;
 
 /// Settings of [`calibrate`].
 #[derive(Debug, Clone, PartialEq)]
@@ -114,59 +118,22 @@ pub enum CalibrationError {
     ZeroResidual(String),
 }
 
-/// Standard normal quantile (Acklam's rational approximation, relative error < 1.2e-9).
-#[allow(clippy::excessive_precision)] // the published coefficients, as printed
+/// Standard normal quantile `Phi^-1(p)`, `p` in `(0, 1)` (statrs: the inverse error
+/// function, accurate to rounding).
 pub fn normal_quantile(p: f64) -> f64 {
-    const A: [f64; 6] = [
-        -3.969683028665376e1,
-        2.209460984245205e2,
-        -2.759285104469687e2,
-        1.383577518672690e2,
-        -3.066479806614716e1,
-        2.506628277459239,
-    ];
-    const B: [f64; 5] = [
-        -5.447609879822406e1,
-        1.615858368580409e2,
-        -1.556989798598866e2,
-        6.680131188771972e1,
-        -1.328068155288572e1,
-    ];
-    const C: [f64; 6] = [
-        -7.784894002430293e-3,
-        -3.223964580411365e-1,
-        -2.400758277161838,
-        -2.549732539343734,
-        4.374664141464968,
-        2.938163982698783,
-    ];
-    const D: [f64; 4] = [
-        7.784695709041462e-3,
-        3.224671290700398e-1,
-        2.445134137142996,
-        3.754408661907416,
-    ];
-    let p = p.clamp(1e-300, 1.0 - 1e-16);
-    let low = 0.02425;
-    if p < low {
-        let q = (-2.0 * p.ln()).sqrt();
-        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
-            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
-    } else if p <= 1.0 - low {
-        let q = p - 0.5;
-        let r = q * q;
-        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
-            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
-    } else {
-        -normal_quantile(1.0 - p)
-    }
+    use statrs::distribution::{ContinuousCDF, Normal};
+    // The standard normal's parameters are valid: construction cannot fail.
+    Normal::new(0.0, 1.0).map_or(f64::NAN, |n| n.inverse_cdf(p.clamp(1e-300, 1.0 - 1e-16)))
 }
 
-/// Chi-square quantile with `nu` degrees of freedom (Wilson-Hilferty).
+/// Chi-square quantile with `nu > 0` (possibly fractional) degrees of freedom (statrs:
+/// bisection and Newton steps on the regularized incomplete gamma function).
 pub fn chi2_quantile(p: f64, nu: f64) -> f64 {
-    let z = normal_quantile(p);
-    let h = 2.0 / (9.0 * nu);
-    nu * (1.0 - h + z * h.sqrt()).powi(3).max(0.0)
+    use statrs::distribution::{ChiSquared, ContinuousCDF};
+    match ChiSquared::new(nu) {
+        Ok(chi2) => chi2.inverse_cdf(p.clamp(0.0, 1.0 - 1e-16)),
+        Err(_) => f64::NAN,
+    }
 }
 
 /// Sliding mean square over a window, O(1) per sample, exact re-summation every window.
@@ -218,10 +185,17 @@ pub fn calibrate(
     params: &CalibrationParams,
 ) -> Result<Calibration, CalibrationError> {
     let w = params.window;
-    if w == 0 {
-        return Err(CalibrationError::BadParameter(
-            "window must be at least 1 sample".into(),
-        ));
+    if !(1..=MAX_WINDOW).contains(&w) {
+        return Err(CalibrationError::BadParameter(format!(
+            "window = {w} samples is outside 1..={MAX_WINDOW}"
+        )));
+    }
+    if let Some(hold) = params.hold {
+        if !(1..=MAX_WINDOW).contains(&hold) {
+            return Err(CalibrationError::BadParameter(format!(
+                "hold = {hold} samples is outside 1..={MAX_WINDOW}"
+            )));
+        }
     }
     if !(params.false_alarm_rate.is_finite() && params.false_alarm_rate > 0.0) {
         return Err(CalibrationError::BadParameter(format!(
@@ -369,6 +343,11 @@ impl AlarmMonitor {
     /// The windowed RMS of each actuator after the last push.
     pub fn levels(&self) -> &[f64] {
         &self.levels
+    }
+
+    /// The alarm changes of the last push.
+    pub fn changes(&self) -> &[AlarmChange] {
+        &self.changes
     }
 
     /// Pushes the residuals of one sample at time `t`; returns the alarm changes it caused.
@@ -579,12 +558,125 @@ mod tests {
 
     #[test]
     fn quantiles_match_tables() {
-        assert!((normal_quantile(0.975) - 1.959964).abs() < 1e-6);
-        assert!((normal_quantile(0.999) - 3.090232).abs() < 1e-6);
-        assert!((normal_quantile(1e-7) + 5.199338).abs() < 1e-5);
+        assert!((normal_quantile(0.975) - 1.959_963_985).abs() < 1e-8);
+        assert!((normal_quantile(0.999) - 3.090_232_306).abs() < 1e-8);
+        assert!((normal_quantile(1e-7) + 5.199_337_582).abs() < 1e-8);
         // chi2 tables: nu = 10, p = 0.999 -> 29.588; nu = 4, p = 0.99 -> 13.277.
-        assert!((chi2_quantile(0.999, 10.0) / 29.588 - 1.0).abs() < 0.01);
-        assert!((chi2_quantile(0.99, 4.0) / 13.277 - 1.0).abs() < 0.01);
+        assert!((chi2_quantile(0.999, 10.0) / 29.588 - 1.0).abs() < 2e-5);
+        assert!((chi2_quantile(0.99, 4.0) / 13.277 - 1.0).abs() < 5e-5);
+    }
+
+    /// For an even number of degrees of freedom `2k` the chi-square survival function has a
+    /// closed form, `exp(-x/2) sum_(j<k) (x/2)^j / j!`: the quantiles the calibration uses
+    /// (tail probabilities down to 1e-9) must invert it.
+    #[test]
+    fn chi2_quantile_inverts_the_closed_form_tail() {
+        let survival = |x: f64, k: usize| {
+            let (mut term, mut sum) = (1.0, 0.0);
+            for j in 0..k {
+                if j > 0 {
+                    term *= x / 2.0 / j as f64;
+                }
+                sum += term;
+            }
+            (-x / 2.0).exp() * sum
+        };
+        for k in [1usize, 2, 5, 16] {
+            for tail in [0.1, 1e-3, 1e-6, 1e-9] {
+                let x = chi2_quantile(1.0 - tail, 2.0 * k as f64);
+                let got = survival(x, k);
+                assert!(
+                    (got / tail - 1.0).abs() < 1e-4,
+                    "nu = {}, tail {tail}: quantile {x} has tail {got}",
+                    2 * k
+                );
+            }
+        }
+    }
+
+    fn one_output_detector() -> Detector {
+        Detector {
+            dt: 0.001,
+            variant: crate::Variant::Acceleration,
+            horizon: 1,
+            states: 1,
+            inputs: vec!["u1".into()],
+            outputs: vec!["y".into()],
+            rel_tol: 1e-10,
+            actuators: vec![crate::ActuatorEquation {
+                name: "u1".into(),
+                n: vec![1.0],
+                a: vec![vec![1.0], vec![0.0]],
+                b: vec![0.0, 0.0],
+                diagnostics: crate::Diagnostics {
+                    eq9_residual: 0.0,
+                    rank: 1,
+                    unknowns: 1,
+                    equations: 1,
+                    cutoff: 0.0,
+                    singular_values: vec![1.0],
+                    gain: 1.0,
+                    ignored_direct_term: 0.0,
+                },
+            }],
+            calibration: None,
+        }
+    }
+
+    /// The threshold against a computation that shares nothing with the code: for white
+    /// Gaussian residuals of standard deviation `sigma`, `W` times the windowed mean square
+    /// over `sigma^2` is exactly chi-square with `W` degrees of freedom, so the threshold is
+    /// `sigma sqrt(chi2_(1-P)(W) / W)` with `P = R W dt / 3600`, or the margin times the
+    /// largest windowed RMS (summed here window by window) if that is higher. Each is checked
+    /// at a setting where it is the one that decides; a tripled (or halved) threshold fails.
+    #[test]
+    fn calibration_threshold_matches_an_independent_computation() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let det = one_output_detector();
+        let sigma = 0.37;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let e: Vec<f64> = (0..400_000)
+            .map(|_| {
+                let z: f64 = StandardNormal.sample(&mut rng);
+                sigma * z
+            })
+            .collect();
+        let brute_max = |w: usize| {
+            e.windows(w)
+                .map(|win| (win.iter().map(|v| v * v).sum::<f64>() / w as f64).sqrt())
+                .fold(0.0, f64::max)
+        };
+        // Very rare false alarms on a short window: the chi-square quantile decides (upper
+        // tail P = 1e-6 * 4 * 1e-3 / 3600 = 1.1e-12).
+        let calibrated = |window: usize, false_alarm_rate: f64| {
+            let params = CalibrationParams {
+                window,
+                false_alarm_rate,
+                ..Default::default()
+            };
+            calibrate(&det, &[vec![e.clone()]], &params).unwrap()
+        };
+        let (w, rate) = (4, 1e-6);
+        let c = calibrated(w, rate);
+        let p = rate * w as f64 * det.dt / 3600.0;
+        let expected = sigma * (chi2_quantile(1.0 - p, w as f64) / w as f64).sqrt();
+        assert!(
+            expected > CALIBRATION_MARGIN * brute_max(w),
+            "the quantile decides here: {expected} vs {}",
+            CALIBRATION_MARGIN * brute_max(w)
+        );
+        let got = c.actuators[0].threshold;
+        assert!((got / expected - 1.0).abs() < 0.03, "{got} vs {expected}");
+        assert!((c.actuators[0].dof / w as f64 - 1.0).abs() < 0.1);
+        // Frequent false alarms allowed: the margin over the largest healthy level decides.
+        let (w, rate) = (16, 3600.0 / (16.0 * 0.001) * 0.2);
+        let c = calibrated(w, rate);
+        let expected = CALIBRATION_MARGIN * brute_max(w);
+        let got = c.actuators[0].threshold;
+        assert!((got / expected - 1.0).abs() < 1e-9, "{got} vs {expected}");
+        assert!((c.actuators[0].calibration_max / brute_max(w) - 1.0).abs() < 1e-9);
+        assert!((c.actuators[0].healthy_rms / sigma - 1.0).abs() < 0.01);
     }
 
     fn cal(threshold: f64, window: usize, hold: usize) -> Calibration {
@@ -670,32 +762,7 @@ mod tests {
 
     #[test]
     fn calibration_threshold_exceeds_healthy_levels() {
-        let det = Detector {
-            dt: 0.001,
-            variant: crate::Variant::Acceleration,
-            horizon: 1,
-            states: 1,
-            inputs: vec!["u1".into()],
-            outputs: vec!["y".into()],
-            rel_tol: 1e-10,
-            actuators: vec![crate::ActuatorEquation {
-                name: "u1".into(),
-                n: vec![1.0],
-                a: vec![vec![1.0], vec![0.0]],
-                b: vec![0.0, 0.0],
-                diagnostics: crate::Diagnostics {
-                    eq9_residual: 0.0,
-                    rank: 1,
-                    unknowns: 1,
-                    equations: 1,
-                    cutoff: 0.0,
-                    singular_values: vec![1.0],
-                    gain: 1.0,
-                    ignored_direct_term: 0.0,
-                },
-            }],
-            calibration: None,
-        };
+        let det = one_output_detector();
         // Deterministic pseudo-noise.
         let mut x = 0.5f64;
         let e: Vec<f64> = (0..200_000)
@@ -707,7 +774,6 @@ mod tests {
         let c = calibrate(&det, &[vec![e.clone()]], &CalibrationParams::default()).unwrap();
         let a = &c.actuators[0];
         assert!(a.threshold >= CALIBRATION_MARGIN * a.calibration_max);
-        assert!(a.threshold < 10.0 * a.healthy_rms, "{a:?}");
         let time: Vec<f64> = (0..e.len()).map(|k| k as f64 * 0.001).collect();
         assert!(alarms(&c, &time, &[e])[0].is_empty());
         let short = calibrate(&det, &[vec![vec![0.1; 100]]], &CalibrationParams::default());

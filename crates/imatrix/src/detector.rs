@@ -79,7 +79,7 @@ pub struct Diagnostics {
 #[non_exhaustive]
 pub enum DetectorFileError {
     /// The file could not be opened, read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// The file.
         path: PathBuf,
@@ -87,7 +87,7 @@ pub enum DetectorFileError {
         source: std::io::Error,
     },
     /// The file is not a detector file.
-    #[error("{path}: not a valid detector file: {message} (make one with `fdi synthesize`)")]
+    #[error("{path}: not a valid detector file: {message}")]
     Json {
         /// The file.
         path: PathBuf,
@@ -135,6 +135,11 @@ impl Detector {
         if p == 0 {
             return Err("horizon 0: a detection equation needs p >= 1".into());
         }
+        // p + 1 coefficients per equation: the file must hold them, so a horizon that the
+        // coefficients do not match is refused below; this only guards the arithmetic.
+        let Some(len) = p.checked_add(1) else {
+            return Err(format!("horizon {p} is larger than any record could hold"));
+        };
         if q == 0 || self.inputs.is_empty() {
             return Err("a detector needs at least one input and one output channel".into());
         }
@@ -159,10 +164,19 @@ impl Detector {
                     "calibration: one entry per input, in the order of inputs, is expected".into(),
                 );
             }
-            if cal.window == 0 || cal.hold == 0 || !(cal.release > 0.0 && cal.release <= 1.0) {
-                return Err(
-                    "calibration: window and hold must be at least 1 and release in (0, 1]".into(),
-                );
+            for (field, v) in [("window", cal.window), ("hold", cal.hold)] {
+                if !(1..=crate::alarm::MAX_WINDOW).contains(&v) {
+                    return Err(format!(
+                        "calibration: {field} = {v} samples is outside 1..={} (the limit of the alarm statistic's memory)",
+                        crate::alarm::MAX_WINDOW
+                    ));
+                }
+            }
+            if !(cal.release > 0.0 && cal.release <= 1.0) {
+                return Err(format!(
+                    "calibration: release = {} must be in (0, 1]",
+                    cal.release
+                ));
             }
             if cal
                 .actuators
@@ -179,11 +193,10 @@ impl Detector {
                     eq.name
                 ));
             }
-            if eq.a.len() != p + 1 || eq.b.len() != p + 1 {
+            if eq.a.len() != len || eq.b.len() != len {
                 return Err(format!(
-                    "actuator {:?}: expected {} coefficients a_0..a_p and b_0..b_p (p = {p}), found {} and {}",
+                    "actuator {:?}: expected {len} coefficients a_0..a_p and b_0..b_p (horizon p = {p}), found {} and {}",
                     eq.name,
-                    p + 1,
                     eq.a.len(),
                     eq.b.len()
                 ));

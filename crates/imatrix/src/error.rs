@@ -14,7 +14,7 @@ pub enum SynthesisError {
         r: usize,
     },
     /// The horizon asked for is too short for the interaction matrix to exist.
-    #[error("horizon p = {p} is too short for n = {n}, q = {q}, r = {r} ({variant} variant needs {condition}); use --horizon {minimal} or more")]
+    #[error("horizon p = {p} is too short for n = {n}, q = {q}, r = {r} ({variant} variant needs {condition}): the smallest feasible horizon is {minimal}")]
     InfeasibleHorizon {
         /// Horizon asked for.
         p: usize,
@@ -41,6 +41,19 @@ pub enum SynthesisError {
         what: &'static str,
         /// Norm of the projected column over the norm of the column.
         ratio: f64,
+    },
+    /// The horizon needs an interaction system larger than the limit
+    /// ([`crate::SynthesisParams::max_system_entries`]).
+    #[error("horizon p = {p} needs an interaction system of {} entries per actuator (Eq. 9), above the limit of {limit}; {}", entries.map_or("more than 2^64".to_string(), |e| e.to_string()), largest.map_or("even the smallest feasible horizon exceeds it: the model has too many states or channels for this machine".to_string(), |l| format!("the largest horizon within it is {l}")))]
+    TooLarge {
+        /// Horizon asked for.
+        p: usize,
+        /// Entries it needs (`None`: more than `usize` holds).
+        entries: Option<usize>,
+        /// The limit.
+        limit: usize,
+        /// The largest feasible horizon within the limit, if any.
+        largest: Option<usize>,
     },
     /// A parameter is out of range.
     #[error("invalid synthesis parameter: {0}")]

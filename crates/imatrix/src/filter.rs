@@ -34,6 +34,9 @@ pub enum FilterError {
     /// Channels of different lengths.
     #[error("channels have different lengths ({0} and {1} samples)")]
     Lengths(usize, usize),
+    /// The detector's equations are inconsistent (see [`Detector::validate`]).
+    #[error("the detector is invalid: {0}")]
+    InvalidDetector(String),
     /// The record is shorter than one full history.
     #[error("the record has {found} samples; horizon p = {p} needs at least {} for one residual", .p + 1)]
     TooShort {
@@ -120,17 +123,19 @@ pub struct ResidualFilter {
 }
 
 impl ResidualFilter {
-    /// A filter for the detector, with an empty history.
-    pub fn new(det: &Detector) -> Self {
+    /// A filter for the detector, with an empty history; an error if the detector's
+    /// equations are inconsistent ([`Detector::validate`]).
+    pub fn new(det: &Detector) -> Result<Self, FilterError> {
+        det.validate().map_err(FilterError::InvalidDetector)?;
         let layout = Layout::new(det);
         let channels = layout.q + layout.r;
-        Self {
+        Ok(Self {
             history: vec![0.0; channels * 2 * layout.len],
             head: 0,
             seen: 0,
             out: vec![0.0; layout.r],
             layout,
-        }
+        })
     }
 
     /// Forgets the history (the next `p` pushes return `None` again).
@@ -186,6 +191,7 @@ pub fn residuals(
     outputs: &[&[f64]],
     inputs: &[&[f64]],
 ) -> Result<Vec<Vec<f64>>, FilterError> {
+    det.validate().map_err(FilterError::InvalidDetector)?;
     let layout = Layout::new(det);
     if outputs.len() != layout.q {
         return Err(FilterError::Channels {

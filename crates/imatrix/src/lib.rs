@@ -16,6 +16,9 @@
 //!   scoring against known faults.
 //! - [`ResidualFilter`] runs them on a stream, one sample at a time; [`residuals`] runs them
 //!   on a whole record, actuators in parallel. Both give bit-identical numbers.
+//! - [`monitor`] is the monitoring engine over both: time stamps checked, residuals, alarms
+//!   and their summary, sample by sample ([`monitor::Monitor`]) or on whole arrays
+//!   ([`monitor::monitor`]), with the same checks and results.
 //!
 //! # References
 //! - B. H. Koh, Z. Li, P. Dharap, S. Nagarajaiah, M. Q. Phan, "Actuator failure detection
@@ -27,6 +30,7 @@ pub mod alarm;
 mod detector;
 mod error;
 mod filter;
+pub mod monitor;
 mod synthesis;
 
 pub use detector::{
@@ -34,4 +38,4 @@ pub use detector::{
 };
 pub use error::SynthesisError;
 pub use filter::{residuals, FilterError, ResidualFilter};
-pub use synthesis::{minimal_horizon, synthesize, SynthesisParams, Variant};
+pub use synthesis::{minimal_horizon, synthesize, SynthesisParams, Variant, MAX_SYSTEM_ENTRIES};

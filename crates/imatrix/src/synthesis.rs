@@ -81,6 +81,23 @@ pub struct SynthesisParams {
     pub isolation_tol: f64,
     /// Solve the actuators' systems in parallel (rayon). Default `true`.
     pub parallel: bool,
+    /// Largest interaction system (`pq x m` entries, Eq. 9) built; a horizon that needs more
+    /// is refused before anything is allocated. Default [`MAX_SYSTEM_ENTRIES`].
+    pub max_system_entries: usize,
+}
+
+/// The default limit on the entries of one actuator's interaction system: `2^25` (256 MiB
+/// of `f64`; with its SVD about a gigabyte per actuator solved at once, and minutes of work).
+pub const MAX_SYSTEM_ENTRIES: usize = 1 << 25;
+
+/// Entries `pq x (n + (r - 1) m_u)` of the interaction system at horizon `p`, `None` on
+/// overflow.
+fn system_entries(n: usize, r: usize, q: usize, p: usize, variant: Variant) -> Option<usize> {
+    let m = variant
+        .input_columns(p)
+        .checked_mul(r - 1)?
+        .checked_add(n)?;
+    p.checked_mul(q)?.checked_mul(m)
 }
 
 impl Default for SynthesisParams {
@@ -92,6 +109,7 @@ impl Default for SynthesisParams {
             direct_term_tol: 1e-8,
             isolation_tol: 1e-8,
             parallel: true,
+            max_system_entries: MAX_SYSTEM_ENTRIES,
         }
     }
 }
@@ -165,6 +183,19 @@ pub fn synthesize(
             },
         });
     }
+    let fits = |p: usize| {
+        system_entries(n, r, q, p, variant).is_some_and(|e| e <= params.max_system_entries)
+    };
+    if !fits(p) {
+        // The largest horizon that fits (the entries grow with p).
+        let largest = lti::search::largest_holding(minimal, p, fits);
+        return Err(SynthesisError::TooLarge {
+            p,
+            entries: system_entries(n, r, q, p, variant),
+            limit: params.max_system_entries,
+            largest,
+        });
+    }
 
     // Markov parameters Y_0 .. Y_p, with Y_0 = 0 in the displacement variant.
     let mut markov = model.markov(p + 1);
@@ -221,6 +252,11 @@ pub fn synthesize(
     })
 }
 
+/// Singular values of the other actuators' `Y_s^j` below this fraction of the largest are
+/// taken as zero when their span is projected out of `Y_s^i` (Eq. 14): the columns are
+/// measured gains, so directions `1e-12` below the largest are rounding, not influence.
+const SPAN_REL_TOL: f64 = 1e-12;
+
 struct Shared<'a> {
     model: &'a StateSpace,
     variant: Variant,
@@ -231,19 +267,67 @@ struct Shared<'a> {
     params: &'a SynthesisParams,
 }
 
+/// The minimum-norm solution of Eq. 9 and how well it holds.
+struct Eq9 {
+    /// `CM_i` (`q x pq`).
+    cm: Mat<f64>,
+    singular_values: Vec<f64>,
+    rank: usize,
+    cutoff: f64,
+    /// `||CM_i G - R||_F / ||R||_F`.
+    residual: f64,
+}
+
 impl Shared<'_> {
     /// Column `j` of `Y_k`.
     fn y(&self, k: usize, j: usize) -> faer::ColRef<'_, f64> {
         self.markov[k].col(j)
     }
 
+    /// `N_i' Y_k^i` for a row vector `x` (`q` entries).
+    fn along(&self, x: &[f64], k: usize, i: usize) -> f64 {
+        let y = self.y(k, i);
+        x.iter().enumerate().map(|(row, v)| v * y[row]).sum()
+    }
+
+    /// The equation of actuator `i`: the interaction system (Eq. 9-10), its minimum-norm
+    /// solution, the isolating direction `N_i` (Eq. 14) and the coefficients (Eq. 21-22 or
+    /// Eq. 28).
     fn actuator(&self, i: usize) -> Result<ActuatorEquation, SynthesisError> {
+        let name = &self.model.inputs()[i];
+        let (g, rhs) = self.interaction_system(i);
+        let (unknowns, equations) = (g.nrows(), g.ncols());
+        let eq9 = solve_eq9(g, rhs, self.params.rel_tol).ok_or_else(|| SynthesisError::Svd {
+            name: name.clone(),
+            rows: unknowns,
+            cols: equations,
+        })?;
+        let (nvec, gain) = self.isolating_direction(i)?;
+        let (a, b) = self.coefficients(i, &nvec, &eq9.cm);
+        Ok(ActuatorEquation {
+            name: name.clone(),
+            n: nvec,
+            a,
+            b,
+            diagnostics: Diagnostics {
+                eq9_residual: eq9.residual,
+                rank: eq9.rank,
+                unknowns,
+                equations,
+                cutoff: eq9.cutoff,
+                singular_values: eq9.singular_values,
+                gain,
+                ignored_direct_term: 0.0,
+            },
+        })
+    }
+
+    /// Eq. 9-10: `G = [O, T_j (j != i)]` (`pq x m`) and `R = -[C A^p, C C_j (j != i)]`
+    /// (`q x m`), `m = n + (r - 1) m_u`, so that `CM_i G = R`.
+    fn interaction_system(&self, i: usize) -> (Mat<f64>, Mat<f64>) {
         let (n, r, q, p) = (self.model.n(), self.model.r(), self.model.q(), self.p);
-        let name = self.model.inputs()[i].clone();
         let mu = self.variant.input_columns(p);
         let m = n + (r - 1) * mu;
-
-        // G = [O, T_j (j != i)] (pq x m) and R = -[C A^p, C C_j (j != i)] (q x m).
         let mut g = Mat::<f64>::zeros(p * q, m);
         let mut rhs = Mat::<f64>::zeros(q, m);
         g.submatrix_mut(0, 0, p * q, n).copy_from(self.obs);
@@ -255,12 +339,14 @@ impl Shared<'_> {
         let mut col = n;
         for j in (0..r).filter(|&j| j != i) {
             for b in 0..mu {
+                // Column b of T_j: block row a is Y_(a-b)^j for a >= b (Eq. 6 / Eq. 25).
                 for a in b..p {
                     let yk = self.y(a - b, j);
                     for row in 0..q {
                         g[(a * q + row, col)] = yk[row];
                     }
                 }
+                // Column b of C C_j: Y_(p-b)^j.
                 let yk = self.y(p - b, j);
                 for row in 0..q {
                     rhs[(row, col)] = -yk[row];
@@ -268,68 +354,18 @@ impl Shared<'_> {
                 col += 1;
             }
         }
+        (g, rhs)
+    }
 
-        // Each column of G and R is one scalar equation per row of CM_i; scaling an
-        // equation changes neither the solution set nor its minimum-norm member, and unit
-        // columns make the SVD's rounding (and the cut-off) independent of the state basis's
-        // and the Markov parameters' scales.
-        let rhs_norm = frobenius(&rhs);
-        let mut col_norms = vec![1.0; m];
-        for (col, cn) in col_norms.iter_mut().enumerate() {
-            let norm = g.col(col).norm_l2();
-            if norm > 0.0 {
-                *cn = norm;
-                let inv = 1.0 / norm;
-                for row in 0..p * q {
-                    g[(row, col)] *= inv;
-                }
-                for row in 0..q {
-                    rhs[(row, col)] *= inv;
-                }
-            }
-        }
-        // Minimum-norm solution CM_i = R G^+ with a relative cut-off.
-        let svd = g.thin_svd().map_err(|_| SynthesisError::Svd {
-            name: name.clone(),
-            rows: p * q,
-            cols: m,
-        })?;
-        let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
-        let smax = s.first().copied().unwrap_or(0.0);
-        let cutoff = self.params.rel_tol * smax;
-        let rank = s.iter().take_while(|&&v| v > cutoff && v > 0.0).count();
-        let (u, v) = (svd.U(), svd.V());
-        // (R V_k S_k^-1) U_k'
-        let mut rv = &rhs * v.subcols(0, rank);
-        for k in 0..rank {
-            let inv = 1.0 / s[k];
-            for row in 0..q {
-                rv[(row, k)] *= inv;
-            }
-        }
-        let cm = &rv * u.subcols(0, rank).transpose();
-        // The residual of the equations as posed (unscaled columns).
-        let mut resid = &(&cm * &g) - &rhs;
-        for col in 0..m {
-            let norm = col_norms[col];
-            for row in 0..q {
-                resid[(row, col)] *= norm;
-            }
-        }
-        let eq9_residual = if rhs_norm > 0.0 {
-            frobenius(&resid) / rhs_norm
-        } else {
-            frobenius(&resid)
-        };
-
-        // N_i (Eq. 14): projection of Y_s^i onto the complement of the other Y_s^j.
-        let s_idx = match self.variant {
-            Variant::Displacement => 1,
-            Variant::Acceleration => 0,
-        };
-        let what = match self.variant {
-            Variant::Displacement => "C B_i",
-            Variant::Acceleration => "D_i",
+    /// Eq. 14: `N_i`, the unit projection of `Y_s^i` onto the orthogonal complement of the
+    /// other actuators' `Y_s^j` (`s = 1`, `C B`, for displacement output; `s = 0`, `D`, for
+    /// acceleration output), and the gain `|N_i' Y_s^i|`.
+    fn isolating_direction(&self, i: usize) -> Result<(Vec<f64>, f64), SynthesisError> {
+        let (r, q) = (self.model.r(), self.model.q());
+        let name = &self.model.inputs()[i];
+        let (s_idx, what) = match self.variant {
+            Variant::Displacement => (1, "C B_i"),
+            Variant::Acceleration => (0, "D_i"),
         };
         let own: Vec<f64> = (0..q).map(|row| self.y(s_idx, i)[row]).collect();
         let own_norm = own.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -348,7 +384,7 @@ impl Shared<'_> {
             let omax = if os.dim() > 0 { os[0] } else { 0.0 };
             let ou = osvd.U();
             for k in 0..os.dim() {
-                if os[k] > 1e-12 * omax && os[k] > 0.0 {
+                if os[k] > SPAN_REL_TOL * omax && os[k] > 0.0 {
                     let proj: f64 = (0..q).map(|row| ou[(row, k)] * own[row]).sum();
                     for (row, nv) in nvec.iter_mut().enumerate() {
                         *nv -= proj * ou[(row, k)];
@@ -363,55 +399,103 @@ impl Shared<'_> {
             0.0
         };
         if !(own_norm > 0.0 && ratio > self.params.isolation_tol) {
-            return Err(SynthesisError::NotIsolable { name, what, ratio });
+            return Err(SynthesisError::NotIsolable {
+                name: name.clone(),
+                what,
+                ratio,
+            });
         }
         for v in &mut nvec {
             *v /= n_norm;
         }
-        let gain: f64 = nvec.iter().zip(&own).map(|(a, b)| a * b).sum::<f64>().abs();
+        let gain = nvec.iter().zip(&own).map(|(a, b)| a * b).sum::<f64>().abs();
+        Ok((nvec, gain))
+    }
 
-        // Coefficients, Eq. 21-22 (Eq. 28): a_0 = N', block m of N' CM_i is a_(p-m).
+    /// Eq. 21-22 (Eq. 28 for acceleration output): `a_0 = N_i'`, `a_(p-m)` = block `m` of
+    /// `N_i' CM_i`; `b_(p-b) = -(N_i' Y_(p-b)^i + sum_(a >= b) (N_i' CM_i)_a Y_(a-b)^i)` for
+    /// `b = 0..p-1` (with `Y_0 = 0`, the last is `-N_i' C B_i`, as Eq. 22 has it), and
+    /// `b_0 = -N_i' D_i`.
+    fn coefficients(&self, i: usize, nvec: &[f64], cm: &Mat<f64>) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let (q, p) = (self.model.q(), self.p);
         let ncm: Vec<f64> = (0..p * q)
             .map(|c| (0..q).map(|row| nvec[row] * cm[(row, c)]).sum())
             .collect();
         let mut a = vec![vec![0.0; q]; p + 1];
-        a[0].clone_from(&nvec);
+        a[0] = nvec.to_vec();
         for blk in 0..p {
             a[p - blk].copy_from_slice(&ncm[blk * q..(blk + 1) * q]);
         }
-        // beta column b (input u_i(k - p + b)) = -(N' Y_(p-b)^i + sum_(a >= b) ncm_a Y_(a-b)^i);
-        // with Y_0 = 0 (displacement) the last one is -N' C B_i, as Eq. 22 has it.
-        let ndot = |x: &[f64], k: usize| -> f64 {
-            let y = self.y(k, i);
-            (0..q).map(|row| x[row] * y[row]).sum()
-        };
-        let mut bcoef = vec![0.0; p + 1];
-        for b in 0..p {
-            let mut v = ndot(&nvec, p - b);
-            for blk in b..p {
-                v += ndot(&ncm[blk * q..(blk + 1) * q], blk - b);
+        let mut b = vec![0.0; p + 1];
+        for col in 0..p {
+            let mut v = self.along(nvec, p - col, i);
+            for blk in col..p {
+                v += self.along(&ncm[blk * q..(blk + 1) * q], blk - col, i);
             }
-            bcoef[p - b] = -v;
+            b[p - col] = -v;
         }
-        bcoef[0] = -ndot(&nvec, 0);
-
-        Ok(ActuatorEquation {
-            name,
-            n: nvec,
-            a,
-            b: bcoef,
-            diagnostics: Diagnostics {
-                eq9_residual,
-                rank,
-                unknowns: p * q,
-                equations: m,
-                cutoff,
-                singular_values: s,
-                gain,
-                ignored_direct_term: 0.0,
-            },
-        })
+        b[0] = -self.along(nvec, 0, i);
+        (a, b)
     }
+}
+
+/// Eq. 9 solved for the minimum-norm `CM_i = R G^+`, singular values below
+/// `rel_tol * s_max` treated as zero; `None` if the SVD fails.
+///
+/// Each column of `G` and `R` is one scalar equation per row of `CM_i`; scaling an
+/// equation changes neither the solution set nor its minimum-norm member, and unit columns
+/// make the SVD's rounding (and the cut-off) independent of the state basis's and the
+/// Markov parameters' scales. The residual is of the equations as posed (unscaled).
+fn solve_eq9(mut g: Mat<f64>, mut rhs: Mat<f64>, rel_tol: f64) -> Option<Eq9> {
+    let (rows, m, q) = (g.nrows(), g.ncols(), rhs.nrows());
+    let rhs_norm = rhs.norm_l2();
+    let mut col_norms = vec![1.0; m];
+    for (col, cn) in col_norms.iter_mut().enumerate() {
+        let norm = g.col(col).norm_l2();
+        if norm > 0.0 {
+            *cn = norm;
+            let inv = 1.0 / norm;
+            for row in 0..rows {
+                g[(row, col)] *= inv;
+            }
+            for row in 0..q {
+                rhs[(row, col)] *= inv;
+            }
+        }
+    }
+    let svd = g.thin_svd().ok()?;
+    let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
+    let smax = s.first().copied().unwrap_or(0.0);
+    let cutoff = rel_tol * smax;
+    let rank = s.iter().take_while(|&&v| v > cutoff && v > 0.0).count();
+    let (u, v) = (svd.U(), svd.V());
+    // (R V_k S_k^-1) U_k'
+    let mut rv = &rhs * v.subcols(0, rank);
+    for k in 0..rank {
+        let inv = 1.0 / s[k];
+        for row in 0..q {
+            rv[(row, k)] *= inv;
+        }
+    }
+    let cm = &rv * u.subcols(0, rank).transpose();
+    let mut resid = &(&cm * &g) - &rhs;
+    for (col, norm) in col_norms.iter().enumerate() {
+        for row in 0..q {
+            resid[(row, col)] *= norm;
+        }
+    }
+    let residual = if rhs_norm > 0.0 {
+        resid.norm_l2() / rhs_norm
+    } else {
+        resid.norm_l2()
+    };
+    Some(Eq9 {
+        cm,
+        singular_values: s,
+        rank,
+        cutoff,
+        residual,
+    })
 }
 
 #[cfg(test)]

@@ -26,7 +26,7 @@ fn streaming_equals_batch_bit_for_bit() {
         let yr: Vec<&[f64]> = y.iter().map(Vec::as_slice).collect();
         let ur: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
         let batch = imatrix::residuals(&det, &yr, &ur).unwrap();
-        let mut f = ResidualFilter::new(&det);
+        let mut f = ResidualFilter::new(&det).unwrap();
         let p = det.horizon;
         let (mut ys, mut us) = (vec![0.0; q], vec![0.0; r]);
         for k in 0..len {

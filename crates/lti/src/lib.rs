@@ -13,7 +13,8 @@
 //! - [`model_file`]: the model file (JSON) every fdi command reads and writes;
 //! - [`record`]: the data CSV (a header of channel names, one row per sample);
 //! - [`atomic`]: output files written to a temporary file and renamed when complete;
-//! - [`kernel`]: the inner product the residual filters and OKID's correlations share.
+//! - [`kernel`]: the inner product the residual filters and OKID's correlations share;
+//! - [`search`]: the bisection behind the limits that errors report.
 //!
 //! Matrices are [`faer::Mat<f64>`] throughout.
 #![deny(missing_docs)]
@@ -23,6 +24,7 @@ mod error;
 pub mod kernel;
 pub mod model_file;
 pub mod record;
+pub mod search;
 mod statespace;
 pub mod zoh;
 

@@ -35,7 +35,7 @@ pub struct ModelFile {
 #[non_exhaustive]
 pub enum ModelFileError {
     /// The file could not be opened, read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// The file.
         path: PathBuf,
@@ -69,12 +69,12 @@ pub enum ModelFileError {
         why: &'static str,
     },
     /// The matrices, sample time or names are inconsistent.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Model {
         /// The file.
         path: PathBuf,
-        /// What is wrong.
-        source: ModelError,
+        /// What is wrong (part of this message, so not a separate cause).
+        error: ModelError,
     },
     /// The file declares a format version this build does not know.
     #[error("{path}: model-file version {found} is not supported (this fdi reads version {MODEL_FILE_VERSION}); upgrade fdi or rewrite the file")]
@@ -150,7 +150,7 @@ impl ModelFile {
             if rows.len() != expected_rows {
                 return Err(ModelFileError::Model {
                     path: path.to_owned(),
-                    source: ModelError::Shape {
+                    error: ModelError::Shape {
                         name: field,
                         rows: rows.len(),
                         cols: rows.first().map_or(cols, |r| r.len()),
@@ -174,10 +174,10 @@ impl ModelFile {
         let c = matrix("c", &raw.c, q, n, "c is q x n, one row per output")?;
         let d = matrix("d", &raw.d, q, r, "d is q x r")?;
         let model =
-            StateSpace::new(a, b, c, d, raw.dt, raw.inputs, raw.outputs).map_err(|source| {
+            StateSpace::new(a, b, c, d, raw.dt, raw.inputs, raw.outputs).map_err(|error| {
                 ModelFileError::Model {
                     path: path.to_owned(),
-                    source,
+                    error,
                 }
             })?;
         Ok(Self {

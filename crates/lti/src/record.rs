@@ -32,7 +32,7 @@ pub struct Record {
 #[non_exhaustive]
 pub enum RecordError {
     /// The file could not be opened or read.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// The file.
         path: PathBuf,
@@ -108,7 +108,7 @@ pub enum RecordError {
         available: String,
     },
     /// No time column and no sample time given.
-    #[error("{path}: no time column (`t` or `time`); add one or pass --dt SECONDS")]
+    #[error("{path}: no time column (`t` or `time`) and no sample time given")]
     NoTime {
         /// The file.
         path: PathBuf,
@@ -128,7 +128,7 @@ pub enum RecordError {
         previous: f64,
     },
     /// The time column is not uniformly spaced.
-    #[error("{path}: line {line}: time step {step} s differs from the median step {median} s by more than {tol} of it; fdi needs uniformly sampled data (resample first)")]
+    #[error("{path}: line {line}: time step {step} s differs from the sample time {median} s by more than {tol} of it; fdi needs uniformly sampled data (resample first)")]
     TimeNotUniform {
         /// The file.
         path: PathBuf,
@@ -136,13 +136,16 @@ pub enum RecordError {
         line: u64,
         /// The step ending at this line.
         step: f64,
-        /// The median step.
+        /// The sample time checked against: the median step of a record read alone, the
+        /// detector's sample time when monitoring.
         median: f64,
         /// The tolerance used.
         tol: f64,
     },
     /// `--dt` disagrees with the time column.
-    #[error("{path}: --dt {given} s disagrees with the time column's step {found} s; drop --dt or fix it")]
+    #[error(
+        "{path}: the sample time given, {given} s, disagrees with the time column's step {found} s"
+    )]
     DtConflict {
         /// The file.
         path: PathBuf,
@@ -160,7 +163,7 @@ pub enum RecordError {
         message: String,
     },
     /// The sample time given is not usable.
-    #[error("--dt {0} is not a positive finite number of seconds")]
+    #[error("sample time {0} is not a positive finite number of seconds")]
     BadDt(f64),
     /// A record has fewer samples than the step needs.
     #[error("{path}: {found} samples, but {needed} are needed ({why})")]
@@ -174,6 +177,40 @@ pub enum RecordError {
         /// What needs them.
         why: String,
     },
+}
+
+/// Why a time stamp does not follow the previous one at the sample time.
+#[derive(Debug, Clone, Copy, PartialEq, Error)]
+pub enum TimeStepError {
+    /// The time does not increase.
+    #[error("time {time} does not increase from the previous sample's {previous}")]
+    NotIncreasing {
+        /// This sample's time.
+        time: f64,
+        /// The previous sample's time.
+        previous: f64,
+    },
+    /// The step is off the sample time by more than [`TIME_STEP_TOLERANCE`] of it.
+    #[error("time step {step} s differs from the sample time {reference} s by more than {TIME_STEP_TOLERANCE} of it")]
+    NotUniform {
+        /// The step ending at this sample.
+        step: f64,
+        /// The sample time it is checked against.
+        reference: f64,
+    },
+}
+
+/// The one rule for time stamps, in every reader and monitor (batch and stream alike): each
+/// step `time - previous` is positive and within [`TIME_STEP_TOLERANCE`] of `reference`.
+pub fn check_step(previous: f64, time: f64, reference: f64) -> Result<(), TimeStepError> {
+    let step = time - previous;
+    if step.is_nan() || step <= 0.0 {
+        return Err(TimeStepError::NotIncreasing { time, previous });
+    }
+    if (step - reference).abs() > TIME_STEP_TOLERANCE * reference || reference.is_nan() {
+        return Err(TimeStepError::NotUniform { step, reference });
+    }
+    Ok(())
 }
 
 /// True for the names the time column may have.
@@ -288,7 +325,7 @@ impl Record {
         if is_mat {
             Self::read_mat(path, columns)
         } else if columns.is_some() {
-            Err(RecordError::Mat { path: path.to_owned(), message: "--columns names the columns of a matrix in a MAT file; a CSV names its columns in its header".into() })
+            Err(RecordError::Mat { path: path.to_owned(), message: "column names are given for the matrix of a MAT file; a CSV names its columns in its header".into() })
         } else {
             Self::read_csv_channels(path, wanted)
         }
@@ -362,7 +399,7 @@ impl Record {
                     }
                 }
                 if names.is_empty() {
-                    return Err(err("no numeric vector variables; store one vector per channel, or pass --columns NAMES for a matrix".into()));
+                    return Err(err("no numeric vector variables; store one vector per channel, or one matrix with its column names given".into()));
                 }
             }
             Some(wanted) => {
@@ -374,7 +411,7 @@ impl Record {
                 let [m] = matrices[..] else {
                     let found: Vec<&str> = matrices.iter().map(|a| a.name()).collect();
                     return Err(err(format!(
-                        "--columns needs exactly one matrix in the file, found {} ({})",
+                        "column names were given, which needs exactly one matrix in the file; found {} ({})",
                         found.len(),
                         found.join(", ")
                     )));
@@ -388,7 +425,7 @@ impl Record {
                     (c, false)
                 } else {
                     return Err(err(format!(
-                        "matrix {:?} is {r} x {c}, but --columns names {} channels",
+                        "matrix {:?} is {r} x {c}, but {} channels were named for its columns",
                         m.name(),
                         wanted.len()
                     )));
@@ -476,6 +513,37 @@ impl Record {
         names.iter().map(|n| self.channel(n)).collect()
     }
 
+    /// Checks every step of the time column (if any) against the sample time `reference`
+    /// with [`check_step`], the rule the row-by-row monitor applies.
+    pub fn check_steps(&self, reference: f64) -> Result<(), RecordError> {
+        let Some(t) = &self.time else { return Ok(()) };
+        for (k, w) in t.windows(2).enumerate() {
+            // Line numbers in messages count the header as line 1.
+            let line = k as u64 + 3;
+            match check_step(w[0], w[1], reference) {
+                Ok(()) => {}
+                Err(TimeStepError::NotIncreasing { time, previous }) => {
+                    return Err(RecordError::TimeNotIncreasing {
+                        path: self.source.clone(),
+                        line,
+                        time,
+                        previous,
+                    })
+                }
+                Err(TimeStepError::NotUniform { step, reference }) => {
+                    return Err(RecordError::TimeNotUniform {
+                        path: self.source.clone(),
+                        line,
+                        step,
+                        median: reference,
+                        tol: TIME_STEP_TOLERANCE,
+                    })
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The sample time and the time of the first sample: from the time column (checked for
     /// uniform spacing, and against `given` when both exist) or from `given` (first sample at 0).
     pub fn timing(&self, given: Option<f64>) -> Result<(f64, f64), RecordError> {
@@ -499,20 +567,9 @@ impl Record {
                     path: self.source.clone(),
                     found: t.len(),
                     needed: 2,
-                    why: "two time stamps give the sample time; or pass --dt".into(),
+                    why: "two time stamps give the sample time, unless it is given".into(),
                 }),
             };
-        }
-        // Line numbers in messages count the header as line 1.
-        for (k, w) in t.windows(2).enumerate() {
-            if w[1] <= w[0] {
-                return Err(RecordError::TimeNotIncreasing {
-                    path: self.source.clone(),
-                    line: k as u64 + 3,
-                    time: w[1],
-                    previous: w[0],
-                });
-            }
         }
         // The median step is the reference, so that one gap is reported where it is; the
         // sample time is the mean step, the more precise for rounded time stamps.
@@ -520,18 +577,7 @@ impl Record {
         let mid = steps.len() / 2;
         let median = *steps.select_nth_unstable_by(mid, f64::total_cmp).1;
         let mean = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
-        for (k, w) in t.windows(2).enumerate() {
-            let step = w[1] - w[0];
-            if (step - median).abs() > TIME_STEP_TOLERANCE * median {
-                return Err(RecordError::TimeNotUniform {
-                    path: self.source.clone(),
-                    line: k as u64 + 3,
-                    step,
-                    median,
-                    tol: TIME_STEP_TOLERANCE,
-                });
-            }
-        }
+        self.check_steps(median)?;
         if let Some(g) = given {
             if (g - mean).abs() > TIME_STEP_TOLERANCE * mean {
                 return Err(RecordError::DtConflict {

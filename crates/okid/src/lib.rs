@@ -117,6 +117,29 @@ impl Default for OkidParams {
     }
 }
 
+/// The largest number of unknowns per output (`r + l (r + q)`) OKID takes on: `2^14`. Its
+/// Gram matrix then holds `2^28` entries (2 GiB), factored in tens of seconds; a larger
+/// observer order is refused before anything is allocated.
+pub const MAX_UNKNOWNS: usize = 1 << 14;
+
+/// The largest observer order within [`MAX_UNKNOWNS`] for `r` inputs and `q` outputs.
+pub fn max_observer_order(r: usize, q: usize) -> usize {
+    MAX_UNKNOWNS.saturating_sub(r) / (r + q).max(1)
+}
+
+/// The unknowns per output, `r + l (r + q)`, of observer order `l`, or an error if they
+/// exceed [`MAX_UNKNOWNS`] (checked before anything is allocated).
+pub fn check_observer_order(l: usize, r: usize, q: usize) -> Result<usize, OkidError> {
+    match l.checked_mul(r + q).and_then(|x| x.checked_add(r)) {
+        Some(u) if u <= MAX_UNKNOWNS => Ok(u),
+        unknowns => Err(OkidError::TooLarge {
+            observer_order: l,
+            unknowns,
+            max_order: max_observer_order(r, q),
+        }),
+    }
+}
+
 /// The observer order used when none is given: as many lags as the data supports with at
 /// least ten samples per unknown of each output's regression, `l = N_total / (10 (r + q))`,
 /// at most 1000 and at least `ceil(n / q)` when the model order `n` is known (the
@@ -216,6 +239,16 @@ pub enum OkidError {
     /// A numerical routine failed to converge.
     #[error("the {0} did not converge")]
     NoConvergence(&'static str),
+    /// The observer order gives more unknowns than [`MAX_UNKNOWNS`].
+    #[error("observer order {observer_order} gives {} unknowns per output, above the limit of {MAX_UNKNOWNS} (a Gram matrix of their square); the largest observer order within it is {max_order}", unknowns.map_or("more than 2^64".to_string(), |u| u.to_string()))]
+    TooLarge {
+        /// Observer order asked for.
+        observer_order: usize,
+        /// Unknowns per output (`None`: more than `usize` holds).
+        unknowns: Option<usize>,
+        /// The largest observer order within the limit.
+        max_order: usize,
+    },
     /// A parameter is out of range.
     #[error("invalid OKID parameter: {0}")]
     BadParameter(String),
@@ -234,7 +267,7 @@ pub fn identify(records: &[IoRecord<'_>], params: &OkidParams) -> Result<Markov,
         Some(l) => l,
         None => default_observer_order(total, r, q, params.expected_order),
     };
-    let unknowns = r + l * (r + q);
+    let unknowns = check_observer_order(l, r, q)?;
     // Equations at observer order k: the samples with k of history, or all of them from rest.
     let usable = |k: usize| -> usize {
         records
@@ -247,11 +280,10 @@ pub fn identify(records: &[IoRecord<'_>], params: &OkidParams) -> Result<Markov,
     };
     let equations = usable(l);
     if equations < unknowns {
-        // Largest k with usable(k) >= r + k (r + q).
-        let max_order = (1..=l)
-            .rev()
-            .find(|&k| usable(k) >= r + k * (r + q))
-            .unwrap_or(0);
+        // Largest k with usable(k) >= r + k (r + q): usable falls and the unknowns grow
+        // with k, so the test holds up to some k and fails after it (bisection).
+        let fits = |k: usize| usable(k) >= r + k * (r + q);
+        let max_order = lti::search::largest_holding(1, l, fits).unwrap_or(0);
         return Err(OkidError::TooLittleData {
             equations,
             unknowns,

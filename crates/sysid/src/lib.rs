@@ -128,6 +128,14 @@ pub enum SysidError {
     /// ERA could not realize a model.
     #[error(transparent)]
     Era(#[from] era::EraError),
+    /// The order asked for needs a Hankel matrix above [`era::MAX_HANKEL_ENTRIES`].
+    #[error("order n = {order} needs a Hankel matrix of at least (n + 1) x (n + 1) entries, above the limit of {} entries: the largest order within it is {max}", era::MAX_HANKEL_ENTRIES)]
+    OrderTooLarge {
+        /// Order asked for.
+        order: usize,
+        /// The largest order within the limit.
+        max: usize,
+    },
     /// The realized model is not a valid model (non-finite entries).
     #[error("the realized model is invalid: {0}")]
     Model(#[from] lti::ModelError),
@@ -142,19 +150,41 @@ pub fn identify(
     outputs: Vec<String>,
     params: &IdentifyParams,
 ) -> Result<Identified, SysidError> {
+    let (r, q) = (inputs.len(), outputs.len());
+    // Sizes first, before the costly fit: the order, the observer order and the Hankel size
+    // all decide how much is allocated.
+    if let Some(n) = params.order {
+        // alpha q > n and beta r > n: at least (n + 1)^2 Hankel entries.
+        let side = n.saturating_add(1);
+        if side
+            .checked_mul(side)
+            .is_none_or(|e| e > era::MAX_HANKEL_ENTRIES)
+        {
+            return Err(SysidError::OrderTooLarge {
+                order: n,
+                max: era::MAX_HANKEL_ENTRIES.isqrt() - 1,
+            });
+        }
+    }
+    let total: usize = records
+        .iter()
+        .map(|rec| rec.outputs.first().map_or(0, |c| c.len()))
+        .sum();
+    let l = params
+        .observer_order
+        .unwrap_or_else(|| okid::default_observer_order(total, r.max(1), q.max(1), params.order));
+    okid::check_observer_order(l, r, q)?;
+    let (da, db) = hankel_size(l, r.max(1), q.max(1), params.order);
+    let alpha = params.alpha.unwrap_or(da);
+    let beta = params.beta.unwrap_or(db);
+    let needed = era::check_size(q.max(1), r.max(1), alpha, beta, params.data_correlation)?;
     let okid_params = OkidParams {
-        observer_order: params.observer_order,
+        observer_order: Some(l),
         expected_order: params.order,
         ..params.okid.clone()
     };
     let markov = okid::identify(records, &okid_params)?;
-    let (r, q) = (inputs.len(), outputs.len());
-    let l = markov.observer_order();
-    let (da, db) = hankel_size(l, r, q, params.order);
-    let alpha = params.alpha.unwrap_or(da);
-    let beta = params.beta.unwrap_or(db);
-    let extra = params.data_correlation.map_or(0, |xi| 2 * xi + 1);
-    let ys = markov.system(alpha + beta + extra + 1);
+    let ys = markov.system(needed + 1);
     let real = era::realize(
         &ys,
         &EraParams {

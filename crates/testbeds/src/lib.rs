@@ -13,3 +13,46 @@ pub mod random;
 pub mod signals;
 pub mod smd;
 pub mod truss;
+
+/// The longest record the test beds simulate, in samples: `2 x 10^7` (5.5 hours at 1 kHz;
+/// about 1 GB for the truss's six channels and its time column).
+pub const MAX_SAMPLES: usize = 20_000_000;
+
+/// Why a record length cannot be simulated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LengthError {
+    /// Not a positive finite number of seconds.
+    #[error("record length {0} s is not a positive number of seconds")]
+    NotPositive(f64),
+    /// More samples than [`MAX_SAMPLES`].
+    #[error("record length {seconds} s at dt = {dt} s is {samples:.3e} samples, above the limit of {MAX_SAMPLES} (at most {max_seconds} s)")]
+    TooLong {
+        /// Seconds asked for.
+        seconds: f64,
+        /// Sample time.
+        dt: f64,
+        /// Samples it would take.
+        samples: f64,
+        /// The longest length within the limit, s.
+        max_seconds: f64,
+    },
+}
+
+/// The number of samples, `round(seconds / dt) + 1` (`t = 0` to `seconds`), of a simulated
+/// record, checked against [`MAX_SAMPLES`]. Every `simulate` of this crate takes its length
+/// this way; call it first on lengths that come from users.
+pub fn record_length(seconds: f64, dt: f64) -> Result<usize, LengthError> {
+    if !(seconds.is_finite() && seconds > 0.0) {
+        return Err(LengthError::NotPositive(seconds));
+    }
+    let samples = (seconds / dt).round() + 1.0;
+    if samples.is_nan() || samples > MAX_SAMPLES as f64 {
+        return Err(LengthError::TooLong {
+            seconds,
+            dt,
+            samples,
+            max_seconds: (MAX_SAMPLES - 1) as f64 * dt,
+        });
+    }
+    Ok(samples as usize)
+}

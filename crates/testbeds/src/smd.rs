@@ -151,7 +151,10 @@ pub struct SimRecord {
 /// Simulates the Section III system from rest under white-noise commanded inputs.
 pub fn simulate(model: &StateSpace, opts: &SimOptions) -> SimRecord {
     let dt = model.dt();
-    let len = (opts.seconds / dt).round() as usize + 1;
+    // Lengths from users are checked by `crate::record_length` first; here a bad one is
+    // a programming error.
+    let len = crate::record_length(opts.seconds, dt)
+        .unwrap_or_else(|e| panic!("SimOptions::seconds: {e}"));
     let mut rng = signals::rng(opts.seed);
     let commanded = signals::white_noise(&mut rng, model.r(), len, opts.input_std);
     let applied = applied_inputs(&commanded, &opts.faults, 0.0, dt);

@@ -465,7 +465,10 @@ fn butterworth2(x: &mut [f64], cutoff_hz: f64, dt: f64) {
 pub fn simulate(opts: &SimOptions) -> SimRecord {
     let fe = fe_model();
     let sys = model(&fe, &[0, 1, 2, 3]);
-    let len = (opts.seconds / DT).round() as usize + 1;
+    // Lengths from users are checked by `crate::record_length` first; here a bad one is
+    // a programming error.
+    let len = crate::record_length(opts.seconds, DT)
+        .unwrap_or_else(|e| panic!("SimOptions::seconds: {e}"));
     let mut rng = signals::rng(opts.seed);
     let mut commanded = signals::white_noise(&mut rng, 2, len, opts.force_std);
     for f in &mut commanded {

@@ -1,7 +1,7 @@
 //! `fdi demo`: the paper's experiments, end to end.
 
 use crate::args::{DemoArgs, Testbed};
-use crate::cmd::{monitor, simulate};
+use crate::cmd::simulate;
 use anyhow::{bail, Context};
 use imatrix::SynthesisParams;
 use lti::model_file::ModelFile;
@@ -110,7 +110,7 @@ fn truss_demo(args: &DemoArgs) -> anyhow::Result<bool> {
         &[&inputs, &outputs],
         &[&faulty.forces, &faulty_outputs],
     );
-    let res = monitor::residuals(&det, &record, None)?;
+    let res = imatrix::monitor::monitor_record(&det, &record, None)?;
     println!();
     let ok = crate::report::against_truth(&det, &res.time, &res.residuals, &faults);
     if let Some(dir) = &args.out_dir {
@@ -141,7 +141,7 @@ fn truss_demo(args: &DemoArgs) -> anyhow::Result<bool> {
         file.extra.insert("identification".into(), id.metadata());
         file.write(&dir.join("model.json"))?;
         det.write(&dir.join("detector.json"))?;
-        monitor::write(&dir.join("residuals.csv"), &det, &res)?;
+        crate::io::write_residuals(&dir.join("residuals.csv"), &det, &res.time, &res.residuals)?;
         plot(
             &dir.join("residuals.png"),
             "truss, sensor set A (bays 4 and 8): residuals, shaker-off intervals shaded",
@@ -179,7 +179,7 @@ fn smd_demo(args: &DemoArgs) -> anyhow::Result<bool> {
         &[model.inputs(), model.outputs()],
         &[&rec.commanded, &rec.outputs],
     );
-    let res = monitor::residuals(&det, &record, None)?;
+    let res = imatrix::monitor::monitor_record(&det, &record, None)?;
     println!();
     let ok = crate::report::against_truth(&det, &res.time, &res.residuals, &faults);
     if let Some(dir) = &args.out_dir {
@@ -193,7 +193,7 @@ fn smd_demo(args: &DemoArgs) -> anyhow::Result<bool> {
         )?;
         ModelFile::new(model.clone()).write(&dir.join("model.json"))?;
         det.write(&dir.join("detector.json"))?;
-        monitor::write(&dir.join("residuals.csv"), &det, &res)?;
+        crate::io::write_residuals(&dir.join("residuals.csv"), &det, &res.time, &res.residuals)?;
         plot(
             &dir.join("residuals.png"),
             "Section III system (exact model): residuals, failure intervals shaded",
@@ -216,7 +216,7 @@ fn plot(
     title: &str,
     y_label: &str,
     det: &imatrix::Detector,
-    res: &monitor::Residuals,
+    res: &imatrix::monitor::Monitored,
     faults: &[testbeds::faults::FaultInterval],
 ) -> anyhow::Result<()> {
     let shaded: Vec<(usize, f64, f64)> = faults

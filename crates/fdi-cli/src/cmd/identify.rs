@@ -95,12 +95,8 @@ pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
             .iter()
             .take(4)
             .map(|l| {
-                let s = l.ln() / id.model.dt();
-                format!(
-                    "{:.2} Hz (|lambda| = {:.6})",
-                    s.im.abs() / (2.0 * std::f64::consts::PI),
-                    l.norm()
-                )
+                let (f, _) = era::pole_frequency_damping(*l, id.model.dt());
+                format!("{f:.2} Hz (|lambda| = {:.6})", l.norm())
             })
             .collect();
         let message = format!(

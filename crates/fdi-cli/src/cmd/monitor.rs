@@ -2,8 +2,8 @@
 
 use crate::args::MonitorArgs;
 use anyhow::{bail, Context};
+use imatrix::monitor::{Events, Monitor};
 use imatrix::Detector;
-use lti::record::{Record, TIME_STEP_TOLERANCE};
 use std::path::Path;
 
 pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
@@ -36,17 +36,14 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         Some(path) => read_truth(path, &det)?,
         None => Vec::new(),
     };
-    let rec = read_for(&det, &args.data, args.columns.as_deref())?;
-    let out = residuals(&det, &rec, args.dt)?;
-    let found = det
-        .calibration
-        .as_ref()
-        .map(|cal| imatrix::alarm::alarms(cal, &out.time, &out.residuals));
-    write(out_path, &det, &out)?;
-    if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &found) {
-        write_events(path, cal, found)?;
+    let rec = crate::io::read_for(&det, &args.data, args.columns.as_deref())?;
+    let out = imatrix::monitor::monitor_record(&det, &rec, args.dt)?;
+    crate::io::write_residuals(out_path, &det, &out.time, &out.residuals)?;
+    if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &out.alarms) {
+        crate::io::write_events(path, &Events::new(cal, found))?;
     }
-    let alarm_bands: Vec<(usize, f64, f64)> = found
+    let alarm_bands: Vec<(usize, f64, f64)> = out
+        .alarms
         .iter()
         .flat_map(|f| {
             f.iter().enumerate().flat_map(|(i, list)| {
@@ -56,10 +53,6 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         })
         .map(|(i, a, b)| (i, a, b.min(out.time.last().copied().unwrap_or(a))))
         .collect();
-    let levels = det
-        .calibration
-        .as_ref()
-        .map(|cal| imatrix::alarm::levels(cal, &out.residuals));
     let thresholds: Option<Vec<f64>> = det
         .calibration
         .as_ref()
@@ -89,25 +82,16 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
                     .map(|f| (f.actuator, f.start, f.end))
                     .collect::<Vec<_>>(),
                 alarms: &alarm_bands,
-                statistic: levels
+                statistic: out
+                    .levels
                     .as_ref()
                     .zip(thresholds.as_ref())
                     .map(|(l, t)| (l.as_slice(), t.as_slice())),
             },
         )?;
     }
-    let stats: Vec<(f64, f64)> = out
-        .residuals
-        .iter()
-        .map(|e| {
-            (
-                testbeds::signals::rms(e),
-                e.iter().fold(0.0f64, |m, v| m.max(v.abs())),
-            )
-        })
-        .collect();
-    crate::report::monitor(&det, &stats);
-    if let (Some(cal), Some(found)) = (&det.calibration, &found) {
+    crate::report::monitor(&det, &out.summary);
+    if let (Some(cal), Some(found)) = (&det.calibration, &out.alarms) {
         crate::report::alarms(cal, found);
     }
     if args.truth.is_some() {
@@ -127,7 +111,7 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
     let size = file.metadata().map(|m| m.len()).unwrap_or(0);
     let bar = crate::progress::bytes(size, "monitoring");
     let file = bar.wrap_read(file);
-    let mut outcome = crate::cmd::stream::Outcome::default();
+    let mut monitor = Monitor::new(det)?;
     lti::atomic::write_with(out_path, |w| -> anyhow::Result<()> {
         let mut sink = crate::cmd::stream::Sink {
             out: w,
@@ -136,70 +120,25 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
         };
         crate::cmd::stream::process(
             det,
+            &mut monitor,
             std::io::BufReader::with_capacity(1 << 16, file),
             &args.data,
             args.dt,
             &mut sink,
-            &mut outcome,
         )
     })?;
     bar.finish_and_clear();
-    if let (Some(path), Some(cal)) = (&args.events, &det.calibration) {
-        write_events(path, cal, &outcome.alarms)?;
+    let summary = monitor.summary();
+    let alarms = monitor.alarms();
+    if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &alarms) {
+        crate::io::write_events(path, &Events::new(cal, found))?;
     }
-    let stats: Vec<(f64, f64)> = outcome
-        .sum_sq
-        .iter()
-        .zip(&outcome.max_abs)
-        .map(|(s, m)| ((s / outcome.rows.max(1) as f64).sqrt(), *m))
-        .collect();
-    crate::report::monitor(det, &stats);
-    if let Some(cal) = &det.calibration {
-        crate::report::alarms(cal, &outcome.alarms);
+    crate::report::monitor(det, &summary);
+    if let (Some(cal), Some(found)) = (&det.calibration, &alarms) {
+        crate::report::alarms(cal, found);
     }
-    eprintln!("wrote {} ({} rows)", out_path.display(), outcome.rows);
+    eprintln!("wrote {} ({} rows)", out_path.display(), summary.rows);
     Ok(())
-}
-
-/// Reads the detector's channels (and the time column) of a data CSV or MAT file.
-pub fn read_for(det: &Detector, path: &Path, columns: Option<&[String]>) -> anyhow::Result<Record> {
-    let mut wanted = det.outputs.clone();
-    wanted.extend(det.inputs.iter().cloned());
-    Ok(Record::read_any(path, Some(&wanted), columns)?)
-}
-
-/// Writes the events file, keys in this order:
-/// `{"actuators": [{"name", "threshold", "alarms": [{"start", "end", "peak"}]}]}`
-/// (`end` is null for an alarm still on at the end of the record).
-pub fn write_events(
-    path: &Path,
-    cal: &imatrix::alarm::Calibration,
-    alarms: &[Vec<imatrix::alarm::Alarm>],
-) -> anyhow::Result<()> {
-    #[derive(serde::Serialize)]
-    struct Events<'a> {
-        actuators: Vec<Actuator<'a>>,
-    }
-    #[derive(serde::Serialize)]
-    struct Actuator<'a> {
-        name: &'a str,
-        threshold: f64,
-        alarms: &'a [imatrix::alarm::Alarm],
-    }
-    let events = Events {
-        actuators: cal
-            .actuators
-            .iter()
-            .zip(alarms)
-            .map(|(a, list)| Actuator {
-                name: &a.name,
-                threshold: a.threshold,
-                alarms: list,
-            })
-            .collect(),
-    };
-    let text = serde_json::to_string_pretty(&events)? + "\n";
-    lti::atomic::write_string(path, &text).with_context(|| format!("writing {}", path.display()))
 }
 
 /// The fault intervals of a truth file, by the detector's input names.
@@ -242,46 +181,4 @@ fn read_truth(path: &Path, det: &Detector) -> anyhow::Result<Vec<testbeds::fault
             ),
         })
         .collect()
-}
-
-/// Residuals of a record with their times.
-pub struct Residuals {
-    /// Time of each residual sample (`t0 + p dt` first).
-    pub time: Vec<f64>,
-    /// One vector per actuator.
-    pub residuals: Vec<Vec<f64>>,
-}
-
-/// Finds the detector's channels in the record, checks the sample time, runs the filter.
-pub fn residuals(det: &Detector, rec: &Record, dt: Option<f64>) -> anyhow::Result<Residuals> {
-    let (dt, t0) = rec.timing(dt)?;
-    if (dt - det.dt).abs() > TIME_STEP_TOLERANCE * det.dt {
-        bail!(
-            "{}: sample time {dt} s differs from the detector's {} s; the equations hold at the sample time they were built for (resample the data or identify at this rate)",
-            rec.source.display(),
-            det.dt
-        );
-    }
-    let y = rec.channels(&det.outputs)?;
-    let u = rec.channels(&det.inputs)?;
-    let residuals = imatrix::residuals(det, &y, &u)
-        .with_context(|| format!("monitoring {}", rec.source.display()))?;
-    let p = det.horizon;
-    let time = (p..rec.len())
-        .map(|k| match &rec.time {
-            Some(t) => t[k],
-            None => t0 + k as f64 * dt,
-        })
-        .collect();
-    Ok(Residuals { time, residuals })
-}
-
-/// Writes the residuals CSV: `t,<input 1>,<input 2>,...`.
-pub fn write(path: &Path, det: &Detector, res: &Residuals) -> anyhow::Result<()> {
-    let mut header = vec!["t".to_string()];
-    header.extend(det.inputs.iter().cloned());
-    let mut cols: Vec<&[f64]> = vec![&res.time];
-    cols.extend(res.residuals.iter().map(Vec::as_slice));
-    lti::record::write_csv(path, &header, &cols)
-        .with_context(|| format!("writing {}", path.display()))
 }

@@ -15,9 +15,11 @@ fn fraction(name: &str, v: f64) -> anyhow::Result<f64> {
 }
 
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
-    if !(args.seconds.is_finite() && args.seconds > 0.0) {
-        bail!("--seconds {} must be a positive number", args.seconds);
-    }
+    let dt = match args.testbed {
+        Testbed::Smd => smd::DT,
+        Testbed::Truss => truss::DT,
+    };
+    testbeds::record_length(args.seconds, dt).context("--seconds")?;
     match args.testbed {
         Testbed::Smd => simulate_smd(args),
         Testbed::Truss => simulate_truss(args),

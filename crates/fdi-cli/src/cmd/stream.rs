@@ -10,28 +10,16 @@
 //! mode everything written before it stays written.
 
 use crate::args::MonitorArgs;
-use anyhow::{bail, Context};
-use imatrix::alarm::{Alarm, AlarmChange, AlarmMonitor};
-use imatrix::{Detector, ResidualFilter};
+use anyhow::Context;
+use imatrix::alarm::AlarmChange;
+use imatrix::monitor::{check_sample_time, Monitor, MonitorError};
+use imatrix::Detector;
 use lti::record::{
     csv_error, csv_reader, format_number, header_column, is_time_name, parse_field, read_header,
-    RecordError, TIME_STEP_TOLERANCE,
+    RecordError,
 };
 use std::io::Write;
 use std::path::{Path, PathBuf};
-
-/// What a pass over the rows saw.
-#[derive(Debug, Default)]
-pub struct Outcome {
-    /// Residual rows written.
-    pub rows: usize,
-    /// Per actuator: sum of squares of the residual.
-    pub sum_sq: Vec<f64>,
-    /// Per actuator: largest |e|.
-    pub max_abs: Vec<f64>,
-    /// Per actuator: the alarms (with a calibrated detector), open ones last with no end.
-    pub alarms: Vec<Vec<Alarm>>,
-}
 
 /// How the loop writes.
 pub struct Sink<'a> {
@@ -43,14 +31,15 @@ pub struct Sink<'a> {
     pub alarm_lines: bool,
 }
 
-/// Runs the detector over CSV rows from `input`; `source` names it in messages.
+/// Runs the detector over CSV rows from `input` through `monitor`; `source` names it in
+/// messages. On an error the monitor holds what the rows before it produced.
 pub fn process(
     det: &Detector,
+    monitor: &mut Monitor,
     input: impl std::io::Read + Send,
     source: &Path,
     dt: Option<f64>,
     sink: &mut Sink<'_>,
-    outcome: &mut Outcome,
 ) -> anyhow::Result<()> {
     let mut rdr = csv_reader(input);
     let header = read_header(&mut rdr, source)?.ok_or_else(|| RecordError::Empty {
@@ -70,22 +59,14 @@ pub fn process(
         .collect::<Result<Vec<_>, _>>()?;
     let tcol = header.iter().position(|h| is_time_name(h));
     if let Some(dt) = dt {
-        if !(dt.is_finite() && dt > 0.0) {
-            bail!(RecordError::BadDt(dt));
-        }
-        if (dt - det.dt).abs() > TIME_STEP_TOLERANCE * det.dt {
-            bail!("--dt {dt} s differs from the detector's {} s; the equations hold at the sample time they were built for", det.dt);
-        }
+        check_sample_time(det, dt).context("--dt")?;
     }
     if tcol.is_none() && dt.is_none() {
-        bail!(RecordError::NoTime {
-            path: source.to_owned()
-        });
+        return Err(RecordError::NoTime {
+            path: source.to_owned(),
+        }
+        .into());
     }
-    let r = det.inputs.len();
-    outcome.sum_sq = vec![0.0; r];
-    outcome.max_abs = vec![0.0; r];
-    outcome.alarms = vec![Vec::new(); r];
     writeln!(sink.out, "t,{}", det.inputs.join(","))?;
     if sink.flush_each_row {
         sink.out.flush()?;
@@ -100,14 +81,10 @@ pub fn process(
     let mut rows = Rows {
         det,
         source,
-        filter: ResidualFilter::new(det),
-        monitor: det.calibration.as_ref().map(AlarmMonitor::new),
-        samples: 0,
-        last_t: None,
+        monitor,
         line_buf: String::new(),
         num: ryu::Buffer::new(),
         sink,
-        outcome,
     };
     if rows.sink.flush_each_row {
         // Real time: each row is written before the next is read.
@@ -122,7 +99,17 @@ pub fn process(
     } else {
         pipelined(&cols, rdr, source, &mut rows)?;
     }
-    rows.finish()
+    if rows.monitor.samples() == 0 {
+        return Err(RecordError::Empty {
+            path: source.to_owned(),
+            what: "the file has a header but no data rows",
+        }
+        .into());
+    }
+    rows.monitor
+        .finish()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", source.display()))?;
+    Ok(())
 }
 
 /// Rows parsed on one thread while the filter runs on this one (files: nothing waits on a
@@ -151,7 +138,7 @@ fn pipelined<R: std::io::Read + Send>(
     cols: &Columns,
     mut rdr: csv::Reader<R>,
     source: &Path,
-    rows: &mut Rows<'_, '_>,
+    rows: &mut Rows<'_, '_, '_>,
 ) -> anyhow::Result<()> {
     let (q, r) = (cols.ycols.len(), cols.ucols.len());
     let width = 1 + q + r;
@@ -260,119 +247,62 @@ impl Columns {
     }
 }
 
-/// The filter, the alarms and the writer, fed one parsed row at a time.
-struct Rows<'d, 's> {
+/// The monitor and the writer, fed one parsed row at a time.
+struct Rows<'d, 'm, 's> {
     det: &'d Detector,
     source: &'d Path,
-    filter: ResidualFilter,
-    monitor: Option<AlarmMonitor>,
-    samples: u64,
-    last_t: Option<f64>,
+    monitor: &'m mut Monitor,
     line_buf: String,
     num: ryu::Buffer,
     sink: &'d mut Sink<'s>,
-    outcome: &'d mut Outcome,
 }
 
-impl Rows<'_, '_> {
-    /// One sample: checks its time step, runs the filter, writes the residual row and any
-    /// alarm change.
+impl Rows<'_, '_, '_> {
+    /// One sample (from line `line`): the monitor checks its time step and runs the filters
+    /// and alarms; the residual row and any alarm change are written.
     fn push(&mut self, t: f64, y: &[f64], u: &[f64], line: u64) -> anyhow::Result<()> {
         let (det, source) = (self.det, self.source);
-        if let Some(prev) = self.last_t {
-            let dt_row = t - prev;
-            if dt_row <= 0.0 {
-                bail!(RecordError::TimeNotIncreasing {
-                    path: source.to_owned(),
-                    line,
-                    time: t,
-                    previous: prev
-                });
+        let step = match self.monitor.push(t, y, u) {
+            Ok(Some(step)) => step,
+            Ok(None) => return Ok(()),
+            Err(MonitorError::Time { source: why, .. }) => {
+                anyhow::bail!(
+                    "{}: line {line}: {why}; resample the data or identify at the detector's rate",
+                    source.display()
+                )
             }
-            if (dt_row - det.dt).abs() > TIME_STEP_TOLERANCE * det.dt {
-                bail!(
-                    "{}: line {line}: time step {dt_row} s from the previous row, but the detector's sample time is {} s (tolerance {TIME_STEP_TOLERANCE} of it); resample the data or identify at this rate",
-                    source.display(),
-                    det.dt
-                );
-            }
-        }
-        self.last_t = Some(t);
-        self.samples += 1;
-        let Some(e) = self.filter.push(y, u) else {
-            return Ok(());
+            Err(e) => anyhow::bail!("{}: line {line}: {e}", source.display()),
         };
-        let (sink, outcome) = (&mut *self.sink, &mut *self.outcome);
+        let sink = &mut *self.sink;
         self.line_buf.clear();
-        self.line_buf.push_str(format_number(&mut self.num, t));
-        for (i, v) in e.iter().enumerate() {
+        self.line_buf.push_str(format_number(&mut self.num, step.t));
+        for v in step.residuals {
             self.line_buf.push(',');
             self.line_buf.push_str(format_number(&mut self.num, *v));
-            outcome.sum_sq[i] += v * v;
-            outcome.max_abs[i] = outcome.max_abs[i].max(v.abs());
         }
         self.line_buf.push('\n');
         sink.out.write_all(self.line_buf.as_bytes())?;
-        outcome.rows += 1;
-        if let Some(mon) = self.monitor.as_mut() {
-            for change in mon.push(t, e) {
+        if sink.alarm_lines {
+            for change in step.changes {
                 match *change {
-                    AlarmChange::On { actuator, t, level } => {
-                        if sink.alarm_lines {
-                            writeln!(
-                                sink.out,
-                                "# alarm on {} t={} level={:.6e}",
-                                det.inputs[actuator], t, level
-                            )?;
-                        }
-                    }
-                    AlarmChange::Off { actuator, alarm } => {
-                        outcome.alarms[actuator].push(alarm);
-                        if sink.alarm_lines {
-                            let end = alarm.end.unwrap_or(t);
-                            writeln!(
-                                sink.out,
-                                "# alarm off {} start={} end={} peak={:.6e}",
-                                det.inputs[actuator], alarm.start, end, alarm.peak
-                            )?;
-                        }
-                    }
+                    AlarmChange::On { actuator, t, level } => writeln!(
+                        sink.out,
+                        "# alarm on {} t={} level={:.6e}",
+                        det.inputs[actuator], t, level
+                    )?,
+                    AlarmChange::Off { actuator, alarm } => writeln!(
+                        sink.out,
+                        "# alarm off {} start={} end={} peak={:.6e}",
+                        det.inputs[actuator],
+                        alarm.start,
+                        alarm.end.unwrap_or(t),
+                        alarm.peak
+                    )?,
                 }
             }
         }
         if sink.flush_each_row {
             sink.out.flush()?;
-        }
-        Ok(())
-    }
-
-    /// After the last row: the alarms still open, and the errors of a record too short for
-    /// one residual.
-    fn finish(self) -> anyhow::Result<()> {
-        let (det, source) = (self.det, self.source);
-        if let Some(mon) = &self.monitor {
-            for (i, open) in mon.open_alarms().into_iter().enumerate() {
-                if let Some(a) = open {
-                    self.outcome.alarms[i].push(a);
-                }
-            }
-        }
-        if self.samples == 0 {
-            bail!(RecordError::Empty {
-                path: source.to_owned(),
-                what: "the file has a header but no data rows"
-            });
-        }
-        if self.outcome.rows == 0 {
-            bail!(RecordError::TooShort {
-                path: source.to_owned(),
-                found: self.samples as usize,
-                needed: det.horizon + 1,
-                why: format!(
-                    "horizon p = {} needs p + 1 samples for one residual",
-                    det.horizon
-                ),
-            });
         }
         Ok(())
     }
@@ -392,9 +322,10 @@ pub fn run(det: &Detector, args: &MonitorArgs) -> anyhow::Result<()> {
     };
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
-    let mut outcome = Outcome::default();
+    let mut monitor = Monitor::new(det)?;
     let result = process(
         det,
+        &mut monitor,
         input,
         &source,
         args.dt,
@@ -403,12 +334,13 @@ pub fn run(det: &Detector, args: &MonitorArgs) -> anyhow::Result<()> {
             flush_each_row: true,
             alarm_lines: true,
         },
-        &mut outcome,
     );
     out.flush()?;
-    if let (Some(path), Some(cal)) = (&args.events, &det.calibration) {
+    if let (Some(path), Some(cal), Some(alarms)) =
+        (&args.events, &det.calibration, monitor.alarms())
+    {
         // Also for a stream stopped by a bad row: the alarms up to it are real.
-        crate::cmd::monitor::write_events(path, cal, &outcome.alarms)
+        crate::io::write_events(path, &imatrix::monitor::Events::new(cal, &alarms))
             .context("writing the events of the stream")?;
     }
     result

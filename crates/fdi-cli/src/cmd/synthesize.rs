@@ -23,8 +23,8 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
     if !args.calibrate.is_empty() {
         let mut residuals = Vec::with_capacity(args.calibrate.len());
         for path in &args.calibrate {
-            let rec = crate::cmd::monitor::read_for(&det, path, None)?;
-            residuals.push(crate::cmd::monitor::residuals(&det, &rec, args.dt)?.residuals);
+            let rec = crate::io::read_for(&det, path, None)?;
+            residuals.push(imatrix::monitor::monitor_record(&det, &rec, args.dt)?.residuals);
         }
         let cal = imatrix::alarm::calibrate(
             &det,

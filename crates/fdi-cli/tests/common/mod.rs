@@ -44,3 +44,17 @@ pub fn assert_fails(o: &Output, needles: &[&str], out: &Path) {
         );
     }
 }
+
+/// `fdi simulate smd --out run.csv --model-out m.json` with `extra` flags, in `dir`.
+pub fn simulate_smd(dir: &Path, extra: &[&str]) {
+    let mut args = vec![
+        "simulate",
+        "smd",
+        "--out",
+        "run.csv",
+        "--model-out",
+        "m.json",
+    ];
+    args.extend_from_slice(extra);
+    fdi_ok(&args, dir);
+}

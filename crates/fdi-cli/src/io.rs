@@ -1,0 +1,35 @@
+//! Reading and writing the files that several subcommands share.
+
+use anyhow::Context;
+use imatrix::monitor::Events;
+use imatrix::Detector;
+use lti::record::Record;
+use std::path::Path;
+
+/// Reads the detector's channels (and the time column) of a data CSV or MAT file.
+pub fn read_for(det: &Detector, path: &Path, columns: Option<&[String]>) -> anyhow::Result<Record> {
+    let mut wanted = det.outputs.clone();
+    wanted.extend(det.inputs.iter().cloned());
+    Ok(Record::read_any(path, Some(&wanted), columns)?)
+}
+
+/// Writes the events file (atomically).
+pub fn write_events(path: &Path, events: &Events) -> anyhow::Result<()> {
+    lti::atomic::write_string(path, &events.to_json())
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Writes the residuals CSV: `t,<input 1>,<input 2>,...` (atomically).
+pub fn write_residuals(
+    path: &Path,
+    det: &Detector,
+    time: &[f64],
+    residuals: &[Vec<f64>],
+) -> anyhow::Result<()> {
+    let mut header = vec!["t".to_string()];
+    header.extend(det.inputs.iter().cloned());
+    let mut cols: Vec<&[f64]> = vec![time];
+    cols.extend(residuals.iter().map(Vec::as_slice));
+    lti::record::write_csv(path, &header, &cols)
+        .with_context(|| format!("writing {}", path.display()))
+}

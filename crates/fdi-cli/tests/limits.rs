@@ -1,0 +1,237 @@
+//! Numbers that parse but are absurd (from a flag or a file): exit 2 at once with one message
+//! naming the field or flag, the value and the limit; no output file, no temporary file.
+//! Each case here crashed, aborted or ran for minutes before the limits were checked.
+
+mod common;
+
+use common::{assert_fails, fdi, fdi_ok};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// Runs `fdi`, asserts the refusal (see [`assert_fails`]) and that it came at once rather
+/// than after an attempt at the work (a hang guard, far above the milliseconds it takes).
+fn refused(args: &[&str], dir: &Path, needles: &[&str], out: &str) {
+    let start = Instant::now();
+    let o = fdi(args, dir);
+    assert!(
+        start.elapsed() < Duration::from_secs(20),
+        "fdi {args:?} took {:?}",
+        start.elapsed()
+    );
+    assert_fails(&o, needles, &dir.join(out));
+    let err = common::stderr(&o);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(
+        err.lines().filter(|l| l.starts_with("error:")).count(),
+        1,
+        "one message: {err}"
+    );
+}
+
+fn smd_files(d: &Path) {
+    common::simulate_smd(d, &["--noise", "0.01"]);
+    std::fs::rename(d.join("run.csv"), d.join("h.csv")).unwrap();
+}
+
+#[test]
+fn absurd_detector_files_are_refused_by_monitor() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    smd_files(d);
+    fdi_ok(
+        &[
+            "synthesize",
+            "m.json",
+            "--out",
+            "det.json",
+            "--calibrate",
+            "h.csv",
+        ],
+        d,
+    );
+    let text = std::fs::read_to_string(d.join("det.json")).unwrap();
+    let mut det: serde_json::Value = serde_json::from_str(&text).unwrap();
+    // Horizon 2^64 - 1 with empty coefficient lists (p + 1 wrapped to 0 and passed).
+    let mut huge = det.clone();
+    huge["horizon"] = serde_json::json!(u64::MAX);
+    for eq in huge["actuators"].as_array_mut().unwrap() {
+        eq["a"] = serde_json::json!([]);
+        eq["b"] = serde_json::json!([]);
+    }
+    // A calibration window of 1e14 samples (aborted allocating it).
+    let mut window = det.clone();
+    window["calibration"]["window"] = serde_json::json!(100_000_000_000_000u64);
+    let mut hold = det.clone();
+    hold["calibration"]["hold"] = serde_json::json!(u64::MAX);
+    det["horizon"] = serde_json::json!(5);
+    for (name, value, needles) in [
+        (
+            "huge.json",
+            huge,
+            vec!["huge.json", "horizon 18446744073709551615"],
+        ),
+        (
+            "window.json",
+            window,
+            vec!["window.json", "window = 100000000000000", "1..=4194304"],
+        ),
+        ("hold.json", hold, vec!["hold.json", "hold", "1..=4194304"]),
+        ("p5.json", det, vec!["p5.json", "expected 6 coefficients"]),
+    ] {
+        std::fs::write(d.join(name), value.to_string()).unwrap();
+        refused(
+            &["monitor", name, "h.csv", "--out", "r.csv"],
+            d,
+            &needles,
+            "r.csv",
+        );
+        refused(
+            &[
+                "monitor", name, "h.csv", "--out", "r.csv", "--plot", "r.png",
+            ],
+            d,
+            &needles,
+            "r.png",
+        );
+        assert!(!d.join("r.csv").exists());
+    }
+}
+
+#[test]
+fn absurd_synthesis_settings_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    smd_files(d);
+    for (horizon, needle) in [
+        ("18446744073709551615", "more than 2^64"),
+        ("2000000", "above the limit of 33554432"),
+    ] {
+        refused(
+            &[
+                "synthesize",
+                "m.json",
+                "--horizon",
+                horizon,
+                "--out",
+                "det.json",
+            ],
+            d,
+            &[
+                &format!("horizon p = {horizon}"),
+                needle,
+                "--horizon 2363 or less",
+            ],
+            "det.json",
+        );
+    }
+    refused(
+        &[
+            "synthesize",
+            "m.json",
+            "--out",
+            "det.json",
+            "--calibrate",
+            "h.csv",
+            "--window",
+            "100000000000000",
+        ],
+        d,
+        &["window = 100000000000000", "1..=4194304", "--window"],
+        "det.json",
+    );
+}
+
+#[test]
+fn absurd_identification_settings_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    smd_files(d);
+    let base = ["identify", "h.csv", "--inputs", "u1", "--outputs", "y1"];
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        (
+            vec!["--observer-order", "9223372036854775808", "--from-rest"],
+            vec![
+                "observer order 9223372036854775808",
+                "more than 2^64",
+                "--observer-order 8191 or less",
+            ],
+        ),
+        (
+            vec!["--observer-order", "100000000000"],
+            vec!["observer order 100000000000", "above the limit of 16384"],
+        ),
+        (
+            vec!["--order", "1000000000000"],
+            vec!["order n = 1000000000000", "--order 5791 or less"],
+        ),
+        (
+            vec!["--alpha", "1000000000000"],
+            vec![
+                "alpha = 1000000000000",
+                "above the limit of 33554432",
+                "--alpha",
+            ],
+        ),
+        (
+            vec!["--beta", "18446744073709551615"],
+            vec![
+                "beta = 18446744073709551615",
+                "x 18446744073709551615 entries",
+            ],
+        ),
+        (
+            vec!["--era-dc", "18446744073709551615"],
+            vec!["data-correlation matrix", "--era-dc"],
+        ),
+        (
+            vec!["--era-dc", "5000"],
+            vec!["data-correlation matrix", "above the limit"],
+        ),
+        (
+            // Within the memory limit but beyond what the 501 samples can fit.
+            vec!["--observer-order", "5000"],
+            vec!["0 usable samples", "--observer-order 166 or less"],
+        ),
+    ];
+    for (flags, needles) in cases {
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend(flags);
+        args.extend(["--out", "model.json"]);
+        refused(&args, d, &needles, "model.json");
+    }
+}
+
+#[test]
+fn absurd_record_lengths_and_sample_times_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (testbed, seconds, needle) in [
+        ("smd", "1e15", "above the limit of 20000000"),
+        ("truss", "1e300", "above the limit of 20000000"),
+        ("truss", "inf", "not a positive number"),
+        ("smd", "-3", "not a positive number"),
+    ] {
+        refused(
+            &[
+                "simulate",
+                testbed,
+                &format!("--seconds={seconds}"),
+                "--out",
+                "x.csv",
+            ],
+            d,
+            &["--seconds", needle],
+            "x.csv",
+        );
+    }
+    smd_files(d);
+    fdi_ok(&["synthesize", "m.json", "--out", "det.json"], d);
+    for dt in ["1e-300", "0.2", "1e300"] {
+        refused(
+            &["monitor", "det.json", "h.csv", "--out", "r.csv", "--dt", dt],
+            d,
+            &["differs from the detector's 0.1 s"],
+            "r.csv",
+        );
+    }
+}

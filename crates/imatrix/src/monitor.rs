@@ -1,0 +1,586 @@
+//! The monitoring engine: a detector's residual filters (Eq. 20 or Eq. 28) and, with a
+//! calibrated detector, its alarms, driven one sample at a time ([`Monitor`]) or over whole
+//! arrays ([`monitor`]). Both check the same things (channel counts, finite values, time
+//! stamps at the detector's sample time by [`lti::record::check_step`]) and give the same
+//! numbers bit for bit: the filters of [`crate::filter`] are bit-identical, and the alarms are
+//! the same state machine fed the same residuals.
+//!
+//! ```
+//! use imatrix::monitor::{monitor, Monitor, Time};
+//! use imatrix::{synthesize, SynthesisParams};
+//! use lti::StateSpace;
+//! use faer::mat;
+//!
+//! // One mass, one actuator, one displacement sensor (dt = 0.1 s).
+//! let model = StateSpace::new(
+//!     mat![[1.0, 0.1], [-0.1, 0.98]],
+//!     mat![[0.005], [0.1]],
+//!     mat![[1.0, 0.0]],
+//!     mat![[0.0]],
+//!     0.1,
+//!     vec!["u".into()],
+//!     vec!["y".into()],
+//! )?;
+//! let det = synthesize(&model, &SynthesisParams::default())?;
+//! let u: Vec<f64> = (0..200).map(|k| (0.3 * k as f64).sin()).collect();
+//! let y = &model.simulate(&[&u], None)[0];
+//! // Whole arrays ...
+//! let batch = monitor(&det, Time::Uniform { t0: 0.0, dt: 0.1 }, &[y], &[&u])?;
+//! // ... or sample by sample: the same residuals.
+//! let mut mon = Monitor::new(&det)?;
+//! for k in 0..u.len() {
+//!     if let Some(step) = mon.push(k as f64 * 0.1, &[y[k]], &[u[k]])? {
+//!         assert_eq!(step.residuals[0], batch.residuals[0][k - det.horizon]);
+//!     }
+//! }
+//! // The actuator did what it was told: its residual is zero to rounding.
+//! assert!(batch.summary.max_abs[0] < 1e-12);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use crate::alarm::{Alarm, AlarmChange, AlarmMonitor, Calibration};
+use crate::{Detector, ResidualFilter};
+use lti::record::{check_step, Record, RecordError, TimeStepError, TIME_STEP_TOLERANCE};
+use serde::Serialize;
+use thiserror::Error;
+
+/// Why monitoring cannot go on.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum MonitorError {
+    /// The detector's equations are inconsistent.
+    #[error("the detector is invalid: {0}")]
+    InvalidDetector(String),
+    /// Wrong number of channels (or of values in one sample).
+    #[error("{what}: {found} channels given, the detector has {expected}")]
+    Channels {
+        /// `outputs` or `inputs`.
+        what: &'static str,
+        /// Found.
+        found: usize,
+        /// Expected.
+        expected: usize,
+    },
+    /// Channels (or the time stamps) of different lengths.
+    #[error("{what} has {found} samples, the first output channel has {expected}")]
+    Lengths {
+        /// The channel (`output 2`, `input 1`, `time`).
+        what: String,
+        /// Its length.
+        found: usize,
+        /// The first output's length.
+        expected: usize,
+    },
+    /// A value or time stamp is NaN or infinite.
+    #[error("sample index {sample}: the value of {what} is {value}, not a finite number")]
+    NonFinite {
+        /// 0-based sample.
+        sample: u64,
+        /// The channel (`output 2`, `input 1`, `time`).
+        what: String,
+        /// The value.
+        value: f64,
+    },
+    /// A time stamp does not follow the previous one at the detector's sample time.
+    #[error("sample index {sample}: {source}; the detector's equations hold at the sample time they were built for")]
+    Time {
+        /// 0-based sample.
+        sample: u64,
+        /// What is wrong with the step.
+        source: TimeStepError,
+    },
+    /// The sample time given differs from the detector's.
+    #[error("sample time {given} s differs from the detector's {expected} s (tolerance {TIME_STEP_TOLERANCE} of it); the equations hold at the sample time they were built for")]
+    SampleTime {
+        /// Given.
+        given: f64,
+        /// The detector's.
+        expected: f64,
+    },
+    /// Fewer samples than one full history.
+    #[error("{found} samples; horizon p = {p} needs at least p + 1 = {} for one residual", .p + 1)]
+    TooShort {
+        /// Samples seen.
+        found: u64,
+        /// Horizon.
+        p: usize,
+    },
+    /// A record could not be used (channel missing, time column, ...).
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// One of the errors above, in the record read from `path`.
+    #[error("{}: {error}", path.display())]
+    InRecord {
+        /// The record's file.
+        path: std::path::PathBuf,
+        /// What is wrong.
+        error: Box<MonitorError>,
+    },
+}
+
+/// Residual statistics of a monitored record, per actuator.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Summary {
+    /// Residual samples (one per sample from the `p + 1`-th on).
+    pub rows: usize,
+    /// RMS of each residual.
+    pub rms: Vec<f64>,
+    /// Largest `|e|` of each residual.
+    pub max_abs: Vec<f64>,
+}
+
+/// Running sums behind [`Summary`], in sample order (so batch and stream agree exactly).
+#[derive(Debug, Clone)]
+struct Sums {
+    rows: usize,
+    sum_sq: Vec<f64>,
+    max_abs: Vec<f64>,
+}
+
+impl Sums {
+    fn new(r: usize) -> Self {
+        Self {
+            rows: 0,
+            sum_sq: vec![0.0; r],
+            max_abs: vec![0.0; r],
+        }
+    }
+
+    fn add(&mut self, e: &[f64]) {
+        self.rows += 1;
+        for (i, v) in e.iter().enumerate() {
+            self.sum_sq[i] += v * v;
+            self.max_abs[i] = self.max_abs[i].max(v.abs());
+        }
+    }
+
+    fn summary(&self) -> Summary {
+        let n = self.rows.max(1) as f64;
+        Summary {
+            rows: self.rows,
+            rms: self.sum_sq.iter().map(|s| (s / n).sqrt()).collect(),
+            max_abs: self.max_abs.clone(),
+        }
+    }
+}
+
+/// What a monitored stream gave, at its end.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// Residual statistics.
+    pub summary: Summary,
+    /// With a calibration: the alarms per actuator (those on at the end have no end).
+    pub alarms: Option<Vec<Vec<Alarm>>>,
+}
+
+/// What one sample produced, once the history is full.
+#[derive(Debug)]
+pub struct Step<'a> {
+    /// Its time, s.
+    pub t: f64,
+    /// One residual per actuator, in the detector's input order.
+    pub residuals: &'a [f64],
+    /// The alarm changes it caused (none without a calibration).
+    pub changes: &'a [AlarmChange],
+    /// With a calibration: the windowed RMS statistic of each residual after this sample.
+    pub levels: Option<&'a [f64]>,
+}
+
+/// Sample-by-sample monitoring: constant memory, constant work and no allocation per sample.
+#[derive(Debug, Clone)]
+pub struct Monitor {
+    dt: f64,
+    horizon: usize,
+    q: usize,
+    r: usize,
+    filter: ResidualFilter,
+    alarms: Option<AlarmMonitor>,
+    last_t: Option<f64>,
+    samples: u64,
+    sums: Sums,
+    finished: Vec<Vec<Alarm>>,
+}
+
+/// Names a channel in messages.
+fn channel_name(q: usize, c: usize) -> String {
+    if c < q {
+        format!("output {}", c + 1)
+    } else {
+        format!("input {}", c - q + 1)
+    }
+}
+
+impl Monitor {
+    /// A monitor for the detector, with empty histories and no alarm on.
+    pub fn new(det: &Detector) -> Result<Self, MonitorError> {
+        let filter = ResidualFilter::new(det).map_err(|e| match e {
+            crate::FilterError::InvalidDetector(m) => MonitorError::InvalidDetector(m),
+            other => MonitorError::InvalidDetector(other.to_string()),
+        })?;
+        let r = det.inputs.len();
+        Ok(Self {
+            dt: det.dt,
+            horizon: det.horizon,
+            q: det.outputs.len(),
+            r,
+            filter,
+            alarms: det.calibration.as_ref().map(AlarmMonitor::new),
+            last_t: None,
+            samples: 0,
+            sums: Sums::new(r),
+            finished: vec![Vec::new(); r],
+        })
+    }
+
+    /// Pushes one sample at time `t`: `y` one value per detector output, `u` one commanded
+    /// value per detector input, in the detector's order. Returns the residuals (and alarm
+    /// changes) once `p + 1` samples have been seen. A refused sample changes nothing.
+    pub fn push(&mut self, t: f64, y: &[f64], u: &[f64]) -> Result<Option<Step<'_>>, MonitorError> {
+        self.check(t, y, u)?;
+        self.last_t = Some(t);
+        self.samples += 1;
+        let Some(e) = self.filter.push(y, u) else {
+            return Ok(None);
+        };
+        self.sums.add(e);
+        let (changes, levels): (&[AlarmChange], _) = match self.alarms.as_mut() {
+            Some(mon) => {
+                for change in mon.push(t, e) {
+                    if let AlarmChange::Off { actuator, alarm } = *change {
+                        self.finished[actuator].push(alarm);
+                    }
+                }
+                let mon = &*mon;
+                (mon.changes(), Some(mon.levels()))
+            }
+            None => (&[], None),
+        };
+        Ok(Some(Step {
+            t,
+            residuals: e,
+            changes,
+            levels,
+        }))
+    }
+
+    fn check(&self, t: f64, y: &[f64], u: &[f64]) -> Result<(), MonitorError> {
+        for (what, found, expected) in [("outputs", y.len(), self.q), ("inputs", u.len(), self.r)] {
+            if found != expected {
+                return Err(MonitorError::Channels {
+                    what,
+                    found,
+                    expected,
+                });
+            }
+        }
+        let sample = self.samples;
+        if let Some(c) = y.iter().chain(u).position(|v| !v.is_finite()) {
+            return Err(MonitorError::NonFinite {
+                sample,
+                what: channel_name(self.q, c),
+                value: if c < self.q { y[c] } else { u[c - self.q] },
+            });
+        }
+        if !t.is_finite() {
+            return Err(MonitorError::NonFinite {
+                sample,
+                what: "time".into(),
+                value: t,
+            });
+        }
+        if let Some(prev) = self.last_t {
+            check_step(prev, t, self.dt).map_err(|source| MonitorError::Time { sample, source })?;
+        }
+        Ok(())
+    }
+
+    /// Samples accepted so far.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// The windowed RMS of each actuator after the last sample (with a calibration).
+    pub fn levels(&self) -> Option<&[f64]> {
+        self.alarms.as_ref().map(AlarmMonitor::levels)
+    }
+
+    /// The residual statistics so far.
+    pub fn summary(&self) -> Summary {
+        self.sums.summary()
+    }
+
+    /// The alarms so far per actuator (with a calibration), those still on last with no end.
+    pub fn alarms(&self) -> Option<Vec<Vec<Alarm>>> {
+        let mon = self.alarms.as_ref()?;
+        let mut all = self.finished.clone();
+        for (i, open) in mon.open_alarms().into_iter().enumerate() {
+            all[i].extend(open);
+        }
+        Some(all)
+    }
+
+    /// The end of the record: its summary and alarms, or an error if it was too short for
+    /// one residual.
+    pub fn finish(&self) -> Result<Outcome, MonitorError> {
+        if self.sums.rows == 0 {
+            return Err(MonitorError::TooShort {
+                found: self.samples,
+                p: self.horizon,
+            });
+        }
+        Ok(Outcome {
+            summary: self.summary(),
+            alarms: self.alarms(),
+        })
+    }
+}
+
+/// The time stamps of a whole record.
+#[derive(Debug, Clone, Copy)]
+pub enum Time<'a> {
+    /// One time stamp per sample (a record's time column).
+    Stamps(&'a [f64]),
+    /// Uniform sampling from `t0` at `dt` (checked against the detector's sample time).
+    Uniform {
+        /// Time of the first sample, s.
+        t0: f64,
+        /// Sample time, s.
+        dt: f64,
+    },
+}
+
+/// What monitoring a whole record gives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Monitored {
+    /// Time of each residual sample (sample `p` first).
+    pub time: Vec<f64>,
+    /// One residual vector per actuator, `N - p` values each.
+    pub residuals: Vec<Vec<f64>>,
+    /// With a calibration: the windowed RMS statistic of each residual, sample by sample.
+    pub levels: Option<Vec<Vec<f64>>>,
+    /// With a calibration: the alarms per actuator (those on at the end have no end).
+    pub alarms: Option<Vec<Vec<Alarm>>>,
+    /// Residual statistics.
+    pub summary: Summary,
+}
+
+/// Refuses a sample time other than the detector's.
+pub fn check_sample_time(det: &Detector, dt: f64) -> Result<(), MonitorError> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(MonitorError::Record(RecordError::BadDt(dt)));
+    }
+    if (dt - det.dt).abs() > TIME_STEP_TOLERANCE * det.dt {
+        return Err(MonitorError::SampleTime {
+            given: dt,
+            expected: det.dt,
+        });
+    }
+    Ok(())
+}
+
+/// Monitors a whole record: `outputs` and `inputs` one slice per detector channel, in the
+/// detector's order. The same checks and numbers as pushing the samples one by one into a
+/// [`Monitor`]; the actuators' filters run in parallel.
+pub fn monitor(
+    det: &Detector,
+    time: Time<'_>,
+    outputs: &[&[f64]],
+    inputs: &[&[f64]],
+) -> Result<Monitored, MonitorError> {
+    det.validate().map_err(MonitorError::InvalidDetector)?;
+    let (q, r) = (det.outputs.len(), det.inputs.len());
+    for (what, found, expected) in [("outputs", outputs.len(), q), ("inputs", inputs.len(), r)] {
+        if found != expected {
+            return Err(MonitorError::Channels {
+                what,
+                found,
+                expected,
+            });
+        }
+    }
+    let n = outputs[0].len();
+    for (c, ch) in outputs.iter().chain(inputs).enumerate() {
+        if ch.len() != n {
+            return Err(MonitorError::Lengths {
+                what: channel_name(q, c),
+                found: ch.len(),
+                expected: n,
+            });
+        }
+    }
+    // The first non-finite value in sample order, as the sample-by-sample monitor finds it.
+    let mut first_bad: Option<(usize, usize)> = None;
+    for (c, ch) in outputs.iter().chain(inputs).enumerate() {
+        if let Some(k) = ch.iter().position(|v| !v.is_finite()) {
+            if first_bad.is_none_or(|(k0, _)| k < k0) {
+                first_bad = Some((k, c));
+            }
+        }
+    }
+    let times: Vec<f64> = match time {
+        Time::Stamps(t) => {
+            if t.len() != n {
+                return Err(MonitorError::Lengths {
+                    what: "time".into(),
+                    found: t.len(),
+                    expected: n,
+                });
+            }
+            for k in 0..n {
+                if first_bad.is_some_and(|(k0, _)| k0 <= k) {
+                    break;
+                }
+                if !t[k].is_finite() {
+                    return Err(MonitorError::NonFinite {
+                        sample: k as u64,
+                        what: "time".into(),
+                        value: t[k],
+                    });
+                }
+                if k > 0 {
+                    check_step(t[k - 1], t[k], det.dt).map_err(|source| MonitorError::Time {
+                        sample: k as u64,
+                        source,
+                    })?;
+                }
+            }
+            t.get(det.horizon..).unwrap_or(&[]).to_vec()
+        }
+        Time::Uniform { t0, dt } => {
+            check_sample_time(det, dt)?;
+            if !t0.is_finite() {
+                return Err(MonitorError::NonFinite {
+                    sample: 0,
+                    what: "time".into(),
+                    value: t0,
+                });
+            }
+            (det.horizon..n).map(|k| t0 + k as f64 * dt).collect()
+        }
+    };
+    if let Some((k, c)) = first_bad {
+        let v = if c < q {
+            outputs[c][k]
+        } else {
+            inputs[c - q][k]
+        };
+        return Err(MonitorError::NonFinite {
+            sample: k as u64,
+            what: channel_name(q, c),
+            value: v,
+        });
+    }
+    let residuals = crate::residuals(det, outputs, inputs).map_err(|e| match e {
+        crate::FilterError::TooShort { found, p } => MonitorError::TooShort {
+            found: found as u64,
+            p,
+        },
+        other => MonitorError::InvalidDetector(other.to_string()),
+    })?;
+    // Per actuator the sums run over the samples in order, as the monitor's do.
+    let mut sums = Sums::new(r);
+    sums.rows = times.len();
+    for (i, e) in residuals.iter().enumerate() {
+        for v in e {
+            sums.sum_sq[i] += v * v;
+            sums.max_abs[i] = sums.max_abs[i].max(v.abs());
+        }
+    }
+    let (levels, alarms) = match &det.calibration {
+        Some(cal) => (
+            Some(crate::alarm::levels(cal, &residuals)),
+            Some(crate::alarm::alarms(cal, &times, &residuals)),
+        ),
+        None => (None, None),
+    };
+    Ok(Monitored {
+        time: times,
+        residuals,
+        levels,
+        alarms,
+        summary: sums.summary(),
+    })
+}
+
+/// Monitors a record read from a file: its channels found by the detector's names, its time
+/// column (checked against the detector's sample time) or, without one, uniform sampling at
+/// `dt` from `t = 0`. `dt`, when given, must be the detector's sample time.
+pub fn monitor_record(
+    det: &Detector,
+    rec: &Record,
+    dt: Option<f64>,
+) -> Result<Monitored, MonitorError> {
+    let ctx = |e: MonitorError| match e {
+        MonitorError::Record(_) => e,
+        other => MonitorError::InRecord {
+            path: rec.source.clone(),
+            error: Box::new(other),
+        },
+    };
+    if let Some(dt) = dt {
+        check_sample_time(det, dt).map_err(ctx)?;
+    }
+    let y = rec.channels(&det.outputs)?;
+    let u = rec.channels(&det.inputs)?;
+    let time = match (&rec.time, dt) {
+        (Some(t), given) => {
+            // Line numbers in the record's own errors.
+            rec.check_steps(det.dt)?;
+            if let (Some(g), true) = (given, t.len() >= 2) {
+                rec.timing(Some(g))?;
+            }
+            Time::Stamps(t)
+        }
+        (None, Some(dt)) => Time::Uniform { t0: 0.0, dt },
+        (None, None) => {
+            return Err(RecordError::NoTime {
+                path: rec.source.clone(),
+            }
+            .into())
+        }
+    };
+    monitor(det, time, &y, &u).map_err(ctx)
+}
+
+/// The alarms of one actuator as the events file lists them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ActuatorEvents {
+    /// Input name.
+    pub name: String,
+    /// The threshold on the windowed RMS (residual units).
+    pub threshold: f64,
+    /// Its alarms, in time order (`end` null for one still on at the end).
+    pub alarms: Vec<Alarm>,
+}
+
+/// The events file: `{"actuators": [{"name", "threshold", "alarms": [{"start", "end",
+/// "peak"}]}]}`, keys in this order.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Events {
+    /// One entry per actuator, in the detector's order.
+    pub actuators: Vec<ActuatorEvents>,
+}
+
+impl Events {
+    /// The events of `alarms[actuator]` under the calibration's thresholds.
+    pub fn new(cal: &Calibration, alarms: &[Vec<Alarm>]) -> Self {
+        Self {
+            actuators: cal
+                .actuators
+                .iter()
+                .zip(alarms)
+                .map(|(a, list)| ActuatorEvents {
+                    name: a.name.clone(),
+                    threshold: a.threshold,
+                    alarms: list.clone(),
+                })
+                .collect(),
+        }
+    }
+
+    /// The JSON text of the events file.
+    pub fn to_json(&self) -> String {
+        // Plain data: serialisation cannot fail (a non-finite peak would be written as null).
+        serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
+    }
+}
