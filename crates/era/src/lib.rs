@@ -10,6 +10,24 @@
 //! [`realize`] returns the model with all Hankel singular values; [`modes`] the modal
 //! parameters with their confidence indicators (MPC, EMAC).
 //!
+//! ```
+//! use era::{realize, EraParams};
+//! use faer::Mat;
+//!
+//! // Markov parameters of a damped oscillator, lambda = 0.9 exp(+-0.3 i): Y_k = Re(c lambda^(k-1)).
+//! let lambda = faer::c64::new(0.9 * 0.3f64.cos(), 0.9 * 0.3f64.sin());
+//! let markov: Vec<Mat<f64>> = (0..41)
+//!     .map(|k| {
+//!         let v = if k == 0 { 0.0 } else { lambda.powi(k - 1).re };
+//!         Mat::from_fn(1, 1, |_, _| v)
+//!     })
+//!     .collect();
+//! let real = realize(&markov, &EraParams { order: Some(2), ..Default::default() })?;
+//! let poles = real.a.eigenvalues().unwrap();
+//! assert!(poles.iter().all(|p| (p.norm() - 0.9).abs() < 1e-9));
+//! # Ok::<(), era::EraError>(())
+//! ```
+//!
 //! # References
 //! - J.-N. Juang, R. S. Pappa, "An eigensystem realization algorithm for modal parameter
 //!   identification and model reduction", J. Guidance, Control, and Dynamics 8(5), 1985,

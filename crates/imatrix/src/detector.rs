@@ -7,6 +7,11 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
+/// The shortest sample time a detector may have, s.
+pub const MIN_DT: f64 = 1e-12;
+/// The longest sample time a detector may have, s.
+pub const MAX_DT: f64 = 1e9;
+
 /// The detector-file format version this crate reads and writes.
 pub const DETECTOR_FILE_VERSION: u64 = 1;
 
@@ -129,6 +134,12 @@ impl Detector {
         if !(self.dt.is_finite() && self.dt > 0.0) {
             return Err(format!(
                 "dt = {} is not a positive number of seconds",
+                self.dt
+            ));
+        }
+        if !(MIN_DT..=MAX_DT).contains(&self.dt) {
+            return Err(format!(
+                "dt = {} s is outside {MIN_DT:e}..={MAX_DT:e} s (time stamps k dt must stay exact to a part in 10^12)",
                 self.dt
             ));
         }

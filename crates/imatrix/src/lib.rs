@@ -20,6 +20,25 @@
 //!   and their summary, sample by sample ([`monitor::Monitor`]) or on whole arrays
 //!   ([`monitor::monitor`]), with the same checks and results.
 //!
+//! ```
+//! use imatrix::{residuals, synthesize, SynthesisParams};
+//! use testbeds::smd;
+//!
+//! // The Section III system and a record in which actuator 2 is off from 10 s to 15 s.
+//! let model = smd::model(smd::Output::Displacement);
+//! let faults = vec![testbeds::faults::FaultInterval { actuator: 1, start: 10.0, end: 15.0 }];
+//! let rec = smd::simulate(&model, &smd::SimOptions { faults, ..Default::default() });
+//! let det = synthesize(&model, &SynthesisParams::default())?;
+//! let y: Vec<&[f64]> = rec.outputs.iter().map(Vec::as_slice).collect();
+//! let u: Vec<&[f64]> = rec.commanded.iter().map(Vec::as_slice).collect();
+//! let e = residuals(&det, &y, &u)?;
+//! let peak = |i: usize| e[i].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+//! // Only actuator 2's residual lights up (Eq. 17): the others stay at rounding level.
+//! assert!(peak(1) > 1e-3);
+//! assert!(peak(0) < 1e-9 * peak(1) && peak(2) < 1e-9 * peak(1));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! # References
 //! - B. H. Koh, Z. Li, P. Dharap, S. Nagarajaiah, M. Q. Phan, "Actuator failure detection
 //!   through interaction matrix formulation", J. Guidance, Control, and Dynamics 28(5),

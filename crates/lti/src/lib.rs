@@ -16,6 +16,25 @@
 //! - [`kernel`]: the inner product the residual filters and OKID's correlations share;
 //! - [`search`]: the bisection behind the limits that errors report.
 //!
+//! ```
+//! use lti::{Mat, StateSpace};
+//!
+//! // x(k+1) = 0.5 x(k) + u(k), y(k) = 2 x(k): Markov parameters Y_k = C A^(k-1) B = 2 (0.5)^(k-1).
+//! let sys = StateSpace::with_default_names(
+//!     Mat::from_fn(1, 1, |_, _| 0.5),
+//!     Mat::from_fn(1, 1, |_, _| 1.0),
+//!     Mat::from_fn(1, 1, |_, _| 2.0),
+//!     Mat::zeros(1, 1),
+//!     0.01,
+//! )?;
+//! let y = sys.markov(4);
+//! assert_eq!((y[0][(0, 0)], y[1][(0, 0)], y[3][(0, 0)]), (0.0, 2.0, 0.5));
+//! // The simulated impulse response from rest is the same sequence.
+//! let impulse = [1.0, 0.0, 0.0, 0.0];
+//! assert_eq!(sys.simulate(&[&impulse], None)[0], vec![0.0, 2.0, 1.0, 0.5]);
+//! # Ok::<(), lti::ModelError>(())
+//! ```
+//!
 //! Matrices are [`faer::Mat<f64>`] throughout.
 #![deny(missing_docs)]
 

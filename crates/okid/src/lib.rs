@@ -15,6 +15,34 @@
 //! observer-gain Markov parameters `Yo_k = C A^(k-1) G` by
 //! `Yo_1 = -Ybar2_1`, `Yo_k = -Ybar2_k + sum_{i=1..k-1} Ybar2_i Yo_(k-i)`.
 //!
+//! ```
+//! use okid::{identify, IoRecord, OkidParams};
+//!
+//! // y(k) = 0.5 y(k-1) + u(k-1): Markov parameters Y_k = 0.5^(k-1), exact from noise-free data.
+//! let mut state = 0x2545f4914f6cdd1du64;
+//! let u: Vec<f64> = (0..400)
+//!     .map(|_| {
+//!         state ^= state << 13;
+//!         state ^= state >> 7;
+//!         state ^= state << 17;
+//!         (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+//!     })
+//!     .collect();
+//! let mut y = vec![0.0; u.len()];
+//! for k in 1..u.len() {
+//!     y[k] = 0.5 * y[k - 1] + u[k - 1];
+//! }
+//! let markov = identify(
+//!     &[IoRecord { inputs: &[&u], outputs: &[&y] }],
+//!     &OkidParams { observer_order: Some(4), ..Default::default() },
+//! )?;
+//! let ys = markov.system(6);
+//! for k in 1..6 {
+//!     assert!((ys[k][(0, 0)] - 0.5f64.powi(k as i32 - 1)).abs() < 1e-9);
+//! }
+//! # Ok::<(), okid::OkidError>(())
+//! ```
+//!
 //! # How the least squares is solved
 //! The regressor's Gram matrix is a block matrix of lagged correlations of `v`. It is
 //! accumulated without forming the data matrix: the first block row by correlations over

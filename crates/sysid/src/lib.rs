@@ -4,6 +4,37 @@
 //!
 //! [`identify`] is the whole chain with documented defaults; its parts are the `okid` and
 //! `era` crates.
+//!
+//! ```
+//! use okid::IoRecord;
+//! use sysid::{identify, IdentifyParams};
+//!
+//! // The paper's Section III system (6 states), simulated without noise, identified back.
+//! let model = testbeds::smd::model(testbeds::smd::Output::Displacement);
+//! let rec = testbeds::smd::simulate(&model, &Default::default());
+//! let u: Vec<&[f64]> = rec.commanded.iter().map(Vec::as_slice).collect();
+//! let y: Vec<&[f64]> = rec.outputs.iter().map(Vec::as_slice).collect();
+//! let id = identify(
+//!     &[IoRecord { inputs: &u, outputs: &y }],
+//!     model.dt(),
+//!     model.inputs().to_vec(),
+//!     model.outputs().to_vec(),
+//!     &IdentifyParams { order: Some(6), observer_order: Some(10), ..Default::default() },
+//! )?;
+//! // Three modes, the same natural frequencies as the true model's.
+//! assert_eq!(id.modes.len(), 3);
+//! let mut truth: Vec<f64> = model
+//!     .poles()
+//!     .into_iter()
+//!     .filter(|l| l.im > 0.0)
+//!     .map(|l| era::pole_frequency_damping(l, model.dt()).0)
+//!     .collect();
+//! truth.sort_by(f64::total_cmp);
+//! for (m, f) in id.modes.iter().zip(&truth) {
+//!     assert!((m.frequency_hz - f).abs() < 1e-6 * f);
+//! }
+//! # Ok::<(), sysid::SysidError>(())
+//! ```
 #![deny(missing_docs)]
 
 use era::{EraParams, Mode};

@@ -6,6 +6,18 @@
 //! - [`faults`]: failure intervals and what a failed actuator does.
 //! - [`signals`]: seeded random commanded inputs and measurement noise.
 //! - [`random`]: seeded random systems for tests and benchmarks.
+//!
+//! ```
+//! use testbeds::{record_length, smd};
+//!
+//! let model = smd::model(smd::Output::Displacement);
+//! let rec = smd::simulate(&model, &smd::SimOptions { seconds: 20.0, seed: 3, ..Default::default() });
+//! assert_eq!(rec.t.len(), record_length(20.0, smd::DT)?);
+//! assert_eq!((rec.commanded.len(), rec.outputs.len()), (3, 3));
+//! // A healthy record: what the structure received is what was commanded.
+//! assert_eq!(rec.applied, rec.commanded);
+//! # Ok::<(), testbeds::LengthError>(())
+//! ```
 #![deny(missing_docs)]
 
 pub mod faults;
