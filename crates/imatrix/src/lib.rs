@@ -53,7 +53,8 @@ pub mod monitor;
 mod synthesis;
 
 pub use detector::{
-    ActuatorEquation, Detector, DetectorFileError, Diagnostics, DETECTOR_FILE_VERSION,
+    ActuatorEquation, Detector, DetectorFileError, Diagnostics, DETECTOR_FILE_VERSION, MAX_DT,
+    MIN_DT,
 };
 pub use error::SynthesisError;
 pub use filter::{residuals, FilterError, ResidualFilter};

@@ -166,6 +166,14 @@ pub fn synthesize(
             params.rel_tol
         )));
     }
+    let dt = model.dt();
+    if !(crate::detector::MIN_DT..=crate::detector::MAX_DT).contains(&dt) {
+        return Err(SynthesisError::BadParameter(format!(
+            "the model's sample time {dt} s is outside {:e}..={:e} s, the range a detector may have",
+            crate::detector::MIN_DT,
+            crate::detector::MAX_DT
+        )));
+    }
     let variant = pick_variant(model, params);
     let minimal = minimal_horizon(n, r, q, variant)?;
     let p = params.horizon.unwrap_or(minimal);
