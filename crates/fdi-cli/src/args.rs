@@ -68,6 +68,11 @@ pub struct SimulateArgs {
     /// off 10-15 s and 30-40 s): failed actuators apply no force, their command goes on.
     #[arg(long)]
     pub faulty: bool,
+    /// A partial or total actuator fault, INPUT:START-END[:FRACTION] (seconds; FRACTION of
+    /// the command delivered, default 0 = off; -1 = wired backwards), e.g. u1:10-20:0.5;
+    /// repeat the flag for several. Added to --faulty's profile if both are given.
+    #[arg(long, value_name = "FAULT")]
+    pub fault: Vec<String>,
     /// Output (sensor) noise, as a fraction of each output's RMS (0.01 is 1%); default 0 for
     /// smd, 0.01 for the truss.
     #[arg(long, value_name = "F")]
@@ -218,9 +223,14 @@ pub struct MonitorArgs {
     /// Alarms (JSON) to write; needs a detector calibrated with `synthesize --calibrate`.
     #[arg(long, value_name = "EVENTS.json")]
     pub events: Option<PathBuf>,
+    /// Delivered-fraction CSV to write (detectors calibrated by this fdi): per actuator the
+    /// fraction of its command it delivers, over the longest window ending at each sample,
+    /// with its 95% interval (`t,<input>,<input>_lo,<input>_hi,...`).
+    #[arg(long, value_name = "DELIVERED.csv")]
+    pub delivered: Option<PathBuf>,
     /// Real-time mode: read CSV rows as they arrive (a header first), write each residual row
     /// and each alarm change (a `# alarm ...` line) to standard output at once.
-    #[arg(long, conflicts_with_all = ["out", "plot", "truth"])]
+    #[arg(long, conflicts_with_all = ["out", "plot", "truth", "delivered"])]
     pub stream: bool,
     /// Sample time in seconds, for data without a time column.
     #[arg(long, value_name = "S")]

@@ -33,3 +33,31 @@ pub fn write_residuals(
     lti::record::write_csv(path, &header, &cols)
         .with_context(|| format!("writing {}", path.display()))
 }
+
+/// Writes the delivered-fraction CSV: `t,<input>,<input>_lo,<input>_hi,...`, the estimate over
+/// the longest full window ending at each sample and its 95% interval; empty fields until a
+/// window is full.
+pub fn write_delivered(
+    path: &Path,
+    det: &Detector,
+    time: &[f64],
+    delivered: &[Vec<Option<imatrix::delivered::Estimate>>],
+) -> anyhow::Result<()> {
+    let mut header = vec!["t".to_string()];
+    let mut cols: Vec<Vec<f64>> = Vec::with_capacity(3 * det.inputs.len());
+    for (name, est) in det.inputs.iter().zip(delivered) {
+        header.extend([name.clone(), format!("{name}_lo"), format!("{name}_hi")]);
+        let pick = |f: fn(&imatrix::delivered::Estimate) -> f64| {
+            est.iter()
+                .map(|e| e.as_ref().map_or(f64::NAN, f))
+                .collect::<Vec<f64>>()
+        };
+        cols.push(pick(|e| e.delivered));
+        cols.push(pick(|e| e.ci[0]));
+        cols.push(pick(|e| e.ci[1]));
+    }
+    let mut refs: Vec<&[f64]> = vec![time];
+    refs.extend(cols.iter().map(Vec::as_slice));
+    lti::record::write_csv(path, &header, &refs)
+        .with_context(|| format!("writing {}", path.display()))
+}

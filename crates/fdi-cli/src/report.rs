@@ -20,6 +20,38 @@ pub fn synthesis(det: &Detector) {
                 a.name, a.healthy_rms, a.threshold, a.dof
             );
         }
+        if let Some(d) = &cal.delivered {
+            let secs: Vec<String> = d
+                .windows
+                .iter()
+                .map(|w| format!("{:.3} s", *w as f64 * det.dt))
+                .collect();
+            println!(
+                "delivered fraction (matched filter on the signature): windows {}; per window the healthy spread of the estimate (1 sd), the |z| threshold, and the smallest loss caught 95% of the time within it",
+                secs.join(", ")
+            );
+            println!(
+                "{:<12} {:>10} {:>8}  spread / threshold / min. detectable loss",
+                "actuator", "bias", "window"
+            );
+            for a in &d.actuators {
+                for (j, w) in a.windows.iter().enumerate() {
+                    println!(
+                        "{:<12} {:>10} {:>8}  {:.4} / {:.2} / {:.4}",
+                        if j == 0 { a.name.as_str() } else { "" },
+                        if j == 0 {
+                            format!("{:+.4}", a.bias)
+                        } else {
+                            String::new()
+                        },
+                        secs[j],
+                        w.healthy_sd,
+                        w.threshold,
+                        w.min_detectable_loss
+                    );
+                }
+            }
+        }
     }
 }
 

@@ -81,6 +81,9 @@ pub struct Calibration {
     pub samples: usize,
     /// One entry per actuator, in the detector's order.
     pub actuators: Vec<ActuatorCalibration>,
+    /// The delivered-fraction test ([`crate::delivered`]), if calibrated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delivered: Option<crate::delivered::DeliveredCalibration>,
 }
 
 /// The calibration of one actuator's residual.
@@ -265,11 +268,13 @@ pub fn calibrate(
         false_alarm_rate_per_hour: params.false_alarm_rate,
         samples,
         actuators,
+        delivered: None,
     })
 }
 
 /// One alarm: `start` and `end` in seconds (`end` is `None` while it is still on), `peak` the
-/// largest windowed RMS during it.
+/// largest windowed RMS during it; with a delivered-fraction calibration, the estimate over
+/// its interval ([`crate::delivered`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Alarm {
     /// Start time, s.
@@ -278,6 +283,30 @@ pub struct Alarm {
     pub end: Option<f64>,
     /// Largest windowed RMS during the alarm (residual units).
     pub peak: f64,
+    /// The delivered fraction over the alarm's interval (1: all of the command, 0: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delivered: Option<f64>,
+    /// Its 95% interval.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delivered_ci: Option<[f64; 2]>,
+    /// `R^2`: the fraction of the residual's energy over the interval that the signature
+    /// explains (near 1 for a gain fault, near 0 for a stuck, offset or oscillating one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub explained: Option<f64>,
+}
+
+impl Alarm {
+    /// An alarm with no delivered-fraction estimate.
+    pub fn new(start: f64, end: Option<f64>, peak: f64) -> Self {
+        Self {
+            start,
+            end,
+            peak,
+            delivered: None,
+            delivered_ci: None,
+            explained: None,
+        }
+    }
 }
 
 /// A change of an actuator's alarm state.
@@ -407,11 +436,7 @@ impl AlarmMonitor {
         if quiet >= self.cal.hold {
             self.changes.push(AlarmChange::Off {
                 actuator: i,
-                alarm: Alarm {
-                    start,
-                    end: Some(since),
-                    peak,
-                },
+                alarm: Alarm::new(start, Some(since), peak),
             });
             State::Quiet
         } else {
@@ -430,11 +455,9 @@ impl AlarmMonitor {
             .iter()
             .map(|s| match *s {
                 State::Quiet => None,
-                State::On { start, peak } | State::Releasing { start, peak, .. } => Some(Alarm {
-                    start,
-                    end: None,
-                    peak,
-                }),
+                State::On { start, peak } | State::Releasing { start, peak, .. } => {
+                    Some(Alarm::new(start, None, peak))
+                }
             })
             .collect()
     }
@@ -687,6 +710,7 @@ mod tests {
             release: 0.7,
             false_alarm_rate_per_hour: 0.1,
             samples: 0,
+            delivered: None,
             actuators: vec![ActuatorCalibration {
                 name: "u1".into(),
                 healthy_rms: 1.0,
@@ -727,23 +751,12 @@ mod tests {
         let time: Vec<f64> = (0..100).map(|k| k as f64).collect();
         let e: Vec<f64> = (0..100).map(|k| if k > 90 { 10.0 } else { 0.0 }).collect();
         let a = alarms(&cal(1.0, 2, 2), &time, &[e]);
-        assert_eq!(
-            a[0],
-            vec![Alarm {
-                start: 91.0,
-                end: None,
-                peak: 10.0
-            }]
-        );
+        assert_eq!(a[0], vec![Alarm::new(91.0, None, 10.0)]);
     }
 
     #[test]
     fn scoring_counts_each_kind_of_outcome() {
-        let al = |s: f64, e: f64| Alarm {
-            start: s,
-            end: Some(e),
-            peak: 1.0,
-        };
+        let al = |s: f64, e: f64| Alarm::new(s, Some(e), 1.0);
         let alarms = vec![
             vec![al(10.1, 15.2), al(30.0, 30.5), al(31.0, 35.1)],
             vec![al(12.0, 13.0), al(40.0, 41.0)],

@@ -183,6 +183,9 @@ impl Detector {
                     ));
                 }
             }
+            if let Some(d) = &cal.delivered {
+                d.validate(&self.inputs)?;
+            }
             if !(cal.release > 0.0 && cal.release <= 1.0) {
                 return Err(format!(
                     "calibration: release = {} must be in (0, 1]",

@@ -92,19 +92,21 @@ impl Layout {
         &self.beta[i * self.len..(i + 1) * self.len]
     }
 
-    /// Residual of actuator `i` from its windows (`y_window(c)` for output `c`).
+    /// Residual of actuator `i` from its windows (`y_window(c)` for output `c`), and its
+    /// signature `s_i = sum_m b_m ubar_i(k - m)`, the input term (method.md section 8).
     #[inline]
     fn residual<'w>(
         &self,
         i: usize,
         y_window: impl Fn(usize) -> &'w [f64],
         u_window: &[f64],
-    ) -> f64 {
+    ) -> (f64, f64) {
         let mut e = 0.0;
         for c in 0..self.q {
             e += dot(self.alpha(i, c), y_window(c));
         }
-        e + dot(self.beta(i), u_window)
+        let s = dot(self.beta(i), u_window);
+        (e + s, s)
     }
 }
 
@@ -120,6 +122,7 @@ pub struct ResidualFilter {
     /// Samples pushed, saturating at `p + 1`.
     seen: usize,
     out: Vec<f64>,
+    sig: Vec<f64>,
 }
 
 impl ResidualFilter {
@@ -134,6 +137,7 @@ impl ResidualFilter {
             head: 0,
             seen: 0,
             out: vec![0.0; layout.r],
+            sig: vec![0.0; layout.r],
             layout,
         })
     }
@@ -152,6 +156,15 @@ impl ResidualFilter {
     /// # Panics
     /// If `y` or `u` has the wrong length (a programming error: check once, outside the loop).
     pub fn push(&mut self, y: &[f64], u: &[f64]) -> Option<&[f64]> {
+        self.push_with_signatures(y, u).map(|(e, _)| e)
+    }
+
+    /// [`ResidualFilter::push`], returning the signatures `s_i(k)` (method.md section 8)
+    /// beside the residuals.
+    ///
+    /// # Panics
+    /// As [`ResidualFilter::push`].
+    pub fn push_with_signatures(&mut self, y: &[f64], u: &[f64]) -> Option<(&[f64], &[f64])> {
         let l = &self.layout;
         assert_eq!(y.len(), l.q, "ResidualFilter::push: one value per output");
         assert_eq!(u.len(), l.r, "ResidualFilter::push: one value per input");
@@ -177,9 +190,16 @@ impl ResidualFilter {
             &hist[base..base + len]
         };
         for i in 0..l.r {
-            self.out[i] = l.residual(i, window, window(l.q + i));
+            (self.out[i], self.sig[i]) = l.residual(i, window, window(l.q + i));
         }
-        Some(&self.out)
+        Some((&self.out, &self.sig))
+    }
+
+    /// The signatures `s_i(k)` (method.md section 8) of the last sample that returned
+    /// residuals: what a total failure of actuator `i` would add to its residual, the
+    /// reference of the delivered-fraction estimate.
+    pub fn signatures(&self) -> &[f64] {
+        &self.sig
     }
 }
 
@@ -220,8 +240,46 @@ pub fn residuals(
     }
     let one = |i: usize| -> Vec<f64> {
         (0..=n - len)
-            .map(|s| layout.residual(i, |c| &outputs[c][s..s + len], &inputs[i][s..s + len]))
+            .map(|s| {
+                layout
+                    .residual(i, |c| &outputs[c][s..s + len], &inputs[i][s..s + len])
+                    .0
+            })
             .collect()
     };
     Ok((0..layout.r).into_par_iter().map(one).collect())
+}
+
+/// The signatures `s_i(k) = sum_m b_m ubar_i(k - m)` of a whole record (method.md section
+/// 8), aligned with [`residuals`]: one vector of `N - p` values per actuator, bit-identical to
+/// [`ResidualFilter::signatures`].
+pub fn signatures(det: &Detector, inputs: &[&[f64]]) -> Result<Vec<Vec<f64>>, FilterError> {
+    det.validate().map_err(FilterError::InvalidDetector)?;
+    let layout = Layout::new(det);
+    if inputs.len() != layout.r {
+        return Err(FilterError::Channels {
+            what: "inputs",
+            found: inputs.len(),
+            expected: layout.r,
+        });
+    }
+    let n = inputs.first().map_or(0, |c| c.len());
+    if let Some(bad) = inputs.iter().find(|c| c.len() != n) {
+        return Err(FilterError::Lengths(n, bad.len()));
+    }
+    let len = layout.len;
+    if n < len {
+        return Err(FilterError::TooShort {
+            found: n,
+            p: det.horizon,
+        });
+    }
+    Ok((0..layout.r)
+        .into_par_iter()
+        .map(|i| {
+            (0..=n - len)
+                .map(|s| dot(layout.beta(i), &inputs[i][s..s + len]))
+                .collect()
+        })
+        .collect())
 }

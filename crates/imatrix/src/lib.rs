@@ -26,7 +26,7 @@
 //!
 //! // The Section III system and a record in which actuator 2 is off from 10 s to 15 s.
 //! let model = smd::model(smd::Output::Displacement);
-//! let faults = vec![testbeds::faults::FaultInterval { actuator: 1, start: 10.0, end: 15.0 }];
+//! let faults = vec![testbeds::faults::FaultInterval::off(1, 10.0, 15.0)];
 //! let rec = smd::simulate(&model, &smd::SimOptions { faults, ..Default::default() });
 //! let det = synthesize(&model, &SynthesisParams::default())?;
 //! let y: Vec<&[f64]> = rec.outputs.iter().map(Vec::as_slice).collect();
@@ -46,6 +46,8 @@
 #![deny(missing_docs)]
 
 pub mod alarm;
+mod decision;
+pub mod delivered;
 mod detector;
 mod error;
 mod filter;
@@ -57,5 +59,5 @@ pub use detector::{
     MIN_DT,
 };
 pub use error::SynthesisError;
-pub use filter::{residuals, FilterError, ResidualFilter};
+pub use filter::{residuals, signatures, FilterError, ResidualFilter};
 pub use synthesis::{minimal_horizon, synthesize, SynthesisParams, Variant, MAX_SYSTEM_ENTRIES};

@@ -38,7 +38,9 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use crate::alarm::{Alarm, AlarmChange, AlarmMonitor, Calibration};
+use crate::alarm::{Alarm, AlarmChange, Calibration};
+use crate::decision::Decisions;
+use crate::delivered::Estimate;
 use crate::{Detector, ResidualFilter};
 use lti::record::{check_step, Record, RecordError, TimeStepError, TIME_STEP_TOLERANCE};
 use serde::Serialize;
@@ -194,7 +196,7 @@ pub struct Monitor {
     q: usize,
     r: usize,
     filter: ResidualFilter,
-    alarms: Option<AlarmMonitor>,
+    alarms: Option<Decisions>,
     last_t: Option<f64>,
     samples: u64,
     sums: Sums,
@@ -224,7 +226,10 @@ impl Monitor {
             q: det.outputs.len(),
             r,
             filter,
-            alarms: det.calibration.as_ref().map(AlarmMonitor::new),
+            alarms: det
+                .calibration
+                .as_ref()
+                .map(|cal| Decisions::new(cal, det.dt, det.horizon)),
             last_t: None,
             samples: 0,
             sums: Sums::new(r),
@@ -239,13 +244,14 @@ impl Monitor {
         self.check(t, y, u)?;
         self.last_t = Some(t);
         self.samples += 1;
-        let Some(e) = self.filter.push(y, u) else {
+        let Some((e, signatures)) = self.filter.push_with_signatures(y, u) else {
             return Ok(None);
         };
         self.sums.add(e);
         let (changes, levels): (&[AlarmChange], _) = match self.alarms.as_mut() {
             Some(mon) => {
-                for change in mon.push(t, e) {
+                mon.push(t, e, signatures);
+                for change in mon.changes() {
                     if let AlarmChange::Off { actuator, alarm } = *change {
                         self.finished[actuator].push(alarm);
                     }
@@ -301,7 +307,13 @@ impl Monitor {
 
     /// The windowed RMS of each actuator after the last sample (with a calibration).
     pub fn levels(&self) -> Option<&[f64]> {
-        self.alarms.as_ref().map(AlarmMonitor::levels)
+        self.alarms.as_ref().map(Decisions::levels)
+    }
+
+    /// The delivered fraction of actuator `i` over the longest full window (with a
+    /// delivered-fraction calibration, [`crate::delivered`]).
+    pub fn delivered(&self, i: usize) -> Option<Estimate> {
+        self.alarms.as_ref().and_then(|d| d.current(i))
     }
 
     /// The residual statistics so far.
@@ -360,6 +372,11 @@ pub struct Monitored {
     pub levels: Option<Vec<Vec<f64>>>,
     /// With a calibration: the alarms per actuator (those on at the end have no end).
     pub alarms: Option<Vec<Vec<Alarm>>>,
+    /// The signatures `s_i` ([`crate::signatures`]), aligned with the residuals.
+    pub signatures: Vec<Vec<f64>>,
+    /// With a delivered-fraction calibration: per actuator and residual sample, the estimate
+    /// over the longest full window ending there (`None` until a window is full).
+    pub delivered: Option<Vec<Vec<Option<Estimate>>>>,
     /// Residual statistics.
     pub summary: Summary,
 }
@@ -486,20 +503,69 @@ pub fn monitor(
             sums.max_abs[i] = sums.max_abs[i].max(v.abs());
         }
     }
-    let (levels, alarms) = match &det.calibration {
-        Some(cal) => (
-            Some(crate::alarm::levels(cal, &residuals)),
-            Some(crate::alarm::alarms(cal, &times, &residuals)),
-        ),
-        None => (None, None),
+    let signatures =
+        crate::signatures(det, inputs).map_err(|e| MonitorError::InvalidDetector(e.to_string()))?;
+    let (levels, alarms, delivered) = match &det.calibration {
+        Some(cal) => {
+            let (alarms, delivered) = decide(cal, det, &times, &residuals, &signatures);
+            (
+                Some(crate::alarm::levels(cal, &residuals)),
+                Some(alarms),
+                delivered,
+            )
+        }
+        None => (None, None, None),
     };
     Ok(Monitored {
         time: times,
         residuals,
+        signatures,
         levels,
         alarms,
+        delivered,
         summary: sums.summary(),
     })
+}
+
+/// The alarms of a whole record, sample by sample as [`Monitor`] decides them, and (with a
+/// delivered-fraction calibration) the windowed estimate of each actuator at every sample.
+#[allow(clippy::type_complexity)]
+fn decide(
+    cal: &Calibration,
+    det: &Detector,
+    time: &[f64],
+    residuals: &[Vec<f64>],
+    signatures: &[Vec<f64>],
+) -> (Vec<Vec<Alarm>>, Option<Vec<Vec<Option<Estimate>>>>) {
+    let r = residuals.len();
+    let mut dec = Decisions::new(cal, det.dt, det.horizon);
+    let mut out = vec![Vec::new(); r];
+    let mut delivered = cal
+        .delivered
+        .as_ref()
+        .map(|_| vec![Vec::with_capacity(time.len()); r]);
+    let (mut e, mut s) = (vec![0.0; r], vec![0.0; r]);
+    for (k, &t) in time.iter().enumerate() {
+        for i in 0..r {
+            e[i] = residuals[i][k];
+            s[i] = signatures[i][k];
+        }
+        dec.push(t, &e, &s);
+        for change in dec.changes() {
+            if let AlarmChange::Off { actuator, alarm } = *change {
+                out[actuator].push(alarm);
+            }
+        }
+        if let Some(d) = delivered.as_mut() {
+            for (i, col) in d.iter_mut().enumerate() {
+                col.push(dec.current(i));
+            }
+        }
+    }
+    for (i, open) in dec.open_alarms().into_iter().enumerate() {
+        out[i].extend(open);
+    }
+    (out, delivered)
 }
 
 /// Monitors a record read from a file: its channels found by the detector's names, its time

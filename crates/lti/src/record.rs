@@ -750,7 +750,10 @@ pub fn write_csv_to(
             if j > 0 {
                 line.push(',');
             }
-            line.push_str(format_number(&mut buf, c[k]));
+            // A value that does not exist (NaN) is an empty field, never the text "NaN".
+            if !c[k].is_nan() {
+                line.push_str(format_number(&mut buf, c[k]));
+            }
         }
         line.push('\n');
         w.write_all(line.as_bytes())?;

@@ -1,13 +1,15 @@
 //! Actuator failure intervals.
 //!
-//! A failed actuator applies **no force** (it is off, as in the paper's truss experiment
-//! where shakers are switched off), while its commanded input goes on: the record holds the
-//! commanded input `ubar_i`, the structure responds to `u_i = 0`, and the actuator error is
-//! `z_i = u_i - ubar_i = -ubar_i` over the interval.
+//! A failed actuator applies a fraction `g` of its command while its commanded input goes on:
+//! the record holds the commanded input `ubar_i`, the structure responds to `u_i = g ubar_i`,
+//! and the actuator error is `z_i = (g - 1) ubar_i` over the interval. `g = 0` (no force, as
+//! in the paper's truss experiment where shakers are switched off) is the paper's failure.
 
 use serde::{Deserialize, Serialize};
 
-/// Actuator `actuator` (0-based) is off for `start <= t < end` seconds.
+/// Actuator `actuator` (0-based) delivers the fraction `delivered` of its command for
+/// `start <= t < end` seconds: 0 is off (the paper's failure), 0.5 half the force, -1 wired
+/// backwards.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FaultInterval {
     /// 0-based actuator (input) index.
@@ -16,17 +18,30 @@ pub struct FaultInterval {
     pub start: f64,
     /// End time, seconds, exclusive.
     pub end: f64,
+    /// Fraction of the command applied over the interval (0: off).
+    #[serde(default)]
+    pub delivered: f64,
 }
 
 impl FaultInterval {
+    /// Actuator `actuator` off over `[start, end)`.
+    pub fn off(actuator: usize, start: f64, end: f64) -> Self {
+        Self {
+            actuator,
+            start,
+            end,
+            delivered: 0.0,
+        }
+    }
+
     /// True when the interval covers time `t`.
     pub fn contains(&self, t: f64) -> bool {
         t >= self.start && t < self.end
     }
 }
 
-/// The inputs the structure really receives: the commanded ones, zeroed on each actuator
-/// while one of its intervals covers the sample time `t0 + k dt`.
+/// The inputs the structure really receives: the commanded ones, scaled by `delivered` on
+/// each actuator while one of its intervals covers the sample time `t0 + k dt`.
 pub fn applied_inputs(
     commanded: &[Vec<f64>],
     faults: &[FaultInterval],
@@ -38,7 +53,7 @@ pub fn applied_inputs(
         if let Some(u) = applied.get_mut(f.actuator) {
             for (k, v) in u.iter_mut().enumerate() {
                 if f.contains(t0 + k as f64 * dt) {
-                    *v = 0.0;
+                    *v *= f.delivered;
                 }
             }
         }
@@ -115,11 +130,7 @@ mod tests {
             .iter()
             .map(|&t| if (3.0..6.0).contains(&t) { 10.0 } else { 0.5 })
             .collect();
-        let f = [FaultInterval {
-            actuator: 0,
-            start: 3.0,
-            end: 6.0,
-        }];
+        let f = [FaultInterval::off(0, 3.0, 6.0)];
         let s = separation(&e, &time, &f, 0, 0.5);
         assert_eq!(s.rms_failed, 10.0);
         assert_eq!(s.max_healthy, 0.5);
@@ -134,11 +145,7 @@ mod tests {
     #[test]
     fn zeroes_only_the_failed_actuator_inside_its_interval() {
         let cmd = vec![vec![1.0; 10], vec![2.0; 10]];
-        let f = [FaultInterval {
-            actuator: 1,
-            start: 0.3,
-            end: 0.6,
-        }];
+        let f = [FaultInterval::off(1, 0.3, 0.6)];
         let u = applied_inputs(&cmd, &f, 0.0, 0.1);
         assert_eq!(u[0], cmd[0]);
         assert_eq!(u[1], vec![2.0, 2.0, 2.0, 0.0, 0.0, 0.0, 2.0, 2.0, 2.0, 2.0]);

@@ -91,11 +91,7 @@ pub fn model(output: Output) -> StateSpace {
 /// The failure profile of Fig. 2: actuator 1 fails for 10-15 s and 30-35 s, actuator 2 for
 /// 10-15 s, actuator 3 for 15-35 s.
 pub fn fig2_faults() -> Vec<FaultInterval> {
-    let f = |actuator, start, end| FaultInterval {
-        actuator,
-        start,
-        end,
-    };
+    let f = FaultInterval::off;
     vec![
         f(0, 10.0, 15.0),
         f(0, 30.0, 35.0),

@@ -411,21 +411,9 @@ impl Default for SimOptions {
 /// The paper's failure test: shaker 1 off for 20-40 s, shaker 2 off for 10-15 s and 30-40 s.
 pub fn paper_faults() -> Vec<FaultInterval> {
     vec![
-        FaultInterval {
-            actuator: 0,
-            start: 20.0,
-            end: 40.0,
-        },
-        FaultInterval {
-            actuator: 1,
-            start: 10.0,
-            end: 15.0,
-        },
-        FaultInterval {
-            actuator: 1,
-            start: 30.0,
-            end: 40.0,
-        },
+        FaultInterval::off(0, 20.0, 40.0),
+        FaultInterval::off(1, 10.0, 15.0),
+        FaultInterval::off(1, 30.0, 40.0),
     ]
 }
 

@@ -25,7 +25,23 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         .extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("mat"));
-    if args.plot.is_none() && args.truth.is_none() && !is_mat && args.columns.is_none() {
+    if args.delivered.is_some()
+        && det
+            .calibration
+            .as_ref()
+            .is_none_or(|c| c.delivered.is_none())
+    {
+        bail!(
+            "{}: the detector has no delivered-fraction calibration, so --delivered has nothing to estimate with; calibrate it with `fdi synthesize MODEL.json --calibrate HEALTHY.csv ...`",
+            args.detector.display()
+        );
+    }
+    if args.plot.is_none()
+        && args.truth.is_none()
+        && args.delivered.is_none()
+        && !is_mat
+        && args.columns.is_none()
+    {
         return bounded(&det, args, out_path);
     }
     if let Some(plot) = &args.plot {
@@ -41,6 +57,9 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     crate::io::write_residuals(out_path, &det, &out.time, &out.residuals)?;
     if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &out.alarms) {
         crate::io::write_events(path, &Events::new(cal, found))?;
+    }
+    if let (Some(path), Some(est)) = (&args.delivered, &out.delivered) {
+        crate::io::write_delivered(path, &det, &out.time, est)?;
     }
     let alarm_bands: Vec<(usize, f64, f64)> = out
         .alarms
@@ -148,6 +167,8 @@ fn read_truth(path: &Path, det: &Detector) -> anyhow::Result<Vec<testbeds::fault
         actuator: String,
         start: f64,
         end: f64,
+        #[serde(default)]
+        delivered: f64,
     }
     #[derive(serde::Deserialize)]
     struct Truth {
@@ -161,15 +182,18 @@ fn read_truth(path: &Path, det: &Detector) -> anyhow::Result<Vec<testbeds::fault
         .faults
         .into_iter()
         .map(|f| match det.inputs.iter().position(|n| *n == f.actuator) {
-            Some(actuator) if f.start.is_finite() && f.end.is_finite() => {
+            Some(actuator)
+                if f.start.is_finite() && f.end.is_finite() && f.delivered.is_finite() =>
+            {
                 Ok(testbeds::faults::FaultInterval {
                     actuator,
                     start: f.start,
                     end: f.end,
+                    delivered: f.delivered,
                 })
             }
             Some(_) => bail!(
-                "{}: fault of {:?} has a non-finite start or end",
+                "{}: fault of {:?} has a non-finite start, end or delivered fraction",
                 path.display(),
                 f.actuator
             ),

@@ -14,6 +14,44 @@ fn fraction(name: &str, v: f64) -> anyhow::Result<f64> {
     Ok(v)
 }
 
+/// Parses `INPUT:START-END[:FRACTION]` against the test bed's input names.
+fn parse_fault(text: &str, inputs: &[String]) -> anyhow::Result<FaultInterval> {
+    let form = "expected INPUT:START-END[:FRACTION], e.g. u1:10-20:0.5";
+    let mut parts = text.splitn(3, ':');
+    let (Some(name), Some(span)) = (parts.next(), parts.next()) else {
+        bail!("--fault {text:?}: {form}");
+    };
+    let Some(actuator) = inputs.iter().position(|n| n == name.trim()) else {
+        bail!(
+            "--fault {text:?}: {name:?} is not an input of this test bed ({})",
+            inputs.join(", ")
+        );
+    };
+    let Some((a, b)) = span.split_once('-') else {
+        bail!("--fault {text:?}: {form}");
+    };
+    let number = |v: &str, what: &str| -> anyhow::Result<f64> {
+        match v.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => bail!("--fault {text:?}: {what} {v:?} is not a finite number ({form})"),
+        }
+    };
+    let (start, end) = (number(a, "start")?, number(b, "end")?);
+    if !(start >= 0.0 && end > start) {
+        bail!("--fault {text:?}: the interval must have 0 <= START < END seconds");
+    }
+    let delivered = match parts.next() {
+        Some(f) => number(f, "fraction")?,
+        None => 0.0,
+    };
+    Ok(FaultInterval {
+        actuator,
+        start,
+        end,
+        delivered,
+    })
+}
+
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let dt = match args.testbed {
         Testbed::Smd => smd::DT,
@@ -33,11 +71,14 @@ fn simulate_smd(args: &SimulateArgs) -> anyhow::Result<()> {
         Measure::Acceleration => smd::Output::Acceleration,
     };
     let model = smd::model(output);
-    let faults = if args.faulty {
+    let mut faults = if args.faulty {
         smd::fig2_faults()
     } else {
         Vec::new()
     };
+    for f in &args.fault {
+        faults.push(parse_fault(f, model.inputs())?);
+    }
     let rec = smd::simulate(
         &model,
         &smd::SimOptions {
@@ -76,10 +117,12 @@ fn simulate_smd(args: &SimulateArgs) -> anyhow::Result<()> {
         args.out.display(),
         rec.t.len(),
         model.dt(),
-        if args.faulty {
+        if faults.is_empty() {
+            ", healthy"
+        } else if args.faulty {
             ", Fig. 2 failure profile"
         } else {
-            ", healthy"
+            ", with the faults given"
         }
     );
     Ok(())
@@ -89,11 +132,15 @@ fn simulate_truss(args: &SimulateArgs) -> anyhow::Result<()> {
     if args.measure != Measure::Displacement {
         bail!("--measure applies to smd only: the truss has accelerometers");
     }
-    let faults = if args.faulty {
+    let inputs = ["u1".to_string(), "u2".to_string()];
+    let mut faults = if args.faulty {
         truss::paper_faults()
     } else {
         Vec::new()
     };
+    for f in &args.fault {
+        faults.push(parse_fault(f, &inputs)?);
+    }
     let defaults = truss::SimOptions::default();
     let band_hz = args.band.unwrap_or(defaults.band_hz);
     if !(band_hz > 0.0 && band_hz < 0.5 / truss::DT) {
@@ -112,7 +159,6 @@ fn simulate_truss(args: &SimulateArgs) -> anyhow::Result<()> {
         ..defaults
     };
     let rec = truss::simulate(&opts);
-    let inputs = ["u1".to_string(), "u2".to_string()];
     let outputs: Vec<String> = (1..=4).map(|i| format!("a{i}")).collect();
     write_record(
         &args.out,
@@ -144,10 +190,12 @@ fn simulate_truss(args: &SimulateArgs) -> anyhow::Result<()> {
         args.out.display(),
         rec.t.len(),
         truss::DT,
-        if args.faulty {
+        if faults.is_empty() {
+            ", healthy"
+        } else if args.faulty {
             ", shaker 1 off 20-40 s, shaker 2 off 10-15 s and 30-40 s"
         } else {
-            ", healthy"
+            ", with the faults given"
         }
     );
     Ok(())
@@ -191,7 +239,7 @@ pub fn write_truth(
     let faults: Vec<serde_json::Value> = faults
         .iter()
         .map(
-            |f| serde_json::json!({"actuator": inputs[f.actuator], "start": f.start, "end": f.end}),
+            |f| serde_json::json!({"actuator": inputs[f.actuator], "start": f.start, "end": f.end, "delivered": f.delivered}),
         )
         .collect();
     let text =

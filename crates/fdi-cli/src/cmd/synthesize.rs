@@ -22,11 +22,14 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
         .with_context(|| format!("synthesizing detectors from {}", args.model.display()))?;
     if !args.calibrate.is_empty() {
         let mut residuals = Vec::with_capacity(args.calibrate.len());
+        let mut signatures = Vec::with_capacity(args.calibrate.len());
         for path in &args.calibrate {
             let rec = crate::io::read_for(&det, path, None)?;
-            residuals.push(imatrix::monitor::monitor_record(&det, &rec, args.dt)?.residuals);
+            let out = imatrix::monitor::monitor_record(&det, &rec, args.dt)?;
+            residuals.push(out.residuals);
+            signatures.push(out.signatures);
         }
-        let cal = imatrix::alarm::calibrate(
+        let mut cal = imatrix::alarm::calibrate(
             &det,
             &residuals,
             &CalibrationParams {
@@ -36,6 +39,17 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
             },
         )
         .context("calibrating the alarm thresholds")?;
+        cal.delivered = Some(
+            imatrix::delivered::calibrate(
+                &det.inputs,
+                det.dt,
+                &residuals,
+                &signatures,
+                args.false_alarm_rate,
+            )
+            .map_err(anyhow::Error::msg)
+            .context("calibrating the delivered-fraction test")?,
+        );
         det.calibration = Some(cal);
     }
     det.write(&args.out)?;

@@ -1,0 +1,267 @@
+//! One alarm per fault from two tests: the energy test ([`crate::alarm`], the windowed RMS:
+//! any fault, including those that are not gains) and, when calibrated, the delivered-fraction
+//! test ([`crate::delivered`], the matched filter: gain faults far below the energy test's
+//! reach).
+//!
+//! An actuator's alarm is on from the first of the two tests to come on (its start the
+//! earlier of their starts, the delivered-fraction start located by its change point) until
+//! both are quiet (an alarm of the energy test alone waits a longest delivered-fraction window
+//! more, so that a small loss that the energy test only flickers on is one alarm); its end is
+//! the delivered-fraction test's located end, or the energy test's if that came clearly later. With the delivered-fraction test the alarm also carries the estimate over its
+//! interval. Without it the alarms are the energy test's, unchanged.
+
+use crate::alarm::{Alarm, AlarmChange, AlarmMonitor, Calibration};
+use crate::delivered::{Estimate, FractionChange, FractionTest};
+
+#[derive(Debug, Clone, Copy)]
+struct Open {
+    start: f64,
+    peak: f64,
+    energy_on: bool,
+    energy_end: f64,
+    fraction_on: bool,
+    fraction_end: f64,
+    /// Samples since both tests went quiet.
+    quiet: usize,
+    /// `(sum e s, sum s^2, sum e^2)` from the start to the last sample, and their count.
+    sums: (f64, f64, f64),
+    samples: usize,
+    /// The same from `p` samples after the start, where the residual's whole history lies
+    /// inside the fault and `e = (1 - g) s` holds exactly; `skip` samples are still to pass.
+    inner: (f64, f64, f64),
+    inner_samples: usize,
+    skip: usize,
+}
+
+fn add(a: (f64, f64, f64), b: (f64, f64, f64)) -> (f64, f64, f64) {
+    (a.0 + b.0, a.1 + b.1, a.2 + b.2)
+}
+
+fn sub(a: (f64, f64, f64), b: (f64, f64, f64)) -> (f64, f64, f64) {
+    (a.0 - b.0, a.1 - b.1, (a.2 - b.2).max(0.0))
+}
+
+/// The alarm decisions of every actuator, sample by sample.
+#[derive(Debug, Clone)]
+pub(crate) struct Decisions {
+    dt: f64,
+    horizon: usize,
+    /// How late the energy test's end can be: its window and horizon, s.
+    energy_lag: f64,
+    energy: AlarmMonitor,
+    fraction: Option<FractionTest>,
+    fchanges: Vec<Option<FractionChange>>,
+    echanges: Vec<AlarmChange>,
+    open: Vec<Option<Open>>,
+    changes: Vec<AlarmChange>,
+}
+
+impl Decisions {
+    /// The decisions for a detector of horizon `horizon` sampled at `dt`.
+    pub(crate) fn new(cal: &Calibration, dt: f64, horizon: usize) -> Self {
+        let r = cal.actuators.len();
+        // History for the interval sums: an alarm ends at most the energy hold plus the
+        // linger after its end.
+        let fraction = cal
+            .delivered
+            .as_ref()
+            .map(|d| FractionTest::new(d, cal.release, cal.hold + horizon + 2));
+        Self {
+            dt,
+            horizon,
+            energy_lag: (cal.window + horizon) as f64 * dt,
+            energy: AlarmMonitor::new(cal),
+            fraction,
+            fchanges: vec![None; r],
+            echanges: Vec::with_capacity(2 * r),
+            open: vec![None; r],
+            changes: Vec::with_capacity(2 * r),
+        }
+    }
+
+    /// The windowed RMS of each actuator after the last push.
+    pub(crate) fn levels(&self) -> &[f64] {
+        self.energy.levels()
+    }
+
+    /// The current delivered-fraction estimate of actuator `i` (longest full window).
+    pub(crate) fn current(&self, i: usize) -> Option<Estimate> {
+        self.fraction.as_ref().and_then(|f| f.current(i))
+    }
+
+    /// The changes of the last push.
+    pub(crate) fn changes(&self) -> &[AlarmChange] {
+        &self.changes
+    }
+
+    /// Pushes one sample (time `t`, residuals `e`, signatures `s`).
+    pub(crate) fn push(&mut self, t: f64, e: &[f64], s: &[f64]) {
+        self.changes.clear();
+        let Some(fraction) = self.fraction.as_mut() else {
+            // The energy test alone: its alarms as they are.
+            let changes = self.energy.push(t, e);
+            self.changes.extend_from_slice(changes);
+            return;
+        };
+        fraction.push(e, s, &mut self.fchanges);
+        self.echanges.clear();
+        self.echanges.extend_from_slice(self.energy.push(t, e));
+        let energy = &self.echanges;
+        let levels = self.energy.levels();
+        let linger = fraction.longest();
+        let dt = self.dt;
+        for i in 0..self.open.len() {
+            let mut energy_on = None;
+            let mut energy_off = None;
+            for c in energy {
+                match *c {
+                    AlarmChange::On { actuator, t, .. } if actuator == i => energy_on = Some(t),
+                    AlarmChange::Off { actuator, alarm } if actuator == i => energy_off = alarm.end,
+                    _ => {}
+                }
+            }
+            let frac = self.fchanges[i];
+            let fraction_start = match frac {
+                Some(FractionChange::On { back }) => Some((t - back as f64 * dt, back)),
+                _ => None,
+            };
+            let fraction_end = match frac {
+                Some(FractionChange::Off { back }) => Some(t - back as f64 * dt),
+                _ => None,
+            };
+            let (es, ss, ee) = (e[i] * s[i], s[i] * s[i], e[i] * e[i]);
+            match self.open[i].as_mut() {
+                None => {
+                    if energy_on.is_none() && fraction_start.is_none() {
+                        continue;
+                    }
+                    // The start, and the sums from it to this sample from the history.
+                    let (start, back) = match (energy_on, fraction_start) {
+                        (Some(te), Some((tf, back))) if tf < te => (tf, back),
+                        (Some(te), _) => (te, 0),
+                        (None, Some((tf, back))) => (tf, back),
+                        (None, None) => unreachable!("one of them came on"),
+                    };
+                    let n = back + 1;
+                    let sums = fraction.newest(i, n);
+                    let p = self.horizon;
+                    let inner_samples = n.saturating_sub(p);
+                    self.open[i] = Some(Open {
+                        inner: fraction.newest(i, inner_samples),
+                        inner_samples,
+                        skip: p.saturating_sub(n),
+                        start,
+                        peak: levels[i],
+                        energy_on: energy_on.is_some(),
+                        energy_end: f64::NEG_INFINITY,
+                        fraction_on: fraction_start.is_some(),
+                        fraction_end: f64::NEG_INFINITY,
+                        quiet: 0,
+                        sums,
+                        samples: n,
+                    });
+                    self.changes.push(AlarmChange::On {
+                        actuator: i,
+                        t: start,
+                        level: levels[i],
+                    });
+                }
+                Some(open) => {
+                    open.sums = add(open.sums, (es, ss, ee));
+                    open.samples += 1;
+                    if open.skip > 0 {
+                        open.skip -= 1;
+                    } else {
+                        open.inner = add(open.inner, (es, ss, ee));
+                        open.inner_samples += 1;
+                    }
+                    open.peak = open.peak.max(levels[i]);
+                    if energy_on.is_some() {
+                        open.energy_on = true;
+                    }
+                    if let Some((tf, _)) = fraction_start {
+                        open.fraction_on = true;
+                        open.start = open.start.min(tf);
+                    }
+                    if let Some(end) = energy_off {
+                        open.energy_on = false;
+                        open.energy_end = open.energy_end.max(end);
+                    }
+                    if let Some(end) = fraction_end {
+                        open.fraction_on = false;
+                        open.fraction_end = open.fraction_end.max(end);
+                    }
+                    if open.energy_on || open.fraction_on {
+                        open.quiet = 0;
+                        continue;
+                    }
+                    // An alarm of the energy test alone may be a small gain fault that the
+                    // fraction test has not confirmed yet: wait a longest window for it.
+                    open.quiet += 1;
+                    let fired = open.fraction_end > f64::NEG_INFINITY;
+                    if !fired && open.quiet < linger {
+                        continue;
+                    }
+                    // Both quiet for the longest window. The located end of the fraction
+                    // test is the sharper one (the energy test's lags by up to its window):
+                    // it is the end unless the energy test went on clearly longer, at
+                    // something that was not a gain.
+                    let end = if fired && open.energy_end <= open.fraction_end + self.energy_lag {
+                        open.fraction_end
+                    } else {
+                        open.energy_end.max(open.fraction_end)
+                    }
+                    .max(open.start);
+                    let after = (((t - end) / dt).round().max(0.0) as usize).min(open.samples);
+                    // The residual goes quiet `p` samples after the fault ends (its history
+                    // still holds faulty samples until then): drop those too.
+                    let inner_after = (after + self.horizon).min(open.inner_samples);
+                    let (sums, len) = if open.inner_samples > inner_after {
+                        // The samples whose whole history lies inside the fault.
+                        let tail = fraction.newest(i, inner_after);
+                        (sub(open.inner, tail), open.inner_samples - inner_after)
+                    } else {
+                        // An interval shorter than the horizon: all of it.
+                        let tail = fraction.newest(i, after);
+                        (sub(open.sums, tail), open.samples - after)
+                    };
+                    let mut alarm = Alarm::new(open.start, Some(end), open.peak);
+                    if let Some(est) = fraction.interval(i, sums, len) {
+                        alarm.delivered = Some(est.delivered);
+                        alarm.delivered_ci = Some(est.ci);
+                        alarm.explained = Some(est.explained);
+                    }
+                    self.open[i] = None;
+                    self.changes.push(AlarmChange::Off { actuator: i, alarm });
+                }
+            }
+        }
+    }
+
+    /// The alarms still on (end `None`), per actuator, with their estimate so far.
+    pub(crate) fn open_alarms(&self) -> Vec<Option<Alarm>> {
+        let Some(fraction) = &self.fraction else {
+            return self.energy.open_alarms();
+        };
+        self.open
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                o.map(|open| {
+                    let mut alarm = Alarm::new(open.start, None, open.peak);
+                    let (sums, len) = if open.inner_samples > 0 {
+                        (open.inner, open.inner_samples)
+                    } else {
+                        (open.sums, open.samples)
+                    };
+                    if let Some(est) = fraction.interval(i, sums, len) {
+                        alarm.delivered = Some(est.delivered);
+                        alarm.delivered_ci = Some(est.ci);
+                        alarm.explained = Some(est.explained);
+                    }
+                    alarm
+                })
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,576 @@
+//! How much of its command an actuator delivers (method.md section 8).
+//!
+//! With the signature `s_i(k) = sum_m b_m ubar_i(k-m)` (the commanded input through the
+//! detector's own input polynomial), an actuator that delivers a fraction `g` of its command
+//! leaves the residual `e_i = (1 - g) s_i + w_i`, `w_i` the healthy residual. Over a window of
+//! `W` samples the least-squares (matched-filter) estimate is
+//!
+//! $$\hat g = \frac{1 - \sum e_i s_i / \sum s_i^2}{1 - \beta_i}$$
+//!
+//! where `beta_i`, measured on the healthy calibration records as `sum e s / sum s^2` over all
+//! of them, is the part of the model error that follows the actuator's own force (zero for
+//! an exact model): it scales with what is delivered, `sum e s / sum s^2 = (1 - g) + g beta`,
+//! hence the division (a subtraction would be right only at `g = 1` and `g = -1`; on the truss
+//! test bed the division took the estimate of a 90% delivery from 0.897 to 0.900 and of a
+//! total failure from 0.010 to 0.000). Its explained energy is
+//! `R^2 = (sum e s)^2 / (sum s^2 sum e^2)`.
+//!
+//! # Uncertainty
+//! `w_i` is coloured, so the variance of `g_hat` is not `var(w) / sum s^2`. The calibration
+//! measures it: per window length, `c_W = mean((sum e s / sum s^2 - beta)^2) mean(sum s^2)`
+//! over the healthy windows, and a window with signature energy `S` gets the standard
+//! deviation `sd = sqrt(c_W / S)` of `sum e s / sum s^2` (so a weaker excitation widens the
+//! interval), the 95% interval `g_hat +- 1.96 sd / (1 - beta)`, and the test statistic
+//! `z = (sum e s / sum s^2 - beta) / sd`. An alarm's estimate uses the samples of its
+//! interval whose whole history (`p` samples) lies inside it, where `e = (1 - g) s` holds
+//! exactly; its interval covers the noise, not a model error that differs from `beta`.
+//!
+//! # Test
+//! Several windows at once ([`WINDOW_SECONDS`]: a short one catches a large loss within a
+//! fraction of 0.1 s, a long one a small loss): the delivered-fraction alarm is on while some
+//! window has `|z| >= h_W`, with `h_W` the two-sided normal quantile for the window's share
+//! of the target false-alarm rate (`P = (R / windows) W dt / 3600`), times the upper 95%
+//! bound of the spread given the `n = N / W` independent healthy windows it was measured on
+//! (`sqrt(n / chi2_0.05(n))`), and at least [`crate::alarm::CALIBRATION_MARGIN`] times the
+//! largest healthy `|z|`. The minimum loss
+//! detectable 95% of the time within a window is `(h_W + 1.645) sigma_W` (`sigma_W` the
+//! healthy spread at the calibration's excitation).
+//!
+//! # Alarm times
+//! A window sees a change only once it holds enough of it, and keeps seeing it until it has
+//! left: the times an alarm reports are located in the recent history instead, as the split
+//! that the signature explains best (a change point of the regression `e = c s`): the start
+//! maximises `(sum_(k >= k0) e s)^2 / sum_(k >= k0) s^2` over the last longest window, the end
+//! maximises the same over `[start, k1)`.
+
+use serde::{Deserialize, Serialize};
+
+/// The window lengths of the estimate, seconds (at least [`MIN_WINDOWS`] samples each).
+pub const WINDOW_SECONDS: [f64; 3] = [0.1, 0.5, 1.0];
+
+/// The fewest samples in each window of [`WINDOW_SECONDS`], for slowly sampled systems.
+pub const MIN_WINDOWS: [usize; 3] = [8, 40, 80];
+
+/// Two-sided 95% normal quantile.
+const Z95: f64 = 1.959_963_984_540_054;
+
+/// One-sided 95% normal quantile (the minimum detectable loss's power).
+const Z95_ONE_SIDED: f64 = 1.644_853_626_951_472_2;
+
+/// The windows, in samples, at sample time `dt`.
+pub fn default_windows(dt: f64) -> Vec<usize> {
+    WINDOW_SECONDS
+        .iter()
+        .zip(MIN_WINDOWS)
+        .map(|(&t, min)| {
+            let w = (t / dt).round();
+            if w.is_finite() && w >= min as f64 {
+                (w as usize).min(crate::alarm::MAX_WINDOW)
+            } else {
+                min
+            }
+        })
+        .collect()
+}
+
+/// The delivered-fraction calibration of one window length of one actuator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WindowCalibration {
+    /// Window, samples.
+    pub window: usize,
+    /// `c_W = mean((g_hat - 1)^2) mean(sum s^2)` on the healthy records.
+    pub variance_scale: f64,
+    /// Mean signature energy `sum s^2` of a healthy window.
+    pub signature_energy: f64,
+    /// Healthy spread of `g_hat` (one standard deviation) at that energy.
+    pub healthy_sd: f64,
+    /// Alarm threshold on `|z|`.
+    pub threshold: f64,
+    /// Largest healthy `|z|` seen.
+    pub calibration_max: f64,
+    /// Smallest loss `1 - g` caught 95% of the time within one window, `(h + 1.645) sd`.
+    pub min_detectable_loss: f64,
+}
+
+/// The delivered-fraction calibration of one actuator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ActuatorDelivered {
+    /// Input name.
+    pub name: String,
+    /// `beta_i`: `sum e s / sum s^2` over all the healthy samples (model error correlated
+    /// with the command), subtracted from every estimate.
+    pub bias: f64,
+    /// One entry per window, shortest first.
+    pub windows: Vec<WindowCalibration>,
+}
+
+/// The delivered-fraction part of a calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DeliveredCalibration {
+    /// Window lengths, samples, shortest first.
+    pub windows: Vec<usize>,
+    /// Samples the quiet spell that ends an alarm lasts (the shortest window).
+    pub hold: usize,
+    /// One entry per actuator, in the detector's order.
+    pub actuators: Vec<ActuatorDelivered>,
+}
+
+impl DeliveredCalibration {
+    /// Checks the sizes; a message for the first problem.
+    pub fn validate(&self, names: &[String]) -> Result<(), String> {
+        if self.windows.is_empty()
+            || self
+                .windows
+                .iter()
+                .chain([&self.hold])
+                .any(|&w| !(1..=crate::alarm::MAX_WINDOW).contains(&w))
+        {
+            return Err(format!(
+                "calibration.delivered: windows and hold must be 1..={} samples",
+                crate::alarm::MAX_WINDOW
+            ));
+        }
+        if self.actuators.len() != names.len()
+            || self.actuators.iter().zip(names).any(|(a, n)| &a.name != n)
+        {
+            return Err(
+                "calibration.delivered: one entry per input, in the order of inputs, is expected"
+                    .into(),
+            );
+        }
+        for a in &self.actuators {
+            let ok = a.bias.is_finite()
+                && a.windows.len() == self.windows.len()
+                && a.windows.iter().zip(&self.windows).all(|(c, &w)| {
+                    c.window == w
+                        && c.variance_scale.is_finite()
+                        && c.variance_scale > 0.0
+                        && c.threshold.is_finite()
+                        && c.threshold > 0.0
+                });
+            if !ok {
+                return Err(format!(
+                    "calibration.delivered: actuator {:?} needs a finite bias and, per window, positive finite variance_scale and threshold",
+                    a.name
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Sliding sums of `e s`, `s^2`, `e^2` over one window, exactly re-summed once a window.
+#[derive(Debug, Clone)]
+struct Sums {
+    w: usize,
+    es: f64,
+    ss: f64,
+    ee: f64,
+    since: usize,
+}
+
+/// The recent history of one actuator's residual and signature, and its window sums.
+#[derive(Debug, Clone)]
+struct History {
+    e: Vec<f64>,
+    s: Vec<f64>,
+    /// Index of the next write.
+    head: usize,
+    /// Samples pushed (saturating at the capacity).
+    filled: usize,
+    sums: Vec<Sums>,
+}
+
+impl History {
+    fn new(windows: &[usize], cap: usize) -> Self {
+        Self {
+            e: vec![0.0; cap],
+            s: vec![0.0; cap],
+            head: 0,
+            filled: 0,
+            sums: windows
+                .iter()
+                .map(|&w| Sums {
+                    w,
+                    es: 0.0,
+                    ss: 0.0,
+                    ee: 0.0,
+                    since: 0,
+                })
+                .collect(),
+        }
+    }
+
+    fn cap(&self) -> usize {
+        self.e.len()
+    }
+
+    /// Sample `back` steps ago (0: the last pushed).
+    fn at(&self, back: usize) -> (f64, f64) {
+        let cap = self.cap();
+        let k = (self.head + cap - 1 - back) % cap;
+        (self.e[k], self.s[k])
+    }
+
+    fn push(&mut self, e: f64, s: f64) {
+        let cap = self.cap();
+        self.e[self.head] = e;
+        self.s[self.head] = s;
+        self.head = (self.head + 1) % cap;
+        self.filled = (self.filled + 1).min(cap);
+        for j in 0..self.sums.len() {
+            let w = self.sums[j].w;
+            let mut sums = self.sums[j].clone();
+            sums.es += e * s;
+            sums.ss += s * s;
+            sums.ee += e * e;
+            if self.filled > w {
+                let (eo, so) = self.at(w);
+                sums.es -= eo * so;
+                sums.ss -= so * so;
+                sums.ee -= eo * eo;
+            }
+            sums.since += 1;
+            if sums.since >= w {
+                // Rounding of the running sums cannot accumulate past one window.
+                let n = w.min(self.filled);
+                let (mut es, mut ss, mut ee) = (0.0, 0.0, 0.0);
+                for back in 0..n {
+                    let (eb, sb) = self.at(back);
+                    es += eb * sb;
+                    ss += sb * sb;
+                    ee += eb * eb;
+                }
+                (sums.es, sums.ss, sums.ee, sums.since) = (es, ss, ee, 0);
+            }
+            self.sums[j] = sums;
+        }
+    }
+
+    /// `(sum e s, sum s^2, sum e^2)` of window `j`, once full.
+    fn window(&self, j: usize) -> Option<(f64, f64, f64)> {
+        let s = &self.sums[j];
+        (self.filled >= s.w).then(|| (s.es, s.ss.max(0.0), s.ee.max(0.0)))
+    }
+
+    /// Of the last `len` samples, how many (counted back from the newest) the change point
+    /// puts after the onset: the `n` maximising `(sum e s)^2 / sum s^2` over the newest `n`.
+    fn onset(&self, len: usize) -> usize {
+        let len = len.min(self.filled);
+        let (mut es, mut ss, mut best, mut at) = (0.0, 0.0, -1.0, len);
+        for back in 0..len {
+            let (e, s) = self.at(back);
+            es += e * s;
+            ss += s * s;
+            if ss > 0.0 && es * es / ss > best {
+                best = es * es / ss;
+                at = back + 1;
+            }
+        }
+        at
+    }
+
+    /// Of the last `len` samples (oldest at the change's start), how many the change covers,
+    /// counted from the oldest: the `n` maximising `(sum e s)^2 / sum s^2` over the oldest `n`.
+    fn extent(&self, len: usize) -> usize {
+        let len = len.min(self.filled);
+        let (mut es, mut ss, mut best, mut at) = (0.0, 0.0, -1.0, len);
+        for n in 0..len {
+            let (e, s) = self.at(len - 1 - n);
+            es += e * s;
+            ss += s * s;
+            if ss > 0.0 && es * es / ss > best {
+                best = es * es / ss;
+                at = n + 1;
+            }
+        }
+        at
+    }
+
+    /// Sums over the newest `n` samples.
+    fn newest(&self, n: usize) -> (f64, f64, f64) {
+        let (mut es, mut ss, mut ee) = (0.0, 0.0, 0.0);
+        for back in 0..n.min(self.filled) {
+            let (e, s) = self.at(back);
+            es += e * s;
+            ss += s * s;
+            ee += e * e;
+        }
+        (es, ss, ee)
+    }
+}
+
+/// An estimate of the delivered fraction over some samples.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Estimate {
+    /// `g_hat`.
+    pub delivered: f64,
+    /// 95% interval.
+    pub ci: [f64; 2],
+    /// `R^2`, the fraction of the residual's energy the signature explains.
+    pub explained: f64,
+    /// `(1 - g_hat) / sd`.
+    pub z: f64,
+}
+
+/// The estimate from sums `(sum e s, sum s^2, sum e^2)` with bias `bias` and variance scale
+/// `c`; `None` without signature energy.
+pub fn estimate(sums: (f64, f64, f64), bias: f64, c: f64) -> Option<Estimate> {
+    let (es, ss, ee) = sums;
+    if ss.is_nan() || ss <= 0.0 {
+        return None;
+    }
+    // es / ss = (1 - g) + g beta: the model error that follows the applied force scales
+    // with what is delivered.
+    let ratio = es / ss;
+    let scale = 1.0 - bias;
+    let sd = (c / ss).sqrt();
+    let g = (1.0 - ratio) / scale;
+    let sd_g = sd / scale.abs();
+    let loss = ratio - bias;
+    Some(Estimate {
+        delivered: g,
+        ci: [g - Z95 * sd_g, g + Z95 * sd_g],
+        explained: if ee > 0.0 {
+            (es * es / (ss * ee)).min(1.0)
+        } else {
+            0.0
+        },
+        z: if sd > 0.0 { loss / sd } else { 0.0 },
+    })
+}
+
+/// Calibrates the delivered-fraction test from healthy records: `residuals[rec][actuator]`
+/// and `signatures[rec][actuator]` (aligned), target `false_alarm_rate` per hour shared
+/// among the windows. `None` for an actuator whose signature is zero.
+pub fn calibrate(
+    names: &[String],
+    dt: f64,
+    residuals: &[Vec<Vec<f64>>],
+    signatures: &[Vec<Vec<f64>>],
+    false_alarm_rate: f64,
+) -> Result<DeliveredCalibration, String> {
+    let windows = default_windows(dt);
+    let mut actuators = Vec::with_capacity(names.len());
+    for (i, name) in names.iter().enumerate() {
+        let (mut es, mut ss) = (0.0, 0.0);
+        for (rec, sig) in residuals.iter().zip(signatures) {
+            for (e, s) in rec[i].iter().zip(&sig[i]) {
+                es += e * s;
+                ss += s * s;
+            }
+        }
+        if ss.is_nan() || ss <= 0.0 {
+            return Err(format!(
+                "the signature of {name:?} is zero on the healthy records: its command does not vary"
+            ));
+        }
+        let bias = es / ss;
+        let samples: usize = residuals.iter().map(|rec| rec[i].len()).sum();
+        // Per window: the healthy losses and signature energies of every full window.
+        let mut cals = Vec::with_capacity(windows.len());
+        for &w in &windows {
+            let (mut sq, mut energy, mut count) = (0.0, 0.0, 0usize);
+            let mut zs: Vec<(f64, f64)> = Vec::new();
+            for (rec, sig) in residuals.iter().zip(signatures) {
+                let mut h = History::new(&[w], w + 1);
+                for (e, s) in rec[i].iter().zip(&sig[i]) {
+                    h.push(*e, *s);
+                    if let Some((es, ss, _)) = h.window(0) {
+                        if ss > 0.0 {
+                            let loss = es / ss - bias;
+                            sq += loss * loss;
+                            energy += ss;
+                            count += 1;
+                            zs.push((loss, ss));
+                        }
+                    }
+                }
+            }
+            if count < 10 {
+                return Err(format!(
+                    "the healthy records give {count} full windows of {w} samples; the delivered-fraction calibration needs at least 10 (use longer records)"
+                ));
+            }
+            let var = sq / count as f64;
+            let mean_energy = energy / count as f64;
+            let c = var * mean_energy;
+            if c.is_nan() || c <= 0.0 {
+                return Err(format!(
+                    "the residual of {name:?} is exactly explained by its signature on the healthy records (noise-free data): no spread to calibrate from"
+                ));
+            }
+            let max_z = zs
+                .iter()
+                .map(|&(loss, ss)| (loss / (c / ss).sqrt()).abs())
+                .fold(0.0f64, f64::max);
+            let p = (false_alarm_rate / windows.len() as f64 * w as f64 * dt / 3600.0).min(0.5);
+            // The spread is measured on `n` independent windows only: the threshold uses the
+            // upper 95% confidence bound of the variance, `var n / chi2_0.05(n)` (a factor
+            // 1.9 on the spread at n = 6, 1.2 at n = 50), so that short calibration records
+            // do not under-state it.
+            let n = (samples as f64 / w as f64).max(1.0);
+            let inflate = (n / crate::alarm::chi2_quantile(0.05, n)).sqrt();
+            let h = (crate::alarm::normal_quantile(1.0 - p / 2.0) * inflate)
+                .max(crate::alarm::CALIBRATION_MARGIN * max_z);
+            let sd = var.sqrt();
+            cals.push(WindowCalibration {
+                window: w,
+                variance_scale: c,
+                signature_energy: mean_energy,
+                healthy_sd: sd,
+                threshold: h,
+                calibration_max: max_z,
+                min_detectable_loss: (h + Z95_ONE_SIDED) * sd,
+            });
+        }
+        actuators.push(ActuatorDelivered {
+            name: name.clone(),
+            bias,
+            windows: cals,
+        });
+    }
+    Ok(DeliveredCalibration {
+        hold: windows[0],
+        windows,
+        actuators,
+    })
+}
+
+/// A delivered-fraction alarm as the test sees it: its located start and end, in samples
+/// counted back from the sample at which it was decided.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum FractionChange {
+    /// The test came on; the change started `back` samples before this one.
+    On { back: usize },
+    /// The test went quiet; the change ended `back` samples before this one.
+    Off { back: usize },
+}
+
+#[derive(Debug, Clone, Copy)]
+enum FState {
+    Quiet,
+    /// On, since `age` samples (from the located start).
+    On {
+        age: usize,
+    },
+    Releasing {
+        age: usize,
+        quiet: usize,
+    },
+}
+
+/// The delivered-fraction test of every actuator, sample by sample.
+#[derive(Debug, Clone)]
+pub(crate) struct FractionTest {
+    cal: DeliveredCalibration,
+    release: f64,
+    hist: Vec<History>,
+    states: Vec<FState>,
+}
+
+impl FractionTest {
+    /// The test, with a history of `extra` samples beyond what it needs itself (for the
+    /// caller's interval sums).
+    pub(crate) fn new(cal: &DeliveredCalibration, release: f64, extra: usize) -> Self {
+        let wmax = cal.windows.iter().copied().max().unwrap_or(1);
+        let cap = 2 * wmax + cal.hold + 1 + extra;
+        Self {
+            hist: cal
+                .actuators
+                .iter()
+                .map(|_| History::new(&cal.windows, cap))
+                .collect(),
+            states: vec![FState::Quiet; cal.actuators.len()],
+            release,
+            cal: cal.clone(),
+        }
+    }
+
+    /// The longest window's current estimate of actuator `i` (the shorter ones while it
+    /// fills).
+    pub(crate) fn current(&self, i: usize) -> Option<Estimate> {
+        let a = &self.cal.actuators[i];
+        (0..self.cal.windows.len()).rev().find_map(|j| {
+            self.hist[i]
+                .window(j)
+                .and_then(|s| estimate(s, a.bias, a.windows[j].variance_scale))
+        })
+    }
+
+    /// The longest window, samples.
+    pub(crate) fn longest(&self) -> usize {
+        self.cal.windows.iter().copied().max().unwrap_or(1)
+    }
+
+    /// Sums over the newest `n` samples of actuator `i` (within the history).
+    pub(crate) fn newest(&self, i: usize, n: usize) -> (f64, f64, f64) {
+        self.hist[i].newest(n)
+    }
+
+    /// The estimate of actuator `i` from sums, with the variance scale of the window nearest
+    /// in length to `len` samples.
+    pub(crate) fn interval(&self, i: usize, sums: (f64, f64, f64), len: usize) -> Option<Estimate> {
+        let a = &self.cal.actuators[i];
+        let j = (0..self.cal.windows.len())
+            .rev()
+            .find(|&j| self.cal.windows[j] <= len.max(1))
+            .unwrap_or(0);
+        estimate(sums, a.bias, a.windows[j].variance_scale)
+    }
+
+    /// Pushes one sample of residuals and signatures; the change of actuator `i`'s test, if
+    /// any, goes to `out[i]`.
+    pub(crate) fn push(&mut self, e: &[f64], s: &[f64], out: &mut [Option<FractionChange>]) {
+        let wmax = self.cal.windows.iter().copied().max().unwrap_or(1);
+        for i in 0..self.hist.len() {
+            out[i] = None;
+            let h = &mut self.hist[i];
+            h.push(e[i], s[i]);
+            let a = &self.cal.actuators[i];
+            // The shortest window over its threshold, and whether any is above release.
+            let (mut over, mut above_release) = (None, false);
+            for (j, wc) in a.windows.iter().enumerate() {
+                if let Some(est) = h
+                    .window(j)
+                    .and_then(|sm| estimate(sm, a.bias, wc.variance_scale))
+                {
+                    if est.z.abs() >= wc.threshold && over.is_none() {
+                        over = Some(wc.window);
+                    }
+                    above_release |= est.z.abs() >= self.release * wc.threshold;
+                }
+            }
+            self.states[i] = match self.states[i] {
+                FState::Quiet if over.is_some() => {
+                    // The change lies within about the window that saw it: look for its
+                    // start over twice that (a longer search only adds noise to the split).
+                    let w = over.unwrap_or(wmax);
+                    let back = h.onset((2 * w).min(h.cap()));
+                    out[i] = Some(FractionChange::On { back: back - 1 });
+                    FState::On { age: back }
+                }
+                FState::Quiet => FState::Quiet,
+                FState::On { age } if above_release => FState::On { age: age + 1 },
+                FState::On { age } => FState::Releasing {
+                    age: age + 1,
+                    quiet: 1,
+                },
+                FState::Releasing { age, .. } if above_release => FState::On { age: age + 1 },
+                FState::Releasing { age, quiet } if quiet + 1 >= self.cal.hold => {
+                    // Locate the end within the change (at most the history).
+                    let len = (age + 1).min(h.cap());
+                    let covered = h.extent(len);
+                    out[i] = Some(FractionChange::Off {
+                        back: len - covered,
+                    });
+                    FState::Quiet
+                }
+                FState::Releasing { age, quiet } => FState::Releasing {
+                    age: age + 1,
+                    quiet: quiet + 1,
+                },
+            };
+        }
+    }
+}
