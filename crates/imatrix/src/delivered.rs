@@ -29,10 +29,10 @@
 //! Several windows at once ([`WINDOW_SECONDS`]: a short one catches a large loss within a
 //! fraction of 0.1 s, a long one a small loss): the delivered-fraction alarm is on while some
 //! window has `|z| >= h_W`, with `h_W` the two-sided normal quantile for the window's share
-//! of the target false-alarm rate (`P = (R / windows) W dt / 3600`), times the upper 95%
-//! bound of the spread given the `n = N / W` independent healthy windows it was measured on
-//! (`sqrt(n / chi2_0.05(n))`), and at least [`crate::alarm::CALIBRATION_MARGIN`] times the
-//! largest healthy `|z|`. The minimum loss
+//! of the target false-alarm rate (`P = (R / windows) W dt / 3600`), at least
+//! [`crate::alarm::CALIBRATION_MARGIN`] times the largest healthy `|z|`. Since `c_W` is
+//! measured on only `n = N / W` independent healthy windows, intervals and `z` use its upper
+//! 95% confidence bound, `c_W n / chi2_0.05(n)`. The minimum loss
 //! detectable 95% of the time within a window is `(h_W + 1.645) sigma_W` (`sigma_W` the
 //! healthy spread at the calibration's excitation).
 //!
@@ -78,7 +78,8 @@ pub fn default_windows(dt: f64) -> Vec<usize> {
 pub struct WindowCalibration {
     /// Window, samples.
     pub window: usize,
-    /// `c_W = mean((g_hat - 1)^2) mean(sum s^2)` on the healthy records.
+    /// `c_W = mean((g_hat - 1)^2) mean(sum s^2)` on the healthy records, raised to the upper
+    /// 95% confidence bound given the independent windows it was measured on.
     pub variance_scale: f64,
     /// Mean signature energy `sum s^2` of a healthy window.
     pub signature_energy: f64,
@@ -400,20 +401,21 @@ pub fn calibrate(
                     "the residual of {name:?} is exactly explained by its signature on the healthy records (noise-free data): no spread to calibrate from"
                 ));
             }
+            // The spread is measured on `n = N / W` independent windows only: intervals and
+            // thresholds use the upper 95% confidence bound of the variance,
+            // `var n / chi2_0.05(n)` (a factor 1.9 on the spread at n = 6, 1.2 at n = 50),
+            // so that a short calibration does not under-state it.
+            let n = (samples as f64 / w as f64).max(1.0);
+            let c = c * n / crate::alarm::chi2_quantile(0.05, n);
             let max_z = zs
                 .iter()
                 .map(|&(loss, ss)| (loss / (c / ss).sqrt()).abs())
                 .fold(0.0f64, f64::max);
             let p = (false_alarm_rate / windows.len() as f64 * w as f64 * dt / 3600.0).min(0.5);
-            // The spread is measured on `n` independent windows only: the threshold uses the
-            // upper 95% confidence bound of the variance, `var n / chi2_0.05(n)` (a factor
-            // 1.9 on the spread at n = 6, 1.2 at n = 50), so that short calibration records
-            // do not under-state it.
-            let n = (samples as f64 / w as f64).max(1.0);
-            let inflate = (n / crate::alarm::chi2_quantile(0.05, n)).sqrt();
-            let h = (crate::alarm::normal_quantile(1.0 - p / 2.0) * inflate)
+            let h = crate::alarm::normal_quantile(1.0 - p / 2.0)
                 .max(crate::alarm::CALIBRATION_MARGIN * max_z);
             let sd = var.sqrt();
+            let sd_bound = (c / mean_energy).sqrt();
             cals.push(WindowCalibration {
                 window: w,
                 variance_scale: c,
@@ -421,7 +423,7 @@ pub fn calibrate(
                 healthy_sd: sd,
                 threshold: h,
                 calibration_max: max_z,
-                min_detectable_loss: (h + Z95_ONE_SIDED) * sd,
+                min_detectable_loss: (h + Z95_ONE_SIDED) * sd_bound,
             });
         }
         actuators.push(ActuatorDelivered {

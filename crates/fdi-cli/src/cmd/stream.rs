@@ -282,22 +282,38 @@ impl Rows<'_, '_, '_> {
         }
         self.line_buf.push('\n');
         sink.out.write_all(self.line_buf.as_bytes())?;
-        if sink.alarm_lines {
-            for change in step.changes {
-                match *change {
-                    AlarmChange::On { actuator, t, level } => writeln!(
-                        sink.out,
-                        "# alarm on {} t={} level={:.6e}",
-                        det.inputs[actuator], t, level
-                    )?,
-                    AlarmChange::Off { actuator, alarm } => writeln!(
-                        sink.out,
-                        "# alarm off {} start={} end={} peak={:.6e}",
-                        det.inputs[actuator],
-                        alarm.start,
-                        alarm.end.unwrap_or(t),
-                        alarm.peak
-                    )?,
+        if sink.alarm_lines && !step.changes.is_empty() {
+            let t_now = step.t;
+            let changes = step.changes.to_vec();
+            for change in changes {
+                match change {
+                    AlarmChange::On { actuator, t, level } => {
+                        let est = self
+                            .monitor
+                            .delivered(actuator)
+                            .map_or(String::new(), |e| format!(" delivered={:.4}", e.delivered));
+                        writeln!(
+                            sink.out,
+                            "# alarm on {} t={} level={:.6e}{est}",
+                            det.inputs[actuator], t, level
+                        )?
+                    }
+                    AlarmChange::Off { actuator, alarm } => {
+                        let est = match (alarm.delivered, alarm.delivered_ci, alarm.explained) {
+                            (Some(g), Some([lo, hi]), Some(r2)) => format!(
+                                " delivered={g:.4} delivered_ci={lo:.4},{hi:.4} explained={r2:.3}"
+                            ),
+                            _ => String::new(),
+                        };
+                        writeln!(
+                            sink.out,
+                            "# alarm off {} start={} end={} peak={:.6e}{est}",
+                            det.inputs[actuator],
+                            alarm.start,
+                            alarm.end.unwrap_or(t_now),
+                            alarm.peak
+                        )?
+                    }
                 }
             }
         }
