@@ -87,7 +87,8 @@ fn bench_stream(c: &mut Criterion) {
     let yr: Vec<&[f64]> = y.iter().map(Vec::as_slice).collect();
     let ur: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
     let e = imatrix::residuals(&det, &yr, &ur).unwrap();
-    let cal = calibrate(&det, &[e], &CalibrationParams::default()).unwrap();
+    let s = imatrix::signatures(&det, &ur).unwrap();
+    let cal = calibrate(&det, &[e.clone()], &CalibrationParams::default()).unwrap();
     let mut g = c.benchmark_group("stream p=160 q=2 r=2");
     g.throughput(Throughput::Elements(len as u64));
     g.bench_function("filter + alarms, per sample", |b| {
@@ -104,6 +105,36 @@ fn bench_stream(c: &mut Criterion) {
             black_box(n)
         })
     });
+    // The monitoring engine, with the energy test alone and with the delivered-fraction test
+    // beside it (issue criterion: at least 80% of the energy test's throughput).
+    let mut with_fraction = det.clone();
+    let mut full = cal.clone();
+    full.delivered =
+        Some(imatrix::delivered::calibrate(&det.inputs, det.dt, &[e], &[s], 0.1).unwrap());
+    with_fraction.calibration = Some(full);
+    let mut energy_only = det.clone();
+    energy_only.calibration = Some(cal);
+    for (name, d) in [
+        ("monitor, energy test", &energy_only),
+        ("monitor, energy + delivered fraction", &with_fraction),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut mon = imatrix::monitor::Monitor::new(d).unwrap();
+                let mut n = 0usize;
+                for k in 0..len {
+                    let t = k as f64 * 1e-3;
+                    if let Some(step) = mon
+                        .push(t, &[y[0][k], y[1][k]], &[u[0][k], u[1][k]])
+                        .unwrap()
+                    {
+                        n += step.changes.len();
+                    }
+                }
+                black_box(n)
+            })
+        });
+    }
     g.finish();
 }
 

@@ -170,11 +170,11 @@ struct Sums {
     since: usize,
 }
 
-/// The recent history of one actuator's residual and signature, and its window sums.
+/// The recent history of one actuator's products `e s`, `s^2`, `e^2`, and its window sums.
 #[derive(Debug, Clone)]
 struct History {
-    e: Vec<f64>,
-    s: Vec<f64>,
+    /// `[e s, s^2, e^2]` per sample, a ring.
+    p: Vec<[f64; 3]>,
     /// Index of the next write.
     head: usize,
     /// Samples pushed (saturating at the capacity).
@@ -185,8 +185,7 @@ struct History {
 impl History {
     fn new(windows: &[usize], cap: usize) -> Self {
         Self {
-            e: vec![0.0; cap],
-            s: vec![0.0; cap],
+            p: vec![[0.0; 3]; cap.max(1)],
             head: 0,
             filled: 0,
             sums: windows
@@ -203,48 +202,51 @@ impl History {
     }
 
     fn cap(&self) -> usize {
-        self.e.len()
+        self.p.len()
     }
 
-    /// Sample `back` steps ago (0: the last pushed).
-    fn at(&self, back: usize) -> (f64, f64) {
-        let cap = self.cap();
-        let k = (self.head + cap - 1 - back) % cap;
-        (self.e[k], self.s[k])
+    /// Ring index of the sample `back` steps ago (0: the last pushed; `back < cap`).
+    #[inline]
+    fn index(&self, back: usize) -> usize {
+        if back < self.head {
+            self.head - 1 - back
+        } else {
+            self.head + self.cap() - 1 - back
+        }
+    }
+
+    /// The products of the sample `back` steps ago.
+    #[inline]
+    fn at(&self, back: usize) -> [f64; 3] {
+        self.p[self.index(back)]
     }
 
     fn push(&mut self, e: f64, s: f64) {
+        let new = [e * s, s * s, e * e];
         let cap = self.cap();
-        self.e[self.head] = e;
-        self.s[self.head] = s;
-        self.head = (self.head + 1) % cap;
+        self.p[self.head] = new;
+        self.head = if self.head + 1 == cap { 0 } else { self.head + 1 };
         self.filled = (self.filled + 1).min(cap);
         for j in 0..self.sums.len() {
             let w = self.sums[j].w;
-            let mut sums = self.sums[j].clone();
-            sums.es += e * s;
-            sums.ss += s * s;
-            sums.ee += e * e;
-            if self.filled > w {
-                let (eo, so) = self.at(w);
-                sums.es -= eo * so;
-                sums.ss -= so * so;
-                sums.ee -= eo * eo;
+            let old = (self.filled > w).then(|| self.at(w));
+            let resum = self.sums[j].since + 1 >= w;
+            // Rounding of the running sums cannot accumulate past one window.
+            let exact = resum.then(|| self.newest(w));
+            let sums = &mut self.sums[j];
+            if let Some((es, ss, ee)) = exact {
+                (sums.es, sums.ss, sums.ee, sums.since) = (es, ss, ee, 0);
+                continue;
+            }
+            sums.es += new[0];
+            sums.ss += new[1];
+            sums.ee += new[2];
+            if let Some(old) = old {
+                sums.es -= old[0];
+                sums.ss -= old[1];
+                sums.ee -= old[2];
             }
             sums.since += 1;
-            if sums.since >= w {
-                // Rounding of the running sums cannot accumulate past one window.
-                let n = w.min(self.filled);
-                let (mut es, mut ss, mut ee) = (0.0, 0.0, 0.0);
-                for back in 0..n {
-                    let (eb, sb) = self.at(back);
-                    es += eb * sb;
-                    ss += sb * sb;
-                    ee += eb * eb;
-                }
-                (sums.es, sums.ss, sums.ee, sums.since) = (es, ss, ee, 0);
-            }
-            self.sums[j] = sums;
         }
     }
 
@@ -260,9 +262,9 @@ impl History {
         let len = len.min(self.filled);
         let (mut es, mut ss, mut best, mut at) = (0.0, 0.0, -1.0, len);
         for back in 0..len {
-            let (e, s) = self.at(back);
-            es += e * s;
-            ss += s * s;
+            let v = self.at(back);
+            es += v[0];
+            ss += v[1];
             if ss > 0.0 && es * es / ss > best {
                 best = es * es / ss;
                 at = back + 1;
@@ -277,9 +279,9 @@ impl History {
         let len = len.min(self.filled);
         let (mut es, mut ss, mut best, mut at) = (0.0, 0.0, -1.0, len);
         for n in 0..len {
-            let (e, s) = self.at(len - 1 - n);
-            es += e * s;
-            ss += s * s;
+            let v = self.at(len - 1 - n);
+            es += v[0];
+            ss += v[1];
             if ss > 0.0 && es * es / ss > best {
                 best = es * es / ss;
                 at = n + 1;
@@ -290,14 +292,14 @@ impl History {
 
     /// Sums over the newest `n` samples.
     fn newest(&self, n: usize) -> (f64, f64, f64) {
-        let (mut es, mut ss, mut ee) = (0.0, 0.0, 0.0);
+        let mut acc = [0.0; 3];
         for back in 0..n.min(self.filled) {
-            let (e, s) = self.at(back);
-            es += e * s;
-            ss += s * s;
-            ee += e * e;
+            let v = self.at(back);
+            acc[0] += v[0];
+            acc[1] += v[1];
+            acc[2] += v[2];
         }
-        (es, ss, ee)
+        (acc[0], acc[1], acc[2])
     }
 }
 
@@ -466,7 +468,8 @@ enum FState {
 #[derive(Debug, Clone)]
 pub(crate) struct FractionTest {
     cal: DeliveredCalibration,
-    release: f64,
+    /// Per actuator and window, `(h^2 c, (release h)^2 c)`.
+    limits: Vec<Vec<(f64, f64)>>,
     hist: Vec<History>,
     states: Vec<FState>,
 }
@@ -484,7 +487,19 @@ impl FractionTest {
                 .map(|_| History::new(&cal.windows, cap))
                 .collect(),
             states: vec![FState::Quiet; cal.actuators.len()],
-            release,
+            limits: cal
+                .actuators
+                .iter()
+                .map(|a| {
+                    a.windows
+                        .iter()
+                        .map(|w| {
+                            let c = w.variance_scale;
+                            (w.threshold.powi(2) * c, (release * w.threshold).powi(2) * c)
+                        })
+                        .collect()
+                })
+                .collect(),
             cal: cal.clone(),
         }
     }
@@ -530,17 +545,17 @@ impl FractionTest {
             let h = &mut self.hist[i];
             h.push(e[i], s[i]);
             let a = &self.cal.actuators[i];
-            // The shortest window over its threshold, and whether any is above release.
+            // The shortest window over its threshold, and whether any is above release:
+            // |z| >= h  <=>  (sum e s - beta sum s^2)^2 >= h^2 c sum s^2 (no division).
             let (mut over, mut above_release) = (None, false);
-            for (j, wc) in a.windows.iter().enumerate() {
-                if let Some(est) = h
-                    .window(j)
-                    .and_then(|sm| estimate(sm, a.bias, wc.variance_scale))
-                {
-                    if est.z.abs() >= wc.threshold && over.is_none() {
-                        over = Some(wc.window);
+            for (j, lim) in self.limits[i].iter().enumerate() {
+                if let Some((es, ss, _)) = h.window(j) {
+                    let d = es - a.bias * ss;
+                    let d2 = d * d;
+                    if over.is_none() && ss > 0.0 && d2 >= lim.0 * ss {
+                        over = Some(self.cal.windows[j]);
                     }
-                    above_release |= est.z.abs() >= self.release * wc.threshold;
+                    above_release |= ss > 0.0 && d2 >= lim.1 * ss;
                 }
             }
             self.states[i] = match self.states[i] {
