@@ -88,7 +88,12 @@ fn bench_stream(c: &mut Criterion) {
     let ur: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
     let e = imatrix::residuals(&det, &yr, &ur).unwrap();
     let s = imatrix::signatures(&det, &ur).unwrap();
-    let cal = calibrate(&det, &[e.clone()], &CalibrationParams::default()).unwrap();
+    let cal = calibrate(
+        &det,
+        std::slice::from_ref(&e),
+        &CalibrationParams::default(),
+    )
+    .unwrap();
     let mut g = c.benchmark_group("stream p=160 q=2 r=2");
     g.throughput(Throughput::Elements(len as u64));
     g.bench_function("filter + alarms, per sample", |b| {

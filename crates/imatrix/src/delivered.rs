@@ -225,7 +225,11 @@ impl History {
         let new = [e * s, s * s, e * e];
         let cap = self.cap();
         self.p[self.head] = new;
-        self.head = if self.head + 1 == cap { 0 } else { self.head + 1 };
+        self.head = if self.head + 1 == cap {
+            0
+        } else {
+            self.head + 1
+        };
         self.filled = (self.filled + 1).min(cap);
         for j in 0..self.sums.len() {
             let w = self.sums[j].w;
@@ -589,5 +593,69 @@ impl FractionTest {
                 },
             };
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sliding sums against sums recomputed from scratch, past several re-summations
+    /// and ring wrap-arounds; the change points against a brute-force search.
+    #[test]
+    fn window_sums_and_change_points_match_brute_force() {
+        let windows = [3, 7, 16];
+        let mut h = History::new(&windows, 40);
+        let mut x = 0.3f64;
+        let mut all: Vec<(f64, f64)> = Vec::new();
+        for k in 0..500 {
+            x = (3.7 * x * (1.0 - x)).clamp(1e-6, 1.0 - 1e-6);
+            let s = x - 0.5;
+            let e = if (200..260).contains(&k) {
+                0.6 * s
+            } else {
+                0.05 * (x * 7.0).sin()
+            };
+            h.push(e, s);
+            all.push((e, s));
+            for (j, &w) in windows.iter().enumerate() {
+                let got = h.window(j);
+                if all.len() < w {
+                    assert!(got.is_none());
+                    continue;
+                }
+                let tail = &all[all.len() - w..];
+                let es: f64 = tail.iter().map(|(e, s)| e * s).sum();
+                let ss: f64 = tail.iter().map(|(_, s)| s * s).sum();
+                let ee: f64 = tail.iter().map(|(e, _)| e * e).sum();
+                let (ge, gs, gee) = got.unwrap();
+                assert!(
+                    (ge - es).abs() < 1e-12 && (gs - ss).abs() < 1e-12 && (gee - ee).abs() < 1e-12
+                );
+            }
+            if k == 230 {
+                // 31 samples into the change: the onset search over the last 40 finds it.
+                assert_eq!(h.onset(40), 31);
+            }
+            if k == 275 {
+                // The history's oldest 40 samples run from k = 236; the change covers 24.
+                assert_eq!(h.extent(40), 24);
+            }
+        }
+    }
+
+    #[test]
+    fn an_estimate_inverts_a_gain_fault() {
+        // e = (1 - g) s exactly, with bias beta: es / ss = (1 - g) + g beta.
+        let (g, beta, c) = (0.4, 0.02, 1e-4);
+        let ss = 50.0;
+        let es = ((1.0 - g) + g * beta) * ss;
+        let ee = es * es / ss;
+        let est = estimate((es, ss, ee), beta, c).unwrap();
+        assert!((est.delivered - g).abs() < 1e-12, "{est:?}");
+        assert!((est.explained - 1.0).abs() < 1e-12);
+        let sd = (c / ss).sqrt() / (1.0 - beta);
+        assert!((est.ci[1] - est.ci[0] - 2.0 * Z95 * sd).abs() < 1e-12);
+        assert!(estimate((0.0, 0.0, 0.0), beta, c).is_none());
     }
 }

@@ -12,6 +12,9 @@ pub const MIN_DT: f64 = 1e-12;
 /// The longest sample time a detector may have, s.
 pub const MAX_DT: f64 = 1e9;
 
+/// The most memory a detector's monitor state may take (1 GiB).
+pub const MAX_MONITOR_BYTES: u64 = 1 << 30;
+
 /// The detector-file format version this crate reads and writes.
 pub const DETECTOR_FILE_VERSION: u64 = 1;
 
@@ -185,6 +188,24 @@ impl Detector {
             }
             if let Some(d) = &cal.delivered {
                 d.validate(&self.inputs)?;
+            }
+            // What the monitor keeps per actuator: the energy window (8 bytes a sample) and
+            // the delivered-fraction history (24 bytes a sample).
+            let wmax = cal
+                .delivered
+                .as_ref()
+                .map_or(0, |d| d.windows.iter().copied().max().unwrap_or(0));
+            let hold_df = cal.delivered.as_ref().map_or(0, |d| d.hold);
+            let history = if cal.delivered.is_some() {
+                2 * wmax as u128 + (hold_df + cal.hold + p) as u128 + 3
+            } else {
+                0
+            };
+            let bytes = self.inputs.len() as u128 * (8 * cal.window as u128 + 24 * history);
+            if bytes > MAX_MONITOR_BYTES as u128 {
+                return Err(format!(
+                    "calibration: its windows need {bytes} bytes of monitor state, above the limit of {MAX_MONITOR_BYTES} (shorter windows or holds)"
+                ));
             }
             if !(cal.release > 0.0 && cal.release <= 1.0) {
                 return Err(format!(
