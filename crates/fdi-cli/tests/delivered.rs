@@ -38,6 +38,36 @@ fn simulate(d: &Path, testbed: &str, base: &[&str], seed: u64, extra: &[String],
     fdi_ok(&args, d);
 }
 
+/// `fdi identify h1.csv` at `order`, then `fdi synthesize --calibrate h2.csv`; what
+/// synthesize printed.
+fn identify_and_calibrate(d: &Path, inputs: &str, outputs: &str, order: &str) -> String {
+    let args = [
+        "identify",
+        "h1.csv",
+        "--inputs",
+        inputs,
+        "--outputs",
+        outputs,
+        "--order",
+        order,
+        "--out",
+        "m.json",
+    ];
+    fdi_ok(&args, d);
+    let syn = fdi_ok(
+        &[
+            "synthesize",
+            "m.json",
+            "--calibrate",
+            "h2.csv",
+            "--out",
+            "det.json",
+        ],
+        d,
+    );
+    String::from_utf8_lossy(&syn.stdout).into_owned()
+}
+
 fn fault_flags(faults: &[Fault]) -> Vec<String> {
     faults
         .iter()
@@ -98,33 +128,7 @@ fn truss_case(outputs: &str, band: &str, noise: &str) {
     simulate(d, "truss", &base, 4, &["--faulty".to_string()], "total.csv");
     simulate(d, "truss", &base, 5, &[], "h5.csv");
     simulate(d, "truss", &base, 6, &[], "h6.csv");
-    fdi_ok(
-        &[
-            "identify",
-            "h1.csv",
-            "--inputs",
-            "u1,u2",
-            "--outputs",
-            outputs,
-            "--order",
-            "160",
-            "--out",
-            "m.json",
-        ],
-        d,
-    );
-    let syn = fdi_ok(
-        &[
-            "synthesize",
-            "m.json",
-            "--calibrate",
-            "h2.csv",
-            "--out",
-            "det.json",
-        ],
-        d,
-    );
-    let printed = String::from_utf8_lossy(&syn.stdout);
+    let printed = identify_and_calibrate(d, "u1,u2", outputs, "160");
     assert!(printed.contains("min. detectable loss"), "{printed}");
     let what = format!("outputs {outputs}, band {band} Hz, noise {noise}");
     for (rec, faults, tol) in [
@@ -180,33 +184,7 @@ fn section3_system_with_its_own_windows_and_honest_intervals() {
     let mut flags = vec!["--seconds".to_string(), "300".to_string()];
     flags.extend(fault_flags(&faults));
     simulate(d, "smd", &["--noise", "0.01"], 4, &flags, "f.csv");
-    fdi_ok(
-        &[
-            "identify",
-            "h1.csv",
-            "--inputs",
-            "u1,u2,u3",
-            "--outputs",
-            "y1,y2,y3",
-            "--order",
-            "6",
-            "--out",
-            "m.json",
-        ],
-        d,
-    );
-    let syn = fdi_ok(
-        &[
-            "synthesize",
-            "m.json",
-            "--calibrate",
-            "h2.csv",
-            "--out",
-            "det.json",
-        ],
-        d,
-    );
-    let printed = String::from_utf8_lossy(&syn.stdout);
+    let printed = identify_and_calibrate(d, "u1,u2,u3", "y1,y2,y3", "6");
     assert!(printed.contains("0.800 s, 4.000 s, 8.000 s"), "{printed}");
     fdi_ok(
         &[
@@ -338,32 +316,7 @@ fn stream_alarm_lines_carry_the_delivered_fraction() {
     simulate(d, "truss", &[], 2, &[], "h2.csv");
     let flags = fault_flags(&[("u2", 10.0, 20.0, 0.6)]);
     simulate(d, "truss", &["--seconds", "30"], 3, &flags, "f.csv");
-    fdi_ok(
-        &[
-            "identify",
-            "h1.csv",
-            "--inputs",
-            "u1,u2",
-            "--outputs",
-            "a1,a4",
-            "--order",
-            "160",
-            "--out",
-            "m.json",
-        ],
-        d,
-    );
-    fdi_ok(
-        &[
-            "synthesize",
-            "m.json",
-            "--calibrate",
-            "h2.csv",
-            "--out",
-            "det.json",
-        ],
-        d,
-    );
+    identify_and_calibrate(d, "u1,u2", "a1,a4", "160");
     fdi_ok(
         &[
             "monitor",

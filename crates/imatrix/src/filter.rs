@@ -203,20 +203,20 @@ impl ResidualFilter {
     }
 }
 
-/// Residuals of a whole record: one vector per actuator, of `N - p` values, the first for
-/// sample `p` (the first with a full history). `outputs` and `inputs` hold one slice per
-/// detector channel, in the detector's order. Actuators run in parallel.
-pub fn residuals(
+/// The layout of a valid detector and the length of a record's channels (`outputs` may be
+/// empty), checked: channel counts, equal lengths, one full history at least.
+fn checked(
     det: &Detector,
-    outputs: &[&[f64]],
+    outputs: Option<&[&[f64]]>,
     inputs: &[&[f64]],
-) -> Result<Vec<Vec<f64>>, FilterError> {
+) -> Result<(Layout, usize), FilterError> {
     det.validate().map_err(FilterError::InvalidDetector)?;
     let layout = Layout::new(det);
-    if outputs.len() != layout.q {
+    let outs = outputs.unwrap_or(&[]);
+    if outputs.is_some() && outs.len() != layout.q {
         return Err(FilterError::Channels {
             what: "outputs",
-            found: outputs.len(),
+            found: outs.len(),
             expected: layout.q,
         });
     }
@@ -227,17 +227,29 @@ pub fn residuals(
             expected: layout.r,
         });
     }
-    let n = outputs[0].len();
-    if let Some(bad) = outputs.iter().chain(inputs).find(|c| c.len() != n) {
+    let n = outs.first().or(inputs.first()).map_or(0, |c| c.len());
+    if let Some(bad) = outs.iter().chain(inputs).find(|c| c.len() != n) {
         return Err(FilterError::Lengths(n, bad.len()));
     }
-    let len = layout.len;
-    if n < len {
+    if n < layout.len {
         return Err(FilterError::TooShort {
             found: n,
             p: det.horizon,
         });
     }
+    Ok((layout, n))
+}
+
+/// Residuals of a whole record: one vector per actuator, of `N - p` values, the first for
+/// sample `p` (the first with a full history). `outputs` and `inputs` hold one slice per
+/// detector channel, in the detector's order. Actuators run in parallel.
+pub fn residuals(
+    det: &Detector,
+    outputs: &[&[f64]],
+    inputs: &[&[f64]],
+) -> Result<Vec<Vec<f64>>, FilterError> {
+    let (layout, n) = checked(det, Some(outputs), inputs)?;
+    let len = layout.len;
     let one = |i: usize| -> Vec<f64> {
         (0..=n - len)
             .map(|s| {
@@ -254,26 +266,8 @@ pub fn residuals(
 /// 8), aligned with [`residuals`]: one vector of `N - p` values per actuator, bit-identical to
 /// [`ResidualFilter::signatures`].
 pub fn signatures(det: &Detector, inputs: &[&[f64]]) -> Result<Vec<Vec<f64>>, FilterError> {
-    det.validate().map_err(FilterError::InvalidDetector)?;
-    let layout = Layout::new(det);
-    if inputs.len() != layout.r {
-        return Err(FilterError::Channels {
-            what: "inputs",
-            found: inputs.len(),
-            expected: layout.r,
-        });
-    }
-    let n = inputs.first().map_or(0, |c| c.len());
-    if let Some(bad) = inputs.iter().find(|c| c.len() != n) {
-        return Err(FilterError::Lengths(n, bad.len()));
-    }
+    let (layout, n) = checked(det, None, inputs)?;
     let len = layout.len;
-    if n < len {
-        return Err(FilterError::TooShort {
-            found: n,
-            p: det.horizon,
-        });
-    }
     Ok((0..layout.r)
         .into_par_iter()
         .map(|i| {
