@@ -20,6 +20,9 @@ fn register_font() {
 }
 
 /// What to draw.
+/// One actuator's windowed delivered-fraction estimates, one per residual sample.
+pub type Estimates = Vec<Option<imatrix::delivered::Estimate>>;
+
 pub struct ResidualPlot<'a> {
     /// Title above the panels (the record's name).
     pub title: &'a str,
@@ -37,6 +40,12 @@ pub struct ResidualPlot<'a> {
     pub alarms: &'a [(usize, f64, f64)],
     /// The windowed RMS statistic and the threshold of each actuator, when calibrated.
     pub statistic: Option<(&'a [Vec<f64>], &'a [f64])>,
+    /// With a delivered-fraction calibration: per actuator the windowed estimate at each
+    /// residual sample, and the half-width of the band around 1 that raises no alarm (at the
+    /// calibration's excitation, longest window). Drawn in a panel of its own.
+    pub delivered: Option<(&'a [Estimates], &'a [f64])>,
+    /// Known delivered fractions: `(actuator, start, end, fraction)`, drawn in that panel.
+    pub truth_fraction: &'a [(usize, f64, f64, f64)],
 }
 
 /// Min/max decimation to at most `2 * buckets` points, keeping every peak.
@@ -96,7 +105,8 @@ trait Figure {
 
 impl Figure for ResidualPlot<'_> {
     fn size(&self) -> (u32, u32) {
-        (1200, 60 + 220 * self.residuals.len() as u32)
+        let per = if self.delivered.is_some() { 2 } else { 1 };
+        (1200, 60 + 280 * per * self.residuals.len() as u32)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()>
     where
@@ -163,12 +173,17 @@ where
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("drawing the plot: {e:?}");
     root.fill(&WHITE).map_err(err)?;
     let root = root.titled(plot.title, ("sans-serif", 26)).map_err(err)?;
-    let panels = root.split_evenly((plot.residuals.len().max(1), 1));
+    let per = if plot.delivered.is_some() { 2 } else { 1 };
+    let panels = root.split_evenly((per * plot.residuals.len().max(1), 1));
     let (t0, t1) = match (plot.time.first(), plot.time.last()) {
         (Some(&a), Some(&b)) if b > a => (a, b),
         _ => (0.0, 1.0),
     };
-    for (i, (panel, e)) in panels.iter().zip(plot.residuals).enumerate() {
+    for (i, e) in plot.residuals.iter().enumerate() {
+        let panel = &panels[per * i];
+        if let Some((est, band)) = plot.delivered {
+            draw_delivered(&panels[per * i + 1], plot, i, &est[i], band[i], (t0, t1))?;
+        }
         let peak = e.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let caption = if plot.statistic.is_some() {
             format!(
@@ -239,6 +254,116 @@ where
                 )))
                 .map_err(err)?;
         }
+    }
+    Ok(())
+}
+
+/// The delivered-fraction panel of actuator `i`: the estimate (blue) with its 95% interval
+/// (light blue), the no-alarm band around 1 (green), the true fractions (black, with
+/// `--truth`).
+fn draw_delivered<DB: DrawingBackend>(
+    panel: &DrawingArea<DB, Shift>,
+    plot: &ResidualPlot<'_>,
+    i: usize,
+    est: &[Option<imatrix::delivered::Estimate>],
+    band: f64,
+    (t0, t1): (f64, f64),
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("drawing the plot: {e:?}");
+    let truth: Vec<(f64, f64, f64)> = plot
+        .truth_fraction
+        .iter()
+        .filter(|f| f.0 == i)
+        .map(|f| (f.1, f.2, f.3))
+        .collect();
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    for e in est.iter().flatten() {
+        lo = lo.min(e.ci[0]);
+        hi = hi.max(e.ci[1]);
+    }
+    for &(_, _, g) in &truth {
+        lo = lo.min(g);
+        hi = hi.max(g);
+    }
+    let pad = 0.08 * (hi - lo).max(0.1);
+    let (lo, hi) = (lo.max(-3.0) - pad, hi.min(3.0) + pad);
+    let mut chart = ChartBuilder::on(panel)
+        .caption(
+            format!(
+                "actuator {}: delivered fraction (blue: estimate, 95% interval; green: no-alarm band{})",
+                plot.names[i],
+                if truth.is_empty() { "" } else { "; black: truth" }
+            ),
+            ("sans-serif", 18),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(90)
+        .build_cartesian_2d(t0..t1, lo..hi)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc("delivered fraction")
+        .y_labels(6)
+        .y_label_formatter(&|v| format!("{v:.2}"))
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(err)?;
+    chart
+        .draw_series(std::iter::once(Rectangle::new(
+            [(t0, 1.0 - band), (t1, 1.0 + band)],
+            RGBColor(200, 235, 200).filled(),
+        )))
+        .map_err(err)?;
+    for &(_, a, b) in plot.shaded.iter().filter(|s| s.0 == i) {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(a, lo), (b, hi)],
+                RGBColor(255, 225, 225).filled(),
+            )))
+            .map_err(err)?;
+    }
+    // The interval as thin vertical bars, decimated like the residual.
+    let times: Vec<f64> = plot.time.to_vec();
+    let pick = |f: fn(&imatrix::delivered::Estimate) -> f64| -> Vec<f64> {
+        est.iter().map(|e| e.as_ref().map_or(f64::NAN, f)).collect()
+    };
+    let (g, l, h) = (pick(|e| e.delivered), pick(|e| e.ci[0]), pick(|e| e.ci[1]));
+    let step = (times.len() / 1500).max(1);
+    chart
+        .draw_series(
+            (0..times.len())
+                .step_by(step)
+                .filter(|&k| l[k].is_finite() && h[k].is_finite())
+                .map(|k| {
+                    PathElement::new(
+                        vec![(times[k], l[k]), (times[k], h[k])],
+                        RGBColor(150, 180, 255).stroke_width(1),
+                    )
+                }),
+        )
+        .map_err(err)?;
+    let line: Vec<(f64, f64)> = (0..times.len())
+        .step_by(step)
+        .filter(|&k| g[k].is_finite())
+        .map(|k| (times[k], g[k]))
+        .collect();
+    chart
+        .draw_series(LineSeries::new(line, BLUE.stroke_width(2)))
+        .map_err(err)?;
+    for &(a, b, f) in &truth {
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(a, f), (b, f)],
+                BLACK.stroke_width(2),
+            )))
+            .map_err(err)?;
     }
     Ok(())
 }

@@ -234,6 +234,8 @@ fn plot(
             shaded: &shaded,
             alarms: &[],
             statistic: None,
+            delivered: None,
+            truth_fraction: &[],
         },
     )
 }

@@ -72,6 +72,23 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         })
         .map(|(i, a, b)| (i, a, b.min(out.time.last().copied().unwrap_or(a))))
         .collect();
+    // The no-alarm band of the delivered fraction: the longest window's threshold at the
+    // calibration's excitation.
+    let bands: Option<Vec<f64>> = det
+        .calibration
+        .as_ref()
+        .and_then(|c| c.delivered.as_ref())
+        .map(|d| {
+            d.actuators
+                .iter()
+                .map(|a| {
+                    a.windows.last().map_or(0.0, |w| {
+                        w.threshold * (w.variance_scale / w.signature_energy).sqrt()
+                            / (1.0 - a.bias).abs()
+                    })
+                })
+                .collect()
+        });
     let thresholds: Option<Vec<f64>> = det
         .calibration
         .as_ref()
@@ -101,6 +118,11 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
                     .map(|f| (f.actuator, f.start, f.end))
                     .collect::<Vec<_>>(),
                 alarms: &alarm_bands,
+                delivered: out.delivered.as_deref().zip(bands.as_deref()),
+                truth_fraction: &faults
+                    .iter()
+                    .map(|f| (f.actuator, f.start, f.end, f.delivered))
+                    .collect::<Vec<_>>(),
                 statistic: out
                     .levels
                     .as_ref()
