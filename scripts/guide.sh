@@ -20,3 +20,7 @@ $fdi synthesize model.json --calibrate healthy2.csv --out detector.json
 # 4. The test run: residuals, alarms, a plot with the true fault intervals shaded.
 $fdi monitor detector.json test.csv --out residuals.csv --events events.json --truth truth.json --plot "$fig/guide-residuals.png"
 cat events.json
+# 5. How much force: a test run with partial faults, sized by the delivered-fraction test.
+$fdi simulate truss --seed 4 --seconds 60 --fault u1:5-15:0.5 --fault u2:20-30:0.75 --fault u1:35-45:0.9 --fault u1:50-52:-1 --out partial.csv --truth-out partial-truth.json
+$fdi monitor detector.json partial.csv --out residuals2.csv --events events2.json --delivered delivered.csv --truth partial-truth.json --plot "$fig/guide-delivered.png"
+cat events2.json
