@@ -35,6 +35,18 @@ for set in A B C; do
     --plot "$fig/fig$figure-set-$set.png" | tee "$work/monitor-$set.txt"
 done
 
+echo "== Beyond the paper: partial faults, sized by the delivered-fraction test"
+$fdi simulate truss --seed "$((seed + 2))" --out "$work/healthy2.csv"
+$fdi simulate truss --seed "$((seed + 3))" --seconds 60 --fault u1:5-15:0.5 --fault u2:20-30:0.75 \
+  --fault u1:35-45:0.9 --fault u1:50-52:-1 --out "$work/partial.csv" --truth-out "$work/partial-truth.json"
+for set in A B C; do
+  $fdi synthesize "$work/model-$set.json" --calibrate "$work/healthy2.csv" --out "$work/cal-$set.json" > /dev/null
+  extra=()
+  if [ "$set" = A ]; then extra=(--plot "$fig/partial-set-A.png"); fi
+  $fdi monitor "$work/cal-$set.json" "$work/partial.csv" --out "$work/pres-$set.csv" --events "$work/pev-$set.json" \
+    --truth "$work/partial-truth.json" "${extra[@]}" > /dev/null
+done
+
 python3 - "$work" "$seed" > docs/reproduction.md <<'PY'
 import json, sys, re
 work, seed = sys.argv[1], sys.argv[2]
@@ -75,6 +87,29 @@ for name, path, figure in [("Section III (Fig. 2)", "smd-monitor.txt", "figures/
         (f"truss, set {s} (Fig. {f})", f"monitor-{s}.txt", f"figures/fig{f}-set-{s}.png") for s, f in zip("ABC", (5, 6, 7))]:
     for act, (rms_f, max_h, ratio) in sorted(separation(f"{work}/{path}").items()):
         print(f"| {name} | {act} | {rms_f:.3e} | {max_h:.3e} | {ratio:.3g} | [png]({figure}) |")
+print("\n## Beyond the paper: partial faults\n")
+print("A 60 s record in which shaker 1 delivers 50% of its command for 5-15 s, shaker 2 75% for")
+print("20-30 s, shaker 1 90% for 35-45 s and shaker 1 is reversed for 50-52 s; the detectors of each")
+print("set calibrated on a second healthy record (`synthesize --calibrate`). Per alarm of")
+print("`monitor --events`: its start and end, and the delivered fraction with its 95% interval.\n")
+print("| set | fault (truth) | alarm start-end (s) | delivered | 95% interval | explained |")
+print("|---|---|---|---|---|---|")
+truth_p = json.load(open(f"{work}/partial-truth.json"))["faults"]
+for s in "ABC":
+    ev = json.load(open(f"{work}/pev-{s}.json"))
+    for f in truth_p:
+        hits = [a for act in ev["actuators"] if act["name"] == f["actuator"] for a in act["alarms"]
+                if a["start"] < f["end"] and (a["end"] or 1e9) > f["start"]]
+        for a in hits:
+            lo, hi = a["delivered_ci"]
+            print(f"| {s} | {f['actuator']} {f['delivered']:g} at {f['start']:g}-{f['end']:g} s | "
+                  f"{a['start']:.3f}-{a['end']:.3f} | {a['delivered']:.3f} | [{lo:.3f}, {hi:.3f}] | {a['explained']:.2f} |")
+        if not hits:
+            print(f"| {s} | {f['actuator']} {f['delivered']:g} at {f['start']:g}-{f['end']:g} s | missed | | | |")
+    others = sum(len(act["alarms"]) for act in ev["actuators"]) - len(truth_p)
+    if others:
+        print(f"| {s} | other alarms: {others} | | | | |")
+print("\n![partial faults, set A](figures/partial-set-A.png)\n")
 print("\n## Figures\n")
 print("![Fig. 2](figures/fig2-section3.png)\n")
 for s, f in zip("ABC", (5, 6, 7)):
