@@ -126,9 +126,7 @@ pub fn against_truth(
         let s = testbeds::faults::separation(e, time, faults, i, window);
         // A partial fault lights the residual in proportion to the loss (1 - g): the energy
         // ratio is no verdict on it (its alarms and their delivered fraction are).
-        let partial = faults
-            .iter()
-            .any(|f| f.actuator == i && f.delivered != 0.0);
+        let partial = faults.iter().any(|f| f.actuator == i && f.delivered != 0.0);
         let ok = s.failed_samples > 0 && s.ratio > 10.0;
         all_ok &= ok || partial;
         println!(

@@ -235,3 +235,67 @@ fn absurd_record_lengths_and_sample_times_are_refused() {
         );
     }
 }
+
+/// Finite values so large that the sums of squares (identify) or the residual (monitor)
+/// overflow: refused with the channel or sample named, never a NaN or an `inf` written.
+#[test]
+fn values_too_large_for_double_precision_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    smd_files(d);
+    fdi_ok(&["synthesize", "m.json", "--out", "det.json"], d);
+    let text = std::fs::read_to_string(d.join("h.csv")).unwrap();
+    let mut out = String::new();
+    for (k, line) in text.lines().enumerate() {
+        if k == 0 {
+            out.push_str(line);
+        } else {
+            // Column 5 is y1: scaled by 1e300.
+            let mut f: Vec<String> = line.split(',').map(str::to_owned).collect();
+            let v: f64 = f[4].parse().unwrap();
+            f[4] = format!("{:e}", v * 1e300);
+            out.push_str(&f.join(","));
+        }
+        out.push('\n');
+    }
+    std::fs::write(d.join("big.csv"), out).unwrap();
+    // y1 at the edge of double precision, alternating in sign: the residual overflows.
+    let mut edge = String::new();
+    for (k, line) in text.lines().enumerate() {
+        if k == 0 {
+            edge.push_str(line);
+        } else {
+            let mut f: Vec<String> = line.split(',').map(str::to_owned).collect();
+            f[4] = format!("{:e}", if k % 2 == 0 { 1.7e308 } else { -1.7e308 });
+            edge.push_str(&f.join(","));
+        }
+        edge.push('\n');
+    }
+    std::fs::write(d.join("edge.csv"), edge).unwrap();
+    refused(
+        &[
+            "identify",
+            "big.csv",
+            "--inputs",
+            "u1",
+            "--outputs",
+            "y1",
+            "--out",
+            "model.json",
+        ],
+        d,
+        &["channel 1", "overflow double precision", "rescale"],
+        "model.json",
+    );
+    for extra in [&[][..], &["--plot", "r.png"][..]] {
+        let mut args = vec!["monitor", "det.json", "edge.csv", "--out", "r.csv"];
+        args.extend_from_slice(extra);
+        refused(&args, d, &["edge.csv", "overflowed", "rescale"], "r.csv");
+    }
+    refused(
+        &["simulate", "smd", "--noise", "1e300", "--out", "x.csv"],
+        d,
+        &["--noise", "from 0 to 1000"],
+        "x.csv",
+    );
+}

@@ -99,6 +99,14 @@ pub enum MonitorError {
         /// The detector's.
         expected: f64,
     },
+    /// A residual overflowed (values too large for double precision through the equations).
+    #[error("sample index {sample}: the residual of {actuator} overflowed (the record's values are too large for the detection equations in double precision; rescale the channels)")]
+    Overflow {
+        /// 0-based sample.
+        sample: u64,
+        /// The actuator's input name.
+        actuator: String,
+    },
     /// Fewer samples than one full history.
     #[error("{found} samples; horizon p = {p} needs at least p + 1 = {} for one residual", .p + 1)]
     TooShort {
@@ -191,6 +199,7 @@ pub struct Step<'a> {
 /// Sample-by-sample monitoring: constant memory, constant work and no allocation per sample.
 #[derive(Debug, Clone)]
 pub struct Monitor {
+    names: Vec<String>,
     dt: f64,
     horizon: usize,
     q: usize,
@@ -221,6 +230,7 @@ impl Monitor {
         })?;
         let r = det.inputs.len();
         Ok(Self {
+            names: det.inputs.clone(),
             dt: det.dt,
             horizon: det.horizon,
             q: det.outputs.len(),
@@ -247,6 +257,12 @@ impl Monitor {
         let Some((e, signatures)) = self.filter.push_with_signatures(y, u) else {
             return Ok(None);
         };
+        if let Some(i) = e.iter().position(|v| !v.is_finite()) {
+            return Err(MonitorError::Overflow {
+                sample: self.samples - 1,
+                actuator: self.names[i].clone(),
+            });
+        }
         self.sums.add(e);
         let (changes, levels): (&[AlarmChange], _) = match self.alarms.as_mut() {
             Some(mon) => {
@@ -501,6 +517,14 @@ pub fn monitor(
         for v in e {
             sums.sum_sq[i] += v * v;
             sums.max_abs[i] = sums.max_abs[i].max(v.abs());
+        }
+    }
+    for (i, e) in residuals.iter().enumerate() {
+        if let Some(k) = e.iter().position(|v| !v.is_finite()) {
+            return Err(MonitorError::Overflow {
+                sample: (k + det.horizon) as u64,
+                actuator: det.inputs[i].clone(),
+            });
         }
     }
     let signatures =

@@ -277,6 +277,14 @@ pub enum OkidError {
         /// The largest observer order within the limit.
         max_order: usize,
     },
+    /// A channel's values are so large that their sums of squares overflow.
+    #[error("channel {channel} (inputs first, then outputs) has values up to {max:e}: the sums of their squares over the records overflow double precision; rescale it (e.g. to SI units)")]
+    Scale {
+        /// 0-based channel (inputs first, then outputs).
+        channel: usize,
+        /// Its largest absolute value.
+        max: f64,
+    },
     /// A parameter is out of range.
     #[error("invalid OKID parameter: {0}")]
     BadParameter(String),
@@ -411,6 +419,24 @@ fn check(records: &[IoRecord<'_>]) -> Result<(usize, usize), OkidError> {
                     sample: s,
                 });
             }
+        }
+    }
+    // Sums of squares (the Gram matrix) must stay finite, with a margin of the unknowns.
+    let total: usize = records.iter().map(|rec| rec.outputs[0].len()).sum();
+    for c in 0..r + q {
+        let max = records
+            .iter()
+            .flat_map(|rec| {
+                let ch = if c < r {
+                    rec.inputs[c]
+                } else {
+                    rec.outputs[c - r]
+                };
+                ch.iter()
+            })
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        if !(max * max * (total as f64) * 1e6).is_finite() {
+            return Err(OkidError::Scale { channel: c, max });
         }
     }
     for j in 0..r {

@@ -7,9 +7,14 @@ use std::path::Path;
 use testbeds::faults::FaultInterval;
 use testbeds::{smd, truss};
 
+/// The largest noise fraction `simulate` takes: noise 1000 times the signal.
+const MAX_NOISE: f64 = 1e3;
+
 fn fraction(name: &str, v: f64) -> anyhow::Result<f64> {
-    if !(v.is_finite() && v >= 0.0) {
-        bail!("{name} {v} must be a non-negative fraction (0.01 is 1% of the channel's RMS)");
+    if !(v.is_finite() && (0.0..=MAX_NOISE).contains(&v)) {
+        bail!(
+            "{name} {v} must be a fraction from 0 to {MAX_NOISE} of the channel's RMS (0.01 is 1%)"
+        );
     }
     Ok(v)
 }
