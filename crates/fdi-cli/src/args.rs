@@ -12,11 +12,11 @@ use std::path::PathBuf;
 )]
 pub struct Cli {
     /// No progress bars (they are shown on standard error only when it is a terminal).
-    #[arg(long, short, global = true)]
+    #[arg(long, short, global = true, display_order = 1000)]
     pub quiet: bool,
     /// More diagnostics (condition numbers, singular values used, whiteness of the
     /// observer's prediction error).
-    #[arg(long, short, global = true, action = clap::ArgAction::Count)]
+    #[arg(long, short, global = true, action = clap::ArgAction::Count, display_order = 1001)]
     pub verbose: u8,
     #[command(subcommand)]
     pub command: Command,

@@ -47,6 +47,14 @@ fn record(e: &RecordError) -> Option<String> {
         RecordError::MissingChannel { name, .. } if name.contains(' ') => {
             "channel lists are comma-separated: --inputs u1,u2".into()
         }
+        RecordError::Io { path, source }
+            if source.kind() == std::io::ErrorKind::NotFound && path.extension().is_none() =>
+        {
+            format!(
+                "is {:?} a channel name? channel lists are comma-separated, without spaces: --inputs u1,u2",
+                path.display().to_string()
+            )
+        }
         _ => return None,
     })
 }

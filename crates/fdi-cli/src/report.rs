@@ -94,6 +94,9 @@ fn synthesis_table(det: &Detector) {
             max_coef
         );
     }
+    println!(
+        "gain: |N' C B_i| (or |N' D_i|), residual per unit of the actuator's own error (output units per input unit); Eq.9 resid: relative residual of the interaction system (0 = exact, large = the equation does not decouple); rank/unknowns: singular values kept of the unknowns per row; max |coef|: largest detector coefficient"
+    );
 }
 
 /// One line per actuator after monitoring: `(RMS, max |e|)` of each residual.

@@ -273,7 +273,13 @@ impl Detector {
         let value: serde_json::Value =
             serde_json::from_str(text).map_err(|e| DetectorFileError::Json {
                 path: path.to_owned(),
-                message: e.to_string(),
+                message: match text.lines().next() {
+                    // A data record given where the detector was expected.
+                    Some(first) if first.contains(',') && !first.trim_start().starts_with('{') => {
+                        format!("it is not JSON and its first line looks like the header of a CSV record ({e})")
+                    }
+                    _ => e.to_string(),
+                },
             })?;
         if value.get("format").and_then(|f| f.as_str()) != Some(FORMAT) {
             return Err(DetectorFileError::Json {

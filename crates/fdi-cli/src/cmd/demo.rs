@@ -74,6 +74,13 @@ fn truss_demo(args: &DemoArgs) -> anyhow::Result<bool> {
         "identified from the healthy record: {} states (OKID observer order {}, ERA Hankel {} x {} blocks)",
         s.order, s.observer_order, s.alpha, s.beta
     );
+    if id.spectral_radius >= 1.0 {
+        let unstable = id.model.poles().iter().filter(|l| l.norm() >= 1.0).count();
+        println!(
+            "note: the identified model is unstable (spectral radius {:.4}, {unstable} poles with |lambda| >= 1; `fdi identify` lists them); the detection equations are finite impulse response filters and do not need a stable model",
+            id.spectral_radius
+        );
+    }
     let fe = truss::fe_model();
     println!(
         "{:<28} {:>10} {:>12} {:>8}",
