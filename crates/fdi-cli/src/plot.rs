@@ -48,6 +48,22 @@ pub struct ResidualPlot<'a> {
     pub truth_fraction: &'a [(usize, f64, f64, f64)],
 }
 
+/// A tick label for `v` on an axis reaching `lim` in magnitude: plain decimals with as many
+/// digits as the axis needs (`50`, `-100`, `0.25`), scientific notation only for very large or
+/// small axes, and a plain `0`.
+fn tick(v: f64, lim: f64) -> String {
+    let lim = lim.abs();
+    if v.abs() < 1e-9 * lim {
+        return "0".into();
+    }
+    if (1e-3..1e5).contains(&lim) {
+        let digits = (1.0 - lim.log10().floor()).clamp(0.0, 5.0) as usize;
+        format!("{v:.digits$}")
+    } else {
+        format!("{v:.1e}")
+    }
+}
+
 /// Min/max decimation to at most `2 * buckets` points, keeping every peak.
 fn decimate(t: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
     let n = t.len();
@@ -175,8 +191,9 @@ where
     let root = root.titled(plot.title, ("sans-serif", 26)).map_err(err)?;
     let per = if plot.delivered.is_some() { 2 } else { 1 };
     let panels = root.split_evenly((per * plot.residuals.len().max(1), 1));
+    // The time axis from 0 when the record starts there (its first residual is at p dt).
     let (t0, t1) = match (plot.time.first(), plot.time.last()) {
-        (Some(&a), Some(&b)) if b > a => (a, b),
+        (Some(&a), Some(&b)) if b > a => (if a >= 0.0 && a < 0.1 * b { 0.0 } else { a }, b),
         _ => (0.0, 1.0),
     };
     for (i, e) in plot.residuals.iter().enumerate() {
@@ -185,18 +202,24 @@ where
             draw_delivered(&panels[per * i + 1], plot, i, &est[i], band[i], (t0, t1))?;
         }
         let peak = e.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let shading = if plot.shaded.iter().any(|s| s.0 == i) {
+            ", pink: known fault"
+        } else {
+            ""
+        };
         let caption = if plot.statistic.is_some() {
             format!(
-                "actuator {} (green: windowed RMS, red: threshold, orange bar: alarms)",
+                "actuator {} (blue: residual, green: windowed RMS, red: threshold, orange bar: alarms{shading})",
                 plot.names[i]
             )
         } else {
-            format!("actuator {}", plot.names[i])
+            format!("actuator {} (blue: residual{shading})", plot.names[i])
         };
         let lim = if peak > 0.0 { 1.08 * peak } else { 1.0 };
         let mut chart = ChartBuilder::on(panel)
             .caption(caption, ("sans-serif", 20))
             .margin(12)
+            .margin_right(28)
             .x_label_area_size(40)
             .y_label_area_size(90)
             .build_cartesian_2d(t0..t1, -lim..lim)
@@ -207,13 +230,8 @@ where
             .y_desc(plot.y_label)
             .label_style(("sans-serif", 15))
             .axis_desc_style(("sans-serif", 16))
-            .y_label_formatter(&|v| {
-                if v.abs() < 1e-9 * lim {
-                    "0".to_string()
-                } else {
-                    format!("{v:.2e}")
-                }
-            })
+            .y_label_formatter(&|v| tick(*v, lim))
+            .x_label_formatter(&|v| tick(*v, t1))
             .light_line_style(WHITE.mix(0.0))
             .draw()
             .map_err(err)?;
@@ -295,11 +313,12 @@ where
             format!(
                 "actuator {}: delivered fraction (blue: estimate, 95% interval; green: no-alarm band{})",
                 plot.names[i],
-                if truth.is_empty() { "" } else { "; black: truth" }
+                if truth.is_empty() { "" } else { "; pink: known fault, black: its fraction" }
             ),
             ("sans-serif", 18),
         )
         .margin(12)
+        .margin_right(28)
         .x_label_area_size(40)
         .y_label_area_size(90)
         .build_cartesian_2d(t0..t1, lo..hi)
@@ -310,6 +329,7 @@ where
         .y_desc("delivered fraction")
         .y_labels(6)
         .y_label_formatter(&|v| format!("{v:.2}"))
+        .x_label_formatter(&|v| tick(*v, t1))
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 16))
         .light_line_style(WHITE.mix(0.0))
