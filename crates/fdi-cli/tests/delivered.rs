@@ -365,3 +365,67 @@ fn stream_alarm_lines_carry_the_delivered_fraction() {
         std::fs::read_to_string(d.join("stream.json")).unwrap()
     );
 }
+
+/// Short calibration records: the delivered-fraction test keeps only the windows the records
+/// hold five times over, and with none the detector gets the energy test alone (a warning,
+/// not an error, as before the delivered fraction existed).
+#[test]
+fn short_calibration_records_keep_the_windows_they_can_measure() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    simulate(d, "truss", &[], 1, &[], "h1.csv");
+    simulate(d, "truss", &["--seconds", "2"], 2, &[], "two.csv");
+    simulate(d, "truss", &["--seconds", "0.5"], 3, &[], "half.csv");
+    fdi_ok(
+        &[
+            "identify",
+            "h1.csv",
+            "--inputs",
+            "u1,u2",
+            "--outputs",
+            "a1,a4",
+            "--order",
+            "160",
+            "--out",
+            "m.json",
+        ],
+        d,
+    );
+    let windows = |file: &str| -> Option<Vec<u64>> {
+        let text = std::fs::read_to_string(d.join(file)).unwrap();
+        let det: serde_json::Value = serde_json::from_str(&text).unwrap();
+        det["calibration"]["delivered"]["windows"]
+            .as_array()
+            .map(|w| w.iter().map(|v| v.as_u64().unwrap()).collect())
+    };
+    fdi_ok(
+        &[
+            "synthesize",
+            "m.json",
+            "--calibrate",
+            "two.csv",
+            "--out",
+            "d2.json",
+        ],
+        d,
+    );
+    assert_eq!(
+        windows("d2.json"),
+        Some(vec![100]),
+        "1841 samples hold 0.1 s five times, not 0.5 s"
+    );
+    let o = fdi_ok(
+        &[
+            "synthesize",
+            "m.json",
+            "--calibrate",
+            "half.csv",
+            "--out",
+            "d1.json",
+        ],
+        d,
+    );
+    let err = common::stderr(&o);
+    assert!(err.contains("warning: no delivered-fraction test"), "{err}");
+    assert_eq!(windows("d1.json"), None);
+}

@@ -51,6 +51,10 @@ pub const WINDOW_SECONDS: [f64; 3] = [0.1, 0.5, 1.0];
 /// The fewest samples in each window of [`WINDOW_SECONDS`], for slowly sampled systems.
 pub const MIN_WINDOWS: [usize; 3] = [8, 40, 80];
 
+/// The fewest independent windows of a length the calibration records must hold for that
+/// window to be used.
+pub const MIN_INDEPENDENT: usize = 5;
+
 /// Two-sided 95% normal quantile.
 const Z95: f64 = 1.959_963_984_540_054;
 
@@ -357,7 +361,22 @@ pub fn calibrate(
     signatures: &[Vec<Vec<f64>>],
     false_alarm_rate: f64,
 ) -> Result<DeliveredCalibration, String> {
-    let windows = default_windows(dt);
+    // Only windows the records hold at least `MIN_INDEPENDENT` times over: the spread of a
+    // longer one could not be measured.
+    let samples = residuals
+        .iter()
+        .map(|rec| rec.first().map_or(0, Vec::len))
+        .sum::<usize>();
+    let windows: Vec<usize> = default_windows(dt)
+        .into_iter()
+        .filter(|&w| samples >= MIN_INDEPENDENT * w)
+        .collect();
+    if windows.is_empty() {
+        return Err(format!(
+            "the healthy records give {samples} residual samples, fewer than {MIN_INDEPENDENT} windows of {} samples (the shortest); the delivered-fraction test needs longer records",
+            default_windows(dt)[0]
+        ));
+    }
     let mut actuators = Vec::with_capacity(names.len());
     for (i, name) in names.iter().enumerate() {
         let (mut es, mut ss) = (0.0, 0.0);

@@ -39,17 +39,18 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
             },
         )
         .context("calibrating the alarm thresholds")?;
-        cal.delivered = Some(
-            imatrix::delivered::calibrate(
-                &det.inputs,
-                det.dt,
-                &residuals,
-                &signatures,
-                args.false_alarm_rate,
-            )
-            .map_err(anyhow::Error::msg)
-            .context("calibrating the delivered-fraction test")?,
-        );
+        // Without enough data for the delivered-fraction test, the energy test alone (as
+        // before it existed), said in one line.
+        match imatrix::delivered::calibrate(
+            &det.inputs,
+            det.dt,
+            &residuals,
+            &signatures,
+            args.false_alarm_rate,
+        ) {
+            Ok(d) => cal.delivered = Some(d),
+            Err(why) => eprintln!("warning: no delivered-fraction test: {why}"),
+        }
         det.calibration = Some(cal);
     }
     det.write(&args.out)?;
