@@ -244,34 +244,15 @@ fn values_too_large_for_double_precision_are_refused() {
     let d = dir.path();
     smd_files(d);
     fdi_ok(&["synthesize", "m.json", "--out", "det.json"], d);
-    let text = std::fs::read_to_string(d.join("h.csv")).unwrap();
-    let mut out = String::new();
-    for (k, line) in text.lines().enumerate() {
-        if k == 0 {
-            out.push_str(line);
-        } else {
-            // Column 5 is y1: scaled by 1e300.
-            let mut f: Vec<String> = line.split(',').map(str::to_owned).collect();
-            let v: f64 = f[4].parse().unwrap();
-            f[4] = format!("{:e}", v * 1e300);
-            out.push_str(&f.join(","));
-        }
-        out.push('\n');
-    }
-    std::fs::write(d.join("big.csv"), out).unwrap();
+    // Column 5 is y1: scaled by 1e300 (the sums of squares overflow).
+    common::rewrite_rows(d, "h.csv", "big.csv", |_, f| {
+        let v: f64 = f[4].parse().unwrap();
+        f[4] = format!("{:e}", v * 1e300);
+    });
     // y1 at the edge of double precision, alternating in sign: the residual overflows.
-    let mut edge = String::new();
-    for (k, line) in text.lines().enumerate() {
-        if k == 0 {
-            edge.push_str(line);
-        } else {
-            let mut f: Vec<String> = line.split(',').map(str::to_owned).collect();
-            f[4] = format!("{:e}", if k % 2 == 0 { 1.7e308 } else { -1.7e308 });
-            edge.push_str(&f.join(","));
-        }
-        edge.push('\n');
-    }
-    std::fs::write(d.join("edge.csv"), edge).unwrap();
+    common::rewrite_rows(d, "h.csv", "edge.csv", |k, f| {
+        f[4] = format!("{:e}", if k % 2 == 0 { -1.7e308 } else { 1.7e308 });
+    });
     refused(
         &[
             "identify",

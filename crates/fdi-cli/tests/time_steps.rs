@@ -10,18 +10,7 @@ use std::path::Path;
 
 /// `run.csv` with its time column replaced by `time(k)`.
 fn retimed(d: &Path, name: &str, time: impl Fn(usize) -> f64) {
-    let text = std::fs::read_to_string(d.join("run.csv")).unwrap();
-    let mut out = String::new();
-    for (i, line) in text.lines().enumerate() {
-        if i == 0 {
-            out.push_str(line);
-        } else {
-            let rest = line.split_once(',').unwrap().1;
-            out.push_str(&format!("{:.9},{rest}", time(i - 1)));
-        }
-        out.push('\n');
-    }
-    std::fs::write(d.join(name), out).unwrap();
+    common::rewrite_rows(d, "run.csv", name, |k, f| f[0] = format!("{:.9}", time(k)));
 }
 
 fn residual_rows(text: &str) -> Vec<String> {

@@ -58,3 +58,21 @@ pub fn simulate_smd(dir: &Path, extra: &[&str]) {
     args.extend_from_slice(extra);
     fdi_ok(&args, dir);
 }
+
+/// Copies the CSV `src` to `dst` in `dir`, the header unchanged and each data row `k`
+/// (0-based) rewritten by `edit(k, fields)`.
+pub fn rewrite_rows(dir: &Path, src: &str, dst: &str, edit: impl Fn(usize, &mut Vec<String>)) {
+    let text = std::fs::read_to_string(dir.join(src)).expect("read the CSV");
+    let mut out = String::new();
+    for (i, line) in text.lines().enumerate() {
+        if i == 0 {
+            out.push_str(line);
+        } else {
+            let mut fields: Vec<String> = line.split(',').map(str::to_owned).collect();
+            edit(i - 1, &mut fields);
+            out.push_str(&fields.join(","));
+        }
+        out.push('\n');
+    }
+    std::fs::write(dir.join(dst), out).expect("write the CSV");
+}
