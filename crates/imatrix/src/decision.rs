@@ -41,6 +41,16 @@ fn sub(a: (f64, f64, f64), b: (f64, f64, f64)) -> (f64, f64, f64) {
     (a.0 - b.0, a.1 - b.1, (a.2 - b.2).max(0.0))
 }
 
+/// The alarm with the delivered-fraction estimate over its interval, if there is one.
+fn with_estimate(mut alarm: Alarm, est: Option<Estimate>) -> Alarm {
+    if let Some(est) = est {
+        alarm.delivered = Some(est.delivered);
+        alarm.delivered_ci = Some(est.ci);
+        alarm.explained = Some(est.explained);
+    }
+    alarm
+}
+
 /// The alarm decisions of every actuator, sample by sample.
 #[derive(Debug, Clone)]
 pub(crate) struct Decisions {
@@ -129,7 +139,6 @@ impl Decisions {
                 Some(FractionChange::Off { back }) => Some(t - back as f64 * dt),
                 _ => None,
             };
-            let (es, ss, ee) = (e[i] * s[i], s[i] * s[i], e[i] * e[i]);
             match self.open[i].as_mut() {
                 None => {
                     if energy_on.is_none() && fraction_start.is_none() {
@@ -167,12 +176,13 @@ impl Decisions {
                     });
                 }
                 Some(open) => {
-                    open.sums = add(open.sums, (es, ss, ee));
+                    let products = (e[i] * s[i], s[i] * s[i], e[i] * e[i]);
+                    open.sums = add(open.sums, products);
                     open.samples += 1;
                     if open.skip > 0 {
                         open.skip -= 1;
                     } else {
-                        open.inner = add(open.inner, (es, ss, ee));
+                        open.inner = add(open.inner, products);
                         open.inner_samples += 1;
                     }
                     open.peak = open.peak.max(levels[i]);
@@ -225,12 +235,10 @@ impl Decisions {
                         let tail = fraction.newest(i, after);
                         (sub(open.sums, tail), open.samples - after)
                     };
-                    let mut alarm = Alarm::new(open.start, Some(end), open.peak);
-                    if let Some(est) = fraction.interval(i, sums, len) {
-                        alarm.delivered = Some(est.delivered);
-                        alarm.delivered_ci = Some(est.ci);
-                        alarm.explained = Some(est.explained);
-                    }
+                    let alarm = with_estimate(
+                        Alarm::new(open.start, Some(end), open.peak),
+                        fraction.interval(i, sums, len),
+                    );
                     self.open[i] = None;
                     self.changes.push(AlarmChange::Off { actuator: i, alarm });
                 }
@@ -248,18 +256,15 @@ impl Decisions {
             .enumerate()
             .map(|(i, o)| {
                 o.map(|open| {
-                    let mut alarm = Alarm::new(open.start, None, open.peak);
                     let (sums, len) = if open.inner_samples > 0 {
                         (open.inner, open.inner_samples)
                     } else {
                         (open.sums, open.samples)
                     };
-                    if let Some(est) = fraction.interval(i, sums, len) {
-                        alarm.delivered = Some(est.delivered);
-                        alarm.delivered_ci = Some(est.ci);
-                        alarm.explained = Some(est.explained);
-                    }
-                    alarm
+                    with_estimate(
+                        Alarm::new(open.start, None, open.peak),
+                        fraction.interval(i, sums, len),
+                    )
                 })
             })
             .collect()

@@ -120,7 +120,22 @@ pub struct DeliveredCalibration {
     pub actuators: Vec<ActuatorDelivered>,
 }
 
+impl ActuatorDelivered {
+    /// Half-width of the band of delivered fractions around 1 that raises no alarm on the
+    /// longest window, at the calibration's signature energy.
+    pub fn no_alarm_band(&self) -> f64 {
+        self.windows.last().map_or(0.0, |w| {
+            w.threshold * (w.variance_scale / w.signature_energy).sqrt() / (1.0 - self.bias).abs()
+        })
+    }
+}
+
 impl DeliveredCalibration {
+    /// The longest window, samples.
+    pub fn longest(&self) -> usize {
+        self.windows.iter().copied().max().unwrap_or(1)
+    }
+
     /// Checks the sizes; a message for the first problem.
     pub fn validate(&self, names: &[String]) -> Result<(), String> {
         if self.windows.is_empty()
@@ -353,7 +368,8 @@ pub fn estimate(sums: (f64, f64, f64), bias: f64, c: f64) -> Option<Estimate> {
 
 /// Calibrates the delivered-fraction test from healthy records: `residuals[rec][actuator]`
 /// and `signatures[rec][actuator]` (aligned), target `false_alarm_rate` per hour shared
-/// among the windows. `None` for an actuator whose signature is zero.
+/// among the windows. An error for an actuator whose signature is zero, or records too
+/// short for even the shortest window.
 pub fn calibrate(
     names: &[String],
     dt: f64,
@@ -392,12 +408,11 @@ pub fn calibrate(
             ));
         }
         let bias = es / ss;
-        let samples: usize = residuals.iter().map(|rec| rec[i].len()).sum();
         // Per window: the healthy losses and signature energies of every full window.
         let mut cals = Vec::with_capacity(windows.len());
         for &w in &windows {
-            let (mut sq, mut energy, mut count) = (0.0, 0.0, 0usize);
-            let mut zs: Vec<(f64, f64)> = Vec::new();
+            // `max_scaled` = max |loss| sqrt(sum s^2): the largest |z| is it over sqrt(c).
+            let (mut sq, mut energy, mut count, mut max_scaled) = (0.0, 0.0, 0usize, 0.0f64);
             for (rec, sig) in residuals.iter().zip(signatures) {
                 let mut h = History::new(&[w], w + 1);
                 for (e, s) in rec[i].iter().zip(&sig[i]) {
@@ -408,7 +423,7 @@ pub fn calibrate(
                             sq += loss * loss;
                             energy += ss;
                             count += 1;
-                            zs.push((loss, ss));
+                            max_scaled = max_scaled.max(loss.abs() * ss.sqrt());
                         }
                     }
                 }
@@ -432,10 +447,7 @@ pub fn calibrate(
             // so that a short calibration does not under-state it.
             let n = (samples as f64 / w as f64).max(1.0);
             let c = c * n / crate::alarm::chi2_quantile(0.05, n);
-            let max_z = zs
-                .iter()
-                .map(|&(loss, ss)| (loss / (c / ss).sqrt()).abs())
-                .fold(0.0f64, f64::max);
+            let max_z = max_scaled / c.sqrt();
             let p = (false_alarm_rate / windows.len() as f64 * w as f64 * dt / 3600.0).min(0.5);
             let h = crate::alarm::normal_quantile(1.0 - p / 2.0)
                 .max(crate::alarm::CALIBRATION_MARGIN * max_z);
@@ -501,8 +513,7 @@ impl FractionTest {
     /// The test, with a history of `extra` samples beyond what it needs itself (for the
     /// caller's interval sums).
     pub(crate) fn new(cal: &DeliveredCalibration, release: f64, extra: usize) -> Self {
-        let wmax = cal.windows.iter().copied().max().unwrap_or(1);
-        let cap = 2 * wmax + cal.hold + 1 + extra;
+        let cap = 2 * cal.longest() + cal.hold + 1 + extra;
         Self {
             hist: cal
                 .actuators
@@ -540,7 +551,7 @@ impl FractionTest {
 
     /// The longest window, samples.
     pub(crate) fn longest(&self) -> usize {
-        self.cal.windows.iter().copied().max().unwrap_or(1)
+        self.cal.longest()
     }
 
     /// Sums over the newest `n` samples of actuator `i` (within the history).
@@ -562,7 +573,6 @@ impl FractionTest {
     /// Pushes one sample of residuals and signatures; the change of actuator `i`'s test, if
     /// any, goes to `out[i]`.
     pub(crate) fn push(&mut self, e: &[f64], s: &[f64], out: &mut [Option<FractionChange>]) {
-        let wmax = self.cal.windows.iter().copied().max().unwrap_or(1);
         for i in 0..self.hist.len() {
             out[i] = None;
             let h = &mut self.hist[i];
@@ -582,15 +592,16 @@ impl FractionTest {
                 }
             }
             self.states[i] = match self.states[i] {
-                FState::Quiet if over.is_some() => {
+                FState::Quiet => match over {
                     // The change lies within about the window that saw it: look for its
                     // start over twice that (a longer search only adds noise to the split).
-                    let w = over.unwrap_or(wmax);
-                    let back = h.onset((2 * w).min(h.cap()));
-                    out[i] = Some(FractionChange::On { back: back - 1 });
-                    FState::On { age: back }
-                }
-                FState::Quiet => FState::Quiet,
+                    Some(w) => {
+                        let back = h.onset((2 * w).min(h.cap()));
+                        out[i] = Some(FractionChange::On { back: back - 1 });
+                        FState::On { age: back }
+                    }
+                    None => FState::Quiet,
+                },
                 FState::On { age } if above_release => FState::On { age: age + 1 },
                 FState::On { age } => FState::Releasing {
                     age: age + 1,

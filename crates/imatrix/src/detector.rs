@@ -191,10 +191,7 @@ impl Detector {
             }
             // What the monitor keeps per actuator: the energy window (8 bytes a sample) and
             // the delivered-fraction history (24 bytes a sample).
-            let wmax = cal
-                .delivered
-                .as_ref()
-                .map_or(0, |d| d.windows.iter().copied().max().unwrap_or(0));
+            let wmax = cal.delivered.as_ref().map_or(0, |d| d.longest());
             let hold_df = cal.delivered.as_ref().map_or(0, |d| d.hold);
             let history = if cal.delivered.is_some() {
                 2 * wmax as u128 + (hold_df + cal.hold + p) as u128 + 3

@@ -390,9 +390,6 @@ pub struct Monitored {
     pub alarms: Option<Vec<Vec<Alarm>>>,
     /// The signatures `s_i` ([`crate::signatures`]), aligned with the residuals.
     pub signatures: Vec<Vec<f64>>,
-    /// With a delivered-fraction calibration: per actuator and residual sample, the estimate
-    /// over the longest full window ending there (`None` until a window is full).
-    pub delivered: Option<Vec<Vec<Option<Estimate>>>>,
     /// Residual statistics.
     pub summary: Summary,
 }
@@ -529,16 +526,12 @@ pub fn monitor(
     }
     let signatures =
         crate::signatures(det, inputs).map_err(|e| MonitorError::InvalidDetector(e.to_string()))?;
-    let (levels, alarms, delivered) = match &det.calibration {
-        Some(cal) => {
-            let (alarms, delivered) = decide(cal, det, &times, &residuals, &signatures);
-            (
-                Some(crate::alarm::levels(cal, &residuals)),
-                Some(alarms),
-                delivered,
-            )
-        }
-        None => (None, None, None),
+    let (levels, alarms) = match &det.calibration {
+        Some(cal) => (
+            Some(crate::alarm::levels(cal, &residuals)),
+            Some(decide(cal, det, &times, &residuals, &signatures)),
+        ),
+        None => (None, None),
     };
     Ok(Monitored {
         time: times,
@@ -546,28 +539,21 @@ pub fn monitor(
         signatures,
         levels,
         alarms,
-        delivered,
         summary: sums.summary(),
     })
 }
 
-/// The alarms of a whole record, sample by sample as [`Monitor`] decides them, and (with a
-/// delivered-fraction calibration) the windowed estimate of each actuator at every sample.
-#[allow(clippy::type_complexity)]
+/// The alarms of a whole record, sample by sample as [`Monitor`] decides them.
 fn decide(
     cal: &Calibration,
     det: &Detector,
     time: &[f64],
     residuals: &[Vec<f64>],
     signatures: &[Vec<f64>],
-) -> (Vec<Vec<Alarm>>, Option<Vec<Vec<Option<Estimate>>>>) {
+) -> Vec<Vec<Alarm>> {
     let r = residuals.len();
     let mut dec = Decisions::new(cal, det.dt, det.horizon);
     let mut out = vec![Vec::new(); r];
-    let mut delivered = cal
-        .delivered
-        .as_ref()
-        .map(|_| vec![Vec::with_capacity(time.len()); r]);
     let (mut e, mut s) = (vec![0.0; r], vec![0.0; r]);
     for (k, &t) in time.iter().enumerate() {
         for i in 0..r {
@@ -580,16 +566,36 @@ fn decide(
                 out[actuator].push(alarm);
             }
         }
-        if let Some(d) = delivered.as_mut() {
-            for (i, col) in d.iter_mut().enumerate() {
-                col.push(dec.current(i));
-            }
-        }
     }
     for (i, open) in dec.open_alarms().into_iter().enumerate() {
         out[i].extend(open);
     }
-    (out, delivered)
+    out
+}
+
+/// With a delivered-fraction calibration, the windowed estimate of each actuator at every
+/// residual sample of `out` (per actuator; `None` until a window is full): what
+/// [`Monitor::delivered`] gives sample by sample. Computed on request only (it holds five
+/// numbers per sample and actuator).
+pub fn delivered_series(det: &Detector, out: &Monitored) -> Option<Vec<Vec<Option<Estimate>>>> {
+    let cal = det.calibration.as_ref()?;
+    let d = cal.delivered.as_ref()?;
+    let r = out.residuals.len();
+    let mut test = crate::delivered::FractionTest::new(d, cal.release, 0);
+    let mut changes = vec![None; r];
+    let mut series = vec![Vec::with_capacity(out.time.len()); r];
+    let (mut e, mut s) = (vec![0.0; r], vec![0.0; r]);
+    for k in 0..out.time.len() {
+        for i in 0..r {
+            e[i] = out.residuals[i][k];
+            s[i] = out.signatures[i][k];
+        }
+        test.push(&e, &s, &mut changes);
+        for (i, col) in series.iter_mut().enumerate() {
+            col.push(test.current(i));
+        }
+    }
+    Some(series)
 }
 
 /// Monitors a record read from a file: its channels found by the detector's names, its time

@@ -58,7 +58,12 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &out.alarms) {
         crate::io::write_events(path, &Events::new(cal, found))?;
     }
-    if let (Some(path), Some(est)) = (&args.delivered, &out.delivered) {
+    let delivered = if args.delivered.is_some() || args.plot.is_some() {
+        imatrix::monitor::delivered_series(&det, &out)
+    } else {
+        None
+    };
+    if let (Some(path), Some(est)) = (&args.delivered, &delivered) {
         crate::io::write_delivered(path, &det, &out.time, est)?;
     }
     let alarm_bands: Vec<(usize, f64, f64)> = out
@@ -78,17 +83,7 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         .calibration
         .as_ref()
         .and_then(|c| c.delivered.as_ref())
-        .map(|d| {
-            d.actuators
-                .iter()
-                .map(|a| {
-                    a.windows.last().map_or(0.0, |w| {
-                        w.threshold * (w.variance_scale / w.signature_energy).sqrt()
-                            / (1.0 - a.bias).abs()
-                    })
-                })
-                .collect()
-        });
+        .map(|d| d.actuators.iter().map(|a| a.no_alarm_band()).collect());
     let thresholds: Option<Vec<f64>> = det
         .calibration
         .as_ref()
@@ -118,7 +113,7 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
                     .map(|f| (f.actuator, f.start, f.end))
                     .collect::<Vec<_>>(),
                 alarms: &alarm_bands,
-                delivered: out.delivered.as_deref().zip(bands.as_deref()),
+                delivered: delivered.as_deref().zip(bands.as_deref()),
                 truth_fraction: &faults
                     .iter()
                     .map(|f| (f.actuator, f.start, f.end, f.delivered))
