@@ -42,7 +42,7 @@ mod order;
 pub mod stabilization;
 
 pub use modes::{modes, pole_frequency_damping, Mode};
-pub use order::choose_order;
+pub use order::{choose_order, choose_order_stable, rounding_cliff, CLIFF_RATIO};
 
 use faer::Mat;
 use thiserror::Error;
@@ -268,9 +268,8 @@ fn realize_dc(
     })
 }
 
-/// Realizes a state-space model from the Markov parameters `Y_0, Y_1, ...` (Juang & Pappa 1985),
-/// or with [`EraParams::data_correlation`] by ERA/DC.
-pub fn realize(markov: &[Mat<f64>], params: &EraParams) -> Result<Realization, EraError> {
+/// The shape `(q, r)` of consistent, finite Markov parameters.
+fn check_markov(markov: &[Mat<f64>]) -> Result<(usize, usize), EraError> {
     let first = markov
         .first()
         .ok_or_else(|| EraError::BadMarkov("no Markov parameters".into()))?;
@@ -294,6 +293,13 @@ pub fn realize(markov: &[Mat<f64>], params: &EraParams) -> Result<Realization, E
             }
         }
     }
+    Ok((q, r))
+}
+
+/// Realizes a state-space model from the Markov parameters `Y_0, Y_1, ...` (Juang & Pappa 1985),
+/// or with [`EraParams::data_correlation`] by ERA/DC.
+pub fn realize(markov: &[Mat<f64>], params: &EraParams) -> Result<Realization, EraError> {
+    let (q, r) = check_markov(markov)?;
     let available = markov.len() - 1;
     let alpha = params.alpha.unwrap_or(available.div_ceil(2)).max(1);
     let beta = params
@@ -313,42 +319,108 @@ pub fn realize(markov: &[Mat<f64>], params: &EraParams) -> Result<Realization, E
     if let Some(xi) = xi {
         return realize_dc(markov, params.order, alpha, beta, xi);
     }
-    let h0 = hankel(markov, alpha, beta, 0);
-    let svd = h0
-        .thin_svd()
-        .map_err(|_| EraError::NoConvergence("SVD of the Hankel matrix"))?;
-    let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
-    if s.first().is_none_or(|&v| v == 0.0) {
-        return Err(EraError::ZeroHankel);
+    let factored = Factored::new(markov, alpha, beta, params.order)?;
+    let n = params
+        .order
+        .unwrap_or_else(|| choose_order(&factored.singular_values));
+    factored.realize(n)
+}
+
+/// The SVD `H(0) = U S V'` and the projection `U' H(1) V` on its leading singular vectors:
+/// what plain ERA needs, once, for realizations of every order up to [`Factored::max_order`],
+/// each then a truncation (the order-`n` core is the leading `n x n` block of the largest).
+/// A search over orders (`fdi design`) factors each Hankel matrix once.
+#[derive(Debug, Clone)]
+pub struct Factored {
+    /// All singular values of `H(0)`, largest first.
+    pub singular_values: Vec<f64>,
+    u: Mat<f64>,
+    v: Mat<f64>,
+    core: Mat<f64>,
+    d: Mat<f64>,
+    alpha: usize,
+    beta: usize,
+}
+
+impl Factored {
+    /// Factors the `alpha x beta`-block Hankel matrix of `markov` for orders up to
+    /// `max_order` (`None`: every order the nonzero singular values allow).
+    pub fn new(
+        markov: &[Mat<f64>],
+        alpha: usize,
+        beta: usize,
+        max_order: Option<usize>,
+    ) -> Result<Self, EraError> {
+        let (q, r) = check_markov(markov)?;
+        let needed = check_size(q, r, alpha, beta, None)?;
+        let available = markov.len() - 1;
+        if needed > available || alpha == 0 || beta == 0 {
+            return Err(EraError::TooFewMarkov {
+                available,
+                alpha,
+                beta,
+                needed,
+            });
+        }
+        let h0 = hankel(markov, alpha, beta, 0);
+        let svd = h0
+            .thin_svd()
+            .map_err(|_| EraError::NoConvergence("SVD of the Hankel matrix"))?;
+        let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
+        if s.first().is_none_or(|&v| v == 0.0) {
+            return Err(EraError::ZeroHankel);
+        }
+        let nonzero = s.iter().take_while(|&&v| v > 0.0).count();
+        let keep = max_order.map_or(nonzero, |n| n.min(nonzero));
+        let (u, v) = (svd.U().subcols(0, keep), svd.V().subcols(0, keep));
+        let h1 = hankel(markov, alpha, beta, 1);
+        let core = u.transpose() * &h1 * v;
+        Ok(Self {
+            singular_values: s,
+            u: u.to_owned(),
+            v: v.to_owned(),
+            core,
+            d: markov[0].clone(),
+            alpha,
+            beta,
+        })
     }
-    let max = s.iter().take_while(|&&v| v > 0.0).count();
-    let n = params.order.unwrap_or_else(|| choose_order(&s));
-    if n > max || n == 0 {
-        return Err(EraError::OrderTooLarge {
-            order: n,
-            max,
-            rows: alpha * q,
-            cols: beta * r,
-        });
+
+    /// The largest order [`Factored::realize`] takes.
+    pub fn max_order(&self) -> usize {
+        self.core.nrows()
     }
-    let (u, v) = (svd.U().subcols(0, n), svd.V().subcols(0, n));
-    let sq: Vec<f64> = s[..n].iter().map(|x| x.sqrt()).collect();
-    let obs = Mat::from_fn(alpha * q, n, |i, k| u[(i, k)] * sq[k]);
-    let ctrb = Mat::from_fn(n, beta * r, |k, j| v[(j, k)] * sq[k]);
-    let h1 = hankel(markov, alpha, beta, 1);
-    let core = u.transpose() * &h1 * v;
-    let a = Mat::from_fn(n, n, |i, j| core[(i, j)] / (sq[i] * sq[j]));
-    let b = ctrb.submatrix(0, 0, n, r).to_owned();
-    let c = obs.submatrix(0, 0, q, n).to_owned();
-    Ok(Realization {
-        a,
-        b,
-        c,
-        d: first.clone(),
-        hankel_singular_values: s,
-        alpha,
-        beta,
-        observability: obs,
-        controllability: ctrb,
-    })
+
+    /// The order-`n` realization (Juang & Pappa 1985).
+    pub fn realize(&self, n: usize) -> Result<Realization, EraError> {
+        let (q, r) = (self.d.nrows(), self.d.ncols());
+        let (alpha, beta) = (self.alpha, self.beta);
+        if n > self.max_order() || n == 0 {
+            return Err(EraError::OrderTooLarge {
+                order: n,
+                max: self.max_order(),
+                rows: alpha * q,
+                cols: beta * r,
+            });
+        }
+        let s = &self.singular_values;
+        let (u, v) = (self.u.subcols(0, n), self.v.subcols(0, n));
+        let sq: Vec<f64> = s[..n].iter().map(|x| x.sqrt()).collect();
+        let obs = Mat::from_fn(alpha * q, n, |i, k| u[(i, k)] * sq[k]);
+        let ctrb = Mat::from_fn(n, beta * r, |k, j| v[(j, k)] * sq[k]);
+        let a = Mat::from_fn(n, n, |i, j| self.core[(i, j)] / (sq[i] * sq[j]));
+        let b = ctrb.submatrix(0, 0, n, r).to_owned();
+        let c = obs.submatrix(0, 0, q, n).to_owned();
+        Ok(Realization {
+            a,
+            b,
+            c,
+            d: self.d.clone(),
+            hankel_singular_values: s.clone(),
+            alpha,
+            beta,
+            observability: obs,
+            controllability: ctrb,
+        })
+    }
 }

@@ -34,6 +34,12 @@ pub enum Command {
         after_help = "Example:\n  fdi identify healthy.csv --inputs u1,u2,u3 --outputs y1,y2,y3 --order 6 --out model.json"
     )]
     Identify(IdentifyArgs),
+    /// From healthy records to a calibrated detector: search the identification settings,
+    /// score each on held-out healthy data, keep the best (identify + synthesize + calibrate).
+    #[command(
+        after_help = "Scores: a candidate's contrast is, per actuator, the RMS of its signature (its command through the detector's input polynomial) over the RMS of its residual, on healthy data the model was not identified from: how many times its healthy residual level a total failure would show. A candidate's score is its worst actuator's.\n\nExample:\n  fdi design healthy1.csv healthy2.csv --inputs u1,u2 --outputs a1,a4 --out detector.json --model-out model.json --plot design.png"
+    )]
+    Design(DesignArgs),
     /// Build the detection equations (one per actuator) from a model file.
     #[command(
         after_help = "Example:\n  fdi synthesize model.json --horizon 6 --out detector.json"
@@ -126,16 +132,17 @@ pub struct IdentifyArgs {
     /// Output (sensor) channels, comma-separated.
     #[arg(long, value_name = "NAMES", value_delimiter = ',', required = true)]
     pub outputs: Vec<String>,
-    /// Model order n; default: the largest gap of the Hankel singular values.
+    /// Model order n; default: the smallest order of a stabilization sweep (up to 400) that
+    /// holds 90% of the most consistent modes of any swept order.
     #[arg(long, value_name = "N")]
     pub order: Option<usize>,
     /// Observer order l (OKID); default: N / (10 (r + q)), at most 1000, at least n / q.
     #[arg(long, value_name = "L")]
     pub observer_order: Option<usize>,
-    /// Hankel block rows; default: ceil(l / 2) (raised to hold the order).
+    /// Hankel block rows; default: l (raised to hold the order).
     #[arg(long, value_name = "A")]
     pub alpha: Option<usize>,
-    /// Hankel block columns; default: ceil(l / 2) (raised to hold the order).
+    /// Hankel block columns; default: l (raised to hold the order).
     #[arg(long, value_name = "B")]
     pub beta: Option<usize>,
     /// Realize with ERA/DC (data correlations over XI block lags) instead of plain ERA.
@@ -160,6 +167,68 @@ pub struct IdentifyArgs {
     /// Model file to write.
     #[arg(long, value_name = "MODEL.json")]
     pub out: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct DesignArgs {
+    /// Healthy records (data CSV, or MAT v5 by the .mat extension). With two or more, the
+    /// last is held out for scoring and calibration and the others identify the model; with
+    /// one, its last --holdout fraction is held out.
+    #[arg(value_name = "HEALTHY.csv", required = true)]
+    pub data: Vec<PathBuf>,
+    /// Input (actuator force) channels, comma-separated.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',', required = true)]
+    pub inputs: Vec<String>,
+    /// Output (sensor) channels, comma-separated.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',', required = true)]
+    pub outputs: Vec<String>,
+    /// Detector file to write (calibrated, with the chosen settings under "design").
+    #[arg(long, value_name = "DETECTOR.json")]
+    pub out: PathBuf,
+    /// Also write the chosen model (model file).
+    #[arg(long, value_name = "MODEL.json")]
+    pub model_out: Option<PathBuf>,
+    /// Target false alarms per hour of monitoring.
+    #[arg(long, value_name = "R", default_value_t = imatrix::alarm::CalibrationParams::default().false_alarm_rate)]
+    pub false_alarm_rate: f64,
+    /// Window of the RMS statistic, samples (the alarm hold is the same).
+    #[arg(long, value_name = "W", default_value_t = imatrix::alarm::CalibrationParams::default().window)]
+    pub window: usize,
+    /// Observer orders to try, comma-separated; default: a ladder halving down from
+    /// N / (10 (r + q)) (at most 1000), five rungs.
+    #[arg(long, value_name = "L,L,...", value_delimiter = ',')]
+    pub observer_orders: Option<Vec<usize>>,
+    /// Model orders to try, comma-separated; default: 2 to 16, then about 25% apart up to
+    /// --max-order; the best is refined between its neighbours.
+    #[arg(long, value_name = "N,N,...", value_delimiter = ',')]
+    pub orders: Option<Vec<usize>>,
+    /// The largest model order tried by default.
+    #[arg(long, value_name = "N", default_value_t = design::DesignParams::default().max_order)]
+    pub max_order: usize,
+    /// Refuse when the best worst-actuator contrast is below this (a total failure would
+    /// not stand out of the healthy residual).
+    #[arg(long, value_name = "C", default_value_t = design::DesignParams::default().min_contrast)]
+    pub min_contrast: f64,
+    /// Fraction of a single record held out for scoring and calibration.
+    #[arg(long, value_name = "F", default_value_t = design::DesignParams::default().holdout)]
+    pub holdout: f64,
+    /// Which detection equations: displacement (Eq. 20, D = 0) or acceleration (Eq. 28);
+    /// auto picks from D.
+    #[arg(long, value_enum, default_value_t = VariantArg::Auto)]
+    pub variant: VariantArg,
+    /// Each record starts with the structure at rest and unforced (see `fdi identify`).
+    #[arg(long)]
+    pub from_rest: bool,
+    /// Sample time in seconds, for data without a time column.
+    #[arg(long, value_name = "S")]
+    pub dt: Option<f64>,
+    /// For MAT files holding one matrix: the names of its columns (or rows), comma-separated.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    pub columns: Option<Vec<String>>,
+    /// Also plot the score of every candidate against its model order, one line per observer
+    /// order (.png or .svg).
+    #[arg(long, value_name = "DESIGN.png")]
+    pub plot: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -193,6 +262,10 @@ pub struct SynthesizeArgs {
     /// Sample time in seconds, for calibration records without a time column.
     #[arg(long, value_name = "S", requires = "calibrate")]
     pub dt: Option<f64>,
+    /// Refuse when an actuator's contrast on the calibration records (its signature's RMS
+    /// over its residual's: what a total failure would show) is below this.
+    #[arg(long, value_name = "C", default_value_t = imatrix::check::MIN_CONTRAST, requires = "calibrate")]
+    pub min_contrast: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -203,6 +276,17 @@ pub enum VariantArg {
     Displacement,
     /// Eq. 25-28 (D != 0).
     Acceleration,
+}
+
+impl VariantArg {
+    /// The variant asked for, `None` for auto.
+    pub fn variant(self) -> Option<imatrix::Variant> {
+        match self {
+            VariantArg::Auto => None,
+            VariantArg::Displacement => Some(imatrix::Variant::Displacement),
+            VariantArg::Acceleration => Some(imatrix::Variant::Acceleration),
+        }
+    }
 }
 
 #[derive(Debug, Args)]

@@ -1,10 +1,92 @@
 //! Reading and writing the files that several subcommands share.
 
-use anyhow::Context;
+use anyhow::{bail, Context};
 use imatrix::monitor::Events;
 use imatrix::Detector;
-use lti::record::Record;
-use std::path::Path;
+use lti::record::{Record, TIME_STEP_TOLERANCE};
+use std::path::{Path, PathBuf};
+
+/// The input and output channels of one record.
+type Channels<'a> = (Vec<&'a [f64]>, Vec<&'a [f64]>);
+
+/// Reads the `inputs` and `outputs` channels of records that must share one sample time
+/// (identification and design data), and that sample time.
+pub fn read_records(
+    paths: &[PathBuf],
+    inputs: &[String],
+    outputs: &[String],
+    columns: Option<&[String]>,
+    dt: Option<f64>,
+) -> anyhow::Result<(Vec<Record>, f64)> {
+    let mut wanted = inputs.to_vec();
+    wanted.extend(outputs.iter().cloned());
+    for (k, name) in wanted.iter().enumerate() {
+        if wanted[..k].contains(name) {
+            bail!("channel {name:?} is named twice in --inputs/--outputs; each channel is an input or an output, once");
+        }
+    }
+    let mut records = Vec::with_capacity(paths.len());
+    let mut first: Option<(f64, &Path)> = None;
+    for path in paths {
+        let rec = Record::read_any(path, Some(&wanted), columns)?;
+        let (step, _) = rec.timing(dt)?;
+        match first {
+            None => first = Some((step, path)),
+            Some((f, first_path)) if (step - f).abs() > TIME_STEP_TOLERANCE * f => bail!(
+                "{}: sample time {step} s differs from {}'s {f} s; records used together need one sample time",
+                path.display(),
+                first_path.display()
+            ),
+            Some(_) => {}
+        }
+        records.push(rec);
+    }
+    let Some((dt, _)) = first else {
+        bail!("no records given")
+    };
+    Ok((records, dt))
+}
+
+/// Reads the records as [`read_records`] does and hands `job` their input/output channels
+/// and sample time.
+pub fn with_records<T>(
+    paths: &[PathBuf],
+    inputs: &[String],
+    outputs: &[String],
+    columns: Option<&[String]>,
+    dt: Option<f64>,
+    job: impl FnOnce(&[okid::IoRecord<'_>], f64) -> anyhow::Result<T>,
+) -> anyhow::Result<T> {
+    let (records, dt) = read_records(paths, inputs, outputs, columns, dt)?;
+    let chans: Vec<Channels> = records
+        .iter()
+        .map(|rec| Ok((rec.channels(inputs)?, rec.channels(outputs)?)))
+        .collect::<Result<_, lti::record::RecordError>>()?;
+    let io: Vec<okid::IoRecord> = chans
+        .iter()
+        .map(|(u, y)| okid::IoRecord {
+            inputs: u,
+            outputs: y,
+        })
+        .collect();
+    job(&io, dt)
+}
+
+/// Writes a model file with the identification's metadata and the records it came from.
+pub fn write_model(path: &Path, id: &sysid::Identified, records: &[PathBuf]) -> anyhow::Result<()> {
+    let mut file = lti::model_file::ModelFile::new(id.model.clone());
+    file.extra.insert("identification".into(), id.metadata());
+    file.extra.insert(
+        "records".into(),
+        serde_json::json!(records
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()),
+    );
+    file.write(path)?;
+    eprintln!("wrote {}", path.display());
+    Ok(())
+}
 
 /// Reads the detector's channels (and the time column) of a data CSV or MAT file.
 pub fn read_for(det: &Detector, path: &Path, columns: Option<&[String]>) -> anyhow::Result<Record> {

@@ -536,6 +536,117 @@ where
     Ok(())
 }
 
+struct DesignPlot<'a> {
+    title: &'a str,
+    design: &'a design::Design,
+}
+
+impl Figure for DesignPlot<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1200, 700)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw_design(root, self.title, self.design)
+    }
+}
+
+/// The design picture: every candidate's score against its model order, one line per
+/// observer order (at the smallest horizon), longer horizons as crosses, the winner ringed.
+pub fn design(path: &Path, title: &str, design: &design::Design) -> anyhow::Result<()> {
+    write_figure(path, &DesignPlot { title, design })
+}
+
+fn draw_design<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    d: &design::Design,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("drawing the plot: {e:?}");
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 26)).map_err(err)?;
+    let ok: Vec<&design::Candidate> = d.candidates.iter().filter(|c| c.failed.is_none()).collect();
+    let nmax = ok.iter().map(|c| c.order).max().unwrap_or(2) as f64;
+    let smax = ok.iter().map(|c| c.score).fold(1.0f64, f64::max);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "worst-actuator contrast on held-out healthy data (a total failure's residual RMS over the healthy one); ring = chosen",
+            ("sans-serif", 18),
+        )
+        .margin(16)
+        .x_label_area_size(44)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..nmax * 1.05, 0.0..smax * 1.1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("model order n")
+        .y_desc("score")
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 16))
+        .x_label_formatter(&|v| tick(*v, nmax))
+        .y_label_formatter(&|v| tick(*v, smax))
+        .draw()
+        .map_err(err)?;
+    let mut ls: Vec<usize> = ok.iter().map(|c| c.observer_order).collect();
+    ls.sort_unstable();
+    ls.dedup();
+    // The smallest horizon of each order: the candidates scored without a horizon search.
+    let base = |c: &design::Candidate| {
+        !ok.iter().any(|o| {
+            o.observer_order == c.observer_order && o.order == c.order && o.horizon < c.horizon
+        })
+    };
+    for (k, l) in ls.iter().enumerate() {
+        let color = Palette99::pick(k).to_rgba();
+        let mut pts: Vec<(f64, f64)> = ok
+            .iter()
+            .filter(|c| c.observer_order == *l && base(c))
+            .map(|c| (c.order as f64, c.score))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+            .map_err(err)?
+            .label(format!("observer order {l}"))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+            .map_err(err)?;
+        chart
+            .draw_series(
+                ok.iter()
+                    .filter(|c| c.observer_order == *l && !base(c))
+                    .map(|c| Cross::new((c.order as f64, c.score), 6, color.stroke_width(2))),
+            )
+            .map_err(err)?;
+    }
+    let w = &d.candidates[d.chosen];
+    chart
+        .draw_series(std::iter::once(Circle::new(
+            (w.order as f64, w.score),
+            10,
+            RED.stroke_width(3),
+        )))
+        .map_err(err)?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .draw()
+        .map_err(err)?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

@@ -75,27 +75,37 @@ fn synthesis_table(det: &Detector) {
         det.outputs.len()
     );
     println!(
-        "{:<12} {:>12} {:>12} {:>14} {:>10}",
-        "actuator", "gain", "Eq.9 resid", "rank/unknowns", "max |coef|"
+        "{:<12} {:>12} {:>12} {:>14} {:>10} {:>10}",
+        "actuator", "gain", "Eq.9 resid", "rank/unknowns", "max |coef|", "noise gain"
     );
     for a in &det.actuators {
         let d = &a.diagnostics;
-        let max_coef =
-            a.a.iter()
-                .flatten()
-                .chain(&a.b)
-                .fold(0.0f64, |m, v| m.max(v.abs()));
         println!(
-            "{:<12} {:>12.4e} {:>12.2e} {:>14} {:>10.3e}",
+            "{:<12} {:>12.4e} {:>12.2e} {:>14} {:>10.3e} {:>10.3e}",
             a.name,
             d.gain,
             d.eq9_residual,
             format!("{}/{}", d.rank, d.unknowns),
-            max_coef
+            imatrix::check::max_coefficient(a),
+            d.noise_gain
         );
     }
     println!(
-        "gain: |N' C B_i| (or |N' D_i|), residual per unit of the actuator's own error (output units per input unit); Eq.9 resid: relative residual of the interaction system (0 = exact, large = the equation does not decouple); rank/unknowns: singular values kept of the unknowns per row; max |coef|: largest detector coefficient"
+        "gain: |N' C B_i| (or |N' D_i|), residual per unit of the actuator's own error (output units per input unit); Eq.9 resid: relative residual of the interaction system (0 = exact, large = the equation does not decouple); rank/unknowns: singular values kept of the unknowns per row; max |coef|: largest detector coefficient; noise gain: how many times more strongly sensor noise reaches the residual than through a sensor aligned with the actuator (1 at best)"
+    );
+}
+
+/// The contrast on the calibration records.
+pub fn contrast(det: &Detector, contrast: &[f64]) {
+    let text: Vec<String> = det
+        .inputs
+        .iter()
+        .zip(contrast)
+        .map(|(n, c)| format!("{n} {c:.1}"))
+        .collect();
+    println!(
+        "contrast on the calibration records (signature RMS / residual RMS: what a total failure would show over the healthy level): {}",
+        text.join(", ")
     );
 }
 
@@ -254,4 +264,86 @@ pub fn identification_details(id: &sysid::Identified) {
             id.spectral_radius
         );
     }
+}
+
+/// The candidates of `fdi design` (the best per observer order; every one with `-v`), the
+/// winner and why, then the detector as `synthesize` prints it.
+pub fn design(d: &design::Design) {
+    let Some(s) = &d.detector.design else {
+        return;
+    };
+    println!(
+        "model identified on {}; {} candidates scored, and thresholds calibrated, on {}",
+        s.identified_on, s.candidates, s.scored_on
+    );
+    println!(
+        "score = the worst actuator's contrast RMS(signature) / RMS(residual) on the held-out healthy data: how many times its healthy level a total failure would show"
+    );
+    let names = &d.detector.inputs;
+    let row = |c: &design::Candidate, mark: &str| {
+        let contrast: Vec<String> = c.contrast.iter().map(|v| format!("{v:.1}")).collect();
+        println!(
+            "{:<2}{:>8} {:>6} {:>8} {:>8.2} {:>9} {:>9}  {}",
+            mark,
+            c.observer_order,
+            c.order,
+            c.horizon,
+            c.score,
+            c.unstable,
+            c.alpha,
+            match &c.failed {
+                Some(why) => format!("failed: {why}"),
+                None => contrast.join(" / "),
+            }
+        );
+    };
+    println!(
+        "  {:>8} {:>6} {:>8} {:>8} {:>9} {:>9}  contrast per actuator ({})",
+        "observer",
+        "order",
+        "horizon",
+        "score",
+        "unstable",
+        "Hankel",
+        names.join(" / ")
+    );
+    let all = crate::progress::verbose();
+    let mut orders: Vec<usize> = d.candidates.iter().map(|c| c.observer_order).collect();
+    orders.sort_unstable();
+    orders.dedup();
+    for l in orders {
+        let of_l: Vec<usize> = (0..d.candidates.len())
+            .filter(|&k| d.candidates[k].observer_order == l)
+            .collect();
+        let best = of_l
+            .iter()
+            .copied()
+            .max_by(|&a, &b| d.candidates[a].score.total_cmp(&d.candidates[b].score));
+        for k in of_l {
+            if all || Some(k) == best || k == d.chosen {
+                let mark = if k == d.chosen { "*" } else { "" };
+                row(&d.candidates[k], mark);
+            }
+        }
+    }
+    if !all {
+        println!("(the best per observer order, and the chosen one, marked *; -v lists all)");
+    }
+    println!(
+        "chosen: observer order {}, order {}, horizon {}, Hankel {} x {} blocks: {}",
+        s.observer_order, s.order, s.horizon, s.alpha, s.beta, s.reason
+    );
+    let id = &d.identified;
+    let unstable = d.candidates[d.chosen].unstable;
+    println!(
+        "model: {} states, {} modes{}",
+        id.model.n(),
+        id.modes.len(),
+        if unstable > 0 {
+            format!(", {unstable} unstable (harmless to the detector, which is a finite impulse response; the model is not for simulation)")
+        } else {
+            String::new()
+        }
+    );
+    synthesis(&d.detector);
 }

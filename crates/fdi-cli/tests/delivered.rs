@@ -60,6 +60,12 @@ fn identify_and_calibrate(d: &Path, inputs: &str, outputs: &str, order: &str) ->
             "m.json",
             "--calibrate",
             "h2.csv",
+            // The identification here is deliberately the plain one (not `fdi design`):
+            // its total-failure contrast is 3-8 on the truss at 150 Hz and 1.5% noise and
+            // 1.5-3 on the Section III system at 1% noise, below the default bar of 10, and
+            // the matched filter still sees partial faults.
+            "--min-contrast",
+            "1",
             "--out",
             "det.json",
         ],
@@ -404,6 +410,8 @@ fn short_calibration_records_keep_the_windows_they_can_measure() {
             "m.json",
             "--calibrate",
             "two.csv",
+            "--min-contrast",
+            "2",
             "--out",
             "d2.json",
         ],
@@ -420,6 +428,8 @@ fn short_calibration_records_keep_the_windows_they_can_measure() {
             "m.json",
             "--calibrate",
             "half.csv",
+            "--min-contrast",
+            "2",
             "--out",
             "d1.json",
         ],

@@ -46,6 +46,9 @@ fn absurd_detector_files_are_refused_by_monitor() {
             "det.json",
             "--calibrate",
             "h.csv",
+            // A detector to break, not to use: its contrast does not matter.
+            "--min-contrast",
+            "0",
         ],
         d,
     );

@@ -155,7 +155,19 @@ fn strict_refuses_an_unstable_model() {
     let io = ["--inputs", "u1,u2,u3", "--outputs", "y1,y2,y3"];
     let mut args = vec!["identify", "h.csv"];
     args.extend(io);
-    args.extend(["--order", "30", "--observer-order", "20", "--out", "m.json"]);
+    // (ceil(l / 2) Hankel blocks, the default before it became l, which is steadier.)
+    args.extend([
+        "--order",
+        "30",
+        "--observer-order",
+        "20",
+        "--alpha",
+        "10",
+        "--beta",
+        "10",
+        "--out",
+        "m.json",
+    ]);
     let o = fdi(&args, d);
     assert!(o.status.success());
     let warned =

@@ -640,9 +640,11 @@ mod tests {
                     singular_values: vec![1.0],
                     gain: 1.0,
                     ignored_direct_term: 0.0,
+                    noise_gain: 1.0,
                 },
             }],
             calibration: None,
+            design: None,
         }
     }
 

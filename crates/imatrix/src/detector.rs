@@ -40,6 +40,35 @@ pub struct Detector {
     /// Thresholds calibrated on healthy records, if any (see [`crate::alarm`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration: Option<crate::alarm::Calibration>,
+    /// How `fdi design` chose the settings, if it made the detector.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub design: Option<DesignSettings>,
+}
+
+/// The settings `fdi design` chose and what it measured, stored in the detector file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DesignSettings {
+    /// OKID observer order `l`.
+    pub observer_order: usize,
+    /// Model order `n`.
+    pub order: usize,
+    /// Hankel block rows.
+    pub alpha: usize,
+    /// Hankel block columns.
+    pub beta: usize,
+    /// Horizon `p` (also in [`Detector::horizon`]).
+    pub horizon: usize,
+    /// Per actuator, `RMS(s_i) / RMS(e_i)` on the held-out healthy data: the residual RMS a
+    /// total failure would show over the healthy residual RMS (method.md section 8).
+    pub contrast: Vec<f64>,
+    /// The data the model was identified from, e.g. `record 1` or `record 1, samples 0..30000`.
+    pub identified_on: String,
+    /// The held-out healthy data the candidates were scored and the thresholds calibrated on.
+    pub scored_on: String,
+    /// Candidates scored.
+    pub candidates: usize,
+    /// Why this one won.
+    pub reason: String,
 }
 
 /// The detection equation of one actuator (Eq. 20, with `b_0` of Eq. 28):
@@ -80,6 +109,13 @@ pub struct Diagnostics {
     /// `||D||_F` of a model synthesized with the displacement variant (its `D` is ignored).
     #[serde(default)]
     pub ignored_direct_term: f64,
+    /// Sensor-noise amplification `||a||_2 ||Y_s^i|| / gain` (`Y_s^i` = `C B_i` or `D_i`):
+    /// white noise of one size on every sensor reaches the residual this many times more
+    /// strongly than through a sensor aligned with the actuator's own influence. 1 at best
+    /// (`a = [N_i', 0, ...]`, `N_i` along it); in the thousands the detector mostly passes
+    /// noise (see [`crate::check`]).
+    #[serde(default)]
+    pub noise_gain: f64,
 }
 
 /// Why a detector file cannot be read or written.

@@ -46,18 +46,23 @@
 #![deny(missing_docs)]
 
 pub mod alarm;
+pub mod check;
 mod decision;
 pub mod delivered;
 mod detector;
 mod error;
 mod filter;
+pub mod healthy;
 pub mod monitor;
 mod synthesis;
 
 pub use detector::{
-    ActuatorEquation, Detector, DetectorFileError, Diagnostics, DETECTOR_FILE_VERSION, MAX_DT,
-    MIN_DT,
+    ActuatorEquation, DesignSettings, Detector, DetectorFileError, Diagnostics,
+    DETECTOR_FILE_VERSION, MAX_DT, MIN_DT,
 };
 pub use error::SynthesisError;
 pub use filter::{residuals, signatures, FilterError, ResidualFilter};
-pub use synthesis::{minimal_horizon, synthesize, SynthesisParams, Variant, MAX_SYSTEM_ENTRIES};
+pub use synthesis::{
+    direct_term_z, minimal_horizon, synthesize, SynthesisParams, Variant, DIRECT_TERM_Z,
+    MAX_SYSTEM_ENTRIES,
+};

@@ -65,7 +65,8 @@ pub struct SynthesisParams {
     /// Horizon `p`; `None` picks the smallest that satisfies the existence condition.
     pub horizon: Option<usize>,
     /// Variant; `None` picks [`Variant::Acceleration`] when `D` is numerically nonzero
-    /// (see `direct_term_tol`) and [`Variant::Displacement`] otherwise.
+    /// (see `direct_term_tol`) and, with `direct_term_se`, significant; otherwise
+    /// [`Variant::Displacement`].
     pub variant: Option<Variant>,
     /// Relative singular-value cut-off of the minimum-norm solve of Eq. 9: singular values
     /// below `rel_tol * s_max` are treated as zero. Default `1e-10`: well above the rounding
@@ -79,6 +80,12 @@ pub struct SynthesisParams {
     /// An actuator is isolable when the part of its `C B_i` (or `D_i`) orthogonal to the other
     /// actuators' is larger than `isolation_tol` times the whole. Default `1e-8`.
     pub isolation_tol: f64,
+    /// Standard errors of the model's `D` entries (`q` rows of `r`), as identification
+    /// estimates them (`okid::Diagnostics::direct_term_se`). With them the automatic variant
+    /// also needs `D` to stand out of its uncertainty: some entry above
+    /// [`DIRECT_TERM_Z`] standard errors. Noise in the `D` of a displacement record then
+    /// does not choose the acceleration variant. Default `None` (exact models).
+    pub direct_term_se: Option<Vec<Vec<f64>>>,
     /// Solve the actuators' systems in parallel (rayon). Default `true`.
     pub parallel: bool,
     /// Largest interaction system (`pq x m` entries, Eq. 9) built; a horizon that needs more
@@ -108,6 +115,7 @@ impl Default for SynthesisParams {
             rel_tol: 1e-10,
             direct_term_tol: 1e-8,
             isolation_tol: 1e-8,
+            direct_term_se: None,
             parallel: true,
             max_system_entries: MAX_SYSTEM_ENTRIES,
         }
@@ -137,13 +145,43 @@ fn frobenius(m: &Mat<f64>) -> f64 {
     m.norm_l2()
 }
 
+/// How many standard errors an entry of `D` must reach for the automatic variant to take it
+/// as nonzero: 5 (a two-sided normal tail of 6e-7, so that even many entries of a zero `D`
+/// stay below it by chance).
+pub const DIRECT_TERM_Z: f64 = 5.0;
+
+/// The largest `|D_cj| / se_cj` (`NaN`-free: an entry with zero standard error counts when
+/// `D_cj` is nonzero).
+pub fn direct_term_z(d: &Mat<f64>, se: &[Vec<f64>]) -> f64 {
+    let mut z = 0.0f64;
+    for (c, row) in se.iter().enumerate().take(d.nrows()) {
+        for (j, &e) in row.iter().enumerate().take(d.ncols()) {
+            let v = d[(c, j)].abs();
+            let t = if e > 0.0 {
+                v / e
+            } else if v > 0.0 {
+                f64::INFINITY
+            } else {
+                0.0
+            };
+            z = z.max(t);
+        }
+    }
+    z
+}
+
 fn pick_variant(model: &StateSpace, params: &SynthesisParams) -> Variant {
     if let Some(v) = params.variant {
         return v;
     }
     let d = frobenius(model.d());
     let cb = frobenius(&(model.c() * model.b()));
-    if d > params.direct_term_tol * (d + cb) {
+    let numerically_nonzero = d > params.direct_term_tol * (d + cb);
+    let significant = params
+        .direct_term_se
+        .as_ref()
+        .is_none_or(|se| direct_term_z(model.d(), se) > DIRECT_TERM_Z);
+    if numerically_nonzero && significant {
         Variant::Acceleration
     } else {
         Variant::Displacement
@@ -257,6 +295,7 @@ pub fn synthesize(
         rel_tol: params.rel_tol,
         actuators,
         calibration: None,
+        design: None,
     })
 }
 
@@ -312,6 +351,13 @@ impl Shared<'_> {
         })?;
         let (nvec, gain) = self.isolating_direction(i)?;
         let (a, b) = self.coefficients(i, &nvec, &eq9.cm);
+        let s_idx = match self.variant {
+            Variant::Displacement => 1,
+            Variant::Acceleration => 0,
+        };
+        let own = self.y(s_idx, i).norm_l2();
+        let a_norm = a.iter().flatten().map(|v| v * v).sum::<f64>().sqrt();
+        let noise_gain = a_norm * own / gain;
         Ok(ActuatorEquation {
             name: name.clone(),
             n: nvec,
@@ -326,6 +372,7 @@ impl Shared<'_> {
                 singular_values: eq9.singular_values,
                 gain,
                 ignored_direct_term: 0.0,
+                noise_gain,
             },
         })
     }

@@ -211,6 +211,11 @@ pub struct Diagnostics {
     /// Per output, the fraction of those lags with `|rho(tau)| > 1.96 / sqrt(N)` (about 0.05
     /// for a white error).
     pub whiteness_outside: Vec<f64>,
+    /// Standard error of each entry of the identified `D` (`q x r`): the prediction error's
+    /// standard deviation times `sqrt([G^-1]_jj)` for the `u_j(k)` regressor (white-error
+    /// least-squares theory; a coloured error makes it optimistic). `D` of a displacement
+    /// or velocity record is zero within a few of these.
+    pub direct_term_se: Mat<f64>,
 }
 
 /// Why OKID cannot run on the records given.
@@ -470,4 +475,8 @@ pub(crate) struct Fit {
     pub equations: usize,
     /// `theta` (`q x m`), regressor order `[u(k); u(k-1); y(k-1); ...]`.
     pub theta: Mat<f64>,
+    /// Per input `j`, `[G^-1]_jj` of the (unscaled) Gram matrix for the `u_j(k)` regressor
+    /// (the pseudo-inverse's on the orthogonal path): `D`'s standard error is the
+    /// prediction error's standard deviation times its square root.
+    pub d_variance: Vec<f64>,
 }

@@ -29,6 +29,7 @@ impl Markov {
         let mut prediction_error = Vec::with_capacity(q);
         let mut whiteness_max = Vec::with_capacity(q);
         let mut whiteness_outside = Vec::with_capacity(q);
+        let mut direct_term_se = Mat::<f64>::zeros(q, r);
         for c in 0..q {
             let (mut ee, mut yy, mut count) = (0.0, 0.0, 0usize);
             for (rec, e) in records.iter().zip(&errors) {
@@ -38,6 +39,11 @@ impl Markov {
                 count += e[c].len();
             }
             prediction_error.push(if yy > 0.0 { (ee / yy).sqrt() } else { 0.0 });
+            // Residual variance with the fitted unknowns' degrees of freedom taken out.
+            let sigma2 = ee / (count.saturating_sub(fit.rank)).max(1) as f64;
+            for j in 0..r {
+                direct_term_se[(c, j)] = (sigma2 * fit.d_variance[j]).sqrt();
+            }
             let bound = 1.96 / (count as f64).sqrt();
             let (mut worst, mut outside) = (0.0f64, 0usize);
             let lags = lags.min(count.saturating_sub(1));
@@ -70,6 +76,7 @@ impl Markov {
             prediction_error,
             whiteness_max,
             whiteness_outside,
+            direct_term_se,
         };
         Self {
             d: fit.d,

@@ -49,6 +49,7 @@ pub(crate) fn fit(
 
     let mut gram_condition = f64::INFINITY;
     let mut solution: Option<Mat<f64>> = None; // scaled X (m x q)
+    let mut d_variance = vec![f64::NAN; r];
     if params.solver != Solver::Orthogonal {
         let gs = Mat::from_fn(m, m, |s, t| {
             g[(pos(idx[s]), pos(idx[t]))] / (scale[s] * scale[t])
@@ -59,6 +60,11 @@ pub(crate) fn fit(
                 gram_condition = condition_estimate(&gs, &llt);
                 if params.solver == Solver::Cholesky || gram_condition <= params.cond_limit {
                     solution = Some(llt.solve(&bs));
+                    let unit = Mat::from_fn(m, r, |s, j| if s == j { 1.0 } else { 0.0 });
+                    let inv = llt.solve(&unit);
+                    for (j, v) in d_variance.iter_mut().enumerate() {
+                        *v = inv[(j, j)] / (scale[j] * scale[j]);
+                    }
                 }
             }
             Err(_) => {
@@ -71,7 +77,10 @@ pub(crate) fn fit(
     let (xs, solver, rank) = match solution {
         Some(x) => (x, Solver::Cholesky, m),
         None => {
-            let (x, rank) = orthogonal(records, r, q, l, &idx, &scale, params.rel_tol)?;
+            let (x, rank, diag) = orthogonal(records, r, q, l, &idx, &scale, params.rel_tol)?;
+            for (j, v) in d_variance.iter_mut().enumerate() {
+                *v = diag[j] / (scale[j] * scale[j]);
+            }
             (x, Solver::Orthogonal, rank)
         }
     };
@@ -93,6 +102,7 @@ pub(crate) fn fit(
         rank,
         equations,
         theta,
+        d_variance,
     })
 }
 
@@ -145,7 +155,7 @@ fn orthogonal(
     idx: &[(usize, usize)],
     scale: &[f64],
     rel_tol: f64,
-) -> Result<(Mat<f64>, usize), OkidError> {
+) -> Result<(Mat<f64>, usize, Vec<f64>), OkidError> {
     let m = idx.len();
     let width = m + q;
     let chunk = (2 * width).max(256);
@@ -200,7 +210,11 @@ fn orthogonal(
             ut_b[(k, c)] *= inv;
         }
     }
-    Ok((v.subcols(0, rank) * &ut_b, rank))
+    // The first r diagonal entries of (R11' R11)^+ = V S^-2 V'.
+    let diag = (0..r.min(m))
+        .map(|j| (0..rank).map(|k| (v[(j, k)] / s[k]).powi(2)).sum())
+        .collect();
+    Ok((v.subcols(0, rank) * &ut_b, rank, diag))
 }
 
 /// One-step prediction errors of the fitted observer, per record and output. Computed in

@@ -60,12 +60,15 @@ pub struct IdentifyParams {
     pub okid: OkidParams,
 }
 
-/// The default Hankel size for observer order `l`: `alpha = beta = ceil(l / 2)`, raised so
-/// that `alpha q > n` and `beta r > n` when the order `n` is known. The Hankel matrix then
-/// uses the Markov parameters `Y_1 .. Y_(alpha+beta)`, about as many as the observer has
-/// coefficients, so it grows with the observer order, which grows with the data.
+/// The default Hankel size for observer order `l`: `alpha = beta = l`, raised so that
+/// `alpha q > n` and `beta r > n` when the order `n` is known. The Hankel matrix then uses
+/// the Markov parameters `Y_1 .. Y_2l` (those past `l` from the OKID recursion), so it grows
+/// with the observer order, which grows with the data. Half as many blocks (`ceil(l/2)`,
+/// about as many Markov parameters as the observer has coefficients) loses modes on
+/// broadband data: 80 modes from 10 to 400 Hz keep all but a few at `l` blocks and lose
+/// several at `l/2` (`tests/broadband.rs`).
 pub fn hankel_size(l: usize, r: usize, q: usize, order: Option<usize>) -> (usize, usize) {
-    let base = l.div_ceil(2).max(1);
+    let base = l.max(1);
     match order {
         Some(n) => (base.max(n / q + 1), base.max(n / r + 1)),
         None => (base, base),
@@ -131,6 +134,8 @@ pub struct Identified {
     pub spectral_radius: f64,
     /// The system Markov parameters `Y_0 .. Y_(alpha+beta)` ERA was given.
     pub markov: Vec<faer::Mat<f64>>,
+    /// Standard errors of `D`'s entries (`q` rows of `r`), from the OKID least squares.
+    pub direct_term_se: Vec<Vec<f64>>,
 }
 
 impl Identified {
@@ -142,6 +147,9 @@ impl Identified {
             "modes": self.modes,
             "fit": self.fit,
             "spectral_radius": self.spectral_radius,
+            // Standard errors of D's entries (q rows of r): synthesize's automatic variant
+            // takes D as nonzero only when it stands out of them.
+            "direct_term_se": self.direct_term_se,
             // The OKID stage's system Markov parameters Y_0 .. Y_(alpha+beta), each q x r,
             // row-major: what ERA realized from.
             "system_markov": self.markov.iter().map(lti::model_file::to_rows).collect::<Vec<_>>(),
@@ -216,10 +224,15 @@ pub fn identify(
     };
     let markov = okid::identify(records, &okid_params)?;
     let ys = markov.system(needed + 1);
+    let order = match params.order {
+        Some(n) => Some(n),
+        None if params.data_correlation.is_none() => default_order(&ys, alpha, beta, dt)?,
+        None => None,
+    };
     let real = era::realize(
         &ys,
         &EraParams {
-            order: params.order,
+            order,
             alpha: Some(alpha),
             beta: Some(beta),
             data_correlation: params.data_correlation,
@@ -277,7 +290,64 @@ pub fn identify(
         fit,
         spectral_radius,
         markov: ys,
+        direct_term_se: (0..q)
+            .map(|c| (0..r).map(|j| diag.direct_term_se[(c, j)]).collect())
+            .collect(),
     })
+}
+
+/// The largest order the default order search sweeps.
+pub const MAX_DEFAULT_ORDER: usize = 400;
+
+/// The orders the default order search sweeps up to `max`: every even order to 16, then
+/// even orders about 12% apart.
+pub fn order_sweep(max: usize) -> Vec<usize> {
+    let mut v = Vec::new();
+    let mut n = 2usize;
+    while n <= max {
+        v.push(n);
+        n = if n < 16 {
+            n + 2
+        } else {
+            let next = (n as f64 * 1.12).round() as usize;
+            next + next % 2
+        };
+    }
+    v
+}
+
+/// The default model order: on noise-free data, the singular values above the rounding
+/// cliff ([`era::rounding_cliff`]); otherwise the smallest order of a
+/// stabilization sweep ([`order_sweep`] up to [`MAX_DEFAULT_ORDER`]) that holds 90% of the
+/// most consistent modes any swept order holds ([`era::choose_order_stable`]). The largest
+/// gap of the singular values is no guide on noisy data, whose singular values decay with
+/// no gap: there it lands on the rounding of the tail (order 1999 of 2000 on a truss
+/// record), a model of hundreds of spurious, often unstable, modes.
+fn default_order(
+    ys: &[faer::Mat<f64>],
+    alpha: usize,
+    beta: usize,
+    dt: f64,
+) -> Result<Option<usize>, SysidError> {
+    let (q, r) = (ys[0].nrows(), ys[0].ncols());
+    let h0 = era::hankel(ys, alpha, beta, 0);
+    let s: Vec<f64> = match h0.singular_values() {
+        Ok(s) => s,
+        Err(_) => return Err(era::EraError::NoConvergence("SVD of the Hankel matrix").into()),
+    };
+    if let Some(n) = era::rounding_cliff(&s) {
+        return Ok(Some(n));
+    }
+    let usable = s.iter().take_while(|&&v| v > 0.0).count();
+    let max = MAX_DEFAULT_ORDER.min(alpha * q).min(beta * r).min(usable);
+    let sweep = order_sweep(max);
+    if sweep.is_empty() {
+        return Ok(None);
+    }
+    let stab = era::stabilization::stabilization(ys, alpha, beta, &sweep, dt)?;
+    Ok(Some(
+        era::choose_order_stable(&stab, 0.9).unwrap_or(max.min(era::choose_order(&s)).max(1)),
+    ))
 }
 
 /// Normalised RMS error of the model simulated from rest on each record's inputs.

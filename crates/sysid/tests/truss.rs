@@ -44,8 +44,15 @@ fn sensor_sets_a_b_c_identify_and_isolate() {
             truss::DT,
             vec!["u1".into(), "u2".into()],
             outputs,
+            // The paper's fixed settings (n = 160, the default l = 1000) with the Hankel
+            // size this test was written for, ceil(l / 2) blocks: at the present default of
+            // l blocks, set B's shaker 2 separates at 9.7 (RMS while off over the largest
+            // healthy value; 45 over the healthy RMS) instead of above 10. Detection settings
+            // are `fdi design`'s job (crates/design/tests/truss.rs).
             &IdentifyParams {
                 order: Some(160),
+                alpha: Some(500),
+                beta: Some(500),
                 ..Default::default()
             },
         )

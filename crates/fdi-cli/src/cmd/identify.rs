@@ -2,55 +2,24 @@
 
 use crate::args::IdentifyArgs;
 use anyhow::{bail, Context};
-use lti::model_file::ModelFile;
-use lti::record::{Record, TIME_STEP_TOLERANCE};
 use okid::IoRecord;
 use sysid::IdentifyParams;
-
-/// The input and output channels of one record.
-type Channels<'a> = (Vec<&'a [f64]>, Vec<&'a [f64]>);
 
 pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
     if let Some(plot) = &args.plot {
         crate::plot::check_extension(plot)?;
     }
-    let mut wanted = args.inputs.clone();
-    wanted.extend(args.outputs.iter().cloned());
-    for (k, name) in wanted.iter().enumerate() {
-        if wanted[..k].contains(name) {
-            bail!("channel {name:?} is named twice in --inputs/--outputs; each channel is an input or an output, once");
-        }
-    }
-    let mut records = Vec::with_capacity(args.data.len());
-    let mut dt: Option<(f64, &std::path::Path)> = None;
-    for path in &args.data {
-        let rec = Record::read_any(path, Some(&wanted), args.columns.as_deref())?;
-        let (step, _) = rec.timing(args.dt)?;
-        match dt {
-            None => dt = Some((step, path)),
-            Some((first, first_path)) if (step - first).abs() > TIME_STEP_TOLERANCE * first => bail!(
-                "{}: sample time {step} s differs from {}'s {first} s; records identified together need one sample time",
-                path.display(),
-                first_path.display()
-            ),
-            Some(_) => {}
-        }
-        records.push(rec);
-    }
-    let Some((dt, _)) = dt else {
-        bail!("no records given")
-    };
-    let chans: Vec<Channels> = records
-        .iter()
-        .map(|rec| Ok((rec.channels(&args.inputs)?, rec.channels(&args.outputs)?)))
-        .collect::<Result<_, lti::record::RecordError>>()?;
-    let io: Vec<IoRecord> = chans
-        .iter()
-        .map(|(u, y)| IoRecord {
-            inputs: u,
-            outputs: y,
-        })
-        .collect();
+    crate::io::with_records(
+        &args.data,
+        &args.inputs,
+        &args.outputs,
+        args.columns.as_deref(),
+        args.dt,
+        |io, dt| run_on(args, io, dt),
+    )
+}
+
+fn run_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()> {
     let params = IdentifyParams {
         order: args.order,
         observer_order: args.observer_order,
@@ -74,7 +43,7 @@ pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
         .join(", ");
     let spin =
         crate::progress::spinner("identifying: OKID (Gram matrix, least squares), ERA, modes, fit");
-    let id = sysid::identify(&io, dt, args.inputs.clone(), args.outputs.clone(), &params)
+    let id = sysid::identify(io, dt, args.inputs.clone(), args.outputs.clone(), &params)
         .map_err(|e| explain(e, args))
         .with_context(|| format!("identifying a model from {files}"))?;
 
@@ -110,18 +79,7 @@ pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
         }
         eprintln!("warning: {message}");
     }
-    let mut file = ModelFile::new(id.model.clone());
-    file.extra.insert("identification".into(), id.metadata());
-    file.extra.insert(
-        "records".into(),
-        serde_json::json!(args
-            .data
-            .iter()
-            .map(|p| p.display().to_string())
-            .collect::<Vec<_>>()),
-    );
-    file.write(&args.out)?;
-    eprintln!("wrote {}", args.out.display());
+    crate::io::write_model(&args.out, &id, &args.data)?;
     if let Some(plot) = &args.plot {
         let s = &id.settings;
         let usable = id

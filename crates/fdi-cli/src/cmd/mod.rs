@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 mod demo;
+mod design;
 mod identify;
 mod monitor;
 mod simulate;
@@ -13,6 +14,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate::run(&a),
         Command::Identify(a) => identify::run(&a),
+        Command::Design(a) => design::run(&a),
         Command::Synthesize(a) => synthesize::run(&a),
         Command::Monitor(a) => monitor::run(&a),
         Command::Demo(a) => demo::run(&a),

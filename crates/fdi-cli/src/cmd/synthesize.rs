@@ -1,25 +1,29 @@
 //! `fdi synthesize`.
 
-use crate::args::{SynthesizeArgs, VariantArg};
+use crate::args::SynthesizeArgs;
 use anyhow::Context;
 use imatrix::alarm::CalibrationParams;
-use imatrix::{SynthesisParams, Variant};
+use imatrix::SynthesisParams;
 use lti::model_file::ModelFile;
 
 pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
     let file = ModelFile::read(&args.model)?;
     let params = SynthesisParams {
         horizon: args.horizon,
-        variant: match args.variant {
-            VariantArg::Auto => None,
-            VariantArg::Displacement => Some(Variant::Displacement),
-            VariantArg::Acceleration => Some(Variant::Acceleration),
-        },
+        variant: args.variant.variant(),
         rel_tol: args.rel_tol,
+        // An identified model's file carries the standard errors of its D: the automatic
+        // variant then needs D to stand out of them.
+        direct_term_se: file
+            .extra
+            .get("identification")
+            .and_then(|id| id.get("direct_term_se"))
+            .and_then(|v| serde_json::from_value(v.clone()).ok()),
         ..Default::default()
     };
     let mut det = imatrix::synthesize(&file.model, &params)
         .with_context(|| format!("synthesizing detectors from {}", args.model.display()))?;
+    let mut contrast = None;
     if !args.calibrate.is_empty() {
         let mut residuals = Vec::with_capacity(args.calibrate.len());
         let mut signatures = Vec::with_capacity(args.calibrate.len());
@@ -29,9 +33,11 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
             residuals.push(out.residuals);
             signatures.push(out.signatures);
         }
-        let mut cal = imatrix::alarm::calibrate(
+        contrast = Some(imatrix::healthy::contrast(&residuals, &signatures));
+        let (cal, why) = imatrix::healthy::calibrate(
             &det,
             &residuals,
+            &signatures,
             &CalibrationParams {
                 window: args.window,
                 false_alarm_rate: args.false_alarm_rate,
@@ -41,20 +47,34 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
         .context("calibrating the alarm thresholds")?;
         // Without enough data for the delivered-fraction test, the energy test alone (as
         // before it existed), said in one line.
-        match imatrix::delivered::calibrate(
-            &det.inputs,
-            det.dt,
-            &residuals,
-            &signatures,
-            args.false_alarm_rate,
-        ) {
-            Ok(d) => cal.delivered = Some(d),
-            Err(why) => eprintln!("warning: no delivered-fraction test: {why}"),
+        if let Some(why) = why {
+            eprintln!("warning: no delivered-fraction test: {why}");
         }
         det.calibration = Some(cal);
     }
-    det.write(&args.out)?;
+    let problems = imatrix::check::check(&det, contrast.as_deref().map(|c| (c, args.min_contrast)));
     crate::report::synthesis(&det);
+    if let Some(c) = &contrast {
+        crate::report::contrast(&det, c);
+    }
+    let errors: Vec<&str> = problems
+        .iter()
+        .filter(|p| p.severity == imatrix::check::Severity::Error)
+        .map(|p| p.message.as_str())
+        .collect();
+    for p in &problems {
+        if p.severity == imatrix::check::Severity::Warning {
+            eprintln!("warning: {}", p.message);
+        }
+    }
+    if !errors.is_empty() {
+        anyhow::bail!(
+            "{} (no detector written from {})",
+            errors.join("; and "),
+            args.model.display()
+        );
+    }
+    det.write(&args.out)?;
     eprintln!("wrote {}", args.out.display());
     Ok(())
 }

@@ -1,0 +1,786 @@
+//! From healthy records to a calibrated detector: the identification settings that matter
+//! (observer order `l`, model order `n`, Hankel size, horizon `p`) searched, every candidate
+//! scored on held-out healthy data by what detection needs, the best one calibrated.
+//!
+//! # The score
+//! On a healthy record the residual `e_i` of actuator `i` is the healthy residual alone and
+//! its signature `s_i` (the command through the detector's own input polynomial) is known,
+//! so `RMS(s_i) / RMS(e_i)` is the contrast a total failure would show, measured without
+//! faulty data ([`imatrix::healthy::contrast`], method.md section 8). A candidate's score is
+//! its worst actuator's contrast on data the model was not identified from. Identification's
+//! own measures (one-step prediction error, Hankel singular values) do not rank detectors:
+//! a longer observer fits the identification record better and can give a detector that
+//! passes more noise.
+//!
+//! # The search
+//! 1. The data are split ([`Split`]): with two or more records, the last is held out; with
+//!    one, its last [`DesignParams::holdout`] fraction.
+//! 2. Observer orders: a ladder halving down from [`okid::default_observer_order`] of the
+//!    identification data (at most [`DesignParams::observer_orders`] rungs, none below 8).
+//!    One OKID fit per rung.
+//! 3. For each, one SVD of an `l x l`-block Hankel matrix ([`era::Factored`]) and the
+//!    realizations of a ladder of model orders (about 25% apart) from it, each synthesized at
+//!    its smallest horizon and scored.
+//! 4. Refinement around the best: the orders between its ladder neighbours, then longer
+//!    horizons (1.5 and 2 times the smallest).
+//! 5. The winner is the smallest model (order, then observer order, then horizon) whose
+//!    score is within [`DesignParams::tolerance`] of the best: simpler, no worse.
+//!
+//! Candidates are scored in parallel (rayon).
+#![deny(missing_docs)]
+
+use imatrix::alarm::{Calibration, CalibrationParams};
+use imatrix::{DesignSettings, Detector, SynthesisParams, Variant};
+use lti::StateSpace;
+use okid::IoRecord;
+use rayon::prelude::*;
+use serde::Serialize;
+use thiserror::Error;
+
+/// Settings of [`design`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignParams {
+    /// Rungs of the observer-order ladder. Default 5 (e.g. 62 .. 1000).
+    pub observer_orders: usize,
+    /// Observer orders to try instead of the ladder.
+    pub observer_order_list: Option<Vec<usize>>,
+    /// Model orders to try instead of the ladder (each also refined around).
+    pub order_list: Option<Vec<usize>>,
+    /// The largest model order tried. Default 400.
+    pub max_order: usize,
+    /// Horizons tried on the best candidate, as multiples of its smallest feasible horizon.
+    /// Default `[1.5, 2.0]`.
+    pub horizon_factors: Vec<f64>,
+    /// Singular-value cut-offs of the Eq. 9 solve tried on the best candidate, besides the
+    /// default `1e-10`. Default `[1e-8, 1e-6, 1e-4]`.
+    pub rel_tols: Vec<f64>,
+    /// Detection-equation variant; `None`: as [`imatrix::synthesize`] picks it.
+    pub variant: Option<Variant>,
+    /// Fraction of a single record held out for scoring and calibration. Default 0.4.
+    pub holdout: f64,
+    /// The smallest model within this fraction of the best score wins. Default 0.05.
+    pub tolerance: f64,
+    /// Below this best score [`design`] refuses: the detector could not tell a failed
+    /// actuator from a healthy one. Default 10.
+    pub min_contrast: f64,
+    /// Alarm calibration (window, false-alarm rate).
+    pub calibration: CalibrationParams,
+    /// What OKID assumes before each record.
+    pub initial_state: okid::InitialState,
+}
+
+impl Default for DesignParams {
+    fn default() -> Self {
+        Self {
+            observer_orders: 5,
+            observer_order_list: None,
+            order_list: None,
+            max_order: 400,
+            horizon_factors: vec![1.5, 2.0],
+            rel_tols: vec![1e-8, 1e-6, 1e-4],
+            variant: None,
+            holdout: 0.4,
+            tolerance: 0.05,
+            min_contrast: 10.0,
+            calibration: CalibrationParams::default(),
+            initial_state: okid::InitialState::Unknown,
+        }
+    }
+}
+
+/// One scored candidate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Candidate {
+    /// Observer order `l`.
+    pub observer_order: usize,
+    /// Model order `n`.
+    pub order: usize,
+    /// Hankel block rows.
+    pub alpha: usize,
+    /// Hankel block columns.
+    pub beta: usize,
+    /// Horizon `p`.
+    pub horizon: usize,
+    /// Relative singular-value cut-off of the Eq. 9 solve.
+    pub rel_tol: f64,
+    /// Per actuator, the held-out healthy contrast `RMS(s_i) / RMS(e_i)`.
+    pub contrast: Vec<f64>,
+    /// The worst actuator's contrast (0 when the candidate failed).
+    pub score: f64,
+    /// Modes (complex pairs and real poles) of the model with `|lambda| >= 1`.
+    pub unstable: usize,
+    /// Why the candidate could not be scored, if it could not.
+    pub failed: Option<String>,
+}
+
+/// How the healthy data were split.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum Split {
+    /// Records `identify` (0-based) identify the model; `held_out` score and calibrate.
+    Records {
+        /// Records for identification.
+        identify: Vec<usize>,
+        /// Records held out.
+        held_out: Vec<usize>,
+    },
+    /// The one record's samples `0..at` identify, `at..` are held out.
+    Segment {
+        /// First held-out sample.
+        at: usize,
+        /// Samples in the record.
+        len: usize,
+    },
+}
+
+impl Split {
+    /// The identification data, in words (1-based records).
+    pub fn identified_on(&self) -> String {
+        match self {
+            Split::Records { identify, .. } => records_text(identify),
+            Split::Segment { at, .. } => format!("record 1, samples 0..{at}"),
+        }
+    }
+
+    /// The held-out data, in words.
+    pub fn scored_on(&self) -> String {
+        match self {
+            Split::Records { held_out, .. } => records_text(held_out),
+            Split::Segment { at, len } => format!("record 1, samples {at}..{len}"),
+        }
+    }
+}
+
+fn records_text(idx: &[usize]) -> String {
+    let list: Vec<String> = idx.iter().map(|i| (i + 1).to_string()).collect();
+    format!(
+        "record{} {}",
+        if idx.len() > 1 { "s" } else { "" },
+        list.join(", ")
+    )
+}
+
+/// The result of [`design`].
+#[derive(Debug, Clone)]
+pub struct Design {
+    /// The model of the winning settings, with its modes and fit.
+    pub identified: sysid::Identified,
+    /// Its detector, calibrated on the held-out data, with [`Detector::design`] set.
+    pub detector: Detector,
+    /// Every candidate scored, in the order scored.
+    pub candidates: Vec<Candidate>,
+    /// Index of the winner in `candidates`.
+    pub chosen: usize,
+    /// Index of the best score in `candidates`.
+    pub best: usize,
+    /// How the data were split.
+    pub split: Split,
+    /// Why the delivered-fraction test is missing from the calibration, if it is.
+    pub no_delivered: Option<String>,
+}
+
+/// Why no detector could be designed.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum DesignError {
+    /// Records of inconsistent shape, or too short to split.
+    #[error("{0}")]
+    Data(String),
+    /// A parameter is out of range.
+    #[error("invalid design parameter: {0}")]
+    BadParameter(String),
+    /// No candidate could be scored.
+    #[error("no candidate setting gave a detector: {0}")]
+    NoCandidate(String),
+    /// The best candidate's contrast is too low for detection.
+    #[error("the best setting found (observer order {observer_order}, order {order}, horizon {horizon}) gives a worst-actuator contrast of {score:.3} on the held-out healthy data, below {min}: a total failure of that actuator would barely show above its healthy residual")]
+    LowContrast {
+        /// Best score.
+        score: f64,
+        /// Required.
+        min: f64,
+        /// Its observer order.
+        observer_order: usize,
+        /// Its order.
+        order: usize,
+        /// Its horizon.
+        horizon: usize,
+    },
+    /// Identification failed for the winning setting.
+    #[error(transparent)]
+    Identify(#[from] sysid::SysidError),
+    /// Synthesis failed for the winning setting.
+    #[error(transparent)]
+    Synthesis(#[from] imatrix::SynthesisError),
+    /// The held-out data cannot calibrate the thresholds.
+    #[error("calibrating on the held-out data: {0}")]
+    Calibration(#[from] imatrix::alarm::CalibrationError),
+}
+
+/// Channels of one record, borrowed.
+struct Slices<'a> {
+    inputs: Vec<&'a [f64]>,
+    outputs: Vec<&'a [f64]>,
+}
+
+impl<'a> Slices<'a> {
+    fn range(rec: &IoRecord<'a>, from: usize, to: usize) -> Self {
+        Slices {
+            inputs: rec.inputs.iter().map(|c| &c[from..to]).collect(),
+            outputs: rec.outputs.iter().map(|c| &c[from..to]).collect(),
+        }
+    }
+
+    fn io(&self) -> IoRecord<'_> {
+        IoRecord {
+            inputs: &self.inputs,
+            outputs: &self.outputs,
+        }
+    }
+}
+
+/// The Eq. 9 cut-off of the search's first passes: [`imatrix::SynthesisParams`]'s default.
+const DEFAULT_REL_TOL: f64 = 1e-10;
+
+/// The fewest samples each side of a single-record split may have.
+const MIN_SPLIT_SAMPLES: usize = 200;
+
+fn split<'a>(
+    records: &[IoRecord<'a>],
+    holdout: f64,
+) -> Result<(Vec<Slices<'a>>, Vec<Slices<'a>>, Split), DesignError> {
+    if records.is_empty() {
+        return Err(DesignError::Data("no records".into()));
+    }
+    for (k, rec) in records.iter().enumerate() {
+        let len = rec.outputs.first().map_or(0, |c| c.len());
+        if rec.inputs.is_empty() || rec.outputs.is_empty() {
+            return Err(DesignError::Data(format!(
+                "record {}: no inputs or no outputs",
+                k + 1
+            )));
+        }
+        if rec.inputs.iter().chain(rec.outputs).any(|c| c.len() != len) {
+            return Err(DesignError::Data(format!(
+                "record {}: channels of different lengths",
+                k + 1
+            )));
+        }
+    }
+    let whole = |rec: &IoRecord<'a>| Slices::range(rec, 0, rec.outputs[0].len());
+    if records.len() >= 2 {
+        let last = records.len() - 1;
+        let ident = records[..last].iter().map(whole).collect();
+        let held = vec![whole(&records[last])];
+        return Ok((
+            ident,
+            held,
+            Split::Records {
+                identify: (0..last).collect(),
+                held_out: vec![last],
+            },
+        ));
+    }
+    let rec = &records[0];
+    let len = rec.outputs[0].len();
+    let at = ((1.0 - holdout) * len as f64).round() as usize;
+    if at < MIN_SPLIT_SAMPLES || len - at < MIN_SPLIT_SAMPLES {
+        return Err(DesignError::Data(format!(
+            "one record of {len} samples is too short to split into identification and held-out parts of at least {MIN_SPLIT_SAMPLES} samples each; give a longer record or a second one"
+        )));
+    }
+    Ok((
+        vec![Slices::range(rec, 0, at)],
+        vec![Slices::range(rec, at, len)],
+        Split::Segment { at, len },
+    ))
+}
+
+/// The observer orders tried: halving down from `l_max`, at most `rungs`, none below 8
+/// (nor below `l_max` itself when that is smaller).
+pub fn observer_ladder(l_max: usize, rungs: usize) -> Vec<usize> {
+    let floor = 8.min(l_max).max(1);
+    let mut v = Vec::new();
+    let mut l = l_max.max(1);
+    while l >= floor && v.len() < rungs.max(1) {
+        v.push(l);
+        if l == floor {
+            break;
+        }
+        l = (l / 2).max(floor);
+    }
+    v.reverse();
+    v
+}
+
+/// The model orders tried up to `max`: 2, 4, ..., 16, then even orders about 25% apart.
+pub fn order_ladder(max: usize) -> Vec<usize> {
+    let mut v = Vec::new();
+    let mut n = 2usize;
+    while n <= max {
+        v.push(n);
+        n = if n < 16 {
+            n + 2
+        } else {
+            let next = (n as f64 * 1.25).round() as usize;
+            next + next % 2
+        };
+    }
+    v
+}
+
+/// Per record, per actuator, one series (residuals or signatures).
+type PerRecord = Vec<Vec<Vec<f64>>>;
+
+/// A small matrix as rows (the standard errors of `D`).
+type Rows = Vec<Vec<f64>>;
+
+/// Held-out data and what every candidate is scored with.
+struct Scorer<'a> {
+    held: &'a [Slices<'a>],
+    dt: f64,
+    inputs: &'a [String],
+    outputs: &'a [String],
+    variant: Option<Variant>,
+}
+
+impl Scorer<'_> {
+    /// Residuals and signatures of `det` on the held-out records.
+    fn run(&self, det: &Detector) -> Result<(PerRecord, PerRecord), String> {
+        let mut res = Vec::with_capacity(self.held.len());
+        let mut sig = Vec::with_capacity(self.held.len());
+        for h in self.held {
+            res.push(imatrix::residuals(det, &h.outputs, &h.inputs).map_err(|e| e.to_string())?);
+            sig.push(imatrix::signatures(det, &h.inputs).map_err(|e| e.to_string())?);
+        }
+        Ok((res, sig))
+    }
+
+    fn score(
+        &self,
+        h: &Hankel,
+        n: usize,
+        l: usize,
+        horizon: Option<usize>,
+        rel_tol: f64,
+    ) -> Result<Candidate, Candidate> {
+        let real = match h.f.realize(n) {
+            Ok(real) => real,
+            Err(e) => return Err(failed(l, n, horizon.unwrap_or(0), e.to_string())),
+        };
+        let mut cand = Candidate {
+            observer_order: l,
+            order: n,
+            alpha: real.alpha,
+            beta: real.beta,
+            horizon: horizon.unwrap_or(0),
+            rel_tol,
+            contrast: Vec::new(),
+            score: 0.0,
+            unstable: 0,
+            failed: None,
+        };
+        let model = match StateSpace::new(
+            real.a.clone(),
+            real.b.clone(),
+            real.c.clone(),
+            real.d.clone(),
+            self.dt,
+            self.inputs.to_vec(),
+            self.outputs.to_vec(),
+        ) {
+            Ok(m) => m,
+            Err(e) => {
+                cand.failed = Some(e.to_string());
+                return Err(cand);
+            }
+        };
+        cand.unstable = unstable_modes(&model);
+        let det = match imatrix::synthesize(
+            &model,
+            &SynthesisParams {
+                horizon,
+                variant: self.variant,
+                rel_tol,
+                direct_term_se: Some(h.se.clone()),
+                parallel: false,
+                ..Default::default()
+            },
+        ) {
+            Ok(d) => d,
+            Err(e) => {
+                cand.failed = Some(e.to_string());
+                return Err(cand);
+            }
+        };
+        cand.horizon = det.horizon;
+        match self.run(&det) {
+            Ok((res, sig)) => {
+                cand.contrast = imatrix::healthy::contrast(&res, &sig);
+                let worst = cand.contrast.iter().copied().fold(f64::INFINITY, f64::min);
+                cand.score = if worst.is_finite() { worst } else { 0.0 };
+                if !worst.is_finite() {
+                    cand.failed = Some("non-finite residuals".into());
+                }
+                Ok(cand)
+            }
+            Err(e) => {
+                cand.failed = Some(e);
+                Err(cand)
+            }
+        }
+    }
+}
+
+/// Modes of `model` outside the unit circle (a complex pair counts once).
+fn unstable_modes(model: &StateSpace) -> usize {
+    model
+        .poles()
+        .iter()
+        .filter(|p| p.norm() >= 1.0 && p.im >= 0.0)
+        .count()
+}
+
+/// One OKID fit: the system Markov parameters for an `blocks x blocks` Hankel matrix, and
+/// the standard errors of `D`.
+fn markov_for(
+    ident: &[Slices<'_>],
+    l: usize,
+    blocks: usize,
+    initial_state: okid::InitialState,
+) -> Result<(Vec<faer::Mat<f64>>, Rows), String> {
+    let recs: Vec<IoRecord<'_>> = ident.iter().map(Slices::io).collect();
+    let markov = okid::identify(
+        &recs,
+        &okid::OkidParams {
+            observer_order: Some(l),
+            initial_state,
+            ..Default::default()
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    let se = &markov.diagnostics.direct_term_se;
+    let se = (0..se.nrows())
+        .map(|c| (0..se.ncols()).map(|j| se[(c, j)]).collect())
+        .collect();
+    Ok((markov.system(2 * blocks + 1), se))
+}
+
+/// Hankel blocks (rows and columns) for observer order `l`: at least `l` (the system Markov
+/// parameters `Y_1 .. Y_2l`: broadband data keep their modes), and enough that every order up
+/// to `max_order` is realizable with `min(q, r)` channels per block. The Markov parameters
+/// past `l` come from the OKID recursion, so a short observer still gives a large Hankel
+/// matrix.
+fn hankel_blocks(l: usize, max_order: usize, q: usize, r: usize) -> usize {
+    l.max(max_order / q.min(r).max(1) + 1).max(1)
+}
+
+/// Searches identification settings on healthy records and returns the best calibrated
+/// detector with its model (see the crate documentation).
+pub fn design(
+    records: &[IoRecord<'_>],
+    dt: f64,
+    inputs: Vec<String>,
+    outputs: Vec<String>,
+    params: &DesignParams,
+) -> Result<Design, DesignError> {
+    if !(params.holdout > 0.0 && params.holdout < 1.0) {
+        return Err(DesignError::BadParameter(format!(
+            "holdout = {} must be between 0 and 1",
+            params.holdout
+        )));
+    }
+    if !(params.tolerance >= 0.0 && params.tolerance < 1.0) {
+        return Err(DesignError::BadParameter(format!(
+            "tolerance = {} must be in [0, 1)",
+            params.tolerance
+        )));
+    }
+    if !(params.min_contrast.is_finite() && params.min_contrast >= 0.0) {
+        return Err(DesignError::BadParameter(format!(
+            "min_contrast = {} must be a finite number >= 0",
+            params.min_contrast
+        )));
+    }
+    let (r, q) = (inputs.len(), outputs.len());
+    let (ident, held, split) = split(records, params.holdout)?;
+    let total: usize = ident.iter().map(|s| s.outputs[0].len()).sum();
+    let observer_orders = match &params.observer_order_list {
+        Some(list) => list.clone(),
+        None => observer_ladder(
+            okid::default_observer_order(total, r, q, None),
+            params.observer_orders,
+        ),
+    };
+    for &l in &observer_orders {
+        okid::check_observer_order(l, r, q)
+            .map_err(|e| DesignError::BadParameter(e.to_string()))?;
+    }
+    let scorer = Scorer {
+        held: &held,
+        dt,
+        inputs: &inputs,
+        outputs: &outputs,
+        variant: params.variant,
+    };
+    let mut candidates: Vec<Candidate> = Vec::new();
+    let mut failures: Vec<String> = Vec::new();
+    // Per observer order: the factored Hankel matrix, kept for the refinement.
+    let mut factored: Vec<(usize, Hankel)> = Vec::new();
+    for &l in &observer_orders {
+        let blocks = hankel_blocks(l, params.max_order, q, r);
+        let (markov, se) = match markov_for(&ident, l, blocks, params.initial_state) {
+            Ok(m) => m,
+            Err(e) => {
+                failures.push(format!("observer order {l}: {e}"));
+                continue;
+            }
+        };
+        if let Err(e) = era::check_size(q, r, blocks, blocks, None) {
+            failures.push(format!("observer order {l}: {e}"));
+            continue;
+        }
+        let max_n = (blocks * q.min(r)).min(params.max_order);
+        let f = match era::Factored::new(&markov, blocks, blocks, Some(max_n)) {
+            Ok(f) => f,
+            Err(e) => {
+                failures.push(format!("observer order {l}: {e}"));
+                continue;
+            }
+        };
+        let orders: Vec<usize> = match &params.order_list {
+            Some(list) => list
+                .iter()
+                .copied()
+                .filter(|&n| n >= 1 && n <= f.max_order())
+                .collect(),
+            None => order_ladder(f.max_order()),
+        };
+        let f = Hankel { f, se };
+        candidates.extend(score_orders(&scorer, &f, l, &orders, None));
+        factored.push((l, f));
+    }
+    let best_of = |c: &[Candidate]| -> Option<usize> {
+        (0..c.len())
+            .filter(|&k| c[k].failed.is_none())
+            .max_by(|&a, &b| c[a].score.total_cmp(&c[b].score))
+    };
+    let Some(first_best) = best_of(&candidates) else {
+        failures.extend(candidates.iter().filter_map(|c| {
+            c.failed
+                .as_ref()
+                .map(|f| format!("l {} n {}: {f}", c.observer_order, c.order))
+        }));
+        return Err(DesignError::NoCandidate(
+            failures.into_iter().take(3).collect::<Vec<_>>().join("; "),
+        ));
+    };
+    // Refinement: the orders between the best's ladder neighbours, at its observer order.
+    let (bl, bn) = (
+        candidates[first_best].observer_order,
+        candidates[first_best].order,
+    );
+    if let Some((_, f)) = factored.iter().find(|(l, _)| *l == bl) {
+        let tried: Vec<usize> = candidates
+            .iter()
+            .filter(|c| c.observer_order == bl)
+            .map(|c| c.order)
+            .collect();
+        let below = tried
+            .iter()
+            .copied()
+            .filter(|&n| n < bn)
+            .max()
+            .unwrap_or(bn);
+        let above = tried
+            .iter()
+            .copied()
+            .filter(|&n| n > bn)
+            .min()
+            .unwrap_or(bn);
+        let step = ((above - below) / 8).next_multiple_of(2).max(2);
+        let fine: Vec<usize> = (below..=above)
+            .step_by(step)
+            .filter(|n| !tried.contains(n) && *n >= 1 && *n <= f.f.max_order())
+            .collect();
+        candidates.extend(score_orders(&scorer, f, bl, &fine, None));
+        // Longer horizons on the best so far.
+        let best = best_of(&candidates).unwrap_or(first_best);
+        let (bn, bp) = (candidates[best].order, candidates[best].horizon);
+        let horizons: Vec<usize> = params
+            .horizon_factors
+            .iter()
+            .filter(|x| x.is_finite() && **x > 1.0)
+            .map(|x| (bp as f64 * x).ceil() as usize)
+            .filter(|&p| p > bp)
+            .collect();
+        let horizon_cands: Vec<Candidate> = horizons
+            .par_iter()
+            .map(
+                |&p| match scorer.score(f, bn, bl, Some(p), DEFAULT_REL_TOL) {
+                    Ok(c) | Err(c) => c,
+                },
+            )
+            .collect();
+        candidates.extend(horizon_cands);
+        // Regularised solves of Eq. 9 on the best so far.
+        let best = best_of(&candidates).unwrap_or(first_best);
+        let (bn, bp) = (candidates[best].order, candidates[best].horizon);
+        let tol_cands: Vec<Candidate> = params
+            .rel_tols
+            .par_iter()
+            .map(|&tol| match scorer.score(f, bn, bl, Some(bp), tol) {
+                Ok(c) | Err(c) => c,
+            })
+            .collect();
+        candidates.extend(tol_cands);
+    }
+    let best = best_of(&candidates).unwrap_or(first_best);
+    let top = candidates[best].score;
+    if top < params.min_contrast {
+        let c = &candidates[best];
+        return Err(DesignError::LowContrast {
+            score: top,
+            min: params.min_contrast,
+            observer_order: c.observer_order,
+            order: c.order,
+            horizon: c.horizon,
+        });
+    }
+    let floor = top * (1.0 - params.tolerance);
+    let chosen = (0..candidates.len())
+        .filter(|&k| candidates[k].failed.is_none() && candidates[k].score >= floor)
+        .min_by_key(|&k| {
+            let c = &candidates[k];
+            (c.order, c.observer_order, c.horizon)
+        })
+        .unwrap_or(best);
+    let win = candidates[chosen].clone();
+
+    // The winner again, through the documented chain, for its modes and fit.
+    let recs: Vec<IoRecord<'_>> = ident.iter().map(Slices::io).collect();
+    let identified = sysid::identify(
+        &recs,
+        dt,
+        inputs.clone(),
+        outputs.clone(),
+        &sysid::IdentifyParams {
+            order: Some(win.order),
+            observer_order: Some(win.observer_order),
+            alpha: Some(win.alpha),
+            beta: Some(win.beta),
+            okid: okid::OkidParams {
+                initial_state: params.initial_state,
+                ..Default::default()
+            },
+            ..Default::default()
+        },
+    )?;
+    let mut detector = imatrix::synthesize(
+        &identified.model,
+        &SynthesisParams {
+            horizon: Some(win.horizon),
+            variant: params.variant,
+            rel_tol: win.rel_tol,
+            direct_term_se: Some(identified.direct_term_se.clone()),
+            ..Default::default()
+        },
+    )?;
+    let (res, sig) = scorer.run(&detector).map_err(DesignError::Data)?;
+    let contrast = imatrix::healthy::contrast(&res, &sig);
+    let (cal, no_delivered): (Calibration, Option<String>) =
+        imatrix::healthy::calibrate(&detector, &res, &sig, &params.calibration)?;
+    detector.calibration = Some(cal);
+    let reason = if chosen == best {
+        format!(
+            "the highest worst-actuator contrast ({:.1}) of {} candidates",
+            top,
+            candidates.len()
+        )
+    } else {
+        let b = &candidates[best];
+        format!(
+            "the smallest model within {:.0}% of the highest worst-actuator contrast ({:.1}, at observer order {}, order {}, horizon {})",
+            100.0 * params.tolerance,
+            top,
+            b.observer_order,
+            b.order,
+            b.horizon
+        )
+    };
+    detector.design = Some(DesignSettings {
+        observer_order: win.observer_order,
+        order: win.order,
+        alpha: win.alpha,
+        beta: win.beta,
+        horizon: win.horizon,
+        contrast,
+        identified_on: split.identified_on(),
+        scored_on: split.scored_on(),
+        candidates: candidates.len(),
+        reason,
+    });
+    Ok(Design {
+        identified,
+        detector,
+        candidates,
+        chosen,
+        best,
+        split,
+        no_delivered,
+    })
+}
+
+fn failed(l: usize, n: usize, p: usize, why: String) -> Candidate {
+    Candidate {
+        observer_order: l,
+        order: n,
+        alpha: 0,
+        beta: 0,
+        horizon: p,
+        rel_tol: DEFAULT_REL_TOL,
+        contrast: Vec::new(),
+        score: 0.0,
+        unstable: 0,
+        failed: Some(why),
+    }
+}
+
+/// Scores the realizations of `orders` from one factored Hankel matrix, in parallel.
+fn score_orders(
+    scorer: &Scorer<'_>,
+    h: &Hankel,
+    l: usize,
+    orders: &[usize],
+    horizon: Option<usize>,
+) -> Vec<Candidate> {
+    orders
+        .par_iter()
+        .map(|&n| match scorer.score(h, n, l, horizon, DEFAULT_REL_TOL) {
+            Ok(c) | Err(c) => c,
+        })
+        .collect()
+}
+
+/// One observer order's factored Hankel matrix and the standard errors of its `D`.
+struct Hankel {
+    f: era::Factored,
+    se: Rows,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ladders() {
+        assert_eq!(observer_ladder(1000, 5), vec![62, 125, 250, 500, 1000]);
+        assert_eq!(observer_ladder(20, 5), vec![8, 10, 20]);
+        assert_eq!(observer_ladder(5, 5), vec![5]);
+        assert_eq!(observer_ladder(1000, 1), vec![1000]);
+        let n = order_ladder(200);
+        assert_eq!(&n[..10], &[2, 4, 6, 8, 10, 12, 14, 16, 20, 26]);
+        assert!(n.windows(2).all(|w| w[1] > w[0] && w[1] % 2 == 0));
+        assert!(*n.last().unwrap() <= 200);
+        assert!(order_ladder(1).is_empty());
+    }
+}

@@ -1,0 +1,179 @@
+//! `design` on the simulated truss (method.md section 7): two healthy records in, a
+//! calibrated detector out, judged on faulty records of other seeds.
+
+use design::{design, DesignParams};
+use imatrix::monitor::{monitor, Time};
+use okid::IoRecord;
+use testbeds::faults::separation;
+use testbeds::truss;
+
+struct Case {
+    band_hz: f64,
+    noise: f64,
+}
+
+fn run(case: &Case, set: char, seeds: [u64; 4]) {
+    let sensors = truss::sensor_set(set).unwrap();
+    let opts = |seed: u64, faulty: bool| truss::SimOptions {
+        seed,
+        band_hz: case.band_hz,
+        sensor_noise: case.noise,
+        force_noise: case.noise,
+        faults: if faulty {
+            truss::paper_faults()
+        } else {
+            Vec::new()
+        },
+        ..Default::default()
+    };
+    let healthy: Vec<truss::SimRecord> = seeds[..2]
+        .iter()
+        .map(|&s| truss::simulate(&opts(s, false)))
+        .collect();
+    fn io<'a>(rec: &'a truss::SimRecord, sensors: &[usize]) -> (Vec<&'a [f64]>, Vec<&'a [f64]>) {
+        (
+            rec.forces.iter().map(Vec::as_slice).collect(),
+            sensors
+                .iter()
+                .map(|&k| rec.accelerations[k].as_slice())
+                .collect(),
+        )
+    }
+    let chans: Vec<_> = healthy.iter().map(|r| io(r, &sensors)).collect();
+    let recs: Vec<IoRecord<'_>> = chans
+        .iter()
+        .map(|(u, y)| IoRecord {
+            inputs: u,
+            outputs: y,
+        })
+        .collect();
+    let outputs: Vec<String> = sensors.iter().map(|k| format!("a{}", k + 1)).collect();
+    let start = std::time::Instant::now();
+    let d = design(
+        &recs,
+        truss::DT,
+        vec!["u1".into(), "u2".into()],
+        outputs,
+        &DesignParams::default(),
+    )
+    .unwrap();
+    let took = start.elapsed().as_secs_f64();
+    let w = &d.candidates[d.chosen];
+    eprintln!(
+        "band {} noise {} set {set}: {} candidates in {took:.1} s, chosen l {} n {} p {}, contrast {:?} (best score {:.1})",
+        case.band_hz,
+        case.noise,
+        d.candidates.len(),
+        w.observer_order,
+        w.order,
+        w.horizon,
+        w.contrast,
+        d.candidates[d.best].score
+    );
+    if std::env::var("LIST").is_ok() {
+        for c in &d.candidates {
+            eprintln!(
+                "  l {:4} n {:3} p {:3} tol {:.0e} score {:7.2} unstable {}",
+                c.observer_order, c.order, c.horizon, c.rel_tol, c.score, c.unstable
+            );
+        }
+    }
+    let det = &d.detector;
+    let stored = det.design.as_ref().unwrap();
+    assert_eq!(
+        (stored.observer_order, stored.order, stored.horizon),
+        (w.observer_order, w.order, w.horizon)
+    );
+    assert_eq!(det.horizon, w.horizon);
+    // The detector written is the one scored: the same contrast on the held-out record.
+    for (a, b) in stored.contrast.iter().zip(&w.contrast) {
+        assert!((a - b).abs() < 1e-6 * b, "stored {a}, scored {b}");
+    }
+    // The prediction from healthy data alone is conservative: the measured contrast on the
+    // faulty records below comes out 1.1-1.3 times higher.
+    assert!(
+        w.score >= 15.0,
+        "set {set}: predicted contrast {:?}",
+        w.contrast
+    );
+    let faults = truss::paper_faults();
+    let mut truth = vec![Vec::new(); 2];
+    for f in &faults {
+        truth[f.actuator].push((f.start, f.end));
+    }
+    for &seed in &seeds[2..] {
+        let rec = truss::simulate(&opts(seed, true));
+        let (u, y) = io(&rec, &sensors);
+        let out = monitor(det, Time::Stamps(&rec.t), &y, &u).unwrap();
+        let alarms = out.alarms.as_ref().unwrap();
+        for i in 0..2 {
+            let s = separation(
+                &out.residuals[i],
+                &out.time,
+                &faults,
+                i,
+                det.horizon as f64 * truss::DT,
+            );
+            let contrast = s.rms_failed / s.rms_healthy;
+            eprintln!(
+                "  seed {seed} shaker {}: failed/healthy RMS {contrast:.1}, alarms {:?}",
+                i + 1,
+                alarms[i]
+                    .iter()
+                    .map(|a| (a.start, a.end))
+                    .collect::<Vec<_>>()
+            );
+            assert!(
+                contrast >= 20.0,
+                "set {set} seed {seed} shaker {}: {contrast}",
+                i + 1
+            );
+            // One alarm per failure, on within 0.1 s of its start, none elsewhere.
+            assert_eq!(
+                alarms[i].len(),
+                truth[i].len(),
+                "set {set} seed {seed} shaker {}",
+                i + 1
+            );
+            for (a, &(start, end)) in alarms[i].iter().zip(&truth[i]) {
+                assert!(
+                    a.start >= start && a.start < start + 0.1,
+                    "alarm at {} for {start}",
+                    a.start
+                );
+                let off = a.end.unwrap();
+                assert!(off > end && off < end + 0.5, "alarm ends {off} for {end}");
+            }
+        }
+    }
+}
+
+/// The project's truss at its defaults (400 Hz band, 1% noise), sets A, B, C.
+#[test]
+fn design_on_the_truss_at_its_defaults() {
+    for set in ['A', 'B', 'C'] {
+        run(
+            &Case {
+                band_hz: 400.0,
+                noise: 0.01,
+            },
+            set,
+            [31, 32, 33, 34],
+        );
+    }
+}
+
+/// Away from the defaults: a 150 Hz band and 1.5% sensor and force noise, other seeds.
+#[test]
+fn design_on_the_truss_with_a_narrow_band_and_more_noise() {
+    for set in ['A', 'B', 'C'] {
+        run(
+            &Case {
+                band_hz: 150.0,
+                noise: 0.015,
+            },
+            set,
+            [41, 42, 43, 44],
+        );
+    }
+}

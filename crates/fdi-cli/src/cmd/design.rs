@@ -1,0 +1,86 @@
+//! `fdi design`.
+
+use crate::args::DesignArgs;
+use anyhow::Context;
+use design::{DesignError, DesignParams};
+use imatrix::alarm::CalibrationParams;
+use okid::IoRecord;
+
+pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
+    if let Some(plot) = &args.plot {
+        crate::plot::check_extension(plot)?;
+    }
+    crate::io::with_records(
+        &args.data,
+        &args.inputs,
+        &args.outputs,
+        args.columns.as_deref(),
+        args.dt,
+        |io, dt| run_on(args, io, dt),
+    )
+}
+
+fn run_on(args: &DesignArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()> {
+    let params = DesignParams {
+        observer_order_list: args.observer_orders.clone(),
+        order_list: args.orders.clone(),
+        max_order: args.max_order,
+        variant: args.variant.variant(),
+        holdout: args.holdout,
+        min_contrast: args.min_contrast,
+        calibration: CalibrationParams {
+            window: args.window,
+            false_alarm_rate: args.false_alarm_rate,
+            ..Default::default()
+        },
+        initial_state: if args.from_rest {
+            okid::InitialState::Rest
+        } else {
+            okid::InitialState::Unknown
+        },
+        ..Default::default()
+    };
+    let files = args
+        .data
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let spin = crate::progress::spinner(
+        "designing: OKID per observer order, ERA and synthesis per model order, scored on held-out data",
+    );
+    let result = design::design(io, dt, args.inputs.clone(), args.outputs.clone(), &params);
+    spin.finish_and_clear();
+    let d = match result {
+        Ok(d) => d,
+        Err(e @ DesignError::LowContrast { .. }) => {
+            return Err(anyhow::anyhow!("{e}")).context(format!(
+                "designing a detector from {files}; no file written. More healthy data, inputs that excite the structure over the band it responds in, or sensors nearer the actuators raise the contrast; --min-contrast lowers the bar (the detector will miss what it cannot see)"
+            ))
+        }
+        Err(e) => {
+            return Err(e).with_context(|| format!("designing a detector from {files}"))
+        }
+    };
+    crate::report::design(&d);
+    if let Some(why) = &d.no_delivered {
+        eprintln!("warning: no delivered-fraction test: {why}");
+    }
+    d.detector.write(&args.out)?;
+    eprintln!("wrote {}", args.out.display());
+    if let Some(path) = &args.model_out {
+        crate::io::write_model(path, &d.identified, &args.data)?;
+    }
+    if let Some(plot) = &args.plot {
+        let name = args
+            .data
+            .iter()
+            .filter_map(|p| p.file_name())
+            .map(|n| n.to_string_lossy().into_owned())
+            .collect::<Vec<_>>()
+            .join(", ");
+        crate::plot::design(plot, &format!("design from {name}"), &d)?;
+        eprintln!("wrote {}", plot.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,188 @@
+//! What makes a synthesized detector untrustworthy, found before it is written: the
+//! interaction system (Eq. 9) not holding, coefficients that are not finite, sensor noise
+//! amplified far beyond the actuator's own signal, and (with healthy data) a contrast too
+//! low for a total failure to show.
+//!
+//! The synthesis itself succeeds whenever the equations can be solved; [`check`] says
+//! whether the result deserves trust. `fdi synthesize` refuses on an [`Severity::Error`]
+//! and prints the warnings; `fdi design` never picks such a candidate because its score
+//! (the held-out contrast) already shows the damage.
+
+use crate::Detector;
+
+/// Above this relative residual Eq. 9 does not hold: the residual then responds to the
+/// other actuators' inputs and to the state, and the equation does not decouple. An exact
+/// model gives about `1e-14`, an identified one of a sound order `1e-10` to `1e-6`.
+pub const EQ9_TOLERANCE: f64 = 1e-3;
+
+/// Above this sensor-noise amplification ([`crate::Diagnostics::noise_gain`]) the detector
+/// is a warning: its residual is mostly sensor noise unless the sensors are very clean.
+pub const NOISE_GAIN_WARNING: f64 = 1e4;
+
+/// Above this amplification the detector is refused: with a 0.01% sensor noise its healthy
+/// residual would already exceed the signal of a total failure.
+pub const NOISE_GAIN_ERROR: f64 = 1e7;
+
+/// The smallest held-out healthy contrast ([`crate::healthy::contrast`]) `fdi synthesize`
+/// accepts by default: below it a total failure would not stand out.
+pub const MIN_CONTRAST: f64 = 10.0;
+
+/// How serious a [`Problem`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Severity {
+    /// Written, with the message shown.
+    Warning,
+    /// Not written.
+    Error,
+}
+
+/// One thing wrong with one actuator's equation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    /// The actuator.
+    pub actuator: String,
+    /// How serious.
+    pub severity: Severity,
+    /// What is wrong, with the figure, the limit and what to change.
+    pub message: String,
+}
+
+/// The problems of `det`, errors first, in actuator order. With `contrast` (per actuator,
+/// measured on healthy records, and the smallest accepted) that measurement decides: a
+/// contrast below the bar is an error, and an Eq. 9 residual or a noise amplification above
+/// its limit only a warning, since their effect on the healthy residual has been measured.
+pub fn check(det: &Detector, contrast: Option<(&[f64], f64)>) -> Vec<Problem> {
+    let mut out = Vec::new();
+    let hard = if contrast.is_some() {
+        Severity::Warning
+    } else {
+        Severity::Error
+    };
+    for a in &det.actuators {
+        let d = &a.diagnostics;
+        let mut push = |severity, message: String| {
+            out.push(Problem {
+                actuator: a.name.clone(),
+                severity,
+                message,
+            })
+        };
+        if !a.a.iter().flatten().chain(&a.b).all(|v| v.is_finite()) || !d.noise_gain.is_finite() {
+            push(
+                Severity::Error,
+                format!("the detection equation of {:?} has non-finite coefficients; identify the model with a smaller order or a larger observer order", a.name),
+            );
+            continue;
+        }
+        if d.eq9_residual > EQ9_TOLERANCE {
+            push(
+                hard,
+                format!(
+                    "the interaction system (Eq. 9) of {:?} holds only to a relative residual of {:.2e}, above {EQ9_TOLERANCE:e}: its residual would respond to the other actuators and to the state; use a longer horizon (--horizon), or a model of lower order",
+                    a.name, d.eq9_residual
+                ),
+            );
+        }
+        if d.noise_gain > NOISE_GAIN_ERROR {
+            push(
+                hard,
+                format!(
+                    "the detection equation of {:?} amplifies sensor noise {:.2e} times (coefficients up to {:.1e}), above {NOISE_GAIN_ERROR:e}: its residual would be sensor noise, healthy or failed; the model's order is too high for its data (fewer states, or a larger observer order), or use `fdi design`",
+                    a.name,
+                    d.noise_gain,
+                    max_coefficient(a)
+                ),
+            );
+        } else if d.noise_gain > NOISE_GAIN_WARNING {
+            push(
+                Severity::Warning,
+                format!(
+                    "the detection equation of {:?} amplifies sensor noise {:.2e} times (above {NOISE_GAIN_WARNING:e}); {}",
+                    a.name,
+                    d.noise_gain,
+                    if contrast.is_some() {
+                        "its contrast on the healthy records is what counts"
+                    } else {
+                        "calibrate on healthy records (--calibrate) to see whether a failure still stands out, or use `fdi design`"
+                    }
+                ),
+            );
+        }
+    }
+    if let Some((c, min)) = contrast {
+        out.extend(check_contrast(det, c, min));
+    }
+    out.sort_by_key(|p| p.severity != Severity::Error);
+    out
+}
+
+/// The largest `|a|` or `|b|` of an equation.
+pub fn max_coefficient(a: &crate::ActuatorEquation) -> f64 {
+    a.a.iter()
+        .flatten()
+        .chain(&a.b)
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
+/// Problems from the held-out healthy contrast of each actuator (`contrast[i]`): an error
+/// for one below `min`.
+fn check_contrast(det: &Detector, contrast: &[f64], min: f64) -> Vec<Problem> {
+    det.actuators
+        .iter()
+        .zip(contrast)
+        .filter(|(_, &c)| c.is_nan() || c < min)
+        .map(|(a, &c)| Problem {
+            actuator: a.name.clone(),
+            severity: Severity::Error,
+            message: format!(
+                "on the healthy records the residual of {:?} is {c:.2} times smaller than its signature (the contrast: what a total failure would show over the healthy residual), below {min}: a failure would barely show; use `fdi design` to search the identification settings, or lower the bar with --min-contrast",
+                a.name
+            ),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn detector() -> Detector {
+        let model = lti::StateSpace::with_default_names(
+            faer::Mat::from_fn(2, 2, |i, j| [[0.9, 0.1], [-0.1, 0.9]][i][j]),
+            faer::Mat::from_fn(2, 1, |i, _| [1.0, 0.5][i]),
+            faer::Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 0.0 }),
+            faer::Mat::zeros(2, 1),
+            0.01,
+        )
+        .unwrap();
+        crate::synthesize(&model, &Default::default()).unwrap()
+    }
+
+    #[test]
+    fn a_sound_detector_passes_and_each_defect_is_named() {
+        let det = detector();
+        assert!(det.actuators[0].diagnostics.noise_gain >= 1.0);
+        assert!(check(&det, None).is_empty(), "{:?}", check(&det, None));
+        let mut bad = det.clone();
+        bad.actuators[0].diagnostics.eq9_residual = 0.2;
+        let p = check(&bad, None);
+        assert_eq!(p.len(), 1);
+        assert!(p[0].severity == Severity::Error && p[0].message.contains("2.00e-1"));
+        // Measured on healthy data, a good contrast makes it a warning.
+        let p = check(&bad, Some((&[12.0], 10.0)));
+        assert_eq!(p.len(), 1);
+        assert_eq!(p[0].severity, Severity::Warning);
+        let mut bad = det.clone();
+        bad.actuators[0].diagnostics.noise_gain = 2e4;
+        assert_eq!(check(&bad, None)[0].severity, Severity::Warning);
+        bad.actuators[0].diagnostics.noise_gain = 2e7;
+        assert_eq!(check(&bad, None)[0].severity, Severity::Error);
+        let mut bad = det.clone();
+        bad.actuators[0].b[1] = f64::NAN;
+        assert!(check(&bad, None)[0].message.contains("non-finite"));
+        assert!(check(&det, Some((&[12.0], 10.0))).is_empty());
+        assert_eq!(check(&det, Some((&[f64::NAN], 10.0))).len(), 1);
+        let p = check(&det, Some((&[3.0], 10.0)));
+        assert!(p[0].severity == Severity::Error && p[0].message.contains("3.00"));
+    }
+}

@@ -1,0 +1,84 @@
+//! What healthy records tell about a detector: its contrast (method.md section 8, "Scoring a
+//! design without faulty data") and the calibration of both tests.
+//!
+//! On a healthy record the residual `e_i` is the healthy residual `w_i` alone, and the
+//! signature `s_i` is computable from the command, so
+//!
+//! $$\text{contrast}_i = \frac{\mathrm{RMS}(s_i)}{\mathrm{RMS}(e_i)}$$
+//!
+//! is the residual RMS a total failure (`g = 0`, `e_i = s_i + w_i`, Eq. 17) would show over
+//! the healthy residual RMS: measured without faulty data. On held-out data it ranks
+//! identification settings honestly; a detector whose contrast is near 1 cannot tell a
+//! failed actuator from a healthy one.
+
+use crate::alarm::{Calibration, CalibrationError, CalibrationParams};
+use crate::Detector;
+
+/// Per actuator, `RMS(s_i) / RMS(e_i)` pooled over records: `residuals[rec][actuator]` and
+/// `signatures[rec][actuator]`, aligned. `0` for an actuator whose signature is zero,
+/// infinite for one whose residual is zero (noise-free data) and whose signature is not.
+pub fn contrast(residuals: &[Vec<Vec<f64>>], signatures: &[Vec<Vec<f64>>]) -> Vec<f64> {
+    let r = residuals.first().map_or(0, Vec::len);
+    (0..r)
+        .map(|i| {
+            let (mut ee, mut ss) = (0.0, 0.0);
+            for (rec, sig) in residuals.iter().zip(signatures) {
+                ee += rec[i].iter().map(|e| e * e).sum::<f64>();
+                ss += sig[i].iter().map(|s| s * s).sum::<f64>();
+            }
+            if ss == 0.0 {
+                0.0
+            } else {
+                (ss / ee).sqrt()
+            }
+        })
+        .collect()
+}
+
+/// Calibrates both tests from healthy records: the energy test's thresholds
+/// ([`crate::alarm::calibrate`]) and, when the records are long enough, the
+/// delivered-fraction test ([`crate::delivered::calibrate`], with the same false-alarm
+/// rate). Without the latter, the calibration holds the energy test alone, and the second
+/// value says why.
+pub fn calibrate(
+    det: &Detector,
+    residuals: &[Vec<Vec<f64>>],
+    signatures: &[Vec<Vec<f64>>],
+    params: &CalibrationParams,
+) -> Result<(Calibration, Option<String>), CalibrationError> {
+    let mut cal = crate::alarm::calibrate(det, residuals, params)?;
+    let why = match crate::delivered::calibrate(
+        &det.inputs,
+        det.dt,
+        residuals,
+        signatures,
+        params.false_alarm_rate,
+    ) {
+        Ok(d) => {
+            cal.delivered = Some(d);
+            None
+        }
+        Err(why) => Some(why),
+    };
+    Ok((cal, why))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn contrast_is_the_rms_ratio_pooled_over_records() {
+        // Record 1: e = [1, 1], s = [3, 3]; record 2: e = [2], s = [0]. Pooled:
+        // sum s^2 = 18, sum e^2 = 6, ratio sqrt(3).
+        let res = vec![vec![vec![1.0, -1.0]], vec![vec![2.0]]];
+        let sig = vec![vec![vec![3.0, 3.0]], vec![vec![0.0]]];
+        let c = contrast(&res, &sig);
+        assert!((c[0] - 3f64.sqrt()).abs() < 1e-15);
+        assert_eq!(contrast(&[vec![vec![1.0]]], &[vec![vec![0.0]]]), vec![0.0]);
+        assert_eq!(
+            contrast(&[vec![vec![0.0]]], &[vec![vec![1.0]]]),
+            vec![f64::INFINITY]
+        );
+    }
+}
