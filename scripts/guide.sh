@@ -13,14 +13,17 @@ cd "$work"
 $fdi simulate truss --seed 1 --out healthy.csv
 $fdi simulate truss --seed 3 --out healthy2.csv
 $fdi simulate truss --seed 2 --faulty --out test.csv --truth-out truth.json
-# 2. A model from the first healthy run alone, with the picture to check the order.
+# 2. The short path: a calibrated detector from both healthy runs, settings searched.
+$fdi design healthy.csv healthy2.csv --inputs u1,u2 --outputs a1,a4 --out designed.json --model-out designed-model.json --plot "$fig/guide-design.png"
+$fdi monitor designed.json test.csv --out residuals-designed.csv --events events-designed.json --truth truth.json
+# 3. By hand: a model from the first healthy run alone, with the picture to check the order.
 $fdi identify healthy.csv --inputs u1,u2 --outputs a1,a4 --order 160 --plot "$fig/guide-identify.png" --out model.json
-# 3. Detectors, with thresholds calibrated on the second healthy run.
+# 4. Detectors, with thresholds calibrated on the second healthy run.
 $fdi synthesize model.json --calibrate healthy2.csv --out detector.json
-# 4. The test run: residuals, alarms, a plot with the true fault intervals shaded.
+# 5. The test run: residuals, alarms, a plot with the true fault intervals shaded.
 $fdi monitor detector.json test.csv --out residuals.csv --events events.json --truth truth.json --plot "$fig/guide-residuals.png"
 cat events.json
-# 5. How much force: a test run with partial faults, sized by the delivered-fraction test.
+# 6. How much force: a test run with partial faults, sized by the delivered-fraction test.
 $fdi simulate truss --seed 4 --seconds 60 --fault u1:5-15:0.5 --fault u2:20-30:0.75 --fault u1:35-45:0.9 --fault u1:50-52:-1 --out partial.csv --truth-out partial-truth.json
 $fdi monitor detector.json partial.csv --out residuals2.csv --events events2.json --delivered delivered.csv --truth partial-truth.json --plot "$fig/guide-delivered.png"
 cat events2.json

@@ -59,6 +59,13 @@ fn eighty_modes_at_the_default_hankel_size() {
         "80 modes: {d} found at the default Hankel ({} blocks), {h} at 500 blocks",
         default.settings.alpha
     );
+    // The rest of docs/performance.md's table (printed, not asserted).
+    for blocks in [250, 750] {
+        eprintln!(
+            "80 modes: {} found at {blocks} blocks",
+            found(&truth, &run(Some(blocks)))
+        );
+    }
     assert_eq!(default.settings.alpha, 1000);
     assert!(d >= 78, "{d} of 80 modes within 1%");
     assert!(

@@ -63,6 +63,12 @@ fn run_on(args: &DesignArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()>
         }
     };
     crate::report::design(&d);
+    // The detector's own checks, with the contrast measured: warnings only.
+    if let Some(s) = &d.detector.design {
+        for p in imatrix::check::check(&d.detector, Some((&s.contrast, args.min_contrast))) {
+            eprintln!("warning: {}", p.message);
+        }
+    }
     if let Some(why) = &d.no_delivered {
         eprintln!("warning: no delivered-fraction test: {why}");
     }
