@@ -50,7 +50,9 @@ pub struct Problem {
 /// The problems of `det`, errors first, in actuator order. With `contrast` (per actuator,
 /// measured on healthy records, and the smallest accepted) that measurement decides: a
 /// contrast below the bar is an error, and an Eq. 9 residual or a noise amplification above
-/// its limit only a warning, since their effect on the healthy residual has been measured.
+/// its limit is reported (as a warning) only for an actuator whose contrast fell short,
+/// where it says why; where the contrast is good their effect on the healthy residual has
+/// been measured and found harmless.
 pub fn check(det: &Detector, contrast: Option<(&[f64], f64)>) -> Vec<Problem> {
     let mut out = Vec::new();
     let hard = if contrast.is_some() {
@@ -58,8 +60,11 @@ pub fn check(det: &Detector, contrast: Option<(&[f64], f64)>) -> Vec<Problem> {
     } else {
         Severity::Error
     };
-    for a in &det.actuators {
+    for (i, a) in det.actuators.iter().enumerate() {
         let d = &a.diagnostics;
+        let measured_good = contrast
+            .and_then(|(c, min)| c.get(i).map(|&v| v >= min))
+            .unwrap_or(false);
         let mut push = |severity, message: String| {
             out.push(Problem {
                 actuator: a.name.clone(),
@@ -72,6 +77,9 @@ pub fn check(det: &Detector, contrast: Option<(&[f64], f64)>) -> Vec<Problem> {
                 Severity::Error,
                 format!("the detection equation of {:?} has non-finite coefficients; identify the model with a smaller order or a larger observer order", a.name),
             );
+            continue;
+        }
+        if measured_good {
             continue;
         }
         if d.eq9_residual > EQ9_TOLERANCE {
@@ -101,7 +109,7 @@ pub fn check(det: &Detector, contrast: Option<(&[f64], f64)>) -> Vec<Problem> {
                     a.name,
                     d.noise_gain,
                     if contrast.is_some() {
-                        "its contrast on the healthy records is what counts"
+                        "a likely cause of its low contrast"
                     } else {
                         "calibrate on healthy records (--calibrate) to see whether a failure still stands out, or use `fdi design`"
                     }
@@ -168,10 +176,13 @@ mod tests {
         let p = check(&bad, None);
         assert_eq!(p.len(), 1);
         assert!(p[0].severity == Severity::Error && p[0].message.contains("2.00e-1"));
-        // Measured on healthy data, a good contrast makes it a warning.
-        let p = check(&bad, Some((&[12.0], 10.0)));
-        assert_eq!(p.len(), 1);
-        assert_eq!(p[0].severity, Severity::Warning);
+        // Measured on healthy data, a good contrast clears it; a poor one is the error,
+        // and the Eq. 9 residual a warning that says why.
+        assert!(check(&bad, Some((&[12.0], 10.0))).is_empty());
+        let p = check(&bad, Some((&[4.0], 10.0)));
+        assert_eq!(p.len(), 2);
+        assert_eq!(p[0].severity, Severity::Error);
+        assert!(p[1].severity == Severity::Warning && p[1].message.contains("Eq. 9"));
         let mut bad = det.clone();
         bad.actuators[0].diagnostics.noise_gain = 2e4;
         assert_eq!(check(&bad, None)[0].severity, Severity::Warning);
