@@ -177,3 +177,85 @@ fn design_on_the_truss_with_a_narrow_band_and_more_noise() {
         );
     }
 }
+
+/// Away from the truss: a random lightly damped structure (12 modes, 10-400 Hz, two inputs,
+/// three outputs, D != 0), white inputs, 0.5% sensor noise (its random sensor directions
+/// make failures small against noise: the exact model's detector separates them only
+/// 2.5-5 times at 2%), one record split in two. The design
+/// must find a detector whose contrast on the held-out part is real: each actuator's
+/// residual during a total failure of it, on a record of another seed, at least 10 times its
+/// healthy RMS there, and the other actuator's residual unmoved.
+#[test]
+fn design_on_a_random_structure_from_one_record() {
+    let sys = testbeds::random::structure(24, 2, 3, true, 21);
+    let simulate = |seed: u64, off: Option<usize>| {
+        let mut rng = testbeds::signals::rng(seed);
+        let commanded = testbeds::signals::white_noise(&mut rng, 2, 30_000, 1.0);
+        let mut applied = commanded.clone();
+        if let Some(i) = off {
+            for v in &mut applied[i][10_000..20_000] {
+                *v = 0.0;
+            }
+        }
+        let refs: Vec<&[f64]> = applied.iter().map(Vec::as_slice).collect();
+        let mut y = sys.simulate(&refs, None);
+        testbeds::signals::add_relative_noise(&mut rng, &mut y, 0.005);
+        (commanded, y)
+    };
+    let (u, y) = simulate(1, None);
+    let ur: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
+    let yr: Vec<&[f64]> = y.iter().map(Vec::as_slice).collect();
+    let d = design(
+        &[IoRecord {
+            inputs: &ur,
+            outputs: &yr,
+        }],
+        sys.dt(),
+        sys.inputs().to_vec(),
+        sys.outputs().to_vec(),
+        &DesignParams::default(),
+    )
+    .unwrap();
+    // The exact model's detector at its smallest horizon on the same held-out data: what
+    // the identification-free method would give. The design must do at least as well.
+    let held = 18_000..30_000;
+    let hu: Vec<&[f64]> = ur.iter().map(|c| &c[held.clone()]).collect();
+    let hy: Vec<&[f64]> = yr.iter().map(|c| &c[held.clone()]).collect();
+    let exact = imatrix::synthesize(&sys, &Default::default()).unwrap();
+    let exact_contrast = imatrix::healthy::contrast(
+        &[imatrix::residuals(&exact, &hy, &hu).unwrap()],
+        &[imatrix::signatures(&exact, &hu).unwrap()],
+    );
+    let w = &d.candidates[d.chosen];
+    eprintln!(
+        "random 24-state structure: chosen l {} n {} p {}, contrast {:?} (exact model: {exact_contrast:?})",
+        w.observer_order, w.order, w.horizon, w.contrast
+    );
+    assert!(w.score >= 10.0, "{:?}", w.contrast);
+    let exact_worst = exact_contrast.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(
+        w.score >= exact_worst,
+        "design {:?}, exact {exact_contrast:?}",
+        w.contrast
+    );
+    for i in 0..2 {
+        let (u, y) = simulate(2 + i as u64, Some(i));
+        let ur: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
+        let yr: Vec<&[f64]> = y.iter().map(Vec::as_slice).collect();
+        let e = imatrix::residuals(&d.detector, &yr, &ur).unwrap();
+        let p = d.detector.horizon;
+        let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+        // Residual index k is sample k + p; the fault covers samples 10,000..20,000.
+        let inside = |k: &Vec<f64>| rms(&k[10_000..20_000 - p]);
+        let outside = |k: &Vec<f64>| rms(&k[..10_000 - p]);
+        let own = inside(&e[i]) / outside(&e[i]);
+        let other = inside(&e[1 - i]) / outside(&e[1 - i]);
+        eprintln!("  actuator {} off: own {own:.1}, other {other:.2}", i + 1);
+        assert!(own >= 10.0, "actuator {}: {own}", i + 1);
+        assert!(
+            other < 1.5,
+            "actuator {}'s failure moved the other residual: {other}",
+            i + 1
+        );
+    }
+}

@@ -10,8 +10,10 @@ pub const ROUNDING_FLOOR: f64 = 1e-12;
 /// 2. otherwise the `n` at the largest gap, maximising `s_n / s_(n+1)` over
 ///    `n = 1 .. len-1`; the smallest such `n` wins a tie.
 ///
-/// With noisy data the largest gap separates the modes that stand above the noise from the
-/// noise; modal-test practice confirms the order with a stabilization diagram (consistent
+/// With noisy data whose singular values do have a gap, it separates the modes that stand
+/// above the noise from the noise; those that decay without one put the largest ratio in the
+/// rounding of the tail, so `sysid`'s default order uses [`choose_order_stable`] on noisy
+/// data instead. Modal-test practice confirms the order with a stabilization diagram (consistent
 /// frequencies, damping and shapes over a sweep of orders). Pass the order explicitly when
 /// you know it.
 pub fn choose_order(singular_values: &[f64]) -> usize {

@@ -4,15 +4,18 @@
 //! low for a total failure to show.
 //!
 //! The synthesis itself succeeds whenever the equations can be solved; [`check`] says
-//! whether the result deserves trust. `fdi synthesize` refuses on an [`Severity::Error`]
+//! whether the result deserves trust: non-finite coefficients and a noise gain above
+//! [`NOISE_GAIN_ERROR`] are errors, an Eq. 9 residual above [`EQ9_TOLERANCE`] a warning,
+//! and with healthy records a contrast below the bar an error. `fdi synthesize` refuses on an [`Severity::Error`]
 //! and prints the warnings; `fdi design` never picks such a candidate because its score
 //! (the held-out contrast) already shows the damage.
 
 use crate::Detector;
 
-/// Above this relative residual Eq. 9 does not hold: the residual then responds to the
-/// other actuators' inputs and to the state, and the equation does not decouple. An exact
-/// model gives about `1e-14`, an identified one of a sound order `1e-10` to `1e-6`.
+/// Above this relative residual Eq. 9 does not hold exactly, a warning: the residual may
+/// then respond to the other actuators' inputs and to the state. An exact model gives about
+/// `1e-14`; identified models of 160 states give `1e-2` to `0.2` and can still separate
+/// failures well, which only healthy data can tell (the contrast).
 pub const EQ9_TOLERANCE: f64 = 1e-3;
 
 /// Above this sensor-noise amplification ([`crate::Diagnostics::noise_gain`]) the detector
@@ -83,11 +86,20 @@ pub fn check(det: &Detector, contrast: Option<(&[f64], f64)>) -> Vec<Problem> {
             continue;
         }
         if d.eq9_residual > EQ9_TOLERANCE {
+            // A warning, never a refusal: the relative residual weighs every direction of the
+            // model alike, and an identified model's noise modes can leave it at 0.1 while the
+            // detector separates a failure 50 times over (the guide's truss).
             push(
-                hard,
+                Severity::Warning,
                 format!(
-                    "the interaction system (Eq. 9) of {:?} holds only to a relative residual of {:.2e}, above {EQ9_TOLERANCE:e}: its residual would respond to the other actuators and to the state; use a longer horizon (--horizon), or a model of lower order",
-                    a.name, d.eq9_residual
+                    "the interaction system (Eq. 9) of {:?} holds only to a relative residual of {:.2e}, above {EQ9_TOLERANCE:e}: its residual may respond to the other actuators and to the state; {}",
+                    a.name,
+                    d.eq9_residual,
+                    if contrast.is_some() {
+                        "a likely cause of its low contrast (a longer --horizon, or a model of lower order)"
+                    } else {
+                        "calibrate on healthy records (--calibrate) to measure whether it matters, or use `fdi design`"
+                    }
                 ),
             );
         }
@@ -175,7 +187,7 @@ mod tests {
         bad.actuators[0].diagnostics.eq9_residual = 0.2;
         let p = check(&bad, None);
         assert_eq!(p.len(), 1);
-        assert!(p[0].severity == Severity::Error && p[0].message.contains("2.00e-1"));
+        assert!(p[0].severity == Severity::Warning && p[0].message.contains("2.00e-1"));
         // Measured on healthy data, a good contrast clears it; a poor one is the error,
         // and the Eq. 9 residual a warning that says why.
         assert!(check(&bad, Some((&[12.0], 10.0))).is_empty());
