@@ -54,8 +54,11 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
     }
     let problems = imatrix::check::check(&det, contrast.as_deref().map(|c| (c, args.min_contrast)));
     crate::report::synthesis(&det);
-    if let Some(c) = &contrast {
-        crate::report::contrast(&det, c);
+    match &contrast {
+        Some(c) => crate::report::contrast(&det, c),
+        None => eprintln!(
+            "note: without healthy records (--calibrate HEALTHY.csv) the contrast, what a total failure would show over the healthy residual, is not measured; `fdi design` measures and maximises it"
+        ),
     }
     let errors: Vec<&str> = problems
         .iter()
