@@ -486,6 +486,7 @@ where
         .y_desc("singular value")
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 16))
+        .x_label_formatter(&|v| tick(*v, kmax))
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()
         .map_err(err)?;
@@ -512,6 +513,8 @@ where
         .y_desc("model order")
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 16))
+        .x_label_formatter(&|v| tick(*v, nyquist))
+        .y_label_formatter(&|v| tick(*v, omax))
         .draw()
         .map_err(err)?;
     for (n, poles) in stab.orders.iter().zip(&stab.poles) {
@@ -530,7 +533,7 @@ where
     chart
         .draw_series(std::iter::once(PathElement::new(
             vec![(0.0, order as f64), (nyquist, order as f64)],
-            RED.mix(0.5).stroke_width(1),
+            RED.stroke_width(2),
         )))
         .map_err(err)?;
     Ok(())
