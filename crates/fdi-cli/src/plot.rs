@@ -209,21 +209,40 @@ where
         };
         let caption = if plot.statistic.is_some() {
             format!(
-                "actuator {} (blue: residual, green: windowed RMS, red: threshold, orange bar: alarms{shading})",
+                "actuator {} (blue: residual; right, log scale: green windowed RMS, red threshold; orange bar: alarms{shading})",
                 plot.names[i]
             )
         } else {
             format!("actuator {} (blue: residual{shading})", plot.names[i])
         };
         let lim = if peak > 0.0 { 1.08 * peak } else { 1.0 };
+        // The windowed RMS and its threshold on their own (right, logarithmic) axis: on the
+        // residual's axis a threshold of 1 sits on the zero line of a +-100 plot.
+        let level_range = plot.statistic.map(|(levels, thresholds)| {
+            let (mut lo, mut hi) = (thresholds[i], thresholds[i]);
+            for &v in levels[i].iter().filter(|v| **v > 0.0 && v.is_finite()) {
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+            if !(lo > 0.0 && hi > lo) {
+                (0.5, 2.0)
+            } else {
+                (lo / 1.5, hi * 1.5)
+            }
+        });
         let mut chart = ChartBuilder::on(panel)
             .caption(caption, ("sans-serif", 20))
             .margin(12)
-            .margin_right(28)
+            .margin_right(if level_range.is_some() { 12 } else { 28 })
             .x_label_area_size(40)
             .y_label_area_size(90)
+            .right_y_label_area_size(if level_range.is_some() { 80 } else { 0 })
             .build_cartesian_2d(t0..t1, -lim..lim)
-            .map_err(err)?;
+            .map_err(err)?
+            .set_secondary_coord(t0..t1, {
+                let (lo, hi) = level_range.unwrap_or((0.5, 2.0));
+                (lo..hi).log_scale()
+            });
         chart
             .configure_mesh()
             .x_desc("time (s)")
@@ -259,14 +278,26 @@ where
             .map_err(err)?;
         if let Some((levels, thresholds)) = plot.statistic {
             chart
-                .draw_series(LineSeries::new(
-                    decimate(plot.time, &levels[i], 3000),
+                .configure_secondary_axes()
+                .y_desc("windowed RMS")
+                .label_style(("sans-serif", 15))
+                .axis_desc_style(("sans-serif", 16))
+                .y_label_formatter(&|v| format!("{v:.0e}"))
+                .draw()
+                .map_err(err)?;
+            let positive: Vec<(f64, f64)> = decimate(plot.time, &levels[i], 3000)
+                .into_iter()
+                .filter(|(_, v)| *v > 0.0)
+                .collect();
+            chart
+                .draw_secondary_series(LineSeries::new(
+                    positive,
                     RGBColor(0, 140, 0).stroke_width(2),
                 ))
                 .map_err(err)?;
             let thr = thresholds[i];
             chart
-                .draw_series(std::iter::once(PathElement::new(
+                .draw_secondary_series(std::iter::once(PathElement::new(
                     vec![(t0, thr), (t1, thr)],
                     RED.stroke_width(2),
                 )))
