@@ -142,13 +142,19 @@ pub fn against_truth(
         let partial = faults.iter().any(|f| f.actuator == i && f.delivered != 0.0);
         let ok = s.failed_samples > 0 && s.ratio > 10.0;
         all_ok &= ok || partial;
+        // Exact models separate by 1e11: exponent notation keeps the column.
+        let ratio = if s.ratio < 1e5 {
+            format!("{:.2}", s.ratio)
+        } else {
+            format!("{:.3e}", s.ratio)
+        };
         println!(
-            "{:<10} {:>16.4e} {:>16.4e} {:>16.4e} {:>10.2}  {}",
+            "{:<10} {:>16.4e} {:>16.4e} {:>16.4e} {:>10}  {}",
             a.name,
             s.rms_failed,
             s.rms_healthy,
             s.max_healthy,
-            s.ratio,
+            ratio,
             if partial {
                 "partial faults: see the alarms' delivered fraction"
             } else if ok {
