@@ -43,6 +43,7 @@ pub mod stabilization;
 
 pub use modes::{modes, pole_frequency_damping, Mode};
 pub use order::{choose_order, choose_order_stable, rounding_cliff, CLIFF_RATIO};
+pub use stabilization::stabilization_of;
 
 use faer::Mat;
 use thiserror::Error;
@@ -389,6 +390,26 @@ impl Factored {
     /// The largest order [`Factored::realize`] takes.
     pub fn max_order(&self) -> usize {
         self.core.nrows()
+    }
+
+    /// The kept left singular vectors `U` (`alpha q x max_order`).
+    pub(crate) fn u(&self) -> &Mat<f64> {
+        &self.u
+    }
+
+    /// `U' H(1) V` (`max_order x max_order`).
+    pub(crate) fn core(&self) -> &Mat<f64> {
+        &self.core
+    }
+
+    /// Outputs `q`.
+    pub(crate) fn outputs(&self) -> usize {
+        self.d.nrows()
+    }
+
+    /// Rows of `V` (`beta r`).
+    pub(crate) fn v_rows(&self) -> usize {
+        self.v.nrows()
     }
 
     /// The order-`n` realization (Juang & Pappa 1985).

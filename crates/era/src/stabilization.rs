@@ -11,7 +11,7 @@
 //!
 //! Physical modes line up as columns of stable poles as the order grows; noise modes wander.
 
-use crate::{hankel, EraError};
+use crate::{EraError, Factored};
 use faer::{c64, Mat};
 use serde::Serialize;
 
@@ -73,36 +73,29 @@ pub fn stabilization(
     orders: &[usize],
     dt: f64,
 ) -> Result<Stabilization, EraError> {
-    let first = markov
-        .first()
-        .ok_or_else(|| EraError::BadMarkov("no Markov parameters".into()))?;
-    let q = first.nrows();
-    if alpha + beta + 1 > markov.len() {
-        return Err(EraError::TooFewMarkov {
-            available: markov.len().saturating_sub(1),
-            alpha,
-            beta,
-            needed: alpha + beta,
-        });
-    }
     let nmax = orders.iter().copied().max().unwrap_or(0);
-    let h0 = hankel(markov, alpha, beta, 0);
-    let svd = h0
-        .thin_svd()
-        .map_err(|_| EraError::NoConvergence("SVD of the Hankel matrix"))?;
-    let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
-    let usable = s.iter().take_while(|&&v| v > 0.0).count();
-    if nmax > usable {
+    let f = Factored::new(markov, alpha, beta, Some(nmax))?;
+    stabilization_of(&f, orders, dt)
+}
+
+/// The stabilization diagram from a factored Hankel matrix (orders ascending, each at most
+/// [`Factored::max_order`]): every order's `A_n` is a truncation of the one factorisation.
+pub fn stabilization_of(
+    f: &Factored,
+    orders: &[usize],
+    dt: f64,
+) -> Result<Stabilization, EraError> {
+    let nmax = orders.iter().copied().max().unwrap_or(0);
+    let (u, core, q) = (f.u(), f.core(), f.outputs());
+    if nmax > f.max_order() {
         return Err(EraError::OrderTooLarge {
             order: nmax,
-            max: usable,
-            rows: h0.nrows(),
-            cols: h0.ncols(),
+            max: f.max_order(),
+            rows: u.nrows(),
+            cols: f.v_rows(),
         });
     }
-    let (u, v) = (svd.U().subcols(0, nmax), svd.V().subcols(0, nmax));
-    let core = u.transpose() * &hankel(markov, alpha, beta, 1) * v;
-    let sq: Vec<f64> = s[..nmax].iter().map(|x| x.sqrt()).collect();
+    let sq: Vec<f64> = f.singular_values[..nmax].iter().map(|x| x.sqrt()).collect();
     let mut out = Stabilization {
         orders: Vec::new(),
         poles: Vec::new(),

@@ -224,20 +224,17 @@ pub fn identify(
     };
     let markov = okid::identify(records, &okid_params)?;
     let ys = markov.system(needed + 1);
-    let order = match params.order {
-        Some(n) => Some(n),
-        None if params.data_correlation.is_none() => default_order(&ys, alpha, beta, dt)?,
-        None => None,
+    let era_params = EraParams {
+        order: params.order,
+        alpha: Some(alpha),
+        beta: Some(beta),
+        data_correlation: params.data_correlation,
     };
-    let real = era::realize(
-        &ys,
-        &EraParams {
-            order,
-            alpha: Some(alpha),
-            beta: Some(beta),
-            data_correlation: params.data_correlation,
-        },
-    )?;
+    let real = if params.order.is_none() && params.data_correlation.is_none() {
+        default_realization(&ys, &era_params, dt)?
+    } else {
+        era::realize(&ys, &era_params)?
+    };
     let modes = era::modes(&real, dt)?;
     let n = real.order();
     let model = StateSpace::new(
@@ -316,38 +313,46 @@ pub fn order_sweep(max: usize) -> Vec<usize> {
     v
 }
 
-/// The default model order: on noise-free data, the singular values above the rounding
-/// cliff ([`era::rounding_cliff`]); otherwise the smallest order of a
-/// stabilization sweep ([`order_sweep`] up to [`MAX_DEFAULT_ORDER`]) that holds 90% of the
-/// most consistent modes any swept order holds ([`era::choose_order_stable`]). The largest
-/// gap of the singular values is no guide on noisy data, whose singular values decay with
-/// no gap: there it lands on the rounding of the tail (order 1999 of 2000 on a truss
-/// record), a model of hundreds of spurious, often unstable, modes.
-fn default_order(
+/// The realization at the default model order, from one factorisation of the Hankel matrix:
+/// on noise-free data, the singular values above the rounding cliff
+/// ([`era::rounding_cliff`]); otherwise the smallest order of a stabilization sweep
+/// ([`order_sweep`] up to [`MAX_DEFAULT_ORDER`]) that holds 90% of the most consistent modes
+/// any swept order holds ([`era::choose_order_stable`]). The largest gap of the singular
+/// values is no guide on noisy data, whose singular values decay with no gap: there it lands
+/// on the rounding of the tail (order 1999 of 2000 on a truss record), a model of hundreds of
+/// spurious, often unstable, modes.
+fn default_realization(
     ys: &[faer::Mat<f64>],
-    alpha: usize,
-    beta: usize,
+    params: &EraParams,
     dt: f64,
-) -> Result<Option<usize>, SysidError> {
-    let (q, r) = (ys[0].nrows(), ys[0].ncols());
-    let h0 = era::hankel(ys, alpha, beta, 0);
-    let s: Vec<f64> = match h0.singular_values() {
-        Ok(s) => s,
-        Err(_) => return Err(era::EraError::NoConvergence("SVD of the Hankel matrix").into()),
+) -> Result<era::Realization, SysidError> {
+    let (alpha, beta) = (params.alpha.unwrap_or(1), params.beta.unwrap_or(1));
+    let f = era::Factored::new(ys, alpha, beta, Some(MAX_DEFAULT_ORDER))?;
+    let s = &f.singular_values;
+    let n = match era::rounding_cliff(s) {
+        Some(n) if n <= f.max_order() => n,
+        // Noise-free data of more states than the sweep factors: realized on their own.
+        Some(n) => {
+            return Ok(era::realize(
+                ys,
+                &EraParams {
+                    order: Some(n),
+                    ..params.clone()
+                },
+            )?)
+        }
+        None => {
+            let sweep = order_sweep(f.max_order());
+            let fallback = era::choose_order(s).clamp(1, f.max_order().max(1));
+            if sweep.is_empty() {
+                fallback
+            } else {
+                let stab = era::stabilization_of(&f, &sweep, dt)?;
+                era::choose_order_stable(&stab, 0.9).unwrap_or(fallback)
+            }
+        }
     };
-    if let Some(n) = era::rounding_cliff(&s) {
-        return Ok(Some(n));
-    }
-    let usable = s.iter().take_while(|&&v| v > 0.0).count();
-    let max = MAX_DEFAULT_ORDER.min(alpha * q).min(beta * r).min(usable);
-    let sweep = order_sweep(max);
-    if sweep.is_empty() {
-        return Ok(None);
-    }
-    let stab = era::stabilization::stabilization(ys, alpha, beta, &sweep, dt)?;
-    Ok(Some(
-        era::choose_order_stable(&stab, 0.9).unwrap_or(max.min(era::choose_order(&s)).max(1)),
-    ))
+    Ok(f.realize(n)?)
 }
 
 /// Normalised RMS error of the model simulated from rest on each record's inputs.
