@@ -178,6 +178,9 @@ pub struct Design {
     pub no_delivered: Option<String>,
 }
 
+/// What to do about [`DesignError::LowContrast`], for messages.
+pub const LOW_CONTRAST_ADVICE: &str = "more healthy data, inputs that excite the structure over the band it responds in, or sensors nearer the actuators raise the contrast; a lower minimum contrast lowers the bar (the detector will miss what it cannot see)";
+
 /// Why no detector could be designed.
 #[derive(Debug, Error)]
 #[non_exhaustive]

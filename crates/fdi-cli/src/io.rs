@@ -74,8 +74,7 @@ pub fn with_records<T>(
 
 /// Writes a model file with the identification's metadata and the records it came from.
 pub fn write_model(path: &Path, id: &sysid::Identified, records: &[PathBuf]) -> anyhow::Result<()> {
-    let mut file = lti::model_file::ModelFile::new(id.model.clone());
-    file.extra.insert("identification".into(), id.metadata());
+    let mut file = id.model_file();
     file.extra.insert(
         "records".into(),
         serde_json::json!(records

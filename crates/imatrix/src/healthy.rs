@@ -63,6 +63,38 @@ pub fn calibrate(
     Ok((cal, why))
 }
 
+/// A calibration from healthy records and what they measured.
+#[derive(Debug, Clone)]
+pub struct Calibrated {
+    /// Both tests' calibration (the energy test alone when `no_delivered` says why).
+    pub calibration: Calibration,
+    /// Per actuator, the contrast on the records ([`contrast`]).
+    pub contrast: Vec<f64>,
+    /// Why the delivered-fraction test is missing, if it is.
+    pub no_delivered: Option<String>,
+}
+
+/// Calibrates the detector on healthy records it has monitored
+/// ([`crate::monitor::monitor`]) and measures its contrast on them: what `fdi synthesize
+/// --calibrate` and the Python package's `Detector.calibrate` do.
+pub fn calibrate_monitored(
+    det: &Detector,
+    healthy: Vec<crate::monitor::Monitored>,
+    params: &CalibrationParams,
+) -> Result<Calibrated, CalibrationError> {
+    let (residuals, signatures): (Vec<_>, Vec<_>) = healthy
+        .into_iter()
+        .map(|m| (m.residuals, m.signatures))
+        .unzip();
+    let contrast = contrast(&residuals, &signatures);
+    let (calibration, no_delivered) = calibrate(det, &residuals, &signatures, params)?;
+    Ok(Calibrated {
+        calibration,
+        contrast,
+        no_delivered,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -63,6 +63,6 @@ pub use detector::{
 pub use error::SynthesisError;
 pub use filter::{residuals, signatures, FilterError, ResidualFilter};
 pub use synthesis::{
-    direct_term_z, minimal_horizon, synthesize, SynthesisParams, Variant, DIRECT_TERM_Z,
-    MAX_SYSTEM_ENTRIES,
+    direct_term_se_of, direct_term_z, minimal_horizon, synthesize, SynthesisParams, Variant,
+    DIRECT_TERM_Z, MAX_SYSTEM_ENTRIES,
 };

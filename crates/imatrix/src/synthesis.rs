@@ -122,6 +122,19 @@ impl Default for SynthesisParams {
     }
 }
 
+/// The standard errors of `D` a model file carries (`identification.direct_term_se`, written
+/// by identification), for [`SynthesisParams::direct_term_se`]; `None` for a model without
+/// them (exact, or from another tool) or whose entry is not `q` rows of `r` numbers.
+pub fn direct_term_se_of(file: &lti::model_file::ModelFile) -> Option<Vec<Vec<f64>>> {
+    let se: Vec<Vec<f64>> = file
+        .extra
+        .get("identification")?
+        .get("direct_term_se")
+        .and_then(|v| serde_json::from_value(v.clone()).ok())?;
+    let (q, r) = (file.model.q(), file.model.r());
+    (se.len() == q && se.iter().all(|row| row.len() == r)).then_some(se)
+}
+
 /// The smallest horizon `p >= 1` that satisfies the existence condition: Eq. 12,
 /// `p (q - r + 1) >= n - r + 1`, for displacement output, `p (q - r + 1) >= n` for
 /// acceleration output.

@@ -139,6 +139,43 @@ pub struct Identified {
 }
 
 impl Identified {
+    /// With an unstable model (`|lambda| >= 1`), what to tell the user: how many modes, the
+    /// largest, the likely cause and what to try.
+    pub fn instability(&self) -> Option<String> {
+        if self.spectral_radius < 1.0 {
+            return None;
+        }
+        let mut bad: Vec<faer::c64> = self
+            .model
+            .poles()
+            .into_iter()
+            .filter(|l| l.norm() >= 1.0 && l.im >= 0.0)
+            .collect();
+        bad.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
+        let shown: Vec<String> = bad
+            .iter()
+            .take(4)
+            .map(|l| {
+                let (f, _) = era::pole_frequency_damping(*l, self.model.dt());
+                format!("{f:.2} Hz (|lambda| = {:.6})", l.norm())
+            })
+            .collect();
+        Some(format!(
+            "the identified model is unstable: {} mode(s) with |lambda| >= 1, the largest at {}{}; usually noise modes at frequencies the inputs do not excite (check the mode table's EMAC); try another order or a larger observer order",
+            bad.len(),
+            shown.join(", "),
+            if bad.len() > 4 { ", ..." } else { "" }
+        ))
+    }
+
+    /// The model file of the model, with [`Identified::metadata`] as its `identification`
+    /// field: what `fdi identify` writes (the CLI adds the records' paths).
+    pub fn model_file(&self) -> lti::model_file::ModelFile {
+        let mut file = lti::model_file::ModelFile::new(self.model.clone());
+        file.extra.insert("identification".into(), self.metadata());
+        file
+    }
+
     /// The metadata written beside the model in the model file.
     pub fn metadata(&self) -> serde_json::Value {
         serde_json::json!({
@@ -174,6 +211,14 @@ pub enum SysidError {
         order: usize,
         /// The largest order within the limit.
         max: usize,
+    },
+    /// An input channel that does not vary: its influence cannot be identified.
+    #[error("input channel {name:?} is {what} in every record; OKID cannot identify the influence of an input that does not vary (drop it from the inputs or excite it)")]
+    DeadInput {
+        /// The channel's name.
+        name: String,
+        /// `all zero` or `constant`.
+        what: &'static str,
     },
     /// The realized model is not a valid model (non-finite entries).
     #[error("the realized model is invalid: {0}")]
@@ -222,7 +267,13 @@ pub fn identify(
         expected_order: params.order,
         ..params.okid.clone()
     };
-    let markov = okid::identify(records, &okid_params)?;
+    let markov = okid::identify(records, &okid_params).map_err(|e| match e {
+        okid::OkidError::DeadInput { input, what } if input < r => SysidError::DeadInput {
+            name: inputs[input].clone(),
+            what,
+        },
+        other => other.into(),
+    })?;
     let ys = markov.system(needed + 1);
     let era_params = EraParams {
         order: params.order,

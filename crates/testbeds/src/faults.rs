@@ -40,6 +40,59 @@ impl FaultInterval {
     }
 }
 
+/// Parses a fault written `INPUT:START-END[:FRACTION]` (`u1:10-20:0.5`; no fraction: off)
+/// against the test bed's input names; the error says what is wrong with `text`.
+pub fn parse(text: &str, inputs: &[String]) -> Result<FaultInterval, String> {
+    let form = "expected INPUT:START-END[:FRACTION], e.g. u1:10-20:0.5";
+    let mut parts = text.splitn(3, ':');
+    let (Some(name), Some(span)) = (parts.next(), parts.next()) else {
+        return Err(format!("{text:?}: {form}"));
+    };
+    let Some(actuator) = inputs.iter().position(|n| n == name.trim()) else {
+        return Err(format!(
+            "{text:?}: {name:?} is not an input of this test bed ({})",
+            inputs.join(", ")
+        ));
+    };
+    let Some((a, b)) = span.split_once('-') else {
+        return Err(format!("{text:?}: {form}"));
+    };
+    let number = |v: &str, what: &str| -> Result<f64, String> {
+        match v.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => Err(format!(
+                "{text:?}: {what} {v:?} is not a finite number ({form})"
+            )),
+        }
+    };
+    let (start, end) = (number(a, "start")?, number(b, "end")?);
+    let delivered = match parts.next() {
+        Some(f) => number(f, "fraction")?,
+        None => 0.0,
+    };
+    FaultInterval {
+        actuator,
+        start,
+        end,
+        delivered,
+    }
+    .checked()
+    .map_err(|why| format!("{text:?}: {why}"))
+}
+
+impl FaultInterval {
+    /// The interval itself if it is one a simulation can apply: finite, `0 <= start < end`.
+    pub fn checked(self) -> Result<Self, String> {
+        if !(self.start.is_finite() && self.end.is_finite() && self.delivered.is_finite()) {
+            return Err("the start, end and fraction must be finite numbers".into());
+        }
+        if !(self.start >= 0.0 && self.end > self.start) {
+            return Err("the interval must have 0 <= START < END seconds".into());
+        }
+        Ok(self)
+    }
+}
+
 /// The inputs the structure really receives: the commanded ones, scaled by `delivered` on
 /// each actuator while one of its intervals covers the sample time `t0 + k dt`.
 pub fn applied_inputs(
@@ -149,5 +202,24 @@ mod tests {
         let u = applied_inputs(&cmd, &f, 0.0, 0.1);
         assert_eq!(u[0], cmd[0]);
         assert_eq!(u[1], vec![2.0, 2.0, 2.0, 0.0, 0.0, 0.0, 2.0, 2.0, 2.0, 2.0]);
+    }
+
+    #[test]
+    fn parses_the_cli_form_and_names_what_is_wrong() {
+        let names = vec!["u1".to_string(), "u2".to_string()];
+        let f = parse("u2:10-20:0.5", &names).unwrap();
+        assert_eq!(
+            (f.actuator, f.start, f.end, f.delivered),
+            (1, 10.0, 20.0, 0.5)
+        );
+        assert_eq!(parse("u1:1.5-2", &names).unwrap().delivered, 0.0);
+        assert!(parse("u3:1-2", &names)
+            .unwrap_err()
+            .contains("not an input"));
+        assert!(parse("u1:2-1", &names).unwrap_err().contains("START < END"));
+        assert!(parse("u1:1-x", &names)
+            .unwrap_err()
+            .contains("not a finite number"));
+        assert!(parse("u1", &names).unwrap_err().contains("expected INPUT"));
     }
 }

@@ -50,6 +50,25 @@ pub enum LengthError {
     },
 }
 
+/// The largest noise fraction a simulation takes: noise 1000 times the signal.
+pub const MAX_NOISE: f64 = 1e3;
+
+/// A noise fraction (of a channel's RMS) checked: finite, from 0 to [`MAX_NOISE`]; the error
+/// names the setting `name`.
+pub fn noise_fraction(name: &str, v: f64) -> Result<f64, String> {
+    if !(v.is_finite() && (0.0..=MAX_NOISE).contains(&v)) {
+        let shown = if v.abs() < 1e6 {
+            v.to_string()
+        } else {
+            format!("{v:e}")
+        };
+        return Err(format!(
+            "{name} {shown} must be a fraction from 0 to {MAX_NOISE} of the channel's RMS (0.01 is 1%)"
+        ));
+    }
+    Ok(v)
+}
+
 /// The number of samples, `round(seconds / dt) + 1` (`t = 0` to `seconds`), of a simulated
 /// record, checked against [`MAX_SAMPLES`]. Every `simulate` of this crate takes its length
 /// this way; call it first on lengths that come from users.

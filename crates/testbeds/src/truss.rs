@@ -408,6 +408,17 @@ impl Default for SimOptions {
     }
 }
 
+/// A band limit checked against the Nyquist frequency; the error names the setting `name`.
+pub fn check_band(name: &str, band_hz: f64) -> Result<f64, String> {
+    if !(band_hz > 0.0 && band_hz < 0.5 / DT) {
+        return Err(format!(
+            "{name} {band_hz} Hz must be between 0 and the Nyquist frequency, {} Hz",
+            0.5 / DT
+        ));
+    }
+    Ok(band_hz)
+}
+
 /// The paper's failure test: shaker 1 off for 20-40 s, shaker 2 off for 10-15 s and 30-40 s.
 pub fn paper_faults() -> Vec<FaultInterval> {
     vec![

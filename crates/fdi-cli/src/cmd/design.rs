@@ -55,12 +55,11 @@ fn run_on(args: &DesignArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()>
         Ok(d) => d,
         Err(e @ DesignError::LowContrast { .. }) => {
             return Err(anyhow::anyhow!("{e}")).context(format!(
-                "designing a detector from {files}; no file written. More healthy data, inputs that excite the structure over the band it responds in, or sensors nearer the actuators raise the contrast; --min-contrast lowers the bar (the detector will miss what it cannot see)"
+                "designing a detector from {files}; no file written. {} (--min-contrast)",
+                capitalized(design::LOW_CONTRAST_ADVICE)
             ))
         }
-        Err(e) => {
-            return Err(e).with_context(|| format!("designing a detector from {files}"))
-        }
+        Err(e) => return Err(e).with_context(|| format!("designing a detector from {files}")),
     };
     crate::report::design(&d);
     // The detector's own checks, with the contrast measured: warnings only.
@@ -89,4 +88,12 @@ fn run_on(args: &DesignArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()>
         eprintln!("wrote {}", plot.display());
     }
     Ok(())
+}
+
+/// `text` with its first letter in upper case.
+fn capitalized(text: &str) -> String {
+    let mut chars = text.chars();
+    chars.next().map_or_else(String::new, |c| {
+        c.to_uppercase().chain(chars).collect::<String>()
+    })
 }

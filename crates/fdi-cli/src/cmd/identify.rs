@@ -44,7 +44,6 @@ fn run_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<(
     let spin =
         crate::progress::spinner("identifying: OKID (Gram matrix, least squares), ERA, modes, fit");
     let id = sysid::identify(io, dt, args.inputs.clone(), args.outputs.clone(), &params)
-        .map_err(|e| explain(e, args))
         .with_context(|| format!("identifying a model from {files}"))?;
 
     spin.finish_and_clear();
@@ -52,28 +51,7 @@ fn run_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<(
     if crate::progress::verbose() {
         crate::report::identification_details(&id);
     }
-    if id.spectral_radius >= 1.0 {
-        let mut bad: Vec<faer::c64> = id
-            .model
-            .poles()
-            .into_iter()
-            .filter(|l| l.norm() >= 1.0 && l.im >= 0.0)
-            .collect();
-        bad.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
-        let shown: Vec<String> = bad
-            .iter()
-            .take(4)
-            .map(|l| {
-                let (f, _) = era::pole_frequency_damping(*l, id.model.dt());
-                format!("{f:.2} Hz (|lambda| = {:.6})", l.norm())
-            })
-            .collect();
-        let message = format!(
-            "the identified model is unstable: {} mode(s) with |lambda| >= 1, the largest at {}{}; usually noise modes at frequencies the inputs do not excite (check the mode table's EMAC); try another --order or a larger --observer-order",
-            bad.len(),
-            shown.join(", "),
-            if bad.len() > 4 { ", ..." } else { "" }
-        );
+    if let Some(message) = id.instability() {
         if args.strict {
             bail!("{message} (--strict: no model written)");
         }
@@ -112,15 +90,4 @@ fn run_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<(
         eprintln!("wrote {}", plot.display());
     }
     Ok(())
-}
-
-/// Puts channel names on the errors that carry channel indices.
-fn explain(e: sysid::SysidError, args: &IdentifyArgs) -> anyhow::Error {
-    if let sysid::SysidError::Okid(okid::OkidError::DeadInput { input, what }) = &e {
-        return anyhow::anyhow!(
-            "input channel {:?} is {what} in every record; OKID cannot identify the influence of an input that does not vary (drop it from --inputs or excite it)",
-            args.inputs[*input]
-        );
-    }
-    e.into()
 }

@@ -7,54 +7,13 @@ use std::path::Path;
 use testbeds::faults::FaultInterval;
 use testbeds::{smd, truss};
 
-/// The largest noise fraction `simulate` takes: noise 1000 times the signal.
-const MAX_NOISE: f64 = 1e3;
-
 fn fraction(name: &str, v: f64) -> anyhow::Result<f64> {
-    if !(v.is_finite() && (0.0..=MAX_NOISE).contains(&v)) {
-        bail!(
-            "{name} {v} must be a fraction from 0 to {MAX_NOISE} of the channel's RMS (0.01 is 1%)"
-        );
-    }
-    Ok(v)
+    testbeds::noise_fraction(name, v).map_err(anyhow::Error::msg)
 }
 
-/// Parses `INPUT:START-END[:FRACTION]` against the test bed's input names.
+/// Parses `--fault INPUT:START-END[:FRACTION]` against the test bed's input names.
 fn parse_fault(text: &str, inputs: &[String]) -> anyhow::Result<FaultInterval> {
-    let form = "expected INPUT:START-END[:FRACTION], e.g. u1:10-20:0.5";
-    let mut parts = text.splitn(3, ':');
-    let (Some(name), Some(span)) = (parts.next(), parts.next()) else {
-        bail!("--fault {text:?}: {form}");
-    };
-    let Some(actuator) = inputs.iter().position(|n| n == name.trim()) else {
-        bail!(
-            "--fault {text:?}: {name:?} is not an input of this test bed ({})",
-            inputs.join(", ")
-        );
-    };
-    let Some((a, b)) = span.split_once('-') else {
-        bail!("--fault {text:?}: {form}");
-    };
-    let number = |v: &str, what: &str| -> anyhow::Result<f64> {
-        match v.trim().parse::<f64>() {
-            Ok(x) if x.is_finite() => Ok(x),
-            _ => bail!("--fault {text:?}: {what} {v:?} is not a finite number ({form})"),
-        }
-    };
-    let (start, end) = (number(a, "start")?, number(b, "end")?);
-    if !(start >= 0.0 && end > start) {
-        bail!("--fault {text:?}: the interval must have 0 <= START < END seconds");
-    }
-    let delivered = match parts.next() {
-        Some(f) => number(f, "fraction")?,
-        None => 0.0,
-    };
-    Ok(FaultInterval {
-        actuator,
-        start,
-        end,
-        delivered,
-    })
+    testbeds::faults::parse(text, inputs).map_err(|e| anyhow::anyhow!("--fault {e}"))
 }
 
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
@@ -147,13 +106,8 @@ fn simulate_truss(args: &SimulateArgs) -> anyhow::Result<()> {
         faults.push(parse_fault(f, &inputs)?);
     }
     let defaults = truss::SimOptions::default();
-    let band_hz = args.band.unwrap_or(defaults.band_hz);
-    if !(band_hz > 0.0 && band_hz < 0.5 / truss::DT) {
-        bail!(
-            "--band {band_hz} Hz must be between 0 and the Nyquist frequency, {} Hz",
-            0.5 / truss::DT
-        );
-    }
+    let band_hz = truss::check_band("--band", args.band.unwrap_or(defaults.band_hz))
+        .map_err(anyhow::Error::msg)?;
     let opts = truss::SimOptions {
         band_hz,
         seconds: args.seconds,

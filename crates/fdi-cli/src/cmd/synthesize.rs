@@ -14,30 +14,21 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
         rel_tol: args.rel_tol,
         // An identified model's file carries the standard errors of its D: the automatic
         // variant then needs D to stand out of them.
-        direct_term_se: file
-            .extra
-            .get("identification")
-            .and_then(|id| id.get("direct_term_se"))
-            .and_then(|v| serde_json::from_value(v.clone()).ok()),
+        direct_term_se: imatrix::direct_term_se_of(&file),
         ..Default::default()
     };
     let mut det = imatrix::synthesize(&file.model, &params)
         .with_context(|| format!("synthesizing detectors from {}", args.model.display()))?;
     let mut contrast = None;
     if !args.calibrate.is_empty() {
-        let mut residuals = Vec::with_capacity(args.calibrate.len());
-        let mut signatures = Vec::with_capacity(args.calibrate.len());
+        let mut healthy = Vec::with_capacity(args.calibrate.len());
         for path in &args.calibrate {
             let rec = crate::io::read_for(&det, path, None)?;
-            let out = imatrix::monitor::monitor_record(&det, &rec, args.dt)?;
-            residuals.push(out.residuals);
-            signatures.push(out.signatures);
+            healthy.push(imatrix::monitor::monitor_record(&det, &rec, args.dt)?);
         }
-        contrast = Some(imatrix::healthy::contrast(&residuals, &signatures));
-        let (cal, why) = imatrix::healthy::calibrate(
+        let done = imatrix::healthy::calibrate_monitored(
             &det,
-            &residuals,
-            &signatures,
+            healthy,
             &CalibrationParams {
                 window: args.window,
                 false_alarm_rate: args.false_alarm_rate,
@@ -47,10 +38,11 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
         .context("calibrating the alarm thresholds")?;
         // Without enough data for the delivered-fraction test, the energy test alone (as
         // before it existed), said in one line.
-        if let Some(why) = why {
+        if let Some(why) = &done.no_delivered {
             eprintln!("warning: no delivered-fraction test: {why}");
         }
-        det.calibration = Some(cal);
+        det.calibration = Some(done.calibration);
+        contrast = Some(done.contrast);
     }
     let problems = imatrix::check::check(&det, contrast.as_deref().map(|c| (c, args.min_contrast)));
     crate::report::synthesis(&det);

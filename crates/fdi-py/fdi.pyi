@@ -1,0 +1,194 @@
+"""Actuator failure detection from input/output records (Koh et al., 2005): identify a model
+(OKID + ERA), synthesize one detection equation per actuator (the interaction-matrix method)
+or design a calibrated detector from healthy records, then monitor test runs.
+
+Arrays are one row per sample and one column per channel (N x channels; a 1-D array is one
+channel). Functions that take records take one array each for inputs and outputs, or lists
+of arrays with one entry per record. Every number comes from the library crates the `fdi`
+command line uses; errors raise `FdiError` with the command line's message.
+"""
+
+from os import PathLike
+from typing import Any, Optional, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+ArrayLike = npt.ArrayLike
+Records = Union[ArrayLike, Sequence[np.ndarray]]
+Path = Union[str, PathLike]
+
+class FdiError(ValueError):
+    """What fdi refuses: bad arrays, settings out of range, data that cannot give a model or
+    a detector."""
+
+class FdiWarning(UserWarning):
+    """What the command line prints as `warning:`."""
+
+class Model:
+    """A discrete state-space model x(k+1) = A x(k) + B u(k), y(k) = C x(k) + D u(k)
+    (Eq. 1), with channel names, sample time and what identification learnt."""
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+    dt: float
+    inputs: list[str]
+    outputs: list[str]
+    order: int
+    poles: np.ndarray
+    spectral_radius: float
+    modes: list[dict[str, Any]]
+    """By frequency: frequency_hz, damping_ratio, eigenvalue and, when identified, mpc, emac
+    (ERA's modal accuracy indicators) and shape."""
+    hankel_singular_values: Optional[np.ndarray]
+    identification_info: Optional[dict[str, Any]]
+    def save(self, path: Path) -> None: ...
+    @staticmethod
+    def load(path: Path) -> "Model": ...
+    @staticmethod
+    def from_matrices(
+        a: ArrayLike,
+        b: ArrayLike,
+        c: ArrayLike,
+        d: Optional[ArrayLike],
+        dt: float,
+        *,
+        inputs: Optional[Sequence[str]] = None,
+        outputs: Optional[Sequence[str]] = None,
+    ) -> "Model": ...
+    def simulate(self, inputs: ArrayLike, x0: Optional[Sequence[float]] = None) -> np.ndarray:
+        """Outputs (N x q) driven by inputs (N x r) from x0 (default rest)."""
+    def to_json(self) -> str: ...
+
+class Monitored:
+    """What Detector.monitor gave."""
+
+    t: np.ndarray
+    residuals: np.ndarray
+    """(N - p) x r residuals of the detection equations (Eq. 16)."""
+    levels: Optional[np.ndarray]
+    alarms: Optional[dict[str, Any]]
+    """The events file: {"actuators": [{"name", "threshold", "alarms": [{"start", "end",
+    "peak", "delivered", "delivered_ci", "explained"}]}]}."""
+    delivered: Optional[np.ndarray]
+    delivered_lo: Optional[np.ndarray]
+    delivered_hi: Optional[np.ndarray]
+    summary: dict[str, Any]
+
+class Stream:
+    """Sample-by-sample monitoring."""
+
+    samples: int
+    alarms: Optional[dict[str, Any]]
+    summary: dict[str, Any]
+    delivered: list[Optional[float]]
+    def push(
+        self, inputs: Sequence[float], outputs: Sequence[float], t: Optional[float] = None
+    ) -> Optional[dict[str, Any]]:
+        """None until p + 1 samples, then {"t", "residuals", "levels", "changes"}."""
+
+class Detector:
+    """One detection equation per actuator (Eqs. 9-16) and, once calibrated, its alarm
+    thresholds: the command line's detector file."""
+
+    inputs: list[str]
+    outputs: list[str]
+    dt: float
+    horizon: int
+    variant: str
+    calibrated: bool
+    thresholds: Optional[np.ndarray]
+    contrast: Optional[np.ndarray]
+    def calibrate(
+        self,
+        inputs: Records,
+        outputs: Records,
+        *,
+        false_alarm_rate: float = 0.1,
+        window: Optional[int] = None,
+        min_contrast: float = 10.0,
+    ) -> np.ndarray:
+        """Calibrates on healthy records; returns the contrast per actuator."""
+    def residuals(self, inputs: ArrayLike, outputs: ArrayLike) -> np.ndarray: ...
+    def monitor(
+        self,
+        inputs: ArrayLike,
+        outputs: ArrayLike,
+        *,
+        t: Optional[ArrayLike] = None,
+        t0: float = 0.0,
+    ) -> Monitored: ...
+    def stream(self, *, t0: float = 0.0) -> Stream: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    def save(self, path: Path) -> None: ...
+    @staticmethod
+    def load(path: Path) -> "Detector": ...
+
+class Design:
+    """What fdi.design found."""
+
+    detector: Detector
+    model: Model
+    candidates: list[dict[str, Any]]
+    chosen: int
+    best: int
+    identified_on: str
+    scored_on: str
+
+def identify(
+    inputs: Records,
+    outputs: Records,
+    dt: float,
+    *,
+    order: Optional[int] = None,
+    observer_order: Optional[int] = None,
+    alpha: Optional[int] = None,
+    beta: Optional[int] = None,
+    era_dc: Optional[int] = None,
+    from_rest: bool = False,
+    input_names: Optional[Sequence[str]] = None,
+    output_names: Optional[Sequence[str]] = None,
+) -> Model:
+    """OKID (method.md Eqs. 22-26) and ERA (Eqs. 27-31) with the command line's defaults."""
+
+def synthesize(
+    model: Model, *, horizon: Optional[int] = None, variant: str = "auto", rel_tol: float = 1e-10
+) -> Detector:
+    """The interaction-matrix detection equations (Eqs. 9-16); horizon from Eq. 12."""
+
+def design(
+    inputs: Records,
+    outputs: Records,
+    dt: float,
+    *,
+    input_names: Optional[Sequence[str]] = None,
+    output_names: Optional[Sequence[str]] = None,
+    false_alarm_rate: float = 0.1,
+    window: Optional[int] = None,
+    observer_orders: Optional[Sequence[int]] = None,
+    orders: Optional[Sequence[int]] = None,
+    max_order: int = 400,
+    min_contrast: float = 10.0,
+    holdout: float = 0.4,
+    variant: str = "auto",
+    from_rest: bool = False,
+) -> Design: ...
+
+def simulate(
+    testbed: str,
+    *,
+    seconds: float = 50.0,
+    noise: Optional[float] = None,
+    force_noise: Optional[float] = None,
+    band: Optional[float] = None,
+    faults: Optional[Sequence[Union[str, tuple]]] = None,
+    faulty: bool = False,
+    seed: int = 1,
+    measure: str = "displacement",
+) -> dict[str, Any]:
+    """"truss" or "smd": {"t", "inputs", "outputs", "input_names", "output_names", "dt",
+    "faults", "model"} (and "fe_modes" for the truss)."""

@@ -1,0 +1,329 @@
+//! numpy arrays in and out: records read as channels (each array copied once, checked
+//! before any work), matrices, and results handed back as arrays.
+
+use crate::FdiError;
+use faer::Mat;
+use numpy::ndarray::{Array2, Axis};
+use numpy::{IntoPyArray, PyArray2, PyArrayDyn, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+
+/// The channels of one record: one vector per column.
+pub type Columns = Vec<Vec<f64>>;
+
+/// An [`FdiError`] with `message`.
+pub fn error(message: impl Into<String>) -> PyErr {
+    FdiError::new_err(message.into())
+}
+
+/// The message of a library error with its causes, as the CLI prints it (`error: ...`).
+pub fn report(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(cause) = source {
+        let more = cause.to_string();
+        if !text.contains(&more) {
+            text.push_str(": ");
+            text.push_str(&more);
+        }
+        source = cause.source();
+    }
+    text
+}
+
+/// [`report`] as an [`FdiError`].
+pub fn fail(e: impl std::error::Error) -> PyErr {
+    error(report(&e))
+}
+
+/// `obj` as a float64 numpy array (no copy when it is one already).
+fn float_array<'py>(
+    py: Python<'py>,
+    obj: &Bound<'py, PyAny>,
+    what: &str,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let kwargs = PyDict::new(py);
+    kwargs.set_item("dtype", "float64")?;
+    let arr = py
+        .import("numpy")?
+        .call_method("asarray", (obj,), Some(&kwargs))
+        .map_err(|e| error(format!("{what}: not an array of numbers ({e})")))?;
+    arr.cast_into::<PyArrayDyn<f64>>()
+        .map_err(|_| error(format!("{what}: not an array of numbers")))
+}
+
+/// Reads a 1-D array (one channel) or an `N x channels` array as channels.
+pub fn columns(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Columns> {
+    let arr = float_array(py, obj, what)?;
+    let ro = arr.readonly();
+    let v = ro.as_array();
+    match v.ndim() {
+        1 => Ok(vec![v.iter().copied().collect()]),
+        2 => Ok((0..v.shape()[1])
+            .map(|j| v.index_axis(Axis(1), j).iter().copied().collect())
+            .collect()),
+        d => Err(error(format!(
+            "{what}: a {d}-dimensional array of shape {:?}; give one row per sample and one column per channel (N x channels), or a 1-D array for one channel",
+            v.shape()
+        ))),
+    }
+}
+
+/// Reads a 2-D array as a matrix.
+pub fn matrix(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Mat<f64>> {
+    let arr = float_array(py, obj, what)?;
+    let ro = arr.readonly();
+    let v = ro.as_array();
+    if v.ndim() != 2 {
+        return Err(error(format!(
+            "{what}: a {}-dimensional array of shape {:?}; a matrix is 2-D",
+            v.ndim(),
+            v.shape()
+        )));
+    }
+    let (rows, cols) = (v.shape()[0], v.shape()[1]);
+    Ok(Mat::from_fn(rows, cols, |i, j| v[[i, j]]))
+}
+
+/// A matrix as a numpy array.
+pub fn to_numpy<'py>(py: Python<'py>, m: &Mat<f64>) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]).into_pyarray(py)
+}
+
+/// Channels (`columns[c][k]`) as an `N x channels` numpy array.
+pub fn columns_to_numpy<'py>(py: Python<'py>, cols: &[Vec<f64>]) -> Bound<'py, PyArray2<f64>> {
+    let n = cols.first().map_or(0, Vec::len);
+    Array2::from_shape_fn((n, cols.len()), |(k, c)| cols[c][k]).into_pyarray(py)
+}
+
+/// Per record, its channels as slices.
+pub type Slices<'a> = Vec<Vec<&'a [f64]>>;
+
+/// The records of `inputs` and `outputs`: one array each, or lists (tuples) of arrays with
+/// one array per record.
+pub struct Records {
+    /// Per record, the input channels.
+    pub inputs: Vec<Columns>,
+    /// Per record, the output channels.
+    pub outputs: Vec<Columns>,
+}
+
+impl Records {
+    /// Inputs.
+    pub fn r(&self) -> usize {
+        self.inputs[0].len()
+    }
+
+    /// Outputs.
+    pub fn q(&self) -> usize {
+        self.outputs[0].len()
+    }
+
+    /// The records as the library takes them.
+    pub fn io(&self) -> (Slices<'_>, Slices<'_>) {
+        fn slices(recs: &[Columns]) -> Slices<'_> {
+            recs.iter()
+                .map(|rec| rec.iter().map(Vec::as_slice).collect())
+                .collect()
+        }
+        (slices(&self.inputs), slices(&self.outputs))
+    }
+
+    /// Checks that every value is finite, naming the record, row and channel of the first
+    /// that is not.
+    pub fn check_finite(&self, input_names: &[String], output_names: &[String]) -> PyResult<()> {
+        let several = self.inputs.len() > 1;
+        for (k, (u, y)) in self.inputs.iter().zip(&self.outputs).enumerate() {
+            for (what, cols, names) in [("inputs", u, input_names), ("outputs", y, output_names)] {
+                let first = cols
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(c, col)| col.iter().position(|v| !v.is_finite()).map(|i| (i, c)))
+                    .min();
+                if let Some((row, c)) = first {
+                    let at = if several {
+                        format!("{what}[{k}]")
+                    } else {
+                        what.to_string()
+                    };
+                    return Err(error(format!(
+                        "{at}: row {row}, column {c} ({:?}): the value is {}, not a finite number; fill or cut out the gap (a record must be uniformly sampled and complete)",
+                        names.get(c).map_or("?", String::as_str),
+                        cols[c][row]
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The arrays of one argument: several records when it is a list or tuple of numpy arrays.
+fn record_list<'py>(
+    py: Python<'py>,
+    obj: &Bound<'py, PyAny>,
+) -> PyResult<Option<Vec<Bound<'py, PyAny>>>> {
+    let ndarray = py.import("numpy")?.getattr("ndarray")?;
+    let items: Vec<Bound<'py, PyAny>> = if let Ok(list) = obj.cast::<PyList>() {
+        list.iter().collect()
+    } else if let Ok(tuple) = obj.cast::<PyTuple>() {
+        tuple.iter().collect()
+    } else {
+        return Ok(None);
+    };
+    if items.is_empty() {
+        return Ok(Some(items));
+    }
+    for item in &items {
+        if !item.is_instance(&ndarray)? {
+            return Ok(None);
+        }
+    }
+    Ok(Some(items))
+}
+
+/// Reads `inputs` and `outputs` (one record, or lists of records), checks their shapes
+/// against each other and, when given, against `r` inputs and `q` outputs.
+pub fn records(
+    py: Python<'_>,
+    inputs: &Bound<'_, PyAny>,
+    outputs: &Bound<'_, PyAny>,
+    expected: Option<(usize, usize)>,
+) -> PyResult<Records> {
+    let (u_list, y_list) = (record_list(py, inputs)?, record_list(py, outputs)?);
+    let (u_items, y_items, several) = match (u_list, y_list) {
+        (Some(u), Some(y)) => {
+            if u.len() != y.len() {
+                return Err(error(format!(
+                    "{} input records and {} output records; give one outputs array per inputs array",
+                    u.len(),
+                    y.len()
+                )));
+            }
+            if u.is_empty() {
+                return Err(error("no records given"));
+            }
+            (u, y, true)
+        }
+        (None, None) => (vec![inputs.clone()], vec![outputs.clone()], false),
+        _ => {
+            return Err(error(
+                "inputs and outputs: one is a list of records and the other is not; give both as arrays (one record) or both as lists of arrays (several)",
+            ))
+        }
+    };
+    let mut recs = Records {
+        inputs: Vec::with_capacity(u_items.len()),
+        outputs: Vec::with_capacity(u_items.len()),
+    };
+    for (k, (u, y)) in u_items.iter().zip(&y_items).enumerate() {
+        let name = |what: &str| {
+            if several {
+                format!("{what}[{k}]")
+            } else {
+                what.to_string()
+            }
+        };
+        let u = columns(py, u, &name("inputs"))?;
+        let y = columns(py, y, &name("outputs"))?;
+        let (nu, ny) = (u.first().map_or(0, Vec::len), y.first().map_or(0, Vec::len));
+        if u.is_empty() || y.is_empty() {
+            return Err(error(format!(
+                "{}: no channels; give at least one input and one output column",
+                if u.is_empty() {
+                    name("inputs")
+                } else {
+                    name("outputs")
+                }
+            )));
+        }
+        if nu != ny {
+            return Err(error(format!(
+                "{} has {nu} rows and {} has {ny}; each row is one sample of every channel, so both need the same number of rows",
+                name("inputs"),
+                name("outputs")
+            )));
+        }
+        if nu == 0 {
+            return Err(error(format!("{}: no samples", name("inputs"))));
+        }
+        if let Some((r, q)) = expected {
+            for (what, found, want) in [("inputs", u.len(), r), ("outputs", y.len(), q)] {
+                if found != want {
+                    return Err(error(format!(
+                        "{}: {found} columns, expected {want} (one per {})",
+                        name(what),
+                        if what == "inputs" {
+                            "input of the detector, in its order"
+                        } else {
+                            "output of the detector, in its order"
+                        }
+                    )));
+                }
+            }
+        } else if let (Some(first_u), Some(first_y)) = (recs.inputs.first(), recs.outputs.first()) {
+            let (r, q): (usize, usize) = (first_u.len(), first_y.len());
+            if u.len() != r || y.len() != q {
+                return Err(error(format!(
+                    "record {k}: {} inputs and {} outputs, record 0 has {r} and {q}; every record needs the same channels",
+                    u.len(),
+                    y.len()
+                )));
+            }
+        }
+        recs.inputs.push(u);
+        recs.outputs.push(y);
+    }
+    Ok(recs)
+}
+
+/// Channel names: the given ones (checked against the count) or `prefix1 .. prefixN`.
+pub fn names(
+    given: Option<Vec<String>>,
+    count: usize,
+    prefix: &str,
+    what: &str,
+) -> PyResult<Vec<String>> {
+    match given {
+        Some(names) if names.len() != count => Err(error(format!(
+            "{what}: {} names for {count} columns",
+            names.len()
+        ))),
+        Some(names) => Ok(names),
+        None => Ok((1..=count).map(|i| format!("{prefix}{i}")).collect()),
+    }
+}
+
+/// Checks a sample time.
+pub fn check_dt(dt: f64) -> PyResult<f64> {
+    if !(dt.is_finite() && (imatrix::MIN_DT..=imatrix::MAX_DT).contains(&dt)) {
+        return Err(error(format!(
+            "dt = {dt} s: the sample time must be a finite number of seconds from {} to {}",
+            imatrix::MIN_DT,
+            imatrix::MAX_DT
+        )));
+    }
+    Ok(dt)
+}
+
+/// A JSON text as Python objects (dicts, lists, floats).
+pub fn from_json<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+/// A serializable value as Python objects.
+pub fn to_python<'py, T: serde::Serialize>(
+    py: Python<'py>,
+    value: &T,
+) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(value).map_err(|e| error(e.to_string()))?;
+    from_json(py, &text)
+}
+
+/// Issues a Python warning of category `fdi.FdiWarning`.
+pub fn warn(py: Python<'_>, message: &str) -> PyResult<()> {
+    let category = py.get_type::<crate::FdiWarning>();
+    py.import("warnings")?
+        .call_method1("warn", (message, category, 1))?;
+    Ok(())
+}

@@ -1,0 +1,123 @@
+//! `fdi.design`: identification settings searched and scored on held-out healthy data, the
+//! best detector calibrated (method.md section 8), as `fdi design` does.
+
+use crate::arrays::{self, error};
+use crate::detector::Detector;
+use crate::model::{self, Model};
+use ::design::{DesignError, DesignParams};
+use imatrix::alarm::CalibrationParams;
+use pyo3::prelude::*;
+
+/// What `fdi.design` found.
+#[pyclass(module = "fdi", frozen, get_all)]
+pub struct Design {
+    /// The calibrated detector of the winning settings.
+    pub detector: Py<Detector>,
+    /// Its identified model.
+    pub model: Py<Model>,
+    /// Every candidate scored: dicts with `observer_order`, `order`, `alpha`, `beta`,
+    /// `horizon`, `rel_tol`, `contrast` (per actuator), `score` (the worst actuator's),
+    /// `unstable` and `failed`.
+    pub candidates: Py<PyAny>,
+    /// Index of the winner in `candidates`.
+    pub chosen: usize,
+    /// Index of the best score in `candidates`.
+    pub best: usize,
+    /// The data identified on, in words.
+    pub identified_on: String,
+    /// The held-out data scored and calibrated on, in words.
+    pub scored_on: String,
+}
+
+/// Designs a calibrated detector from healthy records (one record, or lists of records):
+/// with one record its last `holdout` fraction is held out, with several the last record;
+/// observer and model orders are searched and every candidate scored by its worst
+/// actuator's contrast on the held-out data; the smallest model within 5% of the best wins.
+/// Raises when the best contrast is below `min_contrast`.
+#[pyfunction]
+#[pyo3(signature = (inputs, outputs, dt, *, input_names=None, output_names=None, false_alarm_rate=0.1, window=None, observer_orders=None, orders=None, max_order=400, min_contrast=10.0, holdout=0.4, variant="auto", from_rest=false))]
+#[allow(clippy::too_many_arguments)]
+pub fn design(
+    py: Python<'_>,
+    inputs: &Bound<'_, PyAny>,
+    outputs: &Bound<'_, PyAny>,
+    dt: f64,
+    input_names: Option<Vec<String>>,
+    output_names: Option<Vec<String>>,
+    false_alarm_rate: f64,
+    window: Option<usize>,
+    observer_orders: Option<Vec<usize>>,
+    orders: Option<Vec<usize>>,
+    max_order: usize,
+    min_contrast: f64,
+    holdout: f64,
+    variant: &str,
+    from_rest: bool,
+) -> PyResult<Design> {
+    let dt = arrays::check_dt(dt)?;
+    let recs = arrays::records(py, inputs, outputs, None)?;
+    let input_names = arrays::names(input_names, recs.r(), "u", "input_names")?;
+    let output_names = arrays::names(output_names, recs.q(), "y", "output_names")?;
+    recs.check_finite(&input_names, &output_names)?;
+    let params = DesignParams {
+        observer_order_list: observer_orders,
+        order_list: orders,
+        max_order,
+        variant: crate::detector::variant(variant)?,
+        holdout,
+        min_contrast,
+        calibration: CalibrationParams {
+            window: window.unwrap_or(CalibrationParams::default().window),
+            false_alarm_rate,
+            ..Default::default()
+        },
+        initial_state: model::initial_state(from_rest),
+        ..Default::default()
+    };
+    let found = model::with_records(&recs, |io| {
+        py.detach(|| ::design::design(io, dt, input_names, output_names, &params))
+    });
+    let d = match found {
+        Ok(d) => d,
+        Err(e @ DesignError::LowContrast { .. }) => {
+            return Err(error(format!(
+                "designing a detector: {e}. {} (min_contrast)",
+                ::design::LOW_CONTRAST_ADVICE
+            )))
+        }
+        Err(e) => {
+            return Err(error(format!(
+                "designing a detector: {}",
+                arrays::report(&e)
+            )))
+        }
+    };
+    if let Some(s) = &d.detector.design {
+        for p in imatrix::check::check(&d.detector, Some((&s.contrast, min_contrast))) {
+            arrays::warn(py, &p.message)?;
+        }
+    }
+    if let Some(why) = &d.no_delivered {
+        arrays::warn(py, &format!("no delivered-fraction test: {why}"))?;
+    }
+    Ok(Design {
+        candidates: arrays::to_python(py, &d.candidates)?.unbind(),
+        chosen: d.chosen,
+        best: d.best,
+        identified_on: d.split.identified_on(),
+        scored_on: d.split.scored_on(),
+        model: Py::new(
+            py,
+            Model {
+                file: d.identified.model_file(),
+            },
+        )?,
+        detector: Py::new(
+            py,
+            Detector {
+                det: d.detector,
+                contrast: None,
+            },
+        )?,
+    })
+}

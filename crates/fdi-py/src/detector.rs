@@ -1,0 +1,488 @@
+//! `fdi.synthesize`, `fdi.Detector`, `fdi.Monitored` and `fdi.Stream`: the interaction-matrix
+//! detection equations (Eqs. 9-16), their calibration on healthy records and monitoring, in
+//! batch and sample by sample.
+
+use crate::arrays::{self, error, fail};
+use crate::model::Model;
+use imatrix::alarm::{AlarmChange, CalibrationParams};
+use imatrix::monitor::{Events, Monitor, Monitored as Run, Time};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use std::path::PathBuf;
+
+/// The detection-equation variant from its name.
+pub fn variant(name: &str) -> PyResult<Option<imatrix::Variant>> {
+    match name {
+        "auto" => Ok(None),
+        "displacement" => Ok(Some(imatrix::Variant::Displacement)),
+        "acceleration" => Ok(Some(imatrix::Variant::Acceleration)),
+        other => Err(error(format!(
+            "variant {other:?}: expected \"auto\", \"displacement\" or \"acceleration\""
+        ))),
+    }
+}
+
+/// Raises the detector checks' errors ([`imatrix::check`]) and warns of the rest.
+fn check(py: Python<'_>, det: &imatrix::Detector, contrast: Option<(&[f64], f64)>) -> PyResult<()> {
+    let problems = imatrix::check::check(det, contrast);
+    let errors: Vec<&str> = problems
+        .iter()
+        .filter(|p| p.severity == imatrix::check::Severity::Error)
+        .map(|p| p.message.as_str())
+        .collect();
+    if !errors.is_empty() {
+        return Err(error(errors.join("; and ")));
+    }
+    for p in &problems {
+        arrays::warn(py, &p.message)?;
+    }
+    Ok(())
+}
+
+/// Builds one detection equation per actuator from a model (Eqs. 9-16 of method.md): the
+/// horizon `p` defaults to the smallest that satisfies the existence condition (Eq. 12),
+/// the variant to what the model's `D` says. Refuses (raises) a detector whose equations
+/// are not finite or would amplify sensor noise beyond use, as `fdi synthesize` does.
+#[pyfunction]
+#[pyo3(signature = (model, *, horizon=None, variant="auto", rel_tol=1e-10))]
+pub fn synthesize(
+    py: Python<'_>,
+    model: &Model,
+    horizon: Option<usize>,
+    variant: &str,
+    rel_tol: f64,
+) -> PyResult<Detector> {
+    let params = imatrix::SynthesisParams {
+        horizon,
+        variant: self::variant(variant)?,
+        rel_tol,
+        direct_term_se: imatrix::direct_term_se_of(&model.file),
+        ..Default::default()
+    };
+    let det = py
+        .detach(|| imatrix::synthesize(&model.file.model, &params))
+        .map_err(|e| error(format!("synthesizing detectors: {}", arrays::report(&e))))?;
+    check(py, &det, None)?;
+    Ok(Detector {
+        det,
+        contrast: None,
+    })
+}
+
+/// The detection equations of every actuator, with (once calibrated) their alarm
+/// thresholds: the content of the CLI's detector file.
+#[pyclass(module = "fdi")]
+pub struct Detector {
+    pub det: imatrix::Detector,
+    /// The contrast measured by the last calibration.
+    pub contrast: Option<Vec<f64>>,
+}
+
+impl Detector {
+    /// Reads records shaped for the detector.
+    fn records(
+        &self,
+        py: Python<'_>,
+        inputs: &Bound<'_, PyAny>,
+        outputs: &Bound<'_, PyAny>,
+    ) -> PyResult<arrays::Records> {
+        let det = &self.det;
+        let recs = arrays::records(
+            py,
+            inputs,
+            outputs,
+            Some((det.inputs.len(), det.outputs.len())),
+        )?;
+        recs.check_finite(&det.inputs, &det.outputs)?;
+        Ok(recs)
+    }
+
+    /// Monitors each record from `t0`.
+    fn run(&self, py: Python<'_>, recs: &arrays::Records, t0: f64) -> PyResult<Vec<Run>> {
+        let det = &self.det;
+        let (u, y) = recs.io();
+        py.detach(|| {
+            u.iter()
+                .zip(&y)
+                .map(|(u, y)| {
+                    imatrix::monitor::monitor(det, Time::Uniform { t0, dt: det.dt }, y, u)
+                })
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .map_err(fail)
+    }
+}
+
+#[pymethods]
+impl Detector {
+    /// Input (actuator) names, in the order of the residual columns.
+    #[getter]
+    fn inputs(&self) -> Vec<String> {
+        self.det.inputs.clone()
+    }
+
+    /// Output (sensor) names.
+    #[getter]
+    fn outputs(&self) -> Vec<String> {
+        self.det.outputs.clone()
+    }
+
+    /// Sample time, s.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.det.dt
+    }
+
+    /// Horizon `p`: each residual uses the last `p + 1` samples (Eq. 16).
+    #[getter]
+    fn horizon(&self) -> usize {
+        self.det.horizon
+    }
+
+    /// `displacement` or `acceleration` (method.md section 3).
+    #[getter]
+    fn variant(&self) -> &'static str {
+        self.det.variant.name()
+    }
+
+    /// Whether the detector has alarm thresholds.
+    #[getter]
+    fn calibrated(&self) -> bool {
+        self.det.calibration.is_some()
+    }
+
+    /// The alarm threshold of each actuator's windowed RMS (residual units), once
+    /// calibrated.
+    #[getter]
+    fn thresholds<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        let cal = self.det.calibration.as_ref()?;
+        Some(
+            cal.actuators
+                .iter()
+                .map(|a| a.threshold)
+                .collect::<Vec<_>>()
+                .into_pyarray(py),
+        )
+    }
+
+    /// Per actuator, what a total failure would show over the healthy residual
+    /// (`RMS(signature) / RMS(residual)` on healthy data, method.md section 8): from the
+    /// last `calibrate`, or from `fdi.design`'s held-out data; `None` when not measured.
+    #[getter]
+    fn contrast<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        let c = self
+            .contrast
+            .clone()
+            .or_else(|| self.det.design.as_ref().map(|d| d.contrast.clone()))?;
+        Some(c.into_pyarray(py))
+    }
+
+    /// The detector file's content as dicts and lists.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        arrays::from_json(py, &self.det.to_json())
+    }
+
+    /// Calibrates the alarm thresholds on healthy records (one record, or lists of
+    /// records), the energy test and, when the records are long enough, the
+    /// delivered-fraction test (method.md section 8), for `false_alarm_rate` false alarms
+    /// per hour; measures the contrast and raises if an actuator's is below `min_contrast`,
+    /// as `fdi synthesize --calibrate` does. Returns the contrast per actuator.
+    #[pyo3(signature = (inputs, outputs, *, false_alarm_rate=0.1, window=None, min_contrast=10.0))]
+    fn calibrate<'py>(
+        &mut self,
+        py: Python<'py>,
+        inputs: &Bound<'py, PyAny>,
+        outputs: &Bound<'py, PyAny>,
+        false_alarm_rate: f64,
+        window: Option<usize>,
+        min_contrast: f64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let recs = self.records(py, inputs, outputs)?;
+        let healthy = self.run(py, &recs, 0.0)?;
+        let params = CalibrationParams {
+            window: window.unwrap_or(CalibrationParams::default().window),
+            false_alarm_rate,
+            ..Default::default()
+        };
+        let det = &self.det;
+        let done = py
+            .detach(|| imatrix::healthy::calibrate_monitored(det, healthy, &params))
+            .map_err(|e| {
+                error(format!(
+                    "calibrating the alarm thresholds: {}",
+                    arrays::report(&e)
+                ))
+            })?;
+        if let Some(why) = &done.no_delivered {
+            arrays::warn(py, &format!("no delivered-fraction test: {why}"))?;
+        }
+        let mut calibrated = self.det.clone();
+        calibrated.calibration = Some(done.calibration);
+        check(py, &calibrated, Some((&done.contrast, min_contrast)))?;
+        self.det = calibrated;
+        self.contrast = Some(done.contrast.clone());
+        Ok(done.contrast.into_pyarray(py))
+    }
+
+    /// The residual of each actuator's detection equation (Eq. 16), one row per sample
+    /// from sample `p` on: `(N - p) x r`, columns in the order of `inputs`.
+    fn residuals<'py>(
+        &self,
+        py: Python<'py>,
+        inputs: &Bound<'py, PyAny>,
+        outputs: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let recs = self.records(py, inputs, outputs)?;
+        if recs.inputs.len() != 1 {
+            return Err(error(
+                "residuals takes one record (arrays, not lists of arrays)",
+            ));
+        }
+        let det = &self.det;
+        let (u, y) = recs.io();
+        let e = py
+            .detach(|| imatrix::residuals(det, &y[0], &u[0]))
+            .map_err(fail)?;
+        for (i, col) in e.iter().enumerate() {
+            if let Some(k) = col.iter().position(|v| !v.is_finite()) {
+                return Err(fail(imatrix::monitor::MonitorError::Overflow {
+                    sample: (k + det.horizon) as u64,
+                    actuator: det.inputs[i].clone(),
+                }));
+            }
+        }
+        Ok(arrays::columns_to_numpy(py, &e))
+    }
+
+    /// Monitors one record: residuals (Eq. 16), and with a calibration the windowed
+    /// statistic, the alarms (the CLI's events file as dicts) and the delivered fraction of
+    /// each actuator. Times are the record's time stamps `t` (checked against the
+    /// detector's sample time, as a CSV's time column is) or, without them, `t0 + k dt`.
+    #[pyo3(signature = (inputs, outputs, *, t=None, t0=0.0))]
+    fn monitor(
+        &self,
+        py: Python<'_>,
+        inputs: &Bound<'_, PyAny>,
+        outputs: &Bound<'_, PyAny>,
+        t: Option<&Bound<'_, PyAny>>,
+        t0: f64,
+    ) -> PyResult<Monitored> {
+        if !t0.is_finite() {
+            return Err(error(format!("t0 = {t0}: not a finite time")));
+        }
+        let recs = self.records(py, inputs, outputs)?;
+        if recs.inputs.len() != 1 {
+            return Err(error(
+                "monitor takes one record (arrays, not lists of arrays)",
+            ));
+        }
+        let Some(t) = t else {
+            let out = self.run(py, &recs, t0)?.remove(0);
+            return Monitored::new(py, &self.det, out);
+        };
+        let mut stamps = arrays::columns(py, t, "t")?;
+        if stamps.len() != 1 {
+            return Err(error("t: one time stamp per row (a 1-D array)"));
+        }
+        let stamps = stamps.remove(0);
+        let det = &self.det;
+        let (u, y) = recs.io();
+        let out = py
+            .detach(|| imatrix::monitor::monitor(det, Time::Stamps(&stamps), &y[0], &u[0]))
+            .map_err(fail)?;
+        Monitored::new(py, &self.det, out)
+    }
+
+    /// A sample-by-sample monitor (constant memory and work per sample).
+    #[pyo3(signature = (*, t0=0.0))]
+    fn stream(&self, t0: f64) -> PyResult<Stream> {
+        if !t0.is_finite() {
+            return Err(error(format!("t0 = {t0}: not a finite time")));
+        }
+        Ok(Stream {
+            monitor: Monitor::new(&self.det).map_err(fail)?,
+            det: self.det.clone(),
+            t0,
+        })
+    }
+
+    /// Writes the detector file (the CLI's format; written to a temporary file and
+    /// renamed).
+    fn save(&self, path: PathBuf) -> PyResult<()> {
+        self.det.write(&path).map_err(fail)
+    }
+
+    /// Reads a detector file (written by `fdi synthesize`, `fdi design` or `save`).
+    #[staticmethod]
+    fn load(path: PathBuf) -> PyResult<Detector> {
+        Ok(Detector {
+            det: imatrix::Detector::read(&path).map_err(fail)?,
+            contrast: None,
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Detector(inputs={:?}, outputs={:?}, horizon={}, variant={:?}, calibrated={})",
+            self.det.inputs,
+            self.det.outputs,
+            self.det.horizon,
+            self.det.variant.name(),
+            if self.det.calibration.is_some() {
+                "True"
+            } else {
+                "False"
+            }
+        )
+    }
+}
+
+/// What monitoring a record gave.
+#[pyclass(module = "fdi", frozen, get_all)]
+pub struct Monitored {
+    /// Time of each residual row, s.
+    pub t: Py<PyArray1<f64>>,
+    /// `(N - p) x r` residuals.
+    pub residuals: Py<PyArray2<f64>>,
+    /// `(N - p) x r` windowed RMS of each residual (with a calibration), else `None`.
+    pub levels: Option<Py<PyArray2<f64>>>,
+    /// The events file as dicts (`{"actuators": [{"name", "threshold", "alarms": [...]}]}`),
+    /// with a calibration; else `None`.
+    pub alarms: Option<Py<PyAny>>,
+    /// `(N - p) x r` delivered fraction over the longest full window (NaN until a window is
+    /// full), with a delivered-fraction calibration; else `None`.
+    pub delivered: Option<Py<PyArray2<f64>>>,
+    /// Its 95% interval's lower bound, like `delivered`.
+    pub delivered_lo: Option<Py<PyArray2<f64>>>,
+    /// Its 95% interval's upper bound, like `delivered`.
+    pub delivered_hi: Option<Py<PyArray2<f64>>>,
+    /// `{"rows", "rms", "max_abs"}` of the residuals.
+    pub summary: Py<PyAny>,
+}
+
+impl Monitored {
+    fn new(py: Python<'_>, det: &imatrix::Detector, out: Run) -> PyResult<Self> {
+        let delivered = imatrix::monitor::delivered_series(det, &out);
+        let series = |pick: fn(&imatrix::delivered::Estimate) -> f64| {
+            delivered.as_ref().map(|d| {
+                let n = out.time.len();
+                Array2::from_shape_fn((n, d.len()), |(k, i)| {
+                    d[i][k].as_ref().map_or(f64::NAN, pick)
+                })
+                .into_pyarray(py)
+                .unbind()
+            })
+        };
+        let alarms = match (&det.calibration, &out.alarms) {
+            (Some(cal), Some(found)) => {
+                Some(arrays::from_json(py, &Events::new(cal, found).to_json())?.unbind())
+            }
+            _ => None,
+        };
+        Ok(Monitored {
+            delivered: series(|e| e.delivered),
+            delivered_lo: series(|e| e.ci[0]),
+            delivered_hi: series(|e| e.ci[1]),
+            t: out.time.clone().into_pyarray(py).unbind(),
+            residuals: arrays::columns_to_numpy(py, &out.residuals).unbind(),
+            levels: out
+                .levels
+                .as_ref()
+                .map(|l| arrays::columns_to_numpy(py, l).unbind()),
+            alarms,
+            summary: arrays::to_python(py, &out.summary)?.unbind(),
+        })
+    }
+}
+
+/// Sample-by-sample monitoring: `push` one sample at a time (from an acquisition loop);
+/// the same numbers as `Detector.monitor` on the whole record.
+#[pyclass(module = "fdi")]
+pub struct Stream {
+    monitor: Monitor,
+    det: imatrix::Detector,
+    t0: f64,
+}
+
+#[pymethods]
+impl Stream {
+    /// Pushes one sample: `inputs` one commanded value per actuator, `outputs` one value
+    /// per sensor, in the detector's order, at time `t` (default: `t0 + k dt`). Returns
+    /// `None` until `p + 1` samples have been seen, then a dict with `t`, `residuals`,
+    /// `levels` (with a calibration) and `changes` (alarms that came on or went off). A
+    /// refused sample (NaN, wrong count, time step) raises and changes nothing.
+    #[pyo3(signature = (inputs, outputs, t=None))]
+    fn push<'py>(
+        &mut self,
+        py: Python<'py>,
+        inputs: Vec<f64>,
+        outputs: Vec<f64>,
+        t: Option<f64>,
+    ) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let t = t.unwrap_or(self.t0 + self.monitor.samples() as f64 * self.det.dt);
+        let Some(step) = self.monitor.push(t, &outputs, &inputs).map_err(fail)? else {
+            return Ok(None);
+        };
+        let out = PyDict::new(py);
+        out.set_item("t", step.t)?;
+        out.set_item("residuals", step.residuals.to_vec())?;
+        out.set_item("levels", step.levels.map(<[f64]>::to_vec))?;
+        let changes = PyList::empty(py);
+        for change in step.changes {
+            let c = PyDict::new(py);
+            match *change {
+                AlarmChange::On { actuator, t, level } => {
+                    c.set_item("actuator", &self.det.inputs[actuator])?;
+                    c.set_item("alarm", "on")?;
+                    c.set_item("t", t)?;
+                    c.set_item("level", level)?;
+                }
+                AlarmChange::Off { actuator, alarm } => {
+                    c.set_item("actuator", &self.det.inputs[actuator])?;
+                    c.set_item("alarm", "off")?;
+                    c.set_item("t", alarm.end)?;
+                    c.set_item("interval", arrays::to_python(py, &alarm)?)?;
+                }
+            }
+            changes.append(c)?;
+        }
+        out.set_item("changes", changes)?;
+        Ok(Some(out))
+    }
+
+    /// Samples accepted so far.
+    #[getter]
+    fn samples(&self) -> u64 {
+        self.monitor.samples()
+    }
+
+    /// The alarms so far as the events file lists them (those still on have `end: None`);
+    /// `None` without a calibration.
+    #[getter]
+    fn alarms<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        match (&self.det.calibration, self.monitor.alarms()) {
+            (Some(cal), Some(found)) => Ok(Some(arrays::from_json(
+                py,
+                &Events::new(cal, &found).to_json(),
+            )?)),
+            _ => Ok(None),
+        }
+    }
+
+    /// `{"rows", "rms", "max_abs"}` of the residuals so far.
+    #[getter]
+    fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        arrays::to_python(py, &self.monitor.summary())
+    }
+
+    /// The delivered fraction of each actuator over the longest full window (`None` per
+    /// actuator until one is full, or without a delivered-fraction calibration).
+    #[getter]
+    fn delivered(&self) -> Vec<Option<f64>> {
+        (0..self.det.inputs.len())
+            .map(|i| self.monitor.delivered(i).map(|e| e.delivered))
+            .collect()
+    }
+}

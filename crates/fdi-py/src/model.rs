@@ -1,0 +1,328 @@
+//! `fdi.identify` and `fdi.Model`: OKID + ERA (method.md sections 5-6) on numpy records,
+//! and the model file.
+
+use crate::arrays::{self, error, fail};
+use lti::model_file::ModelFile;
+use lti::StateSpace;
+use numpy::{Complex64, IntoPyArray, PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use std::path::PathBuf;
+
+/// A discrete state-space model `x(k+1) = A x(k) + B u(k)`, `y(k) = C x(k) + D u(k)`
+/// (Eq. 1), with its channel names, sample time and, when identified, what identification
+/// learnt (modes, Hankel singular values, fit). The same content as the CLI's model file.
+#[pyclass(module = "fdi", frozen)]
+pub struct Model {
+    pub file: ModelFile,
+}
+
+impl Model {
+    /// The identification metadata, if the model was identified.
+    fn identification(&self) -> Option<&serde_json::Value> {
+        self.file.extra.get("identification")
+    }
+}
+
+#[pymethods]
+impl Model {
+    /// The state matrix `A` (n x n).
+    #[getter]
+    fn a<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        arrays::to_numpy(py, self.file.model.a())
+    }
+
+    /// The input matrix `B` (n x r).
+    #[getter]
+    fn b<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        arrays::to_numpy(py, self.file.model.b())
+    }
+
+    /// The output matrix `C` (q x n).
+    #[getter]
+    fn c<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        arrays::to_numpy(py, self.file.model.c())
+    }
+
+    /// The direct term `D` (q x r).
+    #[getter]
+    fn d<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        arrays::to_numpy(py, self.file.model.d())
+    }
+
+    /// Sample time, s.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.file.model.dt()
+    }
+
+    /// Input (actuator) names.
+    #[getter]
+    fn inputs(&self) -> Vec<String> {
+        self.file.model.inputs().to_vec()
+    }
+
+    /// Output (sensor) names.
+    #[getter]
+    fn outputs(&self) -> Vec<String> {
+        self.file.model.outputs().to_vec()
+    }
+
+    /// Model order `n`.
+    #[getter]
+    fn order(&self) -> usize {
+        self.file.model.n()
+    }
+
+    /// The eigenvalues of `A`.
+    #[getter]
+    fn poles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<Complex64>> {
+        self.file
+            .model
+            .poles()
+            .into_iter()
+            .map(|l| Complex64::new(l.re, l.im))
+            .collect::<Vec<_>>()
+            .into_pyarray(py)
+    }
+
+    /// The largest `|lambda|` of `A` (at least 1: unstable).
+    #[getter]
+    fn spectral_radius(&self) -> f64 {
+        self.file.model.spectral_radius()
+    }
+
+    /// The modes, by frequency: dicts with `frequency_hz`, `damping_ratio`, `eigenvalue`
+    /// and, for an identified model, `mpc` and `emac` (ERA's modal accuracy indicators,
+    /// method.md section 6) and `shape`; without identification `mpc` and `emac` are
+    /// `None`.
+    #[getter]
+    fn modes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        if let Some(modes) = self.identification().and_then(|id| id.get("modes")) {
+            return arrays::to_python(py, modes);
+        }
+        let dt = self.file.model.dt();
+        let mut poles: Vec<faer::c64> = self
+            .file
+            .model
+            .poles()
+            .into_iter()
+            .filter(|l| l.im >= 0.0)
+            .collect();
+        poles.sort_by(|a, b| {
+            let fa = era::pole_frequency_damping(*a, dt).0;
+            fa.total_cmp(&era::pole_frequency_damping(*b, dt).0)
+        });
+        let list = PyList::empty(py);
+        for l in poles {
+            let (f, z) = era::pole_frequency_damping(l, dt);
+            let mode = PyDict::new(py);
+            mode.set_item("frequency_hz", f)?;
+            mode.set_item("damping_ratio", z)?;
+            mode.set_item("eigenvalue", (l.re, l.im))?;
+            mode.set_item("mpc", py.None())?;
+            mode.set_item("emac", py.None())?;
+            list.append(mode)?;
+        }
+        Ok(list.into_any())
+    }
+
+    /// The Hankel matrix's singular values (ERA, Eq. 31 of method.md), or `None` for a
+    /// model that was not identified.
+    #[getter]
+    fn hankel_singular_values<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        let values: Vec<f64> = self
+            .identification()?
+            .get("hankel_singular_values")
+            .and_then(|v| serde_json::from_value(v.clone()).ok())?;
+        Some(values.into_pyarray(py))
+    }
+
+    /// What identification recorded (settings, modes, fit, ...), as in the model file's
+    /// `identification` field; `None` for a model that was not identified.
+    #[getter]
+    fn identification_info<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.identification()
+            .map(|v| arrays::to_python(py, v))
+            .transpose()
+    }
+
+    /// Writes the model file (the CLI's format; written to a temporary file and renamed).
+    fn save(&self, path: PathBuf) -> PyResult<()> {
+        self.file.write(&path).map_err(fail)
+    }
+
+    /// Reads a model file (written by `fdi identify`, `fdi simulate --model-out` or
+    /// `Model.save`).
+    #[staticmethod]
+    fn load(path: PathBuf) -> PyResult<Model> {
+        Ok(Model {
+            file: ModelFile::read(&path).map_err(fail)?,
+        })
+    }
+
+    /// A model from its matrices (Eq. 1). `d` may be `None` (zero); names default to
+    /// `u1..ur`, `y1..yq`.
+    #[staticmethod]
+    #[pyo3(signature = (a, b, c, d, dt, *, inputs=None, outputs=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn from_matrices(
+        py: Python<'_>,
+        a: &Bound<'_, PyAny>,
+        b: &Bound<'_, PyAny>,
+        c: &Bound<'_, PyAny>,
+        d: Option<&Bound<'_, PyAny>>,
+        dt: f64,
+        inputs: Option<Vec<String>>,
+        outputs: Option<Vec<String>>,
+    ) -> PyResult<Model> {
+        let (a, b, c) = (
+            arrays::matrix(py, a, "a")?,
+            arrays::matrix(py, b, "b")?,
+            arrays::matrix(py, c, "c")?,
+        );
+        let d = match d {
+            Some(d) => arrays::matrix(py, d, "d")?,
+            None => faer::Mat::zeros(c.nrows(), b.ncols()),
+        };
+        let inputs = arrays::names(inputs, b.ncols(), "u", "inputs")?;
+        let outputs = arrays::names(outputs, c.nrows(), "y", "outputs")?;
+        let model = StateSpace::new(a, b, c, d, dt, inputs, outputs).map_err(fail)?;
+        Ok(Model {
+            file: ModelFile::new(model),
+        })
+    }
+
+    /// The outputs (N x q) of the model driven by `inputs` (N x r) from the state `x0`
+    /// (default rest).
+    #[pyo3(signature = (inputs, x0=None))]
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        inputs: &Bound<'py, PyAny>,
+        x0: Option<Vec<f64>>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let m = &self.file.model;
+        let u = arrays::columns(py, inputs, "inputs")?;
+        if u.len() != m.r() {
+            return Err(error(format!(
+                "inputs: {} columns, the model has {} inputs ({})",
+                u.len(),
+                m.r(),
+                m.inputs().join(", ")
+            )));
+        }
+        if let Some(x) = &x0 {
+            if x.len() != m.n() {
+                return Err(error(format!(
+                    "x0: {} values, the model has {} states",
+                    x.len(),
+                    m.n()
+                )));
+            }
+        }
+        check_inputs(&u, m.inputs())?;
+        let slices: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
+        let y = py.detach(|| m.simulate(&slices, x0.as_deref()));
+        Ok(arrays::columns_to_numpy(py, &y))
+    }
+
+    /// The model file's JSON text.
+    fn to_json(&self) -> String {
+        self.file.to_json()
+    }
+
+    fn __repr__(&self) -> String {
+        let m = &self.file.model;
+        format!(
+            "Model(order={}, inputs={:?}, outputs={:?}, dt={})",
+            m.n(),
+            m.inputs(),
+            m.outputs(),
+            m.dt()
+        )
+    }
+}
+
+/// Checks that input channels are finite.
+fn check_inputs(cols: &[Vec<f64>], names: &[String]) -> PyResult<()> {
+    for (c, col) in cols.iter().enumerate() {
+        if let Some(k) = col.iter().position(|v| !v.is_finite()) {
+            return Err(error(format!(
+                "inputs: row {k}, column {c} ({:?}): the value is {}, not a finite number",
+                names[c], col[k]
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Identifies a model from healthy records: OKID (observer Markov parameters by least
+/// squares, Eqs. 22-26 of method.md) and ERA (Eqs. 27-31), with the CLI's defaults.
+#[pyfunction]
+#[pyo3(signature = (inputs, outputs, dt, *, order=None, observer_order=None, alpha=None, beta=None, era_dc=None, from_rest=false, input_names=None, output_names=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn identify(
+    py: Python<'_>,
+    inputs: &Bound<'_, PyAny>,
+    outputs: &Bound<'_, PyAny>,
+    dt: f64,
+    order: Option<usize>,
+    observer_order: Option<usize>,
+    alpha: Option<usize>,
+    beta: Option<usize>,
+    era_dc: Option<usize>,
+    from_rest: bool,
+    input_names: Option<Vec<String>>,
+    output_names: Option<Vec<String>>,
+) -> PyResult<Model> {
+    let dt = arrays::check_dt(dt)?;
+    let recs = arrays::records(py, inputs, outputs, None)?;
+    let input_names = arrays::names(input_names, recs.r(), "u", "input_names")?;
+    let output_names = arrays::names(output_names, recs.q(), "y", "output_names")?;
+    recs.check_finite(&input_names, &output_names)?;
+    let params = sysid::IdentifyParams {
+        order,
+        observer_order,
+        alpha,
+        beta,
+        data_correlation: era_dc,
+        okid: okid::OkidParams {
+            initial_state: initial_state(from_rest),
+            ..Default::default()
+        },
+    };
+    let id = with_records(&recs, |io| {
+        py.detach(|| sysid::identify(io, dt, input_names, output_names, &params))
+    })
+    .map_err(|e| error(format!("identifying a model: {}", arrays::report(&e))))?;
+    if let Some(message) = id.instability() {
+        arrays::warn(py, &message)?;
+    }
+    Ok(Model {
+        file: id.model_file(),
+    })
+}
+
+/// What OKID assumes before each record.
+pub fn initial_state(from_rest: bool) -> okid::InitialState {
+    if from_rest {
+        okid::InitialState::Rest
+    } else {
+        okid::InitialState::Unknown
+    }
+}
+
+/// Runs `job` on the records as OKID takes them.
+pub fn with_records<T>(recs: &arrays::Records, job: impl FnOnce(&[okid::IoRecord<'_>]) -> T) -> T {
+    let (u, y) = recs.io();
+    let io: Vec<okid::IoRecord<'_>> = u
+        .iter()
+        .zip(&y)
+        .map(|(u, y)| okid::IoRecord {
+            inputs: u,
+            outputs: y,
+        })
+        .collect();
+    job(&io)
+}

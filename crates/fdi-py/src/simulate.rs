@@ -1,0 +1,178 @@
+//! `fdi.simulate`: the project's test beds (the paper's Section III system and the eight-bay
+//! truss of Section IV), as `fdi simulate` writes them.
+
+use crate::arrays::{self, error};
+use crate::model::Model;
+use lti::model_file::ModelFile;
+use numpy::IntoPyArray;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyString, PyTuple};
+use testbeds::faults::FaultInterval;
+use testbeds::{smd, truss};
+
+/// A fault given as `"u1:10-20:0.5"` (the CLI's `--fault`) or `("u1", 10, 20[, 0.5])`.
+fn fault(item: &Bound<'_, PyAny>, inputs: &[String]) -> PyResult<FaultInterval> {
+    if let Ok(text) = item.cast::<PyString>() {
+        let text: String = text.extract()?;
+        return testbeds::faults::parse(&text, inputs).map_err(|e| error(format!("faults: {e}")));
+    }
+    let Ok(tuple) = item.cast::<PyTuple>() else {
+        return Err(error(format!(
+            "faults: {item}: expected \"INPUT:START-END[:FRACTION]\" or (INPUT, START, END[, FRACTION])"
+        )));
+    };
+    let name: String = tuple.get_item(0)?.extract()?;
+    let Some(actuator) = inputs.iter().position(|n| *n == name) else {
+        return Err(error(format!(
+            "faults: {name:?} is not an input of this test bed ({})",
+            inputs.join(", ")
+        )));
+    };
+    let number = |k: usize| -> PyResult<f64> { tuple.get_item(k)?.extract() };
+    let (start, end) = (number(1)?, number(2)?);
+    let delivered = if tuple.len() > 3 { number(3)? } else { 0.0 };
+    FaultInterval {
+        actuator,
+        start,
+        end,
+        delivered,
+    }
+    .checked()
+    .map_err(|why| error(format!("faults: {item}: {why}")))
+}
+
+/// Simulates a test bed: `"truss"` (the eight-bay truss, two shakers, four accelerometers,
+/// 1 kHz; band-limited white-noise forces, 1% sensor and force noise by default) or `"smd"`
+/// (the Section III three-mass system, `dt = 0.1 s`, noise-free by default). `faulty`
+/// applies the paper's failure profile; `faults` adds intervals where an actuator delivers
+/// a fraction of its command (0: off). Returns a dict: `t`, `inputs` (N x r, the commanded
+/// forces), `outputs` (N x q), `input_names`, `output_names`, `dt`, `model` (the exact
+/// model) and `truth` (`{"faults": [...]}`, and the truss's FE modes).
+#[pyfunction]
+#[pyo3(signature = (testbed, *, seconds=50.0, noise=None, force_noise=None, band=None, faults=None, faulty=false, seed=1, measure="displacement"))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    testbed: &str,
+    seconds: f64,
+    noise: Option<f64>,
+    force_noise: Option<f64>,
+    band: Option<f64>,
+    faults: Option<Vec<Bound<'py, PyAny>>>,
+    faulty: bool,
+    seed: u64,
+    measure: &str,
+) -> PyResult<Bound<'py, PyDict>> {
+    let dt = match testbed {
+        "smd" => smd::DT,
+        "truss" => truss::DT,
+        other => {
+            return Err(error(format!(
+                "testbed {other:?}: expected \"truss\" or \"smd\""
+            )))
+        }
+    };
+    testbeds::record_length(seconds, dt).map_err(|e| error(format!("seconds: {e}")))?;
+    let fraction = |name: &str, v: f64| testbeds::noise_fraction(name, v).map_err(error);
+    let out = PyDict::new(py);
+    let (inputs, outputs, model, fault_list);
+    if testbed == "smd" {
+        let output = match measure {
+            "displacement" => smd::Output::Displacement,
+            "acceleration" => smd::Output::Acceleration,
+            other => {
+                return Err(error(format!(
+                    "measure {other:?}: expected \"displacement\" or \"acceleration\""
+                )))
+            }
+        };
+        if force_noise.is_some() || band.is_some() {
+            return Err(error("force_noise and band apply to the truss only"));
+        }
+        let exact = smd::model(output);
+        let mut list = if faulty {
+            smd::fig2_faults()
+        } else {
+            Vec::new()
+        };
+        for f in faults.iter().flatten() {
+            list.push(fault(f, exact.inputs())?);
+        }
+        let opts = smd::SimOptions {
+            output,
+            seconds,
+            noise: fraction("noise", noise.unwrap_or(0.0))?,
+            faults: list.clone(),
+            seed,
+            ..Default::default()
+        };
+        let rec = py.detach(|| smd::simulate(&exact, &opts));
+        out.set_item("t", rec.t.into_pyarray(py))?;
+        (inputs, outputs) = (rec.commanded, rec.outputs);
+        model = exact;
+        fault_list = list;
+    } else {
+        if measure != "displacement" {
+            return Err(error(
+                "measure applies to smd only: the truss has accelerometers",
+            ));
+        }
+        let names = ["u1".to_string(), "u2".to_string()];
+        let mut list = if faulty {
+            truss::paper_faults()
+        } else {
+            Vec::new()
+        };
+        for f in faults.iter().flatten() {
+            list.push(fault(f, &names)?);
+        }
+        let defaults = truss::SimOptions::default();
+        let opts = truss::SimOptions {
+            band_hz: truss::check_band("band", band.unwrap_or(defaults.band_hz)).map_err(error)?,
+            seconds,
+            sensor_noise: fraction("noise", noise.unwrap_or(0.01))?,
+            force_noise: fraction("force_noise", force_noise.unwrap_or(0.01))?,
+            faults: list.clone(),
+            seed,
+            ..defaults
+        };
+        let (rec, exact, modes) = py.detach(|| {
+            let fe = truss::fe_model();
+            (
+                truss::simulate(&opts),
+                truss::model(&fe, &[0, 1, 2, 3]),
+                truss::fe_modes(&fe),
+            )
+        });
+        out.set_item("t", rec.t.into_pyarray(py))?;
+        (inputs, outputs) = (rec.forces, rec.accelerations);
+        model = exact;
+        fault_list = list;
+        out.set_item("fe_modes", arrays::to_python(py, &modes)?)?;
+    }
+    let truth = PyList::empty(py);
+    for f in &fault_list {
+        let d = PyDict::new(py);
+        d.set_item("actuator", &model.inputs()[f.actuator])?;
+        d.set_item("start", f.start)?;
+        d.set_item("end", f.end)?;
+        d.set_item("delivered", f.delivered)?;
+        truth.append(d)?;
+    }
+    out.set_item("inputs", arrays::columns_to_numpy(py, &inputs))?;
+    out.set_item("outputs", arrays::columns_to_numpy(py, &outputs))?;
+    out.set_item("input_names", model.inputs().to_vec())?;
+    out.set_item("output_names", model.outputs().to_vec())?;
+    out.set_item("dt", dt)?;
+    out.set_item("faults", truth)?;
+    out.set_item(
+        "model",
+        Py::new(
+            py,
+            Model {
+                file: ModelFile::new(model),
+            },
+        )?,
+    )?;
+    Ok(out)
+}

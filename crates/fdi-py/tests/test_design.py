@@ -1,0 +1,32 @@
+"""fdi.design from numpy: a calibrated detector that separates failures."""
+
+import numpy as np
+import pytest
+
+import fdi
+
+
+def test_design_from_one_record_finds_every_failure():
+    h = fdi.simulate("truss", seconds=40, seed=21)
+    sel = [0, 3]
+    out = fdi.design(h["inputs"], h["outputs"][:, sel], h["dt"], input_names=["u1", "u2"], output_names=["a1", "a4"])
+    det = out.detector
+    assert det.calibrated and np.all(det.contrast > 20)
+    assert out.model.order == out.candidates[out.chosen]["order"]
+    assert out.scored_on.startswith("record 1, samples")
+    f = fdi.simulate("truss", seconds=50, seed=22, faulty=True)
+    run = det.monitor(f["inputs"], f["outputs"][:, sel])
+    starts = {a["name"]: [a2["start"] for a2 in a["alarms"]] for a in run.alarms["actuators"]}
+    assert [round(s) for s in starts["u1"]] == [20]
+    assert [round(s) for s in starts["u2"]] == [10, 30]
+    assert run.delivered is not None and run.delivered.shape == run.residuals.shape
+    inside = (run.t > 25) & (run.t < 38)
+    assert np.nanmax(np.abs(run.delivered[inside, 0])) < 0.1
+
+
+def test_design_refuses_a_record_with_no_information():
+    rng = np.random.default_rng(1)
+    u = rng.normal(size=(3000, 2))
+    y = rng.normal(size=(3000, 2))  # outputs unrelated to the inputs
+    with pytest.raises(fdi.FdiError, match="contrast"):
+        fdi.design(u, y, 0.001, observer_orders=[10], orders=[4, 6])
