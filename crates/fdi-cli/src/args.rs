@@ -79,6 +79,11 @@ pub struct SimulateArgs {
     /// repeat the flag for several. Added to --faulty's profile if both are given.
     #[arg(long, value_name = "FAULT")]
     pub fault: Vec<String>,
+    /// A sensor fault (truss), SENSOR:START-END:KIND with KIND gain=G (reads G times the
+    /// truth), dead (reads only noise), stuck (holds its value), offset=V (adds V) or dropout
+    /// (empty fields), e.g. a2:10-20:gain=0.3; repeat the flag for several.
+    #[arg(long, value_name = "FAULT")]
+    pub sensor_fault: Vec<String>,
     /// Output (sensor) noise, as a fraction of each output's RMS (0.01 is 1%); default 0 for
     /// smd, 0.01 for the truss.
     #[arg(long, value_name = "F")]
@@ -266,6 +271,11 @@ pub struct SynthesizeArgs {
     /// over its residual's: what a total failure would show) is below this.
     #[arg(long, value_name = "C", default_value_t = imatrix::check::MIN_CONTRAST, requires = "calibrate")]
     pub min_contrast: f64,
+    /// Sensor banks: with at least one more output than inputs, also build the detectors of
+    /// the model without each sensor, so that `monitor` tells a failed sensor from a failed
+    /// actuator (method.md section 8); `off` builds the full detectors only.
+    #[arg(long, value_enum, default_value_t = SensorBanks::Auto)]
+    pub sensor_banks: SensorBanks,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -534,4 +544,13 @@ mod tests {
         assert!(cli.quiet);
         assert_eq!(cli.verbose, 2);
     }
+}
+
+/// `--sensor-banks`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SensorBanks {
+    /// Build them when there are at least r + 1 outputs.
+    Auto,
+    /// Do not build them.
+    Off,
 }

@@ -353,3 +353,39 @@ pub fn design(d: &design::Design) {
     );
     synthesis(&d.detector);
 }
+
+/// The sensor alarms of a detector with sensor banks.
+pub fn sensor_alarms(det: &imatrix::Detector, sensors: &[Vec<imatrix::isolation::SensorAlarm>]) {
+    println!(
+        "{:<12} {:>7}  sensor alarms (start-end s, kind)",
+        "sensor", "count"
+    );
+    for (name, list) in det.outputs.iter().zip(sensors) {
+        let text: Vec<String> = list
+            .iter()
+            .take(6)
+            .map(|a| {
+                let end = a.end.map_or("on".to_string(), |e| format!("{e:.3}"));
+                match a.gain {
+                    Some(g) => format!("{:.3}-{end} ({} {g:.2})", a.start, a.kind),
+                    None => format!("{:.3}-{end} ({})", a.start, a.kind),
+                }
+            })
+            .collect();
+        println!(
+            "{:<12} {:>7}  {}{}",
+            name,
+            list.len(),
+            if list.is_empty() {
+                "none".to_string()
+            } else {
+                text.join(", ")
+            },
+            if list.len() > 6 {
+                format!(" and {} more", list.len() - 6)
+            } else {
+                String::new()
+            }
+        );
+    }
+}

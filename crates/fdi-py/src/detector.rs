@@ -219,11 +219,12 @@ impl Detector {
             arrays::warn(py, &format!("no delivered-fraction test: {why}"))?;
         }
         let mut calibrated = self.det.clone();
-        calibrated.calibration = Some(done.calibration);
-        check(py, &calibrated, Some((&done.contrast, min_contrast)))?;
+        let contrast = done.contrast.clone();
+        done.apply(&mut calibrated);
+        check(py, &calibrated, Some((&contrast, min_contrast)))?;
         self.det = calibrated;
-        self.contrast = Some(done.contrast.clone());
-        Ok(done.contrast.into_pyarray(py))
+        self.contrast = Some(contrast.clone());
+        Ok(contrast.into_pyarray(py))
     }
 
     /// The residual of each actuator's detection equation (Eq. 16), one row per sample
@@ -377,7 +378,9 @@ impl Monitored {
         };
         let alarms = match (&det.calibration, &out.alarms) {
             (Some(cal), Some(found)) => {
-                Some(arrays::from_json(py, &Events::new(cal, found).to_json())?.unbind())
+                let events =
+                    Events::new(cal, found).with_sensors(det, out.sensor_alarms.as_deref());
+                Some(arrays::from_json(py, &events.to_json())?.unbind())
             }
             _ => None,
         };

@@ -354,6 +354,7 @@ pub struct AlarmMonitor {
     states: Vec<State>,
     changes: Vec<AlarmChange>,
     levels: Vec<f64>,
+    on: Vec<bool>,
 }
 
 impl AlarmMonitor {
@@ -365,6 +366,7 @@ impl AlarmMonitor {
             states: vec![State::Quiet; r],
             changes: Vec::with_capacity(2 * r),
             levels: vec![0.0; r],
+            on: vec![false; r],
             cal: cal.clone(),
         }
     }
@@ -377,6 +379,11 @@ impl AlarmMonitor {
     /// The alarm changes of the last push.
     pub fn changes(&self) -> &[AlarmChange] {
         &self.changes
+    }
+
+    /// Per actuator, whether its alarm is on (or releasing) after the last push.
+    pub fn on(&self) -> &[bool] {
+        &self.on
     }
 
     /// Pushes the residuals of one sample at time `t`; returns the alarm changes it caused.
@@ -421,6 +428,7 @@ impl AlarmMonitor {
                     quiet,
                 } => self.release_or_hold(i, start, peak, since, quiet + 1),
             };
+            self.on[i] = !matches!(self.states[i], State::Quiet);
         }
         &self.changes
     }
@@ -645,6 +653,7 @@ mod tests {
             }],
             calibration: None,
             design: None,
+            sensor_banks: Vec::new(),
         }
     }
 

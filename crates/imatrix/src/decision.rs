@@ -99,6 +99,14 @@ impl Decisions {
         self.fraction.as_ref().and_then(|f| f.current(i))
     }
 
+    /// Whether actuator `i`'s alarm is on after the last push.
+    pub(crate) fn on(&self, i: usize) -> bool {
+        match &self.fraction {
+            None => self.energy.on()[i],
+            Some(_) => self.open[i].is_some(),
+        }
+    }
+
     /// The changes of the last push.
     pub(crate) fn changes(&self) -> &[AlarmChange] {
         &self.changes

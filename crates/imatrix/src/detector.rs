@@ -43,6 +43,10 @@ pub struct Detector {
     /// How `fdi design` chose the settings, if it made the detector.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub design: Option<DesignSettings>,
+    /// The leave-one-sensor-out banks ([`crate::banks`]): one per sensor, in output order,
+    /// or none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sensor_banks: Vec<crate::banks::SensorBank>,
 }
 
 /// The settings `fdi design` chose and what it measured, stored in the detector file.
@@ -296,6 +300,35 @@ impl Detector {
                     "actuator {:?}: a coefficient is not finite",
                     eq.name
                 ));
+            }
+        }
+        if !self.sensor_banks.is_empty() {
+            if self.sensor_banks.len() != q {
+                return Err(format!(
+                    "{} sensor banks for {q} outputs (one per sensor, or none)",
+                    self.sensor_banks.len()
+                ));
+            }
+            for (s, bank) in self.sensor_banks.iter().enumerate() {
+                let expected: Vec<&String> = self
+                    .outputs
+                    .iter()
+                    .filter(|o| **o != self.outputs[s])
+                    .collect();
+                let ok = bank.sensor == self.outputs[s]
+                    && bank.detector.inputs == self.inputs
+                    && bank.detector.outputs.iter().collect::<Vec<_>>() == expected
+                    && bank.detector.dt == self.dt
+                    && bank.detector.sensor_banks.is_empty();
+                if !ok {
+                    return Err(format!(
+                        "sensor bank {s} ({:?}) does not match the detector: it must leave out output {:?}, keep the other outputs and every input in order, and share dt",
+                        bank.sensor, self.outputs[s]
+                    ));
+                }
+                bank.detector
+                    .validate()
+                    .map_err(|e| format!("sensor bank {:?}: {e}", bank.sensor))?;
             }
         }
         Ok(())

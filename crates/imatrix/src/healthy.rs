@@ -72,6 +72,18 @@ pub struct Calibrated {
     pub contrast: Vec<f64>,
     /// Why the delivered-fraction test is missing, if it is.
     pub no_delivered: Option<String>,
+    /// The energy test of each sensor bank, calibrated on the same records.
+    pub banks: Vec<Calibration>,
+}
+
+impl Calibrated {
+    /// Puts the calibrations into the detector (and its banks).
+    pub fn apply(self, det: &mut Detector) {
+        det.calibration = Some(self.calibration);
+        for (bank, cal) in det.sensor_banks.iter_mut().zip(self.banks) {
+            bank.detector.calibration = Some(cal);
+        }
+    }
 }
 
 /// Calibrates the detector on healthy records it has monitored
@@ -82,16 +94,31 @@ pub fn calibrate_monitored(
     healthy: Vec<crate::monitor::Monitored>,
     params: &CalibrationParams,
 ) -> Result<Calibrated, CalibrationError> {
-    let (residuals, signatures): (Vec<_>, Vec<_>) = healthy
-        .into_iter()
-        .map(|m| (m.residuals, m.signatures))
-        .unzip();
+    let mut per_bank: Vec<Vec<Vec<Vec<f64>>>> = vec![Vec::new(); det.sensor_banks.len()];
+    let mut residuals = Vec::with_capacity(healthy.len());
+    let mut signatures = Vec::with_capacity(healthy.len());
+    for m in healthy {
+        for (b, e) in m.bank_residuals.into_iter().enumerate() {
+            if let Some(slot) = per_bank.get_mut(b) {
+                slot.push(e);
+            }
+        }
+        residuals.push(m.residuals);
+        signatures.push(m.signatures);
+    }
     let contrast = contrast(&residuals, &signatures);
     let (calibration, no_delivered) = calibrate(det, &residuals, &signatures, params)?;
+    let banks = det
+        .sensor_banks
+        .iter()
+        .zip(&per_bank)
+        .map(|(bank, res)| crate::alarm::calibrate(&bank.detector, res, params))
+        .collect::<Result<Vec<_>, _>>()?;
     Ok(Calibrated {
         calibration,
         contrast,
         no_delivered,
+        banks,
     })
 }
 

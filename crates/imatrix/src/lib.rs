@@ -46,6 +46,7 @@
 #![deny(missing_docs)]
 
 pub mod alarm;
+pub mod banks;
 pub mod check;
 mod decision;
 pub mod delivered;
@@ -53,6 +54,7 @@ mod detector;
 mod error;
 mod filter;
 pub mod healthy;
+pub mod isolation;
 pub mod monitor;
 mod synthesis;
 

@@ -41,6 +41,7 @@
 use crate::alarm::{Alarm, AlarmChange, Calibration};
 use crate::decision::Decisions;
 use crate::delivered::Estimate;
+use crate::isolation::{SensorAlarm, SensorChange};
 use crate::{Detector, ResidualFilter};
 use lti::record::{check_step, Record, RecordError, TimeStepError, TIME_STEP_TOLERANCE};
 use serde::Serialize;
@@ -392,6 +393,11 @@ pub struct Monitored {
     pub signatures: Vec<Vec<f64>>,
     /// Residual statistics.
     pub summary: Summary,
+    /// Per sensor bank ([`crate::banks`]), its residuals per actuator (each from the bank's
+    /// own horizon on); empty without banks.
+    pub bank_residuals: Vec<Vec<Vec<f64>>>,
+    /// With calibrated banks: the sensor alarms per sensor (those on at the end have no end).
+    pub sensor_alarms: Option<Vec<Vec<SensorAlarm>>>,
 }
 
 /// Refuses a sample time other than the detector's.
@@ -526,12 +532,25 @@ pub fn monitor(
     }
     let signatures =
         crate::signatures(det, inputs).map_err(|e| MonitorError::InvalidDetector(e.to_string()))?;
-    let (levels, alarms) = match &det.calibration {
-        Some(cal) => (
-            Some(crate::alarm::levels(cal, &residuals)),
-            Some(decide(cal, det, &times, &residuals, &signatures)),
-        ),
-        None => (None, None),
+    let bank_residuals = bank_residuals(det, outputs, inputs)?;
+    let (levels, alarms, sensor_alarms) = match &det.calibration {
+        Some(cal) => {
+            let (alarms, sensors) = decide(
+                cal,
+                det,
+                &times,
+                &residuals,
+                &signatures,
+                outputs,
+                &bank_residuals,
+            );
+            (
+                Some(crate::alarm::levels(cal, &residuals)),
+                Some(alarms),
+                sensors,
+            )
+        }
+        None => (None, None, None),
     };
     Ok(Monitored {
         time: times,
@@ -540,37 +559,154 @@ pub fn monitor(
         levels,
         alarms,
         summary: sums.summary(),
+        bank_residuals,
+        sensor_alarms,
     })
 }
 
-/// The alarms of a whole record, sample by sample as [`Monitor`] decides them.
+/// The residuals of every sensor bank on the record (in parallel): for bank `s`, the
+/// detectors of the model without output `s` on the other outputs.
+fn bank_residuals(
+    det: &Detector,
+    outputs: &[&[f64]],
+    inputs: &[&[f64]],
+) -> Result<Vec<Vec<Vec<f64>>>, MonitorError> {
+    use rayon::prelude::*;
+    det.sensor_banks
+        .par_iter()
+        .enumerate()
+        .map(|(s, bank)| {
+            let y: Vec<&[f64]> = outputs
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != s)
+                .map(|(_, c)| *c)
+                .collect();
+            match crate::residuals(&bank.detector, &y, inputs) {
+                // A record shorter than a bank's history: that bank has no residual.
+                Err(crate::FilterError::TooShort { .. }) => Ok(vec![Vec::new(); det.inputs.len()]),
+                other => other.map_err(|e| {
+                    MonitorError::InvalidDetector(format!("sensor bank {:?}: {e}", bank.sensor))
+                }),
+            }
+        })
+        .collect()
+}
+
+/// The calibrations of the banks, when there are banks and every one is calibrated.
+fn bank_calibrations(det: &Detector) -> Option<Vec<&Calibration>> {
+    if det.sensor_banks.is_empty() {
+        return None;
+    }
+    det.sensor_banks
+        .iter()
+        .map(|b| b.detector.calibration.as_ref())
+        .collect()
+}
+
+/// The alarms of a whole record, sample by sample as [`Monitor`] decides them; with
+/// calibrated sensor banks, the actuator alarms that every bank confirms and the sensor
+/// alarms ([`crate::isolation`]).
+#[allow(clippy::type_complexity)]
 fn decide(
     cal: &Calibration,
     det: &Detector,
     time: &[f64],
     residuals: &[Vec<f64>],
     signatures: &[Vec<f64>],
-) -> Vec<Vec<Alarm>> {
+    outputs: &[&[f64]],
+    banks: &[Vec<Vec<f64>>],
+) -> (Vec<Vec<Alarm>>, Option<Vec<Vec<SensorAlarm>>>) {
     let r = residuals.len();
     let mut dec = Decisions::new(cal, det.dt, det.horizon);
     let mut out = vec![Vec::new(); r];
     let (mut e, mut s) = (vec![0.0; r], vec![0.0; r]);
+    let bank_cals = bank_calibrations(det);
+    let mut iso = bank_cals.as_ref().map(|c| {
+        let horizon = det
+            .sensor_banks
+            .iter()
+            .map(|b| b.detector.horizon)
+            .max()
+            .unwrap_or(det.horizon);
+        crate::isolation::Isolation::new(c, cal.window, horizon)
+    });
+    let q = outputs.len();
+    let mut sensors = vec![Vec::new(); q];
+    let mut reported = vec![false; r];
+    let mut kept = Vec::new();
+    let (mut y, mut full_on) = (vec![0.0; q], vec![false; r]);
+    let mut bank_e: Vec<Vec<f64>> = vec![vec![0.0; r]; banks.len()];
     for (k, &t) in time.iter().enumerate() {
         for i in 0..r {
             e[i] = residuals[i][k];
             s[i] = signatures[i][k];
         }
         dec.push(t, &e, &s);
-        for change in dec.changes() {
+        let Some(iso) = iso.as_mut() else {
+            for change in dec.changes() {
+                if let AlarmChange::Off { actuator, alarm } = *change {
+                    out[actuator].push(alarm);
+                }
+            }
+            continue;
+        };
+        // Absolute sample index and each bank's residual at it.
+        let sample = k + det.horizon;
+        for (j, v) in y.iter_mut().enumerate() {
+            *v = outputs[j][sample];
+        }
+        for (i, on) in full_on.iter_mut().enumerate() {
+            *on = dec.on(i);
+        }
+        let mut ready: Vec<bool> = Vec::with_capacity(banks.len());
+        for (b, bank) in banks.iter().enumerate() {
+            let p = det.sensor_banks[b].detector.horizon;
+            let ok = sample >= p && bank.first().is_some_and(|c| sample - p < c.len());
+            if ok {
+                for i in 0..r {
+                    bank_e[b][i] = bank[i][sample - p];
+                }
+            }
+            ready.push(ok);
+        }
+        let views: Vec<Option<&[f64]>> = bank_e
+            .iter()
+            .zip(&ready)
+            .map(|(v, &ok)| ok.then_some(v.as_slice()))
+            .collect();
+        iso.push(t, &y, &full_on, &views);
+        for change in iso.changes() {
+            if let SensorChange::Off { sensor, alarm } = change {
+                sensors[*sensor].push(alarm.clone());
+            }
+        }
+        crate::isolation::filter_changes(
+            iso,
+            dec.changes(),
+            &mut reported,
+            &mut kept,
+            t,
+            dec.levels(),
+        );
+        for change in &kept {
             if let AlarmChange::Off { actuator, alarm } = *change {
                 out[actuator].push(alarm);
             }
         }
     }
     for (i, open) in dec.open_alarms().into_iter().enumerate() {
-        out[i].extend(open);
+        if iso.is_none() || reported[i] {
+            out[i].extend(open);
+        }
     }
-    out
+    let sensors = iso.map(|iso| {
+        for (s, open) in iso.open_alarms().into_iter().enumerate() {
+            sensors[s].extend(open);
+        }
+        sensors
+    });
+    (out, sensors)
 }
 
 /// With a delivered-fraction calibration, the windowed estimate of each actuator at every
@@ -649,12 +785,25 @@ pub struct ActuatorEvents {
     pub alarms: Vec<Alarm>,
 }
 
+/// The alarms of one sensor as the events file lists them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SensorEvents {
+    /// Output name.
+    pub name: String,
+    /// Its alarms, in time order (`end` null for one still on at the end).
+    pub alarms: Vec<SensorAlarm>,
+}
+
 /// The events file: `{"actuators": [{"name", "threshold", "alarms": [{"start", "end",
-/// "peak"}]}]}`, keys in this order.
+/// "peak"}]}]}`, keys in this order; with sensor banks also `"sensors": [{"name", "alarms":
+/// [{"start", "end", "peak", "kind"}]}]`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Events {
     /// One entry per actuator, in the detector's order.
     pub actuators: Vec<ActuatorEvents>,
+    /// One entry per sensor when the detector has sensor banks.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sensors: Vec<SensorEvents>,
 }
 
 impl Events {
@@ -671,7 +820,24 @@ impl Events {
                     alarms: list.clone(),
                 })
                 .collect(),
+            sensors: Vec::new(),
         }
+    }
+
+    /// With the sensor alarms of a detector with banks, per output.
+    pub fn with_sensors(mut self, det: &Detector, sensors: Option<&[Vec<SensorAlarm>]>) -> Self {
+        if let Some(sensors) = sensors {
+            self.sensors = det
+                .outputs
+                .iter()
+                .zip(sensors)
+                .map(|(name, alarms)| SensorEvents {
+                    name: name.clone(),
+                    alarms: alarms.clone(),
+                })
+                .collect();
+        }
+        self
     }
 
     /// The JSON text of the events file.

@@ -309,6 +309,7 @@ pub fn synthesize(
         actuators,
         calibration: None,
         design: None,
+        sensor_banks: Vec::new(),
     })
 }
 

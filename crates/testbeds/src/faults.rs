@@ -44,40 +44,79 @@ impl FaultInterval {
 /// against the test bed's input names; the error says what is wrong with `text`.
 pub fn parse(text: &str, inputs: &[String]) -> Result<FaultInterval, String> {
     let form = "expected INPUT:START-END[:FRACTION], e.g. u1:10-20:0.5";
-    let mut parts = text.splitn(3, ':');
-    let (Some(name), Some(span)) = (parts.next(), parts.next()) else {
-        return Err(format!("{text:?}: {form}"));
-    };
-    let Some(actuator) = inputs.iter().position(|n| n == name.trim()) else {
-        return Err(format!(
-            "{text:?}: {name:?} is not an input of this test bed ({})",
-            inputs.join(", ")
-        ));
-    };
-    let Some((a, b)) = span.split_once('-') else {
-        return Err(format!("{text:?}: {form}"));
-    };
-    let number = |v: &str, what: &str| -> Result<f64, String> {
-        match v.trim().parse::<f64>() {
-            Ok(x) if x.is_finite() => Ok(x),
-            _ => Err(format!(
-                "{text:?}: {what} {v:?} is not a finite number ({form})"
-            )),
-        }
-    };
-    let (start, end) = (number(a, "start")?, number(b, "end")?);
-    let delivered = match parts.next() {
-        Some(f) => number(f, "fraction")?,
+    let spec = Spec::parse(text, form, inputs, "input")?;
+    let delivered = match spec.rest {
+        Some(f) => spec.number(f, "fraction")?,
         None => 0.0,
     };
     FaultInterval {
-        actuator,
-        start,
-        end,
+        actuator: spec.channel,
+        start: spec.start,
+        end: spec.end,
         delivered,
     }
     .checked()
     .map_err(|why| format!("{text:?}: {why}"))
+}
+
+/// The common part of a fault written `NAME:START-END[:REST]`.
+pub(crate) struct Spec<'a> {
+    text: &'a str,
+    form: &'a str,
+    /// Index of `NAME` among the channel names.
+    pub channel: usize,
+    /// Start, s.
+    pub start: f64,
+    /// End, s.
+    pub end: f64,
+    /// What follows the interval.
+    pub rest: Option<&'a str>,
+}
+
+impl<'a> Spec<'a> {
+    /// Parses `text` against `names` (channels of kind `what`); `form` says the syntax.
+    pub(crate) fn parse(
+        text: &'a str,
+        form: &'a str,
+        names: &[String],
+        what: &str,
+    ) -> Result<Self, String> {
+        let mut parts = text.splitn(3, ':');
+        let (Some(name), Some(span)) = (parts.next(), parts.next()) else {
+            return Err(format!("{text:?}: {form}"));
+        };
+        let Some(channel) = names.iter().position(|n| n == name.trim()) else {
+            return Err(format!(
+                "{text:?}: {name:?} is not an {what} of this test bed ({})",
+                names.join(", ")
+            ));
+        };
+        let Some((a, b)) = span.split_once('-') else {
+            return Err(format!("{text:?}: {form}"));
+        };
+        let mut spec = Spec {
+            text,
+            form,
+            channel,
+            start: 0.0,
+            end: 0.0,
+            rest: parts.next(),
+        };
+        spec.start = spec.number(a, "start")?;
+        spec.end = spec.number(b, "end")?;
+        Ok(spec)
+    }
+
+    /// A finite number from `v`, or an error naming it `what`.
+    pub(crate) fn number(&self, v: &str, what: &str) -> Result<f64, String> {
+        match v.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => Err(format!(
+                "{:?}: {what} {v:?} is not a finite number ({})",
+                self.text, self.form
+            )),
+        }
+    }
 }
 
 impl FaultInterval {

@@ -22,6 +22,7 @@
 
 pub mod faults;
 pub mod random;
+pub mod sensors;
 pub mod signals;
 pub mod smd;
 pub mod truss;

@@ -390,6 +390,8 @@ pub struct SimOptions {
     pub force_noise: f64,
     /// Shaker-off intervals.
     pub faults: Vec<FaultInterval>,
+    /// Sensor faults (applied to the readings, after the sensor noise).
+    pub sensor_faults: Vec<crate::sensors::SensorFault>,
     /// Random seed.
     pub seed: u64,
 }
@@ -403,6 +405,7 @@ impl Default for SimOptions {
             sensor_noise: 0.01,
             force_noise: 0.01,
             faults: Vec::new(),
+            sensor_faults: Vec::new(),
             seed: 1,
         }
     }
@@ -479,6 +482,21 @@ pub fn simulate(opts: &SimOptions) -> SimRecord {
     let refs: Vec<&[f64]> = applied.iter().map(Vec::as_slice).collect();
     let mut accelerations = sys.simulate(&refs, None);
     signals::add_relative_noise(&mut rng, &mut accelerations, opts.sensor_noise);
+    if !opts.sensor_faults.is_empty() {
+        // A dead sensor reads its noise: the noise level of each channel.
+        let noise: Vec<f64> = accelerations
+            .iter()
+            .map(|a| opts.sensor_noise * signals::rms(a))
+            .collect();
+        crate::sensors::apply(
+            &mut accelerations,
+            &opts.sensor_faults,
+            0.0,
+            DT,
+            &noise,
+            opts.seed,
+        );
+    }
     let mut forces = commanded;
     for f in &mut forces {
         let std = opts.force_noise * signals::rms(f);

@@ -15,6 +15,11 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         );
     }
     if args.stream {
+        if !det.sensor_banks.is_empty() {
+            eprintln!(
+                "note: --stream runs the full detectors only; the sensor banks decide in batch monitoring (without --stream)"
+            );
+        }
         return crate::cmd::stream::run(&det, args);
     }
     let Some(out_path) = &args.out else {
@@ -36,7 +41,9 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
             args.detector.display()
         );
     }
+    // Sensor banks decide over the whole record (crate::isolation): the in-memory path.
     if args.plot.is_none()
+        && det.sensor_banks.is_empty()
         && args.truth.is_none()
         && args.delivered.is_none()
         && !is_mat
@@ -56,7 +63,8 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     let out = imatrix::monitor::monitor_record(&det, &rec, args.dt)?;
     crate::io::write_residuals(out_path, &det, &out.time, &out.residuals)?;
     if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &out.alarms) {
-        crate::io::write_events(path, &Events::new(cal, found))?;
+        let events = Events::new(cal, found).with_sensors(&det, out.sensor_alarms.as_deref());
+        crate::io::write_events(path, &events)?;
     }
     let delivered = if args.delivered.is_some() || args.plot.is_some() {
         imatrix::monitor::delivered_series(&det, &out)
@@ -129,6 +137,9 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     crate::report::monitor(&det, &out.summary);
     if let (Some(cal), Some(found)) = (&det.calibration, &out.alarms) {
         crate::report::alarms(cal, found);
+    }
+    if let Some(sensors) = &out.sensor_alarms {
+        crate::report::sensor_alarms(&det, sensors);
     }
     if args.truth.is_some() {
         crate::report::against_truth(&det, &out.time, &out.residuals, &faults);

@@ -29,6 +29,9 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
 }
 
 fn simulate_smd(args: &SimulateArgs) -> anyhow::Result<()> {
+    if !args.sensor_fault.is_empty() {
+        bail!("--sensor-fault applies to the truss only: the Section III system has one sensor per actuator (q = r), too few to tell a sensor fault from an actuator fault");
+    }
     let noise = fraction("--noise", args.noise.unwrap_or(0.0))?;
     let output = match args.measure {
         Measure::Displacement => smd::Output::Displacement,
@@ -105,6 +108,14 @@ fn simulate_truss(args: &SimulateArgs) -> anyhow::Result<()> {
     for f in &args.fault {
         faults.push(parse_fault(f, &inputs)?);
     }
+    let outputs: Vec<String> = (1..=4).map(|i| format!("a{i}")).collect();
+    let sensor_faults = args
+        .sensor_fault
+        .iter()
+        .map(|f| {
+            testbeds::sensors::parse(f, &outputs).map_err(|e| anyhow::anyhow!("--sensor-fault {e}"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let defaults = truss::SimOptions::default();
     let band_hz = truss::check_band("--band", args.band.unwrap_or(defaults.band_hz))
         .map_err(anyhow::Error::msg)?;
@@ -114,11 +125,11 @@ fn simulate_truss(args: &SimulateArgs) -> anyhow::Result<()> {
         sensor_noise: fraction("--noise", args.noise.unwrap_or(0.01))?,
         force_noise: fraction("--force-noise", args.force_noise.unwrap_or(0.01))?,
         faults: faults.clone(),
+        sensor_faults: sensor_faults.clone(),
         seed: args.seed,
         ..defaults
     };
     let rec = truss::simulate(&opts);
-    let outputs: Vec<String> = (1..=4).map(|i| format!("a{i}")).collect();
     write_record(
         &args.out,
         &rec.t,
@@ -143,13 +154,16 @@ fn simulate_truss(args: &SimulateArgs) -> anyhow::Result<()> {
             &faults,
             serde_json::to_value(truss::fe_modes(&fe))?,
         )?;
+        if !sensor_faults.is_empty() {
+            add_sensor_truth(path, &outputs, &sensor_faults)?;
+        }
     }
     eprintln!(
         "wrote {} ({} samples, dt = {} s{})",
         args.out.display(),
         rec.t.len(),
         truss::DT,
-        if faults.is_empty() {
+        if faults.is_empty() && sensor_faults.is_empty() {
             ", healthy"
         } else if args.faulty {
             ", shaker 1 off 20-40 s, shaker 2 off 10-15 s and 30-40 s"
@@ -204,5 +218,32 @@ pub fn write_truth(
     let text =
         serde_json::to_string_pretty(&serde_json::json!({"faults": faults, "modes": modes}))?
             + "\n";
+    lti::atomic::write_string(path, &text).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Adds the sensor faults to a truth file just written:
+/// `"sensor_faults": [{"sensor", "start", "end", "kind", "value"}]`.
+fn add_sensor_truth(
+    path: &Path,
+    outputs: &[String],
+    faults: &[testbeds::sensors::SensorFault],
+) -> anyhow::Result<()> {
+    use testbeds::sensors::SensorFaultKind;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut truth: serde_json::Value = serde_json::from_str(&text)?;
+    let list: Vec<serde_json::Value> = faults
+        .iter()
+        .map(|f| {
+            let value = match f.fault {
+                SensorFaultKind::Gain(g) => serde_json::json!(g),
+                SensorFaultKind::Offset(v) => serde_json::json!(v),
+                _ => serde_json::Value::Null,
+            };
+            serde_json::json!({"sensor": outputs[f.sensor], "start": f.start, "end": f.end, "kind": f.fault.name(), "value": value})
+        })
+        .collect();
+    truth["sensor_faults"] = serde_json::Value::Array(list);
+    let text = serde_json::to_string_pretty(&truth)? + "\n";
     lti::atomic::write_string(path, &text).with_context(|| format!("writing {}", path.display()))
 }

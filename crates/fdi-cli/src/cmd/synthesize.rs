@@ -19,6 +19,29 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
     };
     let mut det = imatrix::synthesize(&file.model, &params)
         .with_context(|| format!("synthesizing detectors from {}", args.model.display()))?;
+    if args.sensor_banks == crate::args::SensorBanks::Auto {
+        if imatrix::banks::possible(&file.model) {
+            det.sensor_banks = imatrix::banks::synthesize_banks(&file.model, &det, &params)
+                .with_context(|| {
+                    format!(
+                        "synthesizing the sensor banks from {} (--sensor-banks off builds the full detectors only)",
+                        args.model.display()
+                    )
+                })?;
+            eprintln!(
+                "sensor banks: {} banks of {} detectors, each without one sensor (horizon {}), to tell a failed sensor from a failed actuator",
+                det.sensor_banks.len(),
+                det.inputs.len(),
+                det.sensor_banks[0].detector.horizon
+            );
+        } else {
+            eprintln!(
+                "note: {} outputs for {} inputs: sensor faults cannot be told apart from actuator faults (that needs at least one more sensor than actuators)",
+                det.outputs.len(),
+                det.inputs.len()
+            );
+        }
+    }
     let mut contrast = None;
     if !args.calibrate.is_empty() {
         let mut healthy = Vec::with_capacity(args.calibrate.len());
@@ -41,8 +64,8 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
         if let Some(why) = &done.no_delivered {
             eprintln!("warning: no delivered-fraction test: {why}");
         }
-        det.calibration = Some(done.calibration);
-        contrast = Some(done.contrast);
+        contrast = Some(done.contrast.clone());
+        done.apply(&mut det);
     }
     let problems = imatrix::check::check(&det, contrast.as_deref().map(|c| (c, args.min_contrast)));
     crate::report::synthesis(&det);

@@ -1,0 +1,157 @@
+//! Sensor or shaker (method.md section 8): with all four accelerometers, the sensor banks
+//! name a failed sensor (30% gain, then dead; another stuck) and raise no shaker alarm
+//! meanwhile, while a shaker that is off is still named; healthy records raise nothing.
+
+mod common;
+
+use common::fdi_ok;
+use serde_json::Value;
+use std::path::Path;
+
+fn events(d: &Path, detector: &str, record: &str) -> Value {
+    fdi_ok(
+        &[
+            "monitor", detector, record, "--out", "r.csv", "--events", "e.json",
+        ],
+        d,
+    );
+    serde_json::from_str(&std::fs::read_to_string(d.join("e.json")).unwrap()).unwrap()
+}
+
+fn alarms<'a>(ev: &'a Value, group: &str, name: &str) -> &'a Vec<Value> {
+    ev[group]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|a| a["name"] == name)
+        .unwrap_or_else(|| panic!("no {group} entry {name} in {ev}"))["alarms"]
+        .as_array()
+        .unwrap()
+}
+
+/// Simulates with `extra` flags, identifies all four sensors (at identify's defaults, or
+/// the model `fdi design` chooses), synthesizes with banks, calibrates, and checks the
+/// faulty record and two healthy ones.
+fn sensor_faults_are_named(extra: &[&str], designed: bool) {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sim = |seed: &str, out: &str, more: &[&str]| {
+        let mut args = vec!["simulate", "truss", "--seed", seed, "--out", out];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(more);
+        fdi_ok(&args, d);
+    };
+    sim("31", "h1.csv", &[]);
+    sim("41", "h2.csv", &[]);
+    sim("61", "h3.csv", &[]);
+    sim("62", "h4.csv", &[]);
+    sim(
+        "51",
+        "f.csv",
+        &[
+            "--sensor-fault",
+            "a2:5-15:gain=0.3",
+            "--sensor-fault",
+            "a2:20-24:dead",
+            "--sensor-fault",
+            "a3:28-32:stuck",
+            "--fault",
+            "u1:38-44",
+        ],
+    );
+    if designed {
+        fdi_ok(
+            &[
+                "design",
+                "h1.csv",
+                "h2.csv",
+                "--inputs",
+                "u1,u2",
+                "--outputs",
+                "a1,a2,a3,a4",
+                "--out",
+                "designed.json",
+                "--model-out",
+                "m.json",
+            ],
+            d,
+        );
+    } else {
+        fdi_ok(
+            &[
+                "identify",
+                "h1.csv",
+                "--inputs",
+                "u1,u2",
+                "--outputs",
+                "a1,a2,a3,a4",
+                "--out",
+                "m.json",
+            ],
+            d,
+        );
+    }
+    fdi_ok(
+        &[
+            "synthesize",
+            "m.json",
+            "--calibrate",
+            "h2.csv",
+            "--out",
+            "det.json",
+        ],
+        d,
+    );
+    let det: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("det.json")).unwrap()).unwrap();
+    assert_eq!(det["sensor_banks"].as_array().unwrap().len(), 4);
+
+    let ev = events(d, "det.json", "f.csv");
+    // The shaker: one alarm, from within 0.1 s of 38 s; none during the sensor faults.
+    let u1 = alarms(&ev, "actuators", "u1");
+    assert_eq!(u1.len(), 1, "{ev}");
+    let start = u1[0]["start"].as_f64().unwrap();
+    assert!((38.0..38.1).contains(&start), "{ev}");
+    assert!(alarms(&ev, "actuators", "u2").is_empty(), "{ev}");
+    // The sensors: each fault named within 0.5 s, with what it was.
+    let a2 = alarms(&ev, "sensors", "a2");
+    let a3 = alarms(&ev, "sensors", "a3");
+    assert_eq!(a2.len(), 2, "{ev}");
+    assert_eq!(a3.len(), 1, "{ev}");
+    for (alarm, at, kind) in [
+        (&a2[0], 5.0, "gain"),
+        (&a2[1], 20.0, "dead"),
+        (&a3[0], 28.0, "stuck"),
+    ] {
+        let s = alarm["start"].as_f64().unwrap();
+        assert!((at..at + 0.5).contains(&s), "{alarm}");
+        assert_eq!(alarm["kind"], kind, "{alarm}");
+    }
+    let g = a2[0]["gain"].as_f64().unwrap();
+    assert!((g - 0.3).abs() < 0.05, "{g}");
+    assert!(alarms(&ev, "sensors", "a1").is_empty() && alarms(&ev, "sensors", "a4").is_empty());
+    // Healthy records of other seeds: nothing at all.
+    for rec in ["h3.csv", "h4.csv"] {
+        let ev = events(d, "det.json", rec);
+        for group in ["actuators", "sensors"] {
+            for entry in ev[group].as_array().unwrap() {
+                assert!(
+                    entry["alarms"].as_array().unwrap().is_empty(),
+                    "{rec}: {ev}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn sensor_faults_are_named_at_the_defaults() {
+    sensor_faults_are_named(&[], false);
+}
+
+#[test]
+fn sensor_faults_are_named_with_a_narrow_band_and_more_noise() {
+    // identify's default model has a contrast of 6.5 here (below synthesize's 10): the
+    // model `fdi design` picks, as the guide says for narrow bands.
+    sensor_faults_are_named(&["--band", "150", "--noise", "0.015"], true);
+}

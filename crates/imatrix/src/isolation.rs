@@ -1,0 +1,400 @@
+//! Sensor or actuator: the decision over the full detectors and the leave-one-sensor-out
+//! banks ([`crate::banks`], method.md section 8), sample by sample.
+//!
+//! - An actuator alarm of the full detectors stands (is *confirmed*) once the actuator's
+//!   residual is lit in every bank too; one that ends unconfirmed is dropped.
+//! - Sensor `s` is named when the bank without it is quiet while the full detectors and
+//!   every other bank have a residual lit, for [`SENSOR_PERSISTENCE`] windows in a row (so
+//!   that an actuator fault, which lights the banks one after the other, is confirmed
+//!   before it could pass for a sensor fault); its alarm ends when every detector that uses
+//!   the sensor is quiet again. Its start is the earliest start of the lit alarms.
+//! - While a sensor alarm is on, no actuator alarm is confirmed.
+//!
+//! What the evidence says of the sensor (`kind`) comes from its own reading over the alarm
+//! against its level before it: `stuck` (a constant), `dead` (below 15% of its level,
+//! relative to the other sensors'), `gain` (another level; `gain` the ratio), `other`.
+
+use crate::alarm::{AlarmChange, AlarmMonitor};
+use serde::{Deserialize, Serialize};
+
+/// Windows (of the energy test) the sensor pattern must hold before a sensor is named.
+pub const SENSOR_PERSISTENCE: usize = 3;
+
+/// Time constant of each sensor's reference level (mean square), in samples per window:
+/// the level follows the excitation over about this many windows.
+const LEVEL_WINDOWS: f64 = 30.0;
+
+/// One sensor alarm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensorAlarm {
+    /// Start, s.
+    pub start: f64,
+    /// End, s (`None` while on).
+    pub end: Option<f64>,
+    /// Largest windowed RMS over threshold among the detectors that use the sensor.
+    pub peak: f64,
+    /// What the evidence says: `stuck`, `dead`, `gain` or `other`.
+    pub kind: String,
+    /// With `gain`: the sensor's level over the alarm relative to before, against the other
+    /// sensors' (1: unchanged).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gain: Option<f64>,
+}
+
+/// A change of a sensor's alarm state.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SensorChange {
+    /// Sensor `sensor`'s alarm came on at `t` (its start may be earlier).
+    On {
+        /// 0-based output.
+        sensor: usize,
+        /// Time of the decision, s.
+        t: f64,
+        /// The alarm's start, s.
+        start: f64,
+    },
+    /// Its alarm ended.
+    Off {
+        /// 0-based output.
+        sensor: usize,
+        /// The finished alarm.
+        alarm: SensorAlarm,
+    },
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Moments {
+    n: f64,
+    sum_sq: f64,
+    min: f64,
+    max: f64,
+}
+
+impl Moments {
+    fn add(&mut self, v: f64) {
+        if self.n == 0.0 {
+            self.min = v;
+            self.max = v;
+        }
+        self.n += 1.0;
+        self.sum_sq += v * v;
+        self.min = self.min.min(v);
+        self.max = self.max.max(v);
+    }
+    fn merge(&mut self, o: &Moments) {
+        if o.n == 0.0 {
+            return;
+        }
+        if self.n == 0.0 {
+            *self = *o;
+            return;
+        }
+        self.n += o.n;
+        self.sum_sq += o.sum_sq;
+        self.min = self.min.min(o.min);
+        self.max = self.max.max(o.max);
+    }
+    fn ms(&self) -> f64 {
+        if self.n > 0.0 {
+            self.sum_sq / self.n
+        } else {
+            0.0
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct OpenSensor {
+    start: f64,
+    peak: f64,
+    /// Every sensor's reading over the alarm, in blocks of one window.
+    blocks: Vec<Vec<Moments>>,
+    /// Every sensor's reference mean square when it came on.
+    reference: Vec<f64>,
+}
+
+impl OpenSensor {
+    /// The readings over the alarm without its last `drop` blocks (the alarm outlasts the
+    /// fault by the residuals' history, window and hold), per sensor; and whether sensor
+    /// `s` held one value in nine blocks of ten.
+    fn moments(&self, s: usize, drop: usize) -> (Vec<Moments>, bool) {
+        let keep = self.blocks.len().saturating_sub(drop).max(1);
+        let q = self.reference.len();
+        let mut total = vec![Moments::default(); q];
+        let mut constant = 0;
+        for block in self.blocks.iter().take(keep) {
+            for (j, m) in block.iter().enumerate() {
+                total[j].merge(m);
+            }
+            if block[s].n > 1.0 && block[s].max == block[s].min {
+                constant += 1;
+            }
+        }
+        (total, 10 * constant >= 9 * keep)
+    }
+}
+
+/// The decision state.
+#[derive(Debug, Clone)]
+pub struct Isolation {
+    /// Per bank (one per sensor, in output order), its energy test.
+    banks: Vec<AlarmMonitor>,
+    thresholds: Vec<Vec<f64>>,
+    persistence: usize,
+    /// Per sensor, samples the pattern has held.
+    pending: Vec<usize>,
+    open: Vec<Option<OpenSensor>>,
+    /// Per actuator, whether its current full-detector alarm is confirmed.
+    confirmed: Vec<bool>,
+    /// Per sensor, the reference mean square (exponential average while no sensor alarm).
+    level: Vec<f64>,
+    level_alpha: f64,
+    warm: usize,
+    changes: Vec<SensorChange>,
+    any_full: bool,
+    window: usize,
+    /// Blocks of the readings left out of the evidence at an alarm's end.
+    drop: usize,
+}
+
+impl Isolation {
+    /// The decisions over banks with these calibrations (one per sensor, in output order),
+    /// the full detectors' window `window` and the banks' longest horizon `horizon`.
+    pub fn new(banks: &[&crate::alarm::Calibration], window: usize, horizon: usize) -> Self {
+        let hold = banks.iter().map(|c| c.hold).max().unwrap_or(0);
+        let w = banks
+            .iter()
+            .map(|c| c.window)
+            .max()
+            .unwrap_or(window)
+            .max(1);
+        let q = banks.len();
+        let r = banks.first().map_or(0, |c| c.actuators.len());
+        Self {
+            thresholds: banks
+                .iter()
+                .map(|c| c.actuators.iter().map(|a| a.threshold).collect())
+                .collect(),
+            banks: banks.iter().map(|c| AlarmMonitor::new(c)).collect(),
+            persistence: SENSOR_PERSISTENCE * window.max(1),
+            pending: vec![0; q],
+            open: vec![None; q],
+            confirmed: vec![false; r],
+            level: vec![0.0; q],
+            level_alpha: 1.0 / (LEVEL_WINDOWS * window.max(1) as f64),
+            warm: 0,
+            changes: Vec::with_capacity(2 * q),
+            any_full: false,
+            window: w,
+            drop: (horizon + 2 * w + hold).div_ceil(w),
+        }
+    }
+
+    /// The sensor alarm changes of the last push.
+    pub fn changes(&self) -> &[SensorChange] {
+        &self.changes
+    }
+
+    /// Whether actuator `i`'s current alarm is confirmed by every bank.
+    pub fn confirmed(&self, i: usize) -> bool {
+        self.confirmed[i]
+    }
+
+    /// Forgets actuator `i`'s confirmation (its alarm ended).
+    pub fn reset(&mut self, i: usize) {
+        self.confirmed[i] = false;
+    }
+
+    /// Whether any sensor alarm is on.
+    pub fn sensor_alarm_on(&self) -> bool {
+        self.open.iter().any(Option::is_some)
+    }
+
+    /// Pushes one sample at `t`: the outputs `y`, the full detectors' alarm state per
+    /// actuator `full_on`, and each bank's residuals (`None` while its history fills).
+    pub fn push(&mut self, t: f64, y: &[f64], full_on: &[bool], banks: &[Option<&[f64]>]) {
+        self.changes.clear();
+        for (b, e) in banks.iter().enumerate() {
+            if let Some(e) = e {
+                self.banks[b].push(t, e);
+            }
+        }
+        let q = self.banks.len();
+        let any_on = |b: usize, m: &AlarmMonitor| -> bool {
+            let _ = b;
+            m.on().iter().any(|&x| x)
+        };
+        let bank_any: Vec<bool> = self
+            .banks
+            .iter()
+            .enumerate()
+            .map(|(b, m)| any_on(b, m))
+            .collect();
+        self.any_full = full_on.iter().any(|&x| x);
+        let sensor_on = self.sensor_alarm_on();
+        // Actuator confirmation: lit in every bank, with no sensor named.
+        for (i, &on) in full_on.iter().enumerate() {
+            if on && !sensor_on && self.banks.iter().all(|m| m.on()[i]) {
+                self.confirmed[i] = true;
+            }
+        }
+        let confirming = full_on
+            .iter()
+            .enumerate()
+            .any(|(i, &on)| on && self.confirmed[i]);
+        for s in 0..q {
+            let pattern =
+                self.any_full && !bank_any[s] && (0..q).filter(|&b| b != s).all(|b| bank_any[b]);
+            if self.open[s].is_none() {
+                self.pending[s] = if pattern && !confirming {
+                    self.pending[s] + 1
+                } else {
+                    0
+                };
+                if self.pending[s] >= self.persistence {
+                    let start = (0..q)
+                        .filter(|&b| b != s)
+                        .flat_map(|b| self.banks[b].open_alarms())
+                        .flatten()
+                        .map(|a| a.start)
+                        .fold(t, f64::min);
+                    self.open[s] = Some(OpenSensor {
+                        start,
+                        peak: 0.0,
+                        blocks: vec![vec![Moments::default(); q]],
+                        reference: self.level.clone(),
+                    });
+                    self.pending[s] = 0;
+                    self.changes.push(SensorChange::On {
+                        sensor: s,
+                        t,
+                        start,
+                    });
+                }
+            }
+            if let Some(open) = self.open[s].as_mut() {
+                for (b, m) in self.banks.iter().enumerate() {
+                    if b == s {
+                        continue;
+                    }
+                    for (i, level) in m.levels().iter().enumerate() {
+                        open.peak = open.peak.max(level / self.thresholds[b][i]);
+                    }
+                }
+                if open
+                    .blocks
+                    .last()
+                    .is_some_and(|b| b[0].n as usize >= self.window)
+                {
+                    open.blocks.push(vec![Moments::default(); q]);
+                }
+                if let Some(block) = open.blocks.last_mut() {
+                    for (m, &v) in block.iter_mut().zip(y) {
+                        m.add(v);
+                    }
+                }
+                // Over when every bank that uses the sensor is quiet (the full detectors'
+                // alarms linger a delivered-fraction window more).
+                let using = (0..q).filter(|&b| b != s).any(|b| bank_any[b]);
+                if !using {
+                    if let Some(open) = self.open[s].take() {
+                        self.changes.push(SensorChange::Off {
+                            sensor: s,
+                            alarm: finish(&open, s, Some(t), self.drop),
+                        });
+                    }
+                }
+            }
+        }
+        // Reference levels follow the readings while nothing is on.
+        if !self.sensor_alarm_on() && !self.any_full {
+            self.warm += 1;
+            let a = if (self.warm as f64) < 1.0 / self.level_alpha {
+                1.0 / self.warm as f64
+            } else {
+                self.level_alpha
+            };
+            for (l, &v) in self.level.iter_mut().zip(y) {
+                *l += a * (v * v - *l);
+            }
+        }
+    }
+
+    /// The sensor alarms still on (end `None`), per sensor.
+    pub fn open_alarms(&self) -> Vec<Option<SensorAlarm>> {
+        self.open
+            .iter()
+            .enumerate()
+            .map(|(s, o)| o.as_ref().map(|o| finish(o, s, None, self.drop)))
+            .collect()
+    }
+}
+
+/// The alarm of sensor `s` with what its reading says.
+fn finish(open: &OpenSensor, s: usize, end: Option<f64>, drop: usize) -> SensorAlarm {
+    let (moments, stuck) = open.moments(s, drop);
+    let ratio = |j: usize| {
+        let r = open.reference[j];
+        if r > 0.0 {
+            (moments[j].ms() / r).sqrt()
+        } else {
+            f64::NAN
+        }
+    };
+    let mut others: Vec<f64> = (0..moments.len())
+        .filter(|&j| j != s)
+        .map(ratio)
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .collect();
+    others.sort_by(f64::total_cmp);
+    let excitation = others.get(others.len() / 2).copied().unwrap_or(1.0);
+    let g = ratio(s) / excitation;
+    let (kind, gain) = if stuck {
+        ("stuck", None)
+    } else if g.is_finite() && g < 0.15 {
+        ("dead", None)
+    } else if g.is_finite() && (g - 1.0).abs() > 0.1 {
+        ("gain", Some(g))
+    } else {
+        ("other", None)
+    };
+    SensorAlarm {
+        start: open.start,
+        end,
+        peak: open.peak,
+        kind: kind.into(),
+        gain,
+    }
+}
+
+/// Keeps the actuator alarm changes that stand: an `On` is held back until confirmed (then
+/// reported), an `Off` of an unconfirmed alarm is dropped. Returns what to report.
+pub fn filter_changes(
+    iso: &mut Isolation,
+    changes: &[AlarmChange],
+    reported: &mut [bool],
+    out: &mut Vec<AlarmChange>,
+    t: f64,
+    levels: &[f64],
+) {
+    out.clear();
+    for (i, rep) in reported.iter_mut().enumerate() {
+        if !*rep && iso.confirmed(i) {
+            *rep = true;
+            out.push(AlarmChange::On {
+                actuator: i,
+                t,
+                level: levels[i],
+            });
+        }
+    }
+    for c in changes {
+        if let AlarmChange::Off { actuator, .. } = *c {
+            if reported[actuator] {
+                out.push(*c);
+            }
+            reported[actuator] = false;
+            iso.reset(actuator);
+        }
+    }
+}
