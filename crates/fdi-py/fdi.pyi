@@ -73,7 +73,8 @@ class Monitored:
     levels: Optional[np.ndarray]
     alarms: Optional[dict[str, Any]]
     """The events file: {"actuators": [{"name", "threshold", "alarms": [{"start", "end",
-    "peak", "delivered", "delivered_ci", "explained"}]}]}."""
+    "peak", "delivered", "delivered_ci", "explained"}]}]} and, with sensor banks,
+    "sensors": [{"name", "alarms": [{"start", "end", "peak", "kind", "gain"}]}]."""
     delivered: Optional[np.ndarray]
     delivered_lo: Optional[np.ndarray]
     delivered_hi: Optional[np.ndarray]
@@ -89,7 +90,8 @@ class Stream:
     def push(
         self, inputs: Sequence[float], outputs: Sequence[float], t: Optional[float] = None
     ) -> Optional[dict[str, Any]]:
-        """None until p + 1 samples, then {"t", "residuals", "levels", "changes"}."""
+        """None until p + 1 samples, then {"t", "residuals", "levels", "changes",
+        "sensor_changes"}."""
 
 class Detector:
     """One detection equation per actuator (Eqs. 9-16) and, once calibrated, its alarm
@@ -156,7 +158,12 @@ def identify(
     """OKID (method.md Eqs. 22-26) and ERA (Eqs. 27-31) with the command line's defaults."""
 
 def synthesize(
-    model: Model, *, horizon: Optional[int] = None, variant: str = "auto", rel_tol: float = 1e-10
+    model: Model,
+    *,
+    horizon: Optional[int] = None,
+    variant: str = "auto",
+    rel_tol: float = 1e-10,
+    sensor_banks: bool = True,
 ) -> Detector:
     """The interaction-matrix detection equations (Eqs. 9-16); horizon from Eq. 12."""
 
@@ -189,6 +196,7 @@ def simulate(
     faulty: bool = False,
     seed: int = 1,
     measure: str = "displacement",
+    sensor_faults: Optional[Sequence[str]] = None,
 ) -> dict[str, Any]:
     """"truss" or "smd": {"t", "inputs", "outputs", "input_names", "output_names", "dt",
     "faults", "model"} (and "fe_modes" for the truss)."""

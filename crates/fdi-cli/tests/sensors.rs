@@ -129,6 +129,42 @@ fn sensor_faults_are_named(extra: &[&str], designed: bool) {
     }
     let g = a2[0]["gain"].as_f64().unwrap();
     assert!((g - 0.3).abs() < 0.05, "{g}");
+    // The in-memory path (with a plot) decides the same, sample for sample.
+    fdi_ok(
+        &[
+            "monitor", "det.json", "f.csv", "--out", "r2.csv", "--events", "e2.json", "--plot",
+            "p.svg",
+        ],
+        d,
+    );
+    let ev2: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("e2.json")).unwrap()).unwrap();
+    assert_eq!(ev, ev2);
+    // The real-time mode says each sensor alarm as it happens.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fdi"))
+        .args(["monitor", "det.json", "-", "--stream"])
+        .current_dir(d)
+        .stdin(std::fs::File::open(d.join("f.csv")).unwrap())
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().filter(|l| l.starts_with("# ")).collect();
+    let ons: Vec<&str> = lines
+        .iter()
+        .filter(|l| l.starts_with("# sensor alarm on"))
+        .map(|l| l.split_whitespace().nth(4).unwrap())
+        .collect();
+    assert_eq!(ons, ["a2", "a2", "a3"], "{lines:?}");
+    assert!(lines
+        .iter()
+        .any(|l| l.starts_with("# sensor alarm off a2") && l.contains("kind=dead")));
+    let shaker: Vec<&&str> = lines
+        .iter()
+        .filter(|l| l.starts_with("# alarm on"))
+        .collect();
+    assert_eq!(shaker.len(), 1, "{lines:?}");
+    assert!(shaker[0].contains(" u1 "));
     assert!(alarms(&ev, "sensors", "a1").is_empty() && alarms(&ev, "sensors", "a4").is_empty());
     // Healthy records of other seeds: nothing at all.
     for rec in ["h3.csv", "h4.csv"] {

@@ -5,6 +5,7 @@
 use crate::arrays::{self, error, fail};
 use crate::model::Model;
 use imatrix::alarm::{AlarmChange, CalibrationParams};
+use imatrix::isolation::SensorChange;
 use imatrix::monitor::{Events, Monitor, Monitored as Run, Time};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
@@ -43,16 +44,20 @@ fn check(py: Python<'_>, det: &imatrix::Detector, contrast: Option<(&[f64], f64)
 
 /// Builds one detection equation per actuator from a model (Eqs. 9-16 of method.md): the
 /// horizon `p` defaults to the smallest that satisfies the existence condition (Eq. 12),
-/// the variant to what the model's `D` says. Refuses (raises) a detector whose equations
-/// are not finite or would amplify sensor noise beyond use, as `fdi synthesize` does.
+/// the variant to what the model's `D` says. With `sensor_banks` and at least one more
+/// output than inputs, also the detectors of the model without each sensor (method.md
+/// section 8), so that monitoring tells a failed sensor from a failed actuator. Refuses
+/// (raises) a detector whose equations are not finite or would amplify sensor noise beyond
+/// use, as `fdi synthesize` does.
 #[pyfunction]
-#[pyo3(signature = (model, *, horizon=None, variant="auto", rel_tol=1e-10))]
+#[pyo3(signature = (model, *, horizon=None, variant="auto", rel_tol=1e-10, sensor_banks=true))]
 pub fn synthesize(
     py: Python<'_>,
     model: &Model,
     horizon: Option<usize>,
     variant: &str,
     rel_tol: f64,
+    sensor_banks: bool,
 ) -> PyResult<Detector> {
     let params = imatrix::SynthesisParams {
         horizon,
@@ -61,8 +66,15 @@ pub fn synthesize(
         direct_term_se: imatrix::direct_term_se_of(&model.file),
         ..Default::default()
     };
+    let m = &model.file.model;
     let det = py
-        .detach(|| imatrix::synthesize(&model.file.model, &params))
+        .detach(|| {
+            let mut det = imatrix::synthesize(m, &params)?;
+            if sensor_banks && imatrix::banks::possible(m) {
+                det.sensor_banks = imatrix::banks::synthesize_banks(m, &det, &params)?;
+            }
+            Ok::<_, imatrix::SynthesisError>(det)
+        })
         .map_err(|e| error(format!("synthesizing detectors: {}", arrays::report(&e))))?;
     check(py, &det, None)?;
     Ok(Detector {
@@ -452,6 +464,26 @@ impl Stream {
             changes.append(c)?;
         }
         out.set_item("changes", changes)?;
+        let sensors = PyList::empty(py);
+        for change in step.sensor_changes {
+            let c = PyDict::new(py);
+            match change {
+                SensorChange::On { sensor, t, start } => {
+                    c.set_item("sensor", &self.det.outputs[*sensor])?;
+                    c.set_item("alarm", "on")?;
+                    c.set_item("t", t)?;
+                    c.set_item("start", start)?;
+                }
+                SensorChange::Off { sensor, alarm } => {
+                    c.set_item("sensor", &self.det.outputs[*sensor])?;
+                    c.set_item("alarm", "off")?;
+                    c.set_item("t", alarm.end)?;
+                    c.set_item("interval", arrays::to_python(py, alarm)?)?;
+                }
+            }
+            sensors.append(c)?;
+        }
+        out.set_item("sensor_changes", sensors)?;
         Ok(Some(out))
     }
 
@@ -466,10 +498,11 @@ impl Stream {
     #[getter]
     fn alarms<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
         match (&self.det.calibration, self.monitor.alarms()) {
-            (Some(cal), Some(found)) => Ok(Some(arrays::from_json(
-                py,
-                &Events::new(cal, &found).to_json(),
-            )?)),
+            (Some(cal), Some(found)) => {
+                let events = Events::new(cal, &found)
+                    .with_sensors(&self.det, self.monitor.sensor_alarms().as_deref());
+                Ok(Some(arrays::from_json(py, &events.to_json())?))
+            }
             _ => Ok(None),
         }
     }

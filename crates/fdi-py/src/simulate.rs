@@ -45,11 +45,13 @@ fn fault(item: &Bound<'_, PyAny>, inputs: &[String]) -> PyResult<FaultInterval> 
 /// 1 kHz; band-limited white-noise forces, 1% sensor and force noise by default) or `"smd"`
 /// (the Section III three-mass system, `dt = 0.1 s`, noise-free by default). `faulty`
 /// applies the paper's failure profile; `faults` adds intervals where an actuator delivers
-/// a fraction of its command (0: off). Returns a dict: `t`, `inputs` (N x r, the commanded
+/// a fraction of its command (0: off); `sensor_faults` (truss) makes sensors fail, the CLI's
+/// `--sensor-fault` form (`"a2:5-15:gain=0.3"`, `dead`, `stuck`, `offset=V`, `dropout`:
+/// NaN). Returns a dict: `t`, `inputs` (N x r, the commanded
 /// forces), `outputs` (N x q), `input_names`, `output_names`, `dt`, `model` (the exact
 /// model) and `truth` (`{"faults": [...]}`, and the truss's FE modes).
 #[pyfunction]
-#[pyo3(signature = (testbed, *, seconds=50.0, noise=None, force_noise=None, band=None, faults=None, faulty=false, seed=1, measure="displacement"))]
+#[pyo3(signature = (testbed, *, seconds=50.0, noise=None, force_noise=None, band=None, faults=None, faulty=false, seed=1, measure="displacement", sensor_faults=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -62,6 +64,7 @@ pub fn simulate<'py>(
     faulty: bool,
     seed: u64,
     measure: &str,
+    sensor_faults: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let dt = match testbed {
         "smd" => smd::DT,
@@ -86,8 +89,10 @@ pub fn simulate<'py>(
                 )))
             }
         };
-        if force_noise.is_some() || band.is_some() {
-            return Err(error("force_noise and band apply to the truss only"));
+        if force_noise.is_some() || band.is_some() || sensor_faults.is_some() {
+            return Err(error(
+                "force_noise, band and sensor_faults apply to the truss only",
+            ));
         }
         let exact = smd::model(output);
         let mut list = if faulty {
@@ -126,8 +131,18 @@ pub fn simulate<'py>(
         for f in faults.iter().flatten() {
             list.push(fault(f, &names)?);
         }
+        let output_names: Vec<String> = (1..=4).map(|i| format!("a{i}")).collect();
+        let sensor_list = sensor_faults
+            .iter()
+            .flatten()
+            .map(|f| {
+                testbeds::sensors::parse(f, &output_names)
+                    .map_err(|e| error(format!("sensor_faults: {e}")))
+            })
+            .collect::<PyResult<Vec<_>>>()?;
         let defaults = truss::SimOptions::default();
         let opts = truss::SimOptions {
+            sensor_faults: sensor_list,
             band_hz: truss::check_band("band", band.unwrap_or(defaults.band_hz)).map_err(error)?,
             seconds,
             sensor_noise: fraction("noise", noise.unwrap_or(0.01))?,

@@ -152,6 +152,7 @@ pub struct Isolation {
     warm: usize,
     changes: Vec<SensorChange>,
     any_full: bool,
+    bank_any: Vec<bool>,
     window: usize,
     /// Blocks of the readings left out of the evidence at an alarm's end.
     drop: usize,
@@ -185,6 +186,7 @@ impl Isolation {
             warm: 0,
             changes: Vec::with_capacity(2 * q),
             any_full: false,
+            bank_any: vec![false; q],
             window: w,
             drop: (horizon + 2 * w + hold).div_ceil(w),
         }
@@ -211,25 +213,28 @@ impl Isolation {
     }
 
     /// Pushes one sample at `t`: the outputs `y`, the full detectors' alarm state per
-    /// actuator `full_on`, and each bank's residuals (`None` while its history fills).
-    pub fn push(&mut self, t: f64, y: &[f64], full_on: &[bool], banks: &[Option<&[f64]>]) {
+    /// actuator `full_on`, and each bank's residuals `residuals[bank]` where `ready[bank]`
+    /// (not while its history fills).
+    pub fn push(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        full_on: &[bool],
+        ready: &[bool],
+        residuals: &[Vec<f64>],
+    ) {
         self.changes.clear();
-        for (b, e) in banks.iter().enumerate() {
-            if let Some(e) = e {
+        for (b, e) in residuals.iter().enumerate() {
+            if ready[b] {
                 self.banks[b].push(t, e);
             }
         }
         let q = self.banks.len();
-        let any_on = |b: usize, m: &AlarmMonitor| -> bool {
-            let _ = b;
-            m.on().iter().any(|&x| x)
-        };
-        let bank_any: Vec<bool> = self
-            .banks
-            .iter()
-            .enumerate()
-            .map(|(b, m)| any_on(b, m))
-            .collect();
+        for (any, m) in self.bank_any.iter_mut().zip(&self.banks) {
+            *any = m.on().iter().any(|&x| x);
+        }
+        // Taken for the loop below and put back (no allocation per sample).
+        let bank_any = std::mem::take(&mut self.bank_any);
         self.any_full = full_on.iter().any(|&x| x);
         let sensor_on = self.sensor_alarm_on();
         // Actuator confirmation: lit in every bank, with no sensor named.
@@ -306,6 +311,7 @@ impl Isolation {
                 }
             }
         }
+        self.bank_any = bank_any;
         // Reference levels follow the readings while nothing is on.
         if !self.sensor_alarm_on() && !self.any_full {
             self.warm += 1;

@@ -195,6 +195,88 @@ pub struct Step<'a> {
     pub changes: &'a [AlarmChange],
     /// With a calibration: the windowed RMS statistic of each residual after this sample.
     pub levels: Option<&'a [f64]>,
+    /// With calibrated sensor banks: the sensor alarm changes it caused.
+    pub sensor_changes: &'a [SensorChange],
+}
+
+/// One sensor bank's filter in a [`Monitor`].
+#[derive(Debug, Clone)]
+struct BankFilter {
+    filter: ResidualFilter,
+    /// The outputs it uses (all but its sensor).
+    keep: Vec<usize>,
+    y: Vec<f64>,
+}
+
+/// The sensor-bank decisions of a [`Monitor`] ([`crate::isolation`]).
+#[derive(Debug, Clone)]
+struct BankDecisions {
+    banks: Vec<BankFilter>,
+    /// Per bank, its last residuals and whether it has them.
+    e: Vec<Vec<f64>>,
+    ready: Vec<bool>,
+    isolation: crate::isolation::Isolation,
+    /// Per actuator, whether its current alarm has been reported (confirmed).
+    reported: Vec<bool>,
+    kept: Vec<AlarmChange>,
+    full_on: Vec<bool>,
+    finished: Vec<Vec<SensorAlarm>>,
+}
+
+impl BankDecisions {
+    fn new(det: &Detector, cal: &Calibration) -> Result<Option<Self>, MonitorError> {
+        let Some(cals) = bank_calibrations(det) else {
+            return Ok(None);
+        };
+        let q = det.outputs.len();
+        let r = det.inputs.len();
+        let banks = det
+            .sensor_banks
+            .iter()
+            .enumerate()
+            .map(|(s, b)| {
+                Ok(BankFilter {
+                    filter: ResidualFilter::new(&b.detector).map_err(|e| {
+                        MonitorError::InvalidDetector(format!("sensor bank {:?}: {e}", b.sensor))
+                    })?,
+                    keep: (0..q).filter(|&j| j != s).collect(),
+                    y: vec![0.0; q - 1],
+                })
+            })
+            .collect::<Result<Vec<_>, MonitorError>>()?;
+        let horizon = det
+            .sensor_banks
+            .iter()
+            .map(|b| b.detector.horizon)
+            .max()
+            .unwrap_or(det.horizon);
+        Ok(Some(Self {
+            e: vec![vec![0.0; r]; banks.len()],
+            ready: vec![false; banks.len()],
+            banks,
+            isolation: crate::isolation::Isolation::new(&cals, cal.window, horizon),
+            reported: vec![false; r],
+            kept: Vec::with_capacity(2 * r),
+            full_on: vec![false; r],
+            finished: vec![Vec::new(); q],
+        }))
+    }
+
+    /// Pushes one sample through the banks' filters (every sample, from the first).
+    fn filter(&mut self, y: &[f64], u: &[f64]) {
+        for ((b, e), ready) in self.banks.iter_mut().zip(&mut self.e).zip(&mut self.ready) {
+            for (v, &j) in b.y.iter_mut().zip(&b.keep) {
+                *v = y[j];
+            }
+            match b.filter.push(&b.y, u) {
+                Some(res) => {
+                    e.copy_from_slice(res);
+                    *ready = true;
+                }
+                None => *ready = false,
+            }
+        }
+    }
 }
 
 /// Sample-by-sample monitoring: constant memory, constant work and no allocation per sample.
@@ -211,6 +293,7 @@ pub struct Monitor {
     samples: u64,
     sums: Sums,
     finished: Vec<Vec<Alarm>>,
+    banks: Option<BankDecisions>,
 }
 
 /// Names a channel in messages.
@@ -245,6 +328,10 @@ impl Monitor {
             samples: 0,
             sums: Sums::new(r),
             finished: vec![Vec::new(); r],
+            banks: match &det.calibration {
+                Some(cal) => BankDecisions::new(det, cal)?,
+                None => None,
+            },
         })
     }
 
@@ -255,6 +342,9 @@ impl Monitor {
         self.check(t, y, u)?;
         self.last_t = Some(t);
         self.samples += 1;
+        if let Some(banks) = self.banks.as_mut() {
+            banks.filter(y, u);
+        }
         let Some((e, signatures)) = self.filter.push_with_signatures(y, u) else {
             return Ok(None);
         };
@@ -265,24 +355,65 @@ impl Monitor {
             });
         }
         self.sums.add(e);
-        let (changes, levels): (&[AlarmChange], _) = match self.alarms.as_mut() {
-            Some(mon) => {
-                mon.push(t, e, signatures);
-                for change in mon.changes() {
-                    if let AlarmChange::Off { actuator, alarm } = *change {
-                        self.finished[actuator].push(alarm);
+        let (changes, levels, sensor_changes): (&[AlarmChange], _, &[SensorChange]) =
+            match self.alarms.as_mut() {
+                Some(mon) => {
+                    mon.push(t, e, signatures);
+                    match self.banks.as_mut() {
+                        None => {
+                            for change in mon.changes() {
+                                if let AlarmChange::Off { actuator, alarm } = *change {
+                                    self.finished[actuator].push(alarm);
+                                }
+                            }
+                            let mon = &*mon;
+                            (mon.changes(), Some(mon.levels()), &[])
+                        }
+                        Some(banks) => {
+                            for (i, on) in banks.full_on.iter_mut().enumerate() {
+                                *on = mon.on(i);
+                            }
+                            let BankDecisions {
+                                e: bank_e,
+                                ready,
+                                isolation,
+                                reported,
+                                kept,
+                                full_on,
+                                finished,
+                                ..
+                            } = banks;
+                            isolation.push(t, y, full_on, ready, bank_e);
+                            for change in isolation.changes() {
+                                if let SensorChange::Off { sensor, alarm } = change {
+                                    finished[*sensor].push(alarm.clone());
+                                }
+                            }
+                            crate::isolation::filter_changes(
+                                isolation,
+                                mon.changes(),
+                                reported,
+                                kept,
+                                t,
+                                mon.levels(),
+                            );
+                            for change in kept.iter() {
+                                if let AlarmChange::Off { actuator, alarm } = *change {
+                                    self.finished[actuator].push(alarm);
+                                }
+                            }
+                            (kept.as_slice(), Some(mon.levels()), isolation.changes())
+                        }
                     }
                 }
-                let mon = &*mon;
-                (mon.changes(), Some(mon.levels()))
-            }
-            None => (&[], None),
-        };
+                None => (&[], None, &[]),
+            };
         Ok(Some(Step {
             t,
             residuals: e,
             changes,
             levels,
+            sensor_changes,
         }))
     }
 
@@ -338,12 +469,26 @@ impl Monitor {
         self.sums.summary()
     }
 
-    /// The alarms so far per actuator (with a calibration), those still on last with no end.
+    /// The alarms so far per actuator (with a calibration), those still on last with no end
+    /// (with sensor banks: those the banks confirmed).
     pub fn alarms(&self) -> Option<Vec<Vec<Alarm>>> {
         let mon = self.alarms.as_ref()?;
         let mut all = self.finished.clone();
         for (i, open) in mon.open_alarms().into_iter().enumerate() {
-            all[i].extend(open);
+            if self.banks.as_ref().is_none_or(|b| b.reported[i]) {
+                all[i].extend(open);
+            }
+        }
+        Some(all)
+    }
+
+    /// With calibrated sensor banks, the sensor alarms so far per sensor, those still on
+    /// last with no end.
+    pub fn sensor_alarms(&self) -> Option<Vec<Vec<SensorAlarm>>> {
+        let banks = self.banks.as_ref()?;
+        let mut all = banks.finished.clone();
+        for (s, open) in banks.isolation.open_alarms().into_iter().enumerate() {
+            all[s].extend(open);
         }
         Some(all)
     }
@@ -637,6 +782,7 @@ fn decide(
     let mut kept = Vec::new();
     let (mut y, mut full_on) = (vec![0.0; q], vec![false; r]);
     let mut bank_e: Vec<Vec<f64>> = vec![vec![0.0; r]; banks.len()];
+    let mut ready = vec![false; banks.len()];
     for (k, &t) in time.iter().enumerate() {
         for i in 0..r {
             e[i] = residuals[i][k];
@@ -659,23 +805,16 @@ fn decide(
         for (i, on) in full_on.iter_mut().enumerate() {
             *on = dec.on(i);
         }
-        let mut ready: Vec<bool> = Vec::with_capacity(banks.len());
         for (b, bank) in banks.iter().enumerate() {
             let p = det.sensor_banks[b].detector.horizon;
-            let ok = sample >= p && bank.first().is_some_and(|c| sample - p < c.len());
-            if ok {
+            ready[b] = sample >= p && bank.first().is_some_and(|c| sample - p < c.len());
+            if ready[b] {
                 for i in 0..r {
                     bank_e[b][i] = bank[i][sample - p];
                 }
             }
-            ready.push(ok);
         }
-        let views: Vec<Option<&[f64]>> = bank_e
-            .iter()
-            .zip(&ready)
-            .map(|(v, &ok)| ok.then_some(v.as_slice()))
-            .collect();
-        iso.push(t, &y, &full_on, &views);
+        iso.push(t, &y, &full_on, &ready, &bank_e);
         for change in iso.changes() {
             if let SensorChange::Off { sensor, alarm } = change {
                 sensors[*sensor].push(alarm.clone());

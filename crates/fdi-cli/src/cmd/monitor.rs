@@ -15,11 +15,6 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         );
     }
     if args.stream {
-        if !det.sensor_banks.is_empty() {
-            eprintln!(
-                "note: --stream runs the full detectors only; the sensor banks decide in batch monitoring (without --stream)"
-            );
-        }
         return crate::cmd::stream::run(&det, args);
     }
     let Some(out_path) = &args.out else {
@@ -41,9 +36,7 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
             args.detector.display()
         );
     }
-    // Sensor banks decide over the whole record (crate::isolation): the in-memory path.
     if args.plot.is_none()
-        && det.sensor_banks.is_empty()
         && args.truth.is_none()
         && args.delivered.is_none()
         && !is_mat
@@ -177,12 +170,17 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
     bar.finish_and_clear();
     let summary = monitor.summary();
     let alarms = monitor.alarms();
+    let sensors = monitor.sensor_alarms();
     if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &alarms) {
-        crate::io::write_events(path, &Events::new(cal, found))?;
+        let events = Events::new(cal, found).with_sensors(det, sensors.as_deref());
+        crate::io::write_events(path, &events)?;
     }
     crate::report::monitor(det, &summary);
     if let (Some(cal), Some(found)) = (&det.calibration, &alarms) {
         crate::report::alarms(cal, found);
+    }
+    if let Some(sensors) = &sensors {
+        crate::report::sensor_alarms(det, sensors);
     }
     eprintln!("wrote {} ({} rows)", out_path.display(), summary.rows);
     Ok(())

@@ -12,6 +12,7 @@
 use crate::args::MonitorArgs;
 use anyhow::Context;
 use imatrix::alarm::AlarmChange;
+use imatrix::isolation::SensorChange;
 use imatrix::monitor::{check_sample_time, Monitor, MonitorError};
 use imatrix::Detector;
 use lti::record::{
@@ -282,6 +283,9 @@ impl Rows<'_, '_, '_> {
         }
         self.line_buf.push('\n');
         sink.out.write_all(self.line_buf.as_bytes())?;
+        // Copied (no allocation when empty) so that the monitor can be asked below.
+        let sensor_changes = step.sensor_changes.to_vec();
+        let t_step = step.t;
         if sink.alarm_lines && !step.changes.is_empty() {
             let t_now = step.t;
             let changes = step.changes.to_vec();
@@ -314,6 +318,29 @@ impl Rows<'_, '_, '_> {
                             alarm.peak
                         )?
                     }
+                }
+            }
+        }
+        if sink.alarm_lines {
+            for change in &sensor_changes {
+                match change {
+                    SensorChange::On { sensor, t, start } => writeln!(
+                        sink.out,
+                        "# sensor alarm on {} t={t} start={start}",
+                        det.outputs[*sensor]
+                    )?,
+                    SensorChange::Off { sensor, alarm } => writeln!(
+                        sink.out,
+                        "# sensor alarm off {} start={} end={} peak={:.6e} kind={}{}",
+                        det.outputs[*sensor],
+                        alarm.start,
+                        alarm.end.unwrap_or(t_step),
+                        alarm.peak,
+                        alarm.kind,
+                        alarm
+                            .gain
+                            .map_or(String::new(), |g| format!(" gain={g:.4}"))
+                    )?,
                 }
             }
         }
@@ -356,8 +383,9 @@ pub fn run(det: &Detector, args: &MonitorArgs) -> anyhow::Result<()> {
         (&args.events, &det.calibration, monitor.alarms())
     {
         // Also for a stream stopped by a bad row: the alarms up to it are real.
-        crate::io::write_events(path, &imatrix::monitor::Events::new(cal, &alarms))
-            .context("writing the events of the stream")?;
+        let events = imatrix::monitor::Events::new(cal, &alarms)
+            .with_sensors(det, monitor.sensor_alarms().as_deref());
+        crate::io::write_events(path, &events).context("writing the events of the stream")?;
     }
     result
 }
