@@ -166,6 +166,79 @@ fn sensor_faults_are_named(extra: &[&str], designed: bool) {
     assert_eq!(shaker.len(), 1, "{lines:?}");
     assert!(shaker[0].contains(" u1 "));
     assert!(alarms(&ev, "sensors", "a1").is_empty() && alarms(&ev, "sensors", "a4").is_empty());
+    // A dropout of a2 (empty fields) in the real-time mode: monitoring goes on, the paused
+    // detectors' fields are empty until their history refills, the dropout is an event,
+    // and a later shaker fault is still named.
+    sim(
+        "53",
+        "drop.csv",
+        &[
+            "--seconds",
+            "30",
+            "--sensor-fault",
+            "a2:10-10.5:dropout",
+            "--fault",
+            "u1:20-25",
+        ],
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fdi"))
+        .args([
+            "monitor",
+            "det.json",
+            "-",
+            "--stream",
+            "--events",
+            "drop.json",
+        ])
+        .current_dir(d)
+        .stdin(std::fs::File::open(d.join("drop.csv")).unwrap())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let rows: Vec<&str> = text
+        .lines()
+        .skip(1)
+        .filter(|l| !l.starts_with('#'))
+        .collect();
+    let p = det["horizon"].as_u64().unwrap() as usize;
+    assert_eq!(rows.len(), 30_001 - p);
+    let empty: Vec<&&str> = rows.iter().filter(|l| l.ends_with(",,")).collect();
+    assert_eq!(
+        empty.len(),
+        500 + p,
+        "the dropout's 500 samples and a refill of p"
+    );
+    assert!(
+        empty[0].starts_with("10,") || empty[0].starts_with("10.0,"),
+        "{}",
+        empty[0]
+    );
+    assert!(!text.contains("NaN"));
+    assert!(
+        text.contains("# sensor alarm on a2 t=10 start=10 kind=dropout"),
+        "{text}"
+    );
+    let ev: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("drop.json")).unwrap()).unwrap();
+    let a2 = alarms(&ev, "sensors", "a2");
+    assert_eq!(a2.len(), 1, "{ev}");
+    assert_eq!(a2[0]["kind"], "dropout");
+    assert_eq!(
+        (a2[0]["start"].as_f64(), a2[0]["end"].as_f64()),
+        (Some(10.0), Some(10.5))
+    );
+    let u1 = alarms(&ev, "actuators", "u1");
+    assert_eq!(u1.len(), 1, "{ev}");
+    assert!(
+        (20.0..20.1).contains(&u1[0]["start"].as_f64().unwrap()),
+        "{ev}"
+    );
+    assert!(alarms(&ev, "actuators", "u2").is_empty(), "{ev}");
     // Healthy records of other seeds: nothing at all.
     for rec in ["h3.csv", "h4.csv"] {
         let ev = events(d, "det.json", rec);

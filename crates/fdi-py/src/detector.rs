@@ -315,7 +315,7 @@ impl Detector {
             return Err(error(format!("t0 = {t0}: not a finite time")));
         }
         Ok(Stream {
-            monitor: Monitor::new(&self.det).map_err(fail)?,
+            monitor: Monitor::new(&self.det).map_err(fail)?.with_dropouts(),
             det: self.det.clone(),
             t0,
         })
@@ -426,8 +426,10 @@ impl Stream {
     /// Pushes one sample: `inputs` one commanded value per actuator, `outputs` one value
     /// per sensor, in the detector's order, at time `t` (default: `t0 + k dt`). Returns
     /// `None` until `p + 1` samples have been seen, then a dict with `t`, `residuals`,
-    /// `levels` (with a calibration) and `changes` (alarms that came on or went off). A
-    /// refused sample (NaN, wrong count, time step) raises and changes nothing.
+    /// `levels` (with a calibration), `changes` (alarms that came on or went off) and
+    /// `sensor_changes`. A NaN output is a dropout of that sensor: the detectors that use it
+    /// pause (NaN residuals) and refill their history after it. A refused sample (NaN input,
+    /// wrong count, time step) raises and changes nothing.
     #[pyo3(signature = (inputs, outputs, t=None))]
     fn push<'py>(
         &mut self,
@@ -468,11 +470,17 @@ impl Stream {
         for change in step.sensor_changes {
             let c = PyDict::new(py);
             match change {
-                SensorChange::On { sensor, t, start } => {
+                SensorChange::On {
+                    sensor,
+                    t,
+                    start,
+                    dropout,
+                } => {
                     c.set_item("sensor", &self.det.outputs[*sensor])?;
                     c.set_item("alarm", "on")?;
                     c.set_item("t", t)?;
                     c.set_item("start", start)?;
+                    c.set_item("dropout", dropout)?;
                 }
                 SensorChange::Off { sensor, alarm } => {
                     c.set_item("sensor", &self.det.outputs[*sensor])?;

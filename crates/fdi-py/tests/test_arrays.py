@@ -58,8 +58,11 @@ def test_detector_refuses_bad_arrays(record, detector):
     raises(r"no alarm thresholds|calibrat", detector.calibrate, u[:50], y[:50])
     s = detector.stream()
     raises(r"outputs: 3 channels given, the detector has 2", s.push, u[0], record["outputs"][0, :3])
-    raises(r"not a finite number", s.push, u[0], [np.nan, 0.0])
+    raises(r"not a finite number", s.push, [np.nan, 0.0], y[0])
     assert s.samples == 0  # a refused sample changes nothing
+    # A NaN output is a dropout of that sensor, not an error.
+    s.push(u[0], [np.nan, 0.0])
+    assert s.samples == 1
     raises(r"variant", fdi.synthesize, fdi.Model.from_matrices(np.eye(1) * 0.5, [[1.0]], [[1.0]], None, 0.1), variant="velocity")
 
 

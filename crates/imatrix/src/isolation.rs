@@ -52,6 +52,9 @@ pub enum SensorChange {
         t: f64,
         /// The alarm's start, s.
         start: f64,
+        /// Whether it is a dropout (no value), which is known at once; the kind of the
+        /// others is known at their end.
+        dropout: bool,
     },
     /// Its alarm ended.
     Off {
@@ -274,6 +277,7 @@ impl Isolation {
                         sensor: s,
                         t,
                         start,
+                        dropout: false,
                     });
                 }
             }

@@ -268,6 +268,12 @@ impl BankDecisions {
             for (v, &j) in b.y.iter_mut().zip(&b.keep) {
                 *v = y[j];
             }
+            if b.y.iter().any(|v| !v.is_finite()) {
+                // A sensor it uses dropped out: it pauses and refills its history.
+                b.filter.reset();
+                *ready = false;
+                continue;
+            }
             match b.filter.push(&b.y, u) {
                 Some(res) => {
                     e.copy_from_slice(res);
@@ -294,6 +300,33 @@ pub struct Monitor {
     sums: Sums,
     finished: Vec<Vec<Alarm>>,
     banks: Option<BankDecisions>,
+    dropouts: Option<Dropouts>,
+    /// The sensor changes of the last push (dropouts, then the banks').
+    sensor_changes: Vec<SensorChange>,
+    /// Whether a first full history has been seen (rows are due from then on).
+    started: bool,
+    nan_row: Vec<f64>,
+}
+
+/// Sensor dropouts ([`Monitor::with_dropouts`]).
+#[derive(Debug, Clone)]
+struct Dropouts {
+    /// Per output, the start of its dropout under way.
+    open: Vec<Option<f64>>,
+    finished: Vec<Vec<SensorAlarm>>,
+    /// Whether any output dropped out at the last push.
+    any: bool,
+}
+
+/// A dropout as a sensor alarm.
+fn dropout_alarm(start: f64, end: Option<f64>) -> SensorAlarm {
+    SensorAlarm {
+        start,
+        end,
+        peak: 0.0,
+        kind: "dropout".into(),
+        gain: None,
+    }
 }
 
 /// Names a channel in messages.
@@ -332,7 +365,24 @@ impl Monitor {
                 Some(cal) => BankDecisions::new(det, cal)?,
                 None => None,
             },
+            dropouts: None,
+            sensor_changes: Vec::new(),
+            started: false,
+            nan_row: vec![f64::NAN; r],
         })
+    }
+
+    /// Takes a non-finite output value as a dropout of that sensor instead of an error: the
+    /// detectors that use the sensor pause (their residuals are NaN, their alarms hold) and
+    /// refill their history once it is back; the sensor bank without it goes on; the
+    /// dropout is a sensor alarm of kind `dropout`. Inputs and times must stay finite.
+    pub fn with_dropouts(mut self) -> Self {
+        self.dropouts = Some(Dropouts {
+            open: vec![None; self.q],
+            finished: vec![Vec::new(); self.q],
+            any: false,
+        });
+        self
     }
 
     /// Pushes one sample at time `t`: `y` one value per detector output, `u` one commanded
@@ -342,12 +392,58 @@ impl Monitor {
         self.check(t, y, u)?;
         self.last_t = Some(t);
         self.samples += 1;
+        self.sensor_changes.clear();
+        if let Some(d) = self.dropouts.as_mut() {
+            d.any = false;
+            for (s, v) in y.iter().enumerate() {
+                let dropped = !v.is_finite();
+                d.any |= dropped;
+                match (dropped, d.open[s]) {
+                    (true, None) => {
+                        d.open[s] = Some(t);
+                        self.sensor_changes.push(SensorChange::On {
+                            sensor: s,
+                            t,
+                            start: t,
+                            dropout: true,
+                        });
+                    }
+                    (false, Some(start)) => {
+                        d.open[s] = None;
+                        let alarm = dropout_alarm(start, Some(t));
+                        d.finished[s].push(alarm.clone());
+                        self.sensor_changes
+                            .push(SensorChange::Off { sensor: s, alarm });
+                    }
+                    _ => {}
+                }
+            }
+        }
+        let dropped = self.dropouts.as_ref().is_some_and(|d| d.any);
         if let Some(banks) = self.banks.as_mut() {
             banks.filter(y, u);
         }
+        if dropped {
+            self.filter.reset();
+            return Ok(self.started.then_some(Step {
+                t,
+                residuals: &self.nan_row,
+                changes: &[],
+                levels: None,
+                sensor_changes: &self.sensor_changes,
+            }));
+        }
         let Some((e, signatures)) = self.filter.push_with_signatures(y, u) else {
-            return Ok(None);
+            // Refilling after a dropout: the row is due, its residuals are not.
+            return Ok(self.started.then_some(Step {
+                t,
+                residuals: &self.nan_row,
+                changes: &[],
+                levels: None,
+                sensor_changes: &self.sensor_changes,
+            }));
         };
+        self.started = true;
         if let Some(i) = e.iter().position(|v| !v.is_finite()) {
             return Err(MonitorError::Overflow {
                 sample: self.samples - 1,
@@ -355,65 +451,66 @@ impl Monitor {
             });
         }
         self.sums.add(e);
-        let (changes, levels, sensor_changes): (&[AlarmChange], _, &[SensorChange]) =
-            match self.alarms.as_mut() {
-                Some(mon) => {
-                    mon.push(t, e, signatures);
-                    match self.banks.as_mut() {
-                        None => {
-                            for change in mon.changes() {
-                                if let AlarmChange::Off { actuator, alarm } = *change {
-                                    self.finished[actuator].push(alarm);
-                                }
+        let (changes, levels): (&[AlarmChange], _) = match self.alarms.as_mut() {
+            Some(mon) => {
+                mon.push(t, e, signatures);
+                match self.banks.as_mut() {
+                    None => {
+                        for change in mon.changes() {
+                            if let AlarmChange::Off { actuator, alarm } = *change {
+                                self.finished[actuator].push(alarm);
                             }
-                            let mon = &*mon;
-                            (mon.changes(), Some(mon.levels()), &[])
                         }
-                        Some(banks) => {
-                            for (i, on) in banks.full_on.iter_mut().enumerate() {
-                                *on = mon.on(i);
-                            }
-                            let BankDecisions {
-                                e: bank_e,
-                                ready,
-                                isolation,
-                                reported,
-                                kept,
-                                full_on,
-                                finished,
-                                ..
-                            } = banks;
-                            isolation.push(t, y, full_on, ready, bank_e);
-                            for change in isolation.changes() {
-                                if let SensorChange::Off { sensor, alarm } = change {
-                                    finished[*sensor].push(alarm.clone());
-                                }
-                            }
-                            crate::isolation::filter_changes(
-                                isolation,
-                                mon.changes(),
-                                reported,
-                                kept,
-                                t,
-                                mon.levels(),
-                            );
-                            for change in kept.iter() {
-                                if let AlarmChange::Off { actuator, alarm } = *change {
-                                    self.finished[actuator].push(alarm);
-                                }
-                            }
-                            (kept.as_slice(), Some(mon.levels()), isolation.changes())
+                        let mon = &*mon;
+                        (mon.changes(), Some(mon.levels()))
+                    }
+                    Some(banks) => {
+                        for (i, on) in banks.full_on.iter_mut().enumerate() {
+                            *on = mon.on(i);
                         }
+                        let BankDecisions {
+                            e: bank_e,
+                            ready,
+                            isolation,
+                            reported,
+                            kept,
+                            full_on,
+                            finished,
+                            ..
+                        } = banks;
+                        isolation.push(t, y, full_on, ready, bank_e);
+                        for change in isolation.changes() {
+                            if let SensorChange::Off { sensor, alarm } = change {
+                                finished[*sensor].push(alarm.clone());
+                            }
+                        }
+                        crate::isolation::filter_changes(
+                            isolation,
+                            mon.changes(),
+                            reported,
+                            kept,
+                            t,
+                            mon.levels(),
+                        );
+                        for change in kept.iter() {
+                            if let AlarmChange::Off { actuator, alarm } = *change {
+                                self.finished[actuator].push(alarm);
+                            }
+                        }
+                        self.sensor_changes
+                            .extend(isolation.changes().iter().cloned());
+                        (kept.as_slice(), Some(mon.levels()))
                     }
                 }
-                None => (&[], None, &[]),
-            };
+            }
+            None => (&[], None),
+        };
         Ok(Some(Step {
             t,
             residuals: e,
             changes,
             levels,
-            sensor_changes,
+            sensor_changes: &self.sensor_changes,
         }))
     }
 
@@ -428,7 +525,15 @@ impl Monitor {
             }
         }
         let sample = self.samples;
-        if let Some(c) = y.iter().chain(u).position(|v| !v.is_finite()) {
+        let skip = if self.dropouts.is_some() { y.len() } else { 0 };
+        if let Some(c) = y
+            .iter()
+            .chain(u)
+            .enumerate()
+            .skip(skip)
+            .find(|(_, v)| !v.is_finite())
+            .map(|(c, _)| c)
+        {
             return Err(MonitorError::NonFinite {
                 sample,
                 what: channel_name(self.q, c),
@@ -485,12 +590,27 @@ impl Monitor {
     /// With calibrated sensor banks, the sensor alarms so far per sensor, those still on
     /// last with no end.
     pub fn sensor_alarms(&self) -> Option<Vec<Vec<SensorAlarm>>> {
-        let banks = self.banks.as_ref()?;
-        let mut all = banks.finished.clone();
-        for (s, open) in banks.isolation.open_alarms().into_iter().enumerate() {
-            all[s].extend(open);
+        let mut all: Option<Vec<Vec<SensorAlarm>>> = None;
+        if let Some(banks) = self.banks.as_ref() {
+            let mut list = banks.finished.clone();
+            for (s, open) in banks.isolation.open_alarms().into_iter().enumerate() {
+                list[s].extend(open);
+            }
+            all = Some(list);
         }
-        Some(all)
+        if let Some(d) = &self.dropouts {
+            let happened =
+                d.open.iter().any(Option::is_some) || d.finished.iter().any(|f| !f.is_empty());
+            if happened {
+                let list = all.get_or_insert_with(|| vec![Vec::new(); self.q]);
+                for ((alarms, done), open) in list.iter_mut().zip(&d.finished).zip(&d.open) {
+                    alarms.extend(done.iter().cloned());
+                    alarms.extend(open.map(|start| dropout_alarm(start, None)));
+                    alarms.sort_by(|a, b| a.start.total_cmp(&b.start));
+                }
+            }
+        }
+        all
     }
 
     /// The end of the record: its summary and alarms, or an error if it was too short for

@@ -151,7 +151,7 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
     let size = file.metadata().map(|m| m.len()).unwrap_or(0);
     let bar = crate::progress::bytes(size, "monitoring");
     let file = bar.wrap_read(file);
-    let mut monitor = Monitor::new(det)?;
+    let mut monitor = Monitor::new(det)?.with_dropouts();
     lti::atomic::write_with(out_path, |w| -> anyhow::Result<()> {
         let mut sink = crate::cmd::stream::Sink {
             out: w,

@@ -235,8 +235,18 @@ impl Columns {
             }
             .into());
         }
+        // An empty or non-finite sensor value is a dropout of that sensor (NaN here; the
+        // monitor pauses the detectors that use it); text that is no number is an error.
         for (v, &c) in y.iter_mut().zip(&self.ycols) {
-            *v = parse_field(&record[c], &header[c], line, source)?;
+            let field = record[c].trim();
+            *v = if field.is_empty() {
+                f64::NAN
+            } else {
+                match field.parse::<f64>() {
+                    Ok(x) => x,
+                    Err(_) => parse_field(field, &header[c], line, source)?,
+                }
+            };
         }
         for (v, &c) in u.iter_mut().zip(&self.ucols) {
             *v = parse_field(&record[c], &header[c], line, source)?;
@@ -279,7 +289,10 @@ impl Rows<'_, '_, '_> {
         self.line_buf.push_str(format_number(&mut self.num, step.t));
         for v in step.residuals {
             self.line_buf.push(',');
-            self.line_buf.push_str(format_number(&mut self.num, *v));
+            // A paused detector (a sensor dropped out): an empty field, never NaN.
+            if !v.is_nan() {
+                self.line_buf.push_str(format_number(&mut self.num, *v));
+            }
         }
         self.line_buf.push('\n');
         sink.out.write_all(self.line_buf.as_bytes())?;
@@ -324,10 +337,16 @@ impl Rows<'_, '_, '_> {
         if sink.alarm_lines {
             for change in &sensor_changes {
                 match change {
-                    SensorChange::On { sensor, t, start } => writeln!(
+                    SensorChange::On {
+                        sensor,
+                        t,
+                        start,
+                        dropout,
+                    } => writeln!(
                         sink.out,
-                        "# sensor alarm on {} t={t} start={start}",
-                        det.outputs[*sensor]
+                        "# sensor alarm on {} t={t} start={start}{}",
+                        det.outputs[*sensor],
+                        if *dropout { " kind=dropout" } else { "" }
                     )?,
                     SensorChange::Off { sensor, alarm } => writeln!(
                         sink.out,
@@ -365,7 +384,7 @@ pub fn run(det: &Detector, args: &MonitorArgs) -> anyhow::Result<()> {
     };
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
-    let mut monitor = Monitor::new(det)?;
+    let mut monitor = Monitor::new(det)?.with_dropouts();
     let result = process(
         det,
         &mut monitor,
