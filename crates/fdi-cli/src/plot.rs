@@ -38,6 +38,9 @@ pub struct ResidualPlot<'a> {
     pub shaded: &'a [(usize, f64, f64)],
     /// Alarm intervals per actuator, drawn as a bar along the top of the panel.
     pub alarms: &'a [(usize, f64, f64)],
+    /// Sensor alarms (sensor banks): `(sensor name, start, end)`, drawn as a bar along the
+    /// foot of every panel with the sensor's name.
+    pub sensor_alarms: &'a [(String, f64, f64)],
     /// The windowed RMS statistic and the threshold of each actuator, when calibrated.
     pub statistic: Option<(&'a [Vec<f64>], &'a [f64])>,
     /// With a delivered-fraction calibration: per actuator the windowed estimate at each
@@ -207,9 +210,14 @@ where
         } else {
             ""
         };
+        let sensors = if plot.sensor_alarms.is_empty() {
+            ""
+        } else {
+            "; purple bar: sensor alarms"
+        };
         let caption = if plot.statistic.is_some() {
             format!(
-                "actuator {} (blue: residual; right, log scale: green windowed RMS, red threshold; orange bar: alarms{shading})",
+                "actuator {} (blue: residual; right, log scale: green windowed RMS, red threshold; orange bar: alarms{sensors}{shading})",
                 plot.names[i]
             )
         } else {
@@ -267,6 +275,21 @@ where
                 .draw_series(std::iter::once(Rectangle::new(
                     [(a, 0.9 * lim), (b, lim)],
                     RGBColor(255, 140, 0).filled(),
+                )))
+                .map_err(err)?;
+        }
+        for (name, a, b) in plot.sensor_alarms {
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(*a, -lim), (*b, -0.9 * lim)],
+                    RGBColor(128, 0, 160).filled(),
+                )))
+                .map_err(err)?;
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    name.clone(),
+                    (*a, -0.82 * lim),
+                    ("sans-serif", 14).into_font().color(&RGBColor(128, 0, 160)),
                 )))
                 .map_err(err)?;
         }

@@ -240,6 +240,7 @@ fn plot(
             names: &det.inputs,
             shaded: &shaded,
             alarms: &[],
+            sensor_alarms: &[],
             statistic: None,
             delivered: None,
             truth_fraction: &[],

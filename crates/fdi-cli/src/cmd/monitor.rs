@@ -78,6 +78,14 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         })
         .map(|(i, a, b)| (i, a, b.min(out.time.last().copied().unwrap_or(a))))
         .collect();
+    let end_of_record = out.time.last().copied().unwrap_or(0.0);
+    let mut sensor_bands: Vec<(String, f64, f64)> = Vec::new();
+    for (name, list) in det.outputs.iter().zip(out.sensor_alarms.iter().flatten()) {
+        for a in list {
+            let end = a.end.unwrap_or(end_of_record).min(end_of_record);
+            sensor_bands.push((name.clone(), a.start, end));
+        }
+    }
     // The no-alarm band of the delivered fraction: the longest window's threshold at the
     // calibration's excitation.
     let bands: Option<Vec<f64>> = det
@@ -114,6 +122,7 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
                     .map(|f| (f.actuator, f.start, f.end))
                     .collect::<Vec<_>>(),
                 alarms: &alarm_bands,
+                sensor_alarms: &sensor_bands,
                 delivered: delivered.as_deref().zip(bands.as_deref()),
                 truth_fraction: &faults
                     .iter()
