@@ -154,6 +154,12 @@ pub struct Isolation {
     level_alpha: f64,
     warm: usize,
     changes: Vec<SensorChange>,
+    /// Per sensor, its finished alarms.
+    finished: Vec<Vec<SensorAlarm>>,
+    /// Per actuator, whether its current alarm has been reported (confirmed).
+    reported: Vec<bool>,
+    /// The actuator changes that stand, of the last [`Isolation::filter`].
+    kept: Vec<AlarmChange>,
     any_full: bool,
     bank_any: Vec<bool>,
     window: usize,
@@ -188,6 +194,9 @@ impl Isolation {
             level_alpha: 1.0 / (LEVEL_WINDOWS * window.max(1) as f64),
             warm: 0,
             changes: Vec::with_capacity(2 * q),
+            finished: vec![Vec::new(); q],
+            reported: vec![false; r],
+            kept: Vec::with_capacity(2 * r),
             any_full: false,
             bank_any: vec![false; q],
             window: w,
@@ -200,14 +209,9 @@ impl Isolation {
         &self.changes
     }
 
-    /// Whether actuator `i`'s current alarm is confirmed by every bank.
-    pub fn confirmed(&self, i: usize) -> bool {
-        self.confirmed[i]
-    }
-
-    /// Forgets actuator `i`'s confirmation (its alarm ended).
-    pub fn reset(&mut self, i: usize) {
-        self.confirmed[i] = false;
+    /// Whether actuator `i`'s current alarm has been reported (confirmed by every bank).
+    pub fn reported(&self, i: usize) -> bool {
+        self.reported[i]
     }
 
     /// Whether any sensor alarm is on.
@@ -307,10 +311,9 @@ impl Isolation {
                 let using = (0..q).filter(|&b| b != s).any(|b| bank_any[b]);
                 if !using {
                     if let Some(open) = self.open[s].take() {
-                        self.changes.push(SensorChange::Off {
-                            sensor: s,
-                            alarm: finish(&open, s, Some(t), self.drop),
-                        });
+                        let alarm = finish(&open, s, Some(t), self.drop);
+                        self.finished[s].push(alarm.clone());
+                        self.changes.push(SensorChange::Off { sensor: s, alarm });
                     }
                 }
             }
@@ -330,13 +333,41 @@ impl Isolation {
         }
     }
 
-    /// The sensor alarms still on (end `None`), per sensor.
-    pub fn open_alarms(&self) -> Vec<Option<SensorAlarm>> {
-        self.open
-            .iter()
-            .enumerate()
-            .map(|(s, o)| o.as_ref().map(|o| finish(o, s, None, self.drop)))
-            .collect()
+    /// The sensor alarms so far, per sensor: the finished ones, then the one still on (end
+    /// `None`).
+    pub fn sensor_alarms(&self) -> Vec<Vec<SensorAlarm>> {
+        let mut all = self.finished.clone();
+        for (s, o) in self.open.iter().enumerate() {
+            all[s].extend(o.as_ref().map(|o| finish(o, s, None, self.drop)));
+        }
+        all
+    }
+
+    /// After [`Isolation::push`], the actuator alarm changes of the full detectors
+    /// (`changes`, at time `t`, statistic `levels`) that stand: an `On` is held back until
+    /// confirmed (then reported), an `Off` of an unconfirmed alarm is dropped.
+    pub fn filter(&mut self, changes: &[AlarmChange], t: f64, levels: &[f64]) -> &[AlarmChange] {
+        self.kept.clear();
+        for (i, rep) in self.reported.iter_mut().enumerate() {
+            if !*rep && self.confirmed[i] {
+                *rep = true;
+                self.kept.push(AlarmChange::On {
+                    actuator: i,
+                    t,
+                    level: levels[i],
+                });
+            }
+        }
+        for c in changes {
+            if let AlarmChange::Off { actuator, .. } = *c {
+                if self.reported[actuator] {
+                    self.kept.push(*c);
+                }
+                self.reported[actuator] = false;
+                self.confirmed[actuator] = false;
+            }
+        }
+        &self.kept
     }
 }
 
@@ -374,37 +405,5 @@ fn finish(open: &OpenSensor, s: usize, end: Option<f64>, drop: usize) -> SensorA
         peak: open.peak,
         kind: kind.into(),
         gain,
-    }
-}
-
-/// Keeps the actuator alarm changes that stand: an `On` is held back until confirmed (then
-/// reported), an `Off` of an unconfirmed alarm is dropped. Returns what to report.
-pub fn filter_changes(
-    iso: &mut Isolation,
-    changes: &[AlarmChange],
-    reported: &mut [bool],
-    out: &mut Vec<AlarmChange>,
-    t: f64,
-    levels: &[f64],
-) {
-    out.clear();
-    for (i, rep) in reported.iter_mut().enumerate() {
-        if !*rep && iso.confirmed(i) {
-            *rep = true;
-            out.push(AlarmChange::On {
-                actuator: i,
-                t,
-                level: levels[i],
-            });
-        }
-    }
-    for c in changes {
-        if let AlarmChange::Off { actuator, .. } = *c {
-            if reported[actuator] {
-                out.push(*c);
-            }
-            reported[actuator] = false;
-            iso.reset(actuator);
-        }
     }
 }

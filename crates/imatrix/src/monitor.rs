@@ -216,11 +216,7 @@ struct BankDecisions {
     e: Vec<Vec<f64>>,
     ready: Vec<bool>,
     isolation: crate::isolation::Isolation,
-    /// Per actuator, whether its current alarm has been reported (confirmed).
-    reported: Vec<bool>,
-    kept: Vec<AlarmChange>,
     full_on: Vec<bool>,
-    finished: Vec<Vec<SensorAlarm>>,
 }
 
 impl BankDecisions {
@@ -255,10 +251,7 @@ impl BankDecisions {
             ready: vec![false; banks.len()],
             banks,
             isolation: crate::isolation::Isolation::new(&cals, cal.window, horizon),
-            reported: vec![false; r],
-            kept: Vec::with_capacity(2 * r),
             full_on: vec![false; r],
-            finished: vec![Vec::new(); q],
         }))
     }
 
@@ -472,34 +465,19 @@ impl Monitor {
                             e: bank_e,
                             ready,
                             isolation,
-                            reported,
-                            kept,
                             full_on,
-                            finished,
                             ..
                         } = banks;
                         isolation.push(t, y, full_on, ready, bank_e);
-                        for change in isolation.changes() {
-                            if let SensorChange::Off { sensor, alarm } = change {
-                                finished[*sensor].push(alarm.clone());
-                            }
-                        }
-                        crate::isolation::filter_changes(
-                            isolation,
-                            mon.changes(),
-                            reported,
-                            kept,
-                            t,
-                            mon.levels(),
-                        );
-                        for change in kept.iter() {
+                        self.sensor_changes
+                            .extend(isolation.changes().iter().cloned());
+                        let kept = isolation.filter(mon.changes(), t, mon.levels());
+                        for change in kept {
                             if let AlarmChange::Off { actuator, alarm } = *change {
                                 self.finished[actuator].push(alarm);
                             }
                         }
-                        self.sensor_changes
-                            .extend(isolation.changes().iter().cloned());
-                        (kept.as_slice(), Some(mon.levels()))
+                        (kept, Some(mon.levels()))
                     }
                 }
             }
@@ -580,7 +558,7 @@ impl Monitor {
         let mon = self.alarms.as_ref()?;
         let mut all = self.finished.clone();
         for (i, open) in mon.open_alarms().into_iter().enumerate() {
-            if self.banks.as_ref().is_none_or(|b| b.reported[i]) {
+            if self.banks.as_ref().is_none_or(|b| b.isolation.reported(i)) {
                 all[i].extend(open);
             }
         }
@@ -592,11 +570,7 @@ impl Monitor {
     pub fn sensor_alarms(&self) -> Option<Vec<Vec<SensorAlarm>>> {
         let mut all: Option<Vec<Vec<SensorAlarm>>> = None;
         if let Some(banks) = self.banks.as_ref() {
-            let mut list = banks.finished.clone();
-            for (s, open) in banks.isolation.open_alarms().into_iter().enumerate() {
-                list[s].extend(open);
-            }
-            all = Some(list);
+            all = Some(banks.isolation.sensor_alarms());
         }
         if let Some(d) = &self.dropouts {
             let happened =
@@ -897,9 +871,6 @@ fn decide(
         crate::isolation::Isolation::new(c, cal.window, horizon)
     });
     let q = outputs.len();
-    let mut sensors = vec![Vec::new(); q];
-    let mut reported = vec![false; r];
-    let mut kept = Vec::new();
     let (mut y, mut full_on) = (vec![0.0; q], vec![false; r]);
     let mut bank_e: Vec<Vec<f64>> = vec![vec![0.0; r]; banks.len()];
     let mut ready = vec![false; banks.len()];
@@ -935,37 +906,18 @@ fn decide(
             }
         }
         iso.push(t, &y, &full_on, &ready, &bank_e);
-        for change in iso.changes() {
-            if let SensorChange::Off { sensor, alarm } = change {
-                sensors[*sensor].push(alarm.clone());
-            }
-        }
-        crate::isolation::filter_changes(
-            iso,
-            dec.changes(),
-            &mut reported,
-            &mut kept,
-            t,
-            dec.levels(),
-        );
-        for change in &kept {
+        for change in iso.filter(dec.changes(), t, dec.levels()) {
             if let AlarmChange::Off { actuator, alarm } = *change {
                 out[actuator].push(alarm);
             }
         }
     }
     for (i, open) in dec.open_alarms().into_iter().enumerate() {
-        if iso.is_none() || reported[i] {
+        if iso.as_ref().is_none_or(|iso| iso.reported(i)) {
             out[i].extend(open);
         }
     }
-    let sensors = iso.map(|iso| {
-        for (s, open) in iso.open_alarms().into_iter().enumerate() {
-            sensors[s].extend(open);
-        }
-        sensors
-    });
-    (out, sensors)
+    (out, iso.map(|iso| iso.sensor_alarms()))
 }
 
 /// With a delivered-fraction calibration, the windowed estimate of each actuator at every
