@@ -690,8 +690,10 @@ pub fn design(
     )?;
     let (res, sig) = scorer.run(&detector).map_err(DesignError::Data)?;
     let contrast = imatrix::healthy::contrast(&res, &sig);
-    let (cal, no_delivered): (Calibration, Option<String>) =
+    let (mut cal, no_delivered): (Calibration, Option<String>) =
         imatrix::healthy::calibrate(&detector, &res, &sig, &params.calibration)?;
+    let held_outputs: Vec<Vec<&[f64]>> = scorer.held.iter().map(|h| h.outputs.clone()).collect();
+    cal.health = Some(imatrix::health::limits(&held_outputs));
     detector.calibration = Some(cal);
     let reason = if chosen == best {
         format!(

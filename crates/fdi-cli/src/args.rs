@@ -80,7 +80,7 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "FAULT")]
     pub fault: Vec<String>,
     /// A sensor fault (truss), SENSOR:START-END:KIND with KIND gain=G (reads G times the
-    /// truth), dead (reads only noise), stuck (holds its value), offset=V (adds V) or dropout
+    /// truth), dead (reads only noise), stuck (holds its value), offset=V (adds V), clip=V (clipped to plus or minus V) or dropout
     /// (empty fields), e.g. a2:10-20:gain=0.3; repeat the flag for several.
     #[arg(long, value_name = "FAULT")]
     pub sensor_fault: Vec<String>,

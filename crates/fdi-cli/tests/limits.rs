@@ -252,9 +252,10 @@ fn values_too_large_for_double_precision_are_refused() {
         let v: f64 = f[4].parse().unwrap();
         f[4] = format!("{:e}", v * 1e300);
     });
-    // y1 at the edge of double precision, alternating in sign: the residual overflows.
-    common::rewrite_rows(d, "h.csv", "edge.csv", |k, f| {
-        f[4] = format!("{:e}", if k % 2 == 0 { -1.7e308 } else { 1.7e308 });
+    // y1 at the edge of double precision: the residual's partial sums overflow (its first
+    // two coefficients are 0.98 and 0.47, of one sign).
+    common::rewrite_rows(d, "h.csv", "edge.csv", |_, f| {
+        f[4] = "1.7e308".into();
     });
     refused(
         &[

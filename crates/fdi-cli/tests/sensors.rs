@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::fdi_ok;
+use common::{event_alarms as alarms, fdi_ok};
 use serde_json::Value;
 use std::path::Path;
 
@@ -16,17 +16,6 @@ fn events(d: &Path, detector: &str, record: &str) -> Value {
         d,
     );
     serde_json::from_str(&std::fs::read_to_string(d.join("e.json")).unwrap()).unwrap()
-}
-
-fn alarms<'a>(ev: &'a Value, group: &str, name: &str) -> &'a Vec<Value> {
-    ev[group]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|a| a["name"] == name)
-        .unwrap_or_else(|| panic!("no {group} entry {name} in {ev}"))["alarms"]
-        .as_array()
-        .unwrap()
 }
 
 /// Simulates with `extra` flags, identifies all four sensors (at identify's defaults, or

@@ -46,7 +46,7 @@ fn fault(item: &Bound<'_, PyAny>, inputs: &[String]) -> PyResult<FaultInterval> 
 /// (the Section III three-mass system, `dt = 0.1 s`, noise-free by default). `faulty`
 /// applies the paper's failure profile; `faults` adds intervals where an actuator delivers
 /// a fraction of its command (0: off); `sensor_faults` (truss) makes sensors fail, the CLI's
-/// `--sensor-fault` form (`"a2:5-15:gain=0.3"`, `dead`, `stuck`, `offset=V`, `dropout`:
+/// `--sensor-fault` form (`"a2:5-15:gain=0.3"`, `dead`, `stuck`, `offset=V`, `clip=V`, `dropout`:
 /// NaN). Returns a dict: `t`, `inputs` (N x r, the commanded
 /// forces), `outputs` (N x q), `input_names`, `output_names`, `dt`, `model` (the exact
 /// model) and `truth` (`{"faults": [...]}`, and the truss's FE modes).

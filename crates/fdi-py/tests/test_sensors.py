@@ -32,9 +32,13 @@ def test_a_failed_sensor_is_named_and_a_failed_shaker_still_is():
             ons += [c["sensor"] for c in step["sensor_changes"] if c["alarm"] == "on"]
     assert ons == ["a2", "a3"]
     assert stream.alarms == run.alarms
-    # Without banks: the full detectors blame the shakers for the sensor faults.
+    # Without banks: the full detectors blame the shakers for the sensor at 30% gain; the
+    # stuck one is still named, from its reading alone (no shaker alarm for it).
     plain = fdi.synthesize(model, sensor_banks=False)
     plain.calibrate(h2["inputs"], h2["outputs"])
     blamed = plain.monitor(f["inputs"], f["outputs"]).alarms
-    assert "sensors" not in blamed
-    assert sum(len(a["alarms"]) for a in blamed["actuators"]) > 1
+    named = {s["name"]: [a["kind"] for a in s["alarms"]] for s in blamed["sensors"]}
+    assert named == {"a1": [], "a2": [], "a3": ["stuck"], "a4": []}
+    starts = [a["start"] for x in blamed["actuators"] for a in x["alarms"]]
+    assert any(5.0 <= t < 15.0 for t in starts)
+    assert not any(28.0 <= t < 32.5 for t in starts)

@@ -84,6 +84,9 @@ pub struct Calibration {
     /// The delivered-fraction test ([`crate::delivered`]), if calibrated.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub delivered: Option<crate::delivered::DeliveredCalibration>,
+    /// The model-free sensor checks' limits ([`crate::health`]), from the healthy records.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub health: Option<crate::health::HealthLimits>,
 }
 
 /// The calibration of one actuator's residual.
@@ -269,6 +272,7 @@ pub fn calibrate(
         samples,
         actuators,
         delivered: None,
+        health: None,
     })
 }
 
@@ -722,6 +726,7 @@ mod tests {
             false_alarm_rate_per_hour: 0.1,
             samples: 0,
             delivered: None,
+            health: None,
             actuators: vec![ActuatorCalibration {
                 name: "u1".into(),
                 healthy_rms: 1.0,

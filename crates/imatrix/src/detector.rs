@@ -229,6 +229,9 @@ impl Detector {
             if let Some(d) = &cal.delivered {
                 d.validate(&self.inputs)?;
             }
+            if let Some(h) = &cal.health {
+                h.validate(self.outputs.len())?;
+            }
             // What the monitor keeps per actuator: the energy window (8 bytes a sample) and
             // the delivered-fraction history (24 bytes a sample).
             let wmax = cal.delivered.as_ref().map_or(0, |d| d.longest());

@@ -97,7 +97,15 @@ pub fn calibrate_monitored(
     let mut per_bank: Vec<Vec<Vec<Vec<f64>>>> = vec![Vec::new(); det.sensor_banks.len()];
     let mut residuals = Vec::with_capacity(healthy.len());
     let mut signatures = Vec::with_capacity(healthy.len());
+    let mut runs = vec![0usize; det.outputs.len()];
+    let mut hits = runs.clone();
     for m in healthy {
+        for (l, &k) in runs.iter_mut().zip(&m.longest_runs) {
+            *l = (*l).max(k);
+        }
+        for (l, &k) in hits.iter_mut().zip(&m.rail_hits) {
+            *l = (*l).max(k);
+        }
         for (b, e) in m.bank_residuals.into_iter().enumerate() {
             if let Some(slot) = per_bank.get_mut(b) {
                 slot.push(e);
@@ -107,7 +115,8 @@ pub fn calibrate_monitored(
         signatures.push(m.signatures);
     }
     let contrast = contrast(&residuals, &signatures);
-    let (calibration, no_delivered) = calibrate(det, &residuals, &signatures, params)?;
+    let (mut calibration, no_delivered) = calibrate(det, &residuals, &signatures, params)?;
+    calibration.health = Some(crate::health::HealthLimits::from_healthy(runs, hits));
     let banks = det
         .sensor_banks
         .iter()

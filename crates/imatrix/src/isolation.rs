@@ -165,6 +165,8 @@ pub struct Isolation {
     window: usize,
     /// Blocks of the readings left out of the evidence at an alarm's end.
     drop: usize,
+    /// Per sensor, whether another check has it failed ([`Isolation::set_known`]).
+    known: Vec<bool>,
 }
 
 impl Isolation {
@@ -201,6 +203,7 @@ impl Isolation {
             bank_any: vec![false; q],
             window: w,
             drop: (horizon + 2 * w + hold).div_ceil(w),
+            known: vec![false; q],
         }
     }
 
@@ -212,6 +215,13 @@ impl Isolation {
     /// Whether actuator `i`'s current alarm has been reported (confirmed by every bank).
     pub fn reported(&self, i: usize) -> bool {
         self.reported[i]
+    }
+
+    /// The sensors that another check (the model-free ones of [`crate::health`]) has
+    /// failed, before the next push: no actuator alarm is confirmed while one is, and the
+    /// banks name no sensor for it.
+    pub fn set_known(&mut self, known: &[bool]) {
+        self.known.copy_from_slice(known);
     }
 
     /// Whether any sensor alarm is on.
@@ -243,7 +253,7 @@ impl Isolation {
         // Taken for the loop below and put back (no allocation per sample).
         let bank_any = std::mem::take(&mut self.bank_any);
         self.any_full = full_on.iter().any(|&x| x);
-        let sensor_on = self.sensor_alarm_on();
+        let sensor_on = self.sensor_alarm_on() || self.known.iter().any(|&k| k);
         // Actuator confirmation: lit in every bank, with no sensor named.
         for (i, &on) in full_on.iter().enumerate() {
             if on && !sensor_on && self.banks.iter().all(|m| m.on()[i]) {
@@ -255,8 +265,10 @@ impl Isolation {
             .enumerate()
             .any(|(i, &on)| on && self.confirmed[i]);
         for s in 0..q {
-            let pattern =
-                self.any_full && !bank_any[s] && (0..q).filter(|&b| b != s).all(|b| bank_any[b]);
+            let pattern = self.any_full
+                && !self.known.iter().any(|&k| k)
+                && !bank_any[s]
+                && (0..q).filter(|&b| b != s).all(|b| bank_any[b]);
             if self.open[s].is_none() {
                 self.pending[s] = if pattern && !confirming {
                     self.pending[s] + 1

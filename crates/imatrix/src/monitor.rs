@@ -100,6 +100,12 @@ pub enum MonitorError {
         /// The detector's.
         expected: f64,
     },
+    /// [`Monitor::push`] got a row other than the next one [`Monitor::prefilter`] took.
+    #[error("sample index {sample}: not the row that was prefiltered (push the rows given to prefilter, in order)")]
+    NotPrefiltered {
+        /// 0-based sample.
+        sample: u64,
+    },
     /// A residual overflowed (values too large for double precision through the equations).
     #[error("sample index {sample}: the residual of {actuator} overflowed (the record's values are too large for the detection equations in double precision; rescale the channels)")]
     Overflow {
@@ -255,6 +261,17 @@ impl BankDecisions {
         }))
     }
 
+    /// The banks' residuals of row `k` of the rows filtered ahead.
+    fn take(&mut self, ahead: &Ahead, k: usize) {
+        let (n, r) = (ahead.n, self.full_on.len());
+        for ((e, ready), res) in self.e.iter_mut().zip(&mut self.ready).zip(&ahead.banks) {
+            for (i, v) in e.iter_mut().enumerate().take(r) {
+                *v = res[i * n + k];
+            }
+            *ready = true;
+        }
+    }
+
     /// Pushes one sample through the banks' filters (every sample, from the first).
     fn filter(&mut self, y: &[f64], u: &[f64]) {
         for ((b, e), ready) in self.banks.iter_mut().zip(&mut self.e).zip(&mut self.ready) {
@@ -299,6 +316,30 @@ pub struct Monitor {
     /// Whether a first full history has been seen (rows are due from then on).
     started: bool,
     nan_row: Vec<f64>,
+    ahead: Ahead,
+    health: Option<crate::health::Health>,
+}
+
+/// Rows filtered ahead by [`Monitor::prefilter`], consumed by [`Monitor::push`].
+#[derive(Debug, Clone, Default)]
+struct Ahead {
+    /// The rows (`t`, outputs, inputs), to check that they are the ones pushed.
+    rows: Vec<f64>,
+    /// Rows held and the next to push.
+    n: usize,
+    next: usize,
+    /// The full detectors' residuals and signatures, actuator by actuator (`[i * n + k]`),
+    /// and each bank's residuals.
+    e: Vec<f64>,
+    s: Vec<f64>,
+    banks: Vec<Vec<f64>>,
+    /// Row `next`'s, per actuator.
+    row_e: Vec<f64>,
+    row_s: Vec<f64>,
+    /// Scratch: the outputs and inputs row by row.
+    y: Vec<f64>,
+    u: Vec<f64>,
+    bank_y: Vec<f64>,
 }
 
 /// Sensor dropouts ([`Monitor::with_dropouts`]).
@@ -362,7 +403,89 @@ impl Monitor {
             sensor_changes: Vec::new(),
             started: false,
             nan_row: vec![f64::NAN; r],
+            ahead: Ahead {
+                row_e: vec![0.0; r],
+                row_s: vec![0.0; r],
+                ..Ahead::default()
+            },
+            health: det
+                .calibration
+                .as_ref()
+                .and_then(|c| c.health.as_ref().map(|l| (c, l)))
+                .map(|(c, l)| crate::health::Health::new(l, r, health_linger(det, c))),
         })
+    }
+
+    /// Filters the leading rows of `rows` ahead, together (several times faster than one by
+    /// one, with the same bits), for the [`Monitor::push`] calls that must follow, one per
+    /// row and in order. `rows` holds rows of `1 + q + r` values: `t`, the outputs, the
+    /// inputs. Returns how many rows were taken: up to [`crate::filter::BLOCK`], stopping
+    /// before the first row that `push` would refuse or that has a dropout, and none while
+    /// a filter is still filling its history or rows taken before are still to push (then
+    /// push them one by one as usual).
+    pub fn prefilter(&mut self, rows: &[f64]) -> usize {
+        let (q, r) = (self.q, self.r);
+        let width = 1 + q + r;
+        if self.ahead.next < self.ahead.n
+            || rows.len() % width != 0
+            || !self.filter.is_warm()
+            || self
+                .banks
+                .as_ref()
+                .is_some_and(|b| b.banks.iter().any(|f| !f.filter.is_warm()))
+        {
+            return 0;
+        }
+        let mut last_t = self.last_t;
+        let mut n = 0;
+        for (k, row) in rows
+            .chunks_exact(width)
+            .take(crate::filter::BLOCK)
+            .enumerate()
+        {
+            let (t, y, u) = (row[0], &row[1..1 + q], &row[1 + q..]);
+            let sample = self.samples + k as u64;
+            if y.iter().any(|v| !v.is_finite()) || self.check_at(last_t, sample, t, y, u).is_err() {
+                break;
+            }
+            last_t = Some(t);
+            n += 1;
+        }
+        if n == 0 {
+            return 0;
+        }
+        let a = &mut self.ahead;
+        a.rows.clear();
+        a.rows.extend_from_slice(&rows[..n * width]);
+        a.y.clear();
+        a.u.clear();
+        for row in a.rows.chunks_exact(width) {
+            a.y.extend_from_slice(&row[1..1 + q]);
+            a.u.extend_from_slice(&row[1 + q..]);
+        }
+        let Some((e, sig)) = self.filter.extend(&a.y, &a.u) else {
+            return 0;
+        };
+        a.e.clear();
+        a.e.extend_from_slice(e);
+        a.s.clear();
+        a.s.extend_from_slice(sig);
+        if let Some(banks) = self.banks.as_mut() {
+            a.banks.resize(banks.banks.len(), Vec::new());
+            for (b, res) in banks.banks.iter_mut().zip(&mut a.banks) {
+                a.bank_y.clear();
+                for row in a.y.chunks_exact(q) {
+                    a.bank_y.extend(b.keep.iter().map(|&j| row[j]));
+                }
+                // Warm (checked above) and at most BLOCK rows: it takes them.
+                let (e, _) = b.filter.extend(&a.bank_y, &a.u).unwrap_or((&[], &[]));
+                res.clear();
+                res.extend_from_slice(e);
+            }
+        }
+        a.n = n;
+        a.next = 0;
+        n
     }
 
     /// Takes a non-finite output value as a dropout of that sensor instead of an error: the
@@ -383,6 +506,22 @@ impl Monitor {
     /// changes) once `p + 1` samples have been seen. A refused sample changes nothing.
     pub fn push(&mut self, t: f64, y: &[f64], u: &[f64]) -> Result<Option<Step<'_>>, MonitorError> {
         self.check(t, y, u)?;
+        let ahead = self.ahead.next < self.ahead.n;
+        if ahead {
+            let width = 1 + self.q + self.r;
+            let a = &self.ahead;
+            let row = &a.rows[a.next * width..(a.next + 1) * width];
+            let same =
+                |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+            if row[0].to_bits() != t.to_bits()
+                || !same(&row[1..1 + self.q], y)
+                || !same(&row[1 + self.q..], u)
+            {
+                return Err(MonitorError::NotPrefiltered {
+                    sample: self.samples,
+                });
+            }
+        }
         self.last_t = Some(t);
         self.samples += 1;
         self.sensor_changes.clear();
@@ -413,11 +552,26 @@ impl Monitor {
             }
         }
         let dropped = self.dropouts.as_ref().is_some_and(|d| d.any);
-        if let Some(banks) = self.banks.as_mut() {
+        if ahead {
+            let a = &mut self.ahead;
+            let k = a.next;
+            a.next += 1;
+            for i in 0..self.r {
+                a.row_e[i] = a.e[i * a.n + k];
+                a.row_s[i] = a.s[i * a.n + k];
+            }
+            if let Some(banks) = self.banks.as_mut() {
+                banks.take(a, k);
+            }
+        } else if let Some(banks) = self.banks.as_mut() {
             banks.filter(y, u);
         }
         if dropped {
             self.filter.reset();
+            if let (true, Some(h)) = (self.started, self.health.as_mut()) {
+                h.push(t, y);
+                self.sensor_changes.extend(h.changes().iter().cloned());
+            }
             return Ok(self.started.then_some(Step {
                 t,
                 residuals: &self.nan_row,
@@ -426,8 +580,17 @@ impl Monitor {
                 sensor_changes: &self.sensor_changes,
             }));
         }
-        let Some((e, signatures)) = self.filter.push_with_signatures(y, u) else {
+        let filtered = if ahead {
+            Some((&self.ahead.row_e[..], &self.ahead.row_s[..]))
+        } else {
+            self.filter.push_with_signatures(y, u)
+        };
+        let Some((e, signatures)) = filtered else {
             // Refilling after a dropout: the row is due, its residuals are not.
+            if let (true, Some(h)) = (self.started, self.health.as_mut()) {
+                h.push(t, y);
+                self.sensor_changes.extend(h.changes().iter().cloned());
+            }
             return Ok(self.started.then_some(Step {
                 t,
                 residuals: &self.nan_row,
@@ -437,6 +600,10 @@ impl Monitor {
             }));
         };
         self.started = true;
+        if let Some(h) = self.health.as_mut() {
+            h.push(t, y);
+            self.sensor_changes.extend(h.changes().iter().cloned());
+        }
         if let Some(i) = e.iter().position(|v| !v.is_finite()) {
             return Err(MonitorError::Overflow {
                 sample: self.samples - 1,
@@ -449,13 +616,16 @@ impl Monitor {
                 mon.push(t, e, signatures);
                 match self.banks.as_mut() {
                     None => {
-                        for change in mon.changes() {
+                        let changes = match self.health.as_mut() {
+                            Some(h) => h.filter(mon.changes()),
+                            None => mon.changes(),
+                        };
+                        for change in changes {
                             if let AlarmChange::Off { actuator, alarm } = *change {
                                 self.finished[actuator].push(alarm);
                             }
                         }
-                        let mon = &*mon;
-                        (mon.changes(), Some(mon.levels()))
+                        (changes, Some(mon.levels()))
                     }
                     Some(banks) => {
                         for (i, on) in banks.full_on.iter_mut().enumerate() {
@@ -468,10 +638,17 @@ impl Monitor {
                             full_on,
                             ..
                         } = banks;
+                        if let Some(h) = self.health.as_ref() {
+                            isolation.set_known(h.on());
+                        }
                         isolation.push(t, y, full_on, ready, bank_e);
                         self.sensor_changes
                             .extend(isolation.changes().iter().cloned());
                         let kept = isolation.filter(mon.changes(), t, mon.levels());
+                        let kept = match self.health.as_mut() {
+                            Some(h) => h.filter(kept),
+                            None => kept,
+                        };
                         for change in kept {
                             if let AlarmChange::Off { actuator, alarm } = *change {
                                 self.finished[actuator].push(alarm);
@@ -493,6 +670,18 @@ impl Monitor {
     }
 
     fn check(&self, t: f64, y: &[f64], u: &[f64]) -> Result<(), MonitorError> {
+        self.check_at(self.last_t, self.samples, t, y, u)
+    }
+
+    /// [`Monitor::check`] of sample `sample` after a sample at `last_t`.
+    fn check_at(
+        &self,
+        last_t: Option<f64>,
+        sample: u64,
+        t: f64,
+        y: &[f64],
+        u: &[f64],
+    ) -> Result<(), MonitorError> {
         for (what, found, expected) in [("outputs", y.len(), self.q), ("inputs", u.len(), self.r)] {
             if found != expected {
                 return Err(MonitorError::Channels {
@@ -502,7 +691,6 @@ impl Monitor {
                 });
             }
         }
-        let sample = self.samples;
         let skip = if self.dropouts.is_some() { y.len() } else { 0 };
         if let Some(c) = y
             .iter()
@@ -525,7 +713,7 @@ impl Monitor {
                 value: t,
             });
         }
-        if let Some(prev) = self.last_t {
+        if let Some(prev) = last_t {
             check_step(prev, t, self.dt).map_err(|source| MonitorError::Time { sample, source })?;
         }
         Ok(())
@@ -558,7 +746,9 @@ impl Monitor {
         let mon = self.alarms.as_ref()?;
         let mut all = self.finished.clone();
         for (i, open) in mon.open_alarms().into_iter().enumerate() {
-            if self.banks.as_ref().is_none_or(|b| b.isolation.reported(i)) {
+            if self.banks.as_ref().is_none_or(|b| b.isolation.reported(i))
+                && self.health.as_ref().is_none_or(|h| h.reported(i))
+            {
                 all[i].extend(open);
             }
         }
@@ -571,6 +761,12 @@ impl Monitor {
         let mut all: Option<Vec<Vec<SensorAlarm>>> = None;
         if let Some(banks) = self.banks.as_ref() {
             all = Some(banks.isolation.sensor_alarms());
+        }
+        if let Some(h) = self.health.as_ref() {
+            all = Some(match all {
+                Some(a) => crate::health::merge(a, h.sensor_alarms()),
+                None => h.sensor_alarms(),
+            });
         }
         if let Some(d) = &self.dropouts {
             let happened =
@@ -635,8 +831,15 @@ pub struct Monitored {
     /// Per sensor bank ([`crate::banks`]), its residuals per actuator (each from the bank's
     /// own horizon on); empty without banks.
     pub bank_residuals: Vec<Vec<Vec<f64>>>,
-    /// With calibrated banks: the sensor alarms per sensor (those on at the end have no end).
+    /// With calibrated banks or model-free checks ([`crate::health`]): the sensor alarms per
+    /// sensor (those on at the end have no end).
     pub sensor_alarms: Option<Vec<Vec<SensorAlarm>>>,
+    /// Per output, its longest run of one value and its most hits of the extreme in one
+    /// window ([`crate::health::longest_run`], [`crate::health::rail_hits`]): what the
+    /// model-free checks are calibrated on.
+    pub longest_runs: Vec<usize>,
+    /// See `longest_runs`.
+    pub rail_hits: Vec<usize>,
 }
 
 /// Refuses a sample time other than the detector's.
@@ -800,6 +1003,14 @@ pub fn monitor(
         summary: sums.summary(),
         bank_residuals,
         sensor_alarms,
+        longest_runs: outputs
+            .iter()
+            .map(|y| crate::health::longest_run(y))
+            .collect(),
+        rail_hits: outputs
+            .iter()
+            .map(|y| crate::health::rail_hits(y))
+            .collect(),
     })
 }
 
@@ -830,6 +1041,17 @@ fn bank_residuals(
             }
         })
         .collect()
+}
+
+/// Samples the residuals remember a sensor fault: the longest horizon (of the full
+/// detectors and the banks), the window and the hold.
+fn health_linger(det: &Detector, cal: &Calibration) -> usize {
+    let horizon = det
+        .sensor_banks
+        .iter()
+        .map(|b| b.detector.horizon)
+        .fold(det.horizon, usize::max);
+    horizon + cal.window + cal.hold
 }
 
 /// The calibrations of the banks, when there are banks and every one is calibrated.
@@ -871,6 +1093,10 @@ fn decide(
         crate::isolation::Isolation::new(c, cal.window, horizon)
     });
     let q = outputs.len();
+    let mut health = cal
+        .health
+        .as_ref()
+        .map(|l| crate::health::Health::new(l, r, health_linger(det, cal)));
     let (mut y, mut full_on) = (vec![0.0; q], vec![false; r]);
     let mut bank_e: Vec<Vec<f64>> = vec![vec![0.0; r]; banks.len()];
     let mut ready = vec![false; banks.len()];
@@ -880,19 +1106,26 @@ fn decide(
             s[i] = signatures[i][k];
         }
         dec.push(t, &e, &s);
+        // Absolute sample index.
+        let sample = k + det.horizon;
+        for (j, v) in y.iter_mut().enumerate() {
+            *v = outputs[j][sample];
+        }
+        if let Some(h) = health.as_mut() {
+            h.push(t, &y);
+        }
         let Some(iso) = iso.as_mut() else {
-            for change in dec.changes() {
+            let changes = match health.as_mut() {
+                Some(h) => h.filter(dec.changes()),
+                None => dec.changes(),
+            };
+            for change in changes {
                 if let AlarmChange::Off { actuator, alarm } = *change {
                     out[actuator].push(alarm);
                 }
             }
             continue;
         };
-        // Absolute sample index and each bank's residual at it.
-        let sample = k + det.horizon;
-        for (j, v) in y.iter_mut().enumerate() {
-            *v = outputs[j][sample];
-        }
         for (i, on) in full_on.iter_mut().enumerate() {
             *on = dec.on(i);
         }
@@ -905,19 +1138,35 @@ fn decide(
                 }
             }
         }
+        if let Some(h) = health.as_ref() {
+            iso.set_known(h.on());
+        }
         iso.push(t, &y, &full_on, &ready, &bank_e);
-        for change in iso.filter(dec.changes(), t, dec.levels()) {
+        let kept = iso.filter(dec.changes(), t, dec.levels());
+        let changes = match health.as_mut() {
+            Some(h) => h.filter(kept),
+            None => kept,
+        };
+        for change in changes {
             if let AlarmChange::Off { actuator, alarm } = *change {
                 out[actuator].push(alarm);
             }
         }
     }
     for (i, open) in dec.open_alarms().into_iter().enumerate() {
-        if iso.as_ref().is_none_or(|iso| iso.reported(i)) {
+        if iso.as_ref().is_none_or(|iso| iso.reported(i))
+            && health.as_ref().is_none_or(|h| h.reported(i))
+        {
             out[i].extend(open);
         }
     }
-    (out, iso.map(|iso| iso.sensor_alarms()))
+    let sensors = match (iso, health) {
+        (Some(iso), Some(h)) => Some(crate::health::merge(iso.sensor_alarms(), h.sensor_alarms())),
+        (Some(iso), None) => Some(iso.sensor_alarms()),
+        (None, Some(h)) => Some(h.sensor_alarms()),
+        (None, None) => None,
+    };
+    (out, sensors)
 }
 
 /// With a delivered-fraction calibration, the windowed estimate of each actuator at every

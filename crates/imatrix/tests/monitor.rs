@@ -256,3 +256,118 @@ fn absurd_detectors_are_refused() {
         assert!(err.to_string().contains(needle), "{err}");
     }
 }
+
+/// Rows filtered ahead in blocks ([`Monitor::prefilter`], what `fdi monitor` does with a
+/// file) give every step bit for bit as rows pushed one by one, with sensor banks, a sensor
+/// fault, dropouts, a shaker fault, and a refused row at the end.
+#[test]
+fn prefiltered_blocks_equal_rows_one_by_one() {
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let sys = random_system(&mut rng, 6, 2, 4, false, 0.9);
+    let full = synthesize(&sys, &SynthesisParams::default()).unwrap();
+    let mut det = full.clone();
+    det.sensor_banks =
+        imatrix::banks::synthesize_banks(&sys, &full, &SynthesisParams::default()).unwrap();
+    let len = 8000;
+    let mut record = |fail: bool| {
+        let cmd: Vec<Vec<f64>> = (0..2)
+            .map(|_| (0..len).map(|_| normal(&mut rng)).collect())
+            .collect();
+        let mut applied = cmd.clone();
+        if fail {
+            applied[0][6000..7000].fill(0.0);
+        }
+        let mut y = sys.simulate(&slices(&applied), None);
+        for ch in &mut y {
+            for v in ch.iter_mut() {
+                *v += 0.01 * normal(&mut rng);
+            }
+        }
+        if fail {
+            for v in &mut y[1][2000..3500] {
+                *v *= 0.3;
+            }
+            y[2][4000..4040].fill(f64::NAN);
+            y[3][5000] = f64::NAN;
+        }
+        (cmd, y)
+    };
+    let (hu, hy) = record(false);
+    let dt = det.dt;
+    let healthy = monitor(
+        &det,
+        Time::Uniform { t0: 0.0, dt },
+        &slices(&hy),
+        &slices(&hu),
+    )
+    .unwrap();
+    imatrix::healthy::calibrate_monitored(&det, vec![healthy], &CalibrationParams::default())
+        .unwrap()
+        .apply(&mut det);
+    let (u, y) = record(true);
+    let row = |k: usize| -> Vec<f64> {
+        let mut r = vec![k as f64 * dt];
+        r.extend(y.iter().map(|c| c[k]));
+        r.extend(u.iter().map(|c| c[k]));
+        r
+    };
+    let mut rows: Vec<f64> = (0..len).flat_map(row).collect();
+    // A refused row at the end: a time step of twice the sample time.
+    let width = 1 + 4 + 2;
+    rows[(len - 1) * width] += dt;
+    let mut one = Monitor::new(&det).unwrap().with_dropouts();
+    let mut ahead = Monitor::new(&det).unwrap().with_dropouts();
+    let (mut k, mut blocked, mut sensor_changes) = (0, 0, 0);
+    let sizes = [1, 300, 1024, 7, 5000];
+    let mut next = 0;
+    while k < len {
+        let n = ahead
+            .prefilter(&rows[k * width..(k + sizes[next % sizes.len()]).min(len) * width])
+            .max(1);
+        next += 1;
+        if n > 1 {
+            blocked += n;
+        }
+        for j in k..k + n {
+            let r = &rows[j * width..(j + 1) * width];
+            let (t, ys, us) = (r[0], &r[1..5], &r[5..]);
+            let a = one.push(t, ys, us).map(|s| {
+                s.map(|s| {
+                    let bits: Vec<u64> = s.residuals.iter().map(|v| v.to_bits()).collect();
+                    (bits, s.changes.to_vec(), s.sensor_changes.to_vec())
+                })
+            });
+            let b = ahead.push(t, ys, us).map(|s| {
+                s.map(|s| {
+                    let bits: Vec<u64> = s.residuals.iter().map(|v| v.to_bits()).collect();
+                    (bits, s.changes.to_vec(), s.sensor_changes.to_vec())
+                })
+            });
+            match (a, b) {
+                (Ok(a), Ok(b)) => {
+                    sensor_changes += a.as_ref().map_or(0, |s| s.2.len());
+                    assert_eq!(a, b, "row {j}");
+                }
+                (Err(a), Err(b)) => {
+                    assert_eq!(j, len - 1, "{a}");
+                    assert_eq!(a.to_string(), b.to_string());
+                }
+                (a, b) => panic!("row {j}: {a:?} against {b:?}"),
+            }
+        }
+        k += n;
+    }
+    // Most rows went through the blocks (not the filling after each dropout).
+    assert!(blocked > len * 3 / 4, "{blocked}");
+    assert_eq!(one.alarms(), ahead.alarms());
+    assert_eq!(one.sensor_alarms(), ahead.sensor_alarms());
+    // Both dropouts and the weak sensor came and went; the shaker fault was named.
+    assert!(sensor_changes >= 4, "{sensor_changes}");
+    let alarms = one.alarms().unwrap();
+    assert!(!alarms[0].is_empty(), "{alarms:?}");
+    let sensors = one.sensor_alarms().unwrap();
+    assert!(
+        sensors[2].iter().any(|a| a.kind == "dropout"),
+        "{sensors:?}"
+    );
+}

@@ -20,6 +20,8 @@ pub enum SensorFaultKind {
     Offset(f64),
     /// No value (written as an empty field; NaN in memory).
     Dropout,
+    /// The true reading clipped to `[-V, V]` (a sensor or converter out of range).
+    Clip(f64),
 }
 
 impl SensorFaultKind {
@@ -31,6 +33,7 @@ impl SensorFaultKind {
             SensorFaultKind::Stuck => "stuck",
             SensorFaultKind::Offset(_) => "offset",
             SensorFaultKind::Dropout => "dropout",
+            SensorFaultKind::Clip(_) => "clipped",
         }
     }
 }
@@ -58,7 +61,7 @@ impl SensorFault {
 /// Parses `SENSOR:START-END:KIND[=VALUE]` (`a2:10-20:gain=0.3`, `a2:25-29:dead`,
 /// `a3:30-35:stuck`, `a1:5-6:offset=0.2`, `a4:40-41:dropout`) against the output names.
 pub fn parse(text: &str, outputs: &[String]) -> Result<SensorFault, String> {
-    let form = "expected SENSOR:START-END:KIND with KIND gain=G, dead, stuck, offset=V or dropout, e.g. a2:10-20:gain=0.3";
+    let form = "expected SENSOR:START-END:KIND with KIND gain=G, dead, stuck, offset=V, clip=V or dropout, e.g. a2:10-20:gain=0.3";
     let spec = crate::faults::Spec::parse(text, form, outputs, "output")?;
     let (sensor, start, end) = (spec.channel, spec.start, spec.end);
     if !(start >= 0.0 && end > start) {
@@ -76,6 +79,13 @@ pub fn parse(text: &str, outputs: &[String]) -> Result<SensorFault, String> {
     let fault = match (kind, value) {
         ("gain", Some(v)) => SensorFaultKind::Gain(spec.number(v, "gain")?),
         ("offset", Some(v)) => SensorFaultKind::Offset(spec.number(v, "offset")?),
+        ("clip", Some(v)) => {
+            let c = spec.number(v, "clip")?;
+            if c <= 0.0 {
+                return Err(format!("{text:?}: the clip level must be above 0"));
+            }
+            SensorFaultKind::Clip(c)
+        }
         ("dead", None) => SensorFaultKind::Dead,
         ("stuck", None) => SensorFaultKind::Stuck,
         ("dropout", None) => SensorFaultKind::Dropout,
@@ -117,6 +127,7 @@ pub fn apply(
                 SensorFaultKind::Dead => normal.map_or(0.0, |n| n.sample(&mut rng)),
                 SensorFaultKind::Stuck => *held.get_or_insert(*v),
                 SensorFaultKind::Dropout => f64::NAN,
+                SensorFaultKind::Clip(c) => v.clamp(-c, c),
             };
         }
     }
@@ -184,6 +195,7 @@ mod tests {
         assert_eq!(&g[6..], &base[6..]);
         assert_eq!(&run(SensorFaultKind::Stuck)[3..6], &[4.0, 4.0, 4.0]);
         assert_eq!(&run(SensorFaultKind::Offset(1.0))[3..6], &[5.0, 6.0, 7.0]);
+        assert_eq!(&run(SensorFaultKind::Clip(4.5))[3..6], &[4.0, 4.5, 4.5]);
         assert_eq!(&run(SensorFaultKind::Dead)[3..6], &[0.0, 0.0, 0.0]);
         let d = run(SensorFaultKind::Dropout);
         assert!(d[3..6].iter().all(|v| v.is_nan()) && d[6] == 7.0);

@@ -182,8 +182,17 @@ fn pipelined<R: std::io::Read + Send>(
         });
         for block in rx {
             let block = block?;
-            for (row, &line) in block.values.chunks_exact(width).zip(&block.lines) {
-                rows.push(row[0], &row[1..1 + q], &row[1 + q..], line)?;
+            let mut k = 0;
+            while k < block.lines.len() {
+                // The filters take the clean rows together; the rest go one by one.
+                let ahead = rows.monitor.prefilter(&block.values[k * width..]).max(1);
+                for (row, &line) in block.values[k * width..(k + ahead) * width]
+                    .chunks_exact(width)
+                    .zip(&block.lines[k..k + ahead])
+                {
+                    rows.push(row[0], &row[1..1 + q], &row[1 + q..], line)?;
+                }
+                k += ahead;
             }
         }
         Ok(())

@@ -76,3 +76,19 @@ pub fn rewrite_rows(dir: &Path, src: &str, dst: &str, edit: impl Fn(usize, &mut 
     }
     std::fs::write(dir.join(dst), out).expect("write the CSV");
 }
+
+/// The alarms of entry `name` in group `group` (`actuators` or `sensors`) of an events file.
+pub fn event_alarms<'a>(
+    ev: &'a serde_json::Value,
+    group: &str,
+    name: &str,
+) -> &'a Vec<serde_json::Value> {
+    ev[group]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|a| a["name"] == name)
+        .unwrap_or_else(|| panic!("no {group} entry {name} in {ev}"))["alarms"]
+        .as_array()
+        .unwrap()
+}
