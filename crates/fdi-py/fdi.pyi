@@ -152,6 +152,7 @@ def identify(
     beta: Optional[int] = None,
     era_dc: Optional[int] = None,
     from_rest: bool = False,
+    resample: Optional[float] = None,
     input_names: Optional[Sequence[str]] = None,
     output_names: Optional[Sequence[str]] = None,
 ) -> Model:

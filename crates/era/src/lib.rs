@@ -39,6 +39,7 @@
 
 mod modes;
 mod order;
+pub mod physical;
 pub mod stabilization;
 
 pub use modes::{modes, pole_frequency_damping, Mode};

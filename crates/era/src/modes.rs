@@ -37,6 +37,37 @@ pub fn pole_frequency_damping(lambda: c64, dt: f64) -> (f64, f64) {
     (w / (2.0 * PI), zeta)
 }
 
+/// A mode shape scaled so that its largest entry is 1.
+fn unit_shape(shape: &[c64]) -> Vec<c64> {
+    let big =
+        shape.iter().copied().fold(
+            c64::new(0.0, 0.0),
+            |m, v| if v.norm() > m.norm() { v } else { m },
+        );
+    if big.norm() > 0.0 {
+        shape.iter().map(|v| v / big).collect()
+    } else {
+        shape.to_vec()
+    }
+}
+
+/// Modal phase collinearity of a mode shape: 1 when its components are in phase or in
+/// antiphase (a normal mode), near 0 when their phases scatter.
+pub fn mpc(shape: &[c64]) -> f64 {
+    let unit = unit_shape(shape);
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for v in &unit {
+        sxx += v.re * v.re;
+        syy += v.im * v.im;
+        sxy += v.re * v.im;
+    }
+    if sxx + syy > 0.0 {
+        ((sxx - syy).powi(2) + 4.0 * sxy * sxy) / (sxx + syy).powi(2)
+    } else {
+        0.0
+    }
+}
+
 /// One mode of a realization.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Mode {
@@ -108,28 +139,8 @@ pub fn modes(real: &Realization, dt: f64) -> Result<Vec<Mode>, EraError> {
         }
         let (frequency_hz, damping_ratio) = pole_frequency_damping(l, dt);
         let shape: Vec<c64> = (0..q).map(|i| obs[(i, k)]).collect();
-        // Scale: largest entry 1.
-        let big =
-            shape.iter().copied().fold(
-                c64::new(0.0, 0.0),
-                |m, v| if v.norm() > m.norm() { v } else { m },
-            );
-        let unit: Vec<c64> = if big.norm() > 0.0 {
-            shape.iter().map(|v| v / big).collect()
-        } else {
-            shape.clone()
-        };
-        let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
-        for v in &unit {
-            sxx += v.re * v.re;
-            syy += v.im * v.im;
-            sxy += v.re * v.im;
-        }
-        let mpc = if sxx + syy > 0.0 {
-            ((sxx - syy).powi(2) + 4.0 * sxy * sxy) / (sxx + syy).powi(2)
-        } else {
-            0.0
-        };
+        let unit = unit_shape(&shape);
+        let mpc = mpc(&unit);
         let la = l.powu((alpha - 1) as u32);
         let lb = l.powu((beta - 1) as u32);
         let out_pred: Vec<c64> = shape.iter().map(|v| v * la).collect();

@@ -43,6 +43,10 @@ pub struct Pole {
     pub damping_ratio: f64,
     /// Class against the previous order.
     pub class: PoleClass,
+    /// Modal phase collinearity of its shape ([`crate::modes::mpc`]).
+    pub mpc: f64,
+    /// Whether the eigenvalue is real (no oscillation: never a mode).
+    pub real: bool,
 }
 
 /// The poles of each order of the sweep.
@@ -143,6 +147,8 @@ pub fn stabilization_of(
                 frequency_hz: f,
                 damping_ratio: z,
                 class,
+                mpc: crate::modes::mpc(&shape),
+                real: l.im == 0.0,
             });
             current.push((f, z, shape));
         }

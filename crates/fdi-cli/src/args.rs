@@ -166,6 +166,15 @@ pub struct IdentifyArgs {
     /// Refuse an unstable identified model (an error, no file) instead of warning.
     #[arg(long)]
     pub strict: bool,
+    /// Low-pass (zero phase, at 80% of the new Nyquist frequency) and decimate the records to
+    /// this rate before identifying, e.g. 50 on 200 Hz data: the model's sample time follows.
+    /// For structures whose modes lie far below the sample rate's Nyquist frequency
+    #[arg(long, value_name = "HZ")]
+    pub resample: Option<f64>,
+    /// The stabilization diagram's highest frequency (default: 1.5 times the highest physical
+    /// mode's, at most the Nyquist frequency)
+    #[arg(long, value_name = "HZ")]
+    pub fmax: Option<f64>,
     /// Also plot the Hankel singular values and a stabilization diagram (.png or .svg).
     #[arg(long, value_name = "PLOT.png")]
     pub plot: Option<PathBuf>,

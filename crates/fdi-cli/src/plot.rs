@@ -447,7 +447,8 @@ struct IdentificationPlot<'a> {
     singular_values: &'a [f64],
     order: usize,
     stab: &'a era::stabilization::Stabilization,
-    nyquist: f64,
+    physical: &'a [era::physical::PhysicalMode],
+    fmax: f64,
 }
 
 impl Figure for IdentificationPlot<'_> {
@@ -464,20 +465,23 @@ impl Figure for IdentificationPlot<'_> {
             self.singular_values,
             self.order,
             self.stab,
-            self.nyquist,
+            self.physical,
+            self.fmax,
         )
     }
 }
 
 /// The identification picture: Hankel singular values (log scale, chosen order marked) and
-/// the stabilization diagram (frequency against order; classes of `era::stabilization`).
+/// the stabilization diagram (frequency against order to `fmax`; classes of
+/// `era::stabilization`), the physical modes marked.
 pub fn identification(
     path: &Path,
     title: &str,
     singular_values: &[f64],
     order: usize,
     stab: &era::stabilization::Stabilization,
-    nyquist: f64,
+    physical: &[era::physical::PhysicalMode],
+    fmax: f64,
 ) -> anyhow::Result<()> {
     write_figure(
         path,
@@ -486,7 +490,8 @@ pub fn identification(
             singular_values,
             order,
             stab,
-            nyquist,
+            physical,
+            fmax,
         },
     )
 }
@@ -497,6 +502,7 @@ fn draw_identification<DB: DrawingBackend>(
     sv: &[f64],
     order: usize,
     stab: &era::stabilization::Stabilization,
+    physical: &[era::physical::PhysicalMode],
     nyquist: f64,
 ) -> anyhow::Result<()>
 where
@@ -555,7 +561,7 @@ where
         .map_err(err)?;
     let omax = stab.orders.last().copied().unwrap_or(2) as f64;
     let mut chart = ChartBuilder::on(&bottom)
-        .caption("stabilization diagram: filled = stable (f 1%, damping 5%, MAC 0.98), ring = frequency only, dot = new", ("sans-serif", 18))
+        .caption("stabilization diagram: filled = stable (f 1%, damping 5%, MAC 0.98), ring = frequency only, dot = new; orange = physical modes, red = order realized", ("sans-serif", 16))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(90)
@@ -571,6 +577,26 @@ where
         .y_label_formatter(&|v| tick(*v, omax))
         .draw()
         .map_err(err)?;
+    // The physical modes: a band of their spread over the orders they hold at.
+    let orange = RGBColor(230, 120, 0);
+    for m in physical.iter().filter(|m| m.frequency_hz <= nyquist) {
+        let half = m.frequency_spread.max(nyquist * 0.002);
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [
+                    (m.frequency_hz - half, m.orders[0] as f64),
+                    (m.frequency_hz + half, m.orders[1] as f64),
+                ],
+                orange.mix(0.35).filled(),
+            )))
+            .map_err(err)?;
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(m.frequency_hz, 0.0), (m.frequency_hz, omax + 2.0)],
+                orange.stroke_width(1),
+            )))
+            .map_err(err)?;
+    }
     for (n, poles) in stab.orders.iter().zip(&stab.poles) {
         let y = *n as f64;
         chart

@@ -173,26 +173,75 @@ pub fn identification(id: &sysid::Identified) {
     println!(
         "model of order {}{}, observer order {}, Hankel {} x {} blocks, {} solve (Gram condition {:.1e})",
         s.order,
-        if s.order_chosen { " (chosen from the Hankel singular values)" } else { "" },
+        if s.order_chosen { " (chosen automatically)" } else { "" },
         s.observer_order,
         s.alpha,
         s.beta,
         s.solver,
         s.gram_condition
     );
-    println!(
-        "{:>4} {:>12} {:>10} {:>7} {:>7}",
-        "mode", "freq (Hz)", "damp (%)", "MPC", "EMAC"
-    );
-    for (k, m) in id.modes.iter().enumerate() {
+    let nyquist = 0.5 / id.model.dt();
+    if id.physical_modes.is_empty() {
+        println!("physical modes: none stood out over the sweep of orders");
+    } else {
         println!(
-            "{:>4} {:>12.5} {:>10.4} {:>7.3} {:>7.3}",
-            k + 1,
-            m.frequency_hz,
-            100.0 * m.damping_ratio,
-            m.mpc,
-            m.emac
+            "physical modes (stable over a sweep of model orders; +- the spread across orders):"
         );
+        println!(
+            "{:>4} {:>18} {:>16} {:>7} {:>7} {:>14}",
+            "mode", "freq (Hz)", "damp (%)", "MPC", "EMAC", "orders (n)"
+        );
+        for (k, m) in id.physical_modes.iter().enumerate() {
+            println!(
+                "{:>4} {:>9.4} +-{:>7.4} {:>7.3} +-{:>6.3} {:>7.3} {:>7} {:>14}",
+                k + 1,
+                m.frequency_hz,
+                m.frequency_spread,
+                100.0 * m.damping_ratio,
+                100.0 * m.damping_spread,
+                m.mpc,
+                m.emac.map_or("-".to_string(), |e| format!("{e:.3}")),
+                format!("{}-{} ({})", m.orders[0], m.orders[1], m.count)
+            );
+        }
+    }
+    let unstable = id.modes.iter().filter(|m| m.damping_ratio < 0.0).count();
+    if !crate::progress::verbose() {
+        println!(
+            "the realized model (order {}) has {} eigenvalue pairs and real poles, {} unstable; -v lists them",
+            id.settings.order,
+            id.modes.len(),
+            unstable
+        );
+    } else {
+        println!(
+            "{:>4} {:>12} {:>10} {:>7} {:>7}  note",
+            "pole", "freq (Hz)", "damp (%)", "MPC", "EMAC"
+        );
+        for (k, m) in id.modes.iter().enumerate() {
+            let note = if m.eigenvalue[1] == 0.0 {
+                if m.eigenvalue[0] < 0.0 {
+                    "real, negative: Nyquist, not a mode"
+                } else {
+                    "real: no oscillation, not a mode"
+                }
+            } else if m.frequency_hz >= 0.98 * nyquist {
+                "at the Nyquist frequency, not a mode"
+            } else if m.damping_ratio < 0.0 {
+                "unstable"
+            } else {
+                ""
+            };
+            println!(
+                "{:>4} {:>12.5} {:>10.4} {:>7.3} {:>7.3}  {}",
+                k + 1,
+                m.frequency_hz,
+                100.0 * m.damping_ratio,
+                m.mpc,
+                m.emac,
+                note
+            );
+        }
     }
     println!(
         "{:<12} {:>16} {:>16}",

@@ -258,9 +258,12 @@ fn check_inputs(cols: &[Vec<f64>], names: &[String]) -> PyResult<()> {
 }
 
 /// Identifies a model from healthy records: OKID (observer Markov parameters by least
-/// squares, Eqs. 22-26 of method.md) and ERA (Eqs. 27-31), with the CLI's defaults.
+/// squares, Eqs. 22-26 of method.md) and ERA (Eqs. 27-31), with the CLI's defaults;
+/// `resample=HZ` low-passes (zero phase) and decimates the records first, as `fdi identify
+/// --resample` does (the model's `dt` follows). The model's `identification_info` holds the
+/// physical modes of a sweep of orders (`physical_modes`).
 #[pyfunction]
-#[pyo3(signature = (inputs, outputs, dt, *, order=None, observer_order=None, alpha=None, beta=None, era_dc=None, from_rest=false, input_names=None, output_names=None))]
+#[pyo3(signature = (inputs, outputs, dt, *, order=None, observer_order=None, alpha=None, beta=None, era_dc=None, from_rest=false, resample=None, input_names=None, output_names=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify(
     py: Python<'_>,
@@ -273,6 +276,7 @@ pub fn identify(
     beta: Option<usize>,
     era_dc: Option<usize>,
     from_rest: bool,
+    resample: Option<f64>,
     input_names: Option<Vec<String>>,
     output_names: Option<Vec<String>>,
 ) -> PyResult<Model> {
@@ -292,8 +296,17 @@ pub fn identify(
             ..Default::default()
         },
     };
+    let k = match resample {
+        Some(hz) => lti::resample::factor(dt, hz)
+            .map_err(|e| error(format!("resample: {}", arrays::report(&e))))?,
+        None => 1,
+    };
     let id = with_records(&recs, |io| {
-        py.detach(|| sysid::identify(io, dt, input_names, output_names, &params))
+        py.detach(|| {
+            sysid::with_decimated(io, k, |down| {
+                sysid::identify(down, dt * k as f64, input_names, output_names, &params)
+            })
+        })
     })
     .map_err(|e| error(format!("identifying a model: {}", arrays::report(&e))))?;
     if let Some(message) = id.instability() {

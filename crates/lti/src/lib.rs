@@ -43,6 +43,7 @@ mod error;
 pub mod kernel;
 pub mod model_file;
 pub mod record;
+pub mod resample;
 pub mod search;
 mod statespace;
 pub mod zoh;

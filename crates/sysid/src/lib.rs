@@ -126,6 +126,9 @@ pub struct Identified {
     pub hankel_singular_values: Vec<f64>,
     /// The modes of the model, by frequency.
     pub modes: Vec<Mode>,
+    /// The physical modes of a stabilization sweep of orders ([`era::physical`]), by
+    /// frequency, whatever the order realized (empty with ERA/DC or when no order sweeps).
+    pub physical_modes: Vec<era::physical::PhysicalMode>,
     /// Fit per output.
     pub fit: Vec<ChannelFit>,
     /// Settings used.
@@ -152,16 +155,47 @@ impl Identified {
             .filter(|l| l.norm() >= 1.0 && l.im >= 0.0)
             .collect();
         bad.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
+        let dt = self.model.dt();
+        // Each with the EMAC of its mode in the table (how well its amplitude carries through
+        // the Markov parameters: low for noise modes).
+        let emac = |l: &faer::c64| -> f64 {
+            let (f, _) = era::pole_frequency_damping(*l, dt);
+            self.modes
+                .iter()
+                .min_by(|a, b| {
+                    (a.frequency_hz - f)
+                        .abs()
+                        .total_cmp(&(b.frequency_hz - f).abs())
+                })
+                .map_or(0.0, |m| m.emac)
+        };
         let shown: Vec<String> = bad
             .iter()
             .take(4)
             .map(|l| {
-                let (f, _) = era::pole_frequency_damping(*l, self.model.dt());
-                format!("{f:.2} Hz (|lambda| = {:.6})", l.norm())
+                let (f, _) = era::pole_frequency_damping(*l, dt);
+                format!(
+                    "{f:.2} Hz (|lambda| = {:.6}, EMAC {:.2})",
+                    l.norm(),
+                    emac(l)
+                )
             })
             .collect();
+        let consistent: Vec<String> = bad
+            .iter()
+            .filter(|l| emac(l) >= 0.5)
+            .map(|l| format!("{:.2} Hz", era::pole_frequency_damping(*l, dt).0))
+            .collect();
+        let advice = if consistent.is_empty() {
+            "their EMAC is low, as for noise modes at frequencies the inputs do not excite: another order (--order) usually drops them".to_string()
+        } else {
+            format!(
+                "{} identified consistently (EMAC 0.5 or more): not noise, the records do not fit a stable linear model there (base-excited records with noisy inputs, a nonlinearity, too short a record); the physical-mode table leaves them out; --resample to a rate nearer the modes, or other inputs",
+                consistent.join(", ")
+            )
+        };
         Some(format!(
-            "the identified model is unstable: {} mode(s) with |lambda| >= 1, the largest at {}{}; usually noise modes at frequencies the inputs do not excite (check the mode table's EMAC); try another order or a larger observer order",
+            "the identified model is unstable: {} mode(s) with |lambda| >= 1, the largest at {}{}; {advice}",
             bad.len(),
             shown.join(", "),
             if bad.len() > 4 { ", ..." } else { "" }
@@ -181,6 +215,7 @@ impl Identified {
         serde_json::json!({
             "settings": self.settings,
             "hankel_singular_values": self.hankel_singular_values,
+            "physical_modes": self.physical_modes,
             "modes": self.modes,
             "fit": self.fit,
             "spectral_radius": self.spectral_radius,
@@ -281,12 +316,41 @@ pub fn identify(
         beta: Some(beta),
         data_correlation: params.data_correlation,
     };
-    let real = if params.order.is_none() && params.data_correlation.is_none() {
+    let (real, stab) = if params.order.is_none() && params.data_correlation.is_none() {
         default_realization(&ys, &era_params, dt)?
     } else {
-        era::realize(&ys, &era_params)?
+        let real = era::realize(&ys, &era_params)?;
+        // The sweep for the physical modes, independent of the order realized.
+        let stab = if params.data_correlation.is_none() {
+            let f = era::Factored::new(&ys, alpha, beta, Some(MAX_DEFAULT_ORDER))?;
+            let sweep = order_sweep(f.max_order());
+            (!sweep.is_empty())
+                .then(|| era::stabilization_of(&f, &sweep, dt))
+                .transpose()?
+        } else {
+            None
+        };
+        (real, stab)
     };
     let modes = era::modes(&real, dt)?;
+    let mut physical_modes = stab.as_ref().map_or_else(Vec::new, |s| {
+        era::physical::physical_modes(s, dt, &era::physical::PhysicalParams::default())
+    });
+    // Each with the EMAC of the realized model's nearest mode, when it has one.
+    for pm in &mut physical_modes {
+        pm.emac = modes
+            .iter()
+            .filter(|m| {
+                (m.frequency_hz - pm.frequency_hz).abs()
+                    <= era::stabilization::FREQ_TOL * pm.frequency_hz
+            })
+            .min_by(|a, b| {
+                (a.frequency_hz - pm.frequency_hz)
+                    .abs()
+                    .total_cmp(&(b.frequency_hz - pm.frequency_hz).abs())
+            })
+            .map(|m| m.emac);
+    }
     let n = real.order();
     let model = StateSpace::new(
         real.a.clone(),
@@ -335,6 +399,7 @@ pub fn identify(
         model,
         hankel_singular_values: real.hankel_singular_values,
         modes,
+        physical_modes,
         fit,
         spectral_radius,
         markov: ys,
@@ -342,6 +407,40 @@ pub fn identify(
             .map(|c| (0..r).map(|j| diag.direct_term_se[(c, j)]).collect())
             .collect(),
     })
+}
+
+/// Runs `f` on the records low-passed (zero phase) and decimated by `k`
+/// ([`lti::resample::decimate`]): what `identify --resample` identifies from.
+pub fn with_decimated<T>(io: &[IoRecord<'_>], k: usize, f: impl FnOnce(&[IoRecord<'_>]) -> T) -> T {
+    let down = |c: &&[f64]| lti::resample::decimate(c, k);
+    // Per record, its inputs and its outputs.
+    type Channels<T> = (Vec<T>, Vec<T>);
+    let owned: Vec<Channels<Vec<f64>>> = io
+        .iter()
+        .map(|r| {
+            (
+                r.inputs.iter().map(down).collect(),
+                r.outputs.iter().map(down).collect(),
+            )
+        })
+        .collect();
+    let refs: Vec<Channels<&[f64]>> = owned
+        .iter()
+        .map(|(u, y)| {
+            (
+                u.iter().map(Vec::as_slice).collect(),
+                y.iter().map(Vec::as_slice).collect(),
+            )
+        })
+        .collect();
+    let records: Vec<IoRecord<'_>> = refs
+        .iter()
+        .map(|(u, y)| IoRecord {
+            inputs: u,
+            outputs: y,
+        })
+        .collect();
+    f(&records)
 }
 
 /// The largest order the default order search sweeps.
@@ -376,21 +475,23 @@ fn default_realization(
     ys: &[faer::Mat<f64>],
     params: &EraParams,
     dt: f64,
-) -> Result<era::Realization, SysidError> {
+) -> Result<(era::Realization, Option<era::stabilization::Stabilization>), SysidError> {
     let (alpha, beta) = (params.alpha.unwrap_or(1), params.beta.unwrap_or(1));
     let f = era::Factored::new(ys, alpha, beta, Some(MAX_DEFAULT_ORDER))?;
     let s = &f.singular_values;
+    let mut stab = None;
     let n = match era::rounding_cliff(s) {
         Some(n) if n <= f.max_order() => n,
         // Noise-free data of more states than the sweep factors: realized on their own.
         Some(n) => {
-            return Ok(era::realize(
+            let real = era::realize(
                 ys,
                 &EraParams {
                     order: Some(n),
                     ..params.clone()
                 },
-            )?)
+            )?;
+            return Ok((real, None));
         }
         None => {
             let sweep = order_sweep(f.max_order());
@@ -398,12 +499,20 @@ fn default_realization(
             if sweep.is_empty() {
                 fallback
             } else {
-                let stab = era::stabilization_of(&f, &sweep, dt)?;
-                era::choose_order_stable(&stab, 0.9).unwrap_or(fallback)
+                let st = era::stabilization_of(&f, &sweep, dt)?;
+                let n = era::choose_order_stable(&st, 0.9).unwrap_or(fallback);
+                stab = Some(st);
+                n
             }
         }
     };
-    Ok(f.realize(n)?)
+    if stab.is_none() {
+        let sweep = order_sweep(f.max_order());
+        if !sweep.is_empty() {
+            stab = Some(era::stabilization_of(&f, &sweep, dt)?);
+        }
+    }
+    Ok((f.realize(n)?, stab))
 }
 
 /// Normalised RMS error of the model simulated from rest on each record's inputs.

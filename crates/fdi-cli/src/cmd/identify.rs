@@ -20,6 +20,19 @@ pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
 }
 
 fn run_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()> {
+    let Some(hz) = args.resample else {
+        return identify_on(args, io, dt);
+    };
+    let k = lti::resample::factor(dt, hz).context("--resample")?;
+    eprintln!(
+        "resampled from {:.6} Hz to {hz} Hz (zero-phase low-pass at {:.1} Hz, every {k}th sample)",
+        1.0 / dt,
+        lti::resample::CUTOFF * 0.5 * hz
+    );
+    sysid::with_decimated(io, k, |down| identify_on(args, down, dt * k as f64))
+}
+
+fn identify_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()> {
     let params = IdentifyParams {
         order: args.order,
         observer_order: args.observer_order,
@@ -65,9 +78,20 @@ fn run_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<(
             .iter()
             .filter(|v| **v > 0.0)
             .count();
-        let top = (s.order + s.order / 4).max(4).min(usable);
-        let step = (top / 60).max(1) * 2;
-        let orders: Vec<usize> = (1..).map(|k| k * step).take_while(|&n| n <= top).collect();
+        // The sweep of the physical modes, whatever the order realized.
+        let orders = sysid::order_sweep(usable.min(sysid::MAX_DEFAULT_ORDER));
+        let nyquist = 0.5 / dt;
+        let fmax = match args.fmax {
+            Some(f) if f.is_finite() && f > 0.0 => f.min(nyquist),
+            Some(f) => bail!("--fmax {f}: a frequency above 0 Hz is expected"),
+            None => id
+                .physical_modes
+                .iter()
+                .map(|m| 1.5 * m.frequency_hz)
+                .fold(0.0, f64::max)
+                .min(nyquist),
+        };
+        let fmax = if fmax > 0.0 { fmax } else { nyquist };
         let spin = crate::progress::spinner("stabilization diagram");
         let stab = era::stabilization::stabilization(&id.markov, s.alpha, s.beta, &orders, dt)
             .context("computing the stabilization diagram")?;
@@ -85,7 +109,8 @@ fn run_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<(
             &id.hankel_singular_values,
             s.order,
             &stab,
-            0.5 / dt,
+            &id.physical_modes,
+            fmax,
         )?;
         eprintln!("wrote {}", plot.display());
     }

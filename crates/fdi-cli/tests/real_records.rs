@@ -1,0 +1,121 @@
+//! Real records (fixtures/painter-street: strong-motion records of a highway overpass,
+//! base-excited, three ground inputs, three deck outputs): `fdi identify` at its defaults
+//! reports, among its physical modes, the first transverse mode near the peak of the g3 -> d7
+//! transfer function (Welch, 8 s segments: 4.0 Hz for Rio Dell 2012, 3.6 Hz for Ferndale
+//! 2015, from the fixtures' README) with a damping of 0.5-10%, and no physical mode that
+//! grows; `--resample` keeps it and its sample time follows.
+
+mod common;
+
+use common::fdi_ok;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/painter-street")
+        .join(name)
+}
+
+fn physical_modes(d: &Path, record: &str, extra: &[&str]) -> (Vec<(f64, f64)>, Value) {
+    let data = fixture(record);
+    let mut args = vec![
+        "identify",
+        data.to_str().unwrap(),
+        "--inputs",
+        "g3,g17,g20",
+        "--outputs",
+        "d7,d9,d4",
+        "--out",
+        "m.json",
+    ];
+    args.extend_from_slice(extra);
+    let o = fdi_ok(&args, d);
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(text.starts_with("model of order"), "{text}");
+    assert!(
+        text.contains("physical modes (stable over a sweep"),
+        "{text}"
+    );
+    let m: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("m.json")).unwrap()).unwrap();
+    let modes = m["identification"]["physical_modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            (
+                p["frequency_hz"].as_f64().unwrap(),
+                p["damping_ratio"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    (modes, m)
+}
+
+fn first_transverse_mode_is_reported(record: &str, peak_hz: f64) {
+    let dir = tempfile::tempdir().unwrap();
+    let (modes, _) = physical_modes(dir.path(), record, &[]);
+    assert!(modes.iter().all(|&(_, z)| z > 0.0), "{modes:?}");
+    assert!(
+        modes
+            .iter()
+            .any(|&(f, z)| (f / peak_hz - 1.0).abs() <= 0.10 && (0.005..=0.10).contains(&z)),
+        "no physical mode within 10% of {peak_hz} Hz with 0.5-10% damping: {modes:?}"
+    );
+}
+
+#[test]
+fn rio_dell_2012_at_the_defaults() {
+    first_transverse_mode_is_reported("RioDell_14Sep2012_71842255.csv", 4.0);
+}
+
+#[test]
+fn ferndale_2015_at_the_defaults() {
+    first_transverse_mode_is_reported("ferndale_28jan2015_72387946.csv", 3.6);
+}
+
+#[test]
+fn resampled_to_50_hz() {
+    let dir = tempfile::tempdir().unwrap();
+    let (modes, m) = physical_modes(
+        dir.path(),
+        "RioDell_14Sep2012_71842255.csv",
+        &["--resample", "50"],
+    );
+    assert!(
+        (m["dt"].as_f64().unwrap() - 0.02).abs() < 1e-12,
+        "{}",
+        m["dt"]
+    );
+    assert!(
+        modes
+            .iter()
+            .any(|&(f, z)| (f / 4.0 - 1.0).abs() <= 0.10 && (0.005..=0.10).contains(&z)),
+        "{modes:?}"
+    );
+    // A rate that does not divide 200 Hz is refused, with the ones that do.
+    let data = fixture("RioDell_14Sep2012_71842255.csv");
+    let o = common::fdi(
+        &[
+            "identify",
+            data.to_str().unwrap(),
+            "--inputs",
+            "g3,g17,g20",
+            "--outputs",
+            "d7,d9,d4",
+            "--out",
+            "x.json",
+            "--resample",
+            "60",
+        ],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let err = common::stderr(&o);
+    assert!(
+        err.contains("--resample") && err.contains("100 Hz, 50 Hz"),
+        "{err}"
+    );
+    assert!(!dir.path().join("x.json").exists());
+}
