@@ -284,3 +284,37 @@ fn values_too_large_for_double_precision_are_refused() {
         "x.csv",
     );
 }
+
+/// An empty sensor field: the row-by-row batch path takes it as a dropout and writes the
+/// paused detectors' fields empty; the whole-record path (a plot) refuses it with the row,
+/// the column and which paths take dropouts.
+#[test]
+fn a_sensor_dropout_is_taken_row_by_row_and_explained_elsewhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    smd_files(d);
+    fdi_ok(&["synthesize", "m.json", "--out", "det.json"], d);
+    // Column 5 is y1: empty on data rows 200-209.
+    common::rewrite_rows(d, "h.csv", "gap.csv", |k, f| {
+        if (200..210).contains(&k) {
+            f[4].clear();
+        }
+    });
+    fdi_ok(&["monitor", "det.json", "gap.csv", "--out", "r.csv"], d);
+    let text = std::fs::read_to_string(d.join("r.csv")).unwrap();
+    assert!(!text.contains("NaN"));
+    assert!(text.lines().any(|l| l.ends_with(",,")), "no paused row");
+    refused(
+        &[
+            "monitor", "det.json", "gap.csv", "--out", "r2.csv", "--plot", "p.svg",
+        ],
+        d,
+        &[
+            "gap.csv",
+            "column \"y1\"",
+            "sensor dropout",
+            "without --plot",
+        ],
+        "r2.csv",
+    );
+}

@@ -52,7 +52,8 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         Some(path) => read_truth(path, &det)?,
         None => Vec::new(),
     };
-    let rec = crate::io::read_for(&det, &args.data, args.columns.as_deref())?;
+    let rec = crate::io::read_for(&det, &args.data, args.columns.as_deref())
+        .map_err(|e| dropout_advice(e, &det))?;
     let out = imatrix::monitor::monitor_record(&det, &rec, args.dt)?;
     crate::io::write_residuals(out_path, &det, &out.time, &out.residuals)?;
     if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &out.alarms) {
@@ -193,6 +194,24 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
     }
     eprintln!("wrote {} ({} rows)", out_path.display(), summary.rows);
     Ok(())
+}
+
+/// A sensor field that is empty or not finite is a dropout where monitoring reads row by row;
+/// the whole-record path (plot, truth, delivered fraction, MAT, --columns) needs every value:
+/// say so beside the file's row and column.
+fn dropout_advice(e: anyhow::Error, det: &Detector) -> anyhow::Error {
+    use lti::record::RecordError;
+    let column = match e.downcast_ref::<RecordError>() {
+        Some(RecordError::NotNumber { column, value, .. }) if value.trim().is_empty() => column,
+        Some(RecordError::NonFinite { column, .. }) => column,
+        _ => return e,
+    };
+    if !det.outputs.contains(column) {
+        return e;
+    }
+    anyhow::anyhow!(
+        "{e}: a sensor dropout; `fdi monitor` without --plot, --truth, --delivered or --columns (and --stream) pauses the detectors that use the sensor and goes on, but those flags and MAT files need every value"
+    )
 }
 
 /// The fault intervals of a truth file, by the detector's input names.
