@@ -566,31 +566,23 @@ impl Monitor {
         } else if let Some(banks) = self.banks.as_mut() {
             banks.filter(y, u);
         }
-        if dropped {
+        let filtered = if dropped {
             self.filter.reset();
-            if let (true, Some(h)) = (self.started, self.health.as_mut()) {
-                h.push(t, y);
-                self.sensor_changes.extend(h.changes().iter().cloned());
-            }
-            return Ok(self.started.then_some(Step {
-                t,
-                residuals: &self.nan_row,
-                changes: &[],
-                levels: None,
-                sensor_changes: &self.sensor_changes,
-            }));
-        }
-        let filtered = if ahead {
+            None
+        } else if ahead {
             Some((&self.ahead.row_e[..], &self.ahead.row_s[..]))
         } else {
             self.filter.push_with_signatures(y, u)
         };
-        let Some((e, signatures)) = filtered else {
-            // Refilling after a dropout: the row is due, its residuals are not.
-            if let (true, Some(h)) = (self.started, self.health.as_mut()) {
+        // The model-free checks see every row that is due (from the first full history on).
+        if self.started || filtered.is_some() {
+            if let Some(h) = self.health.as_mut() {
                 h.push(t, y);
                 self.sensor_changes.extend(h.changes().iter().cloned());
             }
+        }
+        let Some((e, signatures)) = filtered else {
+            // A dropout, or refilling after one: the row is due, its residuals are not.
             return Ok(self.started.then_some(Step {
                 t,
                 residuals: &self.nan_row,
@@ -600,10 +592,6 @@ impl Monitor {
             }));
         };
         self.started = true;
-        if let Some(h) = self.health.as_mut() {
-            h.push(t, y);
-            self.sensor_changes.extend(h.changes().iter().cloned());
-        }
         if let Some(i) = e.iter().position(|v| !v.is_finite()) {
             return Err(MonitorError::Overflow {
                 sample: self.samples - 1,
