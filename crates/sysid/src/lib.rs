@@ -129,6 +129,8 @@ pub struct Identified {
     /// The physical modes of a stabilization sweep of orders ([`era::physical`]), by
     /// frequency, whatever the order realized (empty with ERA/DC or when no order sweeps).
     pub physical_modes: Vec<era::physical::PhysicalMode>,
+    /// The stabilization diagram of that sweep (`None` with ERA/DC or when no order sweeps).
+    pub stabilization: Option<era::stabilization::Stabilization>,
     /// Fit per output.
     pub fit: Vec<ChannelFit>,
     /// Settings used.
@@ -321,14 +323,12 @@ pub fn identify(
     } else {
         let real = era::realize(&ys, &era_params)?;
         // The sweep for the physical modes, independent of the order realized.
-        let stab = if params.data_correlation.is_none() {
-            let f = era::Factored::new(&ys, alpha, beta, Some(MAX_DEFAULT_ORDER))?;
-            let sweep = order_sweep(f.max_order());
-            (!sweep.is_empty())
-                .then(|| era::stabilization_of(&f, &sweep, dt))
-                .transpose()?
-        } else {
-            None
+        let stab = match params.data_correlation {
+            None => sweep(
+                &era::Factored::new(&ys, alpha, beta, Some(MAX_DEFAULT_ORDER))?,
+                dt,
+            )?,
+            Some(_) => None,
         };
         (real, stab)
     };
@@ -400,6 +400,7 @@ pub fn identify(
         hankel_singular_values: real.hankel_singular_values,
         modes,
         physical_modes,
+        stabilization: stab,
         fit,
         spectral_radius,
         markov: ys,
@@ -479,40 +480,39 @@ fn default_realization(
     let (alpha, beta) = (params.alpha.unwrap_or(1), params.beta.unwrap_or(1));
     let f = era::Factored::new(ys, alpha, beta, Some(MAX_DEFAULT_ORDER))?;
     let s = &f.singular_values;
-    let mut stab = None;
-    let n = match era::rounding_cliff(s) {
-        Some(n) if n <= f.max_order() => n,
+    let cliff = era::rounding_cliff(s);
+    if let Some(n) = cliff.filter(|&n| n > f.max_order()) {
         // Noise-free data of more states than the sweep factors: realized on their own.
-        Some(n) => {
-            let real = era::realize(
-                ys,
-                &EraParams {
-                    order: Some(n),
-                    ..params.clone()
-                },
-            )?;
-            return Ok((real, None));
-        }
-        None => {
-            let sweep = order_sweep(f.max_order());
-            let fallback = era::choose_order(s).clamp(1, f.max_order().max(1));
-            if sweep.is_empty() {
-                fallback
-            } else {
-                let st = era::stabilization_of(&f, &sweep, dt)?;
-                let n = era::choose_order_stable(&st, 0.9).unwrap_or(fallback);
-                stab = Some(st);
-                n
-            }
-        }
-    };
-    if stab.is_none() {
-        let sweep = order_sweep(f.max_order());
-        if !sweep.is_empty() {
-            stab = Some(era::stabilization_of(&f, &sweep, dt)?);
-        }
+        let real = era::realize(
+            ys,
+            &EraParams {
+                order: Some(n),
+                ..params.clone()
+            },
+        )?;
+        return Ok((real, None));
     }
+    let stab = sweep(&f, dt)?;
+    let n = cliff.unwrap_or_else(|| {
+        let fallback = era::choose_order(s).clamp(1, f.max_order().max(1));
+        stab.as_ref()
+            .and_then(|st| era::choose_order_stable(st, 0.9))
+            .unwrap_or(fallback)
+    });
     Ok((f.realize(n)?, stab))
+}
+
+/// The stabilization diagram of the default sweep ([`order_sweep`] to what `f` factors), or
+/// `None` when no order sweeps.
+fn sweep(
+    f: &era::Factored,
+    dt: f64,
+) -> Result<Option<era::stabilization::Stabilization>, SysidError> {
+    let orders = order_sweep(f.max_order());
+    if orders.is_empty() {
+        return Ok(None);
+    }
+    Ok(Some(era::stabilization_of(f, &orders, dt)?))
 }
 
 /// Normalised RMS error of the model simulated from rest on each record's inputs.

@@ -73,13 +73,6 @@ fn identify_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Res
     crate::io::write_model(&args.out, &id, &args.data)?;
     if let Some(plot) = &args.plot {
         let s = &id.settings;
-        let usable = id
-            .hankel_singular_values
-            .iter()
-            .filter(|v| **v > 0.0)
-            .count();
-        // The sweep of the physical modes, whatever the order realized.
-        let orders = sysid::order_sweep(usable.min(sysid::MAX_DEFAULT_ORDER));
         let nyquist = 0.5 / dt;
         let fmax = match args.fmax {
             Some(f) if f.is_finite() && f > 0.0 => f.min(nyquist),
@@ -92,10 +85,26 @@ fn identify_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Res
                 .min(nyquist),
         };
         let fmax = if fmax > 0.0 { fmax } else { nyquist };
-        let spin = crate::progress::spinner("stabilization diagram");
-        let stab = era::stabilization::stabilization(&id.markov, s.alpha, s.beta, &orders, dt)
-            .context("computing the stabilization diagram")?;
-        spin.finish_and_clear();
+        // The sweep identification made for the physical modes; computed here only when it
+        // made none (ERA/DC).
+        let computed;
+        let stab = match &id.stabilization {
+            Some(stab) => stab,
+            None => {
+                let usable = id
+                    .hankel_singular_values
+                    .iter()
+                    .filter(|v| **v > 0.0)
+                    .count();
+                let orders = sysid::order_sweep(usable.min(sysid::MAX_DEFAULT_ORDER));
+                let spin = crate::progress::spinner("stabilization diagram");
+                computed =
+                    era::stabilization::stabilization(&id.markov, s.alpha, s.beta, &orders, dt)
+                        .context("computing the stabilization diagram")?;
+                spin.finish_and_clear();
+                &computed
+            }
+        };
         let name = args
             .data
             .iter()
@@ -108,7 +117,7 @@ fn identify_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Res
             &format!("identification from {name}"),
             &id.hankel_singular_values,
             s.order,
-            &stab,
+            stab,
             &id.physical_modes,
             fmax,
         )?;
