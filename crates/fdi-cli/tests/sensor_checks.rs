@@ -101,20 +101,9 @@ fn checks(extra: &[&str], stuck: &str, clipped: &str, clip: &str) {
     // The in-memory path (a plot) decides the same.
     assert_eq!(monitor("f.csv", "e2.json", &["--plot", "p.svg"]), ev);
     // The real-time mode: the sensor alarms as they come, one shaker alarm.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fdi"))
-        .args(["monitor", "det.json", "-", "--stream"])
-        .current_dir(d)
-        .stdin(std::fs::File::open(d.join("f.csv")).unwrap())
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = common::fdi_stdin_ok(&["monitor", "det.json", "-", "--stream"], d, "f.csv");
     let notes: Vec<&str> = text.lines().filter(|l| l.starts_with("# ")).collect();
-    let on: Vec<&str> = notes
-        .iter()
-        .filter(|l| l.starts_with("# sensor alarm on"))
-        .map(|l| l.split_whitespace().nth(4).unwrap())
-        .collect();
+    let on = common::sensor_alarms_on(&text);
     assert_eq!(on, [stuck, clipped], "{notes:?}");
     let shaker: Vec<&&str> = notes
         .iter()

@@ -130,20 +130,9 @@ fn sensor_faults_are_named(extra: &[&str], designed: bool) {
         serde_json::from_str(&std::fs::read_to_string(d.join("e2.json")).unwrap()).unwrap();
     assert_eq!(ev, ev2);
     // The real-time mode says each sensor alarm as it happens.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fdi"))
-        .args(["monitor", "det.json", "-", "--stream"])
-        .current_dir(d)
-        .stdin(std::fs::File::open(d.join("f.csv")).unwrap())
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = common::fdi_stdin_ok(&["monitor", "det.json", "-", "--stream"], d, "f.csv");
     let lines: Vec<&str> = text.lines().filter(|l| l.starts_with("# ")).collect();
-    let ons: Vec<&str> = lines
-        .iter()
-        .filter(|l| l.starts_with("# sensor alarm on"))
-        .map(|l| l.split_whitespace().nth(4).unwrap())
-        .collect();
+    let ons = common::sensor_alarms_on(&text);
     assert_eq!(ons, ["a2", "a2", "a3"], "{lines:?}");
     assert!(lines
         .iter()
@@ -170,25 +159,18 @@ fn sensor_faults_are_named(extra: &[&str], designed: bool) {
             "u1:20-25",
         ],
     );
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fdi"))
-        .args([
+    let text = common::fdi_stdin_ok(
+        &[
             "monitor",
             "det.json",
             "-",
             "--stream",
             "--events",
             "drop.json",
-        ])
-        .current_dir(d)
-        .stdin(std::fs::File::open(d.join("drop.csv")).unwrap())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        ],
+        d,
+        "drop.csv",
     );
-    let text = String::from_utf8(out.stdout).unwrap();
     let rows: Vec<&str> = text
         .lines()
         .skip(1)

@@ -13,6 +13,27 @@ pub fn fdi(args: &[&str], dir: &Path) -> Output {
         .expect("run fdi")
 }
 
+/// Runs `fdi` with `args` in `dir`, the file `stdin` (in `dir`) on its standard input, and
+/// asserts that it succeeded; returns its standard output.
+pub fn fdi_stdin_ok(args: &[&str], dir: &Path, stdin: &str) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_fdi"))
+        .args(args)
+        .current_dir(dir)
+        .stdin(std::fs::File::open(dir.join(stdin)).expect("open the input"))
+        .output()
+        .expect("run fdi");
+    assert!(o.status.success(), "fdi {args:?}: {}", stderr(&o));
+    String::from_utf8(o.stdout).expect("UTF-8 output")
+}
+
+/// The sensors of the `# sensor alarm on` lines of a `--stream` output, in order.
+pub fn sensor_alarms_on(text: &str) -> Vec<&str> {
+    text.lines()
+        .filter(|l| l.starts_with("# sensor alarm on"))
+        .map(|l| l.split_whitespace().nth(4).expect("a sensor name"))
+        .collect()
+}
+
 /// Runs `fdi` with `args` in `dir` and asserts that it succeeded (showing its standard
 /// error if not).
 pub fn fdi_ok(args: &[&str], dir: &Path) -> Output {
