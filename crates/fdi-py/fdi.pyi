@@ -153,6 +153,7 @@ def identify(
     era_dc: Optional[int] = None,
     from_rest: bool = False,
     resample: Optional[float] = None,
+    single_band: bool = False,
     input_names: Optional[Sequence[str]] = None,
     output_names: Optional[Sequence[str]] = None,
 ) -> Model:

@@ -67,6 +67,11 @@ pub struct PhysicalMode {
     pub frequency_spread: f64,
     /// Standard deviation of its damping ratio over its orders.
     pub damping_spread: f64,
+    /// The sample rate of the records the sweep was made from, Hz (the records' own, or a
+    /// lower one they were decimated to for the modes in its band; absent in files written
+    /// before it was recorded).
+    #[serde(default)]
+    pub sample_rate_hz: Option<f64>,
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -166,6 +171,7 @@ pub fn physical_modes(stab: &Stabilization, dt: f64, params: &PhysicalParams) ->
             count,
             frequency_spread: fsd,
             damping_spread: zsd,
+            sample_rate_hz: Some(1.0 / dt),
         });
     }
     out

@@ -171,6 +171,11 @@ pub struct IdentifyArgs {
     /// For structures whose modes lie far below the sample rate's Nyquist frequency
     #[arg(long, value_name = "HZ")]
     pub resample: Option<f64>,
+    /// Look for the physical modes at the records' rate only. By default, when the outputs
+    /// hold 99.9% of their energy in a lower band, the modes there come from a second sweep
+    /// on the records decimated to it (the model is realized at the records' rate either way)
+    #[arg(long)]
+    pub single_band: bool,
     /// The stabilization diagram's highest frequency (default: 1.5 times the highest physical
     /// mode's, at most the Nyquist frequency)
     #[arg(long, value_name = "HZ")]

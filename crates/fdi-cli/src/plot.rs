@@ -561,7 +561,7 @@ where
         .map_err(err)?;
     let omax = stab.orders.last().copied().unwrap_or(2) as f64;
     let mut chart = ChartBuilder::on(&bottom)
-        .caption("stabilization diagram: filled = stable (f 1%, damping 5%, MAC 0.98), ring = frequency only, dot = new; orange = physical modes, red = order realized", ("sans-serif", 16))
+        .caption("stabilization: filled = stable (f 1%, damping 5%, MAC 0.98), ring = f only, dot = new; orange = physical mode (line only: low band); red = order", ("sans-serif", 16))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(90)
@@ -581,15 +581,22 @@ where
     let orange = RGBColor(230, 120, 0);
     for m in physical.iter().filter(|m| m.frequency_hz <= nyquist) {
         let half = m.frequency_spread.max(nyquist * 0.002);
-        chart
-            .draw_series(std::iter::once(Rectangle::new(
-                [
-                    (m.frequency_hz - half, m.orders[0] as f64),
-                    (m.frequency_hz + half, m.orders[1] as f64),
-                ],
-                orange.mix(0.35).filled(),
-            )))
-            .map_err(err)?;
+        // A mode of the low band (another rate, whose orders are not this sweep's): its line
+        // only.
+        let own = m
+            .sample_rate_hz
+            .is_none_or(|r| (r - 2.0 * nyquist).abs() <= 1e-6 * r);
+        if own {
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [
+                        (m.frequency_hz - half, m.orders[0] as f64),
+                        (m.frequency_hz + half, m.orders[1] as f64),
+                    ],
+                    orange.mix(0.35).filled(),
+                )))
+                .map_err(err)?;
+        }
         chart
             .draw_series(std::iter::once(PathElement::new(
                 vec![(m.frequency_hz, 0.0), (m.frequency_hz, omax + 2.0)],

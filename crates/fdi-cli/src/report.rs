@@ -187,13 +187,21 @@ pub fn identification(id: &sysid::Identified) {
         println!(
             "physical modes (stable over a sweep of model orders; +- the spread across orders):"
         );
+        if let Some(b) = &id.settings.low_band {
+            println!(
+                "  below {:.1} Hz: from the records low-passed and decimated to {} Hz, which keeps {}% of each output's energy (--single-band: from the records' rate only)",
+                b.below_hz,
+                rate(b.sample_rate_hz),
+                100.0 * sysid::LOW_BAND_ENERGY
+            );
+        }
         println!(
-            "{:>4} {:>18} {:>16} {:>7} {:>7} {:>14}",
-            "mode", "freq (Hz)", "damp (%)", "MPC", "EMAC", "orders (n)"
+            "{:>4} {:>18} {:>16} {:>7} {:>7} {:>14} {:>9}",
+            "mode", "freq (Hz)", "damp (%)", "MPC", "EMAC", "orders (n)", "rate (Hz)"
         );
         for (k, m) in id.physical_modes.iter().enumerate() {
             println!(
-                "{:>4} {:>9.4} +-{:>7.4} {:>7.3} +-{:>6.3} {:>7.3} {:>7} {:>14}",
+                "{:>4} {:>9.4} +-{:>7.4} {:>7.3} +-{:>6.3} {:>7.3} {:>7} {:>14} {:>9}",
                 k + 1,
                 m.frequency_hz,
                 m.frequency_spread,
@@ -201,7 +209,8 @@ pub fn identification(id: &sysid::Identified) {
                 100.0 * m.damping_spread,
                 m.mpc,
                 m.emac.map_or("-".to_string(), |e| format!("{e:.3}")),
-                format!("{}-{} ({})", m.orders[0], m.orders[1], m.count)
+                format!("{}-{} ({})", m.orders[0], m.orders[1], m.count),
+                m.sample_rate_hz.map_or("-".to_string(), rate)
             );
         }
     }
@@ -437,4 +446,11 @@ pub fn sensor_alarms(det: &imatrix::Detector, sensors: &[Vec<imatrix::isolation:
             }
         );
     }
+}
+
+/// A sample rate for the reader: to six decimals, trailing zeros dropped (`50`, not
+/// `50.00000000000001` from a time column's rounding).
+fn rate(hz: f64) -> String {
+    let s = format!("{hz:.6}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }

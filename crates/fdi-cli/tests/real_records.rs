@@ -2,8 +2,9 @@
 //! base-excited, three ground inputs, three deck outputs): `fdi identify` at its defaults
 //! reports, among its physical modes, the first transverse mode near the peak of the g3 -> d7
 //! transfer function (Welch, 8 s segments: 4.0 Hz for Rio Dell 2012, 3.6 Hz for Ferndale
-//! 2015, from the fixtures' README) with a damping of 0.5-10%, and no physical mode that
-//! grows; `--resample` keeps it and its sample time follows.
+//! 2015, from the fixtures' README; 4.125 Hz for Rio Dell 2014, computed the same way) with a
+//! damping of 0.5-10%, and no physical mode that grows; `--resample` keeps it and its sample
+//! time follows.
 
 mod common;
 
@@ -73,6 +74,50 @@ fn rio_dell_2012_at_the_defaults() {
 #[test]
 fn ferndale_2015_at_the_defaults() {
     first_transverse_mode_is_reported("ferndale_28jan2015_72387946.csv", 3.6);
+}
+
+/// Rio Dell 2014 (100 Hz; its g3 -> d7 peak, Welch with 8 s segments as for the others, at
+/// 4.125 Hz): its outputs hold 99.9% of their energy below the anti-alias cut-off of 50 Hz,
+/// so the modes below 15 Hz come from the records decimated to 50 Hz (at 100 Hz alone the
+/// sweep realizes no decaying column near the peak) and those above from the records' rate.
+#[test]
+fn rio_dell_2014_at_the_defaults_takes_its_low_modes_from_the_low_band() {
+    let record = "riodell_19oct2014_72330211.csv";
+    first_transverse_mode_is_reported(record, 4.125);
+    let dir = tempfile::tempdir().unwrap();
+    let (_, m) = physical_modes(dir.path(), record, &[]);
+    let id = &m["identification"];
+    let band = &id["settings"]["low_band"];
+    assert_eq!(band["factor"], 2, "{band}");
+    assert!((band["sample_rate_hz"].as_f64().unwrap() - 50.0).abs() < 1e-6);
+    assert!((band["below_hz"].as_f64().unwrap() - 15.0).abs() < 1e-6);
+    // The model itself is the records' rate's.
+    assert!((m["dt"].as_f64().unwrap() - 0.01).abs() < 1e-9);
+    let rates: Vec<(f64, f64)> = id["physical_modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            (
+                p["frequency_hz"].as_f64().unwrap(),
+                p["sample_rate_hz"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    assert!(rates.iter().any(|&(f, _)| f >= 15.0), "{rates:?}");
+    for &(f, rate) in &rates {
+        let want = if f < 15.0 { 50.0 } else { 100.0 };
+        assert!((rate - want).abs() < 1e-6, "{f} Hz from {rate} Hz");
+    }
+    // --single-band: one sweep, at the records' rate.
+    let (_, single) = physical_modes(dir.path(), record, &["--single-band"]);
+    let id = &single["identification"];
+    assert!(id["settings"]["low_band"].is_null());
+    assert!(id["physical_modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|p| (p["sample_rate_hz"].as_f64().unwrap() - 100.0).abs() < 1e-6));
 }
 
 #[test]

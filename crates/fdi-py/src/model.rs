@@ -261,9 +261,10 @@ fn check_inputs(cols: &[Vec<f64>], names: &[String]) -> PyResult<()> {
 /// squares, Eqs. 22-26 of method.md) and ERA (Eqs. 27-31), with the CLI's defaults;
 /// `resample=HZ` low-passes (zero phase) and decimates the records first, as `fdi identify
 /// --resample` does (the model's `dt` follows). The model's `identification_info` holds the
-/// physical modes of a sweep of orders (`physical_modes`).
+/// physical modes of a sweep of orders (`physical_modes`), those of a low band among them
+/// unless `single_band=True` (as `fdi identify --single-band`; method.md, "The low band").
 #[pyfunction]
-#[pyo3(signature = (inputs, outputs, dt, *, order=None, observer_order=None, alpha=None, beta=None, era_dc=None, from_rest=false, resample=None, input_names=None, output_names=None))]
+#[pyo3(signature = (inputs, outputs, dt, *, order=None, observer_order=None, alpha=None, beta=None, era_dc=None, from_rest=false, resample=None, single_band=false, input_names=None, output_names=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify(
     py: Python<'_>,
@@ -277,6 +278,7 @@ pub fn identify(
     era_dc: Option<usize>,
     from_rest: bool,
     resample: Option<f64>,
+    single_band: bool,
     input_names: Option<Vec<String>>,
     output_names: Option<Vec<String>>,
 ) -> PyResult<Model> {
@@ -294,6 +296,11 @@ pub fn identify(
         okid: okid::OkidParams {
             initial_state: initial_state(from_rest),
             ..Default::default()
+        },
+        mode_band: if single_band {
+            sysid::ModeBand::Records
+        } else {
+            sysid::ModeBand::Auto
         },
     };
     let k = match resample {

@@ -33,3 +33,26 @@ def test_resampled_identification_equals_the_cli_and_reports_the_first_mode(fdi_
     assert np.allclose(got, want, rtol=1e-9)
     with pytest.raises(fdi.FdiError, match="100 Hz, 50 Hz"):
         fdi.identify(u, y, 0.005, resample=60)
+
+
+def test_low_band_as_on_the_command_line(fdi_bin, tmp_path):
+    """Rio Dell 2014 (100 Hz): the modes below 15 Hz from the records decimated to 50 Hz,
+    as `fdi identify` reports them; `single_band=True` as `--single-band`."""
+    record = ROOT / "fixtures" / "painter-street" / "riodell_19oct2014_72330211.csv"
+    _, cols = read_csv(record)
+    u = channels(cols, ["g3", "g17", "g20"])
+    y = channels(cols, ["d7", "d9", "d4"])
+    for flag, single in (([], False), (["--single-band"], True)):
+        model = fdi.identify(u, y, 0.01, single_band=single)
+        info = model.identification_info
+        out = tmp_path / "m.json"
+        run(fdi_bin, "identify", record, "--inputs", "g3,g17,g20", "--outputs", "d7,d9,d4",
+            "--out", out, *flag)
+        cli = fdi.Model.load(str(out)).identification_info
+        assert (info["settings"]["low_band"] is None) == single
+        if not single:
+            assert info["settings"]["low_band"]["sample_rate_hz"] == pytest.approx(50.0)
+            assert cli["settings"]["low_band"]["below_hz"] == pytest.approx(15.0)
+        got = [(m["frequency_hz"], m["sample_rate_hz"]) for m in info["physical_modes"]]
+        want = [(m["frequency_hz"], m["sample_rate_hz"]) for m in cli["physical_modes"]]
+        assert np.allclose(got, want, rtol=1e-9), (got, want)

@@ -139,6 +139,24 @@ pub fn decimate(x: &[f64], k: usize) -> Vec<f64> {
         .collect()
 }
 
+/// The share of `x`'s energy (its mean removed) that the anti-alias filter of decimation by
+/// `k` keeps: `k` times the energy of the decimated record over the record's. The filtered
+/// record holds nothing above the new Nyquist frequency, so its every `k`-th sample carries
+/// `1 / k` of its energy. `1` for `k = 1` or a constant record.
+pub fn kept_energy(x: &[f64], k: usize) -> f64 {
+    if k <= 1 || x.is_empty() {
+        return 1.0;
+    }
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let centred: Vec<f64> = x.iter().map(|v| v - mean).collect();
+    let total: f64 = centred.iter().map(|v| v * v).sum();
+    if total <= 0.0 || !total.is_finite() {
+        return 1.0;
+    }
+    let kept: f64 = decimate(&centred, k).iter().map(|v| v * v).sum();
+    k as f64 * kept / total
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -202,6 +220,31 @@ mod tests {
         // At the ends the reflection keeps it close.
         assert!((d[0] - 0.4f64.sin()).abs() < 0.05, "{}", d[0]);
         assert_eq!(decimate(&x, 1), x);
+    }
+
+    #[test]
+    fn kept_energy_is_the_share_below_the_cut_off() {
+        // Two sines (cycles per sample): 0.03 of energy 1/2, 0.2 of energy 1/8 (amplitude
+        // 0.5), plus an offset that does not count.
+        let n = 20_000;
+        let x: Vec<f64> = (0..n)
+            .map(|i| {
+                let t = i as f64;
+                3.0 + (2.0 * PI * 0.03 * t).sin() + 0.5 * (2.0 * PI * 0.2 * t).sin()
+            })
+            .collect();
+        // k = 2: the cut-off is at 0.2 (80% of 0.25): the boundary, not tested. k = 4 (cut-off
+        // 0.1) keeps the slow sine only: 0.5 / 0.625 = 0.8; k = 20 (0.02) keeps neither.
+        assert!(
+            (kept_energy(&x, 4) - 0.8).abs() < 2e-3,
+            "{}",
+            kept_energy(&x, 4)
+        );
+        assert!(kept_energy(&x, 20) < 1e-3, "{}", kept_energy(&x, 20));
+        assert_eq!(kept_energy(&x, 1), 1.0);
+        let slow: Vec<f64> = (0..n).map(|i| (2.0 * PI * 0.01 * i as f64).cos()).collect();
+        assert!((kept_energy(&slow, 8) - 1.0).abs() < 2e-3);
+        assert_eq!(kept_energy(&[2.0; 50], 4), 1.0);
     }
 
     #[test]

@@ -58,6 +58,78 @@ pub struct IdentifyParams {
     pub data_correlation: Option<usize>,
     /// The rest of the OKID settings (the observer order above takes precedence).
     pub okid: OkidParams,
+    /// Where the physical modes are looked for.
+    pub mode_band: ModeBand,
+}
+
+/// Where [`identify`] looks for the physical modes (the model realized is the records' own
+/// rate's whatever this says).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ModeBand {
+    /// A sweep of orders at the records' rate and, when their outputs hold next to no energy
+    /// in the upper part of the band, a second sweep on the records low-passed and decimated
+    /// ([`low_band_factor`]): the modes below [`LOW_BAND_USE`] of its Nyquist frequency are
+    /// the second sweep's, those above it the first's. At a rate far above the modes, small
+    /// models spend their states on the little energy high in the band and miss the low modes,
+    /// or realize them unstable.
+    #[default]
+    Auto,
+    /// One sweep at the records' rate.
+    Records,
+}
+
+/// The share of the outputs' energy (each output's, mean removed) the low band must keep:
+/// what the decimation filters out is at most a thousandth of it.
+pub const LOW_BAND_ENERGY: f64 = 0.999;
+
+/// The part of the low band's Nyquist frequency its modes are taken from (the anti-alias
+/// filter is flat there to 0.2%, [`lti::resample`]).
+pub const LOW_BAND_USE: f64 = 0.6;
+
+/// Fewest samples (over all records) the low band keeps.
+pub const LOW_BAND_MIN_SAMPLES: usize = 2000;
+
+/// The decimation factor of the low band for these records: the largest power of two `k >= 2`
+/// (octave bands: the records' rate halved, quartered, ...) whose anti-alias filter keeps [`LOW_BAND_ENERGY`] of every output's energy in every record
+/// ([`lti::resample::kept_energy`]) and leaves [`LOW_BAND_MIN_SAMPLES`]; `None` when even
+/// `k = 2` does not (broadband outputs, or short records).
+pub fn low_band_factor(records: &[IoRecord<'_>]) -> Option<usize> {
+    let total: usize = records
+        .iter()
+        .map(|rec| rec.outputs.first().map_or(0, |c| c.len()))
+        .sum();
+    let mut best = None;
+    for k in (1..usize::BITS).map(|b| 1usize << b) {
+        if total / k < LOW_BAND_MIN_SAMPLES {
+            break;
+        }
+        let keeps = records.iter().all(|rec| {
+            rec.outputs
+                .iter()
+                .all(|y| lti::resample::kept_energy(y, k) >= LOW_BAND_ENERGY)
+        });
+        if !keeps {
+            break;
+        }
+        best = Some(k);
+    }
+    best
+}
+
+/// The low band a physical-mode search used ([`ModeBand::Auto`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LowBand {
+    /// Decimation factor.
+    pub factor: usize,
+    /// Its sample rate, Hz.
+    pub sample_rate_hz: f64,
+    /// The physical modes below this frequency are its own, Hz.
+    pub below_hz: f64,
+    /// Its model order ([`era::choose_order_stable`]) and observer order, for the EMAC of its
+    /// modes.
+    pub order: usize,
+    /// Its observer order.
+    pub observer_order: usize,
 }
 
 /// The default Hankel size for observer order `l`: `alpha = beta = l`, raised so that
@@ -115,6 +187,8 @@ pub struct Settings {
     /// Whiteness of the observer's prediction error per output (largest |autocorrelation|
     /// over 20 lags).
     pub whiteness_max: Vec<f64>,
+    /// The low band of the physical-mode search, when it used one.
+    pub low_band: Option<LowBand>,
 }
 
 /// An identified model with what was learnt on the way.
@@ -188,11 +262,32 @@ impl Identified {
             .filter(|l| emac(l) >= 0.5)
             .map(|l| format!("{:.2} Hz", era::pole_frequency_damping(*l, dt).0))
             .collect();
+        // A growing pole the physical-mode table holds anyway: other orders of the sweep, or
+        // the low band, realized it decaying.
+        let held: Vec<String> = bad
+            .iter()
+            .filter(|l| emac(l) >= 0.5)
+            .map(|l| era::pole_frequency_damping(*l, dt).0)
+            .filter(|f| {
+                self.physical_modes.iter().any(|m| {
+                    (m.frequency_hz - f).abs() <= era::stabilization::FREQ_TOL * m.frequency_hz
+                })
+            })
+            .map(|f| format!("{f:.2} Hz"))
+            .collect();
+        let table = if held.is_empty() {
+            "the physical-mode table leaves them out".to_string()
+        } else {
+            format!(
+                "the physical-mode table leaves them out but for {}, which other orders or the low band realize decaying",
+                held.join(", ")
+            )
+        };
         let advice = if consistent.is_empty() {
             "their EMAC is low, as for noise modes at frequencies the inputs do not excite: another order (--order) usually drops them".to_string()
         } else {
             format!(
-                "{} identified consistently (EMAC 0.5 or more): not noise, the records do not fit a stable linear model there (base-excited records with noisy inputs, a nonlinearity, too short a record); the physical-mode table leaves them out; --resample to a rate nearer the modes, or other inputs",
+                "{} identified consistently (EMAC 0.5 or more): not noise, the records do not fit a stable linear model there (base-excited records with noisy inputs, a nonlinearity, too short a record); {table}; --resample to a rate nearer the modes, or other inputs",
                 consistent.join(", ")
             )
         };
@@ -351,6 +446,12 @@ pub fn identify(
             })
             .map(|m| m.emac);
     }
+    let low_band = match (params.mode_band, &stab) {
+        (ModeBand::Auto, Some(_)) => {
+            merge_low_band(records, dt, &inputs, &outputs, params, &mut physical_modes)
+        }
+        _ => None,
+    };
     let n = real.order();
     let model = StateSpace::new(
         real.a.clone(),
@@ -395,6 +496,7 @@ pub fn identify(
                 _ => "unknown".into(),
             },
             whiteness_max: diag.whiteness_max.clone(),
+            low_band,
         },
         model,
         hankel_singular_values: real.hankel_singular_values,
@@ -407,6 +509,64 @@ pub fn identify(
         direct_term_se: (0..q)
             .map(|c| (0..r).map(|j| diag.direct_term_se[(c, j)]).collect())
             .collect(),
+    })
+}
+
+/// The physical-mode search of [`ModeBand::Auto`]'s low band: with a [`low_band_factor`],
+/// the records decimated are identified at their default settings (one sweep, their own
+/// realization for the EMAC) and their physical modes below [`LOW_BAND_USE`] of their
+/// Nyquist frequency replace those of `modes` there.
+fn merge_low_band(
+    records: &[IoRecord<'_>],
+    dt: f64,
+    inputs: &[String],
+    outputs: &[String],
+    params: &IdentifyParams,
+    modes: &mut Vec<era::physical::PhysicalMode>,
+) -> Option<LowBand> {
+    let k = low_band_factor(records)?;
+    let dt_low = dt * k as f64;
+    let low = with_decimated(records, k, |down| {
+        identify(
+            down,
+            dt_low,
+            inputs.to_vec(),
+            outputs.to_vec(),
+            &IdentifyParams {
+                okid: params.okid.clone(),
+                mode_band: ModeBand::Records,
+                ..Default::default()
+            },
+        )
+    });
+    // The records' own rate identified; a low band that cannot be is left out.
+    let low = low.ok()?;
+    let below = LOW_BAND_USE * 0.5 / dt_low;
+    let tol = era::physical::PhysicalParams::default().cluster_tol;
+    let rate = 1.0 / dt / k as f64;
+    let kept: Vec<era::physical::PhysicalMode> = low
+        .physical_modes
+        .into_iter()
+        .filter(|m| m.frequency_hz < below)
+        .map(|m| era::physical::PhysicalMode {
+            sample_rate_hz: Some(rate),
+            ..m
+        })
+        .collect();
+    modes.retain(|m| {
+        m.frequency_hz >= below
+            && kept
+                .iter()
+                .all(|l| (l.frequency_hz - m.frequency_hz).abs() > tol * m.frequency_hz)
+    });
+    modes.extend(kept);
+    modes.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
+    Some(LowBand {
+        factor: k,
+        sample_rate_hz: rate,
+        below_hz: below,
+        order: low.settings.order,
+        observer_order: low.settings.observer_order,
     })
 }
 
@@ -537,4 +697,40 @@ fn simulation_nrmse(model: &StateSpace, records: &[IoRecord<'_>]) -> Vec<f64> {
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn low_band_of(outputs: &[Vec<f64>]) -> Option<usize> {
+        let u = [vec![0.0; outputs[0].len()]];
+        let u: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
+        let y: Vec<&[f64]> = outputs.iter().map(Vec::as_slice).collect();
+        low_band_factor(&[IoRecord {
+            inputs: &u,
+            outputs: &y,
+        }])
+    }
+
+    #[test]
+    fn the_low_band_is_the_largest_octave_that_keeps_the_outputs_energy() {
+        use std::f64::consts::PI;
+        let n = 100_000;
+        let sine = |f: f64| -> Vec<f64> {
+            (0..n)
+                .map(|i| 1.0 + (2.0 * PI * f * i as f64).sin())
+                .collect()
+        };
+        // 0.02 cycles per sample: below the cut-off of k = 16 (0.025), above that of 32.
+        assert_eq!(low_band_of(&[sine(0.02)]), Some(16));
+        // Every output must keep its energy: one at 0.1 allows k = 2 (cut-off 0.2), not k = 4
+        // (cut-off 0.1, the sine itself).
+        assert_eq!(low_band_of(&[sine(0.02), sine(0.1)]), Some(2));
+        // Broadband (a sine near the records' Nyquist frequency): none.
+        assert_eq!(low_band_of(&[sine(0.02), sine(0.45)]), None);
+        // Short records: 2000 samples left at least.
+        let short: Vec<f64> = sine(0.02).into_iter().take(7000).collect();
+        assert_eq!(low_band_of(&[short]), Some(2));
+    }
 }

@@ -25,7 +25,7 @@ fn run_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<(
     };
     let k = lti::resample::factor(dt, hz).context("--resample")?;
     eprintln!(
-        "resampled from {:.6} Hz to {hz} Hz (zero-phase low-pass at {:.1} Hz, every {k}th sample)",
+        "resampled from {:.6} Hz to {hz} Hz (zero-phase low-pass at {:.1} Hz, one sample in {k})",
         1.0 / dt,
         lti::resample::CUTOFF * 0.5 * hz
     );
@@ -46,6 +46,11 @@ fn identify_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Res
                 okid::InitialState::Unknown
             },
             ..Default::default()
+        },
+        mode_band: if args.single_band {
+            sysid::ModeBand::Records
+        } else {
+            sysid::ModeBand::Auto
         },
     };
     let files = args
