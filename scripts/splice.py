@@ -5,8 +5,8 @@
 
 The section lies between `<!-- NAME:begin -->` and `<!-- NAME:end -->`; when the file has no
 such section it is appended. The file is written to a temporary file and renamed into place.
-Used by scripts/compare-python.sh and scripts/scaling.sh, which write their parts of
-docs/performance.md.
+Used by scripts/compare-python.sh, scripts/compare-real.sh and scripts/scaling.sh, which
+write their parts of docs/performance.md.
 """
 import os, sys, tempfile
 

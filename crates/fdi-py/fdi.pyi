@@ -154,6 +154,7 @@ def identify(
     from_rest: bool = False,
     resample: Optional[float] = None,
     single_band: bool = False,
+    solver: str = "auto",
     input_names: Optional[Sequence[str]] = None,
     output_names: Optional[Sequence[str]] = None,
 ) -> Model:

@@ -13,6 +13,7 @@
 
 use crate::{EraError, Factored};
 use faer::{c64, Mat};
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// Relative frequency tolerance of a stable pole.
@@ -104,38 +105,48 @@ pub fn stabilization_of(
         orders: Vec::new(),
         poles: Vec::new(),
     };
-    let mut previous: Vec<(f64, f64, Vec<c64>)> = Vec::new();
-    for &n in orders {
-        if n == 0 {
-            continue;
-        }
-        let a = Mat::from_fn(n, n, |i, j| core[(i, j)] / (sq[i] * sq[j]));
-        let evd = a
-            .eigen()
-            .map_err(|_| EraError::NoConvergence("eigendecomposition of A"))?;
-        let (phi, lam) = (evd.U(), evd.S());
-        let mut current = Vec::new();
-        let mut poles = Vec::new();
-        for k in 0..n {
-            let l = lam[k];
-            if l.im < 0.0 || l.norm() == 0.0 {
-                continue;
-            }
-            let (f, z) = crate::pole_frequency_damping(l, dt);
-            let shape: Vec<c64> = (0..q)
-                .map(|i| {
-                    (0..n)
-                        .map(|j| c64::new(u[(i, j)] * sq[j], 0.0) * phi[(j, k)])
-                        .sum()
+    // Each order's poles (frequency, damping, shape, eigenvalue), the orders decomposed in
+    // parallel; then classed in order against the previous one.
+    type Decomposed = Vec<(f64, f64, Vec<c64>, c64)>;
+    let decomposed: Vec<Result<(usize, Decomposed), EraError>> = orders
+        .par_iter()
+        .filter(|&&n| n > 0)
+        .map(|&n| {
+            let a = Mat::from_fn(n, n, |i, j| core[(i, j)] / (sq[i] * sq[j]));
+            let evd = a
+                .eigen()
+                .map_err(|_| EraError::NoConvergence("eigendecomposition of A"))?;
+            let (phi, lam) = (evd.U(), evd.S());
+            let poles = (0..n)
+                .filter(|&k| !(lam[k].im < 0.0 || lam[k].norm() == 0.0))
+                .map(|k| {
+                    let l = lam[k];
+                    let (f, z) = crate::pole_frequency_damping(l, dt);
+                    let shape: Vec<c64> = (0..q)
+                        .map(|i| {
+                            (0..n)
+                                .map(|j| c64::new(u[(i, j)] * sq[j], 0.0) * phi[(j, k)])
+                                .sum()
+                        })
+                        .collect();
+                    (f, z, shape, l)
                 })
                 .collect();
+            Ok((n, poles))
+        })
+        .collect();
+    let mut previous: Decomposed = Vec::new();
+    for order in decomposed {
+        let (n, current) = order?;
+        let mut poles = Vec::new();
+        for (f, z, shape, l) in &current {
+            let (f, z) = (*f, *z);
             let near = previous
                 .iter()
                 .min_by(|x, y| (x.0 - f).abs().total_cmp(&(y.0 - f).abs()));
             let class = match near {
-                Some((pf, pz, ps)) if (pf - f).abs() <= FREQ_TOL * f => {
-                    if (pz - z).abs() <= DAMP_TOL * z.abs().max(1e-6) && mac(ps, &shape) >= MAC_TOL
-                    {
+                Some((pf, pz, ps, _)) if (pf - f).abs() <= FREQ_TOL * f => {
+                    if (pz - z).abs() <= DAMP_TOL * z.abs().max(1e-6) && mac(ps, shape) >= MAC_TOL {
                         PoleClass::Stable
                     } else {
                         PoleClass::Frequency
@@ -147,10 +158,9 @@ pub fn stabilization_of(
                 frequency_hz: f,
                 damping_ratio: z,
                 class,
-                mpc: crate::modes::mpc(&shape),
+                mpc: crate::modes::mpc(shape),
                 real: l.im == 0.0,
             });
-            current.push((f, z, shape));
         }
         previous = current;
         out.orders.push(n);

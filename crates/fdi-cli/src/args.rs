@@ -125,6 +125,21 @@ pub enum Measure {
     Acceleration,
 }
 
+/// The OKID least-squares solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SolverArg {
+    /// Cholesky of the Gram matrix; when it is near-singular, the spectral solve on noisy
+    /// records and the orthogonal one on clean records.
+    Auto,
+    /// Cholesky of the Gram matrix (an error if it is singular).
+    Cholesky,
+    /// Eigendecomposition of the Gram matrix, directions below its rounding level dropped.
+    Spectral,
+    /// Householder QR of the data matrix, then an SVD of its triangular factor (slowest,
+    /// most accurate on clean rank-deficient data).
+    Orthogonal,
+}
+
 #[derive(Debug, Args)]
 pub struct IdentifyArgs {
     /// Healthy records (data CSV, or MAT v5 by the .mat extension); several records are
@@ -157,6 +172,9 @@ pub struct IdentifyArgs {
     /// history, instead of leaving the first L as history (wrong if it was already moving).
     #[arg(long)]
     pub from_rest: bool,
+    /// The least-squares solve of OKID (docs/method.md).
+    #[arg(long, value_enum, default_value = "auto", value_name = "SOLVER")]
+    pub solver: SolverArg,
     /// Sample time in seconds, for data without a time column.
     #[arg(long, value_name = "S")]
     pub dt: Option<f64>,

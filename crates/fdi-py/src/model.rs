@@ -263,8 +263,9 @@ fn check_inputs(cols: &[Vec<f64>], names: &[String]) -> PyResult<()> {
 /// --resample` does (the model's `dt` follows). The model's `identification_info` holds the
 /// physical modes of a sweep of orders (`physical_modes`), those of a low band among them
 /// unless `single_band=True` (as `fdi identify --single-band`; method.md, "The low band").
+/// `solver` is `identify --solver`'s: "auto", "cholesky", "spectral" or "orthogonal".
 #[pyfunction]
-#[pyo3(signature = (inputs, outputs, dt, *, order=None, observer_order=None, alpha=None, beta=None, era_dc=None, from_rest=false, resample=None, single_band=false, input_names=None, output_names=None))]
+#[pyo3(signature = (inputs, outputs, dt, *, order=None, observer_order=None, alpha=None, beta=None, era_dc=None, from_rest=false, resample=None, single_band=false, solver="auto", input_names=None, output_names=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify(
     py: Python<'_>,
@@ -279,6 +280,7 @@ pub fn identify(
     from_rest: bool,
     resample: Option<f64>,
     single_band: bool,
+    solver: &str,
     input_names: Option<Vec<String>>,
     output_names: Option<Vec<String>>,
 ) -> PyResult<Model> {
@@ -295,6 +297,17 @@ pub fn identify(
         data_correlation: era_dc,
         okid: okid::OkidParams {
             initial_state: initial_state(from_rest),
+            solver: match solver {
+                "auto" => okid::Solver::Auto,
+                "cholesky" => okid::Solver::Cholesky,
+                "spectral" => okid::Solver::Spectral,
+                "orthogonal" => okid::Solver::Orthogonal,
+                other => {
+                    return Err(error(format!(
+                        "solver: {other:?} is not one of \"auto\", \"cholesky\", \"spectral\", \"orthogonal\""
+                    )))
+                }
+            },
             ..Default::default()
         },
         mode_band: if single_band {

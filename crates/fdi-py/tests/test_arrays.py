@@ -38,6 +38,7 @@ def test_identify_refuses_bad_arrays(record):
     raises(r"input_names: 1 names for 2 columns", fdi.identify, u, y, dt, input_names=["u1"])
     raises(r"one is a list of records", fdi.identify, [u], y, dt)
     raises(r"2 input records and 1 output records", fdi.identify, [u, u], [y], dt)
+    raises(r'solver: "qr" is not one of "auto", "cholesky", "spectral", "orthogonal"', fdi.identify, u, y, dt, solver="qr")
     raises(r"record 1: 1 inputs and 4 outputs, record 0 has 2 and 4", fdi.identify, [u, u[:, :1]], [y, y], dt)
     raises(r"no channels", fdi.identify, np.zeros((100, 0)), y[:100], dt)
     # A dead input is named.

@@ -31,6 +31,7 @@ def sorted_poles(poles):
 @pytest.mark.parametrize("flags,kwargs", [
     (["--observer-order", "60"], {"observer_order": 60}),
     (["--observer-order", "40", "--order", "30", "--era-dc", "3"], {"observer_order": 40, "order": 30, "era_dc": 3}),
+    (["--observer-order", "60", "--solver", "spectral"], {"observer_order": 60, "solver": "spectral"}),
 ])
 def test_identify_gives_the_cli_model(truss, fdi_bin, flags, kwargs):
     d, files = truss

@@ -51,11 +51,17 @@
 //! the sample that enters the window and removing the one that leaves (`O(l^2 (r+q)^2)`).
 //! The Gram matrix is scaled to unit diagonal and factored by Cholesky. When it is
 //! near-singular (the factorisation fails, or the condition estimate exceeds
-//! [`OkidParams::cond_limit`]), or on request, an orthogonal solve is used instead:
-//! Householder QR of the data matrix, built and reduced block by block so that memory stays
-//! at a few times the Gram matrix, then a rank-revealing SVD of the triangular factor with a
-//! relative cut-off, giving the minimum-norm solution. Noise-free data with `l q > n` always
-//! takes this path: its regression is rank-deficient by construction.
+//! [`OkidParams::cond_limit`]), its eigendecomposition gives the minimum-norm solution over
+//! the directions above its rounding level (`m eps lambda_max`): the *spectral* solve,
+//! `O(m^3)` whatever the record's length. It is kept when every output's prediction residual
+//! is at least [`SPECTRAL_MIN_RESIDUAL`] of the output (noisy records: what it drops, the
+//! directions whose singular value is below about `sqrt(m eps)` of the largest, lies far below
+//! the noise). Otherwise, or on request, an orthogonal solve is used: Householder QR of the
+//! data matrix, built and reduced block by block so that memory stays at a few times the
+//! Gram matrix, then a rank-revealing SVD of the triangular factor with a relative cut-off
+//! ([`OkidParams::rel_tol`]), giving the minimum-norm solution, `O(N m^2)`. Noise-free data
+//! with `l q > n` take this path: their regression is rank-deficient by construction, and
+//! their Markov parameters are exact to the last digits only through it.
 //!
 //! # References
 //! - J.-N. Juang, M. Phan, L. G. Horta, R. W. Longman, "Identification of observer/Kalman
@@ -85,14 +91,25 @@ pub struct IoRecord<'a> {
 /// Which least-squares solve to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Solver {
-    /// Cholesky of the Gram matrix, or the orthogonal solve when it is near-singular.
+    /// Cholesky of the Gram matrix; when it is near-singular, the spectral solve on noisy
+    /// records and the orthogonal one on clean records.
     #[default]
     Auto,
     /// Cholesky of the Gram matrix (an error if it is not positive definite).
     Cholesky,
     /// Householder QR of the data matrix and a rank-revealing SVD of its triangular factor.
     Orthogonal,
+    /// Eigendecomposition of the unit-diagonal Gram matrix, the directions below its
+    /// rounding level dropped ([`SPECTRAL_MIN_RESIDUAL`] says when [`Solver::Auto`] takes
+    /// it).
+    Spectral,
 }
+
+/// [`Solver::Auto`] on a near-singular Gram matrix: the spectral solve is kept when every
+/// output's relative prediction residual is at least this (noisy data: the dropped
+/// directions, whose singular values are below `sqrt(m eps)` of the largest, lie far under
+/// the noise), the orthogonal solve otherwise (data so clean that they may matter).
+pub const SPECTRAL_MIN_RESIDUAL: f64 = 1e-5;
 
 /// What the fit assumes about the samples before the start of each record.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -119,7 +136,7 @@ pub struct OkidParams {
     pub expected_order: Option<usize>,
     /// The least-squares solve.
     pub solver: Solver,
-    /// [`Solver::Auto`] leaves Cholesky for the orthogonal solve when the estimated condition
+    /// [`Solver::Auto`] leaves Cholesky for the spectral or orthogonal solve when the estimated condition
     /// number of the (unit-diagonal) Gram matrix exceeds this. Default `1e8`, so that the
     /// Cholesky path loses at most about eight digits of the sixteen.
     pub cond_limit: f64,

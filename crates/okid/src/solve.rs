@@ -50,7 +50,8 @@ pub(crate) fn fit(
     let mut gram_condition = f64::INFINITY;
     let mut solution: Option<Mat<f64>> = None; // scaled X (m x q)
     let mut d_variance = vec![f64::NAN; r];
-    if params.solver != Solver::Orthogonal {
+    let mut spectral_solution: Option<(Mat<f64>, usize)> = None;
+    if matches!(params.solver, Solver::Auto | Solver::Cholesky) {
         let gs = Mat::from_fn(m, m, |s, t| {
             g[(pos(idx[s]), pos(idx[t]))] / (scale[s] * scale[t])
         });
@@ -74,9 +75,31 @@ pub(crate) fn fit(
             }
         }
     }
-    let (xs, solver, rank) = match solution {
-        Some(x) => (x, Solver::Cholesky, m),
-        None => {
+    if solution.is_none() && matches!(params.solver, Solver::Auto | Solver::Spectral) {
+        let gs = Mat::from_fn(m, m, |s, t| {
+            g[(pos(idx[s]), pos(idx[t]))] / (scale[s] * scale[t])
+        });
+        let bs = Mat::from_fn(m, q, |s, c| g[(pos(idx[s]), r + c)] / scale[s]);
+        let yy: Vec<f64> = (0..q).map(|c| g[(r + c, r + c)]).collect();
+        let sp = spectral(&gs, &bs, &yy, r)?;
+        let clean = sp
+            .residual
+            .iter()
+            .any(|&e| e < crate::SPECTRAL_MIN_RESIDUAL);
+        if params.solver == Solver::Spectral || !clean {
+            if gram_condition.is_infinite() {
+                gram_condition = sp.condition;
+            }
+            for (j, v) in d_variance.iter_mut().enumerate() {
+                *v = sp.diag[j] / (scale[j] * scale[j]);
+            }
+            spectral_solution = Some((sp.x, sp.rank));
+        }
+    }
+    let (xs, solver, rank) = match (solution, spectral_solution) {
+        (Some(x), _) => (x, Solver::Cholesky, m),
+        (None, Some((x, rank))) => (x, Solver::Spectral, rank),
+        (None, None) => {
             let (x, rank, diag) = orthogonal(records, r, q, l, &idx, &scale, params.rel_tol)?;
             for (j, v) in d_variance.iter_mut().enumerate() {
                 *v = diag[j] / (scale[j] * scale[j]);
@@ -143,6 +166,80 @@ fn condition_estimate(g: &Mat<f64>, llt: &faer::linalg::solvers::Llt<f64>) -> f6
         }
     }
     lmax * inv_lmin
+}
+
+/// What [`spectral`] gives.
+struct Spectral {
+    /// The scaled solution (`m x q`).
+    x: Mat<f64>,
+    /// Directions kept.
+    rank: usize,
+    /// The first `r` diagonal entries of the pseudo-inverse of the scaled Gram matrix.
+    diag: Vec<f64>,
+    /// Per output, the relative RMS of the prediction residual, from the Gram matrix:
+    /// `sqrt(1 - b' G^+ b / y'y)`.
+    residual: Vec<f64>,
+    /// Largest over smallest eigenvalue (infinite when the smallest is not positive).
+    condition: f64,
+}
+
+/// Minimum-norm least squares from the eigendecomposition `G = V diag(lambda) V'` of the
+/// scaled Gram matrix `gs` (`m x m`) with right-hand sides `bs` (`m x q`): `x = sum_k v_k
+/// (v_k' b) / lambda_k` over the eigenvalues above `m eps lambda_max`, the rounding level of a
+/// Gram matrix (numpy's `matrix_rank` tolerance); `yy` holds each output's `y'y`. It squares
+/// the condition of the data matrix, so a direction whose singular value is below about
+/// `sqrt(m eps)` of the largest is dropped where the orthogonal solve keeps it down to
+/// [`crate::OkidParams::rel_tol`]; on noisy records those directions are far below the
+/// noise. Cost: one symmetric eigendecomposition, `O(m^3)`, against `O(N m^2)` for the QR.
+fn spectral(gs: &Mat<f64>, bs: &Mat<f64>, yy: &[f64], r: usize) -> Result<Spectral, OkidError> {
+    let m = gs.nrows();
+    let q = bs.ncols();
+    let evd = gs
+        .self_adjoint_eigen(faer::Side::Lower)
+        .map_err(|_| OkidError::NoConvergence("eigendecomposition of the Gram matrix"))?;
+    let (v, lam) = (evd.U(), evd.S());
+    let lam: Vec<f64> = (0..m).map(|k| lam[k]).collect();
+    let lmax = lam.iter().copied().fold(0.0, f64::max);
+    let lmin = lam.iter().copied().fold(f64::INFINITY, f64::min);
+    let cut = m as f64 * f64::EPSILON * lmax;
+    let kept: Vec<usize> = (0..m).filter(|&k| lam[k] > cut).collect();
+    let vk = Mat::from_fn(m, kept.len(), |i, t| v[(i, kept[t])]);
+    // (V_k' b) / lambda_k
+    let mut c = vk.transpose() * bs;
+    let mut explained = vec![0.0; q];
+    for (t, &k) in kept.iter().enumerate() {
+        for (col, e) in explained.iter_mut().enumerate() {
+            let z = c[(t, col)];
+            *e += z * z / lam[k];
+            c[(t, col)] = z / lam[k];
+        }
+    }
+    let x = &vk * &c;
+    let diag = (0..r.min(m))
+        .map(|j| kept.iter().map(|&k| v[(j, k)] * v[(j, k)] / lam[k]).sum())
+        .collect();
+    let residual = explained
+        .iter()
+        .zip(yy)
+        .map(|(e, y)| {
+            if *y > 0.0 {
+                (1.0 - e / y).max(0.0).sqrt()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    Ok(Spectral {
+        x,
+        rank: kept.len(),
+        diag,
+        residual,
+        condition: if lmin > 0.0 {
+            lmax / lmin
+        } else {
+            f64::INFINITY
+        },
+    })
 }
 
 /// Minimum-norm least squares by Householder QR of the (scaled) data matrix, reduced block

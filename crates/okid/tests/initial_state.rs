@@ -84,7 +84,7 @@ fn rest_is_the_zero_padded_least_squares() {
     });
     let rhs = Mat::from_fn(n, q, |k, c| y[c][k]);
     let theta = v.qr().solve_lstsq(&rhs); // m x q
-    for solver in [Solver::Cholesky, Solver::Orthogonal] {
+    for solver in [Solver::Cholesky, Solver::Spectral, Solver::Orthogonal] {
         let markov = identify(
             &rec,
             &OkidParams {

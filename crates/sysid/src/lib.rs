@@ -172,7 +172,7 @@ pub struct Settings {
     pub alpha: usize,
     /// Hankel block columns.
     pub beta: usize,
-    /// Least-squares solve: `cholesky` or `orthogonal`.
+    /// Least-squares solve: `cholesky`, `spectral` or `orthogonal`.
     pub solver: String,
     /// Condition estimate of the unit-diagonal Gram matrix.
     pub gram_condition: f64,
@@ -485,6 +485,7 @@ pub fn identify(
             beta,
             solver: match diag.solver {
                 okid::Solver::Orthogonal => "orthogonal".into(),
+                okid::Solver::Spectral => "spectral".into(),
                 _ => "cholesky".into(),
             },
             gram_condition: diag.gram_condition,

@@ -45,6 +45,12 @@ fn identify_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Res
             } else {
                 okid::InitialState::Unknown
             },
+            solver: match args.solver {
+                crate::args::SolverArg::Auto => okid::Solver::Auto,
+                crate::args::SolverArg::Cholesky => okid::Solver::Cholesky,
+                crate::args::SolverArg::Spectral => okid::Solver::Spectral,
+                crate::args::SolverArg::Orthogonal => okid::Solver::Orthogonal,
+            },
             ..Default::default()
         },
         mode_band: if args.single_band {
