@@ -13,7 +13,9 @@ job, low band included).
 
 Run by scripts/compare-real.sh, which sets up the virtual environment. Prints markdown.
 """
-import glob, json, os, subprocess, sys, tempfile, time
+import glob, json, os, sys, tempfile
+
+from compare_python import cpu, run  # the same timing (wall clock, GNU time's peak RSS)
 
 FDI, DATA = sys.argv[1], sys.argv[2]
 INPUTS, OUTPUTS = "g3,g17,g20", "d7,d9,d4"
@@ -31,17 +33,6 @@ A, B, C, D = mdof.realize.era(H, no={k}, nc={k}, order={n})
 t_era = time.perf_counter() - t
 print(json.dumps({{"okid": t_okid, "era": t_era}}))
 """
-
-
-def run(cmd):
-    """Runs a command, returns (wall s, peak RSS MB, stdout)."""
-    t = time.perf_counter()
-    p = subprocess.run(["/usr/bin/time", "-f", "%M"] + cmd, capture_output=True, text=True)
-    wall = time.perf_counter() - t
-    if p.returncode != 0:
-        raise SystemExit(f"{cmd[0]} failed: {p.stderr[-2000:]}")
-    rss = int(p.stderr.strip().splitlines()[-1]) / 1024
-    return wall, rss, p.stdout
 
 
 def best(cmd, repeat=2):
@@ -90,23 +81,17 @@ def main():
         print(f"| {r['name']} | {r['l']}, {r['k']} x {r['k']}, {r['n']} | {r['gram']:.1e} | "
               f"{r['spectral'][0]:.2f} | {r['solver']} | {r['orthogonal'][0]:.2f} | {r['default'][0]:.2f} | "
               f"{r['stages']:.2f} ({r['mdof'][0]:.2f}) | {r['stages'] / r['spectral'][0]:.1f} |")
-    worst = min(r["stages"] / r["spectral"][0] for r in rows)
-    print(f"\nAt equal settings fdi is {worst:.1f} times faster than mdof's OKID + ERA stages or more "
-          f"on every record (criterion: 10): {'yes' if worst >= 10 else 'NO'}. Against its own "
-          "orthogonal solve, the spectral solve is "
+    lo = min(r["stages"] / r["spectral"][0] for r in rows)
+    hi = max(r["stages"] / r["spectral"][0] for r in rows)
+    lo_p = min(r["mdof"][0] / r["spectral"][0] for r in rows)
+    print(f"\nfdi's whole identification (one process, the sweep of about 26 orders and the physical "
+          f"modes included) is {lo:.1f}-{hi:.1f} times faster than mdof's OKID and ERA stages alone, "
+          f"and at least {lo_p:.1f} times faster than mdof's process. The like-for-like figure, "
+          "fdi's OKID + ERA stages against mdof's, is the criterion benchmark "
+          "`cargo bench -p fdi-perf --bench real` (below). Against its own orthogonal solve, the "
+          f"spectral solve makes the whole identification "
           f"{min(r['orthogonal'][0] / r['spectral'][0] for r in rows):.1f}-"
-          f"{max(r['orthogonal'][0] / r['spectral'][0] for r in rows):.1f} times faster.\n")
-
-
-def cpu():
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown CPU"
-
+          f"{max(r['orthogonal'][0] / r['spectral'][0] for r in rows):.1f} times faster.")
 
 if __name__ == "__main__":
     main()
