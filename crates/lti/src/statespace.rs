@@ -207,7 +207,7 @@ impl StateSpace {
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    crate::kernel::dot(a, b)
 }
 
 fn check_shape(

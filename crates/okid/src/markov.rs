@@ -110,23 +110,42 @@ impl Markov {
     /// `Y_k = Ybar1_k + sum_{i=1..k} Ybar2_i Y_(k-i)` (terms with an index past `l` vanish).
     pub fn system(&self, count: usize) -> Vec<Mat<f64>> {
         let l = self.observer_order();
-        let mut y: Vec<Mat<f64>> = Vec::with_capacity(count);
+        let (q, r) = (self.d.nrows(), self.d.ncols());
+        // Row-major copies: the recursion is `count l` products of small blocks, whose cost is
+        // the per-product overhead of a matrix type rather than the arithmetic.
+        let flat = |m: &Mat<f64>| -> Vec<f64> {
+            (0..m.nrows())
+                .flat_map(|a| (0..m.ncols()).map(move |b| m[(a, b)]))
+                .collect()
+        };
+        let ybar2: Vec<Vec<f64>> = self.ybar2.iter().map(flat).collect();
+        let mut y: Vec<Vec<f64>> = Vec::with_capacity(count);
         for k in 0..count {
-            if k == 0 {
-                y.push(self.d.clone());
-                continue;
-            }
-            let mut yk = if k <= l {
-                self.ybar1[k - 1].clone()
+            let mut yk = if k == 0 {
+                flat(&self.d)
+            } else if k <= l {
+                flat(&self.ybar1[k - 1])
             } else {
-                Mat::zeros(self.d.nrows(), self.d.ncols())
+                vec![0.0; q * r]
             };
-            for i in 1..=k.min(l) {
-                yk += &self.ybar2[i - 1] * &y[k - i];
+            if k > 0 {
+                for i in 1..=k.min(l) {
+                    let (g, prev) = (&ybar2[i - 1], &y[k - i]);
+                    for a in 0..q {
+                        for c in 0..q {
+                            let gac = g[a * q + c];
+                            for b in 0..r {
+                                yk[a * r + b] += gac * prev[c * r + b];
+                            }
+                        }
+                    }
+                }
             }
             y.push(yk);
         }
-        y
+        y.iter()
+            .map(|v| Mat::from_fn(q, r, |a, b| v[a * r + b]))
+            .collect()
     }
 
     /// Observer-gain Markov parameters `Yo_k = C A^(k-1) G` (`q x q`), `k = 1..=count`, by

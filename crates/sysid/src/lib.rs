@@ -413,19 +413,15 @@ pub fn identify(
         beta: Some(beta),
         data_correlation: params.data_correlation,
     };
-    let (real, stab) = if params.order.is_none() && params.data_correlation.is_none() {
-        default_realization(&ys, &era_params, dt)?
-    } else {
-        let real = era::realize(&ys, &era_params)?;
-        // The sweep for the physical modes, independent of the order realized.
-        let stab = match params.data_correlation {
-            None => sweep(
-                &era::Factored::new(&ys, alpha, beta, Some(MAX_DEFAULT_ORDER))?,
-                dt,
-            )?,
-            Some(_) => None,
-        };
-        (real, stab)
+    let (real, stab) = match (params.order, params.data_correlation) {
+        (None, None) => default_realization(&ys, &era_params, dt)?,
+        // One factorisation of the Hankel matrix for the order asked for and for the sweep
+        // of the physical modes, which is independent of it.
+        (Some(n), None) => {
+            let f = era::Factored::new(&ys, alpha, beta, Some(n.max(MAX_DEFAULT_ORDER)))?;
+            (f.realize(n)?, sweep(&f, dt)?)
+        }
+        (_, Some(_)) => (era::realize(&ys, &era_params)?, None),
     };
     let modes = era::modes(&real, dt)?;
     let mut physical_modes = stab.as_ref().map_or_else(Vec::new, |s| {
@@ -663,13 +659,13 @@ fn default_realization(
     Ok((f.realize(n)?, stab))
 }
 
-/// The stabilization diagram of the default sweep ([`order_sweep`] to what `f` factors), or
-/// `None` when no order sweeps.
+/// The stabilization diagram of the default sweep ([`order_sweep`] to what `f` factors, at
+/// most [`MAX_DEFAULT_ORDER`]), or `None` when no order sweeps.
 fn sweep(
     f: &era::Factored,
     dt: f64,
 ) -> Result<Option<era::stabilization::Stabilization>, SysidError> {
-    let orders = order_sweep(f.max_order());
+    let orders = order_sweep(f.max_order().min(MAX_DEFAULT_ORDER));
     if orders.is_empty() {
         return Ok(None);
     }
