@@ -105,9 +105,9 @@ pub fn stabilization_of(
         orders: Vec::new(),
         poles: Vec::new(),
     };
-    // Each order's poles (frequency, damping, shape, eigenvalue), the orders decomposed in
+    // Each order's poles (frequency, damping, shape, real), the orders decomposed in
     // parallel; then classed in order against the previous one.
-    type Decomposed = Vec<(f64, f64, Vec<c64>, c64)>;
+    type Decomposed = Vec<(f64, f64, Vec<c64>, bool)>;
     let decomposed: Vec<Result<(usize, Decomposed), EraError>> = orders
         .par_iter()
         .filter(|&&n| n > 0)
@@ -129,7 +129,7 @@ pub fn stabilization_of(
                                 .sum()
                         })
                         .collect();
-                    (f, z, shape, l)
+                    (f, z, shape, l.im == 0.0)
                 })
                 .collect();
             Ok((n, poles))
@@ -139,7 +139,7 @@ pub fn stabilization_of(
     for order in decomposed {
         let (n, current) = order?;
         let mut poles = Vec::new();
-        for (f, z, shape, l) in &current {
+        for (f, z, shape, real) in &current {
             let (f, z) = (*f, *z);
             let near = previous
                 .iter()
@@ -159,7 +159,7 @@ pub fn stabilization_of(
                 damping_ratio: z,
                 class,
                 mpc: crate::modes::mpc(shape),
-                real: l.im == 0.0,
+                real: *real,
             });
         }
         previous = current;

@@ -40,18 +40,22 @@ fn physical_modes(d: &Path, record: &str, extra: &[&str]) -> (Vec<(f64, f64)>, V
     );
     let m: Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("m.json")).unwrap()).unwrap();
-    let modes = m["identification"]["physical_modes"]
+    (mode_field(&m, "damping_ratio"), m)
+}
+
+/// Each physical mode of the model file `m` as (frequency, its field `key`).
+fn mode_field(m: &Value, key: &str) -> Vec<(f64, f64)> {
+    m["identification"]["physical_modes"]
         .as_array()
         .unwrap()
         .iter()
         .map(|p| {
             (
                 p["frequency_hz"].as_f64().unwrap(),
-                p["damping_ratio"].as_f64().unwrap(),
+                p[key].as_f64().unwrap(),
             )
         })
-        .collect();
-    (modes, m)
+        .collect()
 }
 
 fn first_transverse_mode_is_reported(record: &str, peak_hz: f64) {
@@ -93,17 +97,7 @@ fn rio_dell_2014_at_the_defaults_takes_its_low_modes_from_the_low_band() {
     assert!((band["below_hz"].as_f64().unwrap() - 15.0).abs() < 1e-6);
     // The model itself is the records' rate's.
     assert!((m["dt"].as_f64().unwrap() - 0.01).abs() < 1e-9);
-    let rates: Vec<(f64, f64)> = id["physical_modes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| {
-            (
-                p["frequency_hz"].as_f64().unwrap(),
-                p["sample_rate_hz"].as_f64().unwrap(),
-            )
-        })
-        .collect();
+    let rates = mode_field(&m, "sample_rate_hz");
     assert!(rates.iter().any(|&(f, _)| f >= 15.0), "{rates:?}");
     for &(f, rate) in &rates {
         let want = if f < 15.0 { 50.0 } else { 100.0 };
@@ -113,11 +107,9 @@ fn rio_dell_2014_at_the_defaults_takes_its_low_modes_from_the_low_band() {
     let (_, single) = physical_modes(dir.path(), record, &["--single-band"]);
     let id = &single["identification"];
     assert!(id["settings"]["low_band"].is_null());
-    assert!(id["physical_modes"]
-        .as_array()
-        .unwrap()
+    assert!(mode_field(&single, "sample_rate_hz")
         .iter()
-        .all(|p| (p["sample_rate_hz"].as_f64().unwrap() - 100.0).abs() < 1e-6));
+        .all(|&(_, rate)| (rate - 100.0).abs() < 1e-6));
 }
 
 #[test]

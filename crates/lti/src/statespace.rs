@@ -1,3 +1,4 @@
+use crate::kernel::dot;
 use crate::ModelError;
 use faer::Mat;
 
@@ -204,10 +205,6 @@ impl StateSpace {
         }
         out
     }
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    crate::kernel::dot(a, b)
 }
 
 fn check_shape(

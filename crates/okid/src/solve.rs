@@ -51,16 +51,20 @@ pub(crate) fn fit(
     let mut solution: Option<Mat<f64>> = None; // scaled X (m x q)
     let mut d_variance = vec![f64::NAN; r];
     let mut spectral_solution: Option<(Mat<f64>, usize)> = None;
-    if matches!(params.solver, Solver::Auto | Solver::Cholesky) {
+    // The unit-diagonal Gram matrix and right-hand sides, for the Cholesky and spectral solves.
+    let scaled = (params.solver != Solver::Orthogonal).then(|| {
         let gs = Mat::from_fn(m, m, |s, t| {
             g[(pos(idx[s]), pos(idx[t]))] / (scale[s] * scale[t])
         });
         let bs = Mat::from_fn(m, q, |s, c| g[(pos(idx[s]), r + c)] / scale[s]);
+        (gs, bs)
+    });
+    if let (Some((gs, bs)), Solver::Auto | Solver::Cholesky) = (&scaled, params.solver) {
         match gs.llt(faer::Side::Lower) {
             Ok(llt) => {
-                gram_condition = condition_estimate(&gs, &llt);
+                gram_condition = condition_estimate(gs, &llt);
                 if params.solver == Solver::Cholesky || gram_condition <= params.cond_limit {
-                    solution = Some(llt.solve(&bs));
+                    solution = Some(llt.solve(bs));
                     let unit = Mat::from_fn(m, r, |s, j| if s == j { 1.0 } else { 0.0 });
                     let inv = llt.solve(&unit);
                     for (j, v) in d_variance.iter_mut().enumerate() {
@@ -75,13 +79,11 @@ pub(crate) fn fit(
             }
         }
     }
-    if solution.is_none() && matches!(params.solver, Solver::Auto | Solver::Spectral) {
-        let gs = Mat::from_fn(m, m, |s, t| {
-            g[(pos(idx[s]), pos(idx[t]))] / (scale[s] * scale[t])
-        });
-        let bs = Mat::from_fn(m, q, |s, c| g[(pos(idx[s]), r + c)] / scale[s]);
+    if let (None, Some((gs, bs)), Solver::Auto | Solver::Spectral) =
+        (&solution, &scaled, params.solver)
+    {
         let yy: Vec<f64> = (0..q).map(|c| g[(r + c, r + c)]).collect();
-        let sp = spectral(&gs, &bs, &yy, r)?;
+        let sp = spectral(gs, bs, &yy, r)?;
         let clean = sp
             .residual
             .iter()

@@ -89,8 +89,9 @@ pub const LOW_BAND_USE: f64 = 0.6;
 /// Fewest samples (over all records) the low band keeps.
 pub const LOW_BAND_MIN_SAMPLES: usize = 2000;
 
-/// The decimation factor of the low band for these records: the largest power of two `k >= 2`
-/// (octave bands: the records' rate halved, quartered, ...) whose anti-alias filter keeps [`LOW_BAND_ENERGY`] of every output's energy in every record
+/// The decimation factor of the low band for these records: the largest power of two
+/// `k >= 2` (octave bands: the records' rate halved, quartered, ...) whose anti-alias filter
+/// keeps [`LOW_BAND_ENERGY`] of every output's energy in every record
 /// ([`lti::resample::kept_energy`]) and leaves [`LOW_BAND_MIN_SAMPLES`]; `None` when even
 /// `k = 2` does not (broadband outputs, or short records).
 pub fn low_band_factor(records: &[IoRecord<'_>]) -> Option<usize> {
@@ -125,8 +126,8 @@ pub struct LowBand {
     pub sample_rate_hz: f64,
     /// The physical modes below this frequency are its own, Hz.
     pub below_hz: f64,
-    /// Its model order ([`era::choose_order_stable`]) and observer order, for the EMAC of its
-    /// modes.
+    /// Its default model order ([`era::choose_order_stable`]), whose realization gives its
+    /// modes' EMAC.
     pub order: usize,
     /// Its observer order.
     pub observer_order: usize,
@@ -257,23 +258,22 @@ impl Identified {
                 )
             })
             .collect();
-        let consistent: Vec<String> = bad
-            .iter()
-            .filter(|l| emac(l) >= 0.5)
-            .map(|l| format!("{:.2} Hz", era::pole_frequency_damping(*l, dt).0))
-            .collect();
-        // A growing pole the physical-mode table holds anyway: other orders of the sweep, or
-        // the low band, realized it decaying.
-        let held: Vec<String> = bad
+        let consistent: Vec<f64> = bad
             .iter()
             .filter(|l| emac(l) >= 0.5)
             .map(|l| era::pole_frequency_damping(*l, dt).0)
-            .filter(|f| {
+            .collect();
+        let hz = |f: &f64| format!("{f:.2} Hz");
+        // A growing pole the physical-mode table holds anyway: other orders of the sweep, or
+        // the low band, realized it decaying.
+        let held: Vec<String> = consistent
+            .iter()
+            .filter(|&&f| {
                 self.physical_modes.iter().any(|m| {
                     (m.frequency_hz - f).abs() <= era::stabilization::FREQ_TOL * m.frequency_hz
                 })
             })
-            .map(|f| format!("{f:.2} Hz"))
+            .map(hz)
             .collect();
         let table = if held.is_empty() {
             "the physical-mode table leaves them out".to_string()
@@ -288,7 +288,7 @@ impl Identified {
         } else {
             format!(
                 "{} identified consistently (EMAC 0.5 or more): not noise, the records do not fit a stable linear model there (base-excited records with noisy inputs, a nonlinearity, too short a record); {table}; --resample to a rate nearer the modes, or other inputs",
-                consistent.join(", ")
+                consistent.iter().map(hz).collect::<Vec<_>>().join(", ")
             )
         };
         Some(format!(
@@ -536,7 +536,7 @@ fn merge_low_band(
             },
         )
     });
-    // The records' own rate identified; a low band that cannot be is left out.
+    // The records' own rate is identified already; a low band that cannot be is left out.
     let low = low.ok()?;
     let below = LOW_BAND_USE * 0.5 / dt_low;
     let tol = era::physical::PhysicalParams::default().cluster_tol;
