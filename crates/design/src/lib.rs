@@ -443,14 +443,14 @@ fn unstable_modes(model: &StateSpace) -> usize {
         .count()
 }
 
-/// One OKID fit: the system Markov parameters for an `blocks x blocks` Hankel matrix, and
+/// One OKID fit, its system Markov parameters for an `blocks x blocks` Hankel matrix, and
 /// the standard errors of `D`.
 fn markov_for(
     ident: &[Slices<'_>],
     l: usize,
     blocks: usize,
     initial_state: okid::InitialState,
-) -> Result<(Vec<faer::Mat<f64>>, Rows), String> {
+) -> Result<(okid::Markov, Vec<faer::Mat<f64>>, Rows), String> {
     let recs: Vec<IoRecord<'_>> = ident.iter().map(Slices::io).collect();
     let markov = okid::identify(
         &recs,
@@ -465,7 +465,8 @@ fn markov_for(
     let se = (0..se.nrows())
         .map(|c| (0..se.ncols()).map(|j| se[(c, j)]).collect())
         .collect();
-    Ok((markov.system(2 * blocks + 1), se))
+    let system = markov.system(2 * blocks + 1);
+    Ok((markov, system, se))
 }
 
 /// Hankel blocks (rows and columns) for observer order `l`: at least `l` (the system Markov
@@ -531,7 +532,7 @@ pub fn design(
     let mut factored: Vec<(usize, Hankel)> = Vec::new();
     for &l in &observer_orders {
         let blocks = hankel_blocks(l, params.max_order, q, r);
-        let (markov, se) = match markov_for(&ident, l, blocks, params.initial_state) {
+        let (fit, markov, se) = match markov_for(&ident, l, blocks, params.initial_state) {
             Ok(m) => m,
             Err(e) => {
                 failures.push(format!("observer order {l}: {e}"));
@@ -558,7 +559,7 @@ pub fn design(
                 .collect(),
             None => order_ladder(f.max_order()),
         };
-        let f = Hankel { f, se };
+        let f = Hankel { f, se, fit };
         candidates.extend(score_orders(&scorer, &f, l, &orders, None));
         factored.push((l, f));
     }
@@ -659,9 +660,17 @@ pub fn design(
         .unwrap_or(best);
     let win = candidates[chosen].clone();
 
-    // The winner again, through the documented chain, for its modes and fit.
+    // The winner again, through the documented chain, for its modes and fit (its OKID fit
+    // and Hankel factorization reused: the same as fitting and factoring again).
     let recs: Vec<IoRecord<'_>> = ident.iter().map(Slices::io).collect();
-    let identified = sysid::identify(
+    let computed = factored
+        .iter()
+        .find(|(l, _)| *l == win.observer_order)
+        .map(|(_, h)| sysid::Computed {
+            markov: &h.fit,
+            factored: Some(&h.f),
+        });
+    let identified = sysid::identify_with(
         &recs,
         dt,
         inputs.clone(),
@@ -677,6 +686,7 @@ pub fn design(
             },
             ..Default::default()
         },
+        computed,
     )?;
     let mut detector = imatrix::synthesize(
         &identified.model,
@@ -766,10 +776,12 @@ fn score_orders(
         .collect()
 }
 
-/// One observer order's factored Hankel matrix and the standard errors of its `D`.
+/// One observer order's OKID fit, its factored Hankel matrix and the standard errors of its
+/// `D`.
 struct Hankel {
     f: era::Factored,
     se: Rows,
+    fit: okid::Markov,
 }
 
 #[cfg(test)]

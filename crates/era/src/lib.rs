@@ -393,6 +393,11 @@ impl Factored {
         self.core.nrows()
     }
 
+    /// The Hankel matrix's block rows and columns `(alpha, beta)`.
+    pub fn blocks(&self) -> (usize, usize) {
+        (self.alpha, self.beta)
+    }
+
     /// The kept left singular vectors `U` (`alpha q x max_order`).
     pub(crate) fn u(&self) -> &Mat<f64> {
         &self.u

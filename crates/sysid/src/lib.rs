@@ -355,6 +355,9 @@ pub enum SysidError {
     /// The realized model is not a valid model (non-finite entries).
     #[error("the realized model is invalid: {0}")]
     Model(#[from] lti::ModelError),
+    /// What [`identify_with`] was given does not belong to its settings.
+    #[error("{0}")]
+    Inconsistent(String),
 }
 
 /// Identifies a model of order `n` from the records (OKID, then ERA), sampled at `dt`, with
@@ -365,6 +368,36 @@ pub fn identify(
     inputs: Vec<String>,
     outputs: Vec<String>,
     params: &IdentifyParams,
+) -> Result<Identified, SysidError> {
+    identify_with(records, dt, inputs, outputs, params, None)
+}
+
+/// What [`identify_with`] takes from a caller that has computed it already for the same
+/// records and settings (`fdi design` has, for every candidate): the OKID fit at the
+/// observer order of [`IdentifyParams::observer_order`], and the factored Hankel matrix of
+/// its system Markov parameters at `alpha x beta` blocks.
+#[derive(Debug, Clone, Copy)]
+pub struct Computed<'a> {
+    /// The OKID fit.
+    pub markov: &'a okid::Markov,
+    /// The factored Hankel matrix; used for plain ERA with an order when its block sizes are
+    /// the identification's and it keeps every order the realization and the sweep need.
+    pub factored: Option<&'a era::Factored>,
+}
+
+/// [`identify`], reusing what `computed` holds instead of fitting and factoring again: the
+/// result is the one [`identify`] gives (the same fit, the same factorization).
+///
+/// # Errors
+/// As [`identify`]; [`SysidError::Inconsistent`] when the fit's observer order is not the
+/// one the settings ask for.
+pub fn identify_with(
+    records: &[IoRecord<'_>],
+    dt: f64,
+    inputs: Vec<String>,
+    outputs: Vec<String>,
+    params: &IdentifyParams,
+    computed: Option<Computed<'_>>,
 ) -> Result<Identified, SysidError> {
     let (r, q) = (inputs.len(), outputs.len());
     // Sizes first, before the costly fit: the order, the observer order and the Hankel size
@@ -399,13 +432,26 @@ pub fn identify(
         expected_order: params.order,
         ..params.okid.clone()
     };
-    let markov = okid::identify(records, &okid_params).map_err(|e| match e {
-        okid::OkidError::DeadInput { input, what } if input < r => SysidError::DeadInput {
-            name: inputs[input].clone(),
-            what,
-        },
-        other => other.into(),
-    })?;
+    let fitted;
+    let markov = match computed {
+        Some(c) if c.markov.observer_order() == l => c.markov,
+        Some(c) => {
+            return Err(SysidError::Inconsistent(format!(
+                "the OKID fit given has observer order {}, the settings ask for {l}",
+                c.markov.observer_order()
+            )))
+        }
+        None => {
+            fitted = okid::identify(records, &okid_params).map_err(|e| match e {
+                okid::OkidError::DeadInput { input, what } if input < r => SysidError::DeadInput {
+                    name: inputs[input].clone(),
+                    what,
+                },
+                other => other.into(),
+            })?;
+            &fitted
+        }
+    };
     let ys = markov.system(needed + 1);
     let era_params = EraParams {
         order: params.order,
@@ -418,8 +464,20 @@ pub fn identify(
         // One factorisation of the Hankel matrix for the order asked for and for the sweep
         // of the physical modes, which is independent of it.
         (Some(n), None) => {
-            let f = era::Factored::new(&ys, alpha, beta, Some(n.max(MAX_DEFAULT_ORDER)))?;
-            (f.realize(n)?, sweep(&f, dt)?)
+            let keep = n.max(MAX_DEFAULT_ORDER);
+            let given = computed.and_then(|c| c.factored).filter(|f| {
+                let nonzero = f.singular_values.iter().take_while(|&&v| v > 0.0).count();
+                f.blocks() == (alpha, beta) && f.max_order() >= keep.min(nonzero)
+            });
+            let factored;
+            let f = match given {
+                Some(f) => f,
+                None => {
+                    factored = era::Factored::new(&ys, alpha, beta, Some(keep))?;
+                    &factored
+                }
+            };
+            (f.realize(n)?, sweep(f, dt)?)
         }
         (_, Some(_)) => (era::realize(&ys, &era_params)?, None),
     };
