@@ -150,22 +150,34 @@ fn condition_estimate(g: &Mat<f64>, llt: &faer::linalg::solvers::Llt<f64>) -> f6
         }
         n
     };
-    let mut x = start.clone();
-    normalize(&mut x);
-    let mut lmax = 0.0;
-    for _ in 0..30 {
-        x = g * &x;
-        lmax = normalize(&mut x);
-    }
-    let mut x = start;
-    normalize(&mut x);
-    let mut inv_lmin = 0.0;
-    for _ in 0..30 {
-        x = llt.solve(&x);
-        inv_lmin = normalize(&mut x);
-        if !inv_lmin.is_finite() {
-            return f64::INFINITY;
-        }
+    // The two iterations are independent and each bound by memory: one per core.
+    let (lmax, inv_lmin) = rayon::join(
+        || {
+            let mut x = start.clone();
+            normalize(&mut x);
+            let mut lmax = 0.0;
+            for _ in 0..30 {
+                x = g * &x;
+                lmax = normalize(&mut x);
+            }
+            lmax
+        },
+        || {
+            let mut x = start.clone();
+            normalize(&mut x);
+            let mut inv_lmin = 0.0;
+            for _ in 0..30 {
+                x = llt.solve(&x);
+                inv_lmin = normalize(&mut x);
+                if !inv_lmin.is_finite() {
+                    return f64::INFINITY;
+                }
+            }
+            inv_lmin
+        },
+    );
+    if !inv_lmin.is_finite() {
+        return f64::INFINITY;
     }
     lmax * inv_lmin
 }
