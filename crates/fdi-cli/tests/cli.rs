@@ -1,8 +1,6 @@
 //! End-to-end tests: the real `fdi` binary on real files.
 
-mod common;
-
-use common::{assert_fails, fdi, fdi_ok};
+use crate::common::{assert_fails, fdi, fdi_ok};
 use std::path::{Path, PathBuf};
 
 fn setup() -> (tempfile::TempDir, PathBuf) {

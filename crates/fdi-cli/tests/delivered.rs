@@ -8,9 +8,8 @@
 //! The Section III system gets the same with its own windows, and the 95% interval of the
 //! windowed estimate covers 1 on healthy data about 95% of the time.
 
-mod common;
-
-use common::fdi_ok;
+use crate::common;
+use crate::common::fdi_ok;
 use std::path::Path;
 
 /// `(actuator, start, end, delivered)` of a fault.

@@ -1,9 +1,8 @@
 //! `fdi design`: healthy records in, a calibrated detector (and model, and plot) out; the
 //! detector monitors a faulty record of another seed; a bar it cannot reach is refused.
 
-mod common;
-
-use common::{assert_fails, fdi, fdi_ok};
+use crate::common;
+use crate::common::{assert_fails, fdi, fdi_ok};
 
 #[test]
 fn design_writes_a_calibrated_detector_that_finds_the_failures() {

@@ -1,8 +1,6 @@
 //! End-to-end tests of `fdi identify`.
 
-mod common;
-
-use common::{assert_fails, fdi, fdi_ok, stderr};
+use crate::common::{assert_fails, fdi, fdi_ok, stderr};
 use std::path::Path;
 use std::process::Command;
 

@@ -2,9 +2,8 @@
 //! naming the field or flag, the value and the limit; no output file, no temporary file.
 //! Each case here crashed, aborted or ran for minutes before the limits were checked.
 
-mod common;
-
-use common::{assert_fails, fdi, fdi_ok};
+use crate::common;
+use crate::common::{assert_fails, fdi, fdi_ok};
 use std::path::Path;
 use std::time::{Duration, Instant};
 

@@ -6,9 +6,8 @@
 //! damping of 0.5-10%, and no physical mode that grows; `--resample` keeps it and its sample
 //! time follows.
 
-mod common;
-
-use common::fdi_ok;
+use crate::common;
+use crate::common::fdi_ok;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 

@@ -1,8 +1,7 @@
 //! Bad input, interruption: exit 2 (or 130), a message naming the problem, no output file.
 
-mod common;
-
-use common::{assert_fails, fdi, fdi_ok};
+use crate::common;
+use crate::common::{assert_fails, fdi, fdi_ok};
 use std::path::Path;
 use std::process::{Command, Stdio};
 

@@ -3,9 +3,8 @@
 //! shaker alarm is raised for them, a shaker that is off is still named, and healthy
 //! records raise nothing; the batch, in-memory and real-time paths agree.
 
-mod common;
-
-use common::{event_alarms as alarms, fdi_ok};
+use crate::common;
+use crate::common::{event_alarms as alarms, fdi_ok};
 use serde_json::Value;
 use std::path::Path;
 

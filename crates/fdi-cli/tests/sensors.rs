@@ -2,9 +2,8 @@
 //! name a failed sensor (30% gain, then dead; another stuck) and raise no shaker alarm
 //! meanwhile, while a shaker that is off is still named; healthy records raise nothing.
 
-mod common;
-
-use common::{event_alarms as alarms, fdi_ok};
+use crate::common;
+use crate::common::{event_alarms as alarms, fdi_ok};
 use serde_json::Value;
 use std::path::Path;
 

@@ -3,9 +3,8 @@
 //! jitter is accepted by all three with the same residuals; one step 0.15% off is refused by
 //! all three at its line.
 
-mod common;
-
-use common::{assert_fails, fdi, fdi_ok};
+use crate::common;
+use crate::common::{assert_fails, fdi, fdi_ok};
 use std::path::Path;
 
 /// `run.csv` with its time column replaced by `time(k)`.

@@ -1,8 +1,6 @@
 //! Synthesis errors are typed and say what to do.
 
-mod common;
-
-use common::random_system;
+use crate::common::random_system;
 use faer::Mat;
 use imatrix::{synthesize, SynthesisError, SynthesisParams, Variant};
 use lti::StateSpace;

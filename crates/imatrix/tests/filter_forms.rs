@@ -1,8 +1,6 @@
 //! The streaming and batch filters give the same numbers.
 
-mod common;
-
-use common::{normal, random_system};
+use crate::common::{normal, random_system};
 use imatrix::{synthesize, ResidualFilter, SynthesisParams};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

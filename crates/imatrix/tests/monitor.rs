@@ -1,9 +1,7 @@
 //! The monitoring engine: sample by sample and on whole arrays, the same checks and the same
 //! numbers; the time-step rule; bad arrays and absurd detectors refused, never a panic.
 
-mod common;
-
-use common::{normal, random_system};
+use crate::common::{normal, random_system};
 use imatrix::alarm::{calibrate, CalibrationParams};
 use imatrix::monitor::{monitor, Monitor, MonitorError, Time};
 use imatrix::{synthesize, Detector, SynthesisParams};

@@ -1,7 +1,5 @@
 //! The paper's Section III example (Fig. 2), on the exact model.
 
-mod common;
-
 use imatrix::{synthesize, SynthesisParams, Variant};
 use testbeds::smd::{self, Output, SimOptions};
 

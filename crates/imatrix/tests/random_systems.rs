@@ -1,9 +1,7 @@
 //! Property test over seeded random stable systems: an error injected on actuator j leaves
 //! every other residual at rounding level and lights residual j.
 
-mod common;
-
-use common::{max_abs, random_system, run};
+use crate::common::{max_abs, random_system, run};
 use imatrix::{synthesize, SynthesisParams, Variant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

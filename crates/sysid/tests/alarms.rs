@@ -1,8 +1,6 @@
 //! Decisions from identified models: calibrated thresholds, one alarm per failure.
 
-mod common;
-
-use common::{channels, identify_smd, order6};
+use crate::common::{channels, identify_smd, order6};
 use imatrix::alarm::{alarms, calibrate, score, CalibrationParams};
 use testbeds::smd::{self, Output, SimOptions};
 

@@ -1,8 +1,6 @@
 //! Identification of the paper's Section III system from simulated records.
 
-mod common;
-
-use common::{channels, identify_smd, order6};
+use crate::common::{channels, identify_smd, order6};
 use lti::StateSpace;
 use std::f64::consts::PI;
 use sysid::IdentifyParams;
@@ -155,4 +153,70 @@ fn era_dc_gives_the_same_modes() {
             m.damping_ratio
         );
     }
+}
+
+/// `identify_with` given the OKID fit and the Hankel factorization of the same settings
+/// gives exactly what `identify` gives; a factorization that keeps too few orders is
+/// factored again (same result); a fit of another observer order is refused.
+#[test]
+fn reusing_the_fit_and_the_factorization_changes_nothing() {
+    let model = smd::model(Output::Displacement);
+    let rec = record(&model, 299.9, 0.01, 7, false);
+    let (u, y) = channels(&rec);
+    let recs = [okid::IoRecord {
+        inputs: &u,
+        outputs: &y,
+    }];
+    let names = |p: &str| (1..=3).map(|i| format!("{p}{i}")).collect::<Vec<_>>();
+    let params = IdentifyParams {
+        order: Some(6),
+        observer_order: Some(12),
+        alpha: Some(20),
+        beta: Some(20),
+        ..Default::default()
+    };
+    let plain = sysid::identify(&recs, smd::DT, names("u"), names("y"), &params).unwrap();
+    let fit = okid::identify(
+        &recs,
+        &okid::OkidParams {
+            observer_order: Some(12),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let ys = fit.system(era::check_size(3, 3, 20, 20, None).unwrap() + 1);
+    let with = |factored: Option<&era::Factored>, markov: &okid::Markov| {
+        sysid::identify_with(
+            &recs,
+            smd::DT,
+            names("u"),
+            names("y"),
+            &params,
+            Some(sysid::Computed { markov, factored }),
+        )
+    };
+    let full = era::Factored::new(&ys, 20, 20, None).unwrap();
+    let short = era::Factored::new(&ys, 20, 20, Some(8)).unwrap();
+    let other_blocks = era::Factored::new(&ys, 19, 20, None).unwrap();
+    for f in [None, Some(&full), Some(&short), Some(&other_blocks)] {
+        let reused = with(f, &fit).unwrap();
+        assert_eq!(format!("{:?}", reused.model), format!("{:?}", plain.model));
+        assert_eq!(format!("{:?}", reused.modes), format!("{:?}", plain.modes));
+        assert_eq!(
+            format!("{:?}", reused.physical_modes),
+            format!("{:?}", plain.physical_modes)
+        );
+        assert_eq!(reused.hankel_singular_values, plain.hankel_singular_values);
+        assert_eq!(reused.direct_term_se, plain.direct_term_se);
+    }
+    let other = okid::identify(
+        &recs,
+        &okid::OkidParams {
+            observer_order: Some(10),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let err = with(Some(&full), &other).unwrap_err();
+    assert!(err.to_string().contains("observer order 10"), "{err}");
 }

@@ -1,0 +1,16 @@
+//! The integration tests of `fdi-cli`: the command line, end to end (each case runs the `fdi`
+//! binary). One binary, so that they link once and their cases run side by side (`cargo test -p
+//! fdi-cli --test main NAME`).
+
+mod cli;
+mod cli_reference;
+mod common;
+mod delivered;
+mod design;
+mod identify;
+mod limits;
+mod real_records;
+mod robustness;
+mod sensor_checks;
+mod sensors;
+mod time_steps;
