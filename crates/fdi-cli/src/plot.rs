@@ -155,9 +155,14 @@ fn write_figure(path: &Path, fig: &impl Figure) -> anyhow::Result<()> {
         let failed =
             |e: &dyn std::fmt::Display| anyhow::anyhow!("rendering {}: {e}", path.display());
         if suffix == ".png" {
-            let root = BitMapBackend::new(&tmp_path, fig.size()).into_drawing_area();
-            fig.draw(&root)?;
-            root.present().map_err(|e| failed(&e))?;
+            let (w, h) = fig.size();
+            let mut rgb = vec![0u8; 3 * w as usize * h as usize];
+            {
+                let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+                fig.draw(&root)?;
+                root.present().map_err(|e| failed(&e))?;
+            }
+            encode_png(tmp.as_file(), &rgb, (w, h)).map_err(|e| failed(&e))?;
         } else {
             let root = SVGBackend::new(&tmp_path, fig.size()).into_drawing_area();
             fig.draw(&root)?;
@@ -175,6 +180,21 @@ fn write_figure(path: &Path, fig: &impl Figure) -> anyhow::Result<()> {
     })();
     lti::atomic::untrack(&tmp_path);
     rendered
+}
+
+/// Encodes an image of 8-bit RGB pixels, rows from the top, as PNG (the `png` crate: the
+/// bitmap backend's own encoder would bring in a whole image library for this).
+fn encode_png(
+    out: impl std::io::Write,
+    rgb: &[u8],
+    (w, h): (u32, u32),
+) -> Result<(), png::EncodingError> {
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(out), w, h);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header()?;
+    writer.write_image_data(rgb)?;
+    writer.finish()
 }
 
 /// Writes the residual plot to `path` (`.png` or `.svg`).

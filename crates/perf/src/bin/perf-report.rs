@@ -125,13 +125,14 @@ fn tick(v: &f64) -> String {
 
 fn plot(curves: &[Curve], path: &Path) -> Result<()> {
     let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
-    // Beside the target, with the .png extension the backend picks its format by.
     let name = path
         .file_name()
         .map_or("scaling.png".into(), |n| n.to_string_lossy());
-    let tmp = path.with_file_name(format!(".{name}.tmp.png"));
+    let tmp = path.with_file_name(format!(".{name}.tmp"));
+    let size = (1400u32, 1500u32);
+    let mut pixels = vec![0u8; 3 * (size.0 * size.1) as usize];
     {
-        let root = BitMapBackend::new(&tmp, (1400, 1500)).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area();
         root.fill(&WHITE)?;
         let panels = root.split_evenly((4, 2));
         for (curve, area) in curves.iter().zip(panels) {
@@ -175,6 +176,15 @@ fn plot(curves: &[Curve], path: &Path) -> Result<()> {
         }
         root.present()?;
     }
+    // 8-bit RGB rows, as PNG.
+    let file =
+        std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    let mut png = png::Encoder::new(std::io::BufWriter::new(file), size.0, size.1);
+    png.set_color(png::ColorType::Rgb);
+    png.set_depth(png::BitDepth::Eight);
+    let mut writer = png.write_header()?;
+    writer.write_image_data(&pixels)?;
+    writer.finish()?;
     std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
