@@ -3,7 +3,7 @@
 //! inputs and 1% sensor noise.
 
 use okid::IoRecord;
-use sysid::{identify, IdentifyParams};
+use sysid::{identify_with, Computed, IdentifyParams};
 
 /// Modes of the true model found within 1% in frequency by the identified one.
 fn found(truth: &lti::StateSpace, id: &sysid::Identified) -> usize {
@@ -36,8 +36,17 @@ fn eighty_modes_at_the_default_hankel_size() {
         outputs: &yr,
     }];
     let names = |p: &str| vec![format!("{p}1"), format!("{p}2")];
+    // One OKID fit for every Hankel size (what `identify` would fit each time).
+    let fit = okid::identify(
+        &rec,
+        &okid::OkidParams {
+            observer_order: Some(1000),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let run = |alpha: Option<usize>| {
-        identify(
+        identify_with(
             &rec,
             truth.dt(),
             names("u"),
@@ -49,6 +58,10 @@ fn eighty_modes_at_the_default_hankel_size() {
                 beta: alpha,
                 ..Default::default()
             },
+            Some(Computed {
+                markov: &fit,
+                factored: None,
+            }),
         )
         .unwrap()
     };
