@@ -404,7 +404,7 @@ impl Scorer<'_> {
                 horizon,
                 variant: self.variant,
                 rel_tol,
-                direct_term_se: Some(h.se.clone()),
+                direct_term_se: Some(h.direct_term_se()),
                 parallel: false,
                 ..Default::default()
             },
@@ -443,14 +443,13 @@ fn unstable_modes(model: &StateSpace) -> usize {
         .count()
 }
 
-/// One OKID fit, its system Markov parameters for an `blocks x blocks` Hankel matrix, and
-/// the standard errors of `D`.
+/// One OKID fit and its system Markov parameters for an `blocks x blocks` Hankel matrix.
 fn markov_for(
     ident: &[Slices<'_>],
     l: usize,
     blocks: usize,
     initial_state: okid::InitialState,
-) -> Result<(okid::Markov, Vec<faer::Mat<f64>>, Rows), String> {
+) -> Result<(okid::Markov, Vec<faer::Mat<f64>>), String> {
     let recs: Vec<IoRecord<'_>> = ident.iter().map(Slices::io).collect();
     let markov = okid::identify(
         &recs,
@@ -461,12 +460,8 @@ fn markov_for(
         },
     )
     .map_err(|e| e.to_string())?;
-    let se = &markov.diagnostics.direct_term_se;
-    let se = (0..se.nrows())
-        .map(|c| (0..se.ncols()).map(|j| se[(c, j)]).collect())
-        .collect();
     let system = markov.system(2 * blocks + 1);
-    Ok((markov, system, se))
+    Ok((markov, system))
 }
 
 /// Hankel blocks (rows and columns) for observer order `l`: at least `l` (the system Markov
@@ -532,7 +527,7 @@ pub fn design(
     let mut factored: Vec<(usize, Hankel)> = Vec::new();
     for &l in &observer_orders {
         let blocks = hankel_blocks(l, params.max_order, q, r);
-        let (fit, markov, se) = match markov_for(&ident, l, blocks, params.initial_state) {
+        let (fit, markov) = match markov_for(&ident, l, blocks, params.initial_state) {
             Ok(m) => m,
             Err(e) => {
                 failures.push(format!("observer order {l}: {e}"));
@@ -559,7 +554,7 @@ pub fn design(
                 .collect(),
             None => order_ladder(f.max_order()),
         };
-        let f = Hankel { f, se, fit };
+        let f = Hankel { f, fit };
         candidates.extend(score_orders(&scorer, &f, l, &orders, None));
         factored.push((l, f));
     }
@@ -776,12 +771,20 @@ fn score_orders(
         .collect()
 }
 
-/// One observer order's OKID fit, its factored Hankel matrix and the standard errors of its
-/// `D`.
+/// One observer order's OKID fit and its factored Hankel matrix.
 struct Hankel {
     f: era::Factored,
-    se: Rows,
     fit: okid::Markov,
+}
+
+impl Hankel {
+    /// The standard errors of the fit's `D`, as rows.
+    fn direct_term_se(&self) -> Rows {
+        let se = &self.fit.diagnostics.direct_term_se;
+        (0..se.nrows())
+            .map(|c| (0..se.ncols()).map(|j| se[(c, j)]).collect())
+            .collect()
+    }
 }
 
 #[cfg(test)]

@@ -176,14 +176,17 @@ fn reusing_the_fit_and_the_factorization_changes_nothing() {
         ..Default::default()
     };
     let plain = sysid::identify(&recs, smd::DT, names("u"), names("y"), &params).unwrap();
-    let fit = okid::identify(
-        &recs,
-        &okid::OkidParams {
-            observer_order: Some(12),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let fit_at = |l: usize| {
+        okid::identify(
+            &recs,
+            &okid::OkidParams {
+                observer_order: Some(l),
+                ..Default::default()
+            },
+        )
+        .unwrap()
+    };
+    let fit = fit_at(12);
     let ys = fit.system(era::check_size(3, 3, 20, 20, None).unwrap() + 1);
     let with = |factored: Option<&era::Factored>, markov: &okid::Markov| {
         sysid::identify_with(
@@ -209,14 +212,6 @@ fn reusing_the_fit_and_the_factorization_changes_nothing() {
         assert_eq!(reused.hankel_singular_values, plain.hankel_singular_values);
         assert_eq!(reused.direct_term_se, plain.direct_term_se);
     }
-    let other = okid::identify(
-        &recs,
-        &okid::OkidParams {
-            observer_order: Some(10),
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let err = with(Some(&full), &other).unwrap_err();
+    let err = with(Some(&full), &fit_at(10)).unwrap_err();
     assert!(err.to_string().contains("observer order 10"), "{err}");
 }
