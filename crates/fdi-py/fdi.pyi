@@ -186,6 +186,7 @@ def design(
     holdout: float = 0.4,
     variant: str = "auto",
     from_rest: bool = False,
+    sensor_banks: bool = True,
 ) -> Design: ...
 
 def simulate(

@@ -3,13 +3,13 @@
 //! detector runs through the monitoring engine on a short record, on whole arrays and
 //! sample by sample, with the same results and without panicking. No detector is skipped:
 //! whatever the reader accepts must be safe to run.
-use imatrix::monitor::{monitor, Monitor, Time};
+use monitoring::monitor::{monitor, Monitor, Time};
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else { return };
-    if let Ok(det) = imatrix::Detector::from_json(text, Path::new("fuzz.json")) {
+    if let Ok(det) = monitoring::Detector::from_json(text, Path::new("fuzz.json")) {
         let len = det.horizon + 3;
         let y = vec![vec![0.5; len]; det.outputs.len()];
         let u = vec![vec![-0.25; len]; det.inputs.len()];

@@ -6,7 +6,7 @@
 //! On a healthy record the residual `e_i` of actuator `i` is the healthy residual alone and
 //! its signature `s_i` (the command through the detector's own input polynomial) is known,
 //! so `RMS(s_i) / RMS(e_i)` is the contrast a total failure would show, measured without
-//! faulty data ([`imatrix::healthy::contrast`], method.md section 8). A candidate's score is
+//! faulty data ([`monitoring::healthy::contrast`], method.md section 8). A candidate's score is
 //! its worst actuator's contrast on data the model was not identified from. Identification's
 //! own measures (one-step prediction error, Hankel singular values) do not rank detectors:
 //! a longer observer fits the identification record better and can give a detector that
@@ -29,13 +29,15 @@
 //! Candidates are scored in parallel (rayon).
 #![deny(missing_docs)]
 
-use imatrix::alarm::{Calibration, CalibrationParams};
-use imatrix::{DesignSettings, Detector, SynthesisParams, Variant};
+use imatrix::{Equations, SynthesisParams, Variant};
 use lti::StateSpace;
+use monitoring::alarm::CalibrationParams;
+use monitoring::{DesignSettings, Detector};
 use okid::IoRecord;
 use rayon::prelude::*;
 use serde::Serialize;
 use thiserror::Error;
+use usecases::detector::{Banks, DetectorOptions, Healthy};
 
 /// Settings of [`design`].
 #[derive(Debug, Clone, PartialEq)]
@@ -67,6 +69,9 @@ pub struct DesignParams {
     pub calibration: CalibrationParams,
     /// What OKID assumes before each record.
     pub initial_state: okid::InitialState,
+    /// Build the winner's sensor banks when there is a sensor more than there are actuators
+    /// (a failed sensor then blames no actuator). Default `true`.
+    pub sensor_banks: bool,
 }
 
 impl Default for DesignParams {
@@ -84,6 +89,7 @@ impl Default for DesignParams {
             min_contrast: 10.0,
             calibration: CalibrationParams::default(),
             initial_state: okid::InitialState::Unknown,
+            sensor_banks: true,
         }
     }
 }
@@ -176,6 +182,11 @@ pub struct Design {
     pub split: Split,
     /// Why the delivered-fraction test is missing from the calibration, if it is.
     pub no_delivered: Option<String>,
+    /// Whether the detector has sensor banks, and why not.
+    pub banks: Banks,
+    /// What the detector checks found, with the held-out contrast measured (never a refusal:
+    /// the search ranked that contrast).
+    pub warnings: Vec<imatrix::check::Problem>,
 }
 
 /// What to do about [`DesignError::LowContrast`], for messages.
@@ -211,12 +222,10 @@ pub enum DesignError {
     /// Identification failed for the winning setting.
     #[error(transparent)]
     Identify(#[from] sysid::SysidError),
-    /// Synthesis failed for the winning setting.
-    #[error(transparent)]
-    Synthesis(#[from] imatrix::SynthesisError),
-    /// The held-out data cannot calibrate the thresholds.
-    #[error("calibrating on the held-out data: {0}")]
-    Calibration(#[from] imatrix::alarm::CalibrationError),
+    /// The winning setting's detector cannot be built (synthesis, banks, calibration on the
+    /// held-out data).
+    #[error("the detector of the winning setting, calibrated on the held-out data: {0}")]
+    Build(#[from] usecases::detector::BuildError),
 }
 
 /// Channels of one record, borrowed.
@@ -348,7 +357,7 @@ struct Scorer<'a> {
 
 impl Scorer<'_> {
     /// Residuals and signatures of `det` on the held-out records.
-    fn run(&self, det: &Detector) -> Result<(PerRecord, PerRecord), String> {
+    fn run(&self, det: &Equations) -> Result<(PerRecord, PerRecord), String> {
         let mut res = Vec::with_capacity(self.held.len());
         let mut sig = Vec::with_capacity(self.held.len());
         for h in self.held {
@@ -418,7 +427,7 @@ impl Scorer<'_> {
         cand.horizon = det.horizon;
         match self.run(&det) {
             Ok((res, sig)) => {
-                cand.contrast = imatrix::healthy::contrast(&res, &sig);
+                cand.contrast = monitoring::healthy::contrast(&res, &sig);
                 let worst = cand.contrast.iter().copied().fold(f64::INFINITY, f64::min);
                 cand.score = if worst.is_finite() { worst } else { 0.0 };
                 if !worst.is_finite() {
@@ -683,23 +692,36 @@ pub fn design(
         },
         computed,
     )?;
-    let mut detector = imatrix::synthesize(
+    // The winner's detector by the one path every front end takes (equations, sensor banks,
+    // calibration on the held-out records, checks), its problems kept as warnings: the
+    // search has measured and ranked the contrast already.
+    let healthy: Vec<Healthy<'_>> = scorer
+        .held
+        .iter()
+        .map(|h| Healthy::Arrays {
+            outputs: &h.outputs,
+            inputs: &h.inputs,
+        })
+        .collect();
+    let built = usecases::detector::build(
         &identified.model,
-        &SynthesisParams {
-            horizon: Some(win.horizon),
-            variant: params.variant,
-            rel_tol: win.rel_tol,
-            direct_term_se: Some(identified.direct_term_se.clone()),
-            ..Default::default()
+        &healthy,
+        &DetectorOptions {
+            synthesis: SynthesisParams {
+                horizon: Some(win.horizon),
+                variant: params.variant,
+                rel_tol: win.rel_tol,
+                direct_term_se: Some(identified.direct_term_se.clone()),
+                ..Default::default()
+            },
+            sensor_banks: params.sensor_banks,
+            calibration: params.calibration.clone(),
+            min_contrast: params.min_contrast,
+            strict: false,
         },
     )?;
-    let (res, sig) = scorer.run(&detector).map_err(DesignError::Data)?;
-    let contrast = imatrix::healthy::contrast(&res, &sig);
-    let (mut cal, no_delivered): (Calibration, Option<String>) =
-        imatrix::healthy::calibrate(&detector, &res, &sig, &params.calibration)?;
-    let held_outputs: Vec<Vec<&[f64]>> = scorer.held.iter().map(|h| h.outputs.clone()).collect();
-    cal.health = Some(imatrix::health::limits(&held_outputs));
-    detector.calibration = Some(cal);
+    let mut detector = built.detector;
+    let contrast = built.contrast.unwrap_or_default();
     let reason = if chosen == best {
         format!(
             "the highest worst-actuator contrast ({:.1}) of {} candidates",
@@ -732,11 +754,13 @@ pub fn design(
     Ok(Design {
         identified,
         detector,
+        banks: built.banks,
+        warnings: built.warnings,
         candidates,
         chosen,
         best,
         split,
-        no_delivered,
+        no_delivered: built.no_delivered,
     })
 }
 

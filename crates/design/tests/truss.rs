@@ -2,7 +2,7 @@
 //! calibrated detector out, judged on faulty records of other seeds.
 
 use design::{design, DesignParams};
-use imatrix::monitor::{monitor, Time};
+use monitoring::monitor::{monitor, Time};
 use okid::IoRecord;
 use testbeds::faults::separation;
 use testbeds::truss;
@@ -222,7 +222,7 @@ fn design_on_a_random_structure_from_one_record() {
     let hu: Vec<&[f64]> = ur.iter().map(|c| &c[held.clone()]).collect();
     let hy: Vec<&[f64]> = yr.iter().map(|c| &c[held.clone()]).collect();
     let exact = imatrix::synthesize(&sys, &Default::default()).unwrap();
-    let exact_contrast = imatrix::healthy::contrast(
+    let exact_contrast = monitoring::healthy::contrast(
         &[imatrix::residuals(&exact, &hy, &hu).unwrap()],
         &[imatrix::signatures(&exact, &hu).unwrap()],
     );

@@ -16,7 +16,9 @@ fn monitor_file(c: &mut Criterion) {
     let dir = tempfile::tempdir().expect("temporary directory");
     let d = dir.path();
     let sys = testbeds::random::structure(64, 8, 10, true, 12);
-    let det = synthesize(&sys, &SynthesisParams::default()).expect("synthesis");
+    let det = monitoring::Detector::from(
+        synthesize(&sys, &SynthesisParams::default()).expect("synthesis"),
+    );
     det.write(&d.join("det.json")).expect("detector file");
     let mut rng = testbeds::signals::rng(13);
     let columns = testbeds::signals::white_noise(&mut rng, 18, ROWS, 1.0);

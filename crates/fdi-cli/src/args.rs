@@ -226,10 +226,10 @@ pub struct DesignArgs {
     #[arg(long, value_name = "MODEL.json")]
     pub model_out: Option<PathBuf>,
     /// Target false alarms per hour of monitoring.
-    #[arg(long, value_name = "R", default_value_t = imatrix::alarm::CalibrationParams::default().false_alarm_rate)]
+    #[arg(long, value_name = "R", default_value_t = monitoring::alarm::CalibrationParams::default().false_alarm_rate)]
     pub false_alarm_rate: f64,
     /// Window of the RMS statistic, samples (the alarm hold is the same).
-    #[arg(long, value_name = "W", default_value_t = imatrix::alarm::CalibrationParams::default().window)]
+    #[arg(long, value_name = "W", default_value_t = monitoring::alarm::CalibrationParams::default().window)]
     pub window: usize,
     /// Observer orders to try, comma-separated; default: a ladder halving down from
     /// N / (10 (r + q)) (at most 1000), five rungs.
@@ -256,6 +256,11 @@ pub struct DesignArgs {
     /// Each record starts with the structure at rest and unforced (see `fdi identify`).
     #[arg(long)]
     pub from_rest: bool,
+    /// Sensor banks for the chosen detector, as `fdi synthesize` builds them (with at least
+    /// one more output than inputs, so that `monitor` tells a failed sensor from a failed
+    /// actuator); `off` builds the full detectors only.
+    #[arg(long, value_enum, default_value_t = SensorBanks::Auto)]
+    pub sensor_banks: SensorBanks,
     /// Sample time in seconds, for data without a time column.
     #[arg(long, value_name = "S")]
     pub dt: Option<f64>,
@@ -291,10 +296,10 @@ pub struct SynthesizeArgs {
     #[arg(long, value_name = "HEALTHY.csv", num_args = 1..)]
     pub calibrate: Vec<PathBuf>,
     /// Target false alarms per hour of monitoring, for the calibration.
-    #[arg(long, value_name = "R", default_value_t = imatrix::alarm::CalibrationParams::default().false_alarm_rate, requires = "calibrate")]
+    #[arg(long, value_name = "R", default_value_t = monitoring::alarm::CalibrationParams::default().false_alarm_rate, requires = "calibrate")]
     pub false_alarm_rate: f64,
     /// Window of the RMS statistic, samples (the alarm hold is the same).
-    #[arg(long, value_name = "W", default_value_t = imatrix::alarm::CalibrationParams::default().window, requires = "calibrate")]
+    #[arg(long, value_name = "W", default_value_t = monitoring::alarm::CalibrationParams::default().window, requires = "calibrate")]
     pub window: usize,
     /// Sample time in seconds, for calibration records without a time column.
     #[arg(long, value_name = "S", requires = "calibrate")]

@@ -1,10 +1,11 @@
 //! What to do about an error: the flag advice that the library errors leave to the command
 //! line (libraries describe the problem; only the CLI knows its flags).
 
-use imatrix::alarm::CalibrationError;
-use imatrix::monitor::MonitorError;
-use imatrix::{DetectorFileError, SynthesisError};
+use imatrix::SynthesisError;
 use lti::record::RecordError;
+use monitoring::alarm::CalibrationError;
+use monitoring::monitor::MonitorError;
+use monitoring::DetectorFileError;
 
 /// The advice for the first error in the chain that has one.
 pub fn for_error(err: &anyhow::Error) -> Option<String> {
@@ -105,7 +106,7 @@ fn calibration(e: &CalibrationError) -> Option<String> {
         }
         CalibrationError::BadParameter(m) if m.contains("window") => Some(format!(
             "--window takes 1 to {} samples",
-            imatrix::alarm::MAX_WINDOW
+            monitoring::alarm::MAX_WINDOW
         )),
         _ => None,
     }

@@ -1,9 +1,9 @@
 //! Reading and writing the files that several subcommands share.
 
 use anyhow::{bail, Context};
-use imatrix::monitor::Events;
-use imatrix::Detector;
 use lti::record::{Record, TIME_STEP_TOLERANCE};
+use monitoring::monitor::Events;
+use monitoring::Detector;
 use std::path::{Path, PathBuf};
 
 /// The input and output channels of one record.
@@ -122,13 +122,13 @@ pub fn write_delivered(
     path: &Path,
     det: &Detector,
     time: &[f64],
-    delivered: &[Vec<Option<imatrix::delivered::Estimate>>],
+    delivered: &[Vec<Option<monitoring::delivered::Estimate>>],
 ) -> anyhow::Result<()> {
     let mut header = vec!["t".to_string()];
     let mut cols: Vec<Vec<f64>> = Vec::with_capacity(3 * det.inputs.len());
     for (name, est) in det.inputs.iter().zip(delivered) {
         header.extend([name.clone(), format!("{name}_lo"), format!("{name}_hi")]);
-        let pick = |f: fn(&imatrix::delivered::Estimate) -> f64| {
+        let pick = |f: fn(&monitoring::delivered::Estimate) -> f64| {
             est.iter()
                 .map(|e| e.as_ref().map_or(f64::NAN, f))
                 .collect::<Vec<f64>>()

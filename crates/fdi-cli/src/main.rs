@@ -10,6 +10,7 @@ mod io;
 mod plot;
 mod progress;
 mod report;
+mod words;
 
 use clap::Parser;
 use std::process::ExitCode;

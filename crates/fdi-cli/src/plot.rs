@@ -21,7 +21,7 @@ fn register_font() {
 
 /// What to draw.
 /// One actuator's windowed delivered-fraction estimates, one per residual sample.
-pub type Estimates = Vec<Option<imatrix::delivered::Estimate>>;
+pub type Estimates = Vec<Option<monitoring::delivered::Estimate>>;
 
 pub struct ResidualPlot<'a> {
     /// Title above the panels (the record's name).
@@ -357,7 +357,7 @@ fn draw_delivered<DB: DrawingBackend>(
     panel: &DrawingArea<DB, Shift>,
     plot: &ResidualPlot<'_>,
     i: usize,
-    est: &[Option<imatrix::delivered::Estimate>],
+    est: &[Option<monitoring::delivered::Estimate>],
     band: f64,
     (t0, t1): (f64, f64),
 ) -> anyhow::Result<()>
@@ -425,7 +425,7 @@ where
     }
     // The interval as thin vertical bars, decimated like the residual.
     let times: Vec<f64> = plot.time.to_vec();
-    let pick = |f: fn(&imatrix::delivered::Estimate) -> f64| -> Vec<f64> {
+    let pick = |f: fn(&monitoring::delivered::Estimate) -> f64| -> Vec<f64> {
         est.iter().map(|e| e.as_ref().map_or(f64::NAN, f)).collect()
     };
     let (g, l, h) = (pick(|e| e.delivered), pick(|e| e.ci[0]), pick(|e| e.ci[1]));

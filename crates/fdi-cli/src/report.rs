@@ -1,6 +1,6 @@
 //! What the commands print.
 
-use imatrix::Detector;
+use monitoring::Detector;
 
 /// One line per actuator after synthesis.
 pub fn synthesis(det: &Detector) {
@@ -110,7 +110,7 @@ pub fn contrast(det: &Detector, contrast: &[f64]) {
 }
 
 /// One line per actuator after monitoring: `(RMS, max |e|)` of each residual.
-pub fn monitor(det: &Detector, summary: &imatrix::monitor::Summary) {
+pub fn monitor(det: &Detector, summary: &monitoring::monitor::Summary) {
     println!("{:<12} {:>12} {:>12}", "actuator", "RMS", "max |e|");
     for (a, (rms, max)) in det
         .actuators
@@ -265,7 +265,7 @@ pub fn identification(id: &sysid::Identified) {
 }
 
 /// One line per actuator: its alarms.
-pub fn alarms(cal: &imatrix::alarm::Calibration, found: &[Vec<imatrix::alarm::Alarm>]) {
+pub fn alarms(cal: &monitoring::alarm::Calibration, found: &[Vec<monitoring::alarm::Alarm>]) {
     println!(
         "{:<12} {:>12} {:>7}  alarms (start-end s, peak)",
         "actuator", "threshold", "count"
@@ -413,7 +413,10 @@ pub fn design(d: &design::Design) {
 }
 
 /// The sensor alarms of a detector with sensor banks.
-pub fn sensor_alarms(det: &imatrix::Detector, sensors: &[Vec<imatrix::isolation::SensorAlarm>]) {
+pub fn sensor_alarms(
+    det: &monitoring::Detector,
+    sensors: &[Vec<monitoring::isolation::SensorAlarm>],
+) {
     println!(
         "{:<12} {:>7}  sensor alarms (start-end s, kind)",
         "sensor", "count"

@@ -1,4 +1,4 @@
-//! Sensor checks that need no model (imatrix::health): with as many accelerometers as
+//! Sensor checks that need no model (monitoring::health): with as many accelerometers as
 //! shakers (no sensor banks can exist), a stuck sensor and a clipped one are named, no
 //! shaker alarm is raised for them, a shaker that is off is still named, and healthy
 //! records raise nothing; the batch, in-memory and real-time paths agree.

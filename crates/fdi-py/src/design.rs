@@ -5,7 +5,7 @@ use crate::arrays::{self, error};
 use crate::detector::Detector;
 use crate::model::{self, Model};
 use ::design::{DesignError, DesignParams};
-use imatrix::alarm::CalibrationParams;
+use monitoring::alarm::CalibrationParams;
 use pyo3::prelude::*;
 
 /// What `fdi.design` found.
@@ -33,9 +33,12 @@ pub struct Design {
 /// with one record its last `holdout` fraction is held out, with several the last record;
 /// observer and model orders are searched and every candidate scored by its worst
 /// actuator's contrast on the held-out data; the smallest model within 5% of the best wins.
-/// Raises when the best contrast is below `min_contrast`.
+/// Raises when the best contrast is below `min_contrast`. With `sensor_banks` and at least
+/// one more output than inputs, the detector also carries the sensor banks (as
+/// `fdi.synthesize` builds them), so that monitoring names a failed sensor instead of blaming
+/// the actuators.
 #[pyfunction]
-#[pyo3(signature = (inputs, outputs, dt, *, input_names=None, output_names=None, false_alarm_rate=0.1, window=None, observer_orders=None, orders=None, max_order=400, min_contrast=10.0, holdout=0.4, variant="auto", from_rest=false))]
+#[pyo3(signature = (inputs, outputs, dt, *, input_names=None, output_names=None, false_alarm_rate=0.1, window=None, observer_orders=None, orders=None, max_order=400, min_contrast=10.0, holdout=0.4, variant="auto", from_rest=false, sensor_banks=true))]
 #[allow(clippy::too_many_arguments)]
 pub fn design(
     py: Python<'_>,
@@ -53,6 +56,7 @@ pub fn design(
     holdout: f64,
     variant: &str,
     from_rest: bool,
+    sensor_banks: bool,
 ) -> PyResult<Design> {
     let dt = arrays::check_dt(dt)?;
     let recs = arrays::records(py, inputs, outputs, None)?;
@@ -72,6 +76,7 @@ pub fn design(
             ..Default::default()
         },
         initial_state: model::initial_state(from_rest),
+        sensor_banks,
         ..Default::default()
     };
     let found = model::with_records(&recs, |io| {
@@ -92,11 +97,8 @@ pub fn design(
             )))
         }
     };
-    if let Some(s) = &d.detector.design {
-        for p in imatrix::check::check(&d.detector, Some((&s.contrast, min_contrast))) {
-            arrays::warn(py, &p.message)?;
-        }
-    }
+    crate::words::banks(py, &d.banks)?;
+    crate::words::warnings(py, &d.warnings)?;
     if let Some(why) = &d.no_delivered {
         arrays::warn(py, &format!("no delivered-fraction test: {why}"))?;
     }

@@ -4,14 +4,15 @@
 
 use crate::arrays::{self, error, fail};
 use crate::model::Model;
-use imatrix::alarm::{AlarmChange, CalibrationParams};
-use imatrix::isolation::SensorChange;
-use imatrix::monitor::{Events, Monitor, Monitored as Run, Time};
+use monitoring::alarm::{AlarmChange, CalibrationParams};
+use monitoring::isolation::SensorChange;
+use monitoring::monitor::{Events, Monitor, Monitored as Run, Time};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::path::PathBuf;
+use usecases::detector::{DetectorOptions, Healthy};
 
 /// The detection-equation variant from its name.
 pub fn variant(name: &str) -> PyResult<Option<imatrix::Variant>> {
@@ -23,23 +24,6 @@ pub fn variant(name: &str) -> PyResult<Option<imatrix::Variant>> {
             "variant {other:?}: expected \"auto\", \"displacement\" or \"acceleration\""
         ))),
     }
-}
-
-/// Raises the detector checks' errors ([`imatrix::check`]) and warns of the rest.
-fn check(py: Python<'_>, det: &imatrix::Detector, contrast: Option<(&[f64], f64)>) -> PyResult<()> {
-    let problems = imatrix::check::check(det, contrast);
-    let errors: Vec<&str> = problems
-        .iter()
-        .filter(|p| p.severity == imatrix::check::Severity::Error)
-        .map(|p| p.message.as_str())
-        .collect();
-    if !errors.is_empty() {
-        return Err(error(errors.join("; and ")));
-    }
-    for p in &problems {
-        arrays::warn(py, &p.message)?;
-    }
-    Ok(())
 }
 
 /// Builds one detection equation per actuator from a model (Eqs. 9-16 of method.md): the
@@ -59,26 +43,24 @@ pub fn synthesize(
     rel_tol: f64,
     sensor_banks: bool,
 ) -> PyResult<Detector> {
-    let params = imatrix::SynthesisParams {
-        horizon,
-        variant: self::variant(variant)?,
-        rel_tol,
-        direct_term_se: imatrix::direct_term_se_of(&model.file),
+    let opts = DetectorOptions {
+        synthesis: imatrix::SynthesisParams {
+            horizon,
+            variant: self::variant(variant)?,
+            rel_tol,
+            direct_term_se: model.file.direct_term_se(),
+            ..Default::default()
+        },
+        sensor_banks,
         ..Default::default()
     };
     let m = &model.file.model;
-    let det = py
-        .detach(|| {
-            let mut det = imatrix::synthesize(m, &params)?;
-            if sensor_banks && imatrix::banks::possible(m) {
-                det.sensor_banks = imatrix::banks::synthesize_banks(m, &det, &params)?;
-            }
-            Ok::<_, imatrix::SynthesisError>(det)
-        })
-        .map_err(|e| error(format!("synthesizing detectors: {}", arrays::report(&e))))?;
-    check(py, &det, None)?;
+    let built = py
+        .detach(|| usecases::detector::synthesize(m, &opts))
+        .map_err(crate::words::build_error)?;
+    crate::words::warnings(py, &built.warnings)?;
     Ok(Detector {
-        det,
+        det: built.detector,
         contrast: None,
     })
 }
@@ -87,7 +69,7 @@ pub fn synthesize(
 /// thresholds: the content of the CLI's detector file.
 #[pyclass(module = "fdi")]
 pub struct Detector {
-    pub det: imatrix::Detector,
+    pub det: monitoring::Detector,
     /// The contrast measured by the last calibration.
     pub contrast: Option<Vec<f64>>,
 }
@@ -119,7 +101,7 @@ impl Detector {
             u.iter()
                 .zip(&y)
                 .map(|(u, y)| {
-                    imatrix::monitor::monitor(det, Time::Uniform { t0, dt: det.dt }, y, u)
+                    monitoring::monitor::monitor(det, Time::Uniform { t0, dt: det.dt }, y, u)
                 })
                 .collect::<Result<Vec<_>, _>>()
         })
@@ -212,29 +194,34 @@ impl Detector {
         min_contrast: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let recs = self.records(py, inputs, outputs)?;
-        let healthy = self.run(py, &recs, 0.0)?;
-        let params = CalibrationParams {
-            window: window.unwrap_or(CalibrationParams::default().window),
-            false_alarm_rate,
+        let opts = DetectorOptions {
+            calibration: CalibrationParams {
+                window: window.unwrap_or(CalibrationParams::default().window),
+                false_alarm_rate,
+                ..Default::default()
+            },
+            min_contrast,
             ..Default::default()
         };
-        let det = &self.det;
-        let done = py
-            .detach(|| imatrix::healthy::calibrate_monitored(det, healthy, &params))
-            .map_err(|e| {
-                error(format!(
-                    "calibrating the alarm thresholds: {}",
-                    arrays::report(&e)
-                ))
-            })?;
-        if let Some(why) = &done.no_delivered {
+        let (u, y) = recs.io();
+        let healthy: Vec<Healthy<'_>> = u
+            .iter()
+            .zip(&y)
+            .map(|(u, y)| Healthy::Arrays {
+                outputs: y,
+                inputs: u,
+            })
+            .collect();
+        let det = self.det.clone();
+        let built = py
+            .detach(|| usecases::detector::calibrate(det, &healthy, &opts))
+            .map_err(crate::words::build_error)?;
+        if let Some(why) = &built.no_delivered {
             arrays::warn(py, &format!("no delivered-fraction test: {why}"))?;
         }
-        let mut calibrated = self.det.clone();
-        let contrast = done.contrast.clone();
-        done.apply(&mut calibrated);
-        check(py, &calibrated, Some((&contrast, min_contrast)))?;
-        self.det = calibrated;
+        crate::words::warnings(py, &built.warnings)?;
+        let contrast = built.contrast.clone().unwrap_or_default();
+        self.det = built.detector;
         self.contrast = Some(contrast.clone());
         Ok(contrast.into_pyarray(py))
     }
@@ -260,7 +247,7 @@ impl Detector {
             .map_err(fail)?;
         for (i, col) in e.iter().enumerate() {
             if let Some(k) = col.iter().position(|v| !v.is_finite()) {
-                return Err(fail(imatrix::monitor::MonitorError::Overflow {
+                return Err(fail(monitoring::monitor::MonitorError::Overflow {
                     sample: (k + det.horizon) as u64,
                     actuator: det.inputs[i].clone(),
                 }));
@@ -303,7 +290,7 @@ impl Detector {
         let det = &self.det;
         let (u, y) = recs.io();
         let out = py
-            .detach(|| imatrix::monitor::monitor(det, Time::Stamps(&stamps), &y[0], &u[0]))
+            .detach(|| monitoring::monitor::monitor(det, Time::Stamps(&stamps), &y[0], &u[0]))
             .map_err(fail)?;
         Monitored::new(py, &self.det, out)
     }
@@ -331,7 +318,7 @@ impl Detector {
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<Detector> {
         Ok(Detector {
-            det: imatrix::Detector::read(&path).map_err(fail)?,
+            det: monitoring::Detector::read(&path).map_err(fail)?,
             contrast: None,
         })
     }
@@ -376,9 +363,9 @@ pub struct Monitored {
 }
 
 impl Monitored {
-    fn new(py: Python<'_>, det: &imatrix::Detector, out: Run) -> PyResult<Self> {
-        let delivered = imatrix::monitor::delivered_series(det, &out);
-        let series = |pick: fn(&imatrix::delivered::Estimate) -> f64| {
+    fn new(py: Python<'_>, det: &monitoring::Detector, out: Run) -> PyResult<Self> {
+        let delivered = monitoring::monitor::delivered_series(det, &out);
+        let series = |pick: fn(&monitoring::delivered::Estimate) -> f64| {
             delivered.as_ref().map(|d| {
                 let n = out.time.len();
                 Array2::from_shape_fn((n, d.len()), |(k, i)| {
@@ -417,7 +404,7 @@ impl Monitored {
 #[pyclass(module = "fdi")]
 pub struct Stream {
     monitor: Monitor,
-    det: imatrix::Detector,
+    det: monitoring::Detector,
     t0: f64,
 }
 

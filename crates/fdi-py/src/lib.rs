@@ -8,6 +8,7 @@ mod design;
 mod detector;
 mod model;
 mod simulate;
+mod words;
 
 use pyo3::prelude::*;
 

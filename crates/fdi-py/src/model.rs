@@ -329,8 +329,8 @@ pub fn identify(
         })
     })
     .map_err(|e| error(format!("identifying a model: {}", arrays::report(&e))))?;
-    if let Some(message) = id.instability() {
-        arrays::warn(py, &message)?;
+    if let Some(unstable) = id.instability() {
+        arrays::warn(py, &crate::words::instability(&unstable))?;
     }
     Ok(Model {
         file: id.model_file(),

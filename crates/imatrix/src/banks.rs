@@ -16,17 +16,16 @@
 //! is named when the bank without it is quiet while every other bank (and the full
 //! detectors) has a residual lit. One sensor fault at a time is isolable with `q >= r + 1`.
 
-use crate::{Detector, SynthesisError, SynthesisParams};
+use crate::{Equations, SynthesisError, SynthesisParams};
 use lti::{Mat, ModelError, StateSpace};
-use serde::{Deserialize, Serialize};
 
-/// The detectors of the model without one sensor.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SensorBank {
+/// The detection equations of the model without one sensor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bank {
     /// The sensor (output name) left out.
     pub sensor: String,
-    /// The detectors of the model without it (its own horizon and calibration).
-    pub detector: Detector,
+    /// The equations of the model without it (its own horizon).
+    pub equations: Equations,
 }
 
 /// The model without output `s`: row `s` of `C` and `D` dropped.
@@ -54,9 +53,9 @@ pub fn possible(model: &StateSpace) -> bool {
 /// each bank's own smallest horizon (or the full detectors' horizon when that is larger).
 pub fn synthesize_banks(
     model: &StateSpace,
-    full: &Detector,
+    full: &Equations,
     params: &SynthesisParams,
-) -> Result<Vec<SensorBank>, SynthesisError> {
+) -> Result<Vec<Bank>, SynthesisError> {
     (0..model.q())
         .map(|s| {
             let reduced = without_sensor(model, s).map_err(|e| {
@@ -76,9 +75,9 @@ pub fn synthesize_banks(
                 }),
                 ..params.clone()
             };
-            Ok(SensorBank {
+            Ok(Bank {
                 sensor: model.outputs()[s].clone(),
-                detector: crate::synthesize(&reduced, &bank_params)?,
+                equations: crate::synthesize(&reduced, &bank_params)?,
             })
         })
         .collect()

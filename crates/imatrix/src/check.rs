@@ -6,11 +6,13 @@
 //! The synthesis itself succeeds whenever the equations can be solved; [`check`] says
 //! whether the result deserves trust: non-finite coefficients and a noise gain above
 //! [`NOISE_GAIN_ERROR`] are errors, an Eq. 9 residual above [`EQ9_TOLERANCE`] a warning,
-//! and with healthy records a contrast below the bar an error. `fdi synthesize` refuses on an [`Severity::Error`]
-//! and prints the warnings; `fdi design` never picks such a candidate because its score
-//! (the held-out contrast) already shows the damage.
+//! and with healthy records a contrast below the bar an error. A front end refuses a detector
+//! with an [`Severity::Error`] and shows the warnings; the design search never picks such a
+//! candidate because its score (the held-out contrast) already shows the damage. Each
+//! [`Problem`] carries its [`Kind`] with the numbers, so that a front end can add advice in
+//! its own vocabulary.
 
-use crate::Detector;
+use crate::Equations;
 
 /// Above this relative residual Eq. 9 does not hold exactly, a warning: the residual may
 /// then respond to the other actuators' inputs and to the state. An exact model gives about
@@ -26,8 +28,8 @@ pub const NOISE_GAIN_WARNING: f64 = 1e4;
 /// residual would already exceed the signal of a total failure.
 pub const NOISE_GAIN_ERROR: f64 = 1e7;
 
-/// The smallest held-out healthy contrast ([`crate::healthy::contrast`]) `fdi synthesize`
-/// accepts by default: below it a total failure would not stand out.
+/// The smallest healthy contrast (signature RMS over residual RMS, method.md section 8)
+/// accepted by default: below it a total failure would not stand out.
 pub const MIN_CONTRAST: f64 = 10.0;
 
 /// How serious a [`Problem`] is.
@@ -39,6 +41,40 @@ pub enum Severity {
     Error,
 }
 
+/// What is wrong, with its numbers: the front ends word the advice (which setting to change)
+/// in their own vocabulary.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Kind {
+    /// A coefficient (or the noise gain) is not finite.
+    NonFinite,
+    /// Eq. 9 holds only to this relative residual (above [`EQ9_TOLERANCE`]).
+    Eq9 {
+        /// `||CM_i G - R||_F / ||R||_F`.
+        residual: f64,
+        /// Whether a contrast was measured (then this is a likely cause of its being low).
+        contrast_measured: bool,
+    },
+    /// Sensor noise is amplified this many times (above [`NOISE_GAIN_WARNING`], or
+    /// [`NOISE_GAIN_ERROR`] when `limit` says so).
+    NoiseGain {
+        /// The amplification ([`crate::Diagnostics::noise_gain`]).
+        gain: f64,
+        /// The limit exceeded.
+        limit: f64,
+        /// The largest coefficient.
+        max_coefficient: f64,
+        /// Whether a contrast was measured.
+        contrast_measured: bool,
+    },
+    /// The healthy contrast is below the bar.
+    LowContrast {
+        /// The contrast measured.
+        contrast: f64,
+        /// The smallest accepted.
+        min: f64,
+    },
+}
+
 /// One thing wrong with one actuator's equation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Problem {
@@ -46,7 +82,10 @@ pub struct Problem {
     pub actuator: String,
     /// How serious.
     pub severity: Severity,
-    /// What is wrong, with the figure, the limit and what to change.
+    /// What is wrong, with its numbers.
+    pub kind: Kind,
+    /// What is wrong, in words, with the figure and the limit (no advice: that depends on
+    /// the front end, see [`Problem::kind`]).
     pub message: String,
 }
 
@@ -56,7 +95,7 @@ pub struct Problem {
 /// its limit is reported (as a warning) only for an actuator whose contrast fell short,
 /// where it says why; where the contrast is good their effect on the healthy residual has
 /// been measured and found harmless.
-pub fn check(det: &Detector, contrast: Option<(&[f64], f64)>) -> Vec<Problem> {
+pub fn check(det: &Equations, contrast: Option<(&[f64], f64)>) -> Vec<Problem> {
     let mut out = Vec::new();
     let hard = if contrast.is_some() {
         Severity::Warning
@@ -68,17 +107,22 @@ pub fn check(det: &Detector, contrast: Option<(&[f64], f64)>) -> Vec<Problem> {
         let measured_good = contrast
             .and_then(|(c, min)| c.get(i).map(|&v| v >= min))
             .unwrap_or(false);
-        let mut push = |severity, message: String| {
+        let mut push = |severity, kind, message: String| {
             out.push(Problem {
                 actuator: a.name.clone(),
                 severity,
+                kind,
                 message,
             })
         };
         if !a.a.iter().flatten().chain(&a.b).all(|v| v.is_finite()) || !d.noise_gain.is_finite() {
             push(
                 Severity::Error,
-                format!("the detection equation of {:?} has non-finite coefficients; identify the model with a smaller order or a larger observer order", a.name),
+                Kind::NonFinite,
+                format!(
+                    "the detection equation of {:?} has non-finite coefficients",
+                    a.name
+                ),
             );
             continue;
         }
@@ -91,23 +135,27 @@ pub fn check(det: &Detector, contrast: Option<(&[f64], f64)>) -> Vec<Problem> {
             // detector separates a failure 50 times over (the guide's truss).
             push(
                 Severity::Warning,
+                Kind::Eq9 {
+                    residual: d.eq9_residual,
+                    contrast_measured: contrast.is_some(),
+                },
                 format!(
-                    "the interaction system (Eq. 9) of {:?} holds only to a relative residual of {:.2e}, above {EQ9_TOLERANCE:e}: its residual may respond to the other actuators and to the state; {}",
-                    a.name,
-                    d.eq9_residual,
-                    if contrast.is_some() {
-                        "a likely cause of its low contrast (a longer --horizon, or a model of lower order)"
-                    } else {
-                        "calibrate on healthy records (--calibrate) to measure whether it matters, or use `fdi design`"
-                    }
+                    "the interaction system (Eq. 9) of {:?} holds only to a relative residual of {:.2e}, above {EQ9_TOLERANCE:e}: its residual may respond to the other actuators and to the state",
+                    a.name, d.eq9_residual,
                 ),
             );
         }
         if d.noise_gain > NOISE_GAIN_ERROR {
             push(
                 hard,
+                Kind::NoiseGain {
+                    gain: d.noise_gain,
+                    limit: NOISE_GAIN_ERROR,
+                    max_coefficient: max_coefficient(a),
+                    contrast_measured: contrast.is_some(),
+                },
                 format!(
-                    "the detection equation of {:?} amplifies sensor noise {:.2e} times (coefficients up to {:.1e}), above {NOISE_GAIN_ERROR:e}: its residual would be sensor noise, healthy or failed; the model's order is too high for its data (fewer states, or a larger observer order), or use `fdi design`",
+                    "the detection equation of {:?} amplifies sensor noise {:.2e} times (coefficients up to {:.1e}), above {NOISE_GAIN_ERROR:e}: its residual would be sensor noise, healthy or failed",
                     a.name,
                     d.noise_gain,
                     max_coefficient(a)
@@ -116,15 +164,15 @@ pub fn check(det: &Detector, contrast: Option<(&[f64], f64)>) -> Vec<Problem> {
         } else if d.noise_gain > NOISE_GAIN_WARNING {
             push(
                 Severity::Warning,
+                Kind::NoiseGain {
+                    gain: d.noise_gain,
+                    limit: NOISE_GAIN_WARNING,
+                    max_coefficient: max_coefficient(a),
+                    contrast_measured: contrast.is_some(),
+                },
                 format!(
-                    "the detection equation of {:?} amplifies sensor noise {:.2e} times (above {NOISE_GAIN_WARNING:e}); {}",
-                    a.name,
-                    d.noise_gain,
-                    if contrast.is_some() {
-                        "a likely cause of its low contrast"
-                    } else {
-                        "calibrate on healthy records (--calibrate) to see whether a failure still stands out, or use `fdi design`"
-                    }
+                    "the detection equation of {:?} amplifies sensor noise {:.2e} times (above {NOISE_GAIN_WARNING:e})",
+                    a.name, d.noise_gain,
                 ),
             );
         }
@@ -146,7 +194,7 @@ pub fn max_coefficient(a: &crate::ActuatorEquation) -> f64 {
 
 /// Problems from the held-out healthy contrast of each actuator (`contrast[i]`): an error
 /// for one below `min`.
-fn check_contrast(det: &Detector, contrast: &[f64], min: f64) -> Vec<Problem> {
+fn check_contrast(det: &Equations, contrast: &[f64], min: f64) -> Vec<Problem> {
     det.actuators
         .iter()
         .zip(contrast)
@@ -154,8 +202,9 @@ fn check_contrast(det: &Detector, contrast: &[f64], min: f64) -> Vec<Problem> {
         .map(|(a, &c)| Problem {
             actuator: a.name.clone(),
             severity: Severity::Error,
+            kind: Kind::LowContrast { contrast: c, min },
             message: format!(
-                "on the healthy records the residual of {:?} is {c:.2} times smaller than its signature (the contrast: what a total failure would show over the healthy residual), below {min}: a failure would barely show; use `fdi design` to search the identification settings, or lower the bar with --min-contrast",
+                "on the healthy records the residual of {:?} is {c:.2} times smaller than its signature (the contrast: what a total failure would show over the healthy residual), below {min}: a failure would barely show",
                 a.name
             ),
         })
@@ -166,7 +215,7 @@ fn check_contrast(det: &Detector, contrast: &[f64], min: f64) -> Vec<Problem> {
 mod tests {
     use super::*;
 
-    fn detector() -> Detector {
+    fn detector() -> Equations {
         let model = lti::StateSpace::with_default_names(
             faer::Mat::from_fn(2, 2, |i, j| [[0.9, 0.1], [-0.1, 0.9]][i][j]),
             faer::Mat::from_fn(2, 1, |i, _| [1.0, 0.5][i]),
@@ -195,6 +244,12 @@ mod tests {
         assert_eq!(p.len(), 2);
         assert_eq!(p[0].severity, Severity::Error);
         assert!(p[1].severity == Severity::Warning && p[1].message.contains("Eq. 9"));
+        assert!(
+            matches!(p[0].kind, Kind::LowContrast { contrast, min } if contrast == 4.0 && min == 10.0)
+        );
+        assert!(
+            matches!(p[1].kind, Kind::Eq9 { residual, contrast_measured: true } if residual == 0.2)
+        );
         let mut bad = det.clone();
         bad.actuators[0].diagnostics.noise_gain = 2e4;
         assert_eq!(check(&bad, None)[0].severity, Severity::Warning);

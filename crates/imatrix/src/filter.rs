@@ -16,7 +16,7 @@
 //! work and no allocation per sample. The batch form takes its windows straight from the
 //! record's columns.
 
-use crate::Detector;
+use crate::Equations;
 use lti::kernel::{dot_seq, dot_seq4, fir};
 use rayon::prelude::*;
 use thiserror::Error;
@@ -38,7 +38,7 @@ pub enum FilterError {
     /// Channels of different lengths.
     #[error("channels have different lengths ({0} and {1} samples)")]
     Lengths(usize, usize),
-    /// The detector's equations are inconsistent (see [`Detector::validate`]).
+    /// The detector's equations are inconsistent (see [`Equations::validate`]).
     #[error("the detector is invalid: {0}")]
     InvalidDetector(String),
     /// The record is shorter than one full history.
@@ -65,7 +65,7 @@ struct Layout {
 }
 
 impl Layout {
-    fn new(det: &Detector) -> Self {
+    fn new(det: &Equations) -> Self {
         let (p, q, r) = (det.horizon, det.outputs.len(), det.actuators.len());
         let len = p + 1;
         let mut alpha = vec![0.0; r * q * len];
@@ -197,8 +197,8 @@ pub struct ResidualFilter {
 
 impl ResidualFilter {
     /// A filter for the detector, with an empty history; an error if the detector's
-    /// equations are inconsistent ([`Detector::validate`]).
-    pub fn new(det: &Detector) -> Result<Self, FilterError> {
+    /// equations are inconsistent ([`Equations::validate`]).
+    pub fn new(det: &Equations) -> Result<Self, FilterError> {
         det.validate().map_err(FilterError::InvalidDetector)?;
         let layout = Layout::new(det);
         let channels = layout.q + layout.r;
@@ -351,7 +351,7 @@ impl ResidualFilter {
 /// The layout of a valid detector and the length of a record's channels (`outputs` may be
 /// empty), checked: channel counts, equal lengths, one full history at least.
 fn checked(
-    det: &Detector,
+    det: &Equations,
     outputs: Option<&[&[f64]]>,
     inputs: &[&[f64]],
 ) -> Result<(Layout, usize), FilterError> {
@@ -389,7 +389,7 @@ fn checked(
 /// sample `p` (the first with a full history). `outputs` and `inputs` hold one slice per
 /// detector channel, in the detector's order. Actuators run in parallel.
 pub fn residuals(
-    det: &Detector,
+    det: &Equations,
     outputs: &[&[f64]],
     inputs: &[&[f64]],
 ) -> Result<Vec<Vec<f64>>, FilterError> {
@@ -416,7 +416,7 @@ pub fn residuals(
 /// The signatures `s_i(k) = sum_m b_m ubar_i(k - m)` of a whole record (method.md section
 /// 8), aligned with [`residuals`]: one vector of `N - p` values per actuator, bit-identical to
 /// [`ResidualFilter::signatures`].
-pub fn signatures(det: &Detector, inputs: &[&[f64]]) -> Result<Vec<Vec<f64>>, FilterError> {
+pub fn signatures(det: &Equations, inputs: &[&[f64]]) -> Result<Vec<Vec<f64>>, FilterError> {
     let (layout, n) = checked(det, None, inputs)?;
     let len = layout.len;
     Ok((0..layout.r)

@@ -10,15 +10,16 @@
 //! when it does not, `e_i` lights up.
 //!
 //! - [`synthesize`] computes the equations (Eq. 9-22 for displacement output, `D = 0`;
-//!   Eq. 25-28 for acceleration output, `D != 0`) with diagnostics.
-//! - [`Detector`] holds them and reads/writes the detector file.
-//! - [`alarm`] turns residuals into decisions: calibrated thresholds, alarm intervals,
-//!   scoring against known faults.
+//!   Eq. 25-28 for acceleration output, `D != 0`) with diagnostics, as [`Equations`].
+//! - [`banks`] builds the leave-one-sensor-out equations that tell a failed sensor from a
+//!   failed actuator (method.md section 8).
+//! - [`check`] says whether synthesized equations deserve trust (Eq. 9, noise gain,
+//!   contrast).
 //! - [`ResidualFilter`] runs them on a stream, one sample at a time; [`residuals`] runs them
 //!   on a whole record, actuators in parallel. Both give bit-identical numbers.
-//! - [`monitor`] is the monitoring engine over both: time stamps checked, residuals, alarms
-//!   and their summary, sample by sample ([`monitor::Monitor`]) or on whole arrays
-//!   ([`monitor::monitor`]), with the same checks and results.
+//!
+//! Calibration, alarms, the detector file and the monitor are the `monitoring` crate's:
+//! this one has no statistics and no file format.
 //!
 //! ```
 //! use imatrix::{residuals, synthesize, SynthesisParams};
@@ -45,27 +46,17 @@
 //!   2005, doi:10.2514/1.12384.
 #![deny(missing_docs)]
 
-pub mod alarm;
 pub mod banks;
 pub mod check;
-mod decision;
-pub mod delivered;
-mod detector;
+mod equations;
 mod error;
 pub mod filter;
-pub mod health;
-pub mod healthy;
-pub mod isolation;
-pub mod monitor;
 mod synthesis;
 
-pub use detector::{
-    ActuatorEquation, DesignSettings, Detector, DetectorFileError, Diagnostics,
-    DETECTOR_FILE_VERSION, MAX_DT, MIN_DT,
-};
+pub use equations::{ActuatorEquation, Diagnostics, Equations, MAX_DT, MIN_DT};
 pub use error::SynthesisError;
 pub use filter::{residuals, signatures, FilterError, ResidualFilter};
 pub use synthesis::{
-    direct_term_se_of, direct_term_z, minimal_horizon, synthesize, SynthesisParams, Variant,
-    DIRECT_TERM_Z, MAX_SYSTEM_ENTRIES,
+    direct_term_z, minimal_horizon, synthesize, SynthesisParams, Variant, DIRECT_TERM_Z,
+    MAX_SYSTEM_ENTRIES,
 };

@@ -24,7 +24,7 @@
 //! system has at least as many unknowns per row as equations: `p q >= n + (r - 1) m_u`, i.e.
 //! `p (q - r + 1) >= n - r + 1` (displacement) or `p (q - r + 1) >= n` (acceleration).
 
-use crate::detector::{ActuatorEquation, Detector, Diagnostics};
+use crate::equations::{ActuatorEquation, Diagnostics, Equations};
 use crate::SynthesisError;
 use faer::Mat;
 use lti::StateSpace;
@@ -122,19 +122,6 @@ impl Default for SynthesisParams {
     }
 }
 
-/// The standard errors of `D` a model file carries (`identification.direct_term_se`, written
-/// by identification), for [`SynthesisParams::direct_term_se`]; `None` for a model without
-/// them (exact, or from another tool) or whose entry is not `q` rows of `r` numbers.
-pub fn direct_term_se_of(file: &lti::model_file::ModelFile) -> Option<Vec<Vec<f64>>> {
-    let se: Vec<Vec<f64>> = file
-        .extra
-        .get("identification")?
-        .get("direct_term_se")
-        .and_then(|v| serde_json::from_value(v.clone()).ok())?;
-    let (q, r) = (file.model.q(), file.model.r());
-    (se.len() == q && se.iter().all(|row| row.len() == r)).then_some(se)
-}
-
 /// The smallest horizon `p >= 1` that satisfies the existence condition: Eq. 12,
 /// `p (q - r + 1) >= n - r + 1`, for displacement output, `p (q - r + 1) >= n` for
 /// acceleration output.
@@ -209,7 +196,7 @@ fn pick_variant(model: &StateSpace, params: &SynthesisParams) -> Variant {
 pub fn synthesize(
     model: &StateSpace,
     params: &SynthesisParams,
-) -> Result<Detector, SynthesisError> {
+) -> Result<Equations, SynthesisError> {
     let (n, r, q) = (model.n(), model.r(), model.q());
     if !(params.rel_tol.is_finite() && (0.0..1.0).contains(&params.rel_tol)) {
         return Err(SynthesisError::BadParameter(format!(
@@ -218,11 +205,11 @@ pub fn synthesize(
         )));
     }
     let dt = model.dt();
-    if !(crate::detector::MIN_DT..=crate::detector::MAX_DT).contains(&dt) {
+    if !(crate::equations::MIN_DT..=crate::equations::MAX_DT).contains(&dt) {
         return Err(SynthesisError::BadParameter(format!(
             "the model's sample time {dt} s is outside {:e}..={:e} s, the range a detector may have",
-            crate::detector::MIN_DT,
-            crate::detector::MAX_DT
+            crate::equations::MIN_DT,
+            crate::equations::MAX_DT
         )));
     }
     let variant = pick_variant(model, params);
@@ -298,7 +285,7 @@ pub fn synthesize(
             a.diagnostics.ignored_direct_term = ignored_d;
         }
     }
-    Ok(Detector {
+    Ok(Equations {
         dt: model.dt(),
         variant,
         horizon: p,
@@ -307,9 +294,6 @@ pub fn synthesize(
         outputs: model.outputs().to_vec(),
         rel_tol: params.rel_tol,
         actuators,
-        calibration: None,
-        design: None,
-        sensor_banks: Vec::new(),
     })
 }
 

@@ -1,8 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use faer::Mat;
-use imatrix::Detector;
+use imatrix::Equations;
 use lti::StateSpace;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -21,25 +20,14 @@ pub fn random_system(
     with_d: bool,
     radius: f64,
 ) -> StateSpace {
-    let g = Mat::from_fn(n, n, |_, _| normal(rng));
-    let rho = g
-        .eigenvalues()
-        .unwrap()
-        .iter()
-        .map(|l| l.norm())
-        .fold(0.0, f64::max);
-    let a = Mat::from_fn(n, n, |i, j| g[(i, j)] * radius / rho);
-    let b = Mat::from_fn(n, r, |_, _| normal(rng));
-    let c = Mat::from_fn(q, n, |_, _| normal(rng));
-    let d = Mat::from_fn(q, r, |_, _| if with_d { normal(rng) } else { 0.0 });
-    StateSpace::with_default_names(a, b, c, d, 0.01).unwrap()
+    testbeds::random::stable(rng, n, r, q, with_d, radius).unwrap()
 }
 
 /// Residuals of a record of `len` samples: random commanded inputs, actuator `faulty` (if
 /// any) replaced by another random signal on `fault_range`.
 pub fn run(
     sys: &StateSpace,
-    det: &Detector,
+    det: &Equations,
     rng: &mut ChaCha8Rng,
     len: usize,
     faulty: Option<(usize, std::ops::Range<usize>)>,

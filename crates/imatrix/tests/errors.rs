@@ -156,23 +156,3 @@ fn an_actuator_in_the_span_of_the_others_cannot_be_isolated() {
     }
     assert!(err.to_string().contains("cannot be isolated"));
 }
-
-#[test]
-fn detector_file_round_trip_and_bad_files() {
-    let sys = testbeds::smd::model(testbeds::smd::Output::Displacement);
-    let det = synthesize(&sys, &SynthesisParams::default()).unwrap();
-    let path = std::path::Path::new("d.json");
-    let back = imatrix::Detector::from_json(&det.to_json(), path).unwrap();
-    assert_eq!(back, det);
-    let text = det
-        .to_json()
-        .replacen("\"version\": 1", "\"version\": 9", 1);
-    assert!(matches!(
-        imatrix::Detector::from_json(&text, path),
-        Err(imatrix::DetectorFileError::Version { .. })
-    ));
-    let mut short = det.clone();
-    short.actuators[1].b.pop();
-    let err = imatrix::Detector::from_json(&short.to_json(), path).unwrap_err();
-    assert!(err.to_string().contains("b_0..b_p"), "{err}");
-}

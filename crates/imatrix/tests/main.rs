@@ -1,10 +1,9 @@
-//! The integration tests of `imatrix`: detection equations, residual filters and the monitor on
-//! random and paper systems. One binary, so that they link once and their cases run side by
+//! The integration tests of `imatrix`: detection equations and residual filters on random and
+//! paper systems. One binary, so that they link once and their cases run side by
 //! side (`cargo test -p imatrix --test main NAME`).
 
 mod common;
 mod errors;
 mod filter_forms;
-mod monitor;
 mod paper_section3;
 mod random_systems;

@@ -5,7 +5,7 @@ use testbeds::smd::{self, Output, SimOptions};
 
 /// Residuals of the Fig. 2 record, and for each actuator and residual sample whether the
 /// actuator's error window `z_i(k-p..k)` is entirely zero.
-fn fig2(output: Output, p: Option<usize>) -> (imatrix::Detector, Vec<Vec<f64>>, Vec<Vec<bool>>) {
+fn fig2(output: Output, p: Option<usize>) -> (imatrix::Equations, Vec<Vec<f64>>, Vec<Vec<bool>>) {
     let model = smd::model(output);
     let det = synthesize(
         &model,

@@ -186,6 +186,20 @@ impl ModelFile {
         })
     }
 
+    /// The standard errors of `D` the file carries (`identification.direct_term_se`,
+    /// written by identification), for the synthesis's direct-term test; `None` for a model
+    /// without them (exact, or from another tool) or whose entry is not `q` rows of `r`
+    /// numbers.
+    pub fn direct_term_se(&self) -> Option<Vec<Vec<f64>>> {
+        let se: Vec<Vec<f64>> = self
+            .extra
+            .get("identification")?
+            .get("direct_term_se")
+            .and_then(|v| serde_json::from_value(v.clone()).ok())?;
+        let (q, r) = (self.model.q(), self.model.r());
+        (se.len() == q && se.iter().all(|row| row.len() == r)).then_some(se)
+    }
+
     /// Reads and parses a model file.
     pub fn read(path: &Path) -> Result<Self, ModelFileError> {
         let text = std::fs::read_to_string(path).map_err(|source| ModelFileError::Io {

@@ -7,8 +7,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use fdi_perf::{structure, white};
-use imatrix::alarm::{alarms, calibrate, CalibrationParams};
 use imatrix::{synthesize, SynthesisParams};
+use monitoring::alarm::{alarms, calibrate, CalibrationParams};
 use std::hint::black_box;
 use std::time::Duration;
 

@@ -218,10 +218,31 @@ pub struct Identified {
     pub direct_term_se: Vec<Vec<f64>>,
 }
 
+/// What [`Identified::instability`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Instability {
+    /// The growing modes, the largest, the likely cause (no remedy: see `remedy`).
+    pub message: String,
+    /// Modes with `|lambda| >= 1`.
+    pub growing: usize,
+    /// What usually helps.
+    pub remedy: Remedy,
+}
+
+/// What usually removes growing modes from an identified model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Remedy {
+    /// Noise modes (low EMAC): another model order usually drops them.
+    OtherOrder,
+    /// Modes identified consistently: a rate nearer the modes (resampling), or other inputs.
+    ResampleOrOtherInputs,
+}
+
 impl Identified {
     /// With an unstable model (`|lambda| >= 1`), what to tell the user: how many modes, the
-    /// largest, the likely cause and what to try.
-    pub fn instability(&self) -> Option<String> {
+    /// largest and the likely cause, and which remedy fits ([`Instability::remedy`], for the
+    /// front end to word).
+    pub fn instability(&self) -> Option<Instability> {
         if self.spectral_radius < 1.0 {
             return None;
         }
@@ -283,20 +304,31 @@ impl Identified {
                 held.join(", ")
             )
         };
-        let advice = if consistent.is_empty() {
-            "their EMAC is low, as for noise modes at frequencies the inputs do not excite: another order (--order) usually drops them".to_string()
+        let (cause, remedy) = if consistent.is_empty() {
+            (
+                "their EMAC is low, as for noise modes at frequencies the inputs do not excite"
+                    .to_string(),
+                Remedy::OtherOrder,
+            )
         } else {
-            format!(
-                "{} identified consistently (EMAC 0.5 or more): not noise, the records do not fit a stable linear model there (base-excited records with noisy inputs, a nonlinearity, too short a record); {table}; --resample to a rate nearer the modes, or other inputs",
-                consistent.iter().map(hz).collect::<Vec<_>>().join(", ")
+            (
+                format!(
+                    "{} identified consistently (EMAC 0.5 or more): not noise, the records do not fit a stable linear model there (base-excited records with noisy inputs, a nonlinearity, too short a record); {table}",
+                    consistent.iter().map(hz).collect::<Vec<_>>().join(", ")
+                ),
+                Remedy::ResampleOrOtherInputs,
             )
         };
-        Some(format!(
-            "the identified model is unstable: {} mode(s) with |lambda| >= 1, the largest at {}{}; {advice}",
-            bad.len(),
-            shown.join(", "),
-            if bad.len() > 4 { ", ..." } else { "" }
-        ))
+        Some(Instability {
+            message: format!(
+                "the identified model is unstable: {} mode(s) with |lambda| >= 1, the largest at {}{}; {cause}",
+                bad.len(),
+                shown.join(", "),
+                if bad.len() > 4 { ", ..." } else { "" }
+            ),
+            growing: bad.len(),
+            remedy,
+        })
     }
 
     /// The model file of the model, with [`Identified::metadata`] as its `identification`

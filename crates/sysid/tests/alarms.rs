@@ -1,7 +1,7 @@
 //! Decisions from identified models: calibrated thresholds, one alarm per failure.
 
 use crate::common::{channels, identify_smd, order6};
-use imatrix::alarm::{alarms, calibrate, score, CalibrationParams};
+use monitoring::alarm::{alarms, calibrate, score, CalibrationParams};
 use testbeds::smd::{self, Output, SimOptions};
 
 #[test]

@@ -1,6 +1,6 @@
 //! The paper's Section IV experiment on the simulated truss: sensor sets A, B and C.
 
-use imatrix::alarm::{alarms, calibrate, score, CalibrationParams};
+use monitoring::alarm::{alarms, calibrate, score, CalibrationParams};
 use okid::IoRecord;
 use sysid::{identify, IdentifyParams};
 use testbeds::faults::separation;

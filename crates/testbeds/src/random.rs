@@ -35,6 +35,32 @@ pub fn structure(n: usize, r: usize, q: usize, with_d: bool, seed: u64) -> State
     StateSpace::with_default_names(a, b, c, d, dt).expect("finite random model")
 }
 
+/// A random stable system drawn from `rng`: `A` Gaussian scaled to spectral radius `radius`,
+/// Gaussian `B`, `C` and (when `with_d`) `D`, at `dt = 10 ms`; `None` when its eigenvalues
+/// cannot be computed (never seen for Gaussian matrices).
+pub fn stable(
+    rng: &mut impl rand::Rng,
+    n: usize,
+    r: usize,
+    q: usize,
+    with_d: bool,
+    radius: f64,
+) -> Option<StateSpace> {
+    let mut normal = || -> f64 { StandardNormal.sample(rng) };
+    let g = Mat::from_fn(n, n, |_, _| normal());
+    let rho = g
+        .eigenvalues()
+        .ok()?
+        .iter()
+        .map(|l| l.norm())
+        .fold(0.0, f64::max);
+    let a = Mat::from_fn(n, n, |i, j| g[(i, j)] * radius / rho);
+    let b = Mat::from_fn(n, r, |_, _| normal());
+    let c = Mat::from_fn(q, n, |_, _| normal());
+    let d = Mat::from_fn(q, r, |_, _| if with_d { normal() } else { 0.0 });
+    StateSpace::with_default_names(a, b, c, d, 0.01).ok()
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

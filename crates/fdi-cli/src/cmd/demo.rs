@@ -7,7 +7,9 @@ use imatrix::SynthesisParams;
 use lti::model_file::ModelFile;
 use lti::record::Record;
 use okid::IoRecord;
+use std::path::Path;
 use testbeds::{smd, truss};
+use usecases::detector::DetectorOptions;
 
 pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     if let Some(dir) = &args.out_dir {
@@ -21,6 +23,27 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         bail!("the demo's residuals did not separate failed from healthy actuators");
     }
     Ok(())
+}
+
+/// The detector of `model` as `fdi synthesize` builds it (sensor banks where the sensors
+/// allow, the checks), reported.
+fn detector(
+    model: &lti::StateSpace,
+    direct_term_se: Option<Vec<Vec<f64>>>,
+) -> anyhow::Result<monitoring::Detector> {
+    let opts = DetectorOptions {
+        synthesis: SynthesisParams {
+            direct_term_se,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let built = usecases::detector::synthesize(model, &opts)
+        .map_err(|e| crate::words::build_error(e, Path::new("the identified model")))?;
+    crate::words::banks(&built.banks, built.detector.inputs.len());
+    crate::report::synthesis(&built.detector);
+    crate::words::warnings(&built.warnings);
+    Ok(built.detector)
 }
 
 /// A record held in memory as a data CSV would hold it.
@@ -105,8 +128,7 @@ fn truss_demo(args: &DemoArgs) -> anyhow::Result<bool> {
         );
     }
     println!();
-    let det = imatrix::synthesize(&id.model, &SynthesisParams::default())?;
-    crate::report::synthesis(&det);
+    let det = detector(&id.model, Some(id.direct_term_se.clone()))?;
     let faulty_outputs: Vec<Vec<f64>> = set
         .iter()
         .map(|&k| faulty.accelerations[k].clone())
@@ -117,7 +139,7 @@ fn truss_demo(args: &DemoArgs) -> anyhow::Result<bool> {
         &[&inputs, &outputs],
         &[&faulty.forces, &faulty_outputs],
     );
-    let res = imatrix::monitor::monitor_record(&det, &record, None)?;
+    let res = monitoring::monitor::monitor_record(&det, &record, None)?;
     println!();
     let ok = crate::report::against_truth(&det, &res.time, &res.residuals, &faults);
     if let Some(dir) = &args.out_dir {
@@ -178,15 +200,14 @@ fn smd_demo(args: &DemoArgs) -> anyhow::Result<bool> {
     );
     println!("fdi demo: the paper's Section III system (3 masses, 3 actuators, displacement sensors, dt = 0.1 s)");
     println!("Fig. 2 profile: actuator 1 off 10-15 s and 30-35 s, actuator 2 off 10-15 s, actuator 3 off 15-35 s.\n");
-    let det = imatrix::synthesize(&model, &SynthesisParams::default())?;
-    crate::report::synthesis(&det);
+    let det = detector(&model, None)?;
     let record = as_record(
         "simulated Section III record",
         &rec.t,
         &[model.inputs(), model.outputs()],
         &[&rec.commanded, &rec.outputs],
     );
-    let res = imatrix::monitor::monitor_record(&det, &record, None)?;
+    let res = monitoring::monitor::monitor_record(&det, &record, None)?;
     println!();
     let ok = crate::report::against_truth(&det, &res.time, &res.residuals, &faults);
     if let Some(dir) = &args.out_dir {
@@ -222,8 +243,8 @@ fn plot(
     path: &std::path::Path,
     title: &str,
     y_label: &str,
-    det: &imatrix::Detector,
-    res: &imatrix::monitor::Monitored,
+    det: &monitoring::Detector,
+    res: &monitoring::monitor::Monitored,
     faults: &[testbeds::faults::FaultInterval],
 ) -> anyhow::Result<()> {
     let shaded: Vec<(usize, f64, f64)> = faults

@@ -3,7 +3,7 @@
 use crate::args::DesignArgs;
 use anyhow::Context;
 use design::{DesignError, DesignParams};
-use imatrix::alarm::CalibrationParams;
+use monitoring::alarm::CalibrationParams;
 use okid::IoRecord;
 
 pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
@@ -38,6 +38,7 @@ fn run_on(args: &DesignArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()>
         } else {
             okid::InitialState::Unknown
         },
+        sensor_banks: args.sensor_banks == crate::args::SensorBanks::Auto,
         ..Default::default()
     };
     let files = args
@@ -62,12 +63,9 @@ fn run_on(args: &DesignArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()>
         Err(e) => return Err(e).with_context(|| format!("designing a detector from {files}")),
     };
     crate::report::design(&d);
+    crate::words::banks(&d.banks, d.detector.inputs.len());
     // The detector's own checks, with the contrast measured: warnings only.
-    if let Some(s) = &d.detector.design {
-        for p in imatrix::check::check(&d.detector, Some((&s.contrast, args.min_contrast))) {
-            eprintln!("warning: {}", p.message);
-        }
-    }
+    crate::words::warnings(&d.warnings);
     if let Some(why) = &d.no_delivered {
         eprintln!("warning: no delivered-fraction test: {why}");
     }

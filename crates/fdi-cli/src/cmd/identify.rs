@@ -75,7 +75,8 @@ fn identify_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Res
     if crate::progress::verbose() {
         crate::report::identification_details(&id);
     }
-    if let Some(message) = id.instability() {
+    if let Some(unstable) = id.instability() {
+        let message = crate::words::instability(&unstable);
         if args.strict {
             bail!("{message} (--strict: no model written)");
         }

@@ -2,8 +2,8 @@
 
 use crate::args::MonitorArgs;
 use anyhow::{bail, Context};
-use imatrix::monitor::{Events, Monitor};
-use imatrix::Detector;
+use monitoring::monitor::{Events, Monitor};
+use monitoring::Detector;
 use std::path::Path;
 
 pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
@@ -54,14 +54,14 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     };
     let rec = crate::io::read_for(&det, &args.data, args.columns.as_deref())
         .map_err(|e| dropout_advice(e, &det))?;
-    let out = imatrix::monitor::monitor_record(&det, &rec, args.dt)?;
+    let out = monitoring::monitor::monitor_record(&det, &rec, args.dt)?;
     crate::io::write_residuals(out_path, &det, &out.time, &out.residuals)?;
     if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &out.alarms) {
         let events = Events::new(cal, found).with_sensors(&det, out.sensor_alarms.as_deref());
         crate::io::write_events(path, &events)?;
     }
     let delivered = if args.delivered.is_some() || args.plot.is_some() {
-        imatrix::monitor::delivered_series(&det, &out)
+        monitoring::monitor::delivered_series(&det, &out)
     } else {
         None
     };

@@ -11,14 +11,14 @@
 
 use crate::args::MonitorArgs;
 use anyhow::Context;
-use imatrix::alarm::AlarmChange;
-use imatrix::isolation::SensorChange;
-use imatrix::monitor::{check_sample_time, Monitor, MonitorError};
-use imatrix::Detector;
 use lti::record::{
     csv_error, csv_reader, format_number, header_column, is_time_name, parse_field, read_header,
     RecordError,
 };
+use monitoring::alarm::AlarmChange;
+use monitoring::isolation::SensorChange;
+use monitoring::monitor::{check_sample_time, Monitor, MonitorError};
+use monitoring::Detector;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -411,7 +411,7 @@ pub fn run(det: &Detector, args: &MonitorArgs) -> anyhow::Result<()> {
         (&args.events, &det.calibration, monitor.alarms())
     {
         // Also for a stream stopped by a bad row: the alarms up to it are real.
-        let events = imatrix::monitor::Events::new(cal, &alarms)
+        let events = monitoring::monitor::Events::new(cal, &alarms)
             .with_sensors(det, monitor.sensor_alarms().as_deref());
         crate::io::write_events(path, &events).context("writing the events of the stream")?;
     }

@@ -25,8 +25,7 @@
 //! seen before an actuator alarm is reported, every actuator alarm is reported the
 //! longest stuck limit after it came on (10 samples at least; its start is unchanged).
 
-use crate::alarm::AlarmChange;
-use crate::isolation::{SensorAlarm, SensorChange};
+use crate::changes::{AlarmChange, SensorAlarm, SensorChange};
 use serde::{Deserialize, Serialize};
 
 /// The shortest stuck run, whatever the healthy records (0.01 s at 1 kHz: short, so that
@@ -559,7 +558,7 @@ mod tests {
         // is not.
         let off = AlarmChange::Off {
             actuator: 0,
-            alarm: crate::alarm::Alarm {
+            alarm: crate::changes::Alarm {
                 start: 0.0,
                 end: Some(64.0),
                 peak: 2.0,

@@ -14,8 +14,9 @@
 //! against its level before it: `stuck` (a constant), `dead` (below 15% of its level,
 //! relative to the other sensors'), `gain` (another level; `gain` the ratio), `other`.
 
-use crate::alarm::{AlarmChange, AlarmMonitor};
-use serde::{Deserialize, Serialize};
+use crate::alarm::AlarmMonitor;
+use crate::calibration::Calibration;
+pub use crate::changes::{AlarmChange, SensorAlarm, SensorChange};
 
 /// Windows (of the energy test) the sensor pattern must hold before a sensor is named.
 pub const SENSOR_PERSISTENCE: usize = 3;
@@ -23,47 +24,6 @@ pub const SENSOR_PERSISTENCE: usize = 3;
 /// Time constant of each sensor's reference level (mean square), in samples per window:
 /// the level follows the excitation over about this many windows.
 const LEVEL_WINDOWS: f64 = 30.0;
-
-/// One sensor alarm.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SensorAlarm {
-    /// Start, s.
-    pub start: f64,
-    /// End, s (`None` while on).
-    pub end: Option<f64>,
-    /// Largest windowed RMS over threshold among the detectors that use the sensor.
-    pub peak: f64,
-    /// What the evidence says: `stuck`, `dead`, `gain` or `other`.
-    pub kind: String,
-    /// With `gain`: the sensor's level over the alarm relative to before, against the other
-    /// sensors' (1: unchanged).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub gain: Option<f64>,
-}
-
-/// A change of a sensor's alarm state.
-#[derive(Debug, Clone, PartialEq)]
-pub enum SensorChange {
-    /// Sensor `sensor`'s alarm came on at `t` (its start may be earlier).
-    On {
-        /// 0-based output.
-        sensor: usize,
-        /// Time of the decision, s.
-        t: f64,
-        /// The alarm's start, s.
-        start: f64,
-        /// Whether it is a dropout (no value), which is known at once; the kind of the
-        /// others is known at their end.
-        dropout: bool,
-    },
-    /// Its alarm ended.
-    Off {
-        /// 0-based output.
-        sensor: usize,
-        /// The finished alarm.
-        alarm: SensorAlarm,
-    },
-}
 
 #[derive(Debug, Clone, Copy, Default)]
 struct Moments {
@@ -172,7 +132,7 @@ pub struct Isolation {
 impl Isolation {
     /// The decisions over banks with these calibrations (one per sensor, in output order),
     /// the full detectors' window `window` and the banks' longest horizon `horizon`.
-    pub fn new(banks: &[&crate::alarm::Calibration], window: usize, horizon: usize) -> Self {
+    pub fn new(banks: &[&Calibration], window: usize, horizon: usize) -> Self {
         let hold = banks.iter().map(|c| c.hold).max().unwrap_or(0);
         let w = banks
             .iter()

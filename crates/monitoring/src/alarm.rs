@@ -26,121 +26,13 @@
 //! samples (the moment the residual went quiet, known `hold` samples later). One failure
 //! gives one alarm, not a flicker. An alarm still on at the end of a record has no end.
 
-use crate::Detector;
-use serde::{Deserialize, Serialize};
-use thiserror::Error;
-
-/// The calibration threshold is at least this many times the largest windowed RMS seen on
-/// the calibration records.
-pub const CALIBRATION_MARGIN: f64 = 1.25;
-
-/// The longest window (and hold) of the alarm statistic, samples: `2^22`, 70 minutes at
-/// 1 kHz. The statistic keeps its window in memory (8 bytes a sample per actuator), so a
-/// longer one is refused rather than allocated.
-pub const MAX_WINDOW: usize = 1 << 22;
-
-/// Settings of [`calibrate`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct CalibrationParams {
-    /// Window `W` of the RMS statistic, samples. Default 32.
-    pub window: usize,
-    /// Target false alarms per hour of monitoring. Default 0.1.
-    pub false_alarm_rate: f64,
-    /// Samples the statistic must stay below the release level to end an alarm; `None`:
-    /// the window.
-    pub hold: Option<usize>,
-    /// Release level as a fraction of the threshold. Default 0.7.
-    pub release: f64,
-}
-
-impl Default for CalibrationParams {
-    fn default() -> Self {
-        Self {
-            window: 32,
-            false_alarm_rate: 0.1,
-            hold: None,
-            release: 0.7,
-        }
-    }
-}
-
-/// Thresholds and healthy levels, stored in the detector file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Calibration {
-    /// The statistic: `windowed_rms`.
-    pub statistic: String,
-    /// Window, samples.
-    pub window: usize,
-    /// Hold, samples.
-    pub hold: usize,
-    /// Release level, fraction of the threshold.
-    pub release: f64,
-    /// Target false alarms per hour.
-    pub false_alarm_rate_per_hour: f64,
-    /// Healthy samples the calibration saw (per actuator).
-    pub samples: usize,
-    /// One entry per actuator, in the detector's order.
-    pub actuators: Vec<ActuatorCalibration>,
-    /// The delivered-fraction test ([`crate::delivered`]), if calibrated.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub delivered: Option<crate::delivered::DeliveredCalibration>,
-    /// The model-free sensor checks' limits ([`crate::health`]), from the healthy records.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub health: Option<crate::health::HealthLimits>,
-}
-
-/// The calibration of one actuator's residual.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ActuatorCalibration {
-    /// Input name.
-    pub name: String,
-    /// RMS of the residual on the healthy records (residual units).
-    pub healthy_rms: f64,
-    /// Alarm threshold on the windowed RMS (residual units).
-    pub threshold: f64,
-    /// Effective degrees of freedom of the windowed mean square.
-    pub dof: f64,
-    /// Largest windowed RMS on the healthy records.
-    pub calibration_max: f64,
-}
-
-/// Why a calibration cannot be made.
-#[derive(Debug, Error, Clone, PartialEq)]
-#[non_exhaustive]
-pub enum CalibrationError {
-    /// Not enough healthy samples.
-    #[error("the healthy records give {found} residual samples per actuator; calibration needs at least {needed} (ten windows)")]
-    TooShort {
-        /// Samples found.
-        found: usize,
-        /// Samples needed.
-        needed: usize,
-    },
-    /// A parameter is out of range.
-    #[error("invalid calibration parameter: {0}")]
-    BadParameter(String),
-    /// The residual of an actuator is identically zero on the healthy records.
-    #[error("the residual of {0:?} is exactly zero on the healthy records (noise-free data): no threshold can be set from it; calibrate on measured records")]
-    ZeroResidual(String),
-}
-
-/// Standard normal quantile `Phi^-1(p)`, `p` in `(0, 1)` (statrs: the inverse error
-/// function, accurate to rounding).
-pub fn normal_quantile(p: f64) -> f64 {
-    use statrs::distribution::{ContinuousCDF, Normal};
-    // The standard normal's parameters are valid: construction cannot fail.
-    Normal::new(0.0, 1.0).map_or(f64::NAN, |n| n.inverse_cdf(p.clamp(1e-300, 1.0 - 1e-16)))
-}
-
-/// Chi-square quantile with `nu > 0` (possibly fractional) degrees of freedom (statrs:
-/// bisection and Newton steps on the regularized incomplete gamma function).
-pub fn chi2_quantile(p: f64, nu: f64) -> f64 {
-    use statrs::distribution::{ChiSquared, ContinuousCDF};
-    match ChiSquared::new(nu) {
-        Ok(chi2) => chi2.inverse_cdf(p.clamp(0.0, 1.0 - 1e-16)),
-        Err(_) => f64::NAN,
-    }
-}
+pub use crate::calibration::{
+    ActuatorCalibration, Calibration, CalibrationError, CalibrationParams,
+};
+pub use crate::changes::{Alarm, AlarmChange};
+pub use crate::stats::{chi2_quantile, normal_quantile, CALIBRATION_MARGIN, MAX_WINDOW};
+use imatrix::Equations;
+use serde::Serialize;
 
 /// Sliding mean square over a window, O(1) per sample, exact re-summation every window.
 #[derive(Debug, Clone)]
@@ -186,7 +78,7 @@ impl MeanSquare {
 
 /// Calibrates thresholds from the residuals of healthy records (`records[rec][actuator]`).
 pub fn calibrate(
-    det: &Detector,
+    det: &Equations,
     records: &[Vec<Vec<f64>>],
     params: &CalibrationParams,
 ) -> Result<Calibration, CalibrationError> {
@@ -274,64 +166,6 @@ pub fn calibrate(
         delivered: None,
         health: None,
     })
-}
-
-/// One alarm: `start` and `end` in seconds (`end` is `None` while it is still on), `peak` the
-/// largest windowed RMS during it; with a delivered-fraction calibration, the estimate over
-/// its interval ([`crate::delivered`]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Alarm {
-    /// Start time, s.
-    pub start: f64,
-    /// End time, s, or `None` for an alarm still on.
-    pub end: Option<f64>,
-    /// Largest windowed RMS during the alarm (residual units).
-    pub peak: f64,
-    /// The delivered fraction over the alarm's interval (1: all of the command, 0: none).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub delivered: Option<f64>,
-    /// Its 95% interval.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub delivered_ci: Option<[f64; 2]>,
-    /// `R^2`: the fraction of the residual's energy over the interval that the signature
-    /// explains (near 1 for a gain fault, near 0 for a stuck, offset or oscillating one).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub explained: Option<f64>,
-}
-
-impl Alarm {
-    /// An alarm with no delivered-fraction estimate.
-    pub fn new(start: f64, end: Option<f64>, peak: f64) -> Self {
-        Self {
-            start,
-            end,
-            peak,
-            delivered: None,
-            delivered_ci: None,
-            explained: None,
-        }
-    }
-}
-
-/// A change of an actuator's alarm state.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum AlarmChange {
-    /// The alarm of `actuator` came on at `t` with statistic `level`.
-    On {
-        /// Actuator index.
-        actuator: usize,
-        /// Time, s.
-        t: f64,
-        /// Windowed RMS.
-        level: f64,
-    },
-    /// The alarm of `actuator` ended (see [`Alarm`]).
-    Off {
-        /// Actuator index.
-        actuator: usize,
-        /// The finished alarm.
-        alarm: Alarm,
-    },
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -629,21 +463,21 @@ mod tests {
         }
     }
 
-    fn one_output_detector() -> Detector {
-        Detector {
+    fn one_output_detector() -> Equations {
+        Equations {
             dt: 0.001,
-            variant: crate::Variant::Acceleration,
+            variant: imatrix::Variant::Acceleration,
             horizon: 1,
             states: 1,
             inputs: vec!["u1".into()],
             outputs: vec!["y".into()],
             rel_tol: 1e-10,
-            actuators: vec![crate::ActuatorEquation {
+            actuators: vec![imatrix::ActuatorEquation {
                 name: "u1".into(),
                 n: vec![1.0],
                 a: vec![vec![1.0], vec![0.0]],
                 b: vec![0.0, 0.0],
-                diagnostics: crate::Diagnostics {
+                diagnostics: imatrix::Diagnostics {
                     eq9_residual: 0.0,
                     rank: 1,
                     unknowns: 1,
@@ -655,9 +489,6 @@ mod tests {
                     noise_gain: 1.0,
                 },
             }],
-            calibration: None,
-            design: None,
-            sensor_banks: Vec::new(),
         }
     }
 

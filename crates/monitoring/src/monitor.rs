@@ -2,12 +2,13 @@
 //! calibrated detector, its alarms, driven one sample at a time ([`Monitor`]) or over whole
 //! arrays ([`monitor`]). Both check the same things (channel counts, finite values, time
 //! stamps at the detector's sample time by [`lti::record::check_step`]) and give the same
-//! numbers bit for bit: the filters of [`crate::filter`] are bit-identical, and the alarms are
+//! numbers bit for bit: the filters of [`imatrix::filter`] are bit-identical, and the alarms are
 //! the same state machine fed the same residuals.
 //!
 //! ```
-//! use imatrix::monitor::{monitor, Monitor, Time};
 //! use imatrix::{synthesize, SynthesisParams};
+//! use monitoring::monitor::{monitor, Monitor, Time};
+//! use monitoring::Detector;
 //! use lti::StateSpace;
 //! use faer::mat;
 //!
@@ -21,7 +22,7 @@
 //!     vec!["u".into()],
 //!     vec!["y".into()],
 //! )?;
-//! let det = synthesize(&model, &SynthesisParams::default())?;
+//! let det = Detector::from(synthesize(&model, &SynthesisParams::default())?);
 //! let u: Vec<f64> = (0..200).map(|k| (0.3 * k as f64).sin()).collect();
 //! let y = &model.simulate(&[&u], None)[0];
 //! // Whole arrays ...
@@ -38,11 +39,12 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use crate::alarm::{Alarm, AlarmChange, Calibration};
+use crate::calibration::Calibration;
+use crate::changes::{Alarm, AlarmChange, SensorAlarm, SensorChange};
 use crate::decision::Decisions;
 use crate::delivered::Estimate;
-use crate::isolation::{SensorAlarm, SensorChange};
-use crate::{Detector, ResidualFilter};
+use crate::Detector;
+use imatrix::ResidualFilter;
 use lti::record::{check_step, Record, RecordError, TimeStepError, TIME_STEP_TOLERANCE};
 use serde::Serialize;
 use thiserror::Error;
@@ -375,8 +377,10 @@ fn channel_name(q: usize, c: usize) -> String {
 impl Monitor {
     /// A monitor for the detector, with empty histories and no alarm on.
     pub fn new(det: &Detector) -> Result<Self, MonitorError> {
+        // The whole detector (calibration and banks too) before anything is allocated.
+        det.validate().map_err(MonitorError::InvalidDetector)?;
         let filter = ResidualFilter::new(det).map_err(|e| match e {
-            crate::FilterError::InvalidDetector(m) => MonitorError::InvalidDetector(m),
+            imatrix::FilterError::InvalidDetector(m) => MonitorError::InvalidDetector(m),
             other => MonitorError::InvalidDetector(other.to_string()),
         })?;
         let r = det.inputs.len();
@@ -419,7 +423,7 @@ impl Monitor {
     /// Filters the leading rows of `rows` ahead, together (several times faster than one by
     /// one, with the same bits), for the [`Monitor::push`] calls that must follow, one per
     /// row and in order. `rows` holds rows of `1 + q + r` values: `t`, the outputs, the
-    /// inputs. Returns how many rows were taken: up to [`crate::filter::BLOCK`], stopping
+    /// inputs. Returns how many rows were taken: up to [`imatrix::filter::BLOCK`], stopping
     /// before the first row that `push` would refuse or that has a dropout, and none while
     /// a filter is still filling its history or rows taken before are still to push (then
     /// push them one by one as usual).
@@ -440,7 +444,7 @@ impl Monitor {
         let mut n = 0;
         for (k, row) in rows
             .chunks_exact(width)
-            .take(crate::filter::BLOCK)
+            .take(imatrix::filter::BLOCK)
             .enumerate()
         {
             let (t, y, u) = (row[0], &row[1..1 + q], &row[1 + q..]);
@@ -936,8 +940,8 @@ pub fn monitor(
             value: v,
         });
     }
-    let residuals = crate::residuals(det, outputs, inputs).map_err(|e| match e {
-        crate::FilterError::TooShort { found, p } => MonitorError::TooShort {
+    let residuals = imatrix::residuals(det, outputs, inputs).map_err(|e| match e {
+        imatrix::FilterError::TooShort { found, p } => MonitorError::TooShort {
             found: found as u64,
             p,
         },
@@ -960,8 +964,8 @@ pub fn monitor(
             });
         }
     }
-    let signatures =
-        crate::signatures(det, inputs).map_err(|e| MonitorError::InvalidDetector(e.to_string()))?;
+    let signatures = imatrix::signatures(det, inputs)
+        .map_err(|e| MonitorError::InvalidDetector(e.to_string()))?;
     let bank_residuals = bank_residuals(det, outputs, inputs)?;
     let (levels, alarms, sensor_alarms) = match &det.calibration {
         Some(cal) => {
@@ -1020,9 +1024,11 @@ fn bank_residuals(
                 .filter(|&(j, _)| j != s)
                 .map(|(_, c)| *c)
                 .collect();
-            match crate::residuals(&bank.detector, &y, inputs) {
+            match imatrix::residuals(&bank.detector, &y, inputs) {
                 // A record shorter than a bank's history: that bank has no residual.
-                Err(crate::FilterError::TooShort { .. }) => Ok(vec![Vec::new(); det.inputs.len()]),
+                Err(imatrix::FilterError::TooShort { .. }) => {
+                    Ok(vec![Vec::new(); det.inputs.len()])
+                }
                 other => other.map_err(|e| {
                     MonitorError::InvalidDetector(format!("sensor bank {:?}: {e}", bank.sensor))
                 }),

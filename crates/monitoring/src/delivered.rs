@@ -30,7 +30,7 @@
 //! fraction of 0.1 s, a long one a small loss): the delivered-fraction alarm is on while some
 //! window has `|z| >= h_W`, with `h_W` the two-sided normal quantile for the window's share
 //! of the target false-alarm rate (`P = (R / windows) W dt / 3600`), at least
-//! [`crate::alarm::CALIBRATION_MARGIN`] times the largest healthy `|z|`. Since `c_W` is
+//! [`crate::stats::CALIBRATION_MARGIN`] times the largest healthy `|z|`. Since `c_W` is
 //! measured on only `n = N / W` independent healthy windows, intervals and `z` use its upper
 //! 95% confidence bound, `c_W n / chi2_0.05(n)`. The minimum loss
 //! detectable 95% of the time within a window is `(h_W + 1.645) sigma_W` (`sigma_W` the
@@ -69,7 +69,7 @@ pub fn default_windows(dt: f64) -> Vec<usize> {
         .map(|(&t, min)| {
             let w = (t / dt).round();
             if w.is_finite() && w >= min as f64 {
-                (w as usize).min(crate::alarm::MAX_WINDOW)
+                (w as usize).min(crate::stats::MAX_WINDOW)
             } else {
                 min
             }
@@ -143,11 +143,11 @@ impl DeliveredCalibration {
                 .windows
                 .iter()
                 .chain([&self.hold])
-                .any(|&w| !(1..=crate::alarm::MAX_WINDOW).contains(&w))
+                .any(|&w| !(1..=crate::stats::MAX_WINDOW).contains(&w))
         {
             return Err(format!(
                 "calibration.delivered: windows and hold must be 1..={} samples",
-                crate::alarm::MAX_WINDOW
+                crate::stats::MAX_WINDOW
             ));
         }
         if self.actuators.len() != names.len()
@@ -446,11 +446,11 @@ pub fn calibrate(
             // `var n / chi2_0.05(n)` (a factor 1.9 on the spread at n = 6, 1.2 at n = 50),
             // so that a short calibration does not under-state it.
             let n = (samples as f64 / w as f64).max(1.0);
-            let c = c * n / crate::alarm::chi2_quantile(0.05, n);
+            let c = c * n / crate::stats::chi2_quantile(0.05, n);
             let max_z = max_scaled / c.sqrt();
             let p = (false_alarm_rate / windows.len() as f64 * w as f64 * dt / 3600.0).min(0.5);
-            let h = crate::alarm::normal_quantile(1.0 - p / 2.0)
-                .max(crate::alarm::CALIBRATION_MARGIN * max_z);
+            let h = crate::stats::normal_quantile(1.0 - p / 2.0)
+                .max(crate::stats::CALIBRATION_MARGIN * max_z);
             let sd = var.sqrt();
             let sd_bound = (c / mean_energy).sqrt();
             cals.push(WindowCalibration {

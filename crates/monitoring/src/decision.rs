@@ -10,7 +10,9 @@
 //! the delivered-fraction test's located end, or the energy test's if that came clearly later. With the delivered-fraction test the alarm also carries the estimate over its
 //! interval. Without it the alarms are the energy test's, unchanged.
 
-use crate::alarm::{Alarm, AlarmChange, AlarmMonitor, Calibration};
+use crate::alarm::AlarmMonitor;
+use crate::calibration::Calibration;
+use crate::changes::{Alarm, AlarmChange};
 use crate::delivered::{Estimate, FractionChange, FractionTest};
 
 #[derive(Debug, Clone, Copy)]

@@ -1,13 +1,37 @@
 //! The monitoring engine: sample by sample and on whole arrays, the same checks and the same
 //! numbers; the time-step rule; bad arrays and absurd detectors refused, never a panic.
 
-use crate::common::{normal, random_system};
-use imatrix::alarm::{calibrate, CalibrationParams};
-use imatrix::monitor::{monitor, Monitor, MonitorError, Time};
-use imatrix::{synthesize, Detector, SynthesisParams};
+use imatrix::SynthesisParams;
 use lti::record::TimeStepError;
+use monitoring::alarm::{calibrate, CalibrationParams};
+use monitoring::monitor::{monitor, Monitor, MonitorError, Time};
+use monitoring::Detector;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+fn normal(rng: &mut ChaCha8Rng) -> f64 {
+    StandardNormal.sample(rng)
+}
+
+fn random_system(
+    rng: &mut ChaCha8Rng,
+    n: usize,
+    r: usize,
+    q: usize,
+    with_d: bool,
+    radius: f64,
+) -> lti::StateSpace {
+    testbeds::random::stable(rng, n, r, q, with_d, radius).unwrap()
+}
+
+/// The detector of `sys` (equations alone).
+fn synthesize(
+    sys: &lti::StateSpace,
+    params: &SynthesisParams,
+) -> Result<Detector, imatrix::SynthesisError> {
+    imatrix::synthesize(sys, params).map(Detector::from)
+}
 
 /// A random system with 1% output noise, a calibrated detector, and a record in which
 /// actuator 1 fails for a while.
@@ -248,7 +272,10 @@ fn absurd_detectors_are_refused() {
         )
         .unwrap_err();
         assert!(err.to_string().contains(needle), "{err}");
-        assert!(imatrix::ResidualFilter::new(bad).is_err());
+        // The residual filters take the equations alone: they refuse what is wrong with
+        // those, and have no use for the calibration's windows.
+        let equations_wrong = matches!(needle, "horizon" | "coefficients");
+        assert_eq!(imatrix::ResidualFilter::new(bad).is_err(), equations_wrong);
         let text = bad.to_json();
         let err = Detector::from_json(&text, std::path::Path::new("d.json")).unwrap_err();
         assert!(err.to_string().contains(needle), "{err}");
@@ -264,8 +291,11 @@ fn prefiltered_blocks_equal_rows_one_by_one() {
     let sys = random_system(&mut rng, 6, 2, 4, false, 0.9);
     let full = synthesize(&sys, &SynthesisParams::default()).unwrap();
     let mut det = full.clone();
-    det.sensor_banks =
-        imatrix::banks::synthesize_banks(&sys, &full, &SynthesisParams::default()).unwrap();
+    det.sensor_banks = imatrix::banks::synthesize_banks(&sys, &full, &SynthesisParams::default())
+        .unwrap()
+        .into_iter()
+        .map(Into::into)
+        .collect();
     let len = 8000;
     let mut record = |fail: bool| {
         let cmd: Vec<Vec<f64>> = (0..2)
@@ -299,7 +329,7 @@ fn prefiltered_blocks_equal_rows_one_by_one() {
         &slices(&hu),
     )
     .unwrap();
-    imatrix::healthy::calibrate_monitored(&det, vec![healthy], &CalibrationParams::default())
+    monitoring::healthy::calibrate_monitored(&det, vec![healthy], &CalibrationParams::default())
         .unwrap()
         .apply(&mut det);
     let (u, y) = record(true);

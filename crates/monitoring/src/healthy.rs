@@ -11,8 +11,9 @@
 //! identification settings honestly; a detector whose contrast is near 1 cannot tell a
 //! failed actuator from a healthy one.
 
-use crate::alarm::{Calibration, CalibrationError, CalibrationParams};
+use crate::calibration::{Calibration, CalibrationError, CalibrationParams};
 use crate::Detector;
+use imatrix::Equations;
 
 /// Per actuator, `RMS(s_i) / RMS(e_i)` pooled over records: `residuals[rec][actuator]` and
 /// `signatures[rec][actuator]`, aligned. `0` for an actuator whose signature is zero,
@@ -41,7 +42,7 @@ pub fn contrast(residuals: &[Vec<Vec<f64>>], signatures: &[Vec<Vec<f64>>]) -> Ve
 /// rate). Without the latter, the calibration holds the energy test alone, and the second
 /// value says why.
 pub fn calibrate(
-    det: &Detector,
+    det: &Equations,
     residuals: &[Vec<Vec<f64>>],
     signatures: &[Vec<Vec<f64>>],
     params: &CalibrationParams,

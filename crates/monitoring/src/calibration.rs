@@ -1,0 +1,93 @@
+//! What calibration on healthy records stores in the detector file: the energy test's
+//! thresholds ([`crate::alarm::calibrate`]), the delivered-fraction test's
+//! ([`crate::delivered::calibrate`]) and the sensor checks' limits ([`crate::health`]).
+
+use crate::delivered::DeliveredCalibration;
+use crate::health::HealthLimits;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Settings of [`calibrate`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationParams {
+    /// Window `W` of the RMS statistic, samples. Default 32.
+    pub window: usize,
+    /// Target false alarms per hour of monitoring. Default 0.1.
+    pub false_alarm_rate: f64,
+    /// Samples the statistic must stay below the release level to end an alarm; `None`:
+    /// the window.
+    pub hold: Option<usize>,
+    /// Release level as a fraction of the threshold. Default 0.7.
+    pub release: f64,
+}
+
+impl Default for CalibrationParams {
+    fn default() -> Self {
+        Self {
+            window: 32,
+            false_alarm_rate: 0.1,
+            hold: None,
+            release: 0.7,
+        }
+    }
+}
+
+/// Thresholds and healthy levels, stored in the detector file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// The statistic: `windowed_rms`.
+    pub statistic: String,
+    /// Window, samples.
+    pub window: usize,
+    /// Hold, samples.
+    pub hold: usize,
+    /// Release level, fraction of the threshold.
+    pub release: f64,
+    /// Target false alarms per hour.
+    pub false_alarm_rate_per_hour: f64,
+    /// Healthy samples the calibration saw (per actuator).
+    pub samples: usize,
+    /// One entry per actuator, in the detector's order.
+    pub actuators: Vec<ActuatorCalibration>,
+    /// The delivered-fraction test ([`crate::delivered`]), if calibrated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delivered: Option<DeliveredCalibration>,
+    /// The model-free sensor checks' limits ([`crate::health`]), from the healthy records.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub health: Option<HealthLimits>,
+}
+
+/// The calibration of one actuator's residual.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ActuatorCalibration {
+    /// Input name.
+    pub name: String,
+    /// RMS of the residual on the healthy records (residual units).
+    pub healthy_rms: f64,
+    /// Alarm threshold on the windowed RMS (residual units).
+    pub threshold: f64,
+    /// Effective degrees of freedom of the windowed mean square.
+    pub dof: f64,
+    /// Largest windowed RMS on the healthy records.
+    pub calibration_max: f64,
+}
+
+/// Why a calibration cannot be made.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum CalibrationError {
+    /// Not enough healthy samples.
+    #[error("the healthy records give {found} residual samples per actuator; calibration needs at least {needed} (ten windows)")]
+    TooShort {
+        /// Samples found.
+        found: usize,
+        /// Samples needed.
+        needed: usize,
+    },
+    /// A parameter is out of range.
+    #[error("invalid calibration parameter: {0}")]
+    BadParameter(String),
+    /// The residual of an actuator is identically zero on the healthy records.
+    #[error("the residual of {0:?} is exactly zero on the healthy records (noise-free data): no threshold can be set from it; calibrate on measured records")]
+    ZeroResidual(String),
+}

@@ -1,0 +1,103 @@
+//! What the monitor decides, as values: actuator alarms and their changes of state, sensor
+//! alarms and theirs. Every stage of the decision pipeline speaks these.
+
+use serde::{Deserialize, Serialize};
+
+/// One alarm: `start` and `end` in seconds (`end` is `None` while it is still on), `peak` the
+/// largest windowed RMS during it; with a delivered-fraction calibration, the estimate over
+/// its interval ([`crate::delivered`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Alarm {
+    /// Start time, s.
+    pub start: f64,
+    /// End time, s, or `None` for an alarm still on.
+    pub end: Option<f64>,
+    /// Largest windowed RMS during the alarm (residual units).
+    pub peak: f64,
+    /// The delivered fraction over the alarm's interval (1: all of the command, 0: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delivered: Option<f64>,
+    /// Its 95% interval.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delivered_ci: Option<[f64; 2]>,
+    /// `R^2`: the fraction of the residual's energy over the interval that the signature
+    /// explains (near 1 for a gain fault, near 0 for a stuck, offset or oscillating one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub explained: Option<f64>,
+}
+
+impl Alarm {
+    /// An alarm with no delivered-fraction estimate.
+    pub fn new(start: f64, end: Option<f64>, peak: f64) -> Self {
+        Self {
+            start,
+            end,
+            peak,
+            delivered: None,
+            delivered_ci: None,
+            explained: None,
+        }
+    }
+}
+
+/// A change of an actuator's alarm state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AlarmChange {
+    /// The alarm of `actuator` came on at `t` with statistic `level`.
+    On {
+        /// Actuator index.
+        actuator: usize,
+        /// Time, s.
+        t: f64,
+        /// Windowed RMS.
+        level: f64,
+    },
+    /// The alarm of `actuator` ended (see [`Alarm`]).
+    Off {
+        /// Actuator index.
+        actuator: usize,
+        /// The finished alarm.
+        alarm: Alarm,
+    },
+}
+
+/// One sensor alarm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensorAlarm {
+    /// Start, s.
+    pub start: f64,
+    /// End, s (`None` while on).
+    pub end: Option<f64>,
+    /// Largest windowed RMS over threshold among the detectors that use the sensor.
+    pub peak: f64,
+    /// What the evidence says: `stuck`, `dead`, `gain` or `other`.
+    pub kind: String,
+    /// With `gain`: the sensor's level over the alarm relative to before, against the other
+    /// sensors' (1: unchanged).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gain: Option<f64>,
+}
+
+/// A change of a sensor's alarm state.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SensorChange {
+    /// Sensor `sensor`'s alarm came on at `t` (its start may be earlier).
+    On {
+        /// 0-based output.
+        sensor: usize,
+        /// Time of the decision, s.
+        t: f64,
+        /// The alarm's start, s.
+        start: f64,
+        /// Whether it is a dropout (no value), which is known at once; the kind of the
+        /// others is known at their end.
+        dropout: bool,
+    },
+    /// Its alarm ended.
+    Off {
+        /// 0-based output.
+        sensor: usize,
+        /// The finished alarm.
+        alarm: SensorAlarm,
+    },
+}

@@ -1,0 +1,283 @@
+//! One path to a detector: the detection equations of a model (Eq. 9-28), the
+//! leave-one-sensor-out banks (method.md section 8), calibration on healthy records (the energy
+//! and delivered-fraction tests, the sensor checks' limits) and the checks that decide whether
+//! the result deserves trust ([`imatrix::check`]).
+//!
+//! [`synthesize`] and [`calibrate`] are the two halves, for a front end that lets its user
+//! calibrate later (Python's `Detector.calibrate`); [`build`] is both, for one that takes the
+//! healthy records at once (`fdi synthesize --calibrate`, `fdi design`, `fdi demo`).
+
+use imatrix::check::{Problem, Severity};
+use imatrix::{SynthesisError, SynthesisParams};
+use lti::record::Record;
+use lti::StateSpace;
+use monitoring::calibration::{CalibrationError, CalibrationParams};
+use monitoring::monitor::{MonitorError, Monitored, Time};
+use monitoring::Detector;
+use thiserror::Error;
+
+/// Settings of [`build`] (and of its halves).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectorOptions {
+    /// The synthesis: horizon, variant, cut-offs, standard errors of `D`.
+    pub synthesis: SynthesisParams,
+    /// Build the sensor banks when the model has a sensor more than it has actuators.
+    /// Default `true`.
+    pub sensor_banks: bool,
+    /// The alarm calibration (window, false-alarm rate).
+    pub calibration: CalibrationParams,
+    /// The smallest healthy contrast accepted (with healthy records). Default
+    /// [`imatrix::check::MIN_CONTRAST`].
+    pub min_contrast: f64,
+    /// Whether an error-level problem refuses the detector. Default `true`; `false` returns
+    /// every problem as a warning (the design search, which has already measured and ranked
+    /// the contrast it would refuse on).
+    pub strict: bool,
+}
+
+impl Default for DetectorOptions {
+    fn default() -> Self {
+        Self {
+            synthesis: SynthesisParams::default(),
+            sensor_banks: true,
+            calibration: CalibrationParams::default(),
+            min_contrast: imatrix::check::MIN_CONTRAST,
+            strict: true,
+        }
+    }
+}
+
+/// Healthy data to calibrate on, in one of the two forms the front ends hold.
+#[derive(Debug, Clone, Copy)]
+pub enum Healthy<'a> {
+    /// A record with named channels (a file), and the sample time given beside it, if any:
+    /// its time column, or that sample time, is checked against the detector's.
+    Record(&'a Record, Option<f64>),
+    /// Channels in the detector's order, sampled at its sample time from `t = 0`.
+    Arrays {
+        /// One slice per output.
+        outputs: &'a [&'a [f64]],
+        /// One slice per input (the commands).
+        inputs: &'a [&'a [f64]],
+    },
+}
+
+/// Whether the detector has sensor banks, and why not.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Banks {
+    /// One bank per sensor, the first at this horizon.
+    Built {
+        /// Banks built (one per output).
+        count: usize,
+        /// The first bank's horizon.
+        horizon: usize,
+    },
+    /// The model has no more sensors than actuators: a sensor fault cannot be told apart from
+    /// an actuator fault.
+    TooFewSensors {
+        /// Outputs.
+        outputs: usize,
+        /// Inputs.
+        inputs: usize,
+    },
+    /// Not asked for.
+    Off,
+}
+
+/// A detector and what building it found.
+#[derive(Debug, Clone)]
+pub struct Built {
+    /// The detector (calibrated when healthy records were given).
+    pub detector: Detector,
+    /// Its sensor banks.
+    pub banks: Banks,
+    /// Per actuator, the contrast on the healthy records (`None` without them).
+    pub contrast: Option<Vec<f64>>,
+    /// Why the calibration has no delivered-fraction test, if it has none.
+    pub no_delivered: Option<String>,
+    /// What the checks found and did not refuse.
+    pub warnings: Vec<Problem>,
+}
+
+/// Why no detector was built.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum BuildError {
+    /// The detection equations cannot be built.
+    #[error("synthesizing the detection equations: {0}")]
+    Synthesis(#[source] SynthesisError),
+    /// The equations of the model without one sensor cannot be built.
+    #[error("synthesizing the sensor banks: {0}")]
+    Banks(#[source] SynthesisError),
+    /// A healthy record cannot be monitored (channels, time, length).
+    #[error("monitoring healthy record {record}: {error}")]
+    Healthy {
+        /// Its index among the healthy records (1-based, as a user counts them).
+        record: usize,
+        /// What is wrong.
+        #[source]
+        error: MonitorError,
+    },
+    /// The healthy records cannot calibrate the thresholds.
+    #[error("calibrating the alarm thresholds: {0}")]
+    Calibration(#[source] CalibrationError),
+    /// The checks found the detector untrustworthy: the problems (errors first) and what was
+    /// built, for a front end to show before it refuses.
+    #[error("{}", refusal(problems))]
+    Refused {
+        /// Every problem found, errors first.
+        problems: Vec<Problem>,
+        /// The detector refused, with its banks, contrast and calibration notes.
+        built: Box<Built>,
+    },
+}
+
+fn refusal(problems: &[Problem]) -> String {
+    let errors: Vec<String> = problems
+        .iter()
+        .filter(|p| p.severity == Severity::Error)
+        .map(|p| p.message.clone())
+        .collect();
+    errors.join("; and ")
+}
+
+/// The detection equations of `model` and, with [`DetectorOptions::sensor_banks`] and
+/// `q >= r + 1`, its sensor banks, checked without healthy data (non-finite coefficients and
+/// a sensor-noise amplification beyond use refuse it when strict).
+pub fn synthesize(model: &StateSpace, opts: &DetectorOptions) -> Result<Built, BuildError> {
+    let built = equations(model, opts)?;
+    finish(built, None, opts)
+}
+
+/// The equations and banks, unchecked.
+fn equations(model: &StateSpace, opts: &DetectorOptions) -> Result<Built, BuildError> {
+    let eqs = imatrix::synthesize(model, &opts.synthesis).map_err(BuildError::Synthesis)?;
+    let mut banks = Banks::Off;
+    let mut bank_list = Vec::new();
+    if opts.sensor_banks {
+        if imatrix::banks::possible(model) {
+            bank_list = imatrix::banks::synthesize_banks(model, &eqs, &opts.synthesis)
+                .map_err(BuildError::Banks)?;
+            banks = Banks::Built {
+                count: bank_list.len(),
+                horizon: bank_list.first().map_or(0, |b| b.equations.horizon),
+            };
+        } else {
+            banks = Banks::TooFewSensors {
+                outputs: model.q(),
+                inputs: model.r(),
+            };
+        }
+    }
+    let mut detector = Detector::from(eqs);
+    detector.sensor_banks = bank_list.into_iter().map(Into::into).collect();
+    Ok(Built {
+        detector,
+        banks,
+        contrast: None,
+        no_delivered: None,
+        warnings: Vec::new(),
+    })
+}
+
+/// Calibrates a detector (its full detectors and its banks) on healthy records and checks it
+/// with the contrast measured on them: a contrast below [`DetectorOptions::min_contrast`]
+/// refuses it when strict. Its equations and banks are kept as they are.
+pub fn calibrate(
+    detector: Detector,
+    healthy: &[Healthy<'_>],
+    opts: &DetectorOptions,
+) -> Result<Built, BuildError> {
+    let banks = match detector.sensor_banks.first() {
+        Some(b) => Banks::Built {
+            count: detector.sensor_banks.len(),
+            horizon: b.detector.horizon,
+        },
+        None => Banks::Off,
+    };
+    calibrate_built(
+        Built {
+            detector,
+            banks,
+            contrast: None,
+            no_delivered: None,
+            warnings: Vec::new(),
+        },
+        healthy,
+        opts,
+    )
+}
+
+fn calibrate_built(
+    mut built: Built,
+    healthy: &[Healthy<'_>],
+    opts: &DetectorOptions,
+) -> Result<Built, BuildError> {
+    let det = &built.detector;
+    let runs = healthy
+        .iter()
+        .enumerate()
+        .map(|(k, h)| {
+            monitored(det, h).map_err(|error| BuildError::Healthy {
+                record: k + 1,
+                error,
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let done = monitoring::healthy::calibrate_monitored(det, runs, &opts.calibration)
+        .map_err(BuildError::Calibration)?;
+    built.no_delivered = done.no_delivered.clone();
+    let contrast = done.contrast.clone();
+    done.apply(&mut built.detector);
+    finish(built, Some(contrast), opts)
+}
+
+/// [`synthesize`], then (with healthy records) [`calibrate`].
+pub fn build(
+    model: &StateSpace,
+    healthy: &[Healthy<'_>],
+    opts: &DetectorOptions,
+) -> Result<Built, BuildError> {
+    let built = equations(model, opts)?;
+    if healthy.is_empty() {
+        finish(built, None, opts)
+    } else {
+        calibrate_built(built, healthy, opts)
+    }
+}
+
+fn monitored(det: &Detector, healthy: &Healthy<'_>) -> Result<Monitored, MonitorError> {
+    match *healthy {
+        Healthy::Record(rec, dt) => monitoring::monitor::monitor_record(det, rec, dt),
+        Healthy::Arrays { outputs, inputs } => monitoring::monitor::monitor(
+            det,
+            Time::Uniform {
+                t0: 0.0,
+                dt: det.dt,
+            },
+            outputs,
+            inputs,
+        ),
+    }
+}
+
+/// The checks, with the contrast when measured; refuses on an error when strict.
+fn finish(
+    mut built: Built,
+    contrast: Option<Vec<f64>>,
+    opts: &DetectorOptions,
+) -> Result<Built, BuildError> {
+    let problems = imatrix::check::check(
+        &built.detector,
+        contrast.as_deref().map(|c| (c, opts.min_contrast)),
+    );
+    built.contrast = contrast;
+    if opts.strict && problems.iter().any(|p| p.severity == Severity::Error) {
+        return Err(BuildError::Refused {
+            problems,
+            built: Box::new(built),
+        });
+    }
+    built.warnings = problems;
+    Ok(built)
+}
