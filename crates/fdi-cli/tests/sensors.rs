@@ -1,6 +1,7 @@
 //! Sensor or shaker (method.md section 8): with all four accelerometers, the sensor banks
 //! name a failed sensor (30% gain, then dead; another stuck) and raise no shaker alarm
-//! meanwhile, while a shaker that is off is still named; healthy records raise nothing.
+//! meanwhile, while a shaker that is off is still named; healthy records raise nothing. The
+//! same holds for the detector `fdi design` writes (its banks built on the one path).
 
 use crate::common;
 use crate::common::{event_alarms as alarms, fdi_ok};
@@ -90,11 +91,39 @@ fn sensor_faults_are_named(extra: &[&str], designed: bool) {
         ],
         d,
     );
-    let det: Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("det.json")).unwrap()).unwrap();
-    assert_eq!(det["sensor_banks"].as_array().unwrap().len(), 4);
+    sim(
+        "53",
+        "drop.csv",
+        &[
+            "--seconds",
+            "30",
+            "--sensor-fault",
+            "a2:10-10.5:dropout",
+            "--fault",
+            "u1:20-25",
+        ],
+    );
+    assert_names_the_faults(d, "det.json");
+    if designed {
+        // The detector `fdi design` wrote: the same banks and the same verdicts, with nothing
+        // synthesized by hand.
+        assert_names_the_faults(d, "designed.json");
+    }
+}
 
-    let ev = events(d, "det.json", "f.csv");
+/// On the records simulated above: one alarm for the shaker's fault and none during the
+/// sensor faults, each sensor fault named with its kind, in every path; nothing on healthy
+/// records.
+fn assert_names_the_faults(d: &Path, detector: &str) {
+    let det: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join(detector)).unwrap()).unwrap();
+    assert_eq!(
+        det["sensor_banks"].as_array().unwrap().len(),
+        4,
+        "{detector}"
+    );
+
+    let ev = events(d, detector, "f.csv");
     // The shaker: one alarm, from within 0.1 s of 38 s; none during the sensor faults.
     let u1 = alarms(&ev, "actuators", "u1");
     assert_eq!(u1.len(), 1, "{ev}");
@@ -120,7 +149,7 @@ fn sensor_faults_are_named(extra: &[&str], designed: bool) {
     // The in-memory path (with a plot) decides the same, sample for sample.
     fdi_ok(
         &[
-            "monitor", "det.json", "f.csv", "--out", "r2.csv", "--events", "e2.json", "--plot",
+            "monitor", detector, "f.csv", "--out", "r2.csv", "--events", "e2.json", "--plot",
             "p.svg",
         ],
         d,
@@ -129,7 +158,7 @@ fn sensor_faults_are_named(extra: &[&str], designed: bool) {
         serde_json::from_str(&std::fs::read_to_string(d.join("e2.json")).unwrap()).unwrap();
     assert_eq!(ev, ev2);
     // The real-time mode says each sensor alarm as it happens.
-    let text = common::fdi_stdin_ok(&["monitor", "det.json", "-", "--stream"], d, "f.csv");
+    let text = common::fdi_stdin_ok(&["monitor", detector, "-", "--stream"], d, "f.csv");
     let lines: Vec<&str> = text.lines().filter(|l| l.starts_with("# ")).collect();
     let ons = common::sensor_alarms_on(&text);
     assert_eq!(ons, ["a2", "a2", "a3"], "{lines:?}");
@@ -146,22 +175,10 @@ fn sensor_faults_are_named(extra: &[&str], designed: bool) {
     // A dropout of a2 (empty fields) in the real-time mode: monitoring goes on, the paused
     // detectors' fields are empty until their history refills, the dropout is an event,
     // and a later shaker fault is still named.
-    sim(
-        "53",
-        "drop.csv",
-        &[
-            "--seconds",
-            "30",
-            "--sensor-fault",
-            "a2:10-10.5:dropout",
-            "--fault",
-            "u1:20-25",
-        ],
-    );
     let text = common::fdi_stdin_ok(
         &[
             "monitor",
-            "det.json",
+            detector,
             "-",
             "--stream",
             "--events",
@@ -211,7 +228,7 @@ fn sensor_faults_are_named(extra: &[&str], designed: bool) {
     assert!(alarms(&ev, "actuators", "u2").is_empty(), "{ev}");
     // Healthy records of other seeds: nothing at all.
     for rec in ["h3.csv", "h4.csv"] {
-        let ev = events(d, "det.json", rec);
+        let ev = events(d, detector, rec);
         for group in ["actuators", "sensors"] {
             for entry in ev[group].as_array().unwrap() {
                 assert!(

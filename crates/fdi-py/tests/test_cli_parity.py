@@ -129,3 +129,55 @@ def test_errors_carry_the_cli_message(truss, fdi_bin):
         fdi.Detector.load(files["f"])
     assert str(err.value) in cli.stderr
     assert issubclass(fdi.FdiError, ValueError)
+
+
+def assert_same_json(a, b, path="$"):
+    """Every string, length and key equal; every number equal to 1e-12 (relative)."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and sorted(a) == sorted(b), (path, sorted(a), sorted(b) if isinstance(b, dict) else b)
+        for k in a:
+            assert_same_json(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), (path, len(a), b if not isinstance(b, list) else len(b))
+        for k, (x, y) in enumerate(zip(a, b)):
+            assert_same_json(x, y, f"{path}[{k}]")
+    elif isinstance(a, (int, float)) and not isinstance(a, bool):
+        assert isinstance(b, (int, float)) and abs(a - b) <= 1e-12 * max(abs(a), abs(b)), (path, a, b)
+    else:
+        assert a == b, (path, a, b)
+
+
+def test_design_writes_the_cli_detector_file(truss, fdi_bin):
+    """Four sensors for two shakers: both front ends design the same detector, sensor banks
+    included, number for number."""
+    d, files = truss
+    outputs = ["a1", "a2", "a3", "a4"]
+    cli_json = d / "designed-cli.json"
+    search = ["--observer-orders", "100", "--orders", "40,60"]
+    run(fdi_bin, "design", files["h1"], files["h2"], "--inputs", "u1,u2", "--outputs", ",".join(outputs), "--out", cli_json, *search)
+    recs = [read_csv(files[name])[1] for name in ("h1", "h2")]
+    out = fdi.design(
+        [columns(r, INPUTS) for r in recs],
+        [columns(r, outputs) for r in recs],
+        0.001,
+        input_names=INPUTS,
+        output_names=outputs,
+        observer_orders=[100],
+        orders=[40, 60],
+    )
+    py_json = d / "designed-py.json"
+    out.detector.save(py_json)
+    cli, py = (json.loads(p.read_text()) for p in (cli_json, py_json))
+    assert len(cli["sensor_banks"]) == 4
+    assert_same_json(cli, py)
+
+
+def test_simulate_gives_the_cli_records(truss, fdi_bin):
+    """fdi.simulate and `fdi simulate` write the same records (seed, faults, sensor faults)."""
+    d, _ = truss
+    path = d / "sim.csv"
+    run(fdi_bin, "simulate", "truss", "--seconds", "5", "--seed", "7", "--fault", "u1:1-2", "--sensor-fault", "a2:3-4:gain=0.5", "--out", path)
+    _, rec = read_csv(path)
+    py = fdi.simulate("truss", seconds=5, seed=7, faults=["u1:1-2"], sensor_faults=["a2:3-4:gain=0.5"])
+    assert np.array_equal(py["inputs"], columns(rec, INPUTS))
+    assert np.array_equal(py["outputs"], columns(rec, ["a1", "a2", "a3", "a4"]))
