@@ -30,10 +30,10 @@
 #![deny(missing_docs)]
 
 use imatrix::{Equations, SynthesisParams, Variant};
+use lti::IoRecord;
 use lti::StateSpace;
 use monitoring::alarm::CalibrationParams;
 use monitoring::{DesignSettings, Detector};
-use okid::IoRecord;
 use rayon::prelude::*;
 use serde::Serialize;
 use thiserror::Error;

@@ -2,8 +2,8 @@
 //! calibrated detector out, judged on faulty records of other seeds.
 
 use design::{design, DesignParams};
+use lti::IoRecord;
 use monitoring::monitor::{monitor, Time};
-use okid::IoRecord;
 use testbeds::faults::separation;
 use testbeds::truss;
 

@@ -126,7 +126,7 @@ fn okid_then_era_on_noise_free_records() {
         let ur: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
         let y = sys.simulate(&ur, None);
         let yr: Vec<&[f64]> = y.iter().map(Vec::as_slice).collect();
-        let rec = okid::IoRecord {
+        let rec = lti::IoRecord {
             inputs: &ur,
             outputs: &yr,
         };

@@ -55,16 +55,16 @@ pub fn with_records<T>(
     outputs: &[String],
     columns: Option<&[String]>,
     dt: Option<f64>,
-    job: impl FnOnce(&[okid::IoRecord<'_>], f64) -> anyhow::Result<T>,
+    job: impl FnOnce(&[lti::IoRecord<'_>], f64) -> anyhow::Result<T>,
 ) -> anyhow::Result<T> {
     let (records, dt) = read_records(paths, inputs, outputs, columns, dt)?;
     let chans: Vec<Channels> = records
         .iter()
         .map(|rec| Ok((rec.channels(inputs)?, rec.channels(outputs)?)))
         .collect::<Result<_, lti::record::RecordError>>()?;
-    let io: Vec<okid::IoRecord> = chans
+    let io: Vec<lti::IoRecord> = chans
         .iter()
-        .map(|(u, y)| okid::IoRecord {
+        .map(|(u, y)| lti::IoRecord {
             inputs: u,
             outputs: y,
         })

@@ -347,12 +347,12 @@ pub fn initial_state(from_rest: bool) -> okid::InitialState {
 }
 
 /// Runs `job` on the records as OKID takes them.
-pub fn with_records<T>(recs: &arrays::Records, job: impl FnOnce(&[okid::IoRecord<'_>]) -> T) -> T {
+pub fn with_records<T>(recs: &arrays::Records, job: impl FnOnce(&[lti::IoRecord<'_>]) -> T) -> T {
     let (u, y) = recs.io();
-    let io: Vec<okid::IoRecord<'_>> = u
+    let io: Vec<lti::IoRecord<'_>> = u
         .iter()
         .zip(&y)
-        .map(|(u, y)| okid::IoRecord {
+        .map(|(u, y)| lti::IoRecord {
             inputs: u,
             outputs: y,
         })

@@ -46,10 +46,12 @@ pub mod record;
 pub mod resample;
 pub mod search;
 mod statespace;
+mod view;
 pub mod zoh;
 
 pub use error::ModelError;
 pub use statespace::StateSpace;
+pub use view::IoRecord;
 
 /// Re-export of the matrix type used across fdi's crates.
 pub use faer::Mat;

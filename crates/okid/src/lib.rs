@@ -79,14 +79,9 @@ pub use markov::Markov;
 use faer::Mat;
 use thiserror::Error;
 
-/// One input/output record: `inputs[j]` and `outputs[c]` are channels of equal length.
-#[derive(Debug, Clone, Copy)]
-pub struct IoRecord<'a> {
-    /// Input channels (`r` of them).
-    pub inputs: &'a [&'a [f64]],
-    /// Output channels (`q` of them).
-    pub outputs: &'a [&'a [f64]],
-}
+/// The record view (in the core crate, [`lti::IoRecord`]), named here too for the callers of
+/// OKID.
+pub use lti::IoRecord;
 
 /// Which least-squares solve to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -7,7 +7,7 @@
 //! `cargo bench -p fdi-perf --bench design`
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use okid::IoRecord;
+use lti::IoRecord;
 use std::hint::black_box;
 use std::time::Duration;
 use testbeds::truss;

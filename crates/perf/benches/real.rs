@@ -8,7 +8,8 @@
 //! `cargo bench -p fdi-perf --bench real`
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use okid::{InitialState, IoRecord, OkidParams, Solver};
+use lti::IoRecord;
+use okid::{InitialState, OkidParams, Solver};
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;

@@ -6,7 +6,7 @@
 //! `era` crates.
 //!
 //! ```
-//! use okid::IoRecord;
+//! use lti::IoRecord;
 //! use sysid::{identify, IdentifyParams};
 //!
 //! // The paper's Section III system (6 states), simulated without noise, identified back.
@@ -38,8 +38,9 @@
 #![deny(missing_docs)]
 
 use era::{EraParams, Mode};
+use lti::IoRecord;
 use lti::StateSpace;
-use okid::{IoRecord, OkidParams};
+use okid::OkidParams;
 use serde::Serialize;
 use thiserror::Error;
 

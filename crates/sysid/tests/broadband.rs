@@ -2,7 +2,7 @@
 //! 10 to 400 Hz, two inputs, two outputs (`testbeds::random::structure`), white-noise
 //! inputs and 1% sensor noise.
 
-use okid::IoRecord;
+use lti::IoRecord;
 use sysid::{identify_with, Computed, IdentifyParams};
 
 /// Modes of the true model found within 1% in frequency by the identified one.

@@ -163,7 +163,7 @@ fn reusing_the_fit_and_the_factorization_changes_nothing() {
     let model = smd::model(Output::Displacement);
     let rec = record(&model, 299.9, 0.01, 7, false);
     let (u, y) = channels(&rec);
-    let recs = [okid::IoRecord {
+    let recs = [lti::IoRecord {
         inputs: &u,
         outputs: &y,
     }];

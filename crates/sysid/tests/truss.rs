@@ -1,7 +1,7 @@
 //! The paper's Section IV experiment on the simulated truss: sensor sets A, B and C.
 
+use lti::IoRecord;
 use monitoring::alarm::{alarms, calibrate, score, CalibrationParams};
-use okid::IoRecord;
 use sysid::{identify, IdentifyParams};
 use testbeds::faults::separation;
 use testbeds::truss;

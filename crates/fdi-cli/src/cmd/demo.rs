@@ -6,7 +6,7 @@ use anyhow::{bail, Context};
 use imatrix::SynthesisParams;
 use lti::model_file::ModelFile;
 use lti::record::Record;
-use okid::IoRecord;
+use lti::IoRecord;
 use std::path::Path;
 use testbeds::{smd, truss};
 use usecases::detector::DetectorOptions;

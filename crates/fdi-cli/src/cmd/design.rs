@@ -3,8 +3,8 @@
 use crate::args::DesignArgs;
 use anyhow::Context;
 use design::{DesignError, DesignParams};
+use lti::IoRecord;
 use monitoring::alarm::CalibrationParams;
-use okid::IoRecord;
 
 pub fn run(args: &DesignArgs) -> anyhow::Result<()> {
     if let Some(plot) = &args.plot {

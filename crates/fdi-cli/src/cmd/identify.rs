@@ -2,7 +2,7 @@
 
 use crate::args::IdentifyArgs;
 use anyhow::{bail, Context};
-use okid::IoRecord;
+use lti::IoRecord;
 use sysid::IdentifyParams;
 
 pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {

@@ -1,7 +1,7 @@
 //! Helpers of the identification tests on the Section III system.
 #![allow(dead_code)]
 
-use okid::IoRecord;
+use lti::IoRecord;
 use sysid::{identify, Identified, IdentifyParams};
 use testbeds::smd;
 
