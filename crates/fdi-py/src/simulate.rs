@@ -8,7 +8,26 @@ use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 use testbeds::faults::FaultInterval;
-use testbeds::{smd, truss};
+use usecases::scenario::{Scenario, ScenarioError, Setting, Testbed};
+
+/// A scenario's problem with the keyword to change.
+fn words(e: ScenarioError) -> PyErr {
+    match e {
+        ScenarioError::Seconds(m) => error(format!("seconds: {m}")),
+        ScenarioError::Noise { force, message } => error(format!(
+            "{}: {message}",
+            if force { "force_noise" } else { "noise" }
+        )),
+        ScenarioError::Band(m) => error(format!("band: {m}")),
+        ScenarioError::NotForTestbed { setting, .. } => error(match setting {
+            Setting::Measure => "measure applies to smd only: the truss has accelerometers",
+            Setting::ForceNoise | Setting::Band | Setting::SensorFaults => {
+                "force_noise, band and sensor_faults apply to the truss only"
+            }
+        }),
+        other => error(other.to_string()),
+    }
+}
 
 /// A fault given as `"u1:10-20:0.5"` (the CLI's `--fault`) or `("u1", 10, 20[, 0.5])`.
 fn fault(item: &Bound<'_, PyAny>, inputs: &[String]) -> PyResult<FaultInterval> {
@@ -66,105 +85,60 @@ pub fn simulate<'py>(
     measure: &str,
     sensor_faults: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let dt = match testbed {
-        "smd" => smd::DT,
-        "truss" => truss::DT,
+    let testbed = match testbed {
+        "smd" => Testbed::Smd,
+        "truss" => Testbed::Truss,
         other => {
             return Err(error(format!(
                 "testbed {other:?}: expected \"truss\" or \"smd\""
             )))
         }
     };
-    testbeds::record_length(seconds, dt).map_err(|e| error(format!("seconds: {e}")))?;
-    let fraction = |name: &str, v: f64| testbeds::noise_fraction(name, v).map_err(error);
+    let acceleration = match measure {
+        "displacement" => false,
+        "acceleration" => true,
+        other => {
+            return Err(error(format!(
+                "measure {other:?}: expected \"displacement\" or \"acceleration\""
+            )))
+        }
+    };
+    let (input_names, output_names) = (testbed.inputs(), testbed.outputs());
+    let fault_list = faults
+        .iter()
+        .flatten()
+        .map(|f| fault(f, &input_names))
+        .collect::<PyResult<Vec<_>>>()?;
+    let sensor_list = sensor_faults
+        .iter()
+        .flatten()
+        .map(|f| {
+            testbeds::sensors::parse(f, &output_names)
+                .map_err(|e| error(format!("sensor_faults: {e}")))
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    let scenario = Scenario {
+        testbed,
+        seconds,
+        noise,
+        force_noise,
+        band_hz: band,
+        paper_faults: faulty,
+        faults: fault_list,
+        sensor_faults: sensor_list,
+        acceleration,
+        seed,
+    };
+    let sim = py
+        .detach(|| usecases::scenario::simulate(&scenario))
+        .map_err(words)?;
     let out = PyDict::new(py);
-    let (inputs, outputs, model, fault_list);
-    if testbed == "smd" {
-        let output = match measure {
-            "displacement" => smd::Output::Displacement,
-            "acceleration" => smd::Output::Acceleration,
-            other => {
-                return Err(error(format!(
-                    "measure {other:?}: expected \"displacement\" or \"acceleration\""
-                )))
-            }
-        };
-        if force_noise.is_some() || band.is_some() || sensor_faults.is_some() {
-            return Err(error(
-                "force_noise, band and sensor_faults apply to the truss only",
-            ));
-        }
-        let exact = smd::model(output);
-        let mut list = if faulty {
-            smd::fig2_faults()
-        } else {
-            Vec::new()
-        };
-        for f in faults.iter().flatten() {
-            list.push(fault(f, exact.inputs())?);
-        }
-        let opts = smd::SimOptions {
-            output,
-            seconds,
-            noise: fraction("noise", noise.unwrap_or(0.0))?,
-            faults: list.clone(),
-            seed,
-            ..Default::default()
-        };
-        let rec = py.detach(|| smd::simulate(&exact, &opts));
-        out.set_item("t", rec.t.into_pyarray(py))?;
-        (inputs, outputs) = (rec.commanded, rec.outputs);
-        model = exact;
-        fault_list = list;
-    } else {
-        if measure != "displacement" {
-            return Err(error(
-                "measure applies to smd only: the truss has accelerometers",
-            ));
-        }
-        let names = ["u1".to_string(), "u2".to_string()];
-        let mut list = if faulty {
-            truss::paper_faults()
-        } else {
-            Vec::new()
-        };
-        for f in faults.iter().flatten() {
-            list.push(fault(f, &names)?);
-        }
-        let output_names: Vec<String> = (1..=4).map(|i| format!("a{i}")).collect();
-        let sensor_list = sensor_faults
-            .iter()
-            .flatten()
-            .map(|f| {
-                testbeds::sensors::parse(f, &output_names)
-                    .map_err(|e| error(format!("sensor_faults: {e}")))
-            })
-            .collect::<PyResult<Vec<_>>>()?;
-        let defaults = truss::SimOptions::default();
-        let opts = truss::SimOptions {
-            sensor_faults: sensor_list,
-            band_hz: truss::check_band("band", band.unwrap_or(defaults.band_hz)).map_err(error)?,
-            seconds,
-            sensor_noise: fraction("noise", noise.unwrap_or(0.01))?,
-            force_noise: fraction("force_noise", force_noise.unwrap_or(0.01))?,
-            faults: list.clone(),
-            seed,
-            ..defaults
-        };
-        let (rec, exact, modes) = py.detach(|| {
-            let fe = truss::fe_model();
-            (
-                truss::simulate(&opts),
-                truss::model(&fe, &[0, 1, 2, 3]),
-                truss::fe_modes(&fe),
-            )
-        });
-        out.set_item("t", rec.t.into_pyarray(py))?;
-        (inputs, outputs) = (rec.forces, rec.accelerations);
-        model = exact;
-        fault_list = list;
-        out.set_item("fe_modes", arrays::to_python(py, &modes)?)?;
+    out.set_item("t", sim.t.into_pyarray(py))?;
+    if testbed == Testbed::Truss {
+        out.set_item("fe_modes", arrays::to_python(py, &sim.fe_modes)?)?;
     }
+    let (inputs, outputs, model, fault_list) = (sim.inputs, sim.outputs, sim.model, sim.faults);
+    let dt = model.dt();
     let truth = PyList::empty(py);
     for f in &fault_list {
         let d = PyDict::new(py);

@@ -4,6 +4,8 @@
 //! problems in their own vocabulary (flags for the command line, keywords for Python): no
 //! message of this crate names a flag, a keyword or a command.
 //!
+//! - [`scenario::simulate`]: a test bed's record with its faults, sensor faults, noise and
+//!   truth, as `fdi simulate` and `fdi.simulate` write it.
 //! - [`detector::build`]: synthesis (Eq. 9-28), the leave-one-sensor-out banks, calibration
 //!   on healthy records and the checks, as `fdi synthesize`, `fdi design`, `fdi demo` and
 //!   `fdi.synthesize` / `Detector.calibrate` / `fdi.design` all need it.
@@ -14,3 +16,4 @@
 #![deny(missing_docs)]
 
 pub mod detector;
+pub mod scenario;

@@ -1,114 +1,27 @@
 //! `fdi simulate`.
 
 use crate::args::{Measure, SimulateArgs, Testbed};
-use anyhow::{bail, Context};
+use anyhow::Context;
 use lti::model_file::ModelFile;
 use std::path::Path;
 use testbeds::faults::FaultInterval;
-use testbeds::{smd, truss};
+use usecases::scenario::{self, Scenario, ScenarioError};
 
-fn fraction(name: &str, v: f64) -> anyhow::Result<f64> {
-    testbeds::noise_fraction(name, v).map_err(anyhow::Error::msg)
-}
-
-/// Parses `--fault INPUT:START-END[:FRACTION]` against the test bed's input names.
 fn parse_fault(text: &str, inputs: &[String]) -> anyhow::Result<FaultInterval> {
     testbeds::faults::parse(text, inputs).map_err(|e| anyhow::anyhow!("--fault {e}"))
 }
 
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
-    let dt = match args.testbed {
-        Testbed::Smd => smd::DT,
-        Testbed::Truss => truss::DT,
+    let testbed = match args.testbed {
+        Testbed::Smd => scenario::Testbed::Smd,
+        Testbed::Truss => scenario::Testbed::Truss,
     };
-    testbeds::record_length(args.seconds, dt).context("--seconds")?;
-    match args.testbed {
-        Testbed::Smd => simulate_smd(args),
-        Testbed::Truss => simulate_truss(args),
-    }
-}
-
-fn simulate_smd(args: &SimulateArgs) -> anyhow::Result<()> {
-    if !args.sensor_fault.is_empty() {
-        bail!("--sensor-fault applies to the truss only: the Section III system has one sensor per actuator (q = r), too few to tell a sensor fault from an actuator fault");
-    }
-    let noise = fraction("--noise", args.noise.unwrap_or(0.0))?;
-    let output = match args.measure {
-        Measure::Displacement => smd::Output::Displacement,
-        Measure::Acceleration => smd::Output::Acceleration,
-    };
-    let model = smd::model(output);
-    let mut faults = if args.faulty {
-        smd::fig2_faults()
-    } else {
-        Vec::new()
-    };
-    for f in &args.fault {
-        faults.push(parse_fault(f, model.inputs())?);
-    }
-    let rec = smd::simulate(
-        &model,
-        &smd::SimOptions {
-            output,
-            seconds: args.seconds,
-            noise,
-            faults: faults.clone(),
-            seed: args.seed,
-            ..Default::default()
-        },
-    );
-    write_record(
-        &args.out,
-        &rec.t,
-        model.inputs(),
-        &rec.commanded,
-        model.outputs(),
-        &rec.outputs,
-    )?;
-    if let Some(path) = &args.model_out {
-        let mut file = ModelFile::new(model.clone());
-        file.extra.insert(
-            "source".into(),
-            serde_json::json!(format!(
-                "fdi simulate smd: exact ZOH model of the paper's Section III system, {} output",
-                args.measure.name()
-            )),
-        );
-        file.write(path)?;
-    }
-    if let Some(path) = &args.truth_out {
-        write_truth(path, model.inputs(), &faults, serde_json::Value::Null)?;
-    }
-    eprintln!(
-        "wrote {} ({} samples, dt = {} s{})",
-        args.out.display(),
-        rec.t.len(),
-        model.dt(),
-        if faults.is_empty() {
-            ", healthy"
-        } else if args.faulty {
-            ", Fig. 2 failure profile"
-        } else {
-            ", with the faults given"
-        }
-    );
-    Ok(())
-}
-
-fn simulate_truss(args: &SimulateArgs) -> anyhow::Result<()> {
-    if args.measure != Measure::Displacement {
-        bail!("--measure applies to smd only: the truss has accelerometers");
-    }
-    let inputs = ["u1".to_string(), "u2".to_string()];
-    let mut faults = if args.faulty {
-        truss::paper_faults()
-    } else {
-        Vec::new()
-    };
-    for f in &args.fault {
-        faults.push(parse_fault(f, &inputs)?);
-    }
-    let outputs: Vec<String> = (1..=4).map(|i| format!("a{i}")).collect();
+    let (inputs, outputs) = (testbed.inputs(), testbed.outputs());
+    let faults = args
+        .fault
+        .iter()
+        .map(|f| parse_fault(f, &inputs))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let sensor_faults = args
         .sensor_fault
         .iter()
@@ -116,62 +29,86 @@ fn simulate_truss(args: &SimulateArgs) -> anyhow::Result<()> {
             testbeds::sensors::parse(f, &outputs).map_err(|e| anyhow::anyhow!("--sensor-fault {e}"))
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let defaults = truss::SimOptions::default();
-    let band_hz = truss::check_band("--band", args.band.unwrap_or(defaults.band_hz))
-        .map_err(anyhow::Error::msg)?;
-    let opts = truss::SimOptions {
-        band_hz,
+    let sim = scenario::simulate(&Scenario {
+        testbed,
         seconds: args.seconds,
-        sensor_noise: fraction("--noise", args.noise.unwrap_or(0.01))?,
-        force_noise: fraction("--force-noise", args.force_noise.unwrap_or(0.01))?,
-        faults: faults.clone(),
-        sensor_faults: sensor_faults.clone(),
+        noise: args.noise,
+        force_noise: args.force_noise,
+        band_hz: args.band,
+        paper_faults: args.faulty,
+        faults,
+        sensor_faults,
+        acceleration: args.measure == Measure::Acceleration,
         seed: args.seed,
-        ..defaults
-    };
-    let rec = truss::simulate(&opts);
+    })
+    .map_err(words)?;
     write_record(
         &args.out,
-        &rec.t,
+        &sim.t,
         &inputs,
-        &rec.forces,
+        &sim.inputs,
         &outputs,
-        &rec.accelerations,
+        &sim.outputs,
     )?;
-    let fe = truss::fe_model();
     if let Some(path) = &args.model_out {
-        let mut file = ModelFile::new(truss::model(&fe, &[0, 1, 2, 3]));
-        file.extra.insert(
-            "source".into(),
-            serde_json::json!("fdi simulate truss: the FE truss's modal model (modes below 400 Hz), ZOH at 1 ms, all four accelerometers"),
-        );
+        let source = match testbed {
+            scenario::Testbed::Smd => format!(
+                "fdi simulate smd: exact ZOH model of the paper's Section III system, {} output",
+                args.measure.name()
+            ),
+            scenario::Testbed::Truss => "fdi simulate truss: the FE truss's modal model (modes below 400 Hz), ZOH at 1 ms, all four accelerometers".into(),
+        };
+        let mut file = ModelFile::new(sim.model.clone());
+        file.extra
+            .insert("source".into(), serde_json::json!(source));
         file.write(path)?;
     }
     if let Some(path) = &args.truth_out {
-        write_truth(
-            path,
-            &inputs,
-            &faults,
-            serde_json::to_value(truss::fe_modes(&fe))?,
-        )?;
-        if !sensor_faults.is_empty() {
-            add_sensor_truth(path, &outputs, &sensor_faults)?;
+        let modes = match testbed {
+            scenario::Testbed::Smd => serde_json::Value::Null,
+            scenario::Testbed::Truss => serde_json::to_value(&sim.fe_modes)?,
+        };
+        write_truth(path, &inputs, &sim.faults, modes)?;
+        if !sim.sensor_faults.is_empty() {
+            add_sensor_truth(path, &outputs, &sim.sensor_faults)?;
         }
     }
+    let healthy = sim.faults.is_empty() && sim.sensor_faults.is_empty();
     eprintln!(
         "wrote {} ({} samples, dt = {} s{})",
         args.out.display(),
-        rec.t.len(),
-        truss::DT,
-        if faults.is_empty() && sensor_faults.is_empty() {
-            ", healthy"
-        } else if args.faulty {
-            ", shaker 1 off 20-40 s, shaker 2 off 10-15 s and 30-40 s"
-        } else {
-            ", with the faults given"
+        sim.t.len(),
+        sim.model.dt(),
+        match (healthy, args.faulty, testbed) {
+            (true, _, _) => ", healthy",
+            (false, true, scenario::Testbed::Smd) => ", Fig. 2 failure profile",
+            (false, true, scenario::Testbed::Truss) => {
+                ", shaker 1 off 20-40 s, shaker 2 off 10-15 s and 30-40 s"
+            }
+            (false, false, _) => ", with the faults given",
         }
     );
     Ok(())
+}
+
+/// A scenario's problem with the flag to change.
+fn words(e: ScenarioError) -> anyhow::Error {
+    use scenario::Setting;
+    match e {
+        ScenarioError::Seconds(m) => anyhow::anyhow!("--seconds: {m}"),
+        ScenarioError::Noise { force, message } => anyhow::anyhow!(
+            "{}: {message}",
+            if force { "--force-noise" } else { "--noise" }
+        ),
+        ScenarioError::Band(m) => anyhow::anyhow!("--band: {m}"),
+        ScenarioError::NotForTestbed { setting, .. } => anyhow::anyhow!(match setting {
+            Setting::SensorFaults => "--sensor-fault applies to the truss only: the Section III system has one sensor per actuator (q = r), too few to tell a sensor fault from an actuator fault",
+            Setting::Measure => "--measure applies to smd only: the truss has accelerometers",
+            Setting::ForceNoise => "--force-noise applies to the truss only",
+            Setting::Band => "--band applies to the truss only",
+        }),
+        other => anyhow::Error::new(other),
+    }
 }
 
 impl Measure {
