@@ -89,8 +89,17 @@ pub fn write_model(path: &Path, id: &sysid::Identified, records: &[PathBuf]) -> 
 
 /// Reads the detector's channels (and the time column) of a data CSV or MAT file.
 pub fn read_for(det: &Detector, path: &Path, columns: Option<&[String]>) -> anyhow::Result<Record> {
-    let mut wanted = det.outputs.clone();
-    wanted.extend(det.inputs.iter().cloned());
+    read_channels(&det.outputs, &det.inputs, path, columns)
+}
+
+/// Reads the named output and input channels (and the time column) of a data CSV or MAT file.
+pub fn read_channels(
+    outputs: &[String],
+    inputs: &[String],
+    path: &Path,
+    columns: Option<&[String]>,
+) -> anyhow::Result<Record> {
+    let wanted: Vec<String> = outputs.iter().chain(inputs).cloned().collect();
     Ok(Record::read_any(path, Some(&wanted), columns)?)
 }
 

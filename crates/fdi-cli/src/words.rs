@@ -2,7 +2,6 @@
 //! command to reach for (the libraries say what is wrong, never which flag changes it).
 
 use imatrix::check::{Kind, Problem, Severity};
-use std::path::Path;
 use usecases::detector::{Banks, BuildError};
 
 /// The advice for a problem of the detector checks, with the flags to change.
@@ -57,9 +56,9 @@ pub fn banks(banks: &Banks, inputs: usize) {
     }
 }
 
-/// A build error as the command line reports it: which file, and for a refusal every
-/// error-level problem with its advice.
-pub fn build_error(err: BuildError, model: &Path) -> anyhow::Error {
+/// A build error as the command line reports it: what the model came from (a file, or what
+/// made it), and for a refusal every error-level problem with its advice.
+pub fn build_error(err: BuildError, model: &dyn std::fmt::Display) -> anyhow::Error {
     match err {
         BuildError::Refused { problems, .. } => {
             let errors: Vec<String> = problems
@@ -70,15 +69,15 @@ pub fn build_error(err: BuildError, model: &Path) -> anyhow::Error {
             anyhow::anyhow!(
                 "{} (no detector written from {})",
                 errors.join("; and "),
-                model.display()
+                model
             )
         }
         BuildError::Banks(e) => anyhow::Error::new(e).context(format!(
             "synthesizing the sensor banks from {} (--sensor-banks off builds the full detectors only)",
-            model.display()
+            model
         )),
         BuildError::Synthesis(e) => anyhow::Error::new(e)
-            .context(format!("synthesizing detectors from {}", model.display())),
+            .context(format!("synthesizing detectors from {}", model)),
         BuildError::Calibration(e) => {
             anyhow::Error::new(e).context("calibrating the alarm thresholds")
         }

@@ -12,14 +12,10 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use std::hint::black_box;
 
-fn structure(n: usize, r: usize, q: usize, seed: u64) -> lti::StateSpace {
-    testbeds::random::structure(n, r, q, true, seed)
-}
-
 /// The real-time path per sample at the truss size: filter push plus alarm logic.
 fn bench_stream(c: &mut Criterion) {
     use monitoring::alarm::{calibrate, AlarmMonitor, CalibrationParams};
-    let sys = structure(160, 2, 2, 4);
+    let sys = testbeds::random::structure(160, 2, 2, true, 4);
     let det = synthesize(
         &sys,
         &SynthesisParams {

@@ -28,6 +28,7 @@ pub mod health;
 pub mod healthy;
 pub mod isolation;
 pub mod monitor;
+mod pipeline;
 pub mod stats;
 
 pub use detector::{

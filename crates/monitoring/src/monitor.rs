@@ -41,8 +41,8 @@
 
 use crate::calibration::Calibration;
 use crate::changes::{Alarm, AlarmChange, SensorAlarm, SensorChange};
-use crate::decision::Decisions;
 use crate::delivered::Estimate;
+use crate::pipeline::{bank_calibrations, Pipeline};
 use crate::Detector;
 use imatrix::ResidualFilter;
 use lti::record::{check_step, Record, RecordError, TimeStepError, TIME_STEP_TOLERANCE};
@@ -216,22 +216,22 @@ struct BankFilter {
     y: Vec<f64>,
 }
 
-/// The sensor-bank decisions of a [`Monitor`] ([`crate::isolation`]).
+/// The sensor banks' filters of a [`Monitor`] and their last residuals, for the isolation
+/// of its [`Pipeline`].
 #[derive(Debug, Clone)]
-struct BankDecisions {
+struct BankFilters {
     banks: Vec<BankFilter>,
     /// Per bank, its last residuals and whether it has them.
     e: Vec<Vec<f64>>,
     ready: Vec<bool>,
-    isolation: crate::isolation::Isolation,
-    full_on: Vec<bool>,
 }
 
-impl BankDecisions {
-    fn new(det: &Detector, cal: &Calibration) -> Result<Option<Self>, MonitorError> {
-        let Some(cals) = bank_calibrations(det) else {
+impl BankFilters {
+    /// The banks' filters, when the pipeline isolates over them (every bank calibrated).
+    fn new(det: &Detector) -> Result<Option<Self>, MonitorError> {
+        if det.calibration.is_none() || bank_calibrations(det).is_none() {
             return Ok(None);
-        };
+        }
         let q = det.outputs.len();
         let r = det.inputs.len();
         let banks = det
@@ -248,26 +248,18 @@ impl BankDecisions {
                 })
             })
             .collect::<Result<Vec<_>, MonitorError>>()?;
-        let horizon = det
-            .sensor_banks
-            .iter()
-            .map(|b| b.detector.horizon)
-            .max()
-            .unwrap_or(det.horizon);
         Ok(Some(Self {
             e: vec![vec![0.0; r]; banks.len()],
             ready: vec![false; banks.len()],
             banks,
-            isolation: crate::isolation::Isolation::new(&cals, cal.window, horizon),
-            full_on: vec![false; r],
         }))
     }
 
     /// The banks' residuals of row `k` of the rows filtered ahead.
     fn take(&mut self, ahead: &Ahead, k: usize) {
-        let (n, r) = (ahead.n, self.full_on.len());
+        let n = ahead.n;
         for ((e, ready), res) in self.e.iter_mut().zip(&mut self.ready).zip(&ahead.banks) {
-            for (i, v) in e.iter_mut().enumerate().take(r) {
+            for (i, v) in e.iter_mut().enumerate() {
                 *v = res[i * n + k];
             }
             *ready = true;
@@ -306,12 +298,12 @@ pub struct Monitor {
     q: usize,
     r: usize,
     filter: ResidualFilter,
-    alarms: Option<Decisions>,
+    /// The decisions, with a calibration.
+    pipeline: Option<Pipeline>,
     last_t: Option<f64>,
     samples: u64,
     sums: Sums,
-    finished: Vec<Vec<Alarm>>,
-    banks: Option<BankDecisions>,
+    banks: Option<BankFilters>,
     dropouts: Option<Dropouts>,
     /// The sensor changes of the last push (dropouts, then the banks').
     sensor_changes: Vec<SensorChange>,
@@ -319,7 +311,6 @@ pub struct Monitor {
     started: bool,
     nan_row: Vec<f64>,
     ahead: Ahead,
-    health: Option<crate::health::Health>,
 }
 
 /// Rows filtered ahead by [`Monitor::prefilter`], consumed by [`Monitor::push`].
@@ -391,18 +382,11 @@ impl Monitor {
             q: det.outputs.len(),
             r,
             filter,
-            alarms: det
-                .calibration
-                .as_ref()
-                .map(|cal| Decisions::new(cal, det.dt, det.horizon)),
+            pipeline: det.calibration.as_ref().map(|cal| Pipeline::new(det, cal)),
             last_t: None,
             samples: 0,
             sums: Sums::new(r),
-            finished: vec![Vec::new(); r],
-            banks: match &det.calibration {
-                Some(cal) => BankDecisions::new(det, cal)?,
-                None => None,
-            },
+            banks: BankFilters::new(det)?,
             dropouts: None,
             sensor_changes: Vec::new(),
             started: false,
@@ -412,11 +396,6 @@ impl Monitor {
                 row_s: vec![0.0; r],
                 ..Ahead::default()
             },
-            health: det
-                .calibration
-                .as_ref()
-                .and_then(|c| c.health.as_ref().map(|l| (c, l)))
-                .map(|(c, l)| crate::health::Health::new(l, r, health_linger(det, c))),
         })
     }
 
@@ -580,9 +559,9 @@ impl Monitor {
         };
         // The model-free checks see every row that is due (from the first full history on).
         if self.started || filtered.is_some() {
-            if let Some(h) = self.health.as_mut() {
-                h.push(t, y);
-                self.sensor_changes.extend(h.changes().iter().cloned());
+            if let Some(p) = self.pipeline.as_mut() {
+                let changes = p.check_sensors(t, y);
+                self.sensor_changes.extend(changes.iter().cloned());
             }
         }
         let Some((e, signatures)) = filtered else {
@@ -603,52 +582,16 @@ impl Monitor {
             });
         }
         self.sums.add(e);
-        let (changes, levels): (&[AlarmChange], _) = match self.alarms.as_mut() {
-            Some(mon) => {
-                mon.push(t, e, signatures);
-                match self.banks.as_mut() {
-                    None => {
-                        let changes = match self.health.as_mut() {
-                            Some(h) => h.filter(mon.changes()),
-                            None => mon.changes(),
-                        };
-                        for change in changes {
-                            if let AlarmChange::Off { actuator, alarm } = *change {
-                                self.finished[actuator].push(alarm);
-                            }
-                        }
-                        (changes, Some(mon.levels()))
-                    }
-                    Some(banks) => {
-                        for (i, on) in banks.full_on.iter_mut().enumerate() {
-                            *on = mon.on(i);
-                        }
-                        let BankDecisions {
-                            e: bank_e,
-                            ready,
-                            isolation,
-                            full_on,
-                            ..
-                        } = banks;
-                        if let Some(h) = self.health.as_ref() {
-                            isolation.set_known(h.on());
-                        }
-                        isolation.push(t, y, full_on, ready, bank_e);
-                        self.sensor_changes
-                            .extend(isolation.changes().iter().cloned());
-                        let kept = isolation.filter(mon.changes(), t, mon.levels());
-                        let kept = match self.health.as_mut() {
-                            Some(h) => h.filter(kept),
-                            None => kept,
-                        };
-                        for change in kept {
-                            if let AlarmChange::Off { actuator, alarm } = *change {
-                                self.finished[actuator].push(alarm);
-                            }
-                        }
-                        (kept, Some(mon.levels()))
-                    }
-                }
+        let (changes, levels): (&[AlarmChange], _) = match self.pipeline.as_mut() {
+            Some(p) => {
+                let (bank_e, ready) = match &self.banks {
+                    Some(b) => (&b.e[..], &b.ready[..]),
+                    None => (&[][..], &[][..]),
+                };
+                p.push(t, y, e, signatures, bank_e, ready);
+                self.sensor_changes
+                    .extend(p.isolation_changes().iter().cloned());
+                (p.changes(), Some(p.levels()))
             }
             None => (&[], None),
         };
@@ -718,13 +661,13 @@ impl Monitor {
 
     /// The windowed RMS of each actuator after the last sample (with a calibration).
     pub fn levels(&self) -> Option<&[f64]> {
-        self.alarms.as_ref().map(Decisions::levels)
+        self.pipeline.as_ref().map(Pipeline::levels)
     }
 
     /// The delivered fraction of actuator `i` over the longest full window (with a
     /// delivered-fraction calibration, [`crate::delivered`]).
     pub fn delivered(&self, i: usize) -> Option<Estimate> {
-        self.alarms.as_ref().and_then(|d| d.current(i))
+        self.pipeline.as_ref().and_then(|p| p.delivered(i))
     }
 
     /// The residual statistics so far.
@@ -735,31 +678,13 @@ impl Monitor {
     /// The alarms so far per actuator (with a calibration), those still on last with no end
     /// (with sensor banks: those the banks confirmed).
     pub fn alarms(&self) -> Option<Vec<Vec<Alarm>>> {
-        let mon = self.alarms.as_ref()?;
-        let mut all = self.finished.clone();
-        for (i, open) in mon.open_alarms().into_iter().enumerate() {
-            if self.banks.as_ref().is_none_or(|b| b.isolation.reported(i))
-                && self.health.as_ref().is_none_or(|h| h.reported(i))
-            {
-                all[i].extend(open);
-            }
-        }
-        Some(all)
+        self.pipeline.as_ref().map(Pipeline::alarms)
     }
 
     /// With calibrated sensor banks, the sensor alarms so far per sensor, those still on
     /// last with no end.
     pub fn sensor_alarms(&self) -> Option<Vec<Vec<SensorAlarm>>> {
-        let mut all: Option<Vec<Vec<SensorAlarm>>> = None;
-        if let Some(banks) = self.banks.as_ref() {
-            all = Some(banks.isolation.sensor_alarms());
-        }
-        if let Some(h) = self.health.as_ref() {
-            all = Some(match all {
-                Some(a) => crate::health::merge(a, h.sensor_alarms()),
-                None => h.sensor_alarms(),
-            });
-        }
+        let mut all = self.pipeline.as_ref().and_then(Pipeline::sensor_alarms);
         if let Some(d) = &self.dropouts {
             let happened =
                 d.open.iter().any(Option::is_some) || d.finished.iter().any(|f| !f.is_empty());
@@ -1037,32 +962,6 @@ fn bank_residuals(
         .collect()
 }
 
-/// Samples the residuals remember a sensor fault: the longest horizon (of the full
-/// detectors and the banks), the window and the hold.
-fn health_linger(det: &Detector, cal: &Calibration) -> usize {
-    let horizon = det
-        .sensor_banks
-        .iter()
-        .map(|b| b.detector.horizon)
-        .fold(det.horizon, usize::max);
-    horizon + cal.window + cal.hold
-}
-
-/// The calibrations of the banks, when there are banks and every one is calibrated.
-fn bank_calibrations(det: &Detector) -> Option<Vec<&Calibration>> {
-    if det.sensor_banks.is_empty() {
-        return None;
-    }
-    det.sensor_banks
-        .iter()
-        .map(|b| b.detector.calibration.as_ref())
-        .collect()
-}
-
-/// The alarms of a whole record, sample by sample as [`Monitor`] decides them; with
-/// calibrated sensor banks, the actuator alarms that every bank confirms and the sensor
-/// alarms ([`crate::isolation`]).
-#[allow(clippy::type_complexity)]
 fn decide(
     cal: &Calibration,
     det: &Detector,
@@ -1073,57 +972,25 @@ fn decide(
     banks: &[Vec<Vec<f64>>],
 ) -> (Vec<Vec<Alarm>>, Option<Vec<Vec<SensorAlarm>>>) {
     let r = residuals.len();
-    let mut dec = Decisions::new(cal, det.dt, det.horizon);
-    let mut out = vec![Vec::new(); r];
+    let mut pipeline = Pipeline::new(det, cal);
     let (mut e, mut s) = (vec![0.0; r], vec![0.0; r]);
-    let bank_cals = bank_calibrations(det);
-    let mut iso = bank_cals.as_ref().map(|c| {
-        let horizon = det
-            .sensor_banks
-            .iter()
-            .map(|b| b.detector.horizon)
-            .max()
-            .unwrap_or(det.horizon);
-        crate::isolation::Isolation::new(c, cal.window, horizon)
-    });
-    let q = outputs.len();
-    let mut health = cal
-        .health
-        .as_ref()
-        .map(|l| crate::health::Health::new(l, r, health_linger(det, cal)));
-    let (mut y, mut full_on) = (vec![0.0; q], vec![false; r]);
-    let mut bank_e: Vec<Vec<f64>> = vec![vec![0.0; r]; banks.len()];
-    let mut ready = vec![false; banks.len()];
+    let mut y = vec![0.0; outputs.len()];
+    // The banks' residuals go to the isolation only when it runs (every bank calibrated).
+    let nb = if pipeline.has_banks() { banks.len() } else { 0 };
+    let mut bank_e: Vec<Vec<f64>> = vec![vec![0.0; r]; nb];
+    let mut ready = vec![false; nb];
     for (k, &t) in time.iter().enumerate() {
         for i in 0..r {
             e[i] = residuals[i][k];
             s[i] = signatures[i][k];
         }
-        dec.push(t, &e, &s);
         // Absolute sample index.
         let sample = k + det.horizon;
         for (j, v) in y.iter_mut().enumerate() {
             *v = outputs[j][sample];
         }
-        if let Some(h) = health.as_mut() {
-            h.push(t, &y);
-        }
-        let Some(iso) = iso.as_mut() else {
-            let changes = match health.as_mut() {
-                Some(h) => h.filter(dec.changes()),
-                None => dec.changes(),
-            };
-            for change in changes {
-                if let AlarmChange::Off { actuator, alarm } = *change {
-                    out[actuator].push(alarm);
-                }
-            }
-            continue;
-        };
-        for (i, on) in full_on.iter_mut().enumerate() {
-            *on = dec.on(i);
-        }
-        for (b, bank) in banks.iter().enumerate() {
+        pipeline.check_sensors(t, &y);
+        for (b, bank) in banks.iter().enumerate().take(nb) {
             let p = det.sensor_banks[b].detector.horizon;
             ready[b] = sample >= p && bank.first().is_some_and(|c| sample - p < c.len());
             if ready[b] {
@@ -1132,35 +999,9 @@ fn decide(
                 }
             }
         }
-        if let Some(h) = health.as_ref() {
-            iso.set_known(h.on());
-        }
-        iso.push(t, &y, &full_on, &ready, &bank_e);
-        let kept = iso.filter(dec.changes(), t, dec.levels());
-        let changes = match health.as_mut() {
-            Some(h) => h.filter(kept),
-            None => kept,
-        };
-        for change in changes {
-            if let AlarmChange::Off { actuator, alarm } = *change {
-                out[actuator].push(alarm);
-            }
-        }
+        pipeline.push(t, &y, &e, &s, &bank_e, &ready);
     }
-    for (i, open) in dec.open_alarms().into_iter().enumerate() {
-        if iso.as_ref().is_none_or(|iso| iso.reported(i))
-            && health.as_ref().is_none_or(|h| h.reported(i))
-        {
-            out[i].extend(open);
-        }
-    }
-    let sensors = match (iso, health) {
-        (Some(iso), Some(h)) => Some(crate::health::merge(iso.sensor_alarms(), h.sensor_alarms())),
-        (Some(iso), None) => Some(iso.sensor_alarms()),
-        (None, Some(h)) => Some(h.sensor_alarms()),
-        (None, None) => None,
-    };
-    (out, sensors)
+    (pipeline.alarms(), pipeline.sensor_alarms())
 }
 
 /// With a delivered-fraction calibration, the windowed estimate of each actuator at every

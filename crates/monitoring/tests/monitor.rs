@@ -14,17 +14,6 @@ fn normal(rng: &mut ChaCha8Rng) -> f64 {
     StandardNormal.sample(rng)
 }
 
-fn random_system(
-    rng: &mut ChaCha8Rng,
-    n: usize,
-    r: usize,
-    q: usize,
-    with_d: bool,
-    radius: f64,
-) -> lti::StateSpace {
-    testbeds::random::stable(rng, n, r, q, with_d, radius).unwrap()
-}
-
 /// The detector of `sys` (equations alone).
 fn synthesize(
     sys: &lti::StateSpace,
@@ -37,7 +26,7 @@ fn synthesize(
 /// actuator 1 fails for a while.
 fn setup(seed: u64) -> (Detector, Vec<Vec<f64>>, Vec<Vec<f64>>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let sys = random_system(&mut rng, 6, 2, 3, false, 0.9);
+    let sys = testbeds::random::stable(&mut rng, 6, 2, 3, false, 0.9).unwrap();
     let det = synthesize(&sys, &SynthesisParams::default()).unwrap();
     let record = |rng: &mut ChaCha8Rng, fail: bool| {
         let len = 6000;
@@ -288,7 +277,7 @@ fn absurd_detectors_are_refused() {
 #[test]
 fn prefiltered_blocks_equal_rows_one_by_one() {
     let mut rng = ChaCha8Rng::seed_from_u64(23);
-    let sys = random_system(&mut rng, 6, 2, 4, false, 0.9);
+    let sys = testbeds::random::stable(&mut rng, 6, 2, 4, false, 0.9).unwrap();
     let full = synthesize(&sys, &SynthesisParams::default()).unwrap();
     let mut det = full.clone();
     det.sensor_banks = imatrix::banks::synthesize_banks(&sys, &full, &SynthesisParams::default())

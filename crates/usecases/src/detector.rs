@@ -224,10 +224,10 @@ fn calibrate_built(
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let done = monitoring::healthy::calibrate_monitored(det, runs, &opts.calibration)
+    let mut done = monitoring::healthy::calibrate_monitored(det, runs, &opts.calibration)
         .map_err(BuildError::Calibration)?;
-    built.no_delivered = done.no_delivered.clone();
-    let contrast = done.contrast.clone();
+    built.no_delivered = done.no_delivered.take();
+    let contrast = std::mem::take(&mut done.contrast);
     done.apply(&mut built.detector);
     finish(built, Some(contrast), opts)
 }

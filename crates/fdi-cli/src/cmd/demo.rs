@@ -7,7 +7,6 @@ use imatrix::SynthesisParams;
 use lti::model_file::ModelFile;
 use lti::record::Record;
 use lti::IoRecord;
-use std::path::Path;
 use testbeds::{smd, truss};
 use usecases::detector::DetectorOptions;
 
@@ -39,7 +38,7 @@ fn detector(
         ..Default::default()
     };
     let built = usecases::detector::synthesize(model, &opts)
-        .map_err(|e| crate::words::build_error(e, Path::new("the identified model")))?;
+        .map_err(|e| crate::words::build_error(e, &"the identified model"))?;
     crate::words::banks(&built.banks, built.detector.inputs.len());
     crate::report::synthesis(&built.detector);
     crate::words::warnings(&built.warnings);

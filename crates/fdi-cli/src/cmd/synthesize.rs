@@ -4,7 +4,6 @@ use crate::args::SynthesizeArgs;
 use imatrix::check::{Problem, Severity};
 use imatrix::SynthesisParams;
 use lti::model_file::ModelFile;
-use lti::record::Record;
 use monitoring::alarm::CalibrationParams;
 use usecases::detector::{BuildError, Built, DetectorOptions, Healthy};
 
@@ -30,13 +29,11 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
         strict: true,
     };
     let model = &file.model;
-    let mut wanted = model.outputs().to_vec();
-    wanted.extend(model.inputs().iter().cloned());
     let records = args
         .calibrate
         .iter()
-        .map(|path| Record::read_any(path, Some(&wanted), None))
-        .collect::<Result<Vec<_>, _>>()?;
+        .map(|path| crate::io::read_channels(model.outputs(), model.inputs(), path, None))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let healthy: Vec<Healthy<'_>> = records
         .iter()
         .map(|r| Healthy::Record(r, args.dt))
@@ -47,10 +44,10 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
             show(&built, &problems);
             return Err(crate::words::build_error(
                 BuildError::Refused { problems, built },
-                &args.model,
+                &args.model.display(),
             ));
         }
-        Err(e) => return Err(crate::words::build_error(e, &args.model)),
+        Err(e) => return Err(crate::words::build_error(e, &args.model.display())),
     };
     show(&built, &built.warnings);
     built.detector.write(&args.out)?;

@@ -1,0 +1,292 @@
+//! The decision pipeline of a calibrated detector, one row at a time, for every path of the
+//! monitor ([`crate::monitor::Monitor`] and [`crate::monitor::monitor`]): the energy and
+//! delivered-fraction tests ([`crate::decision`]), the isolation over the sensor banks
+//! ([`crate::isolation`]) and the model-free sensor checks ([`crate::health`]), in that order,
+//! and the alarms they let through.
+
+use crate::calibration::Calibration;
+use crate::changes::{Alarm, AlarmChange, SensorAlarm, SensorChange};
+use crate::decision::Decisions;
+use crate::delivered::Estimate;
+use crate::health::Health;
+use crate::isolation::Isolation;
+use crate::Detector;
+
+/// The isolation over the banks and the full detectors' alarm states it reads.
+#[derive(Debug, Clone)]
+struct Banks {
+    isolation: Isolation,
+    full_on: Vec<bool>,
+}
+
+/// Decisions, isolation and sensor checks of one calibrated detector. No allocation per row.
+#[derive(Debug, Clone)]
+pub(crate) struct Pipeline {
+    decisions: Decisions,
+    banks: Option<Banks>,
+    health: Option<Health>,
+    /// The alarms that ended and were kept, per actuator.
+    finished: Vec<Vec<Alarm>>,
+    /// The alarm changes kept at the last row.
+    kept: Vec<AlarmChange>,
+}
+
+impl Pipeline {
+    /// The pipeline of `det` with calibration `cal`; isolation when every bank is calibrated.
+    pub fn new(det: &Detector, cal: &Calibration) -> Self {
+        let r = det.inputs.len();
+        let banks = bank_calibrations(det).map(|cals| {
+            let horizon = det
+                .sensor_banks
+                .iter()
+                .map(|b| b.detector.horizon)
+                .max()
+                .unwrap_or(det.horizon);
+            Banks {
+                isolation: Isolation::new(&cals, cal.window, horizon),
+                full_on: vec![false; r],
+            }
+        });
+        Self {
+            decisions: Decisions::new(cal, det.dt, det.horizon),
+            banks,
+            health: cal
+                .health
+                .as_ref()
+                .map(|l| Health::new(l, r, health_linger(det, cal))),
+            finished: vec![Vec::new(); r],
+            kept: Vec::with_capacity(2 * r),
+        }
+    }
+
+    /// Whether it isolates over sensor banks (and so takes their residuals).
+    pub fn has_banks(&self) -> bool {
+        self.banks.is_some()
+    }
+
+    /// The model-free checks of one due row of outputs; returns the sensor changes it caused.
+    pub fn check_sensors(&mut self, t: f64, y: &[f64]) -> &[SensorChange] {
+        match self.health.as_mut() {
+            Some(h) => {
+                h.push(t, y);
+                h.changes()
+            }
+            None => &[],
+        }
+    }
+
+    /// One row of residuals `e` and signatures `s` at `t`, with the outputs `y` and (with
+    /// banks) each bank's residuals and whether it has them; [`Pipeline::changes`] are then the
+    /// alarm changes kept.
+    pub fn push(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        e: &[f64],
+        s: &[f64],
+        bank_e: &[Vec<f64>],
+        ready: &[bool],
+    ) {
+        let dec = &mut self.decisions;
+        dec.push(t, e, s);
+        let kept = match self.banks.as_mut() {
+            None => dec.changes(),
+            Some(Banks { isolation, full_on }) => {
+                for (i, on) in full_on.iter_mut().enumerate() {
+                    *on = dec.on(i);
+                }
+                if let Some(h) = self.health.as_ref() {
+                    isolation.set_known(h.on());
+                }
+                isolation.push(t, y, full_on, ready, bank_e);
+                isolation.filter(dec.changes(), t, dec.levels())
+            }
+        };
+        let kept = match self.health.as_mut() {
+            Some(h) => h.filter(kept),
+            None => kept,
+        };
+        for change in kept {
+            if let AlarmChange::Off { actuator, alarm } = *change {
+                self.finished[actuator].push(alarm);
+            }
+        }
+        self.kept.clear();
+        self.kept.extend_from_slice(kept);
+    }
+
+    /// The alarm changes kept at the last row.
+    pub fn changes(&self) -> &[AlarmChange] {
+        &self.kept
+    }
+
+    /// The sensor changes the isolation caused at the last row.
+    pub fn isolation_changes(&self) -> &[SensorChange] {
+        self.banks.as_ref().map_or(&[], |b| b.isolation.changes())
+    }
+
+    /// The windowed RMS of each actuator after the last row.
+    pub fn levels(&self) -> &[f64] {
+        self.decisions.levels()
+    }
+
+    /// The delivered fraction of actuator `i` over the longest full window.
+    pub fn delivered(&self, i: usize) -> Option<Estimate> {
+        self.decisions.current(i)
+    }
+
+    /// The alarms so far per actuator, those still on last with no end (those the banks and
+    /// the sensor checks let through).
+    pub fn alarms(&self) -> Vec<Vec<Alarm>> {
+        let mut all = self.finished.clone();
+        for (i, open) in self.decisions.open_alarms().into_iter().enumerate() {
+            if self.banks.as_ref().is_none_or(|b| b.isolation.reported(i))
+                && self.health.as_ref().is_none_or(|h| h.reported(i))
+            {
+                all[i].extend(open);
+            }
+        }
+        all
+    }
+
+    /// The sensor alarms so far per sensor (isolation and sensor checks), those still on last
+    /// with no end; `None` with neither.
+    pub fn sensor_alarms(&self) -> Option<Vec<Vec<SensorAlarm>>> {
+        let iso = self.banks.as_ref().map(|b| b.isolation.sensor_alarms());
+        let health = self.health.as_ref().map(Health::sensor_alarms);
+        match (iso, health) {
+            (Some(a), Some(b)) => Some(crate::health::merge(a, b)),
+            (a, b) => a.or(b),
+        }
+    }
+}
+
+/// How long the sensor checks hold an actuator alarm back: the longest history of a
+/// residual (full detectors or banks) and the alarm's window and hold.
+fn health_linger(det: &Detector, cal: &Calibration) -> usize {
+    let horizon = det
+        .sensor_banks
+        .iter()
+        .map(|b| b.detector.horizon)
+        .fold(det.horizon, usize::max);
+    horizon + cal.window + cal.hold
+}
+
+/// The calibrations of every bank, or `None` without banks or with one uncalibrated.
+pub(crate) fn bank_calibrations(det: &Detector) -> Option<Vec<&Calibration>> {
+    if det.sensor_banks.is_empty() {
+        return None;
+    }
+    det.sensor_banks
+        .iter()
+        .map(|b| b.detector.calibration.as_ref())
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calibration::ActuatorCalibration;
+
+    /// A one-mass detector (one actuator, one displacement sensor, dt = 0.1 s) with a
+    /// threshold of 0.5 on the windowed RMS over 4 samples, and the sensor checks' limits
+    /// when `health` (a reading stuck for 10 samples is a stuck sensor).
+    fn detector(health: bool) -> Detector {
+        let model = lti::StateSpace::with_default_names(
+            faer::Mat::from_fn(2, 2, |i, j| [[1.0, 0.1], [-0.1, 0.98]][i][j]),
+            faer::Mat::from_fn(2, 1, |i, _| [0.005, 0.1][i]),
+            faer::Mat::from_fn(1, 2, |_, j| [1.0, 0.0][j]),
+            faer::Mat::zeros(1, 1),
+            0.1,
+        )
+        .unwrap();
+        let mut det = Detector::from(imatrix::synthesize(&model, &Default::default()).unwrap());
+        det.calibration = Some(Calibration {
+            statistic: "windowed_rms".into(),
+            window: 4,
+            hold: 4,
+            release: 0.7,
+            false_alarm_rate_per_hour: 0.1,
+            samples: 0,
+            delivered: None,
+            health: health.then(|| crate::health::HealthLimits::from_healthy(vec![1], vec![0])),
+            actuators: vec![ActuatorCalibration {
+                name: det.inputs[0].clone(),
+                healthy_rms: 0.1,
+                threshold: 0.5,
+                dof: 4.0,
+                calibration_max: 0.3,
+            }],
+        });
+        det
+    }
+
+    /// Rows 0..400 at 0.1 s: residual 2 on rows 100..150, 0 elsewhere; the output varies
+    /// except (when `stuck`) on rows 90..160. Returns the changes kept at each row.
+    fn run(p: &mut Pipeline, stuck: bool) -> Vec<(usize, AlarmChange)> {
+        let mut seen = Vec::new();
+        for k in 0..400 {
+            let t = k as f64 * 0.1;
+            let y = if stuck && (90..160).contains(&k) {
+                0.25
+            } else {
+                (0.7 * k as f64).sin()
+            };
+            let e = if (100..150).contains(&k) { 2.0 } else { 0.0 };
+            p.check_sensors(t, &[y]);
+            p.push(t, &[y], &[e], &[1.0], &[], &[]);
+            seen.extend(p.changes().iter().map(|c| (k, *c)));
+        }
+        seen
+    }
+
+    #[test]
+    fn an_alarm_comes_on_with_its_residual_and_ends_after_the_hold() {
+        let det = detector(false);
+        let mut p = Pipeline::new(&det, det.calibration.as_ref().unwrap());
+        assert!(!p.has_banks());
+        let seen = run(&mut p, false);
+        assert_eq!(seen.len(), 2, "{seen:?}");
+        // On at the first row whose window holds enough of the burst: RMS of [0, 0, 0, 2]
+        // is 1 >= 0.5, so row 100 itself.
+        assert!(matches!(
+            seen[0],
+            (100, AlarmChange::On { actuator: 0, .. })
+        ));
+        // Off once the statistic stayed below 0.35 for the hold: the window clears at row
+        // 153, the hold of 4 rows ends at 156, and the alarm's end is the first quiet row.
+        match seen[1] {
+            (k, AlarmChange::Off { alarm, .. }) => {
+                assert_eq!(k, 156);
+                assert_eq!(alarm.start, 10.0);
+                assert!((alarm.end.unwrap() - 15.3).abs() < 1e-9, "{alarm:?}");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(
+            p.alarms(),
+            vec![vec![match seen[1].1 {
+                AlarmChange::Off { alarm, .. } => alarm,
+                _ => unreachable!(),
+            }]]
+        );
+        assert_eq!(p.sensor_alarms(), None);
+    }
+
+    #[test]
+    fn a_stuck_sensor_holds_the_actuator_alarm_back_and_is_named() {
+        let det = detector(true);
+        let mut p = Pipeline::new(&det, det.calibration.as_ref().unwrap());
+        let seen = run(&mut p, true);
+        assert!(seen.is_empty(), "{seen:?}");
+        assert!(p.alarms()[0].is_empty());
+        let sensors = p.sensor_alarms().unwrap();
+        assert_eq!(sensors[0].len(), 1, "{sensors:?}");
+        assert_eq!(sensors[0][0].kind, "stuck");
+        // Named once the reading has stayed put for the stuck limit (10 samples) past row 90.
+        assert!((9.0..=10.1).contains(&sensors[0][0].start), "{sensors:?}");
+        // Without the stuck reading the same residual is an actuator alarm.
+        let mut p = Pipeline::new(&det, det.calibration.as_ref().unwrap());
+        assert_eq!(run(&mut p, false).len(), 2);
+    }
+}
