@@ -5,7 +5,7 @@ use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 
 fuzz_target!(|data: &[u8]| {
-    if let Ok(rec) = lti::record::Record::from_reader(data, Path::new("fuzz.csv"), None) {
+    if let Ok(rec) = files::record::Record::from_reader(data, Path::new("fuzz.csv"), None) {
         let n = rec.len();
         assert!(rec.columns.iter().all(|c| c.len() == n && c.iter().all(|v| v.is_finite())));
         let _ = rec.timing(None);

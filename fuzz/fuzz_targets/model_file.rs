@@ -6,8 +6,8 @@ use std::path::Path;
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else { return };
-    if let Ok(file) = lti::model_file::ModelFile::from_json(text, Path::new("fuzz.json")) {
-        let back = lti::model_file::ModelFile::from_json(&file.to_json(), Path::new("fuzz.json")).expect("round trip");
+    if let Ok(file) = files::model_file::ModelFile::from_json(text, Path::new("fuzz.json")) {
+        let back = files::model_file::ModelFile::from_json(&file.to_json(), Path::new("fuzz.json")).expect("round trip");
         assert_eq!(back.model.n(), file.model.n());
         let _ = file.model.markov(3);
     }

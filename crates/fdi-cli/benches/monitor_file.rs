@@ -28,7 +28,7 @@ fn monitor_file(c: &mut Criterion) {
     header.extend(det.inputs.iter().cloned());
     let mut cols: Vec<&[f64]> = vec![&t];
     cols.extend(columns.iter().map(Vec::as_slice));
-    lti::record::write_csv(&d.join("run.csv"), &header, &cols).expect("data file");
+    files::record::write_csv(&d.join("run.csv"), &header, &cols).expect("data file");
 
     let mut g = c.benchmark_group("monitor-file");
     g.sample_size(10)

@@ -1,8 +1,8 @@
 //! What to do about an error: the flag advice that the library errors leave to the command
 //! line (libraries describe the problem; only the CLI knows its flags).
 
+use files::record::RecordError;
 use imatrix::SynthesisError;
-use lti::record::RecordError;
 use monitoring::alarm::CalibrationError;
 use monitoring::monitor::MonitorError;
 use monitoring::DetectorFileError;

@@ -1,7 +1,7 @@
 //! Reading and writing the files that several subcommands share.
 
 use anyhow::{bail, Context};
-use lti::record::{Record, TIME_STEP_TOLERANCE};
+use files::record::{Record, TIME_STEP_TOLERANCE};
 use monitoring::monitor::Events;
 use monitoring::Detector;
 use std::path::{Path, PathBuf};
@@ -61,7 +61,7 @@ pub fn with_records<T>(
     let chans: Vec<Channels> = records
         .iter()
         .map(|rec| Ok((rec.channels(inputs)?, rec.channels(outputs)?)))
-        .collect::<Result<_, lti::record::RecordError>>()?;
+        .collect::<Result<_, files::record::RecordError>>()?;
     let io: Vec<lti::IoRecord> = chans
         .iter()
         .map(|(u, y)| lti::IoRecord {
@@ -105,7 +105,7 @@ pub fn read_channels(
 
 /// Writes the events file (atomically).
 pub fn write_events(path: &Path, events: &Events) -> anyhow::Result<()> {
-    lti::atomic::write_string(path, &events.to_json())
+    files::atomic::write_string(path, &events.to_json())
         .with_context(|| format!("writing {}", path.display()))
 }
 
@@ -120,7 +120,7 @@ pub fn write_residuals(
     header.extend(det.inputs.iter().cloned());
     let mut cols: Vec<&[f64]> = vec![time];
     cols.extend(residuals.iter().map(Vec::as_slice));
-    lti::record::write_csv(path, &header, &cols)
+    files::record::write_csv(path, &header, &cols)
         .with_context(|| format!("writing {}", path.display()))
 }
 
@@ -148,6 +148,6 @@ pub fn write_delivered(
     }
     let mut refs: Vec<&[f64]> = vec![time];
     refs.extend(cols.iter().map(Vec::as_slice));
-    lti::record::write_csv(path, &header, &refs)
+    files::record::write_csv(path, &header, &refs)
         .with_context(|| format!("writing {}", path.display()))
 }

@@ -21,7 +21,7 @@ fn main() -> ExitCode {
     // Ctrl-C or SIGTERM: remove the temporary files of outputs under way (no destination is
     // ever written before it is complete) and exit with 130.
     let _ = ctrlc::set_handler(|| {
-        lti::atomic::remove_pending();
+        files::atomic::remove_pending();
         eprintln!("fdi: interrupted; no output file was written");
         std::process::exit(130);
     });

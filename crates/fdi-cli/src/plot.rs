@@ -150,7 +150,7 @@ fn write_figure(path: &Path, fig: &impl Figure) -> anyhow::Result<()> {
         .tempfile_in(dir)
         .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
     let tmp_path = tmp.path().to_owned();
-    lti::atomic::track(&tmp_path);
+    files::atomic::track(&tmp_path);
     let rendered = (|| -> anyhow::Result<()> {
         let failed =
             |e: &dyn std::fmt::Display| anyhow::anyhow!("rendering {}: {e}", path.display());
@@ -178,7 +178,7 @@ fn write_figure(path: &Path, fig: &impl Figure) -> anyhow::Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
         Ok(())
     })();
-    lti::atomic::untrack(&tmp_path);
+    files::atomic::untrack(&tmp_path);
     rendered
 }
 

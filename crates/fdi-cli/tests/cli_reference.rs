@@ -6,7 +6,15 @@ use std::process::Command;
 fn docs_cli_md_matches_help() {
     let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/cli.md"))
         .expect("docs/cli.md");
-    for cmd in ["", "simulate", "identify", "design", "synthesize", "monitor", "demo"] {
+    for cmd in [
+        "",
+        "simulate",
+        "identify",
+        "design",
+        "synthesize",
+        "monitor",
+        "demo",
+    ] {
         let mut c = Command::new(env!("CARGO_BIN_EXE_fdi"));
         if !cmd.is_empty() {
             c.arg(cmd);

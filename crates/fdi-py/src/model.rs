@@ -2,7 +2,7 @@
 //! and the model file.
 
 use crate::arrays::{self, error, fail};
-use lti::model_file::ModelFile;
+use files::model_file::ModelFile;
 use lti::StateSpace;
 use numpy::{Complex64, IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;

@@ -3,7 +3,7 @@
 
 use crate::arrays::{self, error};
 use crate::model::Model;
-use lti::model_file::ModelFile;
+use files::model_file::ModelFile;
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};

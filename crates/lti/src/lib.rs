@@ -10,9 +10,6 @@
 //!   ([`StateSpace::simulate`]);
 //! - [`zoh`]: exact zero-order-hold discretisation of a continuous model through the matrix
 //!   exponential of the augmented matrix;
-//! - [`model_file`]: the model file (JSON) every fdi command reads and writes;
-//! - [`record`]: the data CSV (a header of channel names, one row per sample);
-//! - [`atomic`]: output files written to a temporary file and renamed when complete;
 //! - [`kernel`]: the inner product the residual filters and OKID's correlations share;
 //! - [`search`]: the bisection behind the limits that errors report.
 //!
@@ -35,14 +32,12 @@
 //! # Ok::<(), lti::ModelError>(())
 //! ```
 //!
-//! Matrices are [`faer::Mat<f64>`] throughout.
+//! Matrices are [`faer::Mat<f64>`] throughout. The files (data CSV, model JSON) are in the
+//! `files` crate.
 #![deny(missing_docs)]
 
-pub mod atomic;
 mod error;
 pub mod kernel;
-pub mod model_file;
-pub mod record;
 pub mod resample;
 pub mod search;
 mod statespace;

@@ -306,7 +306,7 @@ impl Detector {
 
     /// Writes the file atomically.
     pub fn write(&self, path: &Path) -> Result<(), DetectorFileError> {
-        lti::atomic::write_string(path, &self.to_json()).map_err(|source| DetectorFileError::Io {
+        files::atomic::write_string(path, &self.to_json()).map_err(|source| DetectorFileError::Io {
             path: path.to_owned(),
             source,
         })

@@ -379,3 +379,133 @@ fn finish(open: &OpenSensor, s: usize, end: Option<f64>, drop: usize) -> SensorA
         gain,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calibration::ActuatorCalibration;
+
+    /// A bank's calibration: two actuators, threshold 0.5 on the RMS over 4 samples.
+    fn bank() -> Calibration {
+        Calibration {
+            statistic: "windowed_rms".into(),
+            window: 4,
+            hold: 4,
+            release: 0.7,
+            false_alarm_rate_per_hour: 0.1,
+            samples: 0,
+            delivered: None,
+            health: None,
+            actuators: (0..2)
+                .map(|i| ActuatorCalibration {
+                    name: format!("u{}", i + 1),
+                    healthy_rms: 0.1,
+                    threshold: 0.5,
+                    dof: 4.0,
+                    calibration_max: 0.3,
+                })
+                .collect(),
+        }
+    }
+
+    /// Three sensors, three banks; 300 samples at 0.01 s with the full detectors' actuator
+    /// `lit` on over rows 100..200 and each bank's residual of that actuator set by
+    /// `bank_lit(bank)`; sensor 1 reads `y1(k)`. Returns the isolation after the run and the
+    /// actuator changes kept, with their rows.
+    fn run(
+        lit: usize,
+        bank_lit: impl Fn(usize) -> bool,
+        y1: impl Fn(usize) -> f64,
+    ) -> (Isolation, Vec<(usize, AlarmChange)>) {
+        let cal = bank();
+        let mut iso = Isolation::new(&[&cal, &cal, &cal], 4, 10);
+        let mut kept = Vec::new();
+        let mut was_on = false;
+        for k in 0..300 {
+            let t = k as f64 * 0.01;
+            let on = (100..200).contains(&k);
+            let mut full_on = [false; 2];
+            full_on[lit] = on;
+            let residuals: Vec<Vec<f64>> = (0..3)
+                .map(|b| {
+                    let mut e = vec![0.0; 2];
+                    e[lit] = if on && bank_lit(b) { 2.0 } else { 0.0 };
+                    e
+                })
+                .collect();
+            let y = [(0.3 * k as f64).sin(), y1(k), (0.5 * k as f64).cos()];
+            iso.push(t, &y, &full_on, &[true; 3], &residuals);
+            let changes: Vec<AlarmChange> = match (was_on, on) {
+                (false, true) => vec![AlarmChange::On {
+                    actuator: lit,
+                    t,
+                    level: 2.0,
+                }],
+                (true, false) => vec![AlarmChange::Off {
+                    actuator: lit,
+                    alarm: crate::changes::Alarm::new(1.0, Some(t), 4.0),
+                }],
+                _ => vec![],
+            };
+            was_on = on;
+            let levels = [2.0, 2.0];
+            kept.extend(iso.filter(&changes, t, &levels).iter().map(|c| (k, *c)));
+        }
+        (iso, kept)
+    }
+
+    #[test]
+    fn an_actuator_lit_in_every_bank_is_confirmed_and_no_sensor_named() {
+        let (iso, kept) = run(1, |_| true, |k| (0.4 * k as f64).sin());
+        assert_eq!(kept.len(), 2, "{kept:?}");
+        assert!(matches!(kept[0].1, AlarmChange::On { actuator: 1, .. }));
+        assert!(matches!(
+            kept[1],
+            (200, AlarmChange::Off { actuator: 1, .. })
+        ));
+        assert!(iso.sensor_alarms().iter().all(Vec::is_empty));
+    }
+
+    #[test]
+    fn the_quiet_bank_names_its_sensor_and_the_actuator_alarm_is_dropped() {
+        // Bank 1 (without sensor 1) quiet, the others lit: sensor 1, stuck over the alarm.
+        let (iso, kept) = run(
+            0,
+            |b| b != 1,
+            |k| {
+                if (95..205).contains(&k) {
+                    0.25
+                } else {
+                    (0.4 * k as f64).sin()
+                }
+            },
+        );
+        assert!(kept.is_empty(), "{kept:?}");
+        let alarms = iso.sensor_alarms();
+        assert!(alarms[0].is_empty() && alarms[2].is_empty(), "{alarms:?}");
+        assert_eq!(alarms[1].len(), 1, "{alarms:?}");
+        assert_eq!(alarms[1][0].kind, "stuck");
+        // Named after SENSOR_PERSISTENCE windows of the pattern; its start is the lit banks'.
+        assert!((alarms[1][0].start - 1.0).abs() < 0.05, "{alarms:?}");
+        assert!(alarms[1][0].end.is_some());
+    }
+
+    #[test]
+    fn a_sensor_failed_by_another_check_blocks_confirmation() {
+        let cal = bank();
+        let mut iso = Isolation::new(&[&cal, &cal, &cal], 4, 10);
+        iso.set_known(&[false, true, false]);
+        for k in 0..50 {
+            let r = vec![vec![2.0, 0.0]; 3];
+            iso.push(
+                k as f64 * 0.01,
+                &[1.0, 0.0, 1.0],
+                &[true, false],
+                &[true; 3],
+                &r,
+            );
+            assert!(iso.filter(&[], k as f64 * 0.01, &[2.0, 0.0]).is_empty());
+        }
+        assert!(!iso.sensor_alarm_on());
+    }
+}

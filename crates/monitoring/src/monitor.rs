@@ -1,7 +1,7 @@
 //! The monitoring engine: a detector's residual filters (Eq. 20 or Eq. 28) and, with a
 //! calibrated detector, its alarms, driven one sample at a time ([`Monitor`]) or over whole
 //! arrays ([`monitor`]). Both check the same things (channel counts, finite values, time
-//! stamps at the detector's sample time by [`lti::record::check_step`]) and give the same
+//! stamps at the detector's sample time by [`files::record::check_step`]) and give the same
 //! numbers bit for bit: the filters of [`imatrix::filter`] are bit-identical, and the alarms are
 //! the same state machine fed the same residuals.
 //!
@@ -44,8 +44,8 @@ use crate::changes::{Alarm, AlarmChange, SensorAlarm, SensorChange};
 use crate::delivered::Estimate;
 use crate::pipeline::{bank_calibrations, Pipeline};
 use crate::Detector;
+use files::record::{check_step, Record, RecordError, TimeStepError, TIME_STEP_TOLERANCE};
 use imatrix::ResidualFilter;
-use lti::record::{check_step, Record, RecordError, TimeStepError, TIME_STEP_TOLERANCE};
 use serde::Serialize;
 use thiserror::Error;
 

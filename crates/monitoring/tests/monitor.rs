@@ -1,8 +1,8 @@
 //! The monitoring engine: sample by sample and on whole arrays, the same checks and the same
 //! numbers; the time-step rule; bad arrays and absurd detectors refused, never a panic.
 
+use files::record::TimeStepError;
 use imatrix::SynthesisParams;
-use lti::record::TimeStepError;
 use monitoring::alarm::{calibrate, CalibrationParams};
 use monitoring::monitor::{monitor, Monitor, MonitorError, Time};
 use monitoring::Detector;

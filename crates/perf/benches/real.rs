@@ -30,7 +30,7 @@ fn real(c: &mut Criterion) {
     let names = |s: &str| s.split(',').map(String::from).collect::<Vec<_>>();
     let (inputs, outputs) = (names("g3,g17,g20"), names("d7,d9,d4"));
     for (file, l, k, n) in RECORDS {
-        let rec = lti::record::Record::read_csv(&dir.join(file)).expect("fixture");
+        let rec = files::record::Record::read_csv(&dir.join(file)).expect("fixture");
         let (dt, _) = rec.timing(None).expect("time column");
         let u = rec.channels(&inputs).expect("inputs");
         let y = rec.channels(&outputs).expect("outputs");

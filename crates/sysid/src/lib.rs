@@ -334,8 +334,8 @@ impl Identified {
 
     /// The model file of the model, with [`Identified::metadata`] as its `identification`
     /// field: what `fdi identify` writes (the CLI adds the records' paths).
-    pub fn model_file(&self) -> lti::model_file::ModelFile {
-        let mut file = lti::model_file::ModelFile::new(self.model.clone());
+    pub fn model_file(&self) -> files::model_file::ModelFile {
+        let mut file = files::model_file::ModelFile::new(self.model.clone());
         file.extra.insert("identification".into(), self.metadata());
         file
     }
@@ -354,7 +354,7 @@ impl Identified {
             "direct_term_se": self.direct_term_se,
             // The OKID stage's system Markov parameters Y_0 .. Y_(alpha+beta), each q x r,
             // row-major: what ERA realized from.
-            "system_markov": self.markov.iter().map(lti::model_file::to_rows).collect::<Vec<_>>(),
+            "system_markov": self.markov.iter().map(files::model_file::to_rows).collect::<Vec<_>>(),
         })
     }
 }

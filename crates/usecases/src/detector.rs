@@ -7,9 +7,9 @@
 //! calibrate later (Python's `Detector.calibrate`); [`build`] is both, for one that takes the
 //! healthy records at once (`fdi synthesize --calibrate`, `fdi design`, `fdi demo`).
 
+use files::record::Record;
 use imatrix::check::{Problem, Severity};
 use imatrix::{SynthesisError, SynthesisParams};
-use lti::record::Record;
 use lti::StateSpace;
 use monitoring::calibration::{CalibrationError, CalibrationParams};
 use monitoring::monitor::{MonitorError, Monitored, Time};

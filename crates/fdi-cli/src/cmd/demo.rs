@@ -3,9 +3,9 @@
 use crate::args::{DemoArgs, Testbed};
 use crate::cmd::simulate;
 use anyhow::{bail, Context};
+use files::model_file::ModelFile;
+use files::record::Record;
 use imatrix::SynthesisParams;
-use lti::model_file::ModelFile;
-use lti::record::Record;
 use lti::IoRecord;
 use testbeds::{smd, truss};
 use usecases::detector::DetectorOptions;

@@ -154,15 +154,16 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
 /// `fdi monitor` without a plot or truth: one pass over the rows, memory independent of the
 /// record's length, residuals written to a temporary file renamed when complete.
 fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Result<()> {
-    let file = std::fs::File::open(&args.data).map_err(|source| lti::record::RecordError::Io {
-        path: args.data.clone(),
-        source,
-    })?;
+    let file =
+        std::fs::File::open(&args.data).map_err(|source| files::record::RecordError::Io {
+            path: args.data.clone(),
+            source,
+        })?;
     let size = file.metadata().map(|m| m.len()).unwrap_or(0);
     let bar = crate::progress::bytes(size, "monitoring");
     let file = bar.wrap_read(file);
     let mut monitor = Monitor::new(det)?.with_dropouts();
-    lti::atomic::write_with(out_path, |w| -> anyhow::Result<()> {
+    files::atomic::write_with(out_path, |w| -> anyhow::Result<()> {
         let mut sink = crate::cmd::stream::Sink {
             out: w,
             flush_each_row: false,
@@ -200,7 +201,7 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
 /// the whole-record path (plot, truth, delivered fraction, MAT, --columns) needs every value:
 /// say so beside the file's row and column.
 fn dropout_advice(e: anyhow::Error, det: &Detector) -> anyhow::Error {
-    use lti::record::RecordError;
+    use files::record::RecordError;
     let column = match e.downcast_ref::<RecordError>() {
         Some(RecordError::NotNumber { column, value, .. }) if value.trim().is_empty() => column,
         Some(RecordError::NonFinite { column, .. }) => column,

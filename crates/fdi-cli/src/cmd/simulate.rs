@@ -2,7 +2,7 @@
 
 use crate::args::{Measure, SimulateArgs, Testbed};
 use anyhow::Context;
-use lti::model_file::ModelFile;
+use files::model_file::ModelFile;
 use std::path::Path;
 use testbeds::faults::FaultInterval;
 use usecases::scenario::{self, Scenario, ScenarioError};
@@ -135,7 +135,7 @@ pub fn write_record(
     let mut cols: Vec<&[f64]> = vec![t];
     cols.extend(inputs.iter().map(Vec::as_slice));
     cols.extend(outputs.iter().map(Vec::as_slice));
-    lti::record::write_csv(path, &header, &cols)
+    files::record::write_csv(path, &header, &cols)
         .with_context(|| format!("writing {}", path.display()))
 }
 
@@ -155,7 +155,7 @@ pub fn write_truth(
     let text =
         serde_json::to_string_pretty(&serde_json::json!({"faults": faults, "modes": modes}))?
             + "\n";
-    lti::atomic::write_string(path, &text).with_context(|| format!("writing {}", path.display()))
+    files::atomic::write_string(path, &text).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Adds the sensor faults to a truth file just written:
@@ -182,5 +182,5 @@ fn add_sensor_truth(
         .collect();
     truth["sensor_faults"] = serde_json::Value::Array(list);
     let text = serde_json::to_string_pretty(&truth)? + "\n";
-    lti::atomic::write_string(path, &text).with_context(|| format!("writing {}", path.display()))
+    files::atomic::write_string(path, &text).with_context(|| format!("writing {}", path.display()))
 }

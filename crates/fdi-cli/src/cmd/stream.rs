@@ -11,7 +11,7 @@
 
 use crate::args::MonitorArgs;
 use anyhow::Context;
-use lti::record::{
+use files::record::{
     csv_error, csv_reader, format_number, header_column, is_time_name, parse_field, read_header,
     RecordError,
 };

@@ -1,9 +1,9 @@
 //! `fdi synthesize`.
 
 use crate::args::SynthesizeArgs;
+use files::model_file::ModelFile;
 use imatrix::check::{Problem, Severity};
 use imatrix::SynthesisParams;
-use lti::model_file::ModelFile;
 use monitoring::alarm::CalibrationParams;
 use usecases::detector::{BuildError, Built, DetectorOptions, Healthy};
 

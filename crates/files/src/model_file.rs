@@ -12,8 +12,8 @@
 //! `"version"` field, when present, must be [`MODEL_FILE_VERSION`].
 
 use crate::atomic;
-use crate::{ModelError, StateSpace};
 use faer::Mat;
+use lti::{ModelError, StateSpace};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;

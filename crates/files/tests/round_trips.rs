@@ -1,8 +1,8 @@
 //! Property tests: what fdi writes, fdi reads back exactly.
 
 use faer::Mat;
-use lti::model_file::ModelFile;
-use lti::record::{write_csv_to, Record};
+use files::model_file::ModelFile;
+use files::record::{write_csv_to, Record};
 use lti::StateSpace;
 use proptest::prelude::*;
 use std::path::Path;

@@ -1,0 +1,10 @@
+//! fdi's files: what every command reads and writes, apart from the model types of [`lti`].
+//!
+//! - [`record`]: the data CSV (a header of channel names, one row per sample) and MAT records;
+//! - [`model_file`]: the model file (JSON) every fdi command reads and writes;
+//! - [`atomic`]: output files written to a temporary file and renamed when complete.
+#![deny(missing_docs)]
+
+pub mod atomic;
+pub mod model_file;
+pub mod record;
