@@ -79,6 +79,9 @@ class Monitored:
     delivered_lo: Optional[np.ndarray]
     delivered_hi: Optional[np.ndarray]
     summary: dict[str, Any]
+    structure: Optional[dict[str, Any]]
+    """With the drift tracked: {"frequency_scale", "alarms": [{"start", "end", "kind",
+    "frequency_scale"}], "t", "scale", "ci_low", "ci_high"} (arrays, one row per update)."""
 
 class Stream:
     """Sample-by-sample monitoring."""
@@ -87,11 +90,13 @@ class Stream:
     alarms: Optional[dict[str, Any]]
     summary: dict[str, Any]
     delivered: list[Optional[float]]
+    structure: Optional[dict[str, Any]]
     def push(
         self, inputs: Sequence[float], outputs: Sequence[float], t: Optional[float] = None
     ) -> Optional[dict[str, Any]]:
         """None until p + 1 samples, then {"t", "residuals", "levels", "changes",
-        "sensor_changes"}."""
+        "sensor_changes", "frequency_scale" (None without drift tracking),
+        "structure_change" ("on", "off" or None)}."""
 
 class Detector:
     """One detection equation per actuator (Eqs. 9-16) and, once calibrated, its alarm
@@ -123,8 +128,12 @@ class Detector:
         *,
         t: Optional[ArrayLike] = None,
         t0: float = 0.0,
+        drift: bool = True,
+        drift_range: float = 0.05,
     ) -> Monitored: ...
-    def stream(self, *, t0: float = 0.0) -> Stream: ...
+    def stream(
+        self, *, t0: float = 0.0, drift: bool = True, drift_range: float = 0.05
+    ) -> Stream: ...
     def to_dict(self) -> dict[str, Any]: ...
     def save(self, path: Path) -> None: ...
     @staticmethod
@@ -201,6 +210,8 @@ def simulate(
     seed: int = 1,
     measure: str = "displacement",
     sensor_faults: Optional[Sequence[str]] = None,
+    frequency_scale: Optional[float] = None,
+    damage: Optional[Sequence[Union[str, tuple[int, float]]]] = None,
 ) -> dict[str, Any]:
     """"truss" or "smd": {"t", "inputs", "outputs", "input_names", "output_names", "dt",
-    "faults", "model"} (and "fe_modes" for the truss)."""
+    "faults", "model"} (and "fe_modes" for the truss; "structure" for a changed one)."""

@@ -718,6 +718,7 @@ pub fn design(
             calibration: params.calibration.clone(),
             min_contrast: params.min_contrast,
             strict: false,
+            ..DetectorOptions::default()
         },
     )?;
     let mut detector = built.detector;

@@ -98,6 +98,16 @@ pub struct SimulateArgs {
     /// Also write the fault intervals and the FE modes (truss) as JSON.
     #[arg(long, value_name = "TRUTH.json")]
     pub truth_out: Option<PathBuf>,
+    /// Every natural frequency of the truss times S (every stiffness times S^2, damping
+    /// ratios and mode shapes kept: a warm day is about 0.98-0.995), e.g. 0.99
+    #[arg(long, value_name = "S")]
+    pub frequency_scale: Option<f64>,
+    /// A truss member at FACTOR of its stiffness, MEMBER:FACTOR, e.g. 45:0.7 (member 45 is
+    /// the root longeron under the shakers and sensors; bay s's eight members start at
+    /// 45 + 8 s, corner c's longeron at 45 + 8 s + 2 c, its face diagonal after it; members
+    /// 0-44 are the stations' battens and diagonals); repeat the flag for several
+    #[arg(long, value_name = "MEMBER:FACTOR")]
+    pub damage: Vec<String>,
     /// Random seed of the commanded inputs and the noise.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seed: u64,
@@ -118,6 +128,15 @@ pub enum Testbed {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum DriftArg {
+    /// Follow the drift when the detector can.
+    On,
+    /// The detectors as identified.
+    Off,
+}
+
+/// What the outputs of the test bed measure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Measure {
     /// Mass displacements (D = 0).
     Displacement,
@@ -373,6 +392,20 @@ pub struct MonitorArgs {
     /// residual while failed against its level while healthy, and shade them in the plot.
     #[arg(long, value_name = "TRUTH.json")]
     pub truth: Option<PathBuf>,
+    /// Follow the structure's drift (method.md section 9): estimate the frequency scale
+    /// from the data and run the detectors synthesized at it, with a structure alarm when it
+    /// leaves the healthy range; the first 4 s find the scale (alarms wait for it). Needs a
+    /// detector with a drift model and a calibration (`fdi synthesize --calibrate` and `fdi
+    /// design` write both); `off` monitors with the detectors as identified
+    #[arg(long, value_enum, default_value_t = DriftArg::On)]
+    pub drift: DriftArg,
+    /// Largest drift followed: frequency scales within 1 +- R
+    #[arg(long, value_name = "R", default_value_t = 0.05)]
+    pub drift_range: f64,
+    /// Write the tracked frequency scale as CSV: t, frequency_scale, ci_low, ci_high (one
+    /// row per update, every 0.5 s)
+    #[arg(long, value_name = "SCALE.csv")]
+    pub structure: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

@@ -457,3 +457,30 @@ fn rate(hz: f64) -> String {
     let s = format!("{hz:.6}");
     s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
+
+/// The drift tracking's result: the record's frequency scale and the structure alarms.
+pub fn structure(structure: Option<&monitoring::monitor::Structure>) {
+    let Some(s) = structure else {
+        return;
+    };
+    let alarms: Vec<String> = s
+        .alarms
+        .iter()
+        .map(|a| {
+            let end = a.end.map_or("on".to_string(), |e| format!("{e:.3}"));
+            format!(
+                "{:.3}-{end} ({}, scale {:.5})",
+                a.start, a.kind, a.frequency_scale
+            )
+        })
+        .collect();
+    println!(
+        "structure: frequency scale {:.5} (median of the tracked scale; 1 = as identified); structure alarms: {}",
+        s.frequency_scale,
+        if alarms.is_empty() {
+            "none".to_string()
+        } else {
+            alarms.join(", ")
+        }
+    );
+}

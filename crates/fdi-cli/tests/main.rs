@@ -7,6 +7,7 @@ mod cli_reference;
 mod common;
 mod delivered;
 mod design;
+mod drift;
 mod identify;
 mod limits;
 mod real_records;

@@ -6,7 +6,8 @@ use crate::arrays::{self, error, fail};
 use crate::model::Model;
 use monitoring::alarm::{AlarmChange, CalibrationParams};
 use monitoring::isolation::SensorChange;
-use monitoring::monitor::{Events, Monitor, Monitored as Run, Time};
+use monitoring::drift::DriftOptions;
+use monitoring::monitor::{Events, Monitor, Monitored as Run, Structure, Time};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -93,19 +94,57 @@ impl Detector {
         Ok(recs)
     }
 
-    /// Monitors each record from `t0`.
-    fn run(&self, py: Python<'_>, recs: &arrays::Records, t0: f64) -> PyResult<Vec<Run>> {
+    /// Monitors each record from `t0`, following the drift with `drift`.
+    fn run(
+        &self,
+        py: Python<'_>,
+        recs: &arrays::Records,
+        t0: f64,
+        drift: Option<DriftOptions>,
+    ) -> PyResult<Vec<Run>> {
         let det = &self.det;
         let (u, y) = recs.io();
         py.detach(|| {
             u.iter()
                 .zip(&y)
                 .map(|(u, y)| {
-                    monitoring::monitor::monitor(det, Time::Uniform { t0, dt: det.dt }, y, u)
+                    monitoring::monitor::monitor_with(
+                        det,
+                        Time::Uniform { t0, dt: det.dt },
+                        y,
+                        u,
+                        drift,
+                    )
                 })
                 .collect::<Result<Vec<_>, _>>()
         })
         .map_err(fail)
+    }
+}
+
+/// The tracking `drift=` and `drift_range=` ask for.
+fn drift_options(drift: bool, range: f64) -> PyResult<Option<DriftOptions>> {
+    if !drift {
+        return Ok(None);
+    }
+    let opts = DriftOptions {
+        range,
+        ..DriftOptions::default()
+    };
+    opts.validate()
+        .map_err(|e| error(format!("drift_range: {e}")))?;
+    Ok(Some(opts))
+}
+
+impl Detector {
+    /// The detector monitoring decides with: with the drift tracked, its calibration learnt
+    /// with it.
+    fn view(&self, drift: Option<DriftOptions>) -> monitoring::Detector {
+        if drift.is_some() {
+            self.det.tracking()
+        } else {
+            self.det.clone()
+        }
     }
 }
 
@@ -260,7 +299,13 @@ impl Detector {
     /// statistic, the alarms (the CLI's events file as dicts) and the delivered fraction of
     /// each actuator. Times are the record's time stamps `t` (checked against the
     /// detector's sample time, as a CSV's time column is) or, without them, `t0 + k dt`.
-    #[pyo3(signature = (inputs, outputs, *, t=None, t0=0.0))]
+    /// `drift=True` (the default) follows the structure's drift when the detector can (a
+    /// drift model and a calibration: what `fdi.synthesize` + `Detector.calibrate` and
+    /// `fdi.design` give): the frequency scale is tracked within `1 +- drift_range` and the
+    /// result's `structure` holds it; `drift=False` monitors with the detectors as
+    /// identified.
+    #[pyo3(signature = (inputs, outputs, *, t=None, t0=0.0, drift=true, drift_range=0.05))]
+    #[allow(clippy::too_many_arguments)]
     fn monitor(
         &self,
         py: Python<'_>,
@@ -268,10 +313,14 @@ impl Detector {
         outputs: &Bound<'_, PyAny>,
         t: Option<&Bound<'_, PyAny>>,
         t0: f64,
+        drift: bool,
+        drift_range: f64,
     ) -> PyResult<Monitored> {
         if !t0.is_finite() {
             return Err(error(format!("t0 = {t0}: not a finite time")));
         }
+        let drift = drift_options(drift, drift_range)?;
+        let view = self.view(drift);
         let recs = self.records(py, inputs, outputs)?;
         if recs.inputs.len() != 1 {
             return Err(error(
@@ -279,8 +328,8 @@ impl Detector {
             ));
         }
         let Some(t) = t else {
-            let out = self.run(py, &recs, t0)?.remove(0);
-            return Monitored::new(py, &self.det, out);
+            let out = self.run(py, &recs, t0, drift)?.remove(0);
+            return Monitored::new(py, &view, out);
         };
         let mut stamps = arrays::columns(py, t, "t")?;
         if stamps.len() != 1 {
@@ -290,20 +339,29 @@ impl Detector {
         let det = &self.det;
         let (u, y) = recs.io();
         let out = py
-            .detach(|| monitoring::monitor::monitor(det, Time::Stamps(&stamps), &y[0], &u[0]))
+            .detach(|| {
+                monitoring::monitor::monitor_with(det, Time::Stamps(&stamps), &y[0], &u[0], drift)
+            })
             .map_err(fail)?;
-        Monitored::new(py, &self.det, out)
+        Monitored::new(py, &view, out)
     }
 
-    /// A sample-by-sample monitor (constant memory and work per sample).
-    #[pyo3(signature = (*, t0=0.0))]
-    fn stream(&self, t0: f64) -> PyResult<Stream> {
+    /// A sample-by-sample monitor (constant memory and work per sample); `drift` and
+    /// `drift_range` as for `monitor` (the first 4 s find the scale; alarms wait for it).
+    #[pyo3(signature = (*, t0=0.0, drift=true, drift_range=0.05))]
+    fn stream(&self, t0: f64, drift: bool, drift_range: f64) -> PyResult<Stream> {
         if !t0.is_finite() {
             return Err(error(format!("t0 = {t0}: not a finite time")));
         }
+        let drift = drift_options(drift, drift_range)?;
+        let view = self.view(drift);
+        let mut monitor = Monitor::new(&view).map_err(fail)?.with_dropouts();
+        if let Some(opts) = drift {
+            monitor = monitor.with_drift(&view, opts).map_err(fail)?;
+        }
         Ok(Stream {
-            monitor: Monitor::new(&self.det).map_err(fail)?.with_dropouts(),
-            det: self.det.clone(),
+            monitor,
+            det: view,
             t0,
         })
     }
@@ -360,6 +418,25 @@ pub struct Monitored {
     pub delivered_hi: Option<Py<PyArray2<f64>>>,
     /// `{"rows", "rms", "max_abs"}` of the residuals.
     pub summary: Py<PyAny>,
+    /// With the drift tracked: `{"frequency_scale", "alarms", "t", "scale", "ci_low",
+    /// "ci_high"}` (the record's median scale, the structure alarms of kind `drift`, and the
+    /// scale at each update with its 95% interval); else `None`.
+    pub structure: Option<Py<PyAny>>,
+}
+
+/// The drift tracking's result as a dict.
+fn structure_dict<'py>(py: Python<'py>, s: &Structure) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("frequency_scale", s.frequency_scale)?;
+    d.set_item("alarms", arrays::to_python(py, &s.alarms)?)?;
+    let col = |f: fn(&monitoring::drift::ScalePoint) -> f64| {
+        s.series.iter().map(f).collect::<Vec<f64>>().into_pyarray(py)
+    };
+    d.set_item("t", col(|p| p.t))?;
+    d.set_item("scale", col(|p| p.scale))?;
+    d.set_item("ci_low", col(|p| p.ci[0]))?;
+    d.set_item("ci_high", col(|p| p.ci[1]))?;
+    Ok(d)
 }
 
 impl Monitored {
@@ -377,8 +454,9 @@ impl Monitored {
         };
         let alarms = match (&det.calibration, &out.alarms) {
             (Some(cal), Some(found)) => {
-                let events =
-                    Events::new(cal, found).with_sensors(det, out.sensor_alarms.as_deref());
+                let events = Events::new(cal, found)
+                    .with_sensors(det, out.sensor_alarms.as_deref())
+                    .with_structure(out.structure.as_ref());
                 Some(arrays::from_json(py, &events.to_json())?.unbind())
             }
             _ => None,
@@ -395,6 +473,10 @@ impl Monitored {
                 .map(|l| arrays::columns_to_numpy(py, l).unbind()),
             alarms,
             summary: arrays::to_python(py, &out.summary)?.unbind(),
+            structure: match &out.structure {
+                Some(s) => Some(structure_dict(py, s)?.into_any().unbind()),
+                None => None,
+            },
         })
     }
 }
@@ -479,6 +561,11 @@ impl Stream {
             sensors.append(c)?;
         }
         out.set_item("sensor_changes", sensors)?;
+        out.set_item("frequency_scale", step.scale)?;
+        out.set_item(
+            "structure_change",
+            step.structure_change.map(|on| if on { "on" } else { "off" }),
+        )?;
         Ok(Some(out))
     }
 
@@ -495,11 +582,20 @@ impl Stream {
         match (&self.det.calibration, self.monitor.alarms()) {
             (Some(cal), Some(found)) => {
                 let events = Events::new(cal, &found)
-                    .with_sensors(&self.det, self.monitor.sensor_alarms().as_deref());
+                    .with_sensors(&self.det, self.monitor.sensor_alarms().as_deref())
+                    .with_structure(Structure::of(&self.monitor).as_ref());
                 Ok(Some(arrays::from_json(py, &events.to_json())?))
             }
             _ => Ok(None),
         }
+    }
+
+    /// With the drift tracked: the structure so far, as `Monitored.structure`; else `None`.
+    #[getter]
+    fn structure<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        Structure::of(&self.monitor)
+            .map(|s| structure_dict(py, &s))
+            .transpose()
     }
 
     /// `{"rows", "rms", "max_abs"}` of the residuals so far.

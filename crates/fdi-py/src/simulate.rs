@@ -19,10 +19,11 @@ fn words(e: ScenarioError) -> PyErr {
             if force { "force_noise" } else { "noise" }
         )),
         ScenarioError::Band(m) => error(format!("band: {m}")),
+        ScenarioError::Structure(m) => error(format!("frequency_scale / damage: {m}")),
         ScenarioError::NotForTestbed { setting, .. } => error(match setting {
             Setting::Measure => "measure applies to smd only: the truss has accelerometers",
-            Setting::ForceNoise | Setting::Band | Setting::SensorFaults => {
-                "force_noise, band and sensor_faults apply to the truss only"
+            Setting::ForceNoise | Setting::Band | Setting::SensorFaults | Setting::Structure => {
+                "force_noise, band, sensor_faults, frequency_scale and damage apply to the truss only"
             }
         }),
         other => error(other.to_string()),
@@ -66,11 +67,16 @@ fn fault(item: &Bound<'_, PyAny>, inputs: &[String]) -> PyResult<FaultInterval> 
 /// applies the paper's failure profile; `faults` adds intervals where an actuator delivers
 /// a fraction of its command (0: off); `sensor_faults` (truss) makes sensors fail, the CLI's
 /// `--sensor-fault` form (`"a2:5-15:gain=0.3"`, `dead`, `stuck`, `offset=V`, `clip=V`, `dropout`:
-/// NaN). Returns a dict: `t`, `inputs` (N x r, the commanded
+/// NaN). `frequency_scale` (truss) multiplies every natural frequency (every stiffness by its
+/// square, damping ratios kept); `damage` (truss) is a list of `"MEMBER:FACTOR"` (the CLI's
+/// `--damage`, e.g. `"45:0.7"`, member 45 the root longeron) or `(member, factor)`.
+/// Returns a dict: `t`, `inputs` (N x r, the commanded
 /// forces), `outputs` (N x q), `input_names`, `output_names`, `dt`, `model` (the exact
-/// model) and `truth` (`{"faults": [...]}`, and the truss's FE modes).
+/// model), `faults` (the fault intervals), the truss's `fe_modes` and, for a changed
+/// structure, `structure` (`frequency_scale`, `damage`, `bending_modes`: as built and as
+/// simulated).
 #[pyfunction]
-#[pyo3(signature = (testbed, *, seconds=50.0, noise=None, force_noise=None, band=None, faults=None, faulty=false, seed=1, measure="displacement", sensor_faults=None))]
+#[pyo3(signature = (testbed, *, seconds=50.0, noise=None, force_noise=None, band=None, faults=None, faulty=false, seed=1, measure="displacement", sensor_faults=None, frequency_scale=None, damage=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -84,6 +90,8 @@ pub fn simulate<'py>(
     seed: u64,
     measure: &str,
     sensor_faults: Option<Vec<String>>,
+    frequency_scale: Option<f64>,
+    damage: Option<Vec<Bound<'py, PyAny>>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let testbed = match testbed {
         "smd" => Testbed::Smd,
@@ -117,6 +125,26 @@ pub fn simulate<'py>(
                 .map_err(|e| error(format!("sensor_faults: {e}")))
         })
         .collect::<PyResult<Vec<_>>>()?;
+    let damage = damage
+        .iter()
+        .flatten()
+        .map(|d| {
+            if let Ok(text) = d.extract::<String>() {
+                testbeds::truss::Structure::parse_damage(&text)
+                    .map_err(|e| error(format!("damage: {e}")))
+            } else {
+                d.extract::<(usize, f64)>().map_err(|_| {
+                    error(format!(
+                        "damage: {d}: expected \"MEMBER:FACTOR\" or (member, factor)"
+                    ))
+                })
+            }
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    let structure = testbeds::truss::Structure {
+        frequency_scale: frequency_scale.unwrap_or(1.0),
+        damage,
+    };
     let scenario = Scenario {
         testbed,
         seconds,
@@ -127,6 +155,7 @@ pub fn simulate<'py>(
         faults: fault_list,
         sensor_faults: sensor_list,
         acceleration,
+        structure,
         seed,
     };
     let sim = py
@@ -137,7 +166,12 @@ pub fn simulate<'py>(
     if testbed == Testbed::Truss {
         out.set_item("fe_modes", arrays::to_python(py, &sim.fe_modes)?)?;
     }
-    let (inputs, outputs, model, fault_list) = (sim.inputs, sim.outputs, sim.model, sim.faults);
+    let (inputs, outputs, model, fault_list) = (
+        sim.inputs.clone(),
+        sim.outputs.clone(),
+        sim.model.clone(),
+        sim.faults.clone(),
+    );
     let dt = model.dt();
     let truth = PyList::empty(py);
     for f in &fault_list {
@@ -154,6 +188,9 @@ pub fn simulate<'py>(
     out.set_item("output_names", model.outputs().to_vec())?;
     out.set_item("dt", dt)?;
     out.set_item("faults", truth)?;
+    if let Some(structure) = &sim.structure {
+        out.set_item("structure", arrays::to_python(py, structure)?)?;
+    }
     out.set_item(
         "model",
         Py::new(

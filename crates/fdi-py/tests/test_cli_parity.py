@@ -58,19 +58,34 @@ def test_residuals_and_alarms_are_the_cli_ones(truss, fdi_bin):
     run(fdi_bin, "identify", files["h1"], "--inputs", "u1,u2", "--outputs", "a1,a4", "--observer-order", "100", "--out", model_json)
     run(fdi_bin, "synthesize", model_json, "--calibrate", files["h2"], "--out", det_json)
     res_csv, events_json = d / "res.csv", d / "events.json"
+    off_csv, off_json = d / "off.csv", d / "off.json"
     run(fdi_bin, "monitor", det_json, files["f"], "--out", res_csv, "--events", events_json)
+    run(fdi_bin, "monitor", det_json, files["f"], "--out", off_csv, "--events", off_json, "--drift", "off")
     _, cli_res = read_csv(res_csv)
+    _, cli_off = read_csv(off_csv)
     _, rec = read_csv(files["f"])
     det = fdi.Detector.load(det_json)
     u, y = columns(rec, INPUTS), columns(rec, OUTPUTS)
+    # The detection equations as identified: the CLI's residuals without the drift tracked.
     e = det.residuals(u, y)
     assert e.shape == (len(rec["t"]) - det.horizon, 2)
     for k, name in enumerate(INPUTS):
-        rms = np.sqrt(np.mean(cli_res[name] ** 2))
-        assert np.max(np.abs(e[:, k] - cli_res[name])) <= 1e-9 * rms
+        rms = np.sqrt(np.mean(cli_off[name] ** 2))
+        assert np.max(np.abs(e[:, k] - cli_off[name])) <= 1e-9 * rms
+    off = det.monitor(u, y, t=rec["t"], drift=False)
+    assert np.array_equal(off.residuals, e)
+    assert off.structure is None
+    with open(off_json) as f:
+        assert off.alarms == json.load(f)
+    # With the drift tracked (the default), the CLI's residuals, scale and events.
     out = det.monitor(u, y, t=rec["t"])
-    assert np.array_equal(out.residuals, e)
+    for k, name in enumerate(INPUTS):
+        rms = np.sqrt(np.mean(cli_res[name] ** 2))
+        assert np.max(np.abs(out.residuals[:, k] - cli_res[name])) <= 1e-9 * rms
+    assert not np.array_equal(out.residuals, e)
     assert np.array_equal(out.t, cli_res["t"])
+    assert abs(out.structure["frequency_scale"] - 1.0) < 2e-3
+    assert len(out.structure["t"]) == len(out.structure["scale"]) > 10
     # Without time stamps the times are t0 + k dt.
     assert np.allclose(det.monitor(u, y).t, cli_res["t"], rtol=0, atol=1e-9)
     with open(events_json) as f:

@@ -218,6 +218,27 @@ impl ResidualFilter {
         })
     }
 
+    /// Filters on with other equations of the same shape (horizon, outputs, inputs): the
+    /// history is kept, so the next sample's residual is the new equations' on the same
+    /// data (how a monitor follows the structure's drift).
+    pub fn set_equations(&mut self, det: &Equations) -> Result<(), FilterError> {
+        det.validate().map_err(FilterError::InvalidDetector)?;
+        let layout = Layout::new(det);
+        if (layout.len, layout.q, layout.r) != (self.layout.len, self.layout.q, self.layout.r) {
+            return Err(FilterError::InvalidDetector(format!(
+                "equations of horizon {}, {} outputs and {} inputs for a filter of horizon {}, {} and {}",
+                layout.len - 1,
+                layout.q,
+                layout.r,
+                self.layout.len - 1,
+                self.layout.q,
+                self.layout.r
+            )));
+        }
+        self.layout = layout;
+        Ok(())
+    }
+
     /// Forgets the history (the next `p` pushes return `None` again).
     pub fn reset(&mut self) {
         self.end = 0;

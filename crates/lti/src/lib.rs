@@ -10,6 +10,7 @@
 //!   ([`StateSpace::simulate`]);
 //! - [`zoh`]: exact zero-order-hold discretisation of a continuous model through the matrix
 //!   exponential of the augmented matrix;
+//! - [`drift`]: the model at another frequency scale (stiffness drift, method.md section 9);
 //! - [`kernel`]: the inner product the residual filters and OKID's correlations share;
 //! - [`search`]: the bisection behind the limits that errors report.
 //!
@@ -36,6 +37,7 @@
 //! `files` crate.
 #![deny(missing_docs)]
 
+pub mod drift;
 mod error;
 pub mod kernel;
 pub mod resample;

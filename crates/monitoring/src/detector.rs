@@ -34,6 +34,10 @@ pub struct Detector {
     /// or none.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sensor_banks: Vec<SensorBank>,
+    /// The model in modal form, for following the structure's drift ([`crate::drift`]);
+    /// none in detector files written before it, or for a model without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drift: Option<crate::drift::DriftModel>,
 }
 
 /// The detectors of the model without one sensor, as the detector file keeps them.
@@ -62,7 +66,24 @@ impl From<Equations> for Detector {
             calibration: None,
             design: None,
             sensor_banks: Vec::new(),
+            drift: None,
         }
+    }
+}
+
+impl Detector {
+    /// The detector as the tracking monitor decides with: its calibration (and its banks')
+    /// replaced by the one learnt with the drift tracked ([`crate::drift::TrackedCalibration`]),
+    /// when it has one; otherwise a copy of itself.
+    pub fn tracking(&self) -> Detector {
+        let mut det = self.clone();
+        if let Some(tc) = self.drift.as_ref().and_then(|d| d.calibration.as_ref()) {
+            det.calibration = Some(tc.calibration.clone());
+            for (b, c) in det.sensor_banks.iter_mut().zip(&tc.sensor_banks) {
+                b.detector.calibration = Some(c.clone());
+            }
+        }
+        det
     }
 }
 
@@ -158,6 +179,22 @@ impl Detector {
     /// message for the first problem.
     pub fn validate(&self) -> Result<(), String> {
         self.equations.validate()?;
+        if let Some(d) = &self.drift {
+            d.validate(&self.equations)?;
+            if let Some(tc) = &d.calibration {
+                if tc.sensor_banks.len() != self.sensor_banks.len() && !tc.sensor_banks.is_empty() {
+                    return Err(format!(
+                        "drift: {} bank calibrations for {} sensor banks",
+                        tc.sensor_banks.len(),
+                        self.sensor_banks.len()
+                    ));
+                }
+                let mut view = self.tracking();
+                view.drift = None;
+                view.validate()
+                    .map_err(|e| format!("drift: calibration: {e}"))?;
+            }
+        }
         let (p, q) = (self.horizon, self.outputs.len());
         if let Some(cal) = &self.calibration {
             let names: Vec<&String> = cal.actuators.iter().map(|a| &a.name).collect();

@@ -24,6 +24,7 @@ pub mod changes;
 mod decision;
 pub mod delivered;
 mod detector;
+pub mod drift;
 pub mod health;
 pub mod healthy;
 pub mod isolation;

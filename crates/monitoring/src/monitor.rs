@@ -42,11 +42,13 @@
 use crate::calibration::Calibration;
 use crate::changes::{Alarm, AlarmChange, SensorAlarm, SensorChange};
 use crate::delivered::Estimate;
+use crate::drift::{self, DriftOptions, Grid, GridError, ScalePoint, StructureAlarm, Tracker};
 use crate::pipeline::{bank_calibrations, Pipeline};
 use crate::Detector;
 use files::record::{check_step, Record, RecordError, TimeStepError, TIME_STEP_TOLERANCE};
 use imatrix::ResidualFilter;
 use serde::Serialize;
+use std::sync::Arc;
 use thiserror::Error;
 
 /// Why monitoring cannot go on.
@@ -124,6 +126,10 @@ pub enum MonitorError {
         /// Horizon.
         p: usize,
     },
+    /// The detectors at a tracked frequency scale could not be built, or the tracking
+    /// settings are invalid.
+    #[error("following the structure's drift: {0}")]
+    Drift(String),
     /// A record could not be used (channel missing, time column, ...).
     #[error(transparent)]
     Record(#[from] RecordError),
@@ -205,6 +211,31 @@ pub struct Step<'a> {
     pub levels: Option<&'a [f64]>,
     /// With calibrated sensor banks: the sensor alarm changes it caused.
     pub sensor_changes: &'a [SensorChange],
+    /// With drift tracking: the frequency scale the detectors ran at for this sample.
+    pub scale: Option<f64>,
+    /// With drift tracking: `Some(true)` if a structure alarm came on at this sample,
+    /// `Some(false)` if one ended.
+    pub structure_change: Option<bool>,
+}
+
+/// The drift tracking of a [`Monitor`] ([`crate::drift`]).
+#[derive(Debug, Clone)]
+struct Tracking {
+    grid: Arc<Grid>,
+    tracker: Tracker,
+    /// Per actuator, `1 / healthy_rms^2` (the search's weights).
+    weight: Vec<f64>,
+    jmax: i64,
+    /// The slopes `de/ds` of the full detectors, on the same history.
+    deriv: ResidualFilter,
+    d: Vec<f64>,
+    /// The slopes of the rows filtered ahead (`[i * n + k]`).
+    ahead_d: Vec<f64>,
+    /// The first search's rows, per channel (outputs, then inputs), and how many it takes.
+    buffer: Vec<Vec<f64>>,
+    acquire_rows: usize,
+    /// Whether the banks follow the scale too.
+    banks: bool,
 }
 
 /// One sensor bank's filter in a [`Monitor`].
@@ -311,6 +342,56 @@ pub struct Monitor {
     started: bool,
     nan_row: Vec<f64>,
     ahead: Ahead,
+    tracking: Option<Box<Tracking>>,
+    /// The last row's residuals and signatures.
+    row_e: Vec<f64>,
+    row_s: Vec<f64>,
+}
+
+/// Gauss-Newton steps from the search's `scale` on the buffered rows (the residuals at the
+/// interpolated scale and their slopes, as the tracker fits them), until the step is below
+/// `1e-6` or after eight.
+fn refine(
+    grid: &Grid,
+    jmax: i64,
+    weight: &[f64],
+    outs: &[&[f64]],
+    ins: &[&[f64]],
+    mut scale: f64,
+) -> Result<f64, GridError> {
+    let h = grid.step();
+    let fail = |j: i64, e: imatrix::FilterError| GridError::Synthesis {
+        scale: grid.scale(j),
+        message: e.to_string(),
+    };
+    for _ in 0..8 {
+        let j = (((scale - 1.0) / h).floor() as i64).clamp(-jmax, jmax - 1);
+        let w = ((scale - grid.scale(j)) / h).clamp(0.0, 1.0);
+        let lo =
+            imatrix::residuals(&grid.point(j, false)?.full, outs, ins).map_err(|e| fail(j, e))?;
+        let hi = imatrix::residuals(&grid.point(j + 1, false)?.full, outs, ins)
+            .map_err(|e| fail(j + 1, e))?;
+        let (mut ed, mut dd) = (0.0, 0.0);
+        for ((l, u), wt) in lo.iter().zip(&hi).zip(weight) {
+            for (a, b) in l.iter().zip(u) {
+                let d = (b - a) / h;
+                let e = a + w * (b - a);
+                ed += wt * e * d;
+                dd += wt * d * d;
+            }
+        }
+        if dd.is_nan() || dd <= 0.0 {
+            break;
+        }
+        // One grid step at most per iteration, within the range.
+        let step = (-ed / dd).clamp(-h, h);
+        let lim = jmax as f64 * h;
+        scale = (scale + step).clamp(1.0 - lim, 1.0 + lim);
+        if step.abs() < 1e-6 {
+            break;
+        }
+    }
+    Ok(scale)
 }
 
 /// Rows filtered ahead by [`Monitor::prefilter`], consumed by [`Monitor::push`].
@@ -396,7 +477,146 @@ impl Monitor {
                 row_s: vec![0.0; r],
                 ..Ahead::default()
             },
+            tracking: None,
+            row_e: vec![0.0; r],
+            row_s: vec![0.0; r],
         })
+    }
+
+    /// Follows the structure's drift ([`crate::drift`]): needs a detector with a drift model
+    /// and a calibration; without them the monitor is returned as it was (see
+    /// [`Monitor::is_tracking`]). Call before the first push.
+    pub fn with_drift(mut self, det: &Detector, opts: DriftOptions) -> Result<Self, MonitorError> {
+        opts.validate().map_err(MonitorError::Drift)?;
+        if det.drift.is_none() || det.calibration.is_none() {
+            return Ok(self);
+        }
+        // Decisions with the calibration learnt with the drift tracked, when there is one.
+        let det = &det.tracking();
+        let (Some(model), Some(cal)) = (&det.drift, &det.calibration) else {
+            return Ok(self);
+        };
+        self.pipeline = Some(Pipeline::new(det, cal));
+        let grid = Grid::new(det, opts.step).map_err(MonitorError::Drift)?;
+        let deriv =
+            ResidualFilter::new(det).map_err(|e| MonitorError::InvalidDetector(e.to_string()))?;
+        let q_r = self.q + self.r;
+        self.tracking = Some(Box::new(Tracking {
+            grid: Arc::new(grid),
+            tracker: Tracker::new(opts, cal, det.dt, model.healthy),
+            weight: cal
+                .actuators
+                .iter()
+                .map(|a| 1.0 / (a.healthy_rms * a.healthy_rms).max(1e-300))
+                .collect(),
+            jmax: ((opts.range / opts.step) + 1e-9).floor().max(1.0) as i64,
+            deriv,
+            d: vec![0.0; self.r],
+            ahead_d: Vec::new(),
+            buffer: vec![Vec::new(); q_r],
+            acquire_rows: ((opts.acquire / det.dt).round() as usize).max(1) + det.horizon,
+            banks: self.banks.is_some(),
+        }));
+        Ok(self)
+    }
+
+    /// Whether the monitor follows the drift.
+    pub fn is_tracking(&self) -> bool {
+        self.tracking.is_some()
+    }
+
+    /// With drift tracking: the scale the detectors run at.
+    pub fn scale(&self) -> Option<f64> {
+        self.tracking.as_ref().map(|t| t.tracker.scale())
+    }
+
+    /// With drift tracking: the scale at each update so far (the first at the end of the
+    /// first search).
+    pub fn scale_series(&self) -> Option<&[ScalePoint]> {
+        self.tracking.as_ref().map(|t| t.tracker.series())
+    }
+
+    /// With drift tracking: the latest estimate's 95% interval.
+    pub fn scale_ci(&self) -> Option<[f64; 2]> {
+        self.tracking.as_ref().map(|t| t.tracker.ci())
+    }
+
+    /// With drift tracking (and a healthy range): the structure alarms so far.
+    pub fn structure_alarms(&self) -> Option<Vec<StructureAlarm>> {
+        self.tracking.as_ref().map(|t| t.tracker.alarms())
+    }
+
+    /// The signatures of the last row that had residuals.
+    pub fn signatures(&self) -> &[f64] {
+        &self.row_s
+    }
+
+    /// With calibrated sensor banks: each bank's residuals after the last row, if it has
+    /// them.
+    pub fn bank_residuals(&self) -> Option<(&[Vec<f64>], &[bool])> {
+        self.banks.as_ref().map(|b| (&b.e[..], &b.ready[..]))
+    }
+
+    /// Loads the detectors at scale `s` (interpolated between the grid points around it)
+    /// into the filters.
+    fn set_scale(&mut self, s: f64) -> Result<(), MonitorError> {
+        let Some(tr) = self.tracking.as_mut() else {
+            return Ok(());
+        };
+        let grid = tr.grid.clone();
+        let h = grid.step();
+        let j = (((s - 1.0) / h).floor() as i64).clamp(-tr.jmax, tr.jmax - 1);
+        let w = ((s - grid.scale(j)) / h).clamp(0.0, 1.0);
+        let err = |e: GridError| MonitorError::Drift(e.to_string());
+        let lo = grid.point(j, tr.banks).map_err(err)?;
+        let hi = grid.point(j + 1, tr.banks).map_err(err)?;
+        let filter_err = |e: imatrix::FilterError| MonitorError::Drift(e.to_string());
+        self.filter
+            .set_equations(&drift::blend(&lo.full, &hi.full, w))
+            .map_err(filter_err)?;
+        tr.deriv
+            .set_equations(&drift::slope(&lo.full, &hi.full, h))
+            .map_err(filter_err)?;
+        if let Some(banks) = self.banks.as_mut() {
+            for (b, f) in banks.banks.iter_mut().enumerate() {
+                if let (Some(l), Some(u)) = (lo.banks.get(b), hi.banks.get(b)) {
+                    f.filter
+                        .set_equations(&drift::blend(l, u, w))
+                        .map_err(filter_err)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The first search over the buffered rows: the scale of least pooled residual energy.
+    fn acquire(&mut self, t: f64) -> Result<(), MonitorError> {
+        let Some(tr) = self.tracking.as_mut() else {
+            return Ok(());
+        };
+        let q = self.q;
+        let buffer = std::mem::take(&mut tr.buffer);
+        let outs: Vec<&[f64]> = buffer[..q].iter().map(Vec::as_slice).collect();
+        let ins: Vec<&[f64]> = buffer[q..].iter().map(Vec::as_slice).collect();
+        let grid = tr.grid.clone();
+        let weight = tr.weight.clone();
+        let scale = drift::search(tr.jmax, grid.step(), |j| {
+            let point = grid.point(j, false)?;
+            let e =
+                imatrix::residuals(&point.full, &outs, &ins).map_err(|e| GridError::Synthesis {
+                    scale: grid.scale(j),
+                    message: e.to_string(),
+                })?;
+            Ok(e.iter()
+                .zip(&weight)
+                .map(|(e, w)| w * e.iter().map(|v| v * v).sum::<f64>())
+                .sum())
+        })
+        .map_err(|e| MonitorError::Drift(e.to_string()))?;
+        let scale = refine(&grid, tr.jmax, &weight, &outs, &ins, scale)
+            .map_err(|e| MonitorError::Drift(e.to_string()))?;
+        tr.tracker.set_acquired(t, scale);
+        self.set_scale(scale)
     }
 
     /// Filters the leading rows of `rows` ahead, together (several times faster than one by
@@ -419,13 +639,18 @@ impl Monitor {
         {
             return 0;
         }
+        // With drift tracking the coefficients change only after a block: a block ends at
+        // the row that ends the first search or an update.
+        let limit = match self.tracking.as_ref() {
+            None => imatrix::filter::BLOCK,
+            Some(tr) if !tr.deriv.is_warm() => return 0,
+            Some(tr) if tr.tracker.acquired() => tr.tracker.left_in_update(),
+            Some(tr) => tr.acquire_rows.saturating_sub(tr.buffer[0].len()),
+        }
+        .min(imatrix::filter::BLOCK);
         let mut last_t = self.last_t;
         let mut n = 0;
-        for (k, row) in rows
-            .chunks_exact(width)
-            .take(imatrix::filter::BLOCK)
-            .enumerate()
-        {
+        for (k, row) in rows.chunks_exact(width).take(limit).enumerate() {
             let (t, y, u) = (row[0], &row[1..1 + q], &row[1 + q..]);
             let sample = self.samples + k as u64;
             if y.iter().any(|v| !v.is_finite()) || self.check_at(last_t, sample, t, y, u).is_err() {
@@ -453,6 +678,11 @@ impl Monitor {
         a.e.extend_from_slice(e);
         a.s.clear();
         a.s.extend_from_slice(sig);
+        if let Some(tr) = self.tracking.as_mut() {
+            let (d, _) = tr.deriv.extend(&a.y, &a.u).unwrap_or((&[], &[]));
+            tr.ahead_d.clear();
+            tr.ahead_d.extend_from_slice(d);
+        }
         if let Some(banks) = self.banks.as_mut() {
             a.banks.resize(banks.banks.len(), Vec::new());
             for (b, res) in banks.banks.iter_mut().zip(&mut a.banks) {
@@ -549,22 +779,58 @@ impl Monitor {
         } else if let Some(banks) = self.banks.as_mut() {
             banks.filter(y, u);
         }
+        if let Some(tr) = self.tracking.as_mut() {
+            if !tr.tracker.acquired() {
+                if dropped {
+                    // The first search needs whole rows: it starts again after a dropout.
+                    tr.buffer.iter_mut().for_each(Vec::clear);
+                } else {
+                    for (b, v) in tr.buffer.iter_mut().zip(y.iter().chain(u)) {
+                        b.push(*v);
+                    }
+                }
+            }
+        }
         let filtered = if dropped {
             self.filter.reset();
-            None
+            if let Some(tr) = self.tracking.as_mut() {
+                tr.deriv.reset();
+            }
+            false
         } else if ahead {
-            Some((&self.ahead.row_e[..], &self.ahead.row_s[..]))
+            self.row_e.copy_from_slice(&self.ahead.row_e);
+            self.row_s.copy_from_slice(&self.ahead.row_s);
+            if let Some(tr) = self.tracking.as_mut() {
+                let (n, k) = (self.ahead.n, self.ahead.next - 1);
+                for (i, d) in tr.d.iter_mut().enumerate() {
+                    *d = tr.ahead_d[i * n + k];
+                }
+            }
+            true
         } else {
-            self.filter.push_with_signatures(y, u)
+            if let Some(tr) = self.tracking.as_mut() {
+                if let Some(d) = tr.deriv.push(y, u) {
+                    tr.d.copy_from_slice(d);
+                }
+            }
+            match self.filter.push_with_signatures(y, u) {
+                Some((e, sig)) => {
+                    self.row_e.copy_from_slice(e);
+                    self.row_s.copy_from_slice(sig);
+                    true
+                }
+                None => false,
+            }
         };
         // The model-free checks see every row that is due (from the first full history on).
-        if self.started || filtered.is_some() {
+        if self.started || filtered {
             if let Some(p) = self.pipeline.as_mut() {
                 let changes = p.check_sensors(t, y);
                 self.sensor_changes.extend(changes.iter().cloned());
             }
         }
-        let Some((e, signatures)) = filtered else {
+        let scale = self.scale();
+        if !filtered {
             // A dropout, or refilling after one: the row is due, its residuals are not.
             return Ok(self.started.then_some(Step {
                 t,
@@ -572,35 +838,68 @@ impl Monitor {
                 changes: &[],
                 levels: None,
                 sensor_changes: &self.sensor_changes,
+                scale,
+                structure_change: None,
             }));
-        };
+        }
         self.started = true;
-        if let Some(i) = e.iter().position(|v| !v.is_finite()) {
+        if let Some(i) = self.row_e.iter().position(|v| !v.is_finite()) {
             return Err(MonitorError::Overflow {
                 sample: self.samples - 1,
                 actuator: self.names[i].clone(),
             });
         }
-        self.sums.add(e);
-        let (changes, levels): (&[AlarmChange], _) = match self.pipeline.as_mut() {
-            Some(p) => {
+        self.sums.add(&self.row_e);
+        // Alarms wait for the first search of the scale.
+        let deciding = self
+            .tracking
+            .as_ref()
+            .is_none_or(|tr| tr.tracker.acquired());
+        let mut pushed = false;
+        if deciding {
+            if let Some(p) = self.pipeline.as_mut() {
                 let (bank_e, ready) = match &self.banks {
                     Some(b) => (&b.e[..], &b.ready[..]),
                     None => (&[][..], &[][..]),
                 };
-                p.push(t, y, e, signatures, bank_e, ready);
+                p.push(t, y, &self.row_e, &self.row_s, bank_e, ready);
                 self.sensor_changes
                     .extend(p.isolation_changes().iter().cloned());
-                (p.changes(), Some(p.levels()))
+                pushed = true;
             }
-            None => (&[], None),
+        }
+        // The drift: tracked once acquired (frozen while an alarm is on), else the first
+        // search once its rows are in.
+        let mut structure_change = None;
+        let mut new_scale = None;
+        let mut acquire = false;
+        let frozen = self.pipeline.as_ref().is_some_and(Pipeline::any_on);
+        if let Some(tr) = self.tracking.as_mut() {
+            if tr.tracker.acquired() {
+                new_scale = tr.tracker.push(t, &self.row_e, &tr.d, frozen);
+                structure_change = tr.tracker.changed();
+            } else if tr.buffer[0].len() >= tr.acquire_rows {
+                acquire = true;
+            }
+        }
+        if acquire {
+            self.acquire(t)?;
+            structure_change = self.tracking.as_ref().and_then(|tr| tr.tracker.changed());
+        } else if let Some(s) = new_scale {
+            self.set_scale(s)?;
+        }
+        let (changes, levels): (&[AlarmChange], _) = match (self.pipeline.as_ref(), pushed) {
+            (Some(p), true) => (p.changes(), Some(p.levels())),
+            _ => (&[], None),
         };
         Ok(Some(Step {
             t,
-            residuals: e,
+            residuals: &self.row_e,
             changes,
             levels,
             sensor_changes: &self.sensor_changes,
+            scale,
+            structure_change,
         }))
     }
 
@@ -757,6 +1056,38 @@ pub struct Monitored {
     pub longest_runs: Vec<usize>,
     /// See `longest_runs`.
     pub rail_hits: Vec<usize>,
+    /// With drift tracking: the frequency scale and the structure verdict.
+    pub structure: Option<Structure>,
+}
+
+/// What the drift tracking of a record gave (the events file's `structure`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Structure {
+    /// The median of the scale over the record (after the first search).
+    pub frequency_scale: f64,
+    /// The scale at each update, with the estimate's 95% interval.
+    pub series: Vec<ScalePoint>,
+    /// The structure alarms (kind `drift`).
+    pub alarms: Vec<StructureAlarm>,
+}
+
+impl Structure {
+    /// What a tracking monitor has given so far; `None` without tracking.
+    pub fn of(mon: &Monitor) -> Option<Self> {
+        let series = mon.scale_series()?.to_vec();
+        let mut scales: Vec<f64> = series.iter().map(|p| p.scale).collect();
+        scales.sort_by(f64::total_cmp);
+        let frequency_scale = match scales.len() {
+            0 => mon.scale()?,
+            n if n % 2 == 1 => scales[n / 2],
+            n => 0.5 * (scales[n / 2 - 1] + scales[n / 2]),
+        };
+        Some(Self {
+            frequency_scale,
+            series,
+            alarms: mon.structure_alarms().unwrap_or_default(),
+        })
+    }
 }
 
 /// Refuses a sample time other than the detector's.
@@ -781,6 +1112,20 @@ pub fn monitor(
     time: Time<'_>,
     outputs: &[&[f64]],
     inputs: &[&[f64]],
+) -> Result<Monitored, MonitorError> {
+    monitor_with(det, time, outputs, inputs, None)
+}
+
+/// [`monitor`], following the structure's drift with `drift` when the detector has a drift
+/// model and a calibration ([`crate::drift`]): the record goes through a [`Monitor`] (the
+/// same numbers as pushing its samples one by one), since what the detectors are depends on
+/// the alarms. `None`, or a detector without a drift model, is [`monitor`] exactly.
+pub fn monitor_with(
+    det: &Detector,
+    time: Time<'_>,
+    outputs: &[&[f64]],
+    inputs: &[&[f64]],
+    drift: Option<DriftOptions>,
 ) -> Result<Monitored, MonitorError> {
     det.validate().map_err(MonitorError::InvalidDetector)?;
     let (q, r) = (det.outputs.len(), det.inputs.len());
@@ -865,6 +1210,9 @@ pub fn monitor(
             value: v,
         });
     }
+    if let Some(opts) = drift.filter(|_| det.drift.is_some() && det.calibration.is_some()) {
+        return monitor_tracked(det, time, outputs, inputs, opts);
+    }
     let residuals = imatrix::residuals(det, outputs, inputs).map_err(|e| match e {
         imatrix::FilterError::TooShort { found, p } => MonitorError::TooShort {
             found: found as u64,
@@ -928,7 +1276,106 @@ pub fn monitor(
             .iter()
             .map(|y| crate::health::rail_hits(y))
             .collect(),
+        structure: None,
     })
+}
+
+/// The record (checked by [`monitor_with`]) through a tracking [`Monitor`], in blocks.
+fn monitor_tracked(
+    det: &Detector,
+    time: Time<'_>,
+    outputs: &[&[f64]],
+    inputs: &[&[f64]],
+    opts: DriftOptions,
+) -> Result<Monitored, MonitorError> {
+    let (q, r) = (det.outputs.len(), det.inputs.len());
+    let n = outputs[0].len();
+    if n <= det.horizon {
+        return Err(MonitorError::TooShort {
+            found: n as u64,
+            p: det.horizon,
+        });
+    }
+    let stamp = |k: usize| match time {
+        Time::Stamps(t) => t[k],
+        Time::Uniform { t0, dt } => t0 + k as f64 * dt,
+    };
+    let mut mon = Monitor::new(det)?.with_drift(det, opts)?;
+    let nb = det.sensor_banks.len();
+    let mut out = Monitored {
+        time: Vec::with_capacity(n - det.horizon),
+        residuals: vec![Vec::with_capacity(n - det.horizon); r],
+        levels: None,
+        alarms: None,
+        signatures: vec![Vec::with_capacity(n - det.horizon); r],
+        summary: Summary::default(),
+        bank_residuals: vec![vec![Vec::new(); r]; if mon.banks.is_some() { nb } else { 0 }],
+        sensor_alarms: None,
+        longest_runs: outputs
+            .iter()
+            .map(|y| crate::health::longest_run(y))
+            .collect(),
+        rail_hits: outputs
+            .iter()
+            .map(|y| crate::health::rail_hits(y))
+            .collect(),
+        structure: None,
+    };
+    let width = 1 + q + r;
+    let block = imatrix::filter::BLOCK;
+    let mut rows = Vec::with_capacity(block * width);
+    let mut y = vec![0.0; q];
+    let mut u = vec![0.0; r];
+    let mut k = 0;
+    while k < n {
+        let end = (k + block).min(n);
+        rows.clear();
+        for j in k..end {
+            rows.push(stamp(j));
+            rows.extend(outputs.iter().map(|c| c[j]));
+            rows.extend(inputs.iter().map(|c| c[j]));
+        }
+        let taken = mon.prefilter(&rows).max(1);
+        for j in k..k + taken {
+            for (v, c) in y.iter_mut().zip(outputs) {
+                *v = c[j];
+            }
+            for (v, c) in u.iter_mut().zip(inputs) {
+                *v = c[j];
+            }
+            let t = stamp(j);
+            if let Some(step) = mon.push(t, &y, &u)? {
+                out.time.push(step.t);
+                for (col, v) in out.residuals.iter_mut().zip(step.residuals) {
+                    col.push(*v);
+                }
+                for (col, v) in out.signatures.iter_mut().zip(mon.signatures()) {
+                    col.push(*v);
+                }
+                if let Some((e, ready)) = mon.bank_residuals() {
+                    for (b, bank) in out.bank_residuals.iter_mut().enumerate() {
+                        if ready[b] {
+                            for (col, v) in bank.iter_mut().zip(&e[b]) {
+                                col.push(*v);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        k += taken;
+    }
+    let outcome = mon.finish()?;
+    out.summary = outcome.summary;
+    out.alarms = outcome.alarms;
+    out.sensor_alarms = mon.sensor_alarms();
+    out.levels = det
+        .tracking()
+        .calibration
+        .as_ref()
+        .map(|cal| crate::alarm::levels(cal, &out.residuals));
+    out.structure = Structure::of(&mon);
+    Ok(out)
 }
 
 /// The residuals of every sensor bank on the record (in parallel): for bank `s`, the
@@ -1037,6 +1484,16 @@ pub fn monitor_record(
     rec: &Record,
     dt: Option<f64>,
 ) -> Result<Monitored, MonitorError> {
+    monitor_record_with(det, rec, dt, None)
+}
+
+/// [`monitor_record`] with drift tracking ([`monitor_with`]).
+pub fn monitor_record_with(
+    det: &Detector,
+    rec: &Record,
+    dt: Option<f64>,
+    drift: Option<DriftOptions>,
+) -> Result<Monitored, MonitorError> {
     let ctx = |e: MonitorError| match e {
         MonitorError::Record(_) => e,
         other => MonitorError::InRecord {
@@ -1066,7 +1523,7 @@ pub fn monitor_record(
             .into())
         }
     };
-    monitor(det, time, &y, &u).map_err(ctx)
+    monitor_with(det, time, &y, &u, drift).map_err(ctx)
 }
 
 /// The alarms of one actuator as the events file lists them.
@@ -1099,6 +1556,19 @@ pub struct Events {
     /// One entry per sensor when the detector has sensor banks.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub sensors: Vec<SensorEvents>,
+    /// With drift tracking: the record's frequency scale and the structure alarms.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub structure: Option<StructureEvents>,
+}
+
+/// The events file's `structure`: `{"frequency_scale", "alarms": [{"start", "end", "kind",
+/// "frequency_scale"}]}`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StructureEvents {
+    /// The median of the tracked scale over the record.
+    pub frequency_scale: f64,
+    /// The structure alarms (kind `drift`): never actuator alarms.
+    pub alarms: Vec<StructureAlarm>,
 }
 
 impl Events {
@@ -1116,7 +1586,17 @@ impl Events {
                 })
                 .collect(),
             sensors: Vec::new(),
+            structure: None,
         }
+    }
+
+    /// With the drift tracking's result, if any.
+    pub fn with_structure(mut self, structure: Option<&Structure>) -> Self {
+        self.structure = structure.map(|s| StructureEvents {
+            frequency_scale: s.frequency_scale,
+            alarms: s.alarms.clone(),
+        });
+        self
     }
 
     /// With the sensor alarms of a detector with banks, per output.

@@ -115,6 +115,20 @@ impl Pipeline {
         self.kept.extend_from_slice(kept);
     }
 
+    /// Whether any actuator decision (reported or not) or sensor alarm is on: what freezes the
+    /// drift tracking.
+    pub fn any_on(&self) -> bool {
+        (0..self.finished.len()).any(|i| self.decisions.on(i))
+            || self
+                .banks
+                .as_ref()
+                .is_some_and(|b| b.isolation.sensor_alarm_on())
+            || self
+                .health
+                .as_ref()
+                .is_some_and(|h| h.on().iter().any(|&x| x))
+    }
+
     /// The alarm changes kept at the last row.
     pub fn changes(&self) -> &[AlarmChange] {
         &self.kept

@@ -186,8 +186,103 @@ impl FeModel {
     }
 }
 
-/// Assembles and solves the finite-element model.
+/// The first member index of bay `s`'s struts in [`geometry`]'s list: the stations' 45
+/// struts come first (station `t`'s four battens then its section diagonal at `5 t ..
+/// 5 t + 4`), then bay `s` (from station `s` to `s + 1`, `s = 0..7`) holds eight, corner by
+/// corner: the longeron of corner `c` at `45 + 8 s + 2 c`, the face diagonal after it. Member
+/// 45 is the root longeron of the bottom near-side corner (under the shakers and sensors).
+pub fn bay_members(s: usize) -> usize {
+    5 * (BAYS + 1) + 8 * s
+}
+
+/// A change of the structure against the one identified (method.md section 9): every
+/// stiffness scaled by `frequency_scale^2` (every natural frequency by `frequency_scale`,
+/// mode shapes and damping ratios kept: the first-order effect of temperature), and members
+/// that lost stiffness (damage, which moves some modes and not others).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Structure {
+    /// Every natural frequency's factor (1 = as built).
+    pub frequency_scale: f64,
+    /// `(member, factor)`: member (an index into [`geometry`]'s struts, see
+    /// [`bay_members`]) at `factor` of its axial stiffness.
+    pub damage: Vec<(usize, f64)>,
+}
+
+impl Default for Structure {
+    fn default() -> Self {
+        Self {
+            frequency_scale: 1.0,
+            damage: Vec::new(),
+        }
+    }
+}
+
+impl Structure {
+    /// Whether this is the structure as built.
+    pub fn is_nominal(&self) -> bool {
+        self.frequency_scale == 1.0 && self.damage.is_empty()
+    }
+
+    /// Checks the values: a scale in 0.5..=2, members that exist, factors in (0, 1].
+    pub fn check(&self) -> Result<(), String> {
+        let s = self.frequency_scale;
+        if !(s.is_finite() && (0.5..=2.0).contains(&s)) {
+            return Err(format!("frequency scale {s} must be between 0.5 and 2"));
+        }
+        let members = geometry().struts.len();
+        for &(m, f) in &self.damage {
+            if m >= members {
+                return Err(format!(
+                    "member {m} does not exist: the truss has members 0..{}",
+                    members - 1
+                ));
+            }
+            if !(f.is_finite() && f > 0.0 && f <= 1.0) {
+                return Err(format!(
+                    "member {m}'s stiffness factor {f} must be in (0, 1] (1 = undamaged)"
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Parses a damage `MEMBER:FACTOR`, e.g. `45:0.7`.
+    pub fn parse_damage(text: &str) -> Result<(usize, f64), String> {
+        let (m, f) = text
+            .split_once(':')
+            .ok_or_else(|| format!("{text:?}: expected MEMBER:FACTOR, e.g. 45:0.7"))?;
+        let m = m
+            .trim()
+            .parse::<usize>()
+            .map_err(|_| format!("{text:?}: member {m:?} is not a member number"))?;
+        let f = f
+            .trim()
+            .parse::<f64>()
+            .map_err(|_| format!("{text:?}: factor {f:?} is not a number"))?;
+        Ok((m, f))
+    }
+}
+
+/// Assembles and solves the finite-element model as built.
 pub fn fe_model() -> FeModel {
+    fe_model_of(&Structure::default())
+}
+
+/// Assembles and solves the finite-element model of a changed structure (values checked by
+/// [`Structure::check`]; others are a programming error and panic).
+pub fn fe_model_of(structure: &Structure) -> FeModel {
+    if let Err(e) = structure.check() {
+        panic!("fe_model_of: {e}");
+    }
+    let stiffness_factor = |m: usize| {
+        structure.frequency_scale.powi(2)
+            * structure
+                .damage
+                .iter()
+                .filter(|&&(d, _)| d == m)
+                .map(|&(_, f)| f)
+                .product::<f64>()
+    };
     let geo = geometry();
     let area = strut_area();
     // Free DOFs: x and y of nodes of stations 1..8 (z is held by the hangers).
@@ -204,12 +299,12 @@ pub fn fe_model() -> FeModel {
     let nd = dofs.len();
     let mut k = Mat::<f64>::zeros(nd, nd);
     let mut node_mass = vec![NODE_BALL_MASS; geo.nodes.len()];
-    for &(a, b, _) in &geo.struts {
+    for (member, &(a, b, _)) in geo.struts.iter().enumerate() {
         let (pa, pb) = (geo.nodes[a], geo.nodes[b]);
         let d = [pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]];
         let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
         let e = [d[0] / len, d[1] / len, d[2] / len];
-        let ka = YOUNG * area / len;
+        let ka = stiffness_factor(member) * YOUNG * area / len;
         let m = DENSITY * area * len;
         node_mass[a] += m / 2.0;
         node_mass[b] += m / 2.0;
@@ -392,6 +487,8 @@ pub struct SimOptions {
     pub faults: Vec<FaultInterval>,
     /// Sensor faults (applied to the readings, after the sensor noise).
     pub sensor_faults: Vec<crate::sensors::SensorFault>,
+    /// The structure (as built by default).
+    pub structure: Structure,
     /// Random seed.
     pub seed: u64,
 }
@@ -406,6 +503,7 @@ impl Default for SimOptions {
             force_noise: 0.01,
             faults: Vec::new(),
             sensor_faults: Vec::new(),
+            structure: Structure::default(),
             seed: 1,
         }
     }
@@ -465,7 +563,7 @@ fn butterworth2(x: &mut [f64], cutoff_hz: f64, dt: f64) {
 
 /// Simulates the truss (all four sensors) from rest.
 pub fn simulate(opts: &SimOptions) -> SimRecord {
-    let fe = fe_model();
+    let fe = fe_model_of(&opts.structure);
     let sys = model(&fe, &[0, 1, 2, 3]);
     // Lengths from users are checked by `crate::record_length` first; here a bad one is
     // a programming error.
@@ -614,5 +712,58 @@ mod tests {
             }
         }
         assert!((strut_area() - 8.107e-5).abs() < 1e-8);
+    }
+
+    #[test]
+    fn a_frequency_scale_moves_every_mode_and_keeps_the_shapes() {
+        let base = fe_model();
+        for scale in [0.98, 1.005] {
+            let moved = fe_model_of(&Structure {
+                frequency_scale: scale,
+                ..Default::default()
+            });
+            for (m, (a, b)) in base.frequencies.iter().zip(&moved.frequencies).enumerate() {
+                assert!(
+                    (b - scale * a).abs() < 1e-9 * a.max(1.0),
+                    "mode {m}: {b} vs {a}"
+                );
+            }
+            let (a, b) = (base.shapes.col(0), moved.shapes.col(0));
+            let dot: f64 = (0..a.nrows()).map(|i| a[i] * b[i] * base.mass[i]).sum();
+            assert!((dot.abs() - 1.0).abs() < 1e-9, "first shape changed: {dot}");
+        }
+    }
+
+    #[test]
+    fn a_damaged_root_longeron_moves_some_modes_and_not_others() {
+        let member = bay_members(0);
+        assert_eq!(geometry().struts[member].2, StrutKind::Longeron);
+        assert_eq!(geometry().struts[member].0, node(0, 0));
+        let base = bending_frequencies(&fe_model(), 4);
+        let damaged = bending_frequencies(
+            &fe_model_of(&Structure {
+                frequency_scale: 1.0,
+                damage: vec![(member, 0.7)],
+            }),
+            4,
+        );
+        let change: Vec<f64> = base
+            .iter()
+            .zip(&damaged)
+            .map(|(a, b)| b / a - 1.0)
+            .collect();
+        // The first bending mode strains the root most: it drops; the changes differ.
+        assert!(change[0] < -0.003, "{change:?}");
+        assert!(change.iter().all(|c| *c <= 1e-12), "{change:?}");
+        let spread = change.iter().fold(0.0f64, |m, c| m.max(c.abs()))
+            - change.iter().fold(1.0f64, |m, c| m.min(c.abs()));
+        assert!(spread > 0.002, "not one scale for all: {change:?}");
+        assert!(Structure::parse_damage("45:0.7") == Ok((45, 0.7)));
+        assert!(Structure {
+            frequency_scale: 1.0,
+            damage: vec![(999, 0.5)]
+        }
+        .check()
+        .is_err());
     }
 }

@@ -10,8 +10,12 @@
 use files::record::Record;
 use imatrix::check::{Problem, Severity};
 use imatrix::{SynthesisError, SynthesisParams};
+use lti::drift::{ModalForm, NegativePoles, OutputKind};
 use lti::StateSpace;
 use monitoring::calibration::{CalibrationError, CalibrationParams};
+use monitoring::drift::{
+    DriftModel, DriftOptions, HealthyScale, TrackedCalibration, MIN_HEALTHY_HALF_WIDTH,
+};
 use monitoring::monitor::{MonitorError, Monitored, Time};
 use monitoring::Detector;
 use thiserror::Error;
@@ -33,6 +37,13 @@ pub struct DetectorOptions {
     /// every problem as a warning (the design search, which has already measured and ranked
     /// the contrast it would refuse on).
     pub strict: bool,
+    /// Keep the model's modal form in the detector so that monitoring can follow the
+    /// structure's drift, and learn the healthy range of the frequency scale on the
+    /// calibration records with these settings; `None` for neither.
+    pub drift: Option<DriftOptions>,
+    /// What the outputs measure, for the drift; `None` takes accelerations for the
+    /// acceleration variant and displacements for the displacement variant.
+    pub measure: Option<OutputKind>,
 }
 
 impl Default for DetectorOptions {
@@ -43,6 +54,8 @@ impl Default for DetectorOptions {
             calibration: CalibrationParams::default(),
             min_contrast: imatrix::check::MIN_CONTRAST,
             strict: true,
+            drift: Some(DriftOptions::default()),
+            measure: None,
         }
     }
 }
@@ -95,6 +108,8 @@ pub struct Built {
     pub contrast: Option<Vec<f64>>,
     /// Why the calibration has no delivered-fraction test, if it has none.
     pub no_delivered: Option<String>,
+    /// Why the detector cannot follow the drift, when asked to and it cannot.
+    pub no_drift: Option<String>,
     /// What the checks found and did not refuse.
     pub warnings: Vec<Problem>,
 }
@@ -169,13 +184,27 @@ fn equations(model: &StateSpace, opts: &DetectorOptions) -> Result<Built, BuildE
             };
         }
     }
+    let mut no_drift = None;
+    let mut drift = None;
+    if opts.drift.is_some() {
+        let measure = opts.measure.unwrap_or(match eqs.variant {
+            imatrix::Variant::Acceleration => OutputKind::Acceleration,
+            imatrix::Variant::Displacement => OutputKind::Displacement,
+        });
+        match ModalForm::with_policy(model, measure, NegativePoles::Keep) {
+            Ok(form) => drift = Some(DriftModel::new(&form)),
+            Err(e) => no_drift = Some(e.to_string()),
+        }
+    }
     let mut detector = Detector::from(eqs);
     detector.sensor_banks = bank_list.into_iter().map(Into::into).collect();
+    detector.drift = drift;
     Ok(Built {
         detector,
         banks,
         contrast: None,
         no_delivered: None,
+        no_drift,
         warnings: Vec::new(),
     })
 }
@@ -201,6 +230,7 @@ pub fn calibrate(
             banks,
             contrast: None,
             no_delivered: None,
+            no_drift: None,
             warnings: Vec::new(),
         },
         healthy,
@@ -229,6 +259,39 @@ fn calibrate_built(
     built.no_delivered = done.no_delivered.take();
     let contrast = std::mem::take(&mut done.contrast);
     done.apply(&mut built.detector);
+    if let (Some(drift), true) = (opts.drift, built.detector.drift.is_some()) {
+        // Monitoring that follows the drift decides with thresholds learnt on the residuals
+        // it sees (the detectors at each record's tracked scale), kept beside the detector's
+        // own calibration; the healthy range of the scale comes from the same runs.
+        let det = &built.detector;
+        let runs = healthy
+            .iter()
+            .enumerate()
+            .map(|(k, h)| {
+                monitored_with(det, h, Some(drift)).map_err(|error| BuildError::Healthy {
+                    record: k + 1,
+                    error,
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let healthy_scale = healthy_scale(&runs);
+        let tracked = monitoring::healthy::calibrate_monitored(det, runs, &opts.calibration)
+            .map_err(BuildError::Calibration)?;
+        let mut view = built.detector.clone();
+        tracked.apply(&mut view);
+        let tracked_calibration = view.calibration.map(|calibration| TrackedCalibration {
+            calibration,
+            sensor_banks: view
+                .sensor_banks
+                .into_iter()
+                .filter_map(|b| b.detector.calibration)
+                .collect(),
+        });
+        if let Some(d) = built.detector.drift.as_mut() {
+            d.healthy = healthy_scale;
+            d.calibration = tracked_calibration;
+        }
+    }
     finish(built, Some(contrast), opts)
 }
 
@@ -247,9 +310,17 @@ pub fn build(
 }
 
 fn monitored(det: &Detector, healthy: &Healthy<'_>) -> Result<Monitored, MonitorError> {
+    monitored_with(det, healthy, None)
+}
+
+fn monitored_with(
+    det: &Detector,
+    healthy: &Healthy<'_>,
+    drift: Option<DriftOptions>,
+) -> Result<Monitored, MonitorError> {
     match *healthy {
-        Healthy::Record(rec, dt) => monitoring::monitor::monitor_record(det, rec, dt),
-        Healthy::Arrays { outputs, inputs } => monitoring::monitor::monitor(
+        Healthy::Record(rec, dt) => monitoring::monitor::monitor_record_with(det, rec, dt, drift),
+        Healthy::Arrays { outputs, inputs } => monitoring::monitor::monitor_with(
             det,
             Time::Uniform {
                 t0: 0.0,
@@ -257,8 +328,30 @@ fn monitored(det: &Detector, healthy: &Healthy<'_>) -> Result<Monitored, Monitor
             },
             outputs,
             inputs,
+            drift,
         ),
     }
+}
+
+/// The healthy range of the frequency scale: the scales tracked over the healthy records
+/// (after each one's first search), widened by [`MIN_HEALTHY_HALF_WIDTH`] on each side.
+fn healthy_scale(runs: &[Monitored]) -> Option<HealthyScale> {
+    let mut scales: Vec<f64> = runs
+        .iter()
+        .filter_map(|r| r.structure.as_ref())
+        .flat_map(|s| s.series.iter().map(|p| p.scale))
+        .collect();
+    if scales.is_empty() {
+        return None;
+    }
+    scales.sort_by(f64::total_cmp);
+    let median = scales[scales.len() / 2];
+    let (lo, hi) = (scales[0], scales[scales.len() - 1]);
+    Some(HealthyScale {
+        median,
+        low: lo - MIN_HEALTHY_HALF_WIDTH,
+        high: hi + MIN_HEALTHY_HALF_WIDTH,
+    })
 }
 
 /// The checks, with the contrast when measured; refuses on an error when strict.

@@ -54,6 +54,8 @@ pub enum Setting {
     SensorFaults,
     /// Acceleration output in place of displacement.
     Measure,
+    /// A changed structure (frequency scale, damaged members).
+    Structure,
 }
 
 /// Settings of [`simulate`].
@@ -78,6 +80,8 @@ pub struct Scenario {
     pub sensor_faults: Vec<SensorFault>,
     /// Acceleration output for `smd` (displacement by default).
     pub acceleration: bool,
+    /// The truss's structure: its frequency scale and damaged members (as built by default).
+    pub structure: truss::Structure,
     /// Seed of the excitation and the noise.
     pub seed: u64,
 }
@@ -94,6 +98,7 @@ impl Default for Scenario {
             faults: Vec::new(),
             sensor_faults: Vec::new(),
             acceleration: false,
+            structure: truss::Structure::default(),
             seed: 1,
         }
     }
@@ -116,6 +121,39 @@ pub struct Simulated {
     pub sensor_faults: Vec<SensorFault>,
     /// The truss's finite-element modes (none for `smd`).
     pub fe_modes: Vec<truss::FeMode>,
+    /// For a changed structure, what changed (the truth file's `structure`).
+    pub structure: Option<StructureTruth>,
+}
+
+/// What changed in a simulated structure, for the truth file.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct StructureTruth {
+    /// Every natural frequency's factor.
+    pub frequency_scale: f64,
+    /// The damaged members and their stiffness factors.
+    pub damage: Vec<MemberDamage>,
+    /// The horizontal bending modes below 200 Hz, as built and as simulated.
+    pub bending_modes: Vec<ModeChange>,
+}
+
+/// One damaged member.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct MemberDamage {
+    /// Its index (see `testbeds::truss::bay_members`).
+    pub member: usize,
+    /// Its stiffness factor.
+    pub factor: f64,
+}
+
+/// One mode's frequency as built and as simulated.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ModeChange {
+    /// As built, Hz.
+    pub nominal_hz: f64,
+    /// As simulated, Hz.
+    pub frequency_hz: f64,
+    /// `frequency_hz / nominal_hz - 1`.
+    pub change: f64,
 }
 
 /// Why a scenario cannot be simulated.
@@ -136,6 +174,9 @@ pub enum ScenarioError {
     /// The band is out of range.
     #[error("{0}")]
     Band(String),
+    /// A structure change out of range.
+    #[error("{0}")]
+    Structure(String),
     /// A setting the test bed does not have.
     #[error("{}", not_here(*.testbed, *.setting))]
     NotForTestbed {
@@ -149,6 +190,7 @@ pub enum ScenarioError {
 fn not_here(testbed: Testbed, setting: Setting) -> String {
     match (testbed, setting) {
         (Testbed::Smd, Setting::SensorFaults) => "sensor faults apply to the truss only: the Section III system has one sensor per actuator (q = r), too few to tell a sensor fault from an actuator fault".into(),
+        (Testbed::Smd, Setting::Structure) => "structure changes (frequency scale, damage) apply to the truss only".into(),
         (Testbed::Truss, Setting::Measure) => "acceleration output applies to the Section III system only: the truss has accelerometers".into(),
         (_, Setting::ForceNoise) => "force noise applies to the truss only (the Section III system's commands are its forces)".into(),
         (_, Setting::Band) => "the force band applies to the truss only (the Section III system is driven by its Fig. 2 inputs)".into(),
@@ -181,6 +223,9 @@ pub fn simulate(s: &Scenario) -> Result<Simulated, ScenarioError> {
             if s.band_hz.is_some() {
                 return refuse(Setting::Band);
             }
+            if !s.structure.is_nominal() {
+                return refuse(Setting::Structure);
+            }
             let output = if s.acceleration {
                 smd::Output::Acceleration
             } else {
@@ -212,6 +257,7 @@ pub fn simulate(s: &Scenario) -> Result<Simulated, ScenarioError> {
                 faults,
                 sensor_faults: Vec::new(),
                 fe_modes: Vec::new(),
+                structure: None,
             })
         }
         Testbed::Truss => {
@@ -224,6 +270,7 @@ pub fn simulate(s: &Scenario) -> Result<Simulated, ScenarioError> {
                 Vec::new()
             };
             faults.extend(s.faults.iter().cloned());
+            s.structure.check().map_err(ScenarioError::Structure)?;
             let defaults = truss::SimOptions::default();
             let opts = truss::SimOptions {
                 band_hz: truss::check_band("band", s.band_hz.unwrap_or(defaults.band_hz))
@@ -233,11 +280,35 @@ pub fn simulate(s: &Scenario) -> Result<Simulated, ScenarioError> {
                 force_noise: fraction(true, s.force_noise.unwrap_or(0.01))?,
                 faults: faults.clone(),
                 sensor_faults: s.sensor_faults.clone(),
+                structure: s.structure.clone(),
                 seed: s.seed,
                 ..defaults
             };
             let rec = truss::simulate(&opts);
-            let fe = truss::fe_model();
+            let fe = truss::fe_model_of(&s.structure);
+            let structure = (!s.structure.is_nominal()).then(|| {
+                let nominal = truss::bending_frequencies(&truss::fe_model(), 8);
+                let now = truss::bending_frequencies(&fe, 8);
+                StructureTruth {
+                    frequency_scale: s.structure.frequency_scale,
+                    damage: s
+                        .structure
+                        .damage
+                        .iter()
+                        .map(|&(member, factor)| MemberDamage { member, factor })
+                        .collect(),
+                    bending_modes: nominal
+                        .iter()
+                        .zip(&now)
+                        .filter(|(a, _)| **a < 200.0)
+                        .map(|(&a, &b)| ModeChange {
+                            nominal_hz: a,
+                            frequency_hz: b,
+                            change: b / a - 1.0,
+                        })
+                        .collect(),
+                }
+            });
             Ok(Simulated {
                 t: rec.t,
                 inputs: rec.forces,
@@ -246,6 +317,7 @@ pub fn simulate(s: &Scenario) -> Result<Simulated, ScenarioError> {
                 faults,
                 sensor_faults: s.sensor_faults.clone(),
                 fe_modes: truss::fe_modes(&fe),
+                structure,
             })
         }
     }

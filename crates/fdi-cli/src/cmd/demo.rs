@@ -164,6 +164,7 @@ fn truss_demo(args: &DemoArgs) -> anyhow::Result<bool> {
             &inputs,
             &faults,
             serde_json::to_value(truss::fe_modes(&fe))?,
+            None,
         )?;
         let mut file = ModelFile::new(id.model.clone());
         file.extra.insert("identification".into(), id.metadata());

@@ -1,13 +1,80 @@
 //! `fdi monitor`.
 
-use crate::args::MonitorArgs;
+use crate::args::{DriftArg, MonitorArgs};
 use anyhow::{bail, Context};
-use monitoring::monitor::{Events, Monitor};
+use monitoring::drift::{DriftOptions, ScalePoint};
+use monitoring::monitor::{Events, Monitor, Structure};
 use monitoring::Detector;
 use std::path::Path;
 
+/// The drift tracking `--drift` and `--drift-range` ask for.
+pub fn drift_options(args: &MonitorArgs) -> anyhow::Result<Option<DriftOptions>> {
+    if args.drift == DriftArg::Off {
+        return Ok(None);
+    }
+    let opts = DriftOptions {
+        range: args.drift_range,
+        ..DriftOptions::default()
+    };
+    opts.validate()
+        .map_err(|e| anyhow::anyhow!("--drift-range: {e}"))?;
+    Ok(Some(opts))
+}
+
+/// A monitor for the command's settings (dropouts, drift).
+pub fn monitor_for(det: &Detector, args: &MonitorArgs) -> anyhow::Result<Monitor> {
+    let mut monitor = Monitor::new(det)?.with_dropouts();
+    if let Some(opts) = drift_options(args)? {
+        monitor = monitor.with_drift(det, opts)?;
+    }
+    if args.structure.is_some() && !monitor.is_tracking() {
+        bail!("{}", no_tracking(det, args));
+    }
+    Ok(monitor)
+}
+
+fn no_tracking(det: &Detector, args: &MonitorArgs) -> String {
+    let why = if args.drift == DriftArg::Off {
+        "--drift off"
+    } else if det.drift.is_none() {
+        "the detector has no drift model (detector files from before drift tracking; make it again with `fdi synthesize --calibrate` or `fdi design`)"
+    } else {
+        "the detector has no calibration (`fdi synthesize MODEL.json --calibrate HEALTHY.csv`)"
+    };
+    format!(
+        "--structure needs drift tracking, and {}: {why}",
+        args.detector.display()
+    )
+}
+
+/// Writes the tracked scale: `t,frequency_scale,ci_low,ci_high`.
+pub fn write_structure(path: &Path, series: &[ScalePoint]) -> anyhow::Result<()> {
+    let header: Vec<String> = ["t", "frequency_scale", "ci_low", "ci_high"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let cols: Vec<Vec<f64>> = vec![
+        series.iter().map(|p| p.t).collect(),
+        series.iter().map(|p| p.scale).collect(),
+        series.iter().map(|p| p.ci[0]).collect(),
+        series.iter().map(|p| p.ci[1]).collect(),
+    ];
+    let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+    files::record::write_csv(path, &header, &refs)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
 pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     let det = Detector::read(&args.detector)?;
+    let drift = drift_options(args)?;
+    // With the drift tracked, the thresholds (events, reports, plots) are the ones learnt
+    // with it.
+    let det = if drift.is_some() { det.tracking() } else { det };
+    if args.structure.is_some()
+        && (drift.is_none() || det.drift.is_none() || det.calibration.is_none())
+    {
+        bail!("{}", no_tracking(&det, args));
+    }
     if args.events.is_some() && det.calibration.is_none() {
         bail!(
             "{}: the detector has no alarm thresholds, so --events has nothing to decide with; make it with `fdi synthesize MODEL.json --calibrate HEALTHY.csv ...`",
@@ -54,11 +121,16 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     };
     let rec = crate::io::read_for(&det, &args.data, args.columns.as_deref())
         .map_err(|e| dropout_advice(e, &det))?;
-    let out = monitoring::monitor::monitor_record(&det, &rec, args.dt)?;
+    let out = monitoring::monitor::monitor_record_with(&det, &rec, args.dt, drift)?;
     crate::io::write_residuals(out_path, &det, &out.time, &out.residuals)?;
     if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &out.alarms) {
-        let events = Events::new(cal, found).with_sensors(&det, out.sensor_alarms.as_deref());
+        let events = Events::new(cal, found)
+            .with_sensors(&det, out.sensor_alarms.as_deref())
+            .with_structure(out.structure.as_ref());
         crate::io::write_events(path, &events)?;
+    }
+    if let (Some(path), Some(s)) = (&args.structure, &out.structure) {
+        write_structure(path, &s.series)?;
     }
     let delivered = if args.delivered.is_some() || args.plot.is_some() {
         monitoring::monitor::delivered_series(&det, &out)
@@ -144,6 +216,7 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     if let Some(sensors) = &out.sensor_alarms {
         crate::report::sensor_alarms(&det, sensors);
     }
+    crate::report::structure(out.structure.as_ref());
     if args.truth.is_some() {
         crate::report::against_truth(&det, &out.time, &out.residuals, &faults);
     }
@@ -162,7 +235,7 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
     let size = file.metadata().map(|m| m.len()).unwrap_or(0);
     let bar = crate::progress::bytes(size, "monitoring");
     let file = bar.wrap_read(file);
-    let mut monitor = Monitor::new(det)?.with_dropouts();
+    let mut monitor = monitor_for(det, args)?;
     files::atomic::write_with(out_path, |w| -> anyhow::Result<()> {
         let mut sink = crate::cmd::stream::Sink {
             out: w,
@@ -182,9 +255,15 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
     let summary = monitor.summary();
     let alarms = monitor.alarms();
     let sensors = monitor.sensor_alarms();
+    let structure = Structure::of(&monitor);
     if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &alarms) {
-        let events = Events::new(cal, found).with_sensors(det, sensors.as_deref());
+        let events = Events::new(cal, found)
+            .with_sensors(det, sensors.as_deref())
+            .with_structure(structure.as_ref());
         crate::io::write_events(path, &events)?;
+    }
+    if let (Some(path), Some(s)) = (&args.structure, &structure) {
+        write_structure(path, &s.series)?;
     }
     crate::report::monitor(det, &summary);
     if let (Some(cal), Some(found)) = (&det.calibration, &alarms) {
@@ -193,6 +272,7 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
     if let Some(sensors) = &sensors {
         crate::report::sensor_alarms(det, sensors);
     }
+    crate::report::structure(structure.as_ref());
     eprintln!("wrote {} ({} rows)", out_path.display(), summary.rows);
     Ok(())
 }

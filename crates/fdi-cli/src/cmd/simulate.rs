@@ -29,6 +29,17 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
             testbeds::sensors::parse(f, &outputs).map_err(|e| anyhow::anyhow!("--sensor-fault {e}"))
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
+    let damage = args
+        .damage
+        .iter()
+        .map(|d| {
+            testbeds::truss::Structure::parse_damage(d).map_err(|e| anyhow::anyhow!("--damage {e}"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let structure = testbeds::truss::Structure {
+        frequency_scale: args.frequency_scale.unwrap_or(1.0),
+        damage,
+    };
     let sim = scenario::simulate(&Scenario {
         testbed,
         seconds: args.seconds,
@@ -39,6 +50,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         faults,
         sensor_faults,
         acceleration: args.measure == Measure::Acceleration,
+        structure,
         seed: args.seed,
     })
     .map_err(words)?;
@@ -68,7 +80,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
             scenario::Testbed::Smd => serde_json::Value::Null,
             scenario::Testbed::Truss => serde_json::to_value(&sim.fe_modes)?,
         };
-        write_truth(path, &inputs, &sim.faults, modes)?;
+        write_truth(path, &inputs, &sim.faults, modes, sim.structure.as_ref())?;
         if !sim.sensor_faults.is_empty() {
             add_sensor_truth(path, &outputs, &sim.sensor_faults)?;
         }
@@ -101,11 +113,13 @@ fn words(e: ScenarioError) -> anyhow::Error {
             if force { "--force-noise" } else { "--noise" }
         ),
         ScenarioError::Band(m) => anyhow::anyhow!("--band: {m}"),
+        ScenarioError::Structure(m) => anyhow::anyhow!("--frequency-scale / --damage: {m}"),
         ScenarioError::NotForTestbed { setting, .. } => anyhow::anyhow!(match setting {
             Setting::SensorFaults => "--sensor-fault applies to the truss only: the Section III system has one sensor per actuator (q = r), too few to tell a sensor fault from an actuator fault",
             Setting::Measure => "--measure applies to smd only: the truss has accelerometers",
             Setting::ForceNoise => "--force-noise applies to the truss only",
             Setting::Band => "--band applies to the truss only",
+            Setting::Structure => "--frequency-scale and --damage apply to the truss only",
         }),
         other => anyhow::Error::new(other),
     }
@@ -145,6 +159,7 @@ pub fn write_truth(
     inputs: &[String],
     faults: &[FaultInterval],
     modes: serde_json::Value,
+    structure: Option<&scenario::StructureTruth>,
 ) -> anyhow::Result<()> {
     let faults: Vec<serde_json::Value> = faults
         .iter()
@@ -152,9 +167,11 @@ pub fn write_truth(
             |f| serde_json::json!({"actuator": inputs[f.actuator], "start": f.start, "end": f.end, "delivered": f.delivered}),
         )
         .collect();
-    let text =
-        serde_json::to_string_pretty(&serde_json::json!({"faults": faults, "modes": modes}))?
-            + "\n";
+    let mut truth = serde_json::json!({"faults": faults, "modes": modes});
+    if let Some(structure) = structure {
+        truth["structure"] = serde_json::to_value(structure)?;
+    }
+    let text = serde_json::to_string_pretty(&truth)? + "\n";
     files::atomic::write_string(path, &text).with_context(|| format!("writing {}", path.display()))
 }
 

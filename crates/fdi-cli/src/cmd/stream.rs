@@ -308,6 +308,7 @@ impl Rows<'_, '_, '_> {
         // Copied (no allocation when empty) so that the monitor can be asked below.
         let sensor_changes = step.sensor_changes.to_vec();
         let t_step = step.t;
+        let structure_change = step.structure_change;
         if sink.alarm_lines && !step.changes.is_empty() {
             let t_now = step.t;
             let changes = step.changes.to_vec();
@@ -372,6 +373,20 @@ impl Rows<'_, '_, '_> {
                 }
             }
         }
+        if let (true, Some(on)) = (sink.alarm_lines, structure_change) {
+            let scale = self.monitor.scale().unwrap_or(1.0);
+            if on {
+                writeln!(
+                    sink.out,
+                    "# structure on kind=drift t={t_step} frequency_scale={scale:.5}"
+                )?;
+            } else {
+                writeln!(
+                    sink.out,
+                    "# structure off kind=drift t={t_step} frequency_scale={scale:.5}"
+                )?;
+            }
+        }
         if sink.flush_each_row {
             sink.out.flush()?;
         }
@@ -393,7 +408,7 @@ pub fn run(det: &Detector, args: &MonitorArgs) -> anyhow::Result<()> {
     };
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
-    let mut monitor = Monitor::new(det)?.with_dropouts();
+    let mut monitor = crate::cmd::monitor::monitor_for(det, args)?;
     let result = process(
         det,
         &mut monitor,
@@ -412,7 +427,8 @@ pub fn run(det: &Detector, args: &MonitorArgs) -> anyhow::Result<()> {
     {
         // Also for a stream stopped by a bad row: the alarms up to it are real.
         let events = monitoring::monitor::Events::new(cal, &alarms)
-            .with_sensors(det, monitor.sensor_alarms().as_deref());
+            .with_sensors(det, monitor.sensor_alarms().as_deref())
+            .with_structure(monitoring::monitor::Structure::of(&monitor).as_ref());
         crate::io::write_events(path, &events).context("writing the events of the stream")?;
     }
     result

@@ -27,6 +27,7 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
         },
         min_contrast: args.min_contrast,
         strict: true,
+        ..DetectorOptions::default()
     };
     let model = &file.model;
     let records = args

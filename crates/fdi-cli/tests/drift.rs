@@ -1,0 +1,307 @@
+//! The structure changes (method.md section 9), end to end through the binary: a detector
+//! identified and calibrated on the truss as built monitors records of the truss with every
+//! natural frequency scaled (both signs, two sensor sets, the default and a 150 Hz band with
+//! 1.5% noise). The tracked scale comes within 0.1% of the truth, a partial shaker loss is
+//! still one alarm on the right shaker with its delivered fraction, no other actuator alarm
+//! is raised, a structure alarm of kind `drift` is raised exactly when the scale left its
+//! healthy range, and a slow actuator loss is not absorbed as drift.
+
+use crate::common::fdi_ok;
+use std::path::Path;
+
+/// Identifies `outputs` on a healthy record and calibrates on a second (both as built).
+fn detector(d: &Path, outputs: &str, base: &[&str]) {
+    for (seed, out) in [("1", "h1.csv"), ("2", "h2.csv")] {
+        let mut args = vec!["simulate", "truss", "--seed", seed, "--out", out];
+        args.extend_from_slice(base);
+        fdi_ok(&args, d);
+    }
+    fdi_ok(
+        &[
+            "identify",
+            "h1.csv",
+            "--inputs",
+            "u1,u2",
+            "--outputs",
+            outputs,
+            "--order",
+            "160",
+            "--out",
+            "m.json",
+        ],
+        d,
+    );
+    fdi_ok(
+        &[
+            "synthesize",
+            "m.json",
+            "--calibrate",
+            "h2.csv",
+            "--min-contrast",
+            "1",
+            "--out",
+            "det.json",
+        ],
+        d,
+    );
+}
+
+fn json(d: &Path, name: &str) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(d.join(name)).unwrap()).unwrap()
+}
+
+/// `(actuator, start, end, delivered)` of every actuator alarm.
+fn alarms(ev: &serde_json::Value) -> Vec<(String, f64, f64, f64)> {
+    let mut out = Vec::new();
+    for a in ev["actuators"].as_array().unwrap() {
+        for al in a["alarms"].as_array().unwrap() {
+            out.push((
+                a["name"].as_str().unwrap().to_string(),
+                al["start"].as_f64().unwrap(),
+                al["end"].as_f64().unwrap_or(f64::INFINITY),
+                al["delivered"].as_f64().unwrap_or(f64::NAN),
+            ));
+        }
+    }
+    out
+}
+
+/// Simulates a record at `scale` with `faults`, monitors it, and returns its events.
+fn monitored(
+    d: &Path,
+    scale: f64,
+    seed: u64,
+    faults: &[&str],
+    base: &[&str],
+    name: &str,
+) -> serde_json::Value {
+    let (scale, seed) = (scale.to_string(), seed.to_string());
+    let csv = format!("{name}.csv");
+    let mut args = vec![
+        "simulate",
+        "truss",
+        "--seed",
+        &seed,
+        "--frequency-scale",
+        &scale,
+        "--out",
+        &csv,
+    ];
+    for f in faults {
+        args.extend(["--fault", f]);
+    }
+    args.extend_from_slice(base);
+    fdi_ok(&args, d);
+    let (events, structure) = (format!("{name}.events.json"), format!("{name}.scale.csv"));
+    fdi_ok(
+        &[
+            "monitor",
+            "det.json",
+            &csv,
+            "--out",
+            "r.csv",
+            "--events",
+            &events,
+            "--structure",
+            &structure,
+        ],
+        d,
+    );
+    json(d, &events)
+}
+
+/// The tracked scale's rows `(t, scale, ci_low, ci_high)`.
+fn scale_rows(d: &Path, name: &str) -> Vec<[f64; 4]> {
+    let text = std::fs::read_to_string(d.join(format!("{name}.scale.csv"))).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("t,frequency_scale,ci_low,ci_high"));
+    lines
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1], v[2], v[3]]
+        })
+        .collect()
+}
+
+/// One record at each scale: one alarm (shaker 2 at 50% over 30-40 s), the scale, the
+/// structure verdict.
+fn drift_case(outputs: &str, base: &[&str], scales: &[f64], tol: f64) {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    detector(d, outputs, base);
+    let det = json(d, "det.json");
+    let healthy = &det["drift"]["healthy"];
+    let (low, high) = (
+        healthy["low"].as_f64().unwrap(),
+        healthy["high"].as_f64().unwrap(),
+    );
+    for (k, &scale) in scales.iter().enumerate() {
+        let what = format!("outputs {outputs} {base:?}, scale {scale}");
+        let name = format!("s{k}");
+        let ev = monitored(d, scale, 10 + k as u64, &["u2:30-40:0.5"], base, &name);
+        let found = alarms(&ev);
+        assert_eq!(found.len(), 1, "{what}: {found:?}");
+        let (a, start, end, g) = &found[0];
+        assert_eq!(a, "u2", "{what}: {found:?}");
+        assert!((start - 30.0).abs() <= 0.5, "{what}: {found:?}");
+        assert!((end - 40.0).abs() <= 1.0, "{what}: {found:?}");
+        assert!((g - 0.5).abs() <= 0.05, "{what}: {found:?}");
+        if let Some(sensors) = ev["sensors"].as_array() {
+            for s in sensors {
+                assert!(s["alarms"].as_array().unwrap().is_empty(), "{what}: {s}");
+            }
+        }
+        // The model identified at 1 may sit a little off the truth (its healthy median):
+        // the scale is judged against the truth times that median.
+        let median = healthy["median"].as_f64().unwrap();
+        let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
+        assert!((s - scale * median).abs() <= tol, "{what}: tracked {s}");
+        for [t, v, lo, hi] in scale_rows(d, &name) {
+            assert!(lo <= v && v <= hi, "{what}: {t} {v} outside {lo}..{hi}");
+            assert!(
+                (v - scale * median).abs() <= 2.0 * tol,
+                "{what}: at {t} s: {v}"
+            );
+        }
+        let structure = ev["structure"]["alarms"].as_array().unwrap();
+        let outside = scale * median < low || scale * median > high;
+        if (scale - 1.0).abs() >= 0.005 {
+            assert!(outside, "{what}: healthy range {low}..{high}");
+        }
+        assert_eq!(
+            structure.len(),
+            usize::from(outside),
+            "{what}: {structure:?}"
+        );
+        if outside {
+            assert_eq!(structure[0]["kind"], "drift", "{what}");
+            assert!(structure[0]["start"].as_f64().unwrap() < 6.0, "{what}");
+        }
+    }
+}
+
+#[test]
+fn four_sensors_follow_drifts_of_both_signs() {
+    drift_case("a1,a2,a3,a4", &[], &[1.0, 0.995, 0.98, 1.01], 1e-3);
+}
+
+#[test]
+fn two_sensors_follow_drifts() {
+    drift_case("a2,a3", &[], &[0.99, 1.02], 1e-3);
+}
+
+/// A 150 Hz band with 1.5% noise gives detectors of contrast 3-8: the scale of least
+/// residual energy is then biased by up to about 0.3% (the detectors' noise gain changes
+/// with the scale), and the tolerance says so.
+#[test]
+fn two_sensors_at_150_hz_and_noise_follow_drifts_less_closely() {
+    drift_case(
+        "a2,a3",
+        &["--band", "150", "--noise", "0.015"],
+        &[0.99, 1.005],
+        3e-3,
+    );
+}
+
+/// Shaker 1 losing force slowly (1 -> 0.6 over 20-40 s, in steps of 4 s) on a drifted truss:
+/// the alarm comes and the scale does not follow the loss.
+#[test]
+fn a_slow_actuator_loss_is_not_absorbed_as_drift() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    detector(d, "a1,a2,a3,a4", &[]);
+    let median = json(d, "det.json")["drift"]["healthy"]["median"]
+        .as_f64()
+        .unwrap();
+    let ramp = [
+        "u1:20-24:0.92",
+        "u1:24-28:0.84",
+        "u1:28-32:0.76",
+        "u1:32-36:0.68",
+        "u1:36-40:0.6",
+    ];
+    let ev = monitored(d, 0.99, 7, &ramp, &[], "ramp");
+    let found = alarms(&ev);
+    assert!(!found.is_empty(), "{found:?}");
+    assert!(found.iter().all(|a| a.0 == "u1"), "{found:?}");
+    // On by the time the loss reached 24%, and on at its end.
+    assert!(found.iter().any(|a| a.1 < 30.0), "{found:?}");
+    assert!(found.iter().any(|a| a.1 < 40.0 && a.2 > 39.0), "{found:?}");
+    for [t, v, _, _] in scale_rows(d, "ramp") {
+        assert!(
+            (v - 0.99 * median).abs() <= 1e-3,
+            "scale absorbed the loss: {v} at {t} s"
+        );
+    }
+}
+
+/// `--drift off` is the monitor without tracking; with tracking the stream gives the batch's
+/// residuals and reports the structure alarm.
+#[test]
+fn drift_off_and_the_stream() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    detector(d, "a1,a4", &[]);
+    fdi_ok(
+        &[
+            "simulate",
+            "truss",
+            "--seed",
+            "5",
+            "--seconds",
+            "12",
+            "--frequency-scale",
+            "0.99",
+            "--out",
+            "t.csv",
+        ],
+        d,
+    );
+    // A detector without its drift model is the detector before tracking.
+    let mut plain = json(d, "det.json");
+    plain.as_object_mut().unwrap().remove("drift");
+    std::fs::write(d.join("plain.json"), plain.to_string()).unwrap();
+    fdi_ok(
+        &[
+            "monitor", "det.json", "t.csv", "--out", "off.csv", "--drift", "off",
+        ],
+        d,
+    );
+    fdi_ok(&["monitor", "plain.json", "t.csv", "--out", "plain.csv"], d);
+    let read = |n: &str| std::fs::read_to_string(d.join(n)).unwrap();
+    assert_eq!(read("off.csv"), read("plain.csv"));
+    fdi_ok(&["monitor", "det.json", "t.csv", "--out", "on.csv"], d);
+    assert_ne!(read("on.csv"), read("off.csv"));
+    let out = fdi_ok(&["monitor", "det.json", "t.csv", "--stream"], d);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
+    let batch = read("on.csv");
+    let batch: Vec<&str> = batch.lines().collect();
+    assert_eq!(rows, batch);
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("# structure on kind=drift t=")),
+        "{}",
+        text.lines()
+            .filter(|l| l.starts_with('#'))
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    // Asking for the scale of a detector that cannot follow the drift is refused.
+    let o = crate::common::fdi(
+        &[
+            "monitor",
+            "plain.json",
+            "t.csv",
+            "--out",
+            "x.csv",
+            "--structure",
+            "s.csv",
+        ],
+        d,
+    );
+    assert!(!o.status.success());
+    let err = crate::common::stderr(&o);
+    assert!(err.contains("no drift model"), "{err}");
+    assert!(!d.join("x.csv").exists());
+}

@@ -1,0 +1,61 @@
+"""The structure changes (method.md section 9) from Python: the drifted test bed, the scale
+tracked by Detector.monitor and Stream (the same numbers), a structure alarm, drift=False."""
+import numpy as np
+import pytest
+
+import fdi
+
+SENSORS = [0, 3]  # a1, a4
+
+
+@pytest.fixture(scope="module")
+def detector():
+    h = fdi.simulate("truss", seconds=30, seed=7)
+    det = fdi.synthesize(fdi.identify(h["inputs"], h["outputs"][:, SENSORS], h["dt"], observer_order=60, order=80))
+    h2 = fdi.simulate("truss", seconds=30, seed=8)
+    det.calibrate(h2["inputs"], h2["outputs"][:, SENSORS], min_contrast=1.0)
+    return det
+
+
+def test_the_scale_is_tracked_and_a_drift_is_a_structure_alarm(detector):
+    rec = fdi.simulate("truss", seconds=20, seed=9, frequency_scale=0.99, faults=["u2:12-16:0.5"])
+    assert rec["structure"]["frequency_scale"] == 0.99
+    assert all(m["change"] == pytest.approx(-0.01, abs=1e-9) for m in rec["structure"]["bending_modes"])
+    u, y = rec["inputs"], rec["outputs"][:, SENSORS]
+    out = detector.monitor(u, y)
+    s = out.structure
+    assert s is not None
+    assert abs(s["frequency_scale"] - 0.99) < 2e-3, s["frequency_scale"]
+    assert np.all(s["ci_low"] <= s["scale"]) and np.all(s["scale"] <= s["ci_high"])
+    assert [a["kind"] for a in s["alarms"]] == ["drift"]
+    assert out.alarms["structure"]["alarms"] == s["alarms"]
+    found = {a["name"]: [(x["start"], x["end"]) for x in a["alarms"]] for a in out.alarms["actuators"]}
+    assert found["u1"] == []
+    assert len(found["u2"]) == 1 and abs(found["u2"][0][0] - 12.0) < 0.5
+    # Without tracking: the detectors as identified, no structure, and false alarms of a
+    # structure 1% softer than the one identified.
+    off = detector.monitor(u, y, drift=False)
+    assert off.structure is None and "structure" not in off.alarms
+    assert sum(len(a["alarms"]) for a in off.alarms["actuators"]) > 1
+    # The stream gives the batch's numbers and says when the structure alarm came on.
+    stream = detector.stream()
+    rows, scales, ons = [], [], []
+    for k in range(len(u)):
+        step = stream.push(u[k], y[k])
+        if step is not None:
+            rows.append(step["residuals"])
+            scales.append(step["frequency_scale"])
+            if step["structure_change"] == "on":
+                ons.append(step["t"])
+    assert np.array_equal(np.array(rows), out.residuals)
+    assert stream.alarms == out.alarms
+    assert len(ons) == 1 and ons[0] == s["alarms"][0]["start"]
+    assert stream.structure["frequency_scale"] == s["frequency_scale"]
+
+
+def test_bad_drift_settings_are_refused(detector):
+    rec = fdi.simulate("truss", seconds=2, seed=3)
+    with pytest.raises(fdi.FdiError, match="drift_range"):
+        detector.monitor(rec["inputs"], rec["outputs"][:, SENSORS], drift_range=0.7)
+    with pytest.raises(fdi.FdiError, match="damage"):
+        fdi.simulate("truss", seconds=1, damage=["999:0.5"])

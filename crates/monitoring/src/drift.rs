@@ -1,0 +1,839 @@
+//! Following the structure's drift (method.md section 9): the frequency scale `s(t)` estimated
+//! from the data, the detectors synthesized at it, and the structure verdict.
+//!
+//! The detector file keeps the model in real modal form ([`DriftModel`], the identified model
+//! up to a change of coordinates), so that the detectors of the structure at scale `s`
+//! (`G_s(p) = G(p / s)`, [`lti::drift`]) can be synthesized on demand: on a grid of scales
+//! `1 + j h` ([`DriftOptions::step`]), each synthesized once and kept, with the coefficients
+//! interpolated linearly in between (the residual is linear in them, so it interpolates too).
+//!
+//! The estimate is a Gauss-Newton fit of the pooled residual energy: with `e_i(s)` the
+//! residuals at the current scale and `d_i = de_i / ds` (the difference of the two grid
+//! points' residuals over `h`), each normalised by the actuator's healthy RMS,
+//!
+//! $$\hat s = s - \frac{\sum_i \sum_k e_i d_i}{\sum_i \sum_k d_i^2}$$
+//!
+//! over an exponentially weighted window ([`DriftOptions::window`] seconds), updated every
+//! [`DriftOptions::update`] seconds. The scale moves toward `s_hat` only when it lies more
+//! than [`DriftOptions::hysteresis`] standard errors away (the spread of the updates' own
+//! estimates, batch means), by at most [`DriftOptions::rate`] per second, and never while an
+//! actuator or sensor alarm is on: a fault's residual follows its signature, and a slowly
+//! failing actuator must be explained by it, not absorbed as drift. The first
+//! [`DriftOptions::acquire`] seconds find the scale by a search over the grid (the structure
+//! may differ by several percent from the identified one on the day); alarms wait for it.
+use crate::calibration::Calibration;
+use imatrix::{Equations, SynthesisParams};
+use lti::drift::{DriftError, ModalForm, OutputKind};
+use lti::Mat;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
+
+/// The model in real modal form, as the detector file keeps it (`"drift"`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DriftModel {
+    /// What the outputs measure: `acceleration`, `velocity` or `displacement`.
+    pub measure: String,
+    /// One pole `[re, im]` per modal block (see [`lti::drift::ModalForm`]).
+    pub poles: Vec<[f64; 2]>,
+    /// `B` in modal coordinates, row by row.
+    pub b: Vec<Vec<f64>>,
+    /// `C` in modal coordinates, row by row.
+    pub c: Vec<Vec<f64>>,
+    /// `D`, row by row.
+    pub d: Vec<Vec<f64>>,
+    /// The frequency scales of the healthy calibration records, if calibrated with tracking.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub healthy: Option<HealthyScale>,
+    /// The calibration learnt on the residuals the tracking monitor sees (the detectors at
+    /// each healthy record's tracked scale): what monitoring with tracking decides with. The
+    /// detector's own `calibration` stays the one of the detectors as identified.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<TrackedCalibration>,
+}
+
+/// The calibration of the tracking monitor: the full detectors' and each bank's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrackedCalibration {
+    /// The full detectors'.
+    pub calibration: Calibration,
+    /// Each sensor bank's, in bank order (empty without banks).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sensor_banks: Vec<Calibration>,
+}
+
+/// The healthy range of the frequency scale that calibration learnt.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HealthyScale {
+    /// The median scale over the healthy records.
+    pub median: f64,
+    /// The healthy range: a structure alarm of kind `drift` outside it.
+    pub low: f64,
+    /// See `low`.
+    pub high: f64,
+}
+
+/// The smallest half-width of the healthy range: a tenth of a percent.
+pub const MIN_HEALTHY_HALF_WIDTH: f64 = 1e-3;
+
+fn measure_name(m: OutputKind) -> &'static str {
+    match m {
+        OutputKind::Acceleration => "acceleration",
+        OutputKind::Velocity => "velocity",
+        OutputKind::Displacement => "displacement",
+    }
+}
+
+fn rows(m: &Mat<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+        .collect()
+}
+
+fn matrix(rows: &[Vec<f64>], nrows: usize, ncols: usize, what: &str) -> Result<Mat<f64>, String> {
+    if rows.len() != nrows || rows.iter().any(|r| r.len() != ncols) {
+        return Err(format!("drift: {what} must be {nrows} x {ncols}"));
+    }
+    if rows.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(format!(
+            "drift: {what} has a value that is not a finite number"
+        ));
+    }
+    Ok(Mat::from_fn(nrows, ncols, |i, j| rows[i][j]))
+}
+
+impl DriftModel {
+    /// The stored form of a modal form.
+    pub fn new(form: &ModalForm) -> Self {
+        Self {
+            measure: measure_name(form.measure).into(),
+            poles: form.poles.clone(),
+            b: rows(&form.b),
+            c: rows(&form.c),
+            d: rows(&form.d),
+            healthy: None,
+            calibration: None,
+        }
+    }
+
+    /// The modal form back, for a detector's channels; an error names the field.
+    pub fn form(&self, eq: &Equations) -> Result<ModalForm, String> {
+        let measure = match self.measure.as_str() {
+            "acceleration" => OutputKind::Acceleration,
+            "velocity" => OutputKind::Velocity,
+            "displacement" => OutputKind::Displacement,
+            other => {
+                return Err(format!(
+                    "drift: measure {other:?} is not acceleration, velocity or displacement"
+                ))
+            }
+        };
+        let n: usize = self
+            .poles
+            .iter()
+            .map(|p| if p[1] == 0.0 { 1 } else { 2 })
+            .sum();
+        for p in &self.poles {
+            if !(p[0].is_finite() && p[1].is_finite() && p[1] >= 0.0) {
+                return Err(format!("drift: pole {p:?} is not [re, im] with im >= 0"));
+            }
+        }
+        let (q, r) = (eq.outputs.len(), eq.inputs.len());
+        Ok(ModalForm {
+            dt: eq.dt,
+            inputs: eq.inputs.clone(),
+            outputs: eq.outputs.clone(),
+            poles: self.poles.clone(),
+            b: matrix(&self.b, n, r, "b")?,
+            c: matrix(&self.c, q, n, "c")?,
+            d: matrix(&self.d, q, r, "d")?,
+            measure,
+        })
+    }
+
+    /// Checks the stored form against the detector's channels.
+    pub fn validate(&self, eq: &Equations) -> Result<(), String> {
+        self.form(eq)?;
+        if let Some(h) = &self.healthy {
+            if !(h.low.is_finite() && h.high.is_finite() && h.low <= h.median && h.median <= h.high)
+            {
+                return Err(format!(
+                    "drift: healthy range {}..{} around {} is not ordered",
+                    h.low, h.high, h.median
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Settings of the tracking.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriftOptions {
+    /// Largest drift followed: scales within `1 +- range`. Default 0.05.
+    pub range: f64,
+    /// Grid step of the synthesized detectors. Default 0.005.
+    pub step: f64,
+    /// Time constant of the estimate, s. Default 10.
+    pub window: f64,
+    /// Time between updates of the scale, s. Default 0.5.
+    pub update: f64,
+    /// Fastest change of the scale, per second. Default 0.002 (0.2% per second).
+    pub rate: f64,
+    /// Standard errors the estimate must lie away before the scale moves. Default 2.
+    pub hysteresis: f64,
+    /// Seconds of data for the first search. Default 4.
+    pub acquire: f64,
+}
+
+impl Default for DriftOptions {
+    fn default() -> Self {
+        Self {
+            range: 0.05,
+            step: 0.005,
+            window: 10.0,
+            update: 0.5,
+            rate: 0.002,
+            hysteresis: 2.0,
+            acquire: 4.0,
+        }
+    }
+}
+
+impl DriftOptions {
+    /// Checks the values; the message names the setting.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("range", self.range),
+            ("step", self.step),
+            ("window", self.window),
+            ("update", self.update),
+            ("rate", self.rate),
+            ("acquire", self.acquire),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("drift {name} {v} must be a positive number"));
+            }
+        }
+        if self.range >= 0.5 {
+            return Err(format!(
+                "drift range {} must be below 0.5 (a scale of 0.5..1.5 at most)",
+                self.range
+            ));
+        }
+        if !(self.hysteresis.is_finite() && self.hysteresis >= 0.0) {
+            return Err(format!(
+                "drift hysteresis {} must be zero or positive",
+                self.hysteresis
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Why the detectors at a scale cannot be built.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum GridError {
+    /// The model has no frequency-scaled counterpart.
+    #[error(transparent)]
+    Drift(#[from] DriftError),
+    /// The synthesis at the scale failed.
+    #[error("the detectors at frequency scale {scale:.4}: {message}")]
+    Synthesis {
+        /// The scale.
+        scale: f64,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+/// The detectors at one grid scale: the full ones and each bank's.
+#[derive(Debug, Clone)]
+pub struct GridPoint {
+    /// The full detectors.
+    pub full: Equations,
+    /// One per sensor bank, in bank order.
+    pub banks: Vec<Equations>,
+}
+
+/// The detectors on the grid of scales, synthesized on demand and kept.
+#[derive(Debug)]
+pub struct Grid {
+    form: ModalForm,
+    base: Arc<GridPoint>,
+    step: f64,
+    /// Per bank, its horizon and the output it leaves out.
+    banks: Vec<(usize, usize)>,
+    cache: Mutex<BTreeMap<i64, Arc<GridPoint>>>,
+}
+
+impl Clone for Grid {
+    fn clone(&self) -> Self {
+        Self {
+            form: self.form.clone(),
+            base: self.base.clone(),
+            step: self.step,
+            banks: self.banks.clone(),
+            cache: Mutex::new(self.cache.lock().map(|c| c.clone()).unwrap_or_default()),
+        }
+    }
+}
+
+impl Grid {
+    /// The grid of a detector with a drift model: at index 0 the detector's own equations.
+    pub fn new(det: &crate::Detector, step: f64) -> Result<Self, String> {
+        let drift = det
+            .drift
+            .as_ref()
+            .ok_or("the detector has no drift model")?;
+        let form = drift.form(det)?;
+        let banks = det
+            .sensor_banks
+            .iter()
+            .map(|b| {
+                det.outputs
+                    .iter()
+                    .position(|o| *o == b.sensor)
+                    .map(|s| (b.detector.horizon, s))
+                    .ok_or_else(|| format!("sensor bank {:?} is not an output", b.sensor))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let base = Arc::new(GridPoint {
+            full: det.equations.clone(),
+            banks: det
+                .sensor_banks
+                .iter()
+                .map(|b| b.detector.equations.clone())
+                .collect(),
+        });
+        Ok(Self {
+            form,
+            base,
+            step,
+            banks,
+            cache: Mutex::new(BTreeMap::new()),
+        })
+    }
+
+    /// Grid step.
+    pub fn step(&self) -> f64 {
+        self.step
+    }
+
+    /// The scale of grid index `j`.
+    pub fn scale(&self, j: i64) -> f64 {
+        1.0 + j as f64 * self.step
+    }
+
+    /// The detectors at grid index `j` (with the banks' when `banks`), synthesized the
+    /// first time.
+    pub fn point(&self, j: i64, banks: bool) -> Result<Arc<GridPoint>, GridError> {
+        if j == 0 {
+            return Ok(self.base.clone());
+        }
+        if let Some(p) = self.cache.lock().ok().and_then(|c| c.get(&j).cloned()) {
+            if !banks || p.banks.len() == self.banks.len() {
+                return Ok(p);
+            }
+        }
+        let scale = self.scale(j);
+        let model = self.form.scaled(scale)?;
+        let base = &self.base.full;
+        let params = |horizon| SynthesisParams {
+            horizon: Some(horizon),
+            variant: Some(base.variant),
+            rel_tol: base.rel_tol,
+            ..SynthesisParams::default()
+        };
+        let fail = |e: &dyn std::fmt::Display| GridError::Synthesis {
+            scale,
+            message: e.to_string(),
+        };
+        let cached = self.cache.lock().ok().and_then(|c| c.get(&j).cloned());
+        let full = match &cached {
+            Some(p) => p.full.clone(),
+            None => imatrix::synthesize(&model, &params(base.horizon)).map_err(|e| fail(&e))?,
+        };
+        let bank_eqs = if banks {
+            use rayon::prelude::*;
+            self.banks
+                .par_iter()
+                .map(|&(horizon, s)| {
+                    let reduced =
+                        imatrix::banks::without_sensor(&model, s).map_err(|e| fail(&e))?;
+                    imatrix::synthesize(&reduced, &params(horizon)).map_err(|e| fail(&e))
+                })
+                .collect::<Result<Vec<_>, _>>()?
+        } else {
+            Vec::new()
+        };
+        let point = Arc::new(GridPoint {
+            full,
+            banks: bank_eqs,
+        });
+        if let Ok(mut c) = self.cache.lock() {
+            c.insert(j, point.clone());
+        }
+        Ok(point)
+    }
+}
+
+/// `lo + w (hi - lo)`, coefficient by coefficient (the shapes are the same: one synthesis
+/// setting at every scale).
+pub fn blend(lo: &Equations, hi: &Equations, w: f64) -> Equations {
+    let mut out = lo.clone();
+    if w == 0.0 {
+        return out;
+    }
+    for (o, h) in out.actuators.iter_mut().zip(&hi.actuators) {
+        for (a, ah) in o.a.iter_mut().zip(&h.a) {
+            for (x, xh) in a.iter_mut().zip(ah) {
+                *x += w * (xh - *x);
+            }
+        }
+        for (b, bh) in o.b.iter_mut().zip(&h.b) {
+            *b += w * (bh - *b);
+        }
+    }
+    out
+}
+
+/// `(hi - lo) / h`: the derivative of the coefficients with the scale.
+pub fn slope(lo: &Equations, hi: &Equations, h: f64) -> Equations {
+    let mut out = lo.clone();
+    for (o, (l, u)) in out
+        .actuators
+        .iter_mut()
+        .zip(lo.actuators.iter().zip(&hi.actuators))
+    {
+        for (a, (al, au)) in o.a.iter_mut().zip(l.a.iter().zip(&u.a)) {
+            for (x, (xl, xu)) in a.iter_mut().zip(al.iter().zip(au)) {
+                *x = (xu - xl) / h;
+            }
+        }
+        for (b, (bl, bu)) in o.b.iter_mut().zip(l.b.iter().zip(&u.b)) {
+            *b = (bu - bl) / h;
+        }
+    }
+    out
+}
+
+/// The structure alarms: kind `drift` while the scale is outside its healthy range.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StructureAlarm {
+    /// Start, s.
+    pub start: f64,
+    /// End, s (`None` while on).
+    pub end: Option<f64>,
+    /// `drift` (the scale left its healthy range).
+    pub kind: String,
+    /// The scale furthest from the healthy range during the alarm.
+    pub frequency_scale: f64,
+}
+
+/// One point of the tracked scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScalePoint {
+    /// Time, s.
+    pub t: f64,
+    /// The scale the detectors run at.
+    pub scale: f64,
+    /// The 95% interval of the estimate, widened to hold `scale`.
+    pub ci: [f64; 2],
+}
+
+/// The tracker's state between samples: sums over the current update and the weighted
+/// window, the scale and its history.
+#[derive(Debug, Clone)]
+pub struct Tracker {
+    opts: DriftOptions,
+    /// Per actuator, `1 / healthy_rms^2`.
+    weight: Vec<f64>,
+    update_samples: usize,
+    forget: f64,
+    /// Samples pushed into the current update.
+    in_update: usize,
+    /// Current update's `(sum e d, sum d^2, sum e^2)`.
+    block: (f64, f64, f64),
+    /// The window's.
+    acc: (f64, f64, f64),
+    /// Batch means of the updates' own estimates (weighted mean and mean square, weight).
+    means: (f64, f64, f64),
+    /// The scale the detectors run at, and the latest estimate with its standard error.
+    scale: f64,
+    estimate: f64,
+    se: f64,
+    /// Whether the first search is done.
+    acquired: bool,
+    healthy: Option<HealthyScale>,
+    alarm: Option<StructureAlarm>,
+    alarms: Vec<StructureAlarm>,
+    series: Vec<ScalePoint>,
+    /// The structure alarm changes of the last push.
+    changed: Option<bool>,
+}
+
+impl Tracker {
+    /// A tracker for a detector's calibration (the healthy RMS of each residual) at sample
+    /// time `dt`, with the healthy range if calibrated.
+    pub fn new(
+        opts: DriftOptions,
+        cal: &Calibration,
+        dt: f64,
+        healthy: Option<HealthyScale>,
+    ) -> Self {
+        let update_samples = ((opts.update / dt).round() as usize).max(1);
+        Self {
+            opts,
+            weight: cal
+                .actuators
+                .iter()
+                .map(|a| 1.0 / (a.healthy_rms * a.healthy_rms).max(1e-300))
+                .collect(),
+            update_samples,
+            forget: (-opts.update / opts.window).exp(),
+            in_update: 0,
+            block: (0.0, 0.0, 0.0),
+            acc: (0.0, 0.0, 0.0),
+            means: (0.0, 0.0, 0.0),
+            scale: 1.0,
+            estimate: 1.0,
+            se: f64::INFINITY,
+            acquired: false,
+            healthy,
+            alarm: None,
+            alarms: Vec::new(),
+            series: Vec::new(),
+            changed: None,
+        }
+    }
+
+    /// Samples per update.
+    pub fn update_samples(&self) -> usize {
+        self.update_samples
+    }
+
+    /// Samples left in the current update (the filters' coefficients hold until then).
+    pub fn left_in_update(&self) -> usize {
+        self.update_samples - self.in_update
+    }
+
+    /// Whether the first search is done.
+    pub fn acquired(&self) -> bool {
+        self.acquired
+    }
+
+    /// The scale the detectors run at.
+    pub fn scale(&self) -> f64 {
+        self.scale
+    }
+
+    /// The latest estimate's 95% interval, widened to hold the scale in use (which moves
+    /// toward the estimate only past the hysteresis, at the rate limit).
+    pub fn ci(&self) -> [f64; 2] {
+        let h = 1.96 * self.se;
+        if h.is_finite() {
+            [
+                (self.estimate - h).min(self.scale),
+                (self.estimate + h).max(self.scale),
+            ]
+        } else {
+            [self.scale - self.opts.range, self.scale + self.opts.range]
+        }
+    }
+
+    /// The scale at each update so far.
+    pub fn series(&self) -> &[ScalePoint] {
+        &self.series
+    }
+
+    /// The structure alarms so far (one still on has no end).
+    pub fn alarms(&self) -> Vec<StructureAlarm> {
+        let mut all = self.alarms.clone();
+        all.extend(self.alarm.clone());
+        all
+    }
+
+    /// The structure alarm under way.
+    pub fn alarm_on(&self) -> bool {
+        self.alarm.is_some()
+    }
+
+    /// `Some(true)` if a structure alarm came on at the last update, `Some(false)` if one
+    /// ended.
+    pub fn changed(&self) -> Option<bool> {
+        self.changed
+    }
+
+    /// The first search's result: the scale found at `t`, with its estimate's spread.
+    pub fn set_acquired(&mut self, t: f64, scale: f64) {
+        self.scale = scale;
+        self.estimate = scale;
+        self.acquired = true;
+        self.verdict(t);
+        self.series.push(ScalePoint {
+            t,
+            scale,
+            ci: self.ci(),
+        });
+    }
+
+    /// One sample's residuals `e` at the current scale and their slopes `d`. Returns the
+    /// new scale when an update moved it. `frozen`: an actuator or sensor alarm is on.
+    pub fn push(&mut self, t: f64, e: &[f64], d: &[f64], frozen: bool) -> Option<f64> {
+        self.changed = None;
+        if !frozen {
+            for ((e, d), w) in e.iter().zip(d).zip(&self.weight) {
+                self.block.0 += w * e * d;
+                self.block.1 += w * d * d;
+                self.block.2 += w * e * e;
+            }
+        }
+        self.in_update += 1;
+        if self.in_update < self.update_samples {
+            return None;
+        }
+        self.in_update = 0;
+        let block = std::mem::take(&mut self.block);
+        let mut moved = None;
+        if !frozen && block.1 > 0.0 {
+            let f = self.forget;
+            self.acc = (
+                f * self.acc.0 + block.0,
+                f * self.acc.1 + block.1,
+                f * self.acc.2 + block.2,
+            );
+            // The update's own estimate, for the spread (batch means).
+            let own = self.scale - block.0 / block.1;
+            let m = &mut self.means;
+            *m = (f * m.0 + own, f * m.1 + own * own, f * m.2 + 1.0);
+            let target = self.scale - self.acc.0 / self.acc.1;
+            let (mean, ms, n) = (m.0 / m.2, m.1 / m.2, m.2);
+            let var = (ms - mean * mean).max(0.0);
+            self.se = if n >= 3.0 {
+                (var / n).sqrt()
+            } else {
+                f64::INFINITY
+            };
+            self.estimate = target;
+            let gap = target - self.scale;
+            if self.se.is_finite() && gap.abs() > self.opts.hysteresis * self.se {
+                let limit = self.opts.rate * self.opts.update;
+                let step = gap.clamp(-limit, limit);
+                let new = (self.scale + step).clamp(1.0 - self.opts.range, 1.0 + self.opts.range);
+                if new != self.scale {
+                    let delta = new - self.scale;
+                    // The window's sums at the new scale (e -> e + delta d).
+                    let a = self.acc;
+                    self.acc = (
+                        a.0 + delta * a.1,
+                        a.1,
+                        a.2 + 2.0 * delta * a.0 + delta * delta * a.1,
+                    );
+                    self.scale = new;
+                    moved = Some(new);
+                }
+            }
+        }
+        self.verdict(t);
+        self.series.push(ScalePoint {
+            t,
+            scale: self.scale,
+            ci: self.ci(),
+        });
+        moved
+    }
+
+    /// The drift verdict at `t`: on while the scale is outside the healthy range.
+    fn verdict(&mut self, t: f64) {
+        let Some(h) = self.healthy else {
+            return;
+        };
+        let s = self.scale;
+        let outside = s < h.low || s > h.high;
+        match (&mut self.alarm, outside) {
+            (None, true) => {
+                self.alarm = Some(StructureAlarm {
+                    start: t,
+                    end: None,
+                    kind: "drift".into(),
+                    frequency_scale: s,
+                });
+                self.changed = Some(true);
+            }
+            (Some(a), true) => {
+                if (s - h.median).abs() > (a.frequency_scale - h.median).abs() {
+                    a.frequency_scale = s;
+                }
+            }
+            (Some(_), false) => {
+                if let Some(mut a) = self.alarm.take() {
+                    a.end = Some(t);
+                    self.alarms.push(a);
+                }
+                self.changed = Some(false);
+            }
+            (None, false) => {}
+        }
+    }
+}
+
+/// The first search: the grid index and scale that minimise the pooled, weighted residual
+/// energy `J(s)` of the full detectors over the buffered rows. `energy(j)` computes `J` at
+/// grid index `j`. Walks from 0 toward lower energy with doubling steps until it rises (or
+/// the range ends), then narrows to neighbouring grid points and fits a parabola through the
+/// best three.
+pub fn search(
+    jmax: i64,
+    step: f64,
+    mut energy: impl FnMut(i64) -> Result<f64, GridError>,
+) -> Result<f64, GridError> {
+    let mut seen: BTreeMap<i64, f64> = BTreeMap::new();
+    let mut eval = |j: i64, seen: &mut BTreeMap<i64, f64>| -> Result<f64, GridError> {
+        if let Some(v) = seen.get(&j) {
+            return Ok(*v);
+        }
+        let v = energy(j)?;
+        seen.insert(j, v);
+        Ok(v)
+    };
+    let e0 = eval(0, &mut seen)?;
+    let (ep, em) = (eval(1, &mut seen)?, eval(-1, &mut seen)?);
+    let dir = if ep < em { 1 } else { -1 };
+    let mut best = (0i64, e0);
+    if ep.min(em) < e0 {
+        best = (dir, ep.min(em));
+        let mut jump = 2;
+        loop {
+            let j = (best.0 + dir * jump).clamp(-jmax, jmax);
+            if j == best.0 {
+                break;
+            }
+            let v = eval(j, &mut seen)?;
+            if v < best.1 {
+                best = (j, v);
+                jump *= 2;
+            } else if jump > 1 {
+                jump /= 2;
+            } else {
+                break;
+            }
+        }
+    }
+    let j = best.0;
+    let (lo, hi) = ((j - 1).max(-jmax), (j + 1).min(jmax));
+    let (el, ec, eh) = (
+        eval(lo, &mut seen)?,
+        eval(j, &mut seen)?,
+        eval(hi, &mut seen)?,
+    );
+    // Parabola through the three (at -1, 0, +1 steps), its vertex kept within them.
+    let mut offset = 0.0;
+    let curvature = el - 2.0 * ec + eh;
+    if lo < j && j < hi && curvature > 0.0 {
+        offset = (0.5 * (el - eh) / curvature).clamp(-1.0, 1.0);
+    }
+    Ok(1.0 + (j as f64 + offset) * step)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_search_finds_a_parabolas_vertex_far_from_the_start() {
+        for truth in [0.977, 0.9951, 1.0, 1.0123, 1.04] {
+            let step = 0.005;
+            let mut calls = 0;
+            let got = search(10, step, |j| {
+                calls += 1;
+                let s = 1.0 + j as f64 * step;
+                Ok(1.0 + ((s - truth) / 0.01).powi(2))
+            })
+            .unwrap();
+            assert!((got - truth).abs() < 1e-9, "{truth}: {got}");
+            assert!(calls <= 12, "{calls} evaluations");
+        }
+    }
+
+    fn cal(rms: f64) -> Calibration {
+        Calibration {
+            statistic: "windowed_rms".into(),
+            window: 4,
+            hold: 4,
+            release: 0.7,
+            false_alarm_rate_per_hour: 0.1,
+            samples: 0,
+            delivered: None,
+            health: None,
+            actuators: vec![crate::calibration::ActuatorCalibration {
+                name: "u1".into(),
+                healthy_rms: rms,
+                threshold: 1.0,
+                dof: 4.0,
+                calibration_max: 0.5,
+            }],
+        }
+    }
+
+    /// Residuals of a structure at `truth(t)`, linear in the scale: `e = (s - truth) d + w`.
+    fn run(tracker: &mut Tracker, truth: impl Fn(f64) -> f64, frozen: impl Fn(f64) -> bool) {
+        let dt = 0.01;
+        for k in 0..6000 {
+            let t = k as f64 * dt;
+            let d = (0.37 * k as f64).sin() * 50.0;
+            let noise = 0.1 * (1.7 * k as f64).cos();
+            let e = (tracker.scale() - truth(t)) * d + noise;
+            tracker.push(t, &[e], &[d], frozen(t));
+        }
+    }
+
+    #[test]
+    fn the_tracker_follows_a_slow_drift_within_its_rate_and_flags_it() {
+        let opts = DriftOptions::default();
+        let healthy = HealthyScale {
+            median: 1.0,
+            low: 0.999,
+            high: 1.001,
+        };
+        let mut tr = Tracker::new(opts, &cal(0.1), 0.01, Some(healthy));
+        tr.set_acquired(0.0, 1.0);
+        // 1% down over 60 s (0.017% per second, within the rate limit, and much faster than
+        // a day's temperature): the estimate of a window of 10 s lags by about the window.
+        let truth = |t: f64| 1.0 - 0.01 * t / 60.0;
+        run(&mut tr, truth, |_| false);
+        let lagged = truth(60.0 - opts.window);
+        assert!(
+            (tr.scale() - lagged).abs() < 5e-4,
+            "{} vs {lagged}",
+            tr.scale()
+        );
+        assert!(tr.scale() < 0.993, "{}", tr.scale());
+        let alarms = tr.alarms();
+        assert_eq!(alarms.len(), 1, "{alarms:?}");
+        // The truth leaves the healthy range at 6 s; the estimate, a window later at most.
+        assert!(
+            alarms[0].start > 6.0 && alarms[0].start < 6.0 + opts.window,
+            "{alarms:?}"
+        );
+        assert_eq!(alarms[0].kind, "drift");
+        // No step is larger than the rate limit allows.
+        for w in tr.series().windows(2) {
+            assert!((w[1].scale - w[0].scale).abs() <= opts.rate * opts.update + 1e-15);
+        }
+    }
+
+    #[test]
+    fn a_frozen_tracker_does_not_move() {
+        let mut tr = Tracker::new(DriftOptions::default(), &cal(0.1), 0.01, None);
+        tr.set_acquired(0.0, 1.0);
+        run(&mut tr, |_| 0.98, |t| t > 1.0);
+        assert!((tr.scale() - 1.0).abs() < 0.002, "{}", tr.scale());
+        let mut tr = Tracker::new(DriftOptions::default(), &cal(0.1), 0.01, None);
+        tr.set_acquired(0.0, 1.0);
+        run(&mut tr, |_| 0.98, |_| false);
+        assert!((tr.scale() - 0.98).abs() < 5e-4, "{}", tr.scale());
+    }
+}
