@@ -27,3 +27,8 @@ cat events.json
 $fdi simulate truss --seed 4 --seconds 60 --fault u1:5-15:0.5 --fault u2:20-30:0.75 --fault u1:35-45:0.9 --fault u1:50-52:-1 --out partial.csv --truth-out partial-truth.json
 $fdi monitor detector.json partial.csv --out residuals2.csv --events events2.json --delivered delivered.csv --truth partial-truth.json --plot "$fig/guide-delivered.png"
 cat events2.json
+# 6b. The structure changes: every frequency 1% lower, shaker 2 at half force; without and with the drift tracked.
+$fdi simulate truss --seed 5 --frequency-scale 0.99 --fault u2:30-40:0.5 --out warm.csv --truth-out warm-truth.json
+$fdi monitor detector.json warm.csv --out residuals-off.csv --events events-off.json --drift off
+$fdi monitor detector.json warm.csv --out residuals-on.csv --events events-on.json --structure scale.csv --truth warm-truth.json --plot "$fig/guide-drift.png"
+cat events-on.json
