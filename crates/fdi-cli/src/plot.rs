@@ -49,6 +49,22 @@ pub struct ResidualPlot<'a> {
     pub delivered: Option<(&'a [Estimates], &'a [f64])>,
     /// Known delivered fractions: `(actuator, start, end, fraction)`, drawn in that panel.
     pub truth_fraction: &'a [(usize, f64, f64, f64)],
+    /// With the drift tracked: the frequency scale, drawn in a panel of its own at the foot.
+    pub scale: Option<ScalePanel<'a>>,
+}
+
+/// The frequency-scale panel: the tracked scale with its 95% interval, the healthy range and
+/// the structure alarms.
+#[derive(Debug, Clone, Copy)]
+pub struct ScalePanel<'a> {
+    /// The scale at each update.
+    pub series: &'a [monitoring::drift::ScalePoint],
+    /// The healthy range `(low, high)`, if calibrated.
+    pub healthy: Option<(f64, f64)>,
+    /// The structure alarms `(start, end)`.
+    pub alarms: &'a [(f64, f64)],
+    /// The true scale (simulated records), if known.
+    pub truth: Option<f64>,
 }
 
 /// A tick label for `v` on an axis reaching `lim` in magnitude: plain decimals with as many
@@ -125,7 +141,8 @@ trait Figure {
 impl Figure for ResidualPlot<'_> {
     fn size(&self) -> (u32, u32) {
         let per = if self.delivered.is_some() { 2 } else { 1 };
-        (1200, 60 + 280 * per * self.residuals.len() as u32)
+        let extra = u32::from(self.scale.is_some());
+        (1200, 60 + 280 * (per * self.residuals.len() as u32 + extra))
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()>
     where
@@ -213,12 +230,16 @@ where
     root.fill(&WHITE).map_err(err)?;
     let root = root.titled(plot.title, ("sans-serif", 26)).map_err(err)?;
     let per = if plot.delivered.is_some() { 2 } else { 1 };
-    let panels = root.split_evenly((per * plot.residuals.len().max(1), 1));
+    let extra = usize::from(plot.scale.is_some());
+    let panels = root.split_evenly((per * plot.residuals.len().max(1) + extra, 1));
     // The time axis from 0 when the record starts there (its first residual is at p dt).
     let (t0, t1) = match (plot.time.first(), plot.time.last()) {
         (Some(&a), Some(&b)) if b > a => (if a >= 0.0 && a < 0.1 * b { 0.0 } else { a }, b),
         _ => (0.0, 1.0),
     };
+    if let (Some(scale), Some(panel)) = (plot.scale, panels.last()) {
+        draw_scale(panel, &scale, (t0, t1))?;
+    }
     for (i, e) in plot.residuals.iter().enumerate() {
         let panel = &panels[per * i];
         if let Some((est, band)) = plot.delivered {
@@ -346,6 +367,95 @@ where
                 )))
                 .map_err(err)?;
         }
+    }
+    Ok(())
+}
+
+/// The frequency-scale panel: the tracked scale (blue) with its 95% interval (light blue),
+/// the healthy range (green), the structure alarms (orange bar) and the truth (black).
+fn draw_scale<DB: DrawingBackend>(
+    panel: &DrawingArea<DB, Shift>,
+    scale: &ScalePanel<'_>,
+    (t0, t1): (f64, f64),
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("drawing the plot: {e:?}");
+    // The axis spans the scale, its intervals, the healthy range and the truth.
+    // Intervals before the estimate has a spread (the tracking's whole range) are not drawn.
+    let narrow = |p: &&monitoring::drift::ScalePoint| p.ci[1] - p.ci[0] < 0.02;
+    let mut vals: Vec<f64> = scale.series.iter().map(|p| p.scale).collect();
+    vals.extend(scale.series.iter().filter(narrow).flat_map(|p| p.ci));
+    if let Some((a, b)) = scale.healthy {
+        vals.extend([a, b]);
+    }
+    vals.extend(scale.truth);
+    let lo = vals.iter().copied().fold(1.0f64, f64::min);
+    let hi = vals.iter().copied().fold(1.0f64, f64::max);
+    let pad = 0.1 * (hi - lo).max(1e-3);
+    let (lo, hi) = (lo - pad, hi + pad);
+    let mut chart = ChartBuilder::on(panel)
+        .caption(
+            "frequency scale (blue: tracked, 95% interval; green: healthy range; orange bar: structure alarms; black: truth)",
+            ("sans-serif", 18),
+        )
+        .margin(12)
+        .margin_right(28)
+        .x_label_area_size(40)
+        .y_label_area_size(90)
+        .build_cartesian_2d(t0..t1, lo..hi)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc("frequency scale")
+        .y_labels(6)
+        .y_label_formatter(&|v| format!("{v:.4}"))
+        .x_label_formatter(&|v| tick(*v, t1))
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(err)?;
+    if let Some((a, b)) = scale.healthy {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(t0, a), (t1, b)],
+                RGBColor(200, 235, 200).filled(),
+            )))
+            .map_err(err)?;
+    }
+    chart
+        .draw_series(scale.series.iter().filter(narrow).map(|p| {
+            PathElement::new(
+                vec![(p.t, p.ci[0].max(lo)), (p.t, p.ci[1].min(hi))],
+                RGBColor(150, 180, 255).stroke_width(3),
+            )
+        }))
+        .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(
+            scale.series.iter().map(|p| (p.t, p.scale)),
+            BLUE.stroke_width(2),
+        ))
+        .map_err(err)?;
+    if let Some(s) = scale.truth {
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(t0, s), (t1, s)],
+                BLACK.stroke_width(1),
+            )))
+            .map_err(err)?;
+    }
+    let bar = hi - 0.04 * (hi - lo);
+    for &(a, b) in scale.alarms {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(a, bar), (b.min(t1), hi)],
+                RGBColor(255, 140, 0).filled(),
+            )))
+            .map_err(err)?;
     }
     Ok(())
 }

@@ -272,6 +272,21 @@ fn drift_off_and_the_stream() {
     assert_eq!(read("off.csv"), read("plain.csv"));
     fdi_ok(&["monitor", "det.json", "t.csv", "--out", "on.csv"], d);
     assert_ne!(read("on.csv"), read("off.csv"));
+    // The in-memory path (a plot, with its scale panel) gives the same residuals.
+    fdi_ok(
+        &[
+            "monitor",
+            "det.json",
+            "t.csv",
+            "--out",
+            "plotted.csv",
+            "--plot",
+            "p.png",
+        ],
+        d,
+    );
+    assert_eq!(read("plotted.csv"), read("on.csv"));
+    assert!(std::fs::metadata(d.join("p.png")).unwrap().len() > 10_000);
     let out = fdi_ok(&["monitor", "det.json", "t.csv", "--stream"], d);
     let text = String::from_utf8_lossy(&out.stdout);
     let rows: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();

@@ -265,6 +265,7 @@ fn plot(
             statistic: None,
             delivered: None,
             truth_fraction: &[],
+            scale: None,
         },
     )
 }

@@ -47,6 +47,15 @@ fn no_tracking(det: &Detector, args: &MonitorArgs) -> String {
     )
 }
 
+/// The true frequency scale of a simulated record, from its truth file's `structure`.
+fn read_true_scale(path: &Path) -> anyhow::Result<Option<f64>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let truth: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a truth file (JSON)", path.display()))?;
+    Ok(truth["structure"]["frequency_scale"].as_f64())
+}
+
 /// Writes the tracked scale: `t,frequency_scale,ci_low,ci_high`.
 pub fn write_structure(path: &Path, series: &[ScalePoint]) -> anyhow::Result<()> {
     let header: Vec<String> = ["t", "frequency_scale", "ci_low", "ci_high"]
@@ -170,6 +179,16 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         .calibration
         .as_ref()
         .map(|cal| cal.actuators.iter().map(|a| a.threshold).collect());
+    let structure_alarms: Vec<(f64, f64)> = out
+        .structure
+        .iter()
+        .flat_map(|s| &s.alarms)
+        .map(|a| (a.start, a.end.unwrap_or(end_of_record)))
+        .collect();
+    let true_scale = match &args.truth {
+        Some(path) => read_true_scale(path)?,
+        None => None,
+    };
     if let Some(plot) = &args.plot {
         let name = |p: &Path| {
             p.file_name().map_or_else(
@@ -206,6 +225,16 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
                     .as_ref()
                     .zip(thresholds.as_ref())
                     .map(|(l, t)| (l.as_slice(), t.as_slice())),
+                scale: out.structure.as_ref().map(|st| crate::plot::ScalePanel {
+                    series: &st.series,
+                    healthy: det
+                        .drift
+                        .as_ref()
+                        .and_then(|d| d.healthy)
+                        .map(|h| (h.low, h.high)),
+                    alarms: &structure_alarms,
+                    truth: true_scale,
+                }),
             },
         )?;
     }
