@@ -5,8 +5,8 @@
 use crate::arrays::{self, error, fail};
 use crate::model::Model;
 use monitoring::alarm::{AlarmChange, CalibrationParams};
-use monitoring::isolation::SensorChange;
 use monitoring::drift::DriftOptions;
+use monitoring::isolation::SensorChange;
 use monitoring::monitor::{Events, Monitor, Monitored as Run, Structure, Time};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
@@ -215,6 +215,40 @@ impl Detector {
     /// The detector file's content as dicts and lists.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         arrays::from_json(py, &self.det.to_json())
+    }
+
+    /// The detector file's JSON text.
+    fn to_json(&self) -> String {
+        self.det.to_json()
+    }
+
+    /// A detector from the detector file's JSON text (what `to_json`, `fdi synthesize` and
+    /// `fdi design` write), checked as a file is.
+    #[staticmethod]
+    fn from_json(text: &str) -> PyResult<Detector> {
+        Ok(Detector {
+            det: monitoring::Detector::from_json(text, std::path::Path::new("<json text>"))
+                .map_err(fail)?,
+            contrast: None,
+        })
+    }
+
+    /// Pickling (multiprocessing, joblib, dask, `copy.deepcopy`) through the detector file's
+    /// JSON text: every number round-trips exactly. The contrast of the last calibration in
+    /// this process is not part of the file and is not carried.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let from_json = py.get_type::<Detector>().getattr("from_json")?;
+        Ok((from_json, (slf.borrow().det.to_json(),)))
+    }
+
+    /// Equal when their detector files are.
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other
+            .cast::<Detector>()
+            .is_ok_and(|o| o.borrow().det.to_json() == self.det.to_json())
     }
 
     /// Calibrates the alarm thresholds on healthy records (one record, or lists of
@@ -430,7 +464,11 @@ fn structure_dict<'py>(py: Python<'py>, s: &Structure) -> PyResult<Bound<'py, Py
     d.set_item("frequency_scale", s.frequency_scale)?;
     d.set_item("alarms", arrays::to_python(py, &s.alarms)?)?;
     let col = |f: fn(&monitoring::drift::ScalePoint) -> f64| {
-        s.series.iter().map(f).collect::<Vec<f64>>().into_pyarray(py)
+        s.series
+            .iter()
+            .map(f)
+            .collect::<Vec<f64>>()
+            .into_pyarray(py)
     };
     d.set_item("t", col(|p| p.t))?;
     d.set_item("scale", col(|p| p.scale))?;
@@ -564,7 +602,8 @@ impl Stream {
         out.set_item("frequency_scale", step.scale)?;
         out.set_item(
             "structure_change",
-            step.structure_change.map(|on| if on { "on" } else { "off" }),
+            step.structure_change
+                .map(|on| if on { "on" } else { "off" }),
         )?;
         Ok(Some(out))
     }

@@ -232,6 +232,31 @@ impl Model {
         self.file.to_json()
     }
 
+    /// A model from the model file's JSON text (what `to_json` and `fdi identify` write).
+    #[staticmethod]
+    fn from_json(text: &str) -> PyResult<Model> {
+        Ok(Model {
+            file: ModelFile::from_json(text, std::path::Path::new("<json text>")).map_err(fail)?,
+        })
+    }
+
+    /// Pickling (multiprocessing, joblib, dask, `copy.deepcopy`) through the model file's
+    /// JSON text: every number round-trips exactly.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let from_json = py.get_type::<Model>().getattr("from_json")?;
+        Ok((from_json, (slf.get().file.to_json(),)))
+    }
+
+    /// Equal when their model files are (matrices, names, sample time, metadata).
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other
+            .cast::<Model>()
+            .is_ok_and(|o| o.get().file.to_json() == self.file.to_json())
+    }
+
     fn __repr__(&self) -> String {
         let m = &self.file.model;
         format!(
