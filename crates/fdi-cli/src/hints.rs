@@ -64,6 +64,10 @@ fn monitor(e: &MonitorError) -> Option<String> {
     match e {
         MonitorError::Record(e) => record(e),
         MonitorError::InRecord { error, .. } => monitor(error),
+        MonitorError::Drift(_) => Some(
+            "monitor with --drift off to use the detectors as identified, or narrow --drift-range"
+                .into(),
+        ),
         MonitorError::SampleTime { expected, .. } => Some(format!(
             "resample the record to the detector's {expected} s, or identify and synthesize at this rate (check --dt)"
         )),

@@ -319,4 +319,23 @@ fn drift_off_and_the_stream() {
     let err = crate::common::stderr(&o);
     assert!(err.contains("no drift model"), "{err}");
     assert!(!d.join("x.csv").exists());
+    let o = crate::common::fdi(
+        &[
+            "monitor",
+            "det.json",
+            "t.csv",
+            "--out",
+            "x.csv",
+            "--drift-range",
+            "0.7",
+        ],
+        d,
+    );
+    assert!(!o.status.success());
+    let err = crate::common::stderr(&o);
+    assert!(
+        err.contains("--drift-range") && err.contains("below 0.5"),
+        "{err}"
+    );
+    assert!(!d.join("x.csv").exists());
 }

@@ -118,7 +118,18 @@ impl Detector {
                 })
                 .collect::<Result<Vec<_>, _>>()
         })
-        .map_err(fail)
+        .map_err(monitor_fail)
+    }
+}
+
+/// A monitoring error, with what to do about a drift the tracking cannot follow.
+fn monitor_fail(e: monitoring::monitor::MonitorError) -> PyErr {
+    match e {
+        monitoring::monitor::MonitorError::Drift(_) => error(format!(
+            "{}; monitor with drift=False to use the detectors as identified, or a smaller drift_range",
+            arrays::report(&e)
+        )),
+        other => fail(other),
     }
 }
 
@@ -376,7 +387,7 @@ impl Detector {
             .detach(|| {
                 monitoring::monitor::monitor_with(det, Time::Stamps(&stamps), &y[0], &u[0], drift)
             })
-            .map_err(fail)?;
+            .map_err(monitor_fail)?;
         Monitored::new(py, &view, out)
     }
 
@@ -391,7 +402,7 @@ impl Detector {
         let view = self.view(drift);
         let mut monitor = Monitor::new(&view).map_err(fail)?.with_dropouts();
         if let Some(opts) = drift {
-            monitor = monitor.with_drift(&view, opts).map_err(fail)?;
+            monitor = monitor.with_drift(&view, opts).map_err(monitor_fail)?;
         }
         Ok(Stream {
             monitor,
@@ -546,7 +557,11 @@ impl Stream {
         t: Option<f64>,
     ) -> PyResult<Option<Bound<'py, PyDict>>> {
         let t = t.unwrap_or(self.t0 + self.monitor.samples() as f64 * self.det.dt);
-        let Some(step) = self.monitor.push(t, &outputs, &inputs).map_err(fail)? else {
+        let Some(step) = self
+            .monitor
+            .push(t, &outputs, &inputs)
+            .map_err(monitor_fail)?
+        else {
             return Ok(None);
         };
         let out = PyDict::new(py);
