@@ -282,37 +282,25 @@ impl Clone for Grid {
 }
 
 impl Grid {
-    /// The grid of a detector with a drift model: at index 0 the detector's own equations.
-    pub fn new(det: &crate::Detector, step: f64) -> Result<Self, String> {
-        let drift = det
-            .drift
-            .as_ref()
-            .ok_or("the detector has no drift model")?;
-        let form = drift.form(det)?;
-        let banks = det
-            .sensor_banks
-            .iter()
-            .map(|b| {
-                det.outputs
-                    .iter()
-                    .position(|o| *o == b.sensor)
-                    .map(|s| (b.detector.horizon, s))
-                    .ok_or_else(|| format!("sensor bank {:?} is not an output", b.sensor))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+    /// The grid of the full detectors `full` with the drift model `model` and the sensor
+    /// banks `banks` (each: the output it leaves out and its equations): at index 0 the
+    /// equations given.
+    pub fn new(
+        full: &Equations,
+        model: &DriftModel,
+        banks: &[(usize, &Equations)],
+        step: f64,
+    ) -> Result<Self, String> {
+        let form = model.form(full)?;
         let base = Arc::new(GridPoint {
-            full: det.equations.clone(),
-            banks: det
-                .sensor_banks
-                .iter()
-                .map(|b| b.detector.equations.clone())
-                .collect(),
+            full: full.clone(),
+            banks: banks.iter().map(|(_, eq)| (*eq).clone()).collect(),
         });
         Ok(Self {
             form,
             base,
             step,
-            banks,
+            banks: banks.iter().map(|(s, eq)| (eq.horizon, *s)).collect(),
             cache: Mutex::new(BTreeMap::new()),
         })
     }

@@ -497,7 +497,20 @@ impl Monitor {
             return Ok(self);
         };
         self.pipeline = Some(Pipeline::new(det, cal));
-        let grid = Grid::new(det, opts.step).map_err(MonitorError::Drift)?;
+        let banks = det
+            .sensor_banks
+            .iter()
+            .map(|b| {
+                det.outputs
+                    .iter()
+                    .position(|o| *o == b.sensor)
+                    .map(|s| (s, &b.detector.equations))
+                    .ok_or_else(|| {
+                        MonitorError::Drift(format!("sensor bank {:?} is not an output", b.sensor))
+                    })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let grid = Grid::new(det, model, &banks, opts.step).map_err(MonitorError::Drift)?;
         let deriv =
             ResidualFilter::new(det).map_err(|e| MonitorError::InvalidDetector(e.to_string()))?;
         let q_r = self.q + self.r;

@@ -7,6 +7,7 @@ mod monitor;
 mod simulate;
 mod stream;
 mod synthesize;
+mod tracking;
 
 use crate::args::{Cli, Command};
 

@@ -1,51 +1,11 @@
 //! `fdi monitor`.
 
-use crate::args::{DriftArg, MonitorArgs};
+use crate::args::MonitorArgs;
+use crate::cmd::tracking::{drift_options, monitor_for, no_tracking, write_structure};
 use anyhow::{bail, Context};
-use monitoring::drift::{DriftOptions, ScalePoint};
-use monitoring::monitor::{Events, Monitor, Structure};
+use monitoring::monitor::{Events, Structure};
 use monitoring::Detector;
 use std::path::Path;
-
-/// The drift tracking `--drift` and `--drift-range` ask for.
-pub fn drift_options(args: &MonitorArgs) -> anyhow::Result<Option<DriftOptions>> {
-    if args.drift == DriftArg::Off {
-        return Ok(None);
-    }
-    let opts = DriftOptions {
-        range: args.drift_range,
-        ..DriftOptions::default()
-    };
-    opts.validate()
-        .map_err(|e| anyhow::anyhow!("--drift-range: {e}"))?;
-    Ok(Some(opts))
-}
-
-/// A monitor for the command's settings (dropouts, drift).
-pub fn monitor_for(det: &Detector, args: &MonitorArgs) -> anyhow::Result<Monitor> {
-    let mut monitor = Monitor::new(det)?.with_dropouts();
-    if let Some(opts) = drift_options(args)? {
-        monitor = monitor.with_drift(det, opts)?;
-    }
-    if args.structure.is_some() && !monitor.is_tracking() {
-        bail!("{}", no_tracking(det, args));
-    }
-    Ok(monitor)
-}
-
-fn no_tracking(det: &Detector, args: &MonitorArgs) -> String {
-    let why = if args.drift == DriftArg::Off {
-        "--drift off"
-    } else if det.drift.is_none() {
-        "the detector has no drift model (detector files from before drift tracking; make it again with `fdi synthesize --calibrate` or `fdi design`)"
-    } else {
-        "the detector has no calibration (`fdi synthesize MODEL.json --calibrate HEALTHY.csv`)"
-    };
-    format!(
-        "--structure needs drift tracking, and {}: {why}",
-        args.detector.display()
-    )
-}
 
 /// The true frequency scale of a simulated record, from its truth file's `structure`.
 fn read_true_scale(path: &Path) -> anyhow::Result<Option<f64>> {
@@ -54,23 +14,6 @@ fn read_true_scale(path: &Path) -> anyhow::Result<Option<f64>> {
     let truth: serde_json::Value = serde_json::from_str(&text)
         .with_context(|| format!("{}: not a truth file (JSON)", path.display()))?;
     Ok(truth["structure"]["frequency_scale"].as_f64())
-}
-
-/// Writes the tracked scale: `t,frequency_scale,ci_low,ci_high`.
-pub fn write_structure(path: &Path, series: &[ScalePoint]) -> anyhow::Result<()> {
-    let header: Vec<String> = ["t", "frequency_scale", "ci_low", "ci_high"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let cols: Vec<Vec<f64>> = vec![
-        series.iter().map(|p| p.t).collect(),
-        series.iter().map(|p| p.scale).collect(),
-        series.iter().map(|p| p.ci[0]).collect(),
-        series.iter().map(|p| p.ci[1]).collect(),
-    ];
-    let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
-    files::record::write_csv(path, &header, &refs)
-        .with_context(|| format!("writing {}", path.display()))
 }
 
 pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {

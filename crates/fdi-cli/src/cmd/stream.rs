@@ -408,7 +408,7 @@ pub fn run(det: &Detector, args: &MonitorArgs) -> anyhow::Result<()> {
     };
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
-    let mut monitor = crate::cmd::monitor::monitor_for(det, args)?;
+    let mut monitor = crate::cmd::tracking::monitor_for(det, args)?;
     let result = process(
         det,
         &mut monitor,
