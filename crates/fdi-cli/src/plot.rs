@@ -371,6 +371,50 @@ where
     Ok(())
 }
 
+/// A panel against time over `t0..t1` with `y` in `lo..hi`: its caption, axes (the `y`
+/// labels with `digits` decimals) and light mesh, for the delivered-fraction and scale
+/// panels.
+fn time_panel<'a, DB: DrawingBackend>(
+    panel: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    y_desc: &str,
+    digits: usize,
+    (t0, t1): (f64, f64),
+    (lo, hi): (f64, f64),
+) -> anyhow::Result<
+    ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("drawing the plot: {e:?}");
+    let mut chart = ChartBuilder::on(panel)
+        .caption(caption, ("sans-serif", 18))
+        .margin(12)
+        .margin_right(28)
+        .x_label_area_size(40)
+        .y_label_area_size(90)
+        .build_cartesian_2d(t0..t1, lo..hi)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc(y_desc)
+        .y_labels(6)
+        .y_label_formatter(&|v| format!("{v:.digits$}"))
+        .x_label_formatter(&|v| tick(*v, t1))
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(err)?;
+    Ok(chart)
+}
+
 /// The frequency-scale panel: the tracked scale (blue) with its 95% interval (light blue),
 /// the healthy range (green), the structure alarms (orange bar) and the truth (black).
 fn draw_scale<DB: DrawingBackend>(
@@ -395,29 +439,14 @@ where
     let hi = vals.iter().copied().fold(1.0f64, f64::max);
     let pad = 0.1 * (hi - lo).max(1e-3);
     let (lo, hi) = (lo - pad, hi + pad);
-    let mut chart = ChartBuilder::on(panel)
-        .caption(
-            "frequency scale (blue: tracked, 95% interval; green: healthy range; orange bar: structure alarms; black: truth)",
-            ("sans-serif", 18),
-        )
-        .margin(12)
-        .margin_right(28)
-        .x_label_area_size(40)
-        .y_label_area_size(90)
-        .build_cartesian_2d(t0..t1, lo..hi)
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc("time (s)")
-        .y_desc("frequency scale")
-        .y_labels(6)
-        .y_label_formatter(&|v| format!("{v:.4}"))
-        .x_label_formatter(&|v| tick(*v, t1))
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 16))
-        .light_line_style(WHITE.mix(0.0))
-        .draw()
-        .map_err(err)?;
+    let mut chart = time_panel(
+        panel,
+        "frequency scale (blue: tracked, 95% interval; green: healthy range; orange bar: structure alarms; black: truth)",
+        "frequency scale",
+        4,
+        (t0, t1),
+        (lo, hi),
+    )?;
     if let Some((a, b)) = scale.healthy {
         chart
             .draw_series(std::iter::once(Rectangle::new(
@@ -492,33 +521,16 @@ where
     }
     let pad = 0.08 * (hi - lo).max(0.1);
     let (lo, hi) = (lo.max(-3.0) - pad, hi.min(3.0) + pad);
-    let mut chart = ChartBuilder::on(panel)
-        .caption(
-            format!(
-                "actuator {}: delivered fraction (blue: estimate, 95% interval; green: no-alarm band{})",
-                plot.names[i],
-                if truth.is_empty() { "" } else { "; pink: known fault, black: its fraction" }
-            ),
-            ("sans-serif", 18),
-        )
-        .margin(12)
-        .margin_right(28)
-        .x_label_area_size(40)
-        .y_label_area_size(90)
-        .build_cartesian_2d(t0..t1, lo..hi)
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc("time (s)")
-        .y_desc("delivered fraction")
-        .y_labels(6)
-        .y_label_formatter(&|v| format!("{v:.2}"))
-        .x_label_formatter(&|v| tick(*v, t1))
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 16))
-        .light_line_style(WHITE.mix(0.0))
-        .draw()
-        .map_err(err)?;
+    let caption = format!(
+        "actuator {}: delivered fraction (blue: estimate, 95% interval; green: no-alarm band{})",
+        plot.names[i],
+        if truth.is_empty() {
+            ""
+        } else {
+            "; pink: known fault, black: its fraction"
+        }
+    );
+    let mut chart = time_panel(panel, &caption, "delivered fraction", 2, (t0, t1), (lo, hi))?;
     chart
         .draw_series(std::iter::once(Rectangle::new(
             [(t0, 1.0 - band), (t1, 1.0 + band)],

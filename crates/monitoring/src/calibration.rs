@@ -91,3 +91,31 @@ pub enum CalibrationError {
     #[error("the residual of {0:?} is exactly zero on the healthy records (noise-free data): no threshold can be set from it; calibrate on measured records")]
     ZeroResidual(String),
 }
+
+#[cfg(test)]
+impl Calibration {
+    /// For unit tests: the windowed RMS over 4 samples (hold 4, release 0.7) of actuators
+    /// `u1..` (`actuators` of them), each with healthy RMS `healthy_rms`, threshold
+    /// `threshold` and calibration maximum `max`; no delivered-fraction test or sensor checks.
+    pub(crate) fn for_tests(actuators: usize, healthy_rms: f64, threshold: f64, max: f64) -> Self {
+        Self {
+            statistic: "windowed_rms".into(),
+            window: 4,
+            hold: 4,
+            release: 0.7,
+            false_alarm_rate_per_hour: 0.1,
+            samples: 0,
+            delivered: None,
+            health: None,
+            actuators: (0..actuators)
+                .map(|i| ActuatorCalibration {
+                    name: format!("u{}", i + 1),
+                    healthy_rms,
+                    threshold,
+                    dof: 4.0,
+                    calibration_max: max,
+                })
+                .collect(),
+        }
+    }
+}

@@ -321,9 +321,11 @@ impl Grid {
         if j == 0 {
             return Ok(self.base.clone());
         }
-        if let Some(p) = self.cache.lock().ok().and_then(|c| c.get(&j).cloned()) {
+        // A point synthesized without its banks is kept, and its full detectors reused.
+        let cached = self.cache.lock().ok().and_then(|c| c.get(&j).cloned());
+        if let Some(p) = &cached {
             if !banks || p.banks.len() == self.banks.len() {
-                return Ok(p);
+                return Ok(p.clone());
             }
         }
         let scale = self.scale(j);
@@ -339,7 +341,6 @@ impl Grid {
             scale,
             message: e.to_string(),
         };
-        let cached = self.cache.lock().ok().and_then(|c| c.get(&j).cloned());
         let full = match &cached {
             Some(p) => p.full.clone(),
             None => imatrix::synthesize(&model, &params(base.horizon)).map_err(|e| fail(&e))?,
@@ -498,9 +499,9 @@ impl Tracker {
         }
     }
 
-    /// Samples per update.
-    pub fn update_samples(&self) -> usize {
-        self.update_samples
+    /// Per actuator, the weight `1 / healthy_rms^2` of its residual in the fit.
+    pub fn weights(&self) -> &[f64] {
+        &self.weight
     }
 
     /// Samples left in the current update (the filters' coefficients hold until then).
@@ -747,23 +748,7 @@ mod tests {
     }
 
     fn cal(rms: f64) -> Calibration {
-        Calibration {
-            statistic: "windowed_rms".into(),
-            window: 4,
-            hold: 4,
-            release: 0.7,
-            false_alarm_rate_per_hour: 0.1,
-            samples: 0,
-            delivered: None,
-            health: None,
-            actuators: vec![crate::calibration::ActuatorCalibration {
-                name: "u1".into(),
-                healthy_rms: rms,
-                threshold: 1.0,
-                dof: 4.0,
-                calibration_max: 0.5,
-            }],
-        }
+        Calibration::for_tests(1, rms, 1.0, 0.5)
     }
 
     /// Residuals of a structure at `truth(t)`, linear in the scale: `e = (s - truth) d + w`.

@@ -383,29 +383,10 @@ fn finish(open: &OpenSensor, s: usize, end: Option<f64>, drop: usize) -> SensorA
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::calibration::ActuatorCalibration;
 
     /// A bank's calibration: two actuators, threshold 0.5 on the RMS over 4 samples.
     fn bank() -> Calibration {
-        Calibration {
-            statistic: "windowed_rms".into(),
-            window: 4,
-            hold: 4,
-            release: 0.7,
-            false_alarm_rate_per_hour: 0.1,
-            samples: 0,
-            delivered: None,
-            health: None,
-            actuators: (0..2)
-                .map(|i| ActuatorCalibration {
-                    name: format!("u{}", i + 1),
-                    healthy_rms: 0.1,
-                    threshold: 0.5,
-                    dof: 4.0,
-                    calibration_max: 0.3,
-                })
-                .collect(),
-        }
+        Calibration::for_tests(2, 0.1, 0.5, 0.3)
     }
 
     /// Three sensors, three banks; 300 samples at 0.01 s with the full detectors' actuator

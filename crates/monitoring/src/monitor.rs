@@ -223,8 +223,6 @@ pub struct Step<'a> {
 struct Tracking {
     grid: Arc<Grid>,
     tracker: Tracker,
-    /// Per actuator, `1 / healthy_rms^2` (the search's weights).
-    weight: Vec<f64>,
     jmax: i64,
     /// The slopes `de/ds` of the full detectors, on the same history.
     deriv: ResidualFilter,
@@ -517,11 +515,6 @@ impl Monitor {
         self.tracking = Some(Box::new(Tracking {
             grid: Arc::new(grid),
             tracker: Tracker::new(opts, cal, det.dt, model.healthy),
-            weight: cal
-                .actuators
-                .iter()
-                .map(|a| 1.0 / (a.healthy_rms * a.healthy_rms).max(1e-300))
-                .collect(),
             jmax: ((opts.range / opts.step) + 1e-9).floor().max(1.0) as i64,
             deriv,
             d: vec![0.0; self.r],
@@ -612,7 +605,7 @@ impl Monitor {
         let outs: Vec<&[f64]> = buffer[..q].iter().map(Vec::as_slice).collect();
         let ins: Vec<&[f64]> = buffer[q..].iter().map(Vec::as_slice).collect();
         let grid = tr.grid.clone();
-        let weight = tr.weight.clone();
+        let weight = tr.tracker.weights().to_vec();
         let scale = drift::search(tr.jmax, grid.step(), |j| {
             let point = grid.point(j, false)?;
             let e =
@@ -886,9 +879,9 @@ impl Monitor {
         let mut structure_change = None;
         let mut new_scale = None;
         let mut acquire = false;
-        let frozen = self.pipeline.as_ref().is_some_and(Pipeline::any_on);
         if let Some(tr) = self.tracking.as_mut() {
             if tr.tracker.acquired() {
+                let frozen = self.pipeline.as_ref().is_some_and(Pipeline::any_on);
                 new_scale = tr.tracker.push(t, &self.row_e, &tr.d, frozen);
                 structure_change = tr.tracker.changed();
             } else if tr.buffer[0].len() >= tr.acquire_rows {
@@ -1281,16 +1274,26 @@ pub fn monitor_with(
         summary: sums.summary(),
         bank_residuals,
         sensor_alarms,
-        longest_runs: outputs
-            .iter()
-            .map(|y| crate::health::longest_run(y))
-            .collect(),
-        rail_hits: outputs
-            .iter()
-            .map(|y| crate::health::rail_hits(y))
-            .collect(),
+        longest_runs: longest_runs(outputs),
+        rail_hits: rail_hits(outputs),
         structure: None,
     })
+}
+
+/// Per output, its longest run of one value ([`crate::health::longest_run`]).
+fn longest_runs(outputs: &[&[f64]]) -> Vec<usize> {
+    outputs
+        .iter()
+        .map(|y| crate::health::longest_run(y))
+        .collect()
+}
+
+/// Per output, its most rail hits in one window ([`crate::health::rail_hits`]).
+fn rail_hits(outputs: &[&[f64]]) -> Vec<usize> {
+    outputs
+        .iter()
+        .map(|y| crate::health::rail_hits(y))
+        .collect()
 }
 
 /// The record (checked by [`monitor_with`]) through a tracking [`Monitor`], in blocks.
@@ -1324,14 +1327,8 @@ fn monitor_tracked(
         summary: Summary::default(),
         bank_residuals: vec![vec![Vec::new(); r]; if mon.banks.is_some() { nb } else { 0 }],
         sensor_alarms: None,
-        longest_runs: outputs
-            .iter()
-            .map(|y| crate::health::longest_run(y))
-            .collect(),
-        rail_hits: outputs
-            .iter()
-            .map(|y| crate::health::rail_hits(y))
-            .collect(),
+        longest_runs: longest_runs(outputs),
+        rail_hits: rail_hits(outputs),
         structure: None,
     };
     let width = 1 + q + r;

@@ -200,7 +200,6 @@ pub(crate) fn bank_calibrations(det: &Detector) -> Option<Vec<&Calibration>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::calibration::ActuatorCalibration;
 
     /// A one-mass detector (one actuator, one displacement sensor, dt = 0.1 s) with a
     /// threshold of 0.5 on the windowed RMS over 4 samples, and the sensor checks' limits
@@ -215,22 +214,10 @@ mod tests {
         )
         .unwrap();
         let mut det = Detector::from(imatrix::synthesize(&model, &Default::default()).unwrap());
+        assert_eq!(det.inputs[0], "u1");
         det.calibration = Some(Calibration {
-            statistic: "windowed_rms".into(),
-            window: 4,
-            hold: 4,
-            release: 0.7,
-            false_alarm_rate_per_hour: 0.1,
-            samples: 0,
-            delivered: None,
             health: health.then(|| crate::health::HealthLimits::from_healthy(vec![1], vec![0])),
-            actuators: vec![ActuatorCalibration {
-                name: det.inputs[0].clone(),
-                healthy_rms: 0.1,
-                threshold: 0.5,
-                dof: 4.0,
-                calibration_max: 0.3,
-            }],
+            ..Calibration::for_tests(1, 0.1, 0.5, 0.3)
         });
         det
     }

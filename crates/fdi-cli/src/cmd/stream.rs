@@ -374,18 +374,12 @@ impl Rows<'_, '_, '_> {
             }
         }
         if let (true, Some(on)) = (sink.alarm_lines, structure_change) {
-            let scale = self.monitor.scale().unwrap_or(1.0);
-            if on {
-                writeln!(
-                    sink.out,
-                    "# structure on kind=drift t={t_step} frequency_scale={scale:.5}"
-                )?;
-            } else {
-                writeln!(
-                    sink.out,
-                    "# structure off kind=drift t={t_step} frequency_scale={scale:.5}"
-                )?;
-            }
+            writeln!(
+                sink.out,
+                "# structure {} kind=drift t={t_step} frequency_scale={:.5}",
+                if on { "on" } else { "off" },
+                self.monitor.scale().unwrap_or(1.0)
+            )?;
         }
         if sink.flush_each_row {
             sink.out.flush()?;
