@@ -6,6 +6,7 @@ cd "$(dirname "$0")/.."
 cargo build --release -q -p fdi-cli
 fdi=$PWD/target/release/fdi
 fig=$PWD/docs/figures
+repo=$PWD
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
@@ -32,3 +33,10 @@ $fdi simulate truss --seed 5 --frequency-scale 0.99 --fault u2:30-40:0.5 --out w
 $fdi monitor detector.json warm.csv --out residuals-off.csv --events events-off.json --drift off
 $fdi monitor detector.json warm.csv --out residuals-on.csv --events events-on.json --structure scale.csv --truth warm-truth.json --plot "$fig/guide-drift.png"
 cat events-on.json
+# 8. A real actuator: the shake table's records (fixtures/shake-table-3story), designed on two
+# at 30 Hz, the third monitored with its recorded input doubled over 40-60 s.
+table=$repo/fixtures/shake-table-3story
+$fdi design "$table/flexible_3story__Sine_1p0.csv" "$table/flexible_3story__Northridge.csv" --inputs u_g_ax --outputs y_f1_ax,y_f2_ax,y_f3_ax --resample 30 --out table.json
+awk -F, 'BEGIN { OFS = "," } NR > 1 && $1 >= 40 && $1 < 60 { $2 = 2 * $2 } { print }' "$table/flexible_3story__Sine_2p0.csv" > doubled.csv
+$fdi monitor table.json doubled.csv --out table-residuals.csv --events table-events.json --plot "$fig/guide-shake-table.png"
+cat table-events.json

@@ -46,6 +46,8 @@ class Model:
     (ERA's modal accuracy indicators) and shape."""
     hankel_singular_values: Optional[np.ndarray]
     identification_info: Optional[dict[str, Any]]
+    operating_point: Optional[dict[str, Any]]
+    """The channels' means the model was identified about (None with keep_offsets=True)."""
     def save(self, path: Path) -> None: ...
     @staticmethod
     def load(path: Path) -> "Model": ...
@@ -84,8 +86,12 @@ class Monitored:
     delivered_hi: Optional[np.ndarray]
     summary: dict[str, Any]
     structure: Optional[dict[str, Any]]
-    """With the drift tracked: {"frequency_scale", "alarms": [{"start", "end", "kind",
-    "frequency_scale"}], "t", "scale", "ci_low", "ci_high"} (arrays, one row per update)."""
+    """With the drift tracked: {"frequency_scale", "at_range_end" (the end of the range the
+    median scale sits at, or None), "alarms": [{"start", "end", "kind", "frequency_scale"}],
+    "t", "scale", "ci_low", "ci_high"} (arrays, one row per update)."""
+    offsets: Optional[dict[str, Any]]
+    """With an operating point in the detector: {"over_s", "plausible", "channels":
+    [{"name", "value"}], "residual_shift": [{"name", "value"}]} over the first 10 s."""
 
 class Stream:
     """Sample-by-sample monitoring."""
@@ -95,6 +101,7 @@ class Stream:
     summary: dict[str, Any]
     delivered: list[Optional[float]]
     structure: Optional[dict[str, Any]]
+    offsets: Optional[dict[str, Any]]
     def push(
         self, inputs: Sequence[float], outputs: Sequence[float], t: Optional[float] = None
     ) -> Optional[dict[str, Any]]:
@@ -114,6 +121,10 @@ class Detector:
     calibrated: bool
     thresholds: Optional[np.ndarray]
     contrast: Optional[np.ndarray]
+    record_dt: float
+    """The sample time of the records it monitors (dt / factor when it decimates them)."""
+    operating_point: Optional[dict[str, Any]]
+    """The healthy means removed from every record monitored."""
     def calibrate(
         self,
         inputs: Records,
@@ -122,6 +133,7 @@ class Detector:
         false_alarm_rate: float = 0.1,
         window: Optional[int] = None,
         min_contrast: float = 10.0,
+        keep_offsets: bool = False,
     ) -> np.ndarray:
         """Calibrates on healthy records; returns the contrast per actuator."""
     def residuals(self, inputs: ArrayLike, outputs: ArrayLike) -> np.ndarray: ...
@@ -158,6 +170,10 @@ class Design:
     best: int
     identified_on: str
     scored_on: str
+    sensitivity: Optional[list[dict[str, Any]]]
+    """Per actuator: name, total_failure_s, half_loss_s (None: never), smallest_loss
+    ([seconds, loss] within 1, 10 and 60 s), longest_window_s."""
+    max_detection_time: float
 
 def identify(
     inputs: Records,
@@ -175,6 +191,8 @@ def identify(
     solver: str = "auto",
     input_names: Optional[Sequence[str]] = None,
     output_names: Optional[Sequence[str]] = None,
+    keep_offsets: bool = False,
+    repair_spikes: bool = False,
 ) -> Model:
     """OKID (method.md Eqs. 22-26) and ERA (Eqs. 27-31) with the command line's defaults."""
 
@@ -185,6 +203,7 @@ def synthesize(
     variant: str = "auto",
     rel_tol: float = 1e-10,
     sensor_banks: bool = True,
+    keep_offsets: bool = False,
 ) -> Detector:
     """The interaction-matrix detection equations (Eqs. 9-16); horizon from Eq. 12."""
 
@@ -200,12 +219,19 @@ def design(
     observer_orders: Optional[Sequence[int]] = None,
     orders: Optional[Sequence[int]] = None,
     max_order: int = 400,
-    min_contrast: float = 10.0,
+    min_contrast: float = 0.0,
     holdout: float = 0.4,
     variant: str = "auto",
     from_rest: bool = False,
     sensor_banks: bool = True,
-) -> Design: ...
+    keep_offsets: bool = False,
+    resample: Union[str, float, None] = None,
+    max_detection_time: Optional[float] = None,
+    repair_spikes: bool = False,
+) -> Design:
+    """resample: None or "off" keeps the records' rate; a rate in Hz that divides it, or
+    "auto" (the largest power of two that keeps 99.9% of every output's energy), decimates
+    the records (the detector then decimates what it monitors alike)."""
 
 def simulate(
     testbed: str,

@@ -30,6 +30,7 @@
 #![deny(missing_docs)]
 
 use imatrix::{Equations, SynthesisParams, Variant};
+use lti::offsets::OperatingPoint;
 use lti::IoRecord;
 use lti::StateSpace;
 use monitoring::alarm::CalibrationParams;
@@ -37,7 +38,7 @@ use monitoring::{DesignSettings, Detector};
 use rayon::prelude::*;
 use serde::Serialize;
 use thiserror::Error;
-use usecases::detector::{Banks, DetectorOptions, Healthy};
+use usecases::detector::{Banks, DetectorOptions, Healthy, OperatingPointFrom};
 
 /// Settings of [`design`].
 #[derive(Debug, Clone, PartialEq)]
@@ -62,8 +63,9 @@ pub struct DesignParams {
     pub holdout: f64,
     /// The smallest model within this fraction of the best score wins. Default 0.05.
     pub tolerance: f64,
-    /// Below this best score [`design`] refuses: the detector could not tell a failed
-    /// actuator from a healthy one. Default 10.
+    /// Below this best score [`design`] refuses. Default 0: the refusal is on the time to
+    /// detect a total failure ([`DesignParams::max_detection_time`]), which the contrast
+    /// alone does not tell (long windows average a low contrast out).
     pub min_contrast: f64,
     /// Alarm calibration (window, false-alarm rate).
     pub calibration: CalibrationParams,
@@ -72,6 +74,37 @@ pub struct DesignParams {
     /// Build the winner's sensor banks when there is a sensor more than there are actuators
     /// (a failed sensor then blames no actuator). Default `true`.
     pub sensor_banks: bool,
+    /// Work on the records as they are; by default each record is identified and scored
+    /// with its own channel means removed, and the detector removes the means of all of them
+    /// ([`lti::offsets`]).
+    pub keep_offsets: bool,
+    /// Repair the spikes found before the search ([`lti::spikes`]); by default they are
+    /// reported only (the model's [`sysid::Identified::spikes`]).
+    pub repair_spikes: bool,
+    /// The rate the detector works at. Default [`Band::Records`].
+    pub band: Band,
+    /// Refuse when a total failure of some actuator would take longer than this to detect
+    /// (seconds, at the calibrated false-alarm rate; [`monitoring::sensitivity`]); `None`:
+    /// 20 periods of the identified structure's first mode, at least 1 s
+    /// ([`monitoring::sensitivity::default_max_detection_time`]).
+    pub max_detection_time: Option<f64>,
+}
+
+/// The rate [`design`] identifies and detects at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Band {
+    /// The low band of identification ([`sysid::low_band_factor`]): the records decimated by
+    /// the largest power of two that keeps 99.9% of every output's energy (none when even 2
+    /// does not); at a rate far above the modes, models spend their states on the little
+    /// energy high in the band and detectors on noise there. Not the default: identified
+    /// from records low-passed, a displacement model's direct term stands out of its
+    /// standard errors (the top fifth of the band is empty), so the variant changes.
+    Auto,
+    /// The records' rate.
+    #[default]
+    Records,
+    /// The records decimated by this factor (`>= 2`).
+    Factor(usize),
 }
 
 impl Default for DesignParams {
@@ -86,10 +119,14 @@ impl Default for DesignParams {
             variant: None,
             holdout: 0.4,
             tolerance: 0.05,
-            min_contrast: 10.0,
+            min_contrast: 0.0,
             calibration: CalibrationParams::default(),
             initial_state: okid::InitialState::Unknown,
             sensor_banks: true,
+            keep_offsets: false,
+            repair_spikes: false,
+            band: Band::Records,
+            max_detection_time: None,
         }
     }
 }
@@ -187,7 +224,41 @@ pub struct Design {
     /// What the detector checks found, with the held-out contrast measured (never a refusal:
     /// the search ranked that contrast).
     pub warnings: Vec<imatrix::check::Problem>,
+    /// What the detector can see, per actuator (`None` without the calibration's numbers).
+    pub sensitivity: Option<Vec<monitoring::sensitivity::ActuatorSensitivity>>,
+    /// The bound on the time to detect a total failure it was held to, s.
+    pub max_detection_time: f64,
 }
+
+/// The words of [`DesignError::Undetectable`].
+fn undetectable(
+    actuator: &str,
+    total: Option<f64>,
+    bound: f64,
+    sens: &[monitoring::sensitivity::ActuatorSensitivity],
+) -> String {
+    let seen = sens.iter().find(|s| s.name == actuator).and_then(|s| {
+        s.smallest_loss
+            .iter()
+            .rev()
+            .find_map(|(_, l)| *l)
+            .map(|l| (l, s.longest_window_s))
+    });
+    let what = match (total, seen) {
+        (Some(t), _) => format!("would take {t:.2} s to detect"),
+        (None, Some((l, w))) => format!(
+            "would not be detected at all: within its longest window ({w:.2} s) it catches only losses of {:.0}% or more",
+            100.0 * l
+        ),
+        (None, None) => "would not be detected at all".into(),
+    };
+    format!(
+        "a total failure of {actuator} {what}, at the calibrated false-alarm rate; the bound is {bound:.2} s"
+    )
+}
+
+/// What to do about [`DesignError::Undetectable`], for messages.
+pub const UNDETECTABLE_ADVICE: &str = "more healthy data, inputs that excite the structure over the band it responds in, or sensors nearer the actuators let the detector see sooner; a longer bound accepts a slower detector";
 
 /// What to do about [`DesignError::LowContrast`], for messages.
 pub const LOW_CONTRAST_ADVICE: &str = "more healthy data, inputs that excite the structure over the band it responds in, or sensors nearer the actuators raise the contrast; a lower minimum contrast lowers the bar (the detector will miss what it cannot see)";
@@ -218,6 +289,20 @@ pub enum DesignError {
         order: usize,
         /// Its horizon.
         horizon: usize,
+    },
+    /// The calibrated winner would not detect a total failure of some actuator in time.
+    #[error("{}", undetectable(actuator, *total_failure_s, *max_detection_time, sensitivity))]
+    Undetectable {
+        /// The actuator.
+        actuator: String,
+        /// Seconds it would take (`None`: no test window catches it).
+        total_failure_s: Option<f64>,
+        /// The bound, s.
+        max_detection_time: f64,
+        /// Its worst-actuator contrast.
+        score: f64,
+        /// What the detector can see, per actuator.
+        sensitivity: Vec<monitoring::sensitivity::ActuatorSensitivity>,
     },
     /// Identification failed for the winning setting.
     #[error(transparent)]
@@ -503,14 +588,123 @@ pub fn design(
             params.tolerance
         )));
     }
+    if let Some(t) = params.max_detection_time {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(DesignError::BadParameter(format!(
+                "max_detection_time = {t} must be a positive number of seconds"
+            )));
+        }
+    }
     if !(params.min_contrast.is_finite() && params.min_contrast >= 0.0) {
         return Err(DesignError::BadParameter(format!(
             "min_contrast = {} must be a finite number >= 0",
             params.min_contrast
         )));
     }
+    // Checked before any work: the records' shapes and the split.
+    split(records, params.holdout)?;
+    let spike_params = lti::spikes::SpikeParams::default();
+    lti::spikes::with_repaired(
+        records,
+        &spike_params,
+        params.repair_spikes,
+        |fixed, found| {
+            let reports = sysid::spike_reports(&found, &inputs, &outputs, params.repair_spikes);
+            design_on(fixed, dt, inputs, outputs, params, reports)
+        },
+    )
+}
+
+/// [`design`] on the records with their spikes repaired if asked (`spikes`: what was found).
+fn design_on(
+    records: &[IoRecord<'_>],
+    dt: f64,
+    inputs: Vec<String>,
+    outputs: Vec<String>,
+    params: &DesignParams,
+    spikes: Vec<sysid::SpikeReport>,
+) -> Result<Design, DesignError> {
+    let (_, raw_held, raw_split) = split(records, params.holdout)?;
+    let k = match params.band {
+        Band::Records => 1,
+        Band::Auto => sysid::low_band_factor(records).unwrap_or(1),
+        Band::Factor(k) => {
+            if !(2..=monitoring::MAX_RESAMPLE_FACTOR).contains(&k) {
+                return Err(DesignError::BadParameter(format!(
+                    "a decimation factor of {k} is outside 2..={}",
+                    monitoring::MAX_RESAMPLE_FACTOR
+                )));
+            }
+            k
+        }
+    };
+    // Identified and scored about each record's own means (and at the band's rate);
+    // calibrated, as monitored, on the held-out records as they are, about the means of
+    // every record.
+    let about = Calibrate {
+        operating_point: (!params.keep_offsets)
+            .then(|| OperatingPoint::of(records))
+            .flatten(),
+        held: &raw_held,
+        split: raw_split,
+        resample: (k > 1).then_some(monitoring::Resample {
+            factor: k,
+            record_dt: dt,
+        }),
+    };
+    let centre =
+        |io: &[IoRecord<'_>], f: &mut dyn FnMut(&[IoRecord<'_>]) -> Result<Design, DesignError>| {
+            if params.keep_offsets {
+                f(io)
+            } else {
+                lti::offsets::centred(io, |c| f(c))
+            }
+        };
+    let mut d = if k == 1 {
+        centre(records, &mut |c| {
+            design_about(c, dt, inputs.clone(), outputs.clone(), params, &about)
+        })
+    } else {
+        sysid::with_decimated(records, k, |down| {
+            centre(down, &mut |c| {
+                design_about(
+                    c,
+                    dt * k as f64,
+                    inputs.clone(),
+                    outputs.clone(),
+                    params,
+                    &about,
+                )
+            })
+        })
+    }?;
+    d.identified.spikes = spikes;
+    Ok(d)
+}
+
+/// What the winner is calibrated on, and how it treats the records it monitors.
+struct Calibrate<'h, 'a> {
+    operating_point: Option<OperatingPoint>,
+    /// The held-out records as given (offsets and rate).
+    held: &'h [Slices<'a>],
+    /// How the records as given were split (a decimated record splits at the same place).
+    split: Split,
+    resample: Option<monitoring::Resample>,
+}
+
+/// [`design`] on the records prepared (offsets removed, decimated); `about`, what the
+/// winner is calibrated on.
+fn design_about(
+    records: &[IoRecord<'_>],
+    dt: f64,
+    inputs: Vec<String>,
+    outputs: Vec<String>,
+    params: &DesignParams,
+    about: &Calibrate<'_, '_>,
+) -> Result<Design, DesignError> {
     let (r, q) = (inputs.len(), outputs.len());
-    let (ident, held, split) = split(records, params.holdout)?;
+    let (ident, held, _) = split(records, params.holdout)?;
+    let split = about.split.clone();
     let total: usize = ident.iter().map(|s| s.outputs[0].len()).sum();
     let observer_orders = match &params.observer_order_list {
         Some(list) => list.clone(),
@@ -688,14 +882,21 @@ pub fn design(
                 initial_state: params.initial_state,
                 ..Default::default()
             },
+            // Removed above, when asked to.
+            keep_offsets: true,
+            skip_spikes: true,
             ..Default::default()
         },
         computed,
     )?;
+    let op = about.operating_point.clone();
+    let mut identified = identified;
+    identified.operating_point = op.clone();
+    identified.resampled_from = about.resample.map(|r| (r.factor, r.record_dt));
     // The winner's detector by the one path every front end takes (equations, sensor banks,
     // calibration on the held-out records, checks), its problems kept as warnings: the
     // search has measured and ranked the contrast already.
-    let healthy: Vec<Healthy<'_>> = scorer
+    let healthy: Vec<Healthy<'_>> = about
         .held
         .iter()
         .map(|h| Healthy::Arrays {
@@ -718,11 +919,40 @@ pub fn design(
             calibration: params.calibration.clone(),
             min_contrast: params.min_contrast,
             strict: false,
+            operating_point: match op {
+                Some(op) => OperatingPointFrom::Given(op),
+                None => OperatingPointFrom::Keep,
+            },
+            resample: about.resample,
             ..DetectorOptions::default()
         },
     )?;
     let mut detector = built.detector;
     let contrast = built.contrast.unwrap_or_default();
+    // What the calibrated detector can see, and the refusal in those terms.
+    let sensitivity = monitoring::sensitivity::sensitivity(&detector, Some(&contrast));
+    let first_hz = identified
+        .physical_modes
+        .first()
+        .map(|m| m.frequency_hz)
+        .or_else(|| identified.modes.first().map(|m| m.frequency_hz));
+    let max_detection_time = params
+        .max_detection_time
+        .unwrap_or_else(|| monitoring::sensitivity::default_max_detection_time(first_hz));
+    if let Some(sens) = &sensitivity {
+        if let Some(worst) = sens
+            .iter()
+            .find(|s| s.total_failure_s.is_none_or(|t| t > max_detection_time))
+        {
+            return Err(DesignError::Undetectable {
+                actuator: worst.name.clone(),
+                total_failure_s: worst.total_failure_s,
+                max_detection_time,
+                score: top,
+                sensitivity: sens.clone(),
+            });
+        }
+    }
     let reason = if chosen == best {
         format!(
             "the highest worst-actuator contrast ({:.1}) of {} candidates",
@@ -762,6 +992,8 @@ pub fn design(
         best,
         split,
         no_delivered: built.no_delivered,
+        sensitivity,
+        max_detection_time,
     })
 }
 

@@ -203,6 +203,17 @@ pub struct IdentifyArgs {
     /// Refuse an unstable identified model (an error, no file) instead of warning.
     #[arg(long)]
     pub strict: bool,
+    /// Repair spikes before identifying (each replaced by the mean of its neighbours). They
+    /// are always looked for and reported: a sample that jumps away from its neighbours and
+    /// back, its second difference beyond 10 robust standard deviations of the record's
+    /// around it
+    #[arg(long)]
+    pub repair_spikes: bool,
+    /// Identify from the records as they are. By default each record's channel means are
+    /// removed first (offsets of sensors and load cells are no response of the structure) and
+    /// kept in the model file as its "operating_point"
+    #[arg(long)]
+    pub keep_offsets: bool,
     /// Low-pass (zero phase, at 80% of the new Nyquist frequency) and decimate the records to
     /// this rate before identifying, e.g. 50 on 200 Hz data: the model's sample time follows.
     /// For structures whose modes lie far below the sample rate's Nyquist frequency
@@ -261,10 +272,15 @@ pub struct DesignArgs {
     /// The largest model order tried by default.
     #[arg(long, value_name = "N", default_value_t = design::DesignParams::default().max_order)]
     pub max_order: usize,
-    /// Refuse when the best worst-actuator contrast is below this (a total failure would
-    /// not stand out of the healthy residual).
+    /// Refuse when the best worst-actuator contrast is below this (off by default: the
+    /// refusal is on the time to detect a total failure, --max-detection-time).
     #[arg(long, value_name = "C", default_value_t = design::DesignParams::default().min_contrast)]
     pub min_contrast: f64,
+    /// Refuse when a total failure of some actuator would take longer than this to detect,
+    /// at the calibrated false-alarm rate (seconds; default: 20 periods of the identified
+    /// structure's first mode, at least 1 s).
+    #[arg(long, value_name = "S")]
+    pub max_detection_time: Option<f64>,
     /// Fraction of a single record held out for scoring and calibration.
     #[arg(long, value_name = "F", default_value_t = design::DesignParams::default().holdout)]
     pub holdout: f64,
@@ -275,6 +291,20 @@ pub struct DesignArgs {
     /// Each record starts with the structure at rest and unforced (see `fdi identify`).
     #[arg(long)]
     pub from_rest: bool,
+    /// The rate to identify and detect at: `off` for the records' rate; a rate in Hz that
+    /// divides the records' (zero-phase low-pass at 80% of the new Nyquist frequency, then
+    /// decimation); `auto` the largest power of two that keeps 99.9% of every output's
+    /// energy, as identify's low band. The detector then decimates the records it monitors
+    #[arg(long, value_name = "HZ|auto|off", default_value = "off")]
+    pub resample: String,
+    /// Repair the spikes found before the search (see `fdi identify --repair-spikes`)
+    #[arg(long)]
+    pub repair_spikes: bool,
+    /// Design on the records as they are. By default each record is identified and scored
+    /// with its channel means removed, and the detector removes the means of all the records
+    /// from whatever it monitors (its "operating_point")
+    #[arg(long)]
+    pub keep_offsets: bool,
     /// Sensor banks for the chosen detector, as `fdi synthesize` builds them (with at least
     /// one more output than inputs, so that `monitor` tells a failed sensor from a failed
     /// actuator); `off` builds the full detectors only.
@@ -332,6 +362,10 @@ pub struct SynthesizeArgs {
     /// actuator (method.md section 8); `off` builds the full detectors only.
     #[arg(long, value_enum, default_value_t = SensorBanks::Auto)]
     pub sensor_banks: SensorBanks,
+    /// Monitor records as they are. By default the detector removes an operating point from
+    /// them: the calibration records' channel means, or without them the model file's
+    #[arg(long)]
+    pub keep_offsets: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

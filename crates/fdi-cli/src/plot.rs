@@ -519,8 +519,11 @@ where
         lo = lo.min(g);
         hi = hi.max(g);
     }
+    // Clamped before the margin: an interval of a quiet stretch (no excitation, no
+    // information) can be as wide as one likes.
+    let (lo, hi) = (lo.max(-3.0), hi.min(3.0));
     let pad = 0.08 * (hi - lo).max(0.1);
-    let (lo, hi) = (lo.max(-3.0) - pad, hi.min(3.0) + pad);
+    let (lo, hi) = (lo - pad, hi + pad);
     let caption = format!(
         "actuator {}: delivered fraction (blue: estimate, 95% interval; green: no-alarm band{})",
         plot.names[i],

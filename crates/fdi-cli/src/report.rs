@@ -168,6 +168,23 @@ pub fn against_truth(
 }
 
 /// The mode table and fit after identification.
+/// The operating point removed: the channel whose mean is largest against its RMS.
+pub fn operating_point(op: &lti::offsets::OperatingPoint, inputs: &[String], outputs: &[String]) {
+    let largest = inputs
+        .iter()
+        .zip(op.inputs.iter().zip(&op.input_rms))
+        .chain(outputs.iter().zip(op.outputs.iter().zip(&op.output_rms)))
+        .map(|(name, (m, rms))| (name, if *rms > 0.0 { m.abs() / rms } else { 0.0 }, *m))
+        .max_by(|a, b| a.1.total_cmp(&b.1));
+    match largest {
+        Some((name, ratio, mean)) if ratio >= 0.01 => println!(
+            "offsets: each record's channel means removed, the largest {name}'s ({mean:.4}, {:.0}% of its RMS); kept as the operating point (--keep-offsets to work on the records as they are)",
+            100.0 * ratio
+        ),
+        _ => println!("offsets: every channel's mean is below 1% of its RMS (removed all the same)"),
+    }
+}
+
 pub fn identification(id: &sysid::Identified) {
     let s = &id.settings;
     println!(
@@ -180,6 +197,10 @@ pub fn identification(id: &sysid::Identified) {
         s.solver,
         s.gram_condition
     );
+    if let Some(op) = &id.operating_point {
+        operating_point(op, id.model.inputs(), id.model.outputs());
+    }
+    spikes(&id.spikes, id.model.dt());
     let nyquist = 0.5 / id.model.dt();
     if id.physical_modes.is_empty() {
         println!("physical modes: none stood out over the sweep of orders");
@@ -340,6 +361,18 @@ pub fn design(d: &design::Design) {
         "model identified on {}; {} candidates scored, and thresholds calibrated, on {}",
         s.identified_on, s.candidates, s.scored_on
     );
+    if let Some(op) = &d.detector.operating_point {
+        operating_point(op, &d.detector.inputs, &d.detector.outputs);
+    }
+    spikes(&d.identified.spikes, d.detector.record_dt());
+    if let Some(rs) = &d.detector.resample {
+        println!(
+            "rate: the records decimated by {} to {} Hz (zero-phase low-pass at {:.1} Hz) for identification and scoring; the detector decimates the records it monitors alike (--resample off: the records' rate)",
+            rs.factor,
+            rate(1.0 / d.detector.dt),
+            lti::resample::CUTOFF * 0.5 / d.detector.dt
+        );
+    }
     println!(
         "score = the worst actuator's contrast RMS(signature) / RMS(residual) on the held-out healthy data: how many times its healthy level a total failure would show"
     );
@@ -474,6 +507,11 @@ pub fn structure(structure: Option<&monitoring::monitor::Structure>) {
             )
         })
         .collect();
+    if let Some(end) = s.at_range_end {
+        eprintln!(
+            "warning: the tracked frequency scale sits at the end of the range it may follow ({end:.5}) over most of the record: the structure may have moved further, or the record's excitation differs from the healthy records' so that no scale in range explains it; a wider --drift-range, or --drift off"
+        );
+    }
     println!(
         "structure: frequency scale {:.5} (median of the tracked scale; 1 = as identified); structure alarms: {}",
         s.frequency_scale,
@@ -483,4 +521,89 @@ pub fn structure(structure: Option<&monitoring::monitor::Structure>) {
             alarms.join(", ")
         }
     );
+}
+
+/// The offset check of a monitored record: a warning when its offsets are not those the
+/// detector was calibrated about (nothing when they are, or without an operating point).
+pub fn offsets(det: &monitoring::Detector, offsets: Option<&monitoring::offsets::Offsets>) {
+    if let Some(text) = offsets.and_then(|o| o.warning(det)) {
+        eprintln!("warning: {text}");
+    }
+}
+
+/// What the calibrated detector can see: per actuator, the time to detect a total failure
+/// and a 50% loss, and the smallest loss detected within 1, 10 and 60 s.
+pub fn sensitivity(s: &[monitoring::sensitivity::ActuatorSensitivity], bound: f64) {
+    println!(
+        "what the detector can see (95% of the time, at the calibrated false-alarm rate; a total failure must be seen within {bound:.2} s):"
+    );
+    let bounds: Vec<String> = monitoring::sensitivity::BOUNDS_S
+        .iter()
+        .map(|b| format!("loss in {b:.0} s"))
+        .collect();
+    println!(
+        "{:<10} {:>13} {:>13} {}",
+        "actuator",
+        "total failure",
+        "50% loss",
+        bounds
+            .iter()
+            .map(|b| format!("{b:>12}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    let time = |t: Option<f64>| t.map_or("never".to_string(), |t| format!("{t:.2} s"));
+    for a in s {
+        let losses: Vec<String> = a
+            .smallest_loss
+            .iter()
+            .map(|(_, l)| {
+                let text = match l {
+                    Some(l) if *l <= 1.0 => format!("{:.0}%", 100.0 * l),
+                    _ => "none".into(),
+                };
+                format!("{text:>12}")
+            })
+            .collect();
+        println!(
+            "{:<10} {:>13} {:>13} {}",
+            a.name,
+            time(a.total_failure_s),
+            time(a.half_loss_s),
+            losses.join(" ")
+        );
+    }
+}
+
+/// The spikes found (and repaired) before identification, per channel (sample times at
+/// `dt`, from each record's start).
+pub fn spikes(reports: &[sysid::SpikeReport], dt: f64) {
+    for r in reports {
+        let mut at: Vec<String> = r
+            .spikes
+            .iter()
+            .take(5)
+            .map(|k| format!("{:.3} s", *k as f64 * dt))
+            .collect();
+        if r.spikes.len() > 5 {
+            at.push("...".into());
+        }
+        if r.repaired {
+            println!(
+                "spikes: record {} {}: {} sample(s) repaired (the mean of the samples either side), at {}",
+                r.record,
+                r.channel,
+                r.spikes.len(),
+                at.join(", ")
+            );
+        } else {
+            println!(
+                "spikes: record {} {}: {} sample(s) jump away from their neighbours and back, at {}; left as they are (--repair-spikes repairs isolated ones; in impulsive records some are genuine)",
+                r.record,
+                r.channel,
+                r.spikes.len(),
+                at.join(", ")
+            );
+        }
+    }
 }

@@ -10,6 +10,7 @@ mod design;
 mod drift;
 mod identify;
 mod limits;
+mod offsets;
 mod real_records;
 mod robustness;
 mod sensor_checks;

@@ -155,3 +155,233 @@ fn resampled_to_50_hz() {
     );
     assert!(!dir.path().join("x.json").exists());
 }
+
+/// The shake table's records (fixtures/shake-table-3story: a real actuator, real floors):
+/// designed on two, at 30 Hz (their modes below 12 Hz) with the offsets removed, the third
+/// monitored as recorded gives no alarm, and with its recorded input doubled over 40-60 s
+/// (the outputs as measured: half the commanded motion reached the structure) one alarm from
+/// 40 s to the end of the excitation (45 s) with a delivered fraction of one half; with the
+/// input replaced by another record's over the same window, one alarm from 40 s. The stream
+/// gives the batch's residuals.
+#[test]
+fn shake_table_design_then_a_changed_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let table = |name: &str| {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/shake-table-3story")
+            .join(name)
+    };
+    let (h1, h2, test) = (
+        table("flexible_3story__Sine_1p0.csv"),
+        table("flexible_3story__Northridge.csv"),
+        table("flexible_3story__Sine_2p0.csv"),
+    );
+    let o = fdi_ok(
+        &[
+            "design",
+            h1.to_str().unwrap(),
+            h2.to_str().unwrap(),
+            "--inputs",
+            "u_g_ax",
+            "--outputs",
+            "y_f1_ax,y_f2_ax,y_f3_ax",
+            "--resample",
+            "30",
+            "--out",
+            "det.json",
+        ],
+        d,
+    );
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(text.contains("rate: the records decimated by 4"), "{text}");
+    // What it can see, in seconds; held to a bound it cannot meet, it is refused in those
+    // terms, and no file is written.
+    assert!(text.contains("what the detector can see"), "{text}");
+    let o = common::fdi(
+        &[
+            "design",
+            h1.to_str().unwrap(),
+            h2.to_str().unwrap(),
+            "--inputs",
+            "u_g_ax",
+            "--outputs",
+            "y_f1_ax,y_f2_ax,y_f3_ax",
+            "--resample",
+            "30",
+            "--max-detection-time",
+            "0.2",
+            "--out",
+            "refused.json",
+        ],
+        d,
+    );
+    common::assert_fails(
+        &o,
+        &[
+            "a total failure of u_g_ax would take",
+            "the bound is 0.20 s",
+            "--max-detection-time",
+        ],
+        &d.join("refused.json"),
+    );
+    let det: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("det.json")).unwrap()).unwrap();
+    assert_eq!(det["resample"]["factor"], 4);
+    assert!(det["operating_point"]["inputs"][0].as_f64().unwrap().abs() > 0.05);
+    // The test record, as recorded and with its input changed over 40-60 s (rows by time).
+    std::fs::copy(&test, d.join("test.csv")).unwrap();
+    let other: Vec<String> = std::fs::read_to_string(&h2)
+        .unwrap()
+        .lines()
+        .skip(2001)
+        .map(|l| l.split(',').nth(1).unwrap().to_owned())
+        .collect();
+    let window = |f: &Vec<String>| {
+        let t: f64 = f[0].parse().unwrap();
+        (40.0..60.0).contains(&t)
+    };
+    common::rewrite_rows(d, "test.csv", "doubled.csv", |_, f| {
+        if window(f) {
+            f[1] = format!("{}", 2.0 * f[1].parse::<f64>().unwrap());
+        }
+    });
+    common::rewrite_rows(d, "test.csv", "replaced.csv", |k, f| {
+        if window(f) {
+            f[1] = other[k].clone();
+        }
+    });
+    let alarms = |record: &str| -> Vec<Value> {
+        fdi_ok(
+            &[
+                "monitor", "det.json", record, "--out", "res.csv", "--events", "ev.json",
+            ],
+            d,
+        );
+        let ev: Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("ev.json")).unwrap()).unwrap();
+        assert_eq!(ev["offsets"]["plausible"], true, "{ev}");
+        common::event_alarms(&ev, "actuators", "u_g_ax").clone()
+    };
+    assert!(alarms("test.csv").is_empty());
+    // This structure's first mode moves with the amplitude: the tracked scale sits at the end
+    // of its range, and monitor says so.
+    let o = fdi_ok(&["monitor", "det.json", "test.csv", "--out", "res.csv"], d);
+    let err = common::stderr(&o);
+    assert!(
+        err.contains("sits at the end of the range it may follow"),
+        "{err}"
+    );
+    let a = alarms("doubled.csv");
+    assert_eq!(a.len(), 1, "{a:?}");
+    let (start, end) = (
+        a[0]["start"].as_f64().unwrap(),
+        a[0]["end"].as_f64().unwrap(),
+    );
+    let g = a[0]["delivered"].as_f64().unwrap();
+    assert!(
+        (start - 40.0).abs() < 0.5 && (44.0..47.0).contains(&end),
+        "{a:?}"
+    );
+    assert!((g - 0.5).abs() < 0.1, "{a:?}");
+    let a = alarms("replaced.csv");
+    assert_eq!(a.len(), 1, "{a:?}");
+    assert!(
+        (a[0]["start"].as_f64().unwrap() - 40.0).abs() < 0.5,
+        "{a:?}"
+    );
+    // The stream decimates alike: the batch's rows.
+    let batch = std::fs::read_to_string(d.join("res.csv")).unwrap();
+    let o = fdi_ok(&["monitor", "det.json", "replaced.csv", "--stream"], d);
+    let stream: Vec<String> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(str::to_owned)
+        .collect();
+    let batch: Vec<&str> = batch.lines().collect();
+    assert_eq!(stream.len(), batch.len());
+    assert!(stream.iter().zip(&batch).all(|(a, b)| a == b));
+}
+
+/// Spikes in a real record (the shake table's floor 3, 40 single-sample spikes of 40 m/s^2
+/// put in, about ten times its RMS): `fdi identify` finds every one and says where; with
+/// `--repair-spikes` it repairs them, and the model's first physical mode is the clean
+/// record's to 1%.
+#[test]
+fn spikes_in_a_real_record_are_found_and_repaired() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/shake-table-3story/flexible_3story__Northridge.csv");
+    std::fs::copy(&src, d.join("clean.csv")).unwrap();
+    let every = 250;
+    common::rewrite_rows(d, "clean.csv", "spiky.csv", |k, f| {
+        if k % every == 100 && k / every < 40 {
+            let v: f64 = f[4].parse().unwrap();
+            f[4] = format!("{}", v + if (k / every) % 2 == 0 { 40.0 } else { -40.0 });
+        }
+    });
+    let identify = |data: &str, out: &str, extra: &[&str]| -> (String, Value) {
+        let mut args = vec![
+            "identify",
+            data,
+            "--inputs",
+            "u_g_ax",
+            "--outputs",
+            "y_f1_ax,y_f2_ax,y_f3_ax",
+            "--out",
+            out,
+        ];
+        args.extend_from_slice(extra);
+        let o = fdi_ok(&args, d);
+        let m: Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join(out)).unwrap()).unwrap();
+        (String::from_utf8_lossy(&o.stdout).into_owned(), m)
+    };
+    let y3 = |m: &Value| -> (Vec<u64>, bool) {
+        let r = m["identification"]["spikes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["channel"] == "y_f3_ax");
+        r.map_or((Vec::new(), false), |r| {
+            (
+                r["spikes"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_u64().unwrap())
+                    .collect(),
+                r["repaired"].as_bool().unwrap(),
+            )
+        })
+    };
+    let (_, clean) = identify("clean.csv", "clean.json", &[]);
+    let (text, seen) = identify("spiky.csv", "seen.json", &[]);
+    assert!(text.contains("spikes: record 1 y_f3_ax: "), "{text}");
+    // Every spike put in, and besides at most what the record itself has there.
+    let want: Vec<u64> = (0..40).map(|j| (j * every + 100) as u64).collect();
+    let (own, _) = y3(&clean);
+    assert!(own.len() <= 5, "{own:?}");
+    let (found, repaired) = y3(&seen);
+    assert!(!repaired);
+    assert!(want.iter().all(|k| found.contains(k)), "{found:?}");
+    assert!(
+        found.iter().all(|k| want.contains(k) || own.contains(k)),
+        "{found:?}"
+    );
+    let (text, fixed) = identify("spiky.csv", "fixed.json", &["--repair-spikes"]);
+    assert!(text.contains("sample(s) repaired"), "{text}");
+    assert!(y3(&fixed).1);
+    let first = |m: &Value| {
+        m["identification"]["physical_modes"][0]["frequency_hz"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(
+        (first(&fixed) - first(&clean)).abs() < 0.01 * first(&clean),
+        "{} vs {}",
+        first(&fixed),
+        first(&clean)
+    );
+}

@@ -27,18 +27,28 @@ pub struct Design {
     pub identified_on: String,
     /// The held-out data scored and calibrated on, in words.
     pub scored_on: String,
+    /// What the detector can see, per actuator: dicts with `name`, `total_failure_s` and
+    /// `half_loss_s` (seconds to detect a total failure and a 50% loss, 95% of the time at
+    /// the calibrated false-alarm rate; `None`: never), `smallest_loss` (pairs `[seconds,
+    /// loss]`: the smallest loss `1 - delivered` detected within 1, 10 and 60 s) and
+    /// `longest_window_s`; `None` without the calibration's numbers.
+    pub sensitivity: Option<Py<PyAny>>,
+    /// The bound on the time to detect a total failure the design was held to, s.
+    pub max_detection_time: f64,
 }
 
 /// Designs a calibrated detector from healthy records (one record, or lists of records):
 /// with one record its last `holdout` fraction is held out, with several the last record;
 /// observer and model orders are searched and every candidate scored by its worst
 /// actuator's contrast on the held-out data; the smallest model within 5% of the best wins.
-/// Raises when the best contrast is below `min_contrast`. With `sensor_banks` and at least
+/// Raises when a total failure of some actuator would take longer than `max_detection_time`
+/// seconds to detect (default: 20 periods of the structure's first mode, at least 1 s), or
+/// when the best contrast is below `min_contrast` (default 0: off). With `sensor_banks` and at least
 /// one more output than inputs, the detector also carries the sensor banks (as
 /// `fdi.synthesize` builds them), so that monitoring names a failed sensor instead of blaming
 /// the actuators.
 #[pyfunction]
-#[pyo3(signature = (inputs, outputs, dt, *, input_names=None, output_names=None, false_alarm_rate=0.1, window=None, observer_orders=None, orders=None, max_order=400, min_contrast=10.0, holdout=0.4, variant="auto", from_rest=false, sensor_banks=true))]
+#[pyo3(signature = (inputs, outputs, dt, *, input_names=None, output_names=None, false_alarm_rate=0.1, window=None, observer_orders=None, orders=None, max_order=400, min_contrast=0.0, holdout=0.4, variant="auto", from_rest=false, sensor_banks=true, keep_offsets=false, resample=None, max_detection_time=None, repair_spikes=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn design(
     py: Python<'_>,
@@ -57,6 +67,10 @@ pub fn design(
     variant: &str,
     from_rest: bool,
     sensor_banks: bool,
+    keep_offsets: bool,
+    resample: Option<&Bound<'_, PyAny>>,
+    max_detection_time: Option<f64>,
+    repair_spikes: bool,
 ) -> PyResult<Design> {
     let dt = arrays::check_dt(dt)?;
     let recs = arrays::records(py, inputs, outputs, None)?;
@@ -77,6 +91,10 @@ pub fn design(
         },
         initial_state: model::initial_state(from_rest),
         sensor_banks,
+        keep_offsets,
+        band: band(resample, dt)?,
+        max_detection_time,
+        repair_spikes,
         ..Default::default()
     };
     let found = model::with_records(&recs, |io| {
@@ -84,6 +102,12 @@ pub fn design(
     });
     let d = match found {
         Ok(d) => d,
+        Err(e @ DesignError::Undetectable { .. }) => {
+            return Err(error(format!(
+                "designing a detector: {e}. {} (max_detection_time)",
+                ::design::UNDETECTABLE_ADVICE
+            )))
+        }
         Err(e @ DesignError::LowContrast { .. }) => {
             return Err(error(format!(
                 "designing a detector: {e}. {} (min_contrast)",
@@ -103,6 +127,11 @@ pub fn design(
         arrays::warn(py, &format!("no delivered-fraction test: {why}"))?;
     }
     Ok(Design {
+        sensitivity: match &d.sensitivity {
+            Some(s) => Some(arrays::to_python(py, s)?.unbind()),
+            None => None,
+        },
+        max_detection_time: d.max_detection_time,
         candidates: arrays::to_python(py, &d.candidates)?.unbind(),
         chosen: d.chosen,
         best: d.best,
@@ -122,4 +151,26 @@ pub fn design(
             },
         )?,
     })
+}
+
+/// `resample=`: `None` or `"off"` (the records' rate), `"auto"` (the low band) or a rate in Hz.
+fn band(resample: Option<&Bound<'_, PyAny>>, dt: f64) -> PyResult<::design::Band> {
+    let Some(v) = resample else {
+        return Ok(::design::Band::Records);
+    };
+    if let Ok(text) = v.extract::<String>() {
+        return match text.as_str() {
+            "auto" => Ok(::design::Band::Auto),
+            "off" => Ok(::design::Band::Records),
+            other => Err(error(format!(
+                "resample={other:?}: expected \"auto\", \"off\" or a rate in Hz"
+            ))),
+        };
+    }
+    let hz: f64 = v
+        .extract()
+        .map_err(|_| error("resample: expected \"auto\", \"off\" or a rate in Hz".to_string()))?;
+    lti::resample::factor(dt, hz)
+        .map(::design::Band::Factor)
+        .map_err(|e| error(format!("resample={hz}: {e}")))
 }

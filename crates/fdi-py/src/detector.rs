@@ -13,7 +13,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::path::PathBuf;
-use usecases::detector::{DetectorOptions, Healthy};
+use usecases::detector::{DetectorOptions, Healthy, OperatingPointFrom};
 
 /// The detection-equation variant from its name.
 pub fn variant(name: &str) -> PyResult<Option<imatrix::Variant>> {
@@ -35,7 +35,7 @@ pub fn variant(name: &str) -> PyResult<Option<imatrix::Variant>> {
 /// (raises) a detector whose equations are not finite or would amplify sensor noise beyond
 /// use, as `fdi synthesize` does.
 #[pyfunction]
-#[pyo3(signature = (model, *, horizon=None, variant="auto", rel_tol=1e-10, sensor_banks=true))]
+#[pyo3(signature = (model, *, horizon=None, variant="auto", rel_tol=1e-10, sensor_banks=true, keep_offsets=false))]
 pub fn synthesize(
     py: Python<'_>,
     model: &Model,
@@ -43,6 +43,7 @@ pub fn synthesize(
     variant: &str,
     rel_tol: f64,
     sensor_banks: bool,
+    keep_offsets: bool,
 ) -> PyResult<Detector> {
     let opts = DetectorOptions {
         synthesis: imatrix::SynthesisParams {
@@ -53,6 +54,14 @@ pub fn synthesize(
             ..Default::default()
         },
         sensor_banks,
+        // The model's operating point, removed from every record monitored (and replaced by
+        // the calibration records' means when calibrated).
+        operating_point: match (keep_offsets, model.file.operating_point()) {
+            (false, Some(op)) => OperatingPointFrom::Given(op),
+            _ => OperatingPointFrom::Keep,
+        },
+        // A model identified with resample=: its detector decimates the records alike.
+        resample: monitoring::Resample::of_model_file(&model.file),
         ..Default::default()
     };
     let m = &model.file.model;
@@ -110,7 +119,7 @@ impl Detector {
                 .map(|(u, y)| {
                     monitoring::monitor::monitor_with(
                         det,
-                        Time::Uniform { t0, dt: det.dt },
+                        Time::Uniform { t0, dt: det.record_dt() },
                         y,
                         u,
                         drift,
@@ -177,6 +186,25 @@ impl Detector {
     #[getter]
     fn dt(&self) -> f64 {
         self.det.dt
+    }
+
+    /// The sample time of the records it monitors, s: `dt`, or `dt / factor` for a detector
+    /// that decimates its records (designed at a band below their rate).
+    #[getter]
+    fn record_dt(&self) -> f64 {
+        self.det.record_dt()
+    }
+
+    /// The channels' healthy means removed from every record monitored
+    /// (`{"inputs", "outputs", "input_rms", "output_rms"}`); `None` for records monitored as
+    /// they are.
+    #[getter]
+    fn operating_point<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.det
+            .operating_point
+            .as_ref()
+            .map(|op| arrays::to_python(py, &files::operating_point::to_value(op)))
+            .transpose()
     }
 
     /// Horizon `p`: each residual uses the last `p + 1` samples (Eq. 16).
@@ -267,7 +295,8 @@ impl Detector {
     /// delivered-fraction test (method.md section 8), for `false_alarm_rate` false alarms
     /// per hour; measures the contrast and raises if an actuator's is below `min_contrast`,
     /// as `fdi synthesize --calibrate` does. Returns the contrast per actuator.
-    #[pyo3(signature = (inputs, outputs, *, false_alarm_rate=0.1, window=None, min_contrast=10.0))]
+    #[pyo3(signature = (inputs, outputs, *, false_alarm_rate=0.1, window=None, min_contrast=10.0, keep_offsets=false))]
+    #[allow(clippy::too_many_arguments)]
     fn calibrate<'py>(
         &mut self,
         py: Python<'py>,
@@ -276,6 +305,7 @@ impl Detector {
         false_alarm_rate: f64,
         window: Option<usize>,
         min_contrast: f64,
+        keep_offsets: bool,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let recs = self.records(py, inputs, outputs)?;
         let opts = DetectorOptions {
@@ -285,6 +315,11 @@ impl Detector {
                 ..Default::default()
             },
             min_contrast,
+            operating_point: if keep_offsets {
+                OperatingPointFrom::Keep
+            } else {
+                OperatingPointFrom::Healthy
+            },
             ..Default::default()
         };
         let (u, y) = recs.io();
@@ -311,7 +346,9 @@ impl Detector {
     }
 
     /// The residual of each actuator's detection equation (Eq. 16), one row per sample
-    /// from sample `p` on: `(N - p) x r`, columns in the order of `inputs`.
+    /// from sample `p` on: `(N - p) x r`, columns in the order of `inputs`; the detector's
+    /// operating point removed first (and a record at a higher rate than the detector's
+    /// decimated, as `monitor` does).
     fn residuals<'py>(
         &self,
         py: Python<'py>,
@@ -327,16 +364,8 @@ impl Detector {
         let det = &self.det;
         let (u, y) = recs.io();
         let e = py
-            .detach(|| imatrix::residuals(det, &y[0], &u[0]))
-            .map_err(fail)?;
-        for (i, col) in e.iter().enumerate() {
-            if let Some(k) = col.iter().position(|v| !v.is_finite()) {
-                return Err(fail(monitoring::monitor::MonitorError::Overflow {
-                    sample: (k + det.horizon) as u64,
-                    actuator: det.inputs[i].clone(),
-                }));
-            }
-        }
+            .detach(|| monitoring::monitor::residuals(det, &y[0], &u[0]))
+            .map_err(monitor_fail)?;
         Ok(arrays::columns_to_numpy(py, &e))
     }
 
@@ -467,12 +496,18 @@ pub struct Monitored {
     /// "ci_high"}` (the record's median scale, the structure alarms of kind `drift`, and the
     /// scale at each update with its 95% interval); else `None`.
     pub structure: Option<Py<PyAny>>,
+    /// With an operating point in the detector: the check of the record's offsets over its
+    /// first 10 s, `{"over_s", "plausible", "channels": [{"name", "value"}],
+    /// "residual_shift": [{"name", "value"}]}` (each channel's mean minus the operating
+    /// point's; each residual's constant shift over its healthy RMS); else `None`.
+    pub offsets: Option<Py<PyAny>>,
 }
 
 /// The drift tracking's result as a dict.
 fn structure_dict<'py>(py: Python<'py>, s: &Structure) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("frequency_scale", s.frequency_scale)?;
+    d.set_item("at_range_end", s.at_range_end)?;
     d.set_item("alarms", arrays::to_python(py, &s.alarms)?)?;
     let col = |f: fn(&monitoring::drift::ScalePoint) -> f64| {
         s.series
@@ -490,6 +525,15 @@ fn structure_dict<'py>(py: Python<'py>, s: &Structure) -> PyResult<Bound<'py, Py
 
 impl Monitored {
     fn new(py: Python<'_>, det: &monitoring::Detector, out: Run) -> PyResult<Self> {
+        if let Some(text) = out.offsets.as_ref().and_then(|o| o.warning(det)) {
+            arrays::warn(py, &text)?;
+        }
+        if let Some(end) = out.structure.as_ref().and_then(|s| s.at_range_end) {
+            arrays::warn(
+                py,
+                &format!("the tracked frequency scale sits at the end of the range it may follow ({end:.5}) over most of the record: the structure may have moved further, or the record's excitation differs from the healthy records' so that no scale in range explains it; a wider drift_range, or drift=False"),
+            )?;
+        }
         let delivered = monitoring::monitor::delivered_series(det, &out);
         let series = |pick: fn(&monitoring::delivered::Estimate) -> f64| {
             delivered.as_ref().map(|d| {
@@ -505,7 +549,8 @@ impl Monitored {
             (Some(cal), Some(found)) => {
                 let events = Events::new(cal, found)
                     .with_sensors(det, out.sensor_alarms.as_deref())
-                    .with_structure(out.structure.as_ref());
+                    .with_structure(out.structure.as_ref())
+                    .with_offsets(det, out.offsets.as_ref());
                 Some(arrays::from_json(py, &events.to_json())?.unbind())
             }
             _ => None,
@@ -522,6 +567,13 @@ impl Monitored {
                 .map(|l| arrays::columns_to_numpy(py, l).unbind()),
             alarms,
             summary: arrays::to_python(py, &out.summary)?.unbind(),
+            offsets: match &out.offsets {
+                Some(o) => Some(
+                    arrays::to_python(py, &monitoring::monitor::OffsetEvents::new(det, o))?
+                        .unbind(),
+                ),
+                None => None,
+            },
             structure: match &out.structure {
                 Some(s) => Some(structure_dict(py, s)?.into_any().unbind()),
                 None => None,
@@ -556,7 +608,7 @@ impl Stream {
         outputs: Vec<f64>,
         t: Option<f64>,
     ) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let t = t.unwrap_or(self.t0 + self.monitor.samples() as f64 * self.det.dt);
+        let t = t.unwrap_or(self.t0 + self.monitor.samples() as f64 * self.det.record_dt());
         let Some(step) = self
             .monitor
             .push(t, &outputs, &inputs)
@@ -637,11 +689,22 @@ impl Stream {
             (Some(cal), Some(found)) => {
                 let events = Events::new(cal, &found)
                     .with_sensors(&self.det, self.monitor.sensor_alarms().as_deref())
-                    .with_structure(Structure::of(&self.monitor).as_ref());
+                    .with_structure(Structure::of(&self.monitor).as_ref())
+                    .with_offsets(&self.det, self.monitor.offsets().as_ref());
                 Ok(Some(arrays::from_json(py, &events.to_json())?))
             }
             _ => Ok(None),
         }
+    }
+
+    /// With an operating point in the detector: the check of the stream's offsets, as
+    /// `Monitored.offsets` (over the samples so far until its first 10 s are in); else `None`.
+    #[getter]
+    fn offsets<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.monitor
+            .offsets()
+            .map(|o| arrays::to_python(py, &monitoring::monitor::OffsetEvents::new(&self.det, &o)))
+            .transpose()
     }
 
     /// With the drift tracked: the structure so far, as `Monitored.structure`; else `None`.

@@ -147,6 +147,18 @@ impl Model {
             .transpose()
     }
 
+    /// The channels' means the model was identified about, as in the model file's
+    /// `operating_point` (`{"inputs", "outputs", "input_rms", "output_rms"}`, lists in
+    /// channel order); `None` for a model identified with `keep_offsets=True` or not
+    /// identified.
+    #[getter]
+    fn operating_point<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.file
+            .operating_point()
+            .map(|op| arrays::to_python(py, &files::operating_point::to_value(&op)))
+            .transpose()
+    }
+
     /// Writes the model file (the CLI's format; written to a temporary file and renamed).
     fn save(&self, path: PathBuf) -> PyResult<()> {
         self.file.write(&path).map_err(fail)
@@ -289,8 +301,13 @@ fn check_inputs(cols: &[Vec<f64>], names: &[String]) -> PyResult<()> {
 /// physical modes of a sweep of orders (`physical_modes`), those of a low band among them
 /// unless `single_band=True` (as `fdi identify --single-band`; method.md, "The low band").
 /// `solver` is `identify --solver`'s: "auto", "cholesky", "spectral" or "orthogonal".
+/// Each record's channel means are removed first and kept as the model's operating point
+/// (`Model.operating_point`), unless `keep_offsets=True`; spikes (a sample that jumps away
+/// from its neighbours and back, beyond 10 robust standard deviations of the record's second
+/// difference around it) are listed in `identification_info["spikes"]`, and repaired first
+/// with `repair_spikes=True`.
 #[pyfunction]
-#[pyo3(signature = (inputs, outputs, dt, *, order=None, observer_order=None, alpha=None, beta=None, era_dc=None, from_rest=false, resample=None, single_band=false, solver="auto", input_names=None, output_names=None))]
+#[pyo3(signature = (inputs, outputs, dt, *, order=None, observer_order=None, alpha=None, beta=None, era_dc=None, from_rest=false, resample=None, single_band=false, solver="auto", input_names=None, output_names=None, keep_offsets=false, repair_spikes=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify(
     py: Python<'_>,
@@ -308,6 +325,8 @@ pub fn identify(
     solver: &str,
     input_names: Option<Vec<String>>,
     output_names: Option<Vec<String>>,
+    keep_offsets: bool,
+    repair_spikes: bool,
 ) -> PyResult<Model> {
     let dt = arrays::check_dt(dt)?;
     let recs = arrays::records(py, inputs, outputs, None)?;
@@ -340,6 +359,9 @@ pub fn identify(
         } else {
             sysid::ModeBand::Auto
         },
+        keep_offsets,
+        repair_spikes,
+        skip_spikes: false,
     };
     let k = match resample {
         Some(hz) => lti::resample::factor(dt, hz)
@@ -354,6 +376,8 @@ pub fn identify(
         })
     })
     .map_err(|e| error(format!("identifying a model: {}", arrays::report(&e))))?;
+    let mut id = id;
+    id.resampled_from = (k > 1).then_some((k, dt));
     if let Some(unstable) = id.instability() {
         arrays::warn(py, &crate::words::instability(&unstable))?;
     }

@@ -28,5 +28,9 @@ def test_design_refuses_a_record_with_no_information():
     rng = np.random.default_rng(1)
     u = rng.normal(size=(3000, 2))
     y = rng.normal(size=(3000, 2))  # outputs unrelated to the inputs
-    with pytest.raises(fdi.FdiError, match="contrast"):
+    # Refused in the user's terms: a total failure would never be seen.
+    with pytest.raises(fdi.FdiError, match="would not be detected at all.*max_detection_time"):
         fdi.design(u, y, 0.001, observer_orders=[10], orders=[4, 6])
+    # And on the contrast, when asked for a minimum.
+    with pytest.raises(fdi.FdiError, match="contrast.*min_contrast"):
+        fdi.design(u, y, 0.001, observer_orders=[10], orders=[4, 6], min_contrast=10.0)

@@ -7,4 +7,5 @@
 
 pub mod atomic;
 pub mod model_file;
+pub mod operating_point;
 pub mod record;

@@ -200,6 +200,13 @@ impl ModelFile {
         (se.len() == q && se.iter().all(|row| row.len() == r)).then_some(se)
     }
 
+    /// The operating point the model was identified about (`operating_point`, written by
+    /// identification), when the file has one of its channels' shape.
+    pub fn operating_point(&self) -> Option<lti::offsets::OperatingPoint> {
+        crate::operating_point::from_value(self.extra.get("operating_point")?)
+            .filter(|op| op.fits(self.model.r(), self.model.q()))
+    }
+
     /// Reads and parses a model file.
     pub fn read(path: &Path) -> Result<Self, ModelFileError> {
         let text = std::fs::read_to_string(path).map_err(|source| ModelFileError::Io {

@@ -11,6 +11,8 @@
 //! - [`zoh`]: exact zero-order-hold discretisation of a continuous model through the matrix
 //!   exponential of the augmented matrix;
 //! - [`drift`]: the model at another frequency scale (stiffness drift, method.md section 9);
+//! - [`offsets`]: the operating point (each channel's healthy mean) records are worked about;
+//! - [`spikes`]: spikes in healthy records, found with robust statistics and repaired;
 //! - [`kernel`]: the inner product the residual filters and OKID's correlations share;
 //! - [`search`]: the bisection behind the limits that errors report.
 //!
@@ -40,15 +42,17 @@
 pub mod drift;
 mod error;
 pub mod kernel;
+pub mod offsets;
 pub mod resample;
 pub mod search;
+pub mod spikes;
 mod statespace;
 mod view;
 pub mod zoh;
 
 pub use error::ModelError;
 pub use statespace::StateSpace;
-pub use view::IoRecord;
+pub use view::{with_mapped, IoRecord};
 
 /// Re-export of the matrix type used across fdi's crates.
 pub use faer::Mat;

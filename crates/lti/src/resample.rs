@@ -42,10 +42,14 @@ pub enum ResampleError {
     },
 }
 
+/// How far from a whole number `rate / target` may be: the rate of time stamps rounded to a
+/// few decimals (120.0048 Hz for steps written as 0.008333 s) still divides by its factors.
+pub const FACTOR_TOLERANCE: f64 = 1e-3;
+
 fn divisors(rate: f64) -> String {
     let r = rate.round() as usize;
     let list: Vec<String> = (2..=r.min(1000))
-        .filter(|k| r % k == 0 && ((rate / *k as f64) - (r / k) as f64).abs() < 1e-9)
+        .filter(|k| r % k == 0)
         .take(6)
         .map(|k| format!("{} Hz", r / k))
         .collect();
@@ -63,7 +67,7 @@ pub fn factor(dt: f64, target: f64) -> Result<usize, ResampleError> {
         return Err(ResampleError::OutOfRange { target, rate });
     }
     let k = (rate / target).round();
-    if ((rate / target) - k).abs() > 1e-6 * k {
+    if k < 1.0 || ((rate / target) - k).abs() > FACTOR_TOLERANCE * k {
         return Err(ResampleError::NotAFactor { target, rate });
     }
     Ok(k as usize)
@@ -137,6 +141,87 @@ pub fn decimate(x: &[f64], k: usize) -> Vec<f64> {
             }
         })
         .collect()
+}
+
+/// Decimation by `k` sample by sample, at constant memory: the same taps as [`decimate`],
+/// applied as each sample arrives, so the value for sample `c` comes out when sample
+/// `c + M` is in (`M = 20 k`, [`Decimator::delay`]). Every `k`-th sample (`c = 0, k, 2k,
+/// ...`, once its whole window is in: `c >= M`) is given with the time stamp of sample `c`
+/// and, for each channel, exactly [`decimate`]'s value there (the same products summed in
+/// the same order); the first `M` samples, which [`decimate`] reflects about the record's
+/// start, are not given. Filtering the inputs and the outputs alike keeps a linear
+/// system's input-output relation, delayed by `M` samples and low-passed.
+#[derive(Debug, Clone)]
+pub struct Decimator {
+    k: usize,
+    h: Vec<f64>,
+    channels: usize,
+    /// Per channel, its last `2 M + 1` samples stored twice (at `i` and `i + len`), so that
+    /// the window ending at the newest sample is one contiguous slice.
+    ring: Vec<f64>,
+    times: Vec<f64>,
+    /// Where the next sample goes (`0..len`).
+    pos: usize,
+    seen: u64,
+    out: Vec<f64>,
+}
+
+impl Decimator {
+    /// A decimator by `k >= 2` of `channels` channels.
+    pub fn new(k: usize, channels: usize) -> Self {
+        let h = taps(k.max(1));
+        let len = h.len();
+        Self {
+            k: k.max(1),
+            h,
+            channels,
+            ring: vec![0.0; 2 * len * channels],
+            times: vec![0.0; 2 * len],
+            pos: 0,
+            seen: 0,
+            out: vec![0.0; channels],
+        }
+    }
+
+    /// The factor.
+    pub fn factor(&self) -> usize {
+        self.k
+    }
+
+    /// Samples between a sample and the time its decimated value comes out (`M = 20 k`).
+    pub fn delay(&self) -> usize {
+        self.h.len() / 2
+    }
+
+    /// Takes the sample at time `t` (`x`: one value per channel); returns, when due, the
+    /// decimated sample `M` samples back: its time stamp and one value per channel.
+    pub fn push(&mut self, t: f64, x: &[f64]) -> Option<(f64, &[f64])> {
+        let len = self.h.len();
+        let (pos, n) = (self.pos, 2 * len);
+        for (c, v) in x.iter().take(self.channels).enumerate() {
+            self.ring[c * n + pos] = *v;
+            self.ring[c * n + pos + len] = *v;
+        }
+        self.times[pos] = t;
+        self.times[pos + len] = t;
+        self.pos = (pos + 1) % len;
+        self.seen += 1;
+        let m = (len / 2) as u64;
+        if self.seen < len as u64 {
+            return None;
+        }
+        let centre = self.seen - 1 - m;
+        if centre % self.k as u64 != 0 {
+            return None;
+        }
+        // The window, oldest first: from the slot after the newest.
+        let start = pos + 1;
+        for c in 0..self.channels {
+            let w = &self.ring[c * n + start..c * n + start + len];
+            self.out[c] = self.h.iter().zip(w).map(|(a, b)| a * b).sum();
+        }
+        Some((self.times[start + len / 2], &self.out))
+    }
 }
 
 /// The share of `x`'s energy (its mean removed) that the anti-alias filter of decimation by
@@ -248,11 +333,46 @@ mod tests {
     }
 
     #[test]
+    fn the_decimator_gives_decimates_values_sample_by_sample() {
+        let n = 3001;
+        let x: Vec<f64> = (0..n)
+            .map(|i| (0.013 * i as f64).sin() + 0.1 * (i % 7) as f64)
+            .collect();
+        let y: Vec<f64> = x.iter().map(|v| 2.0 - v).collect();
+        for k in [2, 3, 4] {
+            let (dx, dy) = (decimate(&x, k), decimate(&y, k));
+            let mut dec = Decimator::new(k, 2);
+            let m = dec.delay();
+            assert_eq!(m, 20 * k);
+            let mut got = Vec::new();
+            for i in 0..n {
+                if let Some((t, v)) = dec.push(i as f64 * 0.5, &[x[i], y[i]]) {
+                    got.push((t, v[0], v[1]));
+                }
+            }
+            // Every k-th sample from M on, up to the last whose window is whole.
+            let first = m.div_ceil(k) * k;
+            let expect: Vec<usize> = (first..n - m).step_by(k).collect();
+            assert_eq!(got.len(), expect.len(), "k {k}");
+            for ((t, a, b), c) in got.iter().zip(&expect) {
+                assert_eq!(*t, *c as f64 * 0.5);
+                assert_eq!(a.to_bits(), dx[c / k].to_bits(), "k {k} sample {c}");
+                assert_eq!(b.to_bits(), dy[c / k].to_bits(), "k {k} sample {c}");
+            }
+        }
+    }
+
+    #[test]
     fn factors_and_their_errors() {
         assert_eq!(factor(0.005, 50.0), Ok(4));
         assert_eq!(factor(0.01, 50.0), Ok(2));
         let e = factor(0.005, 60.0).unwrap_err();
         assert!(e.to_string().contains("100 Hz, 50 Hz, 40 Hz"), "{e}");
+        // Time stamps rounded to microseconds (steps of 0.008333 s: 120.0048 Hz) divide by 4;
+        // a rate 0.2% off a whole factor does not, and lists the whole rate's divisors.
+        assert_eq!(factor(0.008333, 30.0), Ok(4));
+        let e = factor(1.0 / 120.0, 30.0 * 1.002).unwrap_err();
+        assert!(e.to_string().contains("60 Hz, 40 Hz, 30 Hz"), "{e}");
         assert!(matches!(
             factor(0.005, 300.0),
             Err(ResampleError::OutOfRange { .. })

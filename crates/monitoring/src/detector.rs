@@ -38,6 +38,68 @@ pub struct Detector {
     /// none in detector files written before it, or for a model without one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drift: Option<crate::drift::DriftModel>,
+    /// Each channel's healthy mean, removed from every record monitored
+    /// ([`lti::offsets`], [`crate::offsets`]); none in detector files written before it, or
+    /// for a detector about zero.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        with = "files::operating_point::optional"
+    )]
+    pub operating_point: Option<lti::offsets::OperatingPoint>,
+    /// The records' own rate, when the detector works at a lower one: monitoring low-passes
+    /// and decimates them on the fly ([`lti::resample::Decimator`]); none for a detector at
+    /// its records' rate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resample: Option<Resample>,
+}
+
+/// How a detector's records are decimated to its rate: `factor` samples of the records (at
+/// `record_dt`) per sample of the detector (at `dt = factor * record_dt`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Resample {
+    /// Decimation factor `k >= 2`.
+    pub factor: usize,
+    /// The records' sample time, s.
+    pub record_dt: f64,
+}
+
+/// The largest decimation factor a detector may ask for (its filter keeps `2 (40 k + 1)`
+/// samples per channel).
+pub const MAX_RESAMPLE_FACTOR: usize = 1000;
+
+impl Resample {
+    /// What a model file says about the rate it was identified at (`"resample"`, written by
+    /// `fdi identify --resample` and `fdi design`), if it is of this shape.
+    pub fn of_model_file(file: &files::model_file::ModelFile) -> Option<Self> {
+        let r: Self = serde_json::from_value(file.extra.get("resample")?.clone()).ok()?;
+        r.check(file.model.dt()).ok().map(|_| r)
+    }
+
+    /// The JSON value the model file keeps.
+    pub fn to_value(self) -> serde_json::Value {
+        serde_json::json!({"factor": self.factor, "record_dt": self.record_dt})
+    }
+
+    fn check(&self, dt: f64) -> Result<(), String> {
+        if !(2..=MAX_RESAMPLE_FACTOR).contains(&self.factor) {
+            return Err(format!(
+                "resample: factor {} is outside 2..={MAX_RESAMPLE_FACTOR}",
+                self.factor
+            ));
+        }
+        let k = self.factor as f64;
+        if !(self.record_dt.is_finite()
+            && self.record_dt > 0.0
+            && (self.record_dt * k - dt).abs() <= 1e-9 * dt)
+        {
+            return Err(format!(
+                "resample: record_dt {} s times factor {} is not the sample time {dt} s",
+                self.record_dt, self.factor
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The detectors of the model without one sensor, as the detector file keeps them.
@@ -67,11 +129,19 @@ impl From<Equations> for Detector {
             design: None,
             sensor_banks: Vec::new(),
             drift: None,
+            operating_point: None,
+            resample: None,
         }
     }
 }
 
 impl Detector {
+    /// The sample time of the records it monitors: its own, or its records' when it
+    /// decimates them ([`Detector::resample`]).
+    pub fn record_dt(&self) -> f64 {
+        self.resample.map_or(self.dt, |r| r.record_dt)
+    }
+
     /// The detector as the tracking monitor decides with: its calibration (and its banks')
     /// replaced by the one learnt with the drift tracked ([`crate::drift::TrackedCalibration`]),
     /// when it has one; otherwise a copy of itself.
@@ -179,6 +249,18 @@ impl Detector {
     /// message for the first problem.
     pub fn validate(&self) -> Result<(), String> {
         self.equations.validate()?;
+        if let Some(r) = &self.resample {
+            r.check(self.dt)?;
+        }
+        if let Some(op) = &self.operating_point {
+            if !op.fits(self.inputs.len(), self.outputs.len()) {
+                return Err(format!(
+                    "operating_point: one finite mean and RMS per input ({}) and per output ({}) is expected",
+                    self.inputs.len(),
+                    self.outputs.len()
+                ));
+            }
+        }
         if let Some(d) = &self.drift {
             d.validate(&self.equations)?;
             if let Some(tc) = &d.calibration {

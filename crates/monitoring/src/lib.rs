@@ -29,10 +29,12 @@ pub mod health;
 pub mod healthy;
 pub mod isolation;
 pub mod monitor;
+pub mod offsets;
 mod pipeline;
+pub mod sensitivity;
 pub mod stats;
 
 pub use detector::{
-    DesignSettings, Detector, DetectorFileError, SensorBank, DETECTOR_FILE_VERSION,
-    MAX_MONITOR_BYTES,
+    DesignSettings, Detector, DetectorFileError, Resample, SensorBank, DETECTOR_FILE_VERSION,
+    MAX_MONITOR_BYTES, MAX_RESAMPLE_FACTOR,
 };

@@ -43,6 +43,7 @@ use crate::calibration::Calibration;
 use crate::changes::{Alarm, AlarmChange, SensorAlarm, SensorChange};
 use crate::delivered::Estimate;
 use crate::drift::{self, DriftOptions, Grid, GridError, ScalePoint, StructureAlarm, Tracker};
+use crate::offsets::{OffsetCheck, Offsets};
 use crate::pipeline::{bank_calibrations, Pipeline};
 use crate::Detector;
 use files::record::{check_step, Record, RecordError, TimeStepError, TIME_STEP_TOLERANCE};
@@ -125,6 +126,20 @@ pub enum MonitorError {
         found: u64,
         /// Horizon.
         p: usize,
+    },
+    /// Fewer samples than one full history of a detector that decimates its records.
+    #[error("{found} samples; decimated by {factor} to the detector's rate (its low-pass delays them by {delay}), horizon p = {p} needs at least {needed} for one residual")]
+    TooShortDecimated {
+        /// Samples seen.
+        found: u64,
+        /// Horizon.
+        p: usize,
+        /// Decimation factor.
+        factor: usize,
+        /// The filter's delay, samples.
+        delay: usize,
+        /// Samples needed.
+        needed: u64,
     },
     /// The detectors at a tracked frequency scale could not be built, or the tracking
     /// settings are invalid.
@@ -256,9 +271,11 @@ struct BankFilters {
 }
 
 impl BankFilters {
-    /// The banks' filters, when the pipeline isolates over them (every bank calibrated).
-    fn new(det: &Detector) -> Result<Option<Self>, MonitorError> {
-        if det.calibration.is_none() || bank_calibrations(det).is_none() {
+    /// The banks' filters, when the pipeline isolates over them (every bank calibrated) or,
+    /// with `always`, whenever the detector has banks (for their residuals alone).
+    fn new(det: &Detector, always: bool) -> Result<Option<Self>, MonitorError> {
+        let isolating = det.calibration.is_some() && bank_calibrations(det).is_some();
+        if det.sensor_banks.is_empty() || !(isolating || always) {
             return Ok(None);
         }
         let q = det.outputs.len();
@@ -344,6 +361,18 @@ pub struct Monitor {
     /// The last row's residuals and signatures.
     row_e: Vec<f64>,
     row_s: Vec<f64>,
+    /// The detector's operating point, removed from every row, and the check of the
+    /// record's offsets ([`crate::offsets`]).
+    operating_point: Option<lti::offsets::OperatingPoint>,
+    offset_check: Option<OffsetCheck>,
+    /// The last row with the operating point removed (and decimated).
+    yc: Vec<f64>,
+    uc: Vec<f64>,
+    /// With a detector at a lower rate than its records ([`Detector::resample`]): their
+    /// low-pass and decimation, outputs then inputs.
+    decimator: Option<lti::resample::Decimator>,
+    /// Scratch: a row before decimation.
+    row: Vec<f64>,
 }
 
 /// Gauss-Newton steps from the search's `scale` on the buffered rows (the residuals at the
@@ -456,7 +485,7 @@ impl Monitor {
         let r = det.inputs.len();
         Ok(Self {
             names: det.inputs.clone(),
-            dt: det.dt,
+            dt: det.record_dt(),
             horizon: det.horizon,
             q: det.outputs.len(),
             r,
@@ -465,7 +494,7 @@ impl Monitor {
             last_t: None,
             samples: 0,
             sums: Sums::new(r),
-            banks: BankFilters::new(det)?,
+            banks: BankFilters::new(det, false)?,
             dropouts: None,
             sensor_changes: Vec::new(),
             started: false,
@@ -478,6 +507,14 @@ impl Monitor {
             tracking: None,
             row_e: vec![0.0; r],
             row_s: vec![0.0; r],
+            operating_point: det.operating_point.clone(),
+            offset_check: OffsetCheck::new(det),
+            yc: Vec::with_capacity(det.outputs.len()),
+            uc: Vec::with_capacity(r),
+            decimator: det
+                .resample
+                .map(|rs| lti::resample::Decimator::new(rs.factor, det.outputs.len() + r)),
+            row: Vec::with_capacity(det.outputs.len() + r),
         })
     }
 
@@ -495,6 +532,10 @@ impl Monitor {
             return Ok(self);
         };
         self.pipeline = Some(Pipeline::new(det, cal));
+        // The offsets are judged against the residuals' healthy level that decides.
+        if self.samples == 0 {
+            self.offset_check = OffsetCheck::new(det);
+        }
         let banks = det
             .sensor_banks
             .iter()
@@ -547,6 +588,15 @@ impl Monitor {
         self.tracking.as_ref().map(|t| t.tracker.ci())
     }
 
+    /// With drift tracking: the scales it may follow, `(low, high)` (`1 -+ range`, on the
+    /// grid).
+    pub fn scale_range(&self) -> Option<(f64, f64)> {
+        self.tracking.as_ref().map(|t| {
+            let lim = t.jmax as f64 * t.grid.step();
+            (1.0 - lim, 1.0 + lim)
+        })
+    }
+
     /// With drift tracking (and a healthy range): the structure alarms so far.
     pub fn structure_alarms(&self) -> Option<Vec<StructureAlarm>> {
         self.tracking.as_ref().map(|t| t.tracker.alarms())
@@ -557,8 +607,8 @@ impl Monitor {
         &self.row_s
     }
 
-    /// With calibrated sensor banks: each bank's residuals after the last row, if it has
-    /// them.
+    /// With calibrated sensor banks (or [`Monitor::with_bank_residuals`]): each bank's
+    /// residuals after the last row, if it has them.
     pub fn bank_residuals(&self) -> Option<(&[Vec<f64>], &[bool])> {
         self.banks.as_ref().map(|b| (&b.e[..], &b.ready[..]))
     }
@@ -636,6 +686,7 @@ impl Monitor {
         let (q, r) = (self.q, self.r);
         let width = 1 + q + r;
         if self.ahead.next < self.ahead.n
+            || self.decimator.is_some()
             || rows.len() % width != 0
             || !self.filter.is_warm()
             || self
@@ -674,8 +725,16 @@ impl Monitor {
         a.y.clear();
         a.u.clear();
         for row in a.rows.chunks_exact(width) {
-            a.y.extend_from_slice(&row[1..1 + q]);
-            a.u.extend_from_slice(&row[1 + q..]);
+            match &self.operating_point {
+                Some(op) => {
+                    a.y.extend(row[1..1 + q].iter().zip(&op.outputs).map(|(v, m)| v - m));
+                    a.u.extend(row[1 + q..].iter().zip(&op.inputs).map(|(v, m)| v - m));
+                }
+                None => {
+                    a.y.extend_from_slice(&row[1..1 + q]);
+                    a.u.extend_from_slice(&row[1 + q..]);
+                }
+            }
         }
         let Some((e, sig)) = self.filter.extend(&a.y, &a.u) else {
             return 0;
@@ -705,6 +764,16 @@ impl Monitor {
         a.n = n;
         a.next = 0;
         n
+    }
+
+    /// Runs every sensor bank's filters, calibrated or not, so that [`Monitor::bank_residuals`]
+    /// has their residuals (what calibrating the banks needs); they decide nothing until the
+    /// banks are calibrated.
+    pub fn with_bank_residuals(mut self, det: &Detector) -> Result<Self, MonitorError> {
+        if self.banks.is_none() {
+            self.banks = BankFilters::new(det, true)?;
+        }
+        Ok(self)
     }
 
     /// Takes a non-finite output value as a dropout of that sensor instead of an error: the
@@ -744,9 +813,44 @@ impl Monitor {
         self.last_t = Some(t);
         self.samples += 1;
         self.sensor_changes.clear();
+        if let Some(c) = self.offset_check.as_mut() {
+            if y.iter().all(|v| v.is_finite()) {
+                c.push(y, u);
+            }
+        }
+        self.yc.clear();
+        self.uc.clear();
+        match &self.operating_point {
+            Some(op) => {
+                self.yc
+                    .extend(y.iter().zip(&op.outputs).map(|(v, m)| v - m));
+                self.uc.extend(u.iter().zip(&op.inputs).map(|(v, m)| v - m));
+            }
+            None => {
+                self.yc.extend_from_slice(y);
+                self.uc.extend_from_slice(u);
+            }
+        }
+        // At a lower rate than the records: only every k-th sample, filtered, goes on (with
+        // the time stamp of the sample it is centred on).
+        let t = match self.decimator.as_mut() {
+            None => t,
+            Some(dec) => {
+                self.row.clear();
+                self.row.extend_from_slice(&self.yc);
+                self.row.extend_from_slice(&self.uc);
+                let Some((tc, v)) = dec.push(t, &self.row) else {
+                    return Ok(None);
+                };
+                let q = self.yc.len();
+                self.yc.copy_from_slice(&v[..q]);
+                self.uc.copy_from_slice(&v[q..]);
+                tc
+            }
+        };
         if let Some(d) = self.dropouts.as_mut() {
             d.any = false;
-            for (s, v) in y.iter().enumerate() {
+            for (s, v) in self.yc.iter().enumerate() {
                 let dropped = !v.is_finite();
                 d.any |= dropped;
                 match (dropped, d.open[s]) {
@@ -783,7 +887,7 @@ impl Monitor {
                 banks.take(a, k);
             }
         } else if let Some(banks) = self.banks.as_mut() {
-            banks.filter(y, u);
+            banks.filter(&self.yc, &self.uc);
         }
         if let Some(tr) = self.tracking.as_mut() {
             if !tr.tracker.acquired() {
@@ -791,7 +895,7 @@ impl Monitor {
                     // The first search needs whole rows: it starts again after a dropout.
                     tr.buffer.iter_mut().for_each(Vec::clear);
                 } else {
-                    for (b, v) in tr.buffer.iter_mut().zip(y.iter().chain(u)) {
+                    for (b, v) in tr.buffer.iter_mut().zip(self.yc.iter().chain(&self.uc)) {
                         b.push(*v);
                     }
                 }
@@ -815,11 +919,11 @@ impl Monitor {
             true
         } else {
             if let Some(tr) = self.tracking.as_mut() {
-                if let Some(d) = tr.deriv.push(y, u) {
+                if let Some(d) = tr.deriv.push(&self.yc, &self.uc) {
                     tr.d.copy_from_slice(d);
                 }
             }
-            match self.filter.push_with_signatures(y, u) {
+            match self.filter.push_with_signatures(&self.yc, &self.uc) {
                 Some((e, sig)) => {
                     self.row_e.copy_from_slice(e);
                     self.row_s.copy_from_slice(sig);
@@ -831,7 +935,7 @@ impl Monitor {
         // The model-free checks see every row that is due (from the first full history on).
         if self.started || filtered {
             if let Some(p) = self.pipeline.as_mut() {
-                let changes = p.check_sensors(t, y);
+                let changes = p.check_sensors(t, &self.yc);
                 self.sensor_changes.extend(changes.iter().cloned());
             }
         }
@@ -856,6 +960,9 @@ impl Monitor {
             });
         }
         self.sums.add(&self.row_e);
+        if let Some(c) = self.offset_check.as_mut() {
+            c.push_residual(&self.row_e);
+        }
         // Alarms wait for the first search of the scale.
         let deciding = self
             .tracking
@@ -865,10 +972,10 @@ impl Monitor {
         if deciding {
             if let Some(p) = self.pipeline.as_mut() {
                 let (bank_e, ready) = match &self.banks {
-                    Some(b) => (&b.e[..], &b.ready[..]),
-                    None => (&[][..], &[][..]),
+                    Some(b) if p.has_banks() => (&b.e[..], &b.ready[..]),
+                    _ => (&[][..], &[][..]),
                 };
-                p.push(t, y, &self.row_e, &self.row_s, bank_e, ready);
+                p.push(t, &self.yc, &self.row_e, &self.row_s, bank_e, ready);
                 self.sensor_changes
                     .extend(p.isolation_changes().iter().cloned());
                 pushed = true;
@@ -959,6 +1066,19 @@ impl Monitor {
         Ok(())
     }
 
+    /// With an operating point in the detector: the check of the record's offsets, final
+    /// once [`Monitor::offsets_complete`], over the samples so far before.
+    pub fn offsets(&self) -> Option<Offsets> {
+        self.offset_check.as_ref().map(OffsetCheck::result)
+    }
+
+    /// Whether the offset check has seen its whole stretch ([`crate::offsets::CHECK_SECONDS`]).
+    pub fn offsets_complete(&self) -> bool {
+        self.offset_check
+            .as_ref()
+            .is_some_and(OffsetCheck::complete)
+    }
+
     /// Samples accepted so far.
     pub fn samples(&self) -> u64 {
         self.samples
@@ -1009,9 +1129,18 @@ impl Monitor {
     /// one residual.
     pub fn finish(&self) -> Result<Outcome, MonitorError> {
         if self.sums.rows == 0 {
-            return Err(MonitorError::TooShort {
-                found: self.samples,
-                p: self.horizon,
+            return Err(match &self.decimator {
+                Some(dec) => MonitorError::TooShortDecimated {
+                    found: self.samples,
+                    p: self.horizon,
+                    factor: dec.factor(),
+                    delay: dec.delay(),
+                    needed: (2 * dec.delay() + self.horizon * dec.factor() + 1) as u64,
+                },
+                None => MonitorError::TooShort {
+                    found: self.samples,
+                    p: self.horizon,
+                },
             });
         }
         Ok(Outcome {
@@ -1064,6 +1193,9 @@ pub struct Monitored {
     pub rail_hits: Vec<usize>,
     /// With drift tracking: the frequency scale and the structure verdict.
     pub structure: Option<Structure>,
+    /// With an operating point in the detector: whether the record's offsets are the
+    /// healthy ones ([`crate::offsets`]).
+    pub offsets: Option<Offsets>,
 }
 
 /// What the drift tracking of a record gave (the events file's `structure`).
@@ -1075,6 +1207,11 @@ pub struct Structure {
     pub series: Vec<ScalePoint>,
     /// The structure alarms (kind `drift`).
     pub alarms: Vec<StructureAlarm>,
+    /// When the record's median scale sits at an end of the range tracking may follow
+    /// (within a tenth of a grid step): that end. The structure may have moved further, or
+    /// the record's excitation differs from the healthy records' so that no scale in range
+    /// explains it; the detectors run at the end of the range.
+    pub at_range_end: Option<f64>,
 }
 
 impl Structure {
@@ -1088,10 +1225,17 @@ impl Structure {
             n if n % 2 == 1 => scales[n / 2],
             n => 0.5 * (scales[n / 2 - 1] + scales[n / 2]),
         };
+        let at_range_end = mon.scale_range().and_then(|(lo, hi)| {
+            let tol = 0.1 * mon.tracking.as_ref().map_or(0.0, |t| t.grid.step());
+            [lo, hi]
+                .into_iter()
+                .find(|end| (frequency_scale - end).abs() <= tol)
+        });
         Some(Self {
             frequency_scale,
             series,
             alarms: mon.structure_alarms().unwrap_or_default(),
+            at_range_end,
         })
     }
 }
@@ -1101,13 +1245,69 @@ pub fn check_sample_time(det: &Detector, dt: f64) -> Result<(), MonitorError> {
     if !(dt.is_finite() && dt > 0.0) {
         return Err(MonitorError::Record(RecordError::BadDt(dt)));
     }
-    if (dt - det.dt).abs() > TIME_STEP_TOLERANCE * det.dt {
+    let expected = det.record_dt();
+    if (dt - expected).abs() > TIME_STEP_TOLERANCE * expected {
         return Err(MonitorError::SampleTime {
             given: dt,
-            expected: det.dt,
+            expected,
         });
     }
     Ok(())
+}
+
+/// The residuals of the detector's equations as identified (no drift tracking, no decisions)
+/// on a record at its records' rate: one vector per actuator, from the first row with a full
+/// history on, the operating point removed and the record decimated as [`monitor`] does.
+pub fn residuals(
+    det: &Detector,
+    outputs: &[&[f64]],
+    inputs: &[&[f64]],
+) -> Result<Vec<Vec<f64>>, MonitorError> {
+    det.validate().map_err(MonitorError::InvalidDetector)?;
+    if det.resample.is_some() {
+        let mut plain = det.clone();
+        plain.calibration = None;
+        let time = Time::Uniform {
+            t0: 0.0,
+            dt: det.record_dt(),
+        };
+        return monitor_with(&plain, time, outputs, inputs, None).map(|m| m.residuals);
+    }
+    let centred = det
+        .operating_point
+        .as_ref()
+        .map(|op| op.remove(outputs, inputs));
+    let views = centred.as_ref().map(|(y, u)| (as_slices(y), as_slices(u)));
+    let (outputs, inputs) = match &views {
+        Some((y, u)) => (y.as_slice(), u.as_slice()),
+        None => (outputs, inputs),
+    };
+    filtered(det, outputs, inputs)
+}
+
+/// The equations' residuals of whole channels (at the detector's rate, about its operating
+/// point), refused when one is not finite.
+fn filtered(
+    det: &Detector,
+    outputs: &[&[f64]],
+    inputs: &[&[f64]],
+) -> Result<Vec<Vec<f64>>, MonitorError> {
+    let e = imatrix::residuals(det, outputs, inputs).map_err(|e| match e {
+        imatrix::FilterError::TooShort { found, p } => MonitorError::TooShort {
+            found: found as u64,
+            p,
+        },
+        other => MonitorError::InvalidDetector(other.to_string()),
+    })?;
+    for (i, col) in e.iter().enumerate() {
+        if let Some(k) = col.iter().position(|v| !v.is_finite()) {
+            return Err(MonitorError::Overflow {
+                sample: (k + det.horizon) as u64,
+                actuator: det.inputs[i].clone(),
+            });
+        }
+    }
+    Ok(e)
 }
 
 /// Monitors a whole record: `outputs` and `inputs` one slice per detector channel, in the
@@ -1184,9 +1384,11 @@ pub fn monitor_with(
                     });
                 }
                 if k > 0 {
-                    check_step(t[k - 1], t[k], det.dt).map_err(|source| MonitorError::Time {
-                        sample: k as u64,
-                        source,
+                    check_step(t[k - 1], t[k], det.record_dt()).map_err(|source| {
+                        MonitorError::Time {
+                            sample: k as u64,
+                            source,
+                        }
                     })?;
                 }
             }
@@ -1216,16 +1418,22 @@ pub fn monitor_with(
             value: v,
         });
     }
-    if let Some(opts) = drift.filter(|_| det.drift.is_some() && det.calibration.is_some()) {
-        return monitor_tracked(det, time, outputs, inputs, opts);
+    let drift = drift.filter(|_| det.drift.is_some() && det.calibration.is_some());
+    if drift.is_some() || det.resample.is_some() {
+        // The monitor removes the operating point (and decimates) itself.
+        return monitor_tracked(det, time, outputs, inputs, drift);
     }
-    let residuals = imatrix::residuals(det, outputs, inputs).map_err(|e| match e {
-        imatrix::FilterError::TooShort { found, p } => MonitorError::TooShort {
-            found: found as u64,
-            p,
-        },
-        other => MonitorError::InvalidDetector(other.to_string()),
-    })?;
+    let centred = det
+        .operating_point
+        .as_ref()
+        .map(|op| op.remove(outputs, inputs));
+    let views = centred.as_ref().map(|(y, u)| (as_slices(y), as_slices(u)));
+    let (raw_outputs, raw_inputs) = (outputs, inputs);
+    let (outputs, inputs) = match &views {
+        Some((y, u)) => (y.as_slice(), u.as_slice()),
+        None => (outputs, inputs),
+    };
+    let residuals = filtered(det, outputs, inputs)?;
     // Per actuator the sums run over the samples in order, as the monitor's do.
     let mut sums = Sums::new(r);
     sums.rows = times.len();
@@ -1235,14 +1443,7 @@ pub fn monitor_with(
             sums.max_abs[i] = sums.max_abs[i].max(v.abs());
         }
     }
-    for (i, e) in residuals.iter().enumerate() {
-        if let Some(k) = e.iter().position(|v| !v.is_finite()) {
-            return Err(MonitorError::Overflow {
-                sample: (k + det.horizon) as u64,
-                actuator: det.inputs[i].clone(),
-            });
-        }
-    }
+    let offsets = OffsetCheck::over(det, raw_outputs, raw_inputs, &residuals);
     let signatures = imatrix::signatures(det, inputs)
         .map_err(|e| MonitorError::InvalidDetector(e.to_string()))?;
     let bank_residuals = bank_residuals(det, outputs, inputs)?;
@@ -1277,7 +1478,13 @@ pub fn monitor_with(
         longest_runs: longest_runs(outputs),
         rail_hits: rail_hits(outputs),
         structure: None,
+        offsets,
     })
+}
+
+/// Borrowed slices of owned channels.
+fn as_slices(v: &[Vec<f64>]) -> Vec<&[f64]> {
+    v.iter().map(Vec::as_slice).collect()
 }
 
 /// Per output, its longest run of one value ([`crate::health::longest_run`]).
@@ -1296,17 +1503,18 @@ fn rail_hits(outputs: &[&[f64]]) -> Vec<usize> {
         .collect()
 }
 
-/// The record (checked by [`monitor_with`]) through a tracking [`Monitor`], in blocks.
+/// The record (checked by [`monitor_with`]) through a [`Monitor`], in blocks: what monitoring
+/// that follows the drift, or decimates the record, needs.
 fn monitor_tracked(
     det: &Detector,
     time: Time<'_>,
     outputs: &[&[f64]],
     inputs: &[&[f64]],
-    opts: DriftOptions,
+    drift: Option<DriftOptions>,
 ) -> Result<Monitored, MonitorError> {
     let (q, r) = (det.outputs.len(), det.inputs.len());
     let n = outputs[0].len();
-    if n <= det.horizon {
+    if n <= det.horizon && det.resample.is_none() {
         return Err(MonitorError::TooShort {
             found: n as u64,
             p: det.horizon,
@@ -1316,20 +1524,25 @@ fn monitor_tracked(
         Time::Stamps(t) => t[k],
         Time::Uniform { t0, dt } => t0 + k as f64 * dt,
     };
-    let mut mon = Monitor::new(det)?.with_drift(det, opts)?;
+    let mut mon = Monitor::new(det)?.with_bank_residuals(det)?;
+    if let Some(opts) = drift {
+        mon = mon.with_drift(det, opts)?;
+    }
+    let rows_due = n.saturating_sub(det.horizon) / det.resample.map_or(1, |rs| rs.factor);
     let nb = det.sensor_banks.len();
     let mut out = Monitored {
-        time: Vec::with_capacity(n - det.horizon),
-        residuals: vec![Vec::with_capacity(n - det.horizon); r],
+        time: Vec::with_capacity(rows_due),
+        residuals: vec![Vec::with_capacity(rows_due); r],
         levels: None,
         alarms: None,
-        signatures: vec![Vec::with_capacity(n - det.horizon); r],
+        signatures: vec![Vec::with_capacity(rows_due); r],
         summary: Summary::default(),
         bank_residuals: vec![vec![Vec::new(); r]; if mon.banks.is_some() { nb } else { 0 }],
         sensor_alarms: None,
         longest_runs: longest_runs(outputs),
         rail_hits: rail_hits(outputs),
         structure: None,
+        offsets: None,
     };
     let width = 1 + q + r;
     let block = imatrix::filter::BLOCK;
@@ -1379,12 +1592,16 @@ fn monitor_tracked(
     out.summary = outcome.summary;
     out.alarms = outcome.alarms;
     out.sensor_alarms = mon.sensor_alarms();
-    out.levels = det
-        .tracking()
-        .calibration
+    let deciding = if drift.is_some() {
+        det.tracking().calibration
+    } else {
+        det.calibration.clone()
+    };
+    out.levels = deciding
         .as_ref()
         .map(|cal| crate::alarm::levels(cal, &out.residuals));
     out.structure = Structure::of(&mon);
+    out.offsets = mon.offsets();
     Ok(out)
 }
 
@@ -1519,7 +1736,7 @@ pub fn monitor_record_with(
     let time = match (&rec.time, dt) {
         (Some(t), given) => {
             // Line numbers in the record's own errors.
-            rec.check_steps(det.dt)?;
+            rec.check_steps(det.record_dt())?;
             if let (Some(g), true) = (given, t.len() >= 2) {
                 rec.timing(Some(g))?;
             }
@@ -1569,6 +1786,57 @@ pub struct Events {
     /// With drift tracking: the record's frequency scale and the structure alarms.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub structure: Option<StructureEvents>,
+    /// With an operating point in the detector: the check of the record's offsets.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub offsets: Option<OffsetEvents>,
+}
+
+/// The offset check as the events file lists it ([`crate::offsets`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OffsetEvents {
+    /// The stretch at the record's start the means were taken over, s.
+    pub over_s: f64,
+    /// Whether no residual moves by more than [`crate::offsets::MAX_RESIDUAL_SHIFT`] of its
+    /// healthy RMS.
+    pub plausible: bool,
+    /// Per channel (outputs, then inputs), its mean there minus the operating point's.
+    pub channels: Vec<NamedValue>,
+    /// Per actuator, the residual's shift over its healthy RMS.
+    pub residual_shift: Vec<NamedValue>,
+}
+
+impl OffsetEvents {
+    /// The check's result with the detector's channel names.
+    pub fn new(det: &Detector, o: &Offsets) -> Self {
+        let named = |names: &[String], values: &[f64]| -> Vec<NamedValue> {
+            names
+                .iter()
+                .zip(values)
+                .map(|(name, &value)| NamedValue {
+                    name: name.clone(),
+                    value,
+                })
+                .collect()
+        };
+        Self {
+            over_s: o.over_s,
+            plausible: o.plausible,
+            channels: named(&det.outputs, &o.outputs)
+                .into_iter()
+                .chain(named(&det.inputs, &o.inputs))
+                .collect(),
+            residual_shift: named(&det.inputs, &o.residual_shift),
+        }
+    }
+}
+
+/// A channel's or actuator's value.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct NamedValue {
+    /// Channel or actuator name.
+    pub name: String,
+    /// Its value.
+    pub value: f64,
 }
 
 /// The events file's `structure`: `{"frequency_scale", "alarms": [{"start", "end", "kind",
@@ -1597,7 +1865,14 @@ impl Events {
                 .collect(),
             sensors: Vec::new(),
             structure: None,
+            offsets: None,
         }
+    }
+
+    /// With the offset check's result, if any.
+    pub fn with_offsets(mut self, det: &Detector, offsets: Option<&Offsets>) -> Self {
+        self.offsets = offsets.map(|o| OffsetEvents::new(det, o));
+        self
     }
 
     /// With the drift tracking's result, if any.

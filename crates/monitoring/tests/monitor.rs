@@ -388,3 +388,217 @@ fn prefiltered_blocks_equal_rows_one_by_one() {
         "{sensors:?}"
     );
 }
+
+/// A detector with an operating point removes it alike sample by sample and on arrays (bit
+/// for bit), gives the residuals of the record without its offsets, and the offset check's
+/// residual shift is the shift the residuals show when the offsets are not the healthy ones.
+#[test]
+fn the_operating_point_is_removed_alike_and_its_check_predicts_the_shift() {
+    let (mut det, y, u) = setup(5);
+    let dt = det.dt;
+    let plain = monitor(
+        &det,
+        Time::Uniform { t0: 0.0, dt },
+        &slices(&y),
+        &slices(&u),
+    )
+    .unwrap();
+    let rms = |c: &[f64]| (c.iter().map(|v| v * v).sum::<f64>() / c.len() as f64).sqrt();
+    let (ym, um) = ([3.0, -2.0, 0.5], [1.5, -4.0]);
+    det.operating_point = Some(lti::offsets::OperatingPoint {
+        outputs: y.iter().zip(ym).map(|(c, m)| m * rms(c)).collect(),
+        inputs: u.iter().zip(um).map(|(c, m)| m * rms(c)).collect(),
+        output_rms: y.iter().map(|c| rms(c)).collect(),
+        input_rms: u.iter().map(|c| rms(c)).collect(),
+    });
+    let op = det.operating_point.clone().unwrap();
+    // The record with the healthy offsets, and with other offsets besides (`extra` of each
+    // channel's RMS).
+    let shifted = |extra: f64| -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+        let add = |c: &[f64], m: f64, s: f64| c.iter().map(|v| v + m + extra * s).collect();
+        (
+            y.iter()
+                .zip(&op.outputs)
+                .zip(&op.output_rms)
+                .map(|((c, m), s)| add(c, *m, *s))
+                .collect(),
+            u.iter()
+                .zip(&op.inputs)
+                .zip(&op.input_rms)
+                .map(|((c, m), s)| add(c, *m, *s))
+                .collect(),
+        )
+    };
+    let (yo, uo) = shifted(0.0);
+    let batch = monitor(
+        &det,
+        Time::Uniform { t0: 0.0, dt },
+        &slices(&yo),
+        &slices(&uo),
+    )
+    .unwrap();
+    let mut mon = Monitor::new(&det).unwrap();
+    let mut k_res = 0;
+    for k in 0..yo[0].len() {
+        let ys: Vec<f64> = yo.iter().map(|c| c[k]).collect();
+        let us: Vec<f64> = uo.iter().map(|c| c[k]).collect();
+        if let Some(step) = mon.push(k as f64 * dt, &ys, &us).unwrap() {
+            for (i, e) in step.residuals.iter().enumerate() {
+                assert_eq!(e.to_bits(), batch.residuals[i][k_res].to_bits(), "k = {k}");
+            }
+            k_res += 1;
+        }
+    }
+    assert_eq!(mon.finish().unwrap().alarms, batch.alarms);
+    assert!(mon.offsets_complete());
+    assert_eq!(mon.offsets().as_ref(), batch.offsets.as_ref());
+    assert!(batch.offsets.as_ref().unwrap().plausible);
+    let times = |a: &Option<Vec<Vec<monitoring::changes::Alarm>>>| -> Vec<Vec<(f64, Option<f64>)>> {
+        a.iter()
+            .flatten()
+            .map(|l| l.iter().map(|x| (x.start, x.end)).collect())
+            .collect()
+    };
+    assert_eq!(times(&batch.alarms), times(&plain.alarms));
+    for (a, b) in plain.residuals.iter().zip(&batch.residuals) {
+        let worst = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-9 * rms(a), "{worst}");
+    }
+    // Offsets of 0.3 RMS on every channel besides: each residual moves by a constant, which
+    // the check predicts from the filter's gain at zero frequency.
+    let (ye, ue) = shifted(0.3);
+    let off = monitor(
+        &det,
+        Time::Uniform { t0: 0.0, dt },
+        &slices(&ye),
+        &slices(&ue),
+    )
+    .unwrap();
+    // (Each check also sees the record's own means over its first 10 s: the difference of the
+    // two checks is the shift the 0.3 RMS cause.)
+    let check = off.offsets.as_ref().unwrap();
+    let before = batch.offsets.as_ref().unwrap();
+    let cal = det.calibration.as_ref().unwrap();
+    for (i, (a, b)) in batch.residuals.iter().zip(&off.residuals).enumerate() {
+        let moved = b.iter().zip(a).map(|(x, y)| x - y).sum::<f64>() / a.len() as f64;
+        let predicted =
+            (check.residual_shift[i] - before.residual_shift[i]) * cal.actuators[i].healthy_rms;
+        assert!(
+            (moved - predicted).abs() <= 1e-6 * moved.abs().max(1e-12),
+            "actuator {i}: moved {moved}, predicted {predicted}"
+        );
+    }
+    for ((d, d0), s) in check
+        .outputs
+        .iter()
+        .zip(&before.outputs)
+        .zip(&op.output_rms)
+    {
+        assert!((d - d0 - 0.3 * s).abs() < 1e-9 * s, "{d} {d0} {s}");
+    }
+    assert_eq!(
+        check.plausible,
+        check
+            .residual_shift
+            .iter()
+            .all(|s| s.abs() <= monitoring::offsets::MAX_RESIDUAL_SHIFT)
+    );
+}
+
+/// A detector at a lower rate than its records decimates them on the fly: the residuals of
+/// the records as they are equal (bit for bit) those of the record decimated by
+/// [`lti::resample::decimate`] from the filter's delay on, at the time stamps of the samples
+/// they are centred on, in the batch and the sample-by-sample monitor alike; a record at the
+/// detector's own rate is refused with the rate it needs.
+#[test]
+fn a_decimating_detector_monitors_records_at_their_own_rate() {
+    let (mut det, y, u) = setup(17);
+    let k = 3;
+    let dt = det.dt;
+    det.resample = Some(monitoring::Resample {
+        factor: k,
+        record_dt: dt / k as f64,
+    });
+    det.validate().unwrap();
+    // A record at k times the rate: each sample held k times, then a little noise on top.
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut up = |c: &[f64]| -> Vec<f64> {
+        c.iter()
+            .flat_map(|v| std::iter::repeat_n(*v, k))
+            .map(|v| v + 0.01 * normal(&mut rng))
+            .collect()
+    };
+    let (yr, ur): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (
+        y.iter().map(|c| up(c)).collect(),
+        u.iter().map(|c| up(c)).collect(),
+    );
+    let rdt = dt / k as f64;
+    let batch = monitor(
+        &det,
+        Time::Uniform { t0: 1.0, dt: rdt },
+        &slices(&yr),
+        &slices(&ur),
+    )
+    .unwrap();
+    // The decimated record through the detector's filters directly.
+    let yd: Vec<Vec<f64>> = yr.iter().map(|c| lti::resample::decimate(c, k)).collect();
+    let ud: Vec<Vec<f64>> = ur.iter().map(|c| lti::resample::decimate(c, k)).collect();
+    let direct = imatrix::residuals(&det, &slices(&yd), &slices(&ud)).unwrap();
+    let delay = 20; // decimated samples: M = 20 k record samples
+    let p = det.horizon;
+    assert!(batch.time.len() > 1000);
+    for (j, t) in batch.time.iter().enumerate() {
+        let c = (delay + p + j) * k; // the record sample the row is centred on
+        assert_eq!(*t, 1.0 + c as f64 * rdt, "row {j}");
+        for (b, e) in batch.residuals.iter().zip(&direct) {
+            assert_eq!(b[j].to_bits(), e[delay + j].to_bits(), "row {j}");
+        }
+    }
+    let mut mon = Monitor::new(&det).unwrap();
+    let mut rows = 0;
+    for n in 0..yr[0].len() {
+        let ys: Vec<f64> = yr.iter().map(|c| c[n]).collect();
+        let us: Vec<f64> = ur.iter().map(|c| c[n]).collect();
+        if let Some(step) = mon.push(1.0 + n as f64 * rdt, &ys, &us).unwrap() {
+            assert_eq!(step.t, batch.time[rows]);
+            assert_eq!(
+                step.residuals[0].to_bits(),
+                batch.residuals[0][rows].to_bits()
+            );
+            rows += 1;
+        }
+    }
+    assert_eq!(rows, batch.time.len());
+    assert_eq!(mon.finish().unwrap().alarms, batch.alarms);
+    // The failure (actuator 1 from sample 3000 to 4000 of the detector's rate) is found.
+    let alarms = batch.alarms.unwrap();
+    assert!(alarms[0].is_empty() && alarms[1].len() == 1, "{alarms:?}");
+    assert!(
+        (alarms[1][0].start - (1.0 + 3000.0 * dt)).abs() < 50.0 * dt,
+        "{alarms:?}"
+    );
+    // At the detector's own rate: refused, naming the rate the records need.
+    let e = monitor(
+        &det,
+        Time::Uniform { t0: 0.0, dt },
+        &slices(&y),
+        &slices(&u),
+    )
+    .unwrap_err();
+    assert!(matches!(e, MonitorError::SampleTime { .. }), "{e}");
+    // Too short for one residual after the filter's delay: said so.
+    let short: Vec<Vec<f64>> = yr.iter().map(|c| c[..100].to_vec()).collect();
+    let shortu: Vec<Vec<f64>> = ur.iter().map(|c| c[..100].to_vec()).collect();
+    let e = monitor(
+        &det,
+        Time::Uniform { t0: 0.0, dt: rdt },
+        &slices(&short),
+        &slices(&shortu),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("decimated by 3"), "{e}");
+}

@@ -61,6 +61,15 @@ pub struct IdentifyParams {
     pub okid: OkidParams,
     /// Where the physical modes are looked for.
     pub mode_band: ModeBand,
+    /// Repair the spikes found ([`lti::spikes`]) before identifying; by default they are
+    /// found and reported in [`Identified::spikes`] only.
+    pub repair_spikes: bool,
+    /// Do not even look for spikes (records already looked at).
+    pub skip_spikes: bool,
+    /// Identify from the records as they are; by default each record's channel means are
+    /// removed first ([`lti::offsets::centred`]) and their sample-weighted means kept as
+    /// [`Identified::operating_point`].
+    pub keep_offsets: bool,
 }
 
 /// Where [`identify`] looks for the physical modes (the model realized is the records' own
@@ -217,6 +226,55 @@ pub struct Identified {
     pub markov: Vec<faer::Mat<f64>>,
     /// Standard errors of `D`'s entries (`q` rows of `r`), from the OKID least squares.
     pub direct_term_se: Vec<Vec<f64>>,
+    /// The channels' means the model works about ([`lti::offsets`]); `None` with
+    /// [`IdentifyParams::keep_offsets`].
+    pub operating_point: Option<lti::offsets::OperatingPoint>,
+    /// When the records were decimated before identification (by the caller: `identify
+    /// --resample`, `fdi design`'s band): the factor and the records' own sample time, which
+    /// the model file keeps (`"resample"`) so that a detector of the model decimates the
+    /// records it monitors alike.
+    pub resampled_from: Option<(usize, f64)>,
+    /// The spikes found in the records (and repaired, but in impulsive channels), per channel
+    /// ([`lti::spikes`]); empty when none (or with [`IdentifyParams::skip_spikes`]).
+    pub spikes: Vec<SpikeReport>,
+}
+
+/// The spikes of one channel of one record, as reports and the model file give them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SpikeReport {
+    /// The record (1-based, as a user counts them).
+    pub record: usize,
+    /// The channel's name.
+    pub channel: String,
+    /// The spikes, by sample (0-based, from the record's start).
+    pub spikes: Vec<usize>,
+    /// Whether they were repaired (asked for, and not a channel with too many to be spikes:
+    /// its own sharp content, left as it is).
+    pub repaired: bool,
+}
+
+/// The reports of what [`lti::spikes::with_repaired`] found, with the channels' names
+/// (inputs, then outputs).
+pub fn spike_reports(
+    found: &[lti::spikes::Found],
+    inputs: &[String],
+    outputs: &[String],
+    repaired: bool,
+) -> Vec<SpikeReport> {
+    found
+        .iter()
+        .map(|f| SpikeReport {
+            record: f.record + 1,
+            channel: inputs
+                .iter()
+                .chain(outputs)
+                .nth(f.channel)
+                .cloned()
+                .unwrap_or_default(),
+            spikes: f.outliers.spikes.clone(),
+            repaired: repaired && !f.outliers.impulsive,
+        })
+        .collect()
 }
 
 /// What [`Identified::instability`] found.
@@ -336,6 +394,18 @@ impl Identified {
     /// field: what `fdi identify` writes (the CLI adds the records' paths).
     pub fn model_file(&self) -> files::model_file::ModelFile {
         let mut file = files::model_file::ModelFile::new(self.model.clone());
+        if let Some(op) = &self.operating_point {
+            file.extra.insert(
+                "operating_point".into(),
+                files::operating_point::to_value(op),
+            );
+        }
+        if let Some((factor, record_dt)) = self.resampled_from {
+            file.extra.insert(
+                "resample".into(),
+                serde_json::json!({"factor": factor, "record_dt": record_dt}),
+            );
+        }
         file.extra.insert("identification".into(), self.metadata());
         file
     }
@@ -349,6 +419,8 @@ impl Identified {
             "modes": self.modes,
             "fit": self.fit,
             "spectral_radius": self.spectral_radius,
+            // The spikes found (and repaired) before identification.
+            "spikes": self.spikes,
             // Standard errors of D's entries (q rows of r): synthesize's automatic variant
             // takes D as nonzero only when it stands out of them.
             "direct_term_se": self.direct_term_se,
@@ -406,7 +478,10 @@ pub fn identify(
 }
 
 /// What [`identify_with`] takes from a caller that has computed it already for the same
-/// records and settings (`fdi design` has, for every candidate): the OKID fit at the
+/// records and settings (`fdi design` has, for every candidate; the records as
+/// identification works on them: with [`IdentifyParams::skip_spikes`] and
+/// [`IdentifyParams::keep_offsets`] unless the caller repaired and centred them alike): the
+/// OKID fit at the
 /// observer order of [`IdentifyParams::observer_order`], and the factored Hankel matrix of
 /// its system Markov parameters at `alpha x beta` blocks.
 #[derive(Debug, Clone, Copy)]
@@ -425,6 +500,52 @@ pub struct Computed<'a> {
 /// As [`identify`]; [`SysidError::Inconsistent`] when the fit's observer order is not the
 /// one the settings ask for.
 pub fn identify_with(
+    records: &[IoRecord<'_>],
+    dt: f64,
+    inputs: Vec<String>,
+    outputs: Vec<String>,
+    params: &IdentifyParams,
+    computed: Option<Computed<'_>>,
+) -> Result<Identified, SysidError> {
+    if params.skip_spikes {
+        return identify_centred(records, dt, inputs, outputs, params, computed);
+    }
+    let spike_params = lti::spikes::SpikeParams::default();
+    lti::spikes::with_repaired(
+        records,
+        &spike_params,
+        params.repair_spikes,
+        |fixed, found| {
+            let reports = spike_reports(&found, &inputs, &outputs, params.repair_spikes);
+            let mut id = identify_centred(fixed, dt, inputs, outputs, params, computed)?;
+            id.spikes = reports;
+            Ok(id)
+        },
+    )
+}
+
+/// [`identify_with`] after the spikes: about the records' means, unless kept.
+fn identify_centred(
+    records: &[IoRecord<'_>],
+    dt: f64,
+    inputs: Vec<String>,
+    outputs: Vec<String>,
+    params: &IdentifyParams,
+    computed: Option<Computed<'_>>,
+) -> Result<Identified, SysidError> {
+    if params.keep_offsets {
+        return identify_about(records, dt, inputs, outputs, params, computed);
+    }
+    let op = lti::offsets::OperatingPoint::of(records);
+    let mut id = lti::offsets::centred(records, |centred| {
+        identify_about(centred, dt, inputs, outputs, params, computed)
+    })?;
+    id.operating_point = op;
+    Ok(id)
+}
+
+/// [`identify_with`] on the records as they are.
+fn identify_about(
     records: &[IoRecord<'_>],
     dt: f64,
     inputs: Vec<String>,
@@ -597,6 +718,9 @@ pub fn identify_with(
         direct_term_se: (0..q)
             .map(|c| (0..r).map(|j| diag.direct_term_se[(c, j)]).collect())
             .collect(),
+        operating_point: None,
+        resampled_from: None,
+        spikes: Vec::new(),
     })
 }
 
@@ -623,6 +747,9 @@ fn merge_low_band(
             &IdentifyParams {
                 okid: params.okid.clone(),
                 mode_band: ModeBand::Records,
+                // Repaired and centred already.
+                skip_spikes: true,
+                keep_offsets: true,
                 ..Default::default()
             },
         )
@@ -661,35 +788,7 @@ fn merge_low_band(
 /// Runs `f` on the records low-passed (zero phase) and decimated by `k`
 /// ([`lti::resample::decimate`]): what `identify --resample` identifies from.
 pub fn with_decimated<T>(io: &[IoRecord<'_>], k: usize, f: impl FnOnce(&[IoRecord<'_>]) -> T) -> T {
-    let down = |c: &&[f64]| lti::resample::decimate(c, k);
-    // Per record, its inputs and its outputs.
-    type Channels<T> = (Vec<T>, Vec<T>);
-    let owned: Vec<Channels<Vec<f64>>> = io
-        .iter()
-        .map(|r| {
-            (
-                r.inputs.iter().map(down).collect(),
-                r.outputs.iter().map(down).collect(),
-            )
-        })
-        .collect();
-    let refs: Vec<Channels<&[f64]>> = owned
-        .iter()
-        .map(|(u, y)| {
-            (
-                u.iter().map(Vec::as_slice).collect(),
-                y.iter().map(Vec::as_slice).collect(),
-            )
-        })
-        .collect();
-    let records: Vec<IoRecord<'_>> = refs
-        .iter()
-        .map(|(u, y)| IoRecord {
-            inputs: u,
-            outputs: y,
-        })
-        .collect();
-    f(&records)
+    lti::with_mapped(io, |_, _, c| lti::resample::decimate(c, k), f)
 }
 
 /// The largest order the default order search sweeps.

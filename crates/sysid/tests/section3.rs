@@ -173,6 +173,9 @@ fn reusing_the_fit_and_the_factorization_changes_nothing() {
         observer_order: Some(12),
         alpha: Some(20),
         beta: Some(20),
+        // The fit below is of the records as given: so must identification's be.
+        keep_offsets: true,
+        skip_spikes: true,
         ..Default::default()
     };
     let plain = sysid::identify(&recs, smd::DT, names("u"), names("y"), &params).unwrap();

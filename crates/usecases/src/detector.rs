@@ -11,13 +11,15 @@ use files::record::Record;
 use imatrix::check::{Problem, Severity};
 use imatrix::{SynthesisError, SynthesisParams};
 use lti::drift::{ModalForm, NegativePoles, OutputKind};
+use lti::offsets::OperatingPoint;
+use lti::IoRecord;
 use lti::StateSpace;
 use monitoring::calibration::{CalibrationError, CalibrationParams};
 use monitoring::drift::{
     DriftModel, DriftOptions, HealthyScale, TrackedCalibration, MIN_HEALTHY_HALF_WIDTH,
 };
 use monitoring::monitor::{MonitorError, Monitored, Time};
-use monitoring::Detector;
+use monitoring::{Detector, Resample};
 use thiserror::Error;
 
 /// Settings of [`build`] (and of its halves).
@@ -44,6 +46,26 @@ pub struct DetectorOptions {
     /// What the outputs measure, for the drift; `None` takes accelerations for the
     /// acceleration variant and displacements for the displacement variant.
     pub measure: Option<OutputKind>,
+    /// The operating point the detector removes from every record it monitors (and from the
+    /// healthy records it is calibrated on).
+    pub operating_point: OperatingPointFrom,
+    /// The records' rate when the model is at a lower one (identified from them decimated):
+    /// the detector then decimates every record it monitors, and the healthy records are at
+    /// the records' rate. `None`: records at the model's rate.
+    pub resample: Option<Resample>,
+}
+
+/// Where a detector's operating point ([`lti::offsets`]) comes from.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum OperatingPointFrom {
+    /// Each channel's mean over the healthy records; none without them.
+    #[default]
+    Healthy,
+    /// This one (the identification records' means, from the model file; every healthy
+    /// record `fdi design` saw).
+    Given(OperatingPoint),
+    /// None: records are monitored as they are.
+    Keep,
 }
 
 impl Default for DetectorOptions {
@@ -56,6 +78,8 @@ impl Default for DetectorOptions {
             strict: true,
             drift: Some(DriftOptions::default()),
             measure: None,
+            operating_point: OperatingPointFrom::Healthy,
+            resample: None,
         }
     }
 }
@@ -66,7 +90,8 @@ pub enum Healthy<'a> {
     /// A record with named channels (a file), and the sample time given beside it, if any:
     /// its time column, or that sample time, is checked against the detector's.
     Record(&'a Record, Option<f64>),
-    /// Channels in the detector's order, sampled at its sample time from `t = 0`.
+    /// Channels in the detector's order, sampled at its records' sample time
+    /// ([`Detector::record_dt`]) from `t = 0`.
     Arrays {
         /// One slice per output.
         outputs: &'a [&'a [f64]],
@@ -160,7 +185,8 @@ fn refusal(problems: &[Problem]) -> String {
 /// `q >= r + 1`, its sensor banks, checked without healthy data (non-finite coefficients and
 /// a sensor-noise amplification beyond use refuse it when strict).
 pub fn synthesize(model: &StateSpace, opts: &DetectorOptions) -> Result<Built, BuildError> {
-    let built = equations(model, opts)?;
+    let mut built = equations(model, opts)?;
+    built.detector.operating_point = operating_point(&built.detector, &[], opts)?;
     finish(built, None, opts)
 }
 
@@ -197,6 +223,7 @@ fn equations(model: &StateSpace, opts: &DetectorOptions) -> Result<Built, BuildE
         }
     }
     let mut detector = Detector::from(eqs);
+    detector.resample = opts.resample;
     detector.sensor_banks = bank_list.into_iter().map(Into::into).collect();
     detector.drift = drift;
     Ok(Built {
@@ -238,11 +265,49 @@ pub fn calibrate(
     )
 }
 
+/// The operating point `opts` asks for, over these healthy records.
+fn operating_point(
+    det: &Detector,
+    healthy: &[Healthy<'_>],
+    opts: &DetectorOptions,
+) -> Result<Option<OperatingPoint>, BuildError> {
+    match &opts.operating_point {
+        OperatingPointFrom::Keep => Ok(None),
+        OperatingPointFrom::Given(op) => Ok(Some(op.clone())),
+        OperatingPointFrom::Healthy => {
+            let mut channels = Vec::with_capacity(healthy.len());
+            for (k, h) in healthy.iter().enumerate() {
+                channels.push(match *h {
+                    Healthy::Record(rec, _) => {
+                        let named = |names: &[String]| {
+                            rec.channels(names).map_err(|e| BuildError::Healthy {
+                                record: k + 1,
+                                error: e.into(),
+                            })
+                        };
+                        (named(&det.outputs)?, named(&det.inputs)?)
+                    }
+                    Healthy::Arrays { outputs, inputs } => (outputs.to_vec(), inputs.to_vec()),
+                });
+            }
+            let records: Vec<IoRecord<'_>> = channels
+                .iter()
+                .map(|(y, u)| IoRecord {
+                    inputs: u,
+                    outputs: y,
+                })
+                .collect();
+            Ok(OperatingPoint::of(&records))
+        }
+    }
+}
+
 fn calibrate_built(
     mut built: Built,
     healthy: &[Healthy<'_>],
     opts: &DetectorOptions,
 ) -> Result<Built, BuildError> {
+    built.detector.operating_point = operating_point(&built.detector, healthy, opts)?;
     let det = &built.detector;
     let runs = healthy
         .iter()
@@ -301,8 +366,9 @@ pub fn build(
     healthy: &[Healthy<'_>],
     opts: &DetectorOptions,
 ) -> Result<Built, BuildError> {
-    let built = equations(model, opts)?;
+    let mut built = equations(model, opts)?;
     if healthy.is_empty() {
+        built.detector.operating_point = operating_point(&built.detector, healthy, opts)?;
         finish(built, None, opts)
     } else {
         calibrate_built(built, healthy, opts)
@@ -324,7 +390,7 @@ fn monitored_with(
             det,
             Time::Uniform {
                 t0: 0.0,
-                dt: det.dt,
+                dt: det.record_dt(),
             },
             outputs,
             inputs,

@@ -39,6 +39,19 @@ fn run_on(args: &DesignArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()>
             okid::InitialState::Unknown
         },
         sensor_banks: args.sensor_banks == crate::args::SensorBanks::Auto,
+        keep_offsets: args.keep_offsets,
+        repair_spikes: args.repair_spikes,
+        max_detection_time: args.max_detection_time,
+        band: match args.resample.as_str() {
+            "auto" => design::Band::Auto,
+            "off" => design::Band::Records,
+            hz => {
+                let hz: f64 = hz.parse().map_err(|_| {
+                    anyhow::anyhow!("--resample {hz}: expected a rate in Hz, auto or off")
+                })?;
+                design::Band::Factor(lti::resample::factor(dt, hz).context("--resample")?)
+            }
+        },
         ..Default::default()
     };
     let files = args
@@ -60,9 +73,34 @@ fn run_on(args: &DesignArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()>
                 capitalized(design::LOW_CONTRAST_ADVICE)
             ))
         }
+        Err(DesignError::Undetectable {
+            actuator,
+            total_failure_s,
+            max_detection_time,
+            score,
+            sensitivity,
+        }) => {
+            crate::report::sensitivity(&sensitivity, max_detection_time);
+            let e = DesignError::Undetectable {
+                actuator,
+                total_failure_s,
+                max_detection_time,
+                score,
+                sensitivity,
+            };
+            return Err(anyhow::anyhow!("{e} (worst-actuator contrast {score:.2})")).context(
+                format!(
+                    "designing a detector from {files}; no file written. {} (--max-detection-time)",
+                    capitalized(design::UNDETECTABLE_ADVICE)
+                ),
+            );
+        }
         Err(e) => return Err(e).with_context(|| format!("designing a detector from {files}")),
     };
     crate::report::design(&d);
+    if let Some(s) = &d.sensitivity {
+        crate::report::sensitivity(s, d.max_detection_time);
+    }
     crate::words::banks(&d.banks, d.detector.inputs.len());
     // The detector's own checks, with the contrast measured: warnings only.
     crate::words::warnings(&d.warnings);

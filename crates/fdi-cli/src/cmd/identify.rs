@@ -21,7 +21,7 @@ pub fn run(args: &IdentifyArgs) -> anyhow::Result<()> {
 
 fn run_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()> {
     let Some(hz) = args.resample else {
-        return identify_on(args, io, dt);
+        return identify_on(args, io, dt, None);
     };
     let k = lti::resample::factor(dt, hz).context("--resample")?;
     eprintln!(
@@ -29,10 +29,17 @@ fn run_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<(
         1.0 / dt,
         lti::resample::CUTOFF * 0.5 * hz
     );
-    sysid::with_decimated(io, k, |down| identify_on(args, down, dt * k as f64))
+    sysid::with_decimated(io, k, |down| {
+        identify_on(args, down, dt * k as f64, Some((k, dt)))
+    })
 }
 
-fn identify_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()> {
+fn identify_on(
+    args: &IdentifyArgs,
+    io: &[IoRecord<'_>],
+    dt: f64,
+    resampled_from: Option<(usize, f64)>,
+) -> anyhow::Result<()> {
     let params = IdentifyParams {
         order: args.order,
         observer_order: args.observer_order,
@@ -58,6 +65,9 @@ fn identify_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Res
         } else {
             sysid::ModeBand::Auto
         },
+        keep_offsets: args.keep_offsets,
+        repair_spikes: args.repair_spikes,
+        skip_spikes: false,
     };
     let files = args
         .data
@@ -67,8 +77,9 @@ fn identify_on(args: &IdentifyArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Res
         .join(", ");
     let spin =
         crate::progress::spinner("identifying: OKID (Gram matrix, least squares), ERA, modes, fit");
-    let id = sysid::identify(io, dt, args.inputs.clone(), args.outputs.clone(), &params)
+    let mut id = sysid::identify(io, dt, args.inputs.clone(), args.outputs.clone(), &params)
         .with_context(|| format!("identifying a model from {files}"))?;
+    id.resampled_from = resampled_from;
 
     spin.finish_and_clear();
     crate::report::identification(&id);

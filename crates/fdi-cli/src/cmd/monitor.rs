@@ -78,7 +78,8 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &out.alarms) {
         let events = Events::new(cal, found)
             .with_sensors(&det, out.sensor_alarms.as_deref())
-            .with_structure(out.structure.as_ref());
+            .with_structure(out.structure.as_ref())
+            .with_offsets(&det, out.offsets.as_ref());
         crate::io::write_events(path, &events)?;
     }
     if let (Some(path), Some(s)) = (&args.structure, &out.structure) {
@@ -189,6 +190,7 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         crate::report::sensor_alarms(&det, sensors);
     }
     crate::report::structure(out.structure.as_ref());
+    crate::report::offsets(&det, out.offsets.as_ref());
     if args.truth.is_some() {
         crate::report::against_truth(&det, &out.time, &out.residuals, &faults);
     }
@@ -228,10 +230,12 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
     let alarms = monitor.alarms();
     let sensors = monitor.sensor_alarms();
     let structure = Structure::of(&monitor);
+    let offsets = monitor.offsets();
     if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &alarms) {
         let events = Events::new(cal, found)
             .with_sensors(det, sensors.as_deref())
-            .with_structure(structure.as_ref());
+            .with_structure(structure.as_ref())
+            .with_offsets(det, offsets.as_ref());
         crate::io::write_events(path, &events)?;
     }
     if let (Some(path), Some(s)) = (&args.structure, &structure) {
@@ -245,6 +249,7 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
         crate::report::sensor_alarms(det, sensors);
     }
     crate::report::structure(structure.as_ref());
+    crate::report::offsets(det, offsets.as_ref());
     eprintln!("wrote {} ({} rows)", out_path.display(), summary.rows);
     Ok(())
 }

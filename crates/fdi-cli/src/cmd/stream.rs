@@ -77,7 +77,7 @@ pub fn process(
         ycols,
         ucols,
         tcol,
-        step: dt.unwrap_or(det.dt),
+        step: dt.unwrap_or(det.record_dt()),
     };
     let mut rows = Rows {
         det,
@@ -86,6 +86,7 @@ pub fn process(
         line_buf: String::new(),
         num: ryu::Buffer::new(),
         sink,
+        offsets_written: false,
     };
     if rows.sink.flush_each_row {
         // Real time: each row is written before the next is read.
@@ -275,6 +276,8 @@ struct Rows<'d, 'm, 's> {
     line_buf: String,
     num: ryu::Buffer,
     sink: &'d mut Sink<'s>,
+    /// Whether the offset check's verdict has been written.
+    offsets_written: bool,
 }
 
 impl Rows<'_, '_, '_> {
@@ -381,6 +384,25 @@ impl Rows<'_, '_, '_> {
                 self.monitor.scale().unwrap_or(1.0)
             )?;
         }
+        if sink.alarm_lines && !self.offsets_written && self.monitor.offsets_complete() {
+            self.offsets_written = true;
+            if let Some(o) = self.monitor.offsets() {
+                let shift = o.worst().map_or(0.0, |(_, s)| s.abs());
+                writeln!(
+                    sink.out,
+                    "# offsets {} t={t_step} over={:.3} largest_shift={shift:.4}",
+                    if o.plausible {
+                        "plausible"
+                    } else {
+                        "implausible"
+                    },
+                    o.over_s
+                )?;
+                if let Some(text) = o.warning(det) {
+                    eprintln!("warning: {text}");
+                }
+            }
+        }
         if sink.flush_each_row {
             sink.out.flush()?;
         }
@@ -422,7 +444,8 @@ pub fn run(det: &Detector, args: &MonitorArgs) -> anyhow::Result<()> {
         // Also for a stream stopped by a bad row: the alarms up to it are real.
         let events = monitoring::monitor::Events::new(cal, &alarms)
             .with_sensors(det, monitor.sensor_alarms().as_deref())
-            .with_structure(monitoring::monitor::Structure::of(&monitor).as_ref());
+            .with_structure(monitoring::monitor::Structure::of(&monitor).as_ref())
+            .with_offsets(det, monitor.offsets().as_ref());
         crate::io::write_events(path, &events).context("writing the events of the stream")?;
     }
     result

@@ -5,7 +5,7 @@ use files::model_file::ModelFile;
 use imatrix::check::{Problem, Severity};
 use imatrix::SynthesisParams;
 use monitoring::alarm::CalibrationParams;
-use usecases::detector::{BuildError, Built, DetectorOptions, Healthy};
+use usecases::detector::{BuildError, Built, DetectorOptions, Healthy, OperatingPointFrom};
 
 pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
     let file = ModelFile::read(&args.model)?;
@@ -27,6 +27,14 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
         },
         min_contrast: args.min_contrast,
         strict: true,
+        // The calibration records' means; without them, those the model was identified about.
+        operating_point: match (args.keep_offsets, file.operating_point()) {
+            (true, _) => OperatingPointFrom::Keep,
+            (false, Some(op)) if args.calibrate.is_empty() => OperatingPointFrom::Given(op),
+            _ => OperatingPointFrom::Healthy,
+        },
+        // A model identified from decimated records: its detector decimates them alike.
+        resample: monitoring::Resample::of_model_file(&file),
         ..DetectorOptions::default()
     };
     let model = &file.model;
