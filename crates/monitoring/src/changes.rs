@@ -24,6 +24,48 @@ pub struct Alarm {
     /// explains (near 1 for a gain fault, near 0 for a stuck, offset or oscillating one).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub explained: Option<f64>,
+    /// What kind of fault the estimate says it is ([`FaultKind::of`]), with one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<FaultKind>,
+}
+
+/// What an actuator alarm's delivered-fraction estimate says the fault is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FaultKind {
+    /// The actuator delivers a fraction of its command (`delivered >= -0.25`): the
+    /// signature explains the residual (`explained >= 0.8`).
+    Gain,
+    /// It delivers the command reversed (`delivered < -0.25`, explained as for a gain).
+    Reversed,
+    /// Something other than the command, or besides it (`explained < 0.8`): a command the
+    /// actuator no longer follows, an oscillation, a stuck or drifting actuator.
+    Other,
+}
+
+/// The share of the residual's energy the signature must explain for a gain fault.
+pub const GAIN_EXPLAINED: f64 = 0.8;
+
+impl FaultKind {
+    /// Its name in the events file: `gain`, `reversed` or `other`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Gain => "gain",
+            Self::Reversed => "reversed",
+            Self::Other => "other",
+        }
+    }
+
+    /// The kind of a fault with this delivered fraction and explained energy.
+    pub fn of(delivered: f64, explained: f64) -> Self {
+        if explained.is_nan() || explained < GAIN_EXPLAINED {
+            Self::Other
+        } else if delivered < -0.25 {
+            Self::Reversed
+        } else {
+            Self::Gain
+        }
+    }
 }
 
 impl Alarm {
@@ -36,6 +78,7 @@ impl Alarm {
             delivered: None,
             delivered_ci: None,
             explained: None,
+            kind: None,
         }
     }
 }
@@ -100,4 +143,20 @@ pub enum SensorChange {
         /// The finished alarm.
         alarm: SensorAlarm,
     },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_kind_of_a_fault() {
+        assert_eq!(FaultKind::of(0.5, 0.99), FaultKind::Gain);
+        assert_eq!(FaultKind::of(0.0, 0.95), FaultKind::Gain);
+        assert_eq!(FaultKind::of(-1.0, 0.95), FaultKind::Reversed);
+        assert_eq!(FaultKind::of(0.1, 0.4), FaultKind::Other);
+        assert_eq!(FaultKind::of(-1.0, f64::NAN), FaultKind::Other);
+        let json = serde_json::to_string(&FaultKind::Reversed).unwrap();
+        assert_eq!(json, "\"reversed\"");
+    }
 }

@@ -565,6 +565,7 @@ mod tests {
                 delivered: None,
                 delivered_ci: None,
                 explained: None,
+                kind: None,
             },
         };
         let later = AlarmChange::On {
