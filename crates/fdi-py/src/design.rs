@@ -37,6 +37,25 @@ pub struct Design {
     pub max_detection_time: f64,
 }
 
+#[pymethods]
+impl Design {
+    /// A summary: the chosen settings, their score, the search's size.
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let c = self.candidates.bind(py).get_item(self.chosen)?;
+        let get = |k: &str| -> PyResult<String> { Ok(c.get_item(k)?.str()?.to_string()) };
+        let score: f64 = c.get_item("score")?.extract()?;
+        Ok(format!(
+            "Design(observer order {}, order {}, horizon {}, score {score:.2} of {} candidates; identified on {}, scored on {})",
+            get("observer_order")?,
+            get("order")?,
+            get("horizon")?,
+            self.candidates.bind(py).len()?,
+            self.identified_on,
+            self.scored_on
+        ))
+    }
+}
+
 /// Designs a calibrated detector from healthy records (one record, or lists of records):
 /// with one record its last `holdout` fraction is held out, with several the last record;
 /// observer and model orders are searched and every candidate scored by its worst

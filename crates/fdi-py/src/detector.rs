@@ -523,6 +523,31 @@ fn structure_dict<'py>(py: Python<'py>, s: &Structure) -> PyResult<Bound<'py, Py
     Ok(d)
 }
 
+#[pymethods]
+impl Monitored {
+    /// A summary: rows, each actuator's alarms, the frequency scale when tracked.
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let mut parts = vec![format!("{} rows", self.t.bind(py).len()?)];
+        match &self.alarms {
+            Some(a) => {
+                let mut counts = Vec::new();
+                for x in a.bind(py).get_item("actuators")?.try_iter()? {
+                    let x = x?;
+                    let name: String = x.get_item("name")?.extract()?;
+                    counts.push(format!("{name} {}", x.get_item("alarms")?.len()?));
+                }
+                parts.push(format!("alarms: {}", counts.join(", ")));
+            }
+            None => parts.push("no calibration".into()),
+        }
+        if let Some(st) = &self.structure {
+            let f: f64 = st.bind(py).get_item("frequency_scale")?.extract()?;
+            parts.push(format!("frequency scale {f:.5}"));
+        }
+        Ok(format!("Monitored({})", parts.join("; ")))
+    }
+}
+
 impl Monitored {
     fn new(py: Python<'_>, det: &monitoring::Detector, out: Run) -> PyResult<Self> {
         if let Some(text) = out.offsets.as_ref().and_then(|o| o.warning(det)) {

@@ -98,6 +98,8 @@ def test_a_design_at_a_lower_rate_monitors_records_at_their_own():
     alarms = out.alarms["actuators"][0]["alarms"]
     assert len(alarms) == 1 and abs(alarms[0]["start"] - 40.0) < 0.5
     assert abs(alarms[0]["delivered"] - 0.5) < 0.1
+    assert repr(out) == f"Monitored({len(out.t)} rows; alarms: {det.inputs[0]} 1; frequency scale {out.structure['frequency_scale']:.5f})"
+    assert repr(d).startswith("Design(observer order ") and "score" in repr(d) and d.scored_on in repr(d)
     # Rows at the detector's rate, stamped with the record's times.
     assert np.allclose(np.diff(out.t), det.dt, rtol=1e-3)
     assert det.monitor(u, y, t=t).alarms["actuators"][0]["alarms"] == []
