@@ -119,7 +119,10 @@ impl Detector {
                 .map(|(u, y)| {
                     monitoring::monitor::monitor_with(
                         det,
-                        Time::Uniform { t0, dt: det.record_dt() },
+                        Time::Uniform {
+                            t0,
+                            dt: det.record_dt(),
+                        },
                         y,
                         u,
                         drift,
