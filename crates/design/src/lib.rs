@@ -603,15 +603,13 @@ pub fn design(
     }
     // Checked before any work: the records' shapes and the split.
     split(records, params.holdout)?;
-    let spike_params = lti::spikes::SpikeParams::default();
-    lti::spikes::with_repaired(
+    let (names_in, names_out) = (inputs.clone(), outputs.clone());
+    sysid::with_spikes(
         records,
-        &spike_params,
+        &names_in,
+        &names_out,
         params.repair_spikes,
-        |fixed, found| {
-            let reports = sysid::spike_reports(&found, &inputs, &outputs, params.repair_spikes);
-            design_on(fixed, dt, inputs, outputs, params, reports)
-        },
+        |fixed, reports| design_on(fixed, dt, inputs, outputs, params, reports),
     )
 }
 

@@ -232,7 +232,7 @@ pub fn kept_energy(x: &[f64], k: usize) -> f64 {
     if k <= 1 || x.is_empty() {
         return 1.0;
     }
-    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let mean = crate::offsets::mean(x);
     let centred: Vec<f64> = x.iter().map(|v| v - mean).collect();
     let total: f64 = centred.iter().map(|v| v * v).sum();
     if total <= 0.0 || !total.is_finite() {

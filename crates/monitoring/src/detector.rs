@@ -76,11 +76,6 @@ impl Resample {
         r.check(file.model.dt()).ok().map(|_| r)
     }
 
-    /// The JSON value the model file keeps.
-    pub fn to_value(self) -> serde_json::Value {
-        serde_json::json!({"factor": self.factor, "record_dt": self.record_dt})
-    }
-
     fn check(&self, dt: f64) -> Result<(), String> {
         if !(2..=MAX_RESAMPLE_FACTOR).contains(&self.factor) {
             return Err(format!(

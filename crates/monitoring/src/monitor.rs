@@ -1273,16 +1273,24 @@ pub fn residuals(
         };
         return monitor_with(&plain, time, outputs, inputs, None).map(|m| m.residuals);
     }
-    let centred = det
-        .operating_point
-        .as_ref()
-        .map(|op| op.remove(outputs, inputs));
-    let views = centred.as_ref().map(|(y, u)| (as_slices(y), as_slices(u)));
-    let (outputs, inputs) = match &views {
-        Some((y, u)) => (y.as_slice(), u.as_slice()),
-        None => (outputs, inputs),
-    };
-    filtered(det, outputs, inputs)
+    about_operating_point(det, outputs, inputs, |y, u| filtered(det, y, u))
+}
+
+/// Runs `f` on the channels with the detector's operating point removed (as they are
+/// without one).
+fn about_operating_point<T>(
+    det: &Detector,
+    outputs: &[&[f64]],
+    inputs: &[&[f64]],
+    f: impl FnOnce(&[&[f64]], &[&[f64]]) -> T,
+) -> T {
+    match &det.operating_point {
+        Some(op) => {
+            let (y, u) = op.remove(outputs, inputs);
+            f(&as_slices(&y), &as_slices(&u))
+        }
+        None => f(outputs, inputs),
+    }
 }
 
 /// The equations' residuals of whole channels (at the detector's rate, about its operating
@@ -1423,16 +1431,21 @@ pub fn monitor_with(
         // The monitor removes the operating point (and decimates) itself.
         return monitor_tracked(det, time, outputs, inputs, drift);
     }
-    let centred = det
-        .operating_point
-        .as_ref()
-        .map(|op| op.remove(outputs, inputs));
-    let views = centred.as_ref().map(|(y, u)| (as_slices(y), as_slices(u)));
-    let (raw_outputs, raw_inputs) = (outputs, inputs);
-    let (outputs, inputs) = match &views {
-        Some((y, u)) => (y.as_slice(), u.as_slice()),
-        None => (outputs, inputs),
-    };
+    about_operating_point(det, outputs, inputs, |y, u| {
+        monitor_arrays(det, times, (outputs, inputs), y, u)
+    })
+}
+
+/// [`monitor_with`]'s record (checked) at the detector's rate, with its operating point
+/// removed (`raw`: as given, for the offset check), the detectors as identified.
+fn monitor_arrays(
+    det: &Detector,
+    times: Vec<f64>,
+    (raw_outputs, raw_inputs): (&[&[f64]], &[&[f64]]),
+    outputs: &[&[f64]],
+    inputs: &[&[f64]],
+) -> Result<Monitored, MonitorError> {
+    let r = det.inputs.len();
     let residuals = filtered(det, outputs, inputs)?;
     // Per actuator the sums run over the samples in order, as the monitor's do.
     let mut sums = Sums::new(r);

@@ -253,9 +253,24 @@ pub struct SpikeReport {
     pub repaired: bool,
 }
 
+/// Runs `f` on the records with their spikes found ([`lti::spikes`], default settings) and,
+/// with `repair`, repaired, and the reports of what was found under the channels' names.
+pub fn with_spikes<T>(
+    records: &[IoRecord<'_>],
+    inputs: &[String],
+    outputs: &[String],
+    repair: bool,
+    f: impl FnOnce(&[IoRecord<'_>], Vec<SpikeReport>) -> T,
+) -> T {
+    let params = lti::spikes::SpikeParams::default();
+    lti::spikes::with_repaired(records, &params, repair, |fixed, found| {
+        f(fixed, spike_reports(&found, inputs, outputs, repair))
+    })
+}
+
 /// The reports of what [`lti::spikes::with_repaired`] found, with the channels' names
 /// (inputs, then outputs).
-pub fn spike_reports(
+fn spike_reports(
     found: &[lti::spikes::Found],
     inputs: &[String],
     outputs: &[String],
@@ -510,13 +525,13 @@ pub fn identify_with(
     if params.skip_spikes {
         return identify_centred(records, dt, inputs, outputs, params, computed);
     }
-    let spike_params = lti::spikes::SpikeParams::default();
-    lti::spikes::with_repaired(
+    let (names_in, names_out) = (inputs.clone(), outputs.clone());
+    with_spikes(
         records,
-        &spike_params,
+        &names_in,
+        &names_out,
         params.repair_spikes,
-        |fixed, found| {
-            let reports = spike_reports(&found, &inputs, &outputs, params.repair_spikes);
+        |fixed, reports| {
             let mut id = identify_centred(fixed, dt, inputs, outputs, params, computed)?;
             id.spikes = reports;
             Ok(id)
