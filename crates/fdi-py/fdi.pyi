@@ -48,6 +48,8 @@ class Model:
     identification_info: Optional[dict[str, Any]]
     operating_point: Optional[dict[str, Any]]
     """The channels' means the model was identified about (None with keep_offsets=True)."""
+    coherence: Optional[dict[str, float]]
+    """Each output's coherence with the inputs: the share of its energy they explain."""
     def save(self, path: Path) -> None: ...
     @staticmethod
     def load(path: Path) -> "Model": ...
@@ -174,6 +176,12 @@ class Design:
     """Per actuator: name, total_failure_s, half_loss_s (None: never), smallest_loss
     ([seconds, loss] within 1, 10 and 60 s), longest_window_s."""
     max_detection_time: float
+    coherence: dict[str, float]
+    """Each output's coherence with the inputs: the share of its energy they explain."""
+    outputs_tried: list[dict[str, Any]]
+    """The output sets searched: outputs, score (None: no detector), failed."""
+    dropped_outputs: list[str]
+    outputs_reason: str
 
 def identify(
     inputs: Records,
@@ -228,6 +236,7 @@ def design(
     resample: Union[str, float, None] = None,
     max_detection_time: Optional[float] = None,
     repair_spikes: bool = False,
+    weak_outputs: str = "try",
 ) -> Design:
     """resample: None or "off" keeps the records' rate; a rate in Hz that divides it, or
     "auto" (the largest power of two that keeps 99.9% of every output's energy), decimates

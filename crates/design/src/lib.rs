@@ -26,8 +26,14 @@
 //! 5. The winner is the smallest model (order, then observer order, then horizon) whose
 //!    score is within [`DesignParams::tolerance`] of the best: simpler, no worse.
 //!
+//! Before the search, each output's coherence with the inputs is measured; when some carry
+//! mostly excitation the inputs do not measure, the search also runs without them and the
+//! set kept is said ([`outputs`]).
+//!
 //! Candidates are scored in parallel (rayon).
 #![deny(missing_docs)]
+
+pub mod outputs;
 
 use imatrix::{Equations, SynthesisParams, Variant};
 use lti::offsets::OperatingPoint;
@@ -88,6 +94,9 @@ pub struct DesignParams {
     /// 20 periods of the identified structure's first mode, at least 1 s
     /// ([`monitoring::sensitivity::default_max_detection_time`]).
     pub max_detection_time: Option<f64>,
+    /// Whether to try the outputs without the weak ones ([`outputs`]). Default
+    /// [`outputs::WeakOutputs::Try`].
+    pub weak_outputs: outputs::WeakOutputs,
 }
 
 /// The rate [`design`] identifies and detects at.
@@ -127,6 +136,7 @@ impl Default for DesignParams {
             repair_spikes: false,
             band: Band::Records,
             max_detection_time: None,
+            weak_outputs: outputs::WeakOutputs::Try,
         }
     }
 }
@@ -228,6 +238,8 @@ pub struct Design {
     pub sensitivity: Option<Vec<monitoring::sensitivity::ActuatorSensitivity>>,
     /// The bound on the time to detect a total failure it was held to, s.
     pub max_detection_time: f64,
+    /// The outputs the detector uses, and why ([`outputs`]).
+    pub outputs: outputs::OutputChoice,
 }
 
 /// The words of [`DesignError::Undetectable`].
@@ -609,8 +621,78 @@ pub fn design(
         &names_in,
         &names_out,
         params.repair_spikes,
-        |fixed, reports| design_on(fixed, dt, inputs, outputs, params, reports),
+        |fixed, reports| design_sets(fixed, dt, inputs, outputs, params, reports),
     )
+}
+
+/// [`design`] on every output set tried ([`outputs::sets`]), the set kept chosen by its
+/// search's best score.
+fn design_sets(
+    records: &[IoRecord<'_>],
+    dt: f64,
+    inputs: Vec<String>,
+    outputs: Vec<String>,
+    params: &DesignParams,
+    spikes: Vec<sysid::SpikeReport>,
+) -> Result<Design, DesignError> {
+    let coherence = files::coherence::of(records, &outputs);
+    let weak = match params.weak_outputs {
+        outputs::WeakOutputs::Try => outputs::weak(&coherence),
+        outputs::WeakOutputs::Keep => Vec::new(),
+    };
+    let sets = outputs::sets(outputs.len(), &weak);
+    let mut results: Vec<Result<Design, DesignError>> = Vec::with_capacity(sets.len());
+    for set in &sets {
+        let chans: Vec<Vec<&[f64]>> = records
+            .iter()
+            .map(|rec| set.iter().map(|&c| rec.outputs[c]).collect())
+            .collect();
+        let subset: Vec<IoRecord<'_>> = records
+            .iter()
+            .zip(&chans)
+            .map(|(rec, outs)| IoRecord {
+                inputs: rec.inputs,
+                outputs: outs,
+            })
+            .collect();
+        let names: Vec<String> = set.iter().map(|&c| outputs[c].clone()).collect();
+        results.push(design_on(
+            &subset,
+            dt,
+            inputs.clone(),
+            names,
+            params,
+            spikes.clone(),
+        ));
+    }
+    let tried: Vec<outputs::OutputSet> = sets
+        .iter()
+        .zip(&results)
+        .map(|(set, r)| outputs::OutputSet {
+            outputs: set.iter().map(|&c| outputs[c].clone()).collect(),
+            score: r.as_ref().ok().map(|d| d.candidates[d.best].score),
+            failed: r.as_ref().err().map(|e| e.to_string()),
+        })
+        .collect();
+    let Some(kept) = outputs::choose(&tried, params.tolerance) else {
+        // No set gave a detector: every output's search says why.
+        return results.swap_remove(0);
+    };
+    let mut d = results.swap_remove(kept)?;
+    let choice = outputs::OutputChoice {
+        weak: weak.iter().map(|&c| outputs[c].clone()).collect(),
+        reason: outputs::reason(&coherence, &tried, kept),
+        coherence,
+        tried,
+        kept,
+    };
+    if let Some(s) = d.detector.design.as_mut() {
+        s.coherence = choice.coherence.clone();
+        s.dropped_outputs = choice.dropped();
+        s.outputs_reason = (choice.tried.len() > 1).then(|| choice.reason.clone());
+    }
+    d.outputs = choice;
+    Ok(d)
 }
 
 /// [`design`] on the records with their spikes repaired if asked (`spikes`: what was found).
@@ -979,6 +1061,9 @@ fn design_about(
         scored_on: split.scored_on(),
         candidates: candidates.len(),
         reason,
+        coherence: Vec::new(),
+        dropped_outputs: Vec::new(),
+        outputs_reason: None,
     });
     Ok(Design {
         identified,
@@ -992,6 +1077,13 @@ fn design_about(
         no_delivered: built.no_delivered,
         sensitivity,
         max_detection_time,
+        outputs: outputs::OutputChoice {
+            coherence: Vec::new(),
+            weak: Vec::new(),
+            tried: Vec::new(),
+            kept: 0,
+            reason: String::new(),
+        },
     })
 }
 

@@ -300,6 +300,12 @@ pub struct DesignArgs {
     /// Repair the spikes found before the search (see `fdi identify --repair-spikes`)
     #[arg(long)]
     pub repair_spikes: bool,
+    /// Outputs the inputs explain poorly (a coherence below 0.8 times the best-explained
+    /// output's share of energy) carry excitation nobody measured: `try`
+    /// searches again without the weakest one, two and three and keeps the set with the most
+    /// outputs within 5% of the best score; `keep` uses every output given
+    #[arg(long, value_enum, default_value_t = WeakOutputsArg::Try)]
+    pub weak_outputs: WeakOutputsArg,
     /// Design on the records as they are. By default each record is identified and scored
     /// with its channel means removed, and the detector removes the means of all the records
     /// from whatever it monitors (its "operating_point")
@@ -648,6 +654,15 @@ mod tests {
         assert!(cli.quiet);
         assert_eq!(cli.verbose, 2);
     }
+}
+
+/// `--weak-outputs`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum WeakOutputsArg {
+    /// Try the outputs without the weak ones too.
+    Try,
+    /// Every output given.
+    Keep,
 }
 
 /// `--sensor-banks`.

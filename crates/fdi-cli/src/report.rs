@@ -201,6 +201,7 @@ pub fn identification(id: &sysid::Identified) {
         operating_point(op, id.model.inputs(), id.model.outputs());
     }
     spikes(&id.spikes, id.model.dt());
+    coherence(&id.coherence, "`fdi design` tries the outputs without it");
     let nyquist = 0.5 / id.model.dt();
     if id.physical_modes.is_empty() {
         println!("physical modes: none stood out over the sweep of orders");
@@ -365,6 +366,18 @@ pub fn design(d: &design::Design) {
         operating_point(op, &d.detector.inputs, &d.detector.outputs);
     }
     spikes(&d.identified.spikes, d.detector.record_dt());
+    let o = &d.outputs;
+    coherence(
+        &o.coherence,
+        if o.tried.len() > 1 {
+            "searched without it too"
+        } else {
+            "--weak-outputs try searches without it too"
+        },
+    );
+    if o.tried.len() > 1 {
+        println!("outputs: {}", o.reason);
+    }
     if let Some(rs) = &d.detector.resample {
         println!(
             "rate: the records decimated by {} to {} Hz (zero-phase low-pass at {:.1} Hz) for identification and scoring; the detector decimates the records it monitors alike (--resample off: the records' rate)",
@@ -571,6 +584,32 @@ pub fn sensitivity(s: &[monitoring::sensitivity::ActuatorSensitivity], bound: f6
             time(a.total_failure_s),
             time(a.half_loss_s),
             losses.join(" ")
+        );
+    }
+}
+
+/// Each output's coherence with the inputs, and the weak channels with `what` to do.
+pub fn coherence(channels: &[sysid::ChannelCoherence], what: &str) {
+    if channels.is_empty() {
+        return;
+    }
+    let list: Vec<String> = channels
+        .iter()
+        .map(|c| format!("{} {:.2}", c.output, c.explained))
+        .collect();
+    println!(
+        "coherence with the inputs (the share of each output's energy they explain; lower bounds where the structure rings longer than the spectra's segments): {}",
+        list.join(", ")
+    );
+    let shares: Vec<f64> = channels.iter().map(|c| c.explained).collect();
+    for c in lti::coherence::weak(&shares)
+        .into_iter()
+        .map(|k| &channels[k])
+    {
+        println!(
+            "  {} carries much excitation the inputs do not measure ({:.0}% explained): a detection equation on it hears that as a fault; {what}",
+            c.output,
+            100.0 * c.explained
         );
     }
 }

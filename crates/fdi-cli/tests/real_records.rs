@@ -385,3 +385,198 @@ fn spikes_in_a_real_record_are_found_and_repaired() {
         first(&clean)
     );
 }
+
+/// Each output's coherence with the inputs, on a real bridge record (Meloland Road
+/// Overpass, fixtures/meloland-overpass: the embankments' transverse motions in, the deck
+/// out): the deck's transverse channels are mostly explained by them, its longitudinal
+/// channel (ch08) is not, and `fdi identify` says so and writes the shares into the model
+/// file.
+#[test]
+fn identify_reports_which_channels_the_inputs_explain() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/meloland-overpass/Calexico_20Nov2008.csv");
+    let o = fdi_ok(
+        &[
+            "identify",
+            data.to_str().unwrap(),
+            "--inputs",
+            "ch11,ch26",
+            "--outputs",
+            "ch05,ch07,ch09,ch13,ch08",
+            "--out",
+            "m.json",
+        ],
+        d,
+    );
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(text.contains("segments): ch05 0."), "{text}");
+    assert!(
+        text.contains("ch08 carries much excitation the inputs do not measure"),
+        "{text}"
+    );
+    let m: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("m.json")).unwrap()).unwrap();
+    let shares: Vec<(String, f64)> = m["identification"]["coherence"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            (
+                c["output"].as_str().unwrap().to_owned(),
+                c["explained"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    let names: Vec<&str> = shares.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["ch05", "ch07", "ch09", "ch13", "ch08"]);
+    for (name, share) in &shares {
+        if name == "ch08" {
+            assert!(*share < 0.45, "{shares:?}");
+        } else {
+            assert!(*share > 0.8 && *share <= 1.0, "{shares:?}");
+        }
+    }
+}
+
+/// `src` with a column `name` appended, its values column `col` of `other` (cycled).
+fn with_column(src: &Path, other: &Path, col: usize, name: &str, dst: &Path) {
+    let theirs: Vec<String> = std::fs::read_to_string(other)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(col).unwrap().to_owned())
+        .collect();
+    let mut out = String::new();
+    for (i, line) in std::fs::read_to_string(src).unwrap().lines().enumerate() {
+        out.push_str(line);
+        out.push(',');
+        if i == 0 {
+            out.push_str(name);
+        } else {
+            out.push_str(&theirs[(i - 1) % theirs.len()]);
+        }
+        out.push('\n');
+    }
+    std::fs::write(dst, out).unwrap();
+}
+
+/// A channel the inputs do not drive: the shake-table records each with a fourth output,
+/// a floor of another run (real response, to excitation this run's input does not
+/// measure). `fdi design` finds it weak, searches without it too, keeps the three floors
+/// (they score higher) and says why in its printout and the detector file; the detector
+/// monitors the third run with the extra column present without a false alarm, and finds
+/// its input doubled. `--weak-outputs keep` keeps all four, at a lower contrast.
+#[test]
+fn design_drops_an_output_the_inputs_do_not_drive() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let table = |name: &str| {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/shake-table-3story")
+            .join(format!("flexible_3story__{name}.csv"))
+    };
+    let runs = ["Sine_1p0", "Northridge", "Sine_2p0"];
+    for (k, run) in runs.iter().enumerate() {
+        let other = table(runs[(k + 1) % 3]);
+        with_column(
+            &table(run),
+            &other,
+            3,
+            "y_other",
+            &d.join(format!("{run}.csv")),
+        );
+    }
+    let design = |extra: &[&str], out: &str| -> String {
+        let mut args = vec![
+            "design",
+            "Sine_1p0.csv",
+            "Northridge.csv",
+            "--inputs",
+            "u_g_ax",
+            "--outputs",
+            "y_f1_ax,y_f2_ax,y_f3_ax,y_other",
+            "--resample",
+            "30",
+            "--out",
+            out,
+        ];
+        args.extend_from_slice(extra);
+        String::from_utf8_lossy(&fdi_ok(&args, d).stdout).into_owned()
+    };
+    let text = design(&[], "det.json");
+    assert!(
+        text.contains("y_other carries much excitation the inputs do not measure"),
+        "{text}"
+    );
+    assert!(
+        text.contains("outputs: y_other (0% explained) dropped: much excitation the inputs do not measure; without it the worst-actuator contrast is"),
+        "{text}"
+    );
+    let det: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("det.json")).unwrap()).unwrap();
+    assert_eq!(
+        det["outputs"],
+        serde_json::json!(["y_f1_ax", "y_f2_ax", "y_f3_ax"])
+    );
+    let s = &det["design"];
+    assert_eq!(s["dropped_outputs"], serde_json::json!(["y_other"]));
+    assert!(
+        s["outputs_reason"]
+            .as_str()
+            .unwrap()
+            .contains("every output: "),
+        "{s}"
+    );
+    let shares: Vec<f64> = s["coherence"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["explained"].as_f64().unwrap())
+        .collect();
+    assert_eq!(shares.len(), 4);
+    assert!(
+        shares[..3].iter().all(|&x| x > 0.6) && shares[3] < 0.1,
+        "{shares:?}"
+    );
+    let kept_contrast = s["contrast"][0].as_f64().unwrap();
+    // The third run, its extra column present, healthy and with its input doubled over
+    // 40-60 s.
+    common::rewrite_rows(d, "Sine_2p0.csv", "doubled.csv", |_, f| {
+        let t: f64 = f[0].parse().unwrap();
+        if (40.0..60.0).contains(&t) {
+            f[1] = format!("{}", 2.0 * f[1].parse::<f64>().unwrap());
+        }
+    });
+    let alarms = |record: &str| -> Vec<Value> {
+        fdi_ok(
+            &[
+                "monitor", "det.json", record, "--out", "res.csv", "--events", "ev.json",
+            ],
+            d,
+        );
+        let ev: Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("ev.json")).unwrap()).unwrap();
+        common::event_alarms(&ev, "actuators", "u_g_ax").clone()
+    };
+    assert!(alarms("Sine_2p0.csv").is_empty());
+    let a = alarms("doubled.csv");
+    assert_eq!(a.len(), 1, "{a:?}");
+    assert!(
+        (a[0]["start"].as_f64().unwrap() - 40.0).abs() < 0.5,
+        "{a:?}"
+    );
+    // Every output kept: the contrast the search measured with the weak channel in.
+    let text = design(&["--weak-outputs", "keep"], "all.json");
+    assert!(!text.contains("outputs: "), "{text}");
+    let all: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("all.json")).unwrap()).unwrap();
+    assert_eq!(all["outputs"].as_array().unwrap().len(), 4);
+    assert!(all["design"].get("dropped_outputs").is_none());
+    let with_it = all["design"]["contrast"][0].as_f64().unwrap();
+    assert!(
+        with_it < 0.8 * kept_contrast,
+        "{with_it} against {kept_contrast}"
+    );
+}

@@ -35,6 +35,17 @@ pub struct Design {
     pub sensitivity: Option<Py<PyAny>>,
     /// The bound on the time to detect a total failure the design was held to, s.
     pub max_detection_time: f64,
+    /// Each output's coherence with the inputs (the share of its energy they explain, 0..1),
+    /// by name, in the order given.
+    pub coherence: Py<PyAny>,
+    /// The output sets searched (the first: every output given; then without the weak ones):
+    /// dicts with `outputs`, `score` (the best worst-actuator contrast, `None`: no detector)
+    /// and `failed` (why not).
+    pub outputs_tried: Py<PyAny>,
+    /// The outputs given that the detector does not use.
+    pub dropped_outputs: Vec<String>,
+    /// Why these outputs, in words.
+    pub outputs_reason: String,
 }
 
 #[pymethods]
@@ -45,13 +56,18 @@ impl Design {
         let get = |k: &str| -> PyResult<String> { Ok(c.get_item(k)?.str()?.to_string()) };
         let score: f64 = c.get_item("score")?.extract()?;
         Ok(format!(
-            "Design(observer order {}, order {}, horizon {}, score {score:.2} of {} candidates; identified on {}, scored on {})",
+            "Design(observer order {}, order {}, horizon {}, score {score:.2} of {} candidates; identified on {}, scored on {}{})",
             get("observer_order")?,
             get("order")?,
             get("horizon")?,
             self.candidates.bind(py).len()?,
             self.identified_on,
-            self.scored_on
+            self.scored_on,
+            if self.dropped_outputs.is_empty() {
+                String::new()
+            } else {
+                format!("; without {}", self.dropped_outputs.join(", "))
+            }
         ))
     }
 }
@@ -65,9 +81,13 @@ impl Design {
 /// when the best contrast is below `min_contrast` (default 0: off). With `sensor_banks` and at least
 /// one more output than inputs, the detector also carries the sensor banks (as
 /// `fdi.synthesize` builds them), so that monitoring names a failed sensor instead of blaming
-/// the actuators.
+/// the actuators. Outputs the inputs explain poorly (a coherence below 0.8 times the
+/// best-explained output's share of energy) are searched without too, the weakest one,
+/// two and three dropped, and the set with the most outputs within 5% of the best score
+/// kept (`Design.outputs_reason` says which and why); `weak_outputs="keep"` uses every
+/// output given.
 #[pyfunction]
-#[pyo3(signature = (inputs, outputs, dt, *, input_names=None, output_names=None, false_alarm_rate=0.1, window=None, observer_orders=None, orders=None, max_order=400, min_contrast=0.0, holdout=0.4, variant="auto", from_rest=false, sensor_banks=true, keep_offsets=false, resample=None, max_detection_time=None, repair_spikes=false))]
+#[pyo3(signature = (inputs, outputs, dt, *, input_names=None, output_names=None, false_alarm_rate=0.1, window=None, observer_orders=None, orders=None, max_order=400, min_contrast=0.0, holdout=0.4, variant="auto", from_rest=false, sensor_banks=true, keep_offsets=false, resample=None, max_detection_time=None, repair_spikes=false, weak_outputs="try"))]
 #[allow(clippy::too_many_arguments)]
 pub fn design(
     py: Python<'_>,
@@ -90,7 +110,17 @@ pub fn design(
     resample: Option<&Bound<'_, PyAny>>,
     max_detection_time: Option<f64>,
     repair_spikes: bool,
+    weak_outputs: &str,
 ) -> PyResult<Design> {
+    let weak_outputs = match weak_outputs {
+        "try" => ::design::outputs::WeakOutputs::Try,
+        "keep" => ::design::outputs::WeakOutputs::Keep,
+        other => {
+            return Err(error(format!(
+                "weak_outputs={other:?}: expected \"try\" (search without the outputs the inputs explain poorly too) or \"keep\" (every output given)"
+            )))
+        }
+    };
     let dt = arrays::check_dt(dt)?;
     let recs = arrays::records(py, inputs, outputs, None)?;
     let input_names = arrays::names(input_names, recs.r(), "u", "input_names")?;
@@ -114,6 +144,7 @@ pub fn design(
         band: band(resample, dt)?,
         max_detection_time,
         repair_spikes,
+        weak_outputs,
         ..Default::default()
     };
     let found = model::with_records(&recs, |io| {
@@ -145,7 +176,15 @@ pub fn design(
     if let Some(why) = &d.no_delivered {
         arrays::warn(py, &format!("no delivered-fraction test: {why}"))?;
     }
+    let coherence = pyo3::types::PyDict::new(py);
+    for c in &d.outputs.coherence {
+        coherence.set_item(&c.output, c.explained)?;
+    }
     Ok(Design {
+        coherence: coherence.into_any().unbind(),
+        outputs_tried: arrays::to_python(py, &d.outputs.tried)?.unbind(),
+        dropped_outputs: d.outputs.dropped(),
+        outputs_reason: d.outputs.reason.clone(),
         sensitivity: match &d.sensitivity {
             Some(s) => Some(arrays::to_python(py, s)?.unbind()),
             None => None,

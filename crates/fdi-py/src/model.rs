@@ -138,6 +138,30 @@ impl Model {
         Some(values.into_pyarray(py))
     }
 
+    /// Each output's coherence with the inputs over the records identified from: the share of
+    /// its energy (about its mean) the inputs explain, 0..1, by name (Welch; a lower bound
+    /// where the structure rings longer than the spectra's segments). Well below the others:
+    /// the channel carries excitation nobody measured. `None` for a
+    /// model not identified, or from records too short to tell.
+    #[getter]
+    fn coherence<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, pyo3::types::PyDict>>> {
+        let Some(list) = self
+            .identification()
+            .and_then(|v| v.get("coherence"))
+            .and_then(|v| {
+                serde_json::from_value::<Vec<files::coherence::ChannelCoherence>>(v.clone()).ok()
+            })
+            .filter(|l| !l.is_empty())
+        else {
+            return Ok(None);
+        };
+        let d = pyo3::types::PyDict::new(py);
+        for c in list {
+            d.set_item(c.output, c.explained)?;
+        }
+        Ok(Some(d))
+    }
+
     /// What identification recorded (settings, modes, fit, ...), as in the model file's
     /// `identification` field; `None` for a model that was not identified.
     #[getter]

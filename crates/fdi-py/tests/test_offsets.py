@@ -119,3 +119,36 @@ def test_spikes_are_repaired_and_listed():
     seen = fdi.identify(u, spiky, dt, order=40, observer_order=120)
     found = [r for r in seen.identification_info["spikes"] if r["channel"] == "y3"]
     assert set(at) <= set(found[0]["spikes"]) and found[0]["repaired"] is False
+
+
+def test_an_output_the_inputs_do_not_drive_is_dropped_and_said():
+    # A fourth output: a floor of another run (real response to excitation this run's input
+    # does not measure), cycled to the record's length.
+    runs = [read(f"flexible_3story__{n}.csv") for n in ("Sine_1p0", "Northridge", "Sine_2p0")]
+    us, ys = [], []
+    for k, (_, u, y) in enumerate(runs):
+        other = runs[(k + 1) % 3][2][:, 1]
+        extra = np.resize(other, len(y))[:, None]
+        us.append(u)
+        ys.append(np.hstack([y, extra]))
+    names = ["y_f1_ax", "y_f2_ax", "y_f3_ax", "y_other"]
+    dt = 1.0 / 120.0
+    # The keyword is checked before any search.
+    with pytest.raises(fdi.FdiError, match='weak_outputs="sometimes": expected "try".*or "keep"'):
+        fdi.design(us[:2], ys[:2], dt, output_names=names, weak_outputs="sometimes")
+    d = fdi.design(us[:2], ys[:2], dt, output_names=names, resample=30.0)
+    assert list(d.coherence) == names
+    assert min(d.coherence[n] for n in names[:3]) > 0.6 and d.coherence["y_other"] < 0.1
+    assert d.dropped_outputs == ["y_other"] and d.detector.outputs == names[:3]
+    assert [s["outputs"] for s in d.outputs_tried] == [names, names[:3]]
+    kept, every = d.outputs_tried[1]["score"], d.outputs_tried[0]["score"]
+    assert kept > 1.2 * every and d.outputs_reason.startswith("y_other (")
+    assert repr(d).endswith("; without y_other)")
+    m = d.model
+    assert list(m.coherence) == names[:3]
+    # The detector picks its outputs from a record that has more (by position here: the
+    # three floors).
+    _, u3, y3 = runs[2]
+    assert d.detector.monitor(u3, y3).alarms["actuators"][0]["alarms"] == []
+    every_output = fdi.design(us[:2], ys[:2], dt, output_names=names, resample=30.0, weak_outputs="keep")
+    assert every_output.detector.outputs == names and every_output.dropped_outputs == []

@@ -10,6 +10,8 @@
 //!   ([`StateSpace::simulate`]);
 //! - [`zoh`]: exact zero-order-hold discretisation of a continuous model through the matrix
 //!   exponential of the augmented matrix;
+//! - [`coherence`]: each output's coherence with the inputs (the share of its energy they
+//!   explain), to find channels that carry mostly unmeasured excitation;
 //! - [`drift`]: the model at another frequency scale (stiffness drift, method.md section 9);
 //! - [`offsets`]: the operating point (each channel's healthy mean) records are worked about;
 //! - [`spikes`]: spikes in healthy records, found with robust statistics and repaired;
@@ -39,6 +41,7 @@
 //! `files` crate.
 #![deny(missing_docs)]
 
+pub mod coherence;
 pub mod drift;
 mod error;
 pub mod kernel;

@@ -189,6 +189,16 @@ pub struct DesignSettings {
     pub candidates: usize,
     /// Why this one won.
     pub reason: String,
+    /// Each output of the records' coherence with the inputs (the share of its energy they
+    /// explain), the detector's own outputs and those dropped; empty in files written before.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub coherence: Vec<files::coherence::ChannelCoherence>,
+    /// The outputs given that the detector does not use (weak channels).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub dropped_outputs: Vec<String>,
+    /// Why these outputs: which sets were tried and what each scored.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub outputs_reason: Option<String>,
 }
 
 /// Why a detector file cannot be read or written.

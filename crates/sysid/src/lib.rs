@@ -237,7 +237,13 @@ pub struct Identified {
     /// The spikes found in the records (and repaired, but in impulsive channels), per channel
     /// ([`lti::spikes`]); empty when none (or with [`IdentifyParams::skip_spikes`]).
     pub spikes: Vec<SpikeReport>,
+    /// Each output's coherence with the inputs over the records identified from
+    /// ([`lti::coherence`]): the share of its energy the inputs explain; empty when the
+    /// records are too short to tell.
+    pub coherence: Vec<ChannelCoherence>,
 }
+
+pub use files::coherence::ChannelCoherence;
 
 /// The spikes of one channel of one record, as reports and the model file give them.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -436,6 +442,8 @@ impl Identified {
             "spectral_radius": self.spectral_radius,
             // The spikes found (and repaired) before identification.
             "spikes": self.spikes,
+            // Each output's share of energy the inputs explain (coherence, lti::coherence).
+            "coherence": self.coherence,
             // Standard errors of D's entries (q rows of r): synthesize's automatic variant
             // takes D as nonzero only when it stands out of them.
             "direct_term_se": self.direct_term_se,
@@ -699,6 +707,7 @@ fn identify_about(
             observer_nrmse: diag.prediction_error[c],
         })
         .collect();
+    let coherence = files::coherence::of(records, model.outputs());
     Ok(Identified {
         settings: Settings {
             order: n,
@@ -736,6 +745,7 @@ fn identify_about(
         operating_point: None,
         resampled_from: None,
         spikes: Vec::new(),
+        coherence,
     })
 }
 

@@ -42,6 +42,10 @@ fn run_on(args: &DesignArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()>
         keep_offsets: args.keep_offsets,
         repair_spikes: args.repair_spikes,
         max_detection_time: args.max_detection_time,
+        weak_outputs: match args.weak_outputs {
+            crate::args::WeakOutputsArg::Try => design::outputs::WeakOutputs::Try,
+            crate::args::WeakOutputsArg::Keep => design::outputs::WeakOutputs::Keep,
+        },
         band: match args.resample.as_str() {
             "auto" => design::Band::Auto,
             "off" => design::Band::Records,

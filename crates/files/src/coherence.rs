@@ -1,0 +1,32 @@
+//! Each output's coherence with the inputs under the outputs' names, as the model and
+//! detector files keep it ([`lti::coherence`]).
+
+use lti::IoRecord;
+use serde::{Deserialize, Serialize};
+
+/// One output's coherence with the inputs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChannelCoherence {
+    /// The output's name.
+    pub output: String,
+    /// The share of its energy about its mean the inputs explain, 0..1
+    /// ([`lti::coherence::Coherence::explained`]).
+    pub explained: f64,
+}
+
+/// Each output's coherence with the inputs over `records` at the default settings, under
+/// the names `outputs` (empty when the records are too short to tell).
+pub fn of(records: &[IoRecord<'_>], outputs: &[String]) -> Vec<ChannelCoherence> {
+    lti::coherence::coherence(records, &lti::coherence::CoherenceParams::default())
+        .map(|c| {
+            outputs
+                .iter()
+                .zip(c.explained)
+                .map(|(name, explained)| ChannelCoherence {
+                    output: name.clone(),
+                    explained,
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
