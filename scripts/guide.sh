@@ -34,9 +34,10 @@ $fdi monitor detector.json warm.csv --out residuals-off.csv --events events-off.
 $fdi monitor detector.json warm.csv --out residuals-on.csv --events events-on.json --structure scale.csv --truth warm-truth.json --plot "$fig/guide-drift.png"
 cat events-on.json
 # 8. A real actuator: the shake table's records (fixtures/shake-table-3story), designed on two
-# at 30 Hz, the third monitored with its recorded input doubled over 40-60 s.
+# at 30 Hz, a third (the sweep at amplitude 1.5) monitored with its recorded input doubled
+# over 20-30 s.
 table=$repo/fixtures/shake-table-3story
 $fdi design "$table/flexible_3story__Sine_1p0.csv" "$table/flexible_3story__Northridge.csv" --inputs u_g_ax --outputs y_f1_ax,y_f2_ax,y_f3_ax --resample 30 --out table.json
-awk -F, 'BEGIN { OFS = "," } NR > 1 && $1 >= 40 && $1 < 60 { $2 = 2 * $2 } { print }' "$table/flexible_3story__Sine_2p0.csv" > doubled.csv
+awk -F, 'BEGIN { OFS = "," } NR > 1 && $1 >= 20 && $1 < 30 { $2 = 2 * $2 } { print }' "$table/flexible_3story__Sine_1p5.csv" > doubled.csv
 $fdi monitor table.json doubled.csv --out table-residuals.csv --events table-events.json --plot "$fig/guide-shake-table.png"
 cat table-events.json

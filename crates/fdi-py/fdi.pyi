@@ -17,7 +17,9 @@ import numpy.typing as npt
 __version__: str
 
 ArrayLike = npt.ArrayLike
-Records = Union[ArrayLike, Sequence[np.ndarray]]
+Records = Union[ArrayLike, Sequence[Any]]
+"""One record (an N x channels array, or a pandas DataFrame whose columns name the
+channels), or a list of them (one per record)."""
 Path = Union[str, PathLike]
 
 class FdiError(ValueError):
@@ -148,7 +150,10 @@ class Detector:
         t0: float = 0.0,
         drift: bool = True,
         drift_range: float = 0.05,
-    ) -> Monitored: ...
+    ) -> Monitored:
+        """inputs/outputs: arrays in the detector's channel order, or DataFrames whose columns
+        are taken by name; t: seconds, a DatetimeIndex (seconds from its first stamp) or
+        timedeltas."""
     def stream(
         self, *, t0: float = 0.0, drift: bool = True, drift_range: float = 0.05
     ) -> Stream: ...

@@ -17,6 +17,8 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let cli = args::Cli::parse();
+    // The same files with any number of threads.
+    lti::threads::deterministic();
     progress::configure(cli.quiet, cli.verbose);
     // Ctrl-C or SIGTERM: remove the temporary files of outputs under way (no destination is
     // ever written before it is complete) and exit with 130.

@@ -270,8 +270,26 @@ fn drift_off_and_the_stream() {
     fdi_ok(&["monitor", "plain.json", "t.csv", "--out", "plain.csv"], d);
     let read = |n: &str| std::fs::read_to_string(d.join(n)).unwrap();
     assert_eq!(read("off.csv"), read("plain.csv"));
-    fdi_ok(&["monitor", "det.json", "t.csv", "--out", "on.csv"], d);
+    let o = fdi_ok(&["monitor", "det.json", "t.csv", "--out", "on.csv"], d);
     assert_ne!(read("on.csv"), read("off.csv"));
+    let range_end = "sits at the end of the range it may follow";
+    assert!(!crate::common::stderr(&o).contains(range_end));
+    // A 1% drift with a range of 0.5%: the tracked scale sits at the range's end, and the
+    // monitor says so.
+    let o = fdi_ok(
+        &[
+            "monitor",
+            "det.json",
+            "t.csv",
+            "--out",
+            "narrow.csv",
+            "--drift-range",
+            "0.005",
+        ],
+        d,
+    );
+    let err = crate::common::stderr(&o);
+    assert!(err.contains(range_end), "{err}");
     // The in-memory path (a plot, with its scale panel) gives the same residuals.
     fdi_ok(
         &[

@@ -15,4 +15,5 @@ mod real_records;
 mod robustness;
 mod sensor_checks;
 mod sensors;
+mod threads;
 mod time_steps;

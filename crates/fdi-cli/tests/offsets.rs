@@ -138,7 +138,11 @@ fn offsets_larger_than_the_signals_change_neither_model_nor_alarms() {
     for (x, y) in a.iter().zip(&b) {
         assert!((x - y).abs() <= 1e-6 * a[0], "{x} vs {y}");
     }
-    // The detector carries it; the residuals are those of the records without offsets.
+    // The detector carries it; the residuals are those of the records without offsets, to
+    // what the records' rounding allows: adding an offset of 5 to a value of about 1 and
+    // removing the mean again changes its last digits, and identification amplifies that to
+    // about 1e-4 of the residual's RMS (monitored with the offsets left in, below, a residual
+    // moves by more than half its healthy RMS).
     assert!(json(d, "det-off.json")["operating_point"].is_object());
     for c in 1..=2 {
         let (r0, r1) = (column(d, "res.csv", c), column(d, "res-off.csv", c));
@@ -149,7 +153,7 @@ fn offsets_larger_than_the_signals_change_neither_model_nor_alarms() {
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max);
         assert!(
-            worst < 1e-5 * rms,
+            worst < 1e-3 * rms,
             "residual {c}: {worst} against RMS {rms}"
         );
     }
@@ -168,7 +172,7 @@ fn offsets_larger_than_the_signals_change_neither_model_nor_alarms() {
         (r["start"].clone(), r["end"].clone()),
         (u2[0]["start"].clone(), u2[0]["end"].clone())
     );
-    assert!((r["delivered"].as_f64().unwrap() - g).abs() < 1e-6);
+    assert!((r["delivered"].as_f64().unwrap() - g).abs() < 1e-4);
 
     // Monitored without its offsets, the record is flagged, naming the residual's shift.
     let o = fdi(

@@ -157,12 +157,19 @@ fn resampled_to_50_hz() {
 }
 
 /// The shake table's records (fixtures/shake-table-3story: a real actuator, real floors):
-/// designed on two, at 30 Hz (their modes below 12 Hz) with the offsets removed, the third
-/// monitored as recorded gives no alarm, and with its recorded input doubled over 40-60 s
-/// (the outputs as measured: half the commanded motion reached the structure) one alarm from
-/// 40 s to the end of the excitation (45 s) with a delivered fraction of one half; with the
-/// input replaced by another record's over the same window, one alarm from 40 s. The stream
-/// gives the batch's residuals.
+/// designed on two (the sweep at amplitude 1.0, Northridge), at 30 Hz (their modes below
+/// 12 Hz) with the offsets removed; the sweep at amplitude 1.5 monitored as recorded gives no
+/// alarm, and with its recorded input doubled over 20-30 s (the outputs as measured: half the
+/// commanded motion reached the structure) one alarm from 20 s to the end of the window with
+/// a delivered fraction of one half, of kind gain; with the input replaced by another
+/// record's over the same window, one alarm from 20 s of kind other. The stream gives the
+/// batch's residuals. The sweep at amplitude 2.0, beyond the healthy records' amplitudes
+/// (this structure softens as it shakes harder), raises no alarm as recorded.
+///
+/// These hold with every rounding tried (faer's kernels on one thread and on two); with the
+/// input of the amplitude-2.0 run doubled instead, the alarm's start and delivered fraction
+/// depend on it (the residual there is already raised from 19 s), so that case is not
+/// asserted.
 #[test]
 fn shake_table_design_then_a_changed_input() {
     let dir = tempfile::tempdir().unwrap();
@@ -172,9 +179,10 @@ fn shake_table_design_then_a_changed_input() {
             .join("../../fixtures/shake-table-3story")
             .join(name)
     };
-    let (h1, h2, test) = (
+    let (h1, h2, test, strong) = (
         table("flexible_3story__Sine_1p0.csv"),
         table("flexible_3story__Northridge.csv"),
+        table("flexible_3story__Sine_1p5.csv"),
         table("flexible_3story__Sine_2p0.csv"),
     );
     let o = fdi_ok(
@@ -229,8 +237,9 @@ fn shake_table_design_then_a_changed_input() {
         serde_json::from_str(&std::fs::read_to_string(d.join("det.json")).unwrap()).unwrap();
     assert_eq!(det["resample"]["factor"], 4);
     assert!(det["operating_point"]["inputs"][0].as_f64().unwrap().abs() > 0.05);
-    // The test record, as recorded and with its input changed over 40-60 s (rows by time).
+    // The test record, as recorded and with its input changed over 20-30 s (rows by time).
     std::fs::copy(&test, d.join("test.csv")).unwrap();
+    std::fs::copy(&strong, d.join("strong.csv")).unwrap();
     let other: Vec<String> = std::fs::read_to_string(&h2)
         .unwrap()
         .lines()
@@ -239,7 +248,7 @@ fn shake_table_design_then_a_changed_input() {
         .collect();
     let window = |f: &Vec<String>| {
         let t: f64 = f[0].parse().unwrap();
-        (40.0..60.0).contains(&t)
+        (20.0..30.0).contains(&t)
     };
     common::rewrite_rows(d, "test.csv", "doubled.csv", |_, f| {
         if window(f) {
@@ -264,14 +273,7 @@ fn shake_table_design_then_a_changed_input() {
         common::event_alarms(&ev, "actuators", "u_g_ax").clone()
     };
     assert!(alarms("test.csv").is_empty());
-    // This structure's first mode moves with the amplitude: the tracked scale sits at the end
-    // of its range, and monitor says so.
-    let o = fdi_ok(&["monitor", "det.json", "test.csv", "--out", "res.csv"], d);
-    let err = common::stderr(&o);
-    assert!(
-        err.contains("sits at the end of the range it may follow"),
-        "{err}"
-    );
+    assert!(alarms("strong.csv").is_empty());
     let a = alarms("doubled.csv");
     assert_eq!(a.len(), 1, "{a:?}");
     let (start, end) = (
@@ -280,16 +282,18 @@ fn shake_table_design_then_a_changed_input() {
     );
     let g = a[0]["delivered"].as_f64().unwrap();
     assert!(
-        (start - 40.0).abs() < 0.5 && (44.0..47.0).contains(&end),
+        (start - 20.0).abs() < 0.5 && (30.0..32.0).contains(&end),
         "{a:?}"
     );
     assert!((g - 0.5).abs() < 0.1, "{a:?}");
+    assert_eq!(a[0]["kind"], "gain", "{a:?}");
     let a = alarms("replaced.csv");
     assert_eq!(a.len(), 1, "{a:?}");
     assert!(
-        (a[0]["start"].as_f64().unwrap() - 40.0).abs() < 0.5,
+        (a[0]["start"].as_f64().unwrap() - 20.0).abs() < 0.5,
         "{a:?}"
     );
+    assert_eq!(a[0]["kind"], "other", "{a:?}");
     // The stream decimates alike: the batch's rows.
     let batch = std::fs::read_to_string(d.join("res.csv")).unwrap();
     let o = fdi_ok(&["monitor", "det.json", "replaced.csv", "--stream"], d);
@@ -466,8 +470,8 @@ fn with_column(src: &Path, other: &Path, col: usize, name: &str, dst: &Path) {
 /// a floor of another run (real response, to excitation this run's input does not
 /// measure). `fdi design` finds it weak, searches without it too, keeps the three floors
 /// (they score higher) and says why in its printout and the detector file; the detector
-/// monitors the third run with the extra column present without a false alarm, and finds
-/// its input doubled. `--weak-outputs keep` keeps all four, at a lower contrast.
+/// monitors a third run with the extra column present without a false alarm, and finds its
+/// input doubled (delivered one half). `--weak-outputs keep` keeps all four, at a lower contrast.
 #[test]
 fn design_drops_an_output_the_inputs_do_not_drive() {
     let dir = tempfile::tempdir().unwrap();
@@ -477,12 +481,14 @@ fn design_drops_an_output_the_inputs_do_not_drive() {
             .join("../../fixtures/shake-table-3story")
             .join(format!("flexible_3story__{name}.csv"))
     };
-    let runs = ["Sine_1p0", "Northridge", "Sine_2p0"];
-    for (k, run) in runs.iter().enumerate() {
-        let other = table(runs[(k + 1) % 3]);
+    for (run, other) in [
+        ("Sine_1p0", "Northridge"),
+        ("Northridge", "Sine_2p0"),
+        ("Sine_1p5", "Sine_1p0"),
+    ] {
         with_column(
             &table(run),
-            &other,
+            &table(other),
             3,
             "y_other",
             &d.join(format!("{run}.csv")),
@@ -541,11 +547,11 @@ fn design_drops_an_output_the_inputs_do_not_drive() {
         "{shares:?}"
     );
     let kept_contrast = s["contrast"][0].as_f64().unwrap();
-    // The third run, its extra column present, healthy and with its input doubled over
-    // 40-60 s.
-    common::rewrite_rows(d, "Sine_2p0.csv", "doubled.csv", |_, f| {
+    // A third run, its extra column present, healthy and with its input doubled over
+    // 20-30 s.
+    common::rewrite_rows(d, "Sine_1p5.csv", "doubled.csv", |_, f| {
         let t: f64 = f[0].parse().unwrap();
-        if (40.0..60.0).contains(&t) {
+        if (20.0..30.0).contains(&t) {
             f[1] = format!("{}", 2.0 * f[1].parse::<f64>().unwrap());
         }
     });
@@ -560,11 +566,15 @@ fn design_drops_an_output_the_inputs_do_not_drive() {
             serde_json::from_str(&std::fs::read_to_string(d.join("ev.json")).unwrap()).unwrap();
         common::event_alarms(&ev, "actuators", "u_g_ax").clone()
     };
-    assert!(alarms("Sine_2p0.csv").is_empty());
+    assert!(alarms("Sine_1p5.csv").is_empty());
     let a = alarms("doubled.csv");
     assert_eq!(a.len(), 1, "{a:?}");
     assert!(
-        (a[0]["start"].as_f64().unwrap() - 40.0).abs() < 0.5,
+        (a[0]["start"].as_f64().unwrap() - 20.0).abs() < 0.5,
+        "{a:?}"
+    );
+    assert!(
+        (a[0]["delivered"].as_f64().unwrap() - 0.5).abs() < 0.1,
         "{a:?}"
     );
     // Every output kept: the contrast the search measured with the weak channel in.

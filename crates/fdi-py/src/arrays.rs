@@ -69,6 +69,40 @@ pub fn columns(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<C
     }
 }
 
+/// Reads time stamps: seconds (numbers), or a pandas `DatetimeIndex` / numpy `datetime64`
+/// array (seconds from its first stamp) or timedeltas (seconds).
+pub fn times(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let np = py.import("numpy")?;
+    let arr = np.call_method1("asarray", (obj,))?;
+    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
+    // Nanoseconds as integers, from `origin` (the first stamp for dates: seconds since 1970
+    // in nanoseconds are beyond a float's exact integers).
+    let as_ns = |unit: &str, from_first: bool| -> PyResult<Vec<f64>> {
+        let ns = arr
+            .call_method1("astype", (unit,))?
+            .call_method1("astype", ("int64",))?;
+        let ns: Vec<i64> = ns.call_method0("tolist")?.extract()?;
+        let origin = if from_first {
+            ns.first().copied().unwrap_or(0)
+        } else {
+            0
+        };
+        Ok(ns.iter().map(|&v| (v - origin) as f64 * 1e-9).collect())
+    };
+    let t = match kind.as_str() {
+        "M" => as_ns("datetime64[ns]", true)?,
+        "m" => as_ns("timedelta64[ns]", false)?,
+        _ => {
+            let mut cols = columns(py, obj, "t")?;
+            if cols.len() != 1 {
+                return Err(error("t: one time stamp per row (a 1-D array)"));
+            }
+            cols.remove(0)
+        }
+    };
+    Ok(t)
+}
+
 /// Reads a 2-D array as a matrix.
 pub fn matrix(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Mat<f64>> {
     let arr = float_array(py, obj, what)?;
@@ -106,6 +140,10 @@ pub struct Records {
     pub inputs: Vec<Columns>,
     /// Per record, the output channels.
     pub outputs: Vec<Columns>,
+    /// The inputs' column labels, when given as pandas objects (the same for every record).
+    pub input_labels: Option<Vec<String>>,
+    /// The outputs' column labels, likewise.
+    pub output_labels: Option<Vec<String>>,
 }
 
 impl Records {
@@ -127,6 +165,31 @@ impl Records {
                 .collect()
         }
         (slices(&self.inputs), slices(&self.outputs))
+    }
+
+    /// The channels' names for identification: the keywords `input_names` and
+    /// `output_names`, else the columns' labels, else `u1 ..` and `y1 ..` ([`names_for`]).
+    pub fn names(
+        &self,
+        input_names: Option<Vec<String>>,
+        output_names: Option<Vec<String>>,
+    ) -> PyResult<(Vec<String>, Vec<String>)> {
+        Ok((
+            names_for(
+                input_names,
+                self.input_labels.as_ref(),
+                self.r(),
+                "u",
+                "input_names",
+            )?,
+            names_for(
+                output_names,
+                self.output_labels.as_ref(),
+                self.q(),
+                "y",
+                "output_names",
+            )?,
+        ))
     }
 
     /// Checks that every value is finite, naming the record, row and channel of the first
@@ -158,7 +221,88 @@ impl Records {
     }
 }
 
-/// The arrays of one argument: several records when it is a list or tuple of numpy arrays.
+/// Names as Python writes a list of them: `['a1', 'a4']`.
+fn py_list(names: &[String]) -> String {
+    let quoted: Vec<String> = names.iter().map(|n| format!("'{n}'")).collect();
+    format!("[{}]", quoted.join(", "))
+}
+
+/// Whether `obj` is a pandas DataFrame or Series (anything with `to_numpy` and an `index`).
+fn is_frame(obj: &Bound<'_, PyAny>) -> PyResult<bool> {
+    Ok(obj.hasattr("to_numpy")? && obj.hasattr("index")?)
+}
+
+/// The column labels of a pandas DataFrame (`.columns`) or a named Series (`.name`); `None`
+/// for anything else (a numpy array: channels by position).
+fn labels(obj: &Bound<'_, PyAny>) -> PyResult<Option<Vec<String>>> {
+    if !is_frame(obj)? {
+        return Ok(None);
+    }
+    if obj.hasattr("columns")? {
+        let mut names = Vec::new();
+        for c in obj.getattr("columns")?.try_iter()? {
+            names.push(c?.str()?.to_string());
+        }
+        return Ok(Some(names));
+    }
+    let name = obj.getattr("name")?;
+    if name.is_none() {
+        return Ok(None);
+    }
+    Ok(Some(vec![name.str()?.to_string()]))
+}
+
+/// `cols` (labelled `have`) in the order of `want`: the columns of those names (others are
+/// left out, as `fdi monitor` picks its columns from a CSV); an error naming what is missing.
+fn pick(cols: Columns, have: &[String], want: &[String], what: &str) -> PyResult<Columns> {
+    if have == want {
+        return Ok(cols);
+    }
+    let missing: Vec<&String> = want.iter().filter(|w| !have.contains(w)).collect();
+    if !missing.is_empty() {
+        return Err(error(format!(
+            "{what}: no column named {}; the columns are {} and the detector's {what} are {} (name the columns so, or pass a numpy array with them in the detector's order)",
+            missing
+                .iter()
+                .map(|m| format!("'{m}'"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            py_list(have),
+            py_list(want)
+        )));
+    }
+    let mut cols: Vec<Option<Vec<f64>>> = cols.into_iter().map(Some).collect();
+    Ok(want
+        .iter()
+        .map(|w| {
+            let at = have.iter().position(|h| h == w).unwrap_or(0);
+            cols[at].take().unwrap_or_default()
+        })
+        .collect())
+}
+
+/// Channel names for identification: `given` (keyword), else the columns' labels, else
+/// `prefix1 .. prefixN`; given names and labels must agree.
+fn names_for(
+    given: Option<Vec<String>>,
+    labels: Option<&Vec<String>>,
+    count: usize,
+    prefix: &str,
+    what: &str,
+) -> PyResult<Vec<String>> {
+    match (given, labels) {
+        (Some(g), Some(l)) if &g != l => Err(error(format!(
+            "{what}={}, but the columns are named {}; give one or the other (or the same names in the same order)",
+            py_list(&g),
+            py_list(l)
+        ))),
+        (None, Some(l)) => Ok(l.clone()),
+        (given, _) => names(given, count, prefix, what),
+    }
+}
+
+/// The arrays of one argument: several records when it is a list or tuple of numpy arrays
+/// or pandas objects.
 fn record_list<'py>(
     py: Python<'py>,
     obj: &Bound<'py, PyAny>,
@@ -175,20 +319,22 @@ fn record_list<'py>(
         return Ok(Some(items));
     }
     for item in &items {
-        if !item.is_instance(&ndarray)? {
+        if !item.is_instance(&ndarray)? && !is_frame(item)? {
             return Ok(None);
         }
     }
     Ok(Some(items))
 }
 
-/// Reads `inputs` and `outputs` (one record, or lists of records), checks their shapes
-/// against each other and, when given, against `r` inputs and `q` outputs.
+/// Reads `inputs` and `outputs` (one record, or lists of records: numpy arrays, or pandas
+/// DataFrames and Series whose column labels are kept), checks their shapes against each
+/// other and, when given the channels of a detector, takes labelled columns by name (in the
+/// detector's order) and unlabelled ones by position (as many as it has).
 pub fn records(
     py: Python<'_>,
     inputs: &Bound<'_, PyAny>,
     outputs: &Bound<'_, PyAny>,
-    expected: Option<(usize, usize)>,
+    expected: Option<(&[String], &[String])>,
 ) -> PyResult<Records> {
     let (u_list, y_list) = (record_list(py, inputs)?, record_list(py, outputs)?);
     let (u_items, y_items, several) = match (u_list, y_list) {
@@ -215,6 +361,8 @@ pub fn records(
     let mut recs = Records {
         inputs: Vec::with_capacity(u_items.len()),
         outputs: Vec::with_capacity(u_items.len()),
+        input_labels: None,
+        output_labels: None,
     };
     for (k, (u, y)) in u_items.iter().zip(&y_items).enumerate() {
         let name = |what: &str| {
@@ -224,8 +372,35 @@ pub fn records(
                 what.to_string()
             }
         };
-        let u = columns(py, u, &name("inputs"))?;
-        let y = columns(py, y, &name("outputs"))?;
+        let (u_labels, y_labels) = (labels(u)?, labels(y)?);
+        let mut u = columns(py, u, &name("inputs"))?;
+        let mut y = columns(py, y, &name("outputs"))?;
+        if k == 0 {
+            recs.input_labels = u_labels.clone();
+            recs.output_labels = y_labels.clone();
+        } else {
+            for (what, found, first) in [
+                ("inputs", &u_labels, &recs.input_labels),
+                ("outputs", &y_labels, &recs.output_labels),
+            ] {
+                if found != first {
+                    return Err(error(format!(
+                        "{}: columns {}, but {what}[0] has {}; every record needs the same channels",
+                        name(what),
+                        py_list(found.as_deref().unwrap_or_default()),
+                        py_list(first.as_deref().unwrap_or_default())
+                    )));
+                }
+            }
+        }
+        if let Some((want_u, want_y)) = expected {
+            if let Some(have) = &u_labels {
+                u = pick(u, have, want_u, "inputs")?;
+            }
+            if let Some(have) = &y_labels {
+                y = pick(y, have, want_y, "outputs")?;
+            }
+        }
         let (nu, ny) = (u.first().map_or(0, Vec::len), y.first().map_or(0, Vec::len));
         if u.is_empty() || y.is_empty() {
             return Err(error(format!(
@@ -247,7 +422,8 @@ pub fn records(
         if nu == 0 {
             return Err(error(format!("{}: no samples", name("inputs"))));
         }
-        if let Some((r, q)) = expected {
+        if let Some((want_u, want_y)) = expected {
+            let (r, q) = (want_u.len(), want_y.len());
             for (what, found, want) in [("inputs", u.len(), r), ("outputs", y.len(), q)] {
                 if found != want {
                     return Err(error(format!(

@@ -93,12 +93,7 @@ impl Detector {
         outputs: &Bound<'_, PyAny>,
     ) -> PyResult<arrays::Records> {
         let det = &self.det;
-        let recs = arrays::records(
-            py,
-            inputs,
-            outputs,
-            Some((det.inputs.len(), det.outputs.len())),
-        )?;
+        let recs = arrays::records(py, inputs, outputs, Some((&det.inputs, &det.outputs)))?;
         recs.check_finite(&det.inputs, &det.outputs)?;
         Ok(recs)
     }
@@ -374,8 +369,11 @@ impl Detector {
 
     /// Monitors one record: residuals (Eq. 16), and with a calibration the windowed
     /// statistic, the alarms (the CLI's events file as dicts) and the delivered fraction of
-    /// each actuator. Times are the record's time stamps `t` (checked against the
-    /// detector's sample time, as a CSV's time column is) or, without them, `t0 + k dt`.
+    /// each actuator. `inputs` and `outputs` are numpy arrays (columns in the detector's
+    /// order) or pandas DataFrames, whose columns are taken by name (in any order; others
+    /// are left out). Times are the record's time stamps `t` in seconds, or a
+    /// `DatetimeIndex` (seconds from its first stamp) or timedeltas (checked against the
+    /// detector's sample time, as a CSV's time column is); without them, `t0 + k dt`.
     /// `drift=True` (the default) follows the structure's drift when the detector can (a
     /// drift model and a calibration: what `fdi.synthesize` + `Detector.calibrate` and
     /// `fdi.design` give): the frequency scale is tracked within `1 +- drift_range` and the
@@ -408,11 +406,7 @@ impl Detector {
             let out = self.run(py, &recs, t0, drift)?.remove(0);
             return Monitored::new(py, &view, out);
         };
-        let mut stamps = arrays::columns(py, t, "t")?;
-        if stamps.len() != 1 {
-            return Err(error("t: one time stamp per row (a 1-D array)"));
-        }
-        let stamps = stamps.remove(0);
+        let stamps = arrays::times(py, t)?;
         let det = &self.det;
         let (u, y) = recs.io();
         let out = py

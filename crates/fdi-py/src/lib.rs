@@ -32,6 +32,8 @@ pyo3::create_exception!(
 #[pymodule]
 fn fdi(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
+    // The same models and detectors with any number of threads.
+    lti::threads::deterministic();
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("FdiError", py.get_type::<FdiError>())?;
     m.add("FdiWarning", py.get_type::<FdiWarning>())?;

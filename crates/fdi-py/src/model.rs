@@ -354,8 +354,7 @@ pub fn identify(
 ) -> PyResult<Model> {
     let dt = arrays::check_dt(dt)?;
     let recs = arrays::records(py, inputs, outputs, None)?;
-    let input_names = arrays::names(input_names, recs.r(), "u", "input_names")?;
-    let output_names = arrays::names(output_names, recs.q(), "y", "output_names")?;
+    let (input_names, output_names) = recs.names(input_names, output_names)?;
     recs.check_finite(&input_names, &output_names)?;
     let params = sysid::IdentifyParams {
         order,

@@ -82,7 +82,7 @@ def read(name):
 def test_a_design_at_a_lower_rate_monitors_records_at_their_own():
     _, u1, y1 = read("flexible_3story__Sine_1p0.csv")
     _, u2, y2 = read("flexible_3story__Northridge.csv")
-    t, u, y = read("flexible_3story__Sine_2p0.csv")
+    t, u, y = read("flexible_3story__Sine_1p5.csv")
     dt = float(np.median(np.diff(t)))
     d = fdi.design([u1, u2], [y1, y2], dt, resample=30.0)
     det = d.detector
@@ -92,11 +92,11 @@ def test_a_design_at_a_lower_rate_monitors_records_at_their_own():
         fdi.design([u1, u2], [y1, y2], dt, resample=30.0, max_detection_time=0.2)
     assert det.dt == pytest.approx(4 * det.record_dt) and det.record_dt == pytest.approx(dt)
     doubled = u.copy()
-    window = (t >= 40.0) & (t < 60.0)
+    window = (t >= 20.0) & (t < 30.0)
     doubled[window] *= 2.0
     out = det.monitor(doubled, y, t=t)
     alarms = out.alarms["actuators"][0]["alarms"]
-    assert len(alarms) == 1 and abs(alarms[0]["start"] - 40.0) < 0.5
+    assert len(alarms) == 1 and abs(alarms[0]["start"] - 20.0) < 0.5
     assert abs(alarms[0]["delivered"] - 0.5) < 0.1
     assert repr(out) == f"Monitored({len(out.t)} rows; alarms: {det.inputs[0]} 1; frequency scale {out.structure['frequency_scale']:.5f})"
     assert repr(d).startswith("Design(observer order ") and "score" in repr(d) and d.scored_on in repr(d)

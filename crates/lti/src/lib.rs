@@ -15,6 +15,7 @@
 //! - [`drift`]: the model at another frequency scale (stiffness drift, method.md section 9);
 //! - [`offsets`]: the operating point (each channel's healthy mean) records are worked about;
 //! - [`spikes`]: spikes in healthy records, found with robust statistics and repaired;
+//! - [`threads`]: results that do not depend on the number of threads;
 //! - [`kernel`]: the inner product the residual filters and OKID's correlations share;
 //! - [`search`]: the bisection behind the limits that errors report.
 //!
@@ -50,6 +51,7 @@ pub mod resample;
 pub mod search;
 pub mod spikes;
 mod statespace;
+pub mod threads;
 mod view;
 pub mod zoh;
 

@@ -1,0 +1,94 @@
+//! The same answer on any machine: identify, synthesize and design write byte-identical
+//! files with 1, 2 and 4 threads (on the truss's 50,000-sample record, where faer's own
+//! parallel kernels, left on, gave a realization that differed in its last digits with two
+//! threads, and a design whose scores differed in the second decimal).
+
+use crate::common::fdi_ok;
+use std::process::Command;
+
+fn run(args: &[&str], dir: &std::path::Path, threads: usize) {
+    let o = Command::new(env!("CARGO_BIN_EXE_fdi"))
+        .args(args)
+        .current_dir(dir)
+        .env("RAYON_NUM_THREADS", threads.to_string())
+        .output()
+        .expect("run fdi");
+    assert!(
+        o.status.success(),
+        "fdi {args:?} with {threads} threads: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn files_are_byte_identical_with_1_2_and_4_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    fdi_ok(&["simulate", "truss", "--seed", "1", "--out", "h1.csv"], d);
+    fdi_ok(&["simulate", "truss", "--seed", "3", "--out", "h2.csv"], d);
+    let mut files: Vec<Vec<Vec<u8>>> = Vec::new();
+    for threads in [1, 2, 4] {
+        let (m, det, des) = (
+            format!("m{threads}.json"),
+            format!("det{threads}.json"),
+            format!("design{threads}.json"),
+        );
+        run(
+            &[
+                "identify",
+                "h1.csv",
+                "--inputs",
+                "u1,u2",
+                "--outputs",
+                "a1,a4",
+                "--order",
+                "40",
+                "--observer-order",
+                "62",
+                "--out",
+                &m,
+            ],
+            d,
+            threads,
+        );
+        run(
+            &["synthesize", &m, "--calibrate", "h2.csv", "--out", &det],
+            d,
+            threads,
+        );
+        run(
+            &[
+                "design",
+                "h1.csv",
+                "h2.csv",
+                "--inputs",
+                "u1,u2",
+                "--outputs",
+                "a1,a4",
+                "--observer-orders",
+                "62",
+                "--orders",
+                "20,40",
+                "--out",
+                &des,
+            ],
+            d,
+            threads,
+        );
+        files.push(
+            [m, det, des]
+                .iter()
+                .map(|f| std::fs::read(d.join(f)).unwrap())
+                .collect(),
+        );
+    }
+    for (k, name) in ["model", "detector", "design's detector"]
+        .iter()
+        .enumerate()
+    {
+        assert!(
+            files[1][k] == files[0][k] && files[2][k] == files[0][k],
+            "the {name} file differs with the number of threads"
+        );
+    }
+}
