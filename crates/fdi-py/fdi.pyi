@@ -77,6 +77,7 @@ class Model:
 class Monitored:
     """What Detector.monitor gave."""
 
+    actuators: list[str]
     t: np.ndarray
     residuals: np.ndarray
     """(N - p) x r residuals of the detection equations (Eq. 16)."""
@@ -96,6 +97,12 @@ class Monitored:
     offsets: Optional[dict[str, Any]]
     """With an operating point in the detector: {"over_s", "plausible", "channels":
     [{"name", "value"}], "residual_shift": [{"name", "value"}]} over the first 10 s."""
+    def to_frame(self) -> Any:
+        """A pandas DataFrame indexed by t, columns (actuator, quantity): residual, level,
+        threshold, alarm (bool) and delivered, delivered_lo, delivered_hi where calibrated."""
+    def alarms_frame(self) -> Any:
+        """A pandas DataFrame, one row per alarm by start: source, name, start, end, kind,
+        peak, delivered, delivered_lo, delivered_hi, explained."""
 
 class Stream:
     """Sample-by-sample monitoring."""

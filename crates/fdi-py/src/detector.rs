@@ -9,7 +9,7 @@ use monitoring::drift::DriftOptions;
 use monitoring::isolation::SensorChange;
 use monitoring::monitor::{Events, Monitor, Monitored as Run, Structure, Time};
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::path::PathBuf;
@@ -471,6 +471,8 @@ impl Detector {
 /// What monitoring a record gave.
 #[pyclass(module = "fdi", frozen, get_all)]
 pub struct Monitored {
+    /// The actuators' names, in the order of the residuals' columns.
+    pub actuators: Vec<String>,
     /// Time of each residual row, s.
     pub t: Py<PyArray1<f64>>,
     /// `(N - p) x r` residuals.
@@ -543,6 +545,157 @@ impl Monitored {
         }
         Ok(format!("Monitored({})", parts.join("; ")))
     }
+
+    /// A pandas DataFrame indexed by time (`t`, s), with columns `(actuator, quantity)`:
+    /// `residual`, and with a calibration `level` (the windowed RMS), `threshold` and
+    /// `alarm` (whether an alarm of that actuator is open at that row), and with a
+    /// delivered-fraction calibration `delivered`, `delivered_lo` and `delivered_hi` (its 95%
+    /// interval; NaN until a window is full). Needs pandas.
+    fn to_frame<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let pd = pandas(py, "to_frame")?;
+        let t: Vec<f64> = self.t.bind(py).readonly().as_array().to_vec();
+        let data = PyDict::new(py);
+        let column = |m: &Py<PyArray2<f64>>, i: usize| -> Bound<'py, PyArray1<f64>> {
+            m.bind(py)
+                .readonly()
+                .as_array()
+                .column(i)
+                .to_owned()
+                .into_pyarray(py)
+        };
+        let per_actuator = match &self.alarms {
+            Some(a) => Some(a.bind(py).get_item("actuators")?),
+            None => None,
+        };
+        for (i, name) in self.actuators.iter().enumerate() {
+            data.set_item((name, "residual"), column(&self.residuals, i))?;
+            if let Some(levels) = &self.levels {
+                data.set_item((name, "level"), column(levels, i))?;
+            }
+            if let Some(list) = &per_actuator {
+                let entry = list.get_item(i)?;
+                let threshold: f64 = entry.get_item("threshold")?.extract()?;
+                data.set_item((name, "threshold"), vec![threshold; t.len()])?;
+                let mut open = vec![false; t.len()];
+                for alarm in entry.get_item("alarms")?.try_iter()? {
+                    let alarm = alarm?;
+                    let start: f64 = alarm.get_item("start")?.extract()?;
+                    let end: Option<f64> = alarm.get_item("end")?.extract()?;
+                    for (k, &tk) in t.iter().enumerate() {
+                        open[k] |= tk >= start && end.is_none_or(|e| tk <= e);
+                    }
+                }
+                data.set_item((name, "alarm"), open)?;
+            }
+            for (what, series) in [
+                ("delivered", &self.delivered),
+                ("delivered_lo", &self.delivered_lo),
+                ("delivered_hi", &self.delivered_hi),
+            ] {
+                if let Some(m) = series {
+                    data.set_item((name, what), column(m, i))?;
+                }
+            }
+        }
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("name", "t")?;
+        let index = pd.getattr("Index")?.call((t,), Some(&kwargs))?;
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("index", index)?;
+        pd.getattr("DataFrame")?.call((data,), Some(&kwargs))
+    }
+
+    /// A pandas DataFrame with one row per alarm, by start: `source` (`actuator`, `sensor`
+    /// or `structure`), `name` (the actuator's or sensor's; `structure` for the structure),
+    /// `start` and `end` (s; `end` NaN while open at the record's end), `kind`, and for
+    /// actuator alarms `peak`, `delivered`, `delivered_lo`, `delivered_hi` and `explained`
+    /// (NaN where not estimated). Empty without a calibration. Needs pandas.
+    fn alarms_frame<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let pd = pandas(py, "alarms_frame")?;
+        let columns = [
+            "source",
+            "name",
+            "start",
+            "end",
+            "kind",
+            "peak",
+            "delivered",
+            "delivered_lo",
+            "delivered_hi",
+            "explained",
+        ];
+        let rows = PyList::empty(py);
+        let num = |d: &Bound<'py, PyAny>, k: &str| -> PyResult<f64> {
+            Ok(match d.get_item(k) {
+                Ok(v) if !v.is_none() => v.extract()?,
+                _ => f64::NAN,
+            })
+        };
+        let add = |source: &str, name: String, a: &Bound<'py, PyAny>| -> PyResult<()> {
+            let ci = a.get_item("delivered_ci").ok().filter(|v| !v.is_none());
+            let (lo, hi) = match ci {
+                Some(ci) => (ci.get_item(0)?.extract()?, ci.get_item(1)?.extract()?),
+                None => (f64::NAN, f64::NAN),
+            };
+            let kind: Option<String> = match a.get_item("kind") {
+                Ok(v) if !v.is_none() => Some(v.extract()?),
+                _ => None,
+            };
+            let row = (
+                source,
+                name,
+                num(a, "start")?,
+                num(a, "end")?,
+                kind,
+                num(a, "peak")?,
+                num(a, "delivered")?,
+                lo,
+                hi,
+                num(a, "explained")?,
+            );
+            rows.append(row)
+        };
+        if let Some(events) = &self.alarms {
+            let events = events.bind(py);
+            for (source, key) in [("actuator", "actuators"), ("sensor", "sensors")] {
+                let Ok(list) = events.get_item(key) else {
+                    continue;
+                };
+                for entry in list.try_iter()? {
+                    let entry = entry?;
+                    let name: String = entry.get_item("name")?.extract()?;
+                    for a in entry.get_item("alarms")?.try_iter()? {
+                        add(source, name.clone(), &a?)?;
+                    }
+                }
+            }
+            if let Ok(st) = events.get_item("structure") {
+                if let Ok(list) = st.get_item("alarms") {
+                    for a in list.try_iter()? {
+                        add("structure", "structure".into(), &a?)?;
+                    }
+                }
+            }
+        }
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("columns", columns.to_vec())?;
+        let frame = pd
+            .getattr("DataFrame")?
+            .getattr("from_records")?
+            .call((rows,), Some(&kwargs))?;
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("ignore_index", true)?;
+        frame.call_method("sort_values", ("start",), Some(&kwargs))
+    }
+}
+
+/// pandas, or an error saying that `what` needs it.
+fn pandas<'py>(py: Python<'py>, what: &str) -> PyResult<Bound<'py, PyModule>> {
+    py.import("pandas").map_err(|_| {
+        error(format!(
+            "Monitored.{what}() needs pandas: pip install pandas (the arrays are there as t, residuals, levels and delivered)"
+        ))
+    })
 }
 
 impl Monitored {
@@ -578,6 +731,7 @@ impl Monitored {
             _ => None,
         };
         Ok(Monitored {
+            actuators: det.inputs.clone(),
             delivered: series(|e| e.delivered),
             delivered_lo: series(|e| e.ci[0]),
             delivered_hi: series(|e| e.ci[1]),

@@ -53,3 +53,30 @@ def test_lists_of_dataframes_and_a_datetime_index(truss):
     assert np.allclose(d.detector.monitor(u, y, t=offsets).t, plain.t)
     with pytest.raises(fdi.FdiError, match="every record needs the same channels"):
         fdi.design([us[0], us[1][["u2", "u1"]]], ys, h1["dt"], observer_orders=[40], orders=[20])
+
+
+def test_results_as_frames():
+    h = fdi.simulate("truss", seconds=20, seed=41)
+    sel = [0, 3]
+    m = fdi.identify(h["inputs"], h["outputs"][:, sel], h["dt"], order=40)
+    det = fdi.synthesize(m)
+    cal = fdi.simulate("truss", seconds=20, seed=42)
+    det.calibrate(cal["inputs"], cal["outputs"][:, sel])
+    f = fdi.simulate("truss", seconds=20, seed=43, faults=["u2:8-12:0.5"])
+    run = det.monitor(f["inputs"], f["outputs"][:, sel])
+    frame = run.to_frame()
+    assert frame.index.name == "t" and np.array_equal(frame.index.to_numpy(), run.t)
+    assert np.array_equal(frame[("u1", "residual")].to_numpy(), run.residuals[:, 0])
+    assert np.array_equal(frame[("u2", "level")].to_numpy(), run.levels[:, 1])
+    assert set(frame["u2"].columns) >= {"residual", "level", "threshold", "alarm", "delivered"}
+    alarms = run.alarms_frame()
+    mine = alarms[alarms["source"] == "actuator"]
+    assert list(mine["name"]) == ["u2"], alarms
+    a = run.alarms["actuators"][1]["alarms"][0]
+    row = mine.iloc[0]
+    assert row["start"] == a["start"] and row["delivered"] == a["delivered"] and row["kind"] == a["kind"]
+    # The alarm state is on exactly over the alarm.
+    on = frame[("u2", "alarm")].to_numpy()
+    assert np.array_equal(on, (run.t >= a["start"]) & (run.t <= a["end"]))
+    assert not frame[("u1", "alarm")].any()
+    assert frame[("u2", "threshold")].iloc[0] == run.alarms["actuators"][1]["threshold"]
