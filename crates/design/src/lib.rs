@@ -613,6 +613,20 @@ pub fn design(
             params.min_contrast
         )));
     }
+    params
+        .calibration
+        .validate()
+        .map_err(|e| DesignError::BadParameter(e.to_string()))?;
+    for (what, list) in [
+        ("observer orders", &params.observer_order_list),
+        ("model orders", &params.order_list),
+    ] {
+        if list.as_ref().is_some_and(Vec::is_empty) {
+            return Err(DesignError::BadParameter(format!(
+                "an empty list of {what}: give at least one, or none for the ladder"
+            )));
+        }
+    }
     // Checked before any work: the records' shapes and the split.
     split(records, params.holdout)?;
     let (names_in, names_out) = (inputs.clone(), outputs.clone());
@@ -1137,6 +1151,40 @@ impl Hankel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bad_settings_are_refused_before_any_work() {
+        let (u, y) = (vec![0.0; 1000], vec![0.0; 1000]);
+        let (ins, outs): (Vec<&[f64]>, Vec<&[f64]>) = (vec![&u], vec![&y]);
+        let rec = IoRecord {
+            inputs: &ins,
+            outputs: &outs,
+        };
+        let run = |params: DesignParams| {
+            design(&[rec], 0.01, vec!["u1".into()], vec!["y1".into()], &params)
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default()
+        };
+        let e = run(DesignParams {
+            calibration: CalibrationParams {
+                false_alarm_rate: -1.0,
+                ..Default::default()
+            },
+            ..Default::default()
+        });
+        assert!(e.contains("false-alarm rate -1 must be a positive"), "{e}");
+        let e = run(DesignParams {
+            order_list: Some(Vec::new()),
+            ..Default::default()
+        });
+        assert!(e.contains("an empty list of model orders"), "{e}");
+        let e = run(DesignParams {
+            observer_order_list: Some(Vec::new()),
+            ..Default::default()
+        });
+        assert!(e.contains("an empty list of observer orders"), "{e}");
+    }
 
     #[test]
     fn ladders() {

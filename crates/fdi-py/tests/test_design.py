@@ -34,3 +34,11 @@ def test_design_refuses_a_record_with_no_information():
     # And on the contrast, when asked for a minimum.
     with pytest.raises(fdi.FdiError, match="contrast.*min_contrast"):
         fdi.design(u, y, 0.001, observer_orders=[10], orders=[4, 6], min_contrast=10.0)
+
+
+def test_settings_are_checked_before_any_search():
+    h = fdi.simulate("truss", seconds=10, seed=21)
+    with pytest.raises(fdi.FdiError, match="false-alarm rate -1"):
+        fdi.design(h["inputs"], h["outputs"], h["dt"], false_alarm_rate=-1)
+    with pytest.raises(fdi.FdiError, match="an empty list of model orders"):
+        fdi.design(h["inputs"], h["outputs"], h["dt"], orders=[])

@@ -82,31 +82,8 @@ pub fn calibrate(
     records: &[Vec<Vec<f64>>],
     params: &CalibrationParams,
 ) -> Result<Calibration, CalibrationError> {
+    params.validate()?;
     let w = params.window;
-    if !(1..=MAX_WINDOW).contains(&w) {
-        return Err(CalibrationError::BadParameter(format!(
-            "window = {w} samples is outside 1..={MAX_WINDOW}"
-        )));
-    }
-    if let Some(hold) = params.hold {
-        if !(1..=MAX_WINDOW).contains(&hold) {
-            return Err(CalibrationError::BadParameter(format!(
-                "hold = {hold} samples is outside 1..={MAX_WINDOW}"
-            )));
-        }
-    }
-    if !(params.false_alarm_rate.is_finite() && params.false_alarm_rate > 0.0) {
-        return Err(CalibrationError::BadParameter(format!(
-            "false-alarm rate {} must be a positive number per hour",
-            params.false_alarm_rate
-        )));
-    }
-    if !(params.release > 0.0 && params.release <= 1.0) {
-        return Err(CalibrationError::BadParameter(format!(
-            "release {} must be in (0, 1]",
-            params.release
-        )));
-    }
     let r = det.actuators.len();
     let samples: usize = records
         .iter()

@@ -4,6 +4,7 @@
 
 use crate::delivered::DeliveredCalibration;
 use crate::health::HealthLimits;
+use crate::stats::MAX_WINDOW;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -70,6 +71,39 @@ pub struct ActuatorCalibration {
     pub dof: f64,
     /// Largest windowed RMS on the healthy records.
     pub calibration_max: f64,
+}
+
+impl CalibrationParams {
+    /// Checks the settings (window and hold within `1..=crate::stats::MAX_WINDOW`, a positive false-alarm
+    /// rate, a release in `(0, 1]`) before any work.
+    pub fn validate(&self) -> Result<(), CalibrationError> {
+        let w = self.window;
+        if !(1..=MAX_WINDOW).contains(&w) {
+            return Err(CalibrationError::BadParameter(format!(
+                "window = {w} samples is outside 1..={MAX_WINDOW}"
+            )));
+        }
+        if let Some(hold) = self.hold {
+            if !(1..=MAX_WINDOW).contains(&hold) {
+                return Err(CalibrationError::BadParameter(format!(
+                    "hold = {hold} samples is outside 1..={MAX_WINDOW}"
+                )));
+            }
+        }
+        if !(self.false_alarm_rate.is_finite() && self.false_alarm_rate > 0.0) {
+            return Err(CalibrationError::BadParameter(format!(
+                "false-alarm rate {} must be a positive number per hour",
+                self.false_alarm_rate
+            )));
+        }
+        if !(self.release > 0.0 && self.release <= 1.0) {
+            return Err(CalibrationError::BadParameter(format!(
+                "release {} must be in (0, 1]",
+                self.release
+            )));
+        }
+        Ok(())
+    }
 }
 
 /// Why a calibration cannot be made.
