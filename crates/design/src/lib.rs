@@ -1091,13 +1091,8 @@ fn design_about(
         no_delivered: built.no_delivered,
         sensitivity,
         max_detection_time,
-        outputs: outputs::OutputChoice {
-            coherence: Vec::new(),
-            weak: Vec::new(),
-            tried: Vec::new(),
-            kept: 0,
-            reason: String::new(),
-        },
+        // Filled in by `design_sets`, which knows the sets tried.
+        outputs: outputs::OutputChoice::default(),
     })
 }
 

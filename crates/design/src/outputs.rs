@@ -55,7 +55,7 @@ pub struct OutputSet {
 }
 
 /// Which outputs the detector uses, and why.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct OutputChoice {
     /// Every output's coherence with the inputs, in the order given (empty when the records
     /// are too short to tell).

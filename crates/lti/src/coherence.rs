@@ -144,7 +144,9 @@ pub fn coherence(records: &[IoRecord<'_>], params: &CoherenceParams) -> Option<C
             .map(|(v, w)| c64::new((v - m) * w, 0.0))
             .collect();
         fft.process(&mut buf);
-        buf[1..=bins].to_vec()
+        buf.truncate(bins + 1);
+        buf.remove(0);
+        buf
     };
     for (rec, &len) in records.iter().zip(&lens) {
         for s in 0..segments_in(len, l) {
