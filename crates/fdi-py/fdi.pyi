@@ -52,6 +52,9 @@ class Model:
     """The channels' means the model was identified about (None with keep_offsets=True)."""
     coherence: Optional[dict[str, float]]
     """Each output's coherence with the inputs: the share of its energy they explain."""
+    timings: Optional[dict[str, float]]
+    """Where fdi.identify's time went: stage -> wall-clock seconds, in order (None unless
+    identified here; not part of the model or ==)."""
     def save(self, path: Path) -> None: ...
     @staticmethod
     def load(path: Path) -> "Model": ...
@@ -194,6 +197,9 @@ class Design:
     """The output sets searched: outputs, score (None: no detector), failed."""
     dropped_outputs: list[str]
     outputs_reason: str
+    timings: dict[str, float]
+    """Where the search's time went: stage -> wall-clock seconds, in order; each
+    candidate's own time is its "seconds"."""
 
 def identify(
     inputs: Records,

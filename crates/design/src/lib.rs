@@ -164,6 +164,9 @@ pub struct Candidate {
     pub unstable: usize,
     /// Why the candidate could not be scored, if it could not.
     pub failed: Option<String>,
+    /// Wall-clock seconds its scoring took (realization, synthesis, residuals on the
+    /// held-out records): a measurement of this run, in no file.
+    pub seconds: f64,
 }
 
 /// How the healthy data were split.
@@ -240,6 +243,13 @@ pub struct Design {
     pub max_detection_time: f64,
     /// The outputs the detector uses, and why ([`outputs`]).
     pub outputs: outputs::OutputChoice,
+    /// Where the time went ([`lti::timing`]): `spikes`, `coherence`, `decimate`, OKID's
+    /// `okid gram`, `okid solve` and `okid markov` and the `era factor` of every observer
+    /// order, `score` (the candidates, counted; on several threads, so less than the sum of
+    /// their [`Candidate::seconds`]), the `winner: ...` identification and the `detector`
+    /// (equations, banks, calibration, sensitivity); summed over the output sets tried. A
+    /// measurement of this run, in no file.
+    pub timings: lti::timing::Timings,
 }
 
 /// The words of [`DesignError::Undetectable`].
@@ -464,7 +474,26 @@ impl Scorer<'_> {
         Ok((res, sig))
     }
 
+    /// The candidate of order `n` from `h`, scored, with the seconds it took.
     fn score(
+        &self,
+        h: &Hankel,
+        n: usize,
+        l: usize,
+        horizon: Option<usize>,
+        rel_tol: f64,
+    ) -> Result<Candidate, Candidate> {
+        let start = std::time::Instant::now();
+        let timed = |mut c: Candidate| {
+            c.seconds = start.elapsed().as_secs_f64();
+            c
+        };
+        self.score_untimed(h, n, l, horizon, rel_tol)
+            .map(timed)
+            .map_err(timed)
+    }
+
+    fn score_untimed(
         &self,
         h: &Hankel,
         n: usize,
@@ -487,6 +516,7 @@ impl Scorer<'_> {
             score: 0.0,
             unstable: 0,
             failed: None,
+            seconds: 0.0,
         };
         let model = match StateSpace::new(
             real.a.clone(),
@@ -630,12 +660,21 @@ pub fn design(
     // Checked before any work: the records' shapes and the split.
     split(records, params.holdout)?;
     let (names_in, names_out) = (inputs.clone(), outputs.clone());
+    let start = std::time::Instant::now();
     sysid::with_spikes(
         records,
         &names_in,
         &names_out,
         params.repair_spikes,
-        |fixed, reports| design_sets(fixed, dt, inputs, outputs, params, reports),
+        |fixed, reports| {
+            let found = start.elapsed().as_secs_f64();
+            let mut d = design_sets(fixed, dt, inputs, outputs, params, reports)?;
+            let mut timings = lti::timing::Timings::new();
+            timings.add("spikes", found, 1);
+            timings.merge("", &d.timings);
+            d.timings = timings;
+            Ok(d)
+        },
     )
 }
 
@@ -649,7 +688,8 @@ fn design_sets(
     params: &DesignParams,
     spikes: Vec<sysid::SpikeReport>,
 ) -> Result<Design, DesignError> {
-    let coherence = files::coherence::of(records, &outputs);
+    let mut timings = lti::timing::Timings::new();
+    let coherence = timings.time("coherence", || files::coherence::of(records, &outputs));
     let weak = match params.weak_outputs {
         outputs::WeakOutputs::Try => outputs::weak(&coherence),
         outputs::WeakOutputs::Keep => Vec::new(),
@@ -679,6 +719,9 @@ fn design_sets(
             spikes.clone(),
         ));
     }
+    for d in results.iter().flatten() {
+        timings.merge("", &d.timings);
+    }
     let tried: Vec<outputs::OutputSet> = sets
         .iter()
         .zip(&results)
@@ -706,6 +749,7 @@ fn design_sets(
         s.outputs_reason = (choice.tried.len() > 1).then(|| choice.reason.clone());
     }
     d.outputs = choice;
+    d.timings = timings;
     Ok(d)
 }
 
@@ -754,12 +798,15 @@ fn design_on(
                 lti::offsets::centred(io, |c| f(c))
             }
         };
+    let start = std::time::Instant::now();
+    let mut decimated = None;
     let mut d = if k == 1 {
         centre(records, &mut |c| {
             design_about(c, dt, inputs.clone(), outputs.clone(), params, &about)
         })
     } else {
         sysid::with_decimated(records, k, |down| {
+            decimated = Some(start.elapsed().as_secs_f64());
             centre(down, &mut |c| {
                 design_about(
                     c,
@@ -773,6 +820,12 @@ fn design_on(
         })
     }?;
     d.identified.spikes = spikes;
+    if let Some(secs) = decimated {
+        let mut timings = lti::timing::Timings::new();
+        timings.add("decimate", secs, 1);
+        timings.merge("", &d.timings);
+        d.timings = timings;
+    }
     Ok(d)
 }
 
@@ -820,12 +873,20 @@ fn design_about(
     };
     let mut candidates: Vec<Candidate> = Vec::new();
     let mut failures: Vec<String> = Vec::new();
+    let mut timings = lti::timing::Timings::new();
+    // The wall clock of the candidates scored, from `candidates.len()` before and after.
+    let scored = |timings: &mut lti::timing::Timings, start: std::time::Instant, n: usize| {
+        timings.add("score", start.elapsed().as_secs_f64(), n);
+    };
     // Per observer order: the factored Hankel matrix, kept for the refinement.
     let mut factored: Vec<(usize, Hankel)> = Vec::new();
     for &l in &observer_orders {
         let blocks = hankel_blocks(l, params.max_order, q, r);
         let (fit, markov) = match markov_for(&ident, l, blocks, params.initial_state) {
-            Ok(m) => m,
+            Ok(m) => {
+                timings.merge("", &m.0.timings);
+                m
+            }
             Err(e) => {
                 failures.push(format!("observer order {l}: {e}"));
                 continue;
@@ -836,7 +897,10 @@ fn design_about(
             continue;
         }
         let max_n = (blocks * q.min(r)).min(params.max_order);
-        let f = match era::Factored::new(&markov, blocks, blocks, Some(max_n)) {
+        let factor = timings.time("era factor", || {
+            era::Factored::new(&markov, blocks, blocks, Some(max_n))
+        });
+        let f = match factor {
             Ok(f) => f,
             Err(e) => {
                 failures.push(format!("observer order {l}: {e}"));
@@ -852,7 +916,9 @@ fn design_about(
             None => order_ladder(f.max_order()),
         };
         let f = Hankel { f, fit };
+        let start = std::time::Instant::now();
         candidates.extend(score_orders(&scorer, &f, l, &orders, None));
+        scored(&mut timings, start, orders.len());
         factored.push((l, f));
     }
     let best_of = |c: &[Candidate]| -> Option<usize> {
@@ -876,6 +942,8 @@ fn design_about(
         candidates[first_best].order,
     );
     if let Some((_, f)) = factored.iter().find(|(l, _)| *l == bl) {
+        let start = std::time::Instant::now();
+        let before = candidates.len();
         let tried: Vec<usize> = candidates
             .iter()
             .filter(|c| c.observer_order == bl)
@@ -929,6 +997,7 @@ fn design_about(
             })
             .collect();
         candidates.extend(tol_cands);
+        scored(&mut timings, start, candidates.len() - before);
     }
     let best = best_of(&candidates).unwrap_or(first_best);
     let top = candidates[best].score;
@@ -962,6 +1031,7 @@ fn design_about(
             markov: &h.fit,
             factored: Some(&h.f),
         });
+    let start = std::time::Instant::now();
     let identified = sysid::identify_with(
         &recs,
         dt,
@@ -983,8 +1053,16 @@ fn design_about(
         },
         computed,
     )?;
+    let winner = start.elapsed().as_secs_f64();
     let op = about.operating_point.clone();
     let mut identified = identified;
+    timings.merge("winner: ", &identified.timings);
+    // The stages above add up to less than the whole: what is left is the winner's own.
+    let staged = identified.timings.total();
+    if winner > staged {
+        timings.add("winner: other", winner - staged, 1);
+    }
+    let start = std::time::Instant::now();
     identified.operating_point = op.clone();
     identified.resampled_from = about.resample.map(|r| (r.factor, r.record_dt));
     // The winner's detector by the one path every front end takes (equations, sensor banks,
@@ -1064,6 +1142,7 @@ fn design_about(
             b.horizon
         )
     };
+    timings.add("detector", start.elapsed().as_secs_f64(), 1);
     detector.design = Some(DesignSettings {
         observer_order: win.observer_order,
         order: win.order,
@@ -1093,6 +1172,7 @@ fn design_about(
         max_detection_time,
         // Filled in by `design_sets`, which knows the sets tried.
         outputs: outputs::OutputChoice::default(),
+        timings,
     })
 }
 
@@ -1108,6 +1188,7 @@ fn failed(l: usize, n: usize, p: usize, why: String) -> Candidate {
         score: 0.0,
         unstable: 0,
         failed: Some(why),
+        seconds: 0.0,
     }
 }
 

@@ -15,7 +15,7 @@ pub struct Cli {
     #[arg(long, short, global = true, display_order = 1000)]
     pub quiet: bool,
     /// More diagnostics (condition numbers, singular values used, whiteness of the
-    /// observer's prediction error).
+    /// observer's prediction error, the wall-clock time of each stage).
     #[arg(long, short, global = true, action = clap::ArgAction::Count, display_order = 1001)]
     pub verbose: u8,
     #[command(subcommand)]

@@ -390,6 +390,7 @@ pub fn design(d: &design::Design) {
         "score = the worst actuator's contrast RMS(signature) / RMS(residual) on the held-out healthy data: how many times its healthy level a total failure would show"
     );
     let names = &d.detector.inputs;
+    let all = crate::progress::verbose();
     let row = |c: &design::Candidate, mark: &str| {
         let contrast: Vec<String> = c.contrast.iter().map(|v| format!("{v:.1}")).collect();
         println!(
@@ -403,6 +404,7 @@ pub fn design(d: &design::Design) {
             c.alpha,
             match &c.failed {
                 Some(why) => format!("failed: {why}"),
+                None if all => format!("{}  ({:.2} s)", contrast.join(" / "), c.seconds),
                 None => contrast.join(" / "),
             }
         );
@@ -417,7 +419,6 @@ pub fn design(d: &design::Design) {
         "Hankel",
         names.join(" / ")
     );
-    let all = crate::progress::verbose();
     let mut orders: Vec<usize> = d.candidates.iter().map(|c| c.observer_order).collect();
     orders.sort_unstable();
     orders.dedup();
@@ -645,4 +646,22 @@ pub fn spikes(reports: &[sysid::SpikeReport], dt: f64) {
             );
         }
     }
+}
+
+/// Where the time of `what` went, stage by stage (`-v`), on standard error: a measurement of
+/// this run, never in a file.
+pub fn timings(what: &str, t: &lti::timing::Timings) {
+    if t.is_empty() {
+        return;
+    }
+    eprintln!("{what}: wall-clock time by stage");
+    for s in &t.stages {
+        let count = if s.count > 1 {
+            format!(" ({} runs)", s.count)
+        } else {
+            String::new()
+        };
+        eprintln!("  {:<28} {:>9.3} s{count}", s.name, s.seconds);
+    }
+    eprintln!("  {:<28} {:>9.3} s", "all stages", t.total());
 }

@@ -695,3 +695,94 @@ fn from_rest_fits_every_sample() {
     assert_eq!(rest["initial_state"], "rest");
     assert_eq!(rest["equations"], rows);
 }
+
+#[test]
+fn verbose_runs_say_where_the_time_went() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (seed, out) in [("1", "h1.csv"), ("2", "h2.csv")] {
+        fdi_ok(
+            &[
+                "simulate",
+                "smd",
+                "--seconds",
+                "100",
+                "--noise",
+                "0.01",
+                "--seed",
+                seed,
+                "--out",
+                out,
+            ],
+            d,
+        );
+    }
+    let quiet = fdi_ok(&with_io(&["identify", "h1.csv"], &["--out", "m.json"]), d);
+    assert!(
+        !stderr(&quiet).contains("time by stage"),
+        "{}",
+        stderr(&quiet)
+    );
+    let plain = std::fs::read(d.join("m.json")).unwrap();
+    let o = fdi_ok(
+        &with_io(&["identify", "h1.csv"], &["--out", "m.json", "-v"]),
+        d,
+    );
+    let err = stderr(&o);
+    assert!(err.contains("identify: wall-clock time by stage"), "{err}");
+    for stage in [
+        "okid gram",
+        "okid solve",
+        "era factor",
+        "era sweep",
+        "era realize",
+        "fit",
+        "all stages",
+    ] {
+        assert!(
+            err.lines()
+                .any(|l| l.trim_start().starts_with(stage) && l.ends_with(" s")),
+            "no {stage} line in {err}"
+        );
+    }
+    // A measurement, in no file: the model is the same with and without -v.
+    assert!(
+        std::fs::read(d.join("m.json")).unwrap() == plain,
+        "-v changed the model file"
+    );
+    let o = fdi_ok(
+        &with_io(
+            &["design", "h1.csv", "h2.csv"],
+            &[
+                "--observer-orders",
+                "8,12",
+                "--orders",
+                "6,8",
+                "--out",
+                "d.json",
+                "-v",
+            ],
+        ),
+        d,
+    );
+    let err = stderr(&o);
+    assert!(err.contains("design: wall-clock time by stage"), "{err}");
+    let score = err
+        .lines()
+        .find(|l| l.trim_start().starts_with("score "))
+        .unwrap_or_else(|| panic!("no score line in {err}"));
+    // Two observer orders times two orders, then the refinement's horizons and cut-offs.
+    let runs: usize = score
+        .split('(')
+        .nth(1)
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no count in {score:?}"));
+    assert!(runs >= 4, "{score}");
+    assert!(err.contains("(2 runs)"), "two OKID fits: {err}");
+    assert!(err.contains("winner: era sweep"), "{err}");
+    // With -v every candidate's row ends with its own time.
+    let out = String::from_utf8_lossy(&o.stdout);
+    let timed = out.lines().filter(|l| l.ends_with(" s)")).count();
+    assert!(timed >= 4, "{out}");
+}

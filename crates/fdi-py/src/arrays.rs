@@ -503,3 +503,12 @@ pub fn warn(py: Python<'_>, message: &str) -> PyResult<()> {
         .call_method1("warn", (message, category, 1))?;
     Ok(())
 }
+
+/// Stage timings ([`lti::timing`]) as a dict from stage to wall-clock seconds, in order.
+pub fn timings<'py>(py: Python<'py>, t: &lti::timing::Timings) -> PyResult<Bound<'py, PyAny>> {
+    let d = pyo3::types::PyDict::new(py);
+    for s in &t.stages {
+        d.set_item(&s.name, s.seconds)?;
+    }
+    Ok(d.into_any())
+}

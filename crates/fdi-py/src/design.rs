@@ -17,7 +17,7 @@ pub struct Design {
     pub model: Py<Model>,
     /// Every candidate scored: dicts with `observer_order`, `order`, `alpha`, `beta`,
     /// `horizon`, `rel_tol`, `contrast` (per actuator), `score` (the worst actuator's),
-    /// `unstable` and `failed`.
+    /// `unstable`, `failed` and `seconds` (the wall-clock time its scoring took).
     pub candidates: Py<PyAny>,
     /// Index of the winner in `candidates`.
     pub chosen: usize,
@@ -46,6 +46,11 @@ pub struct Design {
     pub dropped_outputs: Vec<String>,
     /// Why these outputs, in words.
     pub outputs_reason: String,
+    /// Where the search's time went: a dict from stage (``"okid gram"``, ``"era factor"``,
+    /// ``"score"``, ``"winner: era sweep"``, ``"detector"``, ...) to wall-clock seconds, in
+    /// the order the stages ran; each candidate's own time is its ``"seconds"``. A measurement
+    /// of this run, not part of the detector.
+    pub timings: Py<PyAny>,
 }
 
 #[pymethods]
@@ -180,6 +185,7 @@ pub fn design(
         coherence.set_item(&c.output, c.explained)?;
     }
     Ok(Design {
+        timings: arrays::timings(py, &d.timings)?.unbind(),
         coherence: coherence.into_any().unbind(),
         outputs_tried: arrays::to_python(py, &d.outputs.tried)?.unbind(),
         dropped_outputs: d.outputs.dropped(),
@@ -194,12 +200,7 @@ pub fn design(
         best: d.best,
         identified_on: d.split.identified_on(),
         scored_on: d.split.scored_on(),
-        model: Py::new(
-            py,
-            Model {
-                file: d.identified.model_file(),
-            },
-        )?,
+        model: Py::new(py, Model::of(d.identified.model_file()))?,
         detector: Py::new(
             py,
             Detector {

@@ -15,9 +15,19 @@ use std::path::PathBuf;
 #[pyclass(module = "fdi", frozen)]
 pub struct Model {
     pub file: ModelFile,
+    /// Where identification's time went, when this object was identified here.
+    pub timings: Option<lti::timing::Timings>,
 }
 
 impl Model {
+    /// The model of `file`, with no timings.
+    pub fn of(file: ModelFile) -> Self {
+        Self {
+            file,
+            timings: None,
+        }
+    }
+
     /// The identification metadata, if the model was identified.
     fn identification(&self) -> Option<&serde_json::Value> {
         self.file.extra.get("identification")
@@ -26,6 +36,18 @@ impl Model {
 
 #[pymethods]
 impl Model {
+    /// Where `fdi.identify`'s time went: a dict from stage (``"okid gram"``,
+    /// ``"okid solve"``, ``"era factor"``, ``"era sweep"``, ...) to wall-clock seconds, in
+    /// the order the stages ran; ``None`` for a model loaded, built or unpickled. A
+    /// measurement of that run: not part of the model, its file or ``==``.
+    #[getter]
+    fn timings<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.timings
+            .as_ref()
+            .map(|t| arrays::timings(py, t))
+            .transpose()
+    }
+
     /// The state matrix `A` (n x n).
     #[getter]
     fn a<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
@@ -192,9 +214,7 @@ impl Model {
     /// `Model.save`).
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<Model> {
-        Ok(Model {
-            file: ModelFile::read(&path).map_err(fail)?,
-        })
+        Ok(Model::of(ModelFile::read(&path).map_err(fail)?))
     }
 
     /// A model from its matrices (Eq. 1). `d` may be `None` (zero); names default to
@@ -224,9 +244,7 @@ impl Model {
         let inputs = arrays::names(inputs, b.ncols(), "u", "inputs")?;
         let outputs = arrays::names(outputs, c.nrows(), "y", "outputs")?;
         let model = StateSpace::new(a, b, c, d, dt, inputs, outputs).map_err(fail)?;
-        Ok(Model {
-            file: ModelFile::new(model),
-        })
+        Ok(Model::of(ModelFile::new(model)))
     }
 
     /// The outputs (N x q) of the model driven by `inputs` (N x r) from the state `x0`
@@ -271,9 +289,9 @@ impl Model {
     /// A model from the model file's JSON text (what `to_json` and `fdi identify` write).
     #[staticmethod]
     fn from_json(text: &str) -> PyResult<Model> {
-        Ok(Model {
-            file: ModelFile::from_json(text, std::path::Path::new("<json text>")).map_err(fail)?,
-        })
+        Ok(Model::of(
+            ModelFile::from_json(text, std::path::Path::new("<json text>")).map_err(fail)?,
+        ))
     }
 
     /// Pickling (multiprocessing, joblib, dask, `copy.deepcopy`) through the model file's
@@ -406,6 +424,7 @@ pub fn identify(
     }
     Ok(Model {
         file: id.model_file(),
+        timings: Some(id.timings),
     })
 }
 

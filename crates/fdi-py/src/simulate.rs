@@ -191,14 +191,6 @@ pub fn simulate<'py>(
     if let Some(structure) = &sim.structure {
         out.set_item("structure", arrays::to_python(py, structure)?)?;
     }
-    out.set_item(
-        "model",
-        Py::new(
-            py,
-            Model {
-                file: ModelFile::new(model),
-            },
-        )?,
-    )?;
+    out.set_item("model", Py::new(py, Model::of(ModelFile::new(model)))?)?;
     Ok(out)
 }

@@ -14,6 +14,14 @@ def test_design_from_one_record_finds_every_failure():
     assert det.calibrated and np.all(det.contrast > 20)
     assert out.model.order == out.candidates[out.chosen]["order"]
     assert out.scored_on.startswith("record 1, samples")
+    # Where the search's time went: OKID, ERA, the candidates, the winner, the detector.
+    stages = list(out.timings)
+    for stage in ["okid gram", "era factor", "score", "detector"]:
+        assert stage in stages, stages
+    assert stages.index("okid gram") < stages.index("score") < stages.index("detector")
+    assert all(v >= 0 for v in out.timings.values())
+    assert all(c["seconds"] >= 0 for c in out.candidates)
+    assert sum(c["seconds"] for c in out.candidates) > 0
     f = fdi.simulate("truss", seconds=50, seed=22, faulty=True)
     run = det.monitor(f["inputs"], f["outputs"][:, sel])
     starts = {a["name"]: [a2["start"] for a2 in a["alarms"]] for a in run.alarms["actuators"]}

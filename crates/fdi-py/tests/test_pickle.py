@@ -36,6 +36,17 @@ def test_models_and_detectors_pickle_and_compare_by_content(built):
         fdi.Detector.from_json('{"dt": 0.001}')
 
 
+def test_timings_are_a_measurement_not_part_of_the_model(built):
+    model, _ = built
+    t = model.timings
+    assert list(t)[:2] == ["spikes", "offsets"], list(t)
+    for stage in ["okid gram", "okid solve", "era factor", "era realize", "fit"]:
+        assert stage in t and t[stage] >= 0, t
+    back = pickle.loads(pickle.dumps(model))
+    assert back.timings is None and back == model
+    assert fdi.Model.from_json(model.to_json()).timings is None
+
+
 def _alarms(args):
     det, seed = args
     rec = fdi.simulate("truss", seconds=12, seed=seed, faults=["u2:6-9:0.5"])

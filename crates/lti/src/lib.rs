@@ -52,6 +52,7 @@ pub mod search;
 pub mod spikes;
 mod statespace;
 pub mod threads;
+pub mod timing;
 mod view;
 pub mod zoh;
 

@@ -478,6 +478,7 @@ fn check(records: &[IoRecord<'_>]) -> Result<(usize, usize), OkidError> {
 /// The fitted observer: `D` and `Ybar1_j`, `Ybar2_j` for `j = 1..l`.
 #[derive(Debug, Clone)]
 pub(crate) struct Fit {
+    pub timings: lti::timing::Timings,
     pub d: Mat<f64>,
     pub ybar1: Vec<Mat<f64>>,
     pub ybar2: Vec<Mat<f64>>,

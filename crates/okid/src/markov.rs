@@ -14,6 +14,10 @@ pub struct Markov {
     ybar2: Vec<Mat<f64>>,
     /// How the fit went.
     pub diagnostics: Diagnostics,
+    /// Where its time went: `okid gram` (the Gram matrix of the regressors), `okid solve`
+    /// (its factorization, condition estimate and solve) and `okid markov` (the prediction
+    /// errors and their whiteness); not part of the result, so not compared.
+    pub timings: lti::timing::Timings,
 }
 
 impl Markov {
@@ -25,6 +29,7 @@ impl Markov {
         lags: usize,
         records: &[IoRecord<'_>],
     ) -> Self {
+        let start = std::time::Instant::now();
         let errors = prediction_errors(records, &fit, r, q, l);
         let mut prediction_error = Vec::with_capacity(q);
         let mut whiteness_max = Vec::with_capacity(q);
@@ -78,7 +83,10 @@ impl Markov {
             whiteness_outside,
             direct_term_se,
         };
+        let mut timings = fit.timings;
+        timings.add("okid markov", start.elapsed().as_secs_f64(), 1);
         Self {
+            timings,
             d: fit.d,
             ybar1: fit.ybar1,
             ybar2: fit.ybar2,

@@ -30,7 +30,9 @@ pub(crate) fn fit(
     let w = r + q;
     let idx = regressors(r, q, l);
     let m = idx.len();
-    let g = full_gram(records, r, q, l);
+    let mut timings = lti::timing::Timings::new();
+    let g = timings.time("okid gram", || full_gram(records, r, q, l));
+    let solve_start = std::time::Instant::now();
     let pos = |(i, a): (usize, usize)| i * w + a;
     // Unit-diagonal scaling (a zero column, e.g. an output that is identically zero, is
     // left unscaled: the orthogonal solve then drops it).
@@ -109,6 +111,7 @@ pub(crate) fn fit(
             (x, Solver::Orthogonal, rank)
         }
     };
+    timings.add("okid solve", solve_start.elapsed().as_secs_f64(), 1);
     let theta = Mat::from_fn(q, m, |c, s| xs[(s, c)] / scale[s]);
     let d = Mat::from_fn(q, r, |c, j| theta[(c, j)]);
     let mut ybar1 = Vec::with_capacity(l);
@@ -128,6 +131,7 @@ pub(crate) fn fit(
         equations,
         theta,
         d_variance,
+        timings,
     })
 }
 

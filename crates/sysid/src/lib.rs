@@ -241,6 +241,12 @@ pub struct Identified {
     /// ([`lti::coherence`]): the share of its energy the inputs explain; empty when the
     /// records are too short to tell.
     pub coherence: Vec<ChannelCoherence>,
+    /// Where the time went, stage by stage ([`lti::timing`]): `spikes`, `offsets`, OKID's
+    /// `okid gram`, `okid solve` and `okid markov`, the Hankel matrix's `era factor`, the
+    /// stabilization `era sweep`, the `era realize` of the order chosen, `modes`, the
+    /// `low band: ...` identification, the simulation `fit` and the `coherence`. A
+    /// measurement of this run, in no file.
+    pub timings: lti::timing::Timings,
 }
 
 pub use files::coherence::ChannelCoherence;
@@ -534,14 +540,20 @@ pub fn identify_with(
         return identify_centred(records, dt, inputs, outputs, params, computed);
     }
     let (names_in, names_out) = (inputs.clone(), outputs.clone());
+    let start = std::time::Instant::now();
     with_spikes(
         records,
         &names_in,
         &names_out,
         params.repair_spikes,
         |fixed, reports| {
+            let found = start.elapsed().as_secs_f64();
             let mut id = identify_centred(fixed, dt, inputs, outputs, params, computed)?;
             id.spikes = reports;
+            let mut timings = lti::timing::Timings::new();
+            timings.add("spikes", found, 1);
+            timings.merge("", &id.timings);
+            id.timings = timings;
             Ok(id)
         },
     )
@@ -559,11 +571,18 @@ fn identify_centred(
     if params.keep_offsets {
         return identify_about(records, dt, inputs, outputs, params, computed);
     }
+    let start = std::time::Instant::now();
     let op = lti::offsets::OperatingPoint::of(records);
+    let mut offsets = 0.0;
     let mut id = lti::offsets::centred(records, |centred| {
+        offsets = start.elapsed().as_secs_f64();
         identify_about(centred, dt, inputs, outputs, params, computed)
     })?;
     id.operating_point = op;
+    let mut timings = lti::timing::Timings::new();
+    timings.add("offsets", offsets, 1);
+    timings.merge("", &id.timings);
+    id.timings = timings;
     Ok(id)
 }
 
@@ -600,6 +619,7 @@ fn identify_about(
         .observer_order
         .unwrap_or_else(|| okid::default_observer_order(total, r.max(1), q.max(1), params.order));
     okid::check_observer_order(l, r, q)?;
+    let mut timings = lti::timing::Timings::new();
     let (da, db) = hankel_size(l, r.max(1), q.max(1), params.order);
     let alpha = params.alpha.unwrap_or(da);
     let beta = params.beta.unwrap_or(db);
@@ -626,6 +646,7 @@ fn identify_about(
                 },
                 other => other.into(),
             })?;
+            timings.merge("", &fitted.timings);
             &fitted
         }
     };
@@ -637,7 +658,7 @@ fn identify_about(
         data_correlation: params.data_correlation,
     };
     let (real, stab) = match (params.order, params.data_correlation) {
-        (None, None) => default_realization(&ys, &era_params, dt)?,
+        (None, None) => default_realization(&ys, &era_params, dt, &mut timings)?,
         // One factorisation of the Hankel matrix for the order asked for and for the sweep
         // of the physical modes, which is independent of it.
         (Some(n), None) => {
@@ -650,14 +671,21 @@ fn identify_about(
             let f = match given {
                 Some(f) => f,
                 None => {
-                    factored = era::Factored::new(&ys, alpha, beta, Some(keep))?;
+                    factored = timings.time("era factor", || {
+                        era::Factored::new(&ys, alpha, beta, Some(keep))
+                    })?;
                     &factored
                 }
             };
-            (f.realize(n)?, sweep(f, dt)?)
+            let real = timings.time("era realize", || f.realize(n))?;
+            (real, timings.time("era sweep", || sweep(f, dt))?)
         }
-        (_, Some(_)) => (era::realize(&ys, &era_params)?, None),
+        (_, Some(_)) => (
+            timings.time("era realize", || era::realize(&ys, &era_params))?,
+            None,
+        ),
     };
+    let modes_start = std::time::Instant::now();
     let modes = era::modes(&real, dt)?;
     let mut physical_modes = stab.as_ref().map_or_else(Vec::new, |s| {
         era::physical::physical_modes(s, dt, &era::physical::PhysicalParams::default())
@@ -677,10 +705,17 @@ fn identify_about(
             })
             .map(|m| m.emac);
     }
+    timings.add("modes", modes_start.elapsed().as_secs_f64(), 1);
     let low_band = match (params.mode_band, &stab) {
-        (ModeBand::Auto, Some(_)) => {
-            merge_low_band(records, dt, &inputs, &outputs, params, &mut physical_modes)
-        }
+        (ModeBand::Auto, Some(_)) => merge_low_band(
+            records,
+            dt,
+            &inputs,
+            &outputs,
+            params,
+            &mut physical_modes,
+            &mut timings,
+        ),
         _ => None,
     };
     let n = real.order();
@@ -696,7 +731,7 @@ fn identify_about(
     let spectral_radius = model.spectral_radius();
     let diag = &markov.diagnostics;
     let sim = if spectral_radius < 1.0 {
-        Some(simulation_nrmse(&model, records))
+        Some(timings.time("fit", || simulation_nrmse(&model, records)))
     } else {
         None
     };
@@ -707,7 +742,9 @@ fn identify_about(
             observer_nrmse: diag.prediction_error[c],
         })
         .collect();
-    let coherence = files::coherence::of(records, model.outputs());
+    let coherence = timings.time("coherence", || {
+        files::coherence::of(records, model.outputs())
+    });
     Ok(Identified {
         settings: Settings {
             order: n,
@@ -746,6 +783,7 @@ fn identify_about(
         resampled_from: None,
         spikes: Vec::new(),
         coherence,
+        timings,
     })
 }
 
@@ -760,10 +798,14 @@ fn merge_low_band(
     outputs: &[String],
     params: &IdentifyParams,
     modes: &mut Vec<era::physical::PhysicalMode>,
+    timings: &mut lti::timing::Timings,
 ) -> Option<LowBand> {
     let k = low_band_factor(records)?;
     let dt_low = dt * k as f64;
+    let start = std::time::Instant::now();
+    let mut decimated = 0.0;
     let low = with_decimated(records, k, |down| {
+        decimated = start.elapsed().as_secs_f64();
         identify(
             down,
             dt_low,
@@ -779,6 +821,10 @@ fn merge_low_band(
             },
         )
     });
+    timings.add("low band: decimate", decimated, 1);
+    if let Ok(low) = &low {
+        timings.merge("low band: ", &low.timings);
+    }
     // The records' own rate is identified already; a low band that cannot be is left out.
     let low = low.ok()?;
     let below = LOW_BAND_USE * 0.5 / dt_low;
@@ -848,30 +894,35 @@ fn default_realization(
     ys: &[faer::Mat<f64>],
     params: &EraParams,
     dt: f64,
+    timings: &mut lti::timing::Timings,
 ) -> Result<(era::Realization, Option<era::stabilization::Stabilization>), SysidError> {
     let (alpha, beta) = (params.alpha.unwrap_or(1), params.beta.unwrap_or(1));
-    let f = era::Factored::new(ys, alpha, beta, Some(MAX_DEFAULT_ORDER))?;
+    let f = timings.time("era factor", || {
+        era::Factored::new(ys, alpha, beta, Some(MAX_DEFAULT_ORDER))
+    })?;
     let s = &f.singular_values;
     let cliff = era::rounding_cliff(s);
     if let Some(n) = cliff.filter(|&n| n > f.max_order()) {
         // Noise-free data of more states than the sweep factors: realized on their own.
-        let real = era::realize(
-            ys,
-            &EraParams {
-                order: Some(n),
-                ..params.clone()
-            },
-        )?;
+        let real = timings.time("era realize", || {
+            era::realize(
+                ys,
+                &EraParams {
+                    order: Some(n),
+                    ..params.clone()
+                },
+            )
+        })?;
         return Ok((real, None));
     }
-    let stab = sweep(&f, dt)?;
+    let stab = timings.time("era sweep", || sweep(&f, dt))?;
     let n = cliff.unwrap_or_else(|| {
         let fallback = era::choose_order(s).clamp(1, f.max_order().max(1));
         stab.as_ref()
             .and_then(|st| era::choose_order_stable(st, 0.9))
             .unwrap_or(fallback)
     });
-    Ok((f.realize(n)?, stab))
+    Ok((timings.time("era realize", || f.realize(n))?, stab))
 }
 
 /// The stabilization diagram of the default sweep ([`order_sweep`] to what `f` factors, at

@@ -218,3 +218,52 @@ fn reusing_the_fit_and_the_factorization_changes_nothing() {
     let err = with(Some(&full), &fit_at(10)).unwrap_err();
     assert!(err.to_string().contains("observer order 10"), "{err}");
 }
+
+#[test]
+fn every_stage_is_timed_in_order_and_the_stages_fit_in_the_whole() {
+    let model = smd::model(Output::Displacement);
+    let rec = record(&model, 99.9, 0.01, 3, false);
+    // The default chain: order chosen by the sweep, the low band, the fit, the coherence.
+    let start = std::time::Instant::now();
+    let id = identify_smd(&rec, &IdentifyParams::default());
+    let wall = start.elapsed().as_secs_f64();
+    let names: Vec<&str> = id.timings.stages.iter().map(|s| s.name.as_str()).collect();
+    let order = [
+        "spikes",
+        "offsets",
+        "okid gram",
+        "okid solve",
+        "okid markov",
+        "era factor",
+        "era sweep",
+        "era realize",
+        "modes",
+        "fit",
+        "coherence",
+    ];
+    let mut at = 0;
+    for stage in order {
+        let k = names
+            .iter()
+            .position(|n| *n == stage)
+            .unwrap_or_else(|| panic!("no stage {stage} in {names:?}"));
+        assert!(k >= at, "{stage} out of order in {names:?}");
+        at = k;
+    }
+    for s in &id.timings.stages {
+        assert!(s.seconds >= 0.0 && s.seconds.is_finite(), "{s:?}");
+        assert_eq!(s.count, 1, "{s:?}");
+    }
+    // The stages do not overlap: together they take no longer than the call.
+    let total = id.timings.total();
+    assert!(
+        total <= wall * 1.01 + 1e-3,
+        "stages {total} s > call {wall} s"
+    );
+    // And most of the call is in them (the rest: copies and checks between stages).
+    assert!(total >= 0.5 * wall, "stages {total} s of a {wall} s call");
+    // A model asked for at an order: no sweep choosing it, the same stages otherwise.
+    let at6 = identify_smd(&rec, &order6());
+    assert!(at6.timings.seconds("era realize").is_some());
+    assert!(at6.timings.seconds("okid gram").is_some());
+}

@@ -102,6 +102,9 @@ fn run_on(args: &DesignArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()>
         Err(e) => return Err(e).with_context(|| format!("designing a detector from {files}")),
     };
     crate::report::design(&d);
+    if crate::progress::verbose() {
+        crate::report::timings("design", &d.timings);
+    }
     if let Some(s) = &d.sensitivity {
         crate::report::sensitivity(s, d.max_detection_time);
     }

@@ -85,6 +85,7 @@ fn identify_on(
     crate::report::identification(&id);
     if crate::progress::verbose() {
         crate::report::identification_details(&id);
+        crate::report::timings("identify", &id.timings);
     }
     if let Some(unstable) = id.instability() {
         let message = crate::words::instability(&unstable);
