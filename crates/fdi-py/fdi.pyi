@@ -163,7 +163,8 @@ class Detector:
     ) -> Monitored:
         """inputs/outputs: arrays in the detector's channel order, or DataFrames whose columns
         are taken by name; t: seconds, a DatetimeIndex (seconds from its first stamp) or
-        timedeltas."""
+        timedeltas. A NaN output is a dropout of that sensor (as in Stream.push: the
+        detectors that use it pause; a sensor alarm of kind "dropout"); a NaN input raises."""
     def stream(
         self, *, t0: float = 0.0, drift: bool = True, drift_range: float = 0.05
     ) -> Stream: ...

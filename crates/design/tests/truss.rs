@@ -150,6 +150,7 @@ fn run(case: &Case, set: char, seeds: [u64; 4]) {
 
 /// The project's truss at its defaults (400 Hz band, 1% noise), sets A, B, C.
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn design_on_the_truss_at_its_defaults() {
     for set in ['A', 'B', 'C'] {
         run(
@@ -165,6 +166,7 @@ fn design_on_the_truss_at_its_defaults() {
 
 /// Away from the defaults: a 150 Hz band and 1.5% sensor and force noise, other seeds.
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn design_on_the_truss_with_a_narrow_band_and_more_noise() {
     for set in ['A', 'B', 'C'] {
         run(
@@ -186,14 +188,41 @@ fn design_on_the_truss_with_a_narrow_band_and_more_noise() {
 /// residual during a total failure of it, on a record of another seed, at least 10 times its
 /// healthy RMS there, and the other actuator's residual unmoved.
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn design_on_a_random_structure_from_one_record() {
-    let sys = testbeds::random::structure(24, 2, 3, true, 21);
+    random_structure(24, 21, 30_000, &DesignParams::default(), 10.0);
+}
+
+/// The first tier's case: a smaller random structure, a shorter record, a short search.
+#[test]
+fn design_on_a_small_random_structure_from_one_record() {
+    random_structure(
+        8,
+        5,
+        9_000,
+        &DesignParams {
+            observer_order_list: Some(vec![20, 40]),
+            order_list: Some(vec![8, 12, 16, 24]),
+            ..Default::default()
+        },
+        // Its exact model's detector reaches a worst contrast of 2.5 here; the design 9.6.
+        5.0,
+    );
+}
+
+/// A random structure of `states` states (seed `seed`, two inputs, three outputs) designed
+/// from one record of `len` samples, its detector judged against the exact model's on the
+/// held-out part (and held to a worst contrast of `min_score`) and on records with each
+/// actuator off over the middle third.
+fn random_structure(states: usize, seed: u64, len: usize, params: &DesignParams, min_score: f64) {
+    let sys = testbeds::random::structure(states, 2, 3, true, seed);
+    let (off_from, off_to) = (len / 3, 2 * len / 3);
     let simulate = |seed: u64, off: Option<usize>| {
         let mut rng = testbeds::signals::rng(seed);
-        let commanded = testbeds::signals::white_noise(&mut rng, 2, 30_000, 1.0);
+        let commanded = testbeds::signals::white_noise(&mut rng, 2, len, 1.0);
         let mut applied = commanded.clone();
         if let Some(i) = off {
-            for v in &mut applied[i][10_000..20_000] {
+            for v in &mut applied[i][off_from..off_to] {
                 *v = 0.0;
             }
         }
@@ -213,12 +242,12 @@ fn design_on_a_random_structure_from_one_record() {
         sys.dt(),
         sys.inputs().to_vec(),
         sys.outputs().to_vec(),
-        &DesignParams::default(),
+        params,
     )
     .unwrap();
     // The exact model's detector at its smallest horizon on the same held-out data: what
     // the identification-free method would give. The design must do at least as well.
-    let held = 18_000..30_000;
+    let held = len - (params.holdout * len as f64).round() as usize..len;
     let hu: Vec<&[f64]> = ur.iter().map(|c| &c[held.clone()]).collect();
     let hy: Vec<&[f64]> = yr.iter().map(|c| &c[held.clone()]).collect();
     let exact = imatrix::synthesize(&sys, &Default::default()).unwrap();
@@ -228,10 +257,10 @@ fn design_on_a_random_structure_from_one_record() {
     );
     let w = &d.candidates[d.chosen];
     eprintln!(
-        "random 24-state structure: chosen l {} n {} p {}, contrast {:?} (exact model: {exact_contrast:?})",
+        "random {states}-state structure: chosen l {} n {} p {}, contrast {:?} (exact model: {exact_contrast:?})",
         w.observer_order, w.order, w.horizon, w.contrast
     );
-    assert!(w.score >= 10.0, "{:?}", w.contrast);
+    assert!(w.score >= min_score, "{:?}", w.contrast);
     let exact_worst = exact_contrast.iter().copied().fold(f64::INFINITY, f64::min);
     assert!(
         w.score >= exact_worst,
@@ -245,9 +274,9 @@ fn design_on_a_random_structure_from_one_record() {
         let e = imatrix::residuals(&d.detector, &yr, &ur).unwrap();
         let p = d.detector.horizon;
         let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
-        // Residual index k is sample k + p; the fault covers samples 10,000..20,000.
-        let inside = |k: &Vec<f64>| rms(&k[10_000..20_000 - p]);
-        let outside = |k: &Vec<f64>| rms(&k[..10_000 - p]);
+        // Residual index k is sample k + p; the fault covers samples off_from..off_to.
+        let inside = |k: &Vec<f64>| rms(&k[off_from..off_to - p]);
+        let outside = |k: &Vec<f64>| rms(&k[..off_from - p]);
         let own = inside(&e[i]) / outside(&e[i]);
         let other = inside(&e[1 - i]) / outside(&e[1 - i]);
         eprintln!("  actuator {} off: own {own:.1}, other {other:.2}", i + 1);

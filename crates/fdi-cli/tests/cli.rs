@@ -241,6 +241,7 @@ fn data_with_a_bad_value() {
 }
 
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn demo_runs_the_truss_experiment() {
     let dir = tempfile::tempdir().unwrap();
     let o = fdi_ok(&["demo", "--out-dir", "out"], dir.path());

@@ -153,18 +153,21 @@ fn truss_case(outputs: &str, band: &str, noise: &str) {
 }
 
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn truss_set_a_partial_faults_at_the_defaults_and_with_150_hz_and_noise() {
     truss_case("a1,a4", "400", "0.01");
     truss_case("a1,a4", "150", "0.015");
 }
 
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn truss_set_b_partial_faults_at_the_defaults_and_with_150_hz_and_noise() {
     truss_case("a2,a3", "400", "0.01");
     truss_case("a2,a3", "150", "0.015");
 }
 
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn truss_set_c_partial_faults_at_the_defaults_and_with_150_hz_and_noise() {
     truss_case("a2,a4", "400", "0.01");
     truss_case("a2,a4", "150", "0.015");
@@ -314,6 +317,7 @@ fn section3_system_with_its_own_windows_and_honest_intervals() {
 
 /// `--stream` alarm lines carry the estimate; the events of the stream equal the batch's.
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn stream_alarm_lines_carry_the_delivered_fraction() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -375,6 +379,7 @@ fn stream_alarm_lines_carry_the_delivered_fraction() {
 /// hold five times over, and with none the detector gets the energy test alone (a warning,
 /// not an error, as before the delivered fraction existed).
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn short_calibration_records_keep_the_windows_they_can_measure() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

@@ -5,6 +5,7 @@ use crate::common;
 use crate::common::{assert_fails, fdi, fdi_ok};
 
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn design_writes_a_calibrated_detector_that_finds_the_failures() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -127,6 +128,7 @@ fn design_writes_a_calibrated_detector_that_finds_the_failures() {
 }
 
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn design_from_one_record_holds_out_its_end() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -185,6 +187,7 @@ fn design_from_one_record_holds_out_its_end() {
 /// 1.5% noise, set B): synthesize either measures a contrast of at least 10 on the
 /// calibration record or refuses; a hand setting that amplifies sensor noise is flagged.
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn default_identify_and_synthesize_never_write_a_blind_detector() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -262,4 +265,91 @@ fn default_identify_and_synthesize_never_write_a_blind_detector() {
         err.contains("amplifies sensor noise") || err.contains("Eq. 9"),
         "{err}"
     );
+}
+
+/// The first tier's design: the paper's Section III system (three inputs, three outputs, a
+/// sample time of 0.1 s), a short search, the detector it writes finding the paper's Fig. 2
+/// failures (each actuator off) on a record of another seed, and nothing else.
+#[test]
+fn design_on_the_section3_system_finds_every_failure() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (seed, out) in [("1", "h1.csv"), ("2", "h2.csv")] {
+        fdi_ok(
+            &[
+                "simulate",
+                "smd",
+                "--seconds",
+                "100",
+                "--noise",
+                "0.01",
+                "--seed",
+                seed,
+                "--out",
+                out,
+            ],
+            d,
+        );
+    }
+    fdi_ok(
+        &[
+            "simulate", "smd", "--faulty", "--noise", "0.01", "--seed", "3", "--out", "f.csv",
+        ],
+        d,
+    );
+    fdi_ok(
+        &[
+            "design",
+            "h1.csv",
+            "h2.csv",
+            "--inputs",
+            "u1,u2,u3",
+            "--outputs",
+            "y1,y2,y3",
+            "--observer-orders",
+            "8,16",
+            "--orders",
+            "6,8,10,14",
+            "--out",
+            "det.json",
+        ],
+        d,
+    );
+    fdi_ok(
+        &[
+            "monitor", "det.json", "f.csv", "--out", "r.csv", "--events", "ev.json",
+        ],
+        d,
+    );
+    let ev: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("ev.json")).unwrap()).unwrap();
+    // Fig. 2: u1 off over 10-15 s and 30-35 s, u2 over 10-15 s, u3 over 15-35 s.
+    let truth: [&[(f64, f64)]; 3] = [
+        &[(10.0, 15.0), (30.0, 35.0)],
+        &[(10.0, 15.0)],
+        &[(15.0, 35.0)],
+    ];
+    for (a, want) in ev["actuators"].as_array().unwrap().iter().zip(truth) {
+        let got: Vec<(f64, f64, f64)> = a["alarms"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| {
+                (
+                    x["start"].as_f64().unwrap(),
+                    x["end"].as_f64().unwrap_or(f64::INFINITY),
+                    x["delivered"].as_f64().unwrap_or(f64::NAN),
+                )
+            })
+            .collect();
+        assert_eq!(got.len(), want.len(), "{}: {got:?}", a["name"]);
+        for ((start, end, g), (s0, e0)) in got.iter().zip(want) {
+            // Within a second (ten samples) of each edge; off: delivered near 0.
+            assert!(
+                (start - s0).abs() <= 1.0 && (end - e0).abs() <= 1.0,
+                "{got:?}"
+            );
+            assert!(g.abs() <= 0.1, "{}: delivered {g}", a["name"]);
+        }
+    }
 }

@@ -6,31 +6,24 @@
 //! is raised, a structure alarm of kind `drift` is raised exactly when the scale left its
 //! healthy range, and a slow actuator loss is not absorbed as drift.
 
+use crate::common;
 use crate::common::fdi_ok;
 use std::path::Path;
 
-/// Identifies `outputs` on a healthy record and calibrates on a second (both as built).
-fn detector(d: &Path, outputs: &str, base: &[&str]) {
+/// identify's settings of the second tier's cases.
+const ORDER_160: [&str; 2] = ["--order", "160"];
+/// And of the first tier's: the same order from a shorter observer.
+const SMALL: [&str; 4] = ["--observer-order", "300", "--order", "160"];
+
+/// Identifies `outputs` on a healthy record (identify's settings `ident` beyond the
+/// channels) and calibrates on a second (both as built).
+fn detector(d: &Path, outputs: &str, base: &[&str], ident: &[&str]) {
     for (seed, out) in [("1", "h1.csv"), ("2", "h2.csv")] {
         let mut args = vec!["simulate", "truss", "--seed", seed, "--out", out];
         args.extend_from_slice(base);
         fdi_ok(&args, d);
     }
-    fdi_ok(
-        &[
-            "identify",
-            "h1.csv",
-            "--inputs",
-            "u1,u2",
-            "--outputs",
-            outputs,
-            "--order",
-            "160",
-            "--out",
-            "m.json",
-        ],
-        d,
-    );
+    common::identify_truss(d, outputs, ident);
     fdi_ok(
         &[
             "synthesize",
@@ -125,10 +118,10 @@ fn scale_rows(d: &Path, name: &str) -> Vec<[f64; 4]> {
 
 /// One record at each scale: one alarm (shaker 2 at 50% over 30-40 s), the scale, the
 /// structure verdict.
-fn drift_case(outputs: &str, base: &[&str], scales: &[f64], tol: f64) {
+fn drift_case(outputs: &str, base: &[&str], ident: &[&str], scales: &[f64], tol: f64) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    detector(d, outputs, base);
+    detector(d, outputs, base, ident);
     let det = json(d, "det.json");
     let healthy = &det["drift"]["healthy"];
     let (low, high) = (
@@ -181,23 +174,48 @@ fn drift_case(outputs: &str, base: &[&str], scales: &[f64], tol: f64) {
 }
 
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn four_sensors_follow_drifts_of_both_signs() {
-    drift_case("a1,a2,a3,a4", &[], &[1.0, 0.995, 0.98, 1.01], 1e-3);
+    drift_case(
+        "a1,a2,a3,a4",
+        &[],
+        &ORDER_160,
+        &[1.0, 0.995, 0.98, 1.01],
+        1e-3,
+    );
+}
+
+/// The first tier's case: a shorter observer (300 rather than identify's default 1000 for
+/// these records). It is not enough for every sensor set: with a1 and a4 it raises 6 false
+/// shaker alarms at 1% drift (11 at observer order 100), and none with the default (the
+/// second tier's case below).
+#[test]
+fn a_shorter_observer_follows_drifts_of_both_signs() {
+    drift_case("a2,a3", &[], &SMALL, &[1.0, 0.99, 1.01], 1e-3);
 }
 
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn the_end_sensors_follow_drifts_of_both_signs() {
+    drift_case("a1,a4", &[], &ORDER_160, &[1.0, 0.99, 1.01], 1e-3);
+}
+
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn two_sensors_follow_drifts() {
-    drift_case("a2,a3", &[], &[0.99, 1.02], 1e-3);
+    drift_case("a2,a3", &[], &ORDER_160, &[0.99, 1.02], 1e-3);
 }
 
 /// A 150 Hz band with 1.5% noise gives detectors of contrast 3-8: the scale of least
 /// residual energy is then biased by up to about 0.3% (the detectors' noise gain changes
 /// with the scale), and the tolerance says so.
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn two_sensors_at_150_hz_and_noise_follow_drifts_less_closely() {
     drift_case(
         "a2,a3",
         &["--band", "150", "--noise", "0.015"],
+        &ORDER_160,
         &[0.99, 1.005],
         3e-3,
     );
@@ -206,10 +224,11 @@ fn two_sensors_at_150_hz_and_noise_follow_drifts_less_closely() {
 /// Shaker 1 losing force slowly (1 -> 0.6 over 20-40 s, in steps of 4 s) on a drifted truss:
 /// the alarm comes and the scale does not follow the loss.
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn a_slow_actuator_loss_is_not_absorbed_as_drift() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    detector(d, "a1,a2,a3,a4", &[]);
+    detector(d, "a1,a2,a3,a4", &[], &ORDER_160);
     let median = json(d, "det.json")["drift"]["healthy"]["median"]
         .as_f64()
         .unwrap();
@@ -238,10 +257,11 @@ fn a_slow_actuator_loss_is_not_absorbed_as_drift() {
 /// `--drift off` is the monitor without tracking; with tracking the stream gives the batch's
 /// residuals and reports the structure alarm.
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn drift_off_and_the_stream() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    detector(d, "a1,a4", &[]);
+    detector(d, "a1,a4", &[], &ORDER_160);
     fdi_ok(
         &[
             "simulate",

@@ -14,7 +14,8 @@ fn read(d: &Path, name: &str) -> Value {
 
 /// Two sensors (`a1,a2` of the truss) for two shakers; `stuck` and `clipped` name the
 /// sensors failed, `clip` the rail.
-fn checks(extra: &[&str], stuck: &str, clipped: &str, clip: &str) {
+/// `ident`: identify's settings beyond the channels (none: its defaults).
+fn checks(extra: &[&str], ident: &[&str], stuck: &str, clipped: &str, clip: &str) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let sim = |seed: &str, out: &str, more: &[&str]| {
@@ -40,19 +41,7 @@ fn checks(extra: &[&str], stuck: &str, clipped: &str, clip: &str) {
             "u1:30-34",
         ],
     );
-    fdi_ok(
-        &[
-            "identify",
-            "h1.csv",
-            "--inputs",
-            "u1,u2",
-            "--outputs",
-            "a1,a2",
-            "--out",
-            "m.json",
-        ],
-        d,
-    );
+    common::identify_truss(d, "a1,a2", ident);
     let o = fdi_ok(
         &[
             "synthesize",
@@ -125,11 +114,25 @@ fn checks(extra: &[&str], stuck: &str, clipped: &str, clip: &str) {
 }
 
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn stuck_and_clipped_sensors_are_named_at_the_defaults() {
-    checks(&[], "a2", "a1", "0.5");
+    checks(&[], &[], "a2", "a1", "0.5");
 }
 
 #[test]
+fn stuck_and_clipped_sensors_are_named_by_a_small_model() {
+    // The first tier's case: a model of 80 states from an observer of order 60.
+    checks(
+        &[],
+        &["--observer-order", "60", "--order", "80"],
+        "a2",
+        "a1",
+        "0.5",
+    );
+}
+
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn stuck_and_clipped_sensors_are_named_with_more_noise() {
-    checks(&["--noise", "0.015"], "a1", "a2", "0.8");
+    checks(&["--noise", "0.015"], &[], "a1", "a2", "0.8");
 }

@@ -21,7 +21,8 @@ fn events(d: &Path, detector: &str, record: &str) -> Value {
 /// Simulates with `extra` flags, identifies all four sensors (at identify's defaults, or
 /// the model `fdi design` chooses), synthesizes with banks, calibrates, and checks the
 /// faulty record and two healthy ones.
-fn sensor_faults_are_named(extra: &[&str], designed: bool) {
+/// `ident`: identify's settings beyond the channels (none: its defaults).
+fn sensor_faults_are_named(extra: &[&str], ident: &[&str], designed: bool) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let sim = |seed: &str, out: &str, more: &[&str]| {
@@ -66,19 +67,7 @@ fn sensor_faults_are_named(extra: &[&str], designed: bool) {
             d,
         );
     } else {
-        fdi_ok(
-            &[
-                "identify",
-                "h1.csv",
-                "--inputs",
-                "u1,u2",
-                "--outputs",
-                "a1,a2,a3,a4",
-                "--out",
-                "m.json",
-            ],
-            d,
-        );
+        common::identify_truss(d, "a1,a2,a3,a4", ident);
     }
     fdi_ok(
         &[
@@ -241,13 +230,24 @@ fn assert_names_the_faults(d: &Path, detector: &str) {
 }
 
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn sensor_faults_are_named_at_the_defaults() {
-    sensor_faults_are_named(&[], false);
+    sensor_faults_are_named(&[], &[], false);
 }
 
 #[test]
+fn sensor_faults_are_named_by_a_small_model() {
+    // The first tier's case: a model of 80 states from an observer of order 60.
+    sensor_faults_are_named(&[], &SMALL, false);
+}
+
+/// identify's settings of the first tier's cases: a small model, fast to identify.
+const SMALL: [&str; 4] = ["--observer-order", "60", "--order", "80"];
+
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn sensor_faults_are_named_with_a_narrow_band_and_more_noise() {
     // identify's default model has a contrast of 6.5 here (below synthesize's 10): the
     // model `fdi design` picks, as the guide says for narrow bands.
-    sensor_faults_are_named(&["--band", "150", "--noise", "0.015"], true);
+    sensor_faults_are_named(&["--band", "150", "--noise", "0.015"], &[], true);
 }

@@ -195,9 +195,21 @@ impl Records {
     /// Checks that every value is finite, naming the record, row and channel of the first
     /// that is not.
     pub fn check_finite(&self, input_names: &[String], output_names: &[String]) -> PyResult<()> {
+        self.check_finite_of(input_names, output_names, true)
+    }
+
+    /// [`Records::check_finite`] of the inputs, and of the outputs with `outputs` (false
+    /// where a non-finite output is a sensor dropout: `Detector.monitor`).
+    pub fn check_finite_of(
+        &self,
+        input_names: &[String],
+        output_names: &[String],
+        outputs: bool,
+    ) -> PyResult<()> {
         let several = self.inputs.len() > 1;
         for (k, (u, y)) in self.inputs.iter().zip(&self.outputs).enumerate() {
-            for (what, cols, names) in [("inputs", u, input_names), ("outputs", y, output_names)] {
+            let checked = [("inputs", u, input_names), ("outputs", y, output_names)];
+            for (what, cols, names) in checked.into_iter().take(1 + usize::from(outputs)) {
                 let first = cols
                     .iter()
                     .enumerate()
@@ -511,4 +523,37 @@ pub fn timings<'py>(py: Python<'py>, t: &lti::timing::Timings) -> PyResult<Bound
         d.set_item(&s.name, s.seconds)?;
     }
     Ok(d.into_any())
+}
+
+/// A keyword's whole number, taken as a Python `int` of any sign so that a negative one is
+/// refused here, naming the keyword (`name=-3: ...`), rather than as an `OverflowError`;
+/// `what` says what it counts, `min` is the least accepted.
+pub fn whole(name: &str, v: i64, min: usize, what: &str) -> PyResult<usize> {
+    match usize::try_from(v) {
+        Ok(n) if n >= min => Ok(n),
+        _ => Err(error(format!(
+            "{name}={v}: {what} is a whole number of at least {min}"
+        ))),
+    }
+}
+
+/// [`whole`] of an optional keyword.
+pub fn whole_opt(name: &str, v: Option<i64>, min: usize, what: &str) -> PyResult<Option<usize>> {
+    v.map(|v| whole(name, v, min, what)).transpose()
+}
+
+/// [`whole`] of each entry of an optional list keyword (`name[k]=-3: ...`).
+pub fn wholes(
+    name: &str,
+    v: Option<Vec<i64>>,
+    min: usize,
+    what: &str,
+) -> PyResult<Option<Vec<usize>>> {
+    v.map(|list| {
+        list.iter()
+            .enumerate()
+            .map(|(k, &x)| whole(&format!("{name}[{k}]"), x, min, what))
+            .collect()
+    })
+    .transpose()
 }

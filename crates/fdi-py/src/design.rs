@@ -102,10 +102,10 @@ pub fn design(
     input_names: Option<Vec<String>>,
     output_names: Option<Vec<String>>,
     false_alarm_rate: f64,
-    window: Option<usize>,
-    observer_orders: Option<Vec<usize>>,
-    orders: Option<Vec<usize>>,
-    max_order: usize,
+    window: Option<i64>,
+    observer_orders: Option<Vec<i64>>,
+    orders: Option<Vec<i64>>,
+    max_order: i64,
     min_contrast: f64,
     holdout: f64,
     variant: &str,
@@ -127,6 +127,20 @@ pub fn design(
         }
     };
     let dt = arrays::check_dt(dt)?;
+    let window = arrays::whole_opt("window", window, 1, "the alarm window (samples)")?;
+    let observer_orders = arrays::wholes(
+        "observer_orders",
+        observer_orders,
+        1,
+        "an observer order (past samples in OKID's fit)",
+    )?;
+    let orders = arrays::wholes("orders", orders, 1, "a model order (states)")?;
+    let max_order = arrays::whole(
+        "max_order",
+        max_order,
+        1,
+        "the largest model order searched",
+    )?;
     let recs = arrays::records(py, inputs, outputs, None)?;
     let (input_names, output_names) = recs.names(input_names, output_names)?;
     recs.check_finite(&input_names, &output_names)?;

@@ -39,12 +39,13 @@ pub fn variant(name: &str) -> PyResult<Option<imatrix::Variant>> {
 pub fn synthesize(
     py: Python<'_>,
     model: &Model,
-    horizon: Option<usize>,
+    horizon: Option<i64>,
     variant: &str,
     rel_tol: f64,
     sensor_banks: bool,
     keep_offsets: bool,
 ) -> PyResult<Detector> {
+    let horizon = arrays::whole_opt("horizon", horizon, 1, "the horizon p (samples)")?;
     let opts = DetectorOptions {
         synthesis: imatrix::SynthesisParams {
             horizon,
@@ -85,16 +86,28 @@ pub struct Detector {
 }
 
 impl Detector {
-    /// Reads records shaped for the detector.
+    /// Reads records shaped for the detector, every value finite.
     fn records(
         &self,
         py: Python<'_>,
         inputs: &Bound<'_, PyAny>,
         outputs: &Bound<'_, PyAny>,
     ) -> PyResult<arrays::Records> {
+        self.records_with(py, inputs, outputs, false)
+    }
+
+    /// [`Detector::records`]; with `dropouts`, a non-finite output is let through (a sensor
+    /// dropout, which the monitor pauses the detectors that use it for).
+    fn records_with(
+        &self,
+        py: Python<'_>,
+        inputs: &Bound<'_, PyAny>,
+        outputs: &Bound<'_, PyAny>,
+        dropouts: bool,
+    ) -> PyResult<arrays::Records> {
         let det = &self.det;
         let recs = arrays::records(py, inputs, outputs, Some((&det.inputs, &det.outputs)))?;
-        recs.check_finite(&det.inputs, &det.outputs)?;
+        recs.check_finite_of(&det.inputs, &det.outputs, !dropouts)?;
         Ok(recs)
     }
 
@@ -301,10 +314,11 @@ impl Detector {
         inputs: &Bound<'py, PyAny>,
         outputs: &Bound<'py, PyAny>,
         false_alarm_rate: f64,
-        window: Option<usize>,
+        window: Option<i64>,
         min_contrast: f64,
         keep_offsets: bool,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let window = arrays::whole_opt("window", window, 1, "the alarm window (samples)")?;
         let recs = self.records(py, inputs, outputs)?;
         let opts = DetectorOptions {
             calibration: CalibrationParams {
@@ -378,7 +392,10 @@ impl Detector {
     /// drift model and a calibration: what `fdi.synthesize` + `Detector.calibrate` and
     /// `fdi.design` give): the frequency scale is tracked within `1 +- drift_range` and the
     /// result's `structure` holds it; `drift=False` monitors with the detectors as
-    /// identified.
+    /// identified. A NaN (or infinite) output is a dropout of that sensor, as in
+    /// `Stream.push`: the detectors that use it pause (their residuals are NaN) until it is
+    /// back and their history has refilled, and the dropout is a sensor alarm of kind
+    /// `"dropout"`; a NaN input is refused.
     #[pyo3(signature = (inputs, outputs, *, t=None, t0=0.0, drift=true, drift_range=0.05))]
     #[allow(clippy::too_many_arguments)]
     fn monitor(
@@ -396,7 +413,8 @@ impl Detector {
         }
         let drift = drift_options(drift, drift_range)?;
         let view = self.view(drift);
-        let recs = self.records(py, inputs, outputs)?;
+        // A NaN output is a sensor dropout, as in `Stream.push`.
+        let recs = self.records_with(py, inputs, outputs, true)?;
         if recs.inputs.len() != 1 {
             return Err(error(
                 "monitor takes one record (arrays, not lists of arrays)",

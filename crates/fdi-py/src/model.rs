@@ -356,11 +356,11 @@ pub fn identify(
     inputs: &Bound<'_, PyAny>,
     outputs: &Bound<'_, PyAny>,
     dt: f64,
-    order: Option<usize>,
-    observer_order: Option<usize>,
-    alpha: Option<usize>,
-    beta: Option<usize>,
-    era_dc: Option<usize>,
+    order: Option<i64>,
+    observer_order: Option<i64>,
+    alpha: Option<i64>,
+    beta: Option<i64>,
+    era_dc: Option<i64>,
     from_rest: bool,
     resample: Option<f64>,
     single_band: bool,
@@ -371,6 +371,16 @@ pub fn identify(
     repair_spikes: bool,
 ) -> PyResult<Model> {
     let dt = arrays::check_dt(dt)?;
+    let order = arrays::whole_opt("order", order, 1, "the model order (states)")?;
+    let observer_order = arrays::whole_opt(
+        "observer_order",
+        observer_order,
+        1,
+        "the observer order (past samples in OKID's fit)",
+    )?;
+    let alpha = arrays::whole_opt("alpha", alpha, 1, "the Hankel matrix's block rows")?;
+    let beta = arrays::whole_opt("beta", beta, 1, "the Hankel matrix's block columns")?;
+    let era_dc = arrays::whole_opt("era_dc", era_dc, 1, "ERA/DC's correlation lags")?;
     let recs = arrays::records(py, inputs, outputs, None)?;
     let (input_names, output_names) = recs.names(input_names, output_names)?;
     recs.check_finite(&input_names, &output_names)?;

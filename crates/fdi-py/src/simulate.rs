@@ -87,7 +87,7 @@ pub fn simulate<'py>(
     band: Option<f64>,
     faults: Option<Vec<Bound<'py, PyAny>>>,
     faulty: bool,
-    seed: u64,
+    seed: i64,
     measure: &str,
     sensor_faults: Option<Vec<String>>,
     frequency_scale: Option<f64>,
@@ -111,6 +111,7 @@ pub fn simulate<'py>(
             )))
         }
     };
+    let seed = arrays::whole("seed", seed, 0, "the random seed")? as u64;
     let (input_names, output_names) = (testbed.inputs(), testbed.outputs());
     let fault_list = faults
         .iter()

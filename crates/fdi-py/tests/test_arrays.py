@@ -24,6 +24,11 @@ def raises(match, f, *args, **kwargs):
 
 def test_identify_refuses_bad_arrays(record):
     u, y, dt = record["inputs"], record["outputs"], record["dt"]
+    # Whole numbers of any sign are read, and a negative one named (not an OverflowError).
+    raises(r"order=-3: the model order \(states\) is a whole number of at least 1", fdi.identify, u, y, dt, order=-3)
+    raises(r"observer_order=0: the observer order", fdi.identify, u, y, dt, observer_order=0)
+    raises(r"orders\[1\]=-1: a model order", fdi.design, u, y, dt, orders=[4, -1])
+    raises(r"seed=-1: the random seed is a whole number of at least 0", fdi.simulate, "smd", seed=-1)
     raises(r"inputs has 100 rows and outputs has 5001", fdi.identify, u[:100], y, dt)
     bad = y.copy()
     bad[7, 2] = np.nan
@@ -54,7 +59,9 @@ def test_detector_refuses_bad_arrays(record, detector):
     raises(r"inputs has 10 rows and outputs has 5001", detector.residuals, u[:10], y)
     bad = y.copy()
     bad[100, 0] = np.nan
-    raises(r"outputs: row 100, column 0 \(\"y1\"\)", detector.monitor, u, bad)
+    # A NaN output is a sensor dropout where monitoring goes sample by sample (monitor, the
+    # stream); the whole-record residuals need every value.
+    raises(r"outputs: row 100, column 0 \(\"y1\"\)", detector.residuals, u, bad)
     raises(r"needs at least", detector.residuals, u[:5], y[:5])
     raises(r"no alarm thresholds|calibrat", detector.calibrate, u[:50], y[:50])
     s = detector.stream()

@@ -1,6 +1,7 @@
 """Sensor banks from Python: a failed accelerometer named, no shaker blamed for it."""
 
 import numpy as np
+import pytest
 
 import fdi
 
@@ -42,3 +43,36 @@ def test_a_failed_sensor_is_named_and_a_failed_shaker_still_is():
     starts = [a["start"] for x in blamed["actuators"] for a in x["alarms"]]
     assert any(5.0 <= t < 15.0 for t in starts)
     assert not any(28.0 <= t < 32.5 for t in starts)
+
+
+def test_a_nan_output_is_a_dropout_in_monitor_as_in_the_stream():
+    h1 = fdi.simulate("truss", seconds=20, seed=7)
+    h2 = fdi.simulate("truss", seconds=20, seed=8)
+    sel = [0, 3]
+    model = fdi.identify(h1["inputs"], h1["outputs"][:, sel], h1["dt"], observer_order=40, order=40,
+                         output_names=["a1", "a4"])
+    det = fdi.synthesize(model)
+    det.calibrate(h2["inputs"], h2["outputs"][:, sel], min_contrast=1.0)
+    # What simulate's dropout gives (NaN over 2-3 s), which monitor took as an error before.
+    f = fdi.simulate("truss", seconds=8, seed=9, sensor_faults=["a4:2-3:dropout"], faults=["u1:5-7"])
+    u, y = f["inputs"], f["outputs"][:, sel]
+    assert np.isnan(y[2500, 1])
+    run = det.monitor(u, y, drift=False)
+    sensors = {s["name"]: s["alarms"] for s in run.alarms["sensors"]}
+    assert [(a["start"], a["kind"]) for a in sensors["a4"]] == [(2.0, "dropout")]
+    assert sensors["a1"] == []
+    # The detectors that use a4 paused (no residual), then went on and found the shaker.
+    paused = np.isnan(run.residuals[:, 0])
+    assert paused.sum() >= 1000 and not paused[-1]
+    shakers = {a["name"]: a["alarms"] for a in run.alarms["actuators"]}
+    assert [round(a["start"]) for a in shakers["u1"]] == [5] and shakers["u2"] == []
+    # Sample by sample: the same residuals and decisions.
+    stream = det.stream(drift=False)
+    rows = [r["residuals"] for k in range(len(u)) if (r := stream.push(u[k], y[k])) is not None]
+    assert np.array_equal(np.array(rows), run.residuals, equal_nan=True)
+    assert stream.alarms == run.alarms
+    # A NaN input is still refused, naming it.
+    bad = u.copy()
+    bad[10, 1] = np.nan
+    with pytest.raises(fdi.FdiError, match=r"inputs: row 10, column 1"):
+        det.monitor(bad, y)

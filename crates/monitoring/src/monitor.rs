@@ -1320,7 +1320,9 @@ fn filtered(
 
 /// Monitors a whole record: `outputs` and `inputs` one slice per detector channel, in the
 /// detector's order. The same checks and numbers as pushing the samples one by one into a
-/// [`Monitor`]; the actuators' filters run in parallel.
+/// [`Monitor`]; the actuators' filters run in parallel. A non-finite output is a dropout of
+/// that sensor, as in [`Monitor::with_dropouts`] (the record then goes through one); a
+/// non-finite input or time is refused.
 pub fn monitor(
     det: &Detector,
     time: Time<'_>,
@@ -1362,9 +1364,12 @@ pub fn monitor_with(
             });
         }
     }
-    // The first non-finite value in sample order, as the sample-by-sample monitor finds it.
+    // A non-finite output is a dropout of that sensor ([`Monitor::with_dropouts`]: the
+    // detectors that use it pause), as in the sample-by-sample monitor of a stream; a
+    // non-finite input is refused: the first in sample order, as that monitor finds it.
+    let dropouts = outputs.iter().any(|ch| ch.iter().any(|v| !v.is_finite()));
     let mut first_bad: Option<(usize, usize)> = None;
-    for (c, ch) in outputs.iter().chain(inputs).enumerate() {
+    for (c, ch) in outputs.iter().chain(inputs).enumerate().skip(q) {
         if let Some(k) = ch.iter().position(|v| !v.is_finite()) {
             if first_bad.is_none_or(|(k0, _)| k < k0) {
                 first_bad = Some((k, c));
@@ -1427,9 +1432,10 @@ pub fn monitor_with(
         });
     }
     let drift = drift.filter(|_| det.drift.is_some() && det.calibration.is_some());
-    if drift.is_some() || det.resample.is_some() {
-        // The monitor removes the operating point (and decimates) itself.
-        return monitor_tracked(det, time, outputs, inputs, drift);
+    if drift.is_some() || det.resample.is_some() || dropouts {
+        // The monitor removes the operating point (and decimates, and pauses detectors)
+        // itself.
+        return monitor_tracked(det, time, outputs, inputs, drift, dropouts);
     }
     about_operating_point(det, outputs, inputs, |y, u| {
         monitor_arrays(det, times, (outputs, inputs), y, u)
@@ -1524,6 +1530,7 @@ fn monitor_tracked(
     outputs: &[&[f64]],
     inputs: &[&[f64]],
     drift: Option<DriftOptions>,
+    dropouts: bool,
 ) -> Result<Monitored, MonitorError> {
     let (q, r) = (det.outputs.len(), det.inputs.len());
     let n = outputs[0].len();
@@ -1538,6 +1545,9 @@ fn monitor_tracked(
         Time::Uniform { t0, dt } => t0 + k as f64 * dt,
     };
     let mut mon = Monitor::new(det)?.with_bank_residuals(det)?;
+    if dropouts {
+        mon = mon.with_dropouts();
+    }
     if let Some(opts) = drift {
         mon = mon.with_drift(det, opts)?;
     }

@@ -191,14 +191,16 @@ fn bad_arrays_are_refused_with_the_channel_and_sample() {
         err.to_string(),
         "output 3 has 100 samples, the first output channel has 6000"
     );
-    y[1][777] = f64::NAN;
+    // A non-finite output is a dropout (below); a non-finite input is refused.
+    let mut u = u;
+    u[1][777] = f64::NAN;
     y[0][900] = f64::INFINITY;
     let err = monitor(&det, uniform, &slices(&y), &slices(&u)).unwrap_err();
     assert!(
-        matches!(&err, MonitorError::NonFinite { sample: 777, what, .. } if what == "output 2"),
+        matches!(&err, MonitorError::NonFinite { sample: 777, what, .. } if what == "input 2"),
         "{err}"
     );
-    let mut mon = Monitor::new(&det).unwrap();
+    let mut mon = Monitor::new(&det).unwrap().with_dropouts();
     let mut first_error = None;
     for k in 0..y[0].len() {
         let ys: Vec<f64> = y.iter().map(|c| c[k]).collect();
@@ -601,4 +603,49 @@ fn a_decimating_detector_monitors_records_at_their_own_rate() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("decimated by 3"), "{e}");
+}
+
+/// A whole record with sensor dropouts (non-finite outputs) gives what pushing its samples
+/// one by one into a monitor with dropouts gives: the same residual bits, alarms and the
+/// dropouts as sensor alarms.
+#[test]
+fn dropouts_in_a_whole_record_are_the_streams() {
+    let (det, mut y, u) = setup(15);
+    for v in &mut y[1][2000..2300] {
+        *v = f64::NAN;
+    }
+    y[2][4500] = f64::INFINITY;
+    let uniform = Time::Uniform {
+        t0: 0.0,
+        dt: det.dt,
+    };
+    let batch = monitor(&det, uniform, &slices(&y), &slices(&u)).unwrap();
+    let mut mon = Monitor::new(&det).unwrap().with_dropouts();
+    let mut rows: Vec<Vec<u64>> = Vec::new();
+    for k in 0..y[0].len() {
+        let ys: Vec<f64> = y.iter().map(|c| c[k]).collect();
+        let us: Vec<f64> = u.iter().map(|c| c[k]).collect();
+        if let Some(step) = mon.push(k as f64 * det.dt, &ys, &us).unwrap() {
+            rows.push(step.residuals.iter().map(|v| v.to_bits()).collect());
+        }
+    }
+    assert_eq!(rows.len(), batch.time.len());
+    for (k, row) in rows.iter().enumerate() {
+        let b: Vec<u64> = batch.residuals.iter().map(|c| c[k].to_bits()).collect();
+        assert_eq!(row, &b, "row {k}");
+    }
+    // Paused while output 2 was out (and its history refilled), then back.
+    let paused = batch.residuals[0].iter().filter(|v| v.is_nan()).count();
+    assert!(paused >= 300, "{paused}");
+    assert!(batch.residuals[0].last().unwrap().is_finite());
+    let outcome = mon.finish().unwrap();
+    assert_eq!(batch.alarms, outcome.alarms);
+    let sensors = batch.sensor_alarms.expect("the dropouts as sensor alarms");
+    assert_eq!(Some(sensors.clone()), mon.sensor_alarms());
+    let kinds: Vec<(usize, &str)> = sensors
+        .iter()
+        .enumerate()
+        .flat_map(|(c, list)| list.iter().map(move |a| (c, a.kind.as_str())))
+        .collect();
+    assert_eq!(kinds, vec![(1, "dropout"), (2, "dropout")], "{sensors:?}");
 }

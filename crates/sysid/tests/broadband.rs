@@ -22,6 +22,7 @@ fn found(truth: &lti::StateSpace, id: &sysid::Identified) -> usize {
 }
 
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn eighty_modes_at_the_default_hankel_size() {
     let truth = testbeds::random::structure(160, 2, 2, true, 5);
     let len = 50_000;

@@ -7,6 +7,7 @@ use testbeds::faults::separation;
 use testbeds::truss;
 
 #[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn sensor_sets_a_b_c_identify_and_isolate() {
     let fe = truss::fe_model();
     let bending = truss::bending_frequencies(&fe, 2);

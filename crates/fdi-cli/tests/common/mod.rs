@@ -113,3 +113,20 @@ pub fn event_alarms<'a>(
         .as_array()
         .unwrap()
 }
+
+/// `fdi identify h1.csv --inputs u1,u2 --outputs OUTPUTS --out m.json` with identify's
+/// settings `ident` (none: its defaults), in `dir`: the truss's healthy record modelled.
+pub fn identify_truss(dir: &Path, outputs: &str, ident: &[&str]) {
+    let mut args = vec![
+        "identify",
+        "h1.csv",
+        "--inputs",
+        "u1,u2",
+        "--outputs",
+        outputs,
+        "--out",
+        "m.json",
+    ];
+    args.extend_from_slice(ident);
+    fdi_ok(&args, dir);
+}

@@ -1,0 +1,142 @@
+//! Where identification at its defaults spends its time, against this machine's dense rate
+//! (issue #29): on a 50,000-sample truss record with two shakers and two accelerometers (a1,
+//! a4; the defaults: observer order 1000, Hankel 1000 x 1000 blocks, the sweep), each stage's
+//! floating-point operations by the textbook count of the algorithm it runs, beside the rate
+//! faer's matrix product reaches here on one thread (fdi runs faer on one thread:
+//! `lti::threads`). A stage far below that rate is bound by memory or by a one-vector
+//! (BLAS-2) kernel, not by arithmetic; that is what to make cheaper first.
+//!
+//! `cargo bench -p fdi-perf --bench stages` (prints the table, then criterion's times of the
+//! dense product and the whole identification).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use faer::Mat;
+use lti::IoRecord;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+use testbeds::truss;
+
+/// `2 n^3`: one `n x n` matrix product.
+fn gemm_flops(n: usize) -> f64 {
+    2.0 * (n as f64).powi(3)
+}
+
+/// The dense rate of this machine on one thread, GFLOP/s: the best of three `n x n` products.
+fn dense_rate(n: usize) -> f64 {
+    let a = Mat::<f64>::from_fn(n, n, |i, j| ((i * 31 + j * 17) % 101) as f64 / 101.0 - 0.5);
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let t = Instant::now();
+        black_box(&a * &a);
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    gemm_flops(n) / best / 1e9
+}
+
+fn stages(c: &mut Criterion) {
+    lti::threads::deterministic();
+    let rec = truss::simulate(&truss::SimOptions {
+        seed: 29,
+        ..Default::default()
+    });
+    let sensors = [0usize, 3];
+    let u: Vec<&[f64]> = rec.forces.iter().map(Vec::as_slice).collect();
+    let y: Vec<&[f64]> = sensors
+        .iter()
+        .map(|&k| rec.accelerations[k].as_slice())
+        .collect();
+    let io = [IoRecord {
+        inputs: &u,
+        outputs: &y,
+    }];
+    let names = |p: &str| vec![format!("{p}1"), format!("{p}2")];
+    let params = sysid::IdentifyParams::default();
+    let id = sysid::identify(&io, truss::DT, names("u"), names("a"), &params).expect("identify");
+    let rate = dense_rate(1000);
+
+    let (n_samples, r, q) = (y[0].len() as f64, 2.0, 2.0);
+    let s = &id.settings;
+    let (l, w) = (s.observer_order as f64, r + q);
+    let m = s.unknowns as f64;
+    let (rows, cols) = ((s.alpha as f64) * q, (s.beta as f64) * r);
+    let (big, small) = (rows.max(cols), rows.min(cols));
+    let n = id.model.n() as f64;
+    let sweep_orders = sysid::order_sweep(400.min(small as usize));
+    // Per stage: what it computes, its flop count.
+    let counts: Vec<(&str, String, f64)> = vec![
+        (
+            "okid gram",
+            format!("first block row by correlations: 2 N (l+1) w^2 (l {l}, w {w})"),
+            2.0 * n_samples * (l + 1.0) * w * w,
+        ),
+        (
+            "okid solve",
+            format!("Cholesky m^3/3, 60 solves for the condition, m {m}"),
+            m.powi(3) / 3.0 + 60.0 * 2.0 * m * m,
+        ),
+        (
+            "okid markov",
+            "prediction errors: 2 N m q".to_string(),
+            2.0 * n_samples * m * q,
+        ),
+        (
+            "era factor",
+            format!("thin SVD of {rows} x {cols}: 4 M N^2 - 4 N^3 / 3 to bidiagonalize, + 4 M N^2 + 8 N^3 for the vectors"),
+            8.0 * big * small * small + 8.0 * small.powi(3) - 4.0 * small.powi(3) / 3.0,
+        ),
+        (
+            "era sweep",
+            format!("{} orders, each an eigen-decomposition of order k: 10 k^3", sweep_orders.len()),
+            sweep_orders.iter().map(|&k| 10.0 * (k as f64).powi(3)).sum(),
+        ),
+        (
+            "fit",
+            format!("simulation of the order-{n} model: 2 N n^2"),
+            2.0 * n_samples * n * n,
+        ),
+    ];
+    println!(
+        "stages of `fdi identify` at its defaults, 50,000 samples, 2 inputs, 2 outputs; dense rate {rate:.1} GFLOP/s (1000 x 1000 product, one thread)"
+    );
+    println!(
+        "{:<12} {:>9} {:>10} {:>9} {:>9}  count",
+        "stage", "seconds", "GFLOP", "GFLOP/s", "of dense"
+    );
+    for (name, how, flops) in &counts {
+        if let Some(secs) = id.timings.seconds(name) {
+            let achieved = flops / secs / 1e9;
+            println!(
+                "{name:<12} {secs:>9.3} {:>10.2} {achieved:>9.2} {:>8.0}%  {how}",
+                flops / 1e9,
+                100.0 * achieved / rate
+            );
+        }
+    }
+    println!(
+        "all stages {:.3} s (every stage: {:?})",
+        id.timings.total(),
+        id.timings
+            .stages
+            .iter()
+            .map(|s| format!("{} {:.3}", s.name, s.seconds))
+            .collect::<Vec<_>>()
+    );
+
+    let mut g = c.benchmark_group("stages");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(100))
+        .measurement_time(Duration::from_secs(5));
+    let a = Mat::<f64>::from_fn(1000, 1000, |i, j| ((i * 31 + j * 17) % 101) as f64 / 101.0);
+    g.bench_function("dense-product-1000", |b| b.iter(|| black_box(&a * &a)));
+    g.measurement_time(Duration::from_secs(60));
+    g.bench_function("identify-defaults-truss-50k-2x2", |b| {
+        b.iter(|| {
+            sysid::identify(black_box(&io), truss::DT, names("u"), names("a"), &params)
+                .expect("identify")
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, stages);
+criterion_main!(benches);
