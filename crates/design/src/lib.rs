@@ -97,6 +97,9 @@ pub struct DesignParams {
     /// Whether to try the outputs without the weak ones ([`outputs`]). Default
     /// [`outputs::WeakOutputs::Try`].
     pub weak_outputs: outputs::WeakOutputs,
+    /// Set by the caller to stop the search at its next candidate ([`DesignError::Cancelled`]);
+    /// not a setting (Python sets it on Ctrl-C).
+    pub cancel: lti::cancel::Cancel,
 }
 
 /// The rate [`design`] identifies and detects at.
@@ -137,6 +140,7 @@ impl Default for DesignParams {
             band: Band::Records,
             max_detection_time: None,
             weak_outputs: outputs::WeakOutputs::Try,
+            cancel: lti::cancel::Cancel::new(),
         }
     }
 }
@@ -333,6 +337,9 @@ pub enum DesignError {
     /// held-out data).
     #[error("the detector of the winning setting, calibrated on the held-out data: {0}")]
     Build(#[from] usecases::detector::BuildError),
+    /// The caller asked the search to stop ([`DesignParams::cancel`]).
+    #[error("the design search was cancelled")]
+    Cancelled,
 }
 
 /// Channels of one record, borrowed.
@@ -455,6 +462,7 @@ type Rows = Vec<Vec<f64>>;
 
 /// Held-out data and what every candidate is scored with.
 struct Scorer<'a> {
+    cancel: &'a lti::cancel::Cancel,
     held: &'a [Slices<'a>],
     dt: f64,
     inputs: &'a [String],
@@ -483,6 +491,9 @@ impl Scorer<'_> {
         horizon: Option<usize>,
         rel_tol: f64,
     ) -> Result<Candidate, Candidate> {
+        if self.cancel.is_cancelled() {
+            return Err(failed(l, n, horizon.unwrap_or(0), "cancelled".into()));
+        }
         let start = std::time::Instant::now();
         let timed = |mut c: Candidate| {
             c.seconds = start.elapsed().as_secs_f64();
@@ -697,6 +708,9 @@ fn design_sets(
     let sets = outputs::sets(outputs.len(), &weak);
     let mut results: Vec<Result<Design, DesignError>> = Vec::with_capacity(sets.len());
     for set in &sets {
+        if params.cancel.is_cancelled() {
+            return Err(DesignError::Cancelled);
+        }
         let chans: Vec<Vec<&[f64]>> = records
             .iter()
             .map(|rec| set.iter().map(|&c| rec.outputs[c]).collect())
@@ -718,6 +732,9 @@ fn design_sets(
             params,
             spikes.clone(),
         ));
+    }
+    if params.cancel.is_cancelled() {
+        return Err(DesignError::Cancelled);
     }
     for d in results.iter().flatten() {
         timings.merge("", &d.timings);
@@ -865,6 +882,7 @@ fn design_about(
             .map_err(|e| DesignError::BadParameter(e.to_string()))?;
     }
     let scorer = Scorer {
+        cancel: &params.cancel,
         held: &held,
         dt,
         inputs: &inputs,
@@ -881,6 +899,9 @@ fn design_about(
     // Per observer order: the factored Hankel matrix, kept for the refinement.
     let mut factored: Vec<(usize, Hankel)> = Vec::new();
     for &l in &observer_orders {
+        if params.cancel.is_cancelled() {
+            return Err(DesignError::Cancelled);
+        }
         let blocks = hankel_blocks(l, params.max_order, q, r);
         let (fit, markov) = match markov_for(&ident, l, blocks, params.initial_state) {
             Ok(m) => {
@@ -920,6 +941,9 @@ fn design_about(
         candidates.extend(score_orders(&scorer, &f, l, &orders, None));
         scored(&mut timings, start, orders.len());
         factored.push((l, f));
+    }
+    if params.cancel.is_cancelled() {
+        return Err(DesignError::Cancelled);
     }
     let best_of = |c: &[Candidate]| -> Option<usize> {
         (0..c.len())
@@ -998,6 +1022,9 @@ fn design_about(
             .collect();
         candidates.extend(tol_cands);
         scored(&mut timings, start, candidates.len() - before);
+    }
+    if params.cancel.is_cancelled() {
+        return Err(DesignError::Cancelled);
     }
     let best = best_of(&candidates).unwrap_or(first_best);
     let top = candidates[best].score;
@@ -1260,6 +1287,40 @@ mod tests {
             ..Default::default()
         });
         assert!(e.contains("an empty list of observer orders"), "{e}");
+    }
+
+    #[test]
+    fn a_cancelled_search_stops_before_its_next_candidate() {
+        let mut rng = 1u64;
+        let mut noise = || {
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let u: Vec<f64> = (0..4000).map(|_| noise()).collect();
+        // A lightly damped mode driven by u.
+        let mut y = vec![0.0; u.len()];
+        for k in 2..u.len() {
+            y[k] = 1.8 * y[k - 1] - 0.95 * y[k - 2] + u[k - 1];
+        }
+        let (ins, outs): (Vec<&[f64]>, Vec<&[f64]>) = (vec![&u], vec![&y]);
+        let rec = IoRecord {
+            inputs: &ins,
+            outputs: &outs,
+        };
+        let params = DesignParams {
+            observer_order_list: Some(vec![10]),
+            order_list: Some(vec![2, 4]),
+            ..Default::default()
+        };
+        let names = || (vec!["u1".to_string()], vec!["y1".to_string()]);
+        let (i, o) = names();
+        assert!(design(&[rec], 0.01, i, o, &params).is_ok());
+        params.cancel.cancel();
+        let (i, o) = names();
+        let e = design(&[rec], 0.01, i, o, &params).err();
+        assert!(matches!(e, Some(DesignError::Cancelled)), "{e:?}");
     }
 
     #[test]

@@ -165,9 +165,13 @@ pub fn design(
         weak_outputs,
         ..Default::default()
     };
-    let found = model::with_records(&recs, |io| {
-        py.detach(|| ::design::design(io, dt, input_names, output_names, &params))
-    });
+    // On its own thread: Ctrl-C returns at once and stops the search at its next candidate.
+    let cancel = params.cancel.clone();
+    let found = crate::interrupt::run(py, &cancel, move || {
+        model::with_records(&recs, |io| {
+            ::design::design(io, dt, input_names, output_names, &params)
+        })
+    })?;
     let d = match found {
         Ok(d) => d,
         Err(e @ DesignError::Undetectable { .. }) => {

@@ -6,6 +6,7 @@
 mod arrays;
 mod design;
 mod detector;
+mod interrupt;
 mod model;
 mod simulate;
 mod words;

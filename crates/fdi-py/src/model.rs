@@ -419,13 +419,15 @@ pub fn identify(
             .map_err(|e| error(format!("resample: {}", arrays::report(&e))))?,
         None => 1,
     };
-    let id = with_records(&recs, |io| {
-        py.detach(|| {
+    // On its own thread: Ctrl-C returns at once (the identification under way finishes on
+    // its own, its result dropped).
+    let id = crate::interrupt::run(py, &lti::cancel::Cancel::new(), move || {
+        with_records(&recs, |io| {
             sysid::with_decimated(io, k, |down| {
                 sysid::identify(down, dt * k as f64, input_names, output_names, &params)
             })
         })
-    })
+    })?
     .map_err(|e| error(format!("identifying a model: {}", arrays::report(&e))))?;
     let mut id = id;
     id.resampled_from = (k > 1).then_some((k, dt));

@@ -42,6 +42,7 @@
 //! `files` crate.
 #![deny(missing_docs)]
 
+pub mod cancel;
 pub mod coherence;
 pub mod drift;
 mod error;
