@@ -44,8 +44,9 @@ class Model:
     poles: np.ndarray
     spectral_radius: float
     modes: list[dict[str, Any]]
-    """By frequency: frequency_hz, damping_ratio, eigenvalue and, when identified, mpc, emac
-    (ERA's modal accuracy indicators) and shape."""
+    """By frequency: frequency_hz, damping_ratio, eigenvalue (complex, as in poles) and, when
+    identified, mpc, emac (ERA's modal accuracy indicators) and shape (a complex array, one
+    entry per output)."""
     hankel_singular_values: Optional[np.ndarray]
     identification_info: Optional[dict[str, Any]]
     operating_point: Optional[dict[str, Any]]

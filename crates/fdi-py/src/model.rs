@@ -115,13 +115,37 @@ impl Model {
     }
 
     /// The modes, by frequency: dicts with `frequency_hz`, `damping_ratio`, `eigenvalue`
-    /// and, for an identified model, `mpc` and `emac` (ERA's modal accuracy indicators,
-    /// method.md section 6) and `shape`; without identification `mpc` and `emac` are
-    /// `None`.
+    /// (a complex number, as in `poles`) and, for an identified model, `mpc` and `emac`
+    /// (ERA's modal accuracy indicators, method.md section 6) and `shape` (a complex array,
+    /// one entry per output, its largest entry 1); without identification `mpc` and `emac`
+    /// are `None`.
     #[getter]
     fn modes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         if let Some(modes) = self.identification().and_then(|id| id.get("modes")) {
-            return arrays::to_python(py, modes);
+            // The model file's `[re, im]` pairs as complex numbers.
+            let list = arrays::to_python(py, modes)?;
+            for mode in list.try_iter()? {
+                let mode = mode?;
+                let pair = |v: &Bound<'py, PyAny>| -> PyResult<Complex64> {
+                    let pair: [f64; 2] = v.extract()?;
+                    Ok(Complex64::new(pair[0], pair[1]))
+                };
+                if let Ok(v) = mode.get_item("eigenvalue") {
+                    let l = pair(&v)?;
+                    mode.set_item(
+                        "eigenvalue",
+                        pyo3::types::PyComplex::from_doubles(py, l.re, l.im),
+                    )?;
+                }
+                if let Ok(v) = mode.get_item("shape") {
+                    let shape = v
+                        .try_iter()?
+                        .map(|e| pair(&e?))
+                        .collect::<PyResult<Vec<_>>>()?;
+                    mode.set_item("shape", shape.into_pyarray(py))?;
+                }
+            }
+            return Ok(list);
         }
         let dt = self.file.model.dt();
         let mut poles: Vec<faer::c64> = self
@@ -141,7 +165,10 @@ impl Model {
             let mode = PyDict::new(py);
             mode.set_item("frequency_hz", f)?;
             mode.set_item("damping_ratio", z)?;
-            mode.set_item("eigenvalue", (l.re, l.im))?;
+            mode.set_item(
+                "eigenvalue",
+                pyo3::types::PyComplex::from_doubles(py, l.re, l.im),
+            )?;
             mode.set_item("mpc", py.None())?;
             mode.set_item("emac", py.None())?;
             list.append(mode)?;

@@ -56,6 +56,17 @@ def test_identify_recovers_a_random_structure(seed, modes, r, q, dt):
     assert np.allclose(found, freqs, rtol=2e-3)
     damping = [mode["damping_ratio"] for mode in sorted(m.modes, key=lambda x: x["frequency_hz"])]
     assert np.allclose(damping, zetas, atol=2e-3)
+    # Eigenvalues are complex numbers, as the poles are, and each mode's is one of them;
+    # shapes are complex arrays, one entry per output, the largest 1.
+    for mode in m.modes:
+        lam = mode["eigenvalue"]
+        assert isinstance(lam, complex) and lam.imag >= 0
+        assert np.min(np.abs(m.poles - lam)) < 1e-12
+        shape = mode["shape"]
+        assert shape.dtype == np.complex128 and shape.shape == (q,)
+        assert abs(np.max(np.abs(shape)) - 1.0) < 1e-12
+    for mode in true.modes:
+        assert isinstance(mode["eigenvalue"], complex)
     # Its detectors on a record where actuator 1 is off for the second half.
     det = fdi.synthesize(m)
     u2 = rng.normal(size=(20000, r))
