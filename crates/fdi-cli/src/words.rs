@@ -1,7 +1,7 @@
 //! The use cases' typed results and problems in the command line's words: which flag or
 //! command to reach for (the libraries say what is wrong, never which flag changes it).
 
-use imatrix::check::{Kind, Problem, Severity};
+use imatrix::check::{Kind, Problem};
 use usecases::detector::{Banks, BuildError};
 
 /// The advice for a problem of the detector checks, with the flags to change.
@@ -60,18 +60,11 @@ pub fn banks(banks: &Banks, inputs: usize) {
 /// made it), and for a refusal every error-level problem with its advice.
 pub fn build_error(err: BuildError, model: &dyn std::fmt::Display) -> anyhow::Error {
     match err {
-        BuildError::Refused { problems, .. } => {
-            let errors: Vec<String> = problems
-                .iter()
-                .filter(|p| p.severity == Severity::Error)
-                .map(problem)
-                .collect();
-            anyhow::anyhow!(
-                "{} (no detector written from {})",
-                errors.join("; and "),
-                model
-            )
-        }
+        BuildError::Refused { problems, .. } => anyhow::anyhow!(
+            "{} (no detector written from {})",
+            imatrix::check::refusal_text(&problems, advice),
+            model
+        ),
         BuildError::Banks(e) => anyhow::Error::new(e).context(format!(
             "synthesizing the sensor banks from {} (--sensor-banks off builds the full detectors only)",
             model

@@ -62,14 +62,9 @@ pub fn banks(py: Python<'_>, banks: &Banks) -> PyResult<()> {
 /// A build error as an `FdiError`: for a refusal, every error-level problem with its advice.
 pub fn build_error(err: BuildError) -> PyErr {
     match err {
-        BuildError::Refused { problems, .. } => error(
-            problems
-                .iter()
-                .filter(|p| p.severity == Severity::Error)
-                .map(problem)
-                .collect::<Vec<_>>()
-                .join("; and "),
-        ),
+        BuildError::Refused { problems, .. } => {
+            error(imatrix::check::refusal_text(&problems, advice))
+        }
         BuildError::Synthesis(e) => {
             error(format!("synthesizing detectors: {}", arrays::report(&e)))
         }

@@ -43,7 +43,7 @@ pub enum ModelFileError {
         source: std::io::Error,
     },
     /// The file is not JSON of the model-file shape (a missing field, a wrong type).
-    #[error("{path}: not a valid model file: {message} (a model file needs \"dt\", \"inputs\", \"outputs\", \"a\", \"b\", \"c\", \"d\"; see docs/file-formats.md)")]
+    #[error("{path}: not a valid model file: {message} (a model file needs \"dt\", \"inputs\", \"outputs\", \"a\", \"b\", \"c\", \"d\"; their layout is in fdi's documentation, docs/file-formats.md of its repository)")]
     Json {
         /// The file.
         path: PathBuf,

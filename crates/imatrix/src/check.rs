@@ -192,6 +192,29 @@ pub fn max_coefficient(a: &crate::ActuatorEquation) -> f64 {
         .fold(0.0f64, |m, v| m.max(v.abs()))
 }
 
+/// The error-level problems in words: their messages joined by "; and ", each distinct
+/// advice (`advice` of the problem's kind, in a front end's vocabulary) said once, after the
+/// last problem that takes it (two actuators of low contrast: both numbers, one advice).
+pub fn refusal_text<'a>(problems: &[Problem], advice: impl Fn(&Kind) -> &'a str) -> String {
+    let errors: Vec<&Problem> = problems
+        .iter()
+        .filter(|p| p.severity == Severity::Error)
+        .collect();
+    let parts: Vec<String> = errors
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let a = advice(&p.kind);
+            if errors[k + 1..].iter().any(|q| advice(&q.kind) == a) {
+                p.message.clone()
+            } else {
+                format!("{}; {a}", p.message)
+            }
+        })
+        .collect();
+    parts.join("; and ")
+}
+
 /// Problems from the held-out healthy contrast of each actuator (`contrast[i]`): an error
 /// for one below `min`.
 fn check_contrast(det: &Equations, contrast: &[f64], min: f64) -> Vec<Problem> {
@@ -204,7 +227,7 @@ fn check_contrast(det: &Equations, contrast: &[f64], min: f64) -> Vec<Problem> {
             severity: Severity::Error,
             kind: Kind::LowContrast { contrast: c, min },
             message: format!(
-                "on the healthy records the residual of {:?} is {c:.2} times smaller than its signature (the contrast: what a total failure would show over the healthy residual), below {min}: a failure would barely show",
+                "on the healthy records the contrast of {:?} is {c:.2} (its signature's RMS over its residual's: what a total failure would show over the healthy residual), below {min}: a failure would barely show",
                 a.name
             ),
         })
@@ -214,6 +237,36 @@ fn check_contrast(det: &Equations, contrast: &[f64], min: f64) -> Vec<Problem> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_refusal_says_each_advice_once() {
+        let low = |name: &str, c: f64| Problem {
+            actuator: name.into(),
+            severity: Severity::Error,
+            kind: Kind::LowContrast {
+                contrast: c,
+                min: 10.0,
+            },
+            message: format!("{name} at {c}"),
+        };
+        let warning = Problem {
+            severity: Severity::Warning,
+            ..low("u3", 1.0)
+        };
+        let other = Problem {
+            kind: Kind::NonFinite,
+            ..low("u4", 0.0)
+        };
+        let advice = |k: &Kind| match k {
+            Kind::LowContrast { .. } => "raise it",
+            _ => "look again",
+        };
+        let text = refusal_text(&[low("u1", 2.0), warning, other, low("u2", 3.0)], advice);
+        assert_eq!(
+            text,
+            "u1 at 2; and u4 at 0; look again; and u2 at 3; raise it"
+        );
+    }
 
     fn detector() -> Equations {
         let model = lti::StateSpace::with_default_names(
