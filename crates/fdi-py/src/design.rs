@@ -77,20 +77,70 @@ impl Design {
     }
 }
 
-/// Designs a calibrated detector from healthy records (one record, or lists of records):
-/// with one record its last `holdout` fraction is held out, with several the last record;
-/// observer and model orders are searched and every candidate scored by its worst
-/// actuator's contrast on the held-out data; the smallest model within 5% of the best wins.
-/// Raises when a total failure of some actuator would take longer than `max_detection_time`
-/// seconds to detect (default: 20 periods of the structure's first mode, at least 1 s), or
-/// when the best contrast is below `min_contrast` (default 0: off). With `sensor_banks` and at least
-/// one more output than inputs, the detector also carries the sensor banks (as
-/// `fdi.synthesize` builds them), so that monitoring names a failed sensor instead of blaming
-/// the actuators. Outputs the inputs explain poorly (a coherence below 0.8 times the
-/// best-explained output's share of energy) are searched without too, the weakest one,
-/// two and three dropped, and the set with the most outputs within 5% of the best score
-/// kept (`Design.outputs_reason` says which and why); `weak_outputs="keep"` uses every
-/// output given.
+/// Designs a calibrated detector from healthy records: the short path.
+///
+/// Observer and model orders (then horizons and Eq. 9 cut-offs) are searched; every
+/// candidate is scored on held-out healthy data by its worst actuator's contrast
+/// `RMS(signature) / RMS(residual)` (method.md section 8), and the smallest model within 5%
+/// of the best wins, calibrated on the held-out data. Outputs the inputs explain poorly are
+/// searched without too (`Design.outputs_reason` says which set was kept and why).
+///
+/// Parameters
+/// ----------
+/// inputs, outputs : array_like or DataFrame, or a list of them
+///     Healthy records: one row per sample, one column per channel. With one record its
+///     last `holdout` fraction is held out; with several, the last record.
+/// dt : float
+///     Sample time, s.
+/// input_names, output_names : list of str, optional
+///     Channel names. Default: a DataFrame's columns, else `u1..`, `y1..`.
+/// false_alarm_rate : float, default 0.1
+///     Target false alarms per hour of the calibrated thresholds.
+/// window : int, optional
+///     Samples in the windowed RMS the alarms test. Default: the calibration's (32).
+/// observer_orders : list of int, optional
+///     OKID observer orders to try. Default: a ladder of 5 up to identify's default.
+/// orders : list of int, optional
+///     Model orders to try. Default: a ladder up to `max_order`.
+/// max_order : int, default 400
+///     The largest model order of the ladder.
+/// min_contrast : float, default 0.0
+///     Refuse when the best contrast is below this (0: no bar on the contrast).
+/// holdout : float, default 0.4
+///     The fraction of a single record held out for scoring and calibration.
+/// variant : {"auto", "displacement", "acceleration"}, default "auto"
+///     The detection equations (method.md sections 2-3); "auto" takes the acceleration
+///     variant where the direct term `D` is significant.
+/// from_rest : bool, default False
+///     Assume the structure at rest before each record.
+/// sensor_banks : bool, default True
+///     With at least one more output than inputs, also build the sensor banks, so that
+///     monitoring names a failed sensor instead of blaming the actuators.
+/// keep_offsets : bool, default False
+///     Work about zero instead of the channels' means.
+/// resample : None, "off", "auto" or float, default None
+///     The rate to identify and detect at: the records' ("off", None), identify's low band
+///     ("auto") or about this many Hz. The detector decimates what it monitors alike.
+/// max_detection_time : float, optional
+///     Refuse when a total failure of some actuator would take longer than this, s, to
+///     detect at the calibrated false-alarm rate. Default: 20 periods of the structure's
+///     first mode, at least 1 s.
+/// repair_spikes : bool, default False
+///     Repair the spikes found in the records first.
+/// weak_outputs : {"try", "keep"}, default "try"
+///     "try" also searches without the outputs the inputs explain poorly (a coherence
+///     below 0.8 times the best output's); "keep" uses every output given.
+///
+/// Returns
+/// -------
+/// Design
+///     The detector, its model, every candidate, what the detector can see and `timings`.
+///
+/// Raises
+/// ------
+/// FdiError
+///     Bad arrays or settings, or no detector good enough (the message says what it could
+///     see). Ctrl-C stops the search within a second.
 #[pyfunction]
 #[pyo3(signature = (inputs, outputs, dt, *, input_names=None, output_names=None, false_alarm_rate=0.1, window=None, observer_orders=None, orders=None, max_order=400, min_contrast=0.0, holdout=0.4, variant="auto", from_rest=false, sensor_banks=true, keep_offsets=false, resample=None, max_detection_time=None, repair_spikes=false, weak_outputs="try"))]
 #[allow(clippy::too_many_arguments)]

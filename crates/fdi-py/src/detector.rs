@@ -27,13 +27,34 @@ pub fn variant(name: &str) -> PyResult<Option<imatrix::Variant>> {
     }
 }
 
-/// Builds one detection equation per actuator from a model (Eqs. 9-16 of method.md): the
-/// horizon `p` defaults to the smallest that satisfies the existence condition (Eq. 12),
-/// the variant to what the model's `D` says. With `sensor_banks` and at least one more
-/// output than inputs, also the detectors of the model without each sensor (method.md
-/// section 8), so that monitoring tells a failed sensor from a failed actuator. Refuses
-/// (raises) a detector whose equations are not finite or would amplify sensor noise beyond
-/// use, as `fdi synthesize` does.
+/// Builds one detection equation per actuator from a model (method.md Eqs. 9-16).
+///
+/// Refuses (raises) a detector whose equations are not finite or would amplify sensor
+/// noise beyond use, as `fdi synthesize` does.
+///
+/// Parameters
+/// ----------
+/// model : Model
+///     Identified (`fdi.identify`), loaded or built from matrices.
+/// horizon : int, optional
+///     The horizon `p`, samples. Default: the smallest that satisfies the existence
+///     condition (Eq. 12).
+/// variant : {"auto", "displacement", "acceleration"}, default "auto"
+///     The detection equations without (displacement) or with (acceleration) the direct
+///     term `D`; "auto" goes by what the model's `D` says.
+/// rel_tol : float, default 1e-10
+///     Relative singular-value cut-off of the Eq. 9 solve.
+/// sensor_banks : bool, default True
+///     With at least one more output than inputs, also the detectors of the model without
+///     each sensor (method.md section 8), so that monitoring tells a failed sensor from a
+///     failed actuator.
+/// keep_offsets : bool, default False
+///     Ignore the model's operating point (monitor about zero).
+///
+/// Returns
+/// -------
+/// Detector
+///     Not calibrated yet: `Detector.calibrate` sets its alarm thresholds.
 #[pyfunction]
 #[pyo3(signature = (model, *, horizon=None, variant="auto", rel_tol=1e-10, sensor_banks=true, keep_offsets=false))]
 pub fn synthesize(
@@ -301,11 +322,29 @@ impl Detector {
             .is_ok_and(|o| o.borrow().det.to_json() == self.det.to_json())
     }
 
-    /// Calibrates the alarm thresholds on healthy records (one record, or lists of
-    /// records), the energy test and, when the records are long enough, the
-    /// delivered-fraction test (method.md section 8), for `false_alarm_rate` false alarms
-    /// per hour; measures the contrast and raises if an actuator's is below `min_contrast`,
-    /// as `fdi synthesize --calibrate` does. Returns the contrast per actuator.
+    /// Calibrates the alarm thresholds on healthy records, as `fdi synthesize --calibrate`.
+    ///
+    /// The energy test and, when the records are long enough, the delivered-fraction test
+    /// (method.md section 8); the contrast is measured and checked.
+    ///
+    /// Parameters
+    /// ----------
+    /// inputs, outputs : array_like or DataFrame, or a list of them
+    ///     Healthy records in the detector's channels (DataFrame columns by name).
+    /// false_alarm_rate : float, default 0.1
+    ///     Target false alarms per hour.
+    /// window : int, optional
+    ///     Samples in the windowed RMS the alarms test. Default 32.
+    /// min_contrast : float, default 10.0
+    ///     Raise when an actuator's contrast `RMS(signature) / RMS(residual)` on these
+    ///     records is below this.
+    /// keep_offsets : bool, default False
+    ///     Keep the detector's operating point instead of these records' means.
+    ///
+    /// Returns
+    /// -------
+    /// numpy.ndarray
+    ///     The contrast per actuator.
     #[pyo3(signature = (inputs, outputs, *, false_alarm_rate=0.1, window=None, min_contrast=10.0, keep_offsets=false))]
     #[allow(clippy::too_many_arguments)]
     fn calibrate<'py>(
@@ -381,21 +420,36 @@ impl Detector {
         Ok(arrays::columns_to_numpy(py, &e))
     }
 
-    /// Monitors one record: residuals (Eq. 16), and with a calibration the windowed
-    /// statistic, the alarms (the CLI's events file as dicts) and the delivered fraction of
-    /// each actuator. `inputs` and `outputs` are numpy arrays (columns in the detector's
-    /// order) or pandas DataFrames, whose columns are taken by name (in any order; others
-    /// are left out). Times are the record's time stamps `t` in seconds, or a
-    /// `DatetimeIndex` (seconds from its first stamp) or timedeltas (checked against the
-    /// detector's sample time, as a CSV's time column is); without them, `t0 + k dt`.
-    /// `drift=True` (the default) follows the structure's drift when the detector can (a
-    /// drift model and a calibration: what `fdi.synthesize` + `Detector.calibrate` and
-    /// `fdi.design` give): the frequency scale is tracked within `1 +- drift_range` and the
-    /// result's `structure` holds it; `drift=False` monitors with the detectors as
-    /// identified. A NaN (or infinite) output is a dropout of that sensor, as in
-    /// `Stream.push`: the detectors that use it pause (their residuals are NaN) until it is
-    /// back and their history has refilled, and the dropout is a sensor alarm of kind
-    /// `"dropout"`; a NaN input is refused.
+    /// Monitors one record: residuals (Eq. 16) and, once calibrated, alarms.
+    ///
+    /// With a calibration: the windowed statistic, the alarms (the CLI's events file as
+    /// dicts) and each actuator's delivered fraction. A NaN (or infinite) output is a
+    /// dropout of that sensor, as in `Stream.push`: the detectors that use it pause (their
+    /// residuals are NaN) until it is back and their history has refilled, and the dropout
+    /// is a sensor alarm of kind "dropout"; a NaN input raises.
+    ///
+    /// Parameters
+    /// ----------
+    /// inputs, outputs : array_like or DataFrame
+    ///     One record: columns in the detector's order, or DataFrames whose columns are
+    ///     taken by name (in any order; others are left out).
+    /// t : array_like, DatetimeIndex or timedeltas, optional
+    ///     The time stamps, s (a DatetimeIndex counts from its first stamp), checked
+    ///     against the detector's sample time. Default `t0 + k dt`.
+    /// t0 : float, default 0.0
+    ///     The first sample's time, s, without `t`.
+    /// drift : bool, default True
+    ///     Follow the structure's drift when the detector can (a drift model and a
+    ///     calibration): the frequency scale is tracked and the result's `structure` holds
+    ///     it. False: the detectors as identified.
+    /// drift_range : float, default 0.05
+    ///     The tracked scale stays within `1 +- drift_range`.
+    ///
+    /// Returns
+    /// -------
+    /// Monitored
+    ///     Residuals, levels, alarms, delivered fractions, structure; `to_frame()` and
+    ///     `alarms_frame()` as DataFrames.
     #[pyo3(signature = (inputs, outputs, *, t=None, t0=0.0, drift=true, drift_range=0.05))]
     #[allow(clippy::too_many_arguments)]
     fn monitor(
@@ -435,8 +489,21 @@ impl Detector {
         Monitored::new(py, &view, out)
     }
 
-    /// A sample-by-sample monitor (constant memory and work per sample); `drift` and
-    /// `drift_range` as for `monitor` (the first 4 s find the scale; alarms wait for it).
+    /// A sample-by-sample monitor (constant memory and work per sample).
+    ///
+    /// Parameters
+    /// ----------
+    /// t0 : float, default 0.0
+    ///     The first sample's time, s.
+    /// drift : bool, default True
+    ///     As for `monitor` (the first 4 s find the scale; alarms wait for it).
+    /// drift_range : float, default 0.05
+    ///     As for `monitor`.
+    ///
+    /// Returns
+    /// -------
+    /// Stream
+    ///     `push(inputs, outputs)` one sample at a time; the same numbers as `monitor`.
     #[pyo3(signature = (*, t0=0.0, drift=true, drift_range=0.05))]
     fn stream(&self, t0: f64, drift: bool, drift_range: f64) -> PyResult<Stream> {
         if !t0.is_finite() {

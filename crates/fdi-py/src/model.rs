@@ -363,18 +363,59 @@ fn check_inputs(cols: &[Vec<f64>], names: &[String]) -> PyResult<()> {
     Ok(())
 }
 
-/// Identifies a model from healthy records: OKID (observer Markov parameters by least
-/// squares, Eqs. 22-26 of method.md) and ERA (Eqs. 27-31), with the CLI's defaults;
-/// `resample=HZ` low-passes (zero phase) and decimates the records first, as `fdi identify
-/// --resample` does (the model's `dt` follows). The model's `identification_info` holds the
-/// physical modes of a sweep of orders (`physical_modes`), those of a low band among them
-/// unless `single_band=True` (as `fdi identify --single-band`; method.md, "The low band").
-/// `solver` is `identify --solver`'s: "auto", "cholesky", "spectral" or "orthogonal".
-/// Each record's channel means are removed first and kept as the model's operating point
-/// (`Model.operating_point`), unless `keep_offsets=True`; spikes (a sample that jumps away
-/// from its neighbours and back, beyond 10 robust standard deviations of the record's second
-/// difference around it) are listed in `identification_info["spikes"]`, and repaired first
-/// with `repair_spikes=True`.
+/// Identifies a state-space model from healthy records: OKID, then ERA.
+///
+/// OKID fits observer Markov parameters by least squares (method.md Eqs. 22-26); ERA
+/// realizes them (Eqs. 27-31). The defaults are the command line's (`fdi identify`).
+///
+/// Parameters
+/// ----------
+/// inputs, outputs : array_like or DataFrame, or a list of them
+///     One row per sample, one column per channel: the measured inputs (forces) and the
+///     sensors (accelerations, velocities or displacements). A list holds several records
+///     of the same channels. DataFrame columns name the channels.
+/// dt : float
+///     Sample time, s.
+/// order : int, optional
+///     Model order (states). Default: chosen by a stabilization sweep of orders up to 400.
+/// observer_order : int, optional
+///     OKID's observer order `l` (past samples in each regression). Default
+///     `N / (10 (r + q))` for `N` samples, at most 1000.
+/// alpha, beta : int, optional
+///     Block rows and columns of ERA's Hankel matrix. Default `l` each.
+/// era_dc : int, optional
+///     ERA/DC: realize from this many correlation lags of the Hankel matrix instead of
+///     plain ERA. Default: plain ERA.
+/// from_rest : bool, default False
+///     Assume the structure at rest before each record (every sample fits; otherwise the
+///     first `l` samples are history only).
+/// resample : float, optional
+///     Low-pass (zero phase) and decimate to about this rate, Hz, before identifying; the
+///     model's `dt` follows.
+/// single_band : bool, default False
+///     Search the physical modes at the records' rate only (no low band).
+/// solver : {"auto", "cholesky", "spectral", "orthogonal"}, default "auto"
+///     OKID's least-squares solve; "auto" picks by the Gram matrix's condition.
+/// input_names, output_names : list of str, optional
+///     Channel names. Default: a DataFrame's columns, else `u1..`, `y1..`.
+/// keep_offsets : bool, default False
+///     Identify about zero instead of each channel's mean (kept otherwise as the model's
+///     `operating_point`).
+/// repair_spikes : bool, default False
+///     Repair the spikes found (a sample that jumps away from its neighbours and back,
+///     beyond 10 robust standard deviations of the second difference); they are listed in
+///     `identification_info["spikes"]` either way.
+///
+/// Returns
+/// -------
+/// Model
+///     With its modes, Hankel singular values, physical modes, fit, coherence and
+///     `timings` (seconds per stage).
+///
+/// Raises
+/// ------
+/// FdiError
+///     Bad arrays or settings, or records that cannot give a model. Ctrl-C interrupts at once.
 #[pyfunction]
 #[pyo3(signature = (inputs, outputs, dt, *, order=None, observer_order=None, alpha=None, beta=None, era_dc=None, from_rest=false, resample=None, single_band=false, solver="auto", input_names=None, output_names=None, keep_offsets=false, repair_spikes=false))]
 #[allow(clippy::too_many_arguments)]

@@ -61,20 +61,47 @@ fn fault(item: &Bound<'_, PyAny>, inputs: &[String]) -> PyResult<FaultInterval> 
     .map_err(|why| error(format!("faults: {item}: {why}")))
 }
 
-/// Simulates a test bed: `"truss"` (the eight-bay truss, two shakers, four accelerometers,
-/// 1 kHz; band-limited white-noise forces, 1% sensor and force noise by default) or `"smd"`
-/// (the Section III three-mass system, `dt = 0.1 s`, noise-free by default). `faulty`
-/// applies the paper's failure profile; `faults` adds intervals where an actuator delivers
-/// a fraction of its command (0: off); `sensor_faults` (truss) makes sensors fail, the CLI's
-/// `--sensor-fault` form (`"a2:5-15:gain=0.3"`, `dead`, `stuck`, `offset=V`, `clip=V`, `dropout`:
-/// NaN). `frequency_scale` (truss) multiplies every natural frequency (every stiffness by its
-/// square, damping ratios kept); `damage` (truss) is a list of `"MEMBER:FACTOR"` (the CLI's
-/// `--damage`, e.g. `"45:0.7"`, member 45 the root longeron) or `(member, factor)`.
-/// Returns a dict: `t`, `inputs` (N x r, the commanded
-/// forces), `outputs` (N x q), `input_names`, `output_names`, `dt`, `model` (the exact
-/// model), `faults` (the fault intervals), the truss's `fe_modes` and, for a changed
-/// structure, `structure` (`frequency_scale`, `damage`, `bending_modes`: as built and as
-/// simulated).
+/// Simulates a test bed: the paper's truss or its Section III system.
+///
+/// Parameters
+/// ----------
+/// testbed : {"truss", "smd"}
+///     "truss": the eight-bay truss, two shakers, four accelerometers, 1 kHz, band-limited
+///     white-noise forces. "smd": the Section III three-mass system, `dt = 0.1 s`.
+/// seconds : float, default 50.0
+///     Record length, s.
+/// noise : float, optional
+///     Sensor noise as a fraction of each output's RMS. Default 0.01 (truss), 0 (smd).
+/// force_noise : float, optional
+///     Force-transducer noise, the same way (truss). Default 0.01.
+/// band : float, optional
+///     The forces' band, Hz (truss). Default 400.
+/// faults : list of str or tuples, optional
+///     Intervals where an actuator delivers a fraction of its command: `"u2:30-40:0.5"`
+///     or `("u2", 30, 40, 0.5)` (fraction 0 or left out: off).
+/// faulty : bool, default False
+///     The paper's failure profile.
+/// seed : int, default 1
+///     The random seed.
+/// measure : {"displacement", "acceleration"}, default "displacement"
+///     What the smd system's sensors measure.
+/// sensor_faults : list of str, optional
+///     Sensors that fail (truss), the CLI's `--sensor-fault` form: `"a2:5-15:gain=0.3"`,
+///     `dead`, `stuck`, `offset=V`, `clip=V`, `dropout` (NaN).
+/// frequency_scale : float, optional
+///     Every natural frequency times this (truss; every stiffness by its square, damping
+///     ratios kept).
+/// damage : list of str or tuples, optional
+///     Members at a fraction of their stiffness (truss): `"45:0.7"` (member 45 is the root
+///     longeron) or `(45, 0.7)`.
+///
+/// Returns
+/// -------
+/// dict
+///     `t`, `inputs` (N x r, the commanded forces), `outputs` (N x q), `input_names`,
+///     `output_names`, `dt`, `model` (the exact model), `faults` (the fault intervals), the
+///     truss's `fe_modes` and, for a changed structure, `structure` (`frequency_scale`,
+///     `damage`, `bending_modes` as built and as simulated).
 #[pyfunction]
 #[pyo3(signature = (testbed, *, seconds=50.0, noise=None, force_noise=None, band=None, faults=None, faulty=false, seed=1, measure="displacement", sensor_faults=None, frequency_scale=None, damage=None))]
 #[allow(clippy::too_many_arguments)]
