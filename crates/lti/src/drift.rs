@@ -212,6 +212,60 @@ impl ModalForm {
         self.b.nrows()
     }
 
+    /// The response from rest to `inputs` (one slice per input, of equal lengths) of the model
+    /// the form came from, as [`StateSpace::simulate`] gives it but in `O(n (r + q))` work per
+    /// sample instead of `O(n^2)`: the state update is one `2 x 2` (or `1 x 1`) block per
+    /// mode. Equal to the dense simulation to rounding times the eigenvector condition (at
+    /// most [`MAX_CONDITION`]). For a model of 368 states over 50,000 samples this is what
+    /// turns identification's fit from seconds into a tenth of one: the dense update reads
+    /// all of `A` (1 MB) at every sample.
+    ///
+    /// # Panics
+    /// If `inputs` is not one slice per input, of equal lengths (as [`StateSpace::simulate`]).
+    pub fn simulate(&self, inputs: &[&[f64]]) -> Vec<Vec<f64>> {
+        let (n, r, q) = (self.states(), self.b.ncols(), self.c.nrows());
+        assert_eq!(inputs.len(), r, "simulate: one input slice per model input");
+        let len = inputs.first().map_or(0, |u| u.len());
+        assert!(
+            inputs.iter().all(|u| u.len() == len),
+            "simulate: input slices of equal length"
+        );
+        let rows = |m: &Mat<f64>| -> Vec<f64> {
+            (0..m.nrows())
+                .flat_map(|i| (0..m.ncols()).map(move |j| (i, j)))
+                .map(|(i, j)| m[(i, j)])
+                .collect()
+        };
+        let (b, c, d) = (rows(&self.b), rows(&self.c), rows(&self.d));
+        let mut x = vec![0.0; n];
+        let mut uk = vec![0.0; r];
+        let mut out = vec![vec![0.0; len]; q];
+        for k in 0..len {
+            for (j, u) in inputs.iter().enumerate() {
+                uk[j] = u[k];
+            }
+            for (i, o) in out.iter_mut().enumerate() {
+                o[k] = crate::kernel::dot(&c[i * n..(i + 1) * n], &x)
+                    + crate::kernel::dot(&d[i * r..(i + 1) * r], &uk);
+            }
+            let bu = |row: usize| crate::kernel::dot(&b[row * r..(row + 1) * r], &uk);
+            let mut row = 0;
+            for &[re, im] in &self.poles {
+                if im == 0.0 {
+                    x[row] = re * x[row] + bu(row);
+                    row += 1;
+                } else {
+                    // The block [[re, im], [-im, re]].
+                    let (x0, x1) = (x[row], x[row + 1]);
+                    x[row] = re * x0 + im * x1 + bu(row);
+                    x[row + 1] = -im * x0 + re * x1 + bu(row + 1);
+                    row += 2;
+                }
+            }
+        }
+        out
+    }
+
     /// The model at frequency scale `s`, in modal coordinates (at `s = 1` the model the form
     /// came from, up to the change of coordinates).
     pub fn scaled(&self, s: f64) -> Result<StateSpace, DriftError> {
@@ -289,6 +343,48 @@ pub fn frequency_scaled(
 mod tests {
     use super::*;
     use crate::zoh::discretize;
+
+    #[test]
+    fn the_modal_simulation_is_the_dense_one() {
+        // A random stable model with complex pairs, real poles (one negative) and D.
+        let n = 9;
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut blocks = Mat::<f64>::zeros(n, n);
+        for k in 0..3 {
+            let (r, w) = (0.97 - 0.1 * k as f64, 0.3 + 0.7 * k as f64);
+            let (re, im) = (r * w.cos(), r * w.sin());
+            let i = 2 * k;
+            blocks[(i, i)] = re;
+            blocks[(i, i + 1)] = im;
+            blocks[(i + 1, i)] = -im;
+            blocks[(i + 1, i + 1)] = re;
+        }
+        blocks[(6, 6)] = 0.8;
+        blocks[(7, 7)] = -0.6;
+        blocks[(8, 8)] = 0.3;
+        let t = Mat::<f64>::from_fn(n, n, |i, j| next() + if i == j { 2.0 } else { 0.0 });
+        let t_inv = t.partial_piv_lu().solve(Mat::<f64>::identity(n, n));
+        let a = &t * &blocks * &t_inv;
+        let b = Mat::<f64>::from_fn(n, 2, |_, _| next());
+        let c = Mat::<f64>::from_fn(3, n, |_, _| next());
+        let d = Mat::<f64>::from_fn(3, 2, |_, _| next());
+        let sys = StateSpace::with_default_names(a, b, c, d, 0.01).unwrap();
+        let form =
+            ModalForm::with_policy(&sys, OutputKind::Acceleration, NegativePoles::Keep).unwrap();
+        let u: Vec<Vec<f64>> = (0..2).map(|_| (0..3000).map(|_| next()).collect()).collect();
+        let us: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
+        let dense = sys.simulate(&us, None);
+        let modal = form.simulate(&us);
+        for (yd, ym) in dense.iter().zip(&modal) {
+            let rms = (yd.iter().map(|v| v * v).sum::<f64>() / yd.len() as f64).sqrt();
+            let err = yd.iter().zip(ym).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(rms > 0.1 && err < 1e-10 * rms, "{err} against {rms}");
+        }
+    }
 
     /// Two modes (3 Hz and 11 Hz, 2% damping), one force, two outputs measuring `kind`, in
     /// continuous form with stiffness scaled by `s^2`.

@@ -938,12 +938,24 @@ fn sweep(
     Ok(Some(era::stabilization_of(f, &orders, dt)?))
 }
 
-/// Normalised RMS error of the model simulated from rest on each record's inputs.
+/// Normalised RMS error of the model simulated from rest on each record's inputs: in real
+/// modal coordinates ([`lti::drift::ModalForm::simulate`], `O(n)` per sample) when its
+/// eigenvectors are well conditioned, else with the dense `A`.
 fn simulation_nrmse(model: &StateSpace, records: &[IoRecord<'_>]) -> Vec<f64> {
     let q = model.q();
     let (mut err, mut energy) = (vec![0.0; q], vec![0.0; q]);
+    // What the outputs measure does not matter at scale 1.
+    let modal = lti::drift::ModalForm::with_policy(
+        model,
+        lti::drift::OutputKind::Acceleration,
+        lti::drift::NegativePoles::Keep,
+    )
+    .ok();
     for rec in records {
-        let y = model.simulate(rec.inputs, None);
+        let y = match &modal {
+            Some(form) => form.simulate(rec.inputs),
+            None => model.simulate(rec.inputs, None),
+        };
         for c in 0..q {
             for (a, b) in y[c].iter().zip(rec.outputs[c]) {
                 err[c] += (a - b) * (a - b);
