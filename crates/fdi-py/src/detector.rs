@@ -293,8 +293,16 @@ impl Detector {
         self.det.to_json()
     }
 
-    /// A detector from the detector file's JSON text (what `to_json`, `fdi synthesize` and
-    /// `fdi design` write), checked as a file is.
+    /// A detector from the detector file's JSON text, checked as a file is.
+    ///
+    /// Parameters
+    /// ----------
+    /// text : str
+    ///     What `to_json`, `fdi synthesize` and `fdi design` write.
+    ///
+    /// Returns
+    /// -------
+    /// Detector
     #[staticmethod]
     fn from_json(text: &str) -> PyResult<Detector> {
         Ok(Detector {
@@ -396,10 +404,21 @@ impl Detector {
         Ok(contrast.into_pyarray(py))
     }
 
-    /// The residual of each actuator's detection equation (Eq. 16), one row per sample
-    /// from sample `p` on: `(N - p) x r`, columns in the order of `inputs`; the detector's
-    /// operating point removed first (and a record at a higher rate than the detector's
-    /// decimated, as `monitor` does).
+    /// The residual of each actuator's detection equation (Eq. 16).
+    ///
+    /// The detector's operating point is removed first, and a record at a higher rate than
+    /// the detector's is decimated, as `monitor` does.
+    ///
+    /// Parameters
+    /// ----------
+    /// inputs, outputs : array_like or DataFrame
+    ///     One record, every value finite: columns in the detector's order, or DataFrames
+    ///     whose columns are taken by name.
+    ///
+    /// Returns
+    /// -------
+    /// numpy.ndarray
+    ///     `(N - p) x r`: one row per sample from sample `p` on, one column per actuator.
     fn residuals<'py>(
         &self,
         py: Python<'py>,
@@ -522,13 +541,30 @@ impl Detector {
         })
     }
 
-    /// Writes the detector file (the CLI's format; written to a temporary file and
-    /// renamed).
+    /// Writes the detector file (the CLI's format), atomically.
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str or os.PathLike
+    ///     Where; written to a temporary file beside it and renamed.
+    ///
+    /// Returns
+    /// -------
+    /// None
     fn save(&self, path: PathBuf) -> PyResult<()> {
         self.det.write(&path).map_err(fail)
     }
 
     /// Reads a detector file (written by `fdi synthesize`, `fdi design` or `save`).
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str or os.PathLike
+    ///     The detector file (JSON), checked as `fdi monitor` checks it.
+    ///
+    /// Returns
+    /// -------
+    /// Detector
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<Detector> {
         Ok(Detector {
@@ -854,13 +890,26 @@ pub struct Stream {
 
 #[pymethods]
 impl Stream {
-    /// Pushes one sample: `inputs` one commanded value per actuator, `outputs` one value
-    /// per sensor, in the detector's order, at time `t` (default: `t0 + k dt`). Returns
-    /// `None` until `p + 1` samples have been seen, then a dict with `t`, `residuals`,
-    /// `levels` (with a calibration), `changes` (alarms that came on or went off) and
-    /// `sensor_changes`. A NaN output is a dropout of that sensor: the detectors that use it
-    /// pause (NaN residuals) and refill their history after it. A refused sample (NaN input,
-    /// wrong count, time step) raises and changes nothing.
+    /// Pushes one sample.
+    ///
+    /// A NaN output is a dropout of that sensor: the detectors that use it pause (NaN
+    /// residuals) and refill their history after it. A refused sample (a NaN input, a
+    /// wrong count, a bad time step) raises and changes nothing.
+    ///
+    /// Parameters
+    /// ----------
+    /// inputs : list of float
+    ///     One commanded value per actuator, in the detector's order.
+    /// outputs : list of float
+    ///     One value per sensor, in the detector's order.
+    /// t : float, optional
+    ///     The sample's time, s. Default `t0 + k dt`.
+    ///
+    /// Returns
+    /// -------
+    /// dict or None
+    ///     None until `p + 1` samples have been seen; then `t`, `residuals`, `levels` (with
+    ///     a calibration), `changes` (alarms that came on or went off), `sensor_changes`.
     #[pyo3(signature = (inputs, outputs, t=None))]
     fn push<'py>(
         &mut self,

@@ -232,20 +232,51 @@ impl Model {
             .transpose()
     }
 
-    /// Writes the model file (the CLI's format; written to a temporary file and renamed).
+    /// Writes the model file (the CLI's format), atomically.
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str or os.PathLike
+    ///     Where; written to a temporary file beside it and renamed.
+    ///
+    /// Returns
+    /// -------
+    /// None
     fn save(&self, path: PathBuf) -> PyResult<()> {
         self.file.write(&path).map_err(fail)
     }
 
-    /// Reads a model file (written by `fdi identify`, `fdi simulate --model-out` or
-    /// `Model.save`).
+    /// Reads a model file (written by `fdi identify`, `fdi simulate --model-out` or `save`).
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str or os.PathLike
+    ///     The model file (JSON).
+    ///
+    /// Returns
+    /// -------
+    /// Model
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<Model> {
         Ok(Model::of(ModelFile::read(&path).map_err(fail)?))
     }
 
-    /// A model from its matrices (Eq. 1). `d` may be `None` (zero); names default to
-    /// `u1..ur`, `y1..yq`.
+    /// A model from its matrices: `x(k+1) = A x(k) + B u(k)`, `y(k) = C x(k) + D u(k)` (Eq. 1).
+    ///
+    /// Parameters
+    /// ----------
+    /// a, b, c : array_like
+    ///     `A` (n x n), `B` (n x r), `C` (q x n).
+    /// d : array_like or None
+    ///     `D` (q x r); None is zero.
+    /// dt : float
+    ///     Sample time, s.
+    /// inputs, outputs : list of str, optional
+    ///     Channel names. Default `u1..ur`, `y1..yq`.
+    ///
+    /// Returns
+    /// -------
+    /// Model
     #[staticmethod]
     #[pyo3(signature = (a, b, c, d, dt, *, inputs=None, outputs=None))]
     #[allow(clippy::too_many_arguments)]
@@ -274,8 +305,19 @@ impl Model {
         Ok(Model::of(ModelFile::new(model)))
     }
 
-    /// The outputs (N x q) of the model driven by `inputs` (N x r) from the state `x0`
-    /// (default rest).
+    /// Simulates the model.
+    ///
+    /// Parameters
+    /// ----------
+    /// inputs : array_like
+    ///     N x r: one row per sample, one column per input, in the model's order.
+    /// x0 : list of float, optional
+    ///     The initial state (n values). Default: at rest.
+    ///
+    /// Returns
+    /// -------
+    /// numpy.ndarray
+    ///     The outputs, N x q.
     #[pyo3(signature = (inputs, x0=None))]
     fn simulate<'py>(
         &self,
@@ -313,7 +355,16 @@ impl Model {
         self.file.to_json()
     }
 
-    /// A model from the model file's JSON text (what `to_json` and `fdi identify` write).
+    /// A model from the model file's JSON text.
+    ///
+    /// Parameters
+    /// ----------
+    /// text : str
+    ///     What `to_json` and `fdi identify` write.
+    ///
+    /// Returns
+    /// -------
+    /// Model
     #[staticmethod]
     fn from_json(text: &str) -> PyResult<Model> {
         Ok(Model::of(

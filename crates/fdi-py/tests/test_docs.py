@@ -18,6 +18,16 @@ CALLS = [
     fdi.Detector.calibrate,
     fdi.Detector.monitor,
     fdi.Detector.stream,
+    fdi.Detector.residuals,
+    fdi.Detector.save,
+    fdi.Detector.load,
+    fdi.Detector.from_json,
+    fdi.Model.save,
+    fdi.Model.load,
+    fdi.Model.from_matrices,
+    fdi.Model.simulate,
+    fdi.Model.from_json,
+    fdi.Stream.push,
 ]
 
 
