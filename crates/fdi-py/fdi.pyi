@@ -73,13 +73,17 @@ class Model:
     def simulate(self, inputs: ArrayLike, x0: Optional[Sequence[float]] = None) -> np.ndarray:
         """Outputs (N x q) driven by inputs (N x r) from x0 (default rest)."""
     def to_json(self) -> str: ...
+    def to_dict(self) -> dict[str, Any]: ...
     @staticmethod
     def from_json(text: str) -> "Model":
         """The model file's JSON text back; pickling goes through it."""
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> "Model":
+        """The model file's content (to_dict) back."""
     def __eq__(self, other: object) -> bool: ...
 
 class Monitored:
-    """What Detector.monitor gave."""
+    """What Detector.monitor gave; pickles, and compares by value (NaN equal to NaN)."""
 
     actuators: list[str]
     t: np.ndarray
@@ -174,13 +178,16 @@ class Detector:
     @staticmethod
     def from_json(text: str) -> "Detector":
         """The detector file's JSON text back; pickling goes through it."""
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> "Detector":
+        """The detector file's content (to_dict) back."""
     def __eq__(self, other: object) -> bool: ...
     def save(self, path: Path) -> None: ...
     @staticmethod
     def load(path: Path) -> "Detector": ...
 
 class Design:
-    """What fdi.design found."""
+    """What fdi.design found; pickles, and compares by value (but its timings)."""
 
     detector: Detector
     model: Model

@@ -557,3 +557,90 @@ pub fn wholes(
     })
     .transpose()
 }
+
+/// Value equality of result fields: arrays equal element by element with NaN equal to NaN,
+/// dicts and lists compared entry by entry (a float NaN equal to NaN too, so that a result
+/// equals itself after a pickle round trip), entries keyed by one of `ignore` (measurements
+/// such as a candidate's `seconds`) left out; anything else by `==`.
+pub fn values_equal(a: &Bound<'_, PyAny>, b: &Bound<'_, PyAny>, ignore: &[&str]) -> PyResult<bool> {
+    let py = a.py();
+    if let (Ok(x), Ok(y)) = (a.cast::<PyDict>(), b.cast::<PyDict>()) {
+        let keys = |d: &Bound<'_, PyDict>| -> PyResult<Vec<String>> {
+            let mut k: Vec<String> = d
+                .keys()
+                .iter()
+                .map(|k| k.str().map(|s| s.to_string()))
+                .collect::<PyResult<_>>()?;
+            k.retain(|k| !ignore.contains(&k.as_str()));
+            k.sort();
+            Ok(k)
+        };
+        if keys(x)? != keys(y)? {
+            return Ok(false);
+        }
+        for (k, v) in x.iter() {
+            if ignore.contains(&k.str()?.to_string().as_str()) {
+                continue;
+            }
+            match y.get_item(&k)? {
+                Some(w) if values_equal(&v, &w, ignore)? => {}
+                _ => return Ok(false),
+            }
+        }
+        return Ok(true);
+    }
+    if let (Ok(x), Ok(y)) = (a.cast::<PyList>(), b.cast::<PyList>()) {
+        if x.len() != y.len() {
+            return Ok(false);
+        }
+        for (v, w) in x.iter().zip(y.iter()) {
+            if !values_equal(&v, &w, ignore)? {
+                return Ok(false);
+            }
+        }
+        return Ok(true);
+    }
+    if let (Ok(x), Ok(y)) = (a.extract::<f64>(), b.extract::<f64>()) {
+        if a.is_instance_of::<pyo3::types::PyFloat>() || b.is_instance_of::<pyo3::types::PyFloat>()
+        {
+            return Ok(x == y || (x.is_nan() && y.is_nan()));
+        }
+    }
+    let np = py.import("numpy")?;
+    let ndarray = np.getattr("ndarray")?;
+    if a.is_instance(&ndarray)? && b.is_instance(&ndarray)? {
+        let equal_nan = a.getattr("dtype")?.getattr("kind")?.extract::<String>()? != "O";
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("equal_nan", equal_nan)?;
+        return np
+            .getattr("array_equal")?
+            .call((a, b), Some(&kwargs))?
+            .extract();
+    }
+    a.eq(b)
+}
+
+/// The named attributes of `obj` as a dict: the state a result pickles by.
+pub fn state_of<'py>(obj: &Bound<'py, PyAny>, fields: &[&str]) -> PyResult<Bound<'py, PyDict>> {
+    let state = PyDict::new(obj.py());
+    for f in fields {
+        state.set_item(f, obj.getattr(f)?)?;
+    }
+    Ok(state)
+}
+
+/// Field `name` of a pickled state.
+pub fn field<'py>(state: &Bound<'py, PyDict>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+    state
+        .get_item(name)?
+        .ok_or_else(|| error(format!("a pickled result without its {name:?}")))
+}
+
+/// A dict's JSON text (Python's `json.dumps`), for the file formats' readers.
+pub fn json_text(d: &Bound<'_, PyAny>) -> PyResult<String> {
+    d.py()
+        .import("json")?
+        .call_method1("dumps", (d,))
+        .map_err(|e| error(format!("not a file's content as dicts and lists: {e}")))?
+        .extract()
+}

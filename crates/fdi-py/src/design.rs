@@ -8,6 +8,24 @@ use ::design::{DesignError, DesignParams};
 use monitoring::alarm::CalibrationParams;
 use pyo3::prelude::*;
 
+/// The fields a [`Design`] pickles and compares by.
+const DESIGN_FIELDS: &[&str] = &[
+    "detector",
+    "model",
+    "candidates",
+    "chosen",
+    "best",
+    "identified_on",
+    "scored_on",
+    "sensitivity",
+    "max_detection_time",
+    "coherence",
+    "outputs_tried",
+    "dropped_outputs",
+    "outputs_reason",
+    "timings",
+];
+
 /// What `fdi.design` found.
 #[pyclass(module = "fdi", frozen, get_all)]
 pub struct Design {
@@ -55,6 +73,51 @@ pub struct Design {
 
 #[pymethods]
 impl Design {
+    /// Pickling (multiprocessing, joblib, dask) by its fields (the detector and model
+    /// through their file formats).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, pyo3::types::PyDict>,))> {
+        let restore = slf.py().get_type::<Design>().getattr("_restore")?;
+        Ok((restore, (arrays::state_of(slf.as_any(), DESIGN_FIELDS)?,)))
+    }
+
+    /// A result from its pickled fields.
+    #[staticmethod]
+    fn _restore(state: &Bound<'_, pyo3::types::PyDict>) -> PyResult<Design> {
+        let f = |name: &str| arrays::field(state, name);
+        Ok(Design {
+            detector: f("detector")?.extract()?,
+            model: f("model")?.extract()?,
+            candidates: f("candidates")?.extract()?,
+            chosen: f("chosen")?.extract()?,
+            best: f("best")?.extract()?,
+            identified_on: f("identified_on")?.extract()?,
+            scored_on: f("scored_on")?.extract()?,
+            sensitivity: f("sensitivity")?.extract()?,
+            max_detection_time: f("max_detection_time")?.extract()?,
+            coherence: f("coherence")?.extract()?,
+            outputs_tried: f("outputs_tried")?.extract()?,
+            dropped_outputs: f("dropped_outputs")?.extract()?,
+            outputs_reason: f("outputs_reason")?.extract()?,
+            timings: f("timings")?.extract()?,
+        })
+    }
+
+    /// Equal when the search found the same: every field but the measurements (`timings`,
+    /// each candidate's `seconds`).
+    fn __eq__(slf: &Bound<'_, Self>, other: &Bound<'_, PyAny>) -> PyResult<bool> {
+        if other.cast::<Design>().is_err() {
+            return Ok(false);
+        }
+        for name in DESIGN_FIELDS.iter().filter(|n| **n != "timings") {
+            if !arrays::values_equal(&slf.getattr(*name)?, &other.getattr(*name)?, &["seconds"])? {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
     /// A summary: the chosen settings, their score, the search's size.
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         let c = self.candidates.bind(py).get_item(self.chosen)?;

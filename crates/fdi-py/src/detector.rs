@@ -293,6 +293,22 @@ impl Detector {
         self.det.to_json()
     }
 
+    /// A detector from the detector file's content as dicts and lists (what `to_dict`
+    /// gives), checked as a file is.
+    ///
+    /// Parameters
+    /// ----------
+    /// d : dict
+    ///     The detector file's content.
+    ///
+    /// Returns
+    /// -------
+    /// Detector
+    #[staticmethod]
+    fn from_dict(d: &Bound<'_, PyAny>) -> PyResult<Detector> {
+        Self::from_json(&arrays::json_text(d)?)
+    }
+
     /// A detector from the detector file's JSON text, checked as a file is.
     ///
     /// Parameters
@@ -589,6 +605,21 @@ impl Detector {
     }
 }
 
+/// The fields a [`Monitored`] pickles and compares by.
+const MONITORED_FIELDS: &[&str] = &[
+    "actuators",
+    "t",
+    "residuals",
+    "levels",
+    "alarms",
+    "delivered",
+    "delivered_lo",
+    "delivered_hi",
+    "summary",
+    "structure",
+    "offsets",
+];
+
 /// What monitoring a record gave.
 #[pyclass(module = "fdi", frozen, get_all)]
 pub struct Monitored {
@@ -645,6 +676,49 @@ fn structure_dict<'py>(py: Python<'py>, s: &Structure) -> PyResult<Bound<'py, Py
 
 #[pymethods]
 impl Monitored {
+    /// Pickling (multiprocessing, joblib, dask) by its fields.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyDict>,))> {
+        let restore = slf.py().get_type::<Monitored>().getattr("_restore")?;
+        Ok((
+            restore,
+            (arrays::state_of(slf.as_any(), MONITORED_FIELDS)?,),
+        ))
+    }
+
+    /// A result from its pickled fields.
+    #[staticmethod]
+    fn _restore(state: &Bound<'_, PyDict>) -> PyResult<Monitored> {
+        let f = |name: &str| arrays::field(state, name);
+        Ok(Monitored {
+            actuators: f("actuators")?.extract()?,
+            t: f("t")?.extract()?,
+            residuals: f("residuals")?.extract()?,
+            levels: f("levels")?.extract()?,
+            alarms: f("alarms")?.extract()?,
+            delivered: f("delivered")?.extract()?,
+            delivered_lo: f("delivered_lo")?.extract()?,
+            delivered_hi: f("delivered_hi")?.extract()?,
+            summary: f("summary")?.extract()?,
+            structure: f("structure")?.extract()?,
+            offsets: f("offsets")?.extract()?,
+        })
+    }
+
+    /// Equal when every field is (arrays element by element, NaN equal to NaN).
+    fn __eq__(slf: &Bound<'_, Self>, other: &Bound<'_, PyAny>) -> PyResult<bool> {
+        if other.cast::<Monitored>().is_err() {
+            return Ok(false);
+        }
+        for name in MONITORED_FIELDS {
+            if !arrays::values_equal(&slf.getattr(name)?, &other.getattr(name)?, &[])? {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
     /// A summary: rows, each actuator's alarms, the frequency scale when tracked.
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         let mut parts = vec![format!("{} rows", self.t.bind(py).len()?)];

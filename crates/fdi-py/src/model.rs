@@ -355,6 +355,26 @@ impl Model {
         self.file.to_json()
     }
 
+    /// The model file's content as dicts and lists.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        arrays::from_json(py, &self.file.to_json())
+    }
+
+    /// A model from the model file's content as dicts and lists (what `to_dict` gives).
+    ///
+    /// Parameters
+    /// ----------
+    /// d : dict
+    ///     The model file's content.
+    ///
+    /// Returns
+    /// -------
+    /// Model
+    #[staticmethod]
+    fn from_dict(d: &Bound<'_, PyAny>) -> PyResult<Model> {
+        Self::from_json(&arrays::json_text(d)?)
+    }
+
     /// A model from the model file's JSON text.
     ///
     /// Parameters

@@ -62,3 +62,26 @@ def test_an_archive_of_records_on_several_processes(built):
         there = pool.map(_alarms, [(det, s) for s in seeds])
     assert there == here
     assert all(len(a[1]) >= 1 for a in here)
+
+
+def test_results_pickle_and_compare_by_value(built):
+    model, det = built
+    rec = fdi.simulate("truss", seconds=12, seed=25, faults=["u2:6-9:0.5"], sensor_faults=["a4:3-3.5:dropout"])
+    run = det.monitor(rec["inputs"], rec["outputs"][:, [0, 3]])
+    back = pickle.loads(pickle.dumps(run))
+    assert isinstance(back, fdi.Monitored) and back == run  # NaN residuals of the dropout too
+    assert np.isnan(run.residuals).any()
+    assert back.alarms == run.alarms and np.array_equal(back.t, run.t)
+    other = det.monitor(rec["inputs"], rec["outputs"][:, [0, 3]], drift=False)
+    assert other != run
+    h = fdi.simulate("truss", seconds=20, seed=26)
+    design = fdi.design(h["inputs"], h["outputs"][:, [0, 3]], h["dt"], observer_orders=[40], orders=[20, 40])
+    again = pickle.loads(pickle.dumps(design))
+    assert again == design and again.detector == design.detector and again.timings == design.timings
+    # The same search again: equal, though its timings differ.
+    assert fdi.design(h["inputs"], h["outputs"][:, [0, 3]], h["dt"], observer_orders=[40], orders=[20, 40]) == design
+    # The file formats as dicts, and back.
+    assert fdi.Model.from_dict(model.to_dict()) == model
+    assert fdi.Detector.from_dict(det.to_dict()) == det
+    with pytest.raises(fdi.FdiError):
+        fdi.Model.from_dict({"dt": 0.001})
