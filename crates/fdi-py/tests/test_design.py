@@ -50,3 +50,16 @@ def test_settings_are_checked_before_any_search():
         fdi.design(h["inputs"], h["outputs"], h["dt"], false_alarm_rate=-1)
     with pytest.raises(fdi.FdiError, match="an empty list of model orders"):
         fdi.design(h["inputs"], h["outputs"], h["dt"], orders=[])
+
+
+def test_a_refused_calibration_speaks_python():
+    h = fdi.simulate("truss", seconds=10, seed=7)
+    u, y = h["inputs"], h["outputs"][:, [0, 3]]
+    det = fdi.synthesize(fdi.identify(u, y, h["dt"], observer_order=40, order=40))
+    with pytest.raises(fdi.FdiError) as refused:
+        det.calibrate(u, y, min_contrast=1e6)
+    message = str(refused.value)
+    # Both actuators' contrasts, the advice once, in keywords and functions: no flag.
+    assert message.count("the contrast of") == 2, message
+    assert message.count("min_contrast=") == 1 and "fdi.design" in message, message
+    assert "--" not in message, message
