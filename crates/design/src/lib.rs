@@ -680,10 +680,7 @@ pub fn design(
         |fixed, reports| {
             let found = start.elapsed().as_secs_f64();
             let mut d = design_sets(fixed, dt, inputs, outputs, params, reports)?;
-            let mut timings = lti::timing::Timings::new();
-            timings.add("spikes", found, 1);
-            timings.merge("", &d.timings);
-            d.timings = timings;
+            d.timings.prepend("spikes", found);
             Ok(d)
         },
     )
@@ -838,10 +835,7 @@ fn design_on(
     }?;
     d.identified.spikes = spikes;
     if let Some(secs) = decimated {
-        let mut timings = lti::timing::Timings::new();
-        timings.add("decimate", secs, 1);
-        timings.merge("", &d.timings);
-        d.timings = timings;
+        d.timings.prepend("decimate", secs);
     }
     Ok(d)
 }
@@ -892,10 +886,6 @@ fn design_about(
     let mut candidates: Vec<Candidate> = Vec::new();
     let mut failures: Vec<String> = Vec::new();
     let mut timings = lti::timing::Timings::new();
-    // The wall clock of the candidates scored, from `candidates.len()` before and after.
-    let scored = |timings: &mut lti::timing::Timings, start: std::time::Instant, n: usize| {
-        timings.add("score", start.elapsed().as_secs_f64(), n);
-    };
     // Per observer order: the factored Hankel matrix, kept for the refinement.
     let mut factored: Vec<(usize, Hankel)> = Vec::new();
     for &l in &observer_orders {
@@ -939,7 +929,7 @@ fn design_about(
         let f = Hankel { f, fit };
         let start = std::time::Instant::now();
         candidates.extend(score_orders(&scorer, &f, l, &orders, None));
-        scored(&mut timings, start, orders.len());
+        timings.add("score", start.elapsed().as_secs_f64(), orders.len());
         factored.push((l, f));
     }
     if params.cancel.is_cancelled() {
@@ -1021,7 +1011,11 @@ fn design_about(
             })
             .collect();
         candidates.extend(tol_cands);
-        scored(&mut timings, start, candidates.len() - before);
+        timings.add(
+            "score",
+            start.elapsed().as_secs_f64(),
+            candidates.len() - before,
+        );
     }
     if params.cancel.is_cancelled() {
         return Err(DesignError::Cancelled);

@@ -274,23 +274,7 @@ fn default_identify_and_synthesize_never_write_a_blind_detector() {
 fn design_on_the_section3_system_finds_every_failure() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    for (seed, out) in [("1", "h1.csv"), ("2", "h2.csv")] {
-        fdi_ok(
-            &[
-                "simulate",
-                "smd",
-                "--seconds",
-                "100",
-                "--noise",
-                "0.01",
-                "--seed",
-                seed,
-                "--out",
-                out,
-            ],
-            d,
-        );
-    }
+    common::healthy_smd_pair(d);
     fdi_ok(
         &[
             "simulate", "smd", "--faulty", "--noise", "0.01", "--seed", "3", "--out", "f.csv",

@@ -1,5 +1,6 @@
 //! End-to-end tests of `fdi identify`.
 
+use crate::common;
 use crate::common::{assert_fails, fdi, fdi_ok, stderr};
 use std::path::Path;
 use std::process::Command;
@@ -700,23 +701,7 @@ fn from_rest_fits_every_sample() {
 fn verbose_runs_say_where_the_time_went() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    for (seed, out) in [("1", "h1.csv"), ("2", "h2.csv")] {
-        fdi_ok(
-            &[
-                "simulate",
-                "smd",
-                "--seconds",
-                "100",
-                "--noise",
-                "0.01",
-                "--seed",
-                seed,
-                "--out",
-                out,
-            ],
-            d,
-        );
-    }
+    common::healthy_smd_pair(d);
     let quiet = fdi_ok(&with_io(&["identify", "h1.csv"], &["--out", "m.json"]), d);
     assert!(
         !stderr(&quiet).contains("time by stage"),

@@ -223,20 +223,10 @@ impl ModalForm {
     /// # Panics
     /// If `inputs` is not one slice per input, of equal lengths (as [`StateSpace::simulate`]).
     pub fn simulate(&self, inputs: &[&[f64]]) -> Vec<Vec<f64>> {
+        use crate::statespace::{input_length, row_major};
         let (n, r, q) = (self.states(), self.b.ncols(), self.c.nrows());
-        assert_eq!(inputs.len(), r, "simulate: one input slice per model input");
-        let len = inputs.first().map_or(0, |u| u.len());
-        assert!(
-            inputs.iter().all(|u| u.len() == len),
-            "simulate: input slices of equal length"
-        );
-        let rows = |m: &Mat<f64>| -> Vec<f64> {
-            (0..m.nrows())
-                .flat_map(|i| (0..m.ncols()).map(move |j| (i, j)))
-                .map(|(i, j)| m[(i, j)])
-                .collect()
-        };
-        let (b, c, d) = (rows(&self.b), rows(&self.c), rows(&self.d));
+        let len = input_length(inputs, r);
+        let (b, c, d) = (row_major(&self.b), row_major(&self.c), row_major(&self.d));
         let mut x = vec![0.0; n];
         let mut uk = vec![0.0; r];
         let mut out = vec![vec![0.0; len]; q];
@@ -350,7 +340,9 @@ mod tests {
         let n = 9;
         let mut seed = 7u64;
         let mut next = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
         let mut blocks = Mat::<f64>::zeros(n, n);
@@ -375,13 +367,19 @@ mod tests {
         let sys = StateSpace::with_default_names(a, b, c, d, 0.01).unwrap();
         let form =
             ModalForm::with_policy(&sys, OutputKind::Acceleration, NegativePoles::Keep).unwrap();
-        let u: Vec<Vec<f64>> = (0..2).map(|_| (0..3000).map(|_| next()).collect()).collect();
+        let u: Vec<Vec<f64>> = (0..2)
+            .map(|_| (0..3000).map(|_| next()).collect())
+            .collect();
         let us: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
         let dense = sys.simulate(&us, None);
         let modal = form.simulate(&us);
         for (yd, ym) in dense.iter().zip(&modal) {
             let rms = (yd.iter().map(|v| v * v).sum::<f64>() / yd.len() as f64).sqrt();
-            let err = yd.iter().zip(ym).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let err = yd
+                .iter()
+                .zip(ym)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
             assert!(rms > 0.1 && err < 1e-10 * rms, "{err} against {rms}");
         }
     }

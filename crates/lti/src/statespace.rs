@@ -164,23 +164,14 @@ impl StateSpace {
     /// `n` entries: these are programming errors, not data errors.
     pub fn simulate(&self, inputs: &[&[f64]], x0: Option<&[f64]>) -> Vec<Vec<f64>> {
         let (n, r, q) = (self.n(), self.r(), self.q());
-        assert_eq!(inputs.len(), r, "simulate: one input slice per model input");
-        let len = inputs.first().map_or(0, |u| u.len());
-        assert!(
-            inputs.iter().all(|u| u.len() == len),
-            "simulate: input slices of equal length"
-        );
+        let len = input_length(inputs, r);
         // Row-major copies: each step is a few dense row-by-vector products.
-        let rows = |m: &Mat<f64>| -> Vec<f64> {
-            let mut v = Vec::with_capacity(m.nrows() * m.ncols());
-            for i in 0..m.nrows() {
-                for j in 0..m.ncols() {
-                    v.push(m[(i, j)]);
-                }
-            }
-            v
-        };
-        let (a, b, c, d) = (rows(&self.a), rows(&self.b), rows(&self.c), rows(&self.d));
+        let (a, b, c, d) = (
+            row_major(&self.a),
+            row_major(&self.b),
+            row_major(&self.c),
+            row_major(&self.d),
+        );
         let mut x = match x0 {
             Some(x0) => {
                 assert_eq!(x0.len(), n, "simulate: x0 has n entries");
@@ -262,6 +253,31 @@ fn check_names(kind: &'static str, names: &[String]) -> Result<(), ModelError> {
         }
     }
     Ok(())
+}
+
+/// The common length of a simulation's input slices, one per input of `r`.
+///
+/// # Panics
+/// If there are not `r` slices or their lengths differ (programming errors).
+pub(crate) fn input_length(inputs: &[&[f64]], r: usize) -> usize {
+    assert_eq!(inputs.len(), r, "simulate: one input slice per model input");
+    let len = inputs.first().map_or(0, |u| u.len());
+    assert!(
+        inputs.iter().all(|u| u.len() == len),
+        "simulate: input slices of equal length"
+    );
+    len
+}
+
+/// `m`'s entries row by row, for the row-by-vector products of a simulation step.
+pub(crate) fn row_major(m: &Mat<f64>) -> Vec<f64> {
+    let mut v = Vec::with_capacity(m.nrows() * m.ncols());
+    for i in 0..m.nrows() {
+        for j in 0..m.ncols() {
+            v.push(m[(i, j)]);
+        }
+    }
+    v
 }
 
 #[cfg(test)]

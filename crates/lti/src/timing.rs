@@ -55,6 +55,23 @@ impl Timings {
         }
     }
 
+    /// Adds `seconds` of one run to stage `name`, first in the order if it has not run yet
+    /// (a stage that ran before those already timed: the spikes before identification).
+    pub fn prepend(&mut self, name: &str, seconds: f64) {
+        if self.stages.iter().any(|s| s.name == name) {
+            self.add(name, seconds, 1);
+        } else {
+            self.stages.insert(
+                0,
+                Stage {
+                    name: name.to_string(),
+                    seconds,
+                    count: 1,
+                },
+            );
+        }
+    }
+
     /// Adds every stage of `other`, each named `prefix` then its own name.
     pub fn merge(&mut self, prefix: &str, other: &Timings) {
         for s in &other.stages {
@@ -96,9 +113,13 @@ mod tests {
         assert_eq!(t.stages[0].count, 4);
         assert!((t.seconds("gram").unwrap() - 3.0).abs() < 1e-12);
         assert!((t.total() - 3.5).abs() < 1e-12);
+        t.prepend("spikes", 0.25);
+        assert_eq!(t.stages[0].name, "spikes");
+        t.prepend("gram", 1.0);
+        assert_eq!((t.stages[1].name.as_str(), t.stages[1].count), ("gram", 5));
         let mut outer = Timings::new();
         outer.merge("low band: ", &t);
-        assert_eq!(outer.stages[1].name, "low band: solve");
+        assert_eq!(outer.stages[2].name, "low band: solve");
         let v = outer.time("sleep", || {
             std::thread::sleep(std::time::Duration::from_millis(20));
             7

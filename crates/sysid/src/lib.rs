@@ -550,10 +550,7 @@ pub fn identify_with(
             let found = start.elapsed().as_secs_f64();
             let mut id = identify_centred(fixed, dt, inputs, outputs, params, computed)?;
             id.spikes = reports;
-            let mut timings = lti::timing::Timings::new();
-            timings.add("spikes", found, 1);
-            timings.merge("", &id.timings);
-            id.timings = timings;
+            id.timings.prepend("spikes", found);
             Ok(id)
         },
     )
@@ -579,10 +576,7 @@ fn identify_centred(
         identify_about(centred, dt, inputs, outputs, params, computed)
     })?;
     id.operating_point = op;
-    let mut timings = lti::timing::Timings::new();
-    timings.add("offsets", offsets, 1);
-    timings.merge("", &id.timings);
-    id.timings = timings;
+    id.timings.prepend("offsets", offsets);
     Ok(id)
 }
 

@@ -130,3 +130,25 @@ pub fn identify_truss(dir: &Path, outputs: &str, ident: &[&str]) {
     args.extend_from_slice(ident);
     fdi_ok(&args, dir);
 }
+
+/// Two healthy 100 s records of the Section III system with 1% noise, `h1.csv` (seed 1) and
+/// `h2.csv` (seed 2), in `dir`.
+pub fn healthy_smd_pair(dir: &Path) {
+    for (seed, out) in [("1", "h1.csv"), ("2", "h2.csv")] {
+        fdi_ok(
+            &[
+                "simulate",
+                "smd",
+                "--seconds",
+                "100",
+                "--noise",
+                "0.01",
+                "--seed",
+                seed,
+                "--out",
+                out,
+            ],
+            dir,
+        );
+    }
+}
