@@ -120,22 +120,21 @@ fn check(found: &[(String, f64, f64, f64)], faults: &[Fault], tol: f64, what: &s
     }
 }
 
-fn truss_case(outputs: &str, band: &str, noise: &str) {
+/// `base`: `simulate truss` flags (none: its 400 Hz band and 1% noise).
+fn truss_case(outputs: &str, base: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let base = ["--band", band, "--noise", noise];
-    simulate(d, "truss", &base, 1, &[], "h1.csv");
-    simulate(d, "truss", &base, 2, &[], "h2.csv");
     let partial = fault_flags(&PARTIAL);
     let mut long = vec!["--seconds".to_string(), "60".to_string()];
     long.extend(partial);
-    simulate(d, "truss", &base, 3, &long, "partial.csv");
-    simulate(d, "truss", &base, 4, &["--faulty".to_string()], "total.csv");
-    simulate(d, "truss", &base, 5, &[], "h5.csv");
-    simulate(d, "truss", &base, 6, &[], "h6.csv");
-    let printed = identify_and_calibrate(d, "u1,u2", outputs, "160");
+    simulate(d, "truss", base, 3, &long, "partial.csv");
+    simulate(d, "truss", base, 4, &["--faulty".to_string()], "total.csv");
+    simulate(d, "truss", base, 5, &[], "h5.csv");
+    simulate(d, "truss", base, 6, &[], "h6.csv");
+    // identify h1.csv (seed 1) at order 160, synthesize --calibrate h2.csv (seed 2).
+    let printed = common::truss_detector(d, outputs, base, &["--order", "160"]);
     assert!(printed.contains("min. detectable loss"), "{printed}");
-    let what = format!("outputs {outputs}, band {band} Hz, noise {noise}");
+    let what = format!("outputs {outputs}, simulate {base:?}");
     for (rec, faults, tol) in [
         ("partial.csv", &PARTIAL[..], 0.03),
         ("total.csv", &TOTAL[..], 0.05),
@@ -152,25 +151,28 @@ fn truss_case(outputs: &str, band: &str, noise: &str) {
     }
 }
 
+/// The 150 Hz band with 1.5% noise.
+const NARROW: [&str; 4] = ["--band", "150", "--noise", "0.015"];
+
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn truss_set_a_partial_faults_at_the_defaults_and_with_150_hz_and_noise() {
-    truss_case("a1,a4", "400", "0.01");
-    truss_case("a1,a4", "150", "0.015");
+    truss_case("a1,a4", &[]);
+    truss_case("a1,a4", &NARROW);
 }
 
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn truss_set_b_partial_faults_at_the_defaults_and_with_150_hz_and_noise() {
-    truss_case("a2,a3", "400", "0.01");
-    truss_case("a2,a3", "150", "0.015");
+    truss_case("a2,a3", &[]);
+    truss_case("a2,a3", &NARROW);
 }
 
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn truss_set_c_partial_faults_at_the_defaults_and_with_150_hz_and_noise() {
-    truss_case("a2,a4", "400", "0.01");
-    truss_case("a2,a4", "150", "0.015");
+    truss_case("a2,a4", &[]);
+    truss_case("a2,a4", &NARROW);
 }
 
 /// The Section III system (dt = 0.1 s, displacement sensors, 1% noise, an identified model):
@@ -321,11 +323,9 @@ fn section3_system_with_its_own_windows_and_honest_intervals() {
 fn stream_alarm_lines_carry_the_delivered_fraction() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    simulate(d, "truss", &[], 1, &[], "h1.csv");
-    simulate(d, "truss", &[], 2, &[], "h2.csv");
     let flags = fault_flags(&[("u2", 10.0, 20.0, 0.6)]);
     simulate(d, "truss", &["--seconds", "30"], 3, &flags, "f.csv");
-    identify_and_calibrate(d, "u1,u2", "a1,a4", "160");
+    common::truss_detector(d, "a1,a4", &[], &["--order", "160"]);
     fdi_ok(
         &[
             "monitor",

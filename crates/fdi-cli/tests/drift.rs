@@ -15,30 +15,6 @@ const ORDER_160: [&str; 2] = ["--order", "160"];
 /// And of the first tier's: the same order from a shorter observer.
 const SMALL: [&str; 4] = ["--observer-order", "300", "--order", "160"];
 
-/// Identifies `outputs` on a healthy record (identify's settings `ident` beyond the
-/// channels) and calibrates on a second (both as built).
-fn detector(d: &Path, outputs: &str, base: &[&str], ident: &[&str]) {
-    for (seed, out) in [("1", "h1.csv"), ("2", "h2.csv")] {
-        let mut args = vec!["simulate", "truss", "--seed", seed, "--out", out];
-        args.extend_from_slice(base);
-        fdi_ok(&args, d);
-    }
-    common::identify_truss(d, outputs, ident);
-    fdi_ok(
-        &[
-            "synthesize",
-            "m.json",
-            "--calibrate",
-            "h2.csv",
-            "--min-contrast",
-            "1",
-            "--out",
-            "det.json",
-        ],
-        d,
-    );
-}
-
 fn json(d: &Path, name: &str) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(d.join(name)).unwrap()).unwrap()
 }
@@ -121,7 +97,7 @@ fn scale_rows(d: &Path, name: &str) -> Vec<[f64; 4]> {
 fn drift_case(outputs: &str, base: &[&str], ident: &[&str], scales: &[f64], tol: f64) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    detector(d, outputs, base, ident);
+    common::truss_detector(d, outputs, base, ident);
     let det = json(d, "det.json");
     let healthy = &det["drift"]["healthy"];
     let (low, high) = (
@@ -228,7 +204,7 @@ fn two_sensors_at_150_hz_and_noise_follow_drifts_less_closely() {
 fn a_slow_actuator_loss_is_not_absorbed_as_drift() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    detector(d, "a1,a2,a3,a4", &[], &ORDER_160);
+    common::truss_detector(d, "a1,a2,a3,a4", &[], &ORDER_160);
     let median = json(d, "det.json")["drift"]["healthy"]["median"]
         .as_f64()
         .unwrap();
@@ -261,7 +237,7 @@ fn a_slow_actuator_loss_is_not_absorbed_as_drift() {
 fn drift_off_and_the_stream() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    detector(d, "a1,a4", &[], &ORDER_160);
+    common::truss_detector(d, "a1,a4", &[], &ORDER_160);
     fdi_ok(
         &[
             "simulate",

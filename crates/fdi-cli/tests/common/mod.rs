@@ -1,8 +1,10 @@
 //! Helpers of the end-to-end tests: run the real binary, check failures.
 #![allow(dead_code)]
 
-use std::path::Path;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// Runs `fdi` with `args` in `dir`.
 pub fn fdi(args: &[&str], dir: &Path) -> Output {
@@ -129,6 +131,57 @@ pub fn identify_truss(dir: &Path, outputs: &str, ident: &[&str]) {
     ];
     args.extend_from_slice(ident);
     fdi_ok(&args, dir);
+}
+
+/// The truss's detector of `outputs`: `fdi identify` (settings `ident`) on a healthy record
+/// (seed 1, `simulate truss` flags `base`), `fdi synthesize --calibrate --min-contrast 1` on a
+/// second (seed 2), copied into `d` as `det.json`; returns what synthesize printed. Each
+/// setting is built once per test binary (the drift and delivered-fraction cases share
+/// five of them) in a directory of its own under cargo's test scratch space.
+pub fn truss_detector(d: &Path, outputs: &str, base: &[&str], ident: &[&str]) -> String {
+    type Built = Arc<OnceLock<(PathBuf, String)>>;
+    static BUILT: Mutex<BTreeMap<String, Built>> = Mutex::new(BTreeMap::new());
+    let key = format!("{outputs} {base:?} {ident:?}");
+    let once = BUILT
+        .lock()
+        .unwrap()
+        .entry(key.clone())
+        .or_default()
+        .clone();
+    let (det, printed) = once.get_or_init(|| {
+        let slug: String = key
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+            .collect();
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("truss-{slug}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        for (seed, out) in [("1", "h1.csv"), ("2", "h2.csv")] {
+            let mut args = vec!["simulate", "truss", "--seed", seed, "--out", out];
+            args.extend_from_slice(base);
+            fdi_ok(&args, &dir);
+        }
+        identify_truss(&dir, outputs, ident);
+        let o = fdi_ok(
+            &[
+                "synthesize",
+                "m.json",
+                "--calibrate",
+                "h2.csv",
+                "--min-contrast",
+                "1",
+                "--out",
+                "det.json",
+            ],
+            &dir,
+        );
+        (
+            dir.join("det.json"),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+        )
+    });
+    std::fs::copy(det, d.join("det.json")).unwrap();
+    printed.clone()
 }
 
 /// Two healthy 100 s records of the Section III system with 1% noise, `h1.csv` (seed 1) and
