@@ -72,6 +72,51 @@ pub struct PhysicalMode {
     /// before it was recorded).
     #[serde(default)]
     pub sample_rate_hz: Option<f64>,
+    /// The share of the swept orders from its first on at which it is stable (1: every one);
+    /// absent in files written before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub persistence: Option<f64>,
+    /// How consistently the sweep realizes it, 0..1 ([`PhysicalMode::rate`]): what a table of
+    /// the modes ranks by ([`REPORTED_CONSISTENCY`]). Absent in files written before it was
+    /// recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub consistency: Option<f64>,
+}
+
+/// The consistency from which a table of the physical modes reports a mode as consistent,
+/// with a mark: about a stable column at 80% of the orders from its first on, with a modal
+/// phase collinearity of 0.8 and a frequency spread of 0.2%.
+pub const REPORTED_CONSISTENCY: f64 = 0.5;
+
+impl PhysicalMode {
+    /// Its consistency: the product of three shares, each 1 for a mode the sweep realizes
+    /// the same whatever the order and 0 for one it does not: its persistence (stable at that
+    /// share of the swept orders from its first on), its median modal phase collinearity (one
+    /// real shape) and `1 - sd(f) / (0.01 f)` floored at 0 (a frequency spread across the
+    /// orders of the stable-pole tolerance, 1%, is no consistency at all: such a group chains
+    /// neighbouring poles). The realized model's EMAC is not in it: with a long Hankel matrix
+    /// a well-damped higher mode has decayed by the last block rows and its EMAC falls to 0
+    /// (the truss's FE modes from 132 Hz up at its defaults) although the mode is real.
+    /// Sets [`PhysicalMode::consistency`].
+    pub fn rate(&mut self) {
+        let persistence = self.persistence.unwrap_or(0.0);
+        let spread = if self.frequency_hz > 0.0 {
+            self.frequency_spread / (crate::stabilization::FREQ_TOL * self.frequency_hz)
+        } else {
+            f64::INFINITY
+        };
+        let c = persistence * self.mpc * (1.0 - spread).max(0.0);
+        self.consistency = Some(if c.is_finite() {
+            c.clamp(0.0, 1.0)
+        } else {
+            0.0
+        });
+    }
+
+    /// Whether a first table of the modes reports it: rated at least [`REPORTED_CONSISTENCY`].
+    pub fn reported(&self) -> bool {
+        self.consistency.is_some_and(|c| c >= REPORTED_CONSISTENCY)
+    }
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -172,6 +217,8 @@ pub fn physical_modes(stab: &Stabilization, dt: f64, params: &PhysicalParams) ->
             frequency_spread: fsd,
             damping_spread: zsd,
             sample_rate_hz: Some(1.0 / dt),
+            persistence: Some(count as f64 / (swept - first) as f64),
+            consistency: None,
         });
     }
     out
@@ -226,5 +273,41 @@ mod tests {
         assert!((m.damping_ratio - 0.02055).abs() < 1e-4, "{m:?}");
         assert_eq!((m.orders, m.count), ([6, 20], 8));
         assert!(m.frequency_spread > 0.0 && m.frequency_spread < 0.01);
+    }
+
+    /// The consistency is the product of persistence, MPC and frequency steadiness.
+    #[test]
+    fn consistency_is_persistence_times_shape_times_steadiness() {
+        let mut m = PhysicalMode {
+            frequency_hz: 10.0,
+            damping_ratio: 0.02,
+            mpc: 0.9,
+            emac: Some(0.0),
+            orders: [4, 40],
+            count: 9,
+            frequency_spread: 0.02,
+            damping_spread: 0.001,
+            sample_rate_hz: Some(100.0),
+            persistence: Some(0.9),
+            consistency: None,
+        };
+        assert!(!m.reported());
+        m.rate();
+        // 0.9 x 0.9 x (1 - 0.02 / 0.1): the EMAC plays no part.
+        assert!((m.consistency.unwrap() - 0.648).abs() < 1e-12, "{m:?}");
+        assert!(m.reported());
+        // A spread of 1% of the frequency or more rates 0, however persistent.
+        m.frequency_spread = 0.1;
+        m.rate();
+        assert_eq!(m.consistency, Some(0.0));
+        m.frequency_spread = 0.05;
+        m.persistence = Some(0.5);
+        m.rate();
+        assert!((m.consistency.unwrap() - 0.225).abs() < 1e-12);
+        assert!(!m.reported());
+        // A mode read from a file written before persistence was recorded rates 0.
+        m.persistence = None;
+        m.rate();
+        assert_eq!(m.consistency, Some(0.0));
     }
 }

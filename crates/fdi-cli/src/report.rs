@@ -203,39 +203,7 @@ pub fn identification(id: &sysid::Identified) {
     spikes(&id.spikes, id.model.dt());
     coherence(&id.coherence, "`fdi design` tries the outputs without it");
     let nyquist = 0.5 / id.model.dt();
-    if id.physical_modes.is_empty() {
-        println!("physical modes: none stood out over the sweep of orders");
-    } else {
-        println!(
-            "physical modes (stable over a sweep of model orders; +- the spread across orders):"
-        );
-        if let Some(b) = &id.settings.low_band {
-            println!(
-                "  below {:.1} Hz: from the records low-passed and decimated to {} Hz, which keeps {}% of each output's energy (--single-band: from the records' rate only)",
-                b.below_hz,
-                rate(b.sample_rate_hz),
-                100.0 * sysid::LOW_BAND_ENERGY
-            );
-        }
-        println!(
-            "{:>4} {:>18} {:>16} {:>7} {:>7} {:>14} {:>9}",
-            "mode", "freq (Hz)", "damp (%)", "MPC", "EMAC", "orders (n)", "rate (Hz)"
-        );
-        for (k, m) in id.physical_modes.iter().enumerate() {
-            println!(
-                "{:>4} {:>9.4} +-{:>7.4} {:>7.3} +-{:>6.3} {:>7.3} {:>7} {:>14} {:>9}",
-                k + 1,
-                m.frequency_hz,
-                m.frequency_spread,
-                100.0 * m.damping_ratio,
-                100.0 * m.damping_spread,
-                m.mpc,
-                m.emac.map_or("-".to_string(), |e| format!("{e:.3}")),
-                format!("{}-{} ({})", m.orders[0], m.orders[1], m.count),
-                m.sample_rate_hz.map_or("-".to_string(), rate)
-            );
-        }
-    }
+    physical_modes(&id.physical_modes, id.settings.low_band.as_ref());
     let unstable = id.modes.iter().filter(|m| m.damping_ratio < 0.0).count();
     if !crate::progress::verbose() {
         println!(
@@ -664,4 +632,71 @@ pub fn timings(what: &str, t: &lti::timing::Timings) {
         eprintln!("  {:<28} {:>9.3} s{count}", s.name, s.seconds);
     }
     eprintln!("  {:<28} {:>9.3} s", "all stages", t.total());
+}
+
+/// The table of the physical modes, by frequency, each with its consistency
+/// ([`era::physical::PhysicalMode::rate`]); those rated at least
+/// [`era::physical::REPORTED_CONSISTENCY`] are marked and named after the table. None is
+/// left out: a low rating can be the Hankel matrix's (a well-damped high mode decays before
+/// its last block rows and its EMAC falls) rather than the mode's.
+fn physical_modes(modes: &[era::physical::PhysicalMode], low_band: Option<&sysid::LowBand>) {
+    if modes.is_empty() {
+        println!("physical modes: none stood out over the sweep of orders");
+        return;
+    }
+    let floor = era::physical::REPORTED_CONSISTENCY;
+    println!(
+        "physical modes (stable over a sweep of model orders; +- the spread across orders; * consistency {floor} or more):"
+    );
+    if let Some(b) = low_band {
+        println!(
+            "  below {:.1} Hz: from the records low-passed and decimated to {} Hz, which keeps {}% of each output's energy (--single-band: from the records' rate only)",
+            b.below_hz,
+            rate(b.sample_rate_hz),
+            100.0 * sysid::LOW_BAND_ENERGY
+        );
+    }
+    println!(
+        "{:>4} {:>18} {:>16} {:>7} {:>7} {:>14} {:>9} {:>9}",
+        "mode", "freq (Hz)", "damp (%)", "MPC", "EMAC", "orders (n)", "rate (Hz)", "consist."
+    );
+    for (k, m) in modes.iter().enumerate() {
+        let mark = if m.reported() { "*" } else { " " };
+        println!(
+            "{:>4} {:>9.4} +-{:>7.4} {:>7.3} +-{:>6.3} {:>7.3} {:>7} {:>14} {:>9} {:>8}{mark}",
+            k + 1,
+            m.frequency_hz,
+            m.frequency_spread,
+            100.0 * m.damping_ratio,
+            100.0 * m.damping_spread,
+            m.mpc,
+            m.emac.map_or("-".to_string(), |e| format!("{e:.3}")),
+            format!("{}-{} ({})", m.orders[0], m.orders[1], m.count),
+            m.sample_rate_hz.map_or("-".to_string(), rate),
+            m.consistency.map_or("-".to_string(), |c| format!("{c:.2}"))
+        );
+    }
+    let mut ranked: Vec<&era::physical::PhysicalMode> =
+        modes.iter().filter(|m| m.reported()).collect();
+    ranked.sort_by(|a, b| {
+        let c = |m: &era::physical::PhysicalMode| m.consistency.unwrap_or(0.0);
+        c(b).total_cmp(&c(a))
+    });
+    if ranked.is_empty() {
+        println!(
+            "  none of the {} rates {floor} or more in consistency (persistence x MPC x frequency steadiness): read them with care",
+            modes.len()
+        );
+    } else {
+        let names: Vec<String> = ranked
+            .iter()
+            .map(|m| format!("{:.2} Hz", m.frequency_hz))
+            .collect();
+        println!(
+            "  {} of {} rate {floor} or more in consistency (persistence x MPC x frequency steadiness), most consistent first: {}",
+            ranked.len(),
+            modes.len(),
+            names.join(", ")
+        );
+    }
 }

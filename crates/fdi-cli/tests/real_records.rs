@@ -39,7 +39,34 @@ fn physical_modes(d: &Path, record: &str, extra: &[&str]) -> (Vec<(f64, f64)>, V
     );
     let m: Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("m.json")).unwrap()).unwrap();
+    consistency_is_reported(&text, &m);
     (mode_field(&m, "damping_ratio"), m)
+}
+
+/// Every physical mode of the file is rated in 0..1 (with its persistence) and the printout
+/// names exactly those rated 0.5 or more, most consistent first.
+fn consistency_is_reported(text: &str, m: &Value) {
+    let mut rated: Vec<(f64, f64)> = Vec::new();
+    for p in m["identification"]["physical_modes"].as_array().unwrap() {
+        let c = p["consistency"].as_f64().unwrap();
+        let share = p["persistence"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&c) && c <= share + 1e-12, "{p}");
+        assert!(share > 0.0 && share <= 1.0, "{p}");
+        if c >= 0.5 {
+            rated.push((c, p["frequency_hz"].as_f64().unwrap()));
+        }
+    }
+    rated.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let line = text
+        .lines()
+        .find(|l| l.contains("in consistency"))
+        .unwrap_or_else(|| panic!("{text}"));
+    if rated.is_empty() {
+        assert!(line.contains("none of the"), "{line}");
+    } else {
+        let names: Vec<String> = rated.iter().map(|r| format!("{:.2} Hz", r.1)).collect();
+        assert!(line.ends_with(&names.join(", ")), "{line} vs {names:?}");
+    }
 }
 
 /// Each physical mode of the model file `m` as (frequency, its field `key`).

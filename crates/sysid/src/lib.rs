@@ -698,6 +698,7 @@ fn identify_about(
                     .total_cmp(&(b.frequency_hz - pm.frequency_hz).abs())
             })
             .map(|m| m.emac);
+        pm.rate();
     }
     timings.add("modes", modes_start.elapsed().as_secs_f64(), 1);
     let low_band = match (params.mode_band, &stab) {

@@ -71,6 +71,20 @@ fn sensor_sets_a_b_c_identify_and_isolate() {
                 (nearest - f).abs() < 0.005 * f,
                 "set {set}: FE {f} Hz, identified {nearest} Hz"
             );
+            // And among the physical modes, rated consistent (era::physical::PhysicalMode::rate).
+            let pm = id
+                .physical_modes
+                .iter()
+                .find(|m| (m.frequency_hz - f).abs() < 0.005 * f)
+                .unwrap_or_else(|| panic!("set {set}: no physical mode at {f} Hz"));
+            assert!(pm.reported(), "set {set}: {pm:?}");
+        }
+        // A group whose frequency wanders by 1% or more across the orders rates 0.
+        for pm in &id.physical_modes {
+            let c = pm.consistency.unwrap();
+            if pm.frequency_spread >= 0.01 * pm.frequency_hz {
+                assert_eq!(c, 0.0, "set {set}: {pm:?}");
+            }
         }
         let det = imatrix::synthesize(&id.model, &Default::default()).unwrap();
         let u: Vec<&[f64]> = faulty.forces.iter().map(Vec::as_slice).collect();
