@@ -126,7 +126,8 @@ class Stream:
     ) -> Optional[dict[str, Any]]:
         """None until p + 1 samples, then {"t", "residuals", "levels", "changes",
         "sensor_changes", "frequency_scale" (None without drift tracking),
-        "structure_change" ("on", "off" or None)}."""
+        "structure_change" ("on", "off" or None: a structure alarm of kind drift),
+        "local_change" (the same for kind change)}."""
 
 class Detector:
     """One detection equation per actuator (Eqs. 9-16) and, once calibrated, its alarm

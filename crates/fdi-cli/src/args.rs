@@ -434,7 +434,11 @@ pub struct MonitorArgs {
     pub truth: Option<PathBuf>,
     /// Follow the structure's drift (method.md section 9): estimate the frequency scale
     /// from the data and run the detectors synthesized at it, with a structure alarm when it
-    /// leaves the healthy range; the first 4 s find the scale (alarms wait for it). Needs a
+    /// leaves the healthy range (kind drift) or when every shaker's residual lights with
+    /// nothing its signature explains (kind change: a local change such as damage, never a
+    /// shaker alarm; each shaker alarm is then decided a longest delivered-fraction window,
+    /// 1 s, after it came on); the first 4 s
+    /// find the scale (alarms wait for it). Needs a
     /// detector with a drift model and a calibration (`fdi synthesize --calibrate` and `fdi
     /// design` write both); `off` monitors with the detectors as identified
     #[arg(long, value_enum, default_value_t = DriftArg::On)]

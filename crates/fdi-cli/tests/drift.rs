@@ -353,3 +353,102 @@ fn drift_off_and_the_stream() {
     );
     assert!(!d.join("x.csv").exists());
 }
+
+/// A local change (method.md section 9's third verdict): a root longeron of the truss at
+/// 50-70% of its stiffness (first mode -1.2% and more, the others under 0.1%: no frequency
+/// scale follows it) lights both shakers' residuals with nothing their signatures explain.
+/// It is one structure alarm of kind `change` and never an actuator alarm, with the end
+/// sensors (a1, a4) and the middle ones (a2, a3); a 50% loss of shaker 1 during it is still
+/// one alarm of shaker 1, sized; in `--stream` the verdict is a `# structure on kind=change`
+/// line. (Healthy and drifted records raise no `change`: the cases above count every
+/// structure alarm.)
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn a_local_change_is_a_structure_alarm_not_an_actuator_alarm() {
+    for outputs in ["a1,a4", "a2,a3"] {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        common::truss_detector(d, outputs, &[], &ORDER_160);
+        for (k, member) in ["45:0.5", "45:0.7"].iter().enumerate() {
+            let seed = (9 + 14 * k).to_string();
+            let csv = format!("damaged{k}.csv");
+            fdi_ok(
+                &[
+                    "simulate", "truss", "--seed", &seed, "--damage", member, "--out", &csv,
+                ],
+                d,
+            );
+            let events = format!("damaged{k}.json");
+            fdi_ok(
+                &[
+                    "monitor", "det.json", &csv, "--out", "r.csv", "--events", &events,
+                ],
+                d,
+            );
+            let ev = json(d, &events);
+            let what = format!("outputs {outputs}, member {member}");
+            assert!(alarms(&ev).is_empty(), "{what}: {:?}", alarms(&ev));
+            let structure = ev["structure"]["alarms"].as_array().unwrap();
+            assert_eq!(structure.len(), 1, "{what}: {structure:?}");
+            assert_eq!(structure[0]["kind"], "change", "{what}");
+            assert!(structure[0]["start"].as_f64().unwrap() < 6.0, "{what}");
+        }
+    }
+    // A real fault during the change, with the end sensors.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    common::truss_detector(d, "a1,a4", &[], &ORDER_160);
+    fdi_ok(
+        &[
+            "simulate",
+            "truss",
+            "--seed",
+            "9",
+            "--damage",
+            "45:0.7",
+            "--fault",
+            "u1:30-40:0.5",
+            "--out",
+            "f.csv",
+        ],
+        d,
+    );
+    fdi_ok(
+        &[
+            "monitor", "det.json", "f.csv", "--out", "r.csv", "--events", "f.json",
+        ],
+        d,
+    );
+    let ev = json(d, "f.json");
+    let found = alarms(&ev);
+    assert_eq!(found.len(), 1, "{found:?}");
+    let (a, start, end, g) = &found[0];
+    assert_eq!(a, "u1");
+    // The residual was lit by the change just before the fault: the alarm starts up to
+    // 0.5 s early and its estimate takes that stretch in (0.56 for 0.5).
+    assert!(
+        (start - 30.0).abs() <= 0.5 && (end - 40.0).abs() <= 1.5,
+        "{found:?}"
+    );
+    assert!((g - 0.5).abs() <= 0.1, "{found:?}");
+    let structure = ev["structure"]["alarms"].as_array().unwrap();
+    assert_eq!(structure.len(), 1, "{structure:?}");
+    assert_eq!(structure[0]["kind"], "change");
+    let out = fdi_ok(&["monitor", "det.json", "f.csv", "--stream"], d);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let lines: Vec<&str> = text.lines().filter(|l| l.starts_with("# ")).collect();
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.starts_with("# structure on kind=change t=")),
+        "{lines:?}"
+    );
+    assert_eq!(
+        lines
+            .iter()
+            .filter(|l| l.starts_with("# alarm on "))
+            .count(),
+        1,
+        "{lines:?}"
+    );
+}

@@ -644,8 +644,8 @@ pub struct Monitored {
     /// `{"rows", "rms", "max_abs"}` of the residuals.
     pub summary: Py<PyAny>,
     /// With the drift tracked: `{"frequency_scale", "alarms", "t", "scale", "ci_low",
-    /// "ci_high"}` (the record's median scale, the structure alarms of kind `drift`, and the
-    /// scale at each update with its 95% interval); else `None`.
+    /// "ci_high"}` (the record's median scale, the structure alarms of kinds `drift` and
+    /// `change`, and the scale at each update with its 95% interval); else `None`.
     pub structure: Option<Py<PyAny>>,
     /// With an operating point in the detector: the check of the record's offsets over its
     /// first 10 s, `{"over_s", "plausible", "channels": [{"name", "value"}],
@@ -983,7 +983,10 @@ impl Stream {
     /// -------
     /// dict or None
     ///     None until `p + 1` samples have been seen; then `t`, `residuals`, `levels` (with
-    ///     a calibration), `changes` (alarms that came on or went off), `sensor_changes`.
+    ///     a calibration), `changes` (alarms that came on or went off), `sensor_changes`,
+    ///     `frequency_scale` (None without drift tracking), `structure_change` ("on", "off"
+    ///     or None: a structure alarm of kind drift) and `local_change` (the same for kind
+    ///     change: every actuator lit with nothing its signature explains).
     #[pyo3(signature = (inputs, outputs, t=None))]
     fn push<'py>(
         &mut self,
@@ -1051,11 +1054,9 @@ impl Stream {
         }
         out.set_item("sensor_changes", sensors)?;
         out.set_item("frequency_scale", step.scale)?;
-        out.set_item(
-            "structure_change",
-            step.structure_change
-                .map(|on| if on { "on" } else { "off" }),
-        )?;
+        let on_off = |c: Option<bool>| c.map(|on| if on { "on" } else { "off" });
+        out.set_item("structure_change", on_off(step.structure_change))?;
+        out.set_item("local_change", on_off(step.local_change))?;
         Ok(Some(out))
     }
 

@@ -59,3 +59,34 @@ def test_bad_drift_settings_are_refused(detector):
         detector.monitor(rec["inputs"], rec["outputs"][:, SENSORS], drift_range=0.7)
     with pytest.raises(fdi.FdiError, match="damage"):
         fdi.simulate("truss", seconds=1, damage=["999:0.5"])
+
+
+def test_a_local_change_is_a_structure_alarm_in_monitor_and_stream():
+    """A root longeron at half its stiffness: no scale follows it, both shakers' residuals
+    light with nothing their signatures explain. A structure alarm of kind change, never an
+    actuator alarm; the stream says when it decided (after the hold of its longest
+    delivered-fraction window, 1 s) and ends with the batch's events."""
+    h = fdi.simulate("truss", seconds=40, seed=7)
+    model = fdi.identify(h["inputs"], h["outputs"][:, SENSORS], h["dt"], observer_order=300, order=160)
+    det = fdi.synthesize(model)
+    h2 = fdi.simulate("truss", seconds=40, seed=8)
+    det.calibrate(h2["inputs"], h2["outputs"][:, SENSORS], min_contrast=1.0)
+    rec = fdi.simulate("truss", seconds=20, seed=9, damage=["45:0.5"])
+    u, y = rec["inputs"], rec["outputs"][:, SENSORS]
+    out = det.monitor(u, y)
+    changes = [a for a in out.structure["alarms"] if a["kind"] == "change"]
+    assert len(changes) == 1, out.structure["alarms"]
+    assert all(a["alarms"] == [] for a in out.alarms["actuators"]), out.alarms["actuators"]
+    stream = det.stream()
+    ons = []
+    for k in range(len(u)):
+        step = stream.push(u[k], y[k])
+        if step is not None:
+            assert step["changes"] == []
+            if step["local_change"] == "on":
+                ons.append(step["t"])
+    assert len(ons) == 1 and changes[0]["start"] <= ons[0] <= changes[0]["start"] + 1.5, (ons, changes)
+    assert stream.alarms == out.alarms
+    # Without tracking there is no verdict: the same record raises actuator alarms.
+    off = det.monitor(u, y, drift=False)
+    assert sum(len(a["alarms"]) for a in off.alarms["actuators"]) > 0

@@ -33,14 +33,23 @@ def test_a_failed_sensor_is_named_and_a_failed_shaker_still_is():
             ons += [c["sensor"] for c in step["sensor_changes"] if c["alarm"] == "on"]
     assert ons == ["a2", "a3"]
     assert stream.alarms == run.alarms
-    # Without banks: the full detectors blame the shakers for the sensor at 30% gain; the
-    # stuck one is still named, from its reading alone (no shaker alarm for it).
+    # Without banks the sensor at 30% gain cannot be named: it lights both shakers' residuals
+    # with nothing their signatures explain, which is what a local change of the structure
+    # looks like, so it is a structure alarm of kind change over its interval (no shaker is
+    # blamed; with the drift off, the shakers would be). The stuck one is still named, from
+    # its reading alone, and shaker 1's failure is still found.
     plain = fdi.synthesize(model, sensor_banks=False)
     plain.calibrate(h2["inputs"], h2["outputs"])
-    blamed = plain.monitor(f["inputs"], f["outputs"]).alarms
+    unbanked = plain.monitor(f["inputs"], f["outputs"])
+    blamed = unbanked.alarms
     named = {s["name"]: [a["kind"] for a in s["alarms"]] for s in blamed["sensors"]}
     assert named == {"a1": [], "a2": [], "a3": ["stuck"], "a4": []}
-    starts = [a["start"] for x in blamed["actuators"] for a in x["alarms"]]
+    found = {x["name"]: [a["start"] for a in x["alarms"]] for x in blamed["actuators"]}
+    assert found["u2"] == [] and len(found["u1"]) == 1 and 38.0 <= found["u1"][0] < 38.1
+    change = [a for a in unbanked.structure["alarms"] if a["kind"] == "change"]
+    assert len(change) == 1 and 5.0 <= change[0]["start"] < 5.5 and 15.0 <= change[0]["end"] < 16.0, change
+    off = plain.monitor(f["inputs"], f["outputs"], drift=False).alarms
+    starts = [a["start"] for x in off["actuators"] for a in x["alarms"]]
     assert any(5.0 <= t < 15.0 for t in starts)
     assert not any(28.0 <= t < 32.5 for t in starts)
 

@@ -409,14 +409,16 @@ pub fn slope(lo: &Equations, hi: &Equations, h: f64) -> Equations {
     out
 }
 
-/// The structure alarms: kind `drift` while the scale is outside its healthy range.
+/// The structure alarms: kind `drift` while the scale is outside its healthy range, kind
+/// `change` for a local change it cannot follow ([`crate::local_change`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StructureAlarm {
     /// Start, s.
     pub start: f64,
     /// End, s (`None` while on).
     pub end: Option<f64>,
-    /// `drift` (the scale left its healthy range).
+    /// `drift` (the scale left its healthy range) or `change` (every actuator lit, no
+    /// signature explaining it: [`crate::local_change`]).
     pub kind: String,
     /// The scale furthest from the healthy range during the alarm.
     pub frequency_scale: f64,

@@ -9,7 +9,9 @@
 //!   sensor-check limits); [`healthy`] computes it, with the contrast (method.md section 8).
 //! - [`alarm`] is the energy test (windowed RMS, chi-square thresholds, hysteresis),
 //!   [`delivered`] the delivered-fraction test, [`health`] the model-free sensor checks,
-//!   [`isolation`] the decision over the sensor banks; [`changes`] is what they decide.
+//!   [`isolation`] the decision over the sensor banks, [`drift`] the tracked frequency scale
+//!   and [`local_change`] the structure verdict it cannot follow; [`changes`] is what they
+//!   decide.
 //! - [`monitor`] drives them, sample by sample ([`monitor::Monitor`]) or over whole arrays
 //!   ([`monitor::monitor`]), with the same checks and results, and writes the events.
 //!
@@ -28,6 +30,7 @@ pub mod drift;
 pub mod health;
 pub mod healthy;
 pub mod isolation;
+pub mod local_change;
 pub mod monitor;
 pub mod offsets;
 mod pipeline;

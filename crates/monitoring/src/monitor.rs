@@ -228,9 +228,12 @@ pub struct Step<'a> {
     pub sensor_changes: &'a [SensorChange],
     /// With drift tracking: the frequency scale the detectors ran at for this sample.
     pub scale: Option<f64>,
-    /// With drift tracking: `Some(true)` if a structure alarm came on at this sample,
-    /// `Some(false)` if one ended.
+    /// With drift tracking: `Some(true)` if a structure alarm of kind `drift` came on at
+    /// this sample, `Some(false)` if one ended.
     pub structure_change: Option<bool>,
+    /// With drift tracking: the same for a structure alarm of kind `change`
+    /// ([`crate::local_change`]).
+    pub local_change: Option<bool>,
 }
 
 /// The drift tracking of a [`Monitor`] ([`crate::drift`]).
@@ -531,7 +534,7 @@ impl Monitor {
         let (Some(model), Some(cal)) = (&det.drift, &det.calibration) else {
             return Ok(self);
         };
-        self.pipeline = Some(Pipeline::new(det, cal));
+        self.pipeline = Some(Pipeline::new(det, cal).with_change_verdict(cal, det.dt));
         // The offsets are judged against the residuals' healthy level that decides.
         if self.samples == 0 {
             self.offset_check = OffsetCheck::new(det);
@@ -599,7 +602,14 @@ impl Monitor {
 
     /// With drift tracking (and a healthy range): the structure alarms so far.
     pub fn structure_alarms(&self) -> Option<Vec<StructureAlarm>> {
-        self.tracking.as_ref().map(|t| t.tracker.alarms())
+        self.tracking.as_ref().map(|t| {
+            let mut all = t.tracker.alarms();
+            if let Some(p) = &self.pipeline {
+                all.extend(p.structure_alarms());
+            }
+            all.sort_by(|a, b| a.start.total_cmp(&b.start));
+            all
+        })
     }
 
     /// The signatures of the last row that had residuals.
@@ -950,6 +960,7 @@ impl Monitor {
                 sensor_changes: &self.sensor_changes,
                 scale,
                 structure_change: None,
+                local_change: None,
             }));
         }
         self.started = true;
@@ -971,6 +982,7 @@ impl Monitor {
         let mut pushed = false;
         if deciding {
             if let Some(p) = self.pipeline.as_mut() {
+                p.set_scale(scale.unwrap_or(1.0));
                 let (bank_e, ready) = match &self.banks {
                     Some(b) if p.has_banks() => (&b.e[..], &b.ready[..]),
                     _ => (&[][..], &[][..]),
@@ -1005,6 +1017,10 @@ impl Monitor {
             (Some(p), true) => (p.changes(), Some(p.levels())),
             _ => (&[], None),
         };
+        let local_change = match (self.pipeline.as_ref(), pushed) {
+            (Some(p), true) => p.structure_changed(),
+            _ => None,
+        };
         Ok(Some(Step {
             t,
             residuals: &self.row_e,
@@ -1013,6 +1029,7 @@ impl Monitor {
             sensor_changes: &self.sensor_changes,
             scale,
             structure_change,
+            local_change,
         }))
     }
 
@@ -1205,7 +1222,7 @@ pub struct Structure {
     pub frequency_scale: f64,
     /// The scale at each update, with the estimate's 95% interval.
     pub series: Vec<ScalePoint>,
-    /// The structure alarms (kind `drift`).
+    /// The structure alarms (kinds `drift` and `change`), by start.
     pub alarms: Vec<StructureAlarm>,
     /// When the record's median scale sits at an end of the range tracking may follow
     /// (within a tenth of a grid step): that end. The structure may have moved further, or
@@ -1868,7 +1885,7 @@ pub struct NamedValue {
 pub struct StructureEvents {
     /// The median of the tracked scale over the record.
     pub frequency_scale: f64,
-    /// The structure alarms (kind `drift`): never actuator alarms.
+    /// The structure alarms (kinds `drift` and `change`), by start. never actuator alarms.
     pub alarms: Vec<StructureAlarm>,
 }
 

@@ -10,6 +10,7 @@ use crate::decision::Decisions;
 use crate::delivered::Estimate;
 use crate::health::Health;
 use crate::isolation::Isolation;
+use crate::local_change::Verdict;
 use crate::Detector;
 
 /// The isolation over the banks and the full detectors' alarm states it reads.
@@ -29,6 +30,10 @@ pub(crate) struct Pipeline {
     finished: Vec<Vec<Alarm>>,
     /// The alarm changes kept at the last row.
     kept: Vec<AlarmChange>,
+    /// The structure verdict of kind `change` (none held or absorbed unless switched on).
+    verdict: Verdict,
+    /// The frequency scale the detectors run at (1 without tracking).
+    scale: f64,
 }
 
 impl Pipeline {
@@ -56,7 +61,40 @@ impl Pipeline {
                 .map(|l| Health::new(l, r, health_linger(det, cal))),
             finished: vec![Vec::new(); r],
             kept: Vec::with_capacity(2 * r),
+            verdict: Verdict::new(r, 0, 0),
+            scale: 1.0,
         }
+    }
+
+    /// With the structure verdict of kind `change` ([`crate::local_change`]) at sample time
+    /// `dt`: each actuator alarm held for the longest delivered-fraction window before it is
+    /// reported or absorbed. Without a delivered-fraction calibration (no estimate to judge
+    /// by) the pipeline is returned as it was.
+    pub fn with_change_verdict(mut self, cal: &Calibration, dt: f64) -> Self {
+        if let Some(hold) = cal
+            .delivered
+            .as_ref()
+            .and_then(|d| d.windows.iter().copied().max())
+        {
+            let linger = (crate::local_change::LINGER_SECONDS / dt).round().max(1.0) as usize;
+            self.verdict = Verdict::new(self.finished.len(), hold.max(1), linger);
+        }
+        self
+    }
+
+    /// The frequency scale the detectors run at, for the structure alarms it raises.
+    pub fn set_scale(&mut self, scale: f64) {
+        self.scale = scale;
+    }
+
+    /// The structure alarms of kind `change` so far (one still on has no end).
+    pub fn structure_alarms(&self) -> Vec<crate::drift::StructureAlarm> {
+        self.verdict.alarms()
+    }
+
+    /// `Some(true)` if a `change` came on at the last row, `Some(false)` if one ended.
+    pub fn structure_changed(&self) -> Option<bool> {
+        self.verdict.changed()
     }
 
     /// Whether it isolates over sensor banks (and so takes their residuals).
@@ -106,6 +144,10 @@ impl Pipeline {
             Some(h) => h.filter(kept),
             None => kept,
         };
+        let dec = &*dec;
+        let kept = self
+            .verdict
+            .filter(t, self.scale, kept, |i| dec.on(i), || dec.open_alarms());
         for change in kept {
             if let AlarmChange::Off { actuator, alarm } = *change {
                 self.finished[actuator].push(alarm);
@@ -156,6 +198,7 @@ impl Pipeline {
         for (i, open) in self.decisions.open_alarms().into_iter().enumerate() {
             if self.banks.as_ref().is_none_or(|b| b.isolation.reported(i))
                 && self.health.as_ref().is_none_or(|h| h.reported(i))
+                && self.verdict.reported(i)
             {
                 all[i].extend(open);
             }

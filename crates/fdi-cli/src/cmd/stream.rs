@@ -312,6 +312,7 @@ impl Rows<'_, '_, '_> {
         let sensor_changes = step.sensor_changes.to_vec();
         let t_step = step.t;
         let structure_change = step.structure_change;
+        let local_change = step.local_change;
         if sink.alarm_lines && !step.changes.is_empty() {
             let t_now = step.t;
             let changes = step.changes.to_vec();
@@ -377,13 +378,15 @@ impl Rows<'_, '_, '_> {
                 }
             }
         }
-        if let (true, Some(on)) = (sink.alarm_lines, structure_change) {
-            writeln!(
-                sink.out,
-                "# structure {} kind=drift t={t_step} frequency_scale={:.5}",
-                if on { "on" } else { "off" },
-                self.monitor.scale().unwrap_or(1.0)
-            )?;
+        for (change, kind) in [(structure_change, "drift"), (local_change, "change")] {
+            if let (true, Some(on)) = (sink.alarm_lines, change) {
+                writeln!(
+                    sink.out,
+                    "# structure {} kind={kind} t={t_step} frequency_scale={:.5}",
+                    if on { "on" } else { "off" },
+                    self.monitor.scale().unwrap_or(1.0)
+                )?;
+            }
         }
         if sink.alarm_lines && !self.offsets_written && self.monitor.offsets_complete() {
             self.offsets_written = true;

@@ -1,0 +1,397 @@
+//! The structure verdict of kind `change` (method.md section 9): every actuator's residual lit
+//! at the tracked scale while no signature explains it, a local change of the structure (such
+//! as damage) that the one-parameter drift family cannot follow. Such alarms are never
+//! actuator alarms: each actuator alarm is held for `hold` samples after it came on (the
+//! longest delivered-fraction window), and then reported unless every actuator's decision
+//! was on within the last `hold` samples (or a `change` is already open) and its own delivered-fraction estimate over the alarm
+//! so far says the actuator delivers its command ([`unexplained`]): then it is absorbed into
+//! the structure alarm. The structure alarm runs from the earliest start of the alarms it
+//! absorbed and stays open `linger` samples past the end of the last (a local change does
+//! not heal: the residuals it lights flicker), ending at that last end.
+//!
+//! An actuator that truly fails during a structure change is still reported: its estimate is
+//! off 1 (a loss, a reversal, a replaced command: the signature explains the residual or the
+//! command is not delivered). Absorbed alarms are judged again every `hold` samples, so that
+//! one whose estimate comes off 1 (a fault that began inside a lit stretch) is reported then,
+//! with its start. Without a delivered-fraction calibration there is no estimate to judge by,
+//! and nothing is held or absorbed.
+
+use crate::changes::{Alarm, AlarmChange, GAIN_EXPLAINED};
+use crate::drift::StructureAlarm;
+
+/// How long a structure alarm of kind `change` stays open past the last alarm it absorbed, s
+/// (the drift tracker's window: a local change does not heal within it).
+pub const LINGER_SECONDS: f64 = 10.0;
+
+/// How far from 1 the delivered fraction of an unexplained residual may be: the actuator
+/// delivers its command (about what the healthy spread of a 0.1 s window allows on the
+/// truss), and the residual is something else.
+pub const DELIVERED_TOL: f64 = 0.15;
+
+/// Whether an actuator alarm's estimate says the actuator delivers its command and its
+/// signature does not explain the residual (`explained < GAIN_EXPLAINED`, the delivered
+/// fraction within [`DELIVERED_TOL`] of 1 or its 95% interval covering 1).
+pub fn unexplained(alarm: &Alarm) -> bool {
+    match (alarm.delivered, alarm.explained) {
+        (Some(g), Some(r2)) if g.is_finite() => {
+            let covers = alarm
+                .delivered_ci
+                .is_some_and(|[lo, hi]| lo <= 1.0 && 1.0 <= hi);
+            r2 < GAIN_EXPLAINED && ((g - 1.0).abs() <= DELIVERED_TOL || covers)
+        }
+        _ => false,
+    }
+}
+
+/// The `change` verdict, sample by sample, and the actuator alarm changes it lets through.
+#[derive(Debug, Clone)]
+pub(crate) struct Verdict {
+    hold: u64,
+    linger: u64,
+    sample: u64,
+    /// The sample the last absorbed alarm ended (or the last absorbed one was on).
+    last_absorbed: u64,
+    /// Per actuator, the last sample its decision was on.
+    last_on: Vec<Option<u64>>,
+    /// The latest end of the alarms the open structure alarm absorbed.
+    open_end: Option<f64>,
+    /// Per actuator: an `On` held since that sample.
+    pending: Vec<Option<(u64, AlarmChange)>>,
+    reported: Vec<bool>,
+    absorbed: Vec<bool>,
+    alarm: Option<StructureAlarm>,
+    alarms: Vec<StructureAlarm>,
+    kept: Vec<AlarmChange>,
+    changed: Option<bool>,
+}
+
+impl Verdict {
+    /// The verdict for `r` actuators, holding each alarm `hold` samples (0: none is held or
+    /// absorbed; "every actuator lit" means each was on within the last `hold`) and keeping a structure alarm open `linger` samples past its last alarm.
+    pub(crate) fn new(r: usize, hold: usize, linger: usize) -> Self {
+        Self {
+            hold: hold as u64,
+            linger: linger as u64,
+            sample: 0,
+            last_absorbed: 0,
+            last_on: vec![None; r],
+            open_end: None,
+            pending: vec![None; r],
+            reported: vec![false; r],
+            absorbed: vec![false; r],
+            alarm: None,
+            alarms: Vec::new(),
+            kept: Vec::with_capacity(2 * r),
+            changed: None,
+        }
+    }
+
+    /// Whether actuator `i`'s alarm under way has been reported.
+    pub(crate) fn reported(&self, i: usize) -> bool {
+        self.hold == 0 || self.reported[i]
+    }
+
+    /// `Some(true)` if a `change` came on at the last row, `Some(false)` if one ended.
+    pub(crate) fn changed(&self) -> Option<bool> {
+        self.changed
+    }
+
+    /// The `change` alarms so far (one still on has no end).
+    pub(crate) fn alarms(&self) -> Vec<StructureAlarm> {
+        let mut all = self.alarms.clone();
+        all.extend(self.alarm.clone());
+        all
+    }
+
+    fn absorb(&mut self, i: usize, start: f64, scale: f64) {
+        self.absorbed[i] = true;
+        match self.alarm.as_mut() {
+            Some(a) => a.start = a.start.min(start),
+            None => {
+                self.alarm = Some(StructureAlarm {
+                    start,
+                    end: None,
+                    kind: "change".into(),
+                    frequency_scale: scale,
+                });
+                self.changed = Some(true);
+            }
+        }
+    }
+
+    /// One row at `t` (tracked scale `scale`): the actuator changes that came through the
+    /// earlier stages, whether each actuator's decision is on, and (asked only when a held
+    /// alarm is due) the alarms under way with their estimates so far. Returns the changes
+    /// that stand.
+    pub(crate) fn filter(
+        &mut self,
+        t: f64,
+        scale: f64,
+        changes: &[AlarmChange],
+        on: impl Fn(usize) -> bool,
+        open: impl Fn() -> Vec<Option<Alarm>>,
+    ) -> &[AlarmChange] {
+        self.kept.clear();
+        self.changed = None;
+        let now = self.sample;
+        self.sample += 1;
+        if self.hold == 0 {
+            self.kept.extend_from_slice(changes);
+            return &self.kept;
+        }
+        let r = self.pending.len();
+        // Every actuator lit within the last hold (the residuals of a local change flicker).
+        for (i, last) in self.last_on.iter_mut().enumerate() {
+            if on(i) {
+                *last = Some(now);
+            }
+        }
+        let hold = self.hold;
+        let all_on = self
+            .last_on
+            .iter()
+            .all(|l| l.is_some_and(|l| now - l <= hold));
+        let mut estimates: Option<Vec<Option<Alarm>>> = None;
+        for c in changes {
+            match *c {
+                AlarmChange::On { actuator, .. } => {
+                    self.pending[actuator] = Some((now, *c));
+                    self.reported[actuator] = false;
+                    self.absorbed[actuator] = false;
+                }
+                AlarmChange::Off { actuator, alarm } => {
+                    if let Some((_, on_change)) = self.pending[actuator].take() {
+                        // Ended before its decision: judged on its whole interval.
+                        if (self.alarm.is_some() || all_on) && unexplained(&alarm) {
+                            self.absorb(actuator, alarm.start, scale);
+                        } else {
+                            self.kept.push(on_change);
+                            self.kept.push(*c);
+                        }
+                    } else if self.reported[actuator] {
+                        self.kept.push(*c);
+                    }
+                    if self.absorbed[actuator] {
+                        if let Some(end) = alarm.end {
+                            self.open_end = Some(self.open_end.map_or(end, |e| e.max(end)));
+                        }
+                    }
+                    self.reported[actuator] = false;
+                    self.absorbed[actuator] = false;
+                }
+            }
+        }
+        for i in 0..r {
+            let Some((since, on_change)) = self.pending[i] else {
+                continue;
+            };
+            if now - since < self.hold {
+                continue;
+            }
+            self.pending[i] = None;
+            let est = estimates.get_or_insert_with(&open);
+            let lumped = est
+                .get(i)
+                .copied()
+                .flatten()
+                .is_some_and(|a| unexplained(&a));
+            if (self.alarm.is_some() || all_on) && lumped {
+                let start = match on_change {
+                    AlarmChange::On { t, .. } => t,
+                    AlarmChange::Off { alarm, .. } => alarm.start,
+                };
+                self.absorb(i, start, scale);
+            } else {
+                self.reported[i] = true;
+                self.kept.push(on_change);
+            }
+        }
+        // Absorbed alarms judged again: one whose estimate came off 1 is an actuator's.
+        if self.absorbed.iter().any(|&a| a) {
+            self.last_absorbed = now;
+            if now % self.hold == 0 {
+                let est = estimates.get_or_insert_with(&open);
+                for i in 0..r {
+                    let Some(Some(a)) = est.get(i).copied() else {
+                        continue;
+                    };
+                    if self.absorbed[i] && !unexplained(&a) {
+                        self.absorbed[i] = false;
+                        self.reported[i] = true;
+                        self.kept.push(AlarmChange::On {
+                            actuator: i,
+                            t: a.start,
+                            level: a.peak,
+                        });
+                    }
+                }
+            }
+        }
+        // The structure alarm ends `linger` samples after none of the alarms it absorbed is
+        // on any more.
+        let quiet = !self.absorbed.iter().any(|&a| a)
+            && self.pending.iter().all(Option::is_none)
+            && now - self.last_absorbed >= self.linger;
+        if self.alarm.is_some() && quiet {
+            if let Some(mut a) = self.alarm.take() {
+                a.end = Some(self.open_end.take().unwrap_or(t));
+                self.alarms.push(a);
+                self.changed = Some(false);
+            }
+        }
+        &self.kept
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn alarm(start: f64, end: Option<f64>, g: f64, r2: f64) -> Alarm {
+        Alarm {
+            delivered: Some(g),
+            delivered_ci: Some([g - 0.02, g + 0.02]),
+            explained: Some(r2),
+            ..Alarm::new(start, end, 1.0)
+        }
+    }
+
+    #[test]
+    fn what_the_signature_does_not_explain() {
+        assert!(unexplained(&alarm(0.0, None, 1.0, 0.01)));
+        assert!(unexplained(&alarm(0.0, None, 1.1, 0.5)));
+        // A loss the signature explains, a command not delivered, a reversal.
+        assert!(!unexplained(&alarm(0.0, None, 0.5, 0.9)));
+        assert!(!unexplained(&alarm(0.0, None, 0.05, 0.3)));
+        assert!(!unexplained(&alarm(0.0, None, -1.0, 0.95)));
+        assert!(!unexplained(&Alarm::new(0.0, None, 1.0)));
+    }
+
+    /// Rows at 0.01 s; `lit[i]` the rows actuator i's decision is on, its estimate `est[i]`.
+    fn run(
+        hold: usize,
+        linger: usize,
+        lit: &[std::ops::Range<usize>],
+        est: &[(f64, f64)],
+    ) -> (Vec<(usize, AlarmChange)>, Vec<StructureAlarm>) {
+        let r = lit.len();
+        let mut v = Verdict::new(r, hold, linger);
+        let mut seen = Vec::new();
+        for k in 0..200 {
+            let t = k as f64 * 0.01;
+            let mut changes = Vec::new();
+            for (i, span) in lit.iter().enumerate() {
+                if k == span.start {
+                    changes.push(AlarmChange::On {
+                        actuator: i,
+                        t,
+                        level: 1.0,
+                    });
+                }
+                if k == span.end {
+                    changes.push(AlarmChange::Off {
+                        actuator: i,
+                        alarm: alarm(span.start as f64 * 0.01, Some(t), est[i].0, est[i].1),
+                    });
+                }
+            }
+            let on = |i: usize| lit[i].contains(&k);
+            let open = || {
+                (0..r)
+                    .map(|i| {
+                        lit[i]
+                            .contains(&k)
+                            .then(|| alarm(lit[i].start as f64 * 0.01, None, est[i].0, est[i].1))
+                    })
+                    .collect()
+            };
+            let kept = v.filter(t, 1.0, &changes, on, open).to_vec();
+            seen.extend(kept.into_iter().map(|c| (k, c)));
+        }
+        (seen, v.alarms())
+    }
+
+    #[test]
+    fn every_actuator_lit_and_unexplained_is_a_structure_change() {
+        let (seen, structure) = run(10, 5, &[20..120, 25..90], &[(1.0, 0.02), (1.01, 0.1)]);
+        assert!(seen.is_empty(), "{seen:?}");
+        assert_eq!(structure.len(), 1, "{structure:?}");
+        let s = &structure[0];
+        assert_eq!(s.kind, "change");
+        assert!(
+            (s.start - 0.2).abs() < 1e-12 && (s.end.unwrap() - 1.2).abs() < 1e-12,
+            "{s:?}"
+        );
+    }
+
+    #[test]
+    fn one_actuator_lit_is_reported_after_the_hold_with_its_own_start() {
+        let (seen, structure) = run(10, 5, &[20..120, 300..300], &[(1.0, 0.02), (1.0, 0.0)]);
+        assert!(structure.is_empty());
+        assert_eq!(seen.len(), 2, "{seen:?}");
+        assert!(
+            matches!(seen[0], (30, AlarmChange::On { actuator: 0, t, .. }) if (t - 0.2).abs() < 1e-12)
+        );
+        assert!(matches!(
+            seen[1],
+            (120, AlarmChange::Off { actuator: 0, .. })
+        ));
+    }
+
+    #[test]
+    fn a_real_fault_during_a_change_is_still_an_actuator_alarm() {
+        // Both lit, actuator 1's estimate a 50% loss the signature explains.
+        let (seen, structure) = run(10, 5, &[20..120, 25..90], &[(1.0, 0.02), (0.5, 0.9)]);
+        assert_eq!(structure.len(), 1, "{structure:?}");
+        assert_eq!(seen.len(), 2, "{seen:?}");
+        assert!(seen.iter().all(|(_, c)| matches!(
+            c,
+            AlarmChange::On { actuator: 1, .. } | AlarmChange::Off { actuator: 1, .. }
+        )));
+        // Total failures of both (the paper's profile overlaps them): explained, reported.
+        let (seen, structure) = run(10, 5, &[20..120, 25..90], &[(0.0, 0.95), (0.02, 0.9)]);
+        assert!(structure.is_empty());
+        assert_eq!(seen.len(), 4, "{seen:?}");
+    }
+
+    #[test]
+    fn no_hold_passes_everything() {
+        let (seen, structure) = run(0, 5, &[20..120, 25..90], &[(1.0, 0.0), (1.0, 0.0)]);
+        assert!(structure.is_empty());
+        assert_eq!(seen.len(), 4);
+    }
+
+    /// An absorbed alarm whose estimate comes off 1 later (a fault that began inside a lit
+    /// stretch) is reported then, with its start; the structure alarm stays.
+    #[test]
+    fn an_absorbed_alarm_whose_estimate_comes_off_1_is_reported() {
+        let mut v = Verdict::new(2, 10, 5);
+        let mut seen = Vec::new();
+        for k in 0..200usize {
+            let t = k as f64 * 0.01;
+            let mut changes = Vec::new();
+            for i in 0..2 {
+                if k == 20 {
+                    changes.push(AlarmChange::On {
+                        actuator: i,
+                        t,
+                        level: 1.0,
+                    });
+                }
+            }
+            let g = if k >= 60 { 0.5 } else { 1.0 };
+            let open = || vec![Some(alarm(0.2, None, g, 0.9 * f64::from(u8::from(k >= 60)))); 2];
+            let kept = v
+                .filter(t, 1.0, &changes, |_| (20..150).contains(&k), open)
+                .to_vec();
+            seen.extend(kept.into_iter().map(|c| (k, c)));
+        }
+        assert_eq!(v.alarms().len(), 1);
+        // Both judged again at row 60 (every 10 rows), both now a gain loss: both reported.
+        assert_eq!(seen.len(), 2, "{seen:?}");
+        assert!(seen
+            .iter()
+            .all(|(k, c)| *k == 60
+                && matches!(c, AlarmChange::On { t, .. } if (*t - 0.2).abs() < 1e-12)));
+    }
+}
