@@ -394,7 +394,50 @@ fn a_local_change_is_a_structure_alarm_not_an_actuator_alarm() {
             assert!(structure[0]["start"].as_f64().unwrap() < 6.0, "{what}");
         }
     }
-    // A real fault during the change, with the end sensors.
+    // A real fault during the change: a 50% loss of shaker 1 over 30-40 s. With the end
+    // sensors the residual was lit by the change just before it, and the alarm takes that
+    // stretch in (29.63-41.17 s, delivered 0.56); with the middle ones the damage keeps the
+    // residual lit from 4.2 s on, and the longest window's estimate finds the loss in it and
+    // its end (30.16-40.16 s, 0.50).
+    for (outputs, tol) in [("a2,a3", 0.05), ("a1,a4", 0.1)] {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        common::truss_detector(d, outputs, &[], &ORDER_160);
+        fdi_ok(
+            &[
+                "simulate",
+                "truss",
+                "--seed",
+                "9",
+                "--damage",
+                "45:0.7",
+                "--fault",
+                "u1:30-40:0.5",
+                "--out",
+                "f.csv",
+            ],
+            d,
+        );
+        fdi_ok(
+            &[
+                "monitor", "det.json", "f.csv", "--out", "r.csv", "--events", "f.json",
+            ],
+            d,
+        );
+        let ev = json(d, "f.json");
+        let found = alarms(&ev);
+        assert_eq!(found.len(), 1, "{outputs}: {found:?}");
+        let (a, start, end, g) = &found[0];
+        assert_eq!(a, "u1");
+        assert!(
+            (start - 30.0).abs() <= 0.5 && (end - 40.0).abs() <= 1.5,
+            "{outputs}: {found:?}"
+        );
+        assert!((g - 0.5).abs() <= tol, "{outputs}: {found:?}");
+        let structure = ev["structure"]["alarms"].as_array().unwrap();
+        assert_eq!(structure.len(), 1, "{outputs}: {structure:?}");
+        assert_eq!(structure[0]["kind"], "change");
+    }
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     common::truss_detector(d, "a1,a4", &[], &ORDER_160);
@@ -413,27 +456,6 @@ fn a_local_change_is_a_structure_alarm_not_an_actuator_alarm() {
         ],
         d,
     );
-    fdi_ok(
-        &[
-            "monitor", "det.json", "f.csv", "--out", "r.csv", "--events", "f.json",
-        ],
-        d,
-    );
-    let ev = json(d, "f.json");
-    let found = alarms(&ev);
-    assert_eq!(found.len(), 1, "{found:?}");
-    let (a, start, end, g) = &found[0];
-    assert_eq!(a, "u1");
-    // The residual was lit by the change just before the fault: the alarm starts up to
-    // 0.5 s early and its estimate takes that stretch in (0.56 for 0.5).
-    assert!(
-        (start - 30.0).abs() <= 0.5 && (end - 40.0).abs() <= 1.5,
-        "{found:?}"
-    );
-    assert!((g - 0.5).abs() <= 0.1, "{found:?}");
-    let structure = ev["structure"]["alarms"].as_array().unwrap();
-    assert_eq!(structure.len(), 1, "{structure:?}");
-    assert_eq!(structure[0]["kind"], "change");
     let out = fdi_ok(&["monitor", "det.json", "f.csv", "--stream"], d);
     let text = String::from_utf8_lossy(&out.stdout);
     let lines: Vec<&str> = text.lines().filter(|l| l.starts_with("# ")).collect();

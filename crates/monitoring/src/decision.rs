@@ -257,6 +257,51 @@ impl Decisions {
         }
     }
 
+    /// Starts actuator `i`'s alarm under way again `back` samples before the last push (its
+    /// sums from the history, its end and quiet count reset), so that what came before is not
+    /// in its estimate; returns the new start, `None` without a delivered-fraction test or an
+    /// alarm on.
+    pub(crate) fn restart(&mut self, i: usize, t: f64, back: usize) -> Option<f64> {
+        let fraction = self.fraction.as_ref()?;
+        let open = self.open[i].as_mut()?;
+        let n = back + 1;
+        let p = self.horizon;
+        let inner_samples = n.saturating_sub(p);
+        let start = (t - back as f64 * self.dt).max(open.start);
+        open.start = start;
+        open.sums = fraction.newest(i, n);
+        open.samples = n;
+        open.inner = fraction.newest(i, inner_samples);
+        open.inner_samples = inner_samples;
+        open.skip = p.saturating_sub(n);
+        Some(start)
+    }
+
+    /// Ends actuator `i`'s alarm under way `back` samples before the last push (`t`), with
+    /// its estimate over its interval to there, and starts it again from there (see
+    /// [`Decisions::restart`]): the end of a fault inside a stretch the residual stays lit.
+    /// `None` without a delivered-fraction test or an alarm on.
+    pub(crate) fn split(&mut self, i: usize, t: f64, back: usize) -> Option<Alarm> {
+        let fraction = self.fraction.as_ref()?;
+        let open = self.open[i]?;
+        let end = (t - back as f64 * self.dt).max(open.start);
+        let after = back.min(open.samples);
+        let inner_after = (after + self.horizon).min(open.inner_samples);
+        let (sums, len) = if open.inner_samples > inner_after {
+            let tail = fraction.newest(i, inner_after);
+            (sub(open.inner, tail), open.inner_samples - inner_after)
+        } else {
+            let tail = fraction.newest(i, after);
+            (sub(open.sums, tail), open.samples - after)
+        };
+        let alarm = with_estimate(
+            Alarm::new(open.start, Some(end), open.peak),
+            fraction.interval(i, sums, len),
+        );
+        self.restart(i, t, back);
+        Some(alarm)
+    }
+
     /// The alarms still on (end `None`), per actuator, with their estimate so far.
     pub(crate) fn open_alarms(&self) -> Vec<Option<Alarm>> {
         let Some(fraction) = &self.fraction else {

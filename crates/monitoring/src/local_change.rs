@@ -11,12 +11,16 @@
 //!
 //! An actuator that truly fails during a structure change is still reported: its estimate is
 //! off 1 (a loss, a reversal, a replaced command: the signature explains the residual or the
-//! command is not delivered). Absorbed alarms are judged again every `hold` samples, so that
-//! one whose estimate comes off 1 (a fault that began inside a lit stretch) is reported then,
-//! with its start. Without a delivered-fraction calibration there is no estimate to judge by,
-//! and nothing is held or absorbed.
+//! command is not delivered). Absorbed alarms are judged again every `hold` samples: one whose
+//! estimate over the alarm comes off 1 (a fault that began just after the stretch lit) is
+//! reported then, from its start; one whose longest window says the actuator lost part of its
+//! command ([`window_loss`]: a fault inside a stretch the change keeps lit) is reported from a
+//! hold back, its decision started again there, and ended a hold before the window is back at
+//! 1, after which it is absorbed again. Without a delivered-fraction calibration there is no
+//! estimate to judge by, and nothing is held or absorbed.
 
 use crate::changes::{Alarm, AlarmChange, GAIN_EXPLAINED};
+use crate::delivered::Estimate;
 use crate::drift::StructureAlarm;
 
 /// How long a structure alarm of kind `change` stays open past the last alarm it absorbed, s
@@ -43,10 +47,20 @@ pub fn unexplained(alarm: &Alarm) -> bool {
     }
 }
 
+/// Whether the delivered-fraction estimate of the longest window says the actuator lost (or
+/// reversed) part of its command: off 1 by more than [`DELIVERED_TOL`], its 95% interval
+/// excluding 1. What releases an absorbed alarm inside a long lit stretch, whose estimate
+/// over the whole stretch a late loss hardly moves.
+pub fn window_loss(est: &Estimate) -> bool {
+    let [lo, hi] = est.ci;
+    (est.delivered - 1.0).abs() > DELIVERED_TOL && !(lo <= 1.0 && 1.0 <= hi)
+}
+
 /// The `change` verdict, sample by sample, and the actuator alarm changes it lets through.
 #[derive(Debug, Clone)]
 pub(crate) struct Verdict {
     hold: u64,
+    dt: f64,
     linger: u64,
     sample: u64,
     /// The sample the last absorbed alarm ended (or the last absorbed one was on).
@@ -55,6 +69,14 @@ pub(crate) struct Verdict {
     last_on: Vec<Option<u64>>,
     /// The latest end of the alarms the open structure alarm absorbed.
     open_end: Option<f64>,
+    /// Absorbed alarms released at the last row by their window's estimate: to start again
+    /// a hold back (see [`Verdict::restarts`]).
+    restarts: Vec<usize>,
+    /// Alarms released by their window whose window is back at 1 at the last row: to end a
+    /// hold back and be absorbed again from there (see [`Verdict::splits`]).
+    splits: Vec<usize>,
+    /// Per actuator, whether its reported alarm was released by its window's estimate.
+    windowed: Vec<bool>,
     /// Per actuator: an `On` held since that sample.
     pending: Vec<Option<(u64, AlarmChange)>>,
     reported: Vec<bool>,
@@ -67,15 +89,20 @@ pub(crate) struct Verdict {
 
 impl Verdict {
     /// The verdict for `r` actuators, holding each alarm `hold` samples (0: none is held or
-    /// absorbed; "every actuator lit" means each was on within the last `hold`) and keeping a structure alarm open `linger` samples past its last alarm.
-    pub(crate) fn new(r: usize, hold: usize, linger: usize) -> Self {
+    /// absorbed; "every actuator lit" means each was on within the last `hold`) at sample
+    /// time `dt` and keeping a structure alarm open `linger` samples past its last alarm.
+    pub(crate) fn new(r: usize, hold: usize, linger: usize, dt: f64) -> Self {
         Self {
             hold: hold as u64,
+            dt,
             linger: linger as u64,
             sample: 0,
             last_absorbed: 0,
             last_on: vec![None; r],
             open_end: None,
+            restarts: Vec::new(),
+            splits: Vec::new(),
+            windowed: vec![false; r],
             pending: vec![None; r],
             reported: vec![false; r],
             absorbed: vec![false; r],
@@ -84,6 +111,25 @@ impl Verdict {
             kept: Vec::with_capacity(2 * r),
             changed: None,
         }
+    }
+
+    /// The actuators whose absorbed alarm the longest window's estimate released at the last
+    /// row: their alarm is to start again a hold before it (the decisions' `restart`), and
+    /// the `On` reported for it carries that start.
+    pub(crate) fn restarts(&self) -> &[usize] {
+        &self.restarts
+    }
+
+    /// The actuators whose alarm, released by its window inside a lit stretch, the window
+    /// now says is over: the alarm is to end a hold before the last row (the decisions'
+    /// `split`, its `Off` reported) and go on absorbed.
+    pub(crate) fn splits(&self) -> &[usize] {
+        &self.splits
+    }
+
+    /// The hold, samples.
+    pub(crate) fn hold(&self) -> usize {
+        self.hold as usize
     }
 
     /// Whether actuator `i`'s alarm under way has been reported.
@@ -130,8 +176,11 @@ impl Verdict {
         changes: &[AlarmChange],
         on: impl Fn(usize) -> bool,
         open: impl Fn() -> Vec<Option<Alarm>>,
+        window: impl Fn(usize) -> Option<Estimate>,
     ) -> &[AlarmChange] {
         self.kept.clear();
+        self.restarts.clear();
+        self.splits.clear();
         self.changed = None;
         let now = self.sample;
         self.sample += 1;
@@ -178,6 +227,7 @@ impl Verdict {
                     }
                     self.reported[actuator] = false;
                     self.absorbed[actuator] = false;
+                    self.windowed[actuator] = false;
                 }
             }
         }
@@ -215,15 +265,41 @@ impl Verdict {
                     let Some(Some(a)) = est.get(i).copied() else {
                         continue;
                     };
-                    if self.absorbed[i] && !unexplained(&a) {
-                        self.absorbed[i] = false;
-                        self.reported[i] = true;
-                        self.kept.push(AlarmChange::On {
-                            actuator: i,
-                            t: a.start,
-                            level: a.peak,
-                        });
+                    if !self.absorbed[i] {
+                        continue;
                     }
+                    let start = if !unexplained(&a) {
+                        a.start
+                    } else if window(i).is_some_and(|w| window_loss(&w)) {
+                        // Started again a hold back: the pipeline restarts the decision.
+                        self.restarts.push(i);
+                        self.windowed[i] = true;
+                        (t - (self.hold - 1) as f64 * self.dt).max(a.start)
+                    } else {
+                        continue;
+                    };
+                    self.absorbed[i] = false;
+                    self.reported[i] = true;
+                    self.kept.push(AlarmChange::On {
+                        actuator: i,
+                        t: start,
+                        level: a.peak,
+                    });
+                }
+            }
+        }
+        // A fault found inside a lit stretch ends when its window is back at 1 there (after
+        // the judging above, whose estimates are those before the split).
+        if self.alarm.is_some() && now % self.hold == 0 {
+            for i in 0..r {
+                if self.windowed[i]
+                    && self.reported[i]
+                    && window(i).is_some_and(|w| !window_loss(&w) && w.explained < GAIN_EXPLAINED)
+                {
+                    self.splits.push(i);
+                    self.windowed[i] = false;
+                    self.reported[i] = false;
+                    self.absorbed[i] = true;
                 }
             }
         }
@@ -265,6 +341,15 @@ mod tests {
         assert!(!unexplained(&alarm(0.0, None, 0.05, 0.3)));
         assert!(!unexplained(&alarm(0.0, None, -1.0, 0.95)));
         assert!(!unexplained(&Alarm::new(0.0, None, 1.0)));
+        // A window's loss: off 1 by more than the tolerance, its interval excluding 1.
+        let w = |g: f64, half: f64| Estimate {
+            delivered: g,
+            ci: [g - half, g + half],
+            explained: 0.3,
+            z: 0.0,
+        };
+        assert!(window_loss(&w(0.5, 0.1)) && window_loss(&w(-1.0, 0.2)));
+        assert!(!window_loss(&w(0.9, 0.02)) && !window_loss(&w(0.7, 0.4)));
     }
 
     /// Rows at 0.01 s; `lit[i]` the rows actuator i's decision is on, its estimate `est[i]`.
@@ -275,7 +360,7 @@ mod tests {
         est: &[(f64, f64)],
     ) -> (Vec<(usize, AlarmChange)>, Vec<StructureAlarm>) {
         let r = lit.len();
-        let mut v = Verdict::new(r, hold, linger);
+        let mut v = Verdict::new(r, hold, linger, 0.01);
         let mut seen = Vec::new();
         for k in 0..200 {
             let t = k as f64 * 0.01;
@@ -305,7 +390,7 @@ mod tests {
                     })
                     .collect()
             };
-            let kept = v.filter(t, 1.0, &changes, on, open).to_vec();
+            let kept = v.filter(t, 1.0, &changes, on, open, |_| None).to_vec();
             seen.extend(kept.into_iter().map(|c| (k, c)));
         }
         (seen, v.alarms())
@@ -365,7 +450,7 @@ mod tests {
     /// stretch) is reported then, with its start; the structure alarm stays.
     #[test]
     fn an_absorbed_alarm_whose_estimate_comes_off_1_is_reported() {
-        let mut v = Verdict::new(2, 10, 5);
+        let mut v = Verdict::new(2, 10, 5, 0.01);
         let mut seen = Vec::new();
         for k in 0..200usize {
             let t = k as f64 * 0.01;
@@ -382,7 +467,7 @@ mod tests {
             let g = if k >= 60 { 0.5 } else { 1.0 };
             let open = || vec![Some(alarm(0.2, None, g, 0.9 * f64::from(u8::from(k >= 60)))); 2];
             let kept = v
-                .filter(t, 1.0, &changes, |_| (20..150).contains(&k), open)
+                .filter(t, 1.0, &changes, |_| (20..150).contains(&k), open, |_| None)
                 .to_vec();
             seen.extend(kept.into_iter().map(|c| (k, c)));
         }

@@ -61,7 +61,7 @@ impl Pipeline {
                 .map(|l| Health::new(l, r, health_linger(det, cal))),
             finished: vec![Vec::new(); r],
             kept: Vec::with_capacity(2 * r),
-            verdict: Verdict::new(r, 0, 0),
+            verdict: Verdict::new(r, 0, 0, det.dt),
             scale: 1.0,
         }
     }
@@ -77,7 +77,7 @@ impl Pipeline {
             .and_then(|d| d.windows.iter().copied().max())
         {
             let linger = (crate::local_change::LINGER_SECONDS / dt).round().max(1.0) as usize;
-            self.verdict = Verdict::new(self.finished.len(), hold.max(1), linger);
+            self.verdict = Verdict::new(self.finished.len(), hold.max(1), linger, dt);
         }
         self
     }
@@ -145,9 +145,14 @@ impl Pipeline {
             None => kept,
         };
         let dec = &*dec;
-        let kept = self
-            .verdict
-            .filter(t, self.scale, kept, |i| dec.on(i), || dec.open_alarms());
+        let kept = self.verdict.filter(
+            t,
+            self.scale,
+            kept,
+            |i| dec.on(i),
+            || dec.open_alarms(),
+            |i| dec.current(i),
+        );
         for change in kept {
             if let AlarmChange::Off { actuator, alarm } = *change {
                 self.finished[actuator].push(alarm);
@@ -155,6 +160,19 @@ impl Pipeline {
         }
         self.kept.clear();
         self.kept.extend_from_slice(kept);
+        // Alarms the verdict released inside a lit stretch start again a hold back; those it
+        // found over there end a hold back, and what follows is the structure's again.
+        let back = self.verdict.hold().saturating_sub(1);
+        for &i in self.verdict.restarts() {
+            self.decisions.restart(i, t, back);
+        }
+        for &i in self.verdict.splits() {
+            if let Some(alarm) = self.decisions.split(i, t, back) {
+                let off = AlarmChange::Off { actuator: i, alarm };
+                self.finished[i].push(alarm);
+                self.kept.push(off);
+            }
+        }
     }
 
     /// Whether any actuator decision (reported or not) or sensor alarm is on: what freezes the
