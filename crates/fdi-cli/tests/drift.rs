@@ -437,40 +437,22 @@ fn a_local_change_is_a_structure_alarm_not_an_actuator_alarm() {
         let structure = ev["structure"]["alarms"].as_array().unwrap();
         assert_eq!(structure.len(), 1, "{outputs}: {structure:?}");
         assert_eq!(structure[0]["kind"], "change");
+        let out = fdi_ok(&["monitor", "det.json", "f.csv", "--stream"], d);
+        let text = String::from_utf8_lossy(&out.stdout);
+        let lines: Vec<&str> = text.lines().filter(|l| l.starts_with("# ")).collect();
+        assert!(
+            lines
+                .iter()
+                .any(|l| l.starts_with("# structure on kind=change t=")),
+            "{lines:?}"
+        );
+        assert_eq!(
+            lines
+                .iter()
+                .filter(|l| l.starts_with("# alarm on "))
+                .count(),
+            1,
+            "{lines:?}"
+        );
     }
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    common::truss_detector(d, "a1,a4", &[], &ORDER_160);
-    fdi_ok(
-        &[
-            "simulate",
-            "truss",
-            "--seed",
-            "9",
-            "--damage",
-            "45:0.7",
-            "--fault",
-            "u1:30-40:0.5",
-            "--out",
-            "f.csv",
-        ],
-        d,
-    );
-    let out = fdi_ok(&["monitor", "det.json", "f.csv", "--stream"], d);
-    let text = String::from_utf8_lossy(&out.stdout);
-    let lines: Vec<&str> = text.lines().filter(|l| l.starts_with("# ")).collect();
-    assert!(
-        lines
-            .iter()
-            .any(|l| l.starts_with("# structure on kind=change t=")),
-        "{lines:?}"
-    );
-    assert_eq!(
-        lines
-            .iter()
-            .filter(|l| l.starts_with("# alarm on "))
-            .count(),
-        1,
-        "{lines:?}"
-    );
 }

@@ -54,6 +54,35 @@ fn with_estimate(mut alarm: Alarm, est: Option<Estimate>) -> Alarm {
     alarm
 }
 
+/// Actuator `i`'s alarm `open` ended at `end`, `after` samples before the last push, with the
+/// estimate over its interval (horizon `p`).
+fn ended(
+    open: &Open,
+    fraction: &FractionTest,
+    i: usize,
+    end: f64,
+    after: usize,
+    p: usize,
+) -> Alarm {
+    let after = after.min(open.samples);
+    // The residual goes quiet `p` samples after the fault ends (its history still holds
+    // faulty samples until then): drop those too.
+    let inner_after = (after + p).min(open.inner_samples);
+    let (sums, len) = if open.inner_samples > inner_after {
+        // The samples whose whole history lies inside the fault.
+        let tail = fraction.newest(i, inner_after);
+        (sub(open.inner, tail), open.inner_samples - inner_after)
+    } else {
+        // An interval shorter than the horizon: all of it.
+        let tail = fraction.newest(i, after);
+        (sub(open.sums, tail), open.samples - after)
+    };
+    with_estimate(
+        Alarm::new(open.start, Some(end), open.peak),
+        fraction.interval(i, sums, len),
+    )
+}
+
 /// The alarm decisions of every actuator, sample by sample.
 #[derive(Debug, Clone)]
 pub(crate) struct Decisions {
@@ -233,23 +262,8 @@ impl Decisions {
                         open.energy_end.max(open.fraction_end)
                     }
                     .max(open.start);
-                    let after = (((t - end) / dt).round().max(0.0) as usize).min(open.samples);
-                    // The residual goes quiet `p` samples after the fault ends (its history
-                    // still holds faulty samples until then): drop those too.
-                    let inner_after = (after + self.horizon).min(open.inner_samples);
-                    let (sums, len) = if open.inner_samples > inner_after {
-                        // The samples whose whole history lies inside the fault.
-                        let tail = fraction.newest(i, inner_after);
-                        (sub(open.inner, tail), open.inner_samples - inner_after)
-                    } else {
-                        // An interval shorter than the horizon: all of it.
-                        let tail = fraction.newest(i, after);
-                        (sub(open.sums, tail), open.samples - after)
-                    };
-                    let alarm = with_estimate(
-                        Alarm::new(open.start, Some(end), open.peak),
-                        fraction.interval(i, sums, len),
-                    );
+                    let after = ((t - end) / dt).round().max(0.0) as usize;
+                    let alarm = ended(open, fraction, i, end, after, self.horizon);
                     self.open[i] = None;
                     self.changes.push(AlarmChange::Off { actuator: i, alarm });
                 }
@@ -285,19 +299,7 @@ impl Decisions {
         let fraction = self.fraction.as_ref()?;
         let open = self.open[i]?;
         let end = (t - back as f64 * self.dt).max(open.start);
-        let after = back.min(open.samples);
-        let inner_after = (after + self.horizon).min(open.inner_samples);
-        let (sums, len) = if open.inner_samples > inner_after {
-            let tail = fraction.newest(i, inner_after);
-            (sub(open.inner, tail), open.inner_samples - inner_after)
-        } else {
-            let tail = fraction.newest(i, after);
-            (sub(open.sums, tail), open.samples - after)
-        };
-        let alarm = with_estimate(
-            Alarm::new(open.start, Some(end), open.peak),
-            fraction.interval(i, sums, len),
-        );
+        let alarm = ended(&open, fraction, i, end, back, self.horizon);
         self.restart(i, t, back);
         Some(alarm)
     }
