@@ -23,6 +23,8 @@ def test_resampled_identification_equals_the_cli_and_reports_the_first_mode(fdi_
     modes = model.identification_info["physical_modes"]
     assert any(abs(m["frequency_hz"] / 4.0 - 1) <= 0.1 and 0.005 <= m["damping_ratio"] <= 0.1
                for m in modes), modes
+    # Each rated by its consistency (persistence x MPC x frequency steadiness, 0..1).
+    assert all(0.0 <= m["consistency"] <= m["persistence"] <= 1.0 for m in modes), modes
     # The command line on the same record: the same physical modes.
     out = tmp_path / "m.json"
     run(fdi_bin, "identify", RECORD, "--inputs", "g3,g17,g20", "--outputs", "d7,d9,d4",
@@ -30,6 +32,8 @@ def test_resampled_identification_equals_the_cli_and_reports_the_first_mode(fdi_
     cli = fdi.Model.load(str(out))
     got = [m["frequency_hz"] for m in modes]
     want = [m["frequency_hz"] for m in cli.identification_info["physical_modes"]]
+    rated = [m["consistency"] for m in cli.identification_info["physical_modes"]]
+    assert np.allclose([m["consistency"] for m in modes], rated, rtol=1e-9, atol=1e-12)
     assert np.allclose(got, want, rtol=1e-9)
     with pytest.raises(fdi.FdiError, match="100 Hz, 50 Hz"):
         fdi.identify(u, y, 0.005, resample=60)
