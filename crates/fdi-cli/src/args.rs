@@ -98,7 +98,7 @@ pub struct SimulateArgs {
     /// Also write the fault intervals and the FE modes (truss) as JSON.
     #[arg(long, value_name = "TRUTH.json")]
     pub truth_out: Option<PathBuf>,
-    /// Every natural frequency of the truss times S (every stiffness times S^2, damping
+    /// Every natural frequency of the test bed times S (every stiffness times S^2, damping
     /// ratios and mode shapes kept: a warm day is about 0.98-0.995), e.g. 0.99
     #[arg(long, value_name = "S")]
     pub frequency_scale: Option<f64>,

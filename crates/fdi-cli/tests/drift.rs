@@ -456,3 +456,109 @@ fn a_local_change_is_a_structure_alarm_not_an_actuator_alarm() {
         );
     }
 }
+
+/// Away from the truss: the Section III system (three masses, 10 Hz, first mode 0.35 Hz, 1%
+/// noise, detectors of contrast 2.5-4) 2% stiffer: the tracked scale within 0.1% of the
+/// truth, a 50% loss of actuator 2 one alarm, sized, and the structure alarm a `drift`. Only
+/// there: softer records are searched wrong over the first 4 s (40 samples, under two periods
+/// of the first mode; method.md section 9).
+#[test]
+fn the_section_iii_system_is_tracked_when_stiffer() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for seed in ["1", "2"] {
+        let out = format!("h{seed}.csv");
+        fdi_ok(
+            &[
+                "simulate",
+                "smd",
+                "--seconds",
+                "200",
+                "--noise",
+                "0.01",
+                "--seed",
+                seed,
+                "--out",
+                &out,
+            ],
+            d,
+        );
+    }
+    fdi_ok(
+        &[
+            "identify",
+            "h1.csv",
+            "--inputs",
+            "u1,u2,u3",
+            "--outputs",
+            "y1,y2,y3",
+            "--order",
+            "6",
+            "--out",
+            "m.json",
+        ],
+        d,
+    );
+    fdi_ok(
+        &[
+            "synthesize",
+            "m.json",
+            "--calibrate",
+            "h2.csv",
+            "--min-contrast",
+            "1",
+            "--out",
+            "det.json",
+        ],
+        d,
+    );
+    let median = json(d, "det.json")["drift"]["healthy"]["median"]
+        .as_f64()
+        .unwrap();
+    let scale = 1.02;
+    let s = scale.to_string();
+    fdi_ok(
+        &[
+            "simulate",
+            "smd",
+            "--seconds",
+            "200",
+            "--noise",
+            "0.01",
+            "--seed",
+            "7",
+            "--frequency-scale",
+            &s,
+            "--fault",
+            "u2:100-140:0.5",
+            "--out",
+            "f.csv",
+        ],
+        d,
+    );
+    fdi_ok(
+        &[
+            "monitor", "det.json", "f.csv", "--out", "r.csv", "--events", "e.json",
+        ],
+        d,
+    );
+    let ev = json(d, "e.json");
+    let tracked = ev["structure"]["frequency_scale"].as_f64().unwrap();
+    assert!(
+        (tracked - scale * median).abs() <= 1e-3,
+        "scale {scale}: tracked {tracked}"
+    );
+    let found = alarms(&ev);
+    assert_eq!(found.len(), 1, "scale {scale}: {found:?}");
+    let (a, start, end, g) = &found[0];
+    assert_eq!(a, "u2");
+    assert!((start - 100.0).abs() <= 0.5 && (end - 140.0).abs() <= 1.0);
+    assert!((g - 0.5).abs() <= 0.05, "scale {scale}: {found:?}");
+    let kinds: Vec<&str> = ev["structure"]["alarms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["kind"].as_str().unwrap())
+        .collect();
+    assert_eq!(kinds, ["drift"], "scale {scale}");
+}

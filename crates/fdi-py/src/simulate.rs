@@ -22,9 +22,10 @@ fn words(e: ScenarioError) -> PyErr {
         ScenarioError::Structure(m) => error(format!("frequency_scale / damage: {m}")),
         ScenarioError::NotForTestbed { setting, .. } => error(match setting {
             Setting::Measure => "measure applies to smd only: the truss has accelerometers",
-            Setting::ForceNoise | Setting::Band | Setting::SensorFaults | Setting::Structure => {
-                "force_noise, band, sensor_faults, frequency_scale and damage apply to the truss only"
+            Setting::ForceNoise | Setting::Band | Setting::SensorFaults => {
+                "force_noise, band and sensor_faults apply to the truss only"
             }
+            Setting::Structure => "damage applies to the truss only (smd takes frequency_scale)",
         }),
         other => error(other.to_string()),
     }
@@ -89,8 +90,8 @@ fn fault(item: &Bound<'_, PyAny>, inputs: &[String]) -> PyResult<FaultInterval> 
 ///     Sensors that fail (truss), the CLI's `--sensor-fault` form: `"a2:5-15:gain=0.3"`,
 ///     `dead`, `stuck`, `offset=V`, `clip=V`, `dropout` (NaN).
 /// frequency_scale : float, optional
-///     Every natural frequency times this (truss; every stiffness by its square, damping
-///     ratios kept).
+///     Every natural frequency times this (truss and smd; every stiffness by its square,
+///     damping ratios kept).
 /// damage : list of str or tuples, optional
 ///     Members at a fraction of their stiffness (truss): `"45:0.7"` (member 45 is the root
 ///     longeron) or `(45, 0.7)`.

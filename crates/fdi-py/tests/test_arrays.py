@@ -90,5 +90,6 @@ def test_simulate_refuses_what_the_cli_refuses():
     raises(r"band 900 Hz must be between 0 and the Nyquist frequency", fdi.simulate, "truss", band=900.0)
     raises(r"not an input of this test bed", fdi.simulate, "truss", faults=["u3:1-2"])
     raises(r"START < END", fdi.simulate, "truss", faults=[("u1", 3.0, 2.0)])
-    raises(r"force_noise, band, sensor_faults, frequency_scale and damage apply to the truss only", fdi.simulate, "smd", band=10.0)
+    raises(r"force_noise, band and sensor_faults apply to the truss only", fdi.simulate, "smd", band=10.0)
+    raises(r"damage applies to the truss only \(smd takes frequency_scale\)", fdi.simulate, "smd", damage=["45:0.5"])
     raises(r"not an output of this test bed", fdi.simulate, "truss", sensor_faults=["a5:1-2:dead"])

@@ -33,7 +33,21 @@ pub enum Output {
 
 /// The physical matrices `(M, C_damp, K)` of Eq. 24.
 pub fn physical() -> (Mat<f64>, Mat<f64>, Mat<f64>) {
-    let (m, c, k) = ([1.0, 1.0, 1.0], [0.05, 0.05, 0.05], [20.0, 30.0, 50.0]);
+    physical_at(1.0)
+}
+
+/// The same with every natural frequency times `scale` and the damping ratios kept
+/// (method.md section 9's family): springs times `scale^2`, dampers times `scale`.
+pub fn physical_at(scale: f64) -> (Mat<f64>, Mat<f64>, Mat<f64>) {
+    let (m, c, k) = (
+        [1.0, 1.0, 1.0],
+        [0.05 * scale, 0.05 * scale, 0.05 * scale],
+        [
+            20.0 * scale * scale,
+            30.0 * scale * scale,
+            50.0 * scale * scale,
+        ],
+    );
     let chain = |v: [f64; 3]| {
         Mat::from_fn(3, 3, |i, j| match (i, j) {
             (0, 0) => v[0] + v[1],
@@ -50,7 +64,12 @@ pub fn physical() -> (Mat<f64>, Mat<f64>, Mat<f64>) {
 
 /// The continuous model `(A_c, B_c, C, D)` for the given output.
 pub fn continuous(output: Output) -> (Mat<f64>, Mat<f64>, Mat<f64>, Mat<f64>) {
-    let (m, c, k) = physical();
+    continuous_at(output, 1.0)
+}
+
+/// The continuous model with every natural frequency times `scale` ([`physical_at`]).
+pub fn continuous_at(output: Output, scale: f64) -> (Mat<f64>, Mat<f64>, Mat<f64>, Mat<f64>) {
+    let (m, c, k) = physical_at(scale);
     // M is diagonal.
     let minv = |i: usize| 1.0 / m[(i, i)];
     let ac = Mat::from_fn(6, 6, |i, j| match (i < 3, j < 3) {
@@ -81,11 +100,32 @@ pub fn continuous(output: Output) -> (Mat<f64>, Mat<f64>, Mat<f64>, Mat<f64>) {
 
 /// The discrete model at `dt = 0.1 s`, inputs `u1..u3`, outputs `y1..y3`.
 pub fn model(output: Output) -> StateSpace {
-    let (ac, bc, c, d) = continuous(output);
+    model_at(output, 1.0)
+}
+
+/// The discrete model with every natural frequency times `scale` ([`physical_at`]).
+pub fn model_at(output: Output, scale: f64) -> StateSpace {
+    let (ac, bc, c, d) = continuous_at(output, scale);
     let names = |p: &str| (1..=3).map(|i| format!("{p}{i}")).collect::<Vec<_>>();
     // The matrices above are finite and consistent, so the discretisation cannot fail.
     lti::zoh::discretize(&ac, &bc, &c, &d, DT, names("u"), names("y"))
         .expect("the Section III model is well formed")
+}
+
+/// The undamped natural frequencies at `scale`, Hz, ascending (`M = I`: the square roots of
+/// the eigenvalues of `K`).
+pub fn natural_frequencies(scale: f64) -> Vec<f64> {
+    let (_, _, k) = physical_at(scale);
+    let mut w: Vec<f64> = k
+        .self_adjoint_eigenvalues(faer::Side::Lower)
+        .map(|v| {
+            v.iter()
+                .map(|l| l.max(0.0).sqrt() / (2.0 * std::f64::consts::PI))
+                .collect()
+        })
+        .unwrap_or_default();
+    w.sort_by(f64::total_cmp);
+    w
 }
 
 /// The failure profile of Fig. 2: actuator 1 fails for 10-15 s and 30-35 s, actuator 2 for
@@ -206,5 +246,36 @@ mod tests {
         let sys = model(Output::Acceleration);
         assert_eq!(sys.d()[(1, 1)], 1.0);
         assert_eq!(sys.d()[(0, 1)], 0.0);
+    }
+
+    /// The scaled system's poles: every frequency times the scale, damping ratios kept.
+    #[test]
+    fn the_scaled_system_moves_every_frequency_and_keeps_the_damping() {
+        let polar = |sys: &StateSpace| {
+            let mut v: Vec<(f64, f64)> = sys
+                .poles()
+                .iter()
+                .filter(|l| l.im > 0.0)
+                .map(|l| {
+                    let s = l.ln() / DT;
+                    (s.norm(), -s.re / s.norm())
+                })
+                .collect();
+            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+            v
+        };
+        let (base, warm) = (
+            polar(&model(Output::Displacement)),
+            polar(&model_at(Output::Displacement, 0.97)),
+        );
+        for ((w0, z0), (w1, z1)) in base.iter().zip(&warm) {
+            assert!((w1 / w0 - 0.97).abs() < 1e-9, "{w1} / {w0}");
+            assert!((z1 - z0).abs() < 1e-9 * z0.max(1e-3), "{z1} vs {z0}");
+        }
+        let (f0, f1) = (natural_frequencies(1.0), natural_frequencies(0.97));
+        assert!(f0
+            .iter()
+            .zip(&f1)
+            .all(|(a, b)| (b / a - 0.97).abs() < 1e-12));
     }
 }

@@ -190,7 +190,7 @@ pub enum ScenarioError {
 fn not_here(testbed: Testbed, setting: Setting) -> String {
     match (testbed, setting) {
         (Testbed::Smd, Setting::SensorFaults) => "sensor faults apply to the truss only: the Section III system has one sensor per actuator (q = r), too few to tell a sensor fault from an actuator fault".into(),
-        (Testbed::Smd, Setting::Structure) => "structure changes (frequency scale, damage) apply to the truss only".into(),
+        (Testbed::Smd, Setting::Structure) => "damaged members apply to the truss only (the Section III system takes --frequency-scale)".into(),
         (Testbed::Truss, Setting::Measure) => "acceleration output applies to the Section III system only: the truss has accelerometers".into(),
         (_, Setting::ForceNoise) => "force noise applies to the truss only (the Section III system's commands are its forces)".into(),
         (_, Setting::Band) => "the force band applies to the truss only (the Section III system is driven by its Fig. 2 inputs)".into(),
@@ -223,15 +223,17 @@ pub fn simulate(s: &Scenario) -> Result<Simulated, ScenarioError> {
             if s.band_hz.is_some() {
                 return refuse(Setting::Band);
             }
-            if !s.structure.is_nominal() {
+            if !s.structure.damage.is_empty() {
                 return refuse(Setting::Structure);
             }
+            s.structure.check().map_err(ScenarioError::Structure)?;
             let output = if s.acceleration {
                 smd::Output::Acceleration
             } else {
                 smd::Output::Displacement
             };
-            let model = smd::model(output);
+            let scale = s.structure.frequency_scale;
+            let model = smd::model_at(output, scale);
             let mut faults = if s.paper_faults {
                 smd::fig2_faults()
             } else {
@@ -257,7 +259,19 @@ pub fn simulate(s: &Scenario) -> Result<Simulated, ScenarioError> {
                 faults,
                 sensor_faults: Vec::new(),
                 fe_modes: Vec::new(),
-                structure: None,
+                structure: (scale != 1.0).then(|| StructureTruth {
+                    frequency_scale: scale,
+                    damage: Vec::new(),
+                    bending_modes: smd::natural_frequencies(1.0)
+                        .iter()
+                        .zip(smd::natural_frequencies(scale))
+                        .map(|(&a, b)| ModeChange {
+                            nominal_hz: a,
+                            frequency_hz: b,
+                            change: b / a - 1.0,
+                        })
+                        .collect(),
+                }),
             })
         }
         Testbed::Truss => {
