@@ -113,7 +113,8 @@ impl PhysicalMode {
         });
     }
 
-    /// Whether a first table of the modes reports it: rated at least [`REPORTED_CONSISTENCY`].
+    /// Whether a table of the modes marks it consistent: rated at least
+    /// [`REPORTED_CONSISTENCY`].
     pub fn reported(&self) -> bool {
         self.consistency.is_some_and(|c| c >= REPORTED_CONSISTENCY)
     }

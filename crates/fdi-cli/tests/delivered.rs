@@ -37,42 +37,6 @@ fn simulate(d: &Path, testbed: &str, base: &[&str], seed: u64, extra: &[String],
     fdi_ok(&args, d);
 }
 
-/// `fdi identify h1.csv` at `order`, then `fdi synthesize --calibrate h2.csv`; what
-/// synthesize printed.
-fn identify_and_calibrate(d: &Path, inputs: &str, outputs: &str, order: &str) -> String {
-    let args = [
-        "identify",
-        "h1.csv",
-        "--inputs",
-        inputs,
-        "--outputs",
-        outputs,
-        "--order",
-        order,
-        "--out",
-        "m.json",
-    ];
-    fdi_ok(&args, d);
-    let syn = fdi_ok(
-        &[
-            "synthesize",
-            "m.json",
-            "--calibrate",
-            "h2.csv",
-            // The identification here is deliberately the plain one (not `fdi design`):
-            // its total-failure contrast is 3-8 on the truss at 150 Hz and 1.5% noise and
-            // 1.5-3 on the Section III system at 1% noise, below the default bar of 10, and
-            // the matched filter still sees partial faults.
-            "--min-contrast",
-            "1",
-            "--out",
-            "det.json",
-        ],
-        d,
-    );
-    String::from_utf8_lossy(&syn.stdout).into_owned()
-}
-
 fn fault_flags(faults: &[Fault]) -> Vec<String> {
     faults
         .iter()
@@ -194,7 +158,7 @@ fn section3_system_with_its_own_windows_and_honest_intervals() {
     let mut flags = vec!["--seconds".to_string(), "300".to_string()];
     flags.extend(fault_flags(&faults));
     simulate(d, "smd", &["--noise", "0.01"], 4, &flags, "f.csv");
-    let printed = identify_and_calibrate(d, "u1,u2,u3", "y1,y2,y3", "6");
+    let printed = common::identify_and_calibrate(d, "u1,u2,u3", "y1,y2,y3", "6");
     assert!(printed.contains("0.800 s, 4.000 s, 8.000 s"), "{printed}");
     fdi_ok(
         &[

@@ -378,14 +378,7 @@ fn a_local_change_is_a_structure_alarm_not_an_actuator_alarm() {
                 ],
                 d,
             );
-            let events = format!("damaged{k}.json");
-            fdi_ok(
-                &[
-                    "monitor", "det.json", &csv, "--out", "r.csv", "--events", &events,
-                ],
-                d,
-            );
-            let ev = json(d, &events);
+            let ev = common::monitor_events(d, "det.json", &csv);
             let what = format!("outputs {outputs}, member {member}");
             assert!(alarms(&ev).is_empty(), "{what}: {:?}", alarms(&ev));
             let structure = ev["structure"]["alarms"].as_array().unwrap();
@@ -418,13 +411,7 @@ fn a_local_change_is_a_structure_alarm_not_an_actuator_alarm() {
             ],
             d,
         );
-        fdi_ok(
-            &[
-                "monitor", "det.json", "f.csv", "--out", "r.csv", "--events", "f.json",
-            ],
-            d,
-        );
-        let ev = json(d, "f.json");
+        let ev = common::monitor_events(d, "det.json", "f.csv");
         let found = alarms(&ev);
         assert_eq!(found.len(), 1, "{outputs}: {found:?}");
         let (a, start, end, g) = &found[0];
@@ -484,34 +471,7 @@ fn the_section_iii_system_is_tracked_when_stiffer() {
             d,
         );
     }
-    fdi_ok(
-        &[
-            "identify",
-            "h1.csv",
-            "--inputs",
-            "u1,u2,u3",
-            "--outputs",
-            "y1,y2,y3",
-            "--order",
-            "6",
-            "--out",
-            "m.json",
-        ],
-        d,
-    );
-    fdi_ok(
-        &[
-            "synthesize",
-            "m.json",
-            "--calibrate",
-            "h2.csv",
-            "--min-contrast",
-            "1",
-            "--out",
-            "det.json",
-        ],
-        d,
-    );
+    common::identify_and_calibrate(d, "u1,u2,u3", "y1,y2,y3", "6");
     let median = json(d, "det.json")["drift"]["healthy"]["median"]
         .as_f64()
         .unwrap();
@@ -536,13 +496,7 @@ fn the_section_iii_system_is_tracked_when_stiffer() {
         ],
         d,
     );
-    fdi_ok(
-        &[
-            "monitor", "det.json", "f.csv", "--out", "r.csv", "--events", "e.json",
-        ],
-        d,
-    );
-    let ev = json(d, "e.json");
+    let ev = common::monitor_events(d, "det.json", "f.csv");
     let tracked = ev["structure"]["frequency_scale"].as_f64().unwrap();
     assert!(
         (tracked - scale * median).abs() <= 1e-3,

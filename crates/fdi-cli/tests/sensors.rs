@@ -8,16 +8,6 @@ use crate::common::{event_alarms as alarms, fdi_ok};
 use serde_json::Value;
 use std::path::Path;
 
-fn events(d: &Path, detector: &str, record: &str) -> Value {
-    fdi_ok(
-        &[
-            "monitor", detector, record, "--out", "r.csv", "--events", "e.json",
-        ],
-        d,
-    );
-    serde_json::from_str(&std::fs::read_to_string(d.join("e.json")).unwrap()).unwrap()
-}
-
 /// Simulates with `extra` flags, identifies all four sensors (at identify's defaults, or
 /// the model `fdi design` chooses), synthesizes with banks, calibrates, and checks the
 /// faulty record and two healthy ones.
@@ -112,7 +102,7 @@ fn assert_names_the_faults(d: &Path, detector: &str) {
         "{detector}"
     );
 
-    let ev = events(d, detector, "f.csv");
+    let ev = common::monitor_events(d, detector, "f.csv");
     // The shaker: one alarm, from within 0.1 s of 38 s; none during the sensor faults.
     let u1 = alarms(&ev, "actuators", "u1");
     assert_eq!(u1.len(), 1, "{ev}");
@@ -217,7 +207,7 @@ fn assert_names_the_faults(d: &Path, detector: &str) {
     assert!(alarms(&ev, "actuators", "u2").is_empty(), "{ev}");
     // Healthy records of other seeds: nothing at all.
     for rec in ["h3.csv", "h4.csv"] {
-        let ev = events(d, detector, rec);
+        let ev = common::monitor_events(d, detector, rec);
         for group in ["actuators", "sensors"] {
             for entry in ev[group].as_array().unwrap() {
                 assert!(

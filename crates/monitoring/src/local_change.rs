@@ -3,9 +3,9 @@
 //! as damage) that the one-parameter drift family cannot follow. Such alarms are never
 //! actuator alarms: each actuator alarm is held for `hold` samples after it came on (the
 //! longest delivered-fraction window), and then reported unless every actuator's decision
-//! was on within the last `hold` samples (or a `change` is already open) and its own delivered-fraction estimate over the alarm
-//! so far says the actuator delivers its command ([`unexplained`]): then it is absorbed into
-//! the structure alarm. The structure alarm runs from the earliest start of the alarms it
+//! was on within the last `hold` samples (or a `change` is already open) and its own
+//! delivered-fraction estimate over the alarm so far says the actuator delivers its command
+//! ([`unexplained`]): then it is absorbed into the structure alarm. The structure alarm runs from the earliest start of the alarms it
 //! absorbed and stays open `linger` samples past the end of the last (a local change does
 //! not heal: the residuals it lights flicker), ending at that last end.
 //!
@@ -56,6 +56,24 @@ pub fn window_loss(est: &Estimate) -> bool {
     (est.delivered - 1.0).abs() > DELIVERED_TOL && !(lo <= 1.0 && 1.0 <= hi)
 }
 
+/// An actuator alarm held before it is reported or absorbed.
+#[derive(Debug, Clone, Copy)]
+struct Held {
+    since: u64,
+    start: f64,
+    level: f64,
+}
+
+impl Held {
+    fn on(self, actuator: usize) -> AlarmChange {
+        AlarmChange::On {
+            actuator,
+            t: self.start,
+            level: self.level,
+        }
+    }
+}
+
 /// The `change` verdict, sample by sample, and the actuator alarm changes it lets through.
 #[derive(Debug, Clone)]
 pub(crate) struct Verdict {
@@ -77,8 +95,8 @@ pub(crate) struct Verdict {
     splits: Vec<usize>,
     /// Per actuator, whether its reported alarm was released by its window's estimate.
     windowed: Vec<bool>,
-    /// Per actuator: an `On` held since that sample.
-    pending: Vec<Option<(u64, AlarmChange)>>,
+    /// Per actuator: an alarm held since that sample, with its start and level.
+    pending: Vec<Option<Held>>,
     reported: Vec<bool>,
     absorbed: Vec<bool>,
     alarm: Option<StructureAlarm>,
@@ -203,18 +221,22 @@ impl Verdict {
         let mut estimates: Option<Vec<Option<Alarm>>> = None;
         for c in changes {
             match *c {
-                AlarmChange::On { actuator, .. } => {
-                    self.pending[actuator] = Some((now, *c));
+                AlarmChange::On { actuator, t, level } => {
+                    self.pending[actuator] = Some(Held {
+                        since: now,
+                        start: t,
+                        level,
+                    });
                     self.reported[actuator] = false;
                     self.absorbed[actuator] = false;
                 }
                 AlarmChange::Off { actuator, alarm } => {
-                    if let Some((_, on_change)) = self.pending[actuator].take() {
+                    if let Some(held) = self.pending[actuator].take() {
                         // Ended before its decision: judged on its whole interval.
                         if (self.alarm.is_some() || all_on) && unexplained(&alarm) {
                             self.absorb(actuator, alarm.start, scale);
                         } else {
-                            self.kept.push(on_change);
+                            self.kept.push(held.on(actuator));
                             self.kept.push(*c);
                         }
                     } else if self.reported[actuator] {
@@ -232,10 +254,10 @@ impl Verdict {
             }
         }
         for i in 0..r {
-            let Some((since, on_change)) = self.pending[i] else {
+            let Some(held) = self.pending[i] else {
                 continue;
             };
-            if now - since < self.hold {
+            if now - held.since < self.hold {
                 continue;
             }
             self.pending[i] = None;
@@ -246,14 +268,10 @@ impl Verdict {
                 .flatten()
                 .is_some_and(|a| unexplained(&a));
             if (self.alarm.is_some() || all_on) && lumped {
-                let start = match on_change {
-                    AlarmChange::On { t, .. } => t,
-                    AlarmChange::Off { alarm, .. } => alarm.start,
-                };
-                self.absorb(i, start, scale);
+                self.absorb(i, held.start, scale);
             } else {
                 self.reported[i] = true;
-                self.kept.push(on_change);
+                self.kept.push(held.on(i));
             }
         }
         // Absorbed alarms judged again: one whose estimate came off 1 is an actuator's.

@@ -1885,7 +1885,7 @@ pub struct NamedValue {
 pub struct StructureEvents {
     /// The median of the tracked scale over the record.
     pub frequency_scale: f64,
-    /// The structure alarms (kinds `drift` and `change`), by start. never actuator alarms.
+    /// The structure alarms (kinds `drift` and `change`), by start: never actuator alarms.
     pub alarms: Vec<StructureAlarm>,
 }
 

@@ -133,6 +133,60 @@ pub fn identify_truss(dir: &Path, outputs: &str, ident: &[&str]) {
     fdi_ok(&args, dir);
 }
 
+/// `fdi monitor DETECTOR RECORD --out r.csv --events e.json` in `dir`; the events.
+pub fn monitor_events(dir: &Path, detector: &str, record: &str) -> serde_json::Value {
+    fdi_ok(
+        &[
+            "monitor", detector, record, "--out", "r.csv", "--events", "e.json",
+        ],
+        dir,
+    );
+    serde_json::from_str(&std::fs::read_to_string(dir.join("e.json")).unwrap()).unwrap()
+}
+
+/// `fdi synthesize m.json --calibrate h2.csv --min-contrast 1 --out det.json` in `dir`; what
+/// it printed. The identifications of these tests are deliberately the plain ones (not `fdi
+/// design`): their total-failure contrast is 3-8 on the truss at 150 Hz and 1.5% noise and
+/// 1.5-4 on the Section III system at 1% noise, below the default bar of 10, and the matched
+/// filter still sees partial faults.
+pub fn calibrate(dir: &Path) -> String {
+    let o = fdi_ok(
+        &[
+            "synthesize",
+            "m.json",
+            "--calibrate",
+            "h2.csv",
+            "--min-contrast",
+            "1",
+            "--out",
+            "det.json",
+        ],
+        dir,
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// `fdi identify h1.csv --inputs INPUTS --outputs OUTPUTS --order ORDER --out m.json`, then
+/// [`calibrate`] on `h2.csv`, in `dir`; what synthesize printed.
+pub fn identify_and_calibrate(dir: &Path, inputs: &str, outputs: &str, order: &str) -> String {
+    fdi_ok(
+        &[
+            "identify",
+            "h1.csv",
+            "--inputs",
+            inputs,
+            "--outputs",
+            outputs,
+            "--order",
+            order,
+            "--out",
+            "m.json",
+        ],
+        dir,
+    );
+    calibrate(dir)
+}
+
 /// The truss's detector of `outputs`: `fdi identify` (settings `ident`) on a healthy record
 /// (seed 1, `simulate truss` flags `base`), `fdi synthesize --calibrate --min-contrast 1` on a
 /// second (seed 2), copied into `d` as `det.json`; returns what synthesize printed. Each
@@ -162,23 +216,8 @@ pub fn truss_detector(d: &Path, outputs: &str, base: &[&str], ident: &[&str]) ->
             fdi_ok(&args, &dir);
         }
         identify_truss(&dir, outputs, ident);
-        let o = fdi_ok(
-            &[
-                "synthesize",
-                "m.json",
-                "--calibrate",
-                "h2.csv",
-                "--min-contrast",
-                "1",
-                "--out",
-                "det.json",
-            ],
-            &dir,
-        );
-        (
-            dir.join("det.json"),
-            String::from_utf8_lossy(&o.stdout).into_owned(),
-        )
+        let printed = calibrate(&dir);
+        (dir.join("det.json"), printed)
     });
     std::fs::copy(det, d.join("det.json")).unwrap();
     printed.clone()
