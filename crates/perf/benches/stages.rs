@@ -91,8 +91,10 @@ fn stages(c: &mut Criterion) {
         ),
         (
             "fit",
-            format!("simulation of the order-{n} model: 2 N n^2"),
-            2.0 * n_samples * n * n,
+            format!(
+                "modal form (eigen-decomposition 25 n^3) and simulation of the order-{n} model in it: 2 N n (q + r + 2)"
+            ),
+            25.0 * n.powi(3) + 2.0 * n_samples * n * (q + r + 2.0),
         ),
     ];
     println!(
@@ -128,6 +130,19 @@ fn stages(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(5));
     let a = Mat::<f64>::from_fn(1000, 1000, |i, j| ((i * 31 + j * 17) % 101) as f64 / 101.0);
     g.bench_function("dense-product-1000", |b| b.iter(|| black_box(&a * &a)));
+    // The fit's simulation, in modal coordinates and with the dense `A`.
+    let form = lti::drift::ModalForm::with_policy(
+        &id.model,
+        lti::drift::OutputKind::Acceleration,
+        lti::drift::NegativePoles::Keep,
+    )
+    .expect("modal form");
+    g.bench_function("simulate-modal-identified-50k", |b| {
+        b.iter(|| black_box(form.simulate(black_box(&u))))
+    });
+    g.bench_function("simulate-dense-identified-50k", |b| {
+        b.iter(|| black_box(id.model.simulate(black_box(&u), None)))
+    });
     g.measurement_time(Duration::from_secs(60));
     g.bench_function("identify-defaults-truss-50k-2x2", |b| {
         b.iter(|| {
