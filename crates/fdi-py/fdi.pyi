@@ -207,6 +207,9 @@ class Design:
     """The output sets searched: outputs, score (None: no detector), failed."""
     dropped_outputs: list[str]
     outputs_reason: str
+    held_out_scale: float | None
+    """The held-out records' frequency scale against the identification records'; beyond
+    0.001 from 1 the candidates were scored, and the detector synthesized, at it."""
     timings: dict[str, float]
     """Where the search's time went: stage -> wall-clock seconds, in order; each
     candidate's own time is its "seconds"."""

@@ -36,6 +36,7 @@
 pub mod outputs;
 
 use imatrix::{Equations, SynthesisParams, Variant};
+use lti::drift::{ModalForm, NegativePoles, OutputKind};
 use lti::offsets::OperatingPoint;
 use lti::IoRecord;
 use lti::StateSpace;
@@ -468,6 +469,9 @@ struct Scorer<'a> {
     inputs: &'a [String],
     outputs: &'a [String],
     variant: Option<Variant>,
+    /// The frequency scale the candidates are scored at (the held-out records', against
+    /// the identification records') and what the outputs measure; `None`: as identified.
+    scaled: Option<(f64, OutputKind)>,
 }
 
 impl Scorer<'_> {
@@ -544,6 +548,13 @@ impl Scorer<'_> {
                 return Err(cand);
             }
         };
+        let model = match at_scale(model, self.scaled) {
+            Ok(m) => m,
+            Err(e) => {
+                cand.failed = Some(e);
+                return Err(cand);
+            }
+        };
         cand.unstable = unstable_modes(&model);
         let det = match imatrix::synthesize(
             &model,
@@ -588,6 +599,94 @@ fn unstable_modes(model: &StateSpace) -> usize {
         .iter()
         .filter(|p| p.norm() >= 1.0 && p.im >= 0.0)
         .count()
+}
+
+/// `model` at frequency scale `s` for outputs measuring `measure` (method.md section 9),
+/// in modal coordinates; `model` itself without a scale.
+fn at_scale(model: StateSpace, scaled: Option<(f64, OutputKind)>) -> Result<StateSpace, String> {
+    match scaled {
+        None => Ok(model),
+        Some((s, measure)) => ModalForm::with_policy(&model, measure, NegativePoles::Keep)
+            .and_then(|f| f.scaled(s))
+            .map_err(|e| format!("no model at frequency scale {s:.4}: {e}")),
+    }
+}
+
+/// What the outputs of detectors of `variant` measure, for the drift (as
+/// [`usecases::detector::synthesize`] takes it).
+fn measure_of(variant: Variant) -> OutputKind {
+    match variant {
+        Variant::Acceleration => OutputKind::Acceleration,
+        Variant::Displacement => OutputKind::Displacement,
+    }
+}
+
+/// Below this distance from 1 the held-out records' frequency scale changes nothing: the
+/// tracker's smallest healthy half-width ([`monitoring::drift::MIN_HEALTHY_HALF_WIDTH`]).
+pub const SCALE_TOL: f64 = monitoring::drift::MIN_HEALTHY_HALF_WIDTH;
+
+/// The frequency scale of the held-out records against the model of candidate `c` (as
+/// identified, whatever the scorer's scale), and what its outputs measure: the scale of
+/// least residual energy of its detectors over them, each actuator's residual weighted by
+/// its signature's energy (the tracker's first search over every grid point and its
+/// Gauss-Newton steps, [`monitoring::drift::estimate_scale`], within the tracker's default
+/// range).
+fn held_out_scale(
+    scorer: &Scorer<'_>,
+    h: &Hankel,
+    c: &Candidate,
+) -> Result<(f64, OutputKind), String> {
+    let real = h.f.realize(c.order).map_err(|e| e.to_string())?;
+    let model = StateSpace::new(
+        real.a,
+        real.b,
+        real.c,
+        real.d,
+        scorer.dt,
+        scorer.inputs.to_vec(),
+        scorer.outputs.to_vec(),
+    )
+    .map_err(|e| e.to_string())?;
+    let det = imatrix::synthesize(
+        &model,
+        &SynthesisParams {
+            horizon: Some(c.horizon),
+            variant: scorer.variant,
+            rel_tol: c.rel_tol,
+            direct_term_se: Some(h.direct_term_se()),
+            ..Default::default()
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    let measure = measure_of(det.variant);
+    let form =
+        ModalForm::with_policy(&model, measure, NegativePoles::Keep).map_err(|e| e.to_string())?;
+    let opts = monitoring::drift::DriftOptions::default();
+    let grid = monitoring::drift::Grid::new(
+        &det,
+        &monitoring::drift::DriftModel::new(&form),
+        &[],
+        opts.step,
+    )?;
+    let (_, sig) = scorer.run(&det)?;
+    let weight: Vec<f64> = (0..det.inputs.len())
+        .map(|i| {
+            let energy: f64 = sig
+                .iter()
+                .map(|rec| rec[i].iter().map(|v| v * v).sum::<f64>())
+                .sum();
+            1.0 / energy.max(1e-300)
+        })
+        .collect();
+    let records: Vec<monitoring::drift::Channels<'_>> = scorer
+        .held
+        .iter()
+        .map(|h| (h.outputs.as_slice(), h.inputs.as_slice()))
+        .collect();
+    // Every grid point: the energy is not unimodal in the scale away from the model's.
+    let s = monitoring::drift::estimate_scale(&grid, opts.reach(), &weight, &records, None)
+        .map_err(|e| e.to_string())?;
+    Ok((s, measure))
 }
 
 /// One OKID fit and its system Markov parameters for an `blocks x blocks` Hankel matrix.
@@ -875,19 +974,22 @@ fn design_about(
         okid::check_observer_order(l, r, q)
             .map_err(|e| DesignError::BadParameter(e.to_string()))?;
     }
-    let scorer = Scorer {
+    let mut scorer = Scorer {
         cancel: &params.cancel,
         held: &held,
         dt,
         inputs: &inputs,
         outputs: &outputs,
         variant: params.variant,
+        scaled: None,
     };
     let mut candidates: Vec<Candidate> = Vec::new();
     let mut failures: Vec<String> = Vec::new();
     let mut timings = lti::timing::Timings::new();
-    // Per observer order: the factored Hankel matrix, kept for the refinement.
+    // Per observer order: the factored Hankel matrix, kept for the refinement, and the
+    // orders scored.
     let mut factored: Vec<(usize, Hankel)> = Vec::new();
+    let mut ladders: Vec<Vec<usize>> = Vec::new();
     for &l in &observer_orders {
         if params.cancel.is_cancelled() {
             return Err(DesignError::Cancelled);
@@ -931,6 +1033,7 @@ fn design_about(
         candidates.extend(score_orders(&scorer, &f, l, &orders, None));
         timings.add("score", start.elapsed().as_secs_f64(), orders.len());
         factored.push((l, f));
+        ladders.push(orders);
     }
     if params.cancel.is_cancelled() {
         return Err(DesignError::Cancelled);
@@ -940,6 +1043,40 @@ fn design_about(
             .filter(|&k| c[k].failed.is_none())
             .max_by(|&a, &b| c[a].score.total_cmp(&c[b].score))
     };
+    // The held-out records' frequency scale, from the best candidate as identified: two
+    // healthy runs of one structure differ by a few percent (temperature, amplitude), and
+    // scored as identified every candidate carries that mismatch, the best model too. Beyond
+    // SCALE_TOL the candidates are scored again at the scale, then the scale is estimated
+    // again from the new best (once more at most).
+    let mut held_out = None;
+    for _ in 0..2 {
+        let Some(k) = best_of(&candidates) else { break };
+        let c = &candidates[k];
+        let Some((_, h)) = factored.iter().find(|(l, _)| *l == c.observer_order) else {
+            break;
+        };
+        let start = std::time::Instant::now();
+        let estimate = held_out_scale(&scorer, h, c);
+        timings.add("held-out scale", start.elapsed().as_secs_f64(), 1);
+        let Ok((s, measure)) = estimate else { break };
+        held_out = Some(s);
+        let current = scorer.scaled.map_or(1.0, |x| x.0);
+        if (s - current).abs() <= SCALE_TOL {
+            break;
+        }
+        scorer.scaled = ((s - 1.0).abs() > SCALE_TOL).then_some((s, measure));
+        let start = std::time::Instant::now();
+        candidates = factored
+            .iter()
+            .zip(&ladders)
+            .flat_map(|((l, f), orders)| score_orders(&scorer, f, *l, orders, None))
+            .collect();
+        timings.add("score", start.elapsed().as_secs_f64(), candidates.len());
+        if params.cancel.is_cancelled() {
+            return Err(DesignError::Cancelled);
+        }
+    }
+    let scorer = scorer;
     let Some(first_best) = best_of(&candidates) else {
         failures.extend(candidates.iter().filter_map(|c| {
             c.failed
@@ -1097,8 +1234,14 @@ fn design_about(
             inputs: &h.inputs,
         })
         .collect();
+    // The detector of the identified structure, calibrated on the held-out records with the
+    // drift tracked to their scale (the tracked thresholds); the identification records'
+    // scale, 1, is healthy too. Synthesized at the held-out scale instead, the identification
+    // records' structure 2% stiffer than the detector's lit both residuals at the tracked
+    // scale (the interpolation between grid points), a `change` on a healthy run.
+    let detector_model = identified.model.clone();
     let built = usecases::detector::build(
-        &identified.model,
+        &detector_model,
         &healthy,
         &DetectorOptions {
             synthesis: SynthesisParams {
@@ -1117,13 +1260,42 @@ fn design_about(
                 None => OperatingPointFrom::Keep,
             },
             resample: about.resample,
+            measure: scorer.scaled.map(|x| x.1),
+            healthy_scales: match scorer.scaled {
+                Some(_) => vec![1.0],
+                None => Vec::new(),
+            },
             ..DetectorOptions::default()
         },
     )?;
     let mut detector = built.detector;
-    let contrast = built.contrast.unwrap_or_default();
-    // What the calibrated detector can see, and the refusal in those terms.
-    let sensitivity = monitoring::sensitivity::sensitivity(&detector, Some(&contrast));
+    // What the calibrated detector can see, and the refusal in those terms. A detector of
+    // the identification records' structure, calibrated on held-out records of another
+    // scale, is judged as the tracking monitor sees it (the detectors at their scale, its
+    // thresholds): as identified its residuals there carry the mismatch.
+    let tracked_view = match (scorer.scaled, &built.tracked_contrast) {
+        (Some(_), Some(c)) => detector
+            .drift
+            .as_ref()
+            .and_then(|d| d.calibration.as_ref())
+            .map(|cal| {
+                let mut view = detector.clone();
+                view.calibration = Some(cal.calibration.clone());
+                (view, c.clone())
+            }),
+        _ => None,
+    };
+    let (contrast, sensitivity) = match &tracked_view {
+        Some((view, c)) => (
+            c.clone(),
+            monitoring::sensitivity::sensitivity(view, Some(c)),
+        ),
+        None => {
+            let c = built.contrast.clone().unwrap_or_default();
+            let sens = monitoring::sensitivity::sensitivity(&detector, Some(&c));
+            (c, sens)
+        }
+    };
     let first_hz = identified
         .physical_modes
         .first()
@@ -1178,6 +1350,7 @@ fn design_about(
         coherence: Vec::new(),
         dropped_outputs: Vec::new(),
         outputs_reason: None,
+        held_out_scale: held_out,
     });
     Ok(Design {
         identified,

@@ -354,6 +354,18 @@ pub fn design(d: &design::Design) {
             lti::resample::CUTOFF * 0.5 / d.detector.dt
         );
     }
+    if let Some(scale) = s.held_out_scale {
+        if (scale - 1.0).abs() > design::SCALE_TOL {
+            println!(
+                "frequency scale: the held-out data's natural frequencies are {scale:.4} times the identification data's; the candidates were scored, and the detector synthesized, at that scale (its healthy range of the scale covers both)"
+            );
+        } else {
+            println!(
+                "frequency scale: the held-out data's natural frequencies are {scale:.4} times the identification data's (within {:.1}%: scored as identified)",
+                100.0 * design::SCALE_TOL
+            );
+        }
+    }
     println!(
         "score = the worst actuator's contrast RMS(signature) / RMS(residual) on the held-out healthy data: how many times its healthy level a total failure would show"
     );
@@ -495,7 +507,7 @@ pub fn structure(structure: Option<&monitoring::monitor::Structure>) {
         );
     }
     println!(
-        "structure: frequency scale {:.5} (median of the tracked scale; 1 = as identified); structure alarms: {}",
+        "structure: frequency scale {:.5} (median of the tracked scale; 1 = the detector's model); structure alarms: {}",
         s.frequency_scale,
         if alarms.is_empty() {
             "none".to_string()

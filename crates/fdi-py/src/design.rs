@@ -23,6 +23,7 @@ const DESIGN_FIELDS: &[&str] = &[
     "outputs_tried",
     "dropped_outputs",
     "outputs_reason",
+    "held_out_scale",
     "timings",
 ];
 
@@ -64,6 +65,11 @@ pub struct Design {
     pub dropped_outputs: Vec<String>,
     /// Why these outputs, in words.
     pub outputs_reason: String,
+    /// The held-out records' frequency scale against the identification records' (every
+    /// natural frequency times it), estimated before scoring; beyond 0.001 from 1 the
+    /// candidates were scored, and the detector synthesized, at it. `None` if it could not
+    /// be estimated.
+    pub held_out_scale: Option<f64>,
     /// Where the search's time went: a dict from stage (``"okid gram"``, ``"era factor"``,
     /// ``"score"``, ``"winner: era sweep"``, ``"detector"``, ...) to wall-clock seconds, in
     /// the order the stages ran; each candidate's own time is its ``"seconds"``. A measurement
@@ -100,6 +106,7 @@ impl Design {
             outputs_tried: f("outputs_tried")?.extract()?,
             dropped_outputs: f("dropped_outputs")?.extract()?,
             outputs_reason: f("outputs_reason")?.extract()?,
+            held_out_scale: f("held_out_scale")?.extract()?,
             timings: f("timings")?.extract()?,
         })
     }
@@ -321,6 +328,7 @@ pub fn design(
         outputs_tried: arrays::to_python(py, &d.outputs.tried)?.unbind(),
         dropped_outputs: d.outputs.dropped(),
         outputs_reason: d.outputs.reason.clone(),
+        held_out_scale: d.detector.design.as_ref().and_then(|s| s.held_out_scale),
         sensitivity: match &d.sensitivity {
             Some(s) => Some(arrays::to_python(py, s)?.unbind()),
             None => None,

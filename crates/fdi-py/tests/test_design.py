@@ -1,5 +1,7 @@
 """fdi.design from numpy: a calibrated detector that separates failures."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -14,9 +16,12 @@ def test_design_from_one_record_finds_every_failure():
     assert det.calibrated and np.all(det.contrast > 20)
     assert out.model.order == out.candidates[out.chosen]["order"]
     assert out.scored_on.startswith("record 1, samples")
+    # One record: the held-out part is the same structure, scored as identified.
+    assert out.held_out_scale is not None and abs(out.held_out_scale - 1) < 1e-3
+    assert json.loads(out.detector.to_json())["design"]["held_out_scale"] == out.held_out_scale
     # Where the search's time went: OKID, ERA, the candidates, the winner, the detector.
     stages = list(out.timings)
-    for stage in ["okid gram", "era factor", "score", "detector"]:
+    for stage in ["okid gram", "era factor", "score", "held-out scale", "detector"]:
         assert stage in stages, stages
     assert stages.index("okid gram") < stages.index("score") < stages.index("detector")
     assert all(v >= 0 for v in out.timings.values())

@@ -170,6 +170,8 @@ pub struct AlarmMonitor {
     changes: Vec<AlarmChange>,
     levels: Vec<f64>,
     on: Vec<bool>,
+    /// Per actuator, the factor on its threshold (1 as calibrated).
+    factors: Vec<f64>,
 }
 
 impl AlarmMonitor {
@@ -183,6 +185,20 @@ impl AlarmMonitor {
             levels: vec![0.0; r],
             on: vec![false; r],
             cal: cal.clone(),
+            factors: vec![1.0; r],
+        }
+    }
+
+    /// Multiplies each actuator's threshold (and its release level) by `factors[i]` from
+    /// the next push on (the detectors changed and carry more sensor noise than those
+    /// calibrated; [`crate::drift::noise_factors`]). Missing or non-finite factors are 1.
+    pub fn set_threshold_factors(&mut self, factors: &[f64]) {
+        for (i, f) in self.factors.iter_mut().enumerate() {
+            *f = factors
+                .get(i)
+                .copied()
+                .filter(|v| v.is_finite() && *v > 0.0)
+                .unwrap_or(1.0);
         }
     }
 
@@ -210,7 +226,7 @@ impl AlarmMonitor {
             if !self.stats[i].full() {
                 continue;
             }
-            let thr = self.cal.actuators[i].threshold;
+            let thr = self.cal.actuators[i].threshold * self.factors[i];
             let release = self.cal.release * thr;
             self.states[i] = match self.states[i] {
                 State::Quiet if level >= thr => {

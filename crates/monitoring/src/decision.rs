@@ -126,6 +126,11 @@ impl Decisions {
         self.energy.levels()
     }
 
+    /// See [`AlarmMonitor::set_threshold_factors`].
+    pub(crate) fn set_threshold_factors(&mut self, factors: &[f64]) {
+        self.energy.set_threshold_factors(factors);
+    }
+
     /// The current delivered-fraction estimate of actuator `i` (longest full window).
     pub(crate) fn current(&self, i: usize) -> Option<Estimate> {
         self.fraction.as_ref().and_then(|f| f.current(i))

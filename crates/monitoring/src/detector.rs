@@ -199,6 +199,12 @@ pub struct DesignSettings {
     /// Why these outputs: which sets were tried and what each scored.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub outputs_reason: Option<String>,
+    /// The held-out records' frequency scale against the identification records' (every
+    /// natural frequency times it), estimated before the candidates were scored; beyond
+    /// 0.1% from 1 the candidates were scored, and the detector synthesized, at it. `None`
+    /// in files written before, and where it could not be estimated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub held_out_scale: Option<f64>,
 }
 
 /// Why a detector file cannot be read or written.

@@ -57,6 +57,13 @@ pub struct DriftModel {
 pub struct TrackedCalibration {
     /// The full detectors'.
     pub calibration: Calibration,
+    /// Per actuator, the norm of the output coefficients of its detector at the healthy
+    /// records' median scale: how strongly sensor noise reaches the residual the thresholds
+    /// were learnt on ([`noise_factors`]). Written by `fdi design` when the held-out records'
+    /// scale is not the identification records'; empty otherwise and in files written before
+    /// (no factors).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub output_norms: Vec<f64>,
     /// Each sensor bank's, in bank order (empty without banks).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sensor_banks: Vec<Calibration>,
@@ -184,6 +191,17 @@ pub struct DriftOptions {
     pub hysteresis: f64,
     /// Seconds of data for the first search. Default 4.
     pub acquire: f64,
+    /// Load the detectors synthesized at the tracked scale itself once it rests (after the
+    /// first search, and [`crate::monitor::SETTLE_UPDATES`] updates after each move), rather
+    /// than interpolated between grid points. Default `false`. Interpolation is coarse (on
+    /// the truss, 0.1% from a grid point the interpolated detectors' residual energy was 3
+    /// times the exact ones'), but the thresholds learnt on it also cover the scaled model's
+    /// own error away from the calibration records' scale (2.2 times the healthy RMS 1%
+    /// softer with a 300-lag observer), which the exact detectors leave uncovered when they
+    /// are calibrated so too, and they lose the `change` verdict on a damaged truss when
+    /// they are not (see method.md section 9). Calibration always learns the tracked
+    /// thresholds with `false`.
+    pub exact: bool,
 }
 
 impl Default for DriftOptions {
@@ -196,11 +214,17 @@ impl Default for DriftOptions {
             rate: 0.002,
             hysteresis: 2.0,
             acquire: 4.0,
+            exact: false,
         }
     }
 }
 
 impl DriftOptions {
+    /// The grid indices the range reaches: scales `1 + j step` for `|j| <=` this (at least 1).
+    pub fn reach(&self) -> i64 {
+        ((self.range / self.step) + 1e-9).floor().max(1.0) as i64
+    }
+
     /// Checks the values; the message names the setting.
     pub fn validate(&self) -> Result<(), String> {
         let positive = [
@@ -267,6 +291,8 @@ pub struct Grid {
     /// Per bank, its horizon and the output it leaves out.
     banks: Vec<(usize, usize)>,
     cache: Mutex<BTreeMap<i64, Arc<GridPoint>>>,
+    /// The detectors synthesized at scales off the grid ([`Grid::exact`]), by the scale's bits.
+    exact: Mutex<BTreeMap<u64, Arc<GridPoint>>>,
 }
 
 impl Clone for Grid {
@@ -277,6 +303,7 @@ impl Clone for Grid {
             step: self.step,
             banks: self.banks.clone(),
             cache: Mutex::new(self.cache.lock().map(|c| c.clone()).unwrap_or_default()),
+            exact: Mutex::new(self.exact.lock().map(|c| c.clone()).unwrap_or_default()),
         }
     }
 }
@@ -302,6 +329,7 @@ impl Grid {
             step,
             banks: banks.iter().map(|(s, eq)| (eq.horizon, *s)).collect(),
             cache: Mutex::new(BTreeMap::new()),
+            exact: Mutex::new(BTreeMap::new()),
         })
     }
 
@@ -328,7 +356,43 @@ impl Grid {
                 return Ok(p.clone());
             }
         }
-        let scale = self.scale(j);
+        let point = Arc::new(self.synthesize(self.scale(j), cached.as_deref(), banks)?);
+        if let Ok(mut c) = self.cache.lock() {
+            c.insert(j, point.clone());
+        }
+        Ok(point)
+    }
+
+    /// The detectors at scale `s` exactly (with the banks' when `banks`), synthesized the
+    /// first time: what the monitor loads once the tracked scale rests between grid points.
+    pub fn exact(&self, s: f64, banks: bool) -> Result<Arc<GridPoint>, GridError> {
+        if s == 1.0 {
+            return Ok(self.base.clone());
+        }
+        let cached = self
+            .exact
+            .lock()
+            .ok()
+            .and_then(|c| c.get(&s.to_bits()).cloned());
+        if let Some(p) = &cached {
+            if !banks || p.banks.len() == self.banks.len() {
+                return Ok(p.clone());
+            }
+        }
+        let point = Arc::new(self.synthesize(s, cached.as_deref(), banks)?);
+        if let Ok(mut c) = self.exact.lock() {
+            c.insert(s.to_bits(), point.clone());
+        }
+        Ok(point)
+    }
+
+    /// The detectors at `scale`, the full ones from `cached` when given.
+    fn synthesize(
+        &self,
+        scale: f64,
+        cached: Option<&GridPoint>,
+        banks: bool,
+    ) -> Result<GridPoint, GridError> {
         let model = self.form.scaled(scale)?;
         let base = &self.base.full;
         let params = |horizon| SynthesisParams {
@@ -341,7 +405,7 @@ impl Grid {
             scale,
             message: e.to_string(),
         };
-        let full = match &cached {
+        let full = match cached {
             Some(p) => p.full.clone(),
             None => imatrix::synthesize(&model, &params(base.horizon)).map_err(|e| fail(&e))?,
         };
@@ -358,14 +422,10 @@ impl Grid {
         } else {
             Vec::new()
         };
-        let point = Arc::new(GridPoint {
+        Ok(GridPoint {
             full,
             banks: bank_eqs,
-        });
-        if let Ok(mut c) = self.cache.lock() {
-            c.insert(j, point.clone());
-        }
-        Ok(point)
+        })
     }
 }
 
@@ -384,6 +444,45 @@ pub fn blend(lo: &Equations, hi: &Equations, w: f64) -> Equations {
         }
         for (b, bh) in o.b.iter_mut().zip(&h.b) {
             *b += w * (bh - *b);
+        }
+    }
+    out
+}
+
+/// Per actuator, the norm of its detector's output coefficients `a`: white sensor noise of
+/// one level on every output reaches the residual in proportion to it.
+pub fn output_norms(eq: &Equations) -> Vec<f64> {
+    eq.actuators
+        .iter()
+        .map(|a| a.a.iter().flatten().map(|v| v * v).sum::<f64>().sqrt())
+        .collect()
+}
+
+/// Per actuator, the factor on its threshold for detectors whose output-coefficient norms
+/// are `now`, against `calibrated` (those the thresholds were learnt with): their ratio
+/// where it exceeds 1, else 1. The detectors of a softer structure amplify sensor noise more
+/// (on the truss, 1.2-1.6 times between scales 1.015 and 1), and thresholds learnt at the
+/// stiffer one then let the noise through as alarms; the thresholds are never lowered (the
+/// residual is not sensor noise alone).
+pub fn noise_factors(now: &[f64], calibrated: &[f64]) -> Vec<f64> {
+    now.iter()
+        .zip(calibrated)
+        .map(|(n, c)| if *c > 0.0 { (n / c).max(1.0) } else { 1.0 })
+        .collect()
+}
+
+/// `base + delta slope`, coefficient by coefficient: detectors synthesized at one scale moved
+/// `delta` along the grid's slope ([`slope`]).
+pub fn shifted(base: &Equations, slope: &Equations, delta: f64) -> Equations {
+    let mut out = base.clone();
+    for (o, d) in out.actuators.iter_mut().zip(&slope.actuators) {
+        for (a, ad) in o.a.iter_mut().zip(&d.a) {
+            for (x, xd) in a.iter_mut().zip(ad) {
+                *x += delta * xd;
+            }
+        }
+        for (b, bd) in o.b.iter_mut().zip(&d.b) {
+            *b += delta * bd;
         }
     }
     out
@@ -509,6 +608,11 @@ impl Tracker {
     /// Samples left in the current update (the filters' coefficients hold until then).
     pub fn left_in_update(&self) -> usize {
         self.update_samples - self.in_update
+    }
+
+    /// Rows per update of the scale.
+    pub fn update_rows(&self) -> usize {
+        self.update_samples
     }
 
     /// Whether the first search is done.
@@ -674,11 +778,15 @@ impl Tracker {
 /// The first search: the grid index and scale that minimise the pooled, weighted residual
 /// energy `J(s)` of the full detectors over the buffered rows. `energy(j)` computes `J` at
 /// grid index `j`. Walks from 0 toward lower energy with doubling steps until it rises (or
-/// the range ends), then narrows to neighbouring grid points and fits a parabola through the
-/// best three.
+/// the range ends); then, when the lowest energy found is above `scan_above` (or always,
+/// without it), evaluates every grid point and keeps the lowest; then fits a parabola
+/// through the best and its neighbours. The walk alone is enough near the identified scale;
+/// farther away `J` is not unimodal on the grid (lightly damped modes: on the truss 2% from
+/// the model it has local minima every 1%), and the walk stops at the first.
 pub fn search(
     jmax: i64,
     step: f64,
+    scan_above: Option<f64>,
     mut energy: impl FnMut(i64) -> Result<f64, GridError>,
 ) -> Result<f64, GridError> {
     let mut seen: BTreeMap<i64, f64> = BTreeMap::new();
@@ -713,6 +821,14 @@ pub fn search(
             }
         }
     }
+    if scan_above.is_none_or(|x| best.1 > x) {
+        for j in -jmax..=jmax {
+            let v = eval(j, &mut seen)?;
+            if v < best.1 {
+                best = (j, v);
+            }
+        }
+    }
     let j = best.0;
     let (lo, hi) = ((j - 1).max(-jmax), (j + 1).min(jmax));
     let (el, ec, eh) = (
@@ -729,6 +845,78 @@ pub fn search(
     Ok(1.0 + (j as f64 + offset) * step)
 }
 
+/// How many times the healthy residual energy the first search's walk may end at before
+/// the whole grid is searched ([`search`]): a residual RMS twice the healthy one.
+pub const SCAN_ABOVE_HEALTHY: f64 = 4.0;
+
+/// A record's outputs and inputs, one slice per channel.
+pub type Channels<'a> = (&'a [&'a [f64]], &'a [&'a [f64]]);
+
+/// The frequency scale of least pooled, weighted residual energy of the full detectors of
+/// `grid` over `records` (each its outputs and inputs), within `1 +- jmax step`: the
+/// [`search`] over the grid, then Gauss-Newton steps from it (the residuals at the
+/// interpolated scale and their slopes, as the tracker fits them) until the step is below
+/// `1e-6` or after eight. `weight` is per actuator (the tracker's `1 / healthy_rms^2`);
+/// `scan_above` as in [`search`]. What the monitor's first search runs on its buffered rows,
+/// and design on its held-out records.
+pub fn estimate_scale(
+    grid: &Grid,
+    jmax: i64,
+    weight: &[f64],
+    records: &[Channels<'_>],
+    scan_above: Option<f64>,
+) -> Result<f64, GridError> {
+    let residuals = |j: i64, outs: &[&[f64]], ins: &[&[f64]]| {
+        let point = grid.point(j, false)?;
+        imatrix::residuals(&point.full, outs, ins).map_err(|e| GridError::Synthesis {
+            scale: grid.scale(j),
+            message: e.to_string(),
+        })
+    };
+    let scale = search(jmax, grid.step(), scan_above, |j| {
+        let mut total = 0.0;
+        for (outs, ins) in records {
+            let e = residuals(j, outs, ins)?;
+            total += e
+                .iter()
+                .zip(weight)
+                .map(|(e, w)| w * e.iter().map(|v| v * v).sum::<f64>())
+                .sum::<f64>();
+        }
+        Ok(total)
+    })?;
+    let mut scale = scale;
+    let h = grid.step();
+    for _ in 0..8 {
+        let j = (((scale - 1.0) / h).floor() as i64).clamp(-jmax, jmax - 1);
+        let w = ((scale - grid.scale(j)) / h).clamp(0.0, 1.0);
+        let (mut ed, mut dd) = (0.0, 0.0);
+        for (outs, ins) in records {
+            let lo = residuals(j, outs, ins)?;
+            let hi = residuals(j + 1, outs, ins)?;
+            for ((l, u), wt) in lo.iter().zip(&hi).zip(weight) {
+                for (a, b) in l.iter().zip(u) {
+                    let d = (b - a) / h;
+                    let e = a + w * (b - a);
+                    ed += wt * e * d;
+                    dd += wt * d * d;
+                }
+            }
+        }
+        if dd.is_nan() || dd <= 0.0 {
+            break;
+        }
+        // One grid step at most per iteration, within the range.
+        let step = (-ed / dd).clamp(-h, h);
+        let lim = jmax as f64 * h;
+        scale = (scale + step).clamp(1.0 - lim, 1.0 + lim);
+        if step.abs() < 1e-6 {
+            break;
+        }
+    }
+    Ok(scale)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -738,7 +926,7 @@ mod tests {
         for truth in [0.977, 0.9951, 1.0, 1.0123, 1.04] {
             let step = 0.005;
             let mut calls = 0;
-            let got = search(10, step, |j| {
+            let got = search(10, step, Some(f64::INFINITY), |j| {
                 calls += 1;
                 let s = 1.0 + j as f64 * step;
                 Ok(1.0 + ((s - truth) / 0.01).powi(2))
@@ -747,6 +935,27 @@ mod tests {
             assert!((got - truth).abs() < 1e-9, "{truth}: {got}");
             assert!(calls <= 12, "{calls} evaluations");
         }
+    }
+
+    #[test]
+    fn the_search_scans_the_grid_when_the_walk_ends_high() {
+        // A local minimum at the start and the global one 2% away, as the truss gives; the
+        // walk alone stops at the first.
+        let step = 0.005;
+        let j_of = |j: i64| {
+            let s = 1.0 + j as f64 * step;
+            let ripple = 1.0 - 0.5 * (2.0 * std::f64::consts::PI * (s - 1.0) / 0.01).cos();
+            Ok(1.0 + 1e4 * ((s - 1.0204) / 0.01).powi(2).min(1.0) * ripple)
+        };
+        let walked = search(10, step, Some(f64::INFINITY), j_of).unwrap();
+        assert!((walked - 1.0).abs() < 0.006, "{walked}");
+        for scan_above in [None, Some(10.0)] {
+            let got = search(10, step, scan_above, j_of).unwrap();
+            assert!((got - 1.0204).abs() < 0.003, "{scan_above:?}: {got}");
+        }
+        // Below the bar the walk's answer stands.
+        let kept = search(10, step, Some(1e9), j_of).unwrap();
+        assert_eq!(kept, walked);
     }
 
     fn cal(rms: f64) -> Calibration {

@@ -252,7 +252,20 @@ struct Tracking {
     acquire_rows: usize,
     /// Whether the banks follow the scale too.
     banks: bool,
+    /// The last detectors synthesized at the scale itself ([`Grid::exact`]) and that scale,
+    /// whether they are the ones loaded, and the updates since the scale last moved.
+    exact: Option<(f64, Arc<drift::GridPoint>)>,
+    exact_loaded: bool,
+    /// [`DriftOptions::exact`].
+    exact_wanted: bool,
+    rest: usize,
+    /// The output-coefficient norms the tracked thresholds were learnt with (empty: none).
+    norms: Vec<f64>,
 }
+
+/// Updates of the tracking with the scale at rest before the detectors at it are synthesized
+/// exactly ([`Grid::exact`]): interpolation between grid points only while it moves.
+pub const SETTLE_UPDATES: usize = 4;
 
 /// One sensor bank's filter in a [`Monitor`].
 #[derive(Debug, Clone)]
@@ -376,52 +389,6 @@ pub struct Monitor {
     decimator: Option<lti::resample::Decimator>,
     /// Scratch: a row before decimation.
     row: Vec<f64>,
-}
-
-/// Gauss-Newton steps from the search's `scale` on the buffered rows (the residuals at the
-/// interpolated scale and their slopes, as the tracker fits them), until the step is below
-/// `1e-6` or after eight.
-fn refine(
-    grid: &Grid,
-    jmax: i64,
-    weight: &[f64],
-    outs: &[&[f64]],
-    ins: &[&[f64]],
-    mut scale: f64,
-) -> Result<f64, GridError> {
-    let h = grid.step();
-    let fail = |j: i64, e: imatrix::FilterError| GridError::Synthesis {
-        scale: grid.scale(j),
-        message: e.to_string(),
-    };
-    for _ in 0..8 {
-        let j = (((scale - 1.0) / h).floor() as i64).clamp(-jmax, jmax - 1);
-        let w = ((scale - grid.scale(j)) / h).clamp(0.0, 1.0);
-        let lo =
-            imatrix::residuals(&grid.point(j, false)?.full, outs, ins).map_err(|e| fail(j, e))?;
-        let hi = imatrix::residuals(&grid.point(j + 1, false)?.full, outs, ins)
-            .map_err(|e| fail(j + 1, e))?;
-        let (mut ed, mut dd) = (0.0, 0.0);
-        for ((l, u), wt) in lo.iter().zip(&hi).zip(weight) {
-            for (a, b) in l.iter().zip(u) {
-                let d = (b - a) / h;
-                let e = a + w * (b - a);
-                ed += wt * e * d;
-                dd += wt * d * d;
-            }
-        }
-        if dd.is_nan() || dd <= 0.0 {
-            break;
-        }
-        // One grid step at most per iteration, within the range.
-        let step = (-ed / dd).clamp(-h, h);
-        let lim = jmax as f64 * h;
-        scale = (scale + step).clamp(1.0 - lim, 1.0 + lim);
-        if step.abs() < 1e-6 {
-            break;
-        }
-    }
-    Ok(scale)
 }
 
 /// Rows filtered ahead by [`Monitor::prefilter`], consumed by [`Monitor::push`].
@@ -559,13 +526,22 @@ impl Monitor {
         self.tracking = Some(Box::new(Tracking {
             grid: Arc::new(grid),
             tracker: Tracker::new(opts, cal, det.dt, model.healthy),
-            jmax: ((opts.range / opts.step) + 1e-9).floor().max(1.0) as i64,
+            jmax: opts.reach(),
             deriv,
             d: vec![0.0; self.r],
             ahead_d: Vec::new(),
             buffer: vec![Vec::new(); q_r],
             acquire_rows: ((opts.acquire / det.dt).round() as usize).max(1) + det.horizon,
             banks: self.banks.is_some(),
+            exact: None,
+            exact_loaded: false,
+            exact_wanted: opts.exact,
+            rest: 0,
+            norms: model
+                .calibration
+                .as_ref()
+                .map(|c| c.output_norms.clone())
+                .unwrap_or_default(),
         }));
         Ok(self)
     }
@@ -623,12 +599,16 @@ impl Monitor {
         self.banks.as_ref().map(|b| (&b.e[..], &b.ready[..]))
     }
 
-    /// Loads the detectors at scale `s` (interpolated between the grid points around it)
-    /// into the filters.
-    fn set_scale(&mut self, s: f64) -> Result<(), MonitorError> {
+    /// Loads the detectors at scale `s` into the filters: synthesized at it when `exact`;
+    /// else, within a grid step of the last ones synthesized so, those moved along the grid's
+    /// slope; else interpolated between the grid points around it (the slopes always from
+    /// those). Interpolation is coarse: on the truss, 0.1% from a grid point, the
+    /// interpolated detectors' residual energy was 3 times the exact ones'.
+    fn set_scale(&mut self, s: f64, exact: bool) -> Result<(), MonitorError> {
         let Some(tr) = self.tracking.as_mut() else {
             return Ok(());
         };
+        let exact = exact && tr.exact_wanted;
         let grid = tr.grid.clone();
         let h = grid.step();
         let j = (((s - 1.0) / h).floor() as i64).clamp(-tr.jmax, tr.jmax - 1);
@@ -636,20 +616,40 @@ impl Monitor {
         let err = |e: GridError| MonitorError::Drift(e.to_string());
         let lo = grid.point(j, tr.banks).map_err(err)?;
         let hi = grid.point(j + 1, tr.banks).map_err(err)?;
+        if exact {
+            tr.exact = Some((s, grid.exact(s, tr.banks).map_err(err)?));
+        }
+        tr.exact_loaded = exact;
+        tr.rest = 0;
+        let near = tr.exact.as_ref().filter(|(se, _)| (s - se).abs() <= h);
+        let slope = drift::slope(&lo.full, &hi.full, h);
+        let full = match near {
+            Some((se, p)) => drift::shifted(&p.full, &slope, s - se),
+            None => drift::blend(&lo.full, &hi.full, w),
+        };
+        if !tr.norms.is_empty() {
+            if let Some(p) = self.pipeline.as_mut() {
+                p.set_threshold_factors(&drift::noise_factors(
+                    &drift::output_norms(&full),
+                    &tr.norms,
+                ));
+            }
+        }
         let filter_err = |e: imatrix::FilterError| MonitorError::Drift(e.to_string());
-        self.filter
-            .set_equations(&drift::blend(&lo.full, &hi.full, w))
-            .map_err(filter_err)?;
-        tr.deriv
-            .set_equations(&drift::slope(&lo.full, &hi.full, h))
-            .map_err(filter_err)?;
+        self.filter.set_equations(&full).map_err(filter_err)?;
+        tr.deriv.set_equations(&slope).map_err(filter_err)?;
         if let Some(banks) = self.banks.as_mut() {
             for (b, f) in banks.banks.iter_mut().enumerate() {
-                if let (Some(l), Some(u)) = (lo.banks.get(b), hi.banks.get(b)) {
-                    f.filter
-                        .set_equations(&drift::blend(l, u, w))
-                        .map_err(filter_err)?;
-                }
+                let (Some(l), Some(u)) = (lo.banks.get(b), hi.banks.get(b)) else {
+                    continue;
+                };
+                let eq = match near {
+                    Some((se, p)) if p.banks.len() > b => {
+                        drift::shifted(&p.banks[b], &drift::slope(l, u, h), s - se)
+                    }
+                    _ => drift::blend(l, u, w),
+                };
+                f.filter.set_equations(&eq).map_err(filter_err)?;
             }
         }
         Ok(())
@@ -664,25 +664,23 @@ impl Monitor {
         let buffer = std::mem::take(&mut tr.buffer);
         let outs: Vec<&[f64]> = buffer[..q].iter().map(Vec::as_slice).collect();
         let ins: Vec<&[f64]> = buffer[q..].iter().map(Vec::as_slice).collect();
-        let grid = tr.grid.clone();
         let weight = tr.tracker.weights().to_vec();
-        let scale = drift::search(tr.jmax, grid.step(), |j| {
-            let point = grid.point(j, false)?;
-            let e =
-                imatrix::residuals(&point.full, &outs, &ins).map_err(|e| GridError::Synthesis {
-                    scale: grid.scale(j),
-                    message: e.to_string(),
-                })?;
-            Ok(e.iter()
-                .zip(&weight)
-                .map(|(e, w)| w * e.iter().map(|v| v * v).sum::<f64>())
-                .sum())
-        })
+        // Healthy residuals at the right scale give each weighted residual's sum of squares
+        // about its sample count: far above that, the walk stopped at a local minimum.
+        let rows = outs
+            .first()
+            .map_or(0, |y| y.len().saturating_sub(self.horizon));
+        let scan_above = drift::SCAN_ABOVE_HEALTHY * (weight.len() * rows) as f64;
+        let scale = drift::estimate_scale(
+            &tr.grid,
+            tr.jmax,
+            &weight,
+            &[(&outs, &ins)],
+            Some(scan_above),
+        )
         .map_err(|e| MonitorError::Drift(e.to_string()))?;
-        let scale = refine(&grid, tr.jmax, &weight, &outs, &ins, scale)
-            .map_err(|e| MonitorError::Drift(e.to_string()))?;
         tr.tracker.set_acquired(t, scale);
-        self.set_scale(scale)
+        self.set_scale(scale, true)
     }
 
     /// Filters the leading rows of `rows` ahead, together (several times faster than one by
@@ -997,12 +995,18 @@ impl Monitor {
         // search once its rows are in.
         let mut structure_change = None;
         let mut new_scale = None;
+        let mut settle = None;
         let mut acquire = false;
         if let Some(tr) = self.tracking.as_mut() {
             if tr.tracker.acquired() {
                 let frozen = self.pipeline.as_ref().is_some_and(Pipeline::any_on);
                 new_scale = tr.tracker.push(t, &self.row_e, &tr.d, frozen);
                 structure_change = tr.tracker.changed();
+                if new_scale.is_none() && tr.tracker.left_in_update() == tr.tracker.update_rows() {
+                    tr.rest += 1;
+                    let s = tr.tracker.scale();
+                    settle = (tr.rest >= SETTLE_UPDATES && !tr.exact_loaded).then_some(s);
+                }
             } else if tr.buffer[0].len() >= tr.acquire_rows {
                 acquire = true;
             }
@@ -1011,7 +1015,9 @@ impl Monitor {
             self.acquire(t)?;
             structure_change = self.tracking.as_ref().and_then(|tr| tr.tracker.changed());
         } else if let Some(s) = new_scale {
-            self.set_scale(s)?;
+            self.set_scale(s, false)?;
+        } else if let Some(s) = settle {
+            self.set_scale(s, true)?;
         }
         let (changes, levels): (&[AlarmChange], _) = match (self.pipeline.as_ref(), pushed) {
             (Some(p), true) => (p.changes(), Some(p.levels())),

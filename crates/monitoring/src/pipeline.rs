@@ -87,6 +87,11 @@ impl Pipeline {
         self.scale = scale;
     }
 
+    /// Per actuator, a factor on the energy test's threshold ([`crate::drift::noise_factors`]).
+    pub fn set_threshold_factors(&mut self, factors: &[f64]) {
+        self.decisions.set_threshold_factors(factors);
+    }
+
     /// The structure alarms of kind `change` so far (one still on has no end).
     pub fn structure_alarms(&self) -> Vec<crate::drift::StructureAlarm> {
         self.verdict.alarms()

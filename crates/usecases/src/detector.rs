@@ -53,6 +53,10 @@ pub struct DetectorOptions {
     /// the detector then decimates every record it monitors, and the healthy records are at
     /// the records' rate. `None`: records at the model's rate.
     pub resample: Option<Resample>,
+    /// Frequency scales, against the model, known healthy besides the calibration records'
+    /// (design: its identification records', when the model is at the held-out records'
+    /// scale): the healthy range of the scale covers them. Default empty.
+    pub healthy_scales: Vec<f64>,
 }
 
 /// Where a detector's operating point ([`lti::offsets`]) comes from.
@@ -80,6 +84,7 @@ impl Default for DetectorOptions {
             measure: None,
             operating_point: OperatingPointFrom::Healthy,
             resample: None,
+            healthy_scales: Vec::new(),
         }
     }
 }
@@ -131,6 +136,9 @@ pub struct Built {
     pub banks: Banks,
     /// Per actuator, the contrast on the healthy records (`None` without them).
     pub contrast: Option<Vec<f64>>,
+    /// Per actuator, the contrast on the healthy records monitored with the drift tracked
+    /// (`None` without them or without tracking): what the tracking monitor sees.
+    pub tracked_contrast: Option<Vec<f64>>,
     /// Why the calibration has no delivered-fraction test, if it has none.
     pub no_delivered: Option<String>,
     /// Why the detector cannot follow the drift, when asked to and it cannot.
@@ -230,6 +238,7 @@ fn equations(model: &StateSpace, opts: &DetectorOptions) -> Result<Built, BuildE
         detector,
         banks,
         contrast: None,
+        tracked_contrast: None,
         no_delivered: None,
         no_drift,
         warnings: Vec::new(),
@@ -256,6 +265,7 @@ pub fn calibrate(
             detector,
             banks,
             contrast: None,
+            tracked_contrast: None,
             no_delivered: None,
             no_drift: None,
             warnings: Vec::new(),
@@ -333,19 +343,44 @@ fn calibrate_built(
             .iter()
             .enumerate()
             .map(|(k, h)| {
-                monitored_with(det, h, Some(drift)).map_err(|error| BuildError::Healthy {
+                // The interpolated detectors ([`DriftOptions::exact`]).
+                let coarse = DriftOptions {
+                    exact: false,
+                    ..drift
+                };
+                monitored_with(det, h, Some(coarse)).map_err(|error| BuildError::Healthy {
                     record: k + 1,
                     error,
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let healthy_scale = healthy_scale(&runs);
-        let tracked = monitoring::healthy::calibrate_monitored(det, runs, &opts.calibration)
+        let healthy_scale = healthy_scale(&runs, &opts.healthy_scales);
+        let runs: Vec<Monitored> = runs.into_iter().map(|m| from_acquisition(det, m)).collect();
+        let mut tracked = monitoring::healthy::calibrate_monitored(det, runs, &opts.calibration)
             .map_err(BuildError::Calibration)?;
+        built.tracked_contrast = Some(std::mem::take(&mut tracked.contrast));
+        // With healthy scales the calibration records did not have (design: the
+        // identification records'), the sensor-noise reach of the detectors the thresholds
+        // were learnt with, those at the healthy records' median scale, so that monitoring
+        // raises the thresholds where the detectors amplify sensor noise more
+        // ([`monitoring::drift::noise_factors`]). Not otherwise: on a damaged truss the
+        // factors, raised 0.2% from the calibration scale, left one actuator lit of two and
+        // so blamed it for the damage.
+        let output_norms = match (&healthy_scale, &built.detector.drift) {
+            (Some(h), Some(model)) if !opts.healthy_scales.is_empty() => {
+                monitoring::drift::Grid::new(&built.detector.equations, model, &[], drift.step)
+                    .ok()
+                    .and_then(|grid| grid.exact(h.median, false).ok())
+                    .map(|p| monitoring::drift::output_norms(&p.full))
+                    .unwrap_or_default()
+            }
+            _ => Vec::new(),
+        };
         let mut view = built.detector.clone();
         tracked.apply(&mut view);
         let tracked_calibration = view.calibration.map(|calibration| TrackedCalibration {
             calibration,
+            output_norms,
             sensor_banks: view
                 .sensor_banks
                 .into_iter()
@@ -399,9 +434,40 @@ fn monitored_with(
     }
 }
 
+/// A tracked run from the end of its first search on: before it the residuals are those of
+/// the detectors as identified, not of the scale found (on a calibration record of another
+/// scale they are the mismatch, which would raise the thresholds for good).
+fn from_acquisition(det: &Detector, mut m: Monitored) -> Monitored {
+    let Some(t0) = m
+        .structure
+        .as_ref()
+        .and_then(|s| s.series.first())
+        .map(|p| p.t)
+    else {
+        return m;
+    };
+    let k = m.time.partition_point(|&t| t < t0);
+    // Keep at least a tenth of the run (a record hardly longer than its first search).
+    let k = k.min(m.time.len() - m.time.len() / 10);
+    m.time.drain(..k);
+    for series in m.residuals.iter_mut().chain(m.signatures.iter_mut()) {
+        series.drain(..k.min(series.len()));
+    }
+    // Each bank's residuals start at its own horizon: the same sample, their own index.
+    let sample = det.horizon + k;
+    for (bank, res) in det.sensor_banks.iter().zip(m.bank_residuals.iter_mut()) {
+        let kb = sample.saturating_sub(bank.detector.horizon);
+        for series in res.iter_mut() {
+            series.drain(..kb.min(series.len()));
+        }
+    }
+    m
+}
+
 /// The healthy range of the frequency scale: the scales tracked over the healthy records
-/// (after each one's first search), widened by [`MIN_HEALTHY_HALF_WIDTH`] on each side.
-fn healthy_scale(runs: &[Monitored]) -> Option<HealthyScale> {
+/// (after each one's first search) and the scales `also` known healthy, widened by
+/// [`MIN_HEALTHY_HALF_WIDTH`] on each side; the median is the records'.
+fn healthy_scale(runs: &[Monitored], also: &[f64]) -> Option<HealthyScale> {
     let mut scales: Vec<f64> = runs
         .iter()
         .filter_map(|r| r.structure.as_ref())
@@ -412,7 +478,9 @@ fn healthy_scale(runs: &[Monitored]) -> Option<HealthyScale> {
     }
     scales.sort_by(f64::total_cmp);
     let median = scales[scales.len() / 2];
-    let (lo, hi) = (scales[0], scales[scales.len() - 1]);
+    let known = also.iter().copied().filter(|s| s.is_finite());
+    let lo = known.clone().fold(scales[0], f64::min);
+    let hi = known.fold(scales[scales.len() - 1], f64::max);
     Some(HealthyScale {
         median,
         low: lo - MIN_HEALTHY_HALF_WIDTH,
