@@ -209,7 +209,8 @@ class Design:
     outputs_reason: str
     held_out_scale: float | None
     """The held-out records' frequency scale against the identification records'; beyond
-    0.001 from 1 the candidates were scored, and the detector synthesized, at it."""
+    0.001 from 1 the candidates were scored at it (the detector stays the identified
+    structure's, its thresholds learnt with the drift tracked)."""
     timings: dict[str, float]
     """Where the search's time went: stage -> wall-clock seconds, in order; each
     candidate's own time is its "seconds"."""

@@ -357,7 +357,7 @@ pub fn design(d: &design::Design) {
     if let Some(scale) = s.held_out_scale {
         if (scale - 1.0).abs() > design::SCALE_TOL {
             println!(
-                "frequency scale: the held-out data's natural frequencies are {scale:.4} times the identification data's; the candidates were scored, and the detector synthesized, at that scale (its healthy range of the scale covers both)"
+                "frequency scale: the held-out data's natural frequencies are {scale:.4} times the identification data's; the candidates were scored at that scale, and the detector (of the identified structure) calibrated with the drift tracked to it; its healthy range of the scale covers both"
             );
         } else {
             println!(

@@ -67,7 +67,8 @@ pub struct Design {
     pub outputs_reason: String,
     /// The held-out records' frequency scale against the identification records' (every
     /// natural frequency times it), estimated before scoring; beyond 0.001 from 1 the
-    /// candidates were scored, and the detector synthesized, at it. `None` if it could not
+    /// candidates were scored at it (the detector stays the identified structure's, its
+    /// thresholds learnt with the drift tracked). `None` if it could not
     /// be estimated.
     pub held_out_scale: Option<f64>,
     /// Where the search's time went: a dict from stage (``"okid gram"``, ``"era factor"``,

@@ -201,7 +201,8 @@ pub struct DesignSettings {
     pub outputs_reason: Option<String>,
     /// The held-out records' frequency scale against the identification records' (every
     /// natural frequency times it), estimated before the candidates were scored; beyond
-    /// 0.1% from 1 the candidates were scored, and the detector synthesized, at it. `None`
+    /// 0.1% from 1 the candidates were scored at it (the detector stays the identified
+    /// structure's, calibrated with the drift tracked to the held-out records). `None`
     /// in files written before, and where it could not be estimated.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub held_out_scale: Option<f64>,
