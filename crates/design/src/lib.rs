@@ -621,6 +621,9 @@ fn measure_of(variant: Variant) -> OutputKind {
     }
 }
 
+/// The samples of each held-out record the scale is estimated on, at most.
+pub const SCALE_SAMPLES: usize = 20_000;
+
 /// Below this distance from 1 the held-out records' frequency scale changes nothing: the
 /// tracker's smallest healthy half-width ([`monitoring::drift::MIN_HEALTHY_HALF_WIDTH`]).
 pub const SCALE_TOL: f64 = monitoring::drift::MIN_HEALTHY_HALF_WIDTH;
@@ -628,9 +631,9 @@ pub const SCALE_TOL: f64 = monitoring::drift::MIN_HEALTHY_HALF_WIDTH;
 /// The frequency scale of the held-out records against the model of candidate `c` (as
 /// identified, whatever the scorer's scale), and what its outputs measure: the scale of
 /// least residual energy of its detectors over them, each actuator's residual weighted by
-/// its signature's energy (the tracker's first search over every grid point and its
-/// Gauss-Newton steps, [`monitoring::drift::estimate_scale`], within the tracker's default
-/// range).
+/// its signature's energy, over the first [`SCALE_SAMPLES`] of each (the tracker's first
+/// search over every grid point and its Gauss-Newton steps,
+/// [`monitoring::drift::estimate_scale`], within the tracker's default range).
 fn held_out_scale(
     scorer: &Scorer<'_>,
     h: &Hankel,
@@ -678,10 +681,19 @@ fn held_out_scale(
             1.0 / energy.max(1e-300)
         })
         .collect();
-    let records: Vec<monitoring::drift::Channels<'_>> = scorer
+    // At most SCALE_SAMPLES of each record: the scale is one number, and every grid point's
+    // residuals are computed over them.
+    fn cut<'a>(c: &[&'a [f64]]) -> Vec<&'a [f64]> {
+        c.iter().map(|x| &x[..x.len().min(SCALE_SAMPLES)]).collect()
+    }
+    let held: Vec<(Vec<&[f64]>, Vec<&[f64]>)> = scorer
         .held
         .iter()
-        .map(|h| (h.outputs.as_slice(), h.inputs.as_slice()))
+        .map(|h| (cut(&h.outputs), cut(&h.inputs)))
+        .collect();
+    let records: Vec<monitoring::drift::Channels<'_>> = held
+        .iter()
+        .map(|(y, u)| (y.as_slice(), u.as_slice()))
         .collect();
     // Every grid point: the energy is not unimodal in the scale away from the model's.
     let s = monitoring::drift::estimate_scale(&grid, opts.reach(), &weight, &records, None)

@@ -146,7 +146,7 @@ fn run(case: &Case, seeds: [u64; 2]) -> f64 {
 }
 
 /// The held-out run 2% softer than the identification run (a warmer day), end sensors,
-/// 30 s runs: scored as identified the best candidate reached a contrast of 4.2 on such a
+/// 20 s runs: scored as identified the best candidate reached a contrast of 4.2 on such a
 /// pair (50 s runs); scored at the scale found, at least 15.
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
@@ -154,9 +154,9 @@ fn design_scores_at_the_held_out_runs_scale_when_softer() {
     let case = Case {
         sensors: [0, 3],
         scale: 0.98,
-        seconds: 30.0,
+        seconds: 20.0,
         noise: 0.01,
-        loss: (1, 15.0, 22.0, 0.5),
+        loss: (1, 10.0, 15.0, 0.5),
     };
     let best = run(&case, [11, 12]);
     assert!(best >= 15.0, "best score {best}");

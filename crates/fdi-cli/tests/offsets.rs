@@ -141,10 +141,8 @@ fn offsets_larger_than_the_signals_change_neither_model_nor_alarms() {
     // The detector carries it; the residuals are those of the records without offsets, to
     // what the records' rounding allows: adding an offset of 5 to a value of about 1 and
     // removing the mean again changes its last digits, and identification amplifies that to
-    // about 1e-4 of the residual's RMS; with the drift tracked, the detectors synthesized at
-    // the tracked scale itself (whose last digits follow the model's) take it to 1.2e-3 at
-    // the worst sample (monitored with the offsets left in, below, a residual moves by more
-    // than half its healthy RMS).
+    // about 1e-4 of the residual's RMS (monitored with the offsets left in, below, a residual
+    // moves by more than half its healthy RMS).
     assert!(json(d, "det-off.json")["operating_point"].is_object());
     for c in 1..=2 {
         let (r0, r1) = (column(d, "res.csv", c), column(d, "res-off.csv", c));
@@ -155,7 +153,7 @@ fn offsets_larger_than_the_signals_change_neither_model_nor_alarms() {
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max);
         assert!(
-            worst < 5e-3 * rms,
+            worst < 1e-3 * rms,
             "residual {c}: {worst} against RMS {rms}"
         );
     }
