@@ -686,14 +686,17 @@ fn held_out_scale(
     fn cut<'a>(c: &[&'a [f64]]) -> Vec<&'a [f64]> {
         c.iter().map(|x| &x[..x.len().min(SCALE_SAMPLES)]).collect()
     }
-    let held: Vec<(Vec<&[f64]>, Vec<&[f64]>)> = scorer
+    let held: Vec<Slices<'_>> = scorer
         .held
         .iter()
-        .map(|h| (cut(&h.outputs), cut(&h.inputs)))
+        .map(|h| Slices {
+            inputs: cut(&h.inputs),
+            outputs: cut(&h.outputs),
+        })
         .collect();
     let records: Vec<monitoring::drift::Channels<'_>> = held
         .iter()
-        .map(|(y, u)| (y.as_slice(), u.as_slice()))
+        .map(|h| (h.outputs.as_slice(), h.inputs.as_slice()))
         .collect();
     // Every grid point: the energy is not unimodal in the scale away from the model's.
     let s = monitoring::drift::estimate_scale(&grid, opts.reach(), &weight, &records, None)
