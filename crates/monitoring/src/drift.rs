@@ -846,8 +846,10 @@ pub fn search(
 }
 
 /// How many times the healthy residual energy the first search's walk may end at before
-/// the whole grid is searched ([`search`]): a residual RMS twice the healthy one.
-pub const SCAN_ABOVE_HEALTHY: f64 = 4.0;
+/// the whole grid is searched ([`search`]): a residual RMS five times the healthy one, which
+/// lights every residual (the truss's wrong local minima, 2% off, were 400 times it). Each
+/// scan synthesizes every grid point, seconds for a large detector.
+pub const SCAN_ABOVE_HEALTHY: f64 = 25.0;
 
 /// A record's outputs and inputs, one slice per channel.
 pub type Channels<'a> = (&'a [&'a [f64]], &'a [&'a [f64]]);
