@@ -191,17 +191,6 @@ pub struct DriftOptions {
     pub hysteresis: f64,
     /// Seconds of data for the first search. Default 4.
     pub acquire: f64,
-    /// Load the detectors synthesized at the tracked scale itself once it rests (after the
-    /// first search, and [`crate::monitor::SETTLE_UPDATES`] updates after each move), rather
-    /// than interpolated between grid points. Default `false`. Interpolation is coarse (on
-    /// the truss, 0.1% from a grid point the interpolated detectors' residual energy was 3
-    /// times the exact ones'), but the thresholds learnt on it also cover the scaled model's
-    /// own error away from the calibration records' scale (2.2 times the healthy RMS 1%
-    /// softer with a 300-lag observer), which the exact detectors leave uncovered when they
-    /// are calibrated so too, and they lose the `change` verdict on a damaged truss when
-    /// they are not (see method.md section 9). Calibration always learns the tracked
-    /// thresholds with `false`.
-    pub exact: bool,
 }
 
 impl Default for DriftOptions {
@@ -214,7 +203,6 @@ impl Default for DriftOptions {
             rate: 0.002,
             hysteresis: 2.0,
             acquire: 4.0,
-            exact: false,
         }
     }
 }
@@ -364,7 +352,7 @@ impl Grid {
     }
 
     /// The detectors at scale `s` exactly (with the banks' when `banks`), synthesized the
-    /// first time: what the monitor loads once the tracked scale rests between grid points.
+    /// first time (the sensor-noise reach at the healthy records' median scale, [`output_norms`]).
     pub fn exact(&self, s: f64, banks: bool) -> Result<Arc<GridPoint>, GridError> {
         if s == 1.0 {
             return Ok(self.base.clone());
@@ -469,23 +457,6 @@ pub fn noise_factors(now: &[f64], calibrated: &[f64]) -> Vec<f64> {
         .zip(calibrated)
         .map(|(n, c)| if *c > 0.0 { (n / c).max(1.0) } else { 1.0 })
         .collect()
-}
-
-/// `base + delta slope`, coefficient by coefficient: detectors synthesized at one scale moved
-/// `delta` along the grid's slope ([`slope`]).
-pub fn shifted(base: &Equations, slope: &Equations, delta: f64) -> Equations {
-    let mut out = base.clone();
-    for (o, d) in out.actuators.iter_mut().zip(&slope.actuators) {
-        for (a, ad) in o.a.iter_mut().zip(&d.a) {
-            for (x, xd) in a.iter_mut().zip(ad) {
-                *x += delta * xd;
-            }
-        }
-        for (b, bd) in o.b.iter_mut().zip(&d.b) {
-            *b += delta * bd;
-        }
-    }
-    out
 }
 
 /// `(hi - lo) / h`: the derivative of the coefficients with the scale.

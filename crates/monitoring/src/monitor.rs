@@ -252,20 +252,9 @@ struct Tracking {
     acquire_rows: usize,
     /// Whether the banks follow the scale too.
     banks: bool,
-    /// The last detectors synthesized at the scale itself ([`Grid::exact`]) and that scale,
-    /// whether they are the ones loaded, and the updates since the scale last moved.
-    exact: Option<(f64, Arc<drift::GridPoint>)>,
-    exact_loaded: bool,
-    /// [`DriftOptions::exact`].
-    exact_wanted: bool,
-    rest: usize,
     /// The output-coefficient norms the tracked thresholds were learnt with (empty: none).
     norms: Vec<f64>,
 }
-
-/// Updates of the tracking with the scale at rest before the detectors at it are synthesized
-/// exactly ([`Grid::exact`]): interpolation between grid points only while it moves.
-pub const SETTLE_UPDATES: usize = 4;
 
 /// One sensor bank's filter in a [`Monitor`].
 #[derive(Debug, Clone)]
@@ -533,10 +522,6 @@ impl Monitor {
             buffer: vec![Vec::new(); q_r],
             acquire_rows: ((opts.acquire / det.dt).round() as usize).max(1) + det.horizon,
             banks: self.banks.is_some(),
-            exact: None,
-            exact_loaded: false,
-            exact_wanted: opts.exact,
-            rest: 0,
             norms: model
                 .calibration
                 .as_ref()
@@ -599,16 +584,15 @@ impl Monitor {
         self.banks.as_ref().map(|b| (&b.e[..], &b.ready[..]))
     }
 
-    /// Loads the detectors at scale `s` into the filters: synthesized at it when `exact`;
-    /// else, within a grid step of the last ones synthesized so, those moved along the grid's
-    /// slope; else interpolated between the grid points around it (the slopes always from
-    /// those). Interpolation is coarse: on the truss, 0.1% from a grid point, the
-    /// interpolated detectors' residual energy was 3 times the exact ones'.
-    fn set_scale(&mut self, s: f64, exact: bool) -> Result<(), MonitorError> {
+    /// Loads the detectors at scale `s` into the filters: interpolated between the grid
+    /// points around it, the slopes from those. Interpolation is coarse (on the truss, 0.1%
+    /// from a grid point, the interpolated detectors' residual energy was 3 times that of
+    /// detectors synthesized at the scale itself), but the thresholds learnt on it also cover
+    /// the scaled model's own error away from the calibration scale (method.md section 9).
+    fn set_scale(&mut self, s: f64) -> Result<(), MonitorError> {
         let Some(tr) = self.tracking.as_mut() else {
             return Ok(());
         };
-        let exact = exact && tr.exact_wanted;
         let grid = tr.grid.clone();
         let h = grid.step();
         let j = (((s - 1.0) / h).floor() as i64).clamp(-tr.jmax, tr.jmax - 1);
@@ -616,17 +600,8 @@ impl Monitor {
         let err = |e: GridError| MonitorError::Drift(e.to_string());
         let lo = grid.point(j, tr.banks).map_err(err)?;
         let hi = grid.point(j + 1, tr.banks).map_err(err)?;
-        if exact {
-            tr.exact = Some((s, grid.exact(s, tr.banks).map_err(err)?));
-        }
-        tr.exact_loaded = exact;
-        tr.rest = 0;
-        let near = tr.exact.as_ref().filter(|(se, _)| (s - se).abs() <= h);
         let slope = drift::slope(&lo.full, &hi.full, h);
-        let full = match near {
-            Some((se, p)) => drift::shifted(&p.full, &slope, s - se),
-            None => drift::blend(&lo.full, &hi.full, w),
-        };
+        let full = drift::blend(&lo.full, &hi.full, w);
         if !tr.norms.is_empty() {
             if let Some(p) = self.pipeline.as_mut() {
                 p.set_threshold_factors(&drift::noise_factors(
@@ -643,13 +618,9 @@ impl Monitor {
                 let (Some(l), Some(u)) = (lo.banks.get(b), hi.banks.get(b)) else {
                     continue;
                 };
-                let eq = match near {
-                    Some((se, p)) if p.banks.len() > b => {
-                        drift::shifted(&p.banks[b], &drift::slope(l, u, h), s - se)
-                    }
-                    _ => drift::blend(l, u, w),
-                };
-                f.filter.set_equations(&eq).map_err(filter_err)?;
+                f.filter
+                    .set_equations(&drift::blend(l, u, w))
+                    .map_err(filter_err)?;
             }
         }
         Ok(())
@@ -680,7 +651,7 @@ impl Monitor {
         )
         .map_err(|e| MonitorError::Drift(e.to_string()))?;
         tr.tracker.set_acquired(t, scale);
-        self.set_scale(scale, true)
+        self.set_scale(scale)
     }
 
     /// Filters the leading rows of `rows` ahead, together (several times faster than one by
@@ -995,18 +966,12 @@ impl Monitor {
         // search once its rows are in.
         let mut structure_change = None;
         let mut new_scale = None;
-        let mut settle = None;
         let mut acquire = false;
         if let Some(tr) = self.tracking.as_mut() {
             if tr.tracker.acquired() {
                 let frozen = self.pipeline.as_ref().is_some_and(Pipeline::any_on);
                 new_scale = tr.tracker.push(t, &self.row_e, &tr.d, frozen);
                 structure_change = tr.tracker.changed();
-                if new_scale.is_none() && tr.tracker.left_in_update() == tr.tracker.update_rows() {
-                    tr.rest += 1;
-                    let s = tr.tracker.scale();
-                    settle = (tr.rest >= SETTLE_UPDATES && !tr.exact_loaded).then_some(s);
-                }
             } else if tr.buffer[0].len() >= tr.acquire_rows {
                 acquire = true;
             }
@@ -1015,9 +980,7 @@ impl Monitor {
             self.acquire(t)?;
             structure_change = self.tracking.as_ref().and_then(|tr| tr.tracker.changed());
         } else if let Some(s) = new_scale {
-            self.set_scale(s, false)?;
-        } else if let Some(s) = settle {
-            self.set_scale(s, true)?;
+            self.set_scale(s)?;
         }
         let (changes, levels): (&[AlarmChange], _) = match (self.pipeline.as_ref(), pushed) {
             (Some(p), true) => (p.changes(), Some(p.levels())),

@@ -343,12 +343,7 @@ fn calibrate_built(
             .iter()
             .enumerate()
             .map(|(k, h)| {
-                // The interpolated detectors ([`DriftOptions::exact`]).
-                let coarse = DriftOptions {
-                    exact: false,
-                    ..drift
-                };
-                monitored_with(det, h, Some(coarse)).map_err(|error| BuildError::Healthy {
+                monitored_with(det, h, Some(drift)).map_err(|error| BuildError::Healthy {
                     record: k + 1,
                     error,
                 })
