@@ -46,16 +46,6 @@ fn record(case: &Case, seed: u64, scale: f64, faulty: bool) -> truss::SimRecord 
     })
 }
 
-fn io<'a>(rec: &'a truss::SimRecord, sensors: &[usize]) -> (Vec<&'a [f64]>, Vec<&'a [f64]>) {
-    (
-        rec.forces.iter().map(Vec::as_slice).collect(),
-        sensors
-            .iter()
-            .map(|&k| rec.accelerations[k].as_slice())
-            .collect(),
-    )
-}
-
 /// Designs on a run at scale 1 and a run at `case.scale`, then monitors a healthy run and a
 /// run with the loss at each of the two scales. Returns the best score.
 fn run(case: &Case, seeds: [u64; 2]) -> f64 {
@@ -64,7 +54,7 @@ fn run(case: &Case, seeds: [u64; 2]) -> f64 {
         record(case, seeds[0], 1.0, false),
         record(case, seeds[1], s, false),
     ];
-    let chans: Vec<_> = healthy.iter().map(|r| io(r, &case.sensors)).collect();
+    let chans: Vec<_> = healthy.iter().map(|r| r.channels(&case.sensors)).collect();
     let recs: Vec<IoRecord<'_>> = chans
         .iter()
         .map(|(u, y)| IoRecord {
@@ -102,7 +92,7 @@ fn run(case: &Case, seeds: [u64; 2]) -> f64 {
     for (run_scale, faulty) in [(s, false), (s, true), (1.0, true), (1.0, false)] {
         seed += 1;
         let rec = record(case, seed, run_scale, faulty);
-        let (u, y) = io(&rec, &case.sensors);
+        let (u, y) = rec.channels(&case.sensors);
         let out = monitor_with(
             &d.detector,
             Time::Stamps(&rec.t),

@@ -30,16 +30,7 @@ fn run(case: &Case, set: char, seeds: [u64; 4]) {
         .iter()
         .map(|&s| truss::simulate(&opts(s, false)))
         .collect();
-    fn io<'a>(rec: &'a truss::SimRecord, sensors: &[usize]) -> (Vec<&'a [f64]>, Vec<&'a [f64]>) {
-        (
-            rec.forces.iter().map(Vec::as_slice).collect(),
-            sensors
-                .iter()
-                .map(|&k| rec.accelerations[k].as_slice())
-                .collect(),
-        )
-    }
-    let chans: Vec<_> = healthy.iter().map(|r| io(r, &sensors)).collect();
+    let chans: Vec<_> = healthy.iter().map(|r| r.channels(&sensors)).collect();
     let recs: Vec<IoRecord<'_>> = chans
         .iter()
         .map(|(u, y)| IoRecord {
@@ -103,7 +94,7 @@ fn run(case: &Case, set: char, seeds: [u64; 4]) {
     }
     for &seed in &seeds[2..] {
         let rec = truss::simulate(&opts(seed, true));
-        let (u, y) = io(&rec, &sensors);
+        let (u, y) = rec.channels(&sensors);
         let out = monitor(det, Time::Stamps(&rec.t), &y, &u).unwrap();
         let alarms = out.alarms.as_ref().unwrap();
         for i in 0..2 {

@@ -34,18 +34,7 @@ fn design(c: &mut Criterion) {
             })
         })
         .collect();
-    let chans: Vec<Channels> = recs
-        .iter()
-        .map(|r| {
-            (
-                r.forces.iter().map(Vec::as_slice).collect(),
-                sensors
-                    .iter()
-                    .map(|&k| r.accelerations[k].as_slice())
-                    .collect(),
-            )
-        })
-        .collect();
+    let chans: Vec<Channels> = recs.iter().map(|r| r.channels(&sensors)).collect();
     let io: Vec<IoRecord<'_>> = chans
         .iter()
         .map(|(u, y)| IoRecord {

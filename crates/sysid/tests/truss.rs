@@ -32,11 +32,7 @@ fn sensor_sets_a_b_c_identify_and_isolate() {
     for set in ['A', 'B', 'C'] {
         let sensors = truss::sensor_set(set).unwrap();
         let outputs: Vec<String> = sensors.iter().map(|k| format!("a{}", k + 1)).collect();
-        let u: Vec<&[f64]> = healthy.forces.iter().map(Vec::as_slice).collect();
-        let y: Vec<&[f64]> = sensors
-            .iter()
-            .map(|&k| healthy.accelerations[k].as_slice())
-            .collect();
+        let (u, y) = healthy.channels(&sensors);
         let id = identify(
             &[IoRecord {
                 inputs: &u,
@@ -87,11 +83,7 @@ fn sensor_sets_a_b_c_identify_and_isolate() {
             }
         }
         let det = imatrix::synthesize(&id.model, &Default::default()).unwrap();
-        let u: Vec<&[f64]> = faulty.forces.iter().map(Vec::as_slice).collect();
-        let y: Vec<&[f64]> = sensors
-            .iter()
-            .map(|&k| faulty.accelerations[k].as_slice())
-            .collect();
+        let (u, y) = faulty.channels(&sensors);
         let e = imatrix::residuals(&det, &y, &u).unwrap();
         let time: Vec<f64> = faulty.t[det.horizon..].to_vec();
         for (i, res) in e.iter().enumerate() {
@@ -108,11 +100,7 @@ fn sensor_sets_a_b_c_identify_and_isolate() {
         // Calibrated on a second healthy record, the alarms: every shaker-off interval
         // alarmed within 0.1 s of its onset, ended within 0.5 s of the restart, and no
         // alarm elsewhere or on the wrong shaker.
-        let u: Vec<&[f64]> = second.forces.iter().map(Vec::as_slice).collect();
-        let y: Vec<&[f64]> = sensors
-            .iter()
-            .map(|&k| second.accelerations[k].as_slice())
-            .collect();
+        let (u, y) = second.channels(&sensors);
         let cal = calibrate(
             &det,
             &[imatrix::residuals(&det, &y, &u).unwrap()],

@@ -542,6 +542,20 @@ pub struct SimRecord {
     pub accelerations: Vec<Vec<f64>>,
 }
 
+impl SimRecord {
+    /// The measured forces and the accelerations of `sensors` (0-based), as channel slices:
+    /// `(inputs, outputs)`, what identification, design and monitoring take.
+    pub fn channels(&self, sensors: &[usize]) -> (Vec<&[f64]>, Vec<&[f64]>) {
+        (
+            self.forces.iter().map(Vec::as_slice).collect(),
+            sensors
+                .iter()
+                .map(|&k| self.accelerations[k].as_slice())
+                .collect(),
+        )
+    }
+}
+
 /// Second-order Butterworth low-pass section (bilinear transform), applied in place.
 fn butterworth2(x: &mut [f64], cutoff_hz: f64, dt: f64) {
     let k = (PI * cutoff_hz * dt).tan();

@@ -72,11 +72,7 @@ fn truss_demo(args: &DemoArgs) -> anyhow::Result<bool> {
     });
     let inputs = vec!["u1".to_string(), "u2".to_string()];
     let outputs: Vec<String> = set.iter().map(|k| format!("a{}", k + 1)).collect();
-    let u: Vec<&[f64]> = healthy.forces.iter().map(Vec::as_slice).collect();
-    let y: Vec<&[f64]> = set
-        .iter()
-        .map(|&k| healthy.accelerations[k].as_slice())
-        .collect();
+    let (u, y) = healthy.channels(&set);
     let id = sysid::identify(
         &[IoRecord {
             inputs: &u,
