@@ -37,11 +37,13 @@
 //!   doi:10.2514/3.21092.
 #![deny(missing_docs)]
 
+pub mod leading;
 mod modes;
 mod order;
 pub mod physical;
 pub mod stabilization;
 
+use leading::LeadingOptions;
 pub use modes::{modes, pole_frequency_damping, Mode};
 pub use order::{choose_order, choose_order_stable, rounding_cliff, CLIFF_RATIO};
 pub use stabilization::stabilization_of;
@@ -334,7 +336,9 @@ pub fn realize(markov: &[Mat<f64>], params: &EraParams) -> Result<Realization, E
 /// A search over orders (`fdi design`) factors each Hankel matrix once.
 #[derive(Debug, Clone)]
 pub struct Factored {
-    /// All singular values of `H(0)`, largest first.
+    /// The singular values of `H(0)`, largest first: all of them, or the leading ones of a
+    /// sketch (at least twice the largest order) when the Hankel matrix is large against
+    /// that order ([`leading::pays`]).
     pub singular_values: Vec<f64>,
     u: Mat<f64>,
     v: Mat<f64>,
@@ -365,16 +369,27 @@ impl Factored {
             });
         }
         let h0 = hankel(markov, alpha, beta, 0);
-        let svd = h0
-            .thin_svd()
-            .map_err(|_| EraError::NoConvergence("SVD of the Hankel matrix"))?;
-        let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
+        let no_svd = || EraError::NoConvergence("SVD of the Hankel matrix");
+        let opts = LeadingOptions::default();
+        let (u, s, v) = match max_order {
+            // A few hundred states of a Hankel matrix thousands square: its leading triplets
+            // alone ([`leading`]; 2000 x 2000 for 400 states: 15 s -> about 2 s).
+            Some(k) if leading::pays(h0.nrows(), h0.ncols(), k, &opts) => {
+                let l = leading::leading_svd(h0.as_ref(), k, &opts).ok_or_else(no_svd)?;
+                (l.u, l.s, l.v)
+            }
+            _ => {
+                let svd = h0.thin_svd().map_err(|_| no_svd())?;
+                let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
+                (svd.U().to_owned(), s, svd.V().to_owned())
+            }
+        };
         if s.first().is_none_or(|&v| v == 0.0) {
             return Err(EraError::ZeroHankel);
         }
         let nonzero = s.iter().take_while(|&&v| v > 0.0).count();
         let keep = max_order.map_or(nonzero, |n| n.min(nonzero));
-        let (u, v) = (svd.U().subcols(0, keep), svd.V().subcols(0, keep));
+        let (u, v) = (u.subcols(0, keep), v.subcols(0, keep));
         let h1 = hankel(markov, alpha, beta, 1);
         let core = u.transpose() * &h1 * v;
         Ok(Self {

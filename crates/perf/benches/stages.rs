@@ -40,11 +40,7 @@ fn stages(c: &mut Criterion) {
         ..Default::default()
     });
     let sensors = [0usize, 3];
-    let u: Vec<&[f64]> = rec.forces.iter().map(Vec::as_slice).collect();
-    let y: Vec<&[f64]> = sensors
-        .iter()
-        .map(|&k| rec.accelerations[k].as_slice())
-        .collect();
+    let (u, y) = rec.channels(&sensors);
     let io = [IoRecord {
         inputs: &u,
         outputs: &y,
@@ -62,6 +58,11 @@ fn stages(c: &mut Criterion) {
     let (big, small) = (rows.max(cols), rows.min(cols));
     let n = id.model.n() as f64;
     let sweep_orders = sysid::order_sweep(400.min(small as usize));
+    // The Hankel factorization keeps the sweep's orders (and the model's), from the leading
+    // triplets of a sketch when that pays (`era::leading`).
+    let lead = era::leading::LeadingOptions::default();
+    let keep = (sysid::MAX_DEFAULT_ORDER as f64).max(n).min(small);
+    let sk = era::leading::sketch_columns(keep as usize, small as usize, &lead) as f64;
     // Per stage: what it computes, its flop count.
     let counts: Vec<(&str, String, f64)> = vec![
         (
@@ -79,11 +80,27 @@ fn stages(c: &mut Criterion) {
             "prediction errors: 2 N m q".to_string(),
             2.0 * n_samples * m * q,
         ),
-        (
-            "era factor",
-            format!("thin SVD of {rows} x {cols}: 4 M N^2 - 4 N^3 / 3 to bidiagonalize, + 4 M N^2 + 8 N^3 for the vectors"),
-            8.0 * big * small * small + 8.0 * small.powi(3) - 4.0 * small.powi(3) / 3.0,
-        ),
+        if era::leading::pays(rows as usize, cols as usize, keep as usize, &lead) {
+            (
+                "era factor",
+                format!(
+                    "leading {keep} triplets of {rows} x {cols}, sketch {sk}: {} products with it 2 M N k, {} thin QR 4 M k^2, thin SVD of N x k, U' H(1) V",
+                    2 * lead.power_iterations + 2,
+                    2 * lead.power_iterations + 1
+                ),
+                (2 * lead.power_iterations + 2) as f64 * 2.0 * rows * cols * sk
+                    + (2 * lead.power_iterations + 1) as f64 * 4.0 * big * sk * sk
+                    + 8.0 * cols * sk * sk
+                    + 8.0 * sk.powi(3)
+                    + 2.0 * keep * rows * cols,
+            )
+        } else {
+            (
+                "era factor",
+                format!("thin SVD of {rows} x {cols}: 4 M N^2 - 4 N^3 / 3 to bidiagonalize, + 4 M N^2 + 8 N^3 for the vectors"),
+                8.0 * big * small * small + 8.0 * small.powi(3) - 4.0 * small.powi(3) / 3.0,
+            )
+        },
         (
             "era sweep",
             format!("{} orders, each an eigen-decomposition of order k: 10 k^3", sweep_orders.len()),

@@ -1,0 +1,181 @@
+//! The leading singular triplets of a large matrix by randomized subspace iteration.
+//!
+//! ERA keeps at most a few hundred states of a Hankel matrix thousands of rows square (the
+//! default `l x l` blocks of a 1000-lag observer: 2000 x 2000 for two outputs). A full SVD
+//! of it bidiagonalizes the whole matrix, half of it in matrix-vector products that run at
+//! memory speed; the leading `k` triplets need only products of the matrix with `2k`
+//! columns at a time (Halko, Martinsson & Tropp 2011, Algorithms 4.4 and 5.1):
+//!
+//! $$Y = (A A')^{p} A \Omega,\quad Q = \mathrm{orth}(Y),\quad Q' A = \tilde U S V',\quad
+//!   U = Q \tilde U,$$
+//!
+//! with `Omega` a Gaussian `n x 2k` matrix from a fixed seed (the same answer on every run
+//! and machine) and `Q` orthonormalized after every product. The `j`-th triplet is accurate
+//! to about `(s_(2k+1) / s_j)^(2p+1)`; the leading ones, which carry the model, to rounding.
+//!
+//! # References
+//! - N. Halko, P. G. Martinsson, J. A. Tropp, "Finding structure with randomness:
+//!   probabilistic algorithms for constructing approximate matrix decompositions", SIAM
+//!   Review 53(2), 2011, doi:10.1137/090771806.
+
+use faer::{Mat, MatRef};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+/// Settings of [`leading_svd`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct LeadingOptions {
+    /// Columns of the sketch per triplet kept. Default 2.
+    pub oversampling: f64,
+    /// Power iterations `p` (products with `A A'`). Default 3.
+    pub power_iterations: usize,
+    /// Seed of the Gaussian test matrix. Default 1.
+    pub seed: u64,
+}
+
+impl Default for LeadingOptions {
+    fn default() -> Self {
+        Self {
+            oversampling: 2.0,
+            power_iterations: 3,
+            seed: 1,
+        }
+    }
+}
+
+/// The leading singular triplets of a matrix: `U` and `V` with [`LeadingSvd::s`]'s columns.
+#[derive(Debug, Clone)]
+pub struct LeadingSvd {
+    /// Left singular vectors (`m x l`).
+    pub u: Mat<f64>,
+    /// Singular values, largest first (`l` of them: the sketch's, `l >= k`).
+    pub s: Vec<f64>,
+    /// Right singular vectors (`n x l`).
+    pub v: Mat<f64>,
+}
+
+/// Whether [`leading_svd`] of `k` triplets pays against a full SVD of an `m x n` matrix:
+/// when its sketch is at most 40% of the smaller side, and the matrix is large enough for the
+/// full SVD to matter (at least 600 on the smaller side).
+pub fn pays(m: usize, n: usize, k: usize, opts: &LeadingOptions) -> bool {
+    let small = m.min(n);
+    let sketch = sketch_columns(k, small, opts);
+    small >= 600 && (sketch as f64) <= 0.4 * small as f64
+}
+
+/// The sketch's columns for `k` triplets of a matrix whose smaller side is `small`.
+pub fn sketch_columns(k: usize, small: usize, opts: &LeadingOptions) -> usize {
+    ((k as f64 * opts.oversampling.max(1.0)).ceil() as usize)
+        .max(k + 10)
+        .min(small)
+}
+
+/// Orthonormal columns spanning `y`'s (the thin `Q` of its QR factorization).
+fn orth(y: &Mat<f64>) -> Mat<f64> {
+    y.qr().compute_thin_Q()
+}
+
+/// The leading `k` (or more: the sketch's) singular triplets of `a`. `None` when the SVD of
+/// the sketch does not converge.
+pub fn leading_svd(a: MatRef<'_, f64>, k: usize, opts: &LeadingOptions) -> Option<LeadingSvd> {
+    let (m, n) = (a.nrows(), a.ncols());
+    let l = sketch_columns(k, m.min(n), opts);
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+    let omega = Mat::from_fn(n, l, |_, _| -> f64 { StandardNormal.sample(&mut rng) });
+    let mut q = orth(&(a * &omega));
+    for _ in 0..opts.power_iterations {
+        let w = orth(&(a.transpose() * &q));
+        q = orth(&(a * &w));
+    }
+    // Q' A = (A' Q)': the SVD of the tall A' Q (n x l) gives V and U~ swapped.
+    let bt = a.transpose() * &q;
+    let svd = bt.thin_svd().ok()?;
+    let s: Vec<f64> = (0..svd.S().dim()).map(|j| svd.S()[j]).collect();
+    let u = &q * svd.V();
+    Some(LeadingSvd {
+        u,
+        s,
+        v: svd.U().to_owned(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A matrix of known singular values: `U diag(s) V'` with random orthonormal factors.
+    fn known(m: usize, n: usize, s: &[f64], seed: u64) -> Mat<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut g = |r, c| Mat::from_fn(r, c, |_, _| -> f64 { StandardNormal.sample(&mut rng) });
+        let u = orth(&g(m, s.len()));
+        let v = orth(&g(n, s.len()));
+        let us = Mat::from_fn(m, s.len(), |i, j| u[(i, j)] * s[j]);
+        us * v.transpose()
+    }
+
+    #[test]
+    fn the_leading_triplets_match_the_full_svd() {
+        // A slowly decaying spectrum like a noisy Hankel matrix's: s_j = 0.99^j.
+        let (m, n, k) = (700, 650, 60);
+        let s: Vec<f64> = (0..650).map(|j| 0.99f64.powi(j)).collect();
+        let a = known(m, n, &s, 3);
+        let got = leading_svd(a.as_ref(), k, &LeadingOptions::default()).unwrap();
+        assert!(got.s.len() >= k);
+        for j in 0..k {
+            let rel = (got.s[j] - s[j]).abs() / s[j];
+            // The j-th value to about (s_(2k+1) / s_j)^7; the leading ones to rounding.
+            let bound = (s[2 * k] / s[j]).powi(7) + 1e-12;
+            assert!(
+                rel <= bound,
+                "s_{j}: {} for {}, {rel:e} > {bound:e}",
+                got.s[j],
+                s[j]
+            );
+        }
+        // On a faster decay (s_j = 0.95^j, s_(2k+1) / s_20 = 6e-3) the leading triplets are
+        // the matrix's to rounding: A v_j = s_j u_j.
+        let s: Vec<f64> = (0..650).map(|j| 0.95f64.powi(j)).collect();
+        let a = known(m, n, &s, 4);
+        let got = leading_svd(a.as_ref(), k, &LeadingOptions::default()).unwrap();
+        let av = &a * got.v.as_ref().subcols(0, 20);
+        for j in 0..20 {
+            for i in 0..m {
+                let want = got.u[(i, j)] * got.s[j];
+                assert!((av[(i, j)] - want).abs() < 1e-12, "({i}, {j})");
+            }
+        }
+        // Orthonormal factors.
+        let utu = got.u.transpose() * &got.u;
+        for i in 0..utu.nrows() {
+            for j in 0..utu.ncols() {
+                let want = if i == j { 1.0 } else { 0.0 };
+                assert!((utu[(i, j)] - want).abs() < 1e-10);
+            }
+        }
+    }
+
+    #[test]
+    fn a_low_rank_matrix_has_its_rank_and_a_cliff_after_it() {
+        let s: Vec<f64> = (0..30).map(|j| 10f64.powf(-(j as f64) / 10.0)).collect();
+        let a = known(800, 900, &s, 5);
+        let got = leading_svd(a.as_ref(), 40, &LeadingOptions::default()).unwrap();
+        for j in 0..30 {
+            assert!((got.s[j] - s[j]).abs() < 1e-12 * s[0], "s_{j}");
+        }
+        assert!(got.s[30] < 1e-13 * s[0], "{}", got.s[30]);
+    }
+
+    #[test]
+    fn the_same_matrix_gives_the_same_bits() {
+        let s: Vec<f64> = (0..100).map(|j| 0.97f64.powi(j)).collect();
+        let a = known(300, 300, &s, 7);
+        let o = LeadingOptions::default();
+        let x = leading_svd(a.as_ref(), 20, &o).unwrap();
+        let y = leading_svd(a.as_ref(), 20, &o).unwrap();
+        assert_eq!(x.s, y.s);
+        assert!(pays(2000, 2000, 400, &o));
+        assert!(!pays(2000, 2000, 900, &o));
+        assert!(!pays(400, 400, 20, &o));
+    }
+}
