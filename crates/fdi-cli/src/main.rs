@@ -36,7 +36,9 @@ fn main() -> ExitCode {
                     return ExitCode::SUCCESS;
                 }
             }
-            eprintln!("error: {err:#}");
+            // Each cause once: library errors name their cause and also return it.
+            let chain: &(dyn std::error::Error + 'static) = err.as_ref();
+            eprintln!("error: {}", usecases::report::report(chain));
             if let Some(hint) = hints::for_error(&err) {
                 eprintln!("hint: {hint}");
             }

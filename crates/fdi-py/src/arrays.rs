@@ -17,22 +17,12 @@ pub fn error(message: impl Into<String>) -> PyErr {
 }
 
 /// The message of a library error with its causes, as the CLI prints it (`error: ...`).
-pub fn report(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut source = e.source();
-    while let Some(cause) = source {
-        let more = cause.to_string();
-        if !text.contains(&more) {
-            text.push_str(": ");
-            text.push_str(&more);
-        }
-        source = cause.source();
-    }
-    text
+pub fn report(e: &(dyn std::error::Error + 'static)) -> String {
+    usecases::report::report(e)
 }
 
 /// [`report`] as an [`FdiError`].
-pub fn fail(e: impl std::error::Error) -> PyErr {
+pub fn fail(e: impl std::error::Error + 'static) -> PyErr {
     error(report(&e))
 }
 

@@ -9,6 +9,8 @@
 //! - [`detector::build`]: synthesis (Eq. 9-28), the leave-one-sensor-out banks, calibration
 //!   on healthy records and the checks, as `fdi synthesize`, `fdi design`, `fdi demo` and
 //!   `fdi.synthesize` / `Detector.calibrate` / `fdi.design` all need it.
+//! - [`report::report`]: an error with its causes, each said once, as both front ends print
+//!   it.
 //!
 //! Identification (`sysid::identify`), the design search (`design::design`, which ends in
 //! [`detector::build`]) and monitoring ([`monitoring::monitor`]) are single functions already,
@@ -16,4 +18,5 @@
 #![deny(missing_docs)]
 
 pub mod detector;
+pub mod report;
 pub mod scenario;
