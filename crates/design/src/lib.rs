@@ -1276,8 +1276,12 @@ fn design_about(
             },
             resample: about.resample,
             measure: scorer.scaled.map(|x| x.1),
+            // The identification records' scale and the held-out records' as estimated:
+            // where the modes do not move together (a real structure softening with
+            // amplitude), the tracker's scale on the held-out records need not be the
+            // estimate, and both are healthy.
             healthy_scales: match scorer.scaled {
-                Some(_) => vec![1.0],
+                Some((s, _)) => vec![1.0, s],
                 None => Vec::new(),
             },
             ..DetectorOptions::default()

@@ -54,8 +54,8 @@ pub struct DetectorOptions {
     /// the records' rate. `None`: records at the model's rate.
     pub resample: Option<Resample>,
     /// Frequency scales, against the model, known healthy besides the calibration records'
-    /// (design: its identification records', when the model is at the held-out records'
-    /// scale): the healthy range of the scale covers them. Default empty.
+    /// (design: its identification records' and the held-out records' estimated scale, when
+    /// they differ): the healthy range of the scale covers them. Default empty.
     pub healthy_scales: Vec<f64>,
 }
 
