@@ -17,7 +17,9 @@
 //! command ([`window_loss`]: a fault inside a stretch the change keeps lit) is reported from a
 //! hold back, its decision started again there, and ended a hold before the window is back at
 //! 1, after which it is absorbed again. Without a delivered-fraction calibration there is no
-//! estimate to judge by, and nothing is held or absorbed.
+//! estimate to judge by, and nothing is held or absorbed; nor with one actuator, whose
+//! residual lit and unexplained is also a command replaced by something unrelated (see
+//! [`crate::pipeline::Pipeline::with_change_verdict`]).
 
 use crate::changes::{Alarm, AlarmChange, GAIN_EXPLAINED};
 use crate::delivered::Estimate;

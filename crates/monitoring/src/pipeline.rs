@@ -69,8 +69,15 @@ impl Pipeline {
     /// With the structure verdict of kind `change` ([`crate::local_change`]) at sample time
     /// `dt`: each actuator alarm held for the longest delivered-fraction window before it is
     /// reported or absorbed. Without a delivered-fraction calibration (no estimate to judge
-    /// by) the pipeline is returned as it was.
+    /// by), or with one actuator, the pipeline is returned as it was: with one actuator,
+    /// "every residual lit and no signature explains it" is also what a command that no
+    /// longer resembles what the structure got looks like (on the shake table's records, a
+    /// replaced command was absorbed as a `change` for its first 1.8 s and the rest split in
+    /// two), so its alarms are the actuator's, of kind `other`.
     pub fn with_change_verdict(mut self, cal: &Calibration, dt: f64) -> Self {
+        if self.finished.len() < 2 {
+            return self;
+        }
         if let Some(hold) = cal
             .delivered
             .as_ref()
