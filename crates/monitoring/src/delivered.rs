@@ -107,6 +107,11 @@ pub struct ActuatorDelivered {
     pub bias: f64,
     /// One entry per window, shortest first.
     pub windows: Vec<WindowCalibration>,
+    /// Mean square of the healthy residual less its bias part, `mean((e - beta s)^2)`: what
+    /// an alarm's misfit is measured against ([`widened`]). `None` in files written before
+    /// it (intervals as calibrated).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residual_mean_square: Option<f64>,
 }
 
 /// The delivered-fraction part of a calibration.
@@ -366,6 +371,34 @@ pub fn estimate(sums: (f64, f64, f64), bias: f64, c: f64) -> Option<Estimate> {
     })
 }
 
+/// `est`, over `n` samples with sums `(sum e s, sum s^2, sum e^2)`, its interval widened by
+/// the misfit: the residual the signature leaves, `(sum e^2 - (sum e s)^2 / sum s^2) / n`,
+/// against the healthy one's mean square `healthy` (by its square root where larger). On a
+/// gain fault the signature explains the residual and the interval is the calibrated one;
+/// where it does not (a command replaced by an unrelated signal: on the shake table 0.03% of
+/// the residual explained, the estimate 0.94 with a calibrated interval of 0.58-1.30) the
+/// estimate is a chance correlation, and the interval says so.
+pub fn widened(est: Estimate, sums: (f64, f64, f64), n: usize, healthy: Option<f64>) -> Estimate {
+    let (es, ss, ee) = sums;
+    let Some(h) = healthy.filter(|h| *h > 0.0 && h.is_finite()) else {
+        return est;
+    };
+    if n == 0 || ss <= 0.0 {
+        return est;
+    }
+    let left = ((ee - es * es / ss) / n as f64).max(0.0);
+    let factor = (left / h).sqrt().max(1.0);
+    if !factor.is_finite() {
+        return est;
+    }
+    let [lo, hi] = est.ci;
+    let g = est.delivered;
+    Estimate {
+        ci: [g - (g - lo) * factor, g + (hi - g) * factor],
+        ..est
+    }
+}
+
 /// Calibrates the delivered-fraction test from healthy records: `residuals[rec][actuator]`
 /// and `signatures[rec][actuator]` (aligned), target `false_alarm_rate` per hour shared
 /// among the windows. An error for an actuator whose signature is zero, or records too
@@ -408,6 +441,15 @@ pub fn calibrate(
             ));
         }
         let bias = es / ss;
+        let (mut misfit, mut count) = (0.0, 0usize);
+        for (rec, sig) in residuals.iter().zip(signatures) {
+            for (e, s) in rec[i].iter().zip(&sig[i]) {
+                let d = e - bias * s;
+                misfit += d * d;
+                count += 1;
+            }
+        }
+        let residual_mean_square = (count > 0 && misfit > 0.0).then(|| misfit / count as f64);
         // Per window: the healthy losses and signature energies of every full window.
         let mut cals = Vec::with_capacity(windows.len());
         for &w in &windows {
@@ -467,6 +509,7 @@ pub fn calibrate(
             name: name.clone(),
             bias,
             windows: cals,
+            residual_mean_square,
         });
     }
     Ok(DeliveredCalibration {
@@ -568,6 +611,7 @@ impl FractionTest {
             .find(|&j| self.cal.windows[j] <= len.max(1))
             .unwrap_or(0);
         estimate(sums, a.bias, a.windows[j].variance_scale)
+            .map(|est| widened(est, sums, len, a.residual_mean_square))
     }
 
     /// Pushes one sample of residuals and signatures; the change of actuator `i`'s test, if
@@ -687,5 +731,31 @@ mod tests {
         let sd = (c / ss).sqrt() / (1.0 - beta);
         assert!((est.ci[1] - est.ci[0] - 2.0 * Z95 * sd).abs() < 1e-12);
         assert!(estimate((0.0, 0.0, 0.0), beta, c).is_none());
+        // The signature explains it all: the interval is the calibrated one.
+        let same = widened(est, (es, ss, ee), 100, Some(1e-6));
+        assert_eq!(same.ci, est.ci);
+    }
+
+    #[test]
+    fn an_unexplained_residual_widens_the_interval_by_its_misfit() {
+        let (beta, c) = (0.0, 1e-4);
+        // 200 samples; the residual leaves a mean square of 0.25 beside the signature's part,
+        // 100 times the healthy 0.0025: the interval is 10 times as wide.
+        let (ss, es, n) = (50.0, 5.0, 200usize);
+        let ee = es * es / ss + 0.25 * n as f64;
+        let est = estimate((es, ss, ee), beta, c).unwrap();
+        let w = widened(est, (es, ss, ee), n, Some(0.0025));
+        let width = |e: &Estimate| e.ci[1] - e.ci[0];
+        assert!((width(&w) / width(&est) - 10.0).abs() < 1e-9, "{w:?}");
+        assert_eq!(w.delivered, est.delivered);
+        // A residual as small as healthy leaves it; no healthy level (old files) too.
+        let quiet = widened(
+            est,
+            (es, ss, es * es / ss + 0.001 * n as f64),
+            n,
+            Some(0.0025),
+        );
+        assert_eq!(quiet.ci, est.ci);
+        assert_eq!(widened(est, (es, ss, ee), n, None).ci, est.ci);
     }
 }

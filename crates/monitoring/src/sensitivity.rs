@@ -160,6 +160,7 @@ mod tests {
                 name: "u1".into(),
                 bias: 0.0,
                 windows: vec![window(10, 0.9), window(50, 0.4), window(100, 0.2)],
+                residual_mean_square: None,
             }],
         });
         det.calibration = Some(cal);
