@@ -183,6 +183,44 @@ fn resampled_to_50_hz() {
     assert!(!dir.path().join("x.json").exists());
 }
 
+/// An alarm's start and end (it has ended).
+fn span(alarm: &Value) -> (f64, f64) {
+    (
+        alarm["start"].as_f64().unwrap(),
+        alarm["end"].as_f64().unwrap(),
+    )
+}
+
+/// A shake-table record of `fixtures/shake-table-3story`.
+fn table(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/shake-table-3story")
+        .join(name)
+}
+
+/// `test.csv` in `d` with its input (column 2) changed over 20-30 s, the outputs as
+/// measured: doubled (`doubled.csv`: the table delivered half of what the input says) and
+/// replaced by `other`'s input from its row 2001 on (`replaced.csv`: another motion).
+fn changed_inputs(d: &Path, other: &Path) {
+    let other: Vec<String> = std::fs::read_to_string(other)
+        .unwrap()
+        .lines()
+        .skip(2001)
+        .map(|l| l.split(',').nth(1).unwrap().to_owned())
+        .collect();
+    let window = |f: &Vec<String>| (20.0..30.0).contains(&f[0].parse::<f64>().unwrap());
+    common::rewrite_rows(d, "test.csv", "doubled.csv", |_, f| {
+        if window(f) {
+            f[1] = format!("{}", 2.0 * f[1].parse::<f64>().unwrap());
+        }
+    });
+    common::rewrite_rows(d, "test.csv", "replaced.csv", |k, f| {
+        if window(f) {
+            f[1] = other[k].clone();
+        }
+    });
+}
+
 /// The shake table's records (fixtures/shake-table-3story: a real actuator, real floors):
 /// designed on two (the sweep at amplitude 1.0, Northridge), at 30 Hz (their modes below
 /// 12 Hz) with the offsets removed; the sweep at amplitude 1.5 monitored as recorded gives no
@@ -201,11 +239,6 @@ fn resampled_to_50_hz() {
 fn shake_table_design_then_a_changed_input() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let table = |name: &str| {
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../fixtures/shake-table-3story")
-            .join(name)
-    };
     let (h1, h2, test, strong) = (
         table("flexible_3story__Sine_1p0.csv"),
         table("flexible_3story__Northridge.csv"),
@@ -267,26 +300,7 @@ fn shake_table_design_then_a_changed_input() {
     // The test record, as recorded and with its input changed over 20-30 s (rows by time).
     std::fs::copy(&test, d.join("test.csv")).unwrap();
     std::fs::copy(&strong, d.join("strong.csv")).unwrap();
-    let other: Vec<String> = std::fs::read_to_string(&h2)
-        .unwrap()
-        .lines()
-        .skip(2001)
-        .map(|l| l.split(',').nth(1).unwrap().to_owned())
-        .collect();
-    let window = |f: &Vec<String>| {
-        let t: f64 = f[0].parse().unwrap();
-        (20.0..30.0).contains(&t)
-    };
-    common::rewrite_rows(d, "test.csv", "doubled.csv", |_, f| {
-        if window(f) {
-            f[1] = format!("{}", 2.0 * f[1].parse::<f64>().unwrap());
-        }
-    });
-    common::rewrite_rows(d, "test.csv", "replaced.csv", |k, f| {
-        if window(f) {
-            f[1] = other[k].clone();
-        }
-    });
+    changed_inputs(d, &h2);
     let alarms = |record: &str| -> Vec<Value> {
         fdi_ok(
             &[
@@ -303,10 +317,7 @@ fn shake_table_design_then_a_changed_input() {
     assert!(alarms("strong.csv").is_empty());
     let a = alarms("doubled.csv");
     assert_eq!(a.len(), 1, "{a:?}");
-    let (start, end) = (
-        a[0]["start"].as_f64().unwrap(),
-        a[0]["end"].as_f64().unwrap(),
-    );
+    let (start, end) = span(&a[0]);
     let g = a[0]["delivered"].as_f64().unwrap();
     assert!(
         (start - 20.0).abs() < 0.5 && (30.0..32.0).contains(&end),
@@ -616,4 +627,100 @@ fn design_drops_an_output_the_inputs_do_not_drive() {
         with_it < 0.8 * kept_contrast,
         "{with_it} against {kept_contrast}"
     );
+}
+
+/// The shake table with nothing but the channel flags (issue #27's real test: design on two
+/// runs, monitor a third): `fdi design` at its defaults on the sweep at amplitude 1.0 and
+/// Northridge (their first modes 3.79 and 3.67 Hz: the structure softens as it shakes harder,
+/// the higher modes less, 1.2% and 0.7%) writes a detector whose healthy range of the
+/// frequency scale covers both records'; the sweep at amplitude 1.5 as recorded gives no
+/// alarm of any kind; with its input doubled over 20-30 s, one alarm (start within 2 s, end
+/// within 4 s, delivered within 0.1 of 0.5, kind gain); with its input replaced by
+/// Northridge's table motion there, one alarm over the window, of kind other, explaining
+/// little of the residual, with an interval that says the fraction is unknown (it covers 0
+/// and 1). The sweep at amplitude 2.0 as recorded: no alarm.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn shake_table_design_at_the_defaults() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (h1, h2) = (
+        table("flexible_3story__Sine_1p0.csv"),
+        table("flexible_3story__Northridge.csv"),
+    );
+    fdi_ok(
+        &[
+            "design",
+            h1.to_str().unwrap(),
+            h2.to_str().unwrap(),
+            "--inputs",
+            "u_g_ax",
+            "--outputs",
+            "y_f1_ax,y_f2_ax,y_f3_ax",
+            "--out",
+            "det.json",
+        ],
+        d,
+    );
+    let det: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("det.json")).unwrap()).unwrap();
+    let held_out = det["design"]["held_out_scale"].as_f64().unwrap();
+    let healthy = &det["drift"]["healthy"];
+    for s in [1.0, held_out] {
+        assert!(
+            healthy["low"].as_f64().unwrap() <= s && s <= healthy["high"].as_f64().unwrap(),
+            "scale {s} outside {healthy}"
+        );
+    }
+    std::fs::copy(table("flexible_3story__Sine_1p5.csv"), d.join("test.csv")).unwrap();
+    std::fs::copy(table("flexible_3story__Sine_2p0.csv"), d.join("strong.csv")).unwrap();
+    changed_inputs(d, &h2);
+    // The actuator's alarms; every other list (sensors, structure) empty.
+    let alarms = |record: &str| -> Vec<Value> {
+        let ev = common::monitor_events(d, "det.json", record);
+        assert_eq!(
+            ev["structure"]["alarms"].as_array().map(Vec::len),
+            Some(0),
+            "{record}: {}",
+            ev["structure"]
+        );
+        for s in ev["sensors"].as_array().into_iter().flatten() {
+            assert_eq!(
+                s["alarms"].as_array().map(Vec::len),
+                Some(0),
+                "{record}: {s}"
+            );
+        }
+        common::event_alarms(&ev, "actuators", "u_g_ax").clone()
+    };
+    assert!(alarms("test.csv").is_empty());
+    assert!(alarms("strong.csv").is_empty());
+    let a = alarms("doubled.csv");
+    assert_eq!(a.len(), 1, "{a:?}");
+    let (start, end) = span(&a[0]);
+    assert!(
+        (start - 20.0).abs() <= 2.0 && (end - 30.0).abs() <= 4.0,
+        "{a:?}"
+    );
+    assert!(
+        (a[0]["delivered"].as_f64().unwrap() - 0.5).abs() <= 0.1,
+        "{a:?}"
+    );
+    assert_eq!(a[0]["kind"], "gain", "{a:?}");
+    let a = alarms("replaced.csv");
+    assert_eq!(a.len(), 1, "{a:?}");
+    let (start, end) = span(&a[0]);
+    assert!(
+        (start - 20.0).abs() <= 2.0 && (end - 30.0).abs() <= 4.0,
+        "{a:?}"
+    );
+    assert_eq!(a[0]["kind"], "other", "{a:?}");
+    assert!(a[0]["explained"].as_f64().unwrap() < 0.5, "{a:?}");
+    let ci: Vec<f64> = a[0]["delivered_ci"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!(ci[0] <= 0.0 && 1.0 <= ci[1], "{a:?}");
 }
