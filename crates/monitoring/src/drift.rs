@@ -846,7 +846,7 @@ pub fn estimate_scale(
             message: e.to_string(),
         })
     };
-    let scale = search(jmax, grid.step(), scan_above, |j| {
+    let energy = |j: i64| -> Result<f64, GridError> {
         let mut total = 0.0;
         for (outs, ins) in records {
             let e = residuals(j, outs, ins)?;
@@ -857,6 +857,23 @@ pub fn estimate_scale(
                 .sum::<f64>();
         }
         Ok(total)
+    };
+    // When every grid point is searched, their energies in parallel first (each summed on
+    // its own, in sample order: the same bits with any number of threads).
+    let scanned: BTreeMap<i64, f64> = if scan_above.is_none() {
+        use rayon::prelude::*;
+        (-jmax..=jmax)
+            .into_par_iter()
+            .map(|j| energy(j).map(|v| (j, v)))
+            .collect::<Result<Vec<_>, _>>()?
+            .into_iter()
+            .collect()
+    } else {
+        BTreeMap::new()
+    };
+    let scale = search(jmax, grid.step(), scan_above, |j| match scanned.get(&j) {
+        Some(v) => Ok(*v),
+        None => energy(j),
     })?;
     let mut scale = scale;
     let h = grid.step();
