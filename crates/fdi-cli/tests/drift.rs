@@ -388,11 +388,12 @@ fn a_local_change_is_a_structure_alarm_not_an_actuator_alarm() {
         }
     }
     // A real fault during the change: a 50% loss of shaker 1 over 30-40 s. With the end
-    // sensors the residual was lit by the change just before it, and the alarm takes that
-    // stretch in (29.63-41.17 s, delivered 0.56); with the middle ones the damage keeps the
-    // residual lit from 4.2 s on, and the longest window's estimate finds the loss in it and
-    // its end (30.16-40.16 s, 0.50).
-    for (outputs, tol) in [("a2,a3", 0.05), ("a1,a4", 0.1)] {
+    // sensors the residual was lit by the change just before and after it: the alarm is
+    // trimmed to the delivered-fraction test's located interval (29.87-40.01 s, delivered
+    // 0.501; 29.63-41.17 s and 0.56 before the trimming); with the middle ones the damage
+    // keeps the residual lit from 4.2 s on, and the longest window's estimate finds the loss
+    // in it and its end (30.16-40.16 s, 0.50).
+    for outputs in ["a2,a3", "a1,a4"] {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         common::truss_detector(d, outputs, &[], &ORDER_160);
@@ -417,10 +418,10 @@ fn a_local_change_is_a_structure_alarm_not_an_actuator_alarm() {
         let (a, start, end, g) = &found[0];
         assert_eq!(a, "u1");
         assert!(
-            (start - 30.0).abs() <= 0.5 && (end - 40.0).abs() <= 1.5,
+            (start - 30.0).abs() <= 0.5 && (end - 40.0).abs() <= 1.0,
             "{outputs}: {found:?}"
         );
-        assert!((g - 0.5).abs() <= tol, "{outputs}: {found:?}");
+        assert!((g - 0.5).abs() <= 0.05, "{outputs}: {found:?}");
         let structure = ev["structure"]["alarms"].as_array().unwrap();
         assert_eq!(structure.len(), 1, "{outputs}: {structure:?}");
         assert_eq!(structure[0]["kind"], "change");

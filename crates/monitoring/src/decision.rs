@@ -33,6 +33,10 @@ struct Open {
     inner: (f64, f64, f64),
     inner_samples: usize,
     skip: usize,
+    /// While a structure change is open ([`Decisions::set_structural`]): the alarm as it
+    /// would end at the delivered-fraction test's last located end, with its estimate to
+    /// there (what lies after it lit by the energy test alone is the structure's).
+    at_fraction_end: Option<Alarm>,
 }
 
 fn add(a: (f64, f64, f64), b: (f64, f64, f64)) -> (f64, f64, f64) {
@@ -83,6 +87,38 @@ fn ended(
     )
 }
 
+/// Starts `open` again at the delivered-fraction test's located start `start`, `back` samples before
+/// the last push, if the stretch before it says the actuator delivered its command there
+/// (the estimate within [`crate::local_change::DELIVERED_TOL`] of 1 or its interval covering
+/// 1, the signature explaining under [`crate::changes::GAIN_EXPLAINED`]): that stretch was
+/// lit by the structure change ([`Decisions::set_structural`]).
+fn trim_start(
+    open: &mut Open,
+    fraction: &FractionTest,
+    i: usize,
+    start: f64,
+    back: usize,
+    p: usize,
+) {
+    let n = back + 1;
+    if n >= open.samples {
+        return;
+    }
+    let before = sub(open.sums, fraction.newest(i, n));
+    let est = fraction.interval(i, before, open.samples - n);
+    let probe = with_estimate(Alarm::new(open.start, None, open.peak), est);
+    if !crate::local_change::unexplained(&probe) {
+        return;
+    }
+    let inner_samples = n.saturating_sub(p);
+    open.sums = fraction.newest(i, n);
+    open.samples = n;
+    open.inner = fraction.newest(i, inner_samples);
+    open.inner_samples = inner_samples;
+    open.skip = p.saturating_sub(n);
+    open.start = start;
+}
+
 /// The alarm decisions of every actuator, sample by sample.
 #[derive(Debug, Clone)]
 pub(crate) struct Decisions {
@@ -96,6 +132,8 @@ pub(crate) struct Decisions {
     echanges: Vec<AlarmChange>,
     open: Vec<Option<Open>>,
     changes: Vec<AlarmChange>,
+    /// Whether a structure alarm of kind `change` is open ([`Decisions::set_structural`]).
+    structural: bool,
 }
 
 impl Decisions {
@@ -118,7 +156,18 @@ impl Decisions {
             echanges: Vec::with_capacity(2 * r),
             open: vec![None; r],
             changes: Vec::with_capacity(2 * r),
+            structural: false,
         }
+    }
+
+    /// Whether a structure alarm of kind `change` is open (method.md section 9): the residuals
+    /// are then lit by something no signature explains, and an alarm's stretches that the
+    /// energy test alone holds, before the delivered-fraction test's located start (where
+    /// the actuator's own estimate says it delivers its command) and after its located end,
+    /// are the structure's, not the actuator's fault: the alarm is trimmed to the located
+    /// interval, and its estimate taken over that.
+    pub(crate) fn set_structural(&mut self, on: bool) {
+        self.structural = on;
     }
 
     /// The windowed RMS of each actuator after the last push.
@@ -213,6 +262,7 @@ impl Decisions {
                         quiet: 0,
                         sums,
                         samples: n,
+                        at_fraction_end: None,
                     });
                     self.changes.push(AlarmChange::On {
                         actuator: i,
@@ -234,9 +284,14 @@ impl Decisions {
                     if energy_on.is_some() {
                         open.energy_on = true;
                     }
-                    if let Some((tf, _)) = fraction_start {
+                    if let Some((tf, back)) = fraction_start {
+                        let first = !open.fraction_on && open.fraction_end == f64::NEG_INFINITY;
+                        if self.structural && first && tf > open.start {
+                            trim_start(open, fraction, i, tf, back, self.horizon);
+                        }
                         open.fraction_on = true;
                         open.start = open.start.min(tf);
+                        open.at_fraction_end = None;
                     }
                     if let Some(end) = energy_off {
                         open.energy_on = false;
@@ -245,6 +300,13 @@ impl Decisions {
                     if let Some(end) = fraction_end {
                         open.fraction_on = false;
                         open.fraction_end = open.fraction_end.max(end);
+                        // Only an end inside the interval the sums hold.
+                        let back = ((t - end) / dt).round().max(0.0) as usize;
+                        open.at_fraction_end = None;
+                        if self.structural && end > open.start && back < open.samples {
+                            let at = ended(open, fraction, i, end, back, self.horizon);
+                            open.at_fraction_end = at.delivered.is_some().then_some(at);
+                        }
                     }
                     if open.energy_on || open.fraction_on {
                         open.quiet = 0;
@@ -268,7 +330,14 @@ impl Decisions {
                     }
                     .max(open.start);
                     let after = ((t - end) / dt).round().max(0.0) as usize;
-                    let alarm = ended(open, fraction, i, end, after, self.horizon);
+                    let alarm = match open.at_fraction_end {
+                        // A change open: the energy test's tail is the structure's.
+                        Some(at) if self.structural && fired => Alarm {
+                            peak: open.peak,
+                            ..at
+                        },
+                        _ => ended(open, fraction, i, end, after, self.horizon),
+                    };
                     self.open[i] = None;
                     self.changes.push(AlarmChange::Off { actuator: i, alarm });
                 }
@@ -331,5 +400,97 @@ impl Decisions {
                 })
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::delivered::{ActuatorDelivered, DeliveredCalibration, WindowCalibration};
+
+    /// One actuator at 0.01 s: energy threshold 0.1 on the RMS over 32 samples, delivered-fraction
+    /// windows of 10 and 50 samples at `|z| >= 4` for a residual of variance 0.0234 per sample.
+    fn decisions() -> Decisions {
+        let mut cal = Calibration::for_tests(1, 0.03, 0.1, 0.08);
+        (cal.window, cal.hold) = (32, 10);
+        let window = |w: usize| WindowCalibration {
+            window: w,
+            variance_scale: 0.0234,
+            signature_energy: 0.5 * w as f64,
+            healthy_sd: 0.1,
+            threshold: 4.0,
+            calibration_max: 3.0,
+            min_detectable_loss: 0.5,
+        };
+        cal.delivered = Some(DeliveredCalibration {
+            windows: vec![10, 50],
+            hold: 10,
+            actuators: vec![ActuatorDelivered {
+                name: "u1".into(),
+                bias: 0.0,
+                windows: vec![window(10), window(50)],
+                residual_mean_square: None,
+            }],
+        });
+        Decisions::new(&cal, 0.01, 2)
+    }
+
+    /// Rows 0..700: signature `sin(0.9 k)`; residual noise of RMS 0.03, plus noise of RMS 0.15
+    /// that the signature does not explain over rows 100..500 (a structure change lighting
+    /// it) and a 50% loss, `0.5 s`, over rows 200..400. The alarms that ended.
+    fn run(structural: bool, seed: u64) -> Vec<Alarm> {
+        let mut d = decisions();
+        d.set_structural(structural);
+        let mut state = 0x9e37_79b9_7f4a_7c15u64 ^ seed;
+        let mut normal = || {
+            // Sum of 12 uniforms (xorshift), less 6: near a standard normal.
+            (0..12)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    (state >> 11) as f64 / (1u64 << 53) as f64
+                })
+                .sum::<f64>()
+                - 6.0
+        };
+        let mut ended = Vec::new();
+        for k in 0..700usize {
+            let s = (0.9 * k as f64).sin();
+            let mut e = 0.03 * normal();
+            if (100..500).contains(&k) {
+                e += 0.15 * normal();
+            }
+            if (200..400).contains(&k) {
+                e += 0.5 * s;
+            }
+            d.push(k as f64 * 0.01, &[e], &[s]);
+            for c in d.changes() {
+                if let AlarmChange::Off { alarm, .. } = c {
+                    ended.push(*alarm);
+                }
+            }
+        }
+        ended
+    }
+
+    /// While a change is open the alarm is trimmed to the located loss and sized on it;
+    /// otherwise it runs over the whole lit stretch and its estimate is diluted.
+    #[test]
+    fn a_change_open_trims_an_alarm_to_its_located_loss() {
+        for seed in 1..=4 {
+            let whole = run(false, seed);
+            assert_eq!(whole.len(), 1, "{whole:?}");
+            let a = whole[0];
+            assert!(a.start < 1.3 && a.end.unwrap() > 4.9, "{a:?}");
+            assert!(a.delivered.unwrap() > 0.7, "{a:?}");
+            let trimmed = run(true, seed);
+            assert_eq!(trimmed.len(), 1, "{trimmed:?}");
+            let a = trimmed[0];
+            assert!((a.start - 2.0).abs() <= 0.1, "{a:?}");
+            assert!((a.end.unwrap() - 4.0).abs() <= 0.1, "{a:?}");
+            // Sampling spread of the estimate: 0.15 / sqrt(100) = 0.015.
+            assert!((a.delivered.unwrap() - 0.5).abs() <= 0.05, "{a:?}");
+        }
     }
 }

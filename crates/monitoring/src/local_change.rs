@@ -157,6 +157,11 @@ impl Verdict {
         self.hold == 0 || self.reported[i]
     }
 
+    /// Whether a `change` is open.
+    pub(crate) fn change_open(&self) -> bool {
+        self.alarm.is_some()
+    }
+
     /// `Some(true)` if a `change` came on at the last row, `Some(false)` if one ended.
     pub(crate) fn changed(&self) -> Option<bool> {
         self.changed
@@ -273,7 +278,13 @@ impl Verdict {
                 self.absorb(i, held.start, scale);
             } else {
                 self.reported[i] = true;
-                self.kept.push(held.on(i));
+                // From the alarm's start as it stands (a change may have trimmed it).
+                let start = est
+                    .get(i)
+                    .copied()
+                    .flatten()
+                    .map_or(held.start, |a| a.start);
+                self.kept.push(Held { start, ..held }.on(i));
             }
         }
         // Absorbed alarms judged again: one whose estimate came off 1 is an actuator's.

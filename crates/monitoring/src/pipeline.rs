@@ -138,6 +138,7 @@ impl Pipeline {
         ready: &[bool],
     ) {
         let dec = &mut self.decisions;
+        dec.set_structural(self.verdict.change_open());
         dec.push(t, e, s);
         let kept = match self.banks.as_mut() {
             None => dec.changes(),
