@@ -36,6 +36,15 @@ fn alarms(ev: &serde_json::Value) -> Vec<(String, f64, f64, f64)> {
 }
 
 /// Simulates a record at `scale` with `faults`, monitors it, and returns its events.
+/// How many sensor alarms the events list (none without banks).
+fn sensor_alarm_count(ev: &serde_json::Value) -> usize {
+    ev["sensors"].as_array().map_or(0, |s| {
+        s.iter()
+            .map(|x| x["alarms"].as_array().map_or(0, Vec::len))
+            .sum()
+    })
+}
+
 fn monitored(
     d: &Path,
     scale: f64,
@@ -365,11 +374,14 @@ fn drift_off_and_the_stream() {
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn a_local_change_is_a_structure_alarm_not_an_actuator_alarm() {
-    for outputs in ["a1,a4", "a2,a3"] {
+    // With four sensors the banks must not blame one for it either: the bank without a2
+    // was the quietest, below its threshold but 1.3-1.9 times its healthy RMS.
+    for outputs in ["a1,a4", "a2,a3", "a1,a2,a3,a4"] {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         common::truss_detector(d, outputs, &[], &ORDER_160);
-        for (k, member) in ["45:0.5", "45:0.7"].iter().enumerate() {
+        // Member 61, beside shaker 1, too (it was an alarm of shaker 1 of kind `other`).
+        for (k, member) in ["45:0.5", "45:0.7", "61:0.7"].iter().enumerate() {
             let seed = (9 + 14 * k).to_string();
             let csv = format!("damaged{k}.csv");
             fdi_ok(
@@ -381,6 +393,7 @@ fn a_local_change_is_a_structure_alarm_not_an_actuator_alarm() {
             let ev = common::monitor_events(d, "det.json", &csv);
             let what = format!("outputs {outputs}, member {member}");
             assert!(alarms(&ev).is_empty(), "{what}: {:?}", alarms(&ev));
+            assert_eq!(sensor_alarm_count(&ev), 0, "{what}: {}", ev["sensors"]);
             let structure = ev["structure"]["alarms"].as_array().unwrap();
             assert_eq!(structure.len(), 1, "{what}: {structure:?}");
             assert_eq!(structure[0]["kind"], "change", "{what}");
@@ -393,7 +406,8 @@ fn a_local_change_is_a_structure_alarm_not_an_actuator_alarm() {
     // 0.501; 29.63-41.17 s and 0.56 before the trimming); with the middle ones the damage
     // keeps the residual lit from 4.2 s on, and the longest window's estimate finds the loss
     // in it and its end (30.16-40.16 s, 0.50).
-    for outputs in ["a2,a3", "a1,a4"] {
+    // With four sensors: 30.01-40.03 s, 0.500, and no sensor named.
+    for outputs in ["a2,a3", "a1,a4", "a1,a2,a3,a4"] {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         common::truss_detector(d, outputs, &[], &ORDER_160);
@@ -422,6 +436,7 @@ fn a_local_change_is_a_structure_alarm_not_an_actuator_alarm() {
             "{outputs}: {found:?}"
         );
         assert!((g - 0.5).abs() <= 0.05, "{outputs}: {found:?}");
+        assert_eq!(sensor_alarm_count(&ev), 0, "{outputs}: {}", ev["sensors"]);
         let structure = ev["structure"]["alarms"].as_array().unwrap();
         assert_eq!(structure.len(), 1, "{outputs}: {structure:?}");
         assert_eq!(structure[0]["kind"], "change");

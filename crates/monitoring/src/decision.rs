@@ -15,16 +15,10 @@ use crate::calibration::Calibration;
 use crate::changes::{Alarm, AlarmChange};
 use crate::delivered::{Estimate, FractionChange, FractionTest};
 
+/// The interval sums of an alarm from its start.
 #[derive(Debug, Clone, Copy)]
-struct Open {
+struct Acc {
     start: f64,
-    peak: f64,
-    energy_on: bool,
-    energy_end: f64,
-    fraction_on: bool,
-    fraction_end: f64,
-    /// Samples since both tests went quiet.
-    quiet: usize,
     /// `(sum e s, sum s^2, sum e^2)` from the start to the last sample, and their count.
     sums: (f64, f64, f64),
     samples: usize,
@@ -33,9 +27,60 @@ struct Open {
     inner: (f64, f64, f64),
     inner_samples: usize,
     skip: usize,
-    /// While a structure change is open ([`Decisions::set_structural`]): the alarm as it
-    /// would end at the delivered-fraction test's last located end, with its estimate to
-    /// there (what lies after it lit by the energy test alone is the structure's).
+}
+
+impl Acc {
+    /// From `start`, the newest `n` samples of actuator `i`'s history (horizon `p`).
+    fn from_history(fraction: &FractionTest, i: usize, start: f64, n: usize, p: usize) -> Self {
+        let inner_samples = n.saturating_sub(p);
+        Self {
+            start,
+            sums: fraction.newest(i, n),
+            samples: n,
+            inner: fraction.newest(i, inner_samples),
+            inner_samples,
+            skip: p.saturating_sub(n),
+        }
+    }
+
+    fn push(&mut self, products: (f64, f64, f64)) {
+        self.sums = add(self.sums, products);
+        self.samples += 1;
+        if self.skip > 0 {
+            self.skip -= 1;
+        } else {
+            self.inner = add(self.inner, products);
+            self.inner_samples += 1;
+        }
+    }
+
+    /// The sums the estimate so far is taken over, and their count.
+    fn so_far(&self) -> ((f64, f64, f64), usize) {
+        if self.inner_samples > 0 {
+            (self.inner, self.inner_samples)
+        } else {
+            (self.sums, self.samples)
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Open {
+    acc: Acc,
+    /// While a structure change is open ([`Decisions::set_structural`]): the sums from the
+    /// delivered-fraction test's located start, where the energy test opened the alarm
+    /// earlier on a stretch the actuator's own estimate says it delivered its command.
+    located: Option<Acc>,
+    peak: f64,
+    energy_on: bool,
+    energy_end: f64,
+    fraction_on: bool,
+    fraction_end: f64,
+    /// Samples since both tests went quiet.
+    quiet: usize,
+    /// While a structure change is open: the alarm as it would end at the delivered-fraction
+    /// test's last located end, from the located start if any, with its estimate to there
+    /// (what lies around it, lit by the energy test alone, is the structure's).
     at_fraction_end: Option<Alarm>,
 }
 
@@ -61,7 +106,8 @@ fn with_estimate(mut alarm: Alarm, est: Option<Estimate>) -> Alarm {
 /// Actuator `i`'s alarm `open` ended at `end`, `after` samples before the last push, with the
 /// estimate over its interval (horizon `p`).
 fn ended(
-    open: &Open,
+    open: &Acc,
+    peak: f64,
     fraction: &FractionTest,
     i: usize,
     end: f64,
@@ -82,41 +128,45 @@ fn ended(
         (sub(open.sums, tail), open.samples - after)
     };
     with_estimate(
-        Alarm::new(open.start, Some(end), open.peak),
+        Alarm::new(open.start, Some(end), peak),
         fraction.interval(i, sums, len),
     )
 }
 
-/// Starts `open` again at the delivered-fraction test's located start `start`, `back` samples before
-/// the last push, if the stretch before it says the actuator delivered its command there
-/// (the estimate within [`crate::local_change::DELIVERED_TOL`] of 1 or its interval covering
-/// 1, the signature explaining under [`crate::changes::GAIN_EXPLAINED`]): that stretch was
-/// lit by the structure change ([`Decisions::set_structural`]).
-fn trim_start(
-    open: &mut Open,
+/// Whether an alarm's estimate says the actuator lost (or reversed) part of its command: off
+/// 1 by more than [`crate::local_change::DELIVERED_TOL`], its 95% interval excluding 1. A
+/// stretch of a few samples the test located inside a lit one (4% off 1 over 10 ms on the
+/// truss damaged beside shaker 1) is not trimmed to.
+fn is_loss(alarm: &Alarm) -> bool {
+    match (alarm.delivered, alarm.delivered_ci) {
+        (Some(g), Some([lo, hi])) => {
+            (g - 1.0).abs() > crate::local_change::DELIVERED_TOL && !(lo <= 1.0 && 1.0 <= hi)
+        }
+        _ => false,
+    }
+}
+
+/// The sums from the delivered-fraction test's located start `start`, `back` samples before
+/// the last push, if the stretch of `open` before it says the actuator delivered its command
+/// there (the estimate within [`crate::local_change::DELIVERED_TOL`] of 1 or its interval
+/// covering 1, the signature explaining under [`crate::changes::GAIN_EXPLAINED`]): that
+/// stretch was lit by the structure change ([`Decisions::set_structural`]).
+fn located(
+    open: &Acc,
     fraction: &FractionTest,
     i: usize,
     start: f64,
     back: usize,
     p: usize,
-) {
+) -> Option<Acc> {
     let n = back + 1;
     if n >= open.samples {
-        return;
+        return None;
     }
     let before = sub(open.sums, fraction.newest(i, n));
     let est = fraction.interval(i, before, open.samples - n);
-    let probe = with_estimate(Alarm::new(open.start, None, open.peak), est);
-    if !crate::local_change::unexplained(&probe) {
-        return;
-    }
-    let inner_samples = n.saturating_sub(p);
-    open.sums = fraction.newest(i, n);
-    open.samples = n;
-    open.inner = fraction.newest(i, inner_samples);
-    open.inner_samples = inner_samples;
-    open.skip = p.saturating_sub(n);
-    open.start = start;
+    let probe = with_estimate(Alarm::new(open.start, None, 0.0), est);
+    crate::local_change::unexplained(&probe).then(|| Acc::from_history(fraction, i, start, n, p))
 }
 
 /// The alarm decisions of every actuator, sample by sample.
@@ -160,7 +210,8 @@ impl Decisions {
         }
     }
 
-    /// Whether a structure alarm of kind `change` is open (method.md section 9): the residuals
+    /// Whether a structure alarm of kind `change` is open, or closed within its linger
+    /// (method.md section 9): the residuals
     /// are then lit by something no signature explains, and an alarm's stretches that the
     /// energy test alone holds, before the delivered-fraction test's located start (where
     /// the actuator's own estimate says it delivers its command) and after its located end,
@@ -245,23 +296,15 @@ impl Decisions {
                         (None, Some((tf, back))) => (tf, back),
                         (None, None) => unreachable!("one of them came on"),
                     };
-                    let n = back + 1;
-                    let sums = fraction.newest(i, n);
-                    let p = self.horizon;
-                    let inner_samples = n.saturating_sub(p);
                     self.open[i] = Some(Open {
-                        inner: fraction.newest(i, inner_samples),
-                        inner_samples,
-                        skip: p.saturating_sub(n),
-                        start,
+                        acc: Acc::from_history(fraction, i, start, back + 1, self.horizon),
+                        located: None,
                         peak: levels[i],
                         energy_on: energy_on.is_some(),
                         energy_end: f64::NEG_INFINITY,
                         fraction_on: fraction_start.is_some(),
                         fraction_end: f64::NEG_INFINITY,
                         quiet: 0,
-                        sums,
-                        samples: n,
                         at_fraction_end: None,
                     });
                     self.changes.push(AlarmChange::On {
@@ -272,13 +315,9 @@ impl Decisions {
                 }
                 Some(open) => {
                     let products = (e[i] * s[i], s[i] * s[i], e[i] * e[i]);
-                    open.sums = add(open.sums, products);
-                    open.samples += 1;
-                    if open.skip > 0 {
-                        open.skip -= 1;
-                    } else {
-                        open.inner = add(open.inner, products);
-                        open.inner_samples += 1;
+                    open.acc.push(products);
+                    if let Some(l) = open.located.as_mut() {
+                        l.push(products);
                     }
                     open.peak = open.peak.max(levels[i]);
                     if energy_on.is_some() {
@@ -286,11 +325,11 @@ impl Decisions {
                     }
                     if let Some((tf, back)) = fraction_start {
                         let first = !open.fraction_on && open.fraction_end == f64::NEG_INFINITY;
-                        if self.structural && first && tf > open.start {
-                            trim_start(open, fraction, i, tf, back, self.horizon);
+                        if self.structural && first && tf > open.acc.start {
+                            open.located = located(&open.acc, fraction, i, tf, back, self.horizon);
                         }
                         open.fraction_on = true;
-                        open.start = open.start.min(tf);
+                        open.acc.start = open.acc.start.min(tf);
                         open.at_fraction_end = None;
                     }
                     if let Some(end) = energy_off {
@@ -303,8 +342,9 @@ impl Decisions {
                         // Only an end inside the interval the sums hold.
                         let back = ((t - end) / dt).round().max(0.0) as usize;
                         open.at_fraction_end = None;
-                        if self.structural && end > open.start && back < open.samples {
-                            let at = ended(open, fraction, i, end, back, self.horizon);
+                        let from = open.located.as_ref().unwrap_or(&open.acc);
+                        if self.structural && end > from.start && back < from.samples {
+                            let at = ended(from, open.peak, fraction, i, end, back, self.horizon);
                             open.at_fraction_end = at.delivered.is_some().then_some(at);
                         }
                     }
@@ -328,15 +368,16 @@ impl Decisions {
                     } else {
                         open.energy_end.max(open.fraction_end)
                     }
-                    .max(open.start);
+                    .max(open.acc.start);
                     let after = ((t - end) / dt).round().max(0.0) as usize;
                     let alarm = match open.at_fraction_end {
-                        // A change open: the energy test's tail is the structure's.
-                        Some(at) if self.structural && fired => Alarm {
+                        // A change open: the energy test's tail is the structure's, where
+                        // the located stretch is a fault (else the lit whole is judged).
+                        Some(at) if self.structural && fired && is_loss(&at) => Alarm {
                             peak: open.peak,
                             ..at
                         },
-                        _ => ended(open, fraction, i, end, after, self.horizon),
+                        _ => ended(&open.acc, open.peak, fraction, i, end, after, self.horizon),
                     };
                     self.open[i] = None;
                     self.changes.push(AlarmChange::Off { actuator: i, alarm });
@@ -352,16 +393,9 @@ impl Decisions {
     pub(crate) fn restart(&mut self, i: usize, t: f64, back: usize) -> Option<f64> {
         let fraction = self.fraction.as_ref()?;
         let open = self.open[i].as_mut()?;
-        let n = back + 1;
-        let p = self.horizon;
-        let inner_samples = n.saturating_sub(p);
-        let start = (t - back as f64 * self.dt).max(open.start);
-        open.start = start;
-        open.sums = fraction.newest(i, n);
-        open.samples = n;
-        open.inner = fraction.newest(i, inner_samples);
-        open.inner_samples = inner_samples;
-        open.skip = p.saturating_sub(n);
+        let start = (t - back as f64 * self.dt).max(open.acc.start);
+        open.acc = Acc::from_history(fraction, i, start, back + 1, self.horizon);
+        open.located = None;
         Some(start)
     }
 
@@ -372,8 +406,8 @@ impl Decisions {
     pub(crate) fn split(&mut self, i: usize, t: f64, back: usize) -> Option<Alarm> {
         let fraction = self.fraction.as_ref()?;
         let open = self.open[i]?;
-        let end = (t - back as f64 * self.dt).max(open.start);
-        let alarm = ended(&open, fraction, i, end, back, self.horizon);
+        let end = (t - back as f64 * self.dt).max(open.acc.start);
+        let alarm = ended(&open.acc, open.peak, fraction, i, end, back, self.horizon);
         self.restart(i, t, back);
         Some(alarm)
     }
@@ -388,15 +422,18 @@ impl Decisions {
             .enumerate()
             .map(|(i, o)| {
                 o.map(|open| {
-                    let (sums, len) = if open.inner_samples > 0 {
-                        (open.inner, open.inner_samples)
-                    } else {
-                        (open.sums, open.samples)
+                    let so_far = |acc: &Acc| {
+                        let (sums, len) = acc.so_far();
+                        with_estimate(
+                            Alarm::new(acc.start, None, open.peak),
+                            fraction.interval(i, sums, len),
+                        )
                     };
-                    with_estimate(
-                        Alarm::new(open.start, None, open.peak),
-                        fraction.interval(i, sums, len),
-                    )
+                    // From the located start where what it holds is a loss.
+                    open.located
+                        .map(|l| so_far(&l))
+                        .filter(is_loss)
+                        .unwrap_or_else(|| so_far(&open.acc))
                 })
             })
             .collect()

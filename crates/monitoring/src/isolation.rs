@@ -127,7 +127,23 @@ pub struct Isolation {
     drop: usize,
     /// Per sensor, whether another check has it failed ([`Isolation::set_known`]).
     known: Vec<bool>,
+    /// Per bank and actuator, the healthy mean square of its residual.
+    healthy_ms: Vec<Vec<f64>>,
+    /// Per bank, the degrees of freedom of one window's mean square, summed over the
+    /// actuators, and that window, samples.
+    dof: Vec<(f64, usize)>,
+    /// Per bank, the exponential average (over [`LEVEL_WINDOWS`] windows, as the sensors'
+    /// reference levels) of its squared residuals, each over its healthy mean square and
+    /// averaged over the actuators; and the samples it has seen.
+    quiet: Vec<(f64, usize)>,
+    /// Per bank, the same summed (not averaged) since a residual was last lit anywhere
+    /// after all were quiet (the episode), and the samples summed.
+    episode: Vec<(f64, usize)>,
 }
+
+/// The one-sided level at which a bank whose residuals are quiet must also be at its
+/// healthy level for its sensor to be named ([`Isolation::at_healthy_level`]).
+pub const HEALTHY_LEVEL_P: f64 = 0.999;
 
 impl Isolation {
     /// The decisions over banks with these calibrations (one per sensor, in output order),
@@ -164,7 +180,41 @@ impl Isolation {
             window: w,
             drop: (horizon + 2 * w + hold).div_ceil(w),
             known: vec![false; q],
+            healthy_ms: banks
+                .iter()
+                .map(|c| c.actuators.iter().map(|a| a.healthy_rms.powi(2)).collect())
+                .collect(),
+            dof: banks
+                .iter()
+                .map(|c| (c.actuators.iter().map(|a| a.dof).sum(), c.window.max(1)))
+                .collect(),
+            quiet: vec![(0.0, 0); q],
+            episode: vec![(0.0, 0); q],
         }
+    }
+
+    /// Whether the bank without sensor `s` is at its healthy level, both since the episode
+    /// began (a change that came with it) and recently (about the last [`LEVEL_WINDOWS`]
+    /// windows: a change from before it, whose lit stretches dip): each mean square over the
+    /// healthy one within the [`HEALTHY_LEVEL_P`] quantile of `chi2(nu) / nu`, `nu` the
+    /// calibrated degrees of freedom of the samples it holds (the recent average's about
+    /// twice its time constant). A faulty sensor leaves the bank without it as healthy as
+    /// it was; a change of the structure (damage) lights that bank too, if less than the
+    /// threshold (on the damaged truss, 1.3-1.9 times its healthy RMS, against 0.9-1.1 for
+    /// the bank without a sensor at 70% gain), and names no sensor.
+    fn at_healthy_level(&self, s: usize) -> bool {
+        let (dof, window) = self.dof[s];
+        if dof <= 0.0 {
+            return true;
+        }
+        let healthy = |ms: f64, samples: f64| {
+            let nu = dof * samples / window as f64;
+            samples <= 0.0 || ms <= crate::stats::chi2_quantile(HEALTHY_LEVEL_P, nu) / nu
+        };
+        let (recent, n) = self.quiet[s];
+        let (sum, m) = self.episode[s];
+        let held = (n as f64).min(2.0 * LEVEL_WINDOWS * window as f64);
+        healthy(recent, held) && healthy(sum / m.max(1) as f64, m as f64)
     }
 
     /// The sensor alarm changes of the last push.
@@ -184,6 +234,11 @@ impl Isolation {
         self.known.copy_from_slice(known);
     }
 
+    /// Whether actuator `i`'s residual is lit in any bank after the last push.
+    pub fn lit_in_a_bank(&self, i: usize) -> bool {
+        self.banks.iter().any(|m| m.on()[i])
+    }
+
     /// Whether any sensor alarm is on.
     pub fn sensor_alarm_on(&self) -> bool {
         self.open.iter().any(Option::is_some)
@@ -201,9 +256,30 @@ impl Isolation {
         residuals: &[Vec<f64>],
     ) {
         self.changes.clear();
+        // An episode: from a residual lit anywhere (at the last push) until all are quiet.
+        let episode = self.any_full || self.bank_any.iter().any(|&x| x);
         for (b, e) in residuals.iter().enumerate() {
             if ready[b] {
                 self.banks[b].push(t, e);
+                let window = self.dof[b].1;
+                let (level, n) = &mut self.quiet[b];
+                let ms = &self.healthy_ms[b];
+                let v = e
+                    .iter()
+                    .zip(ms)
+                    .map(|(e, ms)| if *ms > 0.0 { e * e / ms } else { 0.0 })
+                    .sum::<f64>()
+                    / ms.len().max(1) as f64;
+                *n += 1;
+                let a = (1.0 / *n as f64).max(1.0 / (LEVEL_WINDOWS * window as f64));
+                *level += a * (v - *level);
+                let (sum, m) = &mut self.episode[b];
+                if episode {
+                    *sum += v;
+                    *m += 1;
+                } else {
+                    (*sum, *m) = (0.0, 0);
+                }
             }
         }
         let q = self.banks.len();
@@ -235,7 +311,10 @@ impl Isolation {
                 } else {
                     0
                 };
-                if self.pending[s] >= self.persistence {
+                // Checked once a window (a quantile each time), from the persistence on.
+                let due = self.pending[s] >= self.persistence
+                    && (self.pending[s] - self.persistence) % self.dof[s].1 == 0;
+                if due && self.at_healthy_level(s) {
                     let start = (0..q)
                         .filter(|&b| b != s)
                         .flat_map(|b| self.banks[b].open_alarms())
@@ -398,6 +477,16 @@ mod tests {
         bank_lit: impl Fn(usize) -> bool,
         y1: impl Fn(usize) -> f64,
     ) -> (Isolation, Vec<(usize, AlarmChange)>) {
+        run_with(lit, bank_lit, y1, 0.0)
+    }
+
+    /// [`run`], the residual of the banks that are not lit `quiet` over rows 100..200.
+    fn run_with(
+        lit: usize,
+        bank_lit: impl Fn(usize) -> bool,
+        y1: impl Fn(usize) -> f64,
+        quiet: f64,
+    ) -> (Isolation, Vec<(usize, AlarmChange)>) {
         let cal = bank();
         let mut iso = Isolation::new(&[&cal, &cal, &cal], 4, 10);
         let mut kept = Vec::new();
@@ -410,7 +499,11 @@ mod tests {
             let residuals: Vec<Vec<f64>> = (0..3)
                 .map(|b| {
                     let mut e = vec![0.0; 2];
-                    e[lit] = if on && bank_lit(b) { 2.0 } else { 0.0 };
+                    e[lit] = match (on, bank_lit(b)) {
+                        (true, true) => 2.0,
+                        (true, false) => quiet,
+                        _ => 0.0,
+                    };
                     e
                 })
                 .collect();
@@ -469,6 +562,20 @@ mod tests {
         // Named after SENSOR_PERSISTENCE windows of the pattern; its start is the lit banks'.
         assert!((alarms[1][0].start - 1.0).abs() < 0.05, "{alarms:?}");
         assert!(alarms[1][0].end.is_some());
+    }
+
+    /// The bank without sensor 1 below its threshold (RMS 0.5) but 2.5 times its healthy RMS
+    /// (0.1), as a change of the structure leaves it: no sensor named, and the unconfirmed
+    /// actuator alarm dropped; at half its healthy RMS, sensor 1 named.
+    #[test]
+    fn a_quiet_bank_above_its_healthy_level_names_no_sensor() {
+        for (quiet, named) in [(0.25, 0), (0.05, 1)] {
+            let (iso, kept) = run_with(0, |b| b != 1, |k| (0.4 * k as f64).sin(), quiet);
+            assert!(kept.is_empty(), "{kept:?}");
+            let alarms = iso.sensor_alarms();
+            assert_eq!(alarms[1].len(), named, "{quiet}: {alarms:?}");
+            assert!(alarms[0].is_empty() && alarms[2].is_empty(), "{alarms:?}");
+        }
     }
 
     #[test]

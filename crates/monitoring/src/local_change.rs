@@ -102,6 +102,8 @@ pub(crate) struct Verdict {
     reported: Vec<bool>,
     absorbed: Vec<bool>,
     alarm: Option<StructureAlarm>,
+    /// The sample the last `change` was closed.
+    closed_at: Option<u64>,
     alarms: Vec<StructureAlarm>,
     kept: Vec<AlarmChange>,
     changed: Option<bool>,
@@ -127,6 +129,7 @@ impl Verdict {
             reported: vec![false; r],
             absorbed: vec![false; r],
             alarm: None,
+            closed_at: None,
             alarms: Vec::new(),
             kept: Vec::with_capacity(2 * r),
             changed: None,
@@ -157,9 +160,13 @@ impl Verdict {
         self.hold == 0 || self.reported[i]
     }
 
-    /// Whether a `change` is open.
-    pub(crate) fn change_open(&self) -> bool {
+    /// Whether a `change` is open or closed within the last `linger` samples (a local
+    /// change does not heal: the residuals it lit may light again).
+    pub(crate) fn change_recent(&self) -> bool {
         self.alarm.is_some()
+            || self
+                .closed_at
+                .is_some_and(|c| self.sample.saturating_sub(c) <= self.linger)
     }
 
     /// `Some(true)` if a `change` came on at the last row, `Some(false)` if one ended.
@@ -176,6 +183,14 @@ impl Verdict {
 
     fn absorb(&mut self, i: usize, start: f64, scale: f64) {
         self.absorbed[i] = true;
+        // Within the linger of the last one, the same change goes on (it does not heal).
+        if self.alarm.is_none() && self.change_recent() {
+            if let Some(mut last) = self.alarms.pop() {
+                last.end = None;
+                self.alarm = Some(last);
+                self.changed = Some(true);
+            }
+        }
         match self.alarm.as_mut() {
             Some(a) => a.start = a.start.min(start),
             None => {
@@ -341,6 +356,7 @@ impl Verdict {
             && now - self.last_absorbed >= self.linger;
         if self.alarm.is_some() && quiet {
             if let Some(mut a) = self.alarm.take() {
+                self.closed_at = Some(now);
                 a.end = Some(self.open_end.take().unwrap_or(t));
                 self.alarms.push(a);
                 self.changed = Some(false);

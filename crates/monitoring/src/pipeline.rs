@@ -32,6 +32,8 @@ pub(crate) struct Pipeline {
     kept: Vec<AlarmChange>,
     /// The structure verdict of kind `change` (none held or absorbed unless switched on).
     verdict: Verdict,
+    /// Per actuator, whether a sensor bank has its residual lit (after the last push).
+    bank_lit: Vec<bool>,
     /// The frequency scale the detectors run at (1 without tracking).
     scale: f64,
 }
@@ -62,6 +64,7 @@ impl Pipeline {
             finished: vec![Vec::new(); r],
             kept: Vec::with_capacity(2 * r),
             verdict: Verdict::new(r, 0, 0, det.dt),
+            bank_lit: vec![false; r],
             scale: 1.0,
         }
     }
@@ -138,7 +141,7 @@ impl Pipeline {
         ready: &[bool],
     ) {
         let dec = &mut self.decisions;
-        dec.set_structural(self.verdict.change_open());
+        dec.set_structural(self.verdict.change_recent());
         dec.push(t, e, s);
         let kept = match self.banks.as_mut() {
             None => dec.changes(),
@@ -150,6 +153,9 @@ impl Pipeline {
                     isolation.set_known(h.on());
                 }
                 isolation.push(t, y, full_on, ready, bank_e);
+                for (i, lit) in self.bank_lit.iter_mut().enumerate() {
+                    *lit = isolation.lit_in_a_bank(i);
+                }
                 isolation.filter(dec.changes(), t, dec.levels())
             }
         };
@@ -158,11 +164,16 @@ impl Pipeline {
             None => kept,
         };
         let dec = &*dec;
+        // With sensor banks an actuator counts as lit where any bank has its residual lit:
+        // a change of the structure lights each actuator in some bank (on the damaged truss
+        // with four sensors, shaker 1 only in the bank without a4), a fault of one actuator
+        // lights no other actuator's residual in any of them.
+        let bank_lit = &self.bank_lit;
         let kept = self.verdict.filter(
             t,
             self.scale,
             kept,
-            |i| dec.on(i),
+            |i| dec.on(i) || bank_lit.get(i).copied().unwrap_or(false),
             || dec.open_alarms(),
             |i| dec.current(i),
         );
