@@ -100,9 +100,88 @@ pub fn leading_svd(a: MatRef<'_, f64>, k: usize, opts: &LeadingOptions) -> Optio
     })
 }
 
+/// The largest smaller side for which [`gram_svd`] is taken over [`leading_svd`]: the Gram
+/// matrix's eigendecomposition costs about `9 small^3` flops (0.8 s at 2000 on 2 cores,
+/// where the randomized sketch of 800 columns took 3 s), the sketch's products grow with
+/// `m n l` alone.
+pub const GRAM_MAX_SIDE: usize = 3000;
+
+/// The leading `l` singular triplets of `a` from the eigendecomposition of its Gram matrix
+/// on the smaller side (`A A'` when `m <= n`, else `A' A`), deterministic and exact to
+/// rounding of the squares: the singular values are `sqrt(lambda)`, to about `1e-16 s_1^2 /
+/// s_j` (on a 2000 x 2000 matrix of `s_600 / s_1 = 7e-3`, within `1e-13` of the full SVD's),
+/// and the other side's vectors `A' u / s` (or `A v / s`). Those beyond where `lambda` is
+/// not above the rounding of `s_1^2` (`1e-14 s_1^2`) carry no vector (their singular value
+/// is kept, 0 where `lambda <= 0`): fewer than `l` columns then. `None` when the
+/// eigendecomposition does not converge.
+pub fn gram_svd(a: MatRef<'_, f64>, l: usize) -> Option<LeadingSvd> {
+    let (m, n) = (a.nrows(), a.ncols());
+    let wide = m <= n;
+    let g = if wide {
+        a * a.transpose()
+    } else {
+        a.transpose() * a
+    };
+    let eig = g.self_adjoint_eigen(faer::Side::Lower).ok()?;
+    let dim = g.nrows();
+    // faer's eigenvalues are ascending.
+    let lambda: Vec<f64> = (0..dim).map(|j| eig.S()[dim - 1 - j]).collect();
+    let s: Vec<f64> = lambda.iter().take(l).map(|&x| x.max(0.0).sqrt()).collect();
+    let floor = 1e-14 * lambda.first().copied().unwrap_or(0.0);
+    let resolved = lambda.iter().take(l).take_while(|&&x| x > floor).count();
+    let near = Mat::from_fn(dim, resolved, |i, j| eig.U()[(i, dim - 1 - j)]);
+    let mut far = if wide {
+        a.transpose() * &near
+    } else {
+        a * &near
+    };
+    for j in 0..resolved {
+        let inv = 1.0 / s[j];
+        for i in 0..far.nrows() {
+            far[(i, j)] *= inv;
+        }
+    }
+    let (u, v) = if wide { (near, far) } else { (far, near) };
+    Some(LeadingSvd { u, s, v })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The Gram path against the full SVD, on both shapes: values to rounding, and the
+    /// triplets reproduce the matrix's action (`A v_j = s_j u_j`, orthonormal columns).
+    #[test]
+    fn the_gram_triplets_match_the_full_svd() {
+        for (m, n) in [(700, 650), (640, 720)] {
+            let s: Vec<f64> = (0..640).map(|j| 0.98f64.powi(j)).collect();
+            let a = known(m, n, &s, 5);
+            let got = gram_svd(a.as_ref(), 200).unwrap();
+            assert_eq!(got.s.len(), 200);
+            assert_eq!(got.u.ncols(), 200);
+            for (j, (g, w)) in got.s.iter().zip(&s).enumerate() {
+                let rel = (g - w).abs() / w;
+                assert!(rel < 1e-11, "{m}x{n} s_{j}: {g} for {w}");
+            }
+            let av = &a * &got.v;
+            let mut worst: f64 = 0.0;
+            for (j, sj) in got.s.iter().enumerate() {
+                for i in 0..m {
+                    worst = worst.max((av[(i, j)] - sj * got.u[(i, j)]).abs());
+                }
+            }
+            assert!(worst < 1e-10, "{m}x{n}: A v - s u = {worst:e}");
+            let utu = got.u.transpose() * &got.u;
+            let vtv = got.v.transpose() * &got.v;
+            for i in 0..200 {
+                for j in 0..200 {
+                    let want = if i == j { 1.0 } else { 0.0 };
+                    assert!((utu[(i, j)] - want).abs() < 1e-9, "{m}x{n} U'U ({i}, {j})");
+                    assert!((vtv[(i, j)] - want).abs() < 1e-9, "{m}x{n} V'V ({i}, {j})");
+                }
+            }
+        }
+    }
 
     /// A matrix of known singular values: `U diag(s) V'` with random orthonormal factors.
     fn known(m: usize, n: usize, s: &[f64], seed: u64) -> Mat<f64> {

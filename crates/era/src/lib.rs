@@ -375,7 +375,17 @@ impl Factored {
             // A few hundred states of a Hankel matrix thousands square: its leading triplets
             // alone ([`leading`]; 2000 x 2000 for 400 states: 15 s -> about 2 s).
             Some(k) if leading::pays(h0.nrows(), h0.ncols(), k, &opts) => {
-                let l = leading::leading_svd(h0.as_ref(), k, &opts).ok_or_else(no_svd)?;
+                // Up to a few thousand on the smaller side, the Gram matrix's eigenvectors
+                // (exact to rounding, 2.3 times faster at 2000 x 2000 for 400 states);
+                // beyond, the randomized sketch.
+                let small = h0.nrows().min(h0.ncols());
+                let l = if small <= leading::GRAM_MAX_SIDE {
+                    let cols = leading::sketch_columns(k, small, &opts);
+                    leading::gram_svd(h0.as_ref(), cols)
+                } else {
+                    leading::leading_svd(h0.as_ref(), k, &opts)
+                }
+                .ok_or_else(no_svd)?;
                 (l.u, l.s, l.v)
             }
             _ => {
@@ -388,7 +398,11 @@ impl Factored {
             return Err(EraError::ZeroHankel);
         }
         let nonzero = s.iter().take_while(|&&v| v > 0.0).count();
-        let keep = max_order.map_or(nonzero, |n| n.min(nonzero));
+        // (At most the vectors there are: the Gram path has none past its resolution.)
+        let keep = max_order
+            .map_or(nonzero, |n| n.min(nonzero))
+            .min(u.ncols())
+            .min(v.ncols());
         let (u, v) = (u.subcols(0, keep), v.subcols(0, keep));
         let h1 = hankel(markov, alpha, beta, 1);
         let core = u.transpose() * &h1 * v;
