@@ -59,7 +59,7 @@ fn stages(c: &mut Criterion) {
     let n = id.model.n() as f64;
     let sweep_orders = sysid::order_sweep(400.min(small as usize));
     // The Hankel factorization keeps the sweep's orders (and the model's), from the leading
-    // triplets of a sketch when that pays (`era::leading`).
+    // triplets of its Gram matrix or of a sketch when that pays (`era::leading`).
     let lead = era::leading::LeadingOptions::default();
     let keep = (sysid::MAX_DEFAULT_ORDER as f64).max(n).min(small);
     let sk = era::leading::sketch_columns(keep as usize, small as usize, &lead) as f64;
@@ -80,7 +80,20 @@ fn stages(c: &mut Criterion) {
             "prediction errors: 2 N m q".to_string(),
             2.0 * n_samples * m * q,
         ),
-        if era::leading::pays(rows as usize, cols as usize, keep as usize, &lead) {
+        if era::leading::pays(rows as usize, cols as usize, keep as usize, &lead)
+            && small as usize <= era::leading::GRAM_MAX_SIDE
+        {
+            (
+                "era factor",
+                format!(
+                    "leading {sk} of {rows} x {cols} from its Gram matrix: 2 M N^2 to form it, 9 N^3 to decompose, 2 M N k for the other side's vectors, U' H(1) V"
+                ),
+                2.0 * big * small * small
+                    + 9.0 * small.powi(3)
+                    + 2.0 * big * small * sk
+                    + 2.0 * keep * rows * cols,
+            )
+        } else if era::leading::pays(rows as usize, cols as usize, keep as usize, &lead) {
             (
                 "era factor",
                 format!(
