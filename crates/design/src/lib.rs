@@ -699,7 +699,7 @@ fn held_out_scale(
         .map(|h| (h.outputs.as_slice(), h.inputs.as_slice()))
         .collect();
     // Every grid point: the energy is not unimodal in the scale away from the model's.
-    let s = monitoring::drift::estimate_scale(&grid, opts.reach(), &weight, &records, None)
+    let s = monitoring::drift::estimate_scale(&grid, opts.reach(), &weight, &records, None, None)
         .map_err(|e| e.to_string())?;
     Ok((s, measure))
 }

@@ -206,6 +206,60 @@ fn two_sensors_at_150_hz_and_noise_follow_drifts_less_closely() {
     );
 }
 
+/// A gain fault inside the first search's rows (shaker 1 at 50% over 1-3 s of its 4 s) does
+/// not pull it: each residual is taken off its signature block by block (unprojected, the
+/// search landed 0.27% off on the undrifted record and raised `drift` and `change` alarms).
+/// The scale within 0.001 of the truth on both structures, no `change`, and the later 50%
+/// loss of shaker 2 one alarm, sized. (The fault inside the search itself is not decided.)
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn a_fault_inside_the_first_search_does_not_pull_it() {
+    for outputs in ["a1,a4", "a1,a2,a3,a4"] {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        common::truss_detector(d, outputs, &[], &ORDER_160);
+        for truth in [1.0, 0.99] {
+            let fs = truth.to_string();
+            fdi_ok(
+                &[
+                    "simulate",
+                    "truss",
+                    "--seed",
+                    "41",
+                    "--frequency-scale",
+                    &fs,
+                    "--fault",
+                    "u1:1-3:0.5",
+                    "--fault",
+                    "u2:20-25:0.5",
+                    "--out",
+                    "early.csv",
+                ],
+                d,
+            );
+            let ev = common::monitor_events(d, "det.json", "early.csv");
+            let what = format!("{outputs} at {truth}");
+            let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
+            assert!((s - truth).abs() <= 1e-3, "{what}: scale {s}");
+            let kinds: Vec<&str> = ev["structure"]["alarms"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter_map(|a| a["kind"].as_str())
+                .collect();
+            assert!(!kinds.contains(&"change"), "{what}: {kinds:?}");
+            let found: Vec<_> = alarms(&ev).into_iter().filter(|a| a.0 == "u2").collect();
+            assert_eq!(found.len(), 1, "{what}: {found:?}");
+            let (_, start, end, g) = found[0].clone();
+            assert!(
+                (start - 20.0).abs() <= 0.5 && (end - 25.0).abs() <= 1.0,
+                "{what}"
+            );
+            assert!((g - 0.5).abs() <= 0.05, "{what}: {g}");
+        }
+    }
+}
+
 /// Shaker 1 losing force slowly (1 -> 0.6 over 20-40 s, in steps of 4 s) on a drifted truss:
 /// the alarm comes and the scale does not follow the loss.
 #[test]

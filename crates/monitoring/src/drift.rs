@@ -832,12 +832,19 @@ pub type Channels<'a> = (&'a [&'a [f64]], &'a [&'a [f64]]);
 /// `1e-6` or after eight. `weight` is per actuator (the tracker's `1 / healthy_rms^2`);
 /// `scan_above` as in [`search`]. What the monitor's first search runs on its buffered rows,
 /// and design on its held-out records.
+///
+/// With `blocks`, each actuator's residual is taken in blocks of that many samples less its
+/// projection on the actuator's signature there ([`projected`]): what a gain fault adds
+/// (`(1 - g) s`, `g` constant over a block) is not counted, so that a fault within the
+/// monitor's first rows does not pull the search (on the truss, a 50% loss over 1-3 s of a
+/// 4 s search moved it by 0.27% unprojected).
 pub fn estimate_scale(
     grid: &Grid,
     jmax: i64,
     weight: &[f64],
     records: &[Channels<'_>],
     scan_above: Option<f64>,
+    blocks: Option<usize>,
 ) -> Result<f64, GridError> {
     let residuals = |j: i64, outs: &[&[f64]], ins: &[&[f64]]| {
         let point = grid.point(j, false)?;
@@ -846,15 +853,36 @@ pub fn estimate_scale(
             message: e.to_string(),
         })
     };
+    let signatures = |j: i64, ins: &[&[f64]]| {
+        let point = grid.point(j, false)?;
+        imatrix::signatures(&point.full, ins).map_err(|e| GridError::Synthesis {
+            scale: grid.scale(j),
+            message: e.to_string(),
+        })
+    };
     let energy = |j: i64| -> Result<f64, GridError> {
         let mut total = 0.0;
         for (outs, ins) in records {
             let e = residuals(j, outs, ins)?;
-            total += e
-                .iter()
-                .zip(weight)
-                .map(|(e, w)| w * e.iter().map(|v| v * v).sum::<f64>())
-                .sum::<f64>();
+            total += match blocks {
+                None => e
+                    .iter()
+                    .zip(weight)
+                    .map(|(e, w)| w * e.iter().map(|v| v * v).sum::<f64>())
+                    .sum::<f64>(),
+                Some(b) => {
+                    let sig = signatures(j, ins)?;
+                    e.iter()
+                        .zip(&sig)
+                        .zip(weight)
+                        .map(|((e, s), w)| {
+                            let mut sum = 0.0;
+                            projected(e, s, b, |_, v| sum += v * v);
+                            w * sum
+                        })
+                        .sum::<f64>()
+                }
+            };
         }
         Ok(total)
     };
@@ -884,12 +912,29 @@ pub fn estimate_scale(
         for (outs, ins) in records {
             let lo = residuals(j, outs, ins)?;
             let hi = residuals(j + 1, outs, ins)?;
-            for ((l, u), wt) in lo.iter().zip(&hi).zip(weight) {
-                for (a, b) in l.iter().zip(u) {
-                    let d = (b - a) / h;
-                    let e = a + w * (b - a);
-                    ed += wt * e * d;
-                    dd += wt * d * d;
+            let sig = match blocks {
+                Some(_) => Some(signatures(j, ins)?),
+                None => None,
+            };
+            for (i, ((l, u), wt)) in lo.iter().zip(&hi).zip(weight).enumerate() {
+                let d: Vec<f64> = l.iter().zip(u).map(|(a, b)| (b - a) / h).collect();
+                let e: Vec<f64> = l.iter().zip(u).map(|(a, b)| a + w * (b - a)).collect();
+                match (blocks, sig.as_ref()) {
+                    (Some(b), Some(sig)) => {
+                        // Both projected off the signature, block by block.
+                        let mut pe = Vec::with_capacity(e.len());
+                        projected(&e, &sig[i], b, |_, v| pe.push(v));
+                        projected(&d, &sig[i], b, |k, v| {
+                            ed += wt * pe[k] * v;
+                            dd += wt * v * v;
+                        });
+                    }
+                    _ => {
+                        for (e, d) in e.iter().zip(&d) {
+                            ed += wt * e * d;
+                            dd += wt * d * d;
+                        }
+                    }
                 }
             }
         }
@@ -907,9 +952,45 @@ pub fn estimate_scale(
     Ok(scale)
 }
 
+/// `x` less its least-squares projection on `s` within each block of `block` samples (the
+/// last block shorter), each value passed to `out` with its index.
+pub fn projected(x: &[f64], s: &[f64], block: usize, mut out: impl FnMut(usize, f64)) {
+    let block = block.max(1);
+    for (b, (xb, sb)) in x.chunks(block).zip(s.chunks(block)).enumerate() {
+        let (xs, ss) = xb
+            .iter()
+            .zip(sb)
+            .fold((0.0, 0.0), |(xs, ss), (x, s)| (xs + x * s, ss + s * s));
+        let c = if ss > 0.0 { xs / ss } else { 0.0 };
+        for (k, (x, s)) in xb.iter().zip(sb).enumerate() {
+            out(b * block + k, x - c * s);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_blocks_signature_component_is_projected_off() {
+        // x = 0.5 s + r on the first block, r alone on the second; r orthogonal to s there.
+        let s = [1.0, -1.0, 2.0, 0.0, 1.0, 1.0];
+        let r = [1.0, 1.0, 0.0, 3.0, 1.0, -1.0];
+        let x: Vec<f64> = (0..6)
+            .map(|k| if k < 3 { 0.5 * s[k] + r[k] } else { r[k] })
+            .collect();
+        let mut got = [0.0; 6];
+        projected(&x, &s, 3, |k, v| got[k] = v);
+        for k in 0..6 {
+            assert!(
+                (got[k] - r[k]).abs() < 1e-12,
+                "{k}: {} for {}",
+                got[k],
+                r[k]
+            );
+        }
+    }
 
     #[test]
     fn the_search_finds_a_parabolas_vertex_far_from_the_start() {

@@ -236,6 +236,13 @@ pub struct Step<'a> {
     pub local_change: Option<bool>,
 }
 
+/// Blocks of the first search's rows whose residuals are taken off the signatures
+/// ([`drift::estimate_scale`]), and the fewest samples in one for that (the Section III
+/// system's 40-row search, in blocks of 20, landed at 1.0189 for a record at 1.02; it is
+/// searched unprojected).
+const FIRST_SEARCH_BLOCKS: usize = 16;
+const MIN_BLOCK: usize = 100;
+
 /// The drift tracking of a [`Monitor`] ([`crate::drift`]).
 #[derive(Debug, Clone)]
 struct Tracking {
@@ -642,12 +649,18 @@ impl Monitor {
             .first()
             .map_or(0, |y| y.len().saturating_sub(self.horizon));
         let scan_above = drift::SCAN_ABOVE_HEALTHY * (weight.len() * rows) as f64;
+        // Each actuator's residual off its signature in 16 blocks, so that a gain fault
+        // within these rows does not pull the search; only where each block holds enough
+        // samples for the signature to take little of the scale's evidence with it.
+        let block = rows / FIRST_SEARCH_BLOCKS;
+        let block = (block >= MIN_BLOCK).then_some(block);
         let scale = drift::estimate_scale(
             &tr.grid,
             tr.jmax,
             &weight,
             &[(&outs, &ins)],
             Some(scan_above),
+            block,
         )
         .map_err(|e| MonitorError::Drift(e.to_string()))?;
         tr.tracker.set_acquired(t, scale);
