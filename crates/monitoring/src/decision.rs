@@ -133,15 +133,12 @@ fn ended(
     )
 }
 
-/// Whether an alarm's estimate says the actuator lost (or reversed) part of its command: off
-/// 1 by more than [`crate::local_change::DELIVERED_TOL`], its 95% interval excluding 1. A
-/// stretch of a few samples the test located inside a lit one (4% off 1 over 10 ms on the
-/// truss damaged beside shaker 1) is not trimmed to.
+/// Whether an alarm's estimate says the actuator lost (or reversed) part of its command
+/// ([`crate::local_change::is_loss`]). A stretch of a few samples the test located inside a
+/// lit one (4% off 1 over 10 ms on the truss damaged beside shaker 1) is not trimmed to.
 fn is_loss(alarm: &Alarm) -> bool {
     match (alarm.delivered, alarm.delivered_ci) {
-        (Some(g), Some([lo, hi])) => {
-            (g - 1.0).abs() > crate::local_change::DELIVERED_TOL && !(lo <= 1.0 && 1.0 <= hi)
-        }
+        (Some(g), Some(ci)) => crate::local_change::is_loss(g, ci),
         _ => false,
     }
 }
@@ -211,12 +208,12 @@ impl Decisions {
     }
 
     /// Whether a structure alarm of kind `change` is open, or closed within its linger
-    /// (method.md section 9): the residuals
-    /// are then lit by something no signature explains, and an alarm's stretches that the
-    /// energy test alone holds, before the delivered-fraction test's located start (where
-    /// the actuator's own estimate says it delivers its command) and after its located end,
-    /// are the structure's, not the actuator's fault: the alarm is trimmed to the located
-    /// interval, and its estimate taken over that.
+    /// (method.md section 9): the residuals are then lit by something no signature
+    /// explains, and an alarm's stretches that the energy test alone holds, before the
+    /// delivered-fraction test's located start (where the actuator's own estimate says it
+    /// delivers its command) and after its located end, are the structure's, not the
+    /// actuator's fault: the alarm is trimmed to the located interval, and its estimate
+    /// taken over that.
     pub(crate) fn set_structural(&mut self, on: bool) {
         self.structural = on;
     }
@@ -445,8 +442,9 @@ mod tests {
     use super::*;
     use crate::delivered::{ActuatorDelivered, DeliveredCalibration, WindowCalibration};
 
-    /// One actuator at 0.01 s: energy threshold 0.1 on the RMS over 32 samples, delivered-fraction
-    /// windows of 10 and 50 samples at `|z| >= 4` for a residual of variance 0.0234 per sample.
+    /// One actuator at 0.01 s: energy threshold 0.1 on the RMS over 32 samples,
+    /// delivered-fraction windows of 10 and 50 samples at `|z| >= 4` for a residual of
+    /// variance 0.0234 per sample.
     fn decisions() -> Decisions {
         let mut cal = Calibration::for_tests(1, 0.03, 0.1, 0.08);
         (cal.window, cal.hold) = (32, 10);

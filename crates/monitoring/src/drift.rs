@@ -917,11 +917,13 @@ pub fn estimate_scale(
                 None => None,
             };
             for (i, ((l, u), wt)) in lo.iter().zip(&hi).zip(weight).enumerate() {
-                let d: Vec<f64> = l.iter().zip(u).map(|(a, b)| (b - a) / h).collect();
-                let e: Vec<f64> = l.iter().zip(u).map(|(a, b)| a + w * (b - a)).collect();
+                let slope = |(a, b): (&f64, &f64)| (b - a) / h;
+                let at = |(a, b): (&f64, &f64)| a + w * (b - a);
                 match (blocks, sig.as_ref()) {
                     (Some(b), Some(sig)) => {
                         // Both projected off the signature, block by block.
+                        let d: Vec<f64> = l.iter().zip(u).map(slope).collect();
+                        let e: Vec<f64> = l.iter().zip(u).map(at).collect();
                         let mut pe = Vec::with_capacity(e.len());
                         projected(&e, &sig[i], b, |_, v| pe.push(v));
                         projected(&d, &sig[i], b, |k, v| {
@@ -930,7 +932,8 @@ pub fn estimate_scale(
                         });
                     }
                     _ => {
-                        for (e, d) in e.iter().zip(&d) {
+                        for ab in l.iter().zip(u) {
+                            let (e, d) = (at(ab), slope(ab));
                             ed += wt * e * d;
                             dd += wt * d * d;
                         }

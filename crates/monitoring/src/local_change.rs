@@ -54,8 +54,14 @@ pub fn unexplained(alarm: &Alarm) -> bool {
 /// excluding 1. What releases an absorbed alarm inside a long lit stretch, whose estimate
 /// over the whole stretch a late loss hardly moves.
 pub fn window_loss(est: &Estimate) -> bool {
-    let [lo, hi] = est.ci;
-    (est.delivered - 1.0).abs() > DELIVERED_TOL && !(lo <= 1.0 && 1.0 <= hi)
+    is_loss(est.delivered, est.ci)
+}
+
+/// Whether a delivered fraction `g` with 95% interval `[lo, hi]` says the actuator lost (or
+/// reversed) part of its command: off 1 by more than [`DELIVERED_TOL`], the interval
+/// excluding 1.
+pub fn is_loss(g: f64, [lo, hi]: [f64; 2]) -> bool {
+    (g - 1.0).abs() > DELIVERED_TOL && !(lo <= 1.0 && 1.0 <= hi)
 }
 
 /// An actuator alarm held before it is reported or absorbed.
