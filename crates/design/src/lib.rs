@@ -700,7 +700,8 @@ fn held_out_scale(
         .collect();
     // Every grid point: the energy is not unimodal in the scale away from the model's.
     let s = monitoring::drift::estimate_scale(&grid, opts.reach(), &weight, &records, None, None)
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| e.to_string())?
+        .scale;
     Ok((s, measure))
 }
 
@@ -1255,6 +1256,23 @@ fn design_about(
     // records' structure 2% stiffer than the detector's lit both residuals at the tracked
     // scale (the interpolation between grid points), a `change` on a healthy run.
     let detector_model = identified.model.clone();
+    // The bound on the time to detect a total failure, from the structure's first mode; the
+    // delivered-fraction test gets windows up to it (a slow structure needs long ones).
+    let first_hz = identified
+        .physical_modes
+        .first()
+        .map(|m| m.frequency_hz)
+        .or_else(|| identified.modes.first().map(|m| m.frequency_hz));
+    let max_detection_time = params
+        .max_detection_time
+        .unwrap_or_else(|| monitoring::sensitivity::default_max_detection_time(first_hz));
+    let calibration = CalibrationParams {
+        longest_window: params
+            .calibration
+            .longest_window
+            .or(Some(max_detection_time)),
+        ..params.calibration.clone()
+    };
     let built = usecases::detector::build(
         &detector_model,
         &healthy,
@@ -1267,7 +1285,7 @@ fn design_about(
                 ..Default::default()
             },
             sensor_banks: params.sensor_banks,
-            calibration: params.calibration.clone(),
+            calibration,
             min_contrast: params.min_contrast,
             strict: false,
             operating_point: match op {
@@ -1315,14 +1333,6 @@ fn design_about(
             (c, sens)
         }
     };
-    let first_hz = identified
-        .physical_modes
-        .first()
-        .map(|m| m.frequency_hz)
-        .or_else(|| identified.modes.first().map(|m| m.frequency_hz));
-    let max_detection_time = params
-        .max_detection_time
-        .unwrap_or_else(|| monitoring::sensitivity::default_max_detection_time(first_hz));
     if let Some(sens) = &sensitivity {
         if let Some(worst) = sens
             .iter()

@@ -191,6 +191,24 @@ fn span(alarm: &Value) -> (f64, f64) {
     )
 }
 
+/// The one alarm of `a`: over `from..to` within `tol` (start, end) seconds, of `kind`.
+fn one_alarm<'a>(a: &'a [Value], (from, to): (f64, f64), tol: (f64, f64), kind: &str) -> &'a Value {
+    assert_eq!(a.len(), 1, "{a:?}");
+    let (start, end) = span(&a[0]);
+    assert!(
+        (start - from).abs() <= tol.0 && (end - to).abs() <= tol.1,
+        "{a:?}"
+    );
+    assert_eq!(a[0]["kind"], kind, "{a:?}");
+    &a[0]
+}
+
+/// An alarm's `delivered_ci`.
+fn delivered_ci(alarm: &Value) -> [f64; 2] {
+    let ci = &alarm["delivered_ci"];
+    [ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap()]
+}
+
 /// A shake-table record of `fixtures/shake-table-3story`.
 fn table(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -708,19 +726,138 @@ fn shake_table_design_at_the_defaults() {
     );
     assert_eq!(a[0]["kind"], "gain", "{a:?}");
     let a = alarms("replaced.csv");
-    assert_eq!(a.len(), 1, "{a:?}");
-    let (start, end) = span(&a[0]);
-    assert!(
-        (start - 20.0).abs() <= 2.0 && (end - 30.0).abs() <= 4.0,
-        "{a:?}"
-    );
-    assert_eq!(a[0]["kind"], "other", "{a:?}");
-    assert!(a[0]["explained"].as_f64().unwrap() < 0.5, "{a:?}");
-    let ci: Vec<f64> = a[0]["delivered_ci"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
+    let alarm = one_alarm(&a, (20.0, 30.0), (2.0, 4.0), "other");
+    assert!(alarm["explained"].as_f64().unwrap() < 0.5, "{a:?}");
+    let ci = delivered_ci(alarm);
     assert!(ci[0] <= 0.0 && 1.0 <= ci[1], "{a:?}");
+}
+
+/// A record of `fixtures/meloland-overpass`.
+fn meloland(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/meloland-overpass")
+        .join(name)
+}
+
+/// The Meloland overpass (fixtures/meloland-overpass: a real bridge, the south embankment's
+/// transverse motion `ch11` the input, three transverse deck sensors): `fdi design` at its
+/// defaults on two earthquakes (2010-05-22, 2016-06-10) gives a detector, and a third
+/// (2008-11-20), its outputs as recorded, is monitored:
+/// - as recorded: no actuator or sensor alarm;
+/// - its input doubled over 20-40 s (half of what the record says reached the bridge): one
+///   alarm for the window, delivered 0.5, kind gain (its signature explained 76% of the
+///   residual there: the healthy residual of a real structure is a good part of a loss's);
+/// - reversed: one alarm, delivered -1, kind reversed;
+/// - replaced by the 2016 earthquake's motion: one alarm, little explained, its interval
+///   over 0 (the two motions correlate by chance: -0.32, -0.79 to 0.15), kind other.
+///
+/// What made this work: the delivered-fraction test's windows up to design's bound on the
+/// time to detect (2 and 5 s for this 3 Hz bridge: a total failure is seen within 5 s,
+/// never within 1 s); the sensor banks that cannot see the input held no alarm back (the
+/// bank without the south-span sensor rose to 1.4 times its healthy RMS, under a threshold
+/// of 2.1 times); the kind by what the signature leaves; the first search of the scale, over
+/// the quiet start of the record, weighed by its spread. The record's tracked scale comes out
+/// 1-2% above the design records' (a smaller earthquake: a stiffer bridge), a structure
+/// alarm of kind `drift` that this test does not assert either way.
+#[test]
+fn meloland_design_then_a_changed_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (h1, h2, test) = (
+        meloland("Calexico_22May2010.csv"),
+        meloland("borregosprings_10jun2016_37374687.csv"),
+        meloland("Calexico_20Nov2008.csv"),
+    );
+    let o = fdi_ok(
+        &[
+            "design",
+            h1.to_str().unwrap(),
+            h2.to_str().unwrap(),
+            "--inputs",
+            "ch11",
+            "--outputs",
+            "ch05,ch07,ch09",
+            "--out",
+            "det.json",
+        ],
+        d,
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("2.000 s, 5.000 s"), "{text}");
+    std::fs::copy(&test, d.join("test.csv")).unwrap();
+    let other: Vec<String> = std::fs::read_to_string(&h2)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().to_owned())
+        .collect();
+    let window = |f: &Vec<String>| (20.0..40.0).contains(&f[0].parse::<f64>().unwrap());
+    let input = 1; // ch11, the fixture's second column
+    for (name, change) in [("doubled", 2.0), ("reversed", -1.0)] {
+        common::rewrite_rows(d, "test.csv", &format!("{name}.csv"), |_, f| {
+            if window(f) {
+                f[input] = format!("{}", change * f[input].parse::<f64>().unwrap());
+            }
+        });
+    }
+    common::rewrite_rows(d, "test.csv", "replaced.csv", |k, f| {
+        if window(f) {
+            f[input] = other[k].clone();
+        }
+    });
+    let alarms = |record: &str| -> Vec<Value> {
+        let ev = common::monitor_events(d, "det.json", record);
+        for s in ev["sensors"].as_array().into_iter().flatten() {
+            assert_eq!(
+                s["alarms"].as_array().map(Vec::len),
+                Some(0),
+                "{record}: {s}"
+            );
+        }
+        common::event_alarms(&ev, "actuators", "ch11").clone()
+    };
+    assert!(alarms("test.csv").is_empty());
+    // The first search's scale, over the record's quiet first 4 s: near 1, not at the end
+    // of the range (0.95 before it was weighed by its spread).
+    fdi_ok(
+        &[
+            "monitor",
+            "det.json",
+            "test.csv",
+            "--out",
+            "r.csv",
+            "--structure",
+            "scale.csv",
+        ],
+        d,
+    );
+    let scale = std::fs::read_to_string(d.join("scale.csv")).unwrap();
+    let first: f64 = scale
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .nth(1)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((0.97..=1.03).contains(&first), "{scale}");
+    for (record, delivered, tol, kind) in [
+        ("doubled.csv", 0.5, 0.1, "gain"),
+        ("reversed.csv", -1.0, 0.15, "reversed"),
+    ] {
+        let a = alarms(record);
+        let g = one_alarm(&a, (20.0, 40.0), (1.0, 1.0), kind)["delivered"]
+            .as_f64()
+            .unwrap();
+        assert!((g - delivered).abs() <= tol, "{record}: {a:?}");
+    }
+    // Replaced, the residual is the difference of two motions, and it ends a second early
+    // (38.97 s, where both are weak): no signature to locate the end by.
+    let a = alarms("replaced.csv");
+    let alarm = one_alarm(&a, (20.0, 40.0), (1.0, 1.5), "other");
+    assert!(alarm["explained"].as_f64().unwrap() < 0.6, "{a:?}");
+    // Two earthquakes' motions correlate by chance: an estimate off 1, its interval over 0.
+    let ci = delivered_ci(alarm);
+    assert!(ci[0] <= 0.0 && 0.0 <= ci[1] && ci[1] < 0.5, "{a:?}");
 }

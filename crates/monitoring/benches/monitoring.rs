@@ -60,7 +60,7 @@ fn bench_stream(c: &mut Criterion) {
     let mut with_fraction = Detector::from(det.clone());
     let mut full = cal.clone();
     full.delivered =
-        Some(monitoring::delivered::calibrate(&det.inputs, det.dt, &[e], &[s], 0.1).unwrap());
+        Some(monitoring::delivered::calibrate(&det.inputs, det.dt, &[e], &[s], 0.1, None).unwrap());
     with_fraction.calibration = Some(full);
     let mut energy_only = Detector::from(det.clone());
     energy_only.calibration = Some(cal);

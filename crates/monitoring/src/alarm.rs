@@ -130,6 +130,7 @@ pub fn calibrate(
             threshold: model.max(CALIBRATION_MARGIN * max),
             dof,
             calibration_max: max,
+            contrast: None,
         });
     }
     Ok(Calibration {
@@ -557,6 +558,7 @@ mod tests {
                 threshold,
                 dof: 1.0,
                 calibration_max: 1.0,
+                contrast: None,
             }],
         }
     }

@@ -20,6 +20,12 @@ pub struct CalibrationParams {
     pub hold: Option<usize>,
     /// Release level as a fraction of the threshold. Default 0.7.
     pub release: f64,
+    /// The delivered-fraction test's longest window, seconds: past its 0.1, 0.5 and 1 s,
+    /// those of 2, 5, 10, 20, 50 s ... up to this, each where the healthy records hold five
+    /// ([`crate::delivered::windows_up_to`]). `None`: 1 s. Design sets it to its bound on the
+    /// time to detect a total failure, so that a slow structure is given the windows that
+    /// bound allows.
+    pub longest_window: Option<f64>,
 }
 
 impl Default for CalibrationParams {
@@ -29,6 +35,7 @@ impl Default for CalibrationParams {
             false_alarm_rate: 0.1,
             hold: None,
             release: 0.7,
+            longest_window: None,
         }
     }
 }
@@ -71,6 +78,23 @@ pub struct ActuatorCalibration {
     pub dof: f64,
     /// Largest windowed RMS on the healthy records.
     pub calibration_max: f64,
+    /// The contrast on the healthy records, `RMS(s_i) / RMS(e_i)` ([`crate::healthy::contrast`]):
+    /// a total failure raises the residual's RMS to `sqrt(1 + contrast^2)` times the healthy
+    /// one. On a sensor bank it says whether the bank can see the actuator at all
+    /// ([`ActuatorCalibration::sees_total_failure`]). `None` in files written before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contrast: Option<f64>,
+}
+
+impl ActuatorCalibration {
+    /// Whether a total failure, at the calibration's excitation, lifts the residual's RMS
+    /// to the threshold (`healthy_rms^2 (1 + contrast^2) >= threshold^2`); `true` without a
+    /// contrast (older files).
+    pub fn sees_total_failure(&self) -> bool {
+        self.contrast.is_none_or(|c| {
+            self.healthy_rms * self.healthy_rms * (1.0 + c * c) >= self.threshold * self.threshold
+        })
+    }
 }
 
 impl CalibrationParams {
@@ -95,6 +119,13 @@ impl CalibrationParams {
                 "false-alarm rate {} must be a positive number per hour",
                 self.false_alarm_rate
             )));
+        }
+        if let Some(t) = self.longest_window {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(CalibrationError::BadParameter(format!(
+                    "longest window {t} s must be a positive number of seconds"
+                )));
+            }
         }
         if !(self.release > 0.0 && self.release <= 1.0) {
             return Err(CalibrationError::BadParameter(format!(
@@ -148,6 +179,7 @@ impl Calibration {
                     threshold,
                     dof: 4.0,
                     calibration_max: max,
+                    contrast: None,
                 })
                 .collect(),
         }

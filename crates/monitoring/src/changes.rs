@@ -34,17 +34,27 @@ pub struct Alarm {
 #[serde(rename_all = "lowercase")]
 pub enum FaultKind {
     /// The actuator delivers a fraction of its command (`delivered >= -0.25`): the
-    /// signature explains the residual (`explained >= 0.8`).
+    /// signature explains the residual (`explained >= 0.8`), or what it leaves is at the
+    /// healthy level (within [`GAIN_MISFIT`] times the healthy misfit's RMS).
     Gain,
     /// It delivers the command reversed (`delivered < -0.25`, explained as for a gain).
     Reversed,
-    /// Something other than the command, or besides it (`explained < 0.8`): a command the
-    /// actuator no longer follows, an oscillation, a stuck or drifting actuator.
+    /// Something other than the command, or besides it: a command the actuator no longer
+    /// follows, an oscillation, a stuck or drifting actuator.
     Other,
 }
 
 /// The share of the residual's energy the signature must explain for a gain fault.
 pub const GAIN_EXPLAINED: f64 = 0.8;
+
+/// The largest RMS of what the signature leaves of the residual over an alarm, over the
+/// healthy records' misfit, for a gain fault whose signature explains less than
+/// [`GAIN_EXPLAINED`]. A real structure's healthy residual is a good part of a partial
+/// loss's: on a bridge (Meloland, its embankment's record doubled over 20 s, so 50%
+/// delivered) the signature explained 76% of the residual and left 1.8 times the healthy
+/// misfit's RMS, in the strong shaking where the healthy residual itself is larger; a
+/// command replaced by an unrelated signal leaves several times the healthy level.
+pub const GAIN_MISFIT: f64 = 2.0;
 
 impl FaultKind {
     /// Its name in the events file: `gain`, `reversed` or `other`.
@@ -58,7 +68,15 @@ impl FaultKind {
 
     /// The kind of a fault with this delivered fraction and explained energy.
     pub fn of(delivered: f64, explained: f64) -> Self {
-        if explained.is_nan() || explained < GAIN_EXPLAINED {
+        Self::of_misfit(delivered, explained, None)
+    }
+
+    /// The kind of a fault with this delivered fraction, explained energy and misfit (the
+    /// RMS of what the signature leaves over the healthy misfit's, where measured).
+    pub fn of_misfit(delivered: f64, explained: f64, misfit: Option<f64>) -> Self {
+        let explains = explained >= GAIN_EXPLAINED;
+        let healthy_rest = misfit.is_some_and(|m| m <= GAIN_MISFIT);
+        if explained.is_nan() || !(explains || healthy_rest) {
             Self::Other
         } else if delivered < -0.25 {
             Self::Reversed
@@ -156,6 +174,15 @@ mod tests {
         assert_eq!(FaultKind::of(-1.0, 0.95), FaultKind::Reversed);
         assert_eq!(FaultKind::of(0.1, 0.4), FaultKind::Other);
         assert_eq!(FaultKind::of(-1.0, f64::NAN), FaultKind::Other);
+        // What the signature leaves at the healthy level: a gain, whatever it explains.
+        assert_eq!(FaultKind::of_misfit(0.5, 0.7, Some(1.8)), FaultKind::Gain);
+        assert_eq!(
+            FaultKind::of_misfit(-1.0, 0.5, Some(1.2)),
+            FaultKind::Reversed
+        );
+        assert_eq!(FaultKind::of_misfit(0.5, 0.7, Some(2.5)), FaultKind::Other);
+        assert_eq!(FaultKind::of_misfit(0.5, 0.7, None), FaultKind::Other);
+        assert_eq!(FaultKind::of_misfit(0.5, 0.9, Some(5.0)), FaultKind::Gain);
         let json = serde_json::to_string(&FaultKind::Reversed).unwrap();
         assert_eq!(json, "\"reversed\"");
     }

@@ -98,7 +98,11 @@ fn with_estimate(mut alarm: Alarm, est: Option<Estimate>) -> Alarm {
         alarm.delivered = Some(est.delivered);
         alarm.delivered_ci = Some(est.ci);
         alarm.explained = Some(est.explained);
-        alarm.kind = Some(crate::changes::FaultKind::of(est.delivered, est.explained));
+        alarm.kind = Some(crate::changes::FaultKind::of_misfit(
+            est.delivered,
+            est.explained,
+            est.misfit,
+        ));
     }
     alarm
 }

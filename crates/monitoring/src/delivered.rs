@@ -61,6 +61,31 @@ const Z95: f64 = 1.959_963_984_540_054;
 /// One-sided 95% normal quantile (the minimum detectable loss's power).
 const Z95_ONE_SIDED: f64 = 1.644_853_626_951_472_2;
 
+/// The longer windows a slow structure gets, seconds ([`windows_up_to`]): a structure whose
+/// first period is a good part of a second averages its healthy residual out only over many
+/// periods, and 1 s of a 3 Hz bridge is three of them.
+pub const LONG_WINDOW_SECONDS: [f64; 8] = [2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0];
+
+/// The windows, in samples, at sample time `dt`: [`default_windows`], then those of
+/// [`LONG_WINDOW_SECONDS`] no longer than `longest` seconds (and longer than the last).
+pub fn windows_up_to(dt: f64, longest: Option<f64>) -> Vec<usize> {
+    let mut out = default_windows(dt);
+    let Some(longest) = longest.filter(|t| !t.is_nan()) else {
+        return out;
+    };
+    for &t in &LONG_WINDOW_SECONDS {
+        let w = (t / dt).round();
+        let last = out.last().copied().unwrap_or(0);
+        if t > longest * (1.0 + 1e-9) || !w.is_finite() || w > crate::stats::MAX_WINDOW as f64 {
+            break;
+        }
+        if w as usize > last {
+            out.push(w as usize);
+        }
+    }
+    out
+}
+
 /// The windows, in samples, at sample time `dt`.
 pub fn default_windows(dt: f64) -> Vec<usize> {
     WINDOW_SECONDS
@@ -342,6 +367,9 @@ pub struct Estimate {
     pub explained: f64,
     /// `(1 - g_hat) / sd`.
     pub z: f64,
+    /// The RMS of what the signature leaves of the residual over the interval, over the
+    /// healthy records' ([`widened`]; 1: at the healthy level); `None` where not measured.
+    pub misfit: Option<f64>,
 }
 
 /// The estimate from sums `(sum e s, sum s^2, sum e^2)` with bias `bias` and variance scale
@@ -368,6 +396,7 @@ pub fn estimate(sums: (f64, f64, f64), bias: f64, c: f64) -> Option<Estimate> {
             0.0
         },
         z: if sd > 0.0 { loss / sd } else { 0.0 },
+        misfit: None,
     })
 }
 
@@ -387,28 +416,32 @@ pub fn widened(est: Estimate, sums: (f64, f64, f64), n: usize, healthy: Option<f
         return est;
     }
     let left = ((ee - es * es / ss) / n as f64).max(0.0);
-    let factor = (left / h).sqrt().max(1.0);
-    if !factor.is_finite() {
+    let misfit = (left / h).sqrt();
+    if !misfit.is_finite() {
         return est;
     }
+    let factor = misfit.max(1.0);
     let [lo, hi] = est.ci;
     let g = est.delivered;
     Estimate {
         ci: [g - (g - lo) * factor, g + (hi - g) * factor],
+        misfit: Some(misfit),
         ..est
     }
 }
 
 /// Calibrates the delivered-fraction test from healthy records: `residuals[rec][actuator]`
 /// and `signatures[rec][actuator]` (aligned), target `false_alarm_rate` per hour shared
-/// among the windows. An error for an actuator whose signature is zero, or records too
-/// short for even the shortest window.
+/// among the windows ([`windows_up_to`] `longest` seconds, those the records hold
+/// [`MIN_INDEPENDENT`] times). An error for an actuator whose signature is zero, or records
+/// too short for even the shortest window.
 pub fn calibrate(
     names: &[String],
     dt: f64,
     residuals: &[Vec<Vec<f64>>],
     signatures: &[Vec<Vec<f64>>],
     false_alarm_rate: f64,
+    longest: Option<f64>,
 ) -> Result<DeliveredCalibration, String> {
     // Only windows the records hold at least `MIN_INDEPENDENT` times over: the spread of a
     // longer one could not be measured.
@@ -416,7 +449,7 @@ pub fn calibrate(
         .iter()
         .map(|rec| rec.first().map_or(0, Vec::len))
         .sum::<usize>();
-    let windows: Vec<usize> = default_windows(dt)
+    let windows: Vec<usize> = windows_up_to(dt, longest)
         .into_iter()
         .filter(|&w| samples >= MIN_INDEPENDENT * w)
         .collect();
@@ -716,6 +749,29 @@ mod tests {
                 assert_eq!(h.extent(40), 24);
             }
         }
+    }
+
+    #[test]
+    fn long_windows_are_added_up_to_the_bound() {
+        // 100 Hz: 0.1, 0.5, 1 s, then 2 and 5 s up to 6.35 s.
+        assert_eq!(windows_up_to(0.01, None), vec![10, 50, 100]);
+        assert_eq!(windows_up_to(0.01, Some(6.35)), vec![10, 50, 100, 200, 500]);
+        // A bound below 2 s adds none; one on a rung takes it.
+        assert_eq!(windows_up_to(0.001, Some(1.53)), vec![100, 500, 1000]);
+        assert_eq!(
+            windows_up_to(0.01, Some(10.0)),
+            vec![10, 50, 100, 200, 500, 1000]
+        );
+        // 10 Hz (the shortest windows at their sample floors, 0.8, 4 and 8 s): the 10 s
+        // rung next.
+        assert_eq!(
+            windows_up_to(0.1, Some(57.0)),
+            vec![8, 40, 80, 100, 200, 500]
+        );
+        assert_eq!(
+            windows_up_to(0.1, Some(f64::INFINITY)),
+            vec![8, 40, 80, 100, 200, 500, 1000, 2000, 5000]
+        );
     }
 
     #[test]

@@ -633,10 +633,17 @@ impl Tracker {
         self.changed
     }
 
-    /// The first search's result: the scale found at `t`, with its estimate's spread.
-    pub fn set_acquired(&mut self, t: f64, scale: f64) {
+    /// The range the scale may follow, about 1 (`DriftOptions::range`).
+    pub fn range(&self) -> f64 {
+        self.opts.range
+    }
+
+    /// The first search's result at `t`: the scale the detectors start at, the search's
+    /// estimate and its standard error (infinite when unknown).
+    pub fn set_acquired(&mut self, t: f64, scale: f64, estimate: f64, se: f64) {
         self.scale = scale;
-        self.estimate = scale;
+        self.estimate = estimate;
+        self.se = se;
         self.acquired = true;
         self.verdict(t);
         self.series.push(ScalePoint {
@@ -825,6 +832,34 @@ pub const SCAN_ABOVE_HEALTHY: f64 = 25.0;
 /// A record's outputs and inputs, one slice per channel.
 pub type Channels<'a> = (&'a [&'a [f64]], &'a [&'a [f64]]);
 
+/// What [`estimate_scale`] found: the scale, and the sums of its last Gauss-Newton step for
+/// the scale's spread.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScaleEstimate {
+    /// The frequency scale.
+    pub scale: f64,
+    /// `sum w d^2`: the weighted slopes' energy (the scale's information).
+    pub information: f64,
+    /// `sum w e^2`: the weighted residual energy there.
+    pub energy: f64,
+    /// The residual samples summed (over the actuators).
+    pub samples: usize,
+}
+
+impl ScaleEstimate {
+    /// The standard error of the scale, `sqrt(sigma^2 c / sum w d^2)` with `sigma^2` the
+    /// weighted residual's mean square and `c` the samples per independent one of the
+    /// residual (coloured: about the energy test's window over its degrees of freedom).
+    /// Infinite without information.
+    pub fn se(&self, correlation: f64) -> f64 {
+        if self.information > 0.0 && self.samples > 0 {
+            (self.energy / self.samples as f64 * correlation.max(1.0) / self.information).sqrt()
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
 /// The frequency scale of least pooled, weighted residual energy of the full detectors of
 /// `grid` over `records` (each its outputs and inputs), within `1 +- jmax step`: the
 /// [`search`] over the grid, then Gauss-Newton steps from it (the residuals at the
@@ -845,7 +880,7 @@ pub fn estimate_scale(
     records: &[Channels<'_>],
     scan_above: Option<f64>,
     blocks: Option<usize>,
-) -> Result<f64, GridError> {
+) -> Result<ScaleEstimate, GridError> {
     let residuals = |j: i64, outs: &[&[f64]], ins: &[&[f64]]| {
         let point = grid.point(j, false)?;
         imatrix::residuals(&point.full, outs, ins).map_err(|e| GridError::Synthesis {
@@ -903,12 +938,18 @@ pub fn estimate_scale(
         Some(v) => Ok(*v),
         None => energy(j),
     })?;
+    let mut out = ScaleEstimate {
+        scale,
+        information: 0.0,
+        energy: 0.0,
+        samples: 0,
+    };
     let mut scale = scale;
     let h = grid.step();
     for _ in 0..8 {
         let j = (((scale - 1.0) / h).floor() as i64).clamp(-jmax, jmax - 1);
         let w = ((scale - grid.scale(j)) / h).clamp(0.0, 1.0);
-        let (mut ed, mut dd) = (0.0, 0.0);
+        let (mut ed, mut dd, mut ee, mut samples) = (0.0, 0.0, 0.0, 0usize);
         for (outs, ins) in records {
             let lo = residuals(j, outs, ins)?;
             let hi = residuals(j + 1, outs, ins)?;
@@ -930,13 +971,17 @@ pub fn estimate_scale(
                             ed += wt * pe[k] * v;
                             dd += wt * v * v;
                         });
+                        ee += wt * pe.iter().map(|v| v * v).sum::<f64>();
+                        samples += pe.len();
                     }
                     _ => {
                         for ab in l.iter().zip(u) {
                             let (e, d) = (at(ab), slope(ab));
                             ed += wt * e * d;
                             dd += wt * d * d;
+                            ee += wt * e * e;
                         }
+                        samples += l.len();
                     }
                 }
             }
@@ -944,6 +989,9 @@ pub fn estimate_scale(
         if dd.is_nan() || dd <= 0.0 {
             break;
         }
+        out.information = dd;
+        out.energy = ee;
+        out.samples = samples;
         // One grid step at most per iteration, within the range.
         let step = (-ed / dd).clamp(-h, h);
         let lim = jmax as f64 * h;
@@ -952,7 +1000,8 @@ pub fn estimate_scale(
             break;
         }
     }
-    Ok(scale)
+    out.scale = scale;
+    Ok(out)
 }
 
 /// `x` less its least-squares projection on `s` within each block of `block` samples (the
@@ -974,6 +1023,25 @@ pub fn projected(x: &[f64], s: &[f64], block: usize, mut out: impl FnMut(usize, 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_scale_estimates_spread_is_its_gauss_newton_variance() {
+        // sigma^2 = 50 / 50 = 1, four samples per independent one, information 100.
+        let est = ScaleEstimate {
+            scale: 1.01,
+            information: 100.0,
+            energy: 50.0,
+            samples: 50,
+        };
+        assert!((est.se(4.0) - 0.2).abs() < 1e-15);
+        // A white residual (correlation 1, or less: taken as 1).
+        assert!((est.se(0.5) - 0.1).abs() < 1e-15);
+        let none = ScaleEstimate {
+            information: 0.0,
+            ..est
+        };
+        assert_eq!(none.se(4.0), f64::INFINITY);
+    }
 
     #[test]
     fn a_blocks_signature_component_is_projected_off() {
@@ -1057,7 +1125,7 @@ mod tests {
             high: 1.001,
         };
         let mut tr = Tracker::new(opts, &cal(0.1), 0.01, Some(healthy));
-        tr.set_acquired(0.0, 1.0);
+        tr.set_acquired(0.0, 1.0, 1.0, f64::INFINITY);
         // 1% down over 60 s (0.017% per second, within the rate limit, and much faster than
         // a day's temperature): the estimate of a window of 10 s lags by about the window.
         let truth = |t: f64| 1.0 - 0.01 * t / 60.0;
@@ -1086,11 +1154,11 @@ mod tests {
     #[test]
     fn a_frozen_tracker_does_not_move() {
         let mut tr = Tracker::new(DriftOptions::default(), &cal(0.1), 0.01, None);
-        tr.set_acquired(0.0, 1.0);
+        tr.set_acquired(0.0, 1.0, 1.0, f64::INFINITY);
         run(&mut tr, |_| 0.98, |t| t > 1.0);
         assert!((tr.scale() - 1.0).abs() < 0.002, "{}", tr.scale());
         let mut tr = Tracker::new(DriftOptions::default(), &cal(0.1), 0.01, None);
-        tr.set_acquired(0.0, 1.0);
+        tr.set_acquired(0.0, 1.0, 1.0, f64::INFINITY);
         run(&mut tr, |_| 0.98, |_| false);
         assert!((tr.scale() - 0.98).abs() < 5e-4, "{}", tr.scale());
     }

@@ -54,6 +54,7 @@ pub fn calibrate(
         residuals,
         signatures,
         params.false_alarm_rate,
+        params.longest_window,
     ) {
         Ok(d) => {
             cal.delivered = Some(d);
@@ -95,7 +96,11 @@ pub fn calibrate_monitored(
     healthy: Vec<crate::monitor::Monitored>,
     params: &CalibrationParams,
 ) -> Result<Calibrated, CalibrationError> {
-    let mut per_bank: Vec<Vec<Vec<Vec<f64>>>> = vec![Vec::new(); det.sensor_banks.len()];
+    let nb = det.sensor_banks.len();
+    let mut per_bank: Vec<Vec<Vec<Vec<f64>>>> = vec![Vec::new(); nb];
+    // Per bank and actuator, the signature energy summed over the records (`None` once a
+    // record has none: one through the drift-tracking path).
+    let mut bank_energy: Vec<Option<Vec<f64>>> = vec![Some(vec![0.0; det.inputs.len()]); nb];
     let mut residuals = Vec::with_capacity(healthy.len());
     let mut signatures = Vec::with_capacity(healthy.len());
     let mut runs = vec![0usize; det.outputs.len()];
@@ -106,6 +111,14 @@ pub fn calibrate_monitored(
         }
         for (l, &k) in hits.iter_mut().zip(&m.rail_hits) {
             *l = (*l).max(k);
+        }
+        for (b, slot) in bank_energy.iter_mut().enumerate() {
+            match (slot.as_mut(), m.bank_signature_energy.get(b)) {
+                (Some(sum), Some(e)) if e.len() == sum.len() => {
+                    sum.iter_mut().zip(e).for_each(|(x, v)| *x += v);
+                }
+                _ => *slot = None,
+            }
         }
         for (b, e) in m.bank_residuals.into_iter().enumerate() {
             if let Some(slot) = per_bank.get_mut(b) {
@@ -118,12 +131,29 @@ pub fn calibrate_monitored(
     let contrast = contrast(&residuals, &signatures);
     let (mut calibration, no_delivered) = calibrate(det, &residuals, &signatures, params)?;
     calibration.health = Some(crate::health::HealthLimits::from_healthy(runs, hits));
+    for (a, &c) in calibration.actuators.iter_mut().zip(&contrast) {
+        a.contrast = c.is_finite().then_some(c);
+    }
     let banks = det
         .sensor_banks
         .iter()
         .zip(&per_bank)
-        .map(|(bank, res)| crate::alarm::calibrate(&bank.detector, res, params))
-        .collect::<Result<Vec<_>, _>>()?;
+        .zip(&bank_energy)
+        .map(|((bank, res), energy)| {
+            let mut cal = crate::alarm::calibrate(&bank.detector, res, params)?;
+            if let Some(energy) = energy {
+                for (i, a) in cal.actuators.iter_mut().enumerate() {
+                    let ee: f64 = res
+                        .iter()
+                        .map(|rec| rec[i].iter().map(|e| e * e).sum::<f64>())
+                        .sum();
+                    let c = (energy[i] / ee).sqrt();
+                    a.contrast = c.is_finite().then_some(c);
+                }
+            }
+            Ok(cal)
+        })
+        .collect::<Result<Vec<_>, CalibrationError>>()?;
     Ok(Calibrated {
         calibration,
         contrast,

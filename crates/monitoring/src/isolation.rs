@@ -2,12 +2,19 @@
 //! banks ([`crate::banks`], method.md section 8), sample by sample.
 //!
 //! - An actuator alarm of the full detectors stands (is *confirmed*) once the actuator's
-//!   residual is lit in every bank too; one that ends unconfirmed is dropped.
+//!   residual is lit in every bank that can see it too; one that ends unconfirmed is
+//!   dropped. A bank can see an actuator when a total failure at the calibration's
+//!   excitation lifts its residual to its threshold
+//!   ([`crate::calibration::ActuatorCalibration::sees_total_failure`]): on a real bridge
+//!   (Meloland, one embankment input, three deck sensors) the bank without the south-span
+//!   sensor rose to 1.4 times its healthy RMS under a reversed input, against a threshold
+//!   of 2.1 times, and held every alarm back for good.
 //! - Sensor `s` is named when the bank without it is quiet while the full detectors and
 //!   every other bank have a residual lit, for [`SENSOR_PERSISTENCE`] windows in a row (so
 //!   that an actuator fault, which lights the banks one after the other, is confirmed
-//!   before it could pass for a sensor fault); its alarm ends when every detector that uses
-//!   the sensor is quiet again. Its start is the earliest start of the lit alarms.
+//!   before it could pass for a sensor fault), and that bank can see every actuator lit
+//!   (else its quiet says nothing); its alarm ends when every detector that uses the sensor
+//!   is quiet again. Its start is the earliest start of the lit alarms.
 //! - While a sensor alarm is on, no actuator alarm is confirmed.
 //!
 //! What the evidence says of the sensor (`kind`) comes from its own reading over the alarm
@@ -139,6 +146,8 @@ pub struct Isolation {
     /// Per bank, the same summed (not averaged) since a residual was last lit anywhere
     /// after all were quiet (the episode), and the samples summed.
     episode: Vec<(f64, usize)>,
+    /// Per bank and actuator, whether the bank can see a total failure of the actuator.
+    sees: Vec<Vec<bool>>,
 }
 
 /// The one-sided level at which a bank whose residuals are quiet must also be at its
@@ -190,6 +199,10 @@ impl Isolation {
                 .collect(),
             quiet: vec![(0.0, 0); q],
             episode: vec![(0.0, 0); q],
+            sees: banks
+                .iter()
+                .map(|c| c.actuators.iter().map(|a| a.sees_total_failure()).collect())
+                .collect(),
         }
     }
 
@@ -290,9 +303,16 @@ impl Isolation {
         let bank_any = std::mem::take(&mut self.bank_any);
         self.any_full = full_on.iter().any(|&x| x);
         let sensor_on = self.sensor_alarm_on() || self.known.iter().any(|&k| k);
-        // Actuator confirmation: lit in every bank, with no sensor named.
+        // Actuator confirmation: lit in every bank that can see it, with no sensor named.
         for (i, &on) in full_on.iter().enumerate() {
-            if on && !sensor_on && self.banks.iter().all(|m| m.on()[i]) {
+            if on
+                && !sensor_on
+                && self
+                    .banks
+                    .iter()
+                    .zip(&self.sees)
+                    .all(|(m, sees)| m.on()[i] || !sees[i])
+            {
                 self.confirmed[i] = true;
             }
         }
@@ -304,7 +324,11 @@ impl Isolation {
             let pattern = self.any_full
                 && !self.known.iter().any(|&k| k)
                 && !bank_any[s]
-                && (0..q).filter(|&b| b != s).all(|b| bank_any[b]);
+                && (0..q).filter(|&b| b != s).all(|b| bank_any[b])
+                && full_on
+                    .iter()
+                    .zip(&self.sees[s])
+                    .all(|(&on, &sees)| !on || sees);
             if self.open[s].is_none() {
                 self.pending[s] = if pattern && !confirming {
                     self.pending[s] + 1
@@ -487,8 +511,18 @@ mod tests {
         y1: impl Fn(usize) -> f64,
         quiet: f64,
     ) -> (Isolation, Vec<(usize, AlarmChange)>) {
-        let cal = bank();
-        let mut iso = Isolation::new(&[&cal, &cal, &cal], 4, 10);
+        run_banks([bank(), bank(), bank()], lit, bank_lit, y1, quiet)
+    }
+
+    /// [`run_with`], the banks calibrated by `cals`.
+    fn run_banks(
+        cals: [Calibration; 3],
+        lit: usize,
+        bank_lit: impl Fn(usize) -> bool,
+        y1: impl Fn(usize) -> f64,
+        quiet: f64,
+    ) -> (Isolation, Vec<(usize, AlarmChange)>) {
+        let mut iso = Isolation::new(&[&cals[0], &cals[1], &cals[2]], 4, 10);
         let mut kept = Vec::new();
         let mut was_on = false;
         for k in 0..300 {
@@ -576,6 +610,40 @@ mod tests {
             assert_eq!(alarms[1].len(), named, "{quiet}: {alarms:?}");
             assert!(alarms[0].is_empty() && alarms[2].is_empty(), "{alarms:?}");
         }
+    }
+
+    /// The bank without sensor 1 cannot see actuator 0 (a total failure, contrast 1 on its
+    /// healthy RMS of 0.1, would lift it to 0.14 against a threshold of 0.5): quiet at its
+    /// healthy level while the others are lit, it neither holds the actuator alarm back nor
+    /// names its sensor; with no contrast (older files) it does both, as before.
+    #[test]
+    fn a_bank_that_cannot_see_the_actuator_holds_nothing_back() {
+        let blind = {
+            let mut c = bank();
+            c.actuators[0].contrast = Some(1.0);
+            c
+        };
+        assert!(!blind.actuators[0].sees_total_failure());
+        let (iso, kept) = run_banks(
+            [bank(), blind, bank()],
+            0,
+            |b| b != 1,
+            |k| (0.4 * k as f64).sin(),
+            0.05,
+        );
+        assert_eq!(kept.len(), 2, "{kept:?}");
+        assert!(matches!(
+            kept[0],
+            (100, AlarmChange::On { actuator: 0, .. })
+        ));
+        assert!(iso.sensor_alarms().iter().all(Vec::is_empty));
+        let (iso, kept) = run_with(0, |b| b != 1, |k| (0.4 * k as f64).sin(), 0.05);
+        assert!(kept.is_empty(), "{kept:?}");
+        assert_eq!(iso.sensor_alarms()[1].len(), 1);
+        // A contrast that lifts a total failure to the threshold: seen.
+        let mut seeing = bank();
+        seeing.actuators[0].contrast = Some(((0.5f64 / 0.1).powi(2) - 1.0).sqrt() + 1e-9);
+        assert!(seeing.actuators[0].sees_total_failure());
     }
 
     #[test]

@@ -261,6 +261,9 @@ struct Tracking {
     banks: bool,
     /// The output-coefficient norms the tracked thresholds were learnt with (empty: none).
     norms: Vec<f64>,
+    /// Samples per independent one of the residuals (the energy test's window over its
+    /// degrees of freedom, averaged over the actuators): the first search's spread.
+    correlation: f64,
 }
 
 /// One sensor bank's filter in a [`Monitor`].
@@ -534,6 +537,12 @@ impl Monitor {
                 .as_ref()
                 .map(|c| c.output_norms.clone())
                 .unwrap_or_default(),
+            correlation: cal
+                .actuators
+                .iter()
+                .map(|a| cal.window as f64 / a.dof.max(1.0))
+                .sum::<f64>()
+                / cal.actuators.len().max(1) as f64,
         }));
         Ok(self)
     }
@@ -654,7 +663,7 @@ impl Monitor {
         // samples for the signature to take little of the scale's evidence with it.
         let block = rows / FIRST_SEARCH_BLOCKS;
         let block = (block >= MIN_BLOCK).then_some(block);
-        let scale = drift::estimate_scale(
+        let found = drift::estimate_scale(
             &tr.grid,
             tr.jmax,
             &weight,
@@ -663,7 +672,18 @@ impl Monitor {
             block,
         )
         .map_err(|e| MonitorError::Drift(e.to_string()))?;
-        tr.tracker.set_acquired(t, scale);
+        // The scale is a priori anywhere in the range, and the search's estimate is normal
+        // about the truth with its standard error: the detectors start at the posterior
+        // mean, the estimate's law truncated to the range. Rows that carry little of the
+        // inputs (a bridge before the earthquake's strong motion) leave the minimum flat: on
+        // the Meloland overpass the search went to the end of the range, 0.95 with a
+        // standard error of 0.04 (a `drift` alarm for 15 s on a healthy record), and starts
+        // at 0.98 instead; an estimate several standard errors inside the range (the truss's
+        // 4 s searches, standard errors below 1e-4) is kept as it is.
+        let se = found.se(tr.correlation);
+        let range = tr.tracker.range();
+        let scale = crate::stats::truncated_normal_mean(found.scale, se, 1.0 - range, 1.0 + range);
+        tr.tracker.set_acquired(t, scale, found.scale, se);
         self.set_scale(scale)
     }
 
@@ -1195,6 +1215,11 @@ pub struct Monitored {
     /// With an operating point in the detector: whether the record's offsets are the
     /// healthy ones ([`crate::offsets`]).
     pub offsets: Option<Offsets>,
+    /// Per sensor bank, per actuator, the sum of the squares of the bank's signature over
+    /// its residual samples: with [`Monitored::bank_residuals`], each bank's contrast, which
+    /// the calibration keeps ([`crate::calibration::ActuatorCalibration::contrast`]). Empty
+    /// without banks, and where the record went through a [`Monitor`] (drift tracking).
+    pub bank_signature_energy: Vec<Vec<f64>>,
 }
 
 /// What the drift tracking of a record gave (the events file's `structure`).
@@ -1464,7 +1489,7 @@ fn monitor_arrays(
     let offsets = OffsetCheck::over(det, raw_outputs, raw_inputs, &residuals);
     let signatures = imatrix::signatures(det, inputs)
         .map_err(|e| MonitorError::InvalidDetector(e.to_string()))?;
-    let bank_residuals = bank_residuals(det, outputs, inputs)?;
+    let (bank_residuals, bank_signature_energy) = bank_residuals(det, outputs, inputs)?;
     let (levels, alarms, sensor_alarms) = match &det.calibration {
         Some(cal) => {
             let (alarms, sensors) = decide(
@@ -1497,6 +1522,7 @@ fn monitor_arrays(
         rail_hits: rail_hits(outputs),
         structure: None,
         offsets,
+        bank_signature_energy,
     })
 }
 
@@ -1565,6 +1591,7 @@ fn monitor_tracked(
         rail_hits: rail_hits(outputs),
         structure: None,
         offsets: None,
+        bank_signature_energy: Vec::new(),
     };
     let width = 1 + q + r;
     let block = imatrix::filter::BLOCK;
@@ -1627,15 +1654,18 @@ fn monitor_tracked(
     Ok(out)
 }
 
-/// The residuals of every sensor bank on the record (in parallel): for bank `s`, the
-/// detectors of the model without output `s` on the other outputs.
+/// Every sensor bank's residuals and signature energies on the record (in parallel):
+/// for bank `s`, the detectors of the model without output `s` on the other outputs.
+#[allow(clippy::type_complexity)]
 fn bank_residuals(
     det: &Detector,
     outputs: &[&[f64]],
     inputs: &[&[f64]],
-) -> Result<Vec<Vec<Vec<f64>>>, MonitorError> {
+) -> Result<(Vec<Vec<Vec<f64>>>, Vec<Vec<f64>>), MonitorError> {
     use rayon::prelude::*;
-    det.sensor_banks
+    let r = det.inputs.len();
+    let per_bank: Vec<(Vec<Vec<f64>>, Vec<f64>)> = det
+        .sensor_banks
         .par_iter()
         .enumerate()
         .map(|(s, bank)| {
@@ -1645,17 +1675,27 @@ fn bank_residuals(
                 .filter(|&(j, _)| j != s)
                 .map(|(_, c)| *c)
                 .collect();
+            let failed = |e: imatrix::FilterError| {
+                MonitorError::InvalidDetector(format!("sensor bank {:?}: {e}", bank.sensor))
+            };
             match imatrix::residuals(&bank.detector, &y, inputs) {
                 // A record shorter than a bank's history: that bank has no residual.
                 Err(imatrix::FilterError::TooShort { .. }) => {
-                    Ok(vec![Vec::new(); det.inputs.len()])
+                    Ok((vec![Vec::new(); r], vec![0.0; r]))
                 }
-                other => other.map_err(|e| {
-                    MonitorError::InvalidDetector(format!("sensor bank {:?}: {e}", bank.sensor))
-                }),
+                Err(e) => Err(failed(e)),
+                Ok(e) => {
+                    let energy = imatrix::signatures(&bank.detector, inputs)
+                        .map_err(failed)?
+                        .iter()
+                        .map(|s| s.iter().map(|v| v * v).sum())
+                        .collect();
+                    Ok((e, energy))
+                }
             }
         })
-        .collect()
+        .collect::<Result<_, _>>()?;
+    Ok(per_bank.into_iter().unzip())
 }
 
 fn decide(

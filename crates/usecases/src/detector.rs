@@ -353,6 +353,15 @@ fn calibrate_built(
         let runs: Vec<Monitored> = runs.into_iter().map(|m| from_acquisition(det, m)).collect();
         let mut tracked = monitoring::healthy::calibrate_monitored(det, runs, &opts.calibration)
             .map_err(BuildError::Calibration)?;
+        // The tracked runs carry no bank signatures: each bank's contrast (whether it can
+        // see an actuator at all) is the one measured on the same records as identified.
+        for (cal, bank) in tracked.banks.iter_mut().zip(&det.sensor_banks) {
+            if let Some(own) = bank.detector.calibration.as_ref() {
+                for (a, b) in cal.actuators.iter_mut().zip(&own.actuators) {
+                    a.contrast = a.contrast.or(b.contrast);
+                }
+            }
+        }
         built.tracked_contrast = Some(std::mem::take(&mut tracked.contrast));
         // With healthy scales the calibration records did not have (design: the
         // identification records'), the sensor-noise reach of the detectors the thresholds
