@@ -41,3 +41,10 @@ $fdi design "$table/flexible_3story__Sine_1p0.csv" "$table/flexible_3story__Nort
 awk -F, 'BEGIN { OFS = "," } NR > 1 && $1 >= 20 && $1 < 30 { $2 = 2 * $2 } { print }' "$table/flexible_3story__Sine_1p5.csv" > doubled.csv
 $fdi monitor table.json doubled.csv --out table-residuals.csv --events table-events.json --plot "$fig/guide-shake-table.png"
 cat table-events.json
+# 9. A real bridge: the Meloland overpass (fixtures/meloland-overpass), designed on two
+# earthquakes, a third monitored with its recorded input doubled over 20-40 s.
+bridge=$repo/fixtures/meloland-overpass
+$fdi design "$bridge/Calexico_22May2010.csv" "$bridge/borregosprings_10jun2016_37374687.csv" --inputs ch11 --outputs ch05,ch07,ch09 --out bridge.json
+awk -F, 'BEGIN { OFS = "," } NR > 1 && $1 >= 20 && $1 < 40 { $2 = 2 * $2 } { print }' "$bridge/Calexico_20Nov2008.csv" > bridge-doubled.csv
+$fdi monitor bridge.json bridge-doubled.csv --out bridge-residuals.csv --events bridge-events.json --plot "$fig/guide-meloland.png"
+cat bridge-events.json

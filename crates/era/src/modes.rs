@@ -24,18 +24,7 @@ use faer::{c64, Mat};
 use serde::Serialize;
 use std::f64::consts::PI;
 
-/// Natural frequency (Hz) and damping ratio of the discrete pole `lambda` sampled at `dt`:
-/// `s = ln(lambda) / dt`, `f = |s| / (2 pi)`, `zeta = -Re(s) / |s|`. The zero pole (no
-/// continuous counterpart) gives `(0, 1)`.
-pub fn pole_frequency_damping(lambda: c64, dt: f64) -> (f64, f64) {
-    if lambda.norm() == 0.0 {
-        return (0.0, 1.0);
-    }
-    let s = lambda.ln() / dt;
-    let w = s.norm();
-    let zeta = if w > 0.0 { -s.re / w } else { 1.0 };
-    (w / (2.0 * PI), zeta)
-}
+pub use lti::pole_frequency_damping;
 
 /// A mode shape scaled so that its largest entry is 1.
 fn unit_shape(shape: &[c64]) -> Vec<c64> {

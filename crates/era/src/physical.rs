@@ -92,16 +92,21 @@ impl PhysicalMode {
     /// Its consistency: the product of three shares, each 1 for a mode the sweep realizes
     /// the same whatever the order and 0 for one it does not: its persistence (stable at that
     /// share of the swept orders from its first on), its median modal phase collinearity (one
-    /// real shape) and `1 - sd(f) / (0.01 f)` floored at 0 (a frequency spread across the
-    /// orders of the stable-pole tolerance, 1%, is no consistency at all: such a group chains
-    /// neighbouring poles). The realized model's EMAC is not in it: with a long Hankel matrix
+    /// real shape) and `1 - sd(f) / (max(0.01, zeta) f)` floored at 0. A frequency spread
+    /// across the orders of the stable-pole tolerance, 1%, is no consistency at all for a
+    /// lightly damped mode (such a group chains neighbouring poles); a mode's frequency is
+    /// only as sharp as its half-power bandwidth, `2 zeta f`, so a well-damped one is judged
+    /// by its damping ratio instead (Painter Street's first transverse mode, 4.37 Hz at 6.1%,
+    /// spread 0.9% across 19 orders, rated 0.08 by the 1% yardstick and 0.59 by its own).
+    /// The realized model's EMAC is not in it: with a long Hankel matrix
     /// a well-damped higher mode has decayed by the last block rows and its EMAC falls to 0
     /// (the truss's FE modes from 132 Hz up at its defaults) although the mode is real.
     /// Sets [`PhysicalMode::consistency`].
     pub fn rate(&mut self) {
         let persistence = self.persistence.unwrap_or(0.0);
+        let tol = crate::stabilization::FREQ_TOL.max(self.damping_ratio);
         let spread = if self.frequency_hz > 0.0 {
-            self.frequency_spread / (crate::stabilization::FREQ_TOL * self.frequency_hz)
+            self.frequency_spread / (tol * self.frequency_hz)
         } else {
             f64::INFINITY
         };
@@ -281,7 +286,7 @@ mod tests {
     fn consistency_is_persistence_times_shape_times_steadiness() {
         let mut m = PhysicalMode {
             frequency_hz: 10.0,
-            damping_ratio: 0.02,
+            damping_ratio: 0.005,
             mpc: 0.9,
             emac: Some(0.0),
             orders: [4, 40],
@@ -306,6 +311,12 @@ mod tests {
         m.rate();
         assert!((m.consistency.unwrap() - 0.225).abs() < 1e-12);
         assert!(!m.reported());
+        // A well-damped mode is judged against its own bandwidth: at 5% damping the same
+        // spread is a tenth of its yardstick, 0.5 x 0.9 x (1 - 0.05 / 0.5).
+        m.damping_ratio = 0.05;
+        m.rate();
+        assert!((m.consistency.unwrap() - 0.405).abs() < 1e-12, "{m:?}");
+        m.damping_ratio = 0.005;
         // A mode read from a file written before persistence was recorded rates 0.
         m.persistence = None;
         m.rate();

@@ -185,6 +185,10 @@ pub fn operating_point(op: &lti::offsets::OperatingPoint, inputs: &[String], out
     }
 }
 
+/// How many of the physical modes the table shows without `-v` when none rates
+/// [`era::physical::REPORTED_CONSISTENCY`] or more: the most consistent.
+const LEAST_SHOWN: usize = 5;
+
 pub fn identification(id: &sysid::Identified) {
     let s = &id.settings;
     println!(
@@ -647,10 +651,12 @@ pub fn timings(what: &str, t: &lti::timing::Timings) {
 }
 
 /// The table of the physical modes, by frequency, each with its consistency
-/// ([`era::physical::PhysicalMode::rate`]); those rated at least
-/// [`era::physical::REPORTED_CONSISTENCY`] are marked and named after the table. None is
-/// left out: a low rating can be the Hankel matrix's (a well-damped high mode decays before
-/// its last block rows and its EMAC falls) rather than the mode's.
+/// ([`era::physical::PhysicalMode::rate`]): those rated at least
+/// [`era::physical::REPORTED_CONSISTENCY`] (marked, and named after the table), or with
+/// none rated so the [`LEAST_SHOWN`] most consistent; `-v` every one (a low rating can be the
+/// Hankel matrix's, a well-damped high mode decaying before its last block rows, rather
+/// than the mode's). The numbers are those of the whole list, as `-v` and the model file
+/// have it.
 fn physical_modes(modes: &[era::physical::PhysicalMode], low_band: Option<&sysid::LowBand>) {
     if modes.is_empty() {
         println!("physical modes: none stood out over the sweep of orders");
@@ -672,7 +678,20 @@ fn physical_modes(modes: &[era::physical::PhysicalMode], low_band: Option<&sysid
         "{:>4} {:>18} {:>16} {:>7} {:>7} {:>14} {:>9} {:>9}",
         "mode", "freq (Hz)", "damp (%)", "MPC", "EMAC", "orders (n)", "rate (Hz)", "consist."
     );
-    for (k, m) in modes.iter().enumerate() {
+    let consistency = |m: &era::physical::PhysicalMode| m.consistency.unwrap_or(0.0);
+    let mut shown: Vec<usize> = if crate::progress::verbose() {
+        (0..modes.len()).collect()
+    } else if modes.iter().any(|m| m.reported()) {
+        (0..modes.len()).filter(|&k| modes[k].reported()).collect()
+    } else {
+        let mut best: Vec<usize> = (0..modes.len()).collect();
+        best.sort_by(|&a, &b| consistency(&modes[b]).total_cmp(&consistency(&modes[a])));
+        best.truncate(LEAST_SHOWN);
+        best
+    };
+    shown.sort_unstable();
+    for &k in &shown {
+        let m = &modes[k];
         let mark = if m.reported() { "*" } else { " " };
         println!(
             "{:>4} {:>9.4} +-{:>7.4} {:>7.3} +-{:>6.3} {:>7.3} {:>7} {:>14} {:>9} {:>8}{mark}",
@@ -686,6 +705,12 @@ fn physical_modes(modes: &[era::physical::PhysicalMode], low_band: Option<&sysid
             format!("{}-{} ({})", m.orders[0], m.orders[1], m.count),
             m.sample_rate_hz.map_or("-".to_string(), rate),
             m.consistency.map_or("-".to_string(), |c| format!("{c:.2}"))
+        );
+    }
+    if shown.len() < modes.len() {
+        println!(
+            "  {} more stable column(s) of the sweep, rated below {floor}: -v lists every one",
+            modes.len() - shown.len()
         );
     }
     let mut ranked: Vec<&era::physical::PhysicalMode> =

@@ -44,8 +44,38 @@ fn physical_modes(d: &Path, record: &str, extra: &[&str]) -> (Vec<(f64, f64)>, V
 }
 
 /// Every physical mode of the file is rated in 0..1 (with its persistence) and the printout
-/// names exactly those rated 0.5 or more, most consistent first.
+/// names exactly those rated 0.5 or more, most consistent first; its table (without `-v`)
+/// lists those alone (with none, the five most consistent) and says how many more `-v`
+/// lists.
 fn consistency_is_reported(text: &str, m: &Value) {
+    let all = m["identification"]["physical_modes"]
+        .as_array()
+        .unwrap()
+        .len();
+    let rows: Vec<&str> = text
+        .lines()
+        .filter(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            f.len() > 3 && f[0].parse::<usize>().is_ok() && f[2] == "+-"
+        })
+        .collect();
+    let marked = rows.iter().filter(|r| r.ends_with('*')).count();
+    let more = text
+        .lines()
+        .find(|l| l.contains("more stable column(s) of the sweep"));
+    if marked > 0 {
+        assert_eq!(marked, rows.len(), "{text}");
+    } else {
+        assert_eq!(rows.len(), all.min(5), "{text}");
+    }
+    match more {
+        Some(line) => assert!(
+            line.trim_start()
+                .starts_with(&format!("{} more", all - rows.len())),
+            "{line}"
+        ),
+        None => assert_eq!(rows.len(), all, "{text}"),
+    }
     let mut rated: Vec<(f64, f64)> = Vec::new();
     for p in m["identification"]["physical_modes"].as_array().unwrap() {
         let c = p["consistency"].as_f64().unwrap();

@@ -20,6 +20,19 @@ pub struct StateSpace {
     outputs: Vec<String>,
 }
 
+/// Natural frequency (Hz) and damping ratio of the discrete pole `lambda` sampled at `dt`:
+/// `s = ln(lambda) / dt`, `f = |s| / (2 pi)`, `zeta = -Re(s) / |s|`. The zero pole (no
+/// continuous counterpart) gives `(0, 1)`.
+pub fn pole_frequency_damping(lambda: faer::c64, dt: f64) -> (f64, f64) {
+    if lambda.norm() == 0.0 {
+        return (0.0, 1.0);
+    }
+    let s = lambda.ln() / dt;
+    let w = s.norm();
+    let zeta = if w > 0.0 { -s.re / w } else { 1.0 };
+    (w / (2.0 * std::f64::consts::PI), zeta)
+}
+
 impl StateSpace {
     /// Builds a model, checking shapes, finiteness, the sample time and the channel names.
     pub fn new(
@@ -148,6 +161,19 @@ impl StateSpace {
         // The eigenvalue solver of faer only fails to converge on pathological input;
         // a finite matrix (checked in `new`) converges.
         self.a.eigenvalues().unwrap_or_default()
+    }
+
+    /// The lowest natural frequency (Hz) of its oscillating poles damped at most
+    /// `max_damping` ([`pole_frequency_damping`]): a first-mode frequency for defaults that
+    /// scale with the structure's period. `None` without one.
+    pub fn lowest_mode_hz(&self, max_damping: f64) -> Option<f64> {
+        self.poles()
+            .into_iter()
+            .filter(|l| l.im > 0.0)
+            .map(|l| pole_frequency_damping(l, self.dt))
+            .filter(|&(f, z)| f > 0.0 && f.is_finite() && (0.0..=max_damping).contains(&z))
+            .map(|(f, _)| f)
+            .min_by(f64::total_cmp)
     }
 
     /// Spectral radius of `A` (`< 1` for a stable model).

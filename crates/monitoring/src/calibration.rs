@@ -21,10 +21,10 @@ pub struct CalibrationParams {
     /// Release level as a fraction of the threshold. Default 0.7.
     pub release: f64,
     /// The delivered-fraction test's longest window, seconds: past its 0.1, 0.5 and 1 s,
-    /// those of 2, 5, 10, 20, 50 s ... up to this, each where the healthy records hold five
-    /// ([`crate::delivered::windows_up_to`]). `None`: 1 s. Design sets it to its bound on the
-    /// time to detect a total failure, so that a slow structure is given the windows that
-    /// bound allows.
+    /// those of 2, 5, 10, 20, 50 s ... up to this, while the shorter cannot see a 50% loss
+    /// and where the healthy records hold five ([`crate::delivered::calibrate`]). `None`:
+    /// 1 s. Design sets it to its bound on the time to detect a total failure, and the
+    /// detector builder (`synthesize --calibrate`) to 20 periods of the model's first mode.
     pub longest_window: Option<f64>,
 }
 

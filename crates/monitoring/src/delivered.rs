@@ -430,11 +430,21 @@ pub fn widened(est: Estimate, sums: (f64, f64, f64), n: usize, healthy: Option<f
     }
 }
 
+/// The loss a window must see (its minimum detectable loss, every actuator) for no longer
+/// window to be added ([`calibrate`]).
+pub const LONG_WINDOW_UNTIL: f64 = 0.5;
+
 /// Calibrates the delivered-fraction test from healthy records: `residuals[rec][actuator]`
 /// and `signatures[rec][actuator]` (aligned), target `false_alarm_rate` per hour shared
-/// among the windows ([`windows_up_to`] `longest` seconds, those the records hold
-/// [`MIN_INDEPENDENT`] times). An error for an actuator whose signature is zero, or records
-/// too short for even the shortest window.
+/// among the windows. The windows are [`default_windows`] and, while the longest so far
+/// cannot see a [`LONG_WINDOW_UNTIL`] loss of every actuator, the next of
+/// [`windows_up_to`] `longest` seconds; only those the records hold [`MIN_INDEPENDENT`]
+/// times. A long window merges faults less than its length apart and keeps an alarm on for
+/// its length after the fault (the end is located all the same), so it is there only where
+/// the structure needs it: none on the truss and the Section III system, whose 1 s windows
+/// see a 5% loss; 2 and 5 s on the Meloland overpass, whose 1 s window sees no total
+/// failure. An error for an actuator whose signature is zero, or records too short for even
+/// the shortest window.
 pub fn calibrate(
     names: &[String],
     dt: f64,
@@ -449,16 +459,61 @@ pub fn calibrate(
         .iter()
         .map(|rec| rec.first().map_or(0, Vec::len))
         .sum::<usize>();
-    let windows: Vec<usize> = windows_up_to(dt, longest)
+    let candidates: Vec<usize> = windows_up_to(dt, longest)
         .into_iter()
         .filter(|&w| samples >= MIN_INDEPENDENT * w)
         .collect();
-    if windows.is_empty() {
+    if candidates.is_empty() {
         return Err(format!(
             "the healthy records give {samples} residual samples, fewer than {MIN_INDEPENDENT} windows of {} samples (the shortest); the delivered-fraction test needs longer records",
             default_windows(dt)[0]
         ));
     }
+    let base = default_windows(dt).len().min(candidates.len());
+    let all = calibrate_windows(
+        names,
+        dt,
+        residuals,
+        signatures,
+        false_alarm_rate,
+        &candidates,
+    )?;
+    // The windows up to the first that sees the loss (as calibrated with all of them: the
+    // thresholds share the false-alarm rate, and fewer windows lower them a little).
+    let sees = |j: usize| {
+        all.actuators
+            .iter()
+            .all(|a| a.windows[j].min_detectable_loss <= LONG_WINDOW_UNTIL)
+    };
+    let keep = (base..candidates.len())
+        .find(|&j| sees(j - 1))
+        .unwrap_or(candidates.len());
+    if keep == candidates.len() {
+        return Ok(all);
+    }
+    calibrate_windows(
+        names,
+        dt,
+        residuals,
+        signatures,
+        false_alarm_rate,
+        &candidates[..keep],
+    )
+}
+
+/// [`calibrate`] with the windows `windows` (ascending, each held by the records).
+fn calibrate_windows(
+    names: &[String],
+    dt: f64,
+    residuals: &[Vec<Vec<f64>>],
+    signatures: &[Vec<Vec<f64>>],
+    false_alarm_rate: f64,
+    windows: &[usize],
+) -> Result<DeliveredCalibration, String> {
+    let samples = residuals
+        .iter()
+        .map(|rec| rec.first().map_or(0, Vec::len))
+        .sum::<usize>();
     let mut actuators = Vec::with_capacity(names.len());
     for (i, name) in names.iter().enumerate() {
         let (mut es, mut ss) = (0.0, 0.0);
@@ -485,7 +540,7 @@ pub fn calibrate(
         let residual_mean_square = (count > 0 && misfit > 0.0).then(|| misfit / count as f64);
         // Per window: the healthy losses and signature energies of every full window.
         let mut cals = Vec::with_capacity(windows.len());
-        for &w in &windows {
+        for &w in windows {
             // `max_scaled` = max |loss| sqrt(sum s^2): the largest |z| is it over sqrt(c).
             let (mut sq, mut energy, mut count, mut max_scaled) = (0.0, 0.0, 0usize, 0.0f64);
             for (rec, sig) in residuals.iter().zip(signatures) {
@@ -547,7 +602,7 @@ pub fn calibrate(
     }
     Ok(DeliveredCalibration {
         hold: windows[0],
-        windows,
+        windows: windows.to_vec(),
         actuators,
     })
 }
@@ -772,6 +827,51 @@ mod tests {
             windows_up_to(0.1, Some(f64::INFINITY)),
             vec![8, 40, 80, 100, 200, 500, 1000, 2000, 5000]
         );
+    }
+
+    /// Longer windows only while the shorter cannot see half the command lost: a residual
+    /// noise of 0.1 of the signature's RMS is seen in 0.1 s, one of 12 times it needs the
+    /// 2, 5 (and 10) s windows the 12 s bound allows.
+    #[test]
+    fn long_windows_only_where_the_short_cannot_see() {
+        let n = 30_000;
+        let mut x = 0.3f64;
+        let mut noise = || {
+            x = (3.9 * x * (1.0 - x)).clamp(1e-9, 1.0 - 1e-9);
+            x - 0.5
+        };
+        let s: Vec<f64> = (0..n).map(|k| (0.37 * k as f64).sin()).collect();
+        let names = vec!["u1".to_string()];
+        for (level, expect) in [
+            (0.1, vec![10, 50, 100]),
+            (12.0, vec![10, 50, 100, 200, 500, 1000]),
+        ] {
+            let e: Vec<f64> = (0..n).map(|_| level * noise()).collect();
+            let cal = calibrate(
+                &names,
+                0.01,
+                &[vec![e]],
+                &[vec![s.clone()]],
+                0.1,
+                Some(12.0),
+            )
+            .unwrap();
+            assert_eq!(cal.windows, expect, "noise {level}");
+            let loss: Vec<f64> = cal.actuators[0]
+                .windows
+                .iter()
+                .map(|w| w.min_detectable_loss)
+                .collect();
+            if level < 1.0 {
+                // Quiet: the 1 s window sees a 1% loss; no longer one.
+                assert!(loss[2] <= 0.05, "{loss:?}");
+            } else {
+                // Noisy: not even the 5 s window sees a 50% loss, so the 10 s one came in
+                // (the bound stops it there).
+                assert!(loss[4] > LONG_WINDOW_UNTIL, "{loss:?}");
+                assert!(loss.windows(2).all(|w| w[1] < w[0]), "{loss:?}");
+            }
+        }
     }
 
     #[test]

@@ -410,8 +410,26 @@ pub fn build(
         built.detector.operating_point = operating_point(&built.detector, healthy, opts)?;
         finish(built, None, opts)
     } else {
-        calibrate_built(built, healthy, opts)
+        let opts = with_longest_window(opts, model.lowest_mode_hz(MODE_DAMPING));
+        calibrate_built(built, healthy, &opts)
     }
+}
+
+/// The heaviest damping of a mode that sets the default longest delivered-fraction window.
+const MODE_DAMPING: f64 = 0.2;
+
+/// `opts`, its calibration's longest delivered-fraction window, where not given, the
+/// default bound on the time to detect a total failure from the first mode at `first_hz`
+/// ([`monitoring::sensitivity::default_max_detection_time`]: 20 periods; none without a
+/// mode): what `fdi design` gives its detectors, for `synthesize --calibrate` and Python's
+/// `synthesize` too.
+fn with_longest_window(opts: &DetectorOptions, first_hz: Option<f64>) -> DetectorOptions {
+    let mut opts = opts.clone();
+    if opts.calibration.longest_window.is_none() {
+        opts.calibration.longest_window =
+            first_hz.map(|f| monitoring::sensitivity::default_max_detection_time(Some(f)));
+    }
+    opts
 }
 
 fn monitored(det: &Detector, healthy: &Healthy<'_>) -> Result<Monitored, MonitorError> {
