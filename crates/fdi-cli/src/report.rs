@@ -264,13 +264,21 @@ pub fn alarms(cal: &monitoring::alarm::Calibration, found: &[Vec<monitoring::ala
         "{:<12} {:>12} {:>7}  alarms (start-end s, peak)",
         "actuator", "threshold", "count"
     );
+    let mut driven_hard = false;
     for (a, list) in cal.actuators.iter().zip(found) {
         let text: Vec<String> = list
             .iter()
             .take(6)
-            .map(|al| match al.end {
-                Some(end) => format!("{:.3}-{:.3} ({:.3e})", al.start, end, al.peak),
-                None => format!("{:.3}-on ({:.3e})", al.start, al.peak),
+            .map(|al| {
+                let hard = al
+                    .excitation
+                    .filter(|&x| x >= monitoring::changes::EXCITATION_NOTE)
+                    .map_or(String::new(), |x| format!(", excitation {x:.1}x"));
+                driven_hard |= !hard.is_empty();
+                match al.end {
+                    Some(end) => format!("{:.3}-{:.3} ({:.3e}{hard})", al.start, end, al.peak),
+                    None => format!("{:.3}-on ({:.3e}{hard})", al.start, al.peak),
+                }
             })
             .collect();
         let more = if list.len() > 6 {
@@ -289,6 +297,12 @@ pub fn alarms(cal: &monitoring::alarm::Calibration, found: &[Vec<monitoring::ala
                 text.join(", ")
             },
             more
+        );
+    }
+    if driven_hard {
+        println!(
+            "excitation: the command's RMS over the alarm against the healthy records'; from {:.0}x the structure is driven harder than the detector learnt from, and may respond otherwise (a bridge softens in a strong earthquake): such an alarm can be the structure's, not the actuator's",
+            monitoring::changes::EXCITATION_NOTE
         );
     }
 }

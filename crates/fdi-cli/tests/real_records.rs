@@ -877,10 +877,46 @@ fn meloland_design_then_a_changed_input() {
         ("reversed.csv", -1.0, 0.15, "reversed"),
     ] {
         let a = alarms(record);
-        let g = one_alarm(&a, (20.0, 40.0), (1.0, 1.0), kind)["delivered"]
-            .as_f64()
-            .unwrap();
+        let alarm = one_alarm(&a, (20.0, 40.0), (1.0, 1.0), kind);
+        let g = alarm["delivered"].as_f64().unwrap();
         assert!((g - delivered).abs() <= tol, "{record}: {a:?}");
+        // The command no stronger than twice the healthy records' strongest 5 s (a fault of
+        // half the command doubles it against the structure's motion): not noted.
+        let x = alarm["excitation"].as_f64().unwrap();
+        assert!(x > 0.5 && x < 2.0, "{record}: {a:?}");
+    }
+    // Every channel four times as large: the model's error in the residual four times as
+    // large too, alarms the actuator cannot be blamed for, each noted as driven beyond the
+    // healthy records (excitation 2.3-2.8).
+    common::rewrite_rows(d, "test.csv", "strong.csv", |_, f| {
+        for v in f.iter_mut().skip(1) {
+            *v = format!("{}", 4.0 * v.parse::<f64>().unwrap());
+        }
+    });
+    let o = fdi_ok(
+        &[
+            "monitor",
+            "det.json",
+            "strong.csv",
+            "--out",
+            "r.csv",
+            "--events",
+            "e.json",
+        ],
+        d,
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("excitation: the command's RMS over the alarm"),
+        "{text}"
+    );
+    let ev: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("e.json")).unwrap()).unwrap();
+    let a = common::event_alarms(&ev, "actuators", "ch11");
+    assert!(!a.is_empty(), "{ev}");
+    for alarm in a {
+        let x = alarm["excitation"].as_f64().unwrap();
+        assert!(x >= 2.0, "{a:?}");
     }
     // Replaced, the residual is the difference of two motions, and it ends a second early
     // (38.97 s, where both are weak): no signature to locate the end by.

@@ -803,8 +803,9 @@ impl Monitored {
     /// A pandas DataFrame with one row per alarm, by start: `source` (`actuator`, `sensor`
     /// or `structure`), `name` (the actuator's or sensor's; `structure` for the structure),
     /// `start` and `end` (s; `end` NaN while open at the record's end), `kind`, and for
-    /// actuator alarms `peak`, `delivered`, `delivered_lo`, `delivered_hi` and `explained`
-    /// (NaN where not estimated). Empty without a calibration. Needs pandas.
+    /// actuator alarms `peak`, `delivered`, `delivered_lo`, `delivered_hi`, `explained` and
+    /// `excitation` (the command's RMS over the alarm against the healthy records'; NaN
+    /// where not estimated). Empty without a calibration. Needs pandas.
     fn alarms_frame<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let pd = pandas(py, "alarms_frame")?;
         let columns = [
@@ -818,6 +819,7 @@ impl Monitored {
             "delivered_lo",
             "delivered_hi",
             "explained",
+            "excitation",
         ];
         let rows = PyList::empty(py);
         let num = |d: &Bound<'py, PyAny>, k: &str| -> PyResult<f64> {
@@ -847,6 +849,7 @@ impl Monitored {
                 lo,
                 hi,
                 num(a, "explained")?,
+                num(a, "excitation")?,
             );
             rows.append(row)
         };

@@ -75,6 +75,9 @@ def test_results_as_frames():
     a = run.alarms["actuators"][1]["alarms"][0]
     row = mine.iloc[0]
     assert row["start"] == a["start"] and row["delivered"] == a["delivered"] and row["kind"] == a["kind"]
+    # The command's strength over the alarm against the healthy record's strongest window:
+    # the same shaker noise, so about 1.
+    assert row["excitation"] == a["excitation"] and 0.5 < a["excitation"] < 1.5, a
     # The alarm state is on exactly over the alarm.
     on = frame[("u2", "alarm")].to_numpy()
     assert np.array_equal(on, (run.t >= a["start"]) & (run.t <= a["end"]))

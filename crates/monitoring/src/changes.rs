@@ -27,7 +27,23 @@ pub struct Alarm {
     /// What kind of fault the estimate says it is ([`FaultKind::of`]), with one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kind: Option<FaultKind>,
+    /// With the estimate: the actuator's command over the interval against the calibration
+    /// records', as the RMS of its signature over its largest in one (longest) window of
+    /// theirs: above 1, stronger than anything the healthy records had. From
+    /// [`EXCITATION_NOTE`], the structure is driven harder than the detector learnt from,
+    /// and the alarm may be the structure's response rather than the actuator.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub excitation: Option<f64>,
 }
+
+/// The excitation ([`Alarm::excitation`]) from which the command line notes an alarm's: twice
+/// the strongest window of the healthy records. It is the command's, so a fault inflates it
+/// (half the command delivered doubles it against the structure's motion: 1.6 on the
+/// Meloland overpass with its record doubled over 20 s); a healthy record of that bridge
+/// with every channel four times as large, whose residual (the model's error) is four times
+/// as large too, gave alarms at 2.8 and 2.3, and the 2009 and 2010 earthquakes, which soften
+/// it by 10-15%, at 6.6 and 9.8.
+pub const EXCITATION_NOTE: f64 = 2.0;
 
 /// What an actuator alarm's delivered-fraction estimate says the fault is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -97,6 +113,7 @@ impl Alarm {
             delivered_ci: None,
             explained: None,
             kind: None,
+            excitation: None,
         }
     }
 }

@@ -103,6 +103,7 @@ fn with_estimate(mut alarm: Alarm, est: Option<Estimate>) -> Alarm {
             est.explained,
             est.misfit,
         ));
+        alarm.excitation = est.excitation;
     }
     alarm
 }
@@ -460,6 +461,7 @@ mod tests {
             threshold: 4.0,
             calibration_max: 3.0,
             min_detectable_loss: 0.5,
+            signature_max: None,
         };
         cal.delivered = Some(DeliveredCalibration {
             windows: vec![10, 50],

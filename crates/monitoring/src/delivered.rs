@@ -120,6 +120,11 @@ pub struct WindowCalibration {
     pub calibration_max: f64,
     /// Smallest loss `1 - g` caught 95% of the time within one window, `(h + 1.645) sd`.
     pub min_detectable_loss: f64,
+    /// The largest signature energy of one healthy window: how hard the healthy records
+    /// drove the structure at most ([`Estimate::excitation`]). `None` in files written
+    /// before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub signature_max: Option<f64>,
 }
 
 /// The delivered-fraction calibration of one actuator.
@@ -370,6 +375,13 @@ pub struct Estimate {
     /// The RMS of what the signature leaves of the residual over the interval, over the
     /// healthy records' ([`widened`]; 1: at the healthy level); `None` where not measured.
     pub misfit: Option<f64>,
+    /// The RMS of the signature over the interval over its largest in one window of the
+    /// calibration records (the longest window's; the mean level in older files): above 1,
+    /// the command is stronger than anything the healthy records had. `None` where not
+    /// measured. A structure driven much harder than its healthy records (an earthquake
+    /// stronger than those a bridge's detector learnt from) may respond otherwise than the
+    /// model says.
+    pub excitation: Option<f64>,
 }
 
 /// The estimate from sums `(sum e s, sum s^2, sum e^2)` with bias `bias` and variance scale
@@ -397,6 +409,7 @@ pub fn estimate(sums: (f64, f64, f64), bias: f64, c: f64) -> Option<Estimate> {
         },
         z: if sd > 0.0 { loss / sd } else { 0.0 },
         misfit: None,
+        excitation: None,
     })
 }
 
@@ -543,6 +556,7 @@ fn calibrate_windows(
         for &w in windows {
             // `max_scaled` = max |loss| sqrt(sum s^2): the largest |z| is it over sqrt(c).
             let (mut sq, mut energy, mut count, mut max_scaled) = (0.0, 0.0, 0usize, 0.0f64);
+            let mut strongest = 0.0f64;
             for (rec, sig) in residuals.iter().zip(signatures) {
                 let mut h = History::new(&[w], w + 1);
                 for (e, s) in rec[i].iter().zip(&sig[i]) {
@@ -552,6 +566,7 @@ fn calibrate_windows(
                             let loss = es / ss - bias;
                             sq += loss * loss;
                             energy += ss;
+                            strongest = strongest.max(ss);
                             count += 1;
                             max_scaled = max_scaled.max(loss.abs() * ss.sqrt());
                         }
@@ -591,6 +606,7 @@ fn calibrate_windows(
                 threshold: h,
                 calibration_max: max_z,
                 min_detectable_loss: (h + Z95_ONE_SIDED) * sd_bound,
+                signature_max: Some(strongest),
             });
         }
         actuators.push(ActuatorDelivered {
@@ -698,8 +714,19 @@ impl FractionTest {
             .rev()
             .find(|&j| self.cal.windows[j] <= len.max(1))
             .unwrap_or(0);
-        estimate(sums, a.bias, a.windows[j].variance_scale)
-            .map(|est| widened(est, sums, len, a.residual_mean_square))
+        // The calibration's strongest signature mean square per sample, over the longest
+        // window (the mean over the records in older files).
+        let healthy_ms = a
+            .windows
+            .last()
+            .map(|w| w.signature_max.unwrap_or(w.signature_energy) / w.window.max(1) as f64)
+            .filter(|ms| *ms > 0.0 && ms.is_finite());
+        estimate(sums, a.bias, a.windows[j].variance_scale).map(|est| Estimate {
+            excitation: healthy_ms
+                .filter(|_| len > 0)
+                .map(|h| (sums.1 / len as f64 / h).sqrt()),
+            ..widened(est, sums, len, a.residual_mean_square)
+        })
     }
 
     /// Pushes one sample of residuals and signatures; the change of actuator `i`'s test, if
@@ -872,6 +899,30 @@ mod tests {
                 assert!(loss.windows(2).all(|w| w[1] < w[0]), "{loss:?}");
             }
         }
+    }
+
+    /// An interval's excitation is its signature's RMS over the strongest healthy window's
+    /// (the longest window), whatever the interval's length.
+    #[test]
+    fn an_intervals_excitation_is_against_the_strongest_healthy_window() {
+        let n = 20_000;
+        // The signature's amplitude ramps from 0.5 to 1.5 over the record.
+        let s: Vec<f64> = (0..n)
+            .map(|k| (0.5 + k as f64 / n as f64) * (0.37 * k as f64).sin())
+            .collect();
+        let e: Vec<f64> = (0..n).map(|k| 0.05 * (1.3 * k as f64).cos()).collect();
+        let names = vec!["u1".to_string()];
+        let cal = calibrate(&names, 0.01, &[vec![e]], &[vec![s]], 0.1, None).unwrap();
+        let last = cal.actuators[0].windows.last().unwrap();
+        let strongest = last.signature_max.unwrap() / last.window as f64;
+        // The strongest 1 s window is at the end, amplitude about 1.5: mean square 1.125.
+        assert!((strongest - 1.125).abs() < 0.03, "{strongest}");
+        let test = FractionTest::new(&cal, 0.7, 0);
+        // 300 samples of mean square 2.25 (amplitude about 2.1): sqrt(2.25 / 1.125).
+        let est = test.interval(0, (0.0, 675.0, 1.0), 300).unwrap();
+        let x = est.excitation.unwrap();
+        assert!((x - (2.25 / strongest).sqrt()).abs() < 1e-12, "{x}");
+        assert!((x - 2f64.sqrt()).abs() < 0.02, "{x}");
     }
 
     #[test]

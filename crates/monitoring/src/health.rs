@@ -566,6 +566,7 @@ mod tests {
                 delivered_ci: None,
                 explained: None,
                 kind: None,
+                excitation: None,
             },
         };
         let later = AlarmChange::On {

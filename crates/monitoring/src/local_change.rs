@@ -401,6 +401,7 @@ mod tests {
             explained: 0.3,
             z: 0.0,
             misfit: None,
+            excitation: None,
         };
         assert!(window_loss(&w(0.5, 0.1)) && window_loss(&w(-1.0, 0.2)));
         assert!(!window_loss(&w(0.9, 0.02)) && !window_loss(&w(0.7, 0.4)));

@@ -152,6 +152,7 @@ mod tests {
             threshold: 4.0,
             calibration_max: 3.0,
             min_detectable_loss: loss,
+            signature_max: None,
         };
         cal.delivered = Some(DeliveredCalibration {
             windows: vec![10, 50, 100],

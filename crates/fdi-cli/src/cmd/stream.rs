@@ -332,8 +332,11 @@ impl Rows<'_, '_, '_> {
                     AlarmChange::Off { actuator, alarm } => {
                         let est = match (alarm.delivered, alarm.delivered_ci, alarm.explained) {
                             (Some(g), Some([lo, hi]), Some(r2)) => format!(
-                                " delivered={g:.4} delivered_ci={lo:.4},{hi:.4} explained={r2:.3}{}",
-                                alarm.kind.map_or(String::new(), |k| format!(" kind={}", k.name()))
+                                " delivered={g:.4} delivered_ci={lo:.4},{hi:.4} explained={r2:.3}{}{}",
+                                alarm.kind.map_or(String::new(), |k| format!(" kind={}", k.name())),
+                                alarm
+                                    .excitation
+                                    .map_or(String::new(), |x| format!(" excitation={x:.3}"))
                             ),
                             _ => String::new(),
                         };
