@@ -1217,8 +1217,10 @@ pub struct Monitored {
     pub offsets: Option<Offsets>,
     /// Per sensor bank, per actuator, the sum of the squares of the bank's signature over
     /// its residual samples: with [`Monitored::bank_residuals`], each bank's contrast, which
-    /// the calibration keeps ([`crate::calibration::ActuatorCalibration::contrast`]). Empty
-    /// without banks, and where the record went through a [`Monitor`] (drift tracking).
+    /// the calibration keeps ([`crate::calibration::ActuatorCalibration::contrast`]).
+    /// Computed for a detector not calibrated yet (what a calibration monitors); empty
+    /// otherwise, without banks, and where the record went through a [`Monitor`] (drift
+    /// tracking).
     pub bank_signature_energy: Vec<Vec<f64>>,
 }
 
@@ -1654,8 +1656,9 @@ fn monitor_tracked(
     Ok(out)
 }
 
-/// Every sensor bank's residuals and signature energies on the record (in parallel):
-/// for bank `s`, the detectors of the model without output `s` on the other outputs.
+/// Every sensor bank's residuals and (for a detector not calibrated yet) signature energies
+/// on the record (in parallel): for bank `s`, the detectors of the model without output `s`
+/// on the other outputs.
 #[allow(clippy::type_complexity)]
 fn bank_residuals(
     det: &Detector,
@@ -1684,6 +1687,7 @@ fn bank_residuals(
                     Ok((vec![Vec::new(); r], vec![0.0; r]))
                 }
                 Err(e) => Err(failed(e)),
+                Ok(e) if det.calibration.is_some() => Ok((e, Vec::new())),
                 Ok(e) => {
                     let energy = imatrix::signatures(&bank.detector, inputs)
                         .map_err(failed)?
@@ -1695,7 +1699,13 @@ fn bank_residuals(
             }
         })
         .collect::<Result<_, _>>()?;
-    Ok(per_bank.into_iter().unzip())
+    let (residuals, energy): (Vec<_>, Vec<Vec<f64>>) = per_bank.into_iter().unzip();
+    let energy = if det.calibration.is_some() {
+        Vec::new()
+    } else {
+        energy
+    };
+    Ok((residuals, energy))
 }
 
 fn decide(
