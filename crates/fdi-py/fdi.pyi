@@ -92,7 +92,7 @@ class Monitored:
     levels: Optional[np.ndarray]
     alarms: Optional[dict[str, Any]]
     """The events file: {"actuators": [{"name", "threshold", "alarms": [{"start", "end",
-    "peak", "delivered", "delivered_ci", "explained"}]}]} and, with sensor banks,
+    "peak", "delivered", "delivered_ci", "explained", "kind", "excitation"}]}]} and, with sensor banks,
     "sensors": [{"name", "alarms": [{"start", "end", "peak", "kind", "gain"}]}]."""
     delivered: Optional[np.ndarray]
     delivered_lo: Optional[np.ndarray]
@@ -110,7 +110,8 @@ class Monitored:
         threshold, alarm (bool) and delivered, delivered_lo, delivered_hi where calibrated."""
     def alarms_frame(self) -> Any:
         """A pandas DataFrame, one row per alarm by start: source, name, start, end, kind,
-        peak, delivered, delivered_lo, delivered_hi, explained."""
+        peak, delivered, delivered_lo, delivered_hi, explained, excitation (the command's RMS
+        over the alarm against the healthy records' strongest window)."""
 
 class Stream:
     """Sample-by-sample monitoring."""

@@ -249,10 +249,16 @@ fn equations(model: &StateSpace, opts: &DetectorOptions) -> Result<Built, BuildE
 /// with the contrast measured on them: a contrast below [`DetectorOptions::min_contrast`]
 /// refuses it when strict. Its equations and banks are kept as they are.
 pub fn calibrate(
-    detector: Detector,
+    mut detector: Detector,
     healthy: &[Healthy<'_>],
     opts: &DetectorOptions,
 ) -> Result<Built, BuildError> {
+    // A new calibration replaces the old, learnt as on a detector never calibrated (the
+    // banks' contrasts come from monitoring one).
+    detector.calibration = None;
+    for bank in &mut detector.sensor_banks {
+        bank.detector.calibration = None;
+    }
     let banks = match detector.sensor_banks.first() {
         Some(b) => Banks::Built {
             count: detector.sensor_banks.len(),
