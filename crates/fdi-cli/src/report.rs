@@ -533,6 +533,12 @@ pub fn structure(structure: Option<&monitoring::monitor::Structure>) {
             alarms.join(", ")
         }
     );
+    if let Some(first) = s.series.first() {
+        println!(
+            "alarms decided from {:.3} s: the record's start is searched for the frequency scale first, and a fault within it is not reported (one that goes on is, from there; --drift off decides from the first residual)",
+            first.t
+        );
+    }
 }
 
 /// The offset check of a monitored record: a warning when its offsets are not those the

@@ -134,7 +134,12 @@ fn drift_case(outputs: &str, base: &[&str], ident: &[&str], scales: &[f64], tol:
         let median = healthy["median"].as_f64().unwrap();
         let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
         assert!((s - scale * median).abs() <= tol, "{what}: tracked {s}");
-        for [t, v, lo, hi] in scale_rows(d, &name) {
+        // Alarms are decided from the end of the first search, the scale file's first row.
+        let rows = scale_rows(d, &name);
+        let from = ev["structure"]["decided_from"].as_f64().unwrap();
+        assert_eq!(from, rows[0][0], "{what}");
+        assert!((4.0..4.5).contains(&from), "{what}: {from}");
+        for [t, v, lo, hi] in rows {
             assert!(lo <= v && v <= hi, "{what}: {t} {v} outside {lo}..{hi}");
             assert!(
                 (v - scale * median).abs() <= 2.0 * tol,

@@ -1912,13 +1912,18 @@ pub struct NamedValue {
 }
 
 /// The events file's `structure`: `{"frequency_scale", "alarms": [{"start", "end", "kind",
-/// "frequency_scale"}]}`.
+/// "frequency_scale"}], "decided_from"}`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StructureEvents {
     /// The median of the tracked scale over the record.
     pub frequency_scale: f64,
     /// The structure alarms (kinds `drift` and `change`), by start: never actuator alarms.
     pub alarms: Vec<StructureAlarm>,
+    /// The end of the first search of the scale, s: no alarm of any kind is decided before
+    /// it (a fault that ends within it is not reported, one that goes on starts there).
+    /// Absent where the record ended before it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub decided_from: Option<f64>,
 }
 
 impl Events {
@@ -1952,6 +1957,7 @@ impl Events {
         self.structure = structure.map(|s| StructureEvents {
             frequency_scale: s.frequency_scale,
             alarms: s.alarms.clone(),
+            decided_from: s.series.first().map(|p| p.t),
         });
         self
     }
