@@ -29,6 +29,8 @@ def test_the_scale_is_tracked_and_a_drift_is_a_structure_alarm(detector):
     assert np.all(s["ci_low"] <= s["scale"]) and np.all(s["scale"] <= s["ci_high"])
     assert [a["kind"] for a in s["alarms"]] == ["drift"]
     assert out.alarms["structure"]["alarms"] == s["alarms"]
+    # Alarms are decided from the end of the first search (the first scale update).
+    assert out.alarms["structure"]["decided_from"] == s["t"][0]
     found = {a["name"]: [(x["start"], x["end"]) for x in a["alarms"]] for a in out.alarms["actuators"]}
     assert found["u1"] == []
     assert len(found["u2"]) == 1 and abs(found["u2"][0][0] - 12.0) < 0.5
