@@ -33,6 +33,15 @@ $fdi simulate truss --seed 5 --frequency-scale 0.99 --fault u2:30-40:0.5 --out w
 $fdi monitor detector.json warm.csv --out residuals-off.csv --events events-off.json --drift off
 $fdi monitor detector.json warm.csv --out residuals-on.csv --events events-on.json --structure scale.csv --truth warm-truth.json --plot "$fig/guide-drift.png"
 cat events-on.json
+# Damage: the root longeron under the shakers at 70%, shaker 2 at half force.
+$fdi simulate truss --seed 6 --damage 45:0.7 --fault u2:30-40:0.5 --out damaged.csv --truth-out damaged-truth.json
+$fdi monitor detector.json damaged.csv --out residuals-d.csv --events events-d.json
+# Two days: design learns from one run and scores on a 2% softer one; a third run.
+$fdi simulate truss --seed 11 --out day1.csv
+$fdi simulate truss --seed 12 --frequency-scale 0.98 --out day2.csv
+$fdi design day1.csv day2.csv --inputs u1,u2 --outputs a1,a4 --out two-days.json
+$fdi simulate truss --seed 14 --fault u2:30-40:0.5 --out day3.csv
+$fdi monitor two-days.json day3.csv --out r3.csv --events e3.json
 # 8. A real actuator: the shake table's records (fixtures/shake-table-3story), designed on two
 # at 30 Hz, a third (the sweep at amplitude 1.5) monitored with its recorded input doubled
 # over 20-30 s.

@@ -261,7 +261,7 @@ pub fn identification(id: &sysid::Identified) {
 /// One line per actuator: its alarms.
 pub fn alarms(cal: &monitoring::alarm::Calibration, found: &[Vec<monitoring::alarm::Alarm>]) {
     println!(
-        "{:<12} {:>12} {:>7}  alarms (start-end s, peak)",
+        "{:<12} {:>12} {:>7}  alarms (start-end s, peak, delivered fraction and kind where estimated)",
         "actuator", "threshold", "count"
     );
     let mut driven_hard = false;
@@ -270,14 +270,28 @@ pub fn alarms(cal: &monitoring::alarm::Calibration, found: &[Vec<monitoring::ala
             .iter()
             .take(6)
             .map(|al| {
-                let hard = al
-                    .excitation
-                    .filter(|&x| x >= monitoring::changes::EXCITATION_NOTE)
-                    .map_or(String::new(), |x| format!(", excitation {x:.1}x"));
+                // Noted where what reached the structure (the delivered part of the command)
+                // was at least twice the healthy records' strongest.
+                let hard = match (al.excitation, al.delivered) {
+                    (Some(x), Some(g)) if x * g.abs() >= monitoring::changes::EXCITATION_NOTE => {
+                        format!(", excitation {x:.1}x")
+                    }
+                    _ => String::new(),
+                };
                 driven_hard |= !hard.is_empty();
+                let est = match (al.delivered, al.kind) {
+                    // No "-0.000".
+                    (Some(g), Some(kind)) => {
+                        let g = if g.abs() < 5e-4 { 0.0 } else { g };
+                        format!(", delivered {g:.3} {}", kind.name())
+                    }
+                    _ => String::new(),
+                };
                 match al.end {
-                    Some(end) => format!("{:.3}-{:.3} ({:.3e}{hard})", al.start, end, al.peak),
-                    None => format!("{:.3}-on ({:.3e}{hard})", al.start, al.peak),
+                    Some(end) => {
+                        format!("{:.3}-{:.3} ({:.3e}{est}{hard})", al.start, end, al.peak)
+                    }
+                    None => format!("{:.3}-on ({:.3e}{est}{hard})", al.start, al.peak),
                 }
             })
             .collect();
@@ -301,7 +315,7 @@ pub fn alarms(cal: &monitoring::alarm::Calibration, found: &[Vec<monitoring::ala
     }
     if driven_hard {
         println!(
-            "excitation: the command's RMS over the alarm against the healthy records'; from {:.0}x the structure is driven harder than the detector learnt from, and may respond otherwise (a bridge softens in a strong earthquake): such an alarm can be the structure's, not the actuator's",
+            "excitation: the command's RMS over the alarm against the healthy records' strongest; where its delivered part reaches {:.0}x the structure is driven harder than the detector learnt from, and may respond otherwise (a bridge softens in a strong earthquake): such an alarm can be the structure's, not the actuator's",
             monitoring::changes::EXCITATION_NOTE
         );
     }

@@ -36,13 +36,14 @@ pub struct Alarm {
     pub excitation: Option<f64>,
 }
 
-/// The excitation ([`Alarm::excitation`]) from which the command line notes an alarm's: twice
-/// the strongest window of the healthy records. It is the command's, so a fault inflates it
-/// (half the command delivered doubles it against the structure's motion: 1.6 on the
-/// Meloland overpass with its record doubled over 20 s); a healthy record of that bridge
-/// with every channel four times as large, whose residual (the model's error) is four times
-/// as large too, gave alarms at 2.8 and 2.3, and the 2009 and 2010 earthquakes, which soften
-/// it by 10-15%, at 6.6 and 9.8.
+/// The excitation that reached the structure (an alarm's [`Alarm::excitation`] times the
+/// magnitude of its delivered fraction) from which the command line notes it: twice the
+/// strongest window of the healthy records. The excitation itself is the command's, which
+/// a fault inflates (half the command delivered doubles it against the structure's motion:
+/// 1.6 on the Meloland overpass with its record doubled over 20 s, 0.85 delivered); a
+/// healthy record of that bridge with every channel four times as large, whose residual
+/// (the model's error) is four times as large too, gave alarms at 2.8 and 2.3 (delivered
+/// about 1), and the 2009 and 2010 earthquakes, which soften it by 10-15%, at 6.6 and 9.8.
 pub const EXCITATION_NOTE: f64 = 2.0;
 
 /// What an actuator alarm's delivered-fraction estimate says the fault is.
