@@ -15,7 +15,8 @@ pub struct Cli {
     #[arg(long, short, global = true, display_order = 1000)]
     pub quiet: bool,
     /// More diagnostics (condition numbers, singular values used, whiteness of the
-    /// observer's prediction error, the wall-clock time of each stage).
+    /// observer's prediction error, the wall-clock time of each stage, every physical-mode
+    /// column and every pole of the realized model).
     #[arg(long, short, global = true, action = clap::ArgAction::Count, display_order = 1001)]
     pub verbose: u8,
     #[command(subcommand)]
@@ -278,7 +279,9 @@ pub struct DesignArgs {
     pub min_contrast: f64,
     /// Refuse when a total failure of some actuator would take longer than this to detect,
     /// at the calibrated false-alarm rate (seconds; default: 20 periods of the identified
-    /// structure's first mode, at least 1 s).
+    /// structure's first mode, at least 1 s). Also the longest delivered-fraction window:
+    /// past 1 s, windows of 2, 5, 10 s ... up to it are calibrated while the shorter cannot
+    /// see half a command lost.
     #[arg(long, value_name = "S")]
     pub max_detection_time: Option<f64>,
     /// Fraction of a single record held out for scoring and calibration.
@@ -437,8 +440,8 @@ pub struct MonitorArgs {
     /// leaves the healthy range (kind drift) or when every shaker's residual lights with
     /// nothing its signature explains (kind change: a local change such as damage, never a
     /// shaker alarm; each shaker alarm is then decided a longest delivered-fraction window,
-    /// 1 s, after it came on); the first 4 s
-    /// find the scale (alarms wait for it). Needs a
+    /// 1 s or more for a slow structure, after it came on); the first 4 s find the scale
+    /// (alarms wait for it: the events' structure.decided_from says until when). Needs a
     /// detector with a drift model and a calibration (`fdi synthesize --calibrate` and `fdi
     /// design` write both); `off` monitors with the detectors as identified
     #[arg(long, value_enum, default_value_t = DriftArg::On)]
