@@ -58,7 +58,7 @@ mod view;
 pub mod zoh;
 
 pub use error::ModelError;
-pub use statespace::{pole_frequency_damping, StateSpace};
+pub use statespace::{lowest_mode_hz, pole_frequency_damping, StateSpace};
 pub use view::{with_mapped, IoRecord};
 
 /// Re-export of the matrix type used across fdi's crates.

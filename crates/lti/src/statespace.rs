@@ -20,6 +20,18 @@ pub struct StateSpace {
     outputs: Vec<String>,
 }
 
+/// The lowest natural frequency (Hz) of the oscillating discrete poles `poles` (sampled at
+/// `dt`) damped at most `max_damping`; `None` without one.
+pub fn lowest_mode_hz(poles: &[faer::c64], dt: f64, max_damping: f64) -> Option<f64> {
+    poles
+        .iter()
+        .filter(|l| l.im > 0.0)
+        .map(|&l| pole_frequency_damping(l, dt))
+        .filter(|&(f, z)| f > 0.0 && f.is_finite() && (0.0..=max_damping).contains(&z))
+        .map(|(f, _)| f)
+        .min_by(f64::total_cmp)
+}
+
 /// Natural frequency (Hz) and damping ratio of the discrete pole `lambda` sampled at `dt`:
 /// `s = ln(lambda) / dt`, `f = |s| / (2 pi)`, `zeta = -Re(s) / |s|`. The zero pole (no
 /// continuous counterpart) gives `(0, 1)`.
@@ -167,13 +179,7 @@ impl StateSpace {
     /// `max_damping` ([`pole_frequency_damping`]): a first-mode frequency for defaults that
     /// scale with the structure's period. `None` without one.
     pub fn lowest_mode_hz(&self, max_damping: f64) -> Option<f64> {
-        self.poles()
-            .into_iter()
-            .filter(|l| l.im > 0.0)
-            .map(|l| pole_frequency_damping(l, self.dt))
-            .filter(|&(f, z)| f > 0.0 && f.is_finite() && (0.0..=max_damping).contains(&z))
-            .map(|(f, _)| f)
-            .min_by(f64::total_cmp)
+        lowest_mode_hz(&self.poles(), self.dt, max_damping)
     }
 
     /// Spectral radius of `A` (`< 1` for a stable model).
@@ -372,5 +378,31 @@ mod tests {
                 ..
             })
         ));
+    }
+
+    #[test]
+    fn the_lowest_mode_is_the_slowest_lightly_damped_pair() {
+        use faer::c64;
+        let dt = 0.01;
+        // Poles of modes at 3 Hz (2%), 1 Hz (40%: too heavily damped) and 8 Hz (1%), and a
+        // real pole.
+        let pole = |f: f64, z: f64| {
+            let w = 2.0 * std::f64::consts::PI * f;
+            let s = c64::new(-z * w, w * (1.0 - z * z).sqrt());
+            (s * dt).exp()
+        };
+        let poles = [
+            pole(3.0, 0.02),
+            pole(1.0, 0.4),
+            pole(8.0, 0.01),
+            c64::new(0.9, 0.0),
+        ];
+        let all: Vec<c64> = poles.iter().flat_map(|&p| [p, p.conj()]).collect();
+        let f = lowest_mode_hz(&all, dt, 0.2).unwrap();
+        assert!((f - 3.0).abs() < 1e-9, "{f}");
+        assert!((lowest_mode_hz(&all, dt, 0.5).unwrap() - 1.0).abs() < 1e-9);
+        assert_eq!(lowest_mode_hz(&[c64::new(0.5, 0.0)], dt, 0.2), None);
+        let (f, z) = pole_frequency_damping(pole(8.0, 0.01), dt);
+        assert!((f - 8.0).abs() < 1e-9 && (z - 0.01).abs() < 1e-12);
     }
 }

@@ -259,6 +259,12 @@ pub fn calibrate(
     for bank in &mut detector.sensor_banks {
         bank.detector.calibration = None;
     }
+    // The first mode from the modal form the file keeps, as `build` takes it from the model.
+    let first_hz = detector.drift.as_ref().and_then(|d| {
+        let poles: Vec<faer::c64> = d.poles.iter().map(|p| faer::c64::new(p[0], p[1])).collect();
+        lti::lowest_mode_hz(&poles, detector.dt, MODE_DAMPING)
+    });
+    let opts = &with_longest_window(opts, first_hz);
     let banks = match detector.sensor_banks.first() {
         Some(b) => Banks::Built {
             count: detector.sensor_banks.len(),
