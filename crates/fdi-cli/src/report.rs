@@ -52,6 +52,11 @@ pub fn synthesis(det: &Detector) {
                 }
             }
         }
+        if det.drift.as_ref().is_some_and(|d| d.calibration.is_some()) {
+            println!(
+                "(thresholds of the detectors as identified, which `monitor --drift off` uses; with the drift tracked `monitor` uses those learnt with it, kept beside them in the file, and design's sensitivity is theirs)"
+            );
+        }
     }
 }
 
