@@ -384,6 +384,24 @@ fn drift_off_and_the_stream() {
             .collect::<Vec<_>>()
             .join("\n")
     );
+    // The end of the first search, once, before any alarm line.
+    let marks: Vec<&str> = text.lines().filter(|l| l.starts_with("# ")).collect();
+    let decided: Vec<&&str> = marks
+        .iter()
+        .filter(|l| l.starts_with("# structure decided_from t="))
+        .collect();
+    assert_eq!(decided.len(), 1, "{marks:?}");
+    let t: f64 = decided[0]
+        .split_whitespace()
+        .nth(3)
+        .and_then(|f| f.strip_prefix("t="))
+        .and_then(|v| v.parse().ok())
+        .unwrap();
+    assert!((4.0..4.5).contains(&t), "{marks:?}");
+    assert!(
+        marks[0].starts_with("# structure decided_from"),
+        "{marks:?}"
+    );
     // Asking for the scale of a detector that cannot follow the drift is refused.
     let o = crate::common::fdi(
         &[

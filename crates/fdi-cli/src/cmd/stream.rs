@@ -87,6 +87,7 @@ pub fn process(
         num: ryu::Buffer::new(),
         sink,
         offsets_written: false,
+        decided_written: false,
     };
     if rows.sink.flush_each_row {
         // Real time: each row is written before the next is read.
@@ -278,6 +279,8 @@ struct Rows<'d, 'm, 's> {
     sink: &'d mut Sink<'s>,
     /// Whether the offset check's verdict has been written.
     offsets_written: bool,
+    /// Whether the `# structure decided_from` line (the end of the first search) is out.
+    decided_written: bool,
 }
 
 impl Rows<'_, '_, '_> {
@@ -379,6 +382,16 @@ impl Rows<'_, '_, '_> {
                             .map_or(String::new(), |g| format!(" gain={g:.4}"))
                     )?,
                 }
+            }
+        }
+        if sink.alarm_lines && !self.decided_written {
+            if let Some(first) = self.monitor.scale_series().and_then(|s| s.first()) {
+                self.decided_written = true;
+                writeln!(
+                    sink.out,
+                    "# structure decided_from t={} frequency_scale={:.5}",
+                    first.t, first.scale
+                )?;
             }
         }
         for (change, kind) in [(structure_change, "drift"), (local_change, "change")] {
