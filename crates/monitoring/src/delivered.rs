@@ -483,14 +483,18 @@ pub fn calibrate(
         ));
     }
     let base = default_windows(dt).len().min(candidates.len());
-    let all = calibrate_windows(
-        names,
-        dt,
-        residuals,
-        signatures,
-        false_alarm_rate,
-        &candidates,
-    )?;
+    let calibrated = |windows: &[usize]| {
+        calibrate_windows(
+            names,
+            dt,
+            residuals,
+            signatures,
+            false_alarm_rate,
+            windows,
+            samples,
+        )
+    };
+    let all = calibrated(&candidates)?;
     // The windows up to the first that sees the loss (as calibrated with all of them: the
     // thresholds share the false-alarm rate, and fewer windows lower them a little).
     let sees = |j: usize| {
@@ -504,17 +508,11 @@ pub fn calibrate(
     if keep == candidates.len() {
         return Ok(all);
     }
-    calibrate_windows(
-        names,
-        dt,
-        residuals,
-        signatures,
-        false_alarm_rate,
-        &candidates[..keep],
-    )
+    calibrated(&candidates[..keep])
 }
 
-/// [`calibrate`] with the windows `windows` (ascending, each held by the records).
+/// [`calibrate`] with the windows `windows` (ascending, each held by the records, which
+/// hold `samples` residual samples per actuator).
 fn calibrate_windows(
     names: &[String],
     dt: f64,
@@ -522,11 +520,8 @@ fn calibrate_windows(
     signatures: &[Vec<Vec<f64>>],
     false_alarm_rate: f64,
     windows: &[usize],
+    samples: usize,
 ) -> Result<DeliveredCalibration, String> {
-    let samples = residuals
-        .iter()
-        .map(|rec| rec.first().map_or(0, Vec::len))
-        .sum::<usize>();
     let mut actuators = Vec::with_capacity(names.len());
     for (i, name) in names.iter().enumerate() {
         let (mut es, mut ss) = (0.0, 0.0);

@@ -1667,6 +1667,8 @@ fn bank_residuals(
 ) -> Result<(Vec<Vec<Vec<f64>>>, Vec<Vec<f64>>), MonitorError> {
     use rayon::prelude::*;
     let r = det.inputs.len();
+    // What calibration needs, and only it.
+    let energies = det.calibration.is_none();
     let per_bank: Vec<(Vec<Vec<f64>>, Vec<f64>)> = det
         .sensor_banks
         .par_iter()
@@ -1687,7 +1689,7 @@ fn bank_residuals(
                     Ok((vec![Vec::new(); r], vec![0.0; r]))
                 }
                 Err(e) => Err(failed(e)),
-                Ok(e) if det.calibration.is_some() => Ok((e, Vec::new())),
+                Ok(e) if !energies => Ok((e, Vec::new())),
                 Ok(e) => {
                     let energy = imatrix::signatures(&bank.detector, inputs)
                         .map_err(failed)?
@@ -1700,12 +1702,7 @@ fn bank_residuals(
         })
         .collect::<Result<_, _>>()?;
     let (residuals, energy): (Vec<_>, Vec<Vec<f64>>) = per_bank.into_iter().unzip();
-    let energy = if det.calibration.is_some() {
-        Vec::new()
-    } else {
-        energy
-    };
-    Ok((residuals, energy))
+    Ok((residuals, if energies { energy } else { Vec::new() }))
 }
 
 fn decide(
