@@ -89,7 +89,14 @@ fn run(case: &Case, seeds: [u64; 2]) -> f64 {
     }
     let (actuator, start, end, delivered) = case.loss;
     let mut seed = seeds[1] + 1;
-    for (run_scale, faulty) in [(s, false), (s, true), (1.0, true), (1.0, false)] {
+    // Four healthy runs of the identification records' structure, whose thresholds were
+    // learnt at the held-out scale: no alarm on any. (Before the delivered-fraction test
+    // took the noise factors, 3 such runs of 12 raised one of 0.1-0.5 s, delivered 0.98-0.99,
+    // in the stiffer case, seeds 30-41; the one run here had passed by chance.)
+    let runs = [(s, false), (s, true), (1.0, true)]
+        .into_iter()
+        .chain(std::iter::repeat_n((1.0, false), 4));
+    for (run_scale, faulty) in runs {
         seed += 1;
         let rec = record(case, seed, run_scale, faulty);
         let (u, y) = rec.channels(&case.sensors);

@@ -229,8 +229,16 @@ impl Decisions {
     }
 
     /// See [`AlarmMonitor::set_threshold_factors`].
+    /// The delivered-fraction test's estimate takes the same factors on the residual's
+    /// RMS: on the truss's identification structure, with thresholds learnt 1.5% stiffer
+    /// (a2, a3, 2% noise), the energy test's alone left that test 1.2-1.6 times more
+    /// sensitive than calibrated, and it raised an alarm of 0.1-0.5 s, delivered 0.98-0.99,
+    /// on 3 healthy runs of 12 (none on 30 with them).
     pub(crate) fn set_threshold_factors(&mut self, factors: &[f64]) {
         self.energy.set_threshold_factors(factors);
+        if let Some(f) = self.fraction.as_mut() {
+            f.set_factors(factors);
+        }
     }
 
     /// The current delivered-fraction estimate of actuator `i` (longest full window).

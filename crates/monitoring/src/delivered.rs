@@ -628,6 +628,22 @@ pub(crate) enum FractionChange {
     Off { back: usize },
 }
 
+/// Per actuator and window, `(h^2 c, (release h)^2 c)`.
+fn limits(cal: &DeliveredCalibration, release: f64) -> Vec<Vec<(f64, f64)>> {
+    cal.actuators
+        .iter()
+        .map(|a| {
+            a.windows
+                .iter()
+                .map(|w| {
+                    let c = w.variance_scale;
+                    (w.threshold.powi(2) * c, (release * w.threshold).powi(2) * c)
+                })
+                .collect()
+        })
+        .collect()
+}
+
 #[derive(Debug, Clone, Copy)]
 enum FState {
     Quiet,
@@ -644,7 +660,11 @@ enum FState {
 /// The delivered-fraction test of every actuator, sample by sample.
 #[derive(Debug, Clone)]
 pub(crate) struct FractionTest {
+    /// The calibration, its variances scaled by the factors ([`FractionTest::set_factors`]).
     cal: DeliveredCalibration,
+    /// As calibrated.
+    calibrated: DeliveredCalibration,
+    release: f64,
     /// Per actuator and window, `(h^2 c, (release h)^2 c)`.
     limits: Vec<Vec<(f64, f64)>>,
     hist: Vec<History>,
@@ -663,21 +683,36 @@ impl FractionTest {
                 .map(|_| History::new(&cal.windows, cap))
                 .collect(),
             states: vec![FState::Quiet; cal.actuators.len()],
-            limits: cal
-                .actuators
-                .iter()
-                .map(|a| {
-                    a.windows
-                        .iter()
-                        .map(|w| {
-                            let c = w.variance_scale;
-                            (w.threshold.powi(2) * c, (release * w.threshold).powi(2) * c)
-                        })
-                        .collect()
-                })
-                .collect(),
+            limits: limits(cal, release),
             cal: cal.clone(),
+            calibrated: cal.clone(),
+            release,
         }
+    }
+
+    /// Per actuator, a factor on the residual's healthy RMS from the next push on (the
+    /// detectors changed and carry more sensor noise than those calibrated,
+    /// [`crate::drift::noise_factors`]): the estimate's variance, and with it the thresholds'
+    /// reach and the intervals, scale by its square, as the residual's mean square does.
+    /// Missing or non-finite factors are 1.
+    pub(crate) fn set_factors(&mut self, factors: &[f64]) {
+        let mut cal = self.calibrated.clone();
+        for (i, a) in cal.actuators.iter_mut().enumerate() {
+            let f = factors
+                .get(i)
+                .copied()
+                .filter(|v| v.is_finite() && *v > 0.0)
+                .unwrap_or(1.0);
+            let f2 = f * f;
+            for w in &mut a.windows {
+                w.variance_scale *= f2;
+            }
+            if let Some(ms) = a.residual_mean_square.as_mut() {
+                *ms *= f2;
+            }
+        }
+        self.limits = limits(&cal, self.release);
+        self.cal = cal;
     }
 
     /// The longest window's current estimate of actuator `i` (the shorter ones while it
@@ -918,6 +953,61 @@ mod tests {
         let x = est.excitation.unwrap();
         assert!((x - (2.25 / strongest).sqrt()).abs() < 1e-12, "{x}");
         assert!((x - 2f64.sqrt()).abs() < 0.02, "{x}");
+    }
+
+    /// A residual twice as loud as calibrated (its detectors carry twice the sensor noise):
+    /// without factors the test sees healthy spread as losses; with factor 2 it is back at
+    /// its calibrated reach, and its intervals are twice as wide.
+    #[test]
+    fn factors_scale_the_estimates_spread() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut noise = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state as f64 / u64::MAX as f64 - 0.5) * 12f64.sqrt()
+        };
+        let n = 40_000;
+        let s: Vec<f64> = (0..n).map(|k| (0.37 * k as f64).sin()).collect();
+        let healthy: Vec<f64> = (0..n).map(|_| 0.05 * noise()).collect();
+        let names = vec!["u1".to_string()];
+        let cal = calibrate(
+            &names,
+            0.01,
+            &[vec![healthy]],
+            &[vec![s.clone()]],
+            0.1,
+            None,
+        )
+        .unwrap();
+        let louder: Vec<f64> = (0..4 * n).map(|_| 0.1 * noise()).collect();
+        let alarms = |factor: Option<f64>| -> usize {
+            let mut test = FractionTest::new(&cal, 0.7, 0);
+            if let Some(f) = factor {
+                test.set_factors(&[f]);
+            }
+            let mut out = [None];
+            let mut count = 0;
+            for (k, e) in louder.iter().enumerate() {
+                test.push(&[*e], &[s[k % n]], &mut out);
+                count += usize::from(matches!(out[0], Some(FractionChange::On { .. })));
+            }
+            count
+        };
+        assert!(alarms(None) >= 3, "{}", alarms(None));
+        assert_eq!(alarms(Some(2.0)), 0);
+        let sums = (0.0, 500.0, 1.0);
+        let width = |t: &FractionTest| {
+            let e = t.interval(0, sums, 1000).unwrap();
+            e.ci[1] - e.ci[0]
+        };
+        let plain = FractionTest::new(&cal, 0.7, 0);
+        let mut scaled = plain.clone();
+        scaled.set_factors(&[2.0]);
+        assert!((width(&scaled) / width(&plain) - 2.0).abs() < 1e-12);
+        // Back to 1: as calibrated.
+        scaled.set_factors(&[1.0]);
+        assert_eq!(width(&scaled), width(&plain));
     }
 
     #[test]
