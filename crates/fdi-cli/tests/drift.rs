@@ -609,3 +609,126 @@ fn the_section_iii_system_is_tracked_when_stiffer() {
         .collect();
     assert_eq!(kinds, ["drift"], "scale {scale}");
 }
+
+/// The path: `fdi design` at its defaults on two healthy truss runs, then records of
+/// the truss drifted both ways (never seen by the design) with two faults, shaker 1 at 50%
+/// over 10-20 s and shaker 2 off over 30-40 s, on two sensor sets: exactly one alarm per
+/// fault (start within 0.5 s, end within 1 s, delivered within 0.05), no other, the scale
+/// within 0.001 of the truth, a `drift` alarm exactly on the records outside the healthy
+/// range; on a damaged truss a `change`. Before a located loss ended its alarm past a short
+/// ringing tail, shaker 2's off stretch on the 2%-softer truss (a1, a4) ran to 40.87 s and was
+/// sized 0.071; before short alarms without a loss were dismissed, a1, a4 had alarms of 0.1 s
+/// (delivered 0.99) at 0.98 and, at 0.998, three of 30-120 ms (and a 41 ms `change` when the
+/// other shaker's loss was on).
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn a_designed_detector_follows_drifts_and_sizes_both_faults() {
+    for outputs in ["a1,a4", "a1,a2,a3,a4"] {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        for (seed, out) in [("101", "h1.csv"), ("102", "h2.csv")] {
+            fdi_ok(&["simulate", "truss", "--seed", seed, "--out", out], d);
+        }
+        fdi_ok(
+            &[
+                "design",
+                "h1.csv",
+                "h2.csv",
+                "--inputs",
+                "u1,u2",
+                "--outputs",
+                outputs,
+                "--out",
+                "det.json",
+            ],
+            d,
+        );
+        let healthy = json(d, "det.json")["drift"]["healthy"].clone();
+        let (low, high) = (
+            healthy["low"].as_f64().unwrap(),
+            healthy["high"].as_f64().unwrap(),
+        );
+        for (k, scale) in [1.0, 0.995, 0.99, 0.98, 1.01].into_iter().enumerate() {
+            let what = format!("{outputs} at {scale}");
+            let ev = monitored(
+                d,
+                scale,
+                201 + k as u64,
+                &["u1:10-20:0.5", "u2:30-40:0"],
+                &[],
+                &format!("s{k}"),
+            );
+            let found = alarms(&ev);
+            assert_eq!(found.len(), 2, "{what}: {found:?}");
+            for ((a, start, end, g), (name, from, to, truth)) in found
+                .iter()
+                .zip([("u1", 10.0, 20.0, 0.5), ("u2", 30.0, 40.0, 0.0)])
+            {
+                assert_eq!(a, name, "{what}: {found:?}");
+                assert!((start - from).abs() <= 0.5, "{what}: {found:?}");
+                assert!((end - to).abs() <= 1.0, "{what}: {found:?}");
+                assert!((g - truth).abs() <= 0.05, "{what}: {found:?}");
+            }
+            assert_eq!(sensor_alarm_count(&ev), 0, "{what}");
+            let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
+            assert!((s - scale).abs() <= 1e-3, "{what}: tracked {s}");
+            let kinds: Vec<&str> = ev["structure"]["alarms"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter_map(|a| a["kind"].as_str())
+                .collect();
+            let outside = scale < low || scale > high;
+            assert_eq!(
+                kinds,
+                if outside { vec!["drift"] } else { vec![] },
+                "{what}"
+            );
+            assert_eq!(outside, scale != 1.0, "{what}: healthy {low}..{high}");
+        }
+        // A root member at 70% stiffness (modes -1.45% .. 0%): a `change`, and both faults
+        // still one alarm each, on their shakers; less sharply than on the drifted records
+        // (the change lights the residuals around them). Measured on seeds 211-214: with
+        // a1, a4 shaker 1's 50% alarm started 0.8-1.5 s early and ended 1.2-2.1 s late,
+        // delivered 0.57-0.62; with four sensors shaker 1's within 0.01 s and 0.001, shaker
+        // 2's total failure starting up to 0.86 s early, delivered up to 0.085.
+        fdi_ok(
+            &[
+                "simulate",
+                "truss",
+                "--seed",
+                "211",
+                "--damage",
+                "45:0.7",
+                "--fault",
+                "u1:10-20:0.5",
+                "--fault",
+                "u2:30-40:0",
+                "--out",
+                "damaged.csv",
+            ],
+            d,
+        );
+        let ev = common::monitor_events(d, "det.json", "damaged.csv");
+        let found = alarms(&ev);
+        assert_eq!(found.len(), 2, "{outputs} damaged: {found:?}");
+        for ((a, start, end, g), (name, from, to, truth)) in found
+            .iter()
+            .zip([("u1", 10.0, 20.0, 0.5), ("u2", 30.0, 40.0, 0.0)])
+        {
+            assert_eq!(a, name, "{outputs} damaged: {found:?}");
+            assert!(
+                (start - from).abs() <= 2.0 && (end - to).abs() <= 2.5,
+                "{found:?}"
+            );
+            assert!((g - truth).abs() <= 0.15, "{outputs} damaged: {found:?}");
+        }
+        let kinds: Vec<&str> = ev["structure"]["alarms"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|a| a["kind"].as_str())
+            .collect();
+        assert!(kinds.contains(&"change"), "{outputs} damaged: {kinds:?}");
+    }
+}

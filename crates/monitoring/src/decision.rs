@@ -254,6 +254,15 @@ impl Decisions {
         }
     }
 
+    /// Whether actuator `i`'s tests are lit after the last push (its alarm on and not only
+    /// waiting for both to stay quiet).
+    pub(crate) fn lit(&self, i: usize) -> bool {
+        match &self.fraction {
+            None => self.energy.on()[i],
+            Some(_) => self.open[i].is_some_and(|o| o.energy_on || o.fraction_on),
+        }
+    }
+
     /// The changes of the last push.
     pub(crate) fn changes(&self) -> &[AlarmChange] {
         &self.changes
@@ -274,6 +283,7 @@ impl Decisions {
         let energy = &self.echanges;
         let levels = self.energy.levels();
         let linger = fraction.longest();
+        let linger_s = linger as f64 * self.dt;
         let dt = self.dt;
         for i in 0..self.open.len() {
             let mut energy_on = None;
@@ -353,7 +363,7 @@ impl Decisions {
                         let back = ((t - end) / dt).round().max(0.0) as usize;
                         open.at_fraction_end = None;
                         let from = open.located.as_ref().unwrap_or(&open.acc);
-                        if self.structural && end > from.start && back < from.samples {
+                        if end > from.start && back < from.samples {
                             let at = ended(from, open.peak, fraction, i, end, back, self.horizon);
                             open.at_fraction_end = at.delivered.is_some().then_some(at);
                         }
@@ -380,13 +390,21 @@ impl Decisions {
                     }
                     .max(open.acc.start);
                     let after = ((t - end) / dt).round().max(0.0) as usize;
+                    // A tail of the energy test at most a longest window past the lag, after
+                    // a located loss: the structure ringing out of the fault through a model
+                    // that decouples less than exactly (the truss 2% softer than identified,
+                    // its shaker off over 30-40 s: lit to 40.87 s, and the estimate over the
+                    // whole 0.071 for 0).
+                    let ringing = open.energy_end <= open.fraction_end + self.energy_lag + linger_s;
                     let alarm = match open.at_fraction_end {
                         // A change open: the energy test's tail is the structure's, where
                         // the located stretch is a fault (else the lit whole is judged).
-                        Some(at) if self.structural && fired && is_loss(&at) => Alarm {
-                            peak: open.peak,
-                            ..at
-                        },
+                        Some(at) if (self.structural || ringing) && fired && is_loss(&at) => {
+                            Alarm {
+                                peak: open.peak,
+                                ..at
+                            }
+                        }
                         _ => ended(&open.acc, open.peak, fraction, i, end, after, self.horizon),
                     };
                     self.open[i] = None;
@@ -488,6 +506,11 @@ mod tests {
     /// that the signature does not explain over rows 100..500 (a structure change lighting
     /// it) and a 50% loss, `0.5 s`, over rows 200..400. The alarms that ended.
     fn run(structural: bool, seed: u64) -> Vec<Alarm> {
+        run_lit(structural, seed, 100..500)
+    }
+
+    /// [`run`] with the unexplained noise over rows `lit`.
+    fn run_lit(structural: bool, seed: u64, lit: std::ops::Range<usize>) -> Vec<Alarm> {
         let mut d = decisions();
         d.set_structural(structural);
         let mut state = 0x9e37_79b9_7f4a_7c15u64 ^ seed;
@@ -507,7 +530,7 @@ mod tests {
         for k in 0..700usize {
             let s = (0.9 * k as f64).sin();
             let mut e = 0.03 * normal();
-            if (100..500).contains(&k) {
+            if lit.contains(&k) {
                 e += 0.15 * normal();
             }
             if (200..400).contains(&k) {
@@ -540,6 +563,24 @@ mod tests {
             assert!((a.end.unwrap() - 4.0).abs() <= 0.1, "{a:?}");
             // Sampling spread of the estimate: 0.15 / sqrt(100) = 0.015.
             assert!((a.delivered.unwrap() - 0.5).abs() <= 0.05, "{a:?}");
+        }
+    }
+
+    /// A residual lit past a located loss for less than a longest window beyond the energy
+    /// test's lag (0.4 s against 0.34 + 0.5 s: the structure ringing out of the fault) ends
+    /// the alarm where the loss did, sized on it; lit for 2 s, the alarm runs over the whole.
+    #[test]
+    fn a_short_tail_after_a_located_loss_is_not_the_actuators() {
+        for seed in 1..=4 {
+            let short = run_lit(false, seed, 400..440);
+            assert_eq!(short.len(), 1, "{short:?}");
+            let a = short[0];
+            assert!((a.start - 2.0).abs() <= 0.1, "{a:?}");
+            assert!((a.end.unwrap() - 4.0).abs() <= 0.1, "{a:?}");
+            assert!((a.delivered.unwrap() - 0.5).abs() <= 0.05, "{a:?}");
+            let long = run_lit(false, seed, 400..600);
+            assert_eq!(long.len(), 1, "{long:?}");
+            assert!(long[0].end.unwrap() > 5.9, "{long:?}");
         }
     }
 }

@@ -16,7 +16,10 @@
 //! reported then, from its start; one whose longest window says the actuator lost part of its
 //! command ([`window_loss`]: a fault inside a stretch the change keeps lit) is reported from a
 //! hold back, its decision started again there, and ended a hold before the window is back at
-//! 1, after which it is absorbed again. Without a delivered-fraction calibration there is no
+//! 1, after which it is absorbed again. An alarm that ends within its hold with no loss by its
+//! estimate ([`is_loss`] false: within the tolerance of 1 or its interval covering 1) is not
+//! reported: absorbed if a `change` is open, or if every actuator was lit and none by a loss
+//! of its own under way (and it is unexplained), else dismissed. Without a delivered-fraction calibration there is no
 //! estimate to judge by, and nothing is held or absorbed; nor with one actuator, whose
 //! residual lit and unexplained is also a command replaced by something unrelated (see
 //! [`crate::pipeline::Pipeline::with_change_verdict`]).
@@ -62,6 +65,15 @@ pub fn window_loss(est: &Estimate) -> bool {
 /// excluding 1.
 pub fn is_loss(g: f64, [lo, hi]: [f64; 2]) -> bool {
     (g - 1.0).abs() > DELIVERED_TOL && !(lo <= 1.0 && 1.0 <= hi)
+}
+
+/// Whether an alarm's estimate over its interval says the actuator lost (or reversed) part of
+/// its command ([`is_loss`]); without an estimate, that it did.
+fn is_loss_alarm(alarm: &Alarm) -> bool {
+    match (alarm.delivered, alarm.delivered_ci) {
+        (Some(g), Some(ci)) if g.is_finite() => is_loss(g, ci),
+        _ => true,
+    }
 }
 
 /// An actuator alarm held before it is reported or absorbed.
@@ -212,15 +224,15 @@ impl Verdict {
     }
 
     /// One row at `t` (tracked scale `scale`): the actuator changes that came through the
-    /// earlier stages, whether each actuator's decision is on, and (asked only when a held
-    /// alarm is due) the alarms under way with their estimates so far. Returns the changes
-    /// that stand.
+    /// earlier stages, whether each actuator's decision is on and whether its tests are lit
+    /// now (not only lingering), and (asked only when a held alarm is due) the alarms under way
+    /// with their estimates so far. Returns the changes that stand.
     pub(crate) fn filter(
         &mut self,
         t: f64,
         scale: f64,
         changes: &[AlarmChange],
-        on: impl Fn(usize) -> bool,
+        on: impl Fn(usize) -> (bool, bool),
         open: impl Fn() -> Vec<Option<Alarm>>,
         window: impl Fn(usize) -> Option<Estimate>,
     ) -> &[AlarmChange] {
@@ -237,7 +249,7 @@ impl Verdict {
         let r = self.pending.len();
         // Every actuator lit within the last hold (the residuals of a local change flicker).
         for (i, last) in self.last_on.iter_mut().enumerate() {
-            if on(i) {
+            if on(i).0 {
                 *last = Some(now);
             }
         }
@@ -260,10 +272,32 @@ impl Verdict {
                 }
                 AlarmChange::Off { actuator, alarm } => {
                     if let Some(held) = self.pending[actuator].take() {
-                        // Ended before its decision: judged on its whole interval.
-                        if (self.alarm.is_some() || all_on) && unexplained(&alarm) {
+                        // Ended before its decision: judged on its whole interval. Lit for
+                        // less than the longest window while the actuator delivered its
+                        // command (within the tolerance, or its interval covering 1), it is
+                        // not the actuator's: part of a `change` open, else dismissed (on
+                        // the truss with two sensors between grid points, 0.2% from the
+                        // model: alarms of 30-120 ms, delivered 0.99-1.02; 2% from it, one
+                        // of 41 ms while the other shaker's loss was on, which "every
+                        // actuator lit" made a `change`).
+                        let minor = !is_loss_alarm(&alarm);
+                        // Every actuator lit, none by a loss of its own under way: the
+                        // residuals of a local change flicker (the truss's root longeron at
+                        // 50%: alarms of tens of ms on both shakers, unexplained).
+                        let est = estimates.get_or_insert_with(&open);
+                        let by_change = all_on
+                            && unexplained(&alarm)
+                            && (0..r).all(|j| {
+                                j == actuator
+                                    || !est
+                                        .get(j)
+                                        .copied()
+                                        .flatten()
+                                        .is_some_and(|a| is_loss_alarm(&a))
+                            });
+                        if minor && (self.alarm.is_some() || self.change_recent() || by_change) {
                             self.absorb(actuator, alarm.start, scale);
-                        } else {
+                        } else if !minor {
                             self.kept.push(held.on(actuator));
                             self.kept.push(*c);
                         }
@@ -290,12 +324,16 @@ impl Verdict {
             }
             self.pending[i] = None;
             let est = estimates.get_or_insert_with(&open);
-            let lumped = est
-                .get(i)
-                .copied()
-                .flatten()
-                .is_some_and(|a| unexplained(&a));
-            if (self.alarm.is_some() || all_on) && lumped {
+            let so_far = est.get(i).copied().flatten();
+            let lumped = so_far.is_some_and(|a| unexplained(&a));
+            let minor = so_far.is_some_and(|a| !is_loss_alarm(&a));
+            if self.alarm.is_some() && lumped {
+                self.absorb(i, held.start, scale);
+            } else if minor && !on(i).1 {
+                // Quiet already and no loss: held until it ends (judged on its whole
+                // interval then) or judged again a hold later.
+                self.pending[i] = Some(Held { since: now, ..held });
+            } else if all_on && lumped {
                 self.absorb(i, held.start, scale);
             } else {
                 self.reported[i] = true;
@@ -445,7 +483,9 @@ mod tests {
                     })
                     .collect()
             };
-            let kept = v.filter(t, 1.0, &changes, on, open, |_| None).to_vec();
+            let kept = v
+                .filter(t, 1.0, &changes, |i| (on(i), on(i)), open, |_| None)
+                .to_vec();
             seen.extend(kept.into_iter().map(|c| (k, c)));
         }
         (seen, v.alarms())
@@ -494,6 +534,32 @@ mod tests {
         assert_eq!(seen.len(), 4, "{seen:?}");
     }
 
+    /// An alarm that ends within its hold with no loss (delivered 0.99 alone; 1.03 while the
+    /// other actuator's loss is on) is not reported, nor made a `change`; a short total loss
+    /// is reported; short and unexplained on every actuator, a `change`.
+    #[test]
+    fn a_short_alarm_without_a_loss_is_dismissed() {
+        let (seen, structure) = run(10, 5, &[20..25, 300..300], &[(0.99, 0.1), (1.0, 0.0)]);
+        assert!(
+            seen.is_empty() && structure.is_empty(),
+            "{seen:?} {structure:?}"
+        );
+        let (seen, structure) = run(10, 5, &[20..80, 40..44], &[(0.5, 0.99), (1.03, 0.85)]);
+        assert!(structure.is_empty(), "{structure:?}");
+        assert_eq!(seen.len(), 2, "{seen:?}");
+        assert!(seen.iter().all(|(_, c)| matches!(
+            c,
+            AlarmChange::On { actuator: 0, .. } | AlarmChange::Off { actuator: 0, .. }
+        )));
+        let (seen, _) = run(10, 5, &[20..25, 300..300], &[(0.0, 0.95), (1.0, 0.0)]);
+        assert_eq!(seen.len(), 2, "{seen:?}");
+        // Short and unexplained on both (a local change's flicker): a `change`.
+        let (seen, structure) = run(10, 5, &[20..25, 22..27], &[(1.0, 0.02), (1.01, 0.1)]);
+        assert!(seen.is_empty(), "{seen:?}");
+        assert_eq!(structure.len(), 1, "{structure:?}");
+        assert_eq!(structure[0].kind, "change");
+    }
+
     #[test]
     fn no_hold_passes_everything() {
         let (seen, structure) = run(0, 5, &[20..120, 25..90], &[(1.0, 0.0), (1.0, 0.0)]);
@@ -522,7 +588,14 @@ mod tests {
             let g = if k >= 60 { 0.5 } else { 1.0 };
             let open = || vec![Some(alarm(0.2, None, g, 0.9 * f64::from(u8::from(k >= 60)))); 2];
             let kept = v
-                .filter(t, 1.0, &changes, |_| (20..150).contains(&k), open, |_| None)
+                .filter(
+                    t,
+                    1.0,
+                    &changes,
+                    |_| ((20..150).contains(&k), (20..150).contains(&k)),
+                    open,
+                    |_| None,
+                )
                 .to_vec();
             seen.extend(kept.into_iter().map(|c| (k, c)));
         }

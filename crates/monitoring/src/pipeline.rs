@@ -173,7 +173,12 @@ impl Pipeline {
             t,
             self.scale,
             kept,
-            |i| dec.on(i) || bank_lit.get(i).copied().unwrap_or(false),
+            |i| {
+                (
+                    dec.on(i) || bank_lit.get(i).copied().unwrap_or(false),
+                    dec.lit(i),
+                )
+            },
             || dec.open_alarms(),
             |i| dec.current(i),
         );
