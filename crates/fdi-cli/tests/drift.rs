@@ -35,6 +35,16 @@ fn alarms(ev: &serde_json::Value) -> Vec<(String, f64, f64, f64)> {
     out
 }
 
+/// The kinds of the events' structure alarms, in order.
+fn structure_kinds(ev: &serde_json::Value) -> Vec<&str> {
+    ev["structure"]["alarms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|a| a["kind"].as_str())
+        .collect()
+}
+
 /// Simulates a record at `scale` with `faults`, monitors it, and returns its events.
 /// How many sensor alarms the events list (none without banks).
 fn sensor_alarm_count(ev: &serde_json::Value) -> usize {
@@ -246,12 +256,7 @@ fn a_fault_inside_the_first_search_does_not_pull_it() {
             let what = format!("{outputs} at {truth}");
             let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
             assert!((s - truth).abs() <= 1e-3, "{what}: scale {s}");
-            let kinds: Vec<&str> = ev["structure"]["alarms"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .filter_map(|a| a["kind"].as_str())
-                .collect();
+            let kinds = structure_kinds(&ev);
             assert!(!kinds.contains(&"change"), "{what}: {kinds:?}");
             let found: Vec<_> = alarms(&ev).into_iter().filter(|a| a.0 == "u2").collect();
             assert_eq!(found.len(), 1, "{what}: {found:?}");
@@ -601,12 +606,7 @@ fn the_section_iii_system_is_tracked_when_stiffer() {
     assert_eq!(a, "u2");
     assert!((start - 100.0).abs() <= 0.5 && (end - 140.0).abs() <= 1.0);
     assert!((g - 0.5).abs() <= 0.05, "scale {scale}: {found:?}");
-    let kinds: Vec<&str> = ev["structure"]["alarms"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|a| a["kind"].as_str().unwrap())
-        .collect();
+    let kinds = structure_kinds(&ev);
     assert_eq!(kinds, ["drift"], "scale {scale}");
 }
 
@@ -672,12 +672,7 @@ fn a_designed_detector_follows_drifts_and_sizes_both_faults() {
             assert_eq!(sensor_alarm_count(&ev), 0, "{what}");
             let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
             assert!((s - scale).abs() <= 1e-3, "{what}: tracked {s}");
-            let kinds: Vec<&str> = ev["structure"]["alarms"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .filter_map(|a| a["kind"].as_str())
-                .collect();
+            let kinds = structure_kinds(&ev);
             let outside = scale < low || scale > high;
             assert_eq!(
                 kinds,
@@ -723,12 +718,7 @@ fn a_designed_detector_follows_drifts_and_sizes_both_faults() {
             );
             assert!((g - truth).abs() <= 0.15, "{outputs} damaged: {found:?}");
         }
-        let kinds: Vec<&str> = ev["structure"]["alarms"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .filter_map(|a| a["kind"].as_str())
-            .collect();
+        let kinds = structure_kinds(&ev);
         assert!(kinds.contains(&"change"), "{outputs} damaged: {kinds:?}");
     }
 }
