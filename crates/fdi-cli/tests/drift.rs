@@ -610,6 +610,22 @@ fn the_section_iii_system_is_tracked_when_stiffer() {
     assert_eq!(kinds, ["drift"], "scale {scale}");
 }
 
+/// Exactly two actuator alarms: shaker 1 at 50% over 10-20 s and shaker 2 off over 30-40 s,
+/// their starts, ends and delivered fractions within `tol`.
+fn both_faults(ev: &serde_json::Value, what: &str, tol: [f64; 3]) {
+    let found = alarms(ev);
+    assert_eq!(found.len(), 2, "{what}: {found:?}");
+    for ((a, start, end, g), (name, from, to, truth)) in found
+        .iter()
+        .zip([("u1", 10.0, 20.0, 0.5), ("u2", 30.0, 40.0, 0.0)])
+    {
+        assert_eq!(a, name, "{what}: {found:?}");
+        assert!((start - from).abs() <= tol[0], "{what}: {found:?}");
+        assert!((end - to).abs() <= tol[1], "{what}: {found:?}");
+        assert!((g - truth).abs() <= tol[2], "{what}: {found:?}");
+    }
+}
+
 /// The path: `fdi design` at its defaults on two healthy truss runs, then records of
 /// the truss drifted both ways (never seen by the design) with two faults, shaker 1 at 50%
 /// over 10-20 s and shaker 2 off over 30-40 s, on two sensor sets: exactly one alarm per
@@ -658,17 +674,7 @@ fn a_designed_detector_follows_drifts_and_sizes_both_faults() {
                 &[],
                 &format!("s{k}"),
             );
-            let found = alarms(&ev);
-            assert_eq!(found.len(), 2, "{what}: {found:?}");
-            for ((a, start, end, g), (name, from, to, truth)) in found
-                .iter()
-                .zip([("u1", 10.0, 20.0, 0.5), ("u2", 30.0, 40.0, 0.0)])
-            {
-                assert_eq!(a, name, "{what}: {found:?}");
-                assert!((start - from).abs() <= 0.5, "{what}: {found:?}");
-                assert!((end - to).abs() <= 1.0, "{what}: {found:?}");
-                assert!((g - truth).abs() <= 0.05, "{what}: {found:?}");
-            }
+            both_faults(&ev, &what, [0.5, 1.0, 0.05]);
             assert_eq!(sensor_alarm_count(&ev), 0, "{what}");
             let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
             assert!((s - scale).abs() <= 1e-3, "{what}: tracked {s}");
@@ -687,37 +693,15 @@ fn a_designed_detector_follows_drifts_and_sizes_both_faults() {
         // a1, a4 shaker 1's 50% alarm started 0.8-1.5 s early and ended 1.2-2.1 s late,
         // delivered 0.57-0.62; with four sensors shaker 1's within 0.01 s and 0.001, shaker
         // 2's total failure starting up to 0.86 s early, delivered up to 0.085.
-        fdi_ok(
-            &[
-                "simulate",
-                "truss",
-                "--seed",
-                "211",
-                "--damage",
-                "45:0.7",
-                "--fault",
-                "u1:10-20:0.5",
-                "--fault",
-                "u2:30-40:0",
-                "--out",
-                "damaged.csv",
-            ],
+        let ev = monitored(
             d,
+            1.0,
+            211,
+            &["u1:10-20:0.5", "u2:30-40:0"],
+            &["--damage", "45:0.7"],
+            "damaged",
         );
-        let ev = common::monitor_events(d, "det.json", "damaged.csv");
-        let found = alarms(&ev);
-        assert_eq!(found.len(), 2, "{outputs} damaged: {found:?}");
-        for ((a, start, end, g), (name, from, to, truth)) in found
-            .iter()
-            .zip([("u1", 10.0, 20.0, 0.5), ("u2", 30.0, 40.0, 0.0)])
-        {
-            assert_eq!(a, name, "{outputs} damaged: {found:?}");
-            assert!(
-                (start - from).abs() <= 2.0 && (end - to).abs() <= 2.5,
-                "{found:?}"
-            );
-            assert!((g - truth).abs() <= 0.15, "{outputs} damaged: {found:?}");
-        }
+        both_faults(&ev, &format!("{outputs} damaged"), [2.0, 2.5, 0.15]);
         let kinds = structure_kinds(&ev);
         assert!(kinds.contains(&"change"), "{outputs} damaged: {kinds:?}");
     }

@@ -142,10 +142,7 @@ fn ended(
 /// ([`crate::local_change::is_loss`]). A stretch of a few samples the test located inside a
 /// lit one (4% off 1 over 10 ms on the truss damaged beside shaker 1) is not trimmed to.
 fn is_loss(alarm: &Alarm) -> bool {
-    match (alarm.delivered, alarm.delivered_ci) {
-        (Some(g), Some(ci)) => crate::local_change::is_loss(g, ci),
-        _ => false,
-    }
+    crate::local_change::alarm_is_loss(alarm).unwrap_or(false)
 }
 
 /// The sums from the delivered-fraction test's located start `start`, `back` samples before
@@ -229,6 +226,7 @@ impl Decisions {
     }
 
     /// See [`AlarmMonitor::set_threshold_factors`].
+    ///
     /// The delivered-fraction test's estimate takes the same factors on the residual's
     /// RMS: on the truss's identification structure, with thresholds learnt 1.5% stiffer
     /// (a2, a3, 2% noise), the energy test's alone left that test 1.2-1.6 times more

@@ -19,10 +19,10 @@
 //! 1, after which it is absorbed again. An alarm that ends within its hold with no loss by its
 //! estimate ([`is_loss`] false: within the tolerance of 1 or its interval covering 1) is not
 //! reported: absorbed if a `change` is open, or if every actuator was lit and none by a loss
-//! of its own under way (and it is unexplained), else dismissed. Without a delivered-fraction calibration there is no
-//! estimate to judge by, and nothing is held or absorbed; nor with one actuator, whose
-//! residual lit and unexplained is also a command replaced by something unrelated (see
-//! [`crate::pipeline::Pipeline::with_change_verdict`]).
+//! of its own under way (and it is unexplained), else dismissed. Without a delivered-fraction
+//! calibration there is no estimate to judge by, and nothing is held or absorbed; nor with
+//! one actuator, whose residual lit and unexplained is also a command replaced by something
+//! unrelated (see [`crate::pipeline::Pipeline::with_change_verdict`]).
 
 use crate::changes::{Alarm, AlarmChange, GAIN_EXPLAINED};
 use crate::delivered::Estimate;
@@ -68,12 +68,18 @@ pub fn is_loss(g: f64, [lo, hi]: [f64; 2]) -> bool {
 }
 
 /// Whether an alarm's estimate over its interval says the actuator lost (or reversed) part of
-/// its command ([`is_loss`]); without an estimate, that it did.
-fn is_loss_alarm(alarm: &Alarm) -> bool {
+/// its command ([`is_loss`]); `None` without an estimate.
+pub(crate) fn alarm_is_loss(alarm: &Alarm) -> Option<bool> {
     match (alarm.delivered, alarm.delivered_ci) {
-        (Some(g), Some(ci)) if g.is_finite() => is_loss(g, ci),
-        _ => true,
+        (Some(g), Some(ci)) if g.is_finite() => Some(is_loss(g, ci)),
+        _ => None,
     }
+}
+
+/// [`alarm_is_loss`], an alarm without an estimate counted as a loss (nothing says the
+/// actuator delivered its command).
+fn is_loss_alarm(alarm: &Alarm) -> bool {
+    alarm_is_loss(alarm).unwrap_or(true)
 }
 
 /// An actuator alarm held before it is reported or absorbed.
@@ -283,19 +289,26 @@ impl Verdict {
                         let minor = !is_loss_alarm(&alarm);
                         // Every actuator lit, none by a loss of its own under way: the
                         // residuals of a local change flicker (the truss's root longeron at
-                        // 50%: alarms of tens of ms on both shakers, unexplained).
-                        let est = estimates.get_or_insert_with(&open);
-                        let by_change = all_on
-                            && unexplained(&alarm)
-                            && (0..r).all(|j| {
-                                j == actuator
-                                    || !est
-                                        .get(j)
-                                        .copied()
-                                        .flatten()
-                                        .is_some_and(|a| is_loss_alarm(&a))
-                            });
-                        if minor && (self.alarm.is_some() || self.change_recent() || by_change) {
+                        // 50%: alarms of tens of ms on both shakers, unexplained). The
+                        // estimates under way only where that is asked.
+                        let by_change = |est: &mut Option<Vec<Option<Alarm>>>| {
+                            let est = est.get_or_insert_with(&open);
+                            all_on
+                                && unexplained(&alarm)
+                                && (0..r).all(|j| {
+                                    j == actuator
+                                        || !est
+                                            .get(j)
+                                            .copied()
+                                            .flatten()
+                                            .is_some_and(|a| is_loss_alarm(&a))
+                                })
+                        };
+                        if minor
+                            && (self.alarm.is_some()
+                                || self.change_recent()
+                                || by_change(&mut estimates))
+                        {
                             self.absorb(actuator, alarm.start, scale);
                         } else if !minor {
                             self.kept.push(held.on(actuator));
