@@ -631,7 +631,8 @@ fn both_faults(ev: &serde_json::Value, what: &str, tol: [f64; 3]) {
 /// over 10-20 s and shaker 2 off over 30-40 s, on two sensor sets: exactly one alarm per
 /// fault (start within 0.5 s, end within 1 s, delivered within 0.05), no other, the scale
 /// within 0.001 of the truth, a `drift` alarm exactly on the records outside the healthy
-/// range; on a damaged truss a `change`. Before a located loss ended its alarm past a short
+/// range; on damaged trusses (two members, three records) a `change` and the same two alarms
+/// to the same tolerances. Before a located loss ended its alarm past a short
 /// ringing tail, shaker 2's off stretch on the 2%-softer truss (a1, a4) ran to 40.87 s and was
 /// sized 0.071; before short alarms without a loss were dismissed, a1, a4 had alarms of 0.1 s
 /// (delivered 0.99) at 0.98 and, at 0.998, three of 30-120 ms (and a 41 ms `change` when the
@@ -687,22 +688,26 @@ fn a_designed_detector_follows_drifts_and_sizes_both_faults() {
             );
             assert_eq!(outside, scale != 1.0, "{what}: healthy {low}..{high}");
         }
-        // A root member at 70% stiffness (modes -1.45% .. 0%): a `change`, and both faults
-        // still one alarm each, on their shakers; less sharply than on the drifted records
-        // (the change lights the residuals around them). Measured on seeds 211-214: with
-        // a1, a4 shaker 1's 50% alarm started 0.8-1.5 s early and ended 1.2-2.1 s late,
-        // delivered 0.57-0.62; with four sensors shaker 1's within 0.01 s and 0.001, shaker
-        // 2's total failure starting up to 0.86 s early, delivered up to 0.085.
-        let ev = monitored(
-            d,
-            1.0,
-            211,
-            &["u1:10-20:0.5", "u2:30-40:0"],
-            &["--damage", "45:0.7"],
-            "damaged",
-        );
-        both_faults(&ev, &format!("{outputs} damaged"), [2.0, 2.5, 0.15]);
-        let kinds = structure_kinds(&ev);
-        assert!(kinds.contains(&"change"), "{outputs} damaged: {kinds:?}");
+        // A root member at 70% stiffness (modes -1.45% .. 0%) on two seeds, and another
+        // member at 70%: a `change`, and both faults one alarm each, as sharp as on the
+        // drifted records. Before the alarm under a change was the stretch one loss explains
+        // best, the damage's own firings of the 0.1 s window before the fault started it:
+        // with a1, a4 shaker 1's 50% alarm started 0.8-1.5 s early and ended 1.2-2.1 s late,
+        // delivered 0.57-0.62 (seeds 211-214); with four sensors shaker 2's total failure
+        // started up to 0.86 s early, delivered up to 0.085.
+        for (seed, damage) in [(211, "45:0.7"), (212, "45:0.7"), (213, "30:0.7")] {
+            let what = format!("{outputs} damaged {damage} seed {seed}");
+            let ev = monitored(
+                d,
+                1.0,
+                seed,
+                &["u1:10-20:0.5", "u2:30-40:0"],
+                &["--damage", damage],
+                &format!("damaged{seed}"),
+            );
+            both_faults(&ev, &what, [0.5, 1.0, 0.05]);
+            let kinds = structure_kinds(&ev);
+            assert!(kinds.contains(&"change"), "{what}: {kinds:?}");
+        }
     }
 }

@@ -14,6 +14,7 @@ use crate::alarm::AlarmMonitor;
 use crate::calibration::Calibration;
 use crate::changes::{Alarm, AlarmChange};
 use crate::delivered::{Estimate, FractionChange, FractionTest};
+use crate::segment::Trail;
 
 /// The interval sums of an alarm from its start.
 #[derive(Debug, Clone, Copy)]
@@ -168,6 +169,42 @@ fn located(
     crate::local_change::unexplained(&probe).then(|| Acc::from_history(fraction, i, start, n, p))
 }
 
+/// Actuator `i`'s newest `back + 1` samples' products, oldest first.
+fn trail_from(fraction: &FractionTest, i: usize, back: usize) -> Trail {
+    let mut trail = Trail::new();
+    for k in (0..=back).rev() {
+        trail.push(fraction.products(i, k));
+    }
+    trail
+}
+
+/// While a change is open: the alarm over the stretch of its trail (first sample at `t0`)
+/// that one loss explains best ([`crate::segment`]), sized on it (the samples whose whole
+/// history of horizon `p` lies inside it), if that is a loss.
+fn best_stretch(
+    trail: &Trail,
+    t0: f64,
+    fraction: &FractionTest,
+    i: usize,
+    peak: f64,
+    dt: f64,
+    p: usize,
+) -> Option<Alarm> {
+    let n = trail.samples();
+    let (a, b) = trail.best(n, fraction.bias(i))?;
+    let (lo, hi) = if b > a + 2 * p {
+        (a + p, b - p)
+    } else {
+        (a, b)
+    };
+    let est = fraction.interval(i, trail.sums(lo, hi), hi - lo);
+    let alarm = with_estimate(
+        Alarm::new(t0 + a as f64 * dt, Some(t0 + b as f64 * dt), peak),
+        est,
+    );
+    is_loss(&alarm).then_some(alarm)
+}
+
 /// The alarm decisions of every actuator, sample by sample.
 #[derive(Debug, Clone)]
 pub(crate) struct Decisions {
@@ -180,6 +217,8 @@ pub(crate) struct Decisions {
     fchanges: Vec<Option<FractionChange>>,
     echanges: Vec<AlarmChange>,
     open: Vec<Option<Open>>,
+    /// Per actuator, the products of its open alarm's samples and the first one's time.
+    trails: Vec<(f64, Trail)>,
     changes: Vec<AlarmChange>,
     /// Whether a structure alarm of kind `change` is open ([`Decisions::set_structural`]).
     structural: bool,
@@ -204,6 +243,7 @@ impl Decisions {
             fchanges: vec![None; r],
             echanges: Vec::with_capacity(2 * r),
             open: vec![None; r],
+            trails: vec![(0.0, Trail::new()); r],
             changes: Vec::with_capacity(2 * r),
             structural: false,
         }
@@ -325,6 +365,7 @@ impl Decisions {
                         quiet: 0,
                         at_fraction_end: None,
                     });
+                    self.trails[i] = (t - back as f64 * dt, trail_from(fraction, i, back));
                     self.changes.push(AlarmChange::On {
                         actuator: i,
                         t: start,
@@ -334,6 +375,7 @@ impl Decisions {
                 Some(open) => {
                     let products = (e[i] * s[i], s[i] * s[i], e[i] * e[i]);
                     open.acc.push(products);
+                    self.trails[i].1.push([products.0, products.1, products.2]);
                     if let Some(l) = open.located.as_mut() {
                         l.push(products);
                     }
@@ -394,7 +436,13 @@ impl Decisions {
                     // its shaker off over 30-40 s: lit to 40.87 s, and the estimate over the
                     // whole 0.071 for 0).
                     let ringing = open.energy_end <= open.fraction_end + self.energy_lag + linger_s;
+                    let (t0, trail) = &self.trails[i];
+                    let stretch = (self.structural && fired)
+                        .then(|| best_stretch(trail, *t0, fraction, i, open.peak, dt, self.horizon))
+                        .flatten();
                     let alarm = match open.at_fraction_end {
+                        // A change open: the stretch one loss explains best.
+                        _ if stretch.is_some() => stretch.expect("some"),
                         // A change open: the energy test's tail is the structure's, where
                         // the located stretch is a fault (else the lit whole is judged).
                         Some(at) if (self.structural || ringing) && fired && is_loss(&at) => {
@@ -422,6 +470,7 @@ impl Decisions {
         let start = (t - back as f64 * self.dt).max(open.acc.start);
         open.acc = Acc::from_history(fraction, i, start, back + 1, self.horizon);
         open.located = None;
+        self.trails[i] = (t - back as f64 * self.dt, trail_from(fraction, i, back));
         Some(start)
     }
 
@@ -436,6 +485,41 @@ impl Decisions {
         let alarm = ended(&open.acc, open.peak, fraction, i, end, back, self.horizon);
         self.restart(i, t, back);
         Some(alarm)
+    }
+
+    /// [`Decisions::restart`] at the onset of the loss located in the newest `within`
+    /// samples (at most the alarm's and the history's): where the longest window's estimate
+    /// released an alarm that a change had absorbed, the loss began within about a window and
+    /// a hold of the release, and a hold back (`fallback`, without a fraction test's history)
+    /// is up to a hold off (the truss with a root longeron at 60%: shaker 2's total failure
+    /// from 30 s restarted at 29.15 s).
+    pub(crate) fn restart_at_onset(
+        &mut self,
+        i: usize,
+        t: f64,
+        within: usize,
+        fallback: usize,
+    ) -> Option<f64> {
+        let fraction = self.fraction.as_ref()?;
+        let held = self.trails[i].1.samples();
+        let back = match within.min(held) {
+            0 => fallback,
+            len => fraction.onset(i, len).saturating_sub(1),
+        };
+        self.restart(i, t, back)
+    }
+
+    /// [`Decisions::split`] at the end of the loss that the alarm's stretch since its
+    /// (re)start explains best ([`crate::segment`]), `fallback` samples back without one.
+    pub(crate) fn split_at_end(&mut self, i: usize, t: f64, fallback: usize) -> Option<Alarm> {
+        let fraction = self.fraction.as_ref()?;
+        let trail = &self.trails[i].1;
+        let n = trail.samples();
+        let back = trail
+            .best(n, fraction.bias(i))
+            .map_or(fallback, |(_, b)| n - b)
+            .min(n.saturating_sub(1));
+        self.split(i, t, back)
     }
 
     /// The alarms still on (end `None`), per actuator, with their estimate so far.
@@ -509,6 +593,17 @@ mod tests {
 
     /// [`run`] with the unexplained noise over rows `lit`.
     fn run_lit(structural: bool, seed: u64, lit: std::ops::Range<usize>) -> Vec<Alarm> {
+        run_with(structural, seed, lit, &[])
+    }
+
+    /// [`run_lit`] with the residual following the signature, `e += 0.8 s`, over the rows
+    /// of `bursts` too (what a local change makes the short window see).
+    fn run_with(
+        structural: bool,
+        seed: u64,
+        lit: std::ops::Range<usize>,
+        bursts: &[std::ops::Range<usize>],
+    ) -> Vec<Alarm> {
         let mut d = decisions();
         d.set_structural(structural);
         let mut state = 0x9e37_79b9_7f4a_7c15u64 ^ seed;
@@ -533,6 +628,9 @@ mod tests {
             }
             if (200..400).contains(&k) {
                 e += 0.5 * s;
+            }
+            if bursts.iter().any(|b| b.contains(&k)) {
+                e += 0.8 * s;
             }
             d.push(k as f64 * 0.01, &[e], &[s]);
             for c in d.changes() {
@@ -579,6 +677,28 @@ mod tests {
             let long = run_lit(false, seed, 400..600);
             assert_eq!(long.len(), 1, "{long:?}");
             assert!(long[0].end.unwrap() > 5.9, "{long:?}");
+        }
+    }
+
+    /// While a change is open, bursts of the residual following the signature before and
+    /// after the loss (each 0.12 s, 0.6 s off it, lighting the short window) do not move the
+    /// alarm off the loss: it is the stretch one loss explains best, not the first located
+    /// firing (which would start it at 1.2 s). A burst stronger than the loss nearer to it
+    /// than about its own length joins it (0.8 over 0.12 s, 0.3 s after a 50% loss of 2 s:
+    /// the end at 4.42 s), as the statistic says it should.
+    #[test]
+    fn a_change_open_finds_the_loss_past_bursts_that_fire_the_short_window() {
+        for seed in 1..=4 {
+            let alarms = run_with(true, seed, 100..500, &[120..132, 460..472]);
+            let loss: Vec<&Alarm> = alarms
+                .iter()
+                .filter(|a| a.delivered.is_some_and(|g| g < 0.8))
+                .collect();
+            assert_eq!(loss.len(), 1, "{alarms:?}");
+            let a = loss[0];
+            assert!((a.start - 2.0).abs() <= 0.1, "{a:?}");
+            assert!((a.end.unwrap() - 4.0).abs() <= 0.1, "{a:?}");
+            assert!((a.delivered.unwrap() - 0.5).abs() <= 0.05, "{a:?}");
         }
     }
 }

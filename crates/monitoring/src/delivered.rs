@@ -736,6 +736,29 @@ impl FractionTest {
         self.hist[i].newest(n)
     }
 
+    /// The products `[e s, s^2, e^2]` of actuator `i`'s sample `back` steps before the newest
+    /// (zero beyond the history).
+    pub(crate) fn products(&self, i: usize, back: usize) -> [f64; 3] {
+        let h = &self.hist[i];
+        if back < h.filled {
+            h.at(back)
+        } else {
+            [0.0; 3]
+        }
+    }
+
+    /// Of actuator `i`'s newest `len` samples (at most the history), how many the change
+    /// point puts after a loss's onset (at least 1).
+    pub(crate) fn onset(&self, i: usize, len: usize) -> usize {
+        let h = &self.hist[i];
+        h.onset(len.min(h.cap())).max(1)
+    }
+
+    /// Actuator `i`'s bias `beta` (the model error that follows the applied force).
+    pub(crate) fn bias(&self, i: usize) -> f64 {
+        self.cal.actuators[i].bias
+    }
+
     /// The estimate of actuator `i` from sums, with the variance scale of the window nearest
     /// in length to `len` samples.
     pub(crate) fn interval(&self, i: usize, sums: (f64, f64, f64), len: usize) -> Option<Estimate> {

@@ -34,6 +34,7 @@ pub mod local_change;
 pub mod monitor;
 pub mod offsets;
 mod pipeline;
+mod segment;
 pub mod sensitivity;
 pub mod stats;
 

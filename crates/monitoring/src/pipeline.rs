@@ -191,12 +191,23 @@ impl Pipeline {
         self.kept.extend_from_slice(kept);
         // Alarms the verdict released inside a lit stretch start again a hold back; those it
         // found over there end a hold back, and what follows is the structure's again.
-        let back = self.verdict.hold().saturating_sub(1);
+        let hold = self.verdict.hold();
+        let back = hold.saturating_sub(1);
         for &i in self.verdict.restarts() {
-            self.decisions.restart(i, t, back);
+            // The onset within two windows and the hold: the `On` the verdict reported
+            // carries it.
+            if let Some(start) = self.decisions.restart_at_onset(i, t, 3 * hold, back) {
+                for c in self.kept.iter_mut() {
+                    if let AlarmChange::On { actuator, t, .. } = c {
+                        if *actuator == i {
+                            *t = start;
+                        }
+                    }
+                }
+            }
         }
         for &i in self.verdict.splits() {
-            if let Some(alarm) = self.decisions.split(i, t, back) {
+            if let Some(alarm) = self.decisions.split_at_end(i, t, back) {
                 let off = AlarmChange::Off { actuator: i, alarm };
                 self.finished[i].push(alarm);
                 self.kept.push(off);
