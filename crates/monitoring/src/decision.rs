@@ -178,9 +178,12 @@ fn trail_from(fraction: &FractionTest, i: usize, back: usize) -> Trail {
     trail
 }
 
-/// While a change is open: the alarm over the stretch of its trail (first sample at `t0`)
-/// that one loss explains best ([`crate::segment`]), sized on it (the samples whose whole
-/// history of horizon `p` lies inside it), if that is a loss.
+/// The alarm over the stretch of its trail (first sample at `t0`) that one loss explains
+/// best ([`crate::segment`]), sized on it (the samples whose whole history of horizon `p`
+/// lies inside it), if that is a loss; with `edges`, only if what the alarm holds before and
+/// after it is at most that many samples (before, after) and says the actuator delivered its
+/// command there (no loss, or too short to say).
+#[allow(clippy::too_many_arguments)]
 fn best_stretch(
     trail: &Trail,
     t0: f64,
@@ -189,6 +192,7 @@ fn best_stretch(
     peak: f64,
     dt: f64,
     p: usize,
+    edges: Option<(usize, usize)>,
 ) -> Option<Alarm> {
     let n = trail.samples();
     let (a, b) = trail.best(n, fraction.bias(i))?;
@@ -202,7 +206,17 @@ fn best_stretch(
         Alarm::new(t0 + a as f64 * dt, Some(t0 + b as f64 * dt), peak),
         est,
     );
-    is_loss(&alarm).then_some(alarm)
+    let delivered = |from: usize, to: usize, most: usize| {
+        edges.is_none()
+            || to <= from
+            || to - from <= most
+                && !is_loss(&with_estimate(
+                    Alarm::new(t0, None, peak),
+                    fraction.interval(i, trail.sums(from, to), to - from),
+                ))
+    };
+    let (before, after) = edges.unwrap_or_default();
+    (is_loss(&alarm) && delivered(0, a, before) && delivered(b, n, after)).then_some(alarm)
 }
 
 /// The alarm decisions of every actuator, sample by sample.
@@ -437,15 +451,34 @@ impl Decisions {
                     // whole 0.071 for 0).
                     let ringing = open.energy_end <= open.fraction_end + self.energy_lag + linger_s;
                     let (t0, trail) = &self.trails[i];
-                    let stretch = (self.structural && fired)
-                        .then(|| best_stretch(trail, *t0, fraction, i, open.peak, dt, self.horizon))
+                    // Without a change, only edges of the ringing's length: a residual lit
+                    // longer around a loss is the actuator's fault going on as something else.
+                    let ring = (self.energy_lag / dt) as usize + linger;
+                    let edges = (!self.structural).then_some((ring, after + ring));
+                    let stretch = fired
+                        .then(|| {
+                            let p = self.horizon;
+                            best_stretch(trail, *t0, fraction, i, open.peak, dt, p, edges)
+                        })
                         .flatten();
-                    let alarm = match open.at_fraction_end {
-                        // A change open: the stretch one loss explains best.
-                        _ if stretch.is_some() => stretch.expect("some"),
+                    let alarm = match (stretch, open.at_fraction_end) {
+                        // The stretch one loss explains best. The residual follows the
+                        // signature fully only a horizon into the fault: a start the tests
+                        // located less than that before the stretch is the fault's.
+                        (Some(st), _) => {
+                            let lead = self.horizon as f64 * dt;
+                            let start = if st.start - open.acc.start <= lead {
+                                open.acc.start.min(st.start)
+                            } else {
+                                st.start
+                            };
+                            Alarm { start, ..st }
+                        }
                         // A change open: the energy test's tail is the structure's, where
                         // the located stretch is a fault (else the lit whole is judged).
-                        Some(at) if (self.structural || ringing) && fired && is_loss(&at) => {
+                        (None, Some(at))
+                            if (self.structural || ringing) && fired && is_loss(&at) =>
+                        {
                             Alarm {
                                 peak: open.peak,
                                 ..at
@@ -642,6 +675,13 @@ mod tests {
         ended
     }
 
+    /// The 50% loss over 2-4 s, to 0.1 s and 0.05.
+    fn the_loss(a: &Alarm) {
+        assert!((a.start - 2.0).abs() <= 0.1, "{a:?}");
+        assert!((a.end.unwrap() - 4.0).abs() <= 0.1, "{a:?}");
+        assert!((a.delivered.unwrap() - 0.5).abs() <= 0.05, "{a:?}");
+    }
+
     /// While a change is open the alarm is trimmed to the located loss and sized on it;
     /// otherwise it runs over the whole lit stretch and its estimate is diluted.
     #[test]
@@ -655,28 +695,31 @@ mod tests {
             let trimmed = run(true, seed);
             assert_eq!(trimmed.len(), 1, "{trimmed:?}");
             let a = trimmed[0];
-            assert!((a.start - 2.0).abs() <= 0.1, "{a:?}");
-            assert!((a.end.unwrap() - 4.0).abs() <= 0.1, "{a:?}");
             // Sampling spread of the estimate: 0.15 / sqrt(100) = 0.015.
-            assert!((a.delivered.unwrap() - 0.5).abs() <= 0.05, "{a:?}");
+            the_loss(&a);
         }
     }
 
     /// A residual lit past a located loss for less than a longest window beyond the energy
     /// test's lag (0.4 s against 0.34 + 0.5 s: the structure ringing out of the fault) ends
-    /// the alarm where the loss did, sized on it; lit for 2 s, the alarm runs over the whole.
+    /// the alarm where the loss did, sized on it, and so does one lit 0.5 s before it; lit
+    /// for 2 s, the alarm runs over the whole.
     #[test]
     fn a_short_tail_after_a_located_loss_is_not_the_actuators() {
         for seed in 1..=4 {
             let short = run_lit(false, seed, 400..440);
             assert_eq!(short.len(), 1, "{short:?}");
             let a = short[0];
-            assert!((a.start - 2.0).abs() <= 0.1, "{a:?}");
-            assert!((a.end.unwrap() - 4.0).abs() <= 0.1, "{a:?}");
-            assert!((a.delivered.unwrap() - 0.5).abs() <= 0.05, "{a:?}");
+            the_loss(&a);
             let long = run_lit(false, seed, 400..600);
             assert_eq!(long.len(), 1, "{long:?}");
             assert!(long[0].end.unwrap() > 5.9, "{long:?}");
+            // Lit 0.5 s before the loss: the alarm starts with the loss (it would start at
+            // 1.5 s with the tests' first firing).
+            let before = run_lit(false, seed, 150..200);
+            assert_eq!(before.len(), 1, "{before:?}");
+            let a = before[0];
+            the_loss(&a);
         }
     }
 
@@ -696,9 +739,7 @@ mod tests {
                 .collect();
             assert_eq!(loss.len(), 1, "{alarms:?}");
             let a = loss[0];
-            assert!((a.start - 2.0).abs() <= 0.1, "{a:?}");
-            assert!((a.end.unwrap() - 4.0).abs() <= 0.1, "{a:?}");
-            assert!((a.delivered.unwrap() - 0.5).abs() <= 0.05, "{a:?}");
+            the_loss(&a);
         }
     }
 }
