@@ -739,7 +739,7 @@ mod tests {
                 .collect();
             assert_eq!(loss.len(), 1, "{alarms:?}");
             let a = loss[0];
-            the_loss(&a);
+            the_loss(a);
         }
     }
 }
