@@ -1,4 +1,7 @@
-//! ERA at order 160 from Markov parameters of a 160-state structure, 2 inputs, 2 outputs.
+//! ERA at order 160 from Markov parameters of a 160-state structure, 2 inputs, 2 outputs;
+//! and the defaults' Hankel factorization: the leading 400 triplets (800 values) of a
+//! 2000 x 2000 Hankel matrix (1000 x 1000 blocks) by its Gram matrix
+//! (`era::leading::gram_svd`, what `fdi identify` runs at its defaults on two outputs).
 //!
 //! `cargo bench -p era`
 
@@ -27,5 +30,32 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+fn gram(c: &mut Criterion) {
+    let sys = testbeds::random::structure(160, 2, 2, true, 7);
+    let markov = sys.markov(2001);
+    // Markov parameters with 1% noise, as identified ones: a slowly decaying tail of
+    // singular values, not a rank-160 matrix.
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let scale = markov.iter().map(|y| y.norm_l2()).fold(0.0, f64::max) * 1e-2;
+    let noisy: Vec<_> = markov
+        .iter()
+        .map(|y| {
+            faer::Mat::from_fn(y.nrows(), y.ncols(), |i, j| {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                y[(i, j)] + scale * ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+            })
+        })
+        .collect();
+    let h = era::hankel(&noisy, 1000, 1000, 0);
+    let mut g = c.benchmark_group("era hankel 2000x2000");
+    g.sample_size(10);
+    g.bench_function("gram_svd 800 values, 400 vectors", |b| {
+        b.iter(|| era::leading::gram_svd(black_box(h.as_ref()), 800, 400).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench, gram);
 criterion_main!(benches);

@@ -106,30 +106,43 @@ pub fn leading_svd(a: MatRef<'_, f64>, k: usize, opts: &LeadingOptions) -> Optio
 /// `m n l` alone.
 pub const GRAM_MAX_SIDE: usize = 3000;
 
-/// The leading `l` singular triplets of `a` from the eigendecomposition of its Gram matrix
-/// on the smaller side (`A A'` when `m <= n`, else `A' A`), deterministic and exact to
-/// rounding of the squares: the singular values are `sqrt(lambda)`, to about `1e-16 s_1^2 /
-/// s_j` (on a 2000 x 2000 matrix of `s_600 / s_1 = 7e-3`, within `1e-13` of the full SVD's),
-/// and the other side's vectors `A' u / s` (or `A v / s`). Those beyond where `lambda` is
-/// not above the rounding of `s_1^2` (`1e-14 s_1^2`) carry no vector (their singular value
-/// is kept, 0 where `lambda <= 0`): fewer than `l` columns then. `None` when the
-/// eigendecomposition does not converge.
-pub fn gram_svd(a: MatRef<'_, f64>, l: usize) -> Option<LeadingSvd> {
+/// The leading `l` singular values of `a` and the triplets of the first `k` of them (at most
+/// `l`), from the eigendecomposition of its Gram matrix on the smaller side (`A A'` when
+/// `m <= n`, else `A' A`), deterministic and exact to rounding of the squares: the singular
+/// values are `sqrt(lambda)`, to about `1e-16 s_1^2 / s_j` (on a 2000 x 2000 matrix of
+/// `s_600 / s_1 = 7e-3`, within `1e-13` of the full SVD's), and the other side's vectors
+/// `A' u / s` (or `A v / s`). Those beyond where `lambda` is not above the rounding of
+/// `s_1^2` (`1e-14 s_1^2`) carry no vector (their singular value is kept, 0 where
+/// `lambda <= 0`): fewer than `k` columns then. Only the Gram matrix's lower triangle is
+/// formed (half the product), and only the `k` eigenvectors kept are transformed back
+/// ([`leading_eigen`]). `None` when the eigendecomposition does not converge.
+pub fn gram_svd(a: MatRef<'_, f64>, l: usize, k: usize) -> Option<LeadingSvd> {
+    use faer::linalg::matmul::triangular::{matmul, BlockStructure};
     let (m, n) = (a.nrows(), a.ncols());
     let wide = m <= n;
-    let g = if wide {
-        a * a.transpose()
-    } else {
-        a.transpose() * a
-    };
-    let eig = g.self_adjoint_eigen(faer::Side::Lower).ok()?;
-    let dim = g.nrows();
-    // faer's eigenvalues are ascending.
-    let lambda: Vec<f64> = (0..dim).map(|j| eig.S()[dim - 1 - j]).collect();
-    let s: Vec<f64> = lambda.iter().take(l).map(|&x| x.max(0.0).sqrt()).collect();
+    let (left, dim) = if wide { (a, m) } else { (a.transpose(), n) };
+    let mut g = Mat::<f64>::zeros(dim, dim);
+    matmul(
+        g.as_mut(),
+        BlockStructure::TriangularLower,
+        faer::Accum::Replace,
+        left,
+        BlockStructure::Rectangular,
+        left.transpose(),
+        BlockStructure::Rectangular,
+        1.0,
+        faer::get_global_parallelism(),
+    );
+    let l = l.min(dim);
+    let (lambda, vectors) = leading_eigen(g.as_ref(), l, k.min(l))?;
+    let s: Vec<f64> = lambda.iter().map(|&x| x.max(0.0).sqrt()).collect();
     let floor = 1e-14 * lambda.first().copied().unwrap_or(0.0);
-    let resolved = lambda.iter().take(l).take_while(|&&x| x > floor).count();
-    let near = Mat::from_fn(dim, resolved, |i, j| eig.U()[(i, dim - 1 - j)]);
+    let resolved = lambda
+        .iter()
+        .take(vectors.ncols())
+        .take_while(|&&x| x > floor)
+        .count();
+    let near = vectors.subcols(0, resolved).to_owned();
     let mut far = if wide {
         a.transpose() * &near
     } else {
@@ -145,27 +158,95 @@ pub fn gram_svd(a: MatRef<'_, f64>, l: usize) -> Option<LeadingSvd> {
     Some(LeadingSvd { u, s, v })
 }
 
+/// The `l` largest eigenvalues (descending) of the symmetric `g` (its lower triangle read)
+/// and the eigenvectors of the first `k` (`n x k`), by faer's own steps
+/// ([`faer::Mat::self_adjoint_eigen`]) less what a few hundred eigenvectors of a matrix
+/// thousands square do not need: the tridiagonalization (`4/3 n^3` flops), the
+/// divide-and-conquer eigendecomposition of the tridiagonal matrix, and the
+/// back-transformation by the Householder reflections of only the `k` columns kept (`2 n^2 k`
+/// flops instead of `2 n^3`: 16 GFLOP at `n = 2000` for all of them). `None` when the
+/// eigendecomposition does not converge.
+fn leading_eigen(g: MatRef<'_, f64>, l: usize, k: usize) -> Option<(Vec<f64>, Mat<f64>)> {
+    use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+    use faer::linalg::evd::{self, tridiag, ComputeEigenvectors, SelfAdjointEvdParams};
+    let n = g.nrows();
+    let (l, k) = (l.min(n), k.min(l.min(n)));
+    if n == 0 || l == 0 {
+        return Some((Vec::new(), Mat::zeros(n, 0)));
+    }
+    let par = faer::get_global_parallelism();
+    let mut trid = Mat::<f64>::zeros(n, n);
+    trid.copy_from_triangular_lower(g);
+    let bs = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(n, n);
+    let mut householder = Mat::<f64>::zeros(bs, n.saturating_sub(1));
+    let params = faer::Spec::<SelfAdjointEvdParams, f64>::default();
+    let req = StackReq::any_of(&[
+        tridiag::tridiag_in_place_scratch::<f64>(n, par, params.config.tridiag.into()),
+        evd::self_adjoint_evd_scratch::<f64>(n, ComputeEigenvectors::Yes, par, params),
+        faer::linalg::householder::apply_block_householder_sequence_on_the_left_in_place_scratch::<
+            f64,
+        >(n.saturating_sub(1), bs, k.max(1)),
+    ]);
+    let mut mem = MemBuffer::new(req);
+    tridiag::tridiag_in_place(
+        trid.as_mut(),
+        householder.as_mut(),
+        par,
+        MemStack::new(&mut mem),
+        params.config.tridiag.into(),
+    );
+    let diag = faer::Col::<f64>::from_fn(n, |i| trid[(i, i)]);
+    let sub = faer::Col::<f64>::from_fn(n, |i| if i + 1 < n { trid[(i + 1, i)] } else { 0.0 });
+    let mut s = faer::diag::Diag::<f64>::zeros(n);
+    let mut u = Mat::<f64>::zeros(n, n);
+    evd::tridiagonal_self_adjoint_evd(
+        diag.as_diagonal(),
+        sub.as_diagonal(),
+        s.as_mut(),
+        Some(u.as_mut()),
+        par,
+        MemStack::new(&mut mem),
+        params,
+    )
+    .ok()?;
+    // Ascending: the largest are the last columns, taken largest first.
+    let mut keep = Mat::from_fn(n, k, |i, j| u[(i, n - 1 - j)]);
+    if n > 1 && k > 0 {
+        faer::linalg::householder::apply_block_householder_sequence_on_the_left_in_place_with_conj(
+            trid.as_ref().submatrix(1, 0, n - 1, n - 1),
+            householder.as_ref(),
+            faer::Conj::No,
+            keep.as_mut().subrows_mut(1, n - 1),
+            par,
+            MemStack::new(&mut mem),
+        );
+    }
+    let values = (0..l).map(|j| s[n - 1 - j]).collect();
+    Some((values, keep))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// The Gram path against the full SVD, on both shapes: values to rounding, and the
-    /// triplets reproduce the matrix's action (`A v_j = s_j u_j`, orthonormal columns).
+    /// The Gram path against the full SVD, on both shapes, with every triplet's vectors and
+    /// with fewer vectors than values: values to rounding, and the triplets reproduce the
+    /// matrix's action (`A v_j = s_j u_j`, orthonormal columns).
     #[test]
     fn the_gram_triplets_match_the_full_svd() {
-        for (m, n) in [(700, 650), (640, 720)] {
+        for ((m, n), k) in [(700, 650), (640, 720)].into_iter().zip([200, 120]) {
             let s: Vec<f64> = (0..640).map(|j| 0.98f64.powi(j)).collect();
             let a = known(m, n, &s, 5);
-            let got = gram_svd(a.as_ref(), 200).unwrap();
+            let got = gram_svd(a.as_ref(), 200, k).unwrap();
             assert_eq!(got.s.len(), 200);
-            assert_eq!(got.u.ncols(), 200);
+            assert_eq!((got.u.ncols(), got.v.ncols()), (k, k));
             for (j, (g, w)) in got.s.iter().zip(&s).enumerate() {
                 let rel = (g - w).abs() / w;
                 assert!(rel < 1e-11, "{m}x{n} s_{j}: {g} for {w}");
             }
             let av = &a * &got.v;
             let mut worst: f64 = 0.0;
-            for (j, sj) in got.s.iter().enumerate() {
+            for (j, sj) in got.s.iter().take(k).enumerate() {
                 for i in 0..m {
                     worst = worst.max((av[(i, j)] - sj * got.u[(i, j)]).abs());
                 }
@@ -173,8 +254,8 @@ mod tests {
             assert!(worst < 1e-10, "{m}x{n}: A v - s u = {worst:e}");
             let utu = got.u.transpose() * &got.u;
             let vtv = got.v.transpose() * &got.v;
-            for i in 0..200 {
-                for j in 0..200 {
+            for i in 0..k {
+                for j in 0..k {
                     let want = if i == j { 1.0 } else { 0.0 };
                     assert!((utu[(i, j)] - want).abs() < 1e-9, "{m}x{n} U'U ({i}, {j})");
                     assert!((vtv[(i, j)] - want).abs() < 1e-9, "{m}x{n} V'V ({i}, {j})");

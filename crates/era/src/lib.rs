@@ -381,7 +381,7 @@ impl Factored {
                 let small = h0.nrows().min(h0.ncols());
                 let l = if small <= leading::GRAM_MAX_SIDE {
                     let cols = leading::sketch_columns(k, small, &opts);
-                    leading::gram_svd(h0.as_ref(), cols)
+                    leading::gram_svd(h0.as_ref(), cols, k)
                 } else {
                     leading::leading_svd(h0.as_ref(), k, &opts)
                 }

@@ -86,11 +86,12 @@ fn stages(c: &mut Criterion) {
             (
                 "era factor",
                 format!(
-                    "leading {sk} of {rows} x {cols} from its Gram matrix: 2 M N^2 to form it, 9 N^3 to decompose, 2 M N k for the other side's vectors, U' H(1) V"
+                    "leading {sk} values, {keep} vectors, of {rows} x {cols} from its Gram matrix: M N^2 to form its lower half, 4 N^3 / 3 to tridiagonalize, about 4 N^3 / 3 for the tridiagonal one's vectors, 2 N^2 k to transform k back, 2 M N k for the other side's vectors, U' H(1) V"
                 ),
-                2.0 * big * small * small
-                    + 9.0 * small.powi(3)
-                    + 2.0 * big * small * sk
+                big * small * small
+                    + 8.0 / 3.0 * small.powi(3)
+                    + 2.0 * small * small * keep
+                    + 2.0 * big * small * keep
                     + 2.0 * keep * rows * cols,
             )
         } else if era::leading::pays(rows as usize, cols as usize, keep as usize, &lead) {
