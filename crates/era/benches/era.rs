@@ -1,7 +1,8 @@
 //! ERA at order 160 from Markov parameters of a 160-state structure, 2 inputs, 2 outputs;
 //! and the defaults' Hankel factorization: the leading 400 triplets (800 values) of a
 //! 2000 x 2000 Hankel matrix (1000 x 1000 blocks) by its Gram matrix
-//! (`era::leading::gram_svd`, what `fdi identify` runs at its defaults on two outputs).
+//! (`era::leading::gram_svd`, what `fdi identify` runs at its defaults on two outputs), with
+//! faer's own kernels on one thread as the front ends run them (`lti::threads`).
 //!
 //! `cargo bench -p era`
 
@@ -31,6 +32,8 @@ fn bench(c: &mut Criterion) {
 }
 
 fn gram(c: &mut Criterion) {
+    // As the front ends run it: faer's own kernels on one thread, fdi's pieces in parallel.
+    faer::set_global_parallelism(faer::Par::Seq);
     let sys = testbeds::random::structure(160, 2, 2, true, 7);
     let markov = sys.markov(2001);
     // Markov parameters with 1% noise, as identified ones: a slowly decaying tail of
