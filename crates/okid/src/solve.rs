@@ -55,9 +55,17 @@ pub(crate) fn fit(
     let mut spectral_solution: Option<(Mat<f64>, usize)> = None;
     // The unit-diagonal Gram matrix and right-hand sides, for the Cholesky and spectral solves.
     let scaled = (params.solver != Solver::Orthogonal).then(|| {
-        let gs = Mat::from_fn(m, m, |s, t| {
-            g[(pos(idx[s]), pos(idx[t]))] / (scale[s] * scale[t])
-        });
+        // Column by column from the Gram matrix's (the same quotients as entry by entry, at
+        // memory speed: 0.11 s of 4002 x 4002 entries by index before).
+        let at: Vec<usize> = idx.iter().map(|&t| pos(t)).collect();
+        let mut gs = Mat::<f64>::zeros(m, m);
+        for t in 0..m {
+            let src = g.col(at[t]);
+            let st = scale[t];
+            for (s, (dst, &row)) in gs.col_mut(t).iter_mut().zip(&at).enumerate() {
+                *dst = src[row] / (scale[s] * st);
+            }
+        }
         let bs = Mat::from_fn(m, q, |s, c| g[(pos(idx[s]), r + c)] / scale[s]);
         (gs, bs)
     });
