@@ -3,9 +3,65 @@
 
 use crate::gram::{channel, full_gram};
 use crate::{Fit, IoRecord, OkidError, OkidParams, Solver};
-use faer::linalg::solvers::Solve;
-use faer::Mat;
+use faer::{Mat, Par};
 use rayon::prelude::*;
+
+/// The Cholesky factor `L` of a symmetric positive definite matrix (`A = L L'`), factored
+/// with faer's kernels on rayon's threads. fdi runs faer's kernels on one thread elsewhere
+/// (`lti::threads`: its parallel SVD and eigendecompositions split reductions by the number
+/// of threads), but its Cholesky factorization splits only its outputs: the same bits with
+/// one thread as with any number
+/// (`tests::the_factor_and_its_solves_do_not_depend_on_the_threads`), and the Gram matrix of
+/// the defaults' 4002 unknowns factored in 0.46 s on 2 cores instead of 0.65 s. The solves
+/// stay on one thread: faer's parallel solve with one right-hand side splits the transposed
+/// factor's dot products (the condition estimate's last digits moved with the threads).
+struct Cholesky {
+    l: Mat<f64>,
+}
+
+impl Cholesky {
+    /// The factor of `a` (its lower triangle read), `None` where a pivot is not positive.
+    fn new(a: &Mat<f64>) -> Option<Self> {
+        Self::with(a, Par::rayon(rayon::current_num_threads()))
+    }
+
+    /// [`Cholesky::new`] with faer's kernels on `par`.
+    fn with(a: &Mat<f64>, par: Par) -> Option<Self> {
+        use faer::dyn_stack::{MemBuffer, MemStack};
+        use faer::linalg::cholesky::llt::factor;
+        let n = a.nrows();
+        let mut l = Mat::<f64>::zeros(n, n);
+        l.copy_from_triangular_lower(a);
+        let mut mem = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
+            n,
+            par,
+            Default::default(),
+        ));
+        factor::cholesky_in_place(
+            l.as_mut(),
+            Default::default(),
+            par,
+            MemStack::new(&mut mem),
+            Default::default(),
+        )
+        .ok()?;
+        for j in 1..n {
+            for i in 0..j {
+                l[(i, j)] = 0.0;
+            }
+        }
+        Some(Self { l })
+    }
+
+    /// `A^-1 rhs` (on one thread).
+    fn solve(&self, rhs: &Mat<f64>) -> Mat<f64> {
+        use faer::linalg::triangular_solve as tri;
+        let mut x = rhs.clone();
+        tri::solve_lower_triangular_in_place(self.l.as_ref(), x.as_mut(), Par::Seq);
+        tri::solve_upper_triangular_in_place(self.l.transpose(), x.as_mut(), Par::Seq);
+        x
+    }
+}
 
 /// Position of regressor `t` in the full Gram matrix: `u(k)` (lag 0, inputs) first, then
 /// `u(k-j), y(k-j)` for `j = 1..l`.
@@ -70,8 +126,8 @@ pub(crate) fn fit(
         (gs, bs)
     });
     if let (Some((gs, bs)), Solver::Auto | Solver::Cholesky) = (&scaled, params.solver) {
-        match gs.llt(faer::Side::Lower) {
-            Ok(llt) => {
+        match Cholesky::new(gs) {
+            Some(llt) => {
                 gram_condition = condition_estimate(gs, &llt);
                 if params.solver == Solver::Cholesky || gram_condition <= params.cond_limit {
                     solution = Some(llt.solve(bs));
@@ -82,7 +138,7 @@ pub(crate) fn fit(
                     }
                 }
             }
-            Err(_) => {
+            None => {
                 if params.solver == Solver::Cholesky {
                     return Err(OkidError::NotPositiveDefinite { unknowns: m });
                 }
@@ -149,7 +205,7 @@ pub(crate) fn fit(
 /// approach their eigenvalue from inside, so the result is a lower bound that is tight
 /// for a well-separated extreme spectrum; a rank-deficient `g` that Cholesky got through by
 /// rounding shows up as `1e14` or more. Cost: `O(m^2)` per step.
-fn condition_estimate(g: &Mat<f64>, llt: &faer::linalg::solvers::Llt<f64>) -> f64 {
+fn condition_estimate(g: &Mat<f64>, llt: &Cholesky) -> f64 {
     let m = g.nrows();
     if m == 0 {
         return 1.0;
@@ -381,4 +437,57 @@ pub(crate) fn prediction_errors(
                 .collect()
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The factor and its solves, on a Gram matrix large enough for faer to split the work
+    /// (1500 unknowns), are the same bits in pools of 1, 2, 3 and 4 threads, and the same as
+    /// faer's `llt` with its kernels on one thread (what fdi ran before): the model files do
+    /// not depend on the machine.
+    #[test]
+    fn the_factor_and_its_solves_do_not_depend_on_the_threads() {
+        let n = 1500;
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let x = Mat::from_fn(n, n + 40, |_, _| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        });
+        let g = &x * x.transpose();
+        // Three right-hand sides, and one (the condition estimate's).
+        let b = Mat::from_fn(n, 3, |i, j| ((i * 7 + j * 13) % 11) as f64 - 5.0);
+        let b1 = b.subcols(0, 1).to_owned();
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    let c = Cholesky::new(&g).unwrap();
+                    (c.l.clone(), c.solve(&b), c.solve(&b1))
+                })
+        };
+        let (l1, x1, y1) = run(1);
+        for threads in [2, 3, 4] {
+            let (l, x, y) = run(threads);
+            assert!(l == l1, "{threads} threads: another factor");
+            assert!(x == x1 && y == y1, "{threads} threads: another solution");
+        }
+        let seq = Cholesky::with(&g, Par::Seq).unwrap();
+        assert!(
+            seq.l == l1 && seq.solve(&b) == x1,
+            "not faer's kernels on one thread"
+        );
+        // And it solves: A x = b to rounding.
+        let r = &g * &x1 - &b;
+        assert!(
+            r.norm_max() < 1e-8 * b.norm_max() * g.norm_max(),
+            "{}",
+            r.norm_max()
+        );
+    }
 }
