@@ -6,7 +6,9 @@
 //! and with two, and a design's search can pick another order), so fdi runs them on one
 //! thread and parallelises itself over independent pieces whose sums keep their order:
 //! design candidates, OKID's Gram matrix over a fixed number of record segments, the sweep's
-//! orders, actuators, records. On two cores this costs identification at its defaults about
+//! orders, actuators, records. One of faer's parallel kernels splits only its outputs and
+//! runs on rayon's threads: OKID's Cholesky factorization (`okid::solve`, tested to give the
+//! same bits on 1 to 4 threads). On two cores this costs identification at its defaults about
 //! 6% (18.7 s against 17.7 s on a 50,000-sample truss record) and the guide's `fdi design`
 //! about 23% (30.8 s against 25.0 s: the Hankel factorizations of its observer orders run on
 //! one core each; factoring them in parallel instead was slower still, 36.7 s).
