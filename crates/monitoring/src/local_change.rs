@@ -179,6 +179,17 @@ impl Verdict {
         self.hold as usize
     }
 
+    /// Actuator `i`'s reported alarm `alarm` ended: where it was a loss, what kept its
+    /// decision on is the actuator's own fault, not a residual lit by the structure, and does
+    /// not count toward "every actuator lit" (on the truss 2% softer, a2, a3, shaker 2 off over
+    /// 30-40 s: its decision, on until 41.1 s while both tests went quiet, and a 0.1 s flicker
+    /// of shaker 1 at 41.04 s made a `change`).
+    fn fault_ended(&mut self, i: usize, alarm: &Alarm) {
+        if is_loss_alarm(alarm) {
+            self.last_on[i] = None;
+        }
+    }
+
     /// Whether actuator `i`'s alarm under way has been reported.
     pub(crate) fn reported(&self, i: usize) -> bool {
         self.hold == 0 || self.reported[i]
@@ -313,9 +324,11 @@ impl Verdict {
                         } else if !minor {
                             self.kept.push(held.on(actuator));
                             self.kept.push(*c);
+                            self.fault_ended(actuator, &alarm);
                         }
                     } else if self.reported[actuator] {
                         self.kept.push(*c);
+                        self.fault_ended(actuator, &alarm);
                     }
                     if self.absorbed[actuator] {
                         if let Some(end) = alarm.end {
@@ -566,6 +579,15 @@ mod tests {
         )));
         let (seen, _) = run(10, 5, &[20..25, 300..300], &[(0.0, 0.95), (1.0, 0.0)]);
         assert_eq!(seen.len(), 2, "{seen:?}");
+        // Short and unexplained on one, just after the other's reported loss ended (what kept
+        // that one lit was its own fault): dismissed, no `change`.
+        let (seen, structure) = run(10, 5, &[62..65, 20..60], &[(1.0, 0.02), (0.0, 0.95)]);
+        assert!(structure.is_empty(), "{structure:?}");
+        assert_eq!(seen.len(), 2, "{seen:?}");
+        assert!(seen.iter().all(|(_, c)| matches!(
+            c,
+            AlarmChange::On { actuator: 1, .. } | AlarmChange::Off { actuator: 1, .. }
+        )));
         // Short and unexplained on both (a local change's flicker): a `change`.
         let (seen, structure) = run(10, 5, &[20..25, 22..27], &[(1.0, 0.02), (1.01, 0.1)]);
         assert!(seen.is_empty(), "{seen:?}");
