@@ -134,7 +134,7 @@ pub fn gram_svd(a: MatRef<'_, f64>, l: usize, k: usize) -> Option<LeadingSvd> {
         faer::get_global_parallelism(),
     );
     let l = l.min(dim);
-    let (lambda, vectors) = leading_eigen(g.as_ref(), l, k.min(l))?;
+    let (lambda, vectors) = leading_eigen(g, l, k.min(l))?;
     let s: Vec<f64> = lambda.iter().map(|&x| x.max(0.0).sqrt()).collect();
     let floor = 1e-14 * lambda.first().copied().unwrap_or(0.0);
     let resolved = lambda
@@ -158,25 +158,23 @@ pub fn gram_svd(a: MatRef<'_, f64>, l: usize, k: usize) -> Option<LeadingSvd> {
     Some(LeadingSvd { u, s, v })
 }
 
-/// The `l` largest eigenvalues (descending) of the symmetric `g` (its lower triangle read)
-/// and the eigenvectors of the first `k` (`n x k`), by faer's own steps
-/// ([`faer::Mat::self_adjoint_eigen`]) less what a few hundred eigenvectors of a matrix
-/// thousands square do not need: the tridiagonalization (`4/3 n^3` flops), the
+/// The `l` largest eigenvalues (descending) of the symmetric `trid` (its lower triangle
+/// read, tridiagonalized in place) and the eigenvectors of the first `k` (`n x k`), by faer's
+/// own steps ([`faer::Mat::self_adjoint_eigen`]) less what a few hundred eigenvectors of a
+/// matrix thousands square do not need: the tridiagonalization (`4/3 n^3` flops), the
 /// divide-and-conquer eigendecomposition of the tridiagonal matrix, and the
 /// back-transformation by the Householder reflections of only the `k` columns kept (`2 n^2 k`
 /// flops instead of `2 n^3`: 16 GFLOP at `n = 2000` for all of them). `None` when the
 /// eigendecomposition does not converge.
-fn leading_eigen(g: MatRef<'_, f64>, l: usize, k: usize) -> Option<(Vec<f64>, Mat<f64>)> {
+fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<(Vec<f64>, Mat<f64>)> {
     use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
     use faer::linalg::evd::{self, tridiag, ComputeEigenvectors, SelfAdjointEvdParams};
-    let n = g.nrows();
+    let n = trid.nrows();
     let (l, k) = (l.min(n), k.min(l.min(n)));
     if n == 0 || l == 0 {
         return Some((Vec::new(), Mat::zeros(n, 0)));
     }
     let par = faer::get_global_parallelism();
-    let mut trid = Mat::<f64>::zeros(n, n);
-    trid.copy_from_triangular_lower(g);
     let bs = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(n, n);
     let mut householder = Mat::<f64>::zeros(bs, n.saturating_sub(1));
     let params = faer::Spec::<SelfAdjointEvdParams, f64>::default();

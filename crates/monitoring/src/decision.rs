@@ -207,16 +207,16 @@ fn best_stretch(
         est,
     );
     let delivered = |from: usize, to: usize, most: usize| {
-        edges.is_none()
-            || to <= from
+        to <= from
             || to - from <= most
                 && !is_loss(&with_estimate(
                     Alarm::new(t0, None, peak),
                     fraction.interval(i, trail.sums(from, to), to - from),
                 ))
     };
-    let (before, after) = edges.unwrap_or_default();
-    (is_loss(&alarm) && delivered(0, a, before) && delivered(b, n, after)).then_some(alarm)
+    let edges_delivered =
+        edges.is_none_or(|(before, after)| delivered(0, a, before) && delivered(b, n, after));
+    (is_loss(&alarm) && edges_delivered).then_some(alarm)
 }
 
 /// The alarm decisions of every actuator, sample by sample.
@@ -451,8 +451,9 @@ impl Decisions {
                     // whole 0.071 for 0).
                     let ringing = open.energy_end <= open.fraction_end + self.energy_lag + linger_s;
                     let (t0, trail) = &self.trails[i];
-                    // Without a change, only edges of the ringing's length: a residual lit
-                    // longer around a loss is the actuator's fault going on as something else.
+                    // Without a change, only edges of the ringing's length (the same span in
+                    // samples): a residual lit longer around a loss is the actuator's fault
+                    // going on as something else.
                     let ring = (self.energy_lag / dt) as usize + linger;
                     let edges = (!self.structural).then_some((ring, after + ring));
                     let stretch = fired

@@ -14,9 +14,10 @@
 //! command is not delivered). Absorbed alarms are judged again every `hold` samples: one whose
 //! estimate over the alarm comes off 1 (a fault that began just after the stretch lit) is
 //! reported then, from its start; one whose longest window says the actuator lost part of its
-//! command ([`window_loss`]: a fault inside a stretch the change keeps lit) is reported from a
-//! hold back, its decision started again there, and ended a hold before the window is back at
-//! 1, after which it is absorbed again. An alarm that ends within its hold with no loss by its
+//! command ([`window_loss`]: a fault inside a stretch the change keeps lit) is reported from
+//! the loss's located onset, its decision started again there, and ended, once the window is
+//! back at 1, where the stretch since that onset that one loss explains best ends
+//! ([`crate::segment`]), after which it is absorbed again. An alarm that ends within its hold with no loss by its
 //! estimate ([`is_loss`] false: within the tolerance of 1 or its interval covering 1) is not
 //! reported: absorbed if a `change` is open, or if every actuator was lit and none by a loss
 //! of its own under way (and it is unexplained), else dismissed. Without a delivered-fraction
@@ -315,11 +316,7 @@ impl Verdict {
                                             .is_some_and(|a| is_loss_alarm(&a))
                                 })
                         };
-                        if minor
-                            && (self.alarm.is_some()
-                                || self.change_recent()
-                                || by_change(&mut estimates))
-                        {
+                        if minor && (self.change_recent() || by_change(&mut estimates)) {
                             self.absorb(actuator, alarm.start, scale);
                         } else if !minor {
                             self.kept.push(held.on(actuator));
@@ -570,24 +567,24 @@ mod tests {
             seen.is_empty() && structure.is_empty(),
             "{seen:?} {structure:?}"
         );
+        // Actuator `i`'s alarm alone: its `on` and `off`.
+        let only = |seen: &[(usize, AlarmChange)], i: usize| {
+            assert_eq!(seen.len(), 2, "{seen:?}");
+            assert!(seen.iter().all(|(_, c)| match c {
+                AlarmChange::On { actuator, .. } | AlarmChange::Off { actuator, .. } =>
+                    *actuator == i,
+            }));
+        };
         let (seen, structure) = run(10, 5, &[20..80, 40..44], &[(0.5, 0.99), (1.03, 0.85)]);
         assert!(structure.is_empty(), "{structure:?}");
-        assert_eq!(seen.len(), 2, "{seen:?}");
-        assert!(seen.iter().all(|(_, c)| matches!(
-            c,
-            AlarmChange::On { actuator: 0, .. } | AlarmChange::Off { actuator: 0, .. }
-        )));
+        only(&seen, 0);
         let (seen, _) = run(10, 5, &[20..25, 300..300], &[(0.0, 0.95), (1.0, 0.0)]);
         assert_eq!(seen.len(), 2, "{seen:?}");
         // Short and unexplained on one, just after the other's reported loss ended (what kept
         // that one lit was its own fault): dismissed, no `change`.
         let (seen, structure) = run(10, 5, &[62..65, 20..60], &[(1.0, 0.02), (0.0, 0.95)]);
         assert!(structure.is_empty(), "{structure:?}");
-        assert_eq!(seen.len(), 2, "{seen:?}");
-        assert!(seen.iter().all(|(_, c)| matches!(
-            c,
-            AlarmChange::On { actuator: 1, .. } | AlarmChange::Off { actuator: 1, .. }
-        )));
+        only(&seen, 1);
         // Short and unexplained on both (a local change's flicker): a `change`.
         let (seen, structure) = run(10, 5, &[20..25, 22..27], &[(1.0, 0.02), (1.01, 0.1)]);
         assert!(seen.is_empty(), "{seen:?}");

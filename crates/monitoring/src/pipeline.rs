@@ -189,13 +189,14 @@ impl Pipeline {
         }
         self.kept.clear();
         self.kept.extend_from_slice(kept);
-        // Alarms the verdict released inside a lit stretch start again a hold back; those it
-        // found over there end a hold back, and what follows is the structure's again.
+        // Alarms the verdict released inside a lit stretch start again at the loss's located
+        // onset; those it found over end where the stretch one loss explains best ends, and
+        // what follows is the structure's again (a hold back where nothing is located).
         let hold = self.verdict.hold();
         let back = hold.saturating_sub(1);
         for &i in self.verdict.restarts() {
-            // The onset within two windows and the hold: the `On` the verdict reported
-            // carries it.
+            // The onset within two windows and the hold (the verdict's hold is the longest
+            // window): the `On` the verdict reported carries it.
             if let Some(start) = self.decisions.restart_at_onset(i, t, 3 * hold, back) {
                 for c in self.kept.iter_mut() {
                     if let AlarmChange::On { actuator, t, .. } = c {

@@ -26,12 +26,12 @@
 pub const MAX_BLOCKS: usize = 4096;
 
 /// The products `e s`, `s^2`, `e^2` of an alarm's samples, per block, oldest first.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub(crate) struct Trail {
     /// Samples per block.
     block: usize,
-    /// Samples in the last block.
-    last: usize,
+    /// Samples held (the last block is full when a multiple of `block`).
+    samples: usize,
     sums: Vec<[f64; 3]>,
 }
 
@@ -40,63 +40,43 @@ impl Trail {
     pub(crate) fn new() -> Self {
         Self {
             block: 1,
-            last: 0,
+            samples: 0,
             sums: Vec::new(),
         }
     }
 
     /// Samples held.
     pub(crate) fn samples(&self) -> usize {
-        match self.sums.len() {
-            0 => 0,
-            n => (n - 1) * self.block + self.last,
-        }
+        self.samples
     }
 
     /// Appends one sample's products.
     pub(crate) fn push(&mut self, p: [f64; 3]) {
-        if self.sums.is_empty() || self.last == self.block {
-            if self.sums.len() == MAX_BLOCKS {
-                self.merge();
+        match self.sums.last_mut() {
+            Some(s) if self.samples % self.block != 0 => {
+                for (a, b) in s.iter_mut().zip(p) {
+                    *a += b;
+                }
             }
-            if self.last == self.block || self.sums.is_empty() {
+            _ => {
+                if self.sums.len() == MAX_BLOCKS {
+                    self.merge();
+                }
                 self.sums.push(p);
-                self.last = 1;
-                return;
             }
         }
-        let s = self.sums.last_mut().expect("not empty");
-        for (a, b) in s.iter_mut().zip(p) {
-            *a += b;
-        }
-        self.last += 1;
+        self.samples += 1;
     }
 
-    /// Blocks twice as long: pairs merged.
+    /// Blocks twice as long: pairs merged (only when all [`MAX_BLOCKS`], an even number, are
+    /// full, so every merged block is full too).
     fn merge(&mut self) {
-        let n = self.sums.len();
-        let merged: Vec<[f64; 3]> = self
+        self.sums = self
             .sums
-            .chunks(2)
-            .map(|c| {
-                let mut s = c[0];
-                if let Some(d) = c.get(1) {
-                    for (a, b) in s.iter_mut().zip(d) {
-                        *a += b;
-                    }
-                }
-                s
-            })
+            .chunks_exact(2)
+            .map(|c| [c[0][0] + c[1][0], c[0][1] + c[1][1], c[0][2] + c[1][2]])
             .collect();
-        // The last block is full (merging happens only then), so a merged odd last block
-        // holds one old block: it is part full.
-        self.last = if n % 2 == 1 {
-            self.block
-        } else {
-            2 * self.block
-        };
         self.block *= 2;
-        self.sums = merged;
     }
 
     /// The stretch `[a, b)` (samples from the oldest) of the first `len` samples that

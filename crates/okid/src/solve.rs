@@ -111,17 +111,9 @@ pub(crate) fn fit(
     let mut spectral_solution: Option<(Mat<f64>, usize)> = None;
     // The unit-diagonal Gram matrix and right-hand sides, for the Cholesky and spectral solves.
     let scaled = (params.solver != Solver::Orthogonal).then(|| {
-        // Column by column from the Gram matrix's (the same quotients as entry by entry, at
-        // memory speed: 0.11 s of 4002 x 4002 entries by index before).
-        let at: Vec<usize> = idx.iter().map(|&t| pos(t)).collect();
-        let mut gs = Mat::<f64>::zeros(m, m);
-        for t in 0..m {
-            let src = g.col(at[t]);
-            let st = scale[t];
-            for (s, (dst, &row)) in gs.col_mut(t).iter_mut().zip(&at).enumerate() {
-                *dst = src[row] / (scale[s] * st);
-            }
-        }
+        let gs = Mat::from_fn(m, m, |s, t| {
+            g[(pos(idx[s]), pos(idx[t]))] / (scale[s] * scale[t])
+        });
         let bs = Mat::from_fn(m, q, |s, c| g[(pos(idx[s]), r + c)] / scale[s]);
         (gs, bs)
     });
@@ -445,8 +437,8 @@ mod tests {
 
     /// The factor and its solves, on a Gram matrix large enough for faer to split the work
     /// (1500 unknowns), are the same bits in pools of 1, 2, 3 and 4 threads, and the same as
-    /// faer's `llt` with its kernels on one thread (what fdi ran before): the model files do
-    /// not depend on the machine.
+    /// with faer's kernels on one thread (what fdi ran before): the model files do not depend
+    /// on the machine.
     #[test]
     fn the_factor_and_its_solves_do_not_depend_on_the_threads() {
         let n = 1500;
