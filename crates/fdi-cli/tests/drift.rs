@@ -631,7 +631,7 @@ fn both_faults(ev: &serde_json::Value, what: &str, tol: [f64; 3]) {
 /// over 10-20 s and shaker 2 off over 30-40 s, on two sensor sets: exactly one alarm per
 /// fault (start within 0.5 s, end within 1 s, delivered within 0.05), no other, the scale
 /// within 0.001 of the truth, a `drift` alarm exactly on the records outside the healthy
-/// range; on damaged trusses (two members, three records) a `change` and the same two alarms
+/// range; on damaged trusses (four members, five records) a `change` and the same two alarms
 /// to the same tolerances. Before a located loss ended its alarm past a short
 /// ringing tail, shaker 2's off stretch on the 2%-softer truss (a1, a4) ran to 40.87 s and was
 /// sized 0.071; before short alarms without a loss were dismissed, a1, a4 had alarms of 0.1 s
@@ -694,8 +694,19 @@ fn a_designed_detector_follows_drifts_and_sizes_both_faults() {
         // best, the damage's own firings of the 0.1 s window before the fault started it:
         // with a1, a4 shaker 1's 50% alarm started 0.8-1.5 s early and ended 1.2-2.1 s late,
         // delivered 0.57-0.62 (seeds 211-214); with four sensors shaker 2's total failure
-        // started up to 0.86 s early, delivered up to 0.085.
-        for (seed, damage) in [(211, "45:0.7"), (212, "45:0.7"), (213, "30:0.7")] {
+        // started up to 0.86 s early, delivered up to 0.085. Two bay-1 longerons at 60%:
+        // before a loss released inside the stretch a change lit restarted at its onset,
+        // with a1, a4 (59) shaker 1's alarm ran from 6.9 s to the end of the record; before
+        // an alarm shorter than the shortest window was the change's, with four sensors (55)
+        // a 3 ms alarm at 7.32 s was a loss of shaker 1.
+        let damaged = [
+            (211, "45:0.7"),
+            (212, "45:0.7"),
+            (213, "30:0.7"),
+            (201, "59:0.6"),
+            (201, "55:0.6"),
+        ];
+        for (k, (seed, damage)) in damaged.into_iter().enumerate() {
             let what = format!("{outputs} damaged {damage} seed {seed}");
             let ev = monitored(
                 d,
@@ -703,7 +714,7 @@ fn a_designed_detector_follows_drifts_and_sizes_both_faults() {
                 seed,
                 &["u1:10-20:0.5", "u2:30-40:0"],
                 &["--damage", damage],
-                &format!("damaged{seed}"),
+                &format!("damaged{k}"),
             );
             both_faults(&ev, &what, [0.5, 1.0, 0.05]);
             let kinds = structure_kinds(&ev);

@@ -12,8 +12,8 @@
 //! An actuator that truly fails during a structure change is still reported: its estimate is
 //! off 1 (a loss, a reversal, a replaced command: the signature explains the residual or the
 //! command is not delivered). Absorbed alarms are judged again every `hold` samples: one whose
-//! estimate over the alarm comes off 1 (a fault that began just after the stretch lit) is
-//! reported then, from its start; one whose longest window says the actuator lost part of its
+//! estimate over the alarm comes off 1 (a fault that began just after the stretch lit) or
+//! whose longest window says the actuator lost part of its
 //! command ([`window_loss`]: a fault inside a stretch the change keeps lit) is reported from
 //! the loss's located onset, its decision started again there, and ended, once the window is
 //! back at 1, where the stretch since that onset that one loss explains best ends
@@ -83,6 +83,14 @@ fn is_loss_alarm(alarm: &Alarm) -> bool {
     alarm_is_loss(alarm).unwrap_or(true)
 }
 
+/// An absorbed alarm released as a loss inside the stretch a change lit: the sample it was
+/// released, and whether its longest window has said a loss since.
+#[derive(Debug, Clone, Copy)]
+struct Released {
+    at: u64,
+    lost: bool,
+}
+
 /// An actuator alarm held before it is reported or absorbed.
 #[derive(Debug, Clone, Copy)]
 struct Held {
@@ -105,6 +113,9 @@ impl Held {
 #[derive(Debug, Clone)]
 pub(crate) struct Verdict {
     hold: u64,
+    /// The shortest delivered-fraction window, samples: while a change is open, an alarm
+    /// shorter than it is never a loss (see [`Verdict::with_shortest`]).
+    shortest: u64,
     dt: f64,
     linger: u64,
     sample: u64,
@@ -120,8 +131,9 @@ pub(crate) struct Verdict {
     /// Alarms released by their window whose window is back at 1 at the last row: to end a
     /// hold back and be absorbed again from there (see [`Verdict::splits`]).
     splits: Vec<usize>,
-    /// Per actuator, whether its reported alarm was released by its window's estimate.
-    windowed: Vec<bool>,
+    /// Per actuator, whether its reported alarm was released from absorbed (see
+    /// [`Released`]).
+    windowed: Vec<Option<Released>>,
     /// Per actuator: an alarm held since that sample, with its start and level.
     pending: Vec<Option<Held>>,
     reported: Vec<bool>,
@@ -141,6 +153,7 @@ impl Verdict {
     pub(crate) fn new(r: usize, hold: usize, linger: usize, dt: f64) -> Self {
         Self {
             hold: hold as u64,
+            shortest: 0,
             dt,
             linger: linger as u64,
             sample: 0,
@@ -149,7 +162,7 @@ impl Verdict {
             open_end: None,
             restarts: Vec::new(),
             splits: Vec::new(),
-            windowed: vec![false; r],
+            windowed: vec![None; r],
             pending: vec![None; r],
             reported: vec![false; r],
             absorbed: vec![false; r],
@@ -159,6 +172,16 @@ impl Verdict {
             kept: Vec::with_capacity(2 * r),
             changed: None,
         }
+    }
+
+    /// The verdict with the shortest delivered-fraction window, `shortest` samples: while a
+    /// change is open, an alarm that ends within its hold shorter than that is the change's,
+    /// whatever its estimate, for no estimate the calibration sizes is that short (the truss
+    /// with a bay-1 longeron at 60%, four sensors: a 3 ms alarm "delivered 0.72, 0.56-0.87",
+    /// the damage's residual following shaker 1's signature for a few samples).
+    pub(crate) fn with_shortest(mut self, shortest: usize) -> Self {
+        self.shortest = shortest as u64;
+        self
     }
 
     /// The actuators whose absorbed alarm the longest window's estimate released at the last
@@ -298,7 +321,11 @@ impl Verdict {
                         // model: alarms of 30-120 ms, delivered 0.99-1.02; 2% from it, one
                         // of 41 ms while the other shaker's loss was on, which "every
                         // actuator lit" made a `change`).
-                        let minor = !is_loss_alarm(&alarm);
+                        let brief = self.change_recent()
+                            && alarm.end.is_some_and(|end| {
+                                end - alarm.start < self.shortest as f64 * self.dt
+                            });
+                        let minor = !is_loss_alarm(&alarm) || brief;
                         // Every actuator lit, none by a loss of its own under way: the
                         // residuals of a local change flicker (the truss's root longeron at
                         // 50%: alarms of tens of ms on both shakers, unexplained). The
@@ -334,7 +361,7 @@ impl Verdict {
                     }
                     self.reported[actuator] = false;
                     self.absorbed[actuator] = false;
-                    self.windowed[actuator] = false;
+                    self.windowed[actuator] = None;
                 }
             }
         }
@@ -381,12 +408,16 @@ impl Verdict {
                     if !self.absorbed[i] {
                         continue;
                     }
-                    let start = if !unexplained(&a) {
-                        a.start
-                    } else if window(i).is_some_and(|w| window_loss(&w)) {
-                        // Started again a hold back: the pipeline restarts the decision.
+                    // Off 1 over the alarm or over its window: a loss inside the stretch
+                    // the change lit, started again at its located onset (the pipeline
+                    // restarts the decision; a hold back here) and ended where its window is
+                    // back at 1. Reported from the absorbed alarm's start, a loss from 10 s
+                    // on the truss with a bay-1 longeron at 60% ran from 6.9 s to the end of
+                    // the record, the change keeping the decision on.
+                    let lost = window(i).is_some_and(|w| window_loss(&w));
+                    let start = if !unexplained(&a) || lost {
                         self.restarts.push(i);
-                        self.windowed[i] = true;
+                        self.windowed[i] = Some(Released { at: now, lost });
                         (t - (self.hold - 1) as f64 * self.dt).max(a.start)
                     } else {
                         continue;
@@ -405,12 +436,25 @@ impl Verdict {
         // the judging above, whose estimates are those before the split).
         if self.alarm.is_some() && now % self.hold == 0 {
             for i in 0..r {
-                if self.windowed[i]
-                    && self.reported[i]
-                    && window(i).is_some_and(|w| !window_loss(&w) && w.explained < GAIN_EXPLAINED)
-                {
+                let Some(released) = self.windowed[i].as_mut() else {
+                    continue;
+                };
+                let Some(w) = window(i) else {
+                    continue;
+                };
+                if window_loss(&w) {
+                    released.lost = true;
+                    continue;
+                }
+                // Back at 1 once it said a loss, or a hold after the release: a loss
+                // released by the estimate over the alarm may not fill its window yet (the
+                // truss's root longeron at 70%, shaker 2 off from 30 s: released at 30.15 s,
+                // its window at 0.91 there, it ended at once, 30.03-30.15 s, and went on
+                // as a second alarm).
+                let over = released.lost || now - released.at >= self.hold;
+                if over && self.reported[i] && w.explained < GAIN_EXPLAINED {
                     self.splits.push(i);
-                    self.windowed[i] = false;
+                    self.windowed[i] = None;
                     self.reported[i] = false;
                     self.absorbed[i] = true;
                 }
@@ -443,6 +487,15 @@ mod tests {
             delivered_ci: Some([g - 0.02, g + 0.02]),
             explained: Some(r2),
             ..Alarm::new(start, end, 1.0)
+        }
+    }
+
+    /// Actuator `i`'s alarm coming on at `t`, level 1.
+    fn on_at(actuator: usize, t: f64) -> AlarmChange {
+        AlarmChange::On {
+            actuator,
+            t,
+            level: 1.0,
         }
     }
 
@@ -592,6 +645,57 @@ mod tests {
         assert_eq!(structure[0].kind, "change");
     }
 
+    /// While a change is open, an alarm shorter than the shortest window is the change's
+    /// whatever its estimate (a 30 ms "loss" from 1.5 s, after both actuators' residuals were
+    /// lit and unexplained over 0.2-1.2 s); with no shortest window, it is reported.
+    #[test]
+    fn a_brief_loss_while_a_change_is_open_is_the_changes() {
+        let kept = |shortest: usize| {
+            let mut v = Verdict::new(2, 10, 500, 0.01).with_shortest(shortest);
+            let mut seen = Vec::new();
+            for k in 0..200usize {
+                let t = k as f64 * 0.01;
+                let mut changes = Vec::new();
+                for i in 0..2 {
+                    if k == 20 {
+                        changes.push(on_at(i, t));
+                    }
+                    if k == 120 {
+                        changes.push(AlarmChange::Off {
+                            actuator: i,
+                            alarm: alarm(0.2, Some(t), 1.0, 0.02),
+                        });
+                    }
+                }
+                if k == 150 {
+                    changes.push(on_at(0, t));
+                }
+                if k == 153 {
+                    changes.push(AlarmChange::Off {
+                        actuator: 0,
+                        alarm: alarm(1.5, Some(t), 0.1, 0.95),
+                    });
+                }
+                let lit = |i: usize| (20..120).contains(&k) || (i == 0 && (150..153).contains(&k));
+                let open = || {
+                    (0..2)
+                        .map(|i| lit(i).then(|| alarm(0.2, None, 1.0, 0.02)))
+                        .collect()
+                };
+                let kept = v
+                    .filter(t, 1.0, &changes, |i| (lit(i), lit(i)), open, |_| None)
+                    .to_vec();
+                seen.extend(kept);
+            }
+            (seen, v.alarms())
+        };
+        let (seen, structure) = kept(5);
+        assert!(seen.is_empty(), "{seen:?}");
+        assert_eq!(structure.len(), 1, "{structure:?}");
+        let (seen, _) = kept(0);
+        assert_eq!(seen.len(), 2, "{seen:?}");
+    }
+
     #[test]
     fn no_hold_passes_everything() {
         let (seen, structure) = run(0, 5, &[20..120, 25..90], &[(1.0, 0.0), (1.0, 0.0)]);
@@ -600,43 +704,70 @@ mod tests {
     }
 
     /// An absorbed alarm whose estimate comes off 1 later (a fault that began inside a lit
-    /// stretch) is reported then, with its start; the structure alarm stays.
-    #[test]
-    fn an_absorbed_alarm_whose_estimate_comes_off_1_is_reported() {
-        let mut v = Verdict::new(2, 10, 5, 0.01);
-        let mut seen = Vec::new();
+    /// stretch) is reported then, a hold back (the pipeline restarts its decision at the
+    /// located onset); the structure alarm stays. The alarm's estimate is a loss over rows
+    /// `60..split` (after a split, the decision restarted: at 1 again), `window(k)` the longest
+    /// window's estimate at row `k`; returns the changes kept and the rows split at.
+    fn released_later(
+        split: usize,
+        window: impl Fn(usize) -> (f64, f64),
+    ) -> (Verdict, Vec<(usize, AlarmChange)>, Vec<usize>) {
+        // A linger longer than the record: the change stays open.
+        let mut v = Verdict::new(2, 10, 500, 0.01);
+        let (mut seen, mut splits) = (Vec::new(), Vec::new());
         for k in 0..200usize {
             let t = k as f64 * 0.01;
             let mut changes = Vec::new();
             for i in 0..2 {
                 if k == 20 {
-                    changes.push(AlarmChange::On {
-                        actuator: i,
-                        t,
-                        level: 1.0,
-                    });
+                    changes.push(on_at(i, t));
                 }
             }
-            let g = if k >= 60 { 0.5 } else { 1.0 };
-            let open = || vec![Some(alarm(0.2, None, g, 0.9 * f64::from(u8::from(k >= 60)))); 2];
-            let kept = v
-                .filter(
-                    t,
-                    1.0,
-                    &changes,
-                    |_| ((20..150).contains(&k), (20..150).contains(&k)),
-                    open,
-                    |_| None,
-                )
-                .to_vec();
+            let lost = (60..split).contains(&k);
+            let g = if lost { 0.5 } else { 1.0 };
+            let open = || vec![Some(alarm(0.2, None, g, 0.9 * f64::from(u8::from(lost)))); 2];
+            let (wg, r2) = window(k);
+            let w = |_| {
+                Some(Estimate {
+                    delivered: wg,
+                    ci: [wg - 0.02, wg + 0.02],
+                    explained: r2,
+                    z: 0.0,
+                    misfit: None,
+                    excitation: None,
+                })
+            };
+            let lit = (20..150).contains(&k);
+            let kept = v.filter(t, 1.0, &changes, |_| (lit, lit), open, w).to_vec();
+            if k == 60 {
+                assert_eq!(v.restarts(), &[0, 1]);
+            }
+            if !v.splits().is_empty() {
+                splits.push(k);
+            }
             seen.extend(kept.into_iter().map(|c| (k, c)));
         }
+        (v, seen, splits)
+    }
+
+    #[test]
+    fn an_absorbed_alarm_whose_estimate_comes_off_1_is_reported() {
+        // The window says the loss from row 65 to 95.
+        let (v, seen, splits) = released_later(101, |k| match k {
+            65..95 => (0.5, 0.9),
+            _ => (1.0 - 0.09 * f64::from(u8::from(k < 65)), 0.1),
+        });
         assert_eq!(v.alarms().len(), 1);
-        // Both judged again at row 60 (every 10 rows), both now a gain loss: both reported.
+        // Both judged again at row 60 (every 10 rows), both now a gain loss: both reported
+        // from a hold back.
         assert_eq!(seen.len(), 2, "{seen:?}");
-        assert!(seen
-            .iter()
-            .all(|(k, c)| *k == 60
-                && matches!(c, AlarmChange::On { t, .. } if (*t - 0.2).abs() < 1e-12)));
+        assert!(seen.iter().all(|(k, c)| *k == 60
+            && matches!(c, AlarmChange::On { t, .. } if (*t - 0.51).abs() < 1e-12)));
+        // Not split at row 60, where it is released with its window at 0.91 (no loss yet),
+        // nor while the window says the loss: at row 100, where it is back at 1.
+        assert_eq!(splits, [100]);
+        // A window that never says a loss: split a hold after the release.
+        let (_, _, splits) = released_later(71, |_| (0.95, 0.1));
+        assert_eq!(splits, [70]);
     }
 }

@@ -81,13 +81,14 @@ impl Pipeline {
         if self.finished.len() < 2 {
             return self;
         }
-        if let Some(hold) = cal
-            .delivered
-            .as_ref()
-            .and_then(|d| d.windows.iter().copied().max())
-        {
+        if let Some(d) = cal.delivered.as_ref() {
+            let (Some(&shortest), Some(&hold)) = (d.windows.iter().min(), d.windows.iter().max())
+            else {
+                return self;
+            };
             let linger = (crate::local_change::LINGER_SECONDS / dt).round().max(1.0) as usize;
-            self.verdict = Verdict::new(self.finished.len(), hold.max(1), linger, dt);
+            self.verdict =
+                Verdict::new(self.finished.len(), hold.max(1), linger, dt).with_shortest(shortest);
         }
         self
     }
