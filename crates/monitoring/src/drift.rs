@@ -757,7 +757,8 @@ impl Tracker {
 /// energy `J(s)` of the full detectors over the buffered rows. `energy(j)` computes `J` at
 /// grid index `j`. Walks from 0 toward lower energy with doubling steps until it rises (or
 /// the range ends); then, when the lowest energy found is above `scan_above` (or always,
-/// without it), evaluates every grid point and keeps the lowest; then fits a parabola
+/// without it), evaluates every grid point and keeps the lowest if that is below
+/// `scan_above` (else the walk's: see below); then fits a parabola
 /// through the best and its neighbours. The walk alone is enough near the identified scale;
 /// farther away `J` is not unimodal on the grid (lightly damped modes: on the truss 2% from
 /// the model it has local minima every 1%), and the walk stops at the first.
@@ -800,11 +801,20 @@ pub fn search(
         }
     }
     if scan_above.is_none_or(|x| best.1 > x) {
+        let walked = best;
         for j in -jmax..=jmax {
             let v = eval(j, &mut seen)?;
             if v < best.1 {
                 best = (j, v);
             }
+        }
+        // Nowhere below the bar: no scale of the family explains the residuals (a local
+        // change such as damage), and the lowest point is wherever the change's residual
+        // happens to be least, often at the range's end (the truss with a tip batten,
+        // member 44, at 70%: 1.045 of 0.95..1.05, its bending modes unchanged). The walk's
+        // answer, nearest the model, stands.
+        if scan_above.is_some_and(|x| best.1 > x) {
+            best = walked;
         }
     }
     let j = best.0;
@@ -1098,6 +1108,15 @@ mod tests {
         // Below the bar the walk's answer stands.
         let kept = search(10, step, Some(1e9), j_of).unwrap();
         assert_eq!(kept, walked);
+        // Every point above the bar (a change the family does not explain), the lowest at
+        // the range's end: the walk's answer stands too; without a bar, the lowest.
+        let high = |j: i64| {
+            let j = j as f64;
+            Ok(1e5 - 30.0 * j + 100.0 * (1.0 - (std::f64::consts::PI * j).cos()))
+        };
+        let walked = search(10, step, Some(f64::INFINITY), high).unwrap();
+        assert_eq!(search(10, step, Some(10.0), high).unwrap(), walked);
+        assert!(search(10, step, None, high).unwrap() > 1.045);
     }
 
     fn cal(rms: f64) -> Calibration {
