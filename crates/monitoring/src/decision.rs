@@ -233,6 +233,9 @@ pub(crate) struct Decisions {
     open: Vec<Option<Open>>,
     /// Per actuator, the products of its open alarm's samples and the first one's time.
     trails: Vec<(f64, Trail)>,
+    /// Per actuator, a structure change's baseline: `(sum e s, sum s^2)` over the samples
+    /// it is measured on ([`Decisions::rebase`]).
+    baselines: Vec<Option<(f64, f64)>>,
     changes: Vec<AlarmChange>,
     /// Whether a structure alarm of kind `change` is open ([`Decisions::set_structural`]).
     structural: bool,
@@ -258,6 +261,7 @@ impl Decisions {
             echanges: Vec::with_capacity(2 * r),
             open: vec![None; r],
             trails: vec![(0.0, Trail::new()); r],
+            baselines: vec![None; r],
             changes: Vec::with_capacity(2 * r),
             structural: false,
         }
@@ -272,6 +276,59 @@ impl Decisions {
     /// taken over that.
     pub(crate) fn set_structural(&mut self, on: bool) {
         self.structural = on;
+    }
+
+    /// Starts actuator `i`'s delivered-fraction baseline from what its alarm under way
+    /// holds, `sum e s / sum s^2` over it: a structure change's part of the residual that
+    /// follows the applied force ([`crate::delivered::FractionTest::rebase`]), refined by
+    /// [`Decisions::update_baselines`]. Returns it; `None` without a delivered-fraction test,
+    /// an alarm on or signature energy.
+    pub(crate) fn rebase(&mut self, i: usize) -> Option<f64> {
+        let fraction = self.fraction.as_mut()?;
+        let (es, ss, _) = self.open[i].as_ref()?.acc.sums;
+        let bias = (ss > 0.0)
+            .then(|| es / ss)
+            .filter(|b| b.is_finite() && *b < 1.0)?;
+        fraction.rebase(i, Some(bias));
+        self.baselines[i] = Some((es, ss));
+        Some(bias)
+    }
+
+    /// Adds the last sample to the baseline of each actuator that has one and whose residual
+    /// is the change's there (no alarm of its own under way: its decision off, or
+    /// `absorbed(i)`, its alarm taken into the change), and measures it against the baseline
+    /// so far. One second's estimate of what a local change
+    /// adds moves with the excitation's spectrum (the truss with member 12 at 60%, shaker 2:
+    /// 0.83-0.95 by 1 s windows); the whole change's is steadier.
+    pub(crate) fn update_baselines(&mut self, absorbed: impl Fn(usize) -> bool) {
+        let Some(fraction) = self.fraction.as_mut() else {
+            return;
+        };
+        for (i, base) in self.baselines.iter_mut().enumerate() {
+            let Some((es, ss)) = base.as_mut() else {
+                continue;
+            };
+            if self.open[i].is_some() && !absorbed(i) {
+                continue;
+            }
+            let p = fraction.products(i, 0);
+            *es += p[0];
+            *ss += p[1];
+            if *ss > 0.0 {
+                fraction.rebase(i, Some(*es / *ss));
+            }
+        }
+    }
+
+    /// Every actuator's delivered-fraction baseline the calibrated one again (the change
+    /// that set them is over).
+    pub(crate) fn clear_baselines(&mut self) {
+        if let Some(fraction) = self.fraction.as_mut() {
+            for i in 0..self.open.len() {
+                fraction.rebase(i, None);
+            }
+        }
+        self.baselines.fill(None);
     }
 
     /// The windowed RMS of each actuator after the last push.
@@ -742,5 +799,52 @@ mod tests {
             let a = loss[0];
             the_loss(a);
         }
+    }
+
+    /// Under a change whose part of the residual follows the applied force (`e = r s`, as
+    /// a loss of `r` would), the actuator measured against its baseline: the estimate is
+    /// relative to it, the baseline is refined over the samples it counts, and a loss during
+    /// the change is sized as the fraction of what the changed structure gives.
+    #[test]
+    fn a_changes_baseline_makes_the_estimates_relative_to_it() {
+        let mut d = decisions();
+        d.set_structural(true);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut noise = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            0.03 * ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+        };
+        let mut rebased = None;
+        for k in 0..400usize {
+            let s = (0.9 * k as f64).sin();
+            // The change's part: 0.3 of the signature over rows 0..100, then 0.5 (what one
+            // second's estimate of it does with the excitation); a loss of half the command
+            // over rows 300..400: `1 - 0.5 (1 - 0.5) = 0.75` of it.
+            let r = match k {
+                0..100 => 0.3,
+                100..300 => 0.5,
+                _ => 0.75,
+            };
+            d.push(k as f64 * 0.01, &[r * s + noise()], &[s]);
+            if k == 99 {
+                assert!(d.on(0), "the change's part lights the test");
+                rebased = d.rebase(0);
+            }
+            d.update_baselines(|_| (100..300).contains(&k));
+            if k == 299 {
+                // Baseline (0.3 * 100 + 0.5 * 200) / 300 = 0.433 (0.3 unrefined: 0.71).
+                let g = d.current(0).unwrap().delivered;
+                assert!((g - 0.5 / 0.567).abs() < 0.03, "{g}");
+            }
+        }
+        let b = rebased.unwrap();
+        assert!((b - 0.3).abs() < 0.02, "{b}");
+        let g = d.current(0).unwrap().delivered;
+        assert!((g - 0.25 / 0.567).abs() < 0.03, "{g}");
+        d.clear_baselines();
+        let g = d.current(0).unwrap().delivered;
+        assert!((g - 0.25).abs() < 0.03, "{g}");
     }
 }

@@ -315,13 +315,14 @@ impl History {
     }
 
     /// Of the last `len` samples, how many (counted back from the newest) the change point
-    /// puts after the onset: the `n` maximising `(sum e s)^2 / sum s^2` over the newest `n`.
-    fn onset(&self, len: usize) -> usize {
+    /// puts after the onset: the `n` maximising `(sum (e s - bias s^2))^2 / sum s^2` over
+    /// the newest `n`.
+    fn onset(&self, len: usize, bias: f64) -> usize {
         let len = len.min(self.filled);
         let (mut es, mut ss, mut best, mut at) = (0.0, 0.0, -1.0, len);
         for back in 0..len {
             let v = self.at(back);
-            es += v[0];
+            es += v[0] - bias * v[1];
             ss += v[1];
             if ss > 0.0 && es * es / ss > best {
                 best = es * es / ss;
@@ -332,13 +333,14 @@ impl History {
     }
 
     /// Of the last `len` samples (oldest at the change's start), how many the change covers,
-    /// counted from the oldest: the `n` maximising `(sum e s)^2 / sum s^2` over the oldest `n`.
-    fn extent(&self, len: usize) -> usize {
+    /// counted from the oldest: the `n` maximising `(sum (e s - bias s^2))^2 / sum s^2` over
+    /// the oldest `n`.
+    fn extent(&self, len: usize, bias: f64) -> usize {
         let len = len.min(self.filled);
         let (mut es, mut ss, mut best, mut at) = (0.0, 0.0, -1.0, len);
         for n in 0..len {
             let v = self.at(len - 1 - n);
-            es += v[0];
+            es += v[0] - bias * v[1];
             ss += v[1];
             if ss > 0.0 && es * es / ss > best {
                 best = es * es / ss;
@@ -669,6 +671,9 @@ pub(crate) struct FractionTest {
     limits: Vec<Vec<(f64, f64)>>,
     hist: Vec<History>,
     states: Vec<FState>,
+    /// Per actuator, the bias a structure change set ([`FractionTest::rebase`]), in place
+    /// of the calibrated one.
+    rebased: Vec<Option<f64>>,
 }
 
 impl FractionTest {
@@ -683,6 +688,7 @@ impl FractionTest {
                 .map(|_| History::new(&cal.windows, cap))
                 .collect(),
             states: vec![FState::Quiet; cal.actuators.len()],
+            rebased: vec![None; cal.actuators.len()],
             limits: limits(cal, release),
             cal: cal.clone(),
             calibrated: cal.clone(),
@@ -722,7 +728,7 @@ impl FractionTest {
         (0..self.cal.windows.len()).rev().find_map(|j| {
             self.hist[i]
                 .window(j)
-                .and_then(|s| estimate(s, a.bias, a.windows[j].variance_scale))
+                .and_then(|s| estimate(s, self.bias(i), a.windows[j].variance_scale))
         })
     }
 
@@ -751,12 +757,23 @@ impl FractionTest {
     /// point puts after a loss's onset (at least 1).
     pub(crate) fn onset(&self, i: usize, len: usize) -> usize {
         let h = &self.hist[i];
-        h.onset(len.min(h.cap())).max(1)
+        h.onset(len.min(h.cap()), self.rebased[i].unwrap_or(0.0))
+            .max(1)
     }
 
-    /// Actuator `i`'s bias `beta` (the model error that follows the applied force).
+    /// Actuator `i`'s bias `beta` (the model error that follows the applied force): the
+    /// calibrated one, or the one a structure change set.
     pub(crate) fn bias(&self, i: usize) -> f64 {
-        self.cal.actuators[i].bias
+        self.rebased[i].unwrap_or(self.cal.actuators[i].bias)
+    }
+
+    /// Sets actuator `i`'s bias to `bias` (`None`: the calibrated one again). Under a local
+    /// change of the structure the part of the residual that follows the applied force is
+    /// no longer the model's (method.md section 9, "a change's baseline"): every estimate
+    /// and test of the actuator is then relative to what the changed structure gives with
+    /// the command delivered, `g = (1 - sum e s / sum s^2) / (1 - bias)`.
+    pub(crate) fn rebase(&mut self, i: usize, bias: Option<f64>) {
+        self.rebased[i] = bias.filter(|b| b.is_finite() && *b < 1.0);
     }
 
     /// The estimate of actuator `i` from sums, with the variance scale of the window nearest
@@ -774,7 +791,7 @@ impl FractionTest {
             .last()
             .map(|w| w.signature_max.unwrap_or(w.signature_energy) / w.window.max(1) as f64)
             .filter(|ms| *ms > 0.0 && ms.is_finite());
-        estimate(sums, a.bias, a.windows[j].variance_scale).map(|est| Estimate {
+        estimate(sums, self.bias(i), a.windows[j].variance_scale).map(|est| Estimate {
             excitation: healthy_ms
                 .filter(|_| len > 0)
                 .map(|h| (sums.1 / len as f64 / h).sqrt()),
@@ -789,13 +806,16 @@ impl FractionTest {
             out[i] = None;
             let h = &mut self.hist[i];
             h.push(e[i], s[i]);
-            let a = &self.cal.actuators[i];
+            let bias = self.rebased[i].unwrap_or(self.cal.actuators[i].bias);
+            // The change points of the loss's part `e s - beta s^2`: with a change's
+            // baseline; the calibrated bias, a few percent, is left in (as it always was).
+            let shift = self.rebased[i].unwrap_or(0.0);
             // The shortest window over its threshold, and whether any is above release:
             // |z| >= h  <=>  (sum e s - beta sum s^2)^2 >= h^2 c sum s^2 (no division).
             let (mut over, mut above_release) = (None, false);
             for (j, lim) in self.limits[i].iter().enumerate() {
                 if let Some((es, ss, _)) = h.window(j) {
-                    let d = es - a.bias * ss;
+                    let d = es - bias * ss;
                     let d2 = d * d;
                     if over.is_none() && ss > 0.0 && d2 >= lim.0 * ss {
                         over = Some(self.cal.windows[j]);
@@ -808,7 +828,7 @@ impl FractionTest {
                     // The change lies within about the window that saw it: look for its
                     // start over twice that (a longer search only adds noise to the split).
                     Some(w) => {
-                        let back = h.onset((2 * w).min(h.cap()));
+                        let back = h.onset((2 * w).min(h.cap()), shift);
                         out[i] = Some(FractionChange::On { back: back - 1 });
                         FState::On { age: back }
                     }
@@ -823,7 +843,7 @@ impl FractionTest {
                 FState::Releasing { age, quiet } if quiet + 1 >= self.cal.hold => {
                     // Locate the end within the change (at most the history).
                     let len = (age + 1).min(h.cap());
-                    let covered = h.extent(len);
+                    let covered = h.extent(len, shift);
                     out[i] = Some(FractionChange::Off {
                         back: len - covered,
                     });
@@ -877,11 +897,11 @@ mod tests {
             }
             if k == 230 {
                 // 31 samples into the change: the onset search over the last 40 finds it.
-                assert_eq!(h.onset(40), 31);
+                assert_eq!(h.onset(40, 0.0), 31);
             }
             if k == 275 {
                 // The history's oldest 40 samples run from k = 236; the change covers 24.
-                assert_eq!(h.extent(40), 24);
+                assert_eq!(h.extent(40, 0.0), 24);
             }
         }
     }

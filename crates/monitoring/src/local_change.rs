@@ -128,6 +128,9 @@ pub(crate) struct Verdict {
     /// Absorbed alarms released at the last row by their window's estimate: to start again
     /// a hold back (see [`Verdict::restarts`]).
     restarts: Vec<usize>,
+    /// Alarms absorbed at the last row as the change's baseline: the decisions measure the
+    /// actuator against what its alarm holds from now on (see [`Verdict::rebases`]).
+    rebases: Vec<usize>,
     /// Alarms released by their window whose window is back at 1 at the last row: to end a
     /// hold back and be absorbed again from there (see [`Verdict::splits`]).
     splits: Vec<usize>,
@@ -161,6 +164,7 @@ impl Verdict {
             last_on: vec![None; r],
             open_end: None,
             restarts: Vec::new(),
+            rebases: Vec::new(),
             splits: Vec::new(),
             windowed: vec![None; r],
             pending: vec![None; r],
@@ -191,6 +195,19 @@ impl Verdict {
         &self.restarts
     }
 
+    /// The actuators whose alarm the last row absorbed as a change's baseline: an alarm
+    /// that came on with the change, a loss by the estimate over it but one its signature
+    /// explains little of (under [`GAIN_EXPLAINED`]). A local change alters the path from
+    /// an actuator to the sensors, and that part of its residual follows the actuator's
+    /// force as a loss would (the truss with member 44 at 70%: shaker 1 "delivered 0.56",
+    /// the signature explaining 7% of its residual, from the record's first decided sample
+    /// to its end). The decisions then measure the actuator against it
+    /// ([`crate::decision::Decisions::rebase`]): a loss during the change is the fraction
+    /// of what the changed structure gives with the command delivered.
+    pub(crate) fn rebases(&self) -> &[usize] {
+        &self.rebases
+    }
+
     /// The actuators whose alarm, released by its window inside a lit stretch, the window
     /// now says is over: the alarm is to end a hold before the last row (the decisions'
     /// `split`, its `Off` reported) and go on absorbed.
@@ -212,6 +229,11 @@ impl Verdict {
         if is_loss_alarm(alarm) {
             self.last_on[i] = None;
         }
+    }
+
+    /// Whether actuator `i`'s alarm under way was absorbed into the structure alarm.
+    pub(crate) fn absorbed(&self, i: usize) -> bool {
+        self.absorbed[i]
     }
 
     /// Whether actuator `i`'s alarm under way has been reported.
@@ -279,6 +301,7 @@ impl Verdict {
     ) -> &[AlarmChange] {
         self.kept.clear();
         self.restarts.clear();
+        self.rebases.clear();
         self.splits.clear();
         self.changed = None;
         let now = self.sample;
@@ -377,7 +400,30 @@ impl Verdict {
             let so_far = est.get(i).copied().flatten();
             let lumped = so_far.is_some_and(|a| unexplained(&a));
             let minor = so_far.is_some_and(|a| !is_loss_alarm(&a));
+            // A loss the signature explains little of, lit with the change (within a hold
+            // of its start, or every actuator lit and the others unexplained): the change's
+            // part of the residual that follows this actuator's force, its baseline.
+            let other = so_far.is_some_and(|a| {
+                is_loss_alarm(&a) && a.explained.is_some_and(|r2| r2 < GAIN_EXPLAINED)
+            });
+            let with_change = match self.alarm.as_ref() {
+                Some(c) => (held.start - c.start).abs() <= self.hold as f64 * self.dt,
+                None => {
+                    all_on
+                        && (0..r).all(|j| {
+                            j == i
+                                || est
+                                    .get(j)
+                                    .copied()
+                                    .flatten()
+                                    .is_none_or(|a| unexplained(&a))
+                        })
+                }
+            };
             if self.alarm.is_some() && lumped {
+                self.absorb(i, held.start, scale);
+            } else if other && with_change {
+                self.rebases.push(i);
                 self.absorb(i, held.start, scale);
             } else if minor && !on(i).1 {
                 // Quiet already and no loss: held until it ends (judged on its whole
@@ -405,7 +451,8 @@ impl Verdict {
                     let Some(Some(a)) = est.get(i).copied() else {
                         continue;
                     };
-                    if !self.absorbed[i] {
+                    // Not one whose baseline this row set: its estimates are from before.
+                    if !self.absorbed[i] || self.rebases.contains(&i) {
                         continue;
                     }
                     // Off 1 over the alarm or over its window: a loss inside the stretch
@@ -694,6 +741,51 @@ mod tests {
         assert_eq!(structure.len(), 1, "{structure:?}");
         let (seen, _) = kept(0);
         assert_eq!(seen.len(), 2, "{seen:?}");
+    }
+
+    /// A loss its signature explains little of, lit with the change, is the change's part of
+    /// that actuator's residual: absorbed, its baseline set (`rebases`); a loss the signature
+    /// explains (a gain fault) lit with it is the actuator's.
+    #[test]
+    fn an_unexplained_loss_lit_with_a_change_is_its_baseline() {
+        let run = |r2: f64| {
+            let mut v = Verdict::new(2, 10, 500, 0.01);
+            let (mut seen, mut rebased) = (Vec::new(), Vec::new());
+            // Measured against its baseline once set (what the decisions do): at 1.
+            let mut g1 = 0.6;
+            for k in 0..100usize {
+                let t = k as f64 * 0.01;
+                let changes: Vec<AlarmChange> = if k == 20 {
+                    (0..2).map(|i| on_at(i, t)).collect()
+                } else {
+                    Vec::new()
+                };
+                let lit = (20..100).contains(&k);
+                let open = || {
+                    vec![
+                        lit.then(|| alarm(0.2, None, 1.0, 0.02)),
+                        lit.then(|| alarm(0.2, None, g1, r2)),
+                    ]
+                };
+                let kept = v.filter(t, 1.0, &changes, |_| (lit, lit), open, |_| None);
+                seen.extend_from_slice(kept);
+                rebased.extend(v.rebases().iter().map(|&i| (k, i)));
+                if v.rebases().contains(&1) {
+                    g1 = 1.0;
+                }
+            }
+            (seen, rebased, v.alarms())
+        };
+        let (seen, rebased, structure) = run(0.1);
+        assert!(seen.is_empty(), "{seen:?}");
+        assert_eq!(rebased, [(30, 1)]);
+        assert_eq!(structure.len(), 1);
+        let (seen, rebased, _) = run(0.9);
+        assert!(rebased.is_empty(), "{rebased:?}");
+        assert!(
+            matches!(seen[..], [AlarmChange::On { actuator: 1, .. }]),
+            "{seen:?}"
+        );
     }
 
     #[test]
