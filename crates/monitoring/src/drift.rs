@@ -526,6 +526,8 @@ pub struct Tracker {
     scale: f64,
     estimate: f64,
     se: f64,
+    /// The first search's standard error: the verdict's until the updates give their own.
+    first_se: f64,
     /// Whether the first search is done.
     acquired: bool,
     healthy: Option<HealthyScale>,
@@ -562,6 +564,7 @@ impl Tracker {
             scale: 1.0,
             estimate: 1.0,
             se: f64::INFINITY,
+            first_se: f64::INFINITY,
             acquired: false,
             healthy,
             alarm: None,
@@ -644,6 +647,7 @@ impl Tracker {
         self.scale = scale;
         self.estimate = estimate;
         self.se = se;
+        self.first_se = se;
         self.acquired = true;
         self.verdict(t);
         self.series.push(ScalePoint {
@@ -719,13 +723,31 @@ impl Tracker {
         moved
     }
 
-    /// The drift verdict at `t`: on while the scale is outside the healthy range.
+    /// The drift verdict at `t`: on once the scale is outside the healthy range and so is
+    /// its 95% interval (the estimate's, widened to hold the scale in use: the first
+    /// search's, then the updates' once they give their own standard error), off once the
+    /// scale is back inside. On the truss the interval is hundredths of a percent wide and
+    /// changes nothing; the Section III system's first search (40 samples at 0.1 s) has a
+    /// standard error of 0.0065, and undrifted records of it, starting 0.05-0.1% above a
+    /// healthy range learnt on one record, raised `drift` over 4.3-15.8 and 4.3-32.3 s.
     fn verdict(&mut self, t: f64) {
         let Some(h) = self.healthy else {
             return;
         };
         let s = self.scale;
-        let outside = s < h.low || s > h.high;
+        let se = match (self.se.is_finite(), self.means.2 == 0.0) {
+            (true, _) => self.se,
+            (false, true) => self.first_se,
+            (false, false) => f64::INFINITY,
+        };
+        let half = 1.96 * se;
+        let beyond = half.is_finite()
+            && ((self.estimate + half).max(s) < h.low || (self.estimate - half).min(s) > h.high);
+        let outside = if self.alarm.is_some() {
+            s < h.low || s > h.high
+        } else {
+            beyond
+        };
         match (&mut self.alarm, outside) {
             (None, true) => {
                 self.alarm = Some(StructureAlarm {
@@ -1167,6 +1189,23 @@ mod tests {
         // No step is larger than the rate limit allows.
         for w in tr.series().windows(2) {
             assert!((w[1].scale - w[0].scale).abs() <= opts.rate * opts.update + 1e-15);
+        }
+    }
+
+    /// A first search 0.15% above the healthy range raises `drift` when its standard error
+    /// says so (1e-5), not when its interval covers the range (0.0065, the Section III
+    /// system's 4 s).
+    #[test]
+    fn a_drift_alarm_needs_the_scales_interval_outside_the_healthy_range() {
+        let healthy = HealthyScale {
+            median: 1.0,
+            low: 0.999,
+            high: 1.001,
+        };
+        for (se, on) in [(1e-5, true), (0.0065, false), (f64::INFINITY, false)] {
+            let mut tr = Tracker::new(DriftOptions::default(), &cal(0.1), 0.01, Some(healthy));
+            tr.set_acquired(4.0, 1.0025, 1.0025, se);
+            assert_eq!(tr.alarm_on(), on, "se {se}");
         }
     }
 
