@@ -53,6 +53,15 @@ pub fn unexplained(alarm: &Alarm) -> bool {
     }
 }
 
+/// Whether an alarm's estimate says the actuator delivers its command, its 95% interval
+/// covering 1, and its signature does not explain the residual (under [`GAIN_EXPLAINED`]).
+fn delivers(alarm: &Alarm) -> bool {
+    let covers = alarm
+        .delivered_ci
+        .is_some_and(|[lo, hi]| lo <= 1.0 && 1.0 <= hi);
+    covers && alarm.explained.is_some_and(|r2| r2 < GAIN_EXPLAINED)
+}
+
 /// Whether the delivered-fraction estimate of the longest window says the actuator lost (or
 /// reversed) part of its command: off 1 by more than [`DELIVERED_TOL`], its 95% interval
 /// excluding 1. What releases an absorbed alarm inside a long lit stretch, whose estimate
@@ -431,6 +440,13 @@ impl Verdict {
                 self.pending[i] = Some(Held { since: now, ..held });
             } else if all_on && lumped {
                 self.absorb(i, held.start, scale);
+            } else if so_far.is_some_and(|a| delivers(&a)) {
+                // Lit on its own, its estimate's interval covering 1 and its signature not
+                // explaining the residual: not what a fault of the actuator looks like (the
+                // model is off, not the actuator; a small loss, 10% over 10 s, has its
+                // interval off 1). Held until it ends (then judged on its whole interval) or
+                // its estimate says otherwise.
+                self.pending[i] = Some(Held { since: now, ..held });
             } else {
                 self.reported[i] = true;
                 // From the alarm's start as it stands (a change may have trimmed it).
@@ -627,9 +643,16 @@ mod tests {
         );
     }
 
+    /// One actuator lit: a loss is reported after the hold with its own start; lit with
+    /// the actuator delivering its command and the signature explaining nothing (the model
+    /// off, not the actuator: the truss 0.7% stiffer between grid points, a2, a3, shaker 2
+    /// lit 41-49 s "delivered 1.006") it is held, and dismissed when it ends.
     #[test]
     fn one_actuator_lit_is_reported_after_the_hold_with_its_own_start() {
         let (seen, structure) = run(10, 5, &[20..120, 300..300], &[(1.0, 0.02), (1.0, 0.0)]);
+        assert!(structure.is_empty());
+        assert!(seen.is_empty(), "{seen:?}");
+        let (seen, structure) = run(10, 5, &[20..120, 300..300], &[(0.5, 0.9), (1.0, 0.0)]);
         assert!(structure.is_empty());
         assert_eq!(seen.len(), 2, "{seen:?}");
         assert!(
