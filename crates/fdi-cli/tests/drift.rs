@@ -626,6 +626,50 @@ fn both_faults(ev: &serde_json::Value, what: &str, tol: [f64; 3]) {
     }
 }
 
+/// A design detector whose residual for one shaker amplifies sensor noise (a3, a4: shaker
+/// 1's residual 30 times shaker 2's) on the truss drifted off the calibration: both faults
+/// one alarm each and no other. Before an alarm lit on its own with its interval covering 1
+/// was held, shaker 1 had three more alarms at 0.98 ("delivered 0.999-1.001", 21-33 s) and
+/// one of 3.5 s at 0.998 ("1.006").
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn a_noisy_residual_that_the_signature_does_not_explain_is_not_an_actuator_alarm() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (seed, out) in [("101", "h1.csv"), ("102", "h2.csv")] {
+        fdi_ok(&["simulate", "truss", "--seed", seed, "--out", out], d);
+    }
+    fdi_ok(
+        &[
+            "design",
+            "h1.csv",
+            "h2.csv",
+            "--inputs",
+            "u1,u2",
+            "--outputs",
+            "a3,a4",
+            "--out",
+            "det.json",
+        ],
+        d,
+    );
+    for (k, scale) in [0.98, 0.998].into_iter().enumerate() {
+        let what = format!("a3,a4 at {scale}");
+        let ev = monitored(
+            d,
+            scale,
+            201,
+            &["u1:10-20:0.5", "u2:30-40:0"],
+            &[],
+            &format!("n{k}"),
+        );
+        both_faults(&ev, &what, [0.5, 1.0, 0.05]);
+        let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
+        assert!((s - scale).abs() <= 1e-3, "{what}: tracked {s}");
+        assert!(structure_kinds(&ev).contains(&"drift"), "{what}");
+    }
+}
+
 /// The path: `fdi design` at its defaults on two healthy truss runs, then records of
 /// the truss drifted both ways (never seen by the design) with two faults, shaker 1 at 50%
 /// over 10-20 s and shaker 2 off over 30-40 s, on two sensor sets: exactly one alarm per
