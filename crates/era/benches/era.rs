@@ -2,7 +2,8 @@
 //! and the defaults' Hankel factorization: the leading 400 triplets (800 values) of a
 //! 2000 x 2000 Hankel matrix (1000 x 1000 blocks) by its Gram matrix
 //! (`era::leading::gram_svd`, what `fdi identify` runs at its defaults on two outputs), with
-//! faer's own kernels on one thread as the front ends run them (`lti::threads`).
+//! faer's own kernels on one thread as the front ends run them (`lti::threads`); and the
+//! stabilization sweep of `--order 160 --observer-order 200` ([`sweep`]).
 //!
 //! `cargo bench -p era`
 
@@ -51,11 +52,37 @@ fn gram(c: &mut Criterion) {
             })
         })
         .collect();
+    sweep(c, &noisy);
     let h = era::hankel(&noisy, 1000, 1000, 0);
     let mut g = c.benchmark_group("era hankel 2000x2000");
     g.sample_size(10);
     g.bench_function("gram_svd 800 values, 400 vectors", |b| {
         b.iter(|| era::leading::gram_svd(black_box(h.as_ref()), 800, 400).unwrap())
+    });
+    g.finish();
+}
+
+/// The stabilization sweep `fdi identify --order 160 --observer-order 200` runs: the orders
+/// of `sysid::order_sweep` (every even order to 16, then about 12% apart) up to 400, each
+/// order's eigendecomposition in parallel on rayon's threads, from one factorization of the
+/// 200 x 200-block Hankel matrix of the noisy Markov parameters.
+fn sweep(c: &mut Criterion, markov: &[faer::Mat<f64>]) {
+    let f = era::Factored::new(markov, 200, 200, Some(400)).unwrap();
+    let mut orders = Vec::new();
+    let mut n = 2usize;
+    while n <= 400 {
+        orders.push(n);
+        n = if n < 16 {
+            n + 2
+        } else {
+            let next = (n as f64 * 1.12).round() as usize;
+            next + next % 2
+        };
+    }
+    let mut g = c.benchmark_group("era sweep");
+    g.sample_size(20);
+    g.bench_function("orders to 400 from 200 x 200 blocks", |b| {
+        b.iter(|| era::stabilization_of(black_box(&f), &orders, 0.001).unwrap())
     });
     g.finish();
 }

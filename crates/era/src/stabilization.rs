@@ -108,35 +108,42 @@ pub fn stabilization_of(
     // Each order's poles (frequency, damping, shape, real), the orders decomposed in
     // parallel; then classed in order against the previous one.
     type Decomposed = Vec<(f64, f64, Vec<c64>, bool)>;
-    let decomposed: Vec<Result<(usize, Decomposed), EraError>> = orders
+    let decompose = |n: usize| -> Result<(usize, Decomposed), EraError> {
+        let a = Mat::from_fn(n, n, |i, j| core[(i, j)] / (sq[i] * sq[j]));
+        let evd = a
+            .eigen()
+            .map_err(|_| EraError::NoConvergence("eigendecomposition of A"))?;
+        let (phi, lam) = (evd.U(), evd.S());
+        let poles = (0..n)
+            .filter(|&k| !(lam[k].im < 0.0 || lam[k].norm() == 0.0))
+            .map(|k| {
+                let l = lam[k];
+                let (f, z) = crate::pole_frequency_damping(l, dt);
+                let shape: Vec<c64> = (0..q)
+                    .map(|i| {
+                        (0..n)
+                            .map(|j| c64::new(u[(i, j)] * sq[j], 0.0) * phi[(j, k)])
+                            .sum()
+                    })
+                    .collect();
+                (f, z, shape, l.im == 0.0)
+            })
+            .collect();
+        Ok((n, poles))
+    };
+    // Largest first, so that the threads finish together (the largest order alone is a
+    // quarter of the work: a truss sweep to 368); each order is decomposed on its own, so the
+    // bits are the same in any order.
+    let mut by_size: Vec<usize> = (0..orders.len()).filter(|&k| orders[k] > 0).collect();
+    by_size.sort_by_key(|&k| std::cmp::Reverse(orders[k]));
+    type Indexed = (usize, Result<(usize, Decomposed), EraError>);
+    let mut decomposed: Vec<Indexed> = by_size
         .par_iter()
-        .filter(|&&n| n > 0)
-        .map(|&n| {
-            let a = Mat::from_fn(n, n, |i, j| core[(i, j)] / (sq[i] * sq[j]));
-            let evd = a
-                .eigen()
-                .map_err(|_| EraError::NoConvergence("eigendecomposition of A"))?;
-            let (phi, lam) = (evd.U(), evd.S());
-            let poles = (0..n)
-                .filter(|&k| !(lam[k].im < 0.0 || lam[k].norm() == 0.0))
-                .map(|k| {
-                    let l = lam[k];
-                    let (f, z) = crate::pole_frequency_damping(l, dt);
-                    let shape: Vec<c64> = (0..q)
-                        .map(|i| {
-                            (0..n)
-                                .map(|j| c64::new(u[(i, j)] * sq[j], 0.0) * phi[(j, k)])
-                                .sum()
-                        })
-                        .collect();
-                    (f, z, shape, l.im == 0.0)
-                })
-                .collect();
-            Ok((n, poles))
-        })
+        .map(|&k| (k, decompose(orders[k])))
         .collect();
+    decomposed.sort_by_key(|(k, _)| *k);
     let mut previous: Decomposed = Vec::new();
-    for order in decomposed {
+    for (_, order) in decomposed {
         let (n, current) = order?;
         let mut poles = Vec::new();
         for (f, z, shape, real) in &current {
