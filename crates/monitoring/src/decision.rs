@@ -233,9 +233,6 @@ pub(crate) struct Decisions {
     open: Vec<Option<Open>>,
     /// Per actuator, the products of its open alarm's samples and the first one's time.
     trails: Vec<(f64, Trail)>,
-    /// Per actuator, a structure change's baseline: `(sum e s, sum s^2)` over the samples
-    /// it is measured on ([`Decisions::rebase`]).
-    baselines: Vec<Option<(f64, f64)>>,
     changes: Vec<AlarmChange>,
     /// Whether a structure alarm of kind `change` is open ([`Decisions::set_structural`]).
     structural: bool,
@@ -261,7 +258,6 @@ impl Decisions {
             echanges: Vec::with_capacity(2 * r),
             open: vec![None; r],
             trails: vec![(0.0, Trail::new()); r],
-            baselines: vec![None; r],
             changes: Vec::with_capacity(2 * r),
             structural: false,
         }
@@ -286,12 +282,8 @@ impl Decisions {
     pub(crate) fn rebase(&mut self, i: usize) -> Option<f64> {
         let fraction = self.fraction.as_mut()?;
         let (es, ss, _) = self.open[i].as_ref()?.acc.sums;
-        let bias = (ss > 0.0)
-            .then(|| es / ss)
-            .filter(|b| b.is_finite() && *b < 1.0)?;
-        fraction.rebase(i, Some(bias));
-        self.baselines[i] = Some((es, ss));
-        Some(bias)
+        let valid = ss > 0.0 && (es / ss).is_finite() && es / ss < 1.0;
+        valid.then(|| fraction.rebase(i, Some((es, ss)))).flatten()
     }
 
     /// Adds the last sample to the baseline of each actuator that has one and whose residual
@@ -304,18 +296,9 @@ impl Decisions {
         let Some(fraction) = self.fraction.as_mut() else {
             return;
         };
-        for (i, base) in self.baselines.iter_mut().enumerate() {
-            let Some((es, ss)) = base.as_mut() else {
-                continue;
-            };
-            if self.open[i].is_some() && !absorbed(i) {
-                continue;
-            }
-            let p = fraction.products(i, 0);
-            *es += p[0];
-            *ss += p[1];
-            if *ss > 0.0 {
-                fraction.rebase(i, Some(*es / *ss));
+        for i in 0..self.open.len() {
+            if fraction.has_baseline(i) && (self.open[i].is_none() || absorbed(i)) {
+                fraction.extend_baseline(i);
             }
         }
     }
@@ -328,7 +311,6 @@ impl Decisions {
                 fraction.rebase(i, None);
             }
         }
-        self.baselines.fill(None);
     }
 
     /// The windowed RMS of each actuator after the last push.

@@ -671,9 +671,10 @@ pub(crate) struct FractionTest {
     limits: Vec<Vec<(f64, f64)>>,
     hist: Vec<History>,
     states: Vec<FState>,
-    /// Per actuator, the bias a structure change set ([`FractionTest::rebase`]), in place
-    /// of the calibrated one.
-    rebased: Vec<Option<f64>>,
+    /// Per actuator, a structure change's baseline `(sum e s, sum s^2)` over the samples it
+    /// is measured on ([`FractionTest::rebase`]): its ratio is the bias in place of the
+    /// calibrated one.
+    baselines: Vec<Option<(f64, f64)>>,
 }
 
 impl FractionTest {
@@ -688,7 +689,7 @@ impl FractionTest {
                 .map(|_| History::new(&cal.windows, cap))
                 .collect(),
             states: vec![FState::Quiet; cal.actuators.len()],
-            rebased: vec![None; cal.actuators.len()],
+            baselines: vec![None; cal.actuators.len()],
             limits: limits(cal, release),
             cal: cal.clone(),
             calibrated: cal.clone(),
@@ -757,23 +758,48 @@ impl FractionTest {
     /// point puts after a loss's onset (at least 1).
     pub(crate) fn onset(&self, i: usize, len: usize) -> usize {
         let h = &self.hist[i];
-        h.onset(len.min(h.cap()), self.rebased[i].unwrap_or(0.0))
+        h.onset(len.min(h.cap()), self.baseline(i).unwrap_or(0.0))
             .max(1)
     }
 
     /// Actuator `i`'s bias `beta` (the model error that follows the applied force): the
     /// calibrated one, or the one a structure change set.
     pub(crate) fn bias(&self, i: usize) -> f64 {
-        self.rebased[i].unwrap_or(self.cal.actuators[i].bias)
+        self.baseline(i).unwrap_or(self.cal.actuators[i].bias)
     }
 
-    /// Sets actuator `i`'s bias to `bias` (`None`: the calibrated one again). Under a local
-    /// change of the structure the part of the residual that follows the applied force is
-    /// no longer the model's (method.md section 9, "a change's baseline"): every estimate
-    /// and test of the actuator is then relative to what the changed structure gives with
-    /// the command delivered, `g = (1 - sum e s / sum s^2) / (1 - bias)`.
-    pub(crate) fn rebase(&mut self, i: usize, bias: Option<f64>) {
-        self.rebased[i] = bias.filter(|b| b.is_finite() && *b < 1.0);
+    /// Actuator `i`'s baseline ratio `sum e s / sum s^2`, where it has one that a bias can be
+    /// (finite, under 1).
+    fn baseline(&self, i: usize) -> Option<f64> {
+        self.baselines[i]
+            .filter(|&(_, ss)| ss > 0.0)
+            .map(|(es, ss)| es / ss)
+            .filter(|b| b.is_finite() && *b < 1.0)
+    }
+
+    /// Sets actuator `i`'s baseline to the sums `(sum e s, sum s^2)` (`None`: the calibrated
+    /// bias again), and returns its ratio. Under a local change of the structure the part of
+    /// the residual that follows the applied force is no longer the model's (method.md
+    /// section 9, "a change's baseline"): every estimate and test of the actuator is then
+    /// relative to what the changed structure gives with the command delivered,
+    /// `g = (1 - sum e s / sum s^2) / (1 - bias)`.
+    pub(crate) fn rebase(&mut self, i: usize, sums: Option<(f64, f64)>) -> Option<f64> {
+        self.baselines[i] = sums;
+        self.baseline(i)
+    }
+
+    /// Whether actuator `i` is measured against a baseline.
+    pub(crate) fn has_baseline(&self, i: usize) -> bool {
+        self.baselines[i].is_some()
+    }
+
+    /// Adds actuator `i`'s newest sample to its baseline, if it has one.
+    pub(crate) fn extend_baseline(&mut self, i: usize) {
+        let p = self.products(i, 0);
+        if let Some((es, ss)) = self.baselines[i].as_mut() {
+            *es += p[0];
+            *ss += p[1];
+        }
     }
 
     /// The estimate of actuator `i` from sums, with the variance scale of the window nearest
@@ -804,12 +830,13 @@ impl FractionTest {
     pub(crate) fn push(&mut self, e: &[f64], s: &[f64], out: &mut [Option<FractionChange>]) {
         for i in 0..self.hist.len() {
             out[i] = None;
+            let base = self.baseline(i);
             let h = &mut self.hist[i];
             h.push(e[i], s[i]);
-            let bias = self.rebased[i].unwrap_or(self.cal.actuators[i].bias);
+            let bias = base.unwrap_or(self.cal.actuators[i].bias);
             // The change points of the loss's part `e s - beta s^2`: with a change's
             // baseline; the calibrated bias, a few percent, is left in (as it always was).
-            let shift = self.rebased[i].unwrap_or(0.0);
+            let shift = base.unwrap_or(0.0);
             // The shortest window over its threshold, and whether any is above release:
             // |z| >= h  <=>  (sum e s - beta sum s^2)^2 >= h^2 c sum s^2 (no division).
             let (mut over, mut above_release) = (None, false);

@@ -191,15 +191,16 @@ impl Pipeline {
         self.kept.clear();
         self.kept.extend_from_slice(kept);
         // Alarms that came on with a change as its part of the residual: the actuator
-        // measured against them while it lasts; the calibrated baselines again after.
-        for &i in self.verdict.rebases() {
-            self.decisions.rebase(i);
-        }
+        // measured against them while it lasts (the baselines so far take this row's sample
+        // first; a new one holds it already); the calibrated baselines again after.
         if self.verdict.changed() == Some(false) {
             self.decisions.clear_baselines();
         } else {
             let verdict = &self.verdict;
             self.decisions.update_baselines(|i| verdict.absorbed(i));
+        }
+        for &i in self.verdict.rebases() {
+            self.decisions.rebase(i);
         }
         // Alarms the verdict released inside a lit stretch start again at the loss's located
         // onset; those it found over end where the stretch one loss explains best ends, and
