@@ -441,18 +441,7 @@ pub fn observer_ladder(l_max: usize, rungs: usize) -> Vec<usize> {
 
 /// The model orders tried up to `max`: 2, 4, ..., 16, then even orders about 25% apart.
 pub fn order_ladder(max: usize) -> Vec<usize> {
-    let mut v = Vec::new();
-    let mut n = 2usize;
-    while n <= max {
-        v.push(n);
-        n = if n < 16 {
-            n + 2
-        } else {
-            let next = (n as f64 * 1.25).round() as usize;
-            next + next % 2
-        };
-    }
-    v
+    era::stabilization::even_orders(max, 1.25)
 }
 
 /// Per record, per actuator, one series (residuals or signatures).

@@ -63,22 +63,12 @@ fn gram(c: &mut Criterion) {
 }
 
 /// The stabilization sweep `fdi identify --order 160 --observer-order 200` runs: the orders
-/// of `sysid::order_sweep` (every even order to 16, then about 12% apart) up to 400, each
+/// of [`era::stabilization::order_sweep`] up to 400, each
 /// order's eigendecomposition in parallel on rayon's threads, from one factorization of the
 /// 200 x 200-block Hankel matrix of the noisy Markov parameters.
 fn sweep(c: &mut Criterion, markov: &[faer::Mat<f64>]) {
     let f = era::Factored::new(markov, 200, 200, Some(400)).unwrap();
-    let mut orders = Vec::new();
-    let mut n = 2usize;
-    while n <= 400 {
-        orders.push(n);
-        n = if n < 16 {
-            n + 2
-        } else {
-            let next = (n as f64 * 1.12).round() as usize;
-            next + next % 2
-        };
-    }
+    let orders = era::stabilization::order_sweep(400);
     let mut g = c.benchmark_group("era sweep");
     g.sample_size(20);
     g.bench_function("orders to 400 from 200 x 200 blocks", |b| {

@@ -23,6 +23,29 @@ pub const DAMP_TOL: f64 = 0.05;
 /// Smallest modal assurance criterion of a stable pole's shape.
 pub const MAC_TOL: f64 = 0.98;
 
+/// Even model orders up to `max`: every one to 16, then each the last times `ratio`,
+/// rounded up to even (a sweep dense where the physical modes appear, sparse beyond).
+pub fn even_orders(max: usize, ratio: f64) -> Vec<usize> {
+    let mut v = Vec::new();
+    let mut n = 2usize;
+    while n <= max {
+        v.push(n);
+        n = if n < 16 {
+            n + 2
+        } else {
+            let next = (n as f64 * ratio).round() as usize;
+            next + next % 2
+        };
+    }
+    v
+}
+
+/// The orders the default order search sweeps up to `max`: every even order to 16, then
+/// even orders about 12% apart ([`even_orders`]).
+pub fn order_sweep(max: usize) -> Vec<usize> {
+    even_orders(max, 1.12)
+}
+
 /// How a pole compares with the previous order's.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]

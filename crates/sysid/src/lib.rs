@@ -860,22 +860,7 @@ pub fn with_decimated<T>(io: &[IoRecord<'_>], k: usize, f: impl FnOnce(&[IoRecor
 /// The largest order the default order search sweeps.
 pub const MAX_DEFAULT_ORDER: usize = 400;
 
-/// The orders the default order search sweeps up to `max`: every even order to 16, then
-/// even orders about 12% apart.
-pub fn order_sweep(max: usize) -> Vec<usize> {
-    let mut v = Vec::new();
-    let mut n = 2usize;
-    while n <= max {
-        v.push(n);
-        n = if n < 16 {
-            n + 2
-        } else {
-            let next = (n as f64 * 1.12).round() as usize;
-            next + next % 2
-        };
-    }
-    v
-}
+pub use era::stabilization::order_sweep;
 
 /// The realization at the default model order, from one factorisation of the Hankel matrix:
 /// on noise-free data, the singular values above the rounding cliff
