@@ -626,16 +626,9 @@ fn both_faults(ev: &serde_json::Value, what: &str, tol: [f64; 3]) {
     }
 }
 
-/// A design detector whose residual for one shaker amplifies sensor noise (a3, a4: shaker
-/// 1's residual 30 times shaker 2's) on the truss drifted off the calibration: both faults
-/// one alarm each and no other. Before an alarm lit on its own with its interval covering 1
-/// was held, shaker 1 had three more alarms at 0.98 ("delivered 0.999-1.001", 21-33 s) and
-/// one of 3.5 s at 0.998 ("1.006").
-#[test]
-#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
-fn a_noisy_residual_that_the_signature_does_not_explain_is_not_an_actuator_alarm() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
+/// `det.json` in `d`: `fdi design` at its defaults on two healthy truss runs (seeds 101 and
+/// 102, `h1.csv`, `h2.csv`) with sensors `outputs`.
+fn design_on_two_healthy_runs(d: &Path, outputs: &str) {
     for (seed, out) in [("101", "h1.csv"), ("102", "h2.csv")] {
         fdi_ok(&["simulate", "truss", "--seed", seed, "--out", out], d);
     }
@@ -647,12 +640,25 @@ fn a_noisy_residual_that_the_signature_does_not_explain_is_not_an_actuator_alarm
             "--inputs",
             "u1,u2",
             "--outputs",
-            "a3,a4",
+            outputs,
             "--out",
             "det.json",
         ],
         d,
     );
+}
+
+/// A design detector whose residual for one shaker amplifies sensor noise (a3, a4: shaker
+/// 1's residual 30 times shaker 2's) on the truss drifted off the calibration: both faults
+/// one alarm each and no other. Before an alarm lit on its own with its interval covering 1
+/// was held, shaker 1 had three more alarms at 0.98 ("delivered 0.999-1.001", 21-33 s) and
+/// one of 3.5 s at 0.998 ("1.006").
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn a_noisy_residual_that_the_signature_does_not_explain_is_not_an_actuator_alarm() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    design_on_two_healthy_runs(d, "a3,a4");
     for (k, scale) in [0.98, 0.998].into_iter().enumerate() {
         let what = format!("a3,a4 at {scale}");
         let ev = monitored(
@@ -687,23 +693,7 @@ fn a_designed_detector_follows_drifts_and_sizes_both_faults() {
     for outputs in ["a1,a4", "a1,a2,a3,a4"] {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
-        for (seed, out) in [("101", "h1.csv"), ("102", "h2.csv")] {
-            fdi_ok(&["simulate", "truss", "--seed", seed, "--out", out], d);
-        }
-        fdi_ok(
-            &[
-                "design",
-                "h1.csv",
-                "h2.csv",
-                "--inputs",
-                "u1,u2",
-                "--outputs",
-                outputs,
-                "--out",
-                "det.json",
-            ],
-            d,
-        );
+        design_on_two_healthy_runs(d, outputs);
         let healthy = json(d, "det.json")["drift"]["healthy"].clone();
         let (low, high) = (
             healthy["low"].as_f64().unwrap(),

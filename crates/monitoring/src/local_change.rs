@@ -44,9 +44,7 @@ pub const DELIVERED_TOL: f64 = 0.15;
 pub fn unexplained(alarm: &Alarm) -> bool {
     match (alarm.delivered, alarm.explained) {
         (Some(g), Some(r2)) if g.is_finite() => {
-            let covers = alarm
-                .delivered_ci
-                .is_some_and(|[lo, hi]| lo <= 1.0 && 1.0 <= hi);
+            let covers = alarm.delivered_ci.is_some_and(covers_1);
             r2 < GAIN_EXPLAINED && ((g - 1.0).abs() <= DELIVERED_TOL || covers)
         }
         _ => false,
@@ -56,10 +54,13 @@ pub fn unexplained(alarm: &Alarm) -> bool {
 /// Whether an alarm's estimate says the actuator delivers its command, its 95% interval
 /// covering 1, and its signature does not explain the residual (under [`GAIN_EXPLAINED`]).
 fn delivers(alarm: &Alarm) -> bool {
-    let covers = alarm
-        .delivered_ci
-        .is_some_and(|[lo, hi]| lo <= 1.0 && 1.0 <= hi);
-    covers && alarm.explained.is_some_and(|r2| r2 < GAIN_EXPLAINED)
+    alarm.delivered_ci.is_some_and(covers_1)
+        && alarm.explained.is_some_and(|r2| r2 < GAIN_EXPLAINED)
+}
+
+/// Whether a 95% interval `[lo, hi]` of the delivered fraction covers 1.
+fn covers_1([lo, hi]: [f64; 2]) -> bool {
+    lo <= 1.0 && 1.0 <= hi
 }
 
 /// Whether the delivered-fraction estimate of the longest window says the actuator lost (or
@@ -73,8 +74,8 @@ pub fn window_loss(est: &Estimate) -> bool {
 /// Whether a delivered fraction `g` with 95% interval `[lo, hi]` says the actuator lost (or
 /// reversed) part of its command: off 1 by more than [`DELIVERED_TOL`], the interval
 /// excluding 1.
-pub fn is_loss(g: f64, [lo, hi]: [f64; 2]) -> bool {
-    (g - 1.0).abs() > DELIVERED_TOL && !(lo <= 1.0 && 1.0 <= hi)
+pub fn is_loss(g: f64, ci: [f64; 2]) -> bool {
+    (g - 1.0).abs() > DELIVERED_TOL && !covers_1(ci)
 }
 
 /// Whether an alarm's estimate over its interval says the actuator lost (or reversed) part of
@@ -134,18 +135,18 @@ pub(crate) struct Verdict {
     last_on: Vec<Option<u64>>,
     /// The latest end of the alarms the open structure alarm absorbed.
     open_end: Option<f64>,
-    /// Absorbed alarms released at the last row by their window's estimate: to start again
-    /// a hold back (see [`Verdict::restarts`]).
+    /// Absorbed alarms released at the last row as a loss: to start again at its onset (see
+    /// [`Verdict::restarts`]).
     restarts: Vec<usize>,
     /// Alarms absorbed at the last row as the change's baseline: the decisions measure the
     /// actuator against what its alarm holds from now on (see [`Verdict::rebases`]).
     rebases: Vec<usize>,
-    /// Alarms released by their window whose window is back at 1 at the last row: to end a
-    /// hold back and be absorbed again from there (see [`Verdict::splits`]).
+    /// Released alarms whose window is back at 1 at the last row: to end where the loss
+    /// did and be absorbed again from there (see [`Verdict::splits`]).
     splits: Vec<usize>,
     /// Per actuator, whether its reported alarm was released from absorbed (see
     /// [`Released`]).
-    windowed: Vec<Option<Released>>,
+    released: Vec<Option<Released>>,
     /// Per actuator: an alarm held since that sample, with its start and level.
     pending: Vec<Option<Held>>,
     reported: Vec<bool>,
@@ -175,7 +176,7 @@ impl Verdict {
             restarts: Vec::new(),
             rebases: Vec::new(),
             splits: Vec::new(),
-            windowed: vec![None; r],
+            released: vec![None; r],
             pending: vec![None; r],
             reported: vec![false; r],
             absorbed: vec![false; r],
@@ -197,9 +198,10 @@ impl Verdict {
         self
     }
 
-    /// The actuators whose absorbed alarm the longest window's estimate released at the last
-    /// row: their alarm is to start again a hold before it (the decisions' `restart`), and
-    /// the `On` reported for it carries that start.
+    /// The actuators whose absorbed alarm the last row released as a loss (by its estimate
+    /// over the alarm or its longest window's): their alarm is to start again at the loss's
+    /// located onset (the decisions' `restart_at_onset`; a hold back where none is located),
+    /// and the `On` reported for it carries that start.
     pub(crate) fn restarts(&self) -> &[usize] {
         &self.restarts
     }
@@ -217,9 +219,10 @@ impl Verdict {
         &self.rebases
     }
 
-    /// The actuators whose alarm, released by its window inside a lit stretch, the window
-    /// now says is over: the alarm is to end a hold before the last row (the decisions'
-    /// `split`, its `Off` reported) and go on absorbed.
+    /// The actuators whose alarm, released as a loss inside a lit stretch, the window now
+    /// says is over: the alarm is to end where the stretch since its restart that one loss
+    /// explains best ends (the decisions' `split_at_end`, its `Off` reported) and go on
+    /// absorbed.
     pub(crate) fn splits(&self) -> &[usize] {
         &self.splits
     }
@@ -393,7 +396,7 @@ impl Verdict {
                     }
                     self.reported[actuator] = false;
                     self.absorbed[actuator] = false;
-                    self.windowed[actuator] = None;
+                    self.released[actuator] = None;
                 }
             }
         }
@@ -480,7 +483,7 @@ impl Verdict {
                     let lost = window(i).is_some_and(|w| window_loss(&w));
                     let start = if !unexplained(&a) || lost {
                         self.restarts.push(i);
-                        self.windowed[i] = Some(Released { at: now, lost });
+                        self.released[i] = Some(Released { at: now, lost });
                         (t - (self.hold - 1) as f64 * self.dt).max(a.start)
                     } else {
                         continue;
@@ -499,7 +502,7 @@ impl Verdict {
         // the judging above, whose estimates are those before the split).
         if self.alarm.is_some() && now % self.hold == 0 {
             for i in 0..r {
-                let Some(released) = self.windowed[i].as_mut() else {
+                let Some(released) = self.released[i].as_mut() else {
                     continue;
                 };
                 let Some(w) = window(i) else {
@@ -517,7 +520,7 @@ impl Verdict {
                 let over = released.lost || now - released.at >= self.hold;
                 if over && self.reported[i] && w.explained < GAIN_EXPLAINED {
                     self.splits.push(i);
-                    self.windowed[i] = None;
+                    self.released[i] = None;
                     self.reported[i] = false;
                     self.absorbed[i] = true;
                 }
