@@ -756,3 +756,37 @@ fn a_designed_detector_follows_drifts_and_sizes_both_faults() {
         }
     }
 }
+
+/// Between the grid points of the tracker's detectors: design's detectors (end sensors, and
+/// a2, a4) on records of the truss drifted to scales on no grid (0.2% and 0.7% softer,
+/// halfway between the 0.001 grid's points below and above 1) see both faults, one alarm
+/// each, the scale within 0.001, and one `drift` as the only structure alarm. With a grid of
+/// 0.005 interpolated, a1, a4 raised a `change` beside the `drift` at 0.993, 0.9875, 1.0025
+/// and 1.007 (the interpolated detectors left 2-3 times the healthy residual energy);
+/// interpolated on a grid of 0.001, a2, a4 raised false shaker-2 alarms at 0.9875 (from
+/// 4.3 s, delivered 1.02), and on one of 0.0005 at 0.98775 (44.0 s); the detectors
+/// synthesized at the scale itself raise none.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn designed_detectors_follow_drifts_between_grid_points() {
+    for outputs in ["a1,a4", "a2,a4"] {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        design_on_two_healthy_runs(d, outputs);
+        for (k, scale) in [0.998, 0.993, 0.98775, 1.00225].into_iter().enumerate() {
+            let what = format!("{outputs} at {scale}");
+            let ev = monitored(
+                d,
+                scale,
+                201,
+                &["u1:10-20:0.5", "u2:30-40:0"],
+                &[],
+                &format!("g{k}"),
+            );
+            both_faults(&ev, &what, [0.5, 1.0, 0.05]);
+            let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
+            assert!((s - scale).abs() <= 1e-3, "{what}: tracked {s}");
+            assert_eq!(structure_kinds(&ev), vec!["drift"], "{what}");
+        }
+    }
+}

@@ -141,8 +141,10 @@ fn offsets_larger_than_the_signals_change_neither_model_nor_alarms() {
     // The detector carries it; the residuals are those of the records without offsets, to
     // what the records' rounding allows: adding an offset of 5 to a value of about 1 and
     // removing the mean again changes its last digits, and identification amplifies that to
-    // about 1e-4 of the residual's RMS (monitored with the offsets left in, below, a residual
-    // moves by more than half its healthy RMS).
+    // 1e-4-1e-3 of the residual's RMS (the detectors the tracking monitor synthesizes from
+    // the model's modal form: 1.2e-3, 6e-4 for those synthesized from the model as
+    // identified; monitored with the offsets left in, below, a residual moves by more than
+    // half its healthy RMS).
     assert!(json(d, "det-off.json")["operating_point"].is_object());
     for c in 1..=2 {
         let (r0, r1) = (column(d, "res.csv", c), column(d, "res-off.csv", c));
@@ -153,7 +155,7 @@ fn offsets_larger_than_the_signals_change_neither_model_nor_alarms() {
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max);
         assert!(
-            worst < 1e-3 * rms,
+            worst < 2e-3 * rms,
             "residual {c}: {worst} against RMS {rms}"
         );
     }

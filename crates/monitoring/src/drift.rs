@@ -26,7 +26,7 @@ use imatrix::{Equations, SynthesisParams};
 use lti::drift::{DriftError, ModalForm, OutputKind};
 use lti::Mat;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::sync::{Arc, Mutex};
 
 /// The model in real modal form, as the detector file keeps it (`"drift"`).
@@ -59,9 +59,8 @@ pub struct TrackedCalibration {
     pub calibration: Calibration,
     /// Per actuator, the norm of the output coefficients of its detector at the healthy
     /// records' median scale: how strongly sensor noise reaches the residual the thresholds
-    /// were learnt on ([`noise_factors`]). Written by `fdi design` when the held-out records'
-    /// scale is not the identification records'; empty otherwise and in files written before
-    /// (no factors).
+    /// were learnt on ([`noise_factors`]). Written whenever calibration tracks the drift;
+    /// empty in files written before (no factors).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub output_norms: Vec<f64>,
     /// Each sensor bank's, in bank order (empty without banks).
@@ -179,7 +178,8 @@ impl DriftModel {
 pub struct DriftOptions {
     /// Largest drift followed: scales within `1 +- range`. Default 0.05.
     pub range: f64,
-    /// Grid step of the synthesized detectors. Default 0.005.
+    /// Grid step of the synthesized detectors, between which they are interpolated.
+    /// Default 0.001 (the first search walks a coarser grid, [`SEARCH_STEP`]).
     pub step: f64,
     /// Time constant of the estimate, s. Default 10.
     pub window: f64,
@@ -197,7 +197,7 @@ impl Default for DriftOptions {
     fn default() -> Self {
         Self {
             range: 0.05,
-            step: 0.005,
+            step: 0.001,
             window: 10.0,
             update: 0.5,
             rate: 0.002,
@@ -261,6 +261,9 @@ pub enum GridError {
     },
 }
 
+/// How many scales off the grid [`Grid::exact`] keeps the detectors of.
+pub const EXACT_KEPT: usize = 8;
+
 /// The detectors at one grid scale: the full ones and each bank's.
 #[derive(Debug, Clone)]
 pub struct GridPoint {
@@ -274,20 +277,22 @@ pub struct GridPoint {
 #[derive(Debug)]
 pub struct Grid {
     form: ModalForm,
-    base: Arc<GridPoint>,
+    /// The full detectors' horizon, variant and cut-off, which every point keeps.
+    full: (usize, imatrix::Variant, f64),
     step: f64,
     /// Per bank, its horizon and the output it leaves out.
     banks: Vec<(usize, usize)>,
     cache: Mutex<BTreeMap<i64, Arc<GridPoint>>>,
-    /// The detectors synthesized at scales off the grid ([`Grid::exact`]), by the scale's bits.
-    exact: Mutex<BTreeMap<u64, Arc<GridPoint>>>,
+    /// The detectors synthesized at scales off the grid ([`Grid::exact`]), by the scale's
+    /// bits, the latest [`EXACT_KEPT`].
+    exact: Mutex<VecDeque<(u64, Arc<GridPoint>)>>,
 }
 
 impl Clone for Grid {
     fn clone(&self) -> Self {
         Self {
             form: self.form.clone(),
-            base: self.base.clone(),
+            full: self.full,
             step: self.step,
             banks: self.banks.clone(),
             cache: Mutex::new(self.cache.lock().map(|c| c.clone()).unwrap_or_default()),
@@ -298,8 +303,14 @@ impl Clone for Grid {
 
 impl Grid {
     /// The grid of the full detectors `full` with the drift model `model` and the sensor
-    /// banks `banks` (each: the output it leaves out and its equations): at index 0 the
-    /// equations given.
+    /// banks `banks` (each: the output it leaves out and its equations). Every point is
+    /// synthesized from the drift model with the equations' horizon, variant and cut-off,
+    /// index 0 too: the equations given were synthesized from the identified model in its
+    /// own coordinates, and the two differ where the interaction system is solved only in
+    /// the least-squares sense (a rank cut-off depends on the coordinates). On the truss at
+    /// 150 Hz with 1.5% noise (four sensors, design's model) the detectors at 1 and at the
+    /// first grid point 0.1% away then differed by more than 0.1% of drift does, the slope
+    /// between them was wrong, healthy records tracked 0.2% low and a sensor bank lit.
     pub fn new(
         full: &Equations,
         model: &DriftModel,
@@ -307,17 +318,13 @@ impl Grid {
         step: f64,
     ) -> Result<Self, String> {
         let form = model.form(full)?;
-        let base = Arc::new(GridPoint {
-            full: full.clone(),
-            banks: banks.iter().map(|(_, eq)| (*eq).clone()).collect(),
-        });
         Ok(Self {
             form,
-            base,
+            full: (full.horizon, full.variant, full.rel_tol),
             step,
             banks: banks.iter().map(|(s, eq)| (eq.horizon, *s)).collect(),
             cache: Mutex::new(BTreeMap::new()),
-            exact: Mutex::new(BTreeMap::new()),
+            exact: Mutex::new(VecDeque::new()),
         })
     }
 
@@ -334,9 +341,6 @@ impl Grid {
     /// The detectors at grid index `j` (with the banks' when `banks`), synthesized the
     /// first time.
     pub fn point(&self, j: i64, banks: bool) -> Result<Arc<GridPoint>, GridError> {
-        if j == 0 {
-            return Ok(self.base.clone());
-        }
         // A point synthesized without its banks is kept, and its full detectors reused.
         let cached = self.cache.lock().ok().and_then(|c| c.get(&j).cloned());
         if let Some(p) = &cached {
@@ -351,17 +355,18 @@ impl Grid {
         Ok(point)
     }
 
-    /// The detectors at scale `s` exactly (with the banks' when `banks`), synthesized the
-    /// first time (the sensor-noise reach at the healthy records' median scale, [`output_norms`]).
+    /// The detectors at scale `s` exactly (with the banks' when `banks`): what the monitor
+    /// runs once the scale rests and the first search's last steps fit, and the sensor-noise
+    /// reach at the healthy records' median scale ([`output_norms`]). The latest
+    /// [`EXACT_KEPT`] scales are kept (a stream that drifts for days visits a new scale at
+    /// every rest).
     pub fn exact(&self, s: f64, banks: bool) -> Result<Arc<GridPoint>, GridError> {
-        if s == 1.0 {
-            return Ok(self.base.clone());
-        }
+        let key = s.to_bits();
         let cached = self
             .exact
             .lock()
             .ok()
-            .and_then(|c| c.get(&s.to_bits()).cloned());
+            .and_then(|c| c.iter().find(|(k, _)| *k == key).map(|(_, p)| p.clone()));
         if let Some(p) = &cached {
             if !banks || p.banks.len() == self.banks.len() {
                 return Ok(p.clone());
@@ -369,7 +374,11 @@ impl Grid {
         }
         let point = Arc::new(self.synthesize(s, cached.as_deref(), banks)?);
         if let Ok(mut c) = self.exact.lock() {
-            c.insert(s.to_bits(), point.clone());
+            c.retain(|(k, _)| *k != key);
+            if c.len() >= EXACT_KEPT {
+                c.pop_front();
+            }
+            c.push_back((key, point.clone()));
         }
         Ok(point)
     }
@@ -382,11 +391,11 @@ impl Grid {
         banks: bool,
     ) -> Result<GridPoint, GridError> {
         let model = self.form.scaled(scale)?;
-        let base = &self.base.full;
+        let (full_horizon, variant, rel_tol) = self.full;
         let params = |horizon| SynthesisParams {
             horizon: Some(horizon),
-            variant: Some(base.variant),
-            rel_tol: base.rel_tol,
+            variant: Some(variant),
+            rel_tol,
             ..SynthesisParams::default()
         };
         let fail = |e: &dyn std::fmt::Display| GridError::Synthesis {
@@ -395,7 +404,7 @@ impl Grid {
         };
         let full = match cached {
             Some(p) => p.full.clone(),
-            None => imatrix::synthesize(&model, &params(base.horizon)).map_err(|e| fail(&e))?,
+            None => imatrix::synthesize(&model, &params(full_horizon)).map_err(|e| fail(&e))?,
         };
         let bank_eqs = if banks {
             use rayon::prelude::*;
@@ -892,6 +901,24 @@ impl ScaleEstimate {
     }
 }
 
+/// Gauss-Newton steps of [`estimate_scale`] with the detectors synthesized at the scale
+/// itself, after those on the interpolated family. On the truss (design's a1, a2 and a2, a4
+/// detectors, grid 0.001) the interpolated fit ended 0.4-1e-4 off for records halfway
+/// between grid points, and two steps more brought it within 2e-5.
+pub const EXACT_STEPS: usize = 2;
+
+/// Spacing of the first search's grid points: every detector grid point this far apart is
+/// walked ([`search`]), the finer grid ([`DriftOptions::step`]) serving the Gauss-Newton
+/// steps after it. On the truss the residual energy's minimum about the true scale is
+/// 0.005-0.01 wide, so the walk does not step over it.
+pub const SEARCH_STEP: f64 = 0.005;
+
+/// Grid steps between the first search's points: [`SEARCH_STEP`] over the grid step, at
+/// least 1.
+pub fn search_stride(step: f64) -> i64 {
+    ((SEARCH_STEP / step).round() as i64).max(1)
+}
+
 /// The frequency scale of least pooled, weighted residual energy of the full detectors of
 /// `grid` over `records` (each its outputs and inputs), within `1 +- jmax step`: the
 /// [`search`] over the grid, then Gauss-Newton steps from it (the residuals at the
@@ -953,22 +980,27 @@ pub fn estimate_scale(
         }
         Ok(total)
     };
-    // When every grid point is searched, their energies in parallel first (each summed on
-    // its own, in sample order: the same bits with any number of threads).
+    // The search walks every `stride`-th grid point (SEARCH_STEP apart): the energy's
+    // minima are wider than that, and the finer grid is for the interpolation below.
+    let stride = search_stride(grid.step());
+    let coarse = (jmax / stride).max(1);
+    // When every point is searched, their energies in parallel first (each summed on its
+    // own, in sample order: the same bits with any number of threads).
     let scanned: BTreeMap<i64, f64> = if scan_above.is_none() {
         use rayon::prelude::*;
-        (-jmax..=jmax)
+        (-coarse..=coarse)
             .into_par_iter()
-            .map(|j| energy(j).map(|v| (j, v)))
+            .map(|j| energy(j * stride).map(|v| (j, v)))
             .collect::<Result<Vec<_>, _>>()?
             .into_iter()
             .collect()
     } else {
         BTreeMap::new()
     };
-    let scale = search(jmax, grid.step(), scan_above, |j| match scanned.get(&j) {
+    let step = grid.step() * stride as f64;
+    let scale = search(coarse, step, scan_above, |j| match scanned.get(&j) {
         Some(v) => Ok(*v),
-        None => energy(j),
+        None => energy(j * stride),
     })?;
     let mut out = ScaleEstimate {
         scale,
@@ -978,25 +1010,46 @@ pub fn estimate_scale(
     };
     let mut scale = scale;
     let h = grid.step();
-    for _ in 0..8 {
+    // Gauss-Newton on the interpolated family until it settles, then EXACT_STEPS more with
+    // the residuals of the detectors synthesized at the scale itself (the slopes still the
+    // grid's): interpolation's error biases the minimum toward the grid points.
+    let mut exact = false;
+    let mut left = 8;
+    loop {
         let j = (((scale - 1.0) / h).floor() as i64).clamp(-jmax, jmax - 1);
         let w = ((scale - grid.scale(j)) / h).clamp(0.0, 1.0);
+        let at_scale = if exact && w > 0.0 && w < 1.0 {
+            Some(grid.exact(scale, false)?)
+        } else {
+            None
+        };
         let (mut ed, mut dd, mut ee, mut samples) = (0.0, 0.0, 0.0, 0usize);
         for (outs, ins) in records {
             let lo = residuals(j, outs, ins)?;
             let hi = residuals(j + 1, outs, ins)?;
+            let own = match &at_scale {
+                Some(p) => Some(imatrix::residuals(&p.full, outs, ins).map_err(|e| {
+                    GridError::Synthesis {
+                        scale,
+                        message: e.to_string(),
+                    }
+                })?),
+                None => None,
+            };
             let sig = match blocks {
                 Some(_) => Some(signatures(j, ins)?),
                 None => None,
             };
             for (i, ((l, u), wt)) in lo.iter().zip(&hi).zip(weight).enumerate() {
                 let slope = |(a, b): (&f64, &f64)| (b - a) / h;
-                let at = |(a, b): (&f64, &f64)| a + w * (b - a);
+                let e: Vec<f64> = match &own {
+                    Some(own) => own[i].clone(),
+                    None => l.iter().zip(u).map(|(a, b)| a + w * (b - a)).collect(),
+                };
+                let d: Vec<f64> = l.iter().zip(u).map(slope).collect();
                 match (blocks, sig.as_ref()) {
                     (Some(b), Some(sig)) => {
                         // Both projected off the signature, block by block.
-                        let d: Vec<f64> = l.iter().zip(u).map(slope).collect();
-                        let e: Vec<f64> = l.iter().zip(u).map(at).collect();
                         let mut pe = Vec::with_capacity(e.len());
                         projected(&e, &sig[i], b, |_, v| pe.push(v));
                         projected(&d, &sig[i], b, |k, v| {
@@ -1007,8 +1060,7 @@ pub fn estimate_scale(
                         samples += pe.len();
                     }
                     _ => {
-                        for ab in l.iter().zip(u) {
-                            let (e, d) = (at(ab), slope(ab));
+                        for (e, d) in e.iter().zip(&d) {
                             ed += wt * e * d;
                             dd += wt * d * d;
                             ee += wt * e * e;
@@ -1028,8 +1080,13 @@ pub fn estimate_scale(
         let step = (-ed / dd).clamp(-h, h);
         let lim = jmax as f64 * h;
         scale = (scale + step).clamp(1.0 - lim, 1.0 + lim);
-        if step.abs() < 1e-6 {
-            break;
+        left -= 1;
+        if step.abs() < 1e-6 || left == 0 {
+            if exact {
+                break;
+            }
+            exact = true;
+            left = EXACT_STEPS;
         }
     }
     out.scale = scale;

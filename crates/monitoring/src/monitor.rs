@@ -264,6 +264,10 @@ struct Tracking {
     /// Samples per independent one of the residuals (the energy test's window over its
     /// degrees of freedom, averaged over the actuators): the first search's spread.
     correlation: f64,
+    /// The scale whose detectors, synthesized at it, are loaded (`None`: interpolated).
+    exact_at: Option<f64>,
+    /// Whether the last update moved the scale.
+    moved: bool,
 }
 
 /// One sensor bank's filter in a [`Monitor`].
@@ -530,6 +534,8 @@ impl Monitor {
             d: vec![0.0; self.r],
             ahead_d: Vec::new(),
             buffer: vec![Vec::new(); q_r],
+            exact_at: None,
+            moved: false,
             acquire_rows: ((opts.acquire / det.dt).round() as usize).max(1) + det.horizon,
             banks: self.banks.is_some(),
             norms: model
@@ -600,12 +606,15 @@ impl Monitor {
         self.banks.as_ref().map(|b| (&b.e[..], &b.ready[..]))
     }
 
-    /// Loads the detectors at scale `s` into the filters: interpolated between the grid
-    /// points around it, the slopes from those. Interpolation is coarse (on the truss, 0.1%
-    /// from a grid point, the interpolated detectors' residual energy was 3 times that of
-    /// detectors synthesized at the scale itself), but the thresholds learnt on it also cover
-    /// the scaled model's own error away from the calibration scale (method.md section 9).
-    fn set_scale(&mut self, s: f64) -> Result<(), MonitorError> {
+    /// Loads the detectors at scale `s` into the filters: with `exact`, those synthesized at
+    /// `s` itself, else interpolated between the grid points around it; the slopes always
+    /// from those two. [`Monitor::push`] loads the exact ones at a move that follows a rest
+    /// and at the first rest after moves, the interpolated ones at moves in a row: two
+    /// syntheses per stretch of moves, not one per move, for a stream that drifts on.
+    /// Interpolation at the grid's 0.001 left records halfway between grid points with a
+    /// false shaker alarm (design's a1, a2 and a2, a4 detectors on the truss at 0.98775;
+    /// method.md section 9).
+    fn set_scale(&mut self, s: f64, exact: bool) -> Result<(), MonitorError> {
         let Some(tr) = self.tracking.as_mut() else {
             return Ok(());
         };
@@ -617,7 +626,15 @@ impl Monitor {
         let lo = grid.point(j, tr.banks).map_err(err)?;
         let hi = grid.point(j + 1, tr.banks).map_err(err)?;
         let slope = drift::slope(&lo.full, &hi.full, h);
-        let full = drift::blend(&lo.full, &hi.full, w);
+        let own = match exact && w > 0.0 && w < 1.0 {
+            true => Some(grid.exact(s, tr.banks).map_err(err)?),
+            false => None,
+        };
+        tr.exact_at = exact.then_some(s);
+        let full = match &own {
+            Some(p) => p.full.clone(),
+            None => drift::blend(&lo.full, &hi.full, w),
+        };
         if !tr.norms.is_empty() {
             if let Some(p) = self.pipeline.as_mut() {
                 p.set_threshold_factors(&drift::noise_factors(
@@ -634,9 +651,11 @@ impl Monitor {
                 let (Some(l), Some(u)) = (lo.banks.get(b), hi.banks.get(b)) else {
                     continue;
                 };
-                f.filter
-                    .set_equations(&drift::blend(l, u, w))
-                    .map_err(filter_err)?;
+                let eq = match own.as_ref().and_then(|p| p.banks.get(b)) {
+                    Some(eq) => eq.clone(),
+                    None => drift::blend(l, u, w),
+                };
+                f.filter.set_equations(&eq).map_err(filter_err)?;
             }
         }
         Ok(())
@@ -684,7 +703,7 @@ impl Monitor {
         let range = tr.tracker.range();
         let scale = crate::stats::truncated_normal_mean(found.scale, se, 1.0 - range, 1.0 + range);
         tr.tracker.set_acquired(t, scale, found.scale, se);
-        self.set_scale(scale)
+        self.set_scale(scale, true)
     }
 
     /// Filters the leading rows of `rows` ahead, together (several times faster than one by
@@ -998,13 +1017,26 @@ impl Monitor {
         // The drift: tracked once acquired (frozen while an alarm is on), else the first
         // search once its rows are in.
         let mut structure_change = None;
-        let mut new_scale = None;
         let mut acquire = false;
+        // With a new scale, whether the detectors synthesized at it are loaded.
+        let mut load = None;
         if let Some(tr) = self.tracking.as_mut() {
             if tr.tracker.acquired() {
                 let frozen = self.pipeline.as_ref().is_some_and(Pipeline::any_on);
-                new_scale = tr.tracker.push(t, &self.row_e, &tr.d, frozen);
+                let updates = tr.tracker.series().len();
+                let new_scale = tr.tracker.push(t, &self.row_e, &tr.d, frozen);
                 structure_change = tr.tracker.changed();
+                if tr.tracker.series().len() != updates {
+                    // A move after a rest, and the first rest after moves, load the exact
+                    // detectors; moves in a row the interpolated ones.
+                    let scale = tr.tracker.scale();
+                    load = match new_scale {
+                        Some(s) => Some((s, !tr.moved)),
+                        None if tr.exact_at != Some(scale) => Some((scale, true)),
+                        None => None,
+                    };
+                    tr.moved = new_scale.is_some();
+                }
             } else if tr.buffer[0].len() >= tr.acquire_rows {
                 acquire = true;
             }
@@ -1012,8 +1044,8 @@ impl Monitor {
         if acquire {
             self.acquire(t)?;
             structure_change = self.tracking.as_ref().and_then(|tr| tr.tracker.changed());
-        } else if let Some(s) = new_scale {
-            self.set_scale(s)?;
+        } else if let Some((s, exact)) = load {
+            self.set_scale(s, exact)?;
         }
         let (changes, levels): (&[AlarmChange], _) = match (self.pipeline.as_ref(), pushed) {
             (Some(p), true) => (p.changes(), Some(p.levels())),

@@ -375,15 +375,15 @@ fn calibrate_built(
             }
         }
         built.tracked_contrast = Some(std::mem::take(&mut tracked.contrast));
-        // With healthy scales the calibration records did not have (design: the
-        // identification records'), the sensor-noise reach of the detectors the thresholds
-        // were learnt with, those at the healthy records' median scale, so that monitoring
-        // raises the thresholds where the detectors amplify sensor noise more
-        // ([`monitoring::drift::noise_factors`]). Not otherwise: on a damaged truss the
-        // factors, raised 0.2% from the calibration scale, left one actuator lit of two and
-        // so blamed it for the damage.
+        // The sensor-noise reach of the detectors the thresholds were learnt with, those at
+        // the healthy records' median scale, so that monitoring raises the thresholds where
+        // the detectors amplify sensor noise more ([`monitoring::drift::noise_factors`]): a
+        // 300-lag observer's detector on the truss (a2, a3) has twice the output
+        // coefficients' norm 1% softer, and raised three false shaker-1 alarms there
+        // (delivered 1.006-1.01) once its grid was fine enough that interpolation no longer
+        // inflated the thresholds.
         let output_norms = match (&healthy_scale, &built.detector.drift) {
-            (Some(h), Some(model)) if !opts.healthy_scales.is_empty() => {
+            (Some(h), Some(model)) => {
                 monitoring::drift::Grid::new(&built.detector.equations, model, &[], drift.step)
                     .ok()
                     .and_then(|grid| grid.exact(h.median, false).ok())
