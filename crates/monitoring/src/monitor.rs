@@ -623,13 +623,17 @@ impl Monitor {
         let j = (((s - 1.0) / h).floor() as i64).clamp(-tr.jmax, tr.jmax - 1);
         let w = ((s - grid.scale(j)) / h).clamp(0.0, 1.0);
         let err = |e: GridError| MonitorError::Drift(e.to_string());
-        let lo = grid.point(j, tr.banks).map_err(err)?;
-        let hi = grid.point(j + 1, tr.banks).map_err(err)?;
-        let slope = drift::slope(&lo.full, &hi.full, h);
-        let own = match exact && w > 0.0 && w < 1.0 {
-            true => Some(grid.exact(s, tr.banks).map_err(err)?),
-            false => None,
+        // The exact detectors, or the grid points' banks to interpolate (the slopes need the
+        // points' full detectors only).
+        let own = if exact && w > 0.0 && w < 1.0 {
+            Some(grid.exact(s, tr.banks).map_err(err)?)
+        } else {
+            None
         };
+        let banks_of_points = tr.banks && own.is_none();
+        let lo = grid.point(j, banks_of_points).map_err(err)?;
+        let hi = grid.point(j + 1, banks_of_points).map_err(err)?;
+        let slope = drift::slope(&lo.full, &hi.full, h);
         tr.exact_at = exact.then_some(s);
         let full = match &own {
             Some(p) => p.full.clone(),
@@ -648,14 +652,14 @@ impl Monitor {
         tr.deriv.set_equations(&slope).map_err(filter_err)?;
         if let Some(banks) = self.banks.as_mut() {
             for (b, f) in banks.banks.iter_mut().enumerate() {
-                let (Some(l), Some(u)) = (lo.banks.get(b), hi.banks.get(b)) else {
-                    continue;
+                let eq = match (&own, lo.banks.get(b), hi.banks.get(b)) {
+                    (Some(p), _, _) => p.banks.get(b).cloned(),
+                    (None, Some(l), Some(u)) => Some(drift::blend(l, u, w)),
+                    _ => None,
                 };
-                let eq = match own.as_ref().and_then(|p| p.banks.get(b)) {
-                    Some(eq) => eq.clone(),
-                    None => drift::blend(l, u, w),
-                };
-                f.filter.set_equations(&eq).map_err(filter_err)?;
+                if let Some(eq) = eq {
+                    f.filter.set_equations(&eq).map_err(filter_err)?;
+                }
             }
         }
         Ok(())
