@@ -626,6 +626,17 @@ fn both_faults(ev: &serde_json::Value, what: &str, tol: [f64; 3]) {
     }
 }
 
+/// A record of the truss at `scale` (seed `seed`, files named `name`) with both faults,
+/// monitored with `det.json`: its events, once both faults are one alarm each within the
+/// tolerances of [`both_faults`] and the tracked scale is within 0.001 of `scale`.
+fn both_faults_at(d: &Path, scale: f64, seed: u64, name: &str, what: &str) -> serde_json::Value {
+    let ev = monitored(d, scale, seed, &["u1:10-20:0.5", "u2:30-40:0"], &[], name);
+    both_faults(&ev, what, [0.5, 1.0, 0.05]);
+    let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
+    assert!((s - scale).abs() <= 1e-3, "{what}: tracked {s}");
+    ev
+}
+
 /// `det.json` in `d`: `fdi design` at its defaults on two healthy truss runs (seeds 101 and
 /// 102, `h1.csv`, `h2.csv`) with sensors `outputs`.
 fn design_on_two_healthy_runs(d: &Path, outputs: &str) {
@@ -661,17 +672,7 @@ fn a_noisy_residual_that_the_signature_does_not_explain_is_not_an_actuator_alarm
     design_on_two_healthy_runs(d, "a3,a4");
     for (k, scale) in [0.98, 0.998].into_iter().enumerate() {
         let what = format!("a3,a4 at {scale}");
-        let ev = monitored(
-            d,
-            scale,
-            201,
-            &["u1:10-20:0.5", "u2:30-40:0"],
-            &[],
-            &format!("n{k}"),
-        );
-        both_faults(&ev, &what, [0.5, 1.0, 0.05]);
-        let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
-        assert!((s - scale).abs() <= 1e-3, "{what}: tracked {s}");
+        let ev = both_faults_at(d, scale, 201, &format!("n{k}"), &what);
         assert!(structure_kinds(&ev).contains(&"drift"), "{what}");
     }
 }
@@ -701,18 +702,8 @@ fn a_designed_detector_follows_drifts_and_sizes_both_faults() {
         );
         for (k, scale) in [1.0, 0.995, 0.99, 0.98, 1.01].into_iter().enumerate() {
             let what = format!("{outputs} at {scale}");
-            let ev = monitored(
-                d,
-                scale,
-                201 + k as u64,
-                &["u1:10-20:0.5", "u2:30-40:0"],
-                &[],
-                &format!("s{k}"),
-            );
-            both_faults(&ev, &what, [0.5, 1.0, 0.05]);
+            let ev = both_faults_at(d, scale, 201 + k as u64, &format!("s{k}"), &what);
             assert_eq!(sensor_alarm_count(&ev), 0, "{what}");
-            let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
-            assert!((s - scale).abs() <= 1e-3, "{what}: tracked {s}");
             let kinds = structure_kinds(&ev);
             let outside = scale < low || scale > high;
             assert_eq!(
@@ -775,17 +766,7 @@ fn designed_detectors_follow_drifts_between_grid_points() {
         design_on_two_healthy_runs(d, outputs);
         for (k, scale) in [0.998, 0.993, 0.98775, 1.00225].into_iter().enumerate() {
             let what = format!("{outputs} at {scale}");
-            let ev = monitored(
-                d,
-                scale,
-                201,
-                &["u1:10-20:0.5", "u2:30-40:0"],
-                &[],
-                &format!("g{k}"),
-            );
-            both_faults(&ev, &what, [0.5, 1.0, 0.05]);
-            let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
-            assert!((s - scale).abs() <= 1e-3, "{what}: tracked {s}");
+            let ev = both_faults_at(d, scale, 201, &format!("g{k}"), &what);
             assert_eq!(structure_kinds(&ev), vec!["drift"], "{what}");
         }
     }

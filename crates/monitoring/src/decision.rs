@@ -282,8 +282,7 @@ impl Decisions {
     pub(crate) fn rebase(&mut self, i: usize) -> Option<f64> {
         let fraction = self.fraction.as_mut()?;
         let (es, ss, _) = self.open[i].as_ref()?.acc.sums;
-        let valid = ss > 0.0 && (es / ss).is_finite() && es / ss < 1.0;
-        valid.then(|| fraction.rebase(i, Some((es, ss)))).flatten()
+        fraction.rebase(i, Some((es, ss)))
     }
 
     /// Adds the last sample to the baseline of each actuator that has one and whose residual

@@ -677,6 +677,12 @@ pub(crate) struct FractionTest {
     baselines: Vec<Option<(f64, f64)>>,
 }
 
+/// The ratio `sum e s / sum s^2` of a baseline's sums, where a bias can be it (finite, under
+/// 1).
+fn bias_of((es, ss): (f64, f64)) -> Option<f64> {
+    Some(es / ss).filter(|b| ss > 0.0 && b.is_finite() && *b < 1.0)
+}
+
 impl FractionTest {
     /// The test, with a history of `extra` samples beyond what it needs itself (for the
     /// caller's interval sums).
@@ -771,20 +777,17 @@ impl FractionTest {
     /// Actuator `i`'s baseline ratio `sum e s / sum s^2`, where it has one that a bias can be
     /// (finite, under 1).
     fn baseline(&self, i: usize) -> Option<f64> {
-        self.baselines[i]
-            .filter(|&(_, ss)| ss > 0.0)
-            .map(|(es, ss)| es / ss)
-            .filter(|b| b.is_finite() && *b < 1.0)
+        self.baselines[i].and_then(bias_of)
     }
 
-    /// Sets actuator `i`'s baseline to the sums `(sum e s, sum s^2)` (`None`: the calibrated
-    /// bias again), and returns its ratio. Under a local change of the structure the part of
+    /// Sets actuator `i`'s baseline to the sums `(sum e s, sum s^2)` (`None`, or sums whose
+    /// ratio no bias can be: the calibrated bias again), and returns its ratio. Under a local change of the structure the part of
     /// the residual that follows the applied force is no longer the model's (method.md
     /// section 9, "a change's baseline"): every estimate and test of the actuator is then
     /// relative to what the changed structure gives with the command delivered,
     /// `g = (1 - sum e s / sum s^2) / (1 - bias)`.
     pub(crate) fn rebase(&mut self, i: usize, sums: Option<(f64, f64)>) -> Option<f64> {
-        self.baselines[i] = sums;
+        self.baselines[i] = sums.filter(|&s| bias_of(s).is_some());
         self.baseline(i)
     }
 

@@ -357,10 +357,15 @@ impl Grid {
 
     /// The detectors at scale `s` exactly (with the banks' when `banks`): what the monitor
     /// runs once the scale rests and the first search's last steps fit, and the sensor-noise
-    /// reach at the healthy records' median scale ([`output_norms`]). The latest
-    /// [`EXACT_KEPT`] scales are kept (a stream that drifts for days visits a new scale at
+    /// reach at the healthy records' median scale ([`output_norms`]); a grid point's own at a
+    /// grid point's scale. The latest [`EXACT_KEPT`] scales off the grid are kept (a stream that drifts for days visits a new scale at
     /// every rest).
     pub fn exact(&self, s: f64, banks: bool) -> Result<Arc<GridPoint>, GridError> {
+        // On a grid point: that point's.
+        let j = ((s - 1.0) / self.step).round() as i64;
+        if self.scale(j) == s {
+            return self.point(j, banks);
+        }
         let key = s.to_bits();
         let cached = self
             .exact
@@ -1018,7 +1023,7 @@ pub fn estimate_scale(
     loop {
         let j = (((scale - 1.0) / h).floor() as i64).clamp(-jmax, jmax - 1);
         let w = ((scale - grid.scale(j)) / h).clamp(0.0, 1.0);
-        let at_scale = if exact && w > 0.0 && w < 1.0 {
+        let at_scale = if exact {
             Some(grid.exact(scale, false)?)
         } else {
             None
@@ -1042,16 +1047,20 @@ pub fn estimate_scale(
             };
             for (i, ((l, u), wt)) in lo.iter().zip(&hi).zip(weight).enumerate() {
                 let slope = |(a, b): (&f64, &f64)| (b - a) / h;
-                let e: Vec<f64> = match &own {
-                    Some(own) => own[i].clone(),
-                    None => l.iter().zip(u).map(|(a, b)| a + w * (b - a)).collect(),
+                let interpolated: Vec<f64>;
+                let e: &[f64] = match &own {
+                    Some(own) => &own[i],
+                    None => {
+                        interpolated = l.iter().zip(u).map(|(a, b)| a + w * (b - a)).collect();
+                        &interpolated
+                    }
                 };
                 let d: Vec<f64> = l.iter().zip(u).map(slope).collect();
                 match (blocks, sig.as_ref()) {
                     (Some(b), Some(sig)) => {
                         // Both projected off the signature, block by block.
                         let mut pe = Vec::with_capacity(e.len());
-                        projected(&e, &sig[i], b, |_, v| pe.push(v));
+                        projected(e, &sig[i], b, |_, v| pe.push(v));
                         projected(&d, &sig[i], b, |k, v| {
                             ed += wt * pe[k] * v;
                             dd += wt * v * v;

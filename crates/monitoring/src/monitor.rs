@@ -625,7 +625,7 @@ impl Monitor {
         let err = |e: GridError| MonitorError::Drift(e.to_string());
         // The exact detectors, or the grid points' banks to interpolate (the slopes need the
         // points' full detectors only).
-        let own = if exact && w > 0.0 && w < 1.0 {
+        let own = if exact {
             Some(grid.exact(s, tr.banks).map_err(err)?)
         } else {
             None
