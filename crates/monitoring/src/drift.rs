@@ -1087,6 +1087,11 @@ pub fn estimate_scale(
         out.samples = samples;
         // One grid step at most per iteration, within the range.
         let step = (-ed / dd).clamp(-h, h);
+        // Settled on the detectors synthesized at the scale: it stays there, so that the
+        // monitor starting at it finds them synthesized ([`Grid::exact`] keeps them).
+        if exact && step.abs() < 1e-6 {
+            break;
+        }
         let lim = jmax as f64 * h;
         scale = (scale + step).clamp(1.0 - lim, 1.0 + lim);
         left -= 1;

@@ -6,12 +6,19 @@
 //! include the syntheses of the detectors at the scales the record visits (the first search
 //! and the grid points around 0.99), as a user's run does.
 //!
+//! A second group does the same with the model `fdi identify` gives at its defaults from a
+//! healthy 50 s record of the four sensors (hundreds of states, as users' detectors have):
+//! there the syntheses the tracking needs (the first search's grid points, the detectors at
+//! the scale) are most of a tracked run's fixed cost.
+//!
 //! `cargo bench -p fdi-perf --bench drift`; the real-time factor is 60 s over the time per
 //! iteration.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use lti::{IoRecord, StateSpace};
 use monitoring::drift::DriftOptions;
 use monitoring::monitor::{monitor_with, Monitor, Time};
+use monitoring::Detector;
 use std::hint::black_box;
 use std::time::Duration;
 use testbeds::faults::FaultInterval;
@@ -19,18 +26,52 @@ use testbeds::truss;
 use usecases::detector::{build, DetectorOptions, Healthy};
 
 fn drift(c: &mut Criterion) {
-    let model = truss::model(&truss::fe_model(), &[0, 1, 2, 3]);
+    lti::threads::deterministic();
     let healthy = truss::simulate(&truss::SimOptions {
         seconds: 30.0,
         seed: 2,
         ..Default::default()
     });
+    let exact = detector(&truss::model(&truss::fe_model(), &[0, 1, 2, 3]), &healthy);
+    group(c, "monitor truss q=4 r=2, banks, 60 s", &exact);
+    // A model identified at identify's defaults from another healthy record.
+    let record = truss::simulate(&truss::SimOptions {
+        seed: 4,
+        ..Default::default()
+    });
+    let (u, y) = record.channels(&[0, 1, 2, 3]);
+    let names = |p: &str, k: usize| (1..=k).map(|i| format!("{p}{i}")).collect::<Vec<_>>();
+    let id = sysid::identify(
+        &[IoRecord {
+            inputs: &u,
+            outputs: &y,
+        }],
+        truss::DT,
+        names("u", 2),
+        names("a", 4),
+        &sysid::IdentifyParams::default(),
+    )
+    .expect("identify");
+    let identified = detector(&id.model, &healthy);
+    group(
+        c,
+        &format!(
+            "monitor truss identified (n={}, p={}) q=4 r=2, banks, 60 s",
+            id.model.n(),
+            identified.horizon
+        ),
+        &identified,
+    );
+}
+
+/// The detector of `model` with its banks and drift model, calibrated on `healthy`.
+fn detector(model: &StateSpace, healthy: &truss::SimRecord) -> Detector {
     let (hy, hu): (Vec<&[f64]>, Vec<&[f64]>) = (
         healthy.accelerations.iter().map(Vec::as_slice).collect(),
         healthy.forces.iter().map(Vec::as_slice).collect(),
     );
     let built = build(
-        &model,
+        model,
         &[Healthy::Arrays {
             outputs: &hy,
             inputs: &hu,
@@ -44,6 +85,11 @@ fn drift(c: &mut Criterion) {
     let det = built.detector;
     assert_eq!(det.sensor_banks.len(), 4);
     assert!(det.drift.is_some());
+    det
+}
+
+/// Batch and stream, with and without tracking, of `det` on 60 s of the truss 1% softer.
+fn group(c: &mut Criterion, name: &str, det: &Detector) {
     let rec = truss::simulate(&truss::SimOptions {
         seconds: 60.0,
         seed: 3,
@@ -67,17 +113,17 @@ fn drift(c: &mut Criterion) {
         dt: truss::DT,
     };
     let tracked = det.tracking();
-    let mut g = c.benchmark_group("monitor truss q=4 r=2, banks, 60 s");
+    let mut g = c.benchmark_group(name);
     g.sample_size(10)
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(20))
         .throughput(Throughput::Elements(n as u64));
     g.bench_function("batch, drift off", |b| {
-        b.iter(|| black_box(monitor_with(&det, time, &y, &u, None).unwrap().time.len()))
+        b.iter(|| black_box(monitor_with(det, time, &y, &u, None).unwrap().time.len()))
     });
     g.bench_function("batch, drift tracked", |b| {
         b.iter(|| {
-            let out = monitor_with(&det, time, &y, &u, Some(DriftOptions::default())).unwrap();
+            let out = monitor_with(det, time, &y, &u, Some(DriftOptions::default())).unwrap();
             black_box(out.structure.map(|s| s.frequency_scale))
         })
     });
@@ -95,7 +141,7 @@ fn drift(c: &mut Criterion) {
         ("stream, drift off", None),
         ("stream, drift tracked", Some(DriftOptions::default())),
     ] {
-        let d = if drift.is_some() { &tracked } else { &det };
+        let d = if drift.is_some() { &tracked } else { det };
         g.bench_function(name, |b| {
             b.iter(|| {
                 let mut mon = Monitor::new(d).unwrap().with_dropouts();
