@@ -388,6 +388,14 @@ impl Grid {
         Ok(point)
     }
 
+    /// The scales off the grid whose detectors [`Grid::exact`] keeps, oldest first.
+    pub fn exact_scales(&self) -> Vec<f64> {
+        self.exact
+            .lock()
+            .map(|c| c.iter().map(|(k, _)| f64::from_bits(*k)).collect())
+            .unwrap_or_default()
+    }
+
     /// The detectors at `scale`, the full ones from `cached` when given.
     fn synthesize(
         &self,

@@ -5,7 +5,7 @@
 //! and 1e-5), the structure verdict is one `drift`, and the only actuator alarm is the real
 //! fault, sized.
 
-use monitoring::drift::DriftOptions;
+use monitoring::drift::{estimate_scale, DriftOptions, Grid};
 use monitoring::monitor::{monitor_with, Time};
 use testbeds::faults::FaultInterval;
 use testbeds::truss;
@@ -84,4 +84,47 @@ fn the_tracked_detectors_hold_between_grid_points() {
         let g = a.delivered.expect("sized");
         assert!((g - 0.5).abs() < 0.05, "{what}: {a:?}");
     }
+}
+
+/// The first search ends on the scale its last detectors were synthesized at, so that the
+/// monitor starting there finds them kept ([`Grid::exact`]) rather than synthesizing them
+/// again a step of under 1e-6 away (a dozen syntheses make a tracked record's fixed cost:
+/// `cargo bench -p fdi-perf --bench drift -- identified`).
+#[test]
+fn the_first_search_ends_on_detectors_it_synthesized() {
+    let model = truss::model(&truss::fe_model(), &[0, 1, 2, 3]);
+    let det = build(&model, &[], &DetectorOptions::default())
+        .expect("the truss's detector")
+        .detector;
+    let opts = DriftOptions::default();
+    let grid = Grid::new(
+        &det.equations,
+        det.drift.as_ref().expect("a drift model"),
+        &[],
+        opts.step,
+    )
+    .expect("a grid");
+    let rec = truss::simulate(&truss::SimOptions {
+        seconds: 5.0,
+        seed: 9,
+        structure: truss::Structure {
+            frequency_scale: 0.9925,
+            damage: Vec::new(),
+        },
+        ..Default::default()
+    });
+    let y: Vec<&[f64]> = rec.accelerations.iter().map(Vec::as_slice).collect();
+    let u: Vec<&[f64]> = rec.forces.iter().map(Vec::as_slice).collect();
+    let found = estimate_scale(
+        &grid,
+        opts.reach(),
+        &[1.0, 1.0],
+        &[(&y[..], &u[..])],
+        None,
+        None,
+    )
+    .expect("a scale");
+    assert!((found.scale - 0.9925).abs() < 1e-3, "{}", found.scale);
+    let kept = grid.exact_scales();
+    assert_eq!(kept.last(), Some(&found.scale), "{kept:?}");
 }
