@@ -206,9 +206,11 @@ fn two_sensors_follow_drifts() {
     drift_case("a2,a3", &[], &ORDER_160, &[0.99, 1.02], 1e-3);
 }
 
-/// A 150 Hz band with 1.5% noise gives detectors of contrast 3-8: the scale of least
-/// residual energy is then biased by up to about 0.3% (the detectors' noise gain changes
-/// with the scale), and the tolerance says so.
+/// A 150 Hz band with 1.5% noise gives detectors of contrast 3-8: the tracked scale is then
+/// biased by up to about 0.3%, and the tolerance says so. The bias comes from the identified
+/// model's modes above the band scaling with the rest (held where they are, design's a1, a4
+/// detector tracked within 2e-4; the exact model's detectors track within 2.5e-4), but
+/// holding them broke other cases (method.md section 9).
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn two_sensors_at_150_hz_and_noise_follow_drifts_less_closely() {
