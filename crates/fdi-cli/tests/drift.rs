@@ -750,6 +750,43 @@ fn a_designed_detector_follows_drifts_and_sizes_both_faults() {
     }
 }
 
+/// Damage whose residual the actuators' signatures explain little of: design's end-sensor
+/// detector (a1, a4) on the truss with the tip batten (member 44) or member 20 at 70% and
+/// both faults. A `change` is on from the first search, and the only actuator alarms are
+/// one per real fault, overlapping it. Before a window's estimate needed its signature to
+/// explain a fifth of its residual to release an alarm from the change
+/// (`monitoring::local_change::LOSS_EXPLAINED`), member 44 had three more shaker-1 alarms of
+/// 0.2-2 s (delivered 1.19-2.16, `other`) and member 20 two more of shaker 2 (0.87-0.88).
+/// (Not checked, because they are still wrong: with member 44 shaker 1's loss is sized 0.574
+/// and kind `other`; with member 20 shaker 2's alarm starts 2.1 s early.)
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn damage_the_signatures_do_not_explain_raises_no_other_actuator_alarm() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    design_on_two_healthy_runs(d, "a1,a4");
+    for (k, member) in ["44:0.7", "20:0.7"].into_iter().enumerate() {
+        let what = format!("a1,a4 damaged {member}");
+        let ev = monitored(
+            d,
+            1.0,
+            201,
+            &["u1:10-20:0.5", "u2:30-40:0"],
+            &["--damage", member],
+            &format!("c{k}"),
+        );
+        assert!(structure_kinds(&ev).contains(&"change"), "{what}");
+        let found = alarms(&ev);
+        assert_eq!(found.len(), 2, "{what}: {found:?}");
+        for ((a, start, end, _), (name, from, to)) in
+            found.iter().zip([("u1", 10.0, 20.0), ("u2", 30.0, 40.0)])
+        {
+            assert_eq!(a, name, "{what}: {found:?}");
+            assert!(*start < to && *end > from, "{what}: {found:?}");
+        }
+    }
+}
+
 /// Between the grid points of the tracker's detectors: design's detectors (end sensors, and
 /// a2, a4) on records of the truss drifted to scales on no grid (0.2% and 0.7% softer,
 /// halfway between the 0.001 grid's points below and above 1) see both faults, one alarm

@@ -38,6 +38,16 @@ pub const LINGER_SECONDS: f64 = 10.0;
 /// truss), and the residual is something else.
 pub const DELIVERED_TOL: f64 = 0.15;
 
+/// The share of a window's residual the actuator's signature must explain for the window's
+/// estimate off 1 to release an alarm absorbed into a `change` as the actuator's loss. Inside
+/// a change the residual is mostly the change's, and its projection on the signature reads as
+/// a delivered fraction off 1 without being one: on the truss (a1, a4, design's detector)
+/// with a tip batten (member 44) at 70%, windows read 1.22-1.28 with 0.6-1.2% explained
+/// (three false shaker-1 alarms, `other`), with member 20 at 70% 0.83-0.84 with 15.5-16.8%
+/// (two false shaker-2 alarms); the real losses inside those changes explained 27.5-90%
+/// (shaker 1 at 50%: 31.7%, where the change's residual is largest).
+pub const LOSS_EXPLAINED: f64 = 0.2;
+
 /// Whether an actuator alarm's estimate says the actuator delivers its command and its
 /// signature does not explain the residual (`explained < GAIN_EXPLAINED`, the delivered
 /// fraction within [`DELIVERED_TOL`] of 1 or its 95% interval covering 1).
@@ -477,10 +487,12 @@ impl Verdict {
                     // Off 1 over the alarm or over its window: a loss inside the stretch
                     // the change lit, started again at its located onset (the pipeline
                     // restarts the decision; a hold back here) and ended where its window is
-                    // back at 1. Reported from the absorbed alarm's start, a loss from 10 s
+                    // back at 1; the window's only where its signature explains enough of
+                    // it ([`LOSS_EXPLAINED`]). Reported from the absorbed alarm's start, a loss from 10 s
                     // on the truss with a bay-1 longeron at 60% ran from 6.9 s to the end of
                     // the record, the change keeping the decision on.
-                    let lost = window(i).is_some_and(|w| window_loss(&w));
+                    let lost =
+                        window(i).is_some_and(|w| window_loss(&w) && w.explained >= LOSS_EXPLAINED);
                     let start = if !unexplained(&a) || lost {
                         self.restarts.push(i);
                         self.released[i] = Some(Released { at: now, lost });
