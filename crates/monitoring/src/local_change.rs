@@ -484,13 +484,13 @@ impl Verdict {
                     if !self.absorbed[i] || self.rebases.contains(&i) {
                         continue;
                     }
-                    // Off 1 over the alarm or over its window: a loss inside the stretch
-                    // the change lit, started again at its located onset (the pipeline
-                    // restarts the decision; a hold back here) and ended where its window is
-                    // back at 1; the window's only where its signature explains enough of
-                    // it ([`LOSS_EXPLAINED`]). Reported from the absorbed alarm's start, a loss from 10 s
-                    // on the truss with a bay-1 longeron at 60% ran from 6.9 s to the end of
-                    // the record, the change keeping the decision on.
+                    // Off 1 over the alarm or over its window (the window's only where its
+                    // signature explains enough of it, LOSS_EXPLAINED): a loss inside the
+                    // stretch the change lit, started again at its located onset (the
+                    // pipeline restarts the decision; a hold back here) and ended where its
+                    // window is back at 1. Reported from the absorbed alarm's start, a loss
+                    // from 10 s on the truss with a bay-1 longeron at 60% ran from 6.9 s to
+                    // the end of the record, the change keeping the decision on.
                     let lost =
                         window(i).is_some_and(|w| window_loss(&w) && w.explained >= LOSS_EXPLAINED);
                     let start = if !unexplained(&a) || lost {
