@@ -554,7 +554,7 @@ pub fn structure(structure: Option<&monitoring::monitor::Structure>) {
     );
     if let Some(first) = s.series.first() {
         println!(
-            "alarms decided from {:.3} s: the record's start is searched for the frequency scale first, and a fault within it is not reported (one that goes on is, from there; --drift off decides from the first residual)",
+            "the first search of the frequency scale ended at {:.3} s: the alarms of the rows before were decided then, at the scale it found",
             first.t
         );
     }

@@ -226,8 +226,9 @@ fn two_sensors_at_150_hz_and_noise_follow_drifts_less_closely() {
 /// A gain fault inside the first search's rows (shaker 1 at 50% over 1-3 s of its 4 s) does
 /// not pull it: each residual is taken off its signature block by block (unprojected, the
 /// search landed 0.27% off on the undrifted record and raised `drift` and `change` alarms).
-/// The scale within 0.001 of the truth on both structures, no `change`, and the later 50%
-/// loss of shaker 2 one alarm, sized. (The fault inside the search itself is not decided.)
+/// The scale within 0.001 of the truth on both structures, no `change`, and each fault one
+/// alarm, sized: shaker 1's too, its rows decided again at the scale found once the search
+/// ends (before, it was never decided).
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn a_fault_inside_the_first_search_does_not_pull_it() {
@@ -260,14 +261,22 @@ fn a_fault_inside_the_first_search_does_not_pull_it() {
             assert!((s - truth).abs() <= 1e-3, "{what}: scale {s}");
             let kinds = structure_kinds(&ev);
             assert!(!kinds.contains(&"change"), "{what}: {kinds:?}");
-            let found: Vec<_> = alarms(&ev).into_iter().filter(|a| a.0 == "u2").collect();
-            assert_eq!(found.len(), 1, "{what}: {found:?}");
-            let (_, start, end, g) = found[0].clone();
-            assert!(
-                (start - 20.0).abs() <= 0.5 && (end - 25.0).abs() <= 1.0,
-                "{what}"
+            let found = alarms(&ev);
+            assert_eq!(found.len(), 2, "{what}: {found:?}");
+            for ((a, start, end, g), (name, from, to)) in
+                found.iter().zip([("u1", 1.0, 3.0), ("u2", 20.0, 25.0)])
+            {
+                assert_eq!(a, name, "{what}: {found:?}");
+                assert!(
+                    (start - from).abs() <= 0.5 && (end - to).abs() <= 1.0,
+                    "{what}: {found:?}"
+                );
+                assert!((g - 0.5).abs() <= 0.05, "{what}: {found:?}");
+            }
+            assert_eq!(
+                ev["structure"]["decided_from"].as_f64().map(|t| t > 3.0),
+                Some(true)
             );
-            assert!((g - 0.5).abs() <= 0.05, "{what}: {g}");
         }
     }
 }
@@ -546,9 +555,9 @@ fn a_local_change_is_a_structure_alarm_not_an_actuator_alarm() {
 
 /// Away from the truss: the Section III system (three masses, 10 Hz, first mode 0.35 Hz, 1%
 /// noise, detectors of contrast 2.5-4) 2% stiffer: the tracked scale within 0.1% of the
-/// truth, a 50% loss of actuator 2 one alarm, sized, and the structure alarm a `drift`. Only
-/// there: softer records are searched wrong over the first 4 s (40 samples, under two periods
-/// of the first mode; method.md section 9).
+/// truth, a 50% loss of actuator 2 one alarm, sized, and the structure alarm a `drift`; the
+/// paper's Fig. 2 faults, inside the first search, one alarm each. Only there: on softer
+/// records the residuals exceed the thresholds learnt on one record (method.md section 9).
 #[test]
 fn the_section_iii_system_is_tracked_when_stiffer() {
     let dir = tempfile::tempdir().unwrap();
@@ -577,8 +586,9 @@ fn the_section_iii_system_is_tracked_when_stiffer() {
         .unwrap();
     let scale = 1.02;
     let s = scale.to_string();
-    fdi_ok(
-        &[
+    // A 200 s record at the scale, 1% noise, seed 7, with the faults `faults` (flags).
+    let record = |faults: &[&str], out: &str| {
+        let mut args = vec![
             "simulate",
             "smd",
             "--seconds",
@@ -589,13 +599,13 @@ fn the_section_iii_system_is_tracked_when_stiffer() {
             "7",
             "--frequency-scale",
             &s,
-            "--fault",
-            "u2:100-140:0.5",
             "--out",
-            "f.csv",
-        ],
-        d,
-    );
+            out,
+        ];
+        args.extend_from_slice(faults);
+        fdi_ok(&args, d);
+    };
+    record(&["--fault", "u2:100-140:0.5"], "f.csv");
     let ev = common::monitor_events(d, "det.json", "f.csv");
     let tracked = ev["structure"]["frequency_scale"].as_f64().unwrap();
     assert!(
@@ -610,6 +620,29 @@ fn the_section_iii_system_is_tracked_when_stiffer() {
     assert!((g - 0.5).abs() <= 0.05, "scale {scale}: {found:?}");
     let kinds = structure_kinds(&ev);
     assert_eq!(kinds, ["drift"], "scale {scale}");
+    // The paper's Fig. 2 profile on it: the faults of 10-15 s lie inside the first search
+    // (at least 400 rows, 40 s here), decided once it ends; each fault one alarm. Total
+    // losses, sized within 0.1 (these detectors' contrast is 2.5-4).
+    record(&["--faulty"], "fig2.csv");
+    let ev = common::monitor_events(d, "det.json", "fig2.csv");
+    let from = ev["structure"]["decided_from"].as_f64().unwrap();
+    assert!(from > 40.0, "the first search ends at {from} s");
+    let found = alarms(&ev);
+    let truth = [
+        ("u1", 10.0, 15.0),
+        ("u1", 30.0, 35.0),
+        ("u2", 10.0, 15.0),
+        ("u3", 15.0, 35.0),
+    ];
+    assert_eq!(found.len(), truth.len(), "Fig. 2: {found:?}");
+    for ((a, start, end, g), (name, from, to)) in found.iter().zip(truth) {
+        assert_eq!(a, name, "Fig. 2: {found:?}");
+        assert!(
+            (start - from).abs() <= 0.5 && (end - to).abs() <= 1.0,
+            "Fig. 2: {found:?}"
+        );
+        assert!(g.abs() <= 0.1, "Fig. 2: {found:?}");
+    }
 }
 
 /// Exactly two actuator alarms: shaker 1 at 50% over 10-20 s and shaker 2 off over 30-40 s,

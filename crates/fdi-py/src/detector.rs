@@ -531,7 +531,8 @@ impl Detector {
     /// t0 : float, default 0.0
     ///     The first sample's time, s.
     /// drift : bool, default True
-    ///     As for `monitor` (the first 4 s find the scale; alarms wait for it).
+    ///     As for `monitor` (the first 4 s find the scale; their alarms are decided, and
+    ///     the steps' changes report them, once that search ends).
     /// drift_range : float, default 0.05
     ///     As for `monitor`.
     ///

@@ -29,7 +29,7 @@ def test_the_scale_is_tracked_and_a_drift_is_a_structure_alarm(detector):
     assert np.all(s["ci_low"] <= s["scale"]) and np.all(s["scale"] <= s["ci_high"])
     assert [a["kind"] for a in s["alarms"]] == ["drift"]
     assert out.alarms["structure"]["alarms"] == s["alarms"]
-    # Alarms are decided from the end of the first search (the first scale update).
+    # The first search ends at the first scale update (its rows decided then).
     assert out.alarms["structure"]["decided_from"] == s["t"][0]
     found = {a["name"]: [(x["start"], x["end"]) for x in a["alarms"]] for a in out.alarms["actuators"]}
     assert found["u1"] == []
@@ -53,6 +53,31 @@ def test_the_scale_is_tracked_and_a_drift_is_a_structure_alarm(detector):
     assert stream.alarms == out.alarms
     assert len(ons) == 1 and ons[0] == s["alarms"][0]["start"]
     assert stream.structure["frequency_scale"] == s["frequency_scale"]
+
+
+def test_a_fault_inside_the_first_search_is_decided_when_it_ends(detector):
+    """Shaker 1 at half force over 1-3 s of the first search's 4 s: its rows are decided once
+    the search ends, at the scale it found; the stream reports the alarm then, with the
+    batch's events."""
+    rec = fdi.simulate("truss", seconds=12, seed=10, frequency_scale=0.99, faults=["u1:1-3:0.5"])
+    u, y = rec["inputs"], rec["outputs"][:, SENSORS]
+    out = detector.monitor(u, y)
+    decided = out.alarms["structure"]["decided_from"]
+    assert decided > 3.0
+    found = {a["name"]: a["alarms"] for a in out.alarms["actuators"]}
+    assert found["u2"] == []
+    assert len(found["u1"]) == 1, found
+    alarm = found["u1"][0]
+    assert abs(alarm["start"] - 1.0) < 0.5 and abs(alarm["end"] - 3.0) < 1.0, alarm
+    assert abs(alarm["delivered"] - 0.5) < 0.1, alarm
+    stream = detector.stream()
+    reported = []
+    for k in range(len(u)):
+        step = stream.push(u[k], y[k])
+        if step is not None and step["changes"]:
+            reported.append(step["t"])
+    assert reported and reported[0] == pytest.approx(decided), reported
+    assert stream.alarms == out.alarms
 
 
 def test_bad_drift_settings_are_refused(detector):

@@ -20,7 +20,9 @@
 //! actuator or sensor alarm is on: a fault's residual follows its signature, and a slowly
 //! failing actuator must be explained by it, not absorbed as drift. The first
 //! [`DriftOptions::acquire`] seconds find the scale by a search over the grid (the structure
-//! may differ by several percent from the identified one on the day); alarms wait for it.
+//! may differ by several percent from the identified one on the day), at least
+//! [`crate::monitor::FIRST_SEARCH_MIN_ROWS`] rows; their alarms are decided once it ends, at
+//! the scale it found.
 use crate::calibration::Calibration;
 use imatrix::{Equations, SynthesisParams};
 use lti::drift::{DriftError, ModalForm, OutputKind};

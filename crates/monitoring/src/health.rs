@@ -381,8 +381,15 @@ impl Health {
     /// lies where one was, is never reported, and the `Off` of an alarm never reported is
     /// dropped.
     pub fn filter(&mut self, changes: &[AlarmChange]) -> &[AlarmChange] {
+        self.filter_behind(changes, 0)
+    }
+
+    /// [`Health::filter`] of the changes of a row `behind` rows before the last one pushed
+    /// (rows decided again after they were checked: [`crate::monitor::Monitor`]'s first
+    /// search).
+    pub fn filter_behind(&mut self, changes: &[AlarmChange], behind: u64) -> &[AlarmChange] {
         self.kept.clear();
-        let now = self.sample.saturating_sub(1);
+        let now = self.sample.saturating_sub(1 + behind);
         let vetoed = self.on.iter().any(|&x| x);
         for c in changes {
             match *c {

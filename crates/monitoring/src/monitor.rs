@@ -243,6 +243,13 @@ pub struct Step<'a> {
 const FIRST_SEARCH_BLOCKS: usize = 16;
 const MIN_BLOCK: usize = 100;
 
+/// The fewest rows of residuals the first search takes, whatever its seconds
+/// ([`DriftOptions::acquire`]). The Section III system's 4 s are 40 samples at 0.1 s, under
+/// two periods of its 0.35 Hz first mode: records at 0.99 and 0.98 were searched to 0.973 and
+/// an undrifted one to 0.990 (a false `drift` alarm); with 400 rows, 0.9896 and 0.9797. The
+/// truss (1 kHz) and the real records (100-200 Hz) take their 4 s as before.
+pub const FIRST_SEARCH_MIN_ROWS: usize = 400;
+
 /// The drift tracking of a [`Monitor`] ([`crate::drift`]).
 #[derive(Debug, Clone)]
 struct Tracking {
@@ -254,8 +261,10 @@ struct Tracking {
     d: Vec<f64>,
     /// The slopes of the rows filtered ahead (`[i * n + k]`).
     ahead_d: Vec<f64>,
-    /// The first search's rows, per channel (outputs, then inputs), and how many it takes.
+    /// The first search's rows, per channel (outputs, then inputs), their times, and how
+    /// many it takes.
     buffer: Vec<Vec<f64>>,
+    times: Vec<f64>,
     acquire_rows: usize,
     /// Whether the banks follow the scale too.
     banks: bool,
@@ -377,6 +386,11 @@ pub struct Monitor {
     nan_row: Vec<f64>,
     ahead: Ahead,
     tracking: Option<Box<Tracking>>,
+    /// The alarm changes of the first search's rows, decided when it ends
+    /// ([`Monitor::replay`]).
+    replayed: Vec<AlarmChange>,
+    /// Those rows' residuals at the scale found, until taken ([`Monitor::take_replayed`]).
+    replayed_rows: Option<FirstSearch>,
     /// The last row's residuals and signatures.
     row_e: Vec<f64>,
     row_s: Vec<f64>,
@@ -392,6 +406,39 @@ pub struct Monitor {
     decimator: Option<lti::resample::Decimator>,
     /// Scratch: a row before decimation.
     row: Vec<f64>,
+}
+
+/// The first search's rows filtered again by the detectors at the scale it found, as its
+/// decisions saw them ([`Monitor::take_replayed`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FirstSearch {
+    /// Each row's time.
+    pub time: Vec<f64>,
+    /// Row by row, each actuator's residual (`[k * r + i]`).
+    pub residuals: Vec<f64>,
+    /// The same for the signatures.
+    pub signatures: Vec<f64>,
+}
+
+impl FirstSearch {
+    /// The rows of `time` (ascending) that are these rows, as `(row of time, row of these)`
+    /// pairs, matched by the time's bits from the end (these are the last rows of the search;
+    /// a dropout before them leaves earlier rows of `time` unmatched).
+    pub fn matched(&self, time: &[f64]) -> Vec<(usize, usize)> {
+        let mut out = Vec::with_capacity(self.time.len());
+        let mut k = time.len();
+        for (j, t) in self.time.iter().enumerate().rev() {
+            while k > 0 && time[k - 1].to_bits() != t.to_bits() {
+                k -= 1;
+            }
+            let Some(row) = k.checked_sub(1) else {
+                break;
+            };
+            out.push((row, j));
+            k = row;
+        }
+        out
+    }
 }
 
 /// Rows filtered ahead by [`Monitor::prefilter`], consumed by [`Monitor::push`].
@@ -478,6 +525,8 @@ impl Monitor {
                 ..Ahead::default()
             },
             tracking: None,
+            replayed: Vec::new(),
+            replayed_rows: None,
             row_e: vec![0.0; r],
             row_s: vec![0.0; r],
             operating_point: det.operating_point.clone(),
@@ -534,9 +583,11 @@ impl Monitor {
             d: vec![0.0; self.r],
             ahead_d: Vec::new(),
             buffer: vec![Vec::new(); q_r],
+            times: Vec::new(),
             exact_at: None,
             moved: false,
-            acquire_rows: ((opts.acquire / det.dt).round() as usize).max(1) + det.horizon,
+            acquire_rows: ((opts.acquire / det.dt).round() as usize).max(FIRST_SEARCH_MIN_ROWS)
+                + det.horizon,
             banks: self.banks.is_some(),
             norms: model
                 .calibration
@@ -672,6 +723,7 @@ impl Monitor {
         };
         let q = self.q;
         let buffer = std::mem::take(&mut tr.buffer);
+        let times = std::mem::take(&mut tr.times);
         let outs: Vec<&[f64]> = buffer[..q].iter().map(Vec::as_slice).collect();
         let ins: Vec<&[f64]> = buffer[q..].iter().map(Vec::as_slice).collect();
         let weight = tr.tracker.weights().to_vec();
@@ -707,7 +759,65 @@ impl Monitor {
         let range = tr.tracker.range();
         let scale = crate::stats::truncated_normal_mean(found.scale, se, 1.0 - range, 1.0 + range);
         tr.tracker.set_acquired(t, scale, found.scale, se);
-        self.set_scale(scale, true)
+        self.set_scale(scale, true)?;
+        self.replay(&buffer, &times);
+        Ok(())
+    }
+
+    /// The first search's rows decided again at the scale it found: the full detectors and
+    /// the banks filter them from an empty history (their own, which hold the same rows, go
+    /// on), and each row of residuals goes to the decisions at its own time; the alarm
+    /// changes are the acquiring row's [`Step::changes`]. Before the search no alarm is
+    /// decided (the residuals of the detectors as identified carry the drift's mismatch), so
+    /// without this the search's rows would decide nothing: a fault in the Section III
+    /// system's first 40 s, or in the truss's first 4 s.
+    fn replay(&mut self, buffer: &[Vec<f64>], times: &[f64]) {
+        self.replayed.clear();
+        let scale = self.scale().unwrap_or(1.0);
+        let (q, r) = (self.q, self.r);
+        let Some(p) = self.pipeline.as_mut() else {
+            return;
+        };
+        p.set_scale(scale);
+        let mut filter = self.filter.clone();
+        filter.reset();
+        let mut banks = self.banks.clone();
+        if let Some(b) = banks.as_mut() {
+            b.banks.iter_mut().for_each(|f| f.filter.reset());
+            b.ready.iter_mut().for_each(|v| *v = false);
+        }
+        let (mut y, mut u) = (vec![0.0; q], vec![0.0; r]);
+        let mut rows = FirstSearch::default();
+        for (k, &t) in times.iter().enumerate() {
+            for (v, ch) in y.iter_mut().chain(u.iter_mut()).zip(buffer) {
+                *v = ch[k];
+            }
+            if let Some(b) = banks.as_mut() {
+                b.filter(&y, &u);
+            }
+            let Some((e, s)) = filter.push_with_signatures(&y, &u) else {
+                continue;
+            };
+            let (bank_e, ready) = match &banks {
+                Some(b) if p.has_banks() => (&b.e[..], &b.ready[..]),
+                _ => (&[][..], &[][..]),
+            };
+            p.set_behind((times.len() - 1 - k) as u64);
+            p.push(t, &y, e, s, bank_e, ready);
+            self.replayed.extend_from_slice(p.changes());
+            rows.time.push(t);
+            rows.residuals.extend_from_slice(e);
+            rows.signatures.extend_from_slice(s);
+        }
+        p.set_behind(0);
+        self.replayed_rows = Some(rows);
+    }
+
+    /// The first search's rows as decided once it ended, once (`None` before, and after
+    /// the first call). The residuals [`Step`] gave for them are those of the detectors as
+    /// identified.
+    pub fn take_replayed(&mut self) -> Option<FirstSearch> {
+        self.replayed_rows.take()
     }
 
     /// Filters the leading rows of `rows` ahead, together (several times faster than one by
@@ -929,10 +1039,12 @@ impl Monitor {
                 if dropped {
                     // The first search needs whole rows: it starts again after a dropout.
                     tr.buffer.iter_mut().for_each(Vec::clear);
+                    tr.times.clear();
                 } else {
                     for (b, v) in tr.buffer.iter_mut().zip(self.yc.iter().chain(&self.uc)) {
                         b.push(*v);
                     }
+                    tr.times.push(t);
                 }
             }
         }
@@ -999,7 +1111,7 @@ impl Monitor {
         if let Some(c) = self.offset_check.as_mut() {
             c.push_residual(&self.row_e);
         }
-        // Alarms wait for the first search of the scale.
+        // Alarms wait for the first search of the scale (which then decides its rows').
         let deciding = self
             .tracking
             .as_ref()
@@ -1053,10 +1165,18 @@ impl Monitor {
         }
         let (changes, levels): (&[AlarmChange], _) = match (self.pipeline.as_ref(), pushed) {
             (Some(p), true) => (p.changes(), Some(p.levels())),
+            // The first search's rows, decided as it ends.
+            (Some(p), false) if acquire => (&self.replayed[..], Some(p.levels())),
             _ => (&[], None),
         };
         let local_change = match (self.pipeline.as_ref(), pushed) {
             (Some(p), true) => p.structure_changed(),
+            // A `change` its rows left on.
+            (Some(p), false) if acquire => p
+                .structure_alarms()
+                .iter()
+                .any(|a| a.end.is_none())
+                .then_some(true),
             _ => None,
         };
         Ok(Some(Step {
@@ -1248,6 +1368,10 @@ pub struct Monitored {
     pub rail_hits: Vec<usize>,
     /// With drift tracking: the frequency scale and the structure verdict.
     pub structure: Option<Structure>,
+    /// With drift tracking: the first search's rows as its decisions saw them, filtered
+    /// again at the scale found (`residuals` holds them as first filtered, with the detectors
+    /// as identified, as a stream writes them).
+    pub first_search: Option<FirstSearch>,
     /// With an operating point in the detector: whether the record's offsets are the
     /// healthy ones ([`crate::offsets`]).
     pub offsets: Option<Offsets>,
@@ -1559,6 +1683,7 @@ fn monitor_arrays(
         longest_runs: longest_runs(outputs),
         rail_hits: rail_hits(outputs),
         structure: None,
+        first_search: None,
         offsets,
         bank_signature_energy,
     })
@@ -1628,6 +1753,7 @@ fn monitor_tracked(
         longest_runs: longest_runs(outputs),
         rail_hits: rail_hits(outputs),
         structure: None,
+        first_search: None,
         offsets: None,
         bank_signature_energy: Vec::new(),
     };
@@ -1661,6 +1787,9 @@ fn monitor_tracked(
                 }
                 for (col, v) in out.signatures.iter_mut().zip(mon.signatures()) {
                     col.push(*v);
+                }
+                if let Some(rows) = mon.take_replayed() {
+                    out.first_search = Some(rows);
                 }
                 if let Some((e, ready)) = mon.bank_residuals() {
                     for (b, bank) in out.bank_residuals.iter_mut().enumerate() {
@@ -1952,9 +2081,10 @@ pub struct StructureEvents {
     pub frequency_scale: f64,
     /// The structure alarms (kinds `drift` and `change`), by start: never actuator alarms.
     pub alarms: Vec<StructureAlarm>,
-    /// The end of the first search of the scale, s: no alarm of any kind is decided before
-    /// it (a fault that ends within it is not reported, one that goes on starts there).
-    /// Absent where the record ended before it.
+    /// The end of the first search of the scale, s: the alarms of the rows before it are
+    /// decided then, at the scale it found (a stream reports them at that time; the
+    /// residuals written for those rows are the detectors' as identified). Absent where the
+    /// record ended before it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub decided_from: Option<f64>,
 }

@@ -36,6 +36,9 @@ pub(crate) struct Pipeline {
     bank_lit: Vec<bool>,
     /// The frequency scale the detectors run at (1 without tracking).
     scale: f64,
+    /// How many rows before the last one the sensor checks saw the next push's row is
+    /// ([`Pipeline::set_behind`]).
+    behind: u64,
 }
 
 impl Pipeline {
@@ -66,6 +69,7 @@ impl Pipeline {
             verdict: Verdict::new(r, 0, 0, det.dt),
             bank_lit: vec![false; r],
             scale: 1.0,
+            behind: 0,
         }
     }
 
@@ -91,6 +95,14 @@ impl Pipeline {
                 Verdict::new(self.finished.len(), hold.max(1), linger, dt).with_shortest(shortest);
         }
         self
+    }
+
+    /// The rows between the next push's row and the last row the sensor checks saw
+    /// ([`Pipeline::check_sensors`]): nonzero while rows are decided after they were checked
+    /// (the first search's, [`crate::monitor::Monitor`]), so that an alarm's delay before it
+    /// is reported counts rows of its own time.
+    pub fn set_behind(&mut self, behind: u64) {
+        self.behind = behind;
     }
 
     /// The frequency scale the detectors run at, for the structure alarms it raises.
@@ -161,7 +173,7 @@ impl Pipeline {
             }
         };
         let kept = match self.health.as_mut() {
-            Some(h) => h.filter(kept),
+            Some(h) => h.filter_behind(kept, self.behind),
             None => kept,
         };
         let dec = &*dec;

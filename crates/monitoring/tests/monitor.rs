@@ -649,3 +649,20 @@ fn dropouts_in_a_whole_record_are_the_streams() {
         .collect();
     assert_eq!(kinds, vec![(1, "dropout"), (2, "dropout")], "{sensors:?}");
 }
+
+/// The first search's rows filtered again are matched to the rows written by their times,
+/// from the end: a row written before a dropout restarted the search stays unmatched.
+#[test]
+fn the_first_search_rows_are_matched_by_time_from_the_end() {
+    let rows = monitoring::monitor::FirstSearch {
+        time: vec![0.3, 0.4, 0.5],
+        residuals: vec![0.0; 6],
+        signatures: vec![0.0; 6],
+    };
+    // Written: 0.0-0.2 before a dropout, then 0.3-0.5 again.
+    let written = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5];
+    assert_eq!(rows.matched(&written), vec![(5, 2), (4, 1), (3, 0)]);
+    // A time missing among those written ends the match there.
+    assert_eq!(rows.matched(&[0.3, 0.5]), vec![(1, 2)]);
+    assert!(rows.matched(&[]).is_empty());
+}

@@ -470,7 +470,14 @@ fn monitored_with(
 
 /// A tracked run from the end of its first search on: before it the residuals are those of
 /// the detectors as identified, not of the scale found (on a calibration record of another
-/// scale they are the mismatch, which would raise the thresholds for good).
+/// scale they are the mismatch, which would raise the thresholds for good). Where the search
+/// took most of the run (the Section III system's 400 rows of a 50 s record), the search's
+/// rows as its decisions saw them, filtered again at the scale found
+/// ([`Monitored::first_search`]), take their place instead, when it holds every one of them;
+/// the banks' residuals are taken from the search's end on (at least a tenth of the run).
+/// The search's rows are not taken on longer runs: the Meloland overpass's first 4 s are the
+/// quiet before the strong motion, searched loosely, and with them in its calibration
+/// `fdi design` refused the site (a total loss of the embankment input unseen in 5 s).
 fn from_acquisition(det: &Detector, mut m: Monitored) -> Monitored {
     let Some(t0) = m
         .structure
@@ -480,12 +487,39 @@ fn from_acquisition(det: &Detector, mut m: Monitored) -> Monitored {
     else {
         return m;
     };
+    // The rows up to the search's end (the row that ended it included) and the search's
+    // rows matched to them, each the next from the end.
+    let upto = m.time.partition_point(|&t| t <= t0);
+    let search = m.first_search.take().and_then(|f| {
+        let matched = f.matched(&m.time);
+        let whole = matched.len() == upto
+            && matched
+                .iter()
+                .enumerate()
+                .all(|(n, &(row, _))| row + 1 + n == upto);
+        whole.then_some((f, matched))
+    });
     let k = m.time.partition_point(|&t| t < t0);
-    // Keep at least a tenth of the run (a record hardly longer than its first search).
+    // A search over most of the run: its rows as decided rather than too few rows (else at
+    // least a tenth of the run, some of the search's as first filtered).
+    let most = 2 * k > m.time.len();
     let k = k.min(m.time.len() - m.time.len() / 10);
-    m.time.drain(..k);
+    let r = m.residuals.len();
+    let drained = match search.filter(|_| most) {
+        Some((f, matched)) => {
+            for (row, j) in matched {
+                for i in 0..r {
+                    m.residuals[i][row] = f.residuals[j * r + i];
+                    m.signatures[i][row] = f.signatures[j * r + i];
+                }
+            }
+            0
+        }
+        None => k,
+    };
+    m.time.drain(..drained);
     for series in m.residuals.iter_mut().chain(m.signatures.iter_mut()) {
-        series.drain(..k.min(series.len()));
+        series.drain(..drained.min(series.len()));
     }
     // Each bank's residuals start at its own horizon: the same sample, their own index.
     let sample = det.horizon + k;
