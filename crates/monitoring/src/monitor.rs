@@ -247,7 +247,8 @@ const MIN_BLOCK: usize = 100;
 /// ([`DriftOptions::acquire`]). The Section III system's 4 s are 40 samples at 0.1 s, under
 /// two periods of its 0.35 Hz first mode: records at 0.99 and 0.98 were searched to 0.973 and
 /// an undrifted one to 0.990 (a false `drift` alarm); with 400 rows, 0.9896 and 0.9797. The
-/// truss (1 kHz) and the real records (100-200 Hz) take their 4 s as before.
+/// truss (1 kHz) and the real records at 100-200 Hz take their 4 s as before; the shake
+/// table's detector, at 30 Hz, 13.3 s.
 pub const FIRST_SEARCH_MIN_ROWS: usize = 400;
 
 /// The drift tracking of a [`Monitor`] ([`crate::drift`]).
