@@ -390,8 +390,10 @@ pub struct Monitor {
     /// The alarm changes of the first search's rows, decided when it ends
     /// ([`Monitor::replay`]).
     replayed: Vec<AlarmChange>,
-    /// Those rows' residuals at the scale found, until taken ([`Monitor::take_replayed`]).
+    /// Those rows' residuals at the scale found, until taken ([`Monitor::take_replayed`]),
+    /// when kept ([`Monitor::with_first_search`]).
     replayed_rows: Option<FirstSearch>,
+    keep_first_search: bool,
     /// The last row's residuals and signatures.
     row_e: Vec<f64>,
     row_s: Vec<f64>,
@@ -528,6 +530,7 @@ impl Monitor {
             tracking: None,
             replayed: Vec::new(),
             replayed_rows: None,
+            keep_first_search: false,
             row_e: vec![0.0; r],
             row_s: vec![0.0; r],
             operating_point: det.operating_point.clone(),
@@ -789,6 +792,7 @@ impl Monitor {
         }
         let (mut y, mut u) = (vec![0.0; q], vec![0.0; r]);
         let mut rows = FirstSearch::default();
+        let keep = self.keep_first_search;
         for (k, &t) in times.iter().enumerate() {
             for (v, ch) in y.iter_mut().chain(u.iter_mut()).zip(buffer) {
                 *v = ch[k];
@@ -806,17 +810,19 @@ impl Monitor {
             p.set_behind((times.len() - 1 - k) as u64);
             p.push(t, &y, e, s, bank_e, ready);
             self.replayed.extend_from_slice(p.changes());
-            rows.time.push(t);
-            rows.residuals.extend_from_slice(e);
-            rows.signatures.extend_from_slice(s);
+            if keep {
+                rows.time.push(t);
+                rows.residuals.extend_from_slice(e);
+                rows.signatures.extend_from_slice(s);
+            }
         }
         p.set_behind(0);
-        self.replayed_rows = Some(rows);
+        self.replayed_rows = keep.then_some(rows);
     }
 
-    /// The first search's rows as decided once it ended, once (`None` before, and after
-    /// the first call). The residuals [`Step`] gave for them are those of the detectors as
-    /// identified.
+    /// With [`Monitor::with_first_search`]: the first search's rows as decided once it ended,
+    /// once (`None` before, and after the first call). The residuals [`Step`] gave for them
+    /// are those of the detectors as identified.
     pub fn take_replayed(&mut self) -> Option<FirstSearch> {
         self.replayed_rows.take()
     }
@@ -920,6 +926,14 @@ impl Monitor {
             self.banks = BankFilters::new(det, true)?;
         }
         Ok(self)
+    }
+
+    /// Keeps the first search's rows as they were decided, filtered again at the scale it
+    /// found, for [`Monitor::take_replayed`] (a whole record's run; a stream has no use for
+    /// them).
+    pub fn with_first_search(mut self) -> Self {
+        self.keep_first_search = true;
+        self
     }
 
     /// Takes a non-finite output value as a dropout of that sensor instead of an error: the
@@ -1733,7 +1747,9 @@ fn monitor_tracked(
         Time::Stamps(t) => t[k],
         Time::Uniform { t0, dt } => t0 + k as f64 * dt,
     };
-    let mut mon = Monitor::new(det)?.with_bank_residuals(det)?;
+    let mut mon = Monitor::new(det)?
+        .with_bank_residuals(det)?
+        .with_first_search();
     if dropouts {
         mon = mon.with_dropouts();
     }
