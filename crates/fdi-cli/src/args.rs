@@ -440,11 +440,11 @@ pub struct MonitorArgs {
     /// leaves the healthy range (kind drift) or when every shaker's residual lights with
     /// nothing its signature explains (kind change: a local change such as damage, never a
     /// shaker alarm; each shaker alarm is then decided a longest delivered-fraction window,
-    /// 1 s or more for a slow structure, after it came on); the first 4 s (at least 400 samples) find the scale, and
-    /// their alarms are decided once the search ends, at the scale it found (the events'
-    /// structure.decided_from says when). Needs a
-    /// detector with a drift model and a calibration (`fdi synthesize --calibrate` and `fdi
-    /// design` write both); `off` monitors with the detectors as identified
+    /// 1 s or more for a slow structure, after it came on); the first 4 s (at least 400
+    /// samples) find the scale, and their alarms are decided once the search ends, at the
+    /// scale it found (the events' structure.decided_from says when). Needs a detector with
+    /// a drift model and a calibration (`fdi synthesize --calibrate` and `fdi design` write
+    /// both); `off` monitors with the detectors as identified
     #[arg(long, value_enum, default_value_t = DriftArg::On)]
     pub drift: DriftArg,
     /// Largest drift followed: frequency scales within 1 +- R

@@ -487,26 +487,22 @@ fn from_acquisition(det: &Detector, mut m: Monitored) -> Monitored {
     else {
         return m;
     };
-    // The rows up to the search's end (the row that ended it included) and the search's
-    // rows matched to them, each the next from the end.
-    let upto = m.time.partition_point(|&t| t <= t0);
-    let search = m.first_search.take().and_then(|f| {
-        let matched = f.matched(&m.time);
-        let whole = matched.len() == upto
-            && matched
-                .iter()
-                .enumerate()
-                .all(|(n, &(row, _))| row + 1 + n == upto);
-        whole.then_some((f, matched))
-    });
     let k = m.time.partition_point(|&t| t < t0);
-    // A search over most of the run: its rows as decided rather than too few rows (else at
-    // least a tenth of the run, some of the search's as first filtered).
-    let most = 2 * k > m.time.len();
+    // A search over most of the run: its rows as decided rather than too few rows, where
+    // they are every row up to its end (the row that ended it included; the search's rows
+    // are no later than it, so as many matches are all of them). Else at least a tenth of
+    // the run, some of the search's as first filtered.
+    let upto = m.time.partition_point(|&t| t <= t0);
+    let search = m
+        .first_search
+        .take()
+        .filter(|_| 2 * k > m.time.len())
+        .map(|f| (f.matched(&m.time), f))
+        .filter(|(matched, _)| matched.len() == upto);
     let k = k.min(m.time.len() - m.time.len() / 10);
     let r = m.residuals.len();
-    let drained = match search.filter(|_| most) {
-        Some((f, matched)) => {
+    let drained = match search {
+        Some((matched, f)) => {
             for (row, j) in matched {
                 for i in 0..r {
                     m.residuals[i][row] = f.residuals[j * r + i];
