@@ -281,6 +281,37 @@ fn a_fault_inside_the_first_search_does_not_pull_it() {
     }
 }
 
+/// A sensor fault inside the first search (a2 reading 30% over 1-3 s, seen by no sensor
+/// check) on the truss at 0.99, design's four-sensor detector: the search is pulled off and
+/// the residuals left lit open a `change`, which must end once the tracker has put the scale
+/// right (its step explains most of the residual energy there, `monitoring::drift::
+/// CHANGE_EXPLAINED`); both faults one alarm each, sized. Before a `change` froze the tracker
+/// outright, the scale stayed at 0.98888 and the `change` never ended.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn a_sensor_fault_inside_the_first_search_leaves_no_endless_change() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    design_on_two_healthy_runs(d, "a1,a2,a3,a4");
+    let ev = monitored(
+        d,
+        0.99,
+        201,
+        &["u1:10-20:0.5", "u2:30-40:0"],
+        &["--sensor-fault", "a2:1-3:gain=0.3"],
+        "sf",
+    );
+    both_faults(&ev, "a2 at 30% over 1-3 s", [0.5, 1.0, 0.05]);
+    let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
+    assert!((s - 0.99).abs() <= 1e-3, "tracked {s}");
+    for a in ev["structure"]["alarms"].as_array().unwrap() {
+        if a["kind"] == "change" {
+            let end = a["end"].as_f64();
+            assert!(end.is_some_and(|e| e < 10.0), "{a}");
+        }
+    }
+}
+
 /// Shaker 1 losing force slowly (1 -> 0.6 over 20-40 s, in steps of 4 s) on a drifted truss:
 /// the alarm comes and the scale does not follow the loss.
 #[test]

@@ -18,11 +18,12 @@
 //! than [`DriftOptions::hysteresis`] standard errors away (the spread of the updates' own
 //! estimates, batch means), by at most [`DriftOptions::rate`] per second, and never while an
 //! actuator or sensor alarm is on: a fault's residual follows its signature, and a slowly
-//! failing actuator must be explained by it, not absorbed as drift. The first
-//! [`DriftOptions::acquire`] seconds find the scale by a search over the grid (the structure
-//! may differ by several percent from the identified one on the day), at least
-//! [`crate::monitor::FIRST_SEARCH_MIN_ROWS`] rows; their alarms are decided once it ends, at
-//! the scale it found.
+//! failing actuator must be explained by it, not absorbed as drift. While the only alarms on
+//! are absorbed into a `change`, it moves only where the scale explains the residual
+//! ([`Gate::Change`]). The first [`DriftOptions::acquire`] seconds find the scale by a search
+//! over the grid (the structure may differ by several percent from the identified one on the
+//! day), at least [`crate::monitor::FIRST_SEARCH_MIN_ROWS`] rows; their alarms are decided
+//! once it ends, at the scale it found.
 use crate::calibration::Calibration;
 use imatrix::{Equations, SynthesisParams};
 use lti::drift::{DriftError, ModalForm, OutputKind};
@@ -30,6 +31,37 @@ use lti::Mat;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::{Arc, Mutex};
+
+/// The share of the window's residual energy a scale step must explain for the tracker to
+/// move while only a `change` is on ([`Gate::Change`]). On the truss (a1, a4, design's
+/// detector) with a tip batten (member 44) at 70% the step explained 0.25-0.29 (the scale
+/// the first search found, 1.00425, then left for 1.00325 and the false shaker-1 alarm
+/// longer by 1.5 s); a scale 7e-4 off after a sensor fault inside the first search (four
+/// sensors, a2 at 30% over 1-3 s, the truss at 0.99) 0.63-0.70.
+pub const CHANGE_EXPLAINED: f64 = 0.5;
+
+/// How much energy a scale step may leave, in healthy energies per row and residual, for the
+/// tracker to move while only a `change` is on ([`Gate::Change`]): what is left must be
+/// about healthy (twice the healthy RMS at most). On the truss (a1, a4, design's detector)
+/// with a diagonal (member 20) at 70% the step explained 0.61 of the energy but left 187;
+/// after a sensor fault inside the first search (a2 at 30% over 1-3 s, the truss at 0.99)
+/// it left 2.1-2.5 (a1, a4) and 0.24-0.52 (four sensors). Damage that leaves less (member 45
+/// at 70%: 2.4-3.3) is barred by [`CHANGE_EXPLAINED`] (the step explained 0.004-0.03 there).
+pub const CHANGE_LEFT: f64 = 4.0;
+
+/// What the alarms under way allow the drift tracker ([`Tracker::push`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Gate {
+    /// No alarm on: the scale follows its estimate.
+    Open,
+    /// Only actuator alarms absorbed into a structure alarm of kind `change`: the scale
+    /// moves only where the step explains [`CHANGE_EXPLAINED`] of the residual energy and
+    /// leaves at most [`CHANGE_LEFT`] times the healthy energy.
+    Change,
+    /// An actuator alarm held or reported, or a sensor alarm: frozen, so that a failing
+    /// actuator or sensor is never absorbed as drift.
+    Frozen,
+}
 
 /// The model in real modal form, as the detector file keeps it (`"drift"`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -540,10 +572,12 @@ pub struct Tracker {
     forget: f64,
     /// Samples pushed into the current update.
     in_update: usize,
-    /// Current update's `(sum e d, sum d^2, sum e^2)`.
+    /// Current update's `(sum e d, sum d^2, sum e^2)`, and the rows summed.
     block: (f64, f64, f64),
-    /// The window's.
+    block_rows: usize,
+    /// The window's, and its weighted count of rows.
     acc: (f64, f64, f64),
+    rows: f64,
     /// Batch means of the updates' own estimates (weighted mean and mean square, weight).
     means: (f64, f64, f64),
     /// The scale the detectors run at, and the latest estimate with its standard error.
@@ -583,7 +617,9 @@ impl Tracker {
             forget: (-opts.update / opts.window).exp(),
             in_update: 0,
             block: (0.0, 0.0, 0.0),
+            block_rows: 0,
             acc: (0.0, 0.0, 0.0),
+            rows: 0.0,
             means: (0.0, 0.0, 0.0),
             scale: 1.0,
             estimate: 1.0,
@@ -682,15 +718,17 @@ impl Tracker {
     }
 
     /// One sample's residuals `e` at the current scale and their slopes `d`. Returns the
-    /// new scale when an update moved it. `frozen`: an actuator or sensor alarm is on.
-    pub fn push(&mut self, t: f64, e: &[f64], d: &[f64], frozen: bool) -> Option<f64> {
+    /// new scale when an update moved it. `gate`: what the alarms under way allow.
+    pub fn push(&mut self, t: f64, e: &[f64], d: &[f64], gate: Gate) -> Option<f64> {
         self.changed = None;
+        let frozen = gate == Gate::Frozen;
         if !frozen {
             for ((e, d), w) in e.iter().zip(d).zip(&self.weight) {
                 self.block.0 += w * e * d;
                 self.block.1 += w * d * d;
                 self.block.2 += w * e * e;
             }
+            self.block_rows += 1;
         }
         self.in_update += 1;
         if self.in_update < self.update_samples {
@@ -698,6 +736,7 @@ impl Tracker {
         }
         self.in_update = 0;
         let block = std::mem::take(&mut self.block);
+        let block_rows = std::mem::take(&mut self.block_rows);
         let mut moved = None;
         if !frozen && block.1 > 0.0 {
             let f = self.forget;
@@ -706,6 +745,7 @@ impl Tracker {
                 f * self.acc.1 + block.1,
                 f * self.acc.2 + block.2,
             );
+            self.rows = f * self.rows + block_rows as f64;
             // The update's own estimate, for the spread (batch means).
             let own = self.scale - block.0 / block.1;
             let m = &mut self.means;
@@ -720,7 +760,19 @@ impl Tracker {
             };
             self.estimate = target;
             let gap = target - self.scale;
-            if self.se.is_finite() && gap.abs() > self.opts.hysteresis * self.se {
+            // Under a change the residuals are mostly the change's, not the family's, and
+            // the Gauss-Newton step points anywhere: the scale moves only where the step
+            // explains at least `CHANGE_EXPLAINED` of the window's residual energy and leaves
+            // at most `CHANGE_LEFT` times the healthy energy per row and residual (the
+            // weights make that 1): a scale slightly off, as a sensor fault inside the first
+            // search leaves it.
+            let a = self.acc;
+            let family = gate != Gate::Change || {
+                let explained = a.0 * a.0 / a.1;
+                let per_row = (self.rows * self.weight.len() as f64).max(1.0);
+                explained >= CHANGE_EXPLAINED * a.2 && a.2 - explained <= CHANGE_LEFT * per_row
+            };
+            if self.se.is_finite() && gap.abs() > self.opts.hysteresis * self.se && family {
                 let limit = self.opts.rate * self.opts.update;
                 let step = gap.clamp(-limit, limit);
                 let new = (self.scale + step).clamp(1.0 - self.opts.range, 1.0 + self.opts.range);
@@ -1228,13 +1280,49 @@ mod tests {
 
     /// Residuals of a structure at `truth(t)`, linear in the scale: `e = (s - truth) d + w`.
     fn run(tracker: &mut Tracker, truth: impl Fn(f64) -> f64, frozen: impl Fn(f64) -> bool) {
+        let gate = |t| if frozen(t) { Gate::Frozen } else { Gate::Open };
+        run_gated(tracker, truth, gate, 0.1);
+    }
+
+    /// [`run`] with the gate at each time and the amplitude of `w` (a residual the scale does
+    /// not explain, as a `change` leaves).
+    fn run_gated(
+        tracker: &mut Tracker,
+        truth: impl Fn(f64) -> f64,
+        gate: impl Fn(f64) -> Gate,
+        w: f64,
+    ) {
         let dt = 0.01;
         for k in 0..6000 {
             let t = k as f64 * dt;
             let d = (0.37 * k as f64).sin() * 50.0;
-            let noise = 0.1 * (1.7 * k as f64).cos();
+            let noise = w * (1.7 * k as f64).cos();
             let e = (tracker.scale() - truth(t)) * d + noise;
-            tracker.push(t, &[e], &[d], frozen(t));
+            tracker.push(t, &[e], &[d], gate(t));
+        }
+    }
+
+    /// Under a `change` the scale moves only where its step explains half the residual
+    /// energy and leaves about the healthy energy. 0.2% off, with a residual beside the
+    /// scale's of 0.45 of the healthy energy (the step explains 0.92), it follows, as it does
+    /// without the change; with one of 4.5 healthy energies it stays: 0.2% off the step
+    /// explains 0.1, 2% off 0.92 but leaves 4.5. Without the change it follows both.
+    #[test]
+    fn under_a_change_the_tracker_moves_only_where_the_scale_explains_the_residual() {
+        let follow = |gate: Gate, truth: f64, w: f64| {
+            let mut tr = Tracker::new(DriftOptions::default(), &cal(0.1), 0.01, None);
+            tr.set_acquired(0.0, 1.0, 1.0, f64::INFINITY);
+            run_gated(&mut tr, |_| truth, |_| gate, w);
+            tr.scale()
+        };
+        for gate in [Gate::Open, Gate::Change] {
+            let s = follow(gate, 0.998, 0.03);
+            assert!((s - 0.998).abs() < 2e-4, "{gate:?}: {s}");
+        }
+        for truth in [0.998, 0.98] {
+            let s = follow(Gate::Open, truth, 0.3);
+            assert!((s - truth).abs() < 5e-4, "open at {truth}: {s}");
+            assert_eq!(follow(Gate::Change, truth, 0.3), 1.0, "change at {truth}");
         }
     }
 

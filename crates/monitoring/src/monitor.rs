@@ -1145,17 +1145,20 @@ impl Monitor {
                 pushed = true;
             }
         }
-        // The drift: tracked once acquired (frozen while an alarm is on), else the first
-        // search once its rows are in.
+        // The drift: tracked once acquired (as the alarms on allow, `Pipeline::gate`), else
+        // the first search once its rows are in.
         let mut structure_change = None;
         let mut acquire = false;
         // With a new scale, whether the detectors synthesized at it are loaded.
         let mut load = None;
         if let Some(tr) = self.tracking.as_mut() {
             if tr.tracker.acquired() {
-                let frozen = self.pipeline.as_ref().is_some_and(Pipeline::any_on);
+                let gate = self
+                    .pipeline
+                    .as_ref()
+                    .map_or(crate::drift::Gate::Open, Pipeline::gate);
                 let updates = tr.tracker.series().len();
-                let new_scale = tr.tracker.push(t, &self.row_e, &tr.d, frozen);
+                let new_scale = tr.tracker.push(t, &self.row_e, &tr.d, gate);
                 structure_change = tr.tracker.changed();
                 if tr.tracker.series().len() != updates {
                     // A move after a rest, and the first rest after moves, load the exact

@@ -8,6 +8,7 @@ use crate::calibration::Calibration;
 use crate::changes::{Alarm, AlarmChange, SensorAlarm, SensorChange};
 use crate::decision::Decisions;
 use crate::delivered::Estimate;
+use crate::drift::Gate;
 use crate::health::Health;
 use crate::isolation::Isolation;
 use crate::local_change::Verdict;
@@ -241,18 +242,28 @@ impl Pipeline {
         }
     }
 
-    /// Whether any actuator decision (reported or not) or sensor alarm is on: what freezes the
-    /// drift tracking.
-    pub fn any_on(&self) -> bool {
-        (0..self.finished.len()).any(|i| self.decisions.on(i))
-            || self
-                .banks
-                .as_ref()
-                .is_some_and(|b| b.isolation.sensor_alarm_on())
+    /// What the alarms under way allow the drift tracking: frozen while an actuator decision
+    /// that is not part of a `change` (held, reported) or a sensor alarm is on; only moves
+    /// its data pins down while every decision on is absorbed into a `change`; free
+    /// otherwise. A `change` must not stop the tracking outright: one opened by a scale the
+    /// first search got slightly wrong (a sensor fault inside it) would then never end.
+    pub fn gate(&self) -> Gate {
+        let sensors = self
+            .banks
+            .as_ref()
+            .is_some_and(|b| b.isolation.sensor_alarm_on())
             || self
                 .health
                 .as_ref()
-                .is_some_and(|h| h.on().iter().any(|&x| x))
+                .is_some_and(|h| h.on().iter().any(|&x| x));
+        let mut on = (0..self.finished.len()).filter(|&i| self.decisions.on(i));
+        if sensors || on.clone().any(|i| !self.verdict.absorbed(i)) {
+            Gate::Frozen
+        } else if on.next().is_some() {
+            Gate::Change
+        } else {
+            Gate::Open
+        }
     }
 
     /// The alarm changes kept at the last row.
