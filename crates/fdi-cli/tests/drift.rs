@@ -821,8 +821,11 @@ fn a_designed_detector_follows_drifts_and_sizes_both_faults() {
 /// explain a fifth of its residual to release an alarm from the change
 /// (`monitoring::local_change::LOSS_EXPLAINED`), member 44 had three more shaker-1 alarms of
 /// 0.2-2 s (delivered 1.19-2.16, `other`) and member 20 two more of shaker 2 (0.87-0.88).
-/// (Not checked, because they are still wrong: with member 44 shaker 1's loss is sized 0.574
-/// and kind `other`; with member 20 shaker 2's alarm starts 2.1 s early.)
+/// With member 20 both alarms are right to the tolerances: before an absorbed alarm's
+/// restart located its onset with neither regression coefficient known
+/// (`monitoring::delivered`'s split), shaker 2's started at 27.91 s and was sized 0.134.
+/// (Not checked, because it is still wrong: with member 44 shaker 1's loss is sized 0.554
+/// and kind `other`.)
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn damage_the_signatures_do_not_explain_raises_no_other_actuator_alarm() {
@@ -847,6 +850,9 @@ fn damage_the_signatures_do_not_explain_raises_no_other_actuator_alarm() {
         {
             assert_eq!(a, name, "{what}: {found:?}");
             assert!(*start < to && *end > from, "{what}: {found:?}");
+        }
+        if member == "20:0.7" {
+            both_faults(&ev, &what, [0.5, 1.0, 0.05]);
         }
     }
 }

@@ -332,6 +332,43 @@ impl History {
         at
     }
 
+    /// Of the last `len` samples, how many (counted back from the newest) a change of the
+    /// residual's regression on the signature puts after the onset, with neither side's
+    /// coefficient known: the `n` maximising the likelihood ratio of two coefficients against
+    /// one, `(b_new - b_old)^2 ss_new ss_old / (ss_new + ss_old)` (`b = sum e s / sum s^2`
+    /// and `ss = sum s^2` of the newest `n` and of the `len - n` before them). Where a local
+    /// change sets the residual's part that follows the force, a baseline learnt earlier may
+    /// no longer be the one just before the loss ([`History::onset`] with it then runs back
+    /// to the history's oldest sample); `len` where no split has signature on both sides.
+    fn onset_split(&self, len: usize) -> usize {
+        let len = len.min(self.filled);
+        let (mut all_es, mut all_ss) = (0.0, 0.0);
+        for back in 0..len {
+            let v = self.at(back);
+            all_es += v[0];
+            all_ss += v[1];
+        }
+        let (mut es, mut ss, mut best, mut at) = (0.0, 0.0, -1.0, len);
+        // The older side at least 15% of the stretch: the ratio's maximum under no change
+        // sits at the ends (a few samples' coefficient is anything).
+        let newest = len - (len as f64 * 0.15).ceil() as usize;
+        for back in 0..newest.min(len.saturating_sub(1)) {
+            let v = self.at(back);
+            es += v[0];
+            ss += v[1];
+            let (old_es, old_ss) = (all_es - es, all_ss - ss);
+            if ss > 0.0 && old_ss > 0.0 {
+                let gap = es / ss - old_es / old_ss;
+                let lr = gap * gap * ss * old_ss / (ss + old_ss);
+                if lr > best {
+                    best = lr;
+                    at = back + 1;
+                }
+            }
+        }
+        at
+    }
+
     /// Of the last `len` samples (oldest at the change's start), how many the change covers,
     /// counted from the oldest: the `n` maximising `(sum (e s - bias s^2))^2 / sum s^2` over
     /// the oldest `n`.
@@ -761,11 +798,11 @@ impl FractionTest {
     }
 
     /// Of actuator `i`'s newest `len` samples (at most the history), how many the change
-    /// point puts after a loss's onset (at least 1).
+    /// point puts after a loss's onset (at least 1): the split of two regression
+    /// coefficients, neither known ([`History::onset_split`]).
     pub(crate) fn onset(&self, i: usize, len: usize) -> usize {
         let h = &self.hist[i];
-        h.onset(len.min(h.cap()), self.baseline(i).unwrap_or(0.0))
-            .max(1)
+        h.onset_split(len.min(h.cap())).max(1)
     }
 
     /// Actuator `i`'s bias `beta` (the model error that follows the applied force): the
@@ -926,14 +963,35 @@ mod tests {
                 );
             }
             if k == 230 {
-                // 31 samples into the change: the onset search over the last 40 finds it.
+                // 31 samples into the change: the onset search over the last 40 finds it,
+                // and so does the split with neither coefficient known.
                 assert_eq!(h.onset(40, 0.0), 31);
+                assert_eq!(h.onset_split(40), 31);
             }
             if k == 275 {
                 // The history's oldest 40 samples run from k = 236; the change covers 24.
                 assert_eq!(h.extent(40, 0.0), 24);
             }
         }
+    }
+
+    /// A loss on top of a residual that already follows the force (a local change's part,
+    /// 0.3 of the signature) where the baseline known is another (0): the search with that
+    /// baseline runs back to the history's oldest sample, the split with neither coefficient
+    /// known finds the onset.
+    #[test]
+    fn the_split_finds_an_onset_a_stale_baseline_misses() {
+        let mut h = History::new(&[10], 120);
+        let mut x = 0.3f64;
+        for k in 0..231 {
+            x = (3.7 * x * (1.0 - x)).clamp(1e-6, 1.0 - 1e-6);
+            let s = x - 0.5;
+            let g = if k >= 200 { 0.8 } else { 0.3 };
+            h.push(g * s + 0.01 * (x * 7.0).sin(), s);
+        }
+        assert_eq!(h.onset(120, 0.0), 120);
+        let at = h.onset_split(120);
+        assert!((30..=32).contains(&at), "{at}");
     }
 
     #[test]
