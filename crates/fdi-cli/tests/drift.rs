@@ -857,6 +857,33 @@ fn damage_the_signatures_do_not_explain_raises_no_other_actuator_alarm() {
     }
 }
 
+/// The tip batten (member 44) at 70% seen by design's four-sensor detector: no scale of the
+/// family brings the residual energy under the first search's bar, and it falls all the way
+/// to the range's end. The search keeps the lowest point nearest the model, a `change` is
+/// on, and both faults are one alarm each to the tolerances. Before the search ran
+/// its doubling walk to the end (1.046), both shakers were alarmed from 0.1 s to the end
+/// (delivered 0.51 and 0.50) and no `change` came.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn damage_no_scale_explains_keeps_the_search_near_the_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    design_on_two_healthy_runs(d, "a1,a2,a3,a4");
+    let ev = monitored(
+        d,
+        1.0,
+        201,
+        &["u1:10-20:0.5", "u2:30-40:0"],
+        &["--damage", "44:0.7"],
+        "tip",
+    );
+    let what = "four sensors, member 44 at 70%";
+    assert!(structure_kinds(&ev).contains(&"change"), "{what}");
+    both_faults(&ev, what, [0.5, 1.0, 0.05]);
+    let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
+    assert!((s - 1.0).abs() < 0.01, "{what}: scale {s}");
+}
+
 /// Between the grid points of the tracker's detectors: design's detectors (end sensors, and
 /// a2, a4) on records of the truss drifted to scales on no grid (0.2% and 0.7% softer,
 /// halfway between the 0.001 grid's points below and above 1) see both faults, one alarm

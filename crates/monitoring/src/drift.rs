@@ -909,10 +909,24 @@ pub fn search(
         // Nowhere below the bar: no scale of the family explains the residuals (a local
         // change such as damage), and the lowest point is wherever the change's residual
         // happens to be least, often at the range's end (the truss with a tip batten,
-        // member 44, at 70%: 1.045 of 0.95..1.05, its bending modes unchanged). The walk's
-        // answer, nearest the model, stands.
+        // member 44, at 70%: 1.045 of 0.95..1.05, its bending modes unchanged). The lowest
+        // point nearest the model stands: the walk's, one grid point at a time (its doubling
+        // steps ran to the range's end on the same truss with four sensors, the energy
+        // falling all the way, 4.5e6 there against 1.9e7 at the first point and a bar of
+        // 2e5).
         if scan_above.is_some_and(|x| best.1 > x) {
             best = walked;
+            if walked.0 != 0 {
+                let mut at = (dir, eval(dir, &mut seen)?);
+                while at.0 != walked.0 {
+                    let v = eval(at.0 + dir, &mut seen)?;
+                    if v >= at.1 {
+                        break;
+                    }
+                    at = (at.0 + dir, v);
+                }
+                best = at;
+            }
         }
     }
     let j = best.0;
@@ -1272,6 +1286,17 @@ mod tests {
         let walked = search(10, step, Some(f64::INFINITY), high).unwrap();
         assert_eq!(search(10, step, Some(10.0), high).unwrap(), walked);
         assert!(search(10, step, None, high).unwrap() > 1.045);
+        // Every point above the bar and the energy falling to the range's end but for a dip
+        // at the first point (the truss with a tip batten at 70%, four sensors): the doubling
+        // walk runs to the end; the lowest point nearest the model stands, its parabola's
+        // vertex within a step of it.
+        let falling = |j: i64| {
+            let j = j as f64;
+            Ok(1e5 - 2e3 * j + if j == 1.0 { -3e3 } else { 0.0 })
+        };
+        assert!(search(10, step, None, falling).unwrap() > 1.045);
+        let near = search(10, step, Some(10.0), falling).unwrap();
+        assert!((near - (1.0 + step)).abs() <= step, "{near}");
     }
 
     fn cal(rms: f64) -> Calibration {
