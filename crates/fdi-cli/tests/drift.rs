@@ -706,7 +706,12 @@ fn both_faults_at(d: &Path, scale: f64, seed: u64, name: &str, what: &str) -> se
 /// `det.json` in `d`: `fdi design` at its defaults on two healthy truss runs (seeds 101 and
 /// 102, `h1.csv`, `h2.csv`) with sensors `outputs`.
 fn design_on_two_healthy_runs(d: &Path, outputs: &str) {
-    for (seed, out) in [("101", "h1.csv"), ("102", "h2.csv")] {
+    design_on_runs(d, outputs, ["101", "102"]);
+}
+
+/// [`design_on_two_healthy_runs`] on the runs of `seeds`.
+fn design_on_runs(d: &Path, outputs: &str, seeds: [&str; 2]) {
+    for (seed, out) in seeds.into_iter().zip(["h1.csv", "h2.csv"]) {
         fdi_ok(&["simulate", "truss", "--seed", seed, "--out", out], d);
     }
     fdi_ok(
@@ -882,6 +887,30 @@ fn damage_no_scale_explains_keeps_the_search_near_the_model() {
     both_faults(&ev, what, [0.5, 1.0, 0.05]);
     let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
     assert!((s - 1.0).abs() < 0.01, "{what}: scale {s}");
+}
+
+/// A loss that ends inside a `change` and a stretch the change lights just after it: the
+/// new alarm must not start inside the old one (design's four-sensor detector on seeds 301
+/// and 302, the truss with a bay-1 longeron, member 53, at 70%). Before an actuator's new
+/// alarm was kept after its last one, the fraction test's onset search found shaker 2's
+/// loss's tail and reported a second alarm, 39.64-40.01 s, inside its 30.01-40.01 s one.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn a_new_alarm_does_not_start_inside_the_last_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    design_on_runs(d, "a1,a2,a3,a4", ["301", "302"]);
+    let ev = monitored(
+        d,
+        1.0,
+        201,
+        &["u1:10-20:0.5", "u2:30-40:0"],
+        &["--damage", "53:0.7"],
+        "bay1",
+    );
+    let what = "four sensors, member 53 at 70%";
+    assert!(structure_kinds(&ev).contains(&"change"), "{what}");
+    both_faults(&ev, what, [0.5, 1.0, 0.05]);
 }
 
 /// Between the grid points of the tracker's detectors: design's detectors (end sensors, and

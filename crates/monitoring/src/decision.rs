@@ -233,6 +233,8 @@ pub(crate) struct Decisions {
     open: Vec<Option<Open>>,
     /// Per actuator, the products of its open alarm's samples and the first one's time.
     trails: Vec<(f64, Trail)>,
+    /// Per actuator, the end of its last alarm, s: a new one starts after it.
+    last_end: Vec<f64>,
     changes: Vec<AlarmChange>,
     /// Whether a structure alarm of kind `change` is open ([`Decisions::set_structural`]).
     structural: bool,
@@ -258,6 +260,7 @@ impl Decisions {
             echanges: Vec::with_capacity(2 * r),
             open: vec![None; r],
             trails: vec![(0.0, Trail::new()); r],
+            last_end: vec![f64::NEG_INFINITY; r],
             changes: Vec::with_capacity(2 * r),
             structural: false,
         }
@@ -406,6 +409,17 @@ impl Decisions {
                         (None, Some((tf, back))) => (tf, back),
                         (None, None) => unreachable!("one of them came on"),
                     };
+                    // Not back into the actuator's last alarm: the fraction test's onset
+                    // search may find that loss's tail (the truss with a bay-1 longeron,
+                    // member 53, at 70%, four sensors: shaker 2's alarm 30.01-40.01 s and a
+                    // second from 39.64 s, lit again at 41.6 s inside a `change`).
+                    let (start, back) = if start < self.last_end[i] {
+                        let back =
+                            (((t - self.last_end[i]) / dt).floor().max(0.0) as usize).min(back);
+                        (t - back as f64 * dt, back)
+                    } else {
+                        (start, back)
+                    };
                     self.open[i] = Some(Open {
                         acc: Acc::from_history(fraction, i, start, back + 1, self.horizon),
                         located: None,
@@ -441,7 +455,7 @@ impl Decisions {
                             open.located = located(&open.acc, fraction, i, tf, back, self.horizon);
                         }
                         open.fraction_on = true;
-                        open.acc.start = open.acc.start.min(tf);
+                        open.acc.start = open.acc.start.min(tf.max(self.last_end[i]));
                         open.at_fraction_end = None;
                     }
                     if let Some(end) = energy_off {
@@ -526,6 +540,7 @@ impl Decisions {
                         _ => ended(&open.acc, open.peak, fraction, i, end, after, self.horizon),
                     };
                     self.open[i] = None;
+                    self.last_end[i] = self.last_end[i].max(alarm.end.unwrap_or(t));
                     self.changes.push(AlarmChange::Off { actuator: i, alarm });
                 }
             }
@@ -556,6 +571,7 @@ impl Decisions {
         let end = (t - back as f64 * self.dt).max(open.acc.start);
         let alarm = ended(&open.acc, open.peak, fraction, i, end, back, self.horizon);
         self.restart(i, t, back);
+        self.last_end[i] = self.last_end[i].max(end);
         Some(alarm)
     }
 
