@@ -253,6 +253,11 @@ impl Verdict {
         }
     }
 
+    /// The start of the `change` under way.
+    pub(crate) fn open_start(&self) -> Option<f64> {
+        self.alarm.as_ref().map(|a| a.start)
+    }
+
     /// Whether actuator `i`'s alarm under way was absorbed into the structure alarm.
     pub(crate) fn absorbed(&self, i: usize) -> bool {
         self.absorbed[i]

@@ -1153,10 +1153,11 @@ impl Monitor {
         let mut load = None;
         if let Some(tr) = self.tracking.as_mut() {
             if tr.tracker.acquired() {
+                let searched_to = tr.tracker.series().first().map_or(t, |p| p.t);
                 let gate = self
                     .pipeline
                     .as_ref()
-                    .map_or(crate::drift::Gate::Open, Pipeline::gate);
+                    .map_or(crate::drift::Gate::Open, |p| p.gate(searched_to));
                 let updates = tr.tracker.series().len();
                 let new_scale = tr.tracker.push(t, &self.row_e, &tr.d, gate);
                 structure_change = tr.tracker.changed();

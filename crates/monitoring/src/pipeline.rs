@@ -242,12 +242,16 @@ impl Pipeline {
         }
     }
 
-    /// What the alarms under way allow the drift tracking: frozen while an actuator decision
-    /// that is not part of a `change` (held, reported) or a sensor alarm is on; only moves
-    /// its data pins down while every decision on is absorbed into a `change`; free
-    /// otherwise. A `change` must not stop the tracking outright: one opened by a scale the
-    /// first search got slightly wrong (a sensor fault inside it) would then never end.
-    pub fn gate(&self) -> Gate {
+    /// What the alarms under way allow the drift tracking, the first search having ended at
+    /// `searched_to`: frozen while an actuator decision that is not part of a `change` (held,
+    /// reported) or a sensor alarm is on; while every decision on is absorbed into a `change`
+    /// open since the first search, only moves its data pins down; frozen under a later
+    /// `change` too; free otherwise. A `change` the first search's rows opened may be that
+    /// search's slightly wrong scale (a sensor fault inside it), which frozen would never
+    /// end; one that opens later came with a scale the tracker had followed, and is the
+    /// structure's or a sensor's no bank names (a2 at 30% over 5-15 s without banks moved
+    /// the scale 6e-4 at 16.6 s, and the residuals it left lit kept the `change` on).
+    pub fn gate(&self, searched_to: f64) -> Gate {
         let sensors = self
             .banks
             .as_ref()
@@ -260,7 +264,10 @@ impl Pipeline {
         if sensors || on.clone().any(|i| !self.verdict.absorbed(i)) {
             Gate::Frozen
         } else if on.next().is_some() {
-            Gate::Change
+            match self.verdict.open_start() {
+                Some(start) if start <= searched_to => Gate::Change,
+                _ => Gate::Frozen,
+            }
         } else {
             Gate::Open
         }
