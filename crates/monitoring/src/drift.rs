@@ -55,7 +55,7 @@ pub enum Gate {
     /// No alarm on: the scale follows its estimate.
     Open,
     /// Only actuator alarms absorbed into a structure alarm of kind `change` that the first
-    /// search's rows opened (see [`crate::pipeline::Pipeline::gate`]): the scale
+    /// search's rows opened (see `Pipeline::gate`): the scale
     /// moves only where the step explains [`CHANGE_EXPLAINED`] of the residual energy and
     /// leaves at most [`CHANGE_LEFT`] times the healthy energy.
     Change,
