@@ -19,8 +19,8 @@
 //! estimates, batch means), by at most [`DriftOptions::rate`] per second, and never while an
 //! actuator or sensor alarm is on: a fault's residual follows its signature, and a slowly
 //! failing actuator must be explained by it, not absorbed as drift. While the only alarms on
-//! are absorbed into a `change`, it moves only where the scale explains the residual
-//! ([`Gate::Change`]). The first [`DriftOptions::acquire`] seconds find the scale by a search
+//! are absorbed into a `change` the first search's rows opened, it moves only where the
+//! scale explains the residual ([`Gate::Change`]). The first [`DriftOptions::acquire`] seconds find the scale by a search
 //! over the grid (the structure may differ by several percent from the identified one on the
 //! day), at least [`crate::monitor::FIRST_SEARCH_MIN_ROWS`] rows; their alarms are decided
 //! once it ends, at the scale it found.
@@ -34,10 +34,10 @@ use std::sync::{Arc, Mutex};
 
 /// The share of the window's residual energy a scale step must explain for the tracker to
 /// move while only a `change` is on ([`Gate::Change`]). On the truss (a1, a4, design's
-/// detector) with a tip batten (member 44) at 70% the step explained 0.25-0.29 (the scale
-/// the first search found, 1.00425, then left for 1.00325 and the false shaker-1 alarm
-/// longer by 1.5 s); a scale 7e-4 off after a sensor fault inside the first search (four
-/// sensors, a2 at 30% over 1-3 s, the truss at 0.99) 0.63-0.70.
+/// detector) with a tip batten (member 44) at 70% the step explained 0.25-0.29 (let move,
+/// the tracker left the first search's 1.00425 for 1.00325, and shaker 1's alarm, its real
+/// loss, ran 1.5 s longer); a scale 7e-4 off after a sensor fault inside the first search
+/// (four sensors, a2 at 30% over 1-3 s, the truss at 0.99) 0.63-0.75.
 pub const CHANGE_EXPLAINED: f64 = 0.5;
 
 /// How much energy a scale step may leave, in healthy energies per row and residual, for the
