@@ -299,6 +299,18 @@ pub enum GridError {
 /// How many scales off the grid [`Grid::exact`] keeps the detectors of.
 pub const EXACT_KEPT: usize = 8;
 
+/// Sensor banks synthesized within this fraction of a grid step of a scale serve there:
+/// [`Grid::exact`] synthesizes the full detectors at the scale itself and takes the banks of
+/// the nearest kept point whose banks were synthesized that close. A tracked record rests at
+/// scales a few `1e-5` apart (design's four-sensor truss detector, 1% softer: the first
+/// search's 0.990008, then rests at 0.989980 and 0.989992), and the banks (one system per
+/// bank and actuator, `q - 1` sensors: the largest of a synthesis) were most of a tracked
+/// run's cost: three bank syntheses of 180 ms each on a 60 s record of an identified
+/// 292-state model. A tenth of the 0.001 step is a twentieth of the 0.2% drift that raised
+/// false alarms before tracking; the interpolation the banks use between rests is further
+/// from exact.
+pub const BANKS_NEAR: f64 = 0.1;
+
 /// The detectors at one grid scale: the full ones and each bank's.
 #[derive(Debug, Clone)]
 pub struct GridPoint {
@@ -306,6 +318,9 @@ pub struct GridPoint {
     pub full: Equations,
     /// One per sensor bank, in bank order.
     pub banks: Vec<Equations>,
+    /// The scale the banks were synthesized at: the point's own, or that of a point within
+    /// [`BANKS_NEAR`] of a grid step whose banks [`Grid::exact`] took.
+    pub banks_at: f64,
 }
 
 /// The detectors on the grid of scales, synthesized on demand and kept.
@@ -393,8 +408,9 @@ impl Grid {
     /// The detectors at scale `s` exactly (with the banks' when `banks`): what the monitor
     /// runs once the scale rests and the first search's last steps fit, and the sensor-noise
     /// reach at the healthy records' median scale ([`output_norms`]); a grid point's own at a
-    /// grid point's scale. The latest [`EXACT_KEPT`] scales off the grid are kept (a stream that drifts for days visits a new scale at
-    /// every rest).
+    /// grid point's scale. The banks are those of a kept point synthesized within
+    /// [`BANKS_NEAR`] of a grid step, where there is one. The latest [`EXACT_KEPT`] scales off
+    /// the grid are kept (a stream that drifts for days visits a new scale at every rest).
     pub fn exact(&self, s: f64, banks: bool) -> Result<Arc<GridPoint>, GridError> {
         // On a grid point: that point's.
         let j = ((s - 1.0) / self.step).round() as i64;
@@ -412,7 +428,16 @@ impl Grid {
                 return Ok(p.clone());
             }
         }
-        let point = Arc::new(self.synthesize(s, cached.as_deref(), banks)?);
+        let near = if banks { self.banks_near(s) } else { None };
+        let point = Arc::new(match near {
+            Some(near) => {
+                let mut p = self.synthesize(s, cached.as_deref(), false)?;
+                p.banks = near.banks.clone();
+                p.banks_at = near.banks_at;
+                p
+            }
+            None => self.synthesize(s, cached.as_deref(), banks)?,
+        });
         if let Ok(mut c) = self.exact.lock() {
             c.retain(|(k, _)| *k != key);
             if c.len() >= EXACT_KEPT {
@@ -421,6 +446,33 @@ impl Grid {
             c.push_back((key, point.clone()));
         }
         Ok(point)
+    }
+
+    /// The kept point whose banks were synthesized nearest `s`, within [`BANKS_NEAR`] of a
+    /// grid step: the grid points around `s` and the scales [`Grid::exact`] keeps.
+    fn banks_near(&self, s: f64) -> Option<Arc<GridPoint>> {
+        if self.banks.is_empty() {
+            return None;
+        }
+        let j = ((s - 1.0) / self.step).floor() as i64;
+        let mut points: Vec<Arc<GridPoint>> = self
+            .cache
+            .lock()
+            .map(|c| {
+                [j, j + 1]
+                    .iter()
+                    .filter_map(|j| c.get(j).cloned())
+                    .collect()
+            })
+            .unwrap_or_default();
+        if let Ok(c) = self.exact.lock() {
+            points.extend(c.iter().map(|(_, p)| p.clone()));
+        }
+        let tol = BANKS_NEAR * self.step;
+        points
+            .into_iter()
+            .filter(|p| p.banks.len() == self.banks.len() && (p.banks_at - s).abs() <= tol)
+            .min_by(|a, b| (a.banks_at - s).abs().total_cmp(&(b.banks_at - s).abs()))
     }
 
     /// The scales off the grid whose detectors [`Grid::exact`] keeps, oldest first.
@@ -470,6 +522,7 @@ impl Grid {
         Ok(GridPoint {
             full,
             banks: bank_eqs,
+            banks_at: scale,
         })
     }
 }
