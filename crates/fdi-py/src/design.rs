@@ -341,13 +341,7 @@ pub fn design(
         identified_on: d.split.identified_on(),
         scored_on: d.split.scored_on(),
         model: Py::new(py, Model::of(d.identified.model_file()))?,
-        detector: Py::new(
-            py,
-            Detector {
-                det: d.detector,
-                contrast: None,
-            },
-        )?,
+        detector: Py::new(py, Detector::of(d.detector))?,
     })
 }
 

@@ -5,7 +5,7 @@
 use crate::arrays::{self, error, fail};
 use crate::model::Model;
 use monitoring::alarm::{AlarmChange, CalibrationParams};
-use monitoring::drift::DriftOptions;
+use monitoring::drift::{DriftOptions, GridCache};
 use monitoring::isolation::SensorChange;
 use monitoring::monitor::{Events, Monitor, Monitored as Run, Structure, Time};
 use numpy::ndarray::Array2;
@@ -13,6 +13,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::path::PathBuf;
+use std::sync::Arc;
 use usecases::detector::{DetectorOptions, Healthy, OperatingPointFrom};
 
 /// The detection-equation variant from its name.
@@ -91,10 +92,7 @@ pub fn synthesize(
         .detach(|| usecases::detector::synthesize(m, &opts))
         .map_err(crate::words::build_error)?;
     crate::words::warnings(py, &built.warnings)?;
-    Ok(Detector {
-        det: built.detector,
-        contrast: None,
-    })
+    Ok(Detector::of(built.detector))
 }
 
 /// The detection equations of every actuator, with (once calibrated) their alarm
@@ -104,9 +102,21 @@ pub struct Detector {
     pub det: monitoring::Detector,
     /// The contrast measured by the last calibration.
     pub contrast: Option<Vec<f64>>,
+    /// The drift tracking's syntheses, kept across the records this detector monitors (the
+    /// numbers are each record's alone: `monitoring::drift::GridCache`).
+    grids: Arc<GridCache>,
 }
 
 impl Detector {
+    /// The detector `det`, not calibrated by this session.
+    pub fn of(det: monitoring::Detector) -> Self {
+        Self {
+            det,
+            contrast: None,
+            grids: Arc::new(GridCache::new()),
+        }
+    }
+
     /// Reads records shaped for the detector, every value finite.
     fn records(
         &self,
@@ -146,7 +156,7 @@ impl Detector {
             u.iter()
                 .zip(&y)
                 .map(|(u, y)| {
-                    monitoring::monitor::monitor_with(
+                    monitoring::monitor::monitor_with_cached(
                         det,
                         Time::Uniform {
                             t0,
@@ -155,6 +165,7 @@ impl Detector {
                         y,
                         u,
                         drift,
+                        &self.grids,
                     )
                 })
                 .collect::<Result<Vec<_>, _>>()
@@ -321,11 +332,10 @@ impl Detector {
     /// Detector
     #[staticmethod]
     fn from_json(text: &str) -> PyResult<Detector> {
-        Ok(Detector {
-            det: monitoring::Detector::from_json(text, std::path::Path::new("<json text>"))
+        Ok(Detector::of(
+            monitoring::Detector::from_json(text, std::path::Path::new("<json text>"))
                 .map_err(fail)?,
-            contrast: None,
-        })
+        ))
     }
 
     /// Pickling (multiprocessing, joblib, dask, `copy.deepcopy`) through the detector file's
@@ -518,7 +528,14 @@ impl Detector {
         let (u, y) = recs.io();
         let out = py
             .detach(|| {
-                monitoring::monitor::monitor_with(det, Time::Stamps(&stamps), &y[0], &u[0], drift)
+                monitoring::monitor::monitor_with_cached(
+                    det,
+                    Time::Stamps(&stamps),
+                    &y[0],
+                    &u[0],
+                    drift,
+                    &self.grids,
+                )
             })
             .map_err(monitor_fail)?;
         Monitored::new(py, &view, out)
@@ -549,7 +566,9 @@ impl Detector {
         let view = self.view(drift);
         let mut monitor = Monitor::new(&view).map_err(fail)?.with_dropouts();
         if let Some(opts) = drift {
-            monitor = monitor.with_drift(&view, opts).map_err(monitor_fail)?;
+            monitor = monitor
+                .with_drift_cached(&view, opts, &self.grids)
+                .map_err(monitor_fail)?;
         }
         Ok(Stream {
             monitor,
@@ -584,10 +603,9 @@ impl Detector {
     /// Detector
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<Detector> {
-        Ok(Detector {
-            det: monitoring::Detector::read(&path).map_err(fail)?,
-            contrast: None,
-        })
+        Ok(Detector::of(
+            monitoring::Detector::read(&path).map_err(fail)?,
+        ))
     }
 
     fn __repr__(&self) -> String {

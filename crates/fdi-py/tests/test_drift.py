@@ -55,6 +55,32 @@ def test_the_scale_is_tracked_and_a_drift_is_a_structure_alarm(detector):
     assert stream.structure["frequency_scale"] == s["frequency_scale"]
 
 
+def test_a_detector_keeps_its_syntheses_and_each_record_its_numbers(detector):
+    """A Detector keeps the drift tracking's syntheses across the records it monitors (an
+    archive pays those of the scales its records share once); each record's numbers are
+    still those of monitoring it alone, with a detector fresh from the same file, in
+    either order."""
+    recs = [
+        fdi.simulate("truss", seconds=12, seed=seed, frequency_scale=f, faults=["u1:6-9:0.5"])
+        for seed, f in [(31, 0.99), (32, 0.9901)]
+    ]
+    io = [(r["inputs"], r["outputs"][:, SENSORS]) for r in recs]
+    text = detector.to_json()
+    alone = [fdi.Detector.from_json(text).monitor(u, y) for u, y in io]
+    for order in ([0, 1], [1, 0]):
+        shared = fdi.Detector.from_json(text)
+        for k in order:
+            out = shared.monitor(*io[k])
+            assert np.array_equal(out.residuals, alone[k].residuals), (order, k)
+            assert out.alarms == alone[k].alarms, (order, k)
+            assert out.structure["frequency_scale"] == alone[k].structure["frequency_scale"]
+    # The stream shares them too, with the batch's numbers.
+    stream = shared.stream()
+    u, y = io[0]
+    rows = [step["residuals"] for k in range(len(u)) if (step := stream.push(u[k], y[k])) is not None]
+    assert np.array_equal(np.array(rows), alone[0].residuals)
+
+
 def test_a_fault_inside_the_first_search_is_decided_when_it_ends(detector):
     """Shaker 1 at half force over 1-3 s of the first search's 4 s: its rows are decided once
     the search ends, at the scale it found; the stream reports the alarm then, with the

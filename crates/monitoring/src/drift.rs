@@ -27,9 +27,10 @@
 use crate::calibration::Calibration;
 use imatrix::{Equations, SynthesisParams};
 use lti::drift::{DriftError, ModalForm, OutputKind};
-use lti::Mat;
+use lti::{Mat, StateSpace};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, VecDeque};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// The share of the window's residual energy a scale step must explain for the tracker to
@@ -299,17 +300,21 @@ pub enum GridError {
 /// How many scales off the grid [`Grid::exact`] keeps the detectors of.
 pub const EXACT_KEPT: usize = 8;
 
-/// Sensor banks synthesized within this fraction of a grid step of a scale serve there:
-/// [`Grid::exact`] synthesizes the full detectors at the scale itself and takes the banks of
-/// the nearest kept point whose banks were synthesized that close. A tracked record rests at
-/// scales a few `1e-5` apart (design's four-sensor truss detector, 1% softer: the first
-/// search's 0.990008, then rests at 0.989980 and 0.989992), and the banks (one system per
-/// bank and actuator, `q - 1` sensors: the largest of a synthesis) were most of a tracked
-/// run's cost: three bank syntheses of 180 ms each on a 60 s record of an identified
-/// 292-state model. A tenth of the 0.001 step is a twentieth of the 0.2% drift that raised
-/// false alarms before tracking; the interpolation the banks use between rests is further
-/// from exact.
-pub const BANKS_NEAR: f64 = 0.1;
+/// The sensor banks at a scale the monitor loads exactly (a rest, the first search's end) are
+/// those of the nearest point of a grid this fraction of [`DriftOptions::step`] apart
+/// ([`Grid::banks_near`]), the full detectors synthesized at the scale itself. A tracked
+/// record rests at scales a few `1e-5` apart (design's four-sensor truss detector, 1%
+/// softer: the first search's 0.990008, then rests at 0.989980 and 0.989992), and the banks
+/// (one system per bank and actuator, `q - 1` sensors: the largest of a synthesis) were
+/// most of a tracked run's cost: three bank syntheses of 180 ms each on a 60 s record of an
+/// identified 292-state model. On the finer grid they are synthesized once there, and a
+/// record near another's scale finds them kept ([`GridCache`]); what a scale's banks are
+/// depends on the scale alone. Half of a tenth of the 0.001 step is a fortieth of the 0.2%
+/// drift that raised false alarms before tracking.
+pub const BANKS_STEP: f64 = 0.1;
+
+/// How many points of the banks' finer grid [`Grid::banks_near`] keeps.
+pub const BANKS_KEPT: usize = 8;
 
 /// The detectors at one grid scale: the full ones and each bank's.
 #[derive(Debug, Clone)]
@@ -318,9 +323,6 @@ pub struct GridPoint {
     pub full: Equations,
     /// One per sensor bank, in bank order.
     pub banks: Vec<Equations>,
-    /// The scale the banks were synthesized at: the point's own, or that of a point within
-    /// [`BANKS_NEAR`] of a grid step whose banks [`Grid::exact`] took.
-    pub banks_at: f64,
 }
 
 /// The detectors on the grid of scales, synthesized on demand and kept.
@@ -336,6 +338,11 @@ pub struct Grid {
     /// The detectors synthesized at scales off the grid ([`Grid::exact`]), by the scale's
     /// bits, the latest [`EXACT_KEPT`].
     exact: Mutex<VecDeque<(u64, Arc<GridPoint>)>>,
+    /// The banks on their finer grid ([`Grid::banks_near`]), by index, the latest
+    /// [`BANKS_KEPT`].
+    fine_banks: Mutex<VecDeque<(i64, Arc<Vec<Equations>>)>>,
+    /// How many sets of equations it synthesized (the full detectors, each bank).
+    syntheses: AtomicUsize,
 }
 
 impl Clone for Grid {
@@ -347,6 +354,13 @@ impl Clone for Grid {
             banks: self.banks.clone(),
             cache: Mutex::new(self.cache.lock().map(|c| c.clone()).unwrap_or_default()),
             exact: Mutex::new(self.exact.lock().map(|c| c.clone()).unwrap_or_default()),
+            fine_banks: Mutex::new(
+                self.fine_banks
+                    .lock()
+                    .map(|c| c.clone())
+                    .unwrap_or_default(),
+            ),
+            syntheses: AtomicUsize::new(self.syntheses()),
         }
     }
 }
@@ -375,12 +389,20 @@ impl Grid {
             banks: banks.iter().map(|(s, eq)| (eq.horizon, *s)).collect(),
             cache: Mutex::new(BTreeMap::new()),
             exact: Mutex::new(VecDeque::new()),
+            fine_banks: Mutex::new(VecDeque::new()),
+            syntheses: AtomicUsize::new(0),
         })
     }
 
     /// Grid step.
     pub fn step(&self) -> f64 {
         self.step
+    }
+
+    /// How many sets of equations it has synthesized: the full detectors and each bank count
+    /// one each.
+    pub fn syntheses(&self) -> usize {
+        self.syntheses.load(Ordering::Relaxed)
     }
 
     /// The scale of grid index `j`.
@@ -408,9 +430,9 @@ impl Grid {
     /// The detectors at scale `s` exactly (with the banks' when `banks`): what the monitor
     /// runs once the scale rests and the first search's last steps fit, and the sensor-noise
     /// reach at the healthy records' median scale ([`output_norms`]); a grid point's own at a
-    /// grid point's scale. The banks are those of a kept point synthesized within
-    /// [`BANKS_NEAR`] of a grid step, where there is one. The latest [`EXACT_KEPT`] scales off
-    /// the grid are kept (a stream that drifts for days visits a new scale at every rest).
+    /// grid point's scale. The latest [`EXACT_KEPT`] scales off the grid are kept (a stream
+    /// that drifts for days visits a new scale at every rest). What it returns depends on the
+    /// scale alone, never on what was synthesized before: a grid can serve many records.
     pub fn exact(&self, s: f64, banks: bool) -> Result<Arc<GridPoint>, GridError> {
         // On a grid point: that point's.
         let j = ((s - 1.0) / self.step).round() as i64;
@@ -428,16 +450,7 @@ impl Grid {
                 return Ok(p.clone());
             }
         }
-        let near = if banks { self.banks_near(s) } else { None };
-        let point = Arc::new(match near {
-            Some(near) => {
-                let mut p = self.synthesize(s, cached.as_deref(), false)?;
-                p.banks = near.banks.clone();
-                p.banks_at = near.banks_at;
-                p
-            }
-            None => self.synthesize(s, cached.as_deref(), banks)?,
-        });
+        let point = Arc::new(self.synthesize(s, cached.as_deref(), banks)?);
         if let Ok(mut c) = self.exact.lock() {
             c.retain(|(k, _)| *k != key);
             if c.len() >= EXACT_KEPT {
@@ -448,31 +461,32 @@ impl Grid {
         Ok(point)
     }
 
-    /// The kept point whose banks were synthesized nearest `s`, within [`BANKS_NEAR`] of a
-    /// grid step: the grid points around `s` and the scales [`Grid::exact`] keeps.
-    fn banks_near(&self, s: f64) -> Option<Arc<GridPoint>> {
+    /// The sensor banks at scale `s`: those of the nearest point of their finer grid, a
+    /// [`BANKS_STEP`] of the grid step apart, with that point's scale; synthesized the first
+    /// time (the latest [`BANKS_KEPT`] kept). Empty without banks.
+    pub fn banks_near(&self, s: f64) -> Result<(f64, Arc<Vec<Equations>>), GridError> {
+        let h = BANKS_STEP * self.step;
+        let k = ((s - 1.0) / h).round() as i64;
+        let at = 1.0 + k as f64 * h;
         if self.banks.is_empty() {
-            return None;
+            return Ok((at, Arc::new(Vec::new())));
         }
-        let j = ((s - 1.0) / self.step).floor() as i64;
-        let mut points: Vec<Arc<GridPoint>> = self
-            .cache
+        let kept = self
+            .fine_banks
             .lock()
-            .map(|c| {
-                [j, j + 1]
-                    .iter()
-                    .filter_map(|j| c.get(j).cloned())
-                    .collect()
-            })
-            .unwrap_or_default();
-        if let Ok(c) = self.exact.lock() {
-            points.extend(c.iter().map(|(_, p)| p.clone()));
+            .ok()
+            .and_then(|c| c.iter().find(|(j, _)| *j == k).map(|(_, b)| b.clone()));
+        if let Some(b) = kept {
+            return Ok((at, b));
         }
-        let tol = BANKS_NEAR * self.step;
-        points
-            .into_iter()
-            .filter(|p| p.banks.len() == self.banks.len() && (p.banks_at - s).abs() <= tol)
-            .min_by(|a, b| (a.banks_at - s).abs().total_cmp(&(b.banks_at - s).abs()))
+        let banks = Arc::new(self.synthesize_banks(at)?);
+        if let Ok(mut c) = self.fine_banks.lock() {
+            if c.len() >= BANKS_KEPT {
+                c.pop_front();
+            }
+            c.push_back((k, banks.clone()));
+        }
+        Ok((at, banks))
     }
 
     /// The scales off the grid whose detectors [`Grid::exact`] keeps, oldest first.
@@ -506,24 +520,128 @@ impl Grid {
             Some(p) => p.full.clone(),
             None => imatrix::synthesize(&model, &params(full_horizon)).map_err(|e| fail(&e))?,
         };
+        self.syntheses.fetch_add(
+            usize::from(cached.is_none()) + if banks { self.banks.len() } else { 0 },
+            Ordering::Relaxed,
+        );
         let bank_eqs = if banks {
-            use rayon::prelude::*;
-            self.banks
-                .par_iter()
-                .map(|&(horizon, s)| {
-                    let reduced =
-                        imatrix::banks::without_sensor(&model, s).map_err(|e| fail(&e))?;
-                    imatrix::synthesize(&reduced, &params(horizon)).map_err(|e| fail(&e))
-                })
-                .collect::<Result<Vec<_>, _>>()?
+            self.banks_of(&model, scale)?
         } else {
             Vec::new()
         };
         Ok(GridPoint {
             full,
             banks: bank_eqs,
-            banks_at: scale,
         })
+    }
+
+    /// The banks at `scale` alone.
+    fn synthesize_banks(&self, scale: f64) -> Result<Vec<Equations>, GridError> {
+        let model = self.form.scaled(scale)?;
+        self.syntheses
+            .fetch_add(self.banks.len(), Ordering::Relaxed);
+        self.banks_of(&model, scale)
+    }
+
+    /// The banks of `model`, the drift model at `scale`.
+    fn banks_of(&self, model: &StateSpace, scale: f64) -> Result<Vec<Equations>, GridError> {
+        use rayon::prelude::*;
+        let (_, variant, rel_tol) = self.full;
+        self.banks
+            .par_iter()
+            .map(|&(horizon, s)| {
+                let fail = |e: &dyn std::fmt::Display| GridError::Synthesis {
+                    scale,
+                    message: e.to_string(),
+                };
+                let reduced = imatrix::banks::without_sensor(model, s).map_err(|e| fail(&e))?;
+                let params = SynthesisParams {
+                    horizon: Some(horizon),
+                    variant: Some(variant),
+                    rel_tol,
+                    ..SynthesisParams::default()
+                };
+                imatrix::synthesize(&reduced, &params).map_err(|e| fail(&e))
+            })
+            .collect()
+    }
+}
+
+impl Grid {
+    /// Whether this is the grid [`Grid::new`] makes of these arguments: the same modal form,
+    /// full detectors' horizon, variant and cut-off, banks and step (the coefficients of the
+    /// equations given are not used: every point is synthesized from the modal form).
+    pub fn matches(
+        &self,
+        full: &Equations,
+        model: &DriftModel,
+        banks: &[(usize, &Equations)],
+        step: f64,
+    ) -> bool {
+        self.step == step
+            && self.full == (full.horizon, full.variant, full.rel_tol)
+            && self.banks.len() == banks.len()
+            && self
+                .banks
+                .iter()
+                .zip(banks)
+                .all(|(&(h, s), (bs, eq))| h == eq.horizon && s == *bs)
+            && model.form(full).is_ok_and(|f| f == self.form)
+    }
+}
+
+/// One detector's drift grid, kept across the records it monitors
+/// ([`crate::monitor::Monitor::with_drift_cached`]): the grid points and exact scales one
+/// record synthesized serve the next, so that an archive of records monitored with one
+/// detector pays the syntheses of the scales they share once (an identified 292-state
+/// model's detectors cost 35 ms each, its four banks 180 ms). A record's results never
+/// depend on what the cache holds: [`Grid::point`] and [`Grid::exact`] depend on the scale
+/// alone, and the banks a rest borrows ([`banks_near`]) are those the record's own monitor
+/// loaded. A detector other than the one the grid was made for gets a new grid
+/// ([`Grid::matches`]).
+#[derive(Debug, Default)]
+pub struct GridCache {
+    grid: Mutex<Option<Arc<Grid>>>,
+}
+
+impl Clone for GridCache {
+    /// A copy of the grid kept and everything it holds, apart from this one from then on.
+    fn clone(&self) -> Self {
+        Self {
+            grid: Mutex::new(self.kept().map(|g| Arc::new((*g).clone()))),
+        }
+    }
+}
+
+impl GridCache {
+    /// An empty cache.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The grid of these arguments ([`Grid::new`]): the one kept if it [`Grid::matches`]
+    /// them, else a new one, kept in its place.
+    pub fn grid(
+        &self,
+        full: &Equations,
+        model: &DriftModel,
+        banks: &[(usize, &Equations)],
+        step: f64,
+    ) -> Result<Arc<Grid>, String> {
+        let mut kept = self.grid.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(g) = kept.as_ref() {
+            if g.matches(full, model, banks, step) {
+                return Ok(g.clone());
+            }
+        }
+        let g = Arc::new(Grid::new(full, model, banks, step)?);
+        *kept = Some(g.clone());
+        Ok(g)
+    }
+
+    /// The grid kept, if any.
+    pub fn kept(&self) -> Option<Arc<Grid>> {
+        self.grid.lock().unwrap_or_else(|e| e.into_inner()).clone()
     }
 }
 

@@ -42,7 +42,9 @@
 use crate::calibration::Calibration;
 use crate::changes::{Alarm, AlarmChange, SensorAlarm, SensorChange};
 use crate::delivered::Estimate;
-use crate::drift::{self, DriftOptions, Grid, GridError, ScalePoint, StructureAlarm, Tracker};
+use crate::drift::{
+    self, DriftOptions, Grid, GridCache, GridError, ScalePoint, StructureAlarm, Tracker,
+};
 use crate::offsets::{OffsetCheck, Offsets};
 use crate::pipeline::{bank_calibrations, Pipeline};
 use crate::Detector;
@@ -276,6 +278,7 @@ struct Tracking {
     correlation: f64,
     /// The scale whose detectors, synthesized at it, are loaded (`None`: interpolated).
     exact_at: Option<f64>,
+
     /// Whether the last update moved the scale.
     moved: bool,
 }
@@ -547,7 +550,19 @@ impl Monitor {
     /// Follows the structure's drift ([`crate::drift`]): needs a detector with a drift model
     /// and a calibration; without them the monitor is returned as it was (see
     /// [`Monitor::is_tracking`]). Call before the first push.
-    pub fn with_drift(mut self, det: &Detector, opts: DriftOptions) -> Result<Self, MonitorError> {
+    pub fn with_drift(self, det: &Detector, opts: DriftOptions) -> Result<Self, MonitorError> {
+        self.with_drift_cached(det, opts, &GridCache::new())
+    }
+
+    /// [`Monitor::with_drift`] on the grid `grids` keeps for `det` (made and kept there if it
+    /// holds none, or another detector's): the syntheses of earlier records monitored with
+    /// it serve this one. The numbers are those of [`Monitor::with_drift`].
+    pub fn with_drift_cached(
+        mut self,
+        det: &Detector,
+        opts: DriftOptions,
+        grids: &GridCache,
+    ) -> Result<Self, MonitorError> {
         opts.validate().map_err(MonitorError::Drift)?;
         if det.drift.is_none() || det.calibration.is_none() {
             return Ok(self);
@@ -575,12 +590,14 @@ impl Monitor {
                     })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let grid = Grid::new(det, model, &banks, opts.step).map_err(MonitorError::Drift)?;
+        let grid = grids
+            .grid(det, model, &banks, opts.step)
+            .map_err(MonitorError::Drift)?;
         let deriv =
             ResidualFilter::new(det).map_err(|e| MonitorError::InvalidDetector(e.to_string()))?;
         let q_r = self.q + self.r;
         self.tracking = Some(Box::new(Tracking {
-            grid: Arc::new(grid),
+            grid,
             tracker: Tracker::new(opts, cal, det.dt, model.healthy),
             jmax: opts.reach(),
             deriv,
@@ -680,8 +697,15 @@ impl Monitor {
         let err = |e: GridError| MonitorError::Drift(e.to_string());
         // The exact detectors, or the grid points' banks to interpolate (the slopes need the
         // points' full detectors only).
+        // Exactly: the full detectors at `s` itself, the banks at the nearest point of their
+        // finer grid ([`drift::BANKS_STEP`]).
         let own = if exact {
-            Some(grid.exact(s, tr.banks).map_err(err)?)
+            Some(grid.exact(s, false).map_err(err)?)
+        } else {
+            None
+        };
+        let own_banks = if exact && tr.banks {
+            Some(grid.banks_near(s).map_err(err)?.1)
         } else {
             None
         };
@@ -707,8 +731,8 @@ impl Monitor {
         tr.deriv.set_equations(&slope).map_err(filter_err)?;
         if let Some(banks) = self.banks.as_mut() {
             for (b, f) in banks.banks.iter_mut().enumerate() {
-                let eq = match (&own, lo.banks.get(b), hi.banks.get(b)) {
-                    (Some(p), _, _) => p.banks.get(b).cloned(),
+                let eq = match (&own_banks, lo.banks.get(b), hi.banks.get(b)) {
+                    (Some(own), _, _) => own.get(b).cloned(),
                     (None, Some(l), Some(u)) => Some(drift::blend(l, u, w)),
                     _ => None,
                 };
@@ -1548,6 +1572,20 @@ pub fn monitor_with(
     inputs: &[&[f64]],
     drift: Option<DriftOptions>,
 ) -> Result<Monitored, MonitorError> {
+    monitor_with_cached(det, time, outputs, inputs, drift, &GridCache::new())
+}
+
+/// [`monitor_with`] on the drift grid `grids` keeps for `det`
+/// ([`Monitor::with_drift_cached`]): what monitoring many records with one detector uses,
+/// the same numbers for each record as [`monitor_with`] alone.
+pub fn monitor_with_cached(
+    det: &Detector,
+    time: Time<'_>,
+    outputs: &[&[f64]],
+    inputs: &[&[f64]],
+    drift: Option<DriftOptions>,
+    grids: &GridCache,
+) -> Result<Monitored, MonitorError> {
     det.validate().map_err(MonitorError::InvalidDetector)?;
     let (q, r) = (det.outputs.len(), det.inputs.len());
     for (what, found, expected) in [("outputs", outputs.len(), q), ("inputs", inputs.len(), r)] {
@@ -1640,7 +1678,7 @@ pub fn monitor_with(
     if drift.is_some() || det.resample.is_some() || dropouts {
         // The monitor removes the operating point (and decimates, and pauses detectors)
         // itself.
-        return monitor_tracked(det, time, outputs, inputs, drift, dropouts);
+        return monitor_tracked(det, time, outputs, inputs, drift, dropouts, grids);
     }
     about_operating_point(det, outputs, inputs, |y, u| {
         monitor_arrays(det, times, (outputs, inputs), y, u)
@@ -1738,6 +1776,7 @@ fn monitor_tracked(
     inputs: &[&[f64]],
     drift: Option<DriftOptions>,
     dropouts: bool,
+    grids: &GridCache,
 ) -> Result<Monitored, MonitorError> {
     let (q, r) = (det.outputs.len(), det.inputs.len());
     let n = outputs[0].len();
@@ -1758,7 +1797,7 @@ fn monitor_tracked(
         mon = mon.with_dropouts();
     }
     if let Some(opts) = drift {
-        mon = mon.with_drift(det, opts)?;
+        mon = mon.with_drift_cached(det, opts, grids)?;
     }
     let rows_due = n.saturating_sub(det.horizon) / det.resample.map_or(1, |rs| rs.factor);
     let nb = det.sensor_banks.len();

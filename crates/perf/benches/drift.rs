@@ -14,10 +14,10 @@
 //! `cargo bench -p fdi-perf --bench drift`; the real-time factor is 60 s over the time per
 //! iteration.
 
-use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use lti::{IoRecord, StateSpace};
-use monitoring::drift::DriftOptions;
-use monitoring::monitor::{monitor_with, Monitor, Time};
+use monitoring::drift::{DriftOptions, GridCache};
+use monitoring::monitor::{monitor_with, monitor_with_cached, Monitor, Time};
 use monitoring::Detector;
 use std::hint::black_box;
 use std::time::Duration;
@@ -88,11 +88,11 @@ fn detector(model: &StateSpace, healthy: &truss::SimRecord) -> Detector {
     det
 }
 
-/// Batch and stream, with and without tracking, of `det` on 60 s of the truss 1% softer.
-fn group(c: &mut Criterion, name: &str, det: &Detector) {
-    let rec = truss::simulate(&truss::SimOptions {
+/// 60 s of the truss 1% softer with shaker 2 at 50% over 30-40 s, simulated with `seed`.
+fn record(seed: u64) -> truss::SimRecord {
+    truss::simulate(&truss::SimOptions {
         seconds: 60.0,
-        seed: 3,
+        seed,
         faults: vec![FaultInterval {
             actuator: 1,
             start: 30.0,
@@ -104,7 +104,12 @@ fn group(c: &mut Criterion, name: &str, det: &Detector) {
             damage: Vec::new(),
         },
         ..Default::default()
-    });
+    })
+}
+
+/// Batch and stream, with and without tracking, of `det` on 60 s of the truss 1% softer.
+fn group(c: &mut Criterion, name: &str, det: &Detector) {
+    let rec = record(3);
     let y: Vec<&[f64]> = rec.accelerations.iter().map(Vec::as_slice).collect();
     let u: Vec<&[f64]> = rec.forces.iter().map(Vec::as_slice).collect();
     let n = rec.t.len();
@@ -126,6 +131,27 @@ fn group(c: &mut Criterion, name: &str, det: &Detector) {
             let out = monitor_with(det, time, &y, &u, Some(DriftOptions::default())).unwrap();
             black_box(out.structure.map(|s| s.frequency_scale))
         })
+    });
+    // An archive's next record: the detector's grid kept from another record of the same
+    // structure (another seed), each iteration on a copy of it as that record left it.
+    let other = record(4);
+    let warm = GridCache::new();
+    {
+        let y: Vec<&[f64]> = other.accelerations.iter().map(Vec::as_slice).collect();
+        let u: Vec<&[f64]> = other.forces.iter().map(Vec::as_slice).collect();
+        monitor_with_cached(det, time, &y, &u, Some(DriftOptions::default()), &warm).unwrap();
+    }
+    g.bench_function("batch, drift tracked, grid kept from another record", |b| {
+        b.iter_batched(
+            || warm.clone(),
+            |grids| {
+                let out =
+                    monitor_with_cached(det, time, &y, &u, Some(DriftOptions::default()), &grids)
+                        .unwrap();
+                black_box(out.structure.map(|s| s.frequency_scale))
+            },
+            BatchSize::LargeInput,
+        )
     });
     // The stream as `fdi monitor --stream` runs it: rows in blocks, prefiltered.
     let width = 1 + 4 + 2;

@@ -5,17 +5,19 @@
 //! and 1e-5), the structure verdict is one `drift`, and the only actuator alarm is the real
 //! fault, sized.
 
-use monitoring::drift::{estimate_scale, DriftOptions, Grid, BANKS_NEAR};
-use monitoring::monitor::{monitor_with, Time};
+use monitoring::drift::{estimate_scale, DriftOptions, Grid, GridCache, BANKS_STEP};
+use monitoring::monitor::{monitor_with, monitor_with_cached, Time};
+use std::sync::Arc;
 use testbeds::faults::FaultInterval;
 use testbeds::truss;
 use usecases::detector::{build, DetectorOptions, Healthy};
 
-#[test]
-fn the_tracked_detectors_hold_between_grid_points() {
+/// The detector of the truss's exact model (four sensors, banks), calibrated with tracking on
+/// `seconds` of a healthy record.
+fn calibrated(seconds: f64) -> monitoring::Detector {
     let model = truss::model(&truss::fe_model(), &[0, 1, 2, 3]);
     let healthy = truss::simulate(&truss::SimOptions {
-        seconds: 30.0,
+        seconds,
         seed: 2,
         ..Default::default()
     });
@@ -23,7 +25,7 @@ fn the_tracked_detectors_hold_between_grid_points() {
         healthy.accelerations.iter().map(Vec::as_slice).collect(),
         healthy.forces.iter().map(Vec::as_slice).collect(),
     );
-    let det = build(
+    build(
         &model,
         &[Healthy::Arrays {
             outputs: &hy,
@@ -35,7 +37,12 @@ fn the_tracked_detectors_hold_between_grid_points() {
         },
     )
     .expect("the truss's detector")
-    .detector;
+    .detector
+}
+
+#[test]
+fn the_tracked_detectors_hold_between_grid_points() {
+    let det = calibrated(30.0);
     let median = det
         .drift
         .as_ref()
@@ -129,13 +136,13 @@ fn the_first_search_ends_on_detectors_it_synthesized() {
     assert_eq!(kept.last(), Some(&found.scale), "{kept:?}");
 }
 
-/// Sensor banks synthesized within [`BANKS_NEAR`] of a grid step of a scale serve there
-/// (`Grid::exact`), the full detectors synthesized at the scale itself; farther, the banks
-/// are synthesized again. On a record at the borrowing scale, each borrowed bank's residual
-/// is the exact bank's to a few percent of the exact one (measured: 2.8% at 0.9 of the
-/// tolerance, 32% a whole step away).
+/// The sensor banks at a scale are those of the nearest point of their finer grid
+/// ([`BANKS_STEP`] of the step apart: `Grid::banks_near`), synthesized once there. On a record
+/// at the scale farthest from that grid's points, each such bank's residual is the exact
+/// bank's at the scale to a few percent of it (measured: 1.6% half a fine step away, 32% a
+/// whole step away).
 #[test]
-fn banks_synthesized_near_a_scale_serve_there() {
+fn banks_come_from_the_nearest_point_of_their_finer_grid() {
     let model = truss::model(&truss::fe_model(), &[0, 1, 2, 3]);
     let det = build(&model, &[], &DetectorOptions::default())
         .expect("the truss's detector")
@@ -154,23 +161,20 @@ fn banks_synthesized_near_a_scale_serve_there() {
         })
         .collect();
     let step = DriftOptions::default().step;
+    let fine = BANKS_STEP * step;
     let drift = det.drift.as_ref().expect("a drift model");
-    let grid = || Grid::new(&det.equations, drift, &banks, step).expect("a grid");
-    let (shared, fresh) = (grid(), grid());
-    let s0 = 0.9903;
-    let first = shared.exact(s0, true).expect("synthesized");
-    assert_eq!(first.banks_at, s0);
-    assert_eq!(first.banks.len(), 4);
-    let near = s0 + 0.9 * BANKS_NEAR * step;
-    let borrowed = shared.exact(near, true).expect("synthesized");
-    assert_eq!(borrowed.banks_at, s0, "the banks of {s0}");
-    assert_eq!(borrowed.banks, first.banks);
-    assert_ne!(
-        borrowed.full, first.full,
-        "the full detectors at {near} itself"
-    );
-    let far = s0 + 1.1 * BANKS_NEAR * step;
-    assert_eq!(shared.exact(far, true).expect("synthesized").banks_at, far);
+    let grid = Grid::new(&det.equations, drift, &banks, step).expect("a grid");
+    let (at, first) = grid.banks_near(0.99 + 0.3 * fine).expect("synthesized");
+    assert!((at - 0.99).abs() < 1e-12, "{at}");
+    assert_eq!(first.len(), 4);
+    // The synthesis at that point itself, and kept for the scales that round to it.
+    assert_eq!(*first, grid.exact(at, true).expect("synthesized").banks);
+    let (_, again) = grid.banks_near(0.99 - 0.4 * fine).expect("kept");
+    assert!(Arc::ptr_eq(&first, &again));
+    let (next, _) = grid.banks_near(0.99 + 0.6 * fine).expect("synthesized");
+    assert!((next - (0.99 + fine)).abs() < 1e-12, "{next}");
+
+    let near = 0.99 + 0.49 * fine;
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
     let rec = truss::simulate(&truss::SimOptions {
         seconds: 10.0,
@@ -182,12 +186,12 @@ fn banks_synthesized_near_a_scale_serve_there() {
         ..Default::default()
     });
     let u: Vec<&[f64]> = rec.forces.iter().map(Vec::as_slice).collect();
-    // The share of the exact bank's residual RMS by which bank residuals at scale `s` differ
-    // from it, worst over banks and actuators.
-    let exact = fresh.exact(near, true).expect("synthesized");
-    let off_by = |at: &monitoring::drift::GridPoint| {
+    // The share of the exact bank's residual RMS by which the residuals of `these` banks
+    // differ from it, worst over banks and actuators.
+    let exact = grid.exact(near, true).expect("synthesized");
+    let off_by = |these: &[imatrix::Equations]| {
         let mut worst = 0.0f64;
-        for ((b, (s, _)), own) in at.banks.iter().zip(&banks).zip(&exact.banks) {
+        for ((b, (s, _)), own) in these.iter().zip(&banks).zip(&exact.banks) {
             let y: Vec<&[f64]> = (0..4)
                 .filter(|k| k != s)
                 .map(|k| rec.accelerations[k].as_slice())
@@ -201,11 +205,78 @@ fn banks_synthesized_near_a_scale_serve_there() {
         }
         worst
     };
-    let borrowed_off = off_by(&borrowed);
-    let step_off = off_by(&fresh.exact(near + step, true).expect("synthesized"));
-    assert!(borrowed_off < 0.05, "borrowed banks off by {borrowed_off}");
+    let (_, loaded) = grid.banks_near(near).expect("kept");
+    assert!(Arc::ptr_eq(&first, &loaded));
+    let loaded_off = off_by(&loaded);
+    let step_off = off_by(&grid.exact(near + step, true).expect("synthesized").banks);
     assert!(
-        step_off > 4.0 * borrowed_off,
-        "a step away off by {step_off}"
+        loaded_off < 0.03,
+        "the fine grid's banks off by {loaded_off}"
     );
+    assert!(step_off > 8.0 * loaded_off, "a step away off by {step_off}");
+}
+
+/// One detector's drift grid kept across records ([`GridCache`]): each record's results are
+/// exactly those of monitoring it alone, in either order, and the second record, near the
+/// first's scale, synthesizes none of the first search's grid points again.
+#[test]
+fn a_kept_grid_serves_the_next_record_with_the_same_numbers() {
+    let det = calibrated(20.0).tracking();
+    assert_eq!(det.sensor_banks.len(), 4);
+    let records: Vec<truss::SimRecord> = [(0.99, 21), (0.99002, 22)]
+        .into_iter()
+        .map(|(scale, seed)| {
+            truss::simulate(&truss::SimOptions {
+                seconds: 15.0,
+                seed,
+                faults: vec![FaultInterval {
+                    actuator: 0,
+                    start: 8.0,
+                    end: 11.0,
+                    delivered: 0.5,
+                }],
+                structure: truss::Structure {
+                    frequency_scale: scale,
+                    damage: Vec::new(),
+                },
+                ..Default::default()
+            })
+        })
+        .collect();
+    let time = Time::Uniform {
+        t0: 0.0,
+        dt: truss::DT,
+    };
+    let opts = Some(DriftOptions::default());
+    let run = |rec: &truss::SimRecord, grids: Option<&GridCache>| {
+        let y: Vec<&[f64]> = rec.accelerations.iter().map(Vec::as_slice).collect();
+        let u: Vec<&[f64]> = rec.forces.iter().map(Vec::as_slice).collect();
+        match grids {
+            Some(g) => monitor_with_cached(&det, time, &y, &u, opts, g),
+            None => monitor_with(&det, time, &y, &u, opts),
+        }
+        .expect("monitored")
+    };
+    let alone: Vec<_> = records.iter().map(|r| run(r, None)).collect();
+    assert!(alone.iter().all(|m| m.structure.is_some()), "tracked");
+    for order in [[0, 1], [1, 0]] {
+        let grids = GridCache::new();
+        let mut count = Vec::new();
+        for k in order {
+            let out = run(&records[k], Some(&grids));
+            assert!(
+                out == alone[k],
+                "record {k} after {order:?} differs from alone"
+            );
+            count.push(grids.kept().expect("a grid").syntheses());
+        }
+        // The first search's grid points (six walk points here, at least) come from the
+        // first record (measured: 12 syntheses against 20, each bank counted).
+        let second = count[1] - count[0];
+        assert!(
+            second + 6 <= count[0],
+            "{order:?}: the second record synthesized {second}, the first {}",
+            count[0]
+        );
+    }
 }
