@@ -864,13 +864,16 @@ fn damage_the_signatures_do_not_explain_raises_no_other_actuator_alarm() {
 
 /// The tip batten (member 44) at 70% seen by design's four-sensor detector: no scale of the
 /// family brings the residual energy under the first search's bar, and it falls all the way
-/// to the range's end. The search keeps the lowest point nearest the model, a `change` is
-/// on, and both faults are one alarm each to the tolerances. Before the search ran
-/// its doubling walk to the end (1.046), both shakers were alarmed from 0.1 s to the end
-/// (delivered 0.51 and 0.50) and no `change` came.
+/// to the range's end. The lowest point nearest the model explains little of the energy at
+/// the model's scale, so the search holds that scale: the frequency scale is the truth's (1:
+/// the bending modes are unchanged), a `change` is the only structure alarm, and both faults
+/// are one alarm each to the tolerances. Before the search ran its doubling walk to
+/// the end (1.046), both shakers were alarmed from 0.1 s to the end (delivered 0.51 and 0.50)
+/// and no `change` came; then it stopped at the lowest point nearest the model (1.0024-1.0061,
+/// a `drift` alarm beside the `change`).
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
-fn damage_no_scale_explains_keeps_the_search_near_the_model() {
+fn damage_no_scale_explains_holds_the_models_scale() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     design_on_two_healthy_runs(d, "a1,a2,a3,a4");
@@ -883,10 +886,10 @@ fn damage_no_scale_explains_keeps_the_search_near_the_model() {
         "tip",
     );
     let what = "four sensors, member 44 at 70%";
-    assert!(structure_kinds(&ev).contains(&"change"), "{what}");
+    assert_eq!(structure_kinds(&ev), ["change"], "{what}");
     both_faults(&ev, what, [0.5, 1.0, 0.05]);
     let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
-    assert!((s - 1.0).abs() < 0.01, "{what}: scale {s}");
+    assert!((s - 1.0).abs() < 1e-3, "{what}: scale {s}");
 }
 
 /// A loss that ends inside a `change` and a stretch the change lights just after it: the

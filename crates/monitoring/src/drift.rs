@@ -1036,8 +1036,21 @@ pub fn search(
     jmax: i64,
     step: f64,
     scan_above: Option<f64>,
-    mut energy: impl FnMut(i64) -> Result<f64, GridError>,
+    energy: impl FnMut(i64) -> Result<f64, GridError>,
 ) -> Result<f64, GridError> {
+    Ok(search_held(jmax, step, scan_above, energy)?.0)
+}
+
+/// [`search`], and, where no grid point is below `scan_above`, the energy at the model's
+/// scale (index 0): then no scale of the family explains the residuals, and
+/// [`estimate_scale`] keeps the scale it refines only where it explains enough of that
+/// energy ([`holds_model`]).
+pub fn search_held(
+    jmax: i64,
+    step: f64,
+    scan_above: Option<f64>,
+    mut energy: impl FnMut(i64) -> Result<f64, GridError>,
+) -> Result<(f64, Option<f64>), GridError> {
     let mut seen: BTreeMap<i64, f64> = BTreeMap::new();
     let mut eval = |j: i64, seen: &mut BTreeMap<i64, f64>| -> Result<f64, GridError> {
         if let Some(v) = seen.get(&j) {
@@ -1048,6 +1061,7 @@ pub fn search(
         Ok(v)
     };
     let e0 = eval(0, &mut seen)?;
+    let mut nowhere = None;
     let (ep, em) = (eval(1, &mut seen)?, eval(-1, &mut seen)?);
     let dir = if ep < em { 1 } else { -1 };
     let mut best = (0i64, e0);
@@ -1099,6 +1113,7 @@ pub fn search(
                 }
                 best = at;
             }
+            nowhere = Some(e0);
         }
     }
     let j = best.0;
@@ -1114,7 +1129,20 @@ pub fn search(
     if lo < j && j < hi && curvature > 0.0 {
         offset = (0.5 * (el - eh) / curvature).clamp(-1.0, 1.0);
     }
-    Ok(1.0 + (j as f64 + offset) * step)
+    Ok((1.0 + (j as f64 + offset) * step, nowhere))
+}
+
+/// Whether the first search holds the model's scale: no grid point was below its bar (`e0`,
+/// the energy at the model's scale, given) and the scale it refined leaves `energy`, more
+/// than [`CHANGE_EXPLAINED`] of `e0`: it explains too little for a drift (a local change,
+/// not a drift: the truss with a tip batten, member 44, at 70%, its bending modes
+/// unchanged, read 1.0043-1.0091 with design's detectors, a `drift` alarm beside the
+/// `change`, the energy there 5% under the model's; on 36 damaged records the scale is now
+/// within 0.001 of 1 on 31, before on 14). A record between the coarse walk's points (0.998,
+/// 0.2% off, the 0.005 walk's 1 and 0.995 both above the bar) is refined to where its energy
+/// is healthy, and kept: judged on the walk's point alone, it was held at 1.
+pub fn holds_model(e0: Option<f64>, energy: f64) -> bool {
+    e0.is_some_and(|e0| e0 - energy < CHANGE_EXPLAINED * e0)
 }
 
 /// How many times the healthy residual energy the first search's walk may end at before
@@ -1251,7 +1279,7 @@ pub fn estimate_scale(
         BTreeMap::new()
     };
     let step = grid.step() * stride as f64;
-    let scale = search(coarse, step, scan_above, |j| match scanned.get(&j) {
+    let (scale, nowhere) = search_held(coarse, step, scan_above, |j| match scanned.get(&j) {
         Some(v) => Ok(*v),
         None => energy(j * stride),
     })?;
@@ -1266,7 +1294,7 @@ pub fn estimate_scale(
     // Gauss-Newton on the interpolated family until it settles, then EXACT_STEPS more with
     // the residuals of the detectors synthesized at the scale itself (the slopes still the
     // grid's): interpolation's error biases the minimum toward the grid points.
-    let mut exact = false;
+    let (mut exact, mut held) = (false, false);
     let mut left = 8;
     loop {
         let j = (((scale - 1.0) / h).floor() as i64).clamp(-jmax, jmax - 1);
@@ -1333,20 +1361,29 @@ pub fn estimate_scale(
         out.information = dd;
         out.energy = ee;
         out.samples = samples;
+        // The model's scale held: its sums, no step.
+        if held {
+            break;
+        }
         // One grid step at most per iteration, within the range.
         let step = (-ed / dd).clamp(-h, h);
         // Settled on the detectors synthesized at the scale: it stays there, so that the
-        // monitor starting at it finds them synthesized ([`Grid::exact`] keeps them).
-        if exact && step.abs() < 1e-6 {
+        // monitor starting at it finds them synthesized ([`Grid::exact`] keeps them). Unless
+        // it explains too little: then the model's scale, its sums once more.
+        let settled = exact && step.abs() < 1e-6;
+        let lim = jmax as f64 * h;
+        if !settled {
+            scale = (scale + step).clamp(1.0 - lim, 1.0 + lim);
+            left -= 1;
+        }
+        if settled || ((step.abs() < 1e-6 || left == 0) && exact) {
+            if holds_model(nowhere, ee) {
+                (scale, exact, held) = (1.0, false, true);
+                continue;
+            }
             break;
         }
-        let lim = jmax as f64 * h;
-        scale = (scale + step).clamp(1.0 - lim, 1.0 + lim);
-        left -= 1;
         if step.abs() < 1e-6 || left == 0 {
-            if exact {
-                break;
-            }
             exact = true;
             left = EXACT_STEPS;
         }
@@ -1457,6 +1494,10 @@ mod tests {
         };
         let walked = search(10, step, Some(f64::INFINITY), high).unwrap();
         assert_eq!(search(10, step, Some(10.0), high).unwrap(), walked);
+        assert_eq!(
+            search_held(10, step, Some(10.0), high).unwrap(),
+            (walked, Some(1e5))
+        );
         assert!(search(10, step, None, high).unwrap() > 1.045);
         // Every point above the bar and the energy falling to the range's end but for a dip
         // at the first point (the truss with a tip batten at 70%, four sensors): the doubling
@@ -1469,6 +1510,18 @@ mod tests {
         assert!(search(10, step, None, falling).unwrap() > 1.045);
         let near = search(10, step, Some(10.0), falling).unwrap();
         assert!((near - (1.0 + step)).abs() <= step, "{near}");
+        // Below the bar somewhere, nothing to hold.
+        assert_eq!(search_held(10, step, Some(1e9), falling).unwrap().1, None);
+    }
+
+    #[test]
+    fn the_model_is_held_where_no_scale_explains_half_its_energy() {
+        // Nowhere below the bar: 5% under the model's energy holds it (member 44), 60%
+        // under keeps the scale found (a drift beside a local change).
+        assert!(holds_model(Some(1e5), 0.95e5));
+        assert!(!holds_model(Some(1e5), 0.4e5));
+        // Somewhere below the bar: never.
+        assert!(!holds_model(None, 1e9));
     }
 
     fn cal(rms: f64) -> Calibration {
