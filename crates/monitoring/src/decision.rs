@@ -15,6 +15,7 @@ use crate::calibration::Calibration;
 use crate::changes::{Alarm, AlarmChange};
 use crate::delivered::{Estimate, FractionChange, FractionTest};
 use crate::segment::Trail;
+use std::collections::VecDeque;
 
 /// The interval sums of an alarm from its start.
 #[derive(Debug, Clone, Copy)]
@@ -178,7 +179,7 @@ fn trail_from(fraction: &FractionTest, i: usize, back: usize) -> Trail {
     trail
 }
 
-/// The alarm over the stretch of its trail (first sample at `t0`) that one loss explains
+/// The alarm over the stretch of its trail (sample `k` at `time(k)`) that one loss explains
 /// best ([`crate::segment`]), sized on it (the samples whose whole history of horizon `p`
 /// lies inside it), if that is a loss; with `edges`, only if what the alarm holds before and
 /// after it is at most that many samples (before, after) and says the actuator delivered its
@@ -186,14 +187,14 @@ fn trail_from(fraction: &FractionTest, i: usize, back: usize) -> Trail {
 #[allow(clippy::too_many_arguments)]
 fn best_stretch(
     trail: &Trail,
-    t0: f64,
+    time: impl Fn(usize) -> f64,
     fraction: &FractionTest,
     i: usize,
     peak: f64,
-    dt: f64,
     p: usize,
     edges: Option<(usize, usize)>,
 ) -> Option<Alarm> {
+    let t0 = time(0);
     let n = trail.samples();
     let (a, b) = trail.best(n, fraction.bias(i))?;
     let (lo, hi) = if b > a + 2 * p {
@@ -202,10 +203,7 @@ fn best_stretch(
         (a, b)
     };
     let est = fraction.interval(i, trail.sums(lo, hi), hi - lo);
-    let alarm = with_estimate(
-        Alarm::new(t0 + a as f64 * dt, Some(t0 + b as f64 * dt), peak),
-        est,
-    );
+    let alarm = with_estimate(Alarm::new(time(a), Some(time(b)), peak), est);
     let delivered = |from: usize, to: usize, most: usize| {
         to <= from
             || to - from <= most
@@ -238,6 +236,19 @@ pub(crate) struct Decisions {
     changes: Vec<AlarmChange>,
     /// Whether a structure alarm of kind `change` is open ([`Decisions::set_structural`]).
     structural: bool,
+    /// The times of the last samples pushed, newest last (as many as the fraction test's
+    /// history holds): an alarm's start or end found samples back is that sample's time,
+    /// not the push's time less so many steps (which printed `end=20.019000000000002`).
+    times: VecDeque<f64>,
+}
+
+/// The time of the sample `back` pushes before the last (at `t`): from `times` where it
+/// reaches, else `t` less `back` steps of `dt`.
+fn time_back(times: &VecDeque<f64>, t: f64, back: usize, dt: f64) -> f64 {
+    match times.len().checked_sub(back + 1) {
+        Some(k) => times[k],
+        None => t - back as f64 * dt,
+    }
 }
 
 impl Decisions {
@@ -263,6 +274,7 @@ impl Decisions {
             last_end: vec![f64::NEG_INFINITY; r],
             changes: Vec::with_capacity(2 * r),
             structural: false,
+            times: VecDeque::new(),
         }
     }
 
@@ -371,6 +383,11 @@ impl Decisions {
             return;
         };
         fraction.push(e, s, &mut self.fchanges);
+        if self.times.len() > fraction.capacity() {
+            self.times.pop_front();
+        }
+        self.times.push_back(t);
+        let times = &self.times;
         self.echanges.clear();
         self.echanges.extend_from_slice(self.energy.push(t, e));
         let energy = &self.echanges;
@@ -390,11 +407,11 @@ impl Decisions {
             }
             let frac = self.fchanges[i];
             let fraction_start = match frac {
-                Some(FractionChange::On { back }) => Some((t - back as f64 * dt, back)),
+                Some(FractionChange::On { back }) => Some((time_back(times, t, back, dt), back)),
                 _ => None,
             };
             let fraction_end = match frac {
-                Some(FractionChange::Off { back }) => Some(t - back as f64 * dt),
+                Some(FractionChange::Off { back }) => Some(time_back(times, t, back, dt)),
                 _ => None,
             };
             match self.open[i].as_mut() {
@@ -416,7 +433,7 @@ impl Decisions {
                     let (start, back) = if start < self.last_end[i] {
                         let back =
                             (((t - self.last_end[i]) / dt).floor().max(0.0) as usize).min(back);
-                        (t - back as f64 * dt, back)
+                        (time_back(times, t, back, dt), back)
                     } else {
                         (start, back)
                     };
@@ -431,7 +448,7 @@ impl Decisions {
                         quiet: 0,
                         at_fraction_end: None,
                     });
-                    self.trails[i] = (t - back as f64 * dt, trail_from(fraction, i, back));
+                    self.trails[i] = (time_back(times, t, back, dt), trail_from(fraction, i, back));
                     self.changes.push(AlarmChange::On {
                         actuator: i,
                         t: start,
@@ -508,10 +525,17 @@ impl Decisions {
                     // going on as something else.
                     let ring = (self.energy_lag / dt) as usize + linger;
                     let edges = (!self.structural).then_some((ring, after + ring));
+                    // Trail sample `k`'s time: the pushes' own where they are kept (the
+                    // newest is this one's).
+                    let n = trail.samples();
+                    let time = |k: usize| match (k, n.checked_sub(k + 1)) {
+                        (0, _) => *t0,
+                        (_, Some(back)) if back < times.len() => time_back(times, t, back, dt),
+                        _ => *t0 + k as f64 * dt,
+                    };
                     let stretch = fired
                         .then(|| {
-                            let p = self.horizon;
-                            best_stretch(trail, *t0, fraction, i, open.peak, dt, p, edges)
+                            best_stretch(trail, time, fraction, i, open.peak, self.horizon, edges)
                         })
                         .flatten();
                     let alarm = match (stretch, open.at_fraction_end) {
@@ -554,10 +578,11 @@ impl Decisions {
     pub(crate) fn restart(&mut self, i: usize, t: f64, back: usize) -> Option<f64> {
         let fraction = self.fraction.as_ref()?;
         let open = self.open[i].as_mut()?;
-        let start = (t - back as f64 * self.dt).max(open.acc.start);
+        let at = time_back(&self.times, t, back, self.dt);
+        let start = at.max(open.acc.start);
         open.acc = Acc::from_history(fraction, i, start, back + 1, self.horizon);
         open.located = None;
-        self.trails[i] = (t - back as f64 * self.dt, trail_from(fraction, i, back));
+        self.trails[i] = (at, trail_from(fraction, i, back));
         Some(start)
     }
 
@@ -568,7 +593,7 @@ impl Decisions {
     pub(crate) fn split(&mut self, i: usize, t: f64, back: usize) -> Option<Alarm> {
         let fraction = self.fraction.as_ref()?;
         let open = self.open[i]?;
-        let end = (t - back as f64 * self.dt).max(open.acc.start);
+        let end = time_back(&self.times, t, back, self.dt).max(open.acc.start);
         let alarm = ended(&open.acc, open.peak, fraction, i, end, back, self.horizon);
         self.restart(i, t, back);
         self.last_end[i] = self.last_end[i].max(end);

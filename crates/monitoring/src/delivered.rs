@@ -781,6 +781,11 @@ impl FractionTest {
         self.cal.longest()
     }
 
+    /// How many samples its history holds.
+    pub(crate) fn capacity(&self) -> usize {
+        self.hist.first().map_or(0, History::cap)
+    }
+
     /// Sums over the newest `n` samples of actuator `i` (within the history).
     pub(crate) fn newest(&self, i: usize, n: usize) -> (f64, f64, f64) {
         self.hist[i].newest(n)

@@ -88,6 +88,12 @@ fn the_tracked_detectors_hold_between_grid_points() {
         assert_eq!(alarms[1].len(), 1, "{what}: shaker 2 {:?}", alarms[1]);
         let a = &alarms[1][0];
         assert!((a.start - 15.0).abs() < 0.5, "{what}: {a:?}");
+        // Its start and end, found samples back, are those samples' times.
+        let end = a.end.expect("ended");
+        assert!(
+            out.time.contains(&a.start) && out.time.contains(&end),
+            "{what}: {a:?} not at sample times"
+        );
         let g = a.delivered.expect("sized");
         assert!((g - 0.5).abs() < 0.05, "{what}: {a:?}");
     }
