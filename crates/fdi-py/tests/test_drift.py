@@ -81,6 +81,23 @@ def test_a_detector_keeps_its_syntheses_and_each_record_its_numbers(detector):
     assert np.array_equal(np.array(rows), alone[0].residuals)
 
 
+def test_one_detector_monitors_records_from_several_threads(detector):
+    """Threads monitoring with one Detector (a dask worker's) share its syntheses; each
+    record's numbers are still its own."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    recs = [fdi.simulate("truss", seconds=8, seed=40 + k, frequency_scale=0.99 + 3e-4 * k) for k in range(4)]
+    io = [(r["inputs"], r["outputs"][:, SENSORS]) for r in recs]
+    text = detector.to_json()
+    alone = [fdi.Detector.from_json(text).monitor(u, y) for u, y in io]
+    shared = fdi.Detector.from_json(text)
+    with ThreadPoolExecutor(4) as pool:
+        outs = list(pool.map(lambda uy: shared.monitor(*uy), io))
+    for k, (out, one) in enumerate(zip(outs, alone)):
+        assert np.array_equal(out.residuals, one.residuals), k
+        assert out.alarms == one.alarms, k
+
+
 def test_a_fault_inside_the_first_search_is_decided_when_it_ends(detector):
     """Shaker 1 at half force over 1-3 s of the first search's 4 s: its rows are decided once
     the search ends, at the scale it found; the stream reports the alarm then, with the
