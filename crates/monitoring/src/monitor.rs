@@ -2015,6 +2015,17 @@ pub fn monitor_record_with(
     dt: Option<f64>,
     drift: Option<DriftOptions>,
 ) -> Result<Monitored, MonitorError> {
+    monitor_record_with_cached(det, rec, dt, drift, &GridCache::new())
+}
+
+/// [`monitor_record_with`] on the drift grid `grids` keeps for `det` ([`monitor_with_cached`]).
+pub fn monitor_record_with_cached(
+    det: &Detector,
+    rec: &Record,
+    dt: Option<f64>,
+    drift: Option<DriftOptions>,
+    grids: &GridCache,
+) -> Result<Monitored, MonitorError> {
     let ctx = |e: MonitorError| match e {
         MonitorError::Record(_) => e,
         other => MonitorError::InRecord {
@@ -2044,7 +2055,7 @@ pub fn monitor_record_with(
             .into())
         }
     };
-    monitor_with(det, time, &y, &u, drift).map_err(ctx)
+    monitor_with_cached(det, time, &y, &u, drift, grids).map_err(ctx)
 }
 
 /// The alarms of one actuator as the events file lists them.

@@ -16,7 +16,7 @@ use lti::IoRecord;
 use lti::StateSpace;
 use monitoring::calibration::{CalibrationError, CalibrationParams};
 use monitoring::drift::{
-    DriftModel, DriftOptions, HealthyScale, TrackedCalibration, MIN_HEALTHY_HALF_WIDTH,
+    DriftModel, DriftOptions, GridCache, HealthyScale, TrackedCalibration, MIN_HEALTHY_HALF_WIDTH,
 };
 use monitoring::monitor::{MonitorError, Monitored, Time};
 use monitoring::{Detector, Resample};
@@ -351,11 +351,12 @@ fn calibrate_built(
         // it sees (the detectors at each record's tracked scale), kept beside the detector's
         // own calibration; the healthy range of the scale comes from the same runs.
         let det = &built.detector;
+        let grids = GridCache::new();
         let runs = healthy
             .iter()
             .enumerate()
             .map(|(k, h)| {
-                monitored_with(det, h, Some(drift)).map_err(|error| BuildError::Healthy {
+                monitored_with(det, h, Some(drift), &grids).map_err(|error| BuildError::Healthy {
                     record: k + 1,
                     error,
                 })
@@ -445,17 +446,22 @@ fn with_longest_window(opts: &DetectorOptions, first_hz: Option<f64>) -> Detecto
 }
 
 fn monitored(det: &Detector, healthy: &Healthy<'_>) -> Result<Monitored, MonitorError> {
-    monitored_with(det, healthy, None)
+    monitored_with(det, healthy, None, &GridCache::new())
 }
 
+/// `healthy` monitored with `det`, following the drift with `drift` on the grid `grids`
+/// keeps (shared by the calibration's records: the same numbers, fewer syntheses).
 fn monitored_with(
     det: &Detector,
     healthy: &Healthy<'_>,
     drift: Option<DriftOptions>,
+    grids: &GridCache,
 ) -> Result<Monitored, MonitorError> {
     match *healthy {
-        Healthy::Record(rec, dt) => monitoring::monitor::monitor_record_with(det, rec, dt, drift),
-        Healthy::Arrays { outputs, inputs } => monitoring::monitor::monitor_with(
+        Healthy::Record(rec, dt) => {
+            monitoring::monitor::monitor_record_with_cached(det, rec, dt, drift, grids)
+        }
+        Healthy::Arrays { outputs, inputs } => monitoring::monitor::monitor_with_cached(
             det,
             Time::Uniform {
                 t0: 0.0,
@@ -464,6 +470,7 @@ fn monitored_with(
             outputs,
             inputs,
             drift,
+            grids,
         ),
     }
 }
