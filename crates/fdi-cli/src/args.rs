@@ -407,9 +407,28 @@ pub struct MonitorArgs {
     /// channels (`-` with --stream: standard input).
     #[arg(value_name = "DATA.csv")]
     pub data: PathBuf,
-    /// Residuals CSV to write (columns t and one per actuator); required unless --stream.
-    #[arg(long, value_name = "RESIDUALS.csv", required_unless_present = "stream")]
+    /// More data CSVs, monitored one after the other with the same detector (needs
+    /// --out-dir).
+    #[arg(value_name = "MORE.csv")]
+    pub more: Vec<PathBuf>,
+    /// Residuals CSV to write (columns t and one per actuator); required unless --stream or
+    /// --out-dir.
+    #[arg(
+        long,
+        value_name = "RESIDUALS.csv",
+        required_unless_present_any = ["stream", "out_dir"]
+    )]
     pub out: Option<PathBuf>,
+    /// Monitor each data CSV given (DATA.csv and MORE.csv) and write, per record named STEM,
+    /// DIR/STEM.csv (its residuals) and, with a calibrated detector, DIR/STEM.events.json
+    /// (its alarms). The drift tracking's syntheses are kept from one record to the next:
+    /// each record's numbers are those of monitoring it alone, in less time.
+    #[arg(
+        long,
+        value_name = "DIR",
+        conflicts_with_all = ["out", "events", "delivered", "stream", "plot", "truth", "structure", "columns"]
+    )]
+    pub out_dir: Option<PathBuf>,
     /// For a MAT file holding one matrix: the names of its columns (or rows), comma-separated.
     #[arg(long, value_name = "NAMES", value_delimiter = ',')]
     pub columns: Option<Vec<String>>,

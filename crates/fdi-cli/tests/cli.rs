@@ -330,3 +330,99 @@ fn accepts_a_hand_written_model_file() {
     // n = 4, q = r = 2: p (q - r + 1) >= n - r + 1 gives p = 3.
     assert_eq!(det["horizon"], 3);
 }
+
+/// `fdi monitor DET DATA MORE... --out-dir DIR`: each record's residuals and events in DIR
+/// under its stem, byte for byte those of monitoring it alone (the drift tracked, its grid
+/// kept from one record to the next); several records without --out-dir, --out-dir with a
+/// single-record flag, and two records of one name are refused before anything is written.
+#[test]
+fn several_records_to_a_directory_are_each_their_own_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    crate::common::healthy_smd_pair(d);
+    crate::common::identify_and_calibrate(d, "u1,u2,u3", "y1,y2,y3", "6");
+    for (seed, name, extra) in [
+        (
+            "7",
+            "a.csv",
+            &["--frequency-scale", "1.02", "--fault", "u2:60-80:0.5"][..],
+        ),
+        ("8", "b.csv", &[][..]),
+    ] {
+        let mut args = vec![
+            "simulate",
+            "smd",
+            "--seconds",
+            "100",
+            "--seed",
+            seed,
+            "--out",
+            name,
+        ];
+        args.extend_from_slice(extra);
+        fdi_ok(&args, d);
+    }
+    fdi_ok(
+        &["monitor", "det.json", "a.csv", "b.csv", "--out-dir", "out"],
+        d,
+    );
+    for stem in ["a", "b"] {
+        let (res, ev) = (format!("{stem}1.csv"), format!("{stem}1.json"));
+        fdi_ok(
+            &[
+                "monitor",
+                "det.json",
+                &format!("{stem}.csv"),
+                "--out",
+                &res,
+                "--events",
+                &ev,
+            ],
+            d,
+        );
+        for (many, alone) in [
+            (format!("{stem}.csv"), res),
+            (format!("{stem}.events.json"), ev),
+        ] {
+            let many = std::fs::read(d.join("out").join(&many)).unwrap();
+            assert!(
+                many == std::fs::read(d.join(&alone)).unwrap(),
+                "{stem}: {alone}"
+            );
+        }
+    }
+    // The drifted record's alarm is there (its first 40 s, 400 samples, find the scale).
+    let ev: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("out/a.events.json")).unwrap()).unwrap();
+    assert_eq!(
+        ev["actuators"][1]["alarms"].as_array().map(Vec::len),
+        Some(1)
+    );
+    std::fs::create_dir(d.join("x")).unwrap();
+    std::fs::copy(d.join("b.csv"), d.join("x/b.csv")).unwrap();
+    for (args, needle) in [
+        (
+            &["monitor", "det.json", "a.csv", "b.csv", "--out", "r.csv"][..],
+            "--out-dir",
+        ),
+        (
+            &[
+                "monitor",
+                "det.json",
+                "a.csv",
+                "--out-dir",
+                "o2",
+                "--events",
+                "e.json",
+            ][..],
+            "--events",
+        ),
+        (
+            &["monitor", "det.json", "b.csv", "x/b.csv", "--out-dir", "o3"][..],
+            "different names",
+        ),
+    ] {
+        assert_fails(&fdi(args, d), &[needle], &d.join("o3"));
+    }
+    assert!(!d.join("r.csv").exists() && !d.join("o2").exists());
+}

@@ -3,9 +3,10 @@
 use crate::args::MonitorArgs;
 use crate::cmd::tracking::{drift_options, monitor_for, no_tracking, write_structure};
 use anyhow::{bail, Context};
+use monitoring::drift::GridCache;
 use monitoring::monitor::{Events, Structure};
 use monitoring::Detector;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The true frequency scale of a simulated record, from its truth file's `structure`.
 fn read_true_scale(path: &Path) -> anyhow::Result<Option<f64>> {
@@ -17,6 +18,12 @@ fn read_true_scale(path: &Path) -> anyhow::Result<Option<f64>> {
 }
 
 pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
+    if !args.more.is_empty() && args.out_dir.is_none() {
+        bail!(
+            "{} data files given: monitoring several records needs --out-dir DIR (each record's residuals and events go there under its name)",
+            1 + args.more.len()
+        );
+    }
     let det = Detector::read(&args.detector)?;
     let drift = drift_options(args)?;
     // With the drift tracked, the thresholds (events, reports, plots) are the ones learnt
@@ -35,6 +42,9 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     }
     if args.stream {
         return crate::cmd::stream::run(&det, args);
+    }
+    if let Some(dir) = &args.out_dir {
+        return many(&det, args, dir);
     }
     let Some(out_path) = &args.out else {
         bail!("--out RESIDUALS.csv is required (or --stream)")
@@ -61,7 +71,12 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         && !is_mat
         && args.columns.is_none()
     {
-        return bounded(&det, args, out_path);
+        let to = Outputs {
+            residuals: out_path,
+            events: args.events.as_deref(),
+            structure: args.structure.as_deref(),
+        };
+        return bounded(&det, args, &args.data, &to, &GridCache::new());
     }
     if let Some(plot) = &args.plot {
         // Check the extension before any work is written.
@@ -200,16 +215,87 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
 
 /// `fdi monitor` without a plot or truth: one pass over the rows, memory independent of the
 /// record's length, residuals written to a temporary file renamed when complete.
-fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Result<()> {
-    let file =
-        std::fs::File::open(&args.data).map_err(|source| files::record::RecordError::Io {
-            path: args.data.clone(),
-            source,
-        })?;
+/// Where [`bounded`] writes one record's results.
+struct Outputs<'a> {
+    residuals: &'a Path,
+    events: Option<&'a Path>,
+    structure: Option<&'a Path>,
+}
+
+/// `--out-dir`: each record given monitored in turn, on one drift grid ([`GridCache`]: the
+/// syntheses of a record serve the next; each record's numbers are its own), its residuals
+/// and events written in `dir` under the record's file stem.
+fn many(det: &Detector, args: &MonitorArgs, dir: &Path) -> anyhow::Result<()> {
+    let records: Vec<&Path> = std::iter::once(args.data.as_path())
+        .chain(args.more.iter().map(PathBuf::as_path))
+        .collect();
+    let mut stems: Vec<(String, &Path)> = Vec::new();
+    for path in &records {
+        if path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("mat"))
+        {
+            bail!(
+                "{}: --out-dir takes data CSVs (a MAT file: monitor it alone, with --out)",
+                path.display()
+            );
+        }
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .filter(|s| !s.is_empty() && *s != "-")
+            .with_context(|| {
+                format!(
+                    "{}: --out-dir needs a file name to name its outputs by",
+                    path.display()
+                )
+            })?;
+        if let Some((_, other)) = stems.iter().find(|(s, _)| *s == stem) {
+            bail!(
+                "{} and {}: both would write {}/{stem}.csv; give records of different names",
+                other.display(),
+                path.display(),
+                dir.display()
+            );
+        }
+        stems.push((stem, path));
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let grids = GridCache::new();
+    for (stem, path) in &stems {
+        let residuals = dir.join(format!("{stem}.csv"));
+        let events = det
+            .calibration
+            .as_ref()
+            .map(|_| dir.join(format!("{stem}.events.json")));
+        let to = Outputs {
+            residuals: &residuals,
+            events: events.as_deref(),
+            structure: None,
+        };
+        eprintln!("{}:", path.display());
+        bounded(det, args, path, &to, &grids)?;
+    }
+    Ok(())
+}
+
+fn bounded(
+    det: &Detector,
+    args: &MonitorArgs,
+    data: &Path,
+    to: &Outputs<'_>,
+    grids: &GridCache,
+) -> anyhow::Result<()> {
+    let out_path = to.residuals;
+    let file = std::fs::File::open(data).map_err(|source| files::record::RecordError::Io {
+        path: data.to_path_buf(),
+        source,
+    })?;
     let size = file.metadata().map(|m| m.len()).unwrap_or(0);
     let bar = crate::progress::bytes(size, "monitoring");
     let file = bar.wrap_read(file);
-    let mut monitor = monitor_for(det, args)?;
+    let mut monitor = monitor_for(det, args, grids)?;
     files::atomic::write_with(out_path, |w| -> anyhow::Result<()> {
         let mut sink = crate::cmd::stream::Sink {
             out: w,
@@ -220,7 +306,7 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
             det,
             &mut monitor,
             std::io::BufReader::with_capacity(1 << 16, file),
-            &args.data,
+            data,
             args.dt,
             &mut sink,
         )
@@ -231,14 +317,14 @@ fn bounded(det: &Detector, args: &MonitorArgs, out_path: &Path) -> anyhow::Resul
     let sensors = monitor.sensor_alarms();
     let structure = Structure::of(&monitor);
     let offsets = monitor.offsets();
-    if let (Some(path), Some(cal), Some(found)) = (&args.events, &det.calibration, &alarms) {
+    if let (Some(path), Some(cal), Some(found)) = (to.events, &det.calibration, &alarms) {
         let events = Events::new(cal, found)
             .with_sensors(det, sensors.as_deref())
             .with_structure(structure.as_ref())
             .with_offsets(det, offsets.as_ref());
         crate::io::write_events(path, &events)?;
     }
-    if let (Some(path), Some(s)) = (&args.structure, &structure) {
+    if let (Some(path), Some(s)) = (to.structure, &structure) {
         write_structure(path, &s.series)?;
     }
     crate::report::monitor(det, &summary);

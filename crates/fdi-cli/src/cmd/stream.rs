@@ -16,6 +16,7 @@ use files::record::{
     RecordError,
 };
 use monitoring::alarm::AlarmChange;
+use monitoring::drift::GridCache;
 use monitoring::isolation::SensorChange;
 use monitoring::monitor::{check_sample_time, Monitor, MonitorError};
 use monitoring::Detector;
@@ -444,7 +445,7 @@ pub fn run(det: &Detector, args: &MonitorArgs) -> anyhow::Result<()> {
     };
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
-    let mut monitor = crate::cmd::tracking::monitor_for(det, args)?;
+    let mut monitor = crate::cmd::tracking::monitor_for(det, args, &GridCache::new())?;
     let result = process(
         det,
         &mut monitor,

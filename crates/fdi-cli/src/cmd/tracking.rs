@@ -2,7 +2,7 @@
 
 use crate::args::{DriftArg, MonitorArgs};
 use anyhow::{bail, Context};
-use monitoring::drift::{DriftOptions, ScalePoint};
+use monitoring::drift::{DriftOptions, GridCache, ScalePoint};
 use monitoring::monitor::Monitor;
 use monitoring::Detector;
 use std::path::Path;
@@ -21,11 +21,15 @@ pub fn drift_options(args: &MonitorArgs) -> anyhow::Result<Option<DriftOptions>>
     Ok(Some(opts))
 }
 
-/// A monitor for the command's settings (dropouts, drift).
-pub fn monitor_for(det: &Detector, args: &MonitorArgs) -> anyhow::Result<Monitor> {
+/// A monitor for the command's settings (dropouts, drift), on the drift grid `grids` keeps.
+pub fn monitor_for(
+    det: &Detector,
+    args: &MonitorArgs,
+    grids: &GridCache,
+) -> anyhow::Result<Monitor> {
     let mut monitor = Monitor::new(det)?.with_dropouts();
     if let Some(opts) = drift_options(args)? {
-        monitor = monitor.with_drift(det, opts)?;
+        monitor = monitor.with_drift_cached(det, opts, grids)?;
     }
     if args.structure.is_some() && !monitor.is_tracking() {
         bail!("{}", no_tracking(det, args));
