@@ -115,7 +115,7 @@ pub const GRAM_MAX_SIDE: usize = 3000;
 /// `s_1^2` (`1e-14 s_1^2`) carry no vector (their singular value is kept, 0 where
 /// `lambda <= 0`): fewer than `k` columns then. Only the Gram matrix's lower triangle is
 /// formed (half the product), and only the `k` eigenvectors kept are transformed back
-/// ([`leading_eigen`]). `None` when the eigendecomposition does not converge.
+/// (`leading_eigen`). `None` when the eigendecomposition does not converge.
 pub fn gram_svd(a: MatRef<'_, f64>, l: usize, k: usize) -> Option<LeadingSvd> {
     use faer::linalg::matmul::triangular::{matmul, BlockStructure};
     let (m, n) = (a.nrows(), a.ncols());

@@ -67,7 +67,7 @@ pub struct Pole {
     pub damping_ratio: f64,
     /// Class against the previous order.
     pub class: PoleClass,
-    /// Modal phase collinearity of its shape ([`crate::modes::mpc`]).
+    /// Modal phase collinearity of its shape (`crate::modes::mpc`).
     pub mpc: f64,
     /// Whether the eigenvalue is real (no oscillation: never a mode).
     pub real: bool,

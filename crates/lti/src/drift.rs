@@ -216,7 +216,7 @@ impl ModalForm {
     /// the form came from, as [`StateSpace::simulate`] gives it but in `O(n (r + q))` work per
     /// sample instead of `O(n^2)`: the state update is one `2 x 2` (or `1 x 1`) block per
     /// mode. Equal to the dense simulation to rounding times the eigenvector condition (at
-    /// most [`MAX_CONDITION`]). The pairs' states, poles and `B`, `C` entries are held as
+    /// most `MAX_CONDITION`). The pairs' states, poles and `B`, `C` entries are held as
     /// separate arrays, so each sample's update is a few loops over modes that the compiler
     /// vectorizes: for a 368-state model identified from the truss, over 50,000 samples,
     /// 119 ms against 9.2 s with the dense `A`, which is read whole (1 MB) at every sample

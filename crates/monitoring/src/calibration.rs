@@ -8,7 +8,7 @@ use crate::stats::MAX_WINDOW;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-/// Settings of [`calibrate`].
+/// Settings of [`crate::alarm::calibrate`] and [`crate::healthy::calibrate`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalibrationParams {
     /// Window `W` of the RMS statistic, samples. Default 32.

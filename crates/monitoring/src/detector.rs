@@ -176,7 +176,7 @@ pub struct DesignSettings {
     pub alpha: usize,
     /// Hankel block columns.
     pub beta: usize,
-    /// Horizon `p` (also in [`Detector::horizon`]).
+    /// Horizon `p` (also in [`imatrix::Equations::horizon`]).
     pub horizon: usize,
     /// Per actuator, `RMS(s_i) / RMS(e_i)` on the held-out healthy data: the residual RMS a
     /// total failure would show over the healthy residual RMS (method.md section 8).

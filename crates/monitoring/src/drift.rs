@@ -595,10 +595,9 @@ impl Grid {
 /// record synthesized serve the next, so that an archive of records monitored with one
 /// detector pays the syntheses of the scales they share once (an identified 292-state
 /// model's detectors cost 35 ms each, its four banks 180 ms). A record's results never
-/// depend on what the cache holds: [`Grid::point`] and [`Grid::exact`] depend on the scale
-/// alone, and the banks a rest borrows ([`banks_near`]) are those the record's own monitor
-/// loaded. A detector other than the one the grid was made for gets a new grid
-/// ([`Grid::matches`]).
+/// depend on what the cache holds: [`Grid::point`], [`Grid::exact`] and [`Grid::banks_near`]
+/// depend on the scale alone. A detector other than the one the grid was made for gets a new
+/// grid ([`Grid::matches`]).
 #[derive(Debug, Default)]
 pub struct GridCache {
     grid: Mutex<Option<Arc<Grid>>>,

@@ -119,7 +119,7 @@ pub fn longest_run(x: &[f64]) -> usize {
 }
 
 /// The most hits of the reading's extreme in one window of [`CLIP_WINDOW`] samples
-/// ([`Rail`]) in a channel.
+/// (`Rail`) in a channel.
 pub fn rail_hits(x: &[f64]) -> usize {
     let mut rail = Rail::new();
     x.iter().map(|&v| rail.push(v, 0.0).0).max().unwrap_or(0)

@@ -1,5 +1,5 @@
 //! Sensor or actuator: the decision over the full detectors and the leave-one-sensor-out
-//! banks ([`crate::banks`], method.md section 8), sample by sample.
+//! banks ([`imatrix::banks`], method.md section 8), sample by sample.
 //!
 //! - An actuator alarm of the full detectors stands (is *confirmed*) once the actuator's
 //!   residual is lit in every bank that can see it too; one that ends unconfirmed is
@@ -151,7 +151,7 @@ pub struct Isolation {
 }
 
 /// The one-sided level at which a bank whose residuals are quiet must also be at its
-/// healthy level for its sensor to be named ([`Isolation::at_healthy_level`]).
+/// healthy level for its sensor to be named (`Isolation::at_healthy_level`).
 pub const HEALTHY_LEVEL_P: f64 = 0.999;
 
 impl Isolation {

@@ -17,13 +17,13 @@
 //! command ([`window_loss`]: a fault inside a stretch the change keeps lit) is reported from
 //! the loss's located onset, its decision started again there, and ended, once the window is
 //! back at 1, where the stretch since that onset that one loss explains best ends
-//! ([`crate::segment`]), after which it is absorbed again. An alarm that ends within its hold with no loss by its
+//! (`crate::segment`), after which it is absorbed again. An alarm that ends within its hold with no loss by its
 //! estimate ([`is_loss`] false: within the tolerance of 1 or its interval covering 1) is not
 //! reported: absorbed if a `change` is open, or if every actuator was lit and none by a loss
 //! of its own under way (and it is unexplained), else dismissed. Without a delivered-fraction
 //! calibration there is no estimate to judge by, and nothing is held or absorbed; nor with
 //! one actuator, whose residual lit and unexplained is also a command replaced by something
-//! unrelated (see [`crate::pipeline::Pipeline::with_change_verdict`]).
+//! unrelated (see `crate::pipeline::Pipeline::with_change_verdict`).
 
 use crate::changes::{Alarm, AlarmChange, GAIN_EXPLAINED};
 use crate::delivered::Estimate;

@@ -1393,11 +1393,11 @@ pub struct Monitored {
     pub levels: Option<Vec<Vec<f64>>>,
     /// With a calibration: the alarms per actuator (those on at the end have no end).
     pub alarms: Option<Vec<Vec<Alarm>>>,
-    /// The signatures `s_i` ([`crate::signatures`]), aligned with the residuals.
+    /// The signatures `s_i` ([`imatrix::signatures`]), aligned with the residuals.
     pub signatures: Vec<Vec<f64>>,
     /// Residual statistics.
     pub summary: Summary,
-    /// Per sensor bank ([`crate::banks`]), its residuals per actuator (each from the bank's
+    /// Per sensor bank ([`imatrix::banks`]), its residuals per actuator (each from the bank's
     /// own horizon on); empty without banks.
     pub bank_residuals: Vec<Vec<Vec<f64>>>,
     /// With calibrated banks or model-free checks ([`crate::health`]): the sensor alarms per
