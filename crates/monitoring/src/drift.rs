@@ -479,7 +479,7 @@ impl Grid {
         if let Some(b) = kept {
             return Ok((at, b));
         }
-        let banks = Arc::new(self.synthesize_banks(at)?);
+        let banks = Arc::new(self.banks_of(&self.form.scaled(at)?, at)?);
         if let Ok(mut c) = self.fine_banks.lock() {
             if c.len() >= BANKS_KEPT {
                 c.pop_front();
@@ -505,25 +505,14 @@ impl Grid {
         banks: bool,
     ) -> Result<GridPoint, GridError> {
         let model = self.form.scaled(scale)?;
-        let (full_horizon, variant, rel_tol) = self.full;
-        let params = |horizon| SynthesisParams {
-            horizon: Some(horizon),
-            variant: Some(variant),
-            rel_tol,
-            ..SynthesisParams::default()
-        };
-        let fail = |e: &dyn std::fmt::Display| GridError::Synthesis {
-            scale,
-            message: e.to_string(),
-        };
         let full = match cached {
             Some(p) => p.full.clone(),
-            None => imatrix::synthesize(&model, &params(full_horizon)).map_err(|e| fail(&e))?,
+            None => {
+                self.syntheses.fetch_add(1, Ordering::Relaxed);
+                imatrix::synthesize(&model, &self.params(self.full.0))
+                    .map_err(|e| synthesis_error(scale, &e))?
+            }
         };
-        self.syntheses.fetch_add(
-            usize::from(cached.is_none()) + if banks { self.banks.len() } else { 0 },
-            Ordering::Relaxed,
-        );
         let bank_eqs = if banks {
             self.banks_of(&model, scale)?
         } else {
@@ -535,39 +524,33 @@ impl Grid {
         })
     }
 
-    /// The banks at `scale` alone.
-    fn synthesize_banks(&self, scale: f64) -> Result<Vec<Equations>, GridError> {
-        let model = self.form.scaled(scale)?;
-        self.syntheses
-            .fetch_add(self.banks.len(), Ordering::Relaxed);
-        self.banks_of(&model, scale)
-    }
-
     /// The banks of `model`, the drift model at `scale`.
     fn banks_of(&self, model: &StateSpace, scale: f64) -> Result<Vec<Equations>, GridError> {
         use rayon::prelude::*;
-        let (_, variant, rel_tol) = self.full;
+        self.syntheses
+            .fetch_add(self.banks.len(), Ordering::Relaxed);
         self.banks
             .par_iter()
             .map(|&(horizon, s)| {
-                let fail = |e: &dyn std::fmt::Display| GridError::Synthesis {
-                    scale,
-                    message: e.to_string(),
-                };
-                let reduced = imatrix::banks::without_sensor(model, s).map_err(|e| fail(&e))?;
-                let params = SynthesisParams {
-                    horizon: Some(horizon),
-                    variant: Some(variant),
-                    rel_tol,
-                    ..SynthesisParams::default()
-                };
-                imatrix::synthesize(&reduced, &params).map_err(|e| fail(&e))
+                let reduced = imatrix::banks::without_sensor(model, s)
+                    .map_err(|e| synthesis_error(scale, &e))?;
+                imatrix::synthesize(&reduced, &self.params(horizon))
+                    .map_err(|e| synthesis_error(scale, &e))
             })
             .collect()
     }
-}
 
-impl Grid {
+    /// The synthesis settings of every point at `horizon`: the full detectors' variant and
+    /// cut-off.
+    fn params(&self, horizon: usize) -> SynthesisParams {
+        let (_, variant, rel_tol) = self.full;
+        SynthesisParams {
+            horizon: Some(horizon),
+            variant: Some(variant),
+            rel_tol,
+            ..SynthesisParams::default()
+        }
+    }
     /// Whether this is the grid [`Grid::new`] makes of these arguments: the same modal form,
     /// full detectors' horizon, variant and cut-off, banks and step (the coefficients of the
     /// equations given are not used: every point is synthesized from the modal form).
@@ -587,6 +570,14 @@ impl Grid {
                 .zip(banks)
                 .all(|(&(h, s), (bs, eq))| h == eq.horizon && s == *bs)
             && model.form(full).is_ok_and(|f| f == self.form)
+    }
+}
+
+/// The synthesis at `scale` failed with `e`.
+fn synthesis_error(scale: f64, e: &dyn std::fmt::Display) -> GridError {
+    GridError::Synthesis {
+        scale,
+        message: e.to_string(),
     }
 }
 

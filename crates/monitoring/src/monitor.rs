@@ -278,7 +278,6 @@ struct Tracking {
     correlation: f64,
     /// The scale whose detectors, synthesized at it, are loaded (`None`: interpolated).
     exact_at: Option<f64>,
-
     /// Whether the last update moved the scale.
     moved: bool,
 }
@@ -695,10 +694,9 @@ impl Monitor {
         let j = (((s - 1.0) / h).floor() as i64).clamp(-tr.jmax, tr.jmax - 1);
         let w = ((s - grid.scale(j)) / h).clamp(0.0, 1.0);
         let err = |e: GridError| MonitorError::Drift(e.to_string());
-        // The exact detectors, or the grid points' banks to interpolate (the slopes need the
-        // points' full detectors only).
         // Exactly: the full detectors at `s` itself, the banks at the nearest point of their
-        // finer grid ([`drift::BANKS_STEP`]).
+        // finer grid ([`drift::BANKS_STEP`]); else the grid points' banks to interpolate (the
+        // slopes need the points' full detectors only).
         let own = if exact {
             Some(grid.exact(s, false).map_err(err)?)
         } else {

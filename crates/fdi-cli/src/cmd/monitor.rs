@@ -6,7 +6,7 @@ use anyhow::{bail, Context};
 use monitoring::drift::GridCache;
 use monitoring::monitor::{Events, Structure};
 use monitoring::Detector;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The true frequency scale of a simulated record, from its truth file's `structure`.
 fn read_true_scale(path: &Path) -> anyhow::Result<Option<f64>> {
@@ -49,11 +49,7 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
     let Some(out_path) = &args.out else {
         bail!("--out RESIDUALS.csv is required (or --stream)")
     };
-    let is_mat = args
-        .data
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("mat"));
+    let is_mat = is_mat(&args.data);
     if args.delivered.is_some()
         && det
             .calibration
@@ -215,6 +211,13 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
 
 /// `fdi monitor` without a plot or truth: one pass over the rows, memory independent of the
 /// record's length, residuals written to a temporary file renamed when complete.
+/// Whether `path` names a MAT file (by its extension).
+fn is_mat(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("mat"))
+}
+
 /// Where [`bounded`] writes one record's results.
 struct Outputs<'a> {
     residuals: &'a Path,
@@ -226,16 +229,9 @@ struct Outputs<'a> {
 /// syntheses of a record serve the next; each record's numbers are its own), its residuals
 /// and events written in `dir` under the record's file stem.
 fn many(det: &Detector, args: &MonitorArgs, dir: &Path) -> anyhow::Result<()> {
-    let records: Vec<&Path> = std::iter::once(args.data.as_path())
-        .chain(args.more.iter().map(PathBuf::as_path))
-        .collect();
     let mut stems: Vec<(String, &Path)> = Vec::new();
-    for path in &records {
-        if path
-            .extension()
-            .and_then(|e| e.to_str())
-            .is_some_and(|e| e.eq_ignore_ascii_case("mat"))
-        {
+    for path in std::iter::once(&args.data).chain(&args.more) {
+        if is_mat(path) {
             bail!(
                 "{}: --out-dir takes data CSVs (a MAT file: monitor it alone, with --out)",
                 path.display()
@@ -259,7 +255,7 @@ fn many(det: &Detector, args: &MonitorArgs, dir: &Path) -> anyhow::Result<()> {
                 dir.display()
             );
         }
-        stems.push((stem, path));
+        stems.push((stem, path.as_path()));
     }
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let grids = GridCache::new();
