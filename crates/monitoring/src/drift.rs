@@ -1016,7 +1016,8 @@ impl Tracker {
 /// The first search: the grid index and scale that minimise the pooled, weighted residual
 /// energy `J(s)` of the full detectors over the buffered rows. `energy(j)` computes `J` at
 /// grid index `j`. Walks from 0 toward lower energy with doubling steps until it rises (or
-/// the range ends); then, when the lowest energy found is above `scan_above` (or always,
+/// the range ends), evaluates every point the steps went over and goes on from the lowest
+/// point so far one step at a time while the energy falls; then, when the lowest energy found is above `scan_above` (or always,
 /// without it), evaluates every grid point and keeps the lowest if that is below
 /// `scan_above` (else the walk's: see below); then fits a parabola
 /// through the best and its neighbours. The walk alone is enough near the identified scale;
@@ -1072,6 +1073,34 @@ pub fn search_held(
             } else {
                 break;
             }
+        }
+        // The doubling steps can step over the minimum: on the truss 2% stiffer with a
+        // 100 Hz shaker band (design's a1, a4 detector) they went from 1.015 to 1.035 and
+        // ended at 1.045, two local minima 2e4 high, past the truth's 1.02 at 460. Every
+        // point between the model's and the walk's end is evaluated, and the lowest of them
+        // taken, then single steps downhill from it.
+        for k in 1..best.0.abs() {
+            eval(dir * k, &mut seen)?;
+        }
+        best = seen
+            .iter()
+            .filter(|(j, _)| **j * dir > 0 && j.abs() <= best.0.abs())
+            .map(|(j, v)| (*j, *v))
+            .fold(best, |b, p| if p.1 < b.1 { p } else { b });
+        loop {
+            let mut next = best;
+            for j in [best.0 - 1, best.0 + 1] {
+                if j.abs() <= jmax {
+                    let v = eval(j, &mut seen)?;
+                    if v < next.1 {
+                        next = (j, v);
+                    }
+                }
+            }
+            if next.0 == best.0 {
+                break;
+            }
+            best = next;
         }
     }
     if scan_above.is_none_or(|x| best.1 > x) {
@@ -1454,6 +1483,38 @@ mod tests {
             .unwrap();
             assert!((got - truth).abs() < 1e-9, "{truth}: {got}");
             assert!(calls <= 12, "{calls} evaluations");
+        }
+    }
+
+    #[test]
+    fn the_walk_does_not_step_over_a_narrow_minimum() {
+        // The first search's energies on the truss 2% stiffer with a 100 Hz shaker band
+        // (design's a1, a4 detector, 4 s), at 0.95, 0.955, .., 1.05: the doubling steps went
+        // from 1.015 to 1.035 and on to 1.045, local minima 40 times the truth's at 1.02.
+        let energies = [
+            8.8811e5, 2.0605e6, 8.6589e5, 2.2993e6, 2.7192e6, 6.0111e5, 1.8562e6, 5.0999e6,
+            4.0658e5, 9.6302e5, 1.6564e6, 8.2404e5, 2.9303e4, 2.6010e4, 4.6024e2, 3.4278e3,
+            1.3287e4, 2.0272e4, 9.5550e4, 2.0240e4, 6.2053e4,
+        ];
+        let step = 0.005;
+        let mut calls = 0;
+        let got = search(10, step, Some(2e5), |j| {
+            calls += 1;
+            Ok(energies[(j + 10) as usize])
+        })
+        .unwrap();
+        // The parabola through 1.015, 1.02 and 1.025.
+        assert!((got - 1.02).abs() < 0.5 * step, "{got}");
+        assert!(calls <= 12, "{calls} evaluations");
+        // Near the model nothing is added: the walk's three points and one each side.
+        for truth in [0.9995, 1.0, 1.0021] {
+            let mut calls = 0;
+            search(10, step, Some(f64::INFINITY), |j| {
+                calls += 1;
+                Ok(1.0 + ((1.0 + j as f64 * step - truth) / 0.01).powi(2))
+            })
+            .unwrap();
+            assert!(calls <= 5, "{truth}: {calls} evaluations");
         }
     }
 

@@ -393,7 +393,14 @@ impl Verdict {
                                             .is_some_and(|a| is_loss_alarm(&a))
                                 })
                         };
-                        if minor && (self.change_recent() || by_change(&mut estimates)) {
+                        if alarm.end.is_some_and(|end| end <= alarm.start) {
+                            // Nothing of its own: its start moved to the end of the
+                            // actuator's last alarm, where all it held lay
+                            // (`Decisions::push`), the same loss's tail seen again by a longer
+                            // window (the truss at a 100 Hz shaker band, member 45 at 70%,
+                            // a1, a4: shaker 1's 30.01-40.06 s loss, then 40.06-40.06 s,
+                            // delivered 0.68). Dismissed.
+                        } else if minor && (self.change_recent() || by_change(&mut estimates)) {
                             self.absorb(actuator, alarm.start, scale);
                         } else if !minor {
                             self.kept.push(held.on(actuator));
@@ -733,6 +740,49 @@ mod tests {
         assert!(seen.is_empty(), "{seen:?}");
         assert_eq!(structure.len(), 1, "{structure:?}");
         assert_eq!(structure[0].kind, "change");
+    }
+
+    /// An alarm whose start was moved to the end of the actuator's last one and that ends
+    /// there (all it held lay inside that alarm) is dismissed whatever its estimate says;
+    /// one sample longer, its loss is reported.
+    #[test]
+    fn an_alarm_with_nothing_of_its_own_is_dismissed() {
+        let kept = |end: f64| {
+            let mut v = Verdict::new(2, 10, 5, 0.01);
+            let mut seen = Vec::new();
+            for k in 0..100usize {
+                let t = k as f64 * 0.01;
+                let mut changes = Vec::new();
+                if k == 30 {
+                    changes.push(on_at(0, 0.2));
+                }
+                if k == 35 {
+                    changes.push(AlarmChange::Off {
+                        actuator: 0,
+                        alarm: alarm(0.2, Some(end), 0.68, 0.99),
+                    });
+                }
+                let lit = (30..35).contains(&k);
+                let open = || vec![lit.then(|| alarm(0.2, None, 0.68, 0.99)), None];
+                seen.extend_from_slice(v.filter(
+                    t,
+                    1.0,
+                    &changes,
+                    |i| (lit && i == 0, lit && i == 0),
+                    open,
+                    |_| None,
+                ));
+            }
+            (seen, v.alarms())
+        };
+        let (seen, structure) = kept(0.2);
+        assert!(
+            seen.is_empty() && structure.is_empty(),
+            "{seen:?} {structure:?}"
+        );
+        let (seen, structure) = kept(0.21);
+        assert_eq!(seen.len(), 2, "{seen:?}");
+        assert!(structure.is_empty(), "{structure:?}");
     }
 
     /// While a change is open, an alarm shorter than the shortest window is the change's
