@@ -243,6 +243,7 @@ def synthesize(
     horizon: Optional[int] = None,
     variant: str = "auto",
     rel_tol: float = 1e-10,
+    taper: float = 1.0,
     sensor_banks: bool = True,
     keep_offsets: bool = False,
 ) -> Detector:
@@ -263,6 +264,7 @@ def design(
     min_contrast: float = 0.0,
     holdout: float = 0.4,
     variant: str = "auto",
+    taper: float = 1.0,
     from_rest: bool = False,
     sensor_banks: bool = True,
     keep_offsets: bool = False,

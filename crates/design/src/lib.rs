@@ -66,6 +66,9 @@ pub struct DesignParams {
     pub rel_tols: Vec<f64>,
     /// Detection-equation variant; `None`: as [`imatrix::synthesize`] picks it.
     pub variant: Option<Variant>,
+    /// The taper of every candidate's Eq. 9 cut-off ([`imatrix::SynthesisParams::taper`]),
+    /// kept in the detector: its drift tracking synthesizes with it. Default 1, the hard cut.
+    pub taper: f64,
     /// Fraction of a single record held out for scoring and calibration. Default 0.4.
     pub holdout: f64,
     /// The smallest model within this fraction of the best score wins. Default 0.05.
@@ -130,6 +133,7 @@ impl Default for DesignParams {
             horizon_factors: vec![1.5, 2.0],
             rel_tols: vec![1e-8, 1e-6, 1e-4],
             variant: None,
+            taper: 1.0,
             holdout: 0.4,
             tolerance: 0.05,
             min_contrast: 0.0,
@@ -458,6 +462,7 @@ struct Scorer<'a> {
     inputs: &'a [String],
     outputs: &'a [String],
     variant: Option<Variant>,
+    taper: f64,
     /// The frequency scale the candidates are scored at (the held-out records', against
     /// the identification records') and what the outputs measure; `None`: as identified.
     scaled: Option<(f64, OutputKind)>,
@@ -551,6 +556,7 @@ impl Scorer<'_> {
                 horizon,
                 variant: self.variant,
                 rel_tol,
+                taper: self.taper,
                 direct_term_se: Some(h.direct_term_se()),
                 parallel: false,
                 ..Default::default()
@@ -645,6 +651,7 @@ fn held_out_scale(
             horizon: Some(c.horizon),
             variant: scorer.variant,
             rel_tol: c.rel_tol,
+            taper: scorer.taper,
             direct_term_se: Some(h.direct_term_se()),
             ..Default::default()
         },
@@ -737,6 +744,12 @@ pub fn design(
         return Err(DesignError::BadParameter(format!(
             "holdout = {} must be between 0 and 1",
             params.holdout
+        )));
+    }
+    if !(params.taper.is_finite() && params.taper >= 1.0) {
+        return Err(DesignError::BadParameter(format!(
+            "taper = {} must be a finite number of at least 1 (1: the hard cut-off)",
+            params.taper
         )));
     }
     if !(params.tolerance >= 0.0 && params.tolerance < 1.0) {
@@ -986,6 +999,7 @@ fn design_about(
         inputs: &inputs,
         outputs: &outputs,
         variant: params.variant,
+        taper: params.taper,
         scaled: None,
     };
     let mut candidates: Vec<Candidate> = Vec::new();
@@ -1270,6 +1284,7 @@ fn design_about(
                 horizon: Some(win.horizon),
                 variant: params.variant,
                 rel_tol: win.rel_tol,
+                taper: params.taper,
                 direct_term_se: Some(identified.direct_term_se.clone()),
                 ..Default::default()
             },

@@ -291,6 +291,10 @@ pub struct DesignArgs {
     /// auto picks from D.
     #[arg(long, value_enum, default_value_t = VariantArg::Auto)]
     pub variant: VariantArg,
+    /// Width of every candidate's Eq. 9 cut-off, as `fdi synthesize --taper` (4 smooths the
+    /// drift tracking's detectors on band-limited records; see method.md); 1 is the hard cut.
+    #[arg(long, value_name = "W", default_value_t = 1.0)]
+    pub taper: f64,
     /// Each record starts with the structure at rest and unforced (see `fdi identify`).
     #[arg(long)]
     pub from_rest: bool,
@@ -346,6 +350,12 @@ pub struct SynthesizeArgs {
     /// Relative singular-value cut-off of the minimum-norm solve of Eq. 9.
     #[arg(long, value_name = "TOL", default_value_t = imatrix::SynthesisParams::default().rel_tol)]
     pub rel_tol: f64,
+    /// Width of that cut-off: singular values from TOL/W to TOL*W (of the largest) are inverted
+    /// with a weight rising smoothly from 0 to 1, kept in the detector, whose drift tracking
+    /// synthesizes with it (4 smooths that family on band-limited records; see method.md);
+    /// 1 is the paper's hard cut.
+    #[arg(long, value_name = "W", default_value_t = 1.0)]
+    pub taper: f64,
     /// Detector file to write.
     #[arg(long, value_name = "DETECTOR.json")]
     pub out: PathBuf,

@@ -182,6 +182,9 @@ impl Design {
 /// variant : {"auto", "displacement", "acceleration"}, default "auto"
 ///     The detection equations (method.md sections 2-3); "auto" takes the acceleration
 ///     variant where the direct term `D` is significant.
+/// taper : float, default 1
+///     Width of every candidate's Eq. 9 cut-off, as `synthesize`'s `taper` (4 smooths the
+///     drift tracking's detectors on band-limited records); 1 is the hard cut.
 /// from_rest : bool, default False
 ///     Assume the structure at rest before each record.
 /// sensor_banks : bool, default True
@@ -213,7 +216,7 @@ impl Design {
 ///     Bad arrays or settings, or no detector good enough (the message says what it could
 ///     see). Ctrl-C stops the search within a second.
 #[pyfunction]
-#[pyo3(signature = (inputs, outputs, dt, *, input_names=None, output_names=None, false_alarm_rate=0.1, window=None, observer_orders=None, orders=None, max_order=400, min_contrast=0.0, holdout=0.4, variant="auto", from_rest=false, sensor_banks=true, keep_offsets=false, resample=None, max_detection_time=None, repair_spikes=false, weak_outputs="try"))]
+#[pyo3(signature = (inputs, outputs, dt, *, input_names=None, output_names=None, false_alarm_rate=0.1, window=None, observer_orders=None, orders=None, max_order=400, min_contrast=0.0, holdout=0.4, variant="auto", taper=1.0, from_rest=false, sensor_banks=true, keep_offsets=false, resample=None, max_detection_time=None, repair_spikes=false, weak_outputs="try"))]
 #[allow(clippy::too_many_arguments)]
 pub fn design(
     py: Python<'_>,
@@ -230,6 +233,7 @@ pub fn design(
     min_contrast: f64,
     holdout: f64,
     variant: &str,
+    taper: f64,
     from_rest: bool,
     sensor_banks: bool,
     keep_offsets: bool,
@@ -270,6 +274,7 @@ pub fn design(
         order_list: orders,
         max_order,
         variant: crate::detector::variant(variant)?,
+        taper,
         holdout,
         min_contrast,
         calibration: CalibrationParams {

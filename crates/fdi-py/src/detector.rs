@@ -45,6 +45,11 @@ pub fn variant(name: &str) -> PyResult<Option<imatrix::Variant>> {
 ///     term `D`; "auto" goes by what the model's `D` says.
 /// rel_tol : float, default 1e-10
 ///     Relative singular-value cut-off of the Eq. 9 solve.
+/// taper : float, default 1
+///     Width of that cut-off: singular values from `rel_tol / taper` to `rel_tol * taper`
+///     (of the largest) are inverted with a weight rising smoothly from 0 to 1, kept in the
+///     detector, whose drift tracking synthesizes with it (4 smooths that family on
+///     band-limited records; see method.md); 1 is the paper's hard cut.
 /// sensor_banks : bool, default True
 ///     With at least one more output than inputs, also the detectors of the model without
 ///     each sensor (method.md section 8), so that monitoring tells a failed sensor from a
@@ -56,14 +61,17 @@ pub fn variant(name: &str) -> PyResult<Option<imatrix::Variant>> {
 /// -------
 /// Detector
 ///     Not calibrated yet: `Detector.calibrate` sets its alarm thresholds.
+// One argument per Python keyword.
+#[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (model, *, horizon=None, variant="auto", rel_tol=1e-10, sensor_banks=true, keep_offsets=false))]
+#[pyo3(signature = (model, *, horizon=None, variant="auto", rel_tol=1e-10, taper=1.0, sensor_banks=true, keep_offsets=false))]
 pub fn synthesize(
     py: Python<'_>,
     model: &Model,
     horizon: Option<i64>,
     variant: &str,
     rel_tol: f64,
+    taper: f64,
     sensor_banks: bool,
     keep_offsets: bool,
 ) -> PyResult<Detector> {
@@ -73,6 +81,7 @@ pub fn synthesize(
             horizon,
             variant: self::variant(variant)?,
             rel_tol,
+            taper,
             direct_term_se: model.file.direct_term_se(),
             ..Default::default()
         },

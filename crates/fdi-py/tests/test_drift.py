@@ -135,7 +135,8 @@ def test_a_local_change_is_a_structure_alarm_in_monitor_and_stream():
     """A root longeron at half its stiffness: no scale follows it, both shakers' residuals
     light with nothing their signatures explain. A structure alarm of kind change, never an
     actuator alarm; the stream says when it decided (after the hold of its longest
-    delivered-fraction window, 1 s) and ends with the batch's events."""
+    delivered-fraction window, 1 s, or once the first search has decided its rows) and ends
+    with the batch's events."""
     h = fdi.simulate("truss", seconds=40, seed=7)
     model = fdi.identify(h["inputs"], h["outputs"][:, SENSORS], h["dt"], observer_order=300, order=160)
     det = fdi.synthesize(model)
@@ -155,7 +156,10 @@ def test_a_local_change_is_a_structure_alarm_in_monitor_and_stream():
             assert step["changes"] == []
             if step["local_change"] == "on":
                 ons.append(step["t"])
-    assert len(ons) == 1 and changes[0]["start"] <= ons[0] <= changes[0]["start"] + 1.5, (ons, changes)
+    # Announced a hold after its start, or, for a change the first search's rows hold (the
+    # damage is there from the first sample), when that search has decided them.
+    said = max(changes[0]["start"] + 1.5, out.alarms["structure"]["decided_from"])
+    assert len(ons) == 1 and changes[0]["start"] <= ons[0] <= said, (ons, changes)
     assert stream.alarms == out.alarms
     # Without tracking there is no verdict: the same record raises actuator alarms.
     off = det.monitor(u, y, drift=False)

@@ -1,5 +1,7 @@
 """Models from matrices, files and identification, away from the project's test beds too."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -100,3 +102,19 @@ def test_model_simulate_checks_its_inputs():
     with pytest.raises(fdi.FdiError, match="x0: 2 values, the model has 4 states"):
         m.simulate(np.zeros((10, 2)), x0=[0.0, 0.0])
     assert m.simulate(np.zeros((10, 2))).shape == (10, 2)
+
+
+def test_synthesize_takes_the_cutoffs_taper():
+    # The hard cut by default; with the cut-off among the truss's exact model's singular
+    # values (1e-4 of the largest), a taper weighs those near it and the equations differ;
+    # the file keeps which; below 1 is refused.
+    h = fdi.simulate("truss", seconds=1)
+    m = h["model"]
+    hard, tapered = fdi.synthesize(m, rel_tol=1e-4), fdi.synthesize(m, rel_tol=1e-4, taper=4.0)
+    assert json.loads(hard.to_json())["taper"] == 1.0
+    assert json.loads(tapered.to_json())["taper"] == 4.0
+    a = np.array(json.loads(tapered.to_json())["actuators"][0]["a"])
+    b = np.array(json.loads(hard.to_json())["actuators"][0]["a"])
+    assert np.max(np.abs(a - b)) > 1e-6 * np.max(np.abs(b))
+    with pytest.raises(fdi.FdiError, match="taper = 0.5"):
+        fdi.synthesize(m, taper=0.5)

@@ -28,8 +28,17 @@ pub struct Equations {
     pub outputs: Vec<String>,
     /// The singular-value cut-off used.
     pub rel_tol: f64,
+    /// The cut-off's taper used ([`crate::SynthesisParams::taper`]); 1, the hard cut, in
+    /// files written before it was kept (and by default).
+    #[serde(default = "hard_cut")]
+    pub taper: f64,
     /// One equation per input, in the order of `inputs`.
     pub actuators: Vec<ActuatorEquation>,
+}
+
+/// The taper of equations written before it was kept: the hard cut-off they were solved with.
+fn hard_cut() -> f64 {
+    1.0
 }
 
 /// The detection equation of one actuator (Eq. 20, with `b_0` of Eq. 28):
@@ -54,7 +63,7 @@ pub struct Diagnostics {
     /// `||CM_i G - R||_F / ||R||_F`: how well Eq. 9 holds (about `1e-14` for an exact model
     /// with a well-posed system).
     pub eq9_residual: f64,
-    /// Singular values kept in the minimum-norm solve.
+    /// Singular values above the cut-off (weighted at least 1/2 in the minimum-norm solve).
     pub rank: usize,
     /// Unknowns per row of `CM_i` (`p q`).
     pub unknowns: usize,
@@ -97,6 +106,12 @@ impl Equations {
         }
         if p == 0 {
             return Err("horizon 0: a detection equation needs p >= 1".into());
+        }
+        if !(self.taper.is_finite() && self.taper >= 1.0) {
+            return Err(format!(
+                "taper = {}: the width of the Eq. 9 cut-off is a number of at least 1 (1: the hard cut)",
+                self.taper
+            ));
         }
         // p + 1 coefficients per equation: the file must hold them, so a horizon that the
         // coefficients do not match is refused below; this only guards the arithmetic.

@@ -74,6 +74,14 @@ pub struct SynthesisParams {
     /// exact arithmetic are not inverted, and well below the information in an identified
     /// model.
     pub rel_tol: f64,
+    /// Width of the cut-off, at least 1: the singular values between `rel_tol s_max / taper`
+    /// and `rel_tol s_max taper` are inverted with a weight that rises smoothly from 0 to 1
+    /// (a cubic smoothstep in `log s`, 1/2 at the cut-off), those below weighted 0 and those
+    /// above 1 ([`cutoff_weight`]). Default 1: the hard cut of the paper's pseudo-inverse.
+    /// The drift tracking synthesizes its family of detectors with the file's taper: with a
+    /// hard cut a singular value that crosses it as the scale moves makes them jump, and 4
+    /// smooths them (method.md, "The cut-off's taper", with what it fixed and broke).
+    pub taper: f64,
     /// `D` counts as numerically zero when `||D||_F <= direct_term_tol * (||D||_F + ||C B||_F)`.
     /// Default `1e-8`.
     pub direct_term_tol: f64,
@@ -91,6 +99,29 @@ pub struct SynthesisParams {
     /// Largest interaction system (`pq x m` entries, Eq. 9) built; a horizon that needs more
     /// is refused before anything is allocated. Default [`MAX_SYSTEM_ENTRIES`].
     pub max_system_entries: usize,
+}
+
+/// The weight of singular value `s` in the solve of Eq. 9 with cut-off `cutoff` and taper
+/// `taper` ([`SynthesisParams::taper`]): 0 at or below `cutoff / taper`, 1 at or above
+/// `cutoff * taper`, `t^2 (3 - 2 t)` between with `t` the position of `log s` in that
+/// interval (1/2 at the cut-off, continuous with its slope). With `taper = 1`, the hard cut:
+/// 1 above the cut-off, 0 at or below it.
+pub fn cutoff_weight(s: f64, cutoff: f64, taper: f64) -> f64 {
+    if s.is_nan() || s <= 0.0 {
+        return 0.0;
+    }
+    if taper <= 1.0 {
+        return if s > cutoff { 1.0 } else { 0.0 };
+    }
+    let (lo, hi) = (cutoff / taper, cutoff * taper);
+    if s <= lo {
+        0.0
+    } else if s >= hi {
+        1.0
+    } else {
+        let t = (s / lo).ln() / (hi / lo).ln();
+        t * t * (3.0 - 2.0 * t)
+    }
 }
 
 /// The default limit on the entries of one actuator's interaction system: `2^25` (256 MiB
@@ -113,6 +144,7 @@ impl Default for SynthesisParams {
             horizon: None,
             variant: None,
             rel_tol: 1e-10,
+            taper: 1.0,
             direct_term_tol: 1e-8,
             isolation_tol: 1e-8,
             direct_term_se: None,
@@ -204,6 +236,12 @@ pub fn synthesize(
             params.rel_tol
         )));
     }
+    if !(params.taper.is_finite() && params.taper >= 1.0) {
+        return Err(SynthesisError::BadParameter(format!(
+            "taper = {} must be a finite number of at least 1 (1: the hard cut-off)",
+            params.taper
+        )));
+    }
     let dt = model.dt();
     if !(crate::equations::MIN_DT..=crate::equations::MAX_DT).contains(&dt) {
         return Err(SynthesisError::BadParameter(format!(
@@ -293,6 +331,7 @@ pub fn synthesize(
         inputs: model.inputs().to_vec(),
         outputs: model.outputs().to_vec(),
         rel_tol: params.rel_tol,
+        taper: params.taper,
         actuators,
     })
 }
@@ -342,10 +381,12 @@ impl Shared<'_> {
         let name = &self.model.inputs()[i];
         let (g, rhs) = self.interaction_system(i);
         let (unknowns, equations) = (g.nrows(), g.ncols());
-        let eq9 = solve_eq9(g, rhs, self.params.rel_tol).ok_or_else(|| SynthesisError::Svd {
-            name: name.clone(),
-            rows: unknowns,
-            cols: equations,
+        let eq9 = solve_eq9(g, rhs, self.params.rel_tol, self.params.taper).ok_or_else(|| {
+            SynthesisError::Svd {
+                name: name.clone(),
+                rows: unknowns,
+                cols: equations,
+            }
         })?;
         let (nvec, gain) = self.isolating_direction(i)?;
         let (a, b) = self.coefficients(i, &nvec, &eq9.cm);
@@ -492,14 +533,15 @@ impl Shared<'_> {
     }
 }
 
-/// Eq. 9 solved for the minimum-norm `CM_i = R G^+`, singular values below
-/// `rel_tol * s_max` treated as zero; `None` if the SVD fails.
+/// Eq. 9 solved for the minimum-norm `CM_i = R G^+`, each singular value `s_k` inverted with
+/// its weight [`cutoff_weight`] about `rel_tol * s_max` (with `taper = 1`, those at or below
+/// it treated as zero): `CM_i = sum_k w_k / s_k (R v_k) u_k'`. `None` if the SVD fails.
 ///
 /// Each column of `G` and `R` is one scalar equation per row of `CM_i`; scaling an
 /// equation changes neither the solution set nor its minimum-norm member, and unit columns
 /// make the SVD's rounding (and the cut-off) independent of the state basis's and the
 /// Markov parameters' scales. The residual is of the equations as posed (unscaled).
-fn solve_eq9(mut g: Mat<f64>, mut rhs: Mat<f64>, rel_tol: f64) -> Option<Eq9> {
+fn solve_eq9(mut g: Mat<f64>, mut rhs: Mat<f64>, rel_tol: f64, taper: f64) -> Option<Eq9> {
     let (rows, m, q) = (g.nrows(), g.ncols(), rhs.nrows());
     let rhs_norm = rhs.norm_l2();
     let mut col_norms = vec![1.0; m];
@@ -521,16 +563,18 @@ fn solve_eq9(mut g: Mat<f64>, mut rhs: Mat<f64>, rel_tol: f64) -> Option<Eq9> {
     let smax = s.first().copied().unwrap_or(0.0);
     let cutoff = rel_tol * smax;
     let rank = s.iter().take_while(|&&v| v > cutoff && v > 0.0).count();
+    let weights: Vec<f64> = s.iter().map(|&v| cutoff_weight(v, cutoff, taper)).collect();
+    let kept = weights.iter().take_while(|&&w| w > 0.0).count();
     let (u, v) = (svd.U(), svd.V());
-    // (R V_k S_k^-1) U_k'
-    let mut rv = &rhs * v.subcols(0, rank);
-    for k in 0..rank {
-        let inv = 1.0 / s[k];
+    // (R V_k W_k S_k^-1) U_k'
+    let mut rv = &rhs * v.subcols(0, kept);
+    for k in 0..kept {
+        let inv = weights[k] / s[k];
         for row in 0..q {
             rv[(row, k)] *= inv;
         }
     }
-    let cm = &rv * u.subcols(0, rank).transpose();
+    let cm = &rv * u.subcols(0, kept).transpose();
     let mut resid = &(&cm * &g) - &rhs;
     for (col, norm) in col_norms.iter().enumerate() {
         for row in 0..q {
@@ -554,6 +598,127 @@ fn solve_eq9(mut g: Mat<f64>, mut rhs: Mat<f64>, rel_tol: f64) -> Option<Eq9> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_cutoff_weight_rises_smoothly_through_the_taper() {
+        let (c, w) = (1e-6, 4.0);
+        assert_eq!(cutoff_weight(c / w, c, w), 0.0);
+        assert_eq!(cutoff_weight(0.9 * c / w, c, w), 0.0);
+        assert_eq!(cutoff_weight(c * w, c, w), 1.0);
+        assert_eq!(cutoff_weight(1.0, c, w), 1.0);
+        assert!((cutoff_weight(c, c, w) - 0.5).abs() < 1e-12);
+        // A quarter of the way up in log s: t = 1/4, 3 t^2 - 2 t^3 = 5/32.
+        assert!((cutoff_weight(c / 2.0, c, w) - 5.0 / 32.0).abs() < 1e-12);
+        assert!((cutoff_weight(2.0 * c, c, w) - 27.0 / 32.0).abs() < 1e-12);
+        // Monotone, and continuous at both ends.
+        let mut last = 0.0;
+        for k in 0..=400 {
+            let s = c / w * (w * w).powf(k as f64 / 400.0);
+            let v = cutoff_weight(s, c, w);
+            assert!(v >= last && v - last < 0.02, "{k}: {last} -> {v}");
+            last = v;
+        }
+        // Taper 1: the hard cut; zero and negative values weigh nothing.
+        assert_eq!(cutoff_weight(c * 1.0001, c, 1.0), 1.0);
+        assert_eq!(cutoff_weight(c, c, 1.0), 0.0);
+        assert_eq!(cutoff_weight(0.0, c, w), 0.0);
+        assert_eq!(cutoff_weight(f64::NAN, c, w), 0.0);
+    }
+
+    /// `G` with singular values `1, 0.5, x` (random orthogonal factors) and a random `R`.
+    fn system(x: f64) -> (Mat<f64>, Mat<f64>) {
+        let q1 = Mat::from_fn(5, 3, |i, j| ((i * 7 + j * 3) as f64).sin())
+            .qr()
+            .compute_thin_Q();
+        let q2 = Mat::from_fn(3, 3, |i, j| ((i * 5 + j * 11 + 1) as f64).cos())
+            .qr()
+            .compute_thin_Q();
+        let sv = [1.0, 0.5, x];
+        let g = Mat::from_fn(5, 3, |i, j| {
+            (0..3).map(|k| q1[(i, k)] * sv[k] * q2[(j, k)]).sum()
+        });
+        let rhs = Mat::from_fn(2, 3, |i, j| ((i + 2 * j) as f64 * 0.7).sin() + 0.3);
+        (g, rhs)
+    }
+
+    #[test]
+    fn tapered_the_solution_is_continuous_where_a_singular_value_crosses_the_cutoff() {
+        // The unit-column scaling moves the singular values a little: x sweeps well through
+        // the cut-off (1e-3 of the largest) either way.
+        let cm = |x: f64, taper: f64| solve_eq9(system(x).0, system(x).1, 1e-3, taper).unwrap();
+        // The largest change of the solution, relative to it, over one step of x by `ratio`
+        // from 1e-4 to 1e-2.
+        let step = |taper: f64, ratio: f64| {
+            let n = (100.0f64.ln() / ratio.ln()).ceil() as i32;
+            (0..n)
+                .map(|k| {
+                    let x = 1e-4 * ratio.powi(k);
+                    let (a, b) = (cm(x, taper), cm(x * ratio, taper));
+                    (&a.cm - &b.cm).norm_l2() / a.cm.norm_l2().max(b.cm.norm_l2())
+                })
+                .fold(0.0, f64::max)
+        };
+        // Hard: a jump of about the whole solution, however fine the steps (its term
+        // `(R v) u' / x` is most of it just above the cut-off, then gone); tapered: the change
+        // shrinks with the step (about 0.29 for 2% steps, 0.07 for 0.5%).
+        for ratio in [1.02, 1.005] {
+            assert!(step(1.0, ratio) > 0.9, "{ratio}: {}", step(1.0, ratio));
+        }
+        let (coarse, fine) = (step(4.0, 1.02), step(4.0, 1.005));
+        assert!(coarse < 0.4 && fine < 0.3 * coarse, "{coarse} {fine}");
+        // Far from the cut-off both agree: the pseudo-inverse.
+        for x in [1e-6, 0.1] {
+            let (a, b) = (cm(x, 1.0), cm(x, 4.0));
+            assert!((&a.cm - &b.cm).norm_l2() <= 1e-12 * a.cm.norm_l2(), "{x}");
+        }
+    }
+
+    #[test]
+    fn tapered_equations_are_the_pseudo_inverses_where_no_singular_value_is_in_the_taper() {
+        // The Section III system: its singular values fall from the model's to the rounding
+        // level. The truss's exact model (two sensors) has some within the taper.
+        for (model, inside) in [
+            (
+                testbeds::smd::model(testbeds::smd::Output::Displacement),
+                false,
+            ),
+            (
+                testbeds::truss::model(&testbeds::truss::fe_model(), &[0, 3]),
+                true,
+            ),
+        ] {
+            let eq = |taper: f64| {
+                synthesize(
+                    &model,
+                    &SynthesisParams {
+                        taper,
+                        ..Default::default()
+                    },
+                )
+                .unwrap()
+            };
+            let (hard, tapered) = (eq(1.0), eq(4.0));
+            assert_eq!((hard.taper, tapered.taper), (1.0, 4.0));
+            let mut differ = false;
+            for (h, t) in hard.actuators.iter().zip(&tapered.actuators) {
+                let d = &h.diagnostics;
+                let within = d
+                    .singular_values
+                    .iter()
+                    .any(|&v| v > d.cutoff / 4.0 && v < 4.0 * d.cutoff);
+                let norm = h.a.iter().flatten().map(|v| v * v).sum::<f64>().sqrt();
+                let same =
+                    h.a.iter()
+                        .flatten()
+                        .zip(t.a.iter().flatten())
+                        .all(|(x, y)| (x - y).abs() <= 1e-12 * norm);
+                assert_eq!(same, !within, "{}", h.name);
+                differ |= !same;
+                assert_eq!(d.rank, t.diagnostics.rank);
+            }
+            assert_eq!(differ, inside);
+        }
+    }
 
     #[test]
     fn minimal_horizon_matches_the_paper() {

@@ -466,6 +466,7 @@ mod tests {
             inputs: vec!["u1".into()],
             outputs: vec!["y".into()],
             rel_tol: 1e-10,
+            taper: 1.0,
             actuators: vec![imatrix::ActuatorEquation {
                 name: "u1".into(),
                 n: vec![1.0],

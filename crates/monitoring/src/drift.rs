@@ -329,8 +329,8 @@ pub struct GridPoint {
 #[derive(Debug)]
 pub struct Grid {
     form: ModalForm,
-    /// The full detectors' horizon, variant and cut-off, which every point keeps.
-    full: (usize, imatrix::Variant, f64),
+    /// The full detectors' horizon, variant, cut-off and its taper, which every point keeps.
+    full: (usize, imatrix::Variant, f64, f64),
     step: f64,
     /// Per bank, its horizon and the output it leaves out.
     banks: Vec<(usize, usize)>,
@@ -368,7 +368,8 @@ impl Clone for Grid {
 impl Grid {
     /// The grid of the full detectors `full` with the drift model `model` and the sensor
     /// banks `banks` (each: the output it leaves out and its equations). Every point is
-    /// synthesized from the drift model with the equations' horizon, variant and cut-off,
+    /// synthesized from the drift model with the equations' horizon, variant and cut-off (and
+    /// its taper, [`imatrix::SynthesisParams::taper`]),
     /// index 0 too: the equations given were synthesized from the identified model in its
     /// own coordinates, and the two differ where the interaction system is solved only in
     /// the least-squares sense (a rank cut-off depends on the coordinates). On the truss at
@@ -384,7 +385,7 @@ impl Grid {
         let form = model.form(full)?;
         Ok(Self {
             form,
-            full: (full.horizon, full.variant, full.rel_tol),
+            full: (full.horizon, full.variant, full.rel_tol, full.taper),
             step,
             banks: banks.iter().map(|(s, eq)| (eq.horizon, *s)).collect(),
             cache: Mutex::new(BTreeMap::new()),
@@ -541,18 +542,19 @@ impl Grid {
     }
 
     /// The synthesis settings of every point at `horizon`: the full detectors' variant and
-    /// cut-off.
+    /// cut-off with its taper.
     fn params(&self, horizon: usize) -> SynthesisParams {
-        let (_, variant, rel_tol) = self.full;
+        let (_, variant, rel_tol, taper) = self.full;
         SynthesisParams {
             horizon: Some(horizon),
             variant: Some(variant),
             rel_tol,
+            taper,
             ..SynthesisParams::default()
         }
     }
     /// Whether this is the grid [`Grid::new`] makes of these arguments: the same modal form,
-    /// full detectors' horizon, variant and cut-off, banks and step (the coefficients of the
+    /// full detectors' horizon, variant, cut-off and taper, banks and step (the coefficients of the
     /// equations given are not used: every point is synthesized from the modal form).
     pub fn matches(
         &self,
@@ -562,7 +564,7 @@ impl Grid {
         step: f64,
     ) -> bool {
         self.step == step
-            && self.full == (full.horizon, full.variant, full.rel_tol)
+            && self.full == (full.horizon, full.variant, full.rel_tol, full.taper)
             && self.banks.len() == banks.len()
             && self
                 .banks
@@ -1015,8 +1017,8 @@ impl Tracker {
 
 /// The first search: the grid index and scale that minimise the pooled, weighted residual
 /// energy `J(s)` of the full detectors over the buffered rows. `energy(j)` computes `J` at
-/// grid index `j`. Walks from 0 toward lower energy with doubling steps until it rises (or
-/// the range ends), evaluates every point the steps went over and goes on from the lowest
+/// grid index `j`. From the lowest of the points up to two steps from 0, walks toward lower
+/// energy with doubling steps until it rises (or the range ends), evaluates every point the steps went over and goes on from the lowest
 /// point so far one step at a time while the energy falls; then, when the lowest energy found is above `scan_above` (or always,
 /// without it), evaluates every grid point and keeps the lowest if that is below
 /// `scan_above` (else the walk's: see below); then fits a parabola
@@ -1053,11 +1055,29 @@ pub fn search_held(
     };
     let e0 = eval(0, &mut seen)?;
     let mut nowhere = None;
+    // The points one and two steps either side, and the walk from the lowest: the energy
+    // has local minima about 1% apart (lightly damped modes), one of them often next to the
+    // model's (the truss 1% softer at a 150 Hz shaker band with 1.5% noise, design's a1, a4
+    // detector: 2.8e4 at 0.99, the truth, 5.1e4 at 1.001, and 5.7e4 and 8.3e4 at 0.995 and
+    // 1.005, where a walk from the nearest two stopped).
     let (ep, em) = (eval(1, &mut seen)?, eval(-1, &mut seen)?);
-    let dir = if ep < em { 1 } else { -1 };
-    let mut best = (0i64, e0);
-    if ep.min(em) < e0 {
-        best = (dir, ep.min(em));
+    let mut best = [(1, ep), (-1, em)]
+        .into_iter()
+        .fold((0i64, e0), |b, p| if p.1 < b.1 { p } else { b });
+    for j in [2, -2] {
+        if j <= jmax {
+            let v = eval(j, &mut seen)?;
+            if v < best.1 {
+                best = (j, v);
+            }
+        }
+    }
+    let dir = match best.0 {
+        0 if ep < em => 1,
+        0 => -1,
+        j => j.signum(),
+    };
+    if best.0 != 0 {
         let mut jump = 2;
         loop {
             let j = (best.0 + dir * jump).clamp(-jmax, jmax);
@@ -1482,7 +1502,7 @@ mod tests {
             })
             .unwrap();
             assert!((got - truth).abs() < 1e-9, "{truth}: {got}");
-            assert!(calls <= 12, "{calls} evaluations");
+            assert!(calls <= 13, "{calls} evaluations");
         }
     }
 
@@ -1519,6 +1539,27 @@ mod tests {
     }
 
     #[test]
+    fn a_local_minimum_next_to_the_models_scale_is_not_taken_for_the_least() {
+        // The first search's energies on the truss 1% softer at a 150 Hz shaker band with
+        // 1.5% noise (design's a1, a4 detector), at 0.98, 0.985, .., 1.02, 1e6 beyond: a walk
+        // from the two nearest points stayed at the model's scale (1.001 refined).
+        let near = [
+            3.7902e5, 1.3301e5, 2.7947e4, 5.7451e4, 5.3550e4, 8.3198e4, 2.1554e5, 3.6547e5,
+            4.0145e5,
+        ];
+        let step = 0.005;
+        let got = search(10, step, Some(2e5), |j| {
+            Ok(if j.abs() <= 4 {
+                near[(j + 4) as usize]
+            } else {
+                1e6
+            })
+        })
+        .unwrap();
+        assert!((got - 0.99).abs() < 0.5 * step, "{got}");
+    }
+
+    #[test]
     fn the_search_scans_the_grid_when_the_walk_ends_high() {
         // A local minimum at the start and the global one 2% away, as the truss gives; the
         // walk alone stops at the first.
@@ -1538,17 +1579,17 @@ mod tests {
         let kept = search(10, step, Some(1e9), j_of).unwrap();
         assert_eq!(kept, walked);
         // Every point above the bar (a change the family does not explain), the lowest at
-        // the range's end: the walk's answer stands too; without a bar, the lowest.
+        // the range's end, where the walk from two steps runs: the lowest point nearest the
+        // model stands, two steps out (a local minimum), with the model's energy for
+        // `holds_model`; without a bar, the lowest.
         let high = |j: i64| {
             let j = j as f64;
             Ok(1e5 - 30.0 * j + 100.0 * (1.0 - (std::f64::consts::PI * j).cos()))
         };
-        let walked = search(10, step, Some(f64::INFINITY), high).unwrap();
-        assert_eq!(search(10, step, Some(10.0), high).unwrap(), walked);
-        assert_eq!(
-            search_held(10, step, Some(10.0), high).unwrap(),
-            (walked, Some(1e5))
-        );
+        assert!(search(10, step, Some(f64::INFINITY), high).unwrap() > 1.045);
+        let (near, held) = search_held(10, step, Some(10.0), high).unwrap();
+        assert!((near - (1.0 + 2.0 * step)).abs() < 0.5 * step, "{near}");
+        assert_eq!(held, Some(1e5));
         assert!(search(10, step, None, high).unwrap() > 1.045);
         // Every point above the bar and the energy falling to the range's end but for a dip
         // at the first point (the truss with a tip batten at 70%, four sensors): the doubling

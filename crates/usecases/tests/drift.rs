@@ -142,6 +142,47 @@ fn the_first_search_ends_on_detectors_it_synthesized() {
     assert_eq!(kept.last(), Some(&found.scale), "{kept:?}");
 }
 
+/// The grid synthesizes every detector with the file's Eq. 9 cut-off and its taper: the hard
+/// cut by default, 4 when the detector was synthesized so.
+#[test]
+fn the_grid_synthesizes_with_the_detectors_taper() {
+    let model = truss::model(&truss::fe_model(), &[0, 3]);
+    for taper in [1.0, 4.0] {
+        let opts = DetectorOptions {
+            synthesis: imatrix::SynthesisParams {
+                taper,
+                ..Default::default()
+            },
+            ..DetectorOptions::default()
+        };
+        let det = build(&model, &[], &opts)
+            .expect("the truss's detector")
+            .detector;
+        assert_eq!(det.equations.taper, taper);
+        let drift = det.drift.as_ref().expect("a drift model");
+        let grid =
+            Grid::new(&det.equations, drift, &[], DriftOptions::default().step).expect("a grid");
+        let at_one = grid.point(0, false).expect("synthesized");
+        assert_eq!(at_one.full.taper, taper);
+        let off = grid.exact(1.0031, false).expect("synthesized");
+        assert_eq!(off.full.taper, taper);
+        // What the grid synthesizes at 1: the modal form's model with the file's settings.
+        let form = drift.form(&det.equations).expect("a modal form");
+        let own = imatrix::synthesize(
+            &form.scaled(1.0).expect("scaled"),
+            &imatrix::SynthesisParams {
+                horizon: Some(det.equations.horizon),
+                variant: Some(det.equations.variant),
+                rel_tol: det.equations.rel_tol,
+                taper,
+                ..Default::default()
+            },
+        )
+        .expect("synthesized");
+        assert_eq!(own, at_one.full);
+    }
+}
+
 /// The sensor banks at a scale are those of the nearest point of their finer grid
 /// ([`BANKS_STEP`] of the step apart: `Grid::banks_near`), synthesized once there. On a record
 /// at the scale farthest from that grid's points, each such bank's residual is the exact

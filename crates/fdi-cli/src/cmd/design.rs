@@ -26,6 +26,7 @@ fn run_on(args: &DesignArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()>
         order_list: args.orders.clone(),
         max_order: args.max_order,
         variant: args.variant.variant(),
+        taper: args.taper,
         holdout: args.holdout,
         min_contrast: args.min_contrast,
         calibration: CalibrationParams {

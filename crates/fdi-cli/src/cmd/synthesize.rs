@@ -14,6 +14,7 @@ pub fn run(args: &SynthesizeArgs) -> anyhow::Result<()> {
             horizon: args.horizon,
             variant: args.variant.variant(),
             rel_tol: args.rel_tol,
+            taper: args.taper,
             // An identified model's file carries the standard errors of its D: the automatic
             // variant then needs D to stand out of them.
             direct_term_se: file.direct_term_se(),
