@@ -1064,8 +1064,8 @@ pub fn search_held(
     let mut best = [(1, ep), (-1, em)]
         .into_iter()
         .fold((0i64, e0), |b, p| if p.1 < b.1 { p } else { b });
-    for j in [2, -2] {
-        if j <= jmax {
+    for j in [2i64, -2] {
+        if j.abs() <= jmax {
             let v = eval(j, &mut seen)?;
             if v < best.1 {
                 best = (j, v);
@@ -1535,6 +1535,22 @@ mod tests {
             })
             .unwrap();
             assert!(calls <= 5, "{truth}: {calls} evaluations");
+        }
+    }
+
+    #[test]
+    fn the_search_stays_within_its_range() {
+        // One step either side (a drift range of 0.005 at the 0.005 search step): the points
+        // two steps out are not evaluated, whatever the energy there would be.
+        for falling in [1.0, -1.0] {
+            let mut asked = Vec::new();
+            let got = search(1, 0.005, Some(f64::INFINITY), |j| {
+                asked.push(j);
+                Ok(10.0 - falling * j as f64)
+            })
+            .unwrap();
+            assert!(asked.iter().all(|j| j.abs() <= 1), "{asked:?}");
+            assert!((got - (1.0 + falling * 0.005)).abs() < 1e-12, "{got}");
         }
     }
 
