@@ -746,11 +746,8 @@ pub fn design(
             params.holdout
         )));
     }
-    if !(params.taper.is_finite() && params.taper >= 1.0) {
-        return Err(DesignError::BadParameter(format!(
-            "taper = {} must be a finite number of at least 1 (1: the hard cut-off)",
-            params.taper
-        )));
+    if let Some(problem) = imatrix::taper_problem(params.taper) {
+        return Err(DesignError::BadParameter(problem));
     }
     if !(params.tolerance >= 0.0 && params.tolerance < 1.0) {
         return Err(DesignError::BadParameter(format!(

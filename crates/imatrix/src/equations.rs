@@ -107,11 +107,8 @@ impl Equations {
         if p == 0 {
             return Err("horizon 0: a detection equation needs p >= 1".into());
         }
-        if !(self.taper.is_finite() && self.taper >= 1.0) {
-            return Err(format!(
-                "taper = {}: the width of the Eq. 9 cut-off is a number of at least 1 (1: the hard cut)",
-                self.taper
-            ));
+        if let Some(problem) = crate::synthesis::taper_problem(self.taper) {
+            return Err(problem);
         }
         // p + 1 coefficients per equation: the file must hold them, so a horizon that the
         // coefficients do not match is refused below; this only guards the arithmetic.

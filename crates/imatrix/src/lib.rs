@@ -57,6 +57,6 @@ pub use equations::{ActuatorEquation, Diagnostics, Equations, MAX_DT, MIN_DT};
 pub use error::SynthesisError;
 pub use filter::{residuals, signatures, FilterError, ResidualFilter};
 pub use synthesis::{
-    cutoff_weight, direct_term_z, minimal_horizon, synthesize, SynthesisParams, Variant,
-    DIRECT_TERM_Z, MAX_SYSTEM_ENTRIES,
+    cutoff_weight, direct_term_z, minimal_horizon, synthesize, taper_problem, SynthesisParams,
+    Variant, DIRECT_TERM_Z, MAX_SYSTEM_ENTRIES,
 };

@@ -124,6 +124,14 @@ pub fn cutoff_weight(s: f64, cutoff: f64, taper: f64) -> f64 {
     }
 }
 
+/// What is wrong with a taper ([`SynthesisParams::taper`]), if anything: it must be a finite
+/// number of at least 1.
+pub fn taper_problem(taper: f64) -> Option<String> {
+    (!(taper.is_finite() && taper >= 1.0)).then(|| {
+        format!("taper = {taper}: the width of the Eq. 9 cut-off is a number of at least 1 (1: the hard cut)")
+    })
+}
+
 /// The default limit on the entries of one actuator's interaction system: `2^25` (256 MiB
 /// of `f64`; with its SVD about a gigabyte per actuator solved at once, and minutes of work).
 pub const MAX_SYSTEM_ENTRIES: usize = 1 << 25;
@@ -236,11 +244,8 @@ pub fn synthesize(
             params.rel_tol
         )));
     }
-    if !(params.taper.is_finite() && params.taper >= 1.0) {
-        return Err(SynthesisError::BadParameter(format!(
-            "taper = {} must be a finite number of at least 1 (1: the hard cut-off)",
-            params.taper
-        )));
+    if let Some(problem) = taper_problem(params.taper) {
+        return Err(SynthesisError::BadParameter(problem));
     }
     let dt = model.dt();
     if !(crate::equations::MIN_DT..=crate::equations::MAX_DT).contains(&dt) {

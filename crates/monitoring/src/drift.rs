@@ -1018,11 +1018,11 @@ impl Tracker {
 /// The first search: the grid index and scale that minimise the pooled, weighted residual
 /// energy `J(s)` of the full detectors over the buffered rows. `energy(j)` computes `J` at
 /// grid index `j`. From the lowest of the points up to two steps from 0, walks toward lower
-/// energy with doubling steps until it rises (or the range ends), evaluates every point the steps went over and goes on from the lowest
-/// point so far one step at a time while the energy falls; then, when the lowest energy found is above `scan_above` (or always,
-/// without it), evaluates every grid point and keeps the lowest if that is below
-/// `scan_above` (else the walk's: see below); then fits a parabola
-/// through the best and its neighbours. The walk alone is enough near the identified scale;
+/// energy with doubling steps until it rises (or the range ends), evaluates every point the
+/// steps went over and goes on from the lowest point so far one step at a time while the
+/// energy falls; then, when the lowest energy found is above `scan_above` (or always, without
+/// it), evaluates every grid point and keeps the lowest if that is below `scan_above` (else
+/// the walk's: see below); then fits a parabola through the best and its neighbours. The walk alone is enough near the identified scale;
 /// farther away `J` is not unimodal on the grid (lightly damped modes: on the truss 2% from
 /// the model it has local minima every 1%), and the walk stops at the first.
 pub fn search(
@@ -1060,12 +1060,9 @@ pub fn search_held(
     // model's (the truss 1% softer at a 150 Hz shaker band with 1.5% noise, design's a1, a4
     // detector: 2.8e4 at 0.99, the truth, 5.1e4 at 1.001, and 5.7e4 and 8.3e4 at 0.995 and
     // 1.005, where a walk from the nearest two stopped).
-    let (ep, em) = (eval(1, &mut seen)?, eval(-1, &mut seen)?);
-    let mut best = [(1, ep), (-1, em)]
-        .into_iter()
-        .fold((0i64, e0), |b, p| if p.1 < b.1 { p } else { b });
-    for j in [2i64, -2] {
-        if j.abs() <= jmax {
+    let mut best = (0i64, e0);
+    for j in [1i64, -1, 2, -2] {
+        if j.abs() <= jmax.max(1) {
             let v = eval(j, &mut seen)?;
             if v < best.1 {
                 best = (j, v);
@@ -1073,7 +1070,7 @@ pub fn search_held(
         }
     }
     let dir = match best.0 {
-        0 if ep < em => 1,
+        0 if seen[&1] < seen[&-1] => 1,
         0 => -1,
         j => j.signum(),
     };
