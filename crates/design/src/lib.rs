@@ -1193,162 +1193,209 @@ fn design_about(
             (c.order, c.observer_order, c.horizon)
         })
         .unwrap_or(best);
-    let win = candidates[chosen].clone();
-
-    // The winner again, through the documented chain, for its modes and fit (its OKID fit
-    // and Hankel factorization reused: the same as fitting and factoring again).
-    let recs: Vec<IoRecord<'_>> = ident.iter().map(Slices::io).collect();
-    let computed = factored
-        .iter()
-        .find(|(l, _)| *l == win.observer_order)
-        .map(|(_, h)| sysid::Computed {
-            markov: &h.fit,
-            factored: Some(&h.f),
-        });
-    let start = std::time::Instant::now();
-    let identified = sysid::identify_with(
-        &recs,
-        dt,
-        inputs.clone(),
-        outputs.clone(),
-        &sysid::IdentifyParams {
-            order: Some(win.order),
-            observer_order: Some(win.observer_order),
-            alpha: Some(win.alpha),
-            beta: Some(win.beta),
-            okid: okid::OkidParams {
-                initial_state: params.initial_state,
-                ..Default::default()
-            },
-            // Removed above, when asked to.
-            keep_offsets: true,
-            skip_spikes: true,
-            ..Default::default()
-        },
-        computed,
-    )?;
-    let winner = start.elapsed().as_secs_f64();
-    let op = about.operating_point.clone();
-    let mut identified = identified;
-    timings.merge("winner: ", &identified.timings);
-    // The stages above add up to less than the whole: what is left is the winner's own.
-    let staged = identified.timings.total();
-    if winner > staged {
-        timings.add("winner: other", winner - staged, 1);
-    }
-    let start = std::time::Instant::now();
-    identified.operating_point = op.clone();
-    identified.resampled_from = about.resample.map(|r| (r.factor, r.record_dt));
-    // The winner's detector by the one path every front end takes (equations, sensor banks,
-    // calibration on the held-out records, checks), its problems kept as warnings: the
-    // search has measured and ranked the contrast already.
-    let healthy: Vec<Healthy<'_>> = about
-        .held
-        .iter()
-        .map(|h| Healthy::Arrays {
-            outputs: &h.outputs,
-            inputs: &h.inputs,
-        })
-        .collect();
-    // The detector of the identified structure, calibrated on the held-out records with the
-    // drift tracked to their scale (the tracked thresholds); the identification records'
-    // scale, 1, is healthy too. Synthesized at the held-out scale instead, the identification
-    // records' structure 2% stiffer than the detector's lit both residuals at the tracked
-    // scale (the interpolation between grid points), a `change` on a healthy run.
-    let detector_model = identified.model.clone();
-    // The bound on the time to detect a total failure, from the structure's first mode; the
-    // delivered-fraction test gets windows up to it (a slow structure needs long ones).
-    let first_hz = identified
-        .physical_modes
-        .first()
-        .map(|m| m.frequency_hz)
-        .or_else(|| identified.modes.first().map(|m| m.frequency_hz));
-    let max_detection_time = params
-        .max_detection_time
-        .unwrap_or_else(|| monitoring::sensitivity::default_max_detection_time(first_hz));
-    let calibration = CalibrationParams {
-        longest_window: params
-            .calibration
-            .longest_window
-            .or(Some(max_detection_time)),
-        ..params.calibration.clone()
-    };
-    let built = usecases::detector::build(
-        &detector_model,
-        &healthy,
-        &DetectorOptions {
-            synthesis: SynthesisParams {
-                horizon: Some(win.horizon),
-                variant: params.variant,
-                rel_tol: win.rel_tol,
-                taper: params.taper,
-                direct_term_se: Some(identified.direct_term_se.clone()),
-                ..Default::default()
-            },
-            sensor_banks: params.sensor_banks,
-            calibration,
-            min_contrast: params.min_contrast,
-            strict: false,
-            operating_point: match op {
-                Some(op) => OperatingPointFrom::Given(op),
-                None => OperatingPointFrom::Keep,
-            },
-            resample: about.resample,
-            measure: scorer.scaled.map(|x| x.1),
-            // The identification records' scale and the held-out records' as estimated:
-            // where the modes do not move together (a real structure softening with
-            // amplitude), the tracker's scale on the held-out records need not be the
-            // estimate, and both are healthy.
-            healthy_scales: match scorer.scaled {
-                Some((s, _)) => vec![1.0, s],
-                None => Vec::new(),
-            },
-            ..DetectorOptions::default()
-        },
-    )?;
-    let mut detector = built.detector;
-    // What the calibrated detector can see, and the refusal in those terms. A detector of
-    // the identification records' structure, calibrated on held-out records of another
-    // scale, is judged as the tracking monitor sees it (the detectors at their scale, its
-    // thresholds): as identified its residuals there carry the mismatch.
-    let tracked_view = match (scorer.scaled, &built.tracked_contrast) {
-        (Some(_), Some(c)) => detector
-            .drift
-            .as_ref()
-            .and_then(|d| d.calibration.as_ref())
-            .map(|cal| {
-                let mut view = detector.clone();
-                view.calibration = Some(cal.calibration.clone());
-                (view, c.clone())
-            }),
-        _ => None,
-    };
-    let (contrast, sensitivity) = match &tracked_view {
-        Some((view, c)) => (
-            c.clone(),
-            monitoring::sensitivity::sensitivity(view, Some(c)),
-        ),
-        None => {
-            let c = built.contrast.clone().unwrap_or_default();
-            let sens = monitoring::sensitivity::sensitivity(&detector, Some(&c));
-            (c, sens)
-        }
-    };
-    if let Some(sens) = &sensitivity {
-        if let Some(worst) = sens
-            .iter()
-            .find(|s| s.total_failure_s.is_none_or(|t| t > max_detection_time))
-        {
-            return Err(DesignError::Undetectable {
-                actuator: worst.name.clone(),
-                total_failure_s: worst.total_failure_s,
+    // The winner's detector, calibrated and judged against the bound on the time to detect;
+    // where it misses the bound, the best candidates of other observer orders are tried
+    // ([`calibration_order`]) before design refuses: the contrast ranks candidates, the
+    // bound decides. On the Meloland overpass, scored at 1.0296 (a held-out scale estimated
+    // from the model's response, which is not kept: method.md section 9), the best candidate
+    // (observer order 188, order 274, contrast 2.44) caught a total failure of the
+    // embankment's motion only in windows where losses of 142% would show, and design
+    // refused a bridge for which observer order 23's best (contrast 1.5) sees one within 5 s.
+    let finish =
+        |win: &Candidate, timings: &mut lti::timing::Timings| -> Result<Finished, DesignError> {
+            // The winner again, through the documented chain, for its modes and fit (its OKID fit
+            // and Hankel factorization reused: the same as fitting and factoring again).
+            let recs: Vec<IoRecord<'_>> = ident.iter().map(Slices::io).collect();
+            let computed = factored
+                .iter()
+                .find(|(l, _)| *l == win.observer_order)
+                .map(|(_, h)| sysid::Computed {
+                    markov: &h.fit,
+                    factored: Some(&h.f),
+                });
+            let start = std::time::Instant::now();
+            let identified = sysid::identify_with(
+                &recs,
+                dt,
+                inputs.clone(),
+                outputs.clone(),
+                &sysid::IdentifyParams {
+                    order: Some(win.order),
+                    observer_order: Some(win.observer_order),
+                    alpha: Some(win.alpha),
+                    beta: Some(win.beta),
+                    okid: okid::OkidParams {
+                        initial_state: params.initial_state,
+                        ..Default::default()
+                    },
+                    // Removed above, when asked to.
+                    keep_offsets: true,
+                    skip_spikes: true,
+                    ..Default::default()
+                },
+                computed,
+            )?;
+            let winner = start.elapsed().as_secs_f64();
+            let op = about.operating_point.clone();
+            let mut identified = identified;
+            timings.merge("winner: ", &identified.timings);
+            // The stages above add up to less than the whole: what is left is the winner's own.
+            let staged = identified.timings.total();
+            if winner > staged {
+                timings.add("winner: other", winner - staged, 1);
+            }
+            let start = std::time::Instant::now();
+            identified.operating_point = op.clone();
+            identified.resampled_from = about.resample.map(|r| (r.factor, r.record_dt));
+            // The winner's detector by the one path every front end takes (equations, sensor banks,
+            // calibration on the held-out records, checks), its problems kept as warnings: the
+            // search has measured and ranked the contrast already.
+            let healthy: Vec<Healthy<'_>> = about
+                .held
+                .iter()
+                .map(|h| Healthy::Arrays {
+                    outputs: &h.outputs,
+                    inputs: &h.inputs,
+                })
+                .collect();
+            // The detector of the identified structure, calibrated on the held-out records with the
+            // drift tracked to their scale (the tracked thresholds); the identification records'
+            // scale, 1, is healthy too. Synthesized at the held-out scale instead, the identification
+            // records' structure 2% stiffer than the detector's lit both residuals at the tracked
+            // scale (the interpolation between grid points), a `change` on a healthy run.
+            let detector_model = identified.model.clone();
+            // The bound on the time to detect a total failure, from the structure's first mode; the
+            // delivered-fraction test gets windows up to it (a slow structure needs long ones).
+            let first_hz = identified
+                .physical_modes
+                .first()
+                .map(|m| m.frequency_hz)
+                .or_else(|| identified.modes.first().map(|m| m.frequency_hz));
+            let max_detection_time = params
+                .max_detection_time
+                .unwrap_or_else(|| monitoring::sensitivity::default_max_detection_time(first_hz));
+            let calibration = CalibrationParams {
+                longest_window: params
+                    .calibration
+                    .longest_window
+                    .or(Some(max_detection_time)),
+                ..params.calibration.clone()
+            };
+            let built = usecases::detector::build(
+                &detector_model,
+                &healthy,
+                &DetectorOptions {
+                    synthesis: SynthesisParams {
+                        horizon: Some(win.horizon),
+                        variant: params.variant,
+                        rel_tol: win.rel_tol,
+                        taper: params.taper,
+                        direct_term_se: Some(identified.direct_term_se.clone()),
+                        ..Default::default()
+                    },
+                    sensor_banks: params.sensor_banks,
+                    calibration,
+                    min_contrast: params.min_contrast,
+                    strict: false,
+                    operating_point: match op {
+                        Some(op) => OperatingPointFrom::Given(op),
+                        None => OperatingPointFrom::Keep,
+                    },
+                    resample: about.resample,
+                    measure: scorer.scaled.map(|x| x.1),
+                    // The identification records' scale and the held-out records' as estimated:
+                    // where the modes do not move together (a real structure softening with
+                    // amplitude), the tracker's scale on the held-out records need not be the
+                    // estimate, and both are healthy.
+                    healthy_scales: match scorer.scaled {
+                        Some((s, _)) => vec![1.0, s],
+                        None => Vec::new(),
+                    },
+                    ..DetectorOptions::default()
+                },
+            )?;
+            let detector = &built.detector;
+            // What the calibrated detector can see, and the refusal in those terms. A detector of
+            // the identification records' structure, calibrated on held-out records of another
+            // scale, is judged as the tracking monitor sees it (the detectors at their scale, its
+            // thresholds): as identified its residuals there carry the mismatch.
+            let tracked_view = match (scorer.scaled, &built.tracked_contrast) {
+                (Some(_), Some(c)) => detector
+                    .drift
+                    .as_ref()
+                    .and_then(|d| d.calibration.as_ref())
+                    .map(|cal| {
+                        let mut view = detector.clone();
+                        view.calibration = Some(cal.calibration.clone());
+                        (view, c.clone())
+                    }),
+                _ => None,
+            };
+            let (contrast, sensitivity) = match &tracked_view {
+                Some((view, c)) => (
+                    c.clone(),
+                    monitoring::sensitivity::sensitivity(view, Some(c)),
+                ),
+                None => {
+                    let c = built.contrast.clone().unwrap_or_default();
+                    let sens = monitoring::sensitivity::sensitivity(detector, Some(&c));
+                    (c, sens)
+                }
+            };
+            if let Some(sens) = &sensitivity {
+                if let Some(worst) = sens
+                    .iter()
+                    .find(|s| s.total_failure_s.is_none_or(|t| t > max_detection_time))
+                {
+                    return Err(DesignError::Undetectable {
+                        actuator: worst.name.clone(),
+                        total_failure_s: worst.total_failure_s,
+                        max_detection_time,
+                        score: top,
+                        sensitivity: sens.clone(),
+                    });
+                }
+            }
+            Ok(Finished {
+                identified,
+                built,
+                contrast,
+                sensitivity,
                 max_detection_time,
-                score: top,
-                sensitivity: sens.clone(),
-            });
-        }
-    }
-    let reason = if chosen == best {
+                start,
+            })
+        };
+    let order = calibration_order(&candidates, chosen);
+    let (taken, finished, missed) =
+        first_within_bound(&order, |k| finish(&candidates[k], &mut timings))?;
+    let Finished {
+        identified,
+        built,
+        contrast,
+        sensitivity,
+        max_detection_time,
+        start,
+    } = finished;
+    let win = candidates[taken].clone();
+    let mut detector = built.detector;
+    let reason = if !missed.is_empty() {
+        let above: Vec<String> = missed
+            .iter()
+            .map(|&k| {
+                let c = &candidates[k];
+                format!(
+                    "observer order {}, order {}, horizon {} (contrast {:.1})",
+                    c.observer_order, c.order, c.horizon, c.score
+                )
+            })
+            .collect();
+        format!(
+            "the best by contrast ({:.1}) that sees a total failure within the bound ({:.2} s); {} scored higher but would not",
+            win.score,
+            max_detection_time,
+            above.join(", ")
+        )
+    } else if chosen == best {
         format!(
             "the highest worst-actuator contrast ({:.1}) of {} candidates",
             top,
@@ -1388,7 +1435,7 @@ fn design_about(
         banks: built.banks,
         warnings: built.warnings,
         candidates,
-        chosen,
+        chosen: taken,
         best,
         split,
         no_delivered: built.no_delivered,
@@ -1398,6 +1445,71 @@ fn design_about(
         outputs: outputs::OutputChoice::default(),
         timings,
     })
+}
+
+/// How many candidates after the chosen one design calibrates, at most, when the chosen one
+/// misses the bound on the time to detect a total failure.
+pub const FALLBACKS: usize = 3;
+
+/// The candidates design calibrates, in order: `chosen`, then the best-scoring candidate of
+/// each other observer order (by score, the earlier of equal scores first), [`FALLBACKS`] of
+/// them at most. Failed candidates are never tried.
+fn calibration_order(candidates: &[Candidate], chosen: usize) -> Vec<usize> {
+    let mut by_score: Vec<usize> = (0..candidates.len())
+        .filter(|&k| k != chosen && candidates[k].failed.is_none())
+        .collect();
+    by_score.sort_by(|&a, &b| {
+        candidates[b]
+            .score
+            .total_cmp(&candidates[a].score)
+            .then(a.cmp(&b))
+    });
+    let mut order = vec![chosen];
+    for k in by_score {
+        if order.len() > FALLBACKS {
+            break;
+        }
+        // Another observer order's best: the neighbours in one ladder miss alike.
+        let l = candidates[k].observer_order;
+        if !order.iter().any(|&j| candidates[j].observer_order == l) {
+            order.push(k);
+        }
+    }
+    order
+}
+
+/// The first of `order` whose `attempt` is not [`DesignError::Undetectable`], with what it
+/// gave and the candidates before it that missed the bound; where every one misses, the
+/// first one's error (the chosen candidate's: the refusal names it). Any other error ends
+/// the search.
+fn first_within_bound<T>(
+    order: &[usize],
+    mut attempt: impl FnMut(usize) -> Result<T, DesignError>,
+) -> Result<(usize, T, Vec<usize>), DesignError> {
+    let mut first_error = None;
+    let mut missed = Vec::new();
+    for &k in order {
+        match attempt(k) {
+            Ok(t) => return Ok((k, t, missed)),
+            Err(e @ DesignError::Undetectable { .. }) => {
+                missed.push(k);
+                first_error.get_or_insert(e);
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    Err(first_error.unwrap_or(DesignError::NoCandidate("no candidate to calibrate".into())))
+}
+
+/// A candidate's detector, calibrated and within the bound on the time to detect.
+struct Finished {
+    identified: sysid::Identified,
+    built: usecases::detector::Built,
+    contrast: Vec<f64>,
+    sensitivity: Option<Vec<monitoring::sensitivity::ActuatorSensitivity>>,
+    max_detection_time: f64,
+    /// When its detector's construction started (for the timings).
+    start: std::time::Instant,
 }
 
 fn failed(l: usize, n: usize, p: usize, why: String) -> Candidate {
@@ -1451,6 +1563,75 @@ impl Hankel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn scored(l: usize, n: usize, score: f64) -> Candidate {
+        Candidate {
+            contrast: vec![score],
+            score,
+            failed: None,
+            ..failed(l, n, 1, String::new())
+        }
+    }
+
+    fn miss(score: f64) -> DesignError {
+        DesignError::Undetectable {
+            actuator: "u1".into(),
+            total_failure_s: None,
+            max_detection_time: 5.0,
+            score,
+            sensitivity: Vec::new(),
+        }
+    }
+
+    /// After the chosen candidate, the best of each other observer order by score, at most
+    /// FALLBACKS, never a failed one nor a second of one observer order.
+    #[test]
+    fn the_fallbacks_are_the_best_of_the_other_observer_orders() {
+        let mut c = vec![
+            scored(10, 4, 3.0),
+            scored(10, 6, 5.0),
+            scored(20, 4, 4.0),
+            scored(20, 8, 4.5),
+            scored(30, 4, 1.0),
+            scored(40, 4, 2.0),
+            scored(50, 4, 0.5),
+            scored(60, 4, 9.0),
+        ];
+        c[7].failed = Some("unstable".into());
+        // Chosen: the smallest model within tolerance, not the best of its order.
+        assert_eq!(calibration_order(&c, 0), [0, 3, 5, 4]);
+        assert_eq!(calibration_order(&c, 3), [3, 1, 5, 4]);
+        assert_eq!(calibration_order(&c[..2], 1), [1]);
+    }
+
+    /// The first candidate within the bound is taken, with those before it that missed; where
+    /// every one misses, the chosen one's error; any other error ends the search at once.
+    #[test]
+    fn the_first_candidate_within_the_bound_is_taken() {
+        let mut tried = Vec::new();
+        let (k, what, missed) = first_within_bound(&[4, 2, 7, 1], |k| {
+            tried.push(k);
+            if k == 7 || k == 1 {
+                Ok(k * 10)
+            } else {
+                Err(miss(k as f64))
+            }
+        })
+        .expect("one within the bound");
+        assert_eq!((k, what, missed), (7, 70, vec![4, 2]));
+        assert_eq!(tried, [4, 2, 7]);
+        match first_within_bound(&[4, 2], |k| Err::<(), _>(miss(k as f64))) {
+            Err(DesignError::Undetectable { score, .. }) => assert_eq!(score, 4.0),
+            other => panic!("{other:?}"),
+        }
+        let mut tried = Vec::new();
+        let other = first_within_bound(&[4, 2], |k| {
+            tried.push(k);
+            Err::<(), _>(DesignError::Cancelled)
+        });
+        assert!(matches!(other, Err(DesignError::Cancelled)), "{other:?}");
+        assert_eq!(tried, [4]);
+    }
 
     #[test]
     fn bad_settings_are_refused_before_any_work() {
