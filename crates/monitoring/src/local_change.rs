@@ -133,7 +133,7 @@ impl Held {
 #[derive(Debug, Clone)]
 pub(crate) struct Verdict {
     hold: u64,
-    /// The shortest delivered-fraction window, samples: while a change is open, an alarm
+    /// The shortest delivered-fraction window, samples: an alarm that ends within its hold
     /// shorter than it is never a loss (see [`Verdict::with_shortest`]).
     shortest: u64,
     dt: f64,
@@ -198,11 +198,14 @@ impl Verdict {
         }
     }
 
-    /// The verdict with the shortest delivered-fraction window, `shortest` samples: while a
-    /// change is open, an alarm that ends within its hold shorter than that is the change's,
-    /// whatever its estimate, for no estimate the calibration sizes is that short (the truss
-    /// with a bay-1 longeron at 60%, four sensors: a 3 ms alarm "delivered 0.72, 0.56-0.87",
-    /// the damage's residual following shaker 1's signature for a few samples).
+    /// The verdict with the shortest delivered-fraction window, `shortest` samples: an alarm
+    /// that ends within its hold shorter than that is never a loss, whatever its estimate,
+    /// for no estimate the calibration sizes is that short. While a change is open it is the
+    /// change's (the truss with a bay-1 longeron at 60%, four sensors: a 3 ms alarm
+    /// "delivered 0.72, 0.56-0.87", the damage's residual following shaker 1's signature for
+    /// a few samples); else it is dismissed (the truss at 0.99 with a 150 Hz band, design's
+    /// a1, a4 detector: a 1 ms alarm of shaker 2, "delivered 1.217, 1.06-1.37", its peak half
+    /// the energy test's threshold).
     pub(crate) fn with_shortest(mut self, shortest: usize) -> Self {
         self.shortest = shortest as u64;
         self
@@ -370,11 +373,13 @@ impl Verdict {
                         // the truss with two sensors between grid points, 0.2% from the
                         // model: alarms of 30-120 ms, delivered 0.99-1.02; 2% from it, one
                         // of 41 ms while the other shaker's loss was on, which "every
-                        // actuator lit" made a `change`).
-                        let brief = self.change_recent()
-                            && alarm.end.is_some_and(|end| {
-                                end - alarm.start < self.shortest as f64 * self.dt
-                            });
+                        // actuator lit" made a `change`). Shorter than the shortest window,
+                        // whatever its estimate, it is not a loss either
+                        // ([`Verdict::with_shortest`]). In samples, half of one spared for
+                        // the times' rounding.
+                        let brief = alarm.end.is_some_and(|end| {
+                            (end - alarm.start) / self.dt + 0.5 < self.shortest as f64
+                        });
                         let minor = !is_loss_alarm(&alarm) || brief;
                         // Every actuator lit, none by a loss of its own under way: the
                         // residuals of a local change flicker (the truss's root longeron at
@@ -834,6 +839,58 @@ mod tests {
         assert_eq!(structure.len(), 1, "{structure:?}");
         let (seen, _) = kept(0);
         assert_eq!(seen.len(), 2, "{seen:?}");
+    }
+
+    /// An alarm that ends within its hold, shorter than the shortest delivered-fraction window,
+    /// is dismissed with no change open too, whatever its estimate says (the truss at 0.99, a
+    /// 150 Hz band, design's a1, a4 detector: shaker 2 alarmed over 6.087-6.088 s, "delivered
+    /// 1.217", its peak half the energy threshold); as long as that window, or with no such
+    /// window, it is reported.
+    #[test]
+    fn a_loss_shorter_than_the_shortest_window_is_dismissed() {
+        let kept = |shortest: usize, rows: usize| {
+            let mut v = Verdict::new(2, 20, 500, 0.01).with_shortest(shortest);
+            let mut seen = Vec::new();
+            for k in 0..100usize {
+                let t = k as f64 * 0.01;
+                let mut changes = Vec::new();
+                if k == 20 {
+                    changes.push(on_at(1, t));
+                }
+                if k == 20 + rows {
+                    changes.push(AlarmChange::Off {
+                        actuator: 1,
+                        alarm: alarm(0.2, Some(t), 1.22, 1.0),
+                    });
+                }
+                let lit = (20..20 + rows).contains(&k);
+                let open = || vec![None, lit.then(|| alarm(0.2, None, 1.22, 1.0))];
+                let kept = v
+                    .filter(
+                        t,
+                        1.0,
+                        &changes,
+                        |i| (lit && i == 1, lit && i == 1),
+                        open,
+                        |_| None,
+                    )
+                    .to_vec();
+                seen.extend(kept);
+            }
+            (seen, v.alarms())
+        };
+        let (seen, structure) = kept(10, 1);
+        assert!(
+            seen.is_empty() && structure.is_empty(),
+            "{seen:?} {structure:?}"
+        );
+        let (seen, _) = kept(10, 9);
+        assert!(seen.is_empty(), "{seen:?}");
+        for (shortest, rows) in [(10, 10), (0, 1)] {
+            let (seen, structure) = kept(shortest, rows);
+            assert_eq!(seen.len(), 2, "{shortest} {rows}: {seen:?}");
+            assert!(structure.is_empty(), "{structure:?}");
+        }
     }
 
     /// A loss its signature explains little of, lit with the change, is the change's part of
