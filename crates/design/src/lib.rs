@@ -623,6 +623,26 @@ pub const SCALE_SAMPLES: usize = 20_000;
 /// tracker's smallest healthy half-width ([`monitoring::drift::MIN_HEALTHY_HALF_WIDTH`]).
 pub const SCALE_TOL: f64 = monitoring::drift::MIN_HEALTHY_HALF_WIDTH;
 
+/// What is wrong with a held-out frequency scale `s` that sits at an end of the range it was
+/// searched in (within a tenth of the tracker's grid step): the residual energy fell toward
+/// that end rather than having its least inside, so the scale is not determined. `None`
+/// inside the range. The front ends add what to do in their own words (tracking off).
+///
+/// On the stiff shake-table model (`../shared/data/shake-table-3story`, the sweep at
+/// amplitude 1.0 identifying, Northridge held out) the estimate was 0.9500, where the runs'
+/// first modes (8.01 and 7.83 Hz) say 0.977: its detectors amplify sensor noise 1.5e4 times,
+/// and their residual energy is least at the range's end on every run of it, the
+/// identification run too.
+pub fn held_out_scale_problem(s: f64) -> Option<String> {
+    let opts = monitoring::drift::DriftOptions::default();
+    let end = opts.range;
+    ((s - 1.0).abs() >= end - 0.1 * opts.step).then(|| {
+        format!(
+            "the held-out records' frequency scale, {s:.4}, sits at the end of the range searched (1 +- {end}): the detectors' residual energy falls toward it rather than being least inside the range, so the scale is not determined. Either the runs differ by more than that (compare their modes: identify each), or the detectors hear sensor noise more than the model's error (see their noise gain) and the drift tracking cannot follow this structure"
+        )
+    })
+}
+
 /// The frequency scale of the held-out records against the model of candidate `c` (as
 /// identified, whatever the scorer's scale), and what its outputs measure: the scale of
 /// least residual energy of its detectors over them, each actuator's residual weighted by
@@ -1580,6 +1600,19 @@ mod tests {
             max_detection_time: 5.0,
             score,
             sensitivity: Vec::new(),
+        }
+    }
+
+    /// A held-out scale at the range's end (or within a tenth of a grid step of it) is a
+    /// problem, one inside is not.
+    #[test]
+    fn a_held_out_scale_at_the_ranges_end_is_a_problem() {
+        for s in [0.95, 1.05, 0.95004, 1.04996, 0.9] {
+            let text = held_out_scale_problem(s).unwrap_or_default();
+            assert!(text.contains("not determined"), "{s}: {text:?}");
+        }
+        for s in [1.0, 0.9502, 1.0498, 0.98] {
+            assert_eq!(held_out_scale_problem(s), None, "{s}");
         }
     }
 

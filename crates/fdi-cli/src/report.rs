@@ -391,6 +391,9 @@ pub fn design(d: &design::Design) {
             lti::resample::CUTOFF * 0.5 / d.detector.dt
         );
     }
+    if let Some(text) = s.held_out_scale.and_then(design::held_out_scale_problem) {
+        eprintln!("warning: {text}; monitor with --drift off");
+    }
     if let Some(scale) = s.held_out_scale {
         if (scale - 1.0).abs() > design::SCALE_TOL {
             println!(

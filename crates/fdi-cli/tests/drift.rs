@@ -939,3 +939,78 @@ fn designed_detectors_follow_drifts_between_grid_points() {
         }
     }
 }
+
+/// Two healthy runs 6% apart, more than the ±5% design searches the held-out scale in: the
+/// estimate sits at an end of the range (measured: 1.0500, the wrong one, for a run 6%
+/// softer), and design says the scale is not determined there and what to do; 3% apart it
+/// is inside, and nothing is said.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn a_held_out_scale_at_the_ranges_end_is_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    fdi_ok(
+        &[
+            "simulate",
+            "truss",
+            "--seed",
+            "101",
+            "--seconds",
+            "30",
+            "--out",
+            "h1.csv",
+        ],
+        d,
+    );
+    for (scale, out) in [("0.94", "far.csv"), ("0.97", "near.csv")] {
+        fdi_ok(
+            &[
+                "simulate",
+                "truss",
+                "--seed",
+                "102",
+                "--seconds",
+                "30",
+                "--frequency-scale",
+                scale,
+                "--out",
+                out,
+            ],
+            d,
+        );
+    }
+    let design = |held: &str| {
+        let o = common::fdi(
+            &[
+                "design",
+                "h1.csv",
+                held,
+                "--inputs",
+                "u1,u2",
+                "--outputs",
+                "a1,a4",
+                "--out",
+                "det.json",
+            ],
+            d,
+        );
+        let det: serde_json::Value = std::fs::read_to_string(d.join("det.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or_default();
+        (common::stderr(&o), det["design"]["held_out_scale"].as_f64())
+    };
+    let (text, scale) = design("far.csv");
+    let s = scale.expect("a held-out scale");
+    assert!((s - 1.0).abs() > 0.0499, "{s}");
+    assert!(
+        text.contains("sits at the end of the range") && text.contains("--drift off"),
+        "{scale:?}: {text}"
+    );
+    let (text, scale) = design("near.csv");
+    assert!(!text.contains("sits at the end of the range"), "{text}");
+    // Inside and near the truth (measured 0.96599: design's estimate is only as good as its
+    // best candidate, method.md section 9; what this test is about is the warning).
+    let s = scale.expect("a held-out scale");
+    assert!((s - 0.97).abs() < 0.01, "{s}");
+}

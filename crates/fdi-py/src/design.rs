@@ -324,6 +324,10 @@ pub fn design(
     if let Some(why) = &d.no_delivered {
         arrays::warn(py, &format!("no delivered-fraction test: {why}"))?;
     }
+    let held_out = d.detector.design.as_ref().and_then(|s| s.held_out_scale);
+    if let Some(text) = held_out.and_then(::design::held_out_scale_problem) {
+        arrays::warn(py, &format!("{text}; monitor with drift=False"))?;
+    }
     let coherence = pyo3::types::PyDict::new(py);
     for c in &d.outputs.coherence {
         coherence.set_item(&c.output, c.explained)?;

@@ -68,3 +68,15 @@ def test_a_refused_calibration_speaks_python():
     assert message.count("the contrast of") == 2, message
     assert message.count("min_contrast=") == 1 and "fdi.design" in message, message
     assert "--" not in message, message
+
+
+def test_a_held_out_scale_at_the_ranges_end_is_a_warning():
+    # Two runs 6% apart, more than the +-5% the held-out scale is searched in: its estimate
+    # sits at an end of the range (the CLI's tier-2 test measured 1.05 for a run 6% softer),
+    # and design warns that it is not determined, in Python's words.
+    sel = [0, 3]
+    runs = [fdi.simulate("truss", seconds=30, seed=101), fdi.simulate("truss", seconds=30, seed=102, frequency_scale=0.94)]
+    with pytest.warns(UserWarning, match="sits at the end of the range") as seen:
+        out = fdi.design([r["inputs"] for r in runs], [r["outputs"][:, sel] for r in runs], runs[0]["dt"], input_names=["u1", "u2"], output_names=["a1", "a4"])
+    assert abs(out.held_out_scale - 1) > 0.0499
+    assert any("drift=False" in str(w.message) for w in seen)
