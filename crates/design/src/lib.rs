@@ -1221,11 +1221,22 @@ fn design_about(
     // (observer order 188, order 274, contrast 2.44) caught a total failure of the
     // embankment's motion only in windows where losses of 142% would show, and design
     // refused a bridge for which observer order 23's best (contrast 1.5) sees one within 5 s.
+    // What every candidate tried shares: the identification records, and the held-out ones
+    // its detector is calibrated on.
+    let recs: Vec<IoRecord<'_>> = ident.iter().map(Slices::io).collect();
+    let healthy: Vec<Healthy<'_>> = about
+        .held
+        .iter()
+        .map(|h| Healthy::Arrays {
+            outputs: &h.outputs,
+            inputs: &h.inputs,
+        })
+        .collect();
     let finish =
         |win: &Candidate, timings: &mut lti::timing::Timings| -> Result<Finished, DesignError> {
-            // The winner again, through the documented chain, for its modes and fit (its OKID fit
-            // and Hankel factorization reused: the same as fitting and factoring again).
-            let recs: Vec<IoRecord<'_>> = ident.iter().map(Slices::io).collect();
+            // The candidate again, through the documented chain, for its modes and fit (its
+            // OKID fit and Hankel factorization reused: the same as fitting and factoring
+            // again).
             let computed = factored
                 .iter()
                 .find(|(l, _)| *l == win.observer_order)
@@ -1267,25 +1278,19 @@ fn design_about(
             let start = std::time::Instant::now();
             identified.operating_point = op.clone();
             identified.resampled_from = about.resample.map(|r| (r.factor, r.record_dt));
-            // The winner's detector by the one path every front end takes (equations, sensor banks,
-            // calibration on the held-out records, checks), its problems kept as warnings: the
-            // search has measured and ranked the contrast already.
-            let healthy: Vec<Healthy<'_>> = about
-                .held
-                .iter()
-                .map(|h| Healthy::Arrays {
-                    outputs: &h.outputs,
-                    inputs: &h.inputs,
-                })
-                .collect();
-            // The detector of the identified structure, calibrated on the held-out records with the
-            // drift tracked to their scale (the tracked thresholds); the identification records'
-            // scale, 1, is healthy too. Synthesized at the held-out scale instead, the identification
-            // records' structure 2% stiffer than the detector's lit both residuals at the tracked
-            // scale (the interpolation between grid points), a `change` on a healthy run.
+            // Its detector by the one path every front end takes (equations, sensor banks,
+            // calibration on the held-out records, checks), its problems kept as warnings:
+            // the search has measured and ranked the contrast already.
+            // The detector of the identified structure, calibrated on the held-out records with
+            // the drift tracked to their scale (the tracked thresholds); the identification
+            // records' scale, 1, is healthy too. Synthesized at the held-out scale instead, the
+            // identification records' structure 2% stiffer than the detector's lit both
+            // residuals at the tracked scale (the interpolation between grid points), a
+            // `change` on a healthy run.
             let detector_model = identified.model.clone();
-            // The bound on the time to detect a total failure, from the structure's first mode; the
-            // delivered-fraction test gets windows up to it (a slow structure needs long ones).
+            // The bound on the time to detect a total failure, from the structure's first mode;
+            // the delivered-fraction test gets windows up to it (a slow structure needs long
+            // ones).
             let first_hz = identified
                 .physical_modes
                 .first()
@@ -1376,27 +1381,21 @@ fn design_about(
                     });
                 }
             }
+            timings.add("detector", start.elapsed().as_secs_f64(), 1);
             Ok(Finished {
                 identified,
                 built,
                 contrast,
                 sensitivity,
                 max_detection_time,
-                start,
             })
         };
     let order = calibration_order(&candidates, chosen);
     let (taken, finished, missed) =
         first_within_bound(&order, |k| finish(&candidates[k], &mut timings))?;
-    let Finished {
-        identified,
-        built,
-        contrast,
-        sensitivity,
-        max_detection_time,
-        start,
-    } = finished;
     let win = candidates[taken].clone();
+    let max_detection_time = finished.max_detection_time;
+    let built = finished.built;
     let mut detector = built.detector;
     let reason = if !missed.is_empty() {
         let above: Vec<String> = missed
@@ -1432,14 +1431,13 @@ fn design_about(
             b.horizon
         )
     };
-    timings.add("detector", start.elapsed().as_secs_f64(), 1);
     detector.design = Some(DesignSettings {
         observer_order: win.observer_order,
         order: win.order,
         alpha: win.alpha,
         beta: win.beta,
         horizon: win.horizon,
-        contrast,
+        contrast: finished.contrast,
         identified_on: split.identified_on(),
         scored_on: split.scored_on(),
         candidates: candidates.len(),
@@ -1450,7 +1448,7 @@ fn design_about(
         held_out_scale: held_out,
     });
     Ok(Design {
-        identified,
+        identified: finished.identified,
         detector,
         banks: built.banks,
         warnings: built.warnings,
@@ -1459,7 +1457,7 @@ fn design_about(
         best,
         split,
         no_delivered: built.no_delivered,
-        sensitivity,
+        sensitivity: finished.sensitivity,
         max_detection_time,
         // Filled in by `design_sets`, which knows the sets tried.
         outputs: outputs::OutputChoice::default(),
@@ -1528,8 +1526,6 @@ struct Finished {
     contrast: Vec<f64>,
     sensitivity: Option<Vec<monitoring::sensitivity::ActuatorSensitivity>>,
     max_detection_time: f64,
-    /// When its detector's construction started (for the timings).
-    start: std::time::Instant,
 }
 
 fn failed(l: usize, n: usize, p: usize, why: String) -> Candidate {

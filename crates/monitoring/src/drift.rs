@@ -1022,9 +1022,10 @@ impl Tracker {
 /// steps went over and goes on from the lowest point so far one step at a time while the
 /// energy falls; then, when the lowest energy found is above `scan_above` (or always, without
 /// it), evaluates every grid point and keeps the lowest if that is below `scan_above` (else
-/// the walk's: see below); then fits a parabola through the best and its neighbours. The walk alone is enough near the identified scale;
-/// farther away `J` is not unimodal on the grid (lightly damped modes: on the truss 2% from
-/// the model it has local minima every 1%), and the walk stops at the first.
+/// the walk's: see below); then fits a parabola through the best and its neighbours. The
+/// walk alone is enough near the identified scale; farther away `J` is not unimodal on the
+/// grid (lightly damped modes: on the truss 2% from the model it has local minima every 1%),
+/// and the walk stops at the first.
 pub fn search(
     jmax: i64,
     step: f64,
