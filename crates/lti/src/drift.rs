@@ -215,13 +215,11 @@ impl ModalForm {
     /// The response from rest to `inputs` (one slice per input, of equal lengths) of the model
     /// the form came from, as [`StateSpace::simulate`] gives it but in `O(n (r + q))` work per
     /// sample instead of `O(n^2)`: the state update is one `2 x 2` (or `1 x 1`) block per
-    /// mode. Equal to the dense simulation to rounding times the eigenvector condition (at
-    /// most `MAX_CONDITION`). The pairs' states, poles and `B`, `C` entries are held as
-    /// separate arrays, so each sample's update is a few loops over modes that the compiler
-    /// vectorizes: for a 368-state model identified from the truss, over 50,000 samples,
-    /// 119 ms against 9.2 s with the dense `A`, which is read whole (1 MB) at every sample
-    /// (`cargo bench -p fdi-perf --bench stages -- simulate`; a 160-state model 48 ms, where
-    /// updating one block at a time took 249 ms).
+    /// mode ([`ModalSim`]). Equal to the dense simulation to rounding times the eigenvector
+    /// condition (at most `MAX_CONDITION`). For a 368-state model identified from the truss,
+    /// over 50,000 samples, 119 ms against 9.2 s with the dense `A`, which is read whole
+    /// (1 MB) at every sample (`cargo bench -p fdi-perf --bench stages -- simulate`; a
+    /// 160-state model 48 ms, where updating one block at a time took 249 ms).
     ///
     /// # Panics
     /// If `inputs` is not one slice per input, of equal lengths (as [`StateSpace::simulate`]).
@@ -229,99 +227,38 @@ impl ModalForm {
         use crate::statespace::input_length;
         let (r, q) = (self.b.ncols(), self.c.nrows());
         let len = input_length(inputs, r);
-        // Structure of arrays, so that each update is a loop over modes the compiler
-        // vectorizes: the pairs' first and second states, then the real poles.
-        let (mut first, mut second, mut real) = (Vec::new(), Vec::new(), Vec::new());
-        let mut row = 0;
-        for &[re, im] in &self.poles {
-            if im == 0.0 {
-                real.push((row, re));
-                row += 1;
-            } else {
-                first.push((row, re, im));
-                second.push(row + 1);
-                row += 2;
-            }
-        }
-        let (np, nr) = (first.len(), real.len());
-        let re: Vec<f64> = first.iter().map(|p| p.1).collect();
-        let im: Vec<f64> = first.iter().map(|p| p.2).collect();
-        let rr: Vec<f64> = real.iter().map(|p| p.1).collect();
-        // Input-major B rows and output-major C columns of each group.
-        let gather_b = |rows: &[usize]| -> Vec<f64> {
-            (0..r)
-                .flat_map(|j| rows.iter().map(move |&i| self.b[(i, j)]))
-                .collect()
-        };
-        let gather_c = |rows: &[usize]| -> Vec<f64> {
-            (0..q)
-                .flat_map(|o| rows.iter().map(move |&i| self.c[(o, i)]))
-                .collect()
-        };
-        let rows0: Vec<usize> = first.iter().map(|p| p.0).collect();
-        let rows_r: Vec<usize> = real.iter().map(|p| p.0).collect();
-        let (b0, b1, br) = (gather_b(&rows0), gather_b(&second), gather_b(&rows_r));
-        let (c0, c1, cr) = (gather_c(&rows0), gather_c(&second), gather_c(&rows_r));
-        let (mut x0, mut x1, mut xr) = (vec![0.0; np], vec![0.0; np], vec![0.0; nr]);
-        // The first input's columns (zeros without inputs).
-        let first_of = |b: &[f64], m: usize| -> Vec<f64> {
-            if r == 0 {
-                vec![0.0; m]
-            } else {
-                b[..m].to_vec()
-            }
-        };
-        let (b0_first, b1_first, br_first) =
-            (first_of(&b0, np), first_of(&b1, np), first_of(&br, nr));
+        let mut sim = self.simulator();
         let mut out = vec![vec![0.0; len]; q];
+        let (mut u, mut y) = (vec![0.0; r], vec![0.0; q]);
         for k in 0..len {
-            for (o, y) in out.iter_mut().enumerate() {
-                let mut v = crate::kernel::dot(&c0[o * np..(o + 1) * np], &x0)
-                    + crate::kernel::dot(&c1[o * np..(o + 1) * np], &x1)
-                    + crate::kernel::dot(&cr[o * nr..(o + 1) * nr], &xr);
-                for (j, u) in inputs.iter().enumerate() {
-                    v += self.d[(o, j)] * u[k];
-                }
-                y[k] = v;
+            for (v, inp) in u.iter_mut().zip(inputs) {
+                *v = inp[k];
             }
-            // The block [[re, im], [-im, re]] of each pair and each real pole, with the
-            // first input's B u; then the other inputs' (the update is linear in them).
-            let u_first = inputs.first().map_or(0.0, |u| u[k]);
-            let (b0f, b1f, brf) = (&b0_first[..], &b1_first[..], &br_first[..]);
-            let pairs = x0.iter_mut().zip(x1.iter_mut()).zip(re.iter().zip(&im));
-            for (((x0, x1), (re, im)), (b0, b1)) in pairs.zip(b0f.iter().zip(b1f)) {
-                let (a, b) = (*x0, *x1);
-                *x0 = re * a + im * b + b0 * u_first;
-                *x1 = -im * a + re * b + b1 * u_first;
-            }
-            for ((x, a), b) in xr.iter_mut().zip(&rr).zip(brf) {
-                *x = a * *x + b * u_first;
-            }
-            for (j, u) in inputs.iter().enumerate().skip(1) {
-                let uj = u[k];
-                let axpy = |acc: &mut [f64], b: &[f64]| {
-                    for (a, b) in acc.iter_mut().zip(b) {
-                        *a += b * uj;
-                    }
-                };
-                axpy(&mut x0, &b0[j * np..(j + 1) * np]);
-                axpy(&mut x1, &b1[j * np..(j + 1) * np]);
-                axpy(&mut xr, &br[j * nr..(j + 1) * nr]);
+            sim.step(&u, &mut y);
+            for (o, v) in out.iter_mut().zip(&y) {
+                o[k] = *v;
             }
         }
         out
     }
 
-    /// The model at frequency scale `s`, in modal coordinates (at `s = 1` the model the form
-    /// came from, up to the change of coordinates).
-    pub fn scaled(&self, s: f64) -> Result<StateSpace, DriftError> {
+    /// The model's state, at rest, to be advanced sample by sample ([`ModalSim::step`]).
+    pub fn simulator(&self) -> ModalSim {
+        ModalSim::new(self)
+    }
+
+    /// The form at frequency scale `s` in the same coordinates: its poles `lambda^s`, `B`'s
+    /// rows of each block times the block of `(lambda^s - 1) / (lambda - 1)`, `C` and `D`
+    /// times the outputs' factor ([`OutputKind::output_factor`]). Kept negative real poles
+    /// ([`NegativePoles::Keep`]) stay where they are.
+    pub fn scaled_form(&self, s: f64) -> Result<ModalForm, DriftError> {
         if !(s.is_finite() && s > 0.0) {
             return Err(DriftError::Scale(s));
         }
-        let (n, r, q) = (self.states(), self.b.ncols(), self.c.nrows());
+        let r = self.b.ncols();
         let one = c64::new(1.0, 0.0);
-        let mut a = Mat::<f64>::zeros(n, n);
         let mut b = self.b.clone();
+        let mut poles = Vec::with_capacity(self.poles.len());
         let mut row = 0;
         for &[re, im] in &self.poles {
             let l = c64::new(re, im);
@@ -330,7 +267,7 @@ impl ModalForm {
                 if re == 0.0 {
                     return Err(DriftError::NegativeRealPole { re });
                 }
-                a[(row, row)] = re;
+                poles.push([re, 0.0]);
                 row += 1;
                 continue;
             }
@@ -343,16 +280,13 @@ impl ModalForm {
                 (ls - one) / d
             };
             if im == 0.0 {
-                a[(row, row)] = ls.re;
+                poles.push([ls.re, 0.0]);
                 for j in 0..r {
                     b[(row, j)] = g.re * self.b[(row, j)];
                 }
                 row += 1;
             } else {
-                a[(row, row)] = ls.re;
-                a[(row, row + 1)] = ls.im;
-                a[(row + 1, row)] = -ls.im;
-                a[(row + 1, row + 1)] = ls.re;
+                poles.push([ls.re, ls.im]);
                 for j in 0..r {
                     let (x, y) = (self.b[(row, j)], self.b[(row + 1, j)]);
                     b[(row, j)] = g.re * x + g.im * y;
@@ -362,16 +296,180 @@ impl ModalForm {
             }
         }
         let f = self.measure.output_factor(s);
-        StateSpace::new(
-            a,
+        Ok(ModalForm {
+            dt: self.dt,
+            inputs: self.inputs.clone(),
+            outputs: self.outputs.clone(),
+            poles,
             b,
-            Mat::from_fn(q, n, |i, j| f * self.c[(i, j)]),
-            Mat::from_fn(q, r, |i, j| f * self.d[(i, j)]),
-            self.dt,
-            self.inputs.clone(),
-            self.outputs.clone(),
-        )
-        .map_err(DriftError::from)
+            c: Mat::from_fn(self.c.nrows(), self.c.ncols(), |i, j| f * self.c[(i, j)]),
+            d: Mat::from_fn(self.d.nrows(), self.d.ncols(), |i, j| f * self.d[(i, j)]),
+            measure: self.measure,
+        })
+    }
+
+    /// The model at frequency scale `s`, in modal coordinates (at `s = 1` the model the form
+    /// came from, up to the change of coordinates).
+    pub fn scaled(&self, s: f64) -> Result<StateSpace, DriftError> {
+        let f = self.scaled_form(s)?;
+        let n = f.states();
+        let mut a = Mat::<f64>::zeros(n, n);
+        let mut row = 0;
+        for &[re, im] in &f.poles {
+            a[(row, row)] = re;
+            if im == 0.0 {
+                row += 1;
+            } else {
+                a[(row, row + 1)] = im;
+                a[(row + 1, row)] = -im;
+                a[(row + 1, row + 1)] = re;
+                row += 2;
+            }
+        }
+        StateSpace::new(a, f.b, f.c, f.d, f.dt, f.inputs, f.outputs).map_err(DriftError::from)
+    }
+}
+
+/// A modal form's state, advanced one sample at a time ([`ModalForm::simulator`]): the
+/// pairs' first and second states and the real poles' held as separate arrays (with their
+/// poles, `B` rows input by input and `C` columns output by output), so that each update is
+/// a few loops over modes that the compiler vectorizes.
+#[derive(Debug, Clone)]
+pub struct ModalSim {
+    re: Vec<f64>,
+    im: Vec<f64>,
+    rr: Vec<f64>,
+    /// Input-major `B` rows of the pairs' first and second states and the real poles.
+    b0: Vec<f64>,
+    b1: Vec<f64>,
+    br: Vec<f64>,
+    /// Output-major `C` columns, likewise.
+    c0: Vec<f64>,
+    c1: Vec<f64>,
+    cr: Vec<f64>,
+    /// `D`, output-major.
+    d: Vec<f64>,
+    x0: Vec<f64>,
+    x1: Vec<f64>,
+    xr: Vec<f64>,
+    r: usize,
+    q: usize,
+}
+
+impl ModalSim {
+    fn new(form: &ModalForm) -> Self {
+        let (r, q) = (form.b.ncols(), form.c.nrows());
+        let (mut first, mut second, mut real) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut re, mut im, mut rr) = (Vec::new(), Vec::new(), Vec::new());
+        let mut row = 0;
+        for &[pr, pi] in &form.poles {
+            if pi == 0.0 {
+                real.push(row);
+                rr.push(pr);
+                row += 1;
+            } else {
+                first.push(row);
+                second.push(row + 1);
+                re.push(pr);
+                im.push(pi);
+                row += 2;
+            }
+        }
+        let gather_b = |rows: &[usize]| -> Vec<f64> {
+            (0..r)
+                .flat_map(|j| rows.iter().map(move |&i| form.b[(i, j)]))
+                .collect()
+        };
+        let gather_c = |rows: &[usize]| -> Vec<f64> {
+            (0..q)
+                .flat_map(|o| rows.iter().map(move |&i| form.c[(o, i)]))
+                .collect()
+        };
+        let (np, nr) = (first.len(), real.len());
+        Self {
+            b0: gather_b(&first),
+            b1: gather_b(&second),
+            br: gather_b(&real),
+            c0: gather_c(&first),
+            c1: gather_c(&second),
+            cr: gather_c(&real),
+            d: (0..q)
+                .flat_map(|o| (0..r).map(move |j| form.d[(o, j)]))
+                .collect(),
+            re,
+            im,
+            rr,
+            x0: vec![0.0; np],
+            x1: vec![0.0; np],
+            xr: vec![0.0; nr],
+            r,
+            q,
+        }
+    }
+
+    /// Back to rest.
+    pub fn reset(&mut self) {
+        self.x0.fill(0.0);
+        self.x1.fill(0.0);
+        self.xr.fill(0.0);
+    }
+
+    /// One sample: the outputs `y = C x + D u` of the state before it, then the state
+    /// advanced by the inputs `u` (`x <- A x + B u`).
+    ///
+    /// # Panics
+    /// If `u` is not one value per input or `y` one per output.
+    pub fn step(&mut self, u: &[f64], y: &mut [f64]) {
+        let (r, q) = (self.r, self.q);
+        assert!(
+            u.len() == r && y.len() == q,
+            "one value per input and output"
+        );
+        let (np, nr) = (self.x0.len(), self.xr.len());
+        for (o, v) in y.iter_mut().enumerate() {
+            let mut acc = crate::kernel::dot(&self.c0[o * np..(o + 1) * np], &self.x0)
+                + crate::kernel::dot(&self.c1[o * np..(o + 1) * np], &self.x1)
+                + crate::kernel::dot(&self.cr[o * nr..(o + 1) * nr], &self.xr);
+            for (dj, uj) in self.d[o * r..(o + 1) * r].iter().zip(u) {
+                acc += dj * uj;
+            }
+            *v = acc;
+        }
+        // The block [[re, im], [-im, re]] of each pair and each real pole, with the first
+        // input's B u; then the other inputs' (the update is linear in them).
+        let pairs = self.x0.iter_mut().zip(self.x1.iter_mut());
+        let poles = self.re.iter().zip(&self.im);
+        if r == 0 {
+            for ((x0, x1), (re, im)) in pairs.zip(poles) {
+                let (a, b) = (*x0, *x1);
+                *x0 = re * a + im * b;
+                *x1 = -im * a + re * b;
+            }
+            for (x, a) in self.xr.iter_mut().zip(&self.rr) {
+                *x *= a;
+            }
+            return;
+        }
+        let u_first = u[0];
+        let (b0f, b1f, brf) = (&self.b0[..np], &self.b1[..np], &self.br[..nr]);
+        for (((x0, x1), (re, im)), (b0, b1)) in pairs.zip(poles).zip(b0f.iter().zip(b1f)) {
+            let (a, b) = (*x0, *x1);
+            *x0 = re * a + im * b + b0 * u_first;
+            *x1 = -im * a + re * b + b1 * u_first;
+        }
+        for ((x, a), b) in self.xr.iter_mut().zip(&self.rr).zip(brf) {
+            *x = a * *x + b * u_first;
+        }
+        for (j, &uj) in u.iter().enumerate().skip(1) {
+            let axpy = |acc: &mut [f64], b: &[f64]| {
+                for (a, b) in acc.iter_mut().zip(b) {
+                    *a += b * uj;
+                }
+            };
+            axpy(&mut self.x0, &self.b0[j * np..(j + 1) * np]);
+            axpy(&mut self.x1, &self.b1[j * np..(j + 1) * np]);
+            axpy(&mut self.xr, &self.br[j * nr..(j + 1) * nr]);
+        }
     }
 }
 
@@ -438,6 +536,34 @@ mod tests {
                 .fold(0.0, f64::max);
             assert!(rms > 0.1 && err < 1e-10 * rms, "{err} against {rms}");
         }
+        // At another scale: the scaled form's simulation is the scaled dense model's, and
+        // both differ from the unscaled response (the negative pole kept where it is).
+        for s in [0.97, 1.04] {
+            let scaled = form.scaled_form(s).unwrap();
+            let dense = form.scaled(s).unwrap().simulate(&us, None);
+            let modal_s = scaled.simulate(&us);
+            for ((yd, ym), y1) in dense.iter().zip(&modal_s).zip(&modal) {
+                let rms = (yd.iter().map(|v| v * v).sum::<f64>() / yd.len() as f64).sqrt();
+                let max_diff = |a: &[f64], b: &[f64]| {
+                    a.iter()
+                        .zip(b)
+                        .map(|(a, b)| (a - b).abs())
+                        .fold(0.0, f64::max)
+                };
+                assert!(max_diff(yd, ym) < 1e-10 * rms, "{s}");
+                assert!(max_diff(ym, y1) > 1e-3 * rms, "{s}");
+            }
+        }
+        assert!(form.scaled_form(0.0).is_err() && form.scaled_form(f64::NAN).is_err());
+        // Reset goes back to rest.
+        let mut sim = form.simulator();
+        let mut y = vec![0.0; 3];
+        sim.step(&[1.0, -1.0], &mut y);
+        sim.step(&[0.0, 0.0], &mut y);
+        assert!(y.iter().any(|v| *v != 0.0));
+        sim.reset();
+        sim.step(&[0.0, 0.0], &mut y);
+        assert!(y.iter().all(|v| *v == 0.0));
     }
 
     /// Two modes (3 Hz and 11 Hz, 2% damping), one force, two outputs measuring `kind`, in

@@ -81,6 +81,17 @@ pub struct DriftModel {
     /// The frequency scales of the healthy calibration records, if calibrated with tracking.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub healthy: Option<HealthyScale>,
+    /// What the scale is fitted to, as the calibration chose it (the output error unless the
+    /// residuals' tracked healthy records gave a worst-actuator contrast more than
+    /// [`FIT_CONTRAST_MARGIN`] times higher); absent in files written before the choice,
+    /// which track with the residuals as they did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit: Option<ScaleFit>,
+    /// With the output error fitted: its healthy level, from the healthy records tracked;
+    /// a window's error far above it is a structure alarm of kind `change`
+    /// ([`crate::output_error::misfit_ratio`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub misfit: Option<crate::output_error::HealthyMisfit>,
     /// The calibration learnt on the residuals the tracking monitor sees (the detectors at
     /// each healthy record's tracked scale): what monitoring with tracking decides with. The
     /// detector's own `calibration` stays the one of the detectors as identified.
@@ -103,6 +114,16 @@ pub struct TrackedCalibration {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sensor_banks: Vec<Calibration>,
 }
+
+/// How many times higher the worst-actuator contrast of the healthy records tracked with
+/// the residuals must be than with the output error for the calibration to choose the
+/// residuals ([`DriftModel::fit`]). The output error locates a uniform drift where the
+/// residuals' least is biased by the detectors' noise gain (the truss at 150 Hz with 1.5%
+/// noise, design's a1, a4 detector: worst contrast 23.4 tracked by output error, 22.6 by the
+/// residuals); where the modes drift unequally the family fits the outputs' dominant mode and
+/// the detectors hear the rest (the flexible shake table, Sine_1p0 identifying, Northridge
+/// held out: 7.5 by output error, 14.2 by the residuals).
+pub const FIT_CONTRAST_MARGIN: f64 = 1.1;
 
 /// The healthy range of the frequency scale that calibration learnt.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -154,6 +175,8 @@ impl DriftModel {
             c: rows(&form.c),
             d: rows(&form.d),
             healthy: None,
+            fit: None,
+            misfit: None,
             calibration: None,
         }
     }
@@ -227,6 +250,21 @@ pub struct DriftOptions {
     pub hysteresis: f64,
     /// Seconds of data for the first search. Default 4.
     pub acquire: f64,
+    /// What the scale is fitted to; `None` (the default): what the detector's calibration
+    /// chose ([`DriftModel::fit`]), the residuals for a detector without a choice.
+    pub fit: Option<ScaleFit>,
+}
+
+/// What the tracked scale is fitted to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ScaleFit {
+    /// The model's output error ([`crate::output_error`]) where the model, simulated from
+    /// rest over the first search's rows, reproduces the outputs (its error at most
+    /// [`crate::output_error::OUTPUT_FIT_MAX`] of their energy); else the residuals.
+    Output,
+    /// The full detectors' pooled residual energy, weighted by their healthy RMS.
+    Residuals,
 }
 
 impl Default for DriftOptions {
@@ -239,6 +277,7 @@ impl Default for DriftOptions {
             rate: 0.002,
             hysteresis: 2.0,
             acquire: 4.0,
+            fit: None,
         }
     }
 }
@@ -398,6 +437,11 @@ impl Grid {
     /// Grid step.
     pub fn step(&self) -> f64 {
         self.step
+    }
+
+    /// The drift model's modal form.
+    pub fn form(&self) -> &ModalForm {
+        &self.form
     }
 
     /// How many sets of equations it has synthesized: the full detectors and each bank count
@@ -714,6 +758,29 @@ pub struct StructureAlarm {
     pub frequency_scale: f64,
 }
 
+/// `alarms` (by start) with the `change` alarms that overlap merged into one: the residuals'
+/// verdict ([`crate::local_change`]) and the output error's
+/// ([`crate::output_error::MISFIT_CHANGE`]) see the same change. The merged alarm keeps the
+/// first one's scale.
+pub fn merged_changes(alarms: Vec<StructureAlarm>) -> Vec<StructureAlarm> {
+    let mut out: Vec<StructureAlarm> = Vec::with_capacity(alarms.len());
+    for a in alarms {
+        if a.kind == "change" {
+            if let Some(last) = out.iter_mut().rev().find(|b| b.kind == "change") {
+                if last.end.is_none_or(|e| a.start <= e) {
+                    last.end = match (last.end, a.end) {
+                        (Some(x), Some(y)) => Some(x.max(y)),
+                        _ => None,
+                    };
+                    continue;
+                }
+            }
+        }
+        out.push(a);
+    }
+    out
+}
+
 /// One point of the tracked scale.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScalePoint {
@@ -758,6 +825,8 @@ pub struct Tracker {
     series: Vec<ScalePoint>,
     /// The structure alarm changes of the last push.
     changed: Option<bool>,
+    /// Whether a structure alarm of kind `change` is on ([`Tracker::set_change`]).
+    change_on: bool,
 }
 
 impl Tracker {
@@ -795,12 +864,27 @@ impl Tracker {
             alarms: Vec::new(),
             series: Vec::new(),
             changed: None,
+            change_on: false,
         }
     }
 
-    /// Per actuator, the weight `1 / healthy_rms^2` of its residual in the fit.
+    /// Whether a structure alarm of kind `change` is on: no `drift` comes on then (the scale
+    /// that best explains a local change is not a drift of the whole structure; one on
+    /// stays on).
+    pub fn set_change(&mut self, on: bool) {
+        self.change_on = on;
+    }
+
+    /// Per actuator, the weight `1 / healthy_rms^2` of its residual in the fit (or what
+    /// [`Tracker::set_weights`] set).
     pub fn weights(&self) -> &[f64] {
         &self.weight
+    }
+
+    /// Fits other errors than the residuals, one weight each (the model's output errors,
+    /// [`crate::output_error`]): [`Tracker::push`] then takes them. Before any push.
+    pub fn set_weights(&mut self, weight: Vec<f64>) {
+        self.weight = weight;
     }
 
     /// Samples left in the current update (the filters' coefficients hold until then).
@@ -986,7 +1070,7 @@ impl Tracker {
         let outside = if self.alarm.is_some() {
             s < h.low || s > h.high
         } else {
-            beyond
+            beyond && !self.change_on
         };
         match (&mut self.alarm, outside) {
             (None, true) => {
@@ -1744,5 +1828,28 @@ mod tests {
         tr.set_acquired(0.0, 1.0, 1.0, f64::INFINITY);
         run(&mut tr, |_| 0.98, |_| false);
         assert!((tr.scale() - 0.98).abs() < 5e-4, "{}", tr.scale());
+    }
+
+    #[test]
+    fn overlapping_changes_are_one_alarm() {
+        let a = |start: f64, end: Option<f64>, kind: &str| StructureAlarm {
+            start,
+            end,
+            kind: kind.into(),
+            frequency_scale: start,
+        };
+        let merged = merged_changes(vec![
+            a(0.1, Some(5.0), "change"),
+            a(4.0, Some(9.0), "change"),
+            a(4.1, None, "drift"),
+            a(8.0, Some(8.5), "change"),
+            a(12.0, None, "change"),
+            a(13.0, Some(14.0), "change"),
+        ]);
+        assert_eq!(merged.len(), 3, "{merged:?}");
+        assert_eq!((merged[0].start, merged[0].end), (0.1, Some(9.0)));
+        assert_eq!(merged[0].frequency_scale, 0.1);
+        assert_eq!(merged[1].kind, "drift");
+        assert_eq!((merged[2].start, merged[2].end), (12.0, None));
     }
 }

@@ -33,6 +33,7 @@ pub mod isolation;
 pub mod local_change;
 pub mod monitor;
 pub mod offsets;
+pub mod output_error;
 mod pipeline;
 mod segment;
 pub mod sensitivity;

@@ -43,9 +43,10 @@ use crate::calibration::Calibration;
 use crate::changes::{Alarm, AlarmChange, SensorAlarm, SensorChange};
 use crate::delivered::Estimate;
 use crate::drift::{
-    self, DriftOptions, Grid, GridCache, GridError, ScalePoint, StructureAlarm, Tracker,
+    self, DriftOptions, Grid, GridCache, GridError, ScaleFit, ScalePoint, StructureAlarm, Tracker,
 };
 use crate::offsets::{OffsetCheck, Offsets};
+use crate::output_error::{self, HealthyMisfit, Misfit, OutputTrack};
 use crate::pipeline::{bank_calibrations, Pipeline};
 use crate::Detector;
 use files::record::{check_step, Record, RecordError, TimeStepError, TIME_STEP_TOLERANCE};
@@ -280,6 +281,142 @@ struct Tracking {
     exact_at: Option<f64>,
     /// Whether the last update moved the scale.
     moved: bool,
+    /// With the scale fitted to the model's output error ([`crate::drift::ScaleFit`]): its
+    /// models, and whether the first search took it (else the residuals, as without).
+    output: Option<OutputTrack>,
+    output_on: bool,
+    /// The last row's output errors and their slopes.
+    oe: Vec<f64>,
+    od: Vec<f64>,
+    /// With the output error fitted: its window levels, their healthy level (from the
+    /// calibration), the structure alarm of kind `change` they raise and those ended.
+    misfit: Option<Misfit>,
+    healthy_misfit: Option<HealthyMisfit>,
+    misfit_alarm: Option<StructureAlarm>,
+    misfit_alarms: Vec<StructureAlarm>,
+    /// The update's forgetting of the window ([`DriftOptions`]).
+    forget: f64,
+    /// Rows left, after an alarm that froze the tracker, before the output error is fitted
+    /// again, and how many an alarm leaves ([`output_error::settle_rows`]).
+    settle_left: usize,
+    settle_rows: usize,
+    /// Since when (the alarm's start, the first update) the misfit has been above
+    /// [`output_error::MISFIT_CHANGE`], and how long it must stay so (the window's time).
+    misfit_pending: Option<(f64, f64)>,
+    sustain: f64,
+}
+
+impl Tracking {
+    /// The output error's structure verdict after an update at `t`: a `change` on (from
+    /// `start`, or the first update above) once the window's misfit has stayed above
+    /// [`output_error::MISFIT_CHANGE`] times its healthy level for the window's time (at
+    /// once when `immediate`; never while `actuator`: a shaker's signature explains it), off
+    /// once the last update's own misfit is under [`output_error::MISFIT_CLEAR`] times, the
+    /// detectors at `scale`.
+    /// `Some(true)` when one came on, `Some(false)` when it ended.
+    fn misfit_verdict(
+        &mut self,
+        t: f64,
+        start: f64,
+        actuator: bool,
+        scale: f64,
+        immediate: bool,
+    ) -> Option<bool> {
+        let m = self.misfit.as_ref()?;
+        let healthy = self.healthy_misfit.as_ref()?;
+        let (power, share) = m.levels();
+        let ratio = output_error::misfit_ratio(&power, &share, healthy)?;
+        // Off on the last update's own level: the window forgets a large misfit slowly (a
+        // sensor at 30% gain without banks left it above for 40 s after it ended).
+        let (lp, ls) = m.last_levels();
+        let last = output_error::misfit_ratio(lp, ls, healthy).unwrap_or(ratio);
+        // On once above MISFIT_CHANGE at every update for a window's time, the window's level
+        // and the update's own (at once for the first search's rows, `immediate`: a fault
+        // among them retracts it): what a fault's ringing leaves in the model's error falls
+        // off, a local change stays.
+        if ratio.min(last) <= output_error::MISFIT_CHANGE || actuator {
+            self.misfit_pending = None;
+        } else if self.misfit_pending.is_none() {
+            self.misfit_pending = Some((start, t));
+        }
+        let sustained = self
+            .misfit_pending
+            .is_some_and(|(_, since)| immediate || t - since >= self.sustain);
+        match self.misfit_alarm.take() {
+            None if sustained => {
+                let (from, _) = self.misfit_pending.take()?;
+                self.misfit_alarm = Some(StructureAlarm {
+                    start: from,
+                    end: None,
+                    kind: "change".into(),
+                    frequency_scale: scale,
+                });
+                Some(true)
+            }
+            Some(mut a) if last < output_error::MISFIT_CLEAR => {
+                a.end = Some(t);
+                self.misfit_alarms.push(a);
+                Some(false)
+            }
+            kept => {
+                self.misfit_alarm = kept;
+                None
+            }
+        }
+    }
+
+    /// The largest window levels of the model's output error so far (with it fitted).
+    fn misfit_peak(&self) -> Option<&HealthyMisfit> {
+        self.misfit.as_ref().and_then(Misfit::peak)
+    }
+}
+
+/// The first search over the residuals ([`drift::estimate_scale`]): the scale of least pooled
+/// residual energy of the full detectors over the buffered rows.
+fn residual_search(
+    tr: &Tracking,
+    outs: &[&[f64]],
+    ins: &[&[f64]],
+    horizon: usize,
+) -> Result<drift::ScaleEstimate, MonitorError> {
+    let weight = tr.tracker.weights();
+    // Healthy residuals at the right scale give each weighted residual's sum of squares
+    // about its sample count: far above that, the walk stopped at a local minimum.
+    let rows = outs.first().map_or(0, |y| y.len().saturating_sub(horizon));
+    let scan_above = drift::SCAN_ABOVE_HEALTHY * (weight.len() * rows) as f64;
+    // Each actuator's residual off its signature in 16 blocks, so that a gain fault
+    // within these rows does not pull the search; only where each block holds enough
+    // samples for the signature to take little of the scale's evidence with it.
+    let block = rows / FIRST_SEARCH_BLOCKS;
+    let block = (block >= MIN_BLOCK).then_some(block);
+    drift::estimate_scale(
+        &tr.grid,
+        tr.jmax,
+        weight,
+        &[(outs, ins)],
+        Some(scan_above),
+        block,
+    )
+    .map_err(|e| MonitorError::Drift(e.to_string()))
+}
+
+/// The full detectors' pooled inverse squared contrast at scale `s` (synthesized at it) over
+/// `outs`, `ins`: the sum over actuators of each residual's energy over its signature's.
+fn inverse_contrast(
+    grid: &Grid,
+    s: f64,
+    outs: &[&[f64]],
+    ins: &[&[f64]],
+) -> Result<f64, MonitorError> {
+    let err = |e: &dyn std::fmt::Display| MonitorError::Drift(e.to_string());
+    let point = grid.exact(s, false).map_err(|e| err(&e))?;
+    let e = imatrix::residuals(&point.full, outs, ins).map_err(|e| err(&e))?;
+    let sig = imatrix::signatures(&point.full, ins).map_err(|e| err(&e))?;
+    let energy = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>();
+    Ok(e.iter()
+        .zip(&sig)
+        .map(|(e, s)| energy(e) / energy(s).max(f64::MIN_POSITIVE))
+        .sum())
 }
 
 /// One sensor bank's filter in a [`Monitor`].
@@ -411,6 +548,10 @@ pub struct Monitor {
     decimator: Option<lti::resample::Decimator>,
     /// Scratch: a row before decimation.
     row: Vec<f64>,
+    /// Whether the residuals' `change` verdict has one on, and whether any `change` is on
+    /// (that or the output error's).
+    residual_change_on: bool,
+    change_on: bool,
 }
 
 /// The first search's rows filtered again by the detectors at the scale it found, as its
@@ -543,6 +684,8 @@ impl Monitor {
                 .resample
                 .map(|rs| lti::resample::Decimator::new(rs.factor, det.outputs.len() + r)),
             row: Vec::with_capacity(det.outputs.len() + r),
+            residual_change_on: false,
+            change_on: false,
         })
     }
 
@@ -595,6 +738,10 @@ impl Monitor {
         let deriv =
             ResidualFilter::new(det).map_err(|e| MonitorError::InvalidDetector(e.to_string()))?;
         let q_r = self.q + self.r;
+        let fit = opts.fit.or(model.fit).unwrap_or(ScaleFit::Residuals);
+        let settle_rows = output_error::settle_rows(grid.form());
+        let output = (fit == ScaleFit::Output)
+            .then(|| OutputTrack::new(grid.form().clone(), opts.step, opts.reach()));
         self.tracking = Some(Box::new(Tracking {
             grid,
             tracker: Tracker::new(opts, cal, det.dt, model.healthy),
@@ -606,6 +753,19 @@ impl Monitor {
             times: Vec::new(),
             exact_at: None,
             moved: false,
+            output,
+            output_on: false,
+            oe: vec![0.0; self.q],
+            od: vec![0.0; self.q],
+            misfit: None,
+            healthy_misfit: model.misfit.clone(),
+            misfit_alarm: None,
+            misfit_alarms: Vec::new(),
+            forget: (-opts.update / opts.window).exp(),
+            settle_left: 0,
+            settle_rows,
+            misfit_pending: None,
+            sustain: opts.window,
             acquire_rows: ((opts.acquire / det.dt).round() as usize).max(FIRST_SEARCH_MIN_ROWS)
                 + det.horizon,
             banks: self.banks.is_some(),
@@ -654,6 +814,12 @@ impl Monitor {
         })
     }
 
+    /// With the scale fitted to the model's output error: each output's largest window
+    /// power and share of its error so far (what calibration learns as healthy).
+    pub fn misfit_peak(&self) -> Option<&HealthyMisfit> {
+        self.tracking.as_ref().and_then(|t| t.misfit_peak())
+    }
+
     /// With drift tracking (and a healthy range): the structure alarms so far.
     pub fn structure_alarms(&self) -> Option<Vec<StructureAlarm>> {
         self.tracking.as_ref().map(|t| {
@@ -661,8 +827,10 @@ impl Monitor {
             if let Some(p) = &self.pipeline {
                 all.extend(p.structure_alarms());
             }
+            all.extend(t.misfit_alarms.iter().cloned());
+            all.extend(t.misfit_alarm.clone());
             all.sort_by(|a, b| a.start.total_cmp(&b.start));
-            all
+            drift::merged_changes(all)
         })
     }
 
@@ -694,6 +862,9 @@ impl Monitor {
         let j = (((s - 1.0) / h).floor() as i64).clamp(-tr.jmax, tr.jmax - 1);
         let w = ((s - grid.scale(j)) / h).clamp(0.0, 1.0);
         let err = |e: GridError| MonitorError::Drift(e.to_string());
+        if let Some(o) = tr.output.as_mut() {
+            o.follow(s).map_err(|e| err(e.into()))?;
+        }
         // Exactly: the full detectors at `s` itself, the banks at the nearest point of their
         // finer grid ([`drift::BANKS_STEP`]); else the grid points' banks to interpolate (the
         // slopes need the points' full detectors only).
@@ -752,27 +923,65 @@ impl Monitor {
         let times = std::mem::take(&mut tr.times);
         let outs: Vec<&[f64]> = buffer[..q].iter().map(Vec::as_slice).collect();
         let ins: Vec<&[f64]> = buffer[q..].iter().map(Vec::as_slice).collect();
-        let weight = tr.tracker.weights().to_vec();
-        // Healthy residuals at the right scale give each weighted residual's sum of squares
-        // about its sample count: far above that, the walk stopped at a local minimum.
-        let rows = outs
-            .first()
-            .map_or(0, |y| y.len().saturating_sub(self.horizon));
-        let scan_above = drift::SCAN_ABOVE_HEALTHY * (weight.len() * rows) as f64;
-        // Each actuator's residual off its signature in 16 blocks, so that a gain fault
-        // within these rows does not pull the search; only where each block holds enough
-        // samples for the signature to take little of the scale's evidence with it.
-        let block = rows / FIRST_SEARCH_BLOCKS;
-        let block = (block >= MIN_BLOCK).then_some(block);
-        let found = drift::estimate_scale(
-            &tr.grid,
-            tr.jmax,
-            &weight,
-            &[(&outs, &ins)],
-            Some(scan_above),
-            block,
-        )
-        .map_err(|e| MonitorError::Drift(e.to_string()))?;
+        // The model's output error where it reproduces the outputs, else the residuals.
+        let by_output = match &tr.output {
+            Some(_) => {
+                let found = crate::output_error::search(
+                    tr.grid.form(),
+                    &outs,
+                    &ins,
+                    tr.jmax,
+                    tr.grid.step(),
+                )
+                .map_err(|e| MonitorError::Drift(e.to_string()))?;
+                (found.misfit <= crate::output_error::OUTPUT_FIT_MAX).then_some(found)
+            }
+            None => None,
+        };
+        let by_residuals = residual_search(tr, &outs, &ins, self.horizon)?;
+        // The output error's scale only where its detectors' contrast on these rows is at
+        // least that at the residuals' least over [`drift::FIT_CONTRAST_MARGIN`]: where a
+        // local change (damage) or unequal drifts leave the family short, the residuals'
+        // scale nulls the residuals better. On the truss drifted 0-2% (150 Hz, 1.5% noise,
+        // design's detectors) the output error's scale has the higher contrast (the inverse
+        // squared contrasts' ratio 0.10-1.00); with a bay-1 longeron, member 53, at 70% (four
+        // sensors) 1.42, and tracked there shaker 2's total loss over 30-40 s never ended.
+        // Where the model reproduces the outputs its error is followed either way, for the
+        // structure verdict ([`output_error::MISFIT_CHANGE`]).
+        let fitted = match &by_output {
+            Some(found) => {
+                let at = |s: f64| inverse_contrast(&tr.grid, s, &outs, &ins);
+                let ratio = at(found.scale)? / at(by_residuals.scale)?.max(f64::MIN_POSITIVE);
+                let margin = drift::FIT_CONTRAST_MARGIN;
+                ratio <= margin * margin
+            }
+            None => false,
+        };
+        let (estimate, se) = match &by_output {
+            Some(found) if fitted => {
+                tr.tracker.set_weights(
+                    found
+                        .power
+                        .iter()
+                        .map(|p| if *p > 0.0 { 1.0 / p } else { 0.0 })
+                        .collect(),
+                );
+                tr.output_on = true;
+                (found.scale, found.se)
+            }
+            _ => (by_residuals.scale, by_residuals.se(tr.correlation)),
+        };
+        match &by_output {
+            Some(found) => {
+                tr.misfit = Some(Misfit::new(
+                    tr.forget,
+                    &found.power,
+                    &found.share,
+                    found.rows,
+                ))
+            }
+            None => tr.output = None,
+        }
         // The scale is a priori anywhere in the range, and the search's estimate is normal
         // about the truth with its standard error: the detectors start at the posterior
         // mean, the estimate's law truncated to the range. Rows that carry little of the
@@ -781,12 +990,36 @@ impl Monitor {
         // standard error of 0.04 (a `drift` alarm for 15 s on a healthy record), and starts
         // at 0.98 instead; an estimate several standard errors inside the range (the truss's
         // 4 s searches, standard errors below 1e-4) is kept as it is.
-        let se = found.se(tr.correlation);
         let range = tr.tracker.range();
-        let scale = crate::stats::truncated_normal_mean(found.scale, se, 1.0 - range, 1.0 + range);
-        tr.tracker.set_acquired(t, scale, found.scale, se);
+        let scale = crate::stats::truncated_normal_mean(estimate, se, 1.0 - range, 1.0 + range);
+        // A first search whose output error is far above its healthy level: a `change` from
+        // its first row (no `drift` then), unless an actuator alarm among its rows explains
+        // it (decided below).
+        let start = times.first().copied().unwrap_or(t);
+        tr.misfit_verdict(t, start, false, scale, true);
+        tr.tracker
+            .set_change(tr.misfit_alarm.is_some() || tr.misfit_pending.is_some());
+        tr.tracker.set_acquired(t, scale, estimate, se);
         self.set_scale(scale, true)?;
         self.replay(&buffer, &times);
+        let faulted = self
+            .pipeline
+            .as_ref()
+            .is_some_and(|p| p.alarms().iter().any(|a| !a.is_empty()));
+        if let Some(tr) = self.tracking.as_mut() {
+            if faulted {
+                // What the fault left in the search's rows and in the model's state: neither
+                // is the structure's.
+                if tr.misfit_alarm.take().is_some() {
+                    tr.tracker.set_change(false);
+                }
+                if let Some(m) = tr.misfit.as_mut() {
+                    m.clear();
+                }
+                tr.misfit_pending = None;
+                tr.settle_left = tr.settle_rows;
+            }
+        }
         Ok(())
     }
 
@@ -1083,6 +1316,13 @@ impl Monitor {
                     }
                     tr.times.push(t);
                 }
+                if let Some(o) = tr.output.as_mut() {
+                    o.keep(&self.uc);
+                }
+            } else if let Some(o) = tr.output.as_mut() {
+                let (e, d) = o.push(tr.tracker.scale(), &self.yc, &self.uc);
+                tr.oe.copy_from_slice(e);
+                tr.od.copy_from_slice(d);
             }
         }
         let filtered = if dropped {
@@ -1170,6 +1410,7 @@ impl Monitor {
         // The drift: tracked once acquired (as the alarms on allow, `Pipeline::gate`), else
         // the first search once its rows are in.
         let mut structure_change = None;
+        let mut misfit_change = None;
         let mut acquire = false;
         // With a new scale, whether the detectors synthesized at it are loaded.
         let mut load = None;
@@ -1181,9 +1422,59 @@ impl Monitor {
                     .as_ref()
                     .map_or(crate::drift::Gate::Open, |p| p.gate(searched_to));
                 let updates = tr.tracker.series().len();
-                let new_scale = tr.tracker.push(t, &self.row_e, &tr.d, gate);
+                // The output error fitted only once no alarm is reported and the model has
+                // rung down what a fault left in it; a reported alarm empties the misfit's
+                // window of what the fault put there before it was reported.
+                let reporting = self.pipeline.as_ref().is_some_and(Pipeline::reporting);
+                let settled = if reporting {
+                    tr.settle_left = tr.settle_rows;
+                    if let Some(m) = tr.misfit.as_mut() {
+                        m.clear();
+                    }
+                    tr.misfit_pending = None;
+                    false
+                } else if tr.settle_left > 0 {
+                    tr.settle_left -= 1;
+                    false
+                } else {
+                    true
+                };
+                if settled {
+                    if let Some(m) = tr.misfit.as_mut() {
+                        m.add(&tr.oe, &self.yc);
+                    }
+                }
+                let gate = if tr.output_on && (reporting || tr.settle_left > 0) {
+                    crate::drift::Gate::Frozen
+                } else {
+                    gate
+                };
+                tr.tracker.set_change(
+                    self.change_on || tr.misfit_alarm.is_some() || tr.misfit_pending.is_some(),
+                );
+                let new_scale = if tr.output_on {
+                    tr.tracker.push(t, &tr.oe, &tr.od, gate)
+                } else {
+                    tr.tracker.push(t, &self.row_e, &tr.d, gate)
+                };
                 structure_change = tr.tracker.changed();
                 if tr.tracker.series().len() != updates {
+                    if tr.misfit.as_mut().is_some_and(Misfit::update) {
+                        // A shaker's signature explaining its residual, its delivered
+                        // fraction's interval off 1: the model's error is that shaker's
+                        // (a loss too small or too slow for an alarm yet), not the
+                        // structure's.
+                        let actuator = self.pipeline.as_ref().is_some_and(|p| {
+                            (0..self.r).any(|i| {
+                                p.delivered(i).is_some_and(|e| {
+                                    (e.ci[0] > 1.0 || e.ci[1] < 1.0)
+                                        && e.explained >= output_error::ACTUATOR_EXPLAINS
+                                })
+                            })
+                        });
+                        let scale = tr.tracker.scale();
+                        misfit_change = tr.misfit_verdict(t, t, actuator, scale, false);
+                    }
                     // A move after a rest, and the first rest after moves, load the exact
                     // detectors; moves in a row the interpolated ones.
                     let scale = tr.tracker.scale();
@@ -1201,6 +1492,10 @@ impl Monitor {
         if acquire {
             self.acquire(t)?;
             structure_change = self.tracking.as_ref().and_then(|tr| tr.tracker.changed());
+            misfit_change = self
+                .tracking
+                .as_ref()
+                .and_then(|tr| tr.misfit_alarm.is_some().then_some(true));
         } else if let Some((s, exact)) = load {
             self.set_scale(s, exact)?;
         }
@@ -1210,7 +1505,7 @@ impl Monitor {
             (Some(p), false) if acquire => (&self.replayed[..], Some(p.levels())),
             _ => (&[], None),
         };
-        let local_change = match (self.pipeline.as_ref(), pushed) {
+        let residual_change = match (self.pipeline.as_ref(), pushed) {
             (Some(p), true) => p.structure_changed(),
             // A `change` its rows left on.
             (Some(p), false) if acquire => p
@@ -1220,6 +1515,22 @@ impl Monitor {
                 .then_some(true),
             _ => None,
         };
+        // A `change` is on while the residuals' verdict or the output error's has one on.
+        if let Some(on) = residual_change {
+            self.residual_change_on = on;
+        }
+        let misfit_on = self
+            .tracking
+            .as_ref()
+            .is_some_and(|tr| tr.misfit_alarm.is_some());
+        let local_change = match (residual_change, misfit_change) {
+            (None, None) => None,
+            _ => {
+                let on = self.residual_change_on || misfit_on;
+                (on != self.change_on).then_some(on)
+            }
+        };
+        self.change_on = self.residual_change_on || misfit_on;
         Ok(Some(Step {
             t,
             residuals: &self.row_e,
@@ -1439,6 +1750,9 @@ pub struct Structure {
     /// the record's excitation differs from the healthy records' so that no scale in range
     /// explains it; the detectors run at the end of the range.
     pub at_range_end: Option<f64>,
+    /// With the scale fitted to the model's output error: each output's largest window
+    /// power and share of its error over the record ([`Monitor::misfit_peak`]).
+    pub misfit: Option<HealthyMisfit>,
 }
 
 impl Structure {
@@ -1463,6 +1777,7 @@ impl Structure {
             series,
             alarms: mon.structure_alarms().unwrap_or_default(),
             at_range_end,
+            misfit: mon.misfit_peak().cloned(),
         })
     }
 }

@@ -252,14 +252,7 @@ impl Pipeline {
     /// structure's or a sensor's no bank names (a2 at 30% over 5-15 s without banks moved
     /// the scale 6e-4 at 16.6 s, and the residuals it left lit kept the `change` on).
     pub fn gate(&self, searched_to: f64) -> Gate {
-        let sensors = self
-            .banks
-            .as_ref()
-            .is_some_and(|b| b.isolation.sensor_alarm_on())
-            || self
-                .health
-                .as_ref()
-                .is_some_and(|h| h.on().iter().any(|&x| x));
+        let sensors = self.sensor_alarm_on();
         let mut on = (0..self.finished.len()).filter(|&i| self.decisions.on(i));
         if sensors || on.clone().any(|i| !self.verdict.absorbed(i)) {
             Gate::Frozen
@@ -271,6 +264,31 @@ impl Pipeline {
         } else {
             Gate::Open
         }
+    }
+
+    /// Whether a sensor alarm is on (the banks' or the sensor checks').
+    fn sensor_alarm_on(&self) -> bool {
+        self.banks
+            .as_ref()
+            .is_some_and(|b| b.isolation.sensor_alarm_on())
+            || self
+                .health
+                .as_ref()
+                .is_some_and(|h| h.on().iter().any(|&x| x))
+    }
+
+    /// Whether a sensor alarm is on or an actuator alarm is reported (on, and let through
+    /// by the banks, the sensor checks and the structure verdict, as [`Pipeline::alarms`]
+    /// reports it): what the model's output error must not be fitted through. A decision
+    /// held back (lit by a local change, absorbed into a `change`) is not.
+    pub fn reporting(&self) -> bool {
+        self.sensor_alarm_on()
+            || (0..self.finished.len()).any(|i| {
+                self.decisions.on(i)
+                    && self.banks.as_ref().is_none_or(|b| b.isolation.reported(i))
+                    && self.health.as_ref().is_none_or(|h| h.reported(i))
+                    && self.verdict.reported(i)
+            })
     }
 
     /// The alarm changes kept at the last row.

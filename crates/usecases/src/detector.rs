@@ -16,7 +16,8 @@ use lti::IoRecord;
 use lti::StateSpace;
 use monitoring::calibration::{CalibrationError, CalibrationParams};
 use monitoring::drift::{
-    DriftModel, DriftOptions, GridCache, HealthyScale, TrackedCalibration, MIN_HEALTHY_HALF_WIDTH,
+    DriftModel, DriftOptions, GridCache, HealthyScale, ScaleFit, TrackedCalibration,
+    MIN_HEALTHY_HALF_WIDTH,
 };
 use monitoring::monitor::{MonitorError, Monitored, Time};
 use monitoring::{Detector, Resample};
@@ -350,22 +351,60 @@ fn calibrate_built(
         // Monitoring that follows the drift decides with thresholds learnt on the residuals
         // it sees (the detectors at each record's tracked scale), kept beside the detector's
         // own calibration; the healthy range of the scale comes from the same runs.
+        // The scale fitted to the model's output error and to the residuals, unless the
+        // options name one: the output error is kept unless the residuals' tracked runs give
+        // a clearly higher worst-actuator contrast ([`monitoring::drift::FIT_CONTRAST_MARGIN`]:
+        // where the modes drift unequally, as on the flexible shake table, whose first mode
+        // falls 3.2% between its runs and the higher ones 0.7-1.2%).
         let det = &built.detector;
         let grids = GridCache::new();
-        let runs = healthy
-            .iter()
-            .enumerate()
-            .map(|(k, h)| {
-                monitored_with(det, h, Some(drift), &grids).map_err(|error| BuildError::Healthy {
-                    record: k + 1,
-                    error,
+        let tracked_with = |fit: ScaleFit| -> Result<_, BuildError> {
+            let drift = DriftOptions {
+                fit: Some(fit),
+                ..drift
+            };
+            let runs = healthy
+                .iter()
+                .enumerate()
+                .map(|(k, h)| {
+                    monitored_with(det, h, Some(drift), &grids).map_err(|error| {
+                        BuildError::Healthy {
+                            record: k + 1,
+                            error,
+                        }
+                    })
                 })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let healthy_scale = healthy_scale(&runs, &opts.healthy_scales);
-        let runs: Vec<Monitored> = runs.into_iter().map(|m| from_acquisition(det, m)).collect();
-        let mut tracked = monitoring::healthy::calibrate_monitored(det, runs, &opts.calibration)
-            .map_err(BuildError::Calibration)?;
+                .collect::<Result<Vec<_>, _>>()?;
+            let healthy_scale = healthy_scale(&runs, &opts.healthy_scales);
+            // The output error's healthy level: its largest windows over the records.
+            let misfit = runs
+                .iter()
+                .map(|m| m.structure.as_ref().and_then(|s| s.misfit.clone()))
+                .collect::<Option<Vec<_>>>()
+                .and_then(|all| {
+                    let mut it = all.into_iter();
+                    let first = it.next()?;
+                    it.try_fold(first, |acc, m| acc.max(&m))
+                });
+            let runs: Vec<Monitored> = runs.into_iter().map(|m| from_acquisition(det, m)).collect();
+            let tracked = monitoring::healthy::calibrate_monitored(det, runs, &opts.calibration)
+                .map_err(BuildError::Calibration)?;
+            Ok((fit, healthy_scale, tracked, misfit))
+        };
+        let worst = |c: &[f64]| c.iter().copied().fold(f64::INFINITY, f64::min);
+        let (fit, healthy_scale, mut tracked, misfit) = match drift.fit {
+            Some(fit) => tracked_with(fit)?,
+            None => {
+                let by_output = tracked_with(ScaleFit::Output)?;
+                let by_residuals = tracked_with(ScaleFit::Residuals)?;
+                let margin = monitoring::drift::FIT_CONTRAST_MARGIN;
+                if worst(&by_residuals.2.contrast) > margin * worst(&by_output.2.contrast) {
+                    by_residuals
+                } else {
+                    by_output
+                }
+            }
+        };
         // The tracked runs carry no bank signatures: each bank's contrast (whether it can
         // see an actuator at all) is the one measured on the same records as identified.
         for (cal, bank) in tracked.banks.iter_mut().zip(&det.sensor_banks) {
@@ -406,6 +445,8 @@ fn calibrate_built(
         });
         if let Some(d) = built.detector.drift.as_mut() {
             d.healthy = healthy_scale;
+            d.fit = Some(fit);
+            d.misfit = misfit.filter(|_| fit == ScaleFit::Output);
             d.calibration = tracked_calibration;
         }
     }
