@@ -1014,3 +1014,62 @@ fn a_held_out_scale_at_the_ranges_end_is_reported() {
     let s = scale.expect("a held-out scale");
     assert!((s - 0.97).abs() < 0.01, "{s}");
 }
+
+/// A local change the residuals' verdict missed, seen by the model's output error: design's
+/// end-sensor detector (a1, a4) at a 150 Hz band with 1.5% noise, the truss with the root
+/// longeron under the shakers (member 45) at 70% and shaker 1 at half force over 30-40 s.
+/// The scale fitted to the output error (`"fit": "output"` in the detector), its error over
+/// the first search about a hundred times the healthy level: one structure alarm, a
+/// `change` from the record's first row, no `drift`; the loss one alarm sized within 0.05.
+/// With the residuals' verdict alone there was no structure alarm at all.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn damage_the_residuals_miss_is_a_change_from_the_output_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let noisy = [
+        "--noise",
+        "0.015",
+        "--force-noise",
+        "0.015",
+        "--band",
+        "150",
+    ];
+    for (seed, out) in [("810", "h1.csv"), ("811", "h2.csv")] {
+        let mut args = vec!["simulate", "truss", "--seed", seed, "--out", out];
+        args.extend_from_slice(&noisy);
+        fdi_ok(&args, d);
+    }
+    fdi_ok(
+        &[
+            "design",
+            "h1.csv",
+            "h2.csv",
+            "--inputs",
+            "u1,u2",
+            "--outputs",
+            "a1,a4",
+            "--out",
+            "det.json",
+        ],
+        d,
+    );
+    let det = json(d, "det.json");
+    assert_eq!(det["drift"]["fit"], "output");
+    assert!(det["drift"]["misfit"]["power"].as_array().unwrap().len() == 2);
+    let mut base = vec!["--damage", "45:0.7"];
+    base.extend_from_slice(&noisy);
+    let ev = monitored(d, 1.0, 826, &["u1:30-40:0.5"], &base, "d45");
+    let what = "a1, a4 at 150 Hz, member 45 at 70%";
+    assert_eq!(structure_kinds(&ev), ["change"], "{what}");
+    let change = &ev["structure"]["alarms"][0];
+    assert_eq!(change["start"].as_f64(), Some(0.0), "{what}: {change}");
+    let found = alarms(&ev);
+    assert_eq!(found.len(), 1, "{what}: {found:?}");
+    let (a, start, end, g) = &found[0];
+    assert_eq!(a, "u1", "{what}: {found:?}");
+    assert!(
+        (start - 30.0).abs() <= 0.5 && (end - 40.0).abs() <= 1.0 && (g - 0.5).abs() <= 0.05,
+        "{what}: {found:?}"
+    );
+}
