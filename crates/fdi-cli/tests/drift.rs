@@ -711,8 +711,15 @@ fn design_on_two_healthy_runs(d: &Path, outputs: &str) {
 
 /// [`design_on_two_healthy_runs`] on the runs of `seeds`.
 fn design_on_runs(d: &Path, outputs: &str, seeds: [&str; 2]) {
+    design_on_runs_with(d, outputs, seeds, &[]);
+}
+
+/// [`design_on_runs`], the runs simulated with the `simulate truss` flags `flags` too.
+fn design_on_runs_with(d: &Path, outputs: &str, seeds: [&str; 2], flags: &[&str]) {
     for (seed, out) in seeds.into_iter().zip(["h1.csv", "h2.csv"]) {
-        fdi_ok(&["simulate", "truss", "--seed", seed, "--out", out], d);
+        let mut args = vec!["simulate", "truss", "--seed", seed, "--out", out];
+        args.extend_from_slice(flags);
+        fdi_ok(&args, d);
     }
     fdi_ok(
         &[
@@ -1035,25 +1042,7 @@ fn damage_the_residuals_miss_is_a_change_from_the_output_error() {
         "--band",
         "150",
     ];
-    for (seed, out) in [("810", "h1.csv"), ("811", "h2.csv")] {
-        let mut args = vec!["simulate", "truss", "--seed", seed, "--out", out];
-        args.extend_from_slice(&noisy);
-        fdi_ok(&args, d);
-    }
-    fdi_ok(
-        &[
-            "design",
-            "h1.csv",
-            "h2.csv",
-            "--inputs",
-            "u1,u2",
-            "--outputs",
-            "a1,a4",
-            "--out",
-            "det.json",
-        ],
-        d,
-    );
+    design_on_runs_with(d, "a1,a4", ["810", "811"], &noisy);
     let det = json(d, "det.json");
     assert_eq!(det["drift"]["fit"], "output");
     assert!(det["drift"]["misfit"]["power"].as_array().unwrap().len() == 2);

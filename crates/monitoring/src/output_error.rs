@@ -276,7 +276,8 @@ pub struct OutputTrack {
     /// The lower grid index and the models at it and the next.
     at: Option<(i64, [ModalSim; 2])>,
     /// The latest inputs, row by row, for a new grid scale's replay.
-    history: VecDeque<Vec<f64>>,
+    /// Row after row, `keep` rows of `r` values at most: the oldest dropped from the front.
+    history: VecDeque<f64>,
     keep: usize,
     ylo: Vec<f64>,
     yhi: Vec<f64>,
@@ -287,14 +288,14 @@ pub struct OutputTrack {
 impl OutputTrack {
     /// The tracking of `form` on the grid `1 + j step`, `|j| <= jmax`.
     pub fn new(form: ModalForm, step: f64, jmax: i64) -> Self {
-        let q = form.c.nrows();
+        let (q, r) = (form.c.nrows(), form.b.ncols());
         let keep = replay_rows(&form);
         Self {
             form,
             step,
             jmax,
             at: None,
-            history: VecDeque::with_capacity(keep),
+            history: VecDeque::with_capacity(keep * r),
             keep,
             ylo: vec![0.0; q],
             yhi: vec![0.0; q],
@@ -306,14 +307,10 @@ impl OutputTrack {
     /// Keeps the row's inputs for a replay (every row, from the first, before
     /// [`OutputTrack::push`] starts).
     pub fn keep(&mut self, u: &[f64]) {
-        if self.history.len() == self.keep {
-            if let Some(mut old) = self.history.pop_front() {
-                old.copy_from_slice(u);
-                self.history.push_back(old);
-                return;
-            }
+        if self.history.len() >= self.keep * u.len() {
+            self.history.drain(..u.len());
         }
-        self.history.push_back(u.to_vec());
+        self.history.extend(u);
     }
 
     /// The model at grid index `j`, replayed from rest over the inputs kept.
@@ -321,8 +318,12 @@ impl OutputTrack {
         let s = 1.0 + j as f64 * self.step;
         let mut sim = self.form.scaled_form(s)?.simulator();
         let mut y = vec![0.0; self.form.c.nrows()];
-        for u in &self.history {
-            sim.step(u, &mut y);
+        let r = self.form.b.ncols();
+        if r > 0 {
+            let rows: Vec<f64> = self.history.iter().copied().collect();
+            for u in rows.chunks_exact(r) {
+                sim.step(u, &mut y);
+            }
         }
         Ok(sim)
     }
