@@ -9,7 +9,7 @@ command line uses; errors raise `FdiError` with the command line's message.
 """
 
 from os import PathLike
-from typing import Any, Optional, Sequence, Union
+from typing import Any, Literal, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -100,8 +100,10 @@ class Monitored:
     summary: dict[str, Any]
     structure: Optional[dict[str, Any]]
     """With the drift tracked: {"frequency_scale", "at_range_end" (the end of the range the
-    median scale sits at, or None), "alarms": [{"start", "end", "kind", "frequency_scale"}],
-    "t", "scale", "ci_low", "ci_high"} (arrays, one row per update)."""
+    median scale sits at, or None), "fit" ("output": the model's output error, "residuals",
+    or None where the record ended before the first search), "alarms": [{"start", "end",
+    "kind", "frequency_scale"}], "t", "scale", "ci_low", "ci_high"} (arrays, one row per
+    update)."""
     offsets: Optional[dict[str, Any]]
     """With an operating point in the detector: {"over_s", "plausible", "channels":
     [{"name", "value"}], "residual_shift": [{"name", "value"}]} over the first 10 s."""
@@ -167,13 +169,19 @@ class Detector:
         t0: float = 0.0,
         drift: bool = True,
         drift_range: float = 0.05,
+        drift_fit: Literal["auto", "output", "residuals"] = "auto",
     ) -> Monitored:
         """inputs/outputs: arrays in the detector's channel order, or DataFrames whose columns
         are taken by name; t: seconds, a DatetimeIndex (seconds from its first stamp) or
         timedeltas. A NaN output is a dropout of that sensor (as in Stream.push: the
         detectors that use it pause; a sensor alarm of kind "dropout"); a NaN input raises."""
     def stream(
-        self, *, t0: float = 0.0, drift: bool = True, drift_range: float = 0.05
+        self,
+        *,
+        t0: float = 0.0,
+        drift: bool = True,
+        drift_range: float = 0.05,
+        drift_fit: Literal["auto", "output", "residuals"] = "auto",
     ) -> Stream: ...
     def to_dict(self) -> dict[str, Any]: ...
     def to_json(self) -> str: ...

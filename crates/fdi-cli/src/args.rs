@@ -136,6 +136,18 @@ pub enum DriftArg {
     Off,
 }
 
+/// What the tracked frequency scale is fitted to (`--drift-fit`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DriftFitArg {
+    /// The detector's choice.
+    Auto,
+    /// The model's output error (the residuals where the model does not reproduce the
+    /// outputs).
+    Output,
+    /// The full detectors' residual energy.
+    Residuals,
+}
+
 /// What the outputs of the test bed measure.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Measure {
@@ -479,6 +491,13 @@ pub struct MonitorArgs {
     /// Largest drift followed: frequency scales within 1 +- R
     #[arg(long, value_name = "R", default_value_t = 0.05)]
     pub drift_range: f64,
+    /// What the tracked frequency scale is fitted to: `auto` the detector's choice (its
+    /// calibration tracked the healthy records both ways), `output` the model's output
+    /// error where the model, simulated from rest, reproduces the record's outputs (else
+    /// the residuals), `residuals` the full detectors' residual energy. The events file's
+    /// structure.fit says which one a record was tracked on
+    #[arg(long, value_enum, value_name = "FIT", default_value_t = DriftFitArg::Auto)]
+    pub drift_fit: DriftFitArg,
     /// Write the tracked frequency scale as CSV: t, frequency_scale, ci_low, ci_high (one
     /// row per update, every 0.5 s)
     #[arg(long, value_name = "SCALE.csv")]

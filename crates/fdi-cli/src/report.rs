@@ -541,6 +541,9 @@ pub fn structure(structure: Option<&monitoring::monitor::Structure>) {
             )
         })
         .collect();
+    if let Some(text) = &s.fit_warning {
+        eprintln!("warning: {text}");
+    }
     if let Some(end) = s.at_range_end {
         eprintln!(
             "warning: the tracked frequency scale sits at the end of the range it may follow ({end:.5}) over most of the record: the structure may have moved further, or the record's excitation differs from the healthy records' so that no scale in range explains it; a wider --drift-range, or --drift off"

@@ -194,6 +194,90 @@ fn a_shorter_observer_follows_drifts_of_both_signs() {
     drift_case("a2,a3", &[], &SMALL, &[1.0, 0.99, 1.01], 1e-3);
 }
 
+/// `--drift-fit` chooses what the scale is fitted to, and the events say which a record
+/// took: the detector's choice by default, each fit when asked (the scale within the
+/// tolerance of each, the one shaker loss found either way), `fit=` on the stream's
+/// `decided_from` line; each fit gives its own residuals.
+#[test]
+fn the_drift_fit_is_chosen_and_the_events_say_which() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    common::truss_detector(d, "a2,a3", &[], &SMALL);
+    let det = json(d, "det.json");
+    let chosen = det["drift"]["fit"]
+        .as_str()
+        .unwrap_or("residuals")
+        .to_string();
+    let median = det["drift"]["healthy"]["median"].as_f64().unwrap();
+    fdi_ok(
+        &[
+            "simulate",
+            "truss",
+            "--seed",
+            "31",
+            "--seconds",
+            "30",
+            "--frequency-scale",
+            "0.99",
+            "--fault",
+            "u1:15-22:0.5",
+            "--out",
+            "rec.csv",
+        ],
+        d,
+    );
+    let mut residuals = Vec::new();
+    for fit in ["auto", "output", "residuals"] {
+        let (events, out) = (format!("{fit}.events.json"), format!("{fit}.csv"));
+        fdi_ok(
+            &[
+                "monitor",
+                "det.json",
+                "rec.csv",
+                "--drift-fit",
+                fit,
+                "--out",
+                &out,
+                "--events",
+                &events,
+            ],
+            d,
+        );
+        let ev = json(d, &events);
+        let took = ev["structure"]["fit"].as_str().unwrap();
+        let want = if fit == "auto" { chosen.as_str() } else { fit };
+        assert_eq!(took, want, "--drift-fit {fit}");
+        let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
+        assert!((s - 0.99 * median).abs() <= 2e-3, "--drift-fit {fit}: {s}");
+        let found = alarms(&ev);
+        assert_eq!(found.len(), 1, "--drift-fit {fit}: {found:?}");
+        assert_eq!(found[0].0, "u1", "--drift-fit {fit}: {found:?}");
+        assert!(
+            (found[0].1 - 15.0).abs() <= 0.5,
+            "--drift-fit {fit}: {found:?}"
+        );
+        residuals.push(std::fs::read_to_string(d.join(&out)).unwrap());
+    }
+    assert_ne!(residuals[1], residuals[2], "the two fits' residuals");
+    let o = fdi_ok(
+        &[
+            "monitor",
+            "det.json",
+            "rec.csv",
+            "--stream",
+            "--drift-fit",
+            "residuals",
+        ],
+        d,
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("# structure decided_from"))
+        .expect("the decided_from line");
+    assert!(line.ends_with(" fit=residuals"), "{line}");
+}
+
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn the_end_sensors_follow_drifts_of_both_signs() {

@@ -5,7 +5,7 @@
 use crate::arrays::{self, error, fail};
 use crate::model::Model;
 use monitoring::alarm::{AlarmChange, CalibrationParams};
-use monitoring::drift::{DriftOptions, GridCache};
+use monitoring::drift::{DriftOptions, GridCache, ScaleFit};
 use monitoring::isolation::SensorChange;
 use monitoring::monitor::{Events, Monitor, Monitored as Run, Structure, Time};
 use numpy::ndarray::Array2;
@@ -194,13 +194,15 @@ fn monitor_fail(e: monitoring::monitor::MonitorError) -> PyErr {
     }
 }
 
-/// The tracking `drift=` and `drift_range=` ask for.
-fn drift_options(drift: bool, range: f64) -> PyResult<Option<DriftOptions>> {
+/// The tracking `drift=`, `drift_range=` and `drift_fit=` ask for.
+fn drift_options(drift: bool, range: f64, fit: &str) -> PyResult<Option<DriftOptions>> {
+    let fit = ScaleFit::from_name(fit).map_err(|e| error(format!("drift_fit: {e}")))?;
     if !drift {
         return Ok(None);
     }
     let opts = DriftOptions {
         range,
+        fit,
         ..DriftOptions::default()
     };
     opts.validate()
@@ -498,13 +500,18 @@ impl Detector {
     ///     it. False: the detectors as identified.
     /// drift_range : float, default 0.05
     ///     The tracked scale stays within `1 +- drift_range`.
+    /// drift_fit : {"auto", "output", "residuals"}, default "auto"
+    ///     What the scale is fitted to: the detector's choice (its calibration tracked the
+    ///     healthy records both ways), the model's output error where the model, simulated
+    ///     from rest, reproduces the outputs (else the residuals, with a warning), or the
+    ///     full detectors' residual energy. `structure["fit"]` says which a record took.
     ///
     /// Returns
     /// -------
     /// Monitored
     ///     Residuals, levels, alarms, delivered fractions, structure; `to_frame()` and
     ///     `alarms_frame()` as DataFrames.
-    #[pyo3(signature = (inputs, outputs, *, t=None, t0=0.0, drift=true, drift_range=0.05))]
+    #[pyo3(signature = (inputs, outputs, *, t=None, t0=0.0, drift=true, drift_range=0.05, drift_fit="auto"))]
     #[allow(clippy::too_many_arguments)]
     fn monitor(
         &self,
@@ -515,11 +522,12 @@ impl Detector {
         t0: f64,
         drift: bool,
         drift_range: f64,
+        drift_fit: &str,
     ) -> PyResult<Monitored> {
         if !t0.is_finite() {
             return Err(error(format!("t0 = {t0}: not a finite time")));
         }
-        let drift = drift_options(drift, drift_range)?;
+        let drift = drift_options(drift, drift_range, drift_fit)?;
         let view = self.view(drift);
         // A NaN output is a sensor dropout, as in `Stream.push`.
         let recs = self.records_with(py, inputs, outputs, true)?;
@@ -561,17 +569,19 @@ impl Detector {
     ///     the steps' changes report them, once that search ends).
     /// drift_range : float, default 0.05
     ///     As for `monitor`.
+    /// drift_fit : {"auto", "output", "residuals"}, default "auto"
+    ///     As for `monitor`.
     ///
     /// Returns
     /// -------
     /// Stream
     ///     `push(inputs, outputs)` one sample at a time; the same numbers as `monitor`.
-    #[pyo3(signature = (*, t0=0.0, drift=true, drift_range=0.05))]
-    fn stream(&self, t0: f64, drift: bool, drift_range: f64) -> PyResult<Stream> {
+    #[pyo3(signature = (*, t0=0.0, drift=true, drift_range=0.05, drift_fit="auto"))]
+    fn stream(&self, t0: f64, drift: bool, drift_range: f64, drift_fit: &str) -> PyResult<Stream> {
         if !t0.is_finite() {
             return Err(error(format!("t0 = {t0}: not a finite time")));
         }
-        let drift = drift_options(drift, drift_range)?;
+        let drift = drift_options(drift, drift_range, drift_fit)?;
         let view = self.view(drift);
         let mut monitor = Monitor::new(&view).map_err(fail)?.with_dropouts();
         if let Some(opts) = drift {
@@ -687,6 +697,13 @@ fn structure_dict<'py>(py: Python<'py>, s: &Structure) -> PyResult<Bound<'py, Py
     let d = PyDict::new(py);
     d.set_item("frequency_scale", s.frequency_scale)?;
     d.set_item("at_range_end", s.at_range_end)?;
+    d.set_item(
+        "fit",
+        s.fit.map(|f| match f {
+            ScaleFit::Output => "output",
+            ScaleFit::Residuals => "residuals",
+        }),
+    )?;
     d.set_item("alarms", arrays::to_python(py, &s.alarms)?)?;
     let col = |f: fn(&monitoring::drift::ScalePoint) -> f64| {
         s.series
@@ -928,6 +945,9 @@ impl Monitored {
     fn new(py: Python<'_>, det: &monitoring::Detector, out: Run) -> PyResult<Self> {
         if let Some(text) = out.offsets.as_ref().and_then(|o| o.warning(det)) {
             arrays::warn(py, &text)?;
+        }
+        if let Some(text) = out.structure.as_ref().and_then(|s| s.fit_warning.as_deref()) {
+            arrays::warn(py, text)?;
         }
         if let Some(end) = out.structure.as_ref().and_then(|s| s.at_range_end) {
             arrays::warn(

@@ -123,6 +123,30 @@ def test_a_fault_inside_the_first_search_is_decided_when_it_ends(detector):
     assert stream.alarms == out.alarms
 
 
+def test_the_fit_is_chosen_and_the_result_says_which(detector):
+    """drift_fit= chooses what the scale is fitted to (the detector's choice by default), in
+    monitor and stream alike; structure["fit"] says which a record took, each fit gives its
+    own residuals, and both find the one shaker loss and the scale."""
+    rec = fdi.simulate("truss", seconds=20, seed=19, frequency_scale=1.01, faults=["u1:12-16:0.5"])
+    u, y = rec["inputs"], rec["outputs"][:, SENSORS]
+    chosen = detector.to_dict()["drift"].get("fit", "residuals")
+    runs = {fit: detector.monitor(u, y, drift_fit=fit) for fit in ["auto", "output", "residuals"]}
+    for fit, out in runs.items():
+        s = out.structure
+        assert s["fit"] == (chosen if fit == "auto" else fit), (fit, s["fit"])
+        assert out.alarms["structure"]["fit"] == s["fit"]
+        assert abs(s["frequency_scale"] - 1.01) < 3e-3, (fit, s["frequency_scale"])
+        found = {a["name"]: a["alarms"] for a in out.alarms["actuators"]}
+        assert found["u2"] == [] and len(found["u1"]) == 1, (fit, found)
+    assert not np.array_equal(runs["output"].residuals, runs["residuals"].residuals)
+    stream = detector.stream(drift_fit="residuals")
+    rows = [step["residuals"] for k in range(len(u)) if (step := stream.push(u[k], y[k])) is not None]
+    assert np.array_equal(np.array(rows), runs["residuals"].residuals)
+    assert stream.structure["fit"] == "residuals"
+    with pytest.raises(fdi.FdiError, match="drift_fit"):
+        detector.monitor(u, y, drift_fit="energy")
+
+
 def test_bad_drift_settings_are_refused(detector):
     rec = fdi.simulate("truss", seconds=2, seed=3)
     with pytest.raises(fdi.FdiError, match="drift_range"):

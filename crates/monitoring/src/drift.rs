@@ -267,6 +267,21 @@ pub enum ScaleFit {
     Residuals,
 }
 
+impl ScaleFit {
+    /// The fit a front end's word names: `"output"`, `"residuals"`, or `"auto"` (`None`:
+    /// what the detector's calibration chose). The error lists the words.
+    pub fn from_name(name: &str) -> Result<Option<Self>, String> {
+        match name {
+            "auto" => Ok(None),
+            "output" => Ok(Some(Self::Output)),
+            "residuals" => Ok(Some(Self::Residuals)),
+            other => Err(format!(
+                "{other:?} is not a fit: auto (the detector's choice), output (the model's output error) or residuals"
+            )),
+        }
+    }
+}
+
 impl Default for DriftOptions {
     fn default() -> Self {
         Self {
@@ -504,6 +519,22 @@ impl Grid {
             c.push_back((key, point.clone()));
         }
         Ok(point)
+    }
+
+    /// The full detectors at scale `s` as the scale fitted to the model's output error runs
+    /// them at a rest: those of the nearest point of the banks' finer grid ([`BANKS_STEP`]),
+    /// with that point's scale (a grid point's own where it is one). The output error's
+    /// scale does not depend on the detectors, so nothing is fitted to them there; a record
+    /// resting at scales a few `1e-5` apart loads one set. Kept as [`Grid::exact`] keeps.
+    pub fn full_near(&self, s: f64) -> Result<(f64, Arc<GridPoint>), GridError> {
+        let per = (1.0 / BANKS_STEP).round() as i64;
+        let k = ((s - 1.0) / (BANKS_STEP * self.step)).round() as i64;
+        if k % per == 0 {
+            let j = k / per;
+            return Ok((self.scale(j), self.point(j, false)?));
+        }
+        let at = 1.0 + k as f64 * (BANKS_STEP * self.step);
+        Ok((at, self.exact(at, false)?))
     }
 
     /// The sensor banks at scale `s`: those of the nearest point of their finer grid, a

@@ -260,7 +260,8 @@ struct Tracking {
     grid: Arc<Grid>,
     tracker: Tracker,
     jmax: i64,
-    /// The slopes `de/ds` of the full detectors, on the same history.
+    /// The slopes `de/ds` of the full detectors, on the same history; not run once the
+    /// first search has taken the output error's scale (the tracker fits its own slopes).
     deriv: ResidualFilter,
     d: Vec<f64>,
     /// The slopes of the rows filtered ahead (`[i * n + k]`).
@@ -285,6 +286,8 @@ struct Tracking {
     /// models, and whether the first search took it (else the residuals, as without).
     output: Option<OutputTrack>,
     output_on: bool,
+    /// The fit the options asked for ([`DriftOptions::fit`]; `None`: the detector's).
+    asked_fit: Option<ScaleFit>,
     /// The last row's output errors and their slopes.
     oe: Vec<f64>,
     od: Vec<f64>,
@@ -755,6 +758,7 @@ impl Monitor {
             moved: false,
             output,
             output_on: false,
+            asked_fit: opts.fit,
             oe: vec![0.0; self.q],
             od: vec![0.0; self.q],
             misfit: None,
@@ -820,6 +824,36 @@ impl Monitor {
         self.tracking.as_ref().and_then(|t| t.misfit_peak())
     }
 
+    /// With drift tracking, once the first search has ended: what the scale is fitted to
+    /// (the model's output error where the detector asks for it and the model reproduces
+    /// the record's outputs, else the residuals).
+    pub fn scale_fit(&self) -> Option<ScaleFit> {
+        self.tracking
+            .as_ref()
+            .filter(|t| t.tracker.acquired())
+            .map(|t| {
+                if t.output_on {
+                    ScaleFit::Output
+                } else {
+                    ScaleFit::Residuals
+                }
+            })
+    }
+
+    /// Where the scale was asked to be fitted to the model's output error
+    /// ([`DriftOptions::fit`]) and the first search took the residuals: why, for a front end
+    /// to add its own words to.
+    pub fn fit_warning(&self) -> Option<String> {
+        let asked = self.tracking.as_ref()?.asked_fit;
+        (asked == Some(ScaleFit::Output) && self.scale_fit() == Some(ScaleFit::Residuals)).then(|| {
+            format!(
+                "the frequency scale was fitted to the residuals, not to the model's output error: on this record's first search either the model simulated from rest leaves more than {:.0}% of the outputs' energy (it does not reproduce them: inputs that explain the outputs in part, or a model identified from other records), or the detectors at the output error's scale have a contrast more than {:.0}% below that at the residuals' least (a local change such as damage)",
+                100.0 * output_error::OUTPUT_FIT_MAX,
+                100.0 * (drift::FIT_CONTRAST_MARGIN - 1.0)
+            )
+        })
+    }
+
     /// With drift tracking (and a healthy range): the structure alarms so far.
     pub fn structure_alarms(&self) -> Option<Vec<StructureAlarm>> {
         self.tracking.as_ref().map(|t| {
@@ -853,6 +887,10 @@ impl Monitor {
     /// Interpolation at the grid's 0.001 left records halfway between grid points with a
     /// false shaker alarm (design's a1, a2 and a2, a4 detectors on the truss at 0.98775;
     /// method.md section 9).
+    ///
+    /// With the scale fitted to the model's output error nothing is fitted to the residuals'
+    /// slopes, and at a rest the full detectors are those of the banks' finer grid
+    /// ([`Grid::full_near`]): the grid points around `s` are synthesized only for moves.
     fn set_scale(&mut self, s: f64, exact: bool) -> Result<(), MonitorError> {
         let Some(tr) = self.tracking.as_mut() else {
             return Ok(());
@@ -865,28 +903,34 @@ impl Monitor {
         if let Some(o) = tr.output.as_mut() {
             o.follow(s).map_err(|e| err(e.into()))?;
         }
-        // Exactly: the full detectors at `s` itself, the banks at the nearest point of their
-        // finer grid ([`drift::BANKS_STEP`]); else the grid points' banks to interpolate (the
-        // slopes need the points' full detectors only).
-        let own = if exact {
-            Some(grid.exact(s, false).map_err(err)?)
-        } else {
-            None
+        let by_output = tr.output_on;
+        // Exactly: the full detectors at `s` itself (by the output error, at the nearest
+        // point of the finer grid), the banks at the nearest point of their finer grid
+        // ([`drift::BANKS_STEP`]); else interpolated between the grid points around `s`,
+        // with their banks. The residuals' slopes from those two points.
+        let points = |banks: bool| -> Result<_, MonitorError> {
+            Ok((
+                grid.point(j, banks).map_err(err)?,
+                grid.point(j + 1, banks).map_err(err)?,
+            ))
+        };
+        let (full, around) = match (exact, by_output) {
+            (true, true) => (grid.full_near(s).map_err(err)?.1.full.clone(), None),
+            (true, false) => (
+                grid.exact(s, false).map_err(err)?.full.clone(),
+                Some(points(false)?),
+            ),
+            (false, _) => {
+                let (lo, hi) = points(tr.banks)?;
+                (drift::blend(&lo.full, &hi.full, w), Some((lo, hi)))
+            }
         };
         let own_banks = if exact && tr.banks {
             Some(grid.banks_near(s).map_err(err)?.1)
         } else {
             None
         };
-        let banks_of_points = tr.banks && own.is_none();
-        let lo = grid.point(j, banks_of_points).map_err(err)?;
-        let hi = grid.point(j + 1, banks_of_points).map_err(err)?;
-        let slope = drift::slope(&lo.full, &hi.full, h);
         tr.exact_at = exact.then_some(s);
-        let full = match &own {
-            Some(p) => p.full.clone(),
-            None => drift::blend(&lo.full, &hi.full, w),
-        };
         if !tr.norms.is_empty() {
             if let Some(p) = self.pipeline.as_mut() {
                 p.set_threshold_factors(&drift::noise_factors(
@@ -897,13 +941,20 @@ impl Monitor {
         }
         let filter_err = |e: imatrix::FilterError| MonitorError::Drift(e.to_string());
         self.filter.set_equations(&full).map_err(filter_err)?;
-        tr.deriv.set_equations(&slope).map_err(filter_err)?;
+        if let (false, Some((lo, hi))) = (by_output, &around) {
+            tr.deriv
+                .set_equations(&drift::slope(&lo.full, &hi.full, h))
+                .map_err(filter_err)?;
+        }
         if let Some(banks) = self.banks.as_mut() {
             for (b, f) in banks.banks.iter_mut().enumerate() {
-                let eq = match (&own_banks, lo.banks.get(b), hi.banks.get(b)) {
-                    (Some(own), _, _) => own.get(b).cloned(),
-                    (None, Some(l), Some(u)) => Some(drift::blend(l, u, w)),
-                    _ => None,
+                let eq = match (&own_banks, &around) {
+                    (Some(own), _) => own.get(b).cloned(),
+                    (None, Some((lo, hi))) => match (lo.banks.get(b), hi.banks.get(b)) {
+                        (Some(l), Some(u)) => Some(drift::blend(l, u, w)),
+                        _ => None,
+                    },
+                    (None, None) => None,
                 };
                 if let Some(eq) = eq {
                     f.filter.set_equations(&eq).map_err(filter_err)?;
@@ -946,8 +997,12 @@ impl Monitor {
         // design's detectors) the output error's scale has the higher contrast (the inverse
         // squared contrasts' ratio 0.10-1.00); with a bay-1 longeron, member 53, at 70% (four
         // sensors) 1.42, and tracked there shaker 2's total loss over 30-40 s never ended.
-        // Where the model reproduces the outputs its error is followed either way, for the
-        // structure verdict ([`output_error::MISFIT_CHANGE`]).
+        // The residuals' least is the whole walk's: tried and not kept, the least nearest
+        // the output error's scale (Gauss-Newton from it) and the contrast at the first
+        // search's points either side of it, both of which changed the verdict on healthy
+        // records (this contrast moves by a factor of three within 3e-4 of the scale on a
+        // four-sensor truss detector). Where the model reproduces the outputs its error is
+        // followed either way, for the structure verdict ([`output_error::MISFIT_CHANGE`]).
         let fitted = match &by_output {
             Some(found) => {
                 let at = |s: f64| inverse_contrast(&tr.grid, s, &outs, &ins);
@@ -1107,7 +1162,7 @@ impl Monitor {
         // the row that ends the first search or an update.
         let limit = match self.tracking.as_ref() {
             None => imatrix::filter::BLOCK,
-            Some(tr) if !tr.deriv.is_warm() => return 0,
+            Some(tr) if !tr.output_on && !tr.deriv.is_warm() => return 0,
             Some(tr) if tr.tracker.acquired() => tr.tracker.left_in_update(),
             Some(tr) => tr.acquire_rows.saturating_sub(tr.buffer[0].len()),
         }
@@ -1150,7 +1205,8 @@ impl Monitor {
         a.e.extend_from_slice(e);
         a.s.clear();
         a.s.extend_from_slice(sig);
-        if let Some(tr) = self.tracking.as_mut() {
+        // The residuals' slopes, where the tracker fits the residuals.
+        if let Some(tr) = self.tracking.as_mut().filter(|tr| !tr.output_on) {
             let (d, _) = tr.deriv.extend(&a.y, &a.u).unwrap_or((&[], &[]));
             tr.ahead_d.clear();
             tr.ahead_d.extend_from_slice(d);
@@ -1334,7 +1390,7 @@ impl Monitor {
         } else if ahead {
             self.row_e.copy_from_slice(&self.ahead.row_e);
             self.row_s.copy_from_slice(&self.ahead.row_s);
-            if let Some(tr) = self.tracking.as_mut() {
+            if let Some(tr) = self.tracking.as_mut().filter(|tr| !tr.output_on) {
                 let (n, k) = (self.ahead.n, self.ahead.next - 1);
                 for (i, d) in tr.d.iter_mut().enumerate() {
                     *d = tr.ahead_d[i * n + k];
@@ -1342,7 +1398,7 @@ impl Monitor {
             }
             true
         } else {
-            if let Some(tr) = self.tracking.as_mut() {
+            if let Some(tr) = self.tracking.as_mut().filter(|tr| !tr.output_on) {
                 if let Some(d) = tr.deriv.push(&self.yc, &self.uc) {
                     tr.d.copy_from_slice(d);
                 }
@@ -1753,6 +1809,12 @@ pub struct Structure {
     /// With the scale fitted to the model's output error: each output's largest window
     /// power and share of its error over the record ([`Monitor::misfit_peak`]).
     pub misfit: Option<HealthyMisfit>,
+    /// What the scale was fitted to ([`Monitor::scale_fit`]); `None` where the record ended
+    /// before the first search did.
+    pub fit: Option<ScaleFit>,
+    /// Where the output error was asked for ([`DriftOptions::fit`]) and the record was
+    /// tracked on the residuals: why ([`Monitor::fit_warning`]).
+    pub fit_warning: Option<String>,
 }
 
 impl Structure {
@@ -1778,6 +1840,8 @@ impl Structure {
             alarms: mon.structure_alarms().unwrap_or_default(),
             at_range_end,
             misfit: mon.misfit_peak().cloned(),
+            fit: mon.scale_fit(),
+            fit_warning: mon.fit_warning(),
         })
     }
 }
@@ -2471,6 +2535,10 @@ pub struct StructureEvents {
     /// record ended before it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub decided_from: Option<f64>,
+    /// What the scale was fitted to: `"output"` (the model's output error) or
+    /// `"residuals"`; absent where the record ended before the first search did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit: Option<ScaleFit>,
 }
 
 impl Events {
@@ -2505,6 +2573,7 @@ impl Events {
             frequency_scale: s.frequency_scale,
             alarms: s.alarms.clone(),
             decided_from: s.series.first().map(|p| p.t),
+            fit: s.fit,
         });
         self
     }

@@ -263,6 +263,64 @@ fn banks_come_from_the_nearest_point_of_their_finer_grid() {
     assert!(step_off > 8.0 * loaded_off, "a step away off by {step_off}");
 }
 
+/// With the scale fitted to the model's output error, the full detectors at a rest are those
+/// of the nearest point of the banks' finer grid (`Grid::full_near`): a grid point's own on a
+/// grid point (no synthesis more), else synthesized once at the fine point and kept for the
+/// scales that round to it; half a fine step from it their residuals are the exact ones' to
+/// a few percent, a whole grid step away far from them.
+#[test]
+fn full_detectors_at_a_rest_come_from_the_nearest_point_of_the_finer_grid() {
+    let model = truss::model(&truss::fe_model(), &[0, 2]);
+    let det = build(&model, &[], &DetectorOptions::default())
+        .expect("the truss's detector")
+        .detector;
+    let step = DriftOptions::default().step;
+    let fine = BANKS_STEP * step;
+    let drift = det.drift.as_ref().expect("a drift model");
+    let grid = Grid::new(&det.equations, drift, &[], step).expect("a grid");
+    let point = grid.point(-10, false).expect("synthesized");
+    let made = grid.syntheses();
+    let (at, on_point) = grid.full_near(0.99 + 0.3 * fine).expect("the grid point's");
+    assert_eq!(at, grid.scale(-10));
+    assert!(Arc::ptr_eq(&point, &on_point));
+    assert_eq!(grid.syntheses(), made);
+    let near = 0.99 + 0.51 * fine;
+    let (at, first) = grid.full_near(near).expect("synthesized");
+    assert!((at - (0.99 + fine)).abs() < 1e-12, "{at}");
+    assert_eq!(grid.syntheses(), made + 1);
+    let (_, again) = grid.full_near(0.99 + 1.4 * fine).expect("kept");
+    assert!(Arc::ptr_eq(&first, &again));
+    assert_eq!(grid.syntheses(), made + 1);
+
+    let rec = truss::simulate(&truss::SimOptions {
+        seconds: 10.0,
+        seed: 13,
+        structure: truss::Structure {
+            frequency_scale: near,
+            damage: Vec::new(),
+        },
+        ..Default::default()
+    });
+    let (u, y) = rec.channels(&[0, 2]);
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+    let exact = grid.exact(near, false).expect("synthesized");
+    let e0 = imatrix::residuals(&exact.full, &y, &u).expect("residuals");
+    let off_by = |these: &imatrix::Equations| {
+        let e = imatrix::residuals(these, &y, &u).expect("residuals");
+        e.iter().zip(&e0).fold(0.0f64, |worst, (e, e0)| {
+            let d: Vec<f64> = e.iter().zip(e0).map(|(a, b)| a - b).collect();
+            worst.max(rms(&d) / rms(e0))
+        })
+    };
+    let loaded_off = off_by(&first.full);
+    let step_off = off_by(&grid.exact(near + step, false).expect("synthesized").full);
+    assert!(
+        loaded_off < 0.03,
+        "the fine grid's detectors off by {loaded_off}"
+    );
+    assert!(step_off > 8.0 * loaded_off, "a step away off by {step_off}");
+}
+
 /// One detector's drift grid kept across records ([`GridCache`]): each record's results are
 /// exactly those of monitoring it alone, in either order, and the second record, near the
 /// first's scale, synthesizes none of the first search's grid points again.

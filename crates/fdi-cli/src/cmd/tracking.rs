@@ -1,19 +1,24 @@
 //! The drift tracking's settings and outputs for `fdi monitor` (batch and `--stream`).
 
-use crate::args::{DriftArg, MonitorArgs};
+use crate::args::{DriftArg, DriftFitArg, MonitorArgs};
 use anyhow::{bail, Context};
-use monitoring::drift::{DriftOptions, GridCache, ScalePoint};
+use monitoring::drift::{DriftOptions, GridCache, ScaleFit, ScalePoint};
 use monitoring::monitor::Monitor;
 use monitoring::Detector;
 use std::path::Path;
 
-/// The drift tracking `--drift` and `--drift-range` ask for.
+/// The drift tracking `--drift`, `--drift-range` and `--drift-fit` ask for.
 pub fn drift_options(args: &MonitorArgs) -> anyhow::Result<Option<DriftOptions>> {
     if args.drift == DriftArg::Off {
         return Ok(None);
     }
     let opts = DriftOptions {
         range: args.drift_range,
+        fit: match args.drift_fit {
+            DriftFitArg::Auto => None,
+            DriftFitArg::Output => Some(ScaleFit::Output),
+            DriftFitArg::Residuals => Some(ScaleFit::Residuals),
+        },
         ..DriftOptions::default()
     };
     opts.validate()
