@@ -874,6 +874,33 @@ fn meloland_design_then_a_changed_input() {
         .parse()
         .unwrap();
     assert!((0.97..=1.03).contains(&first), "{scale}");
+    // The model simulated from rest does not reproduce this bridge's deck (its inputs
+    // explain the outputs in part): the output error asked for, the residuals are fitted,
+    // and monitor says so.
+    let o = fdi_ok(
+        &[
+            "monitor",
+            "det.json",
+            "test.csv",
+            "--out",
+            "r.csv",
+            "--drift-fit",
+            "output",
+            "--events",
+            "asked.json",
+        ],
+        d,
+    );
+    let ev: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("asked.json")).unwrap()).unwrap();
+    assert_eq!(ev["structure"]["fit"], "residuals", "{}", ev["structure"]);
+    let said = common::stderr(&o);
+    assert!(
+        said.contains(
+            "the frequency scale was fitted to the residuals, not to the model's output error"
+        ),
+        "{said}"
+    );
     for (record, delivered, tol, kind) in [
         ("doubled.csv", 0.5, 0.1, "gain"),
         ("reversed.csv", -1.0, 0.15, "reversed"),

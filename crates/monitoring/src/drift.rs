@@ -1862,6 +1862,21 @@ mod tests {
     }
 
     #[test]
+    fn a_fit_is_named_by_its_word_and_a_wrong_word_lists_them() {
+        assert_eq!(ScaleFit::from_name("auto"), Ok(None));
+        assert_eq!(ScaleFit::from_name("output"), Ok(Some(ScaleFit::Output)));
+        assert_eq!(
+            ScaleFit::from_name("residuals"),
+            Ok(Some(ScaleFit::Residuals))
+        );
+        let e = ScaleFit::from_name("Output").unwrap_err();
+        assert!(
+            e.contains("auto") && e.contains("output") && e.contains("residuals"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn overlapping_changes_are_one_alarm() {
         let a = |start: f64, end: Option<f64>, kind: &str| StructureAlarm {
             start,
