@@ -160,6 +160,12 @@ class Detector:
     ) -> np.ndarray:
         """Calibrates on healthy records; returns the contrast per actuator."""
     def residuals(self, inputs: ArrayLike, outputs: ArrayLike) -> np.ndarray: ...
+    @property
+    def drift_fit(self) -> Optional[dict[str, Any]]:
+        """What monitoring with the drift tracked fits the frequency scale to, as calibration
+        chose it: {"fit": "output" | "residuals", "output", "residuals"} (the worst actuator's
+        contrast on the healthy records tracked with each fit; None for one not tried). None
+        for a detector not calibrated with the drift tracked."""
     def monitor(
         self,
         inputs: ArrayLike,

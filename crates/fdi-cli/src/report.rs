@@ -57,7 +57,41 @@ pub fn synthesis(det: &Detector) {
                 "(thresholds of the detectors as identified, which `monitor --drift off` uses; with the drift tracked `monitor` uses those learnt with it, kept beside them in the file, and design's sensitivity is theirs)"
             );
         }
+        if let Some(text) = det.drift.as_ref().and_then(drift_fit) {
+            println!("{text}");
+        }
     }
+}
+
+/// What the calibration fitted the tracked scale to, and the worst actuator's contrast on
+/// the healthy records tracked with each fit it tried.
+fn drift_fit(d: &monitoring::drift::DriftModel) -> Option<String> {
+    use monitoring::drift::ScaleFit;
+    let (fit, c) = (d.fit?, d.fit_contrast?);
+    let (name, own, other, other_name) = match fit {
+        ScaleFit::Output => (
+            "the model's output error",
+            c.output,
+            c.residuals,
+            "the residuals",
+        ),
+        ScaleFit::Residuals => (
+            "the residuals",
+            c.residuals,
+            c.output,
+            "the model's output error",
+        ),
+    };
+    let own = own.map_or(String::new(), |v| format!(" {v:.1}"));
+    Some(match other {
+        Some(v) => format!(
+            "drift tracking fits the frequency scale to {name}: worst-actuator contrast{own} on the healthy records tracked so, {v:.1} by {other_name} (the residuals are taken where more than {:.0}% higher; `monitor --drift-fit` overrides)",
+            100.0 * (monitoring::drift::FIT_CONTRAST_MARGIN - 1.0)
+        ),
+        None => format!(
+            "drift tracking fits the frequency scale to {name} (as asked): worst-actuator contrast{own} on the healthy records tracked so"
+        ),
+    })
 }
 
 fn synthesis_table(det: &Detector) {

@@ -230,6 +230,33 @@ impl Detector {
         self.det.inputs.clone()
     }
 
+    /// What monitoring with the drift tracked fits the frequency scale to, as calibration
+    /// chose it: `{"fit": "output" | "residuals", "output", "residuals"}`, the last two the
+    /// worst actuator's contrast on the healthy records tracked with each fit (None for one
+    /// not tried). None for a detector not calibrated with the drift tracked.
+    #[getter]
+    fn drift_fit<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some((fit, c)) = self
+            .det
+            .drift
+            .as_ref()
+            .and_then(|d| Some((d.fit?, d.fit_contrast?)))
+        else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        d.set_item(
+            "fit",
+            match fit {
+                ScaleFit::Output => "output",
+                ScaleFit::Residuals => "residuals",
+            },
+        )?;
+        d.set_item("output", c.output)?;
+        d.set_item("residuals", c.residuals)?;
+        Ok(Some(d))
+    }
+
     /// Output (sensor) names.
     #[getter]
     fn outputs(&self) -> Vec<String> {

@@ -129,7 +129,10 @@ def test_the_fit_is_chosen_and_the_result_says_which(detector):
     own residuals, and both find the one shaker loss and the scale."""
     rec = fdi.simulate("truss", seconds=20, seed=19, frequency_scale=1.01, faults=["u1:12-16:0.5"])
     u, y = rec["inputs"], rec["outputs"][:, SENSORS]
-    chosen = detector.to_dict()["drift"].get("fit", "residuals")
+    choice = detector.drift_fit
+    chosen = choice["fit"]
+    assert (chosen == "residuals") == (choice["residuals"] > 1.1 * choice["output"]), choice
+    assert detector.to_dict()["drift"]["fit"] == chosen
     runs = {fit: detector.monitor(u, y, drift_fit=fit) for fit in ["auto", "output", "residuals"]}
     for fit, out in runs.items():
         s = out.structure

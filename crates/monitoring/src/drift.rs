@@ -87,6 +87,11 @@ pub struct DriftModel {
     /// which track with the residuals as they did.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fit: Option<ScaleFit>,
+    /// The worst actuator's contrast on the healthy records tracked with each fit the
+    /// calibration tried (both unless one was asked for): what [`DriftModel::fit`] was
+    /// chosen by. Absent in files written before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit_contrast: Option<FitContrast>,
     /// With the output error fitted: its healthy level, from the healthy records tracked;
     /// a window's error far above it is a structure alarm of kind `change`
     /// ([`crate::output_error::misfit_ratio`]).
@@ -97,6 +102,18 @@ pub struct DriftModel {
     /// detector's own `calibration` stays the one of the detectors as identified.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration: Option<TrackedCalibration>,
+}
+
+/// The worst actuator's contrast on the healthy records tracked with each fit
+/// ([`DriftModel::fit_contrast`]); `None` for a fit not tried.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FitContrast {
+    /// With the scale fitted to the model's output error.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub output: Option<f64>,
+    /// With the scale fitted to the residuals.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residuals: Option<f64>,
 }
 
 /// The calibration of the tracking monitor: the full detectors' and each bank's.
@@ -176,6 +193,7 @@ impl DriftModel {
             d: rows(&form.d),
             healthy: None,
             fit: None,
+            fit_contrast: None,
             misfit: None,
             calibration: None,
         }

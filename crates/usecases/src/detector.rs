@@ -16,7 +16,7 @@ use lti::IoRecord;
 use lti::StateSpace;
 use monitoring::calibration::{CalibrationError, CalibrationParams};
 use monitoring::drift::{
-    DriftModel, DriftOptions, GridCache, HealthyScale, ScaleFit, TrackedCalibration,
+    DriftModel, DriftOptions, FitContrast, GridCache, HealthyScale, ScaleFit, TrackedCalibration,
     MIN_HEALTHY_HALF_WIDTH,
 };
 use monitoring::monitor::{MonitorError, Monitored, Time};
@@ -392,11 +392,28 @@ fn calibrate_built(
             Ok((fit, healthy_scale, tracked, misfit))
         };
         let worst = |c: &[f64]| c.iter().copied().fold(f64::INFINITY, f64::min);
+        let mut fit_contrast = FitContrast {
+            output: None,
+            residuals: None,
+        };
+        let mut note = |run: &(ScaleFit, _, monitoring::healthy::Calibrated, _)| {
+            let w = Some(worst(&run.2.contrast)).filter(|c| c.is_finite());
+            match run.0 {
+                ScaleFit::Output => fit_contrast.output = w,
+                ScaleFit::Residuals => fit_contrast.residuals = w,
+            }
+        };
         let (fit, healthy_scale, mut tracked, misfit) = match drift.fit {
-            Some(fit) => tracked_with(fit)?,
+            Some(fit) => {
+                let run = tracked_with(fit)?;
+                note(&run);
+                run
+            }
             None => {
                 let by_output = tracked_with(ScaleFit::Output)?;
                 let by_residuals = tracked_with(ScaleFit::Residuals)?;
+                note(&by_output);
+                note(&by_residuals);
                 let margin = monitoring::drift::FIT_CONTRAST_MARGIN;
                 if worst(&by_residuals.2.contrast) > margin * worst(&by_output.2.contrast) {
                     by_residuals
@@ -446,6 +463,7 @@ fn calibrate_built(
         if let Some(d) = built.detector.drift.as_mut() {
             d.healthy = healthy_scale;
             d.fit = Some(fit);
+            d.fit_contrast = Some(fit_contrast);
             d.misfit = misfit.filter(|_| fit == ScaleFit::Output);
             d.calibration = tracked_calibration;
         }
