@@ -116,7 +116,9 @@ class Monitored:
         over the alarm against the healthy records' strongest window)."""
 
 class Stream:
-    """Sample-by-sample monitoring."""
+    """Sample-by-sample monitoring. Where the output error was asked for (drift_fit="output")
+    and the first search fitted the residuals, the push that ends it warns (FdiWarning), as
+    Detector.monitor does."""
 
     samples: int
     alarms: Optional[dict[str, Any]]

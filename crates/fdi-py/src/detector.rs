@@ -620,6 +620,7 @@ impl Detector {
             monitor,
             det: view,
             t0,
+            fit_seen: false,
         })
     }
 
@@ -1038,6 +1039,8 @@ pub struct Stream {
     monitor: Monitor,
     det: monitoring::Detector,
     t0: f64,
+    /// Whether the first search's fit has been looked at (for its warning, once).
+    fit_seen: bool,
 }
 
 #[pymethods]
@@ -1135,6 +1138,13 @@ impl Stream {
         let on_off = |c: Option<bool>| c.map(|on| if on { "on" } else { "off" });
         out.set_item("structure_change", on_off(step.structure_change))?;
         out.set_item("local_change", on_off(step.local_change))?;
+        // As `monitor` warns: once, as the first search ends.
+        if !self.fit_seen && self.monitor.scale_fit().is_some() {
+            self.fit_seen = true;
+            if let Some(text) = self.monitor.fit_warning() {
+                arrays::warn(py, &text)?;
+            }
+        }
         Ok(Some(out))
     }
 

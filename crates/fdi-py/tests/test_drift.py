@@ -150,6 +150,24 @@ def test_the_fit_is_chosen_and_the_result_says_which(detector):
         detector.monitor(u, y, drift_fit="energy")
 
 
+def test_the_output_error_asked_for_falls_back_with_a_warning(detector):
+    """Outputs of another run than the inputs': the model simulated from rest on these inputs
+    does not reproduce them, so the output error asked for gives way to the residuals, and
+    monitor and stream warn so (once)."""
+    a = fdi.simulate("truss", seconds=8, seed=41)
+    b = fdi.simulate("truss", seconds=8, seed=42)
+    u, y = a["inputs"], b["outputs"][:, SENSORS]
+    with pytest.warns(fdi.FdiWarning, match="fitted to the residuals, not to the model's output error"):
+        out = detector.monitor(u, y, drift_fit="output")
+    assert out.structure["fit"] == "residuals"
+    stream = detector.stream(drift_fit="output")
+    with pytest.warns(fdi.FdiWarning, match="fitted to the residuals") as said:
+        for k in range(len(u)):
+            stream.push(u[k], y[k])
+    assert sum("fitted to the residuals" in str(w.message) for w in said) == 1
+    assert stream.structure["fit"] == "residuals"
+
+
 def test_bad_drift_settings_are_refused(detector):
     rec = fdi.simulate("truss", seconds=2, seed=3)
     with pytest.raises(fdi.FdiError, match="drift_range"):
