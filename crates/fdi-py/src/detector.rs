@@ -245,13 +245,7 @@ impl Detector {
             return Ok(None);
         };
         let d = PyDict::new(py);
-        d.set_item(
-            "fit",
-            match fit {
-                ScaleFit::Output => "output",
-                ScaleFit::Residuals => "residuals",
-            },
-        )?;
+        d.set_item("fit", fit.name())?;
         d.set_item("output", c.output)?;
         d.set_item("residuals", c.residuals)?;
         Ok(Some(d))
@@ -725,13 +719,7 @@ fn structure_dict<'py>(py: Python<'py>, s: &Structure) -> PyResult<Bound<'py, Py
     let d = PyDict::new(py);
     d.set_item("frequency_scale", s.frequency_scale)?;
     d.set_item("at_range_end", s.at_range_end)?;
-    d.set_item(
-        "fit",
-        s.fit.map(|f| match f {
-            ScaleFit::Output => "output",
-            ScaleFit::Residuals => "residuals",
-        }),
-    )?;
+    d.set_item("fit", s.fit.map(ScaleFit::name))?;
     d.set_item("alarms", arrays::to_python(py, &s.alarms)?)?;
     let col = |f: fn(&monitoring::drift::ScalePoint) -> f64| {
         s.series

@@ -286,17 +286,33 @@ pub enum ScaleFit {
 }
 
 impl ScaleFit {
+    /// Both fits.
+    pub const ALL: [Self; 2] = [Self::Output, Self::Residuals];
+
+    /// The fit's word in every file and front end: `"output"` or `"residuals"` (its serde
+    /// name).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Output => "output",
+            Self::Residuals => "residuals",
+        }
+    }
+
     /// The fit a front end's word names: `"output"`, `"residuals"`, or `"auto"` (`None`:
     /// what the detector's calibration chose). The error lists the words.
     pub fn from_name(name: &str) -> Result<Option<Self>, String> {
-        match name {
-            "auto" => Ok(None),
-            "output" => Ok(Some(Self::Output)),
-            "residuals" => Ok(Some(Self::Residuals)),
-            other => Err(format!(
-                "{other:?} is not a fit: auto (the detector's choice), output (the model's output error) or residuals"
-            )),
+        if name == "auto" {
+            return Ok(None);
         }
+        Self::ALL
+            .into_iter()
+            .find(|f| f.name() == name)
+            .map(Some)
+            .ok_or_else(|| {
+                format!(
+                    "{name:?} is not a fit: auto (the detector's choice), output (the model's output error) or residuals"
+                )
+            })
     }
 }
 
@@ -1887,6 +1903,10 @@ mod tests {
             ScaleFit::from_name("residuals"),
             Ok(Some(ScaleFit::Residuals))
         );
+        for fit in ScaleFit::ALL {
+            let word = serde_json::to_string(&fit).unwrap();
+            assert_eq!(word, format!("\"{}\"", fit.name()));
+        }
         let e = ScaleFit::from_name("Output").unwrap_err();
         assert!(
             e.contains("auto") && e.contains("output") && e.contains("residuals"),

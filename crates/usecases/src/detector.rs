@@ -391,37 +391,30 @@ fn calibrate_built(
                 .map_err(BuildError::Calibration)?;
             Ok((fit, healthy_scale, tracked, misfit))
         };
-        let worst = |c: &[f64]| c.iter().copied().fold(f64::INFINITY, f64::min);
-        let mut fit_contrast = FitContrast {
-            output: None,
-            residuals: None,
+        // Each fit's worst-actuator tracked contrast; the output error kept unless the
+        // residuals' is more than the margin higher.
+        let mut runs = match drift.fit {
+            Some(fit) => vec![tracked_with(fit)?],
+            None => vec![
+                tracked_with(ScaleFit::Output)?,
+                tracked_with(ScaleFit::Residuals)?,
+            ],
         };
-        let mut note = |run: &(ScaleFit, _, monitoring::healthy::Calibrated, _)| {
-            let w = Some(worst(&run.2.contrast)).filter(|c| c.is_finite());
-            match run.0 {
-                ScaleFit::Output => fit_contrast.output = w,
-                ScaleFit::Residuals => fit_contrast.residuals = w,
-            }
+        let worst = |fit: ScaleFit| {
+            runs.iter()
+                .find(|run| run.0 == fit)
+                .map(|run| run.2.contrast.iter().copied().fold(f64::INFINITY, f64::min))
         };
-        let (fit, healthy_scale, mut tracked, misfit) = match drift.fit {
-            Some(fit) => {
-                let run = tracked_with(fit)?;
-                note(&run);
-                run
-            }
-            None => {
-                let by_output = tracked_with(ScaleFit::Output)?;
-                let by_residuals = tracked_with(ScaleFit::Residuals)?;
-                note(&by_output);
-                note(&by_residuals);
-                let margin = monitoring::drift::FIT_CONTRAST_MARGIN;
-                if worst(&by_residuals.2.contrast) > margin * worst(&by_output.2.contrast) {
-                    by_residuals
-                } else {
-                    by_output
-                }
-            }
+        let fit_contrast = FitContrast {
+            output: worst(ScaleFit::Output).filter(|c| c.is_finite()),
+            residuals: worst(ScaleFit::Residuals).filter(|c| c.is_finite()),
         };
+        let margin = monitoring::drift::FIT_CONTRAST_MARGIN;
+        let take = match (worst(ScaleFit::Output), worst(ScaleFit::Residuals)) {
+            (Some(by_output), Some(by_residuals)) if by_residuals > margin * by_output => 1,
+            _ => 0,
+        };
+        let (fit, healthy_scale, mut tracked, misfit) = runs.swap_remove(take);
         // The tracked runs carry no bank signatures: each bank's contrast (whether it can
         // see an actuator at all) is the one measured on the same records as identified.
         for (cal, bank) in tracked.banks.iter_mut().zip(&det.sensor_banks) {

@@ -16,7 +16,7 @@ use files::record::{
     RecordError,
 };
 use monitoring::alarm::AlarmChange;
-use monitoring::drift::{GridCache, ScaleFit};
+use monitoring::drift::GridCache;
 use monitoring::isolation::SensorChange;
 use monitoring::monitor::{check_sample_time, Monitor, MonitorError};
 use monitoring::Detector;
@@ -388,11 +388,10 @@ impl Rows<'_, '_, '_> {
         if sink.alarm_lines && !self.decided_written {
             if let Some(first) = self.monitor.scale_series().and_then(|s| s.first()) {
                 self.decided_written = true;
-                let fit = match self.monitor.scale_fit() {
-                    Some(ScaleFit::Output) => " fit=output",
-                    Some(ScaleFit::Residuals) => " fit=residuals",
-                    None => "",
-                };
+                let fit = self
+                    .monitor
+                    .scale_fit()
+                    .map_or(String::new(), |f| format!(" fit={}", f.name()));
                 writeln!(
                     sink.out,
                     "# structure decided_from t={} frequency_scale={:.5}{fit}",
