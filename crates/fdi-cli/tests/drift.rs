@@ -912,43 +912,50 @@ fn a_designed_detector_follows_drifts_and_sizes_both_faults() {
 
 /// Damage whose residual the actuators' signatures explain little of: design's end-sensor
 /// detector (a1, a4) on the truss with the tip batten (member 44) or member 20 at 70% and
-/// both faults. A `change` is on from the first search, and the only actuator alarms are
-/// one per real fault, overlapping it. Before a window's estimate needed its signature to
-/// explain a fifth of its residual to release an alarm from the change
+/// both faults, and design's middle-sensor detector (a2, a3) with member 20. A `change` is
+/// on from the first search, and the only actuator alarms are one per real fault,
+/// overlapping it. Before a window's estimate needed its signature to explain a fifth of
+/// its residual to release an alarm from the change
 /// (`monitoring::local_change::LOSS_EXPLAINED`), member 44 had three more shaker-1 alarms of
 /// 0.2-2 s (delivered 1.19-2.16, `other`) and member 20 two more of shaker 2 (0.87-0.88).
 /// With member 20 both alarms are right to the tolerances: before an absorbed alarm's
 /// restart located its onset with neither regression coefficient known
 /// (`monitoring::delivered`'s split), shaker 2's started at 27.91 s and was sized 0.134.
-/// (Not checked, because it is still wrong: with member 44 shaker 1's loss is sized 0.554
-/// and kind `other`.)
+/// With a2, a3, before a loss its signature explains less than that fifth of was taken as
+/// the change's baseline under the model's output error's `change` (the residuals' own
+/// verdict had none open), shaker 2 had eight more alarms of 0.4-12 s (delivered 0.70-0.86,
+/// 13-26% explained). (Not checked, because it is still wrong: with member 44 shaker 1's
+/// loss is sized 0.554 and kind `other`; with a2, a3 member 44 gives shaker 1 twelve alarms
+/// whose residual its signature explains 50-77% of.)
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn damage_the_signatures_do_not_explain_raises_no_other_actuator_alarm() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    design_on_two_healthy_runs(d, "a1,a4");
-    for (k, member) in ["44:0.7", "20:0.7"].into_iter().enumerate() {
-        let what = format!("a1,a4 damaged {member}");
-        let ev = monitored(
-            d,
-            1.0,
-            201,
-            &["u1:10-20:0.5", "u2:30-40:0"],
-            &["--damage", member],
-            &format!("c{k}"),
-        );
-        assert!(structure_kinds(&ev).contains(&"change"), "{what}");
-        let found = alarms(&ev);
-        assert_eq!(found.len(), 2, "{what}: {found:?}");
-        for ((a, start, end, _), (name, from, to)) in
-            found.iter().zip([("u1", 10.0, 20.0), ("u2", 30.0, 40.0)])
-        {
-            assert_eq!(a, name, "{what}: {found:?}");
-            assert!(*start < to && *end > from, "{what}: {found:?}");
-        }
-        if member == "20:0.7" {
-            both_faults(&ev, &what, [0.5, 1.0, 0.05]);
+    for (outputs, members) in [("a1,a4", &["44:0.7", "20:0.7"][..]), ("a2,a3", &["20:0.7"])] {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        design_on_two_healthy_runs(d, outputs);
+        for (k, &member) in members.iter().enumerate() {
+            let what = format!("{outputs} damaged {member}");
+            let ev = monitored(
+                d,
+                1.0,
+                201,
+                &["u1:10-20:0.5", "u2:30-40:0"],
+                &["--damage", member],
+                &format!("c{k}"),
+            );
+            assert!(structure_kinds(&ev).contains(&"change"), "{what}");
+            let found = alarms(&ev);
+            assert_eq!(found.len(), 2, "{what}: {found:?}");
+            for ((a, start, end, _), (name, from, to)) in
+                found.iter().zip([("u1", 10.0, 20.0), ("u2", 30.0, 40.0)])
+            {
+                assert_eq!(a, name, "{what}: {found:?}");
+                assert!(*start < to && *end > from, "{what}: {found:?}");
+            }
+            if member == "20:0.7" {
+                both_faults(&ev, &what, [0.5, 1.0, 0.05]);
+            }
         }
     }
 }

@@ -61,6 +61,12 @@ pub fn unexplained(alarm: &Alarm) -> bool {
     }
 }
 
+/// Whether an alarm's estimate says a loss ([`is_loss_alarm`]) its signature explains less
+/// than [`LOSS_EXPLAINED`] of: inside a `change`, the change's residual read on the signature.
+fn faint(alarm: &Alarm) -> bool {
+    is_loss_alarm(alarm) && alarm.explained.is_some_and(|r2| r2 < LOSS_EXPLAINED)
+}
+
 /// Whether an alarm's estimate says the actuator delivers its command, its 95% interval
 /// covering 1, and its signature does not explain the residual (under [`GAIN_EXPLAINED`]).
 fn delivers(alarm: &Alarm) -> bool {
@@ -167,6 +173,8 @@ pub(crate) struct Verdict {
     alarms: Vec<StructureAlarm>,
     kept: Vec<AlarmChange>,
     changed: Option<bool>,
+    /// Whether the model's output error holds a `change` open (see [`Verdict::set_outside`]).
+    outside: bool,
 }
 
 impl Verdict {
@@ -195,7 +203,19 @@ impl Verdict {
             alarms: Vec::new(),
             kept: Vec::with_capacity(2 * r),
             changed: None,
+            outside: false,
         }
+    }
+
+    /// Whether a `change` is open by the model's output error (method.md section 9: the
+    /// outputs far from the model's at the tracked scale, a local change). Its actuator
+    /// alarms are judged as inside a `change` of the residuals' own: one the actuator
+    /// delivers its command through is absorbed, and so is a loss its signature explains
+    /// less than [`LOSS_EXPLAINED`] of (its baseline, [`Verdict::rebases`]), which the
+    /// change's residual reads as (the truss with member 20 at 70%, a2, a3: shaker 2
+    /// "delivered 0.82-0.83", 13-14% explained, five alarms for its one loss).
+    pub(crate) fn set_outside(&mut self, on: bool) {
+        self.outside = on;
     }
 
     /// The verdict with the shortest delivered-fraction window, `shortest` samples: an alarm
@@ -274,7 +294,8 @@ impl Verdict {
     /// Whether a `change` is open or closed within the last `linger` samples (a local
     /// change does not heal: the residuals it lit may light again).
     pub(crate) fn change_recent(&self) -> bool {
-        self.alarm.is_some()
+        self.outside
+            || self.alarm.is_some()
             || self
                 .closed_at
                 .is_some_and(|c| self.sample.saturating_sub(c) <= self.linger)
@@ -445,6 +466,11 @@ impl Verdict {
             let other = so_far.is_some_and(|a| {
                 is_loss_alarm(&a) && a.explained.is_some_and(|r2| r2 < GAIN_EXPLAINED)
             });
+            // Inside a change (open, the residuals' or the output error's), a loss its
+            // signature explains less than LOSS_EXPLAINED of: the change's residual read on
+            // the signature, its baseline too.
+            let faint = so_far.is_some_and(|a| faint(&a));
+            let inside = self.alarm.is_some() || self.outside;
             let with_change = match self.alarm.as_ref() {
                 Some(c) => (held.start - c.start).abs() <= self.hold as f64 * self.dt,
                 None => {
@@ -459,9 +485,9 @@ impl Verdict {
                         })
                 }
             };
-            if self.alarm.is_some() && lumped {
+            if inside && lumped {
                 self.absorb(i, held.start, scale);
-            } else if other && with_change {
+            } else if other && (with_change || (inside && faint)) {
                 self.rebases.push(i);
                 self.absorb(i, held.start, scale);
             } else if minor && !on(i).1 {
@@ -510,6 +536,13 @@ impl Verdict {
                     // the end of the record, the change keeping the decision on.
                     let lost =
                         window(i).is_some_and(|w| window_loss(&w) && w.explained >= LOSS_EXPLAINED);
+                    // Off 1 over the alarm while its signature explains less than
+                    // LOSS_EXPLAINED of it: the change's residual read on the signature (as
+                    // at the hold), the actuator measured against it from here.
+                    if !lost && !unexplained(&a) && faint(&a) {
+                        self.rebases.push(i);
+                        continue;
+                    }
                     let start = if !unexplained(&a) || lost {
                         self.restarts.push(i);
                         self.released[i] = Some(Released { at: now, lost });
@@ -623,9 +656,31 @@ mod tests {
         lit: &[std::ops::Range<usize>],
         est: &[(f64, f64)],
     ) -> (Vec<(usize, AlarmChange)>, Vec<StructureAlarm>) {
+        let (seen, structure, _) = run_outside(false, hold, linger, lit, est);
+        (seen, structure)
+    }
+
+    /// What [`run_outside`] saw: the changes kept (with their rows), the structure alarms,
+    /// and the rows and actuators each rebase was asked for.
+    type Seen = (
+        Vec<(usize, AlarmChange)>,
+        Vec<StructureAlarm>,
+        Vec<(usize, usize)>,
+    );
+
+    /// [`run`] with a `change` the output error holds open (`outside`) or not.
+    fn run_outside(
+        outside: bool,
+        hold: usize,
+        linger: usize,
+        lit: &[std::ops::Range<usize>],
+        est: &[(f64, f64)],
+    ) -> Seen {
         let r = lit.len();
         let mut v = Verdict::new(r, hold, linger, 0.01);
+        v.set_outside(outside);
         let mut seen = Vec::new();
+        let mut rebased = Vec::new();
         for k in 0..200 {
             let t = k as f64 * 0.01;
             let mut changes = Vec::new();
@@ -658,8 +713,59 @@ mod tests {
                 .filter(t, 1.0, &changes, |i| (on(i), on(i)), open, |_| None)
                 .to_vec();
             seen.extend(kept.into_iter().map(|c| (k, c)));
+            rebased.extend(v.rebases().iter().map(|&i| (k, i)));
         }
-        (seen, v.alarms())
+        (seen, v.alarms(), rebased)
+    }
+
+    /// With the output error's `change` open, one actuator lit alone with a loss its
+    /// signature explains less than LOSS_EXPLAINED of (the truss with member 20 at 70%, a2,
+    /// a3: shaker 2 "delivered 0.83", 13% explained) is the change's baseline: absorbed and
+    /// rebased at the hold, never reported; one it explains more of (30%) is reported, as is
+    /// the faint one without that `change` (nothing then says the structure changed).
+    #[test]
+    fn inside_the_output_errors_change_a_faint_loss_is_the_changes() {
+        let (seen, structure, rebased) = run_outside(
+            true,
+            10,
+            5,
+            &[20..120, 300..300],
+            &[(0.83, 0.13), (1.0, 0.0)],
+        );
+        assert!(seen.is_empty(), "{seen:?}");
+        // At the hold, then at each judging (these estimates stay where they were; the
+        // decisions' are measured against the baseline from then on).
+        assert_eq!(rebased.first(), Some(&(30, 0)), "{rebased:?}");
+        assert!(
+            rebased.iter().all(|&(k, i)| i == 0 && k % 10 == 0),
+            "{rebased:?}"
+        );
+        assert_eq!(structure.len(), 1, "{structure:?}");
+        assert!((structure[0].start - 0.2).abs() < 1e-12, "{structure:?}");
+        let (seen, _, rebased) =
+            run_outside(true, 10, 5, &[20..120, 300..300], &[(0.5, 0.3), (1.0, 0.0)]);
+        assert!(rebased.is_empty(), "{rebased:?}");
+        assert_eq!(seen.len(), 2, "{seen:?}");
+        assert!(matches!(seen[0], (30, AlarmChange::On { actuator: 0, .. })));
+        let (seen, structure, _) = run_outside(
+            false,
+            10,
+            5,
+            &[20..120, 300..300],
+            &[(0.83, 0.13), (1.0, 0.0)],
+        );
+        assert!(structure.is_empty(), "{structure:?}");
+        assert_eq!(seen.len(), 2, "{seen:?}");
+        // Delivering its command, unexplained, ended within the hold: the change's too.
+        let (seen, structure, _) = run_outside(
+            true,
+            10,
+            5,
+            &[20..25, 300..300],
+            &[(0.97, 0.01), (1.0, 0.0)],
+        );
+        assert!(seen.is_empty(), "{seen:?}");
+        assert_eq!(structure.len(), 1, "{structure:?}");
     }
 
     #[test]

@@ -854,6 +854,13 @@ impl Monitor {
         })
     }
 
+    /// Whether the model's output error holds a `change` open.
+    fn misfit_change_open(&self) -> bool {
+        self.tracking
+            .as_ref()
+            .is_some_and(|tr| tr.misfit_alarm.is_some())
+    }
+
     /// With drift tracking (and a healthy range): the structure alarms so far.
     pub fn structure_alarms(&self) -> Option<Vec<StructureAlarm>> {
         self.tracking.as_ref().map(|t| {
@@ -1089,10 +1096,12 @@ impl Monitor {
         self.replayed.clear();
         let scale = self.scale().unwrap_or(1.0);
         let (q, r) = (self.q, self.r);
+        let outside = self.misfit_change_open();
         let Some(p) = self.pipeline.as_mut() else {
             return;
         };
         p.set_scale(scale);
+        p.set_outside_change(outside);
         let mut filter = self.filter.clone();
         filter.reset();
         let mut banks = self.banks.clone();
@@ -1451,8 +1460,10 @@ impl Monitor {
             .is_none_or(|tr| tr.tracker.acquired());
         let mut pushed = false;
         if deciding {
+            let outside = self.misfit_change_open();
             if let Some(p) = self.pipeline.as_mut() {
                 p.set_scale(scale.unwrap_or(1.0));
+                p.set_outside_change(outside);
                 let (bank_e, ready) = match &self.banks {
                     Some(b) if p.has_banks() => (&b.e[..], &b.ready[..]),
                     _ => (&[][..], &[][..]),

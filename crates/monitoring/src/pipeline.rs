@@ -242,6 +242,12 @@ impl Pipeline {
         }
     }
 
+    /// Whether the model's output error holds a structure alarm of kind `change` open: the
+    /// actuator alarms are then judged as inside one ([`Verdict::set_outside`]).
+    pub fn set_outside_change(&mut self, on: bool) {
+        self.verdict.set_outside(on);
+    }
+
     /// What the alarms under way allow the drift tracking, the first search having ended at
     /// `searched_to`: frozen while an actuator decision that is not part of a `change` (held,
     /// reported) or a sensor alarm is on; while every decision on is absorbed into a `change`
