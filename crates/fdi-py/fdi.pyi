@@ -165,9 +165,12 @@ class Detector:
     @property
     def drift_fit(self) -> Optional[dict[str, Any]]:
         """What monitoring with the drift tracked fits the frequency scale to, as calibration
-        chose it: {"fit": "output" | "residuals", "output", "residuals"} (the worst actuator's
-        contrast on the healthy records tracked with each fit; None for one not tried). None
-        for a detector not calibrated with the drift tracked."""
+        chose it: {"fit": "output" | "residuals", "output", "residuals", "output_fitted"}
+        (the worst actuator's contrast on the healthy records tracked with each fit, None for
+        one not tried and for the output error where it fitted none of them; how many of them
+        the output error fitted, None where it was not tried, 0 where the model simulated from
+        rest reproduces none of their outputs and the residuals are the choice). None for a
+        detector not calibrated with the drift tracked."""
     def monitor(
         self,
         inputs: ArrayLike,

@@ -208,6 +208,20 @@ fn the_drift_fit_is_chosen_and_the_events_say_which() {
         .as_str()
         .unwrap_or("residuals")
         .to_string();
+    // Calibration tracked its healthy records both ways, the output error fitting each of
+    // them (the truss model simulated from rest reproduces them): the choice is the 10% rule
+    // on the two contrasts it stored.
+    let c = &det["drift"]["fit_contrast"];
+    assert!(c["output_fitted"].as_u64().is_some_and(|n| n >= 1), "{c}");
+    let (by_output, by_residuals) = (
+        c["output"].as_f64().unwrap(),
+        c["residuals"].as_f64().unwrap(),
+    );
+    assert_eq!(
+        chosen == "residuals",
+        by_residuals > 1.1 * by_output,
+        "{chosen}: {c}"
+    );
     let median = det["drift"]["healthy"]["median"].as_f64().unwrap();
     fdi_ok(
         &[

@@ -816,6 +816,24 @@ fn meloland_design_then_a_changed_input() {
     );
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("2.000 s, 5.000 s"), "{text}");
+    // The model simulated from rest reproduces neither healthy record's deck: the output
+    // error fitted none of them, and calibration chose the residuals and says why (it kept
+    // "output", on a tie of two identical tracked runs, before it counted them).
+    let det: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("det.json")).unwrap()).unwrap();
+    let drift = &det["drift"];
+    assert_eq!(drift["fit"], "residuals", "{drift}");
+    assert_eq!(drift["fit_contrast"]["output_fitted"], 0, "{drift}");
+    assert!(drift["fit_contrast"].get("output").is_none(), "{drift}");
+    assert!(
+        drift["fit_contrast"]["residuals"].as_f64().is_some(),
+        "{drift}"
+    );
+    assert!(
+        text.contains("fits the frequency scale to the residuals")
+            && text.contains("the model's output error fitted none of them"),
+        "{text}"
+    );
     std::fs::copy(&test, d.join("test.csv")).unwrap();
     let other: Vec<String> = std::fs::read_to_string(&h2)
         .unwrap()

@@ -231,8 +231,10 @@ impl Detector {
     }
 
     /// What monitoring with the drift tracked fits the frequency scale to, as calibration
-    /// chose it: `{"fit": "output" | "residuals", "output", "residuals"}`, the last two the
-    /// worst actuator's contrast on the healthy records tracked with each fit (None for one
+    /// chose it: `{"fit": "output" | "residuals", "output", "residuals", "output_fitted"}`,
+    /// `output` and `residuals` the worst actuator's contrast on the healthy records tracked
+    /// with each fit (None for one not tried, and for the output error where it fitted none
+    /// of them), `output_fitted` how many of them the output error fitted (None where it was
     /// not tried). None for a detector not calibrated with the drift tracked.
     #[getter]
     fn drift_fit<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
@@ -248,6 +250,7 @@ impl Detector {
         d.set_item("fit", fit.name())?;
         d.set_item("output", c.output)?;
         d.set_item("residuals", c.residuals)?;
+        d.set_item("output_fitted", c.output_fitted)?;
         Ok(Some(d))
     }
 

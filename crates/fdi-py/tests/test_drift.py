@@ -131,6 +131,9 @@ def test_the_fit_is_chosen_and_the_result_says_which(detector):
     u, y = rec["inputs"], rec["outputs"][:, SENSORS]
     choice = detector.drift_fit
     chosen = choice["fit"]
+    # The truss model simulated from rest reproduces its healthy records: the output error
+    # fitted each of them, and the choice is the 10% rule's.
+    assert choice["output_fitted"] >= 1, choice
     assert (chosen == "residuals") == (choice["residuals"] > 1.1 * choice["output"]), choice
     assert detector.to_dict()["drift"]["fit"] == chosen
     runs = {fit: detector.monitor(u, y, drift_fit=fit) for fit in ["auto", "output", "residuals"]}

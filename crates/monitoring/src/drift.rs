@@ -114,6 +114,13 @@ pub struct FitContrast {
     /// With the scale fitted to the residuals.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub residuals: Option<f64>,
+    /// Of the healthy records tracked with the output error asked for, how many it fitted
+    /// (the others fell back to the residuals: the model simulated from rest does not
+    /// reproduce their outputs). Tried beside the residuals and fitting none, the output
+    /// error has no contrast of its own (`output` absent) and the residuals are the choice.
+    /// Absent where the output error was not tried, and in files written before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub output_fitted: Option<usize>,
 }
 
 /// The calibration of the tracking monitor: the full detectors' and each bank's.

@@ -61,7 +61,8 @@ pub struct OutputSearch {
 }
 
 /// The model `form` at scale `s` simulated from rest on `ins`, and each output's error
-/// energy against `outs` (non-finite rows skipped).
+/// energy against `outs` (non-finite rows skipped; infinite where the simulation diverges,
+/// an unstable pole, never NaN).
 fn errors(
     form: &ModalForm,
     s: f64,
@@ -79,6 +80,7 @@ fn errors(
                 .map(|(a, b)| (a - b) * (a - b))
                 .sum::<f64>()
         })
+        .map(|e| if e.is_nan() { f64::INFINITY } else { e })
         .collect())
 }
 
@@ -149,7 +151,7 @@ pub fn search(
     if i > 0 && i + 1 < fine.len() {
         let (a, b, c) = (fine[i - 1].1, fine[i].1, fine[i + 1].1);
         let curv = a - 2.0 * b + c;
-        if curv > 0.0 {
+        if curv > 0.0 && a.is_finite() && c.is_finite() {
             scale += (0.5 * (a - c) / curv).clamp(-1.0, 1.0) * fine_h;
         }
     }
@@ -185,7 +187,9 @@ pub fn search(
         let (ed, dd) = sums
             .iter()
             .fold((0.0, 0.0), |(a, b), (c, d)| (a + c, b + d));
-        if dd.is_nan() || dd <= 0.0 {
+        // A model whose simulation from rest diverges (an unstable pole: the error is not
+        // finite at any scale) has no step; its misfit below is infinite.
+        if !(ed.is_finite() && dd.is_finite() && dd > 0.0) {
             break;
         }
         let own: Vec<f64> = sums
@@ -633,6 +637,30 @@ mod tests {
                 (got.scale - truth).abs() < 5.0 * got.se + 2e-5,
                 "{truth}: {got:?}"
             );
+        }
+    }
+
+    /// A model with a pole outside the unit circle (an identified model's spurious mode:
+    /// 25 of design's 344-state a1, a2, a3 truss model, |lambda| up to 1.11) diverges from
+    /// rest: on 3000 rows its error overflows at every scale (|lambda| 1.3 here), and the
+    /// search gives an infinite misfit, never a NaN scale (it stepped to NaN and failed the
+    /// calibration: "frequency scale NaN is not a positive number"); short of overflowing
+    /// (1.1), a misfit far above the bar.
+    #[test]
+    fn a_model_that_diverges_from_rest_has_an_infinite_misfit() {
+        let (y, u) = record(1.0, 3000, 0.01, 5);
+        for (mag, overflows) in [(1.3, true), (1.1, false)] {
+            let mut f = form();
+            let [re, im] = f.poles[1];
+            let grow = mag / re.hypot(im);
+            f.poles[1] = [re * grow, im * grow];
+            let got = search(&f, &slices(&y), &slices(&u), 50, 0.001).unwrap();
+            assert!(
+                got.scale.is_finite() && (got.scale - 1.0).abs() <= 0.05 + 1e-12,
+                "{got:?}"
+            );
+            assert_eq!(got.misfit.is_infinite(), overflows, "{mag}: {got:?}");
+            assert!(got.misfit > 1e100, "{mag}: {got:?}");
         }
     }
 

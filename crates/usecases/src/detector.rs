@@ -375,6 +375,12 @@ fn calibrate_built(
                     })
                 })
                 .collect::<Result<Vec<_>, _>>()?;
+            // How many of the records the output error fitted (the others fell back to the
+            // residuals: the model simulated from rest does not reproduce their outputs).
+            let output_fitted = runs
+                .iter()
+                .filter(|m| m.structure.as_ref().and_then(|s| s.fit) == Some(ScaleFit::Output))
+                .count();
             let healthy_scale = healthy_scale(&runs, &opts.healthy_scales);
             // The output error's healthy level: its largest windows over the records.
             let misfit = runs
@@ -389,7 +395,7 @@ fn calibrate_built(
             let runs: Vec<Monitored> = runs.into_iter().map(|m| from_acquisition(det, m)).collect();
             let tracked = monitoring::healthy::calibrate_monitored(det, runs, &opts.calibration)
                 .map_err(BuildError::Calibration)?;
-            Ok((fit, healthy_scale, tracked, misfit))
+            Ok((fit, healthy_scale, tracked, misfit, output_fitted))
         };
         // Each fit's worst-actuator tracked contrast; the output error kept unless the
         // residuals' is more than the margin higher.
@@ -400,21 +406,33 @@ fn calibrate_built(
                 tracked_with(ScaleFit::Residuals)?,
             ],
         };
+        // Where the output error, tried beside the residuals, fitted none of the healthy
+        // records (each fell back: on the Meloland overpass the model simulated from rest
+        // leaves more than a quarter of the deck's energy; a model with an unstable
+        // spurious pole diverges), its runs are the residuals' and the residuals are the
+        // choice.
+        let output_fitted = runs
+            .iter()
+            .find(|run| run.0 == ScaleFit::Output)
+            .map(|run| run.4);
+        let never = runs.len() > 1 && output_fitted == Some(0);
         let worst = |fit: ScaleFit| {
             runs.iter()
                 .find(|run| run.0 == fit)
                 .map(|run| run.2.contrast.iter().copied().fold(f64::INFINITY, f64::min))
         };
         let fit_contrast = FitContrast {
-            output: worst(ScaleFit::Output).filter(|c| c.is_finite()),
+            output: worst(ScaleFit::Output).filter(|c| c.is_finite() && !never),
             residuals: worst(ScaleFit::Residuals).filter(|c| c.is_finite()),
+            output_fitted,
         };
         let margin = monitoring::drift::FIT_CONTRAST_MARGIN;
         let take = match (worst(ScaleFit::Output), worst(ScaleFit::Residuals)) {
+            _ if never => 1,
             (Some(by_output), Some(by_residuals)) if by_residuals > margin * by_output => 1,
             _ => 0,
         };
-        let (fit, healthy_scale, mut tracked, misfit) = runs.swap_remove(take);
+        let (fit, healthy_scale, mut tracked, misfit, _) = runs.swap_remove(take);
         // The tracked runs carry no bank signatures: each bank's contrast (whether it can
         // see an actuator at all) is the one measured on the same records as identified.
         for (cal, bank) in tracked.banks.iter_mut().zip(&det.sensor_banks) {
