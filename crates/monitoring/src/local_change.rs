@@ -24,6 +24,12 @@
 //! calibration there is no estimate to judge by, and nothing is held or absorbed; nor with
 //! one actuator, whose residual lit and unexplained is also a command replaced by something
 //! unrelated (see `crate::pipeline::Pipeline::with_change_verdict`).
+//!
+//! A `change` the model's output error holds open (the drift tracking's, outside this
+//! verdict: `Verdict::set_outside`) counts as one open here: its actuator alarms are judged
+//! as inside it. Inside either, a loss its signature explains less than [`LOSS_EXPLAINED`]
+//! of is the change's baseline (`Verdict::rebases`), at its hold or once an absorbed
+//! alarm's estimate comes off 1, not an actuator's loss.
 
 use crate::changes::{Alarm, AlarmChange, GAIN_EXPLAINED};
 use crate::delivered::Estimate;
