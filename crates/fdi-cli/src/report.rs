@@ -85,7 +85,7 @@ fn drift_fit(d: &monitoring::drift::DriftModel) -> Option<String> {
     let own = own.map_or(String::new(), |v| format!(" {v:.1}"));
     if fit == ScaleFit::Residuals && c.output.is_none() && c.output_fitted == Some(0) {
         return Some(format!(
-            "drift tracking fits the frequency scale to the residuals: worst-actuator contrast{own} on the healthy records tracked so; the model's output error fitted none of them (simulated from rest it leaves more than {:.0}% of their outputs' energy, or diverges: a pole outside the unit circle; `monitor --drift-fit` overrides)",
+            "drift tracking fits the frequency scale to the residuals: worst-actuator contrast{own} on the healthy records tracked so; the model's output error fitted none of them (simulated from rest it leaves more than {:.0}% of their outputs' energy; `monitor --drift-fit` overrides)",
             100.0 * monitoring::output_error::OUTPUT_FIT_MAX
         ));
     }

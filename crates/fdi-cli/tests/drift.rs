@@ -1131,42 +1131,36 @@ fn a_held_out_scale_at_the_ranges_end_is_reported() {
 /// sensors (a1, a2, a3) chooses a 344-state model with 25 poles outside the unit circle
 /// (|lambda| up to 1.11: spurious, harmless to its detectors), which diverges simulated from
 /// rest. Calibrating it with the drift tracked, the output error's first search stepped to a
-/// NaN scale and design failed ("frequency scale NaN is not a positive number"); now the
-/// output error fits none of the healthy records and calibration chooses the residuals, and
-/// says so. Then a record of the truss 1% softer with shaker 1 at half force over 10-20 s:
-/// the scale within 0.001, the loss one alarm to the tolerances, no other.
+/// NaN scale and design failed ("frequency scale NaN is not a positive number"); then, with
+/// that guarded, the output error fitted none of the healthy records and calibration took
+/// the residuals. The output error now simulates the model's stable part
+/// (`lti::drift::ModalForm::stable`): it fits the healthy records, and a record of the truss
+/// 1% softer with shaker 1 at half force over 10-20 s is tracked by it, the scale within
+/// 0.001, the loss one alarm to the tolerances, no other.
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
-fn a_model_that_diverges_from_rest_is_tracked_on_the_residuals() {
+fn a_model_with_unstable_poles_is_tracked_on_its_stable_part() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let o = {
-        for (seed, out) in [("1400", "h1.csv"), ("1401", "h2.csv")] {
-            fdi_ok(&["simulate", "truss", "--seed", seed, "--out", out], d);
-        }
-        fdi_ok(
-            &[
-                "design",
-                "h1.csv",
-                "h2.csv",
-                "--inputs",
-                "u1,u2",
-                "--outputs",
-                "a1,a2,a3",
-                "--out",
-                "det.json",
-            ],
-            d,
-        )
-    };
-    let text = String::from_utf8_lossy(&o.stdout);
-    let drift = json(d, "det.json")["drift"].clone();
-    assert_eq!(drift["fit"], "residuals", "{drift}");
-    assert_eq!(drift["fit_contrast"]["output_fitted"], 0, "{drift}");
-    assert!(
-        text.contains("the model's output error fitted none of them"),
-        "{text}"
+    for (seed, out) in [("1400", "h1.csv"), ("1401", "h2.csv")] {
+        fdi_ok(&["simulate", "truss", "--seed", seed, "--out", out], d);
+    }
+    fdi_ok(
+        &[
+            "design",
+            "h1.csv",
+            "h2.csv",
+            "--inputs",
+            "u1,u2",
+            "--outputs",
+            "a1,a2,a3",
+            "--out",
+            "det.json",
+        ],
+        d,
     );
+    let drift = json(d, "det.json")["drift"].clone();
+    assert_eq!(drift["fit_contrast"]["output_fitted"], 1, "{drift}");
     let ev = monitored(d, 0.99, 77, &["u1:10-20:0.5"], &[], "soft");
     let found = alarms(&ev);
     assert_eq!(found.len(), 1, "{found:?}");
@@ -1179,7 +1173,7 @@ fn a_model_that_diverges_from_rest_is_tracked_on_the_residuals() {
     assert!((g - 0.5).abs() <= 0.05, "{found:?}");
     let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
     assert!((s - 0.99).abs() <= 1e-3, "{s}");
-    assert_eq!(ev["structure"]["fit"], "residuals", "{}", ev["structure"]);
+    assert_eq!(ev["structure"]["fit"], drift["fit"], "{}", ev["structure"]);
 }
 
 /// A local change the residuals' verdict missed, seen by the model's output error: design's

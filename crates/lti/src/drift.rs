@@ -212,6 +212,43 @@ impl ModalForm {
         self.b.nrows()
     }
 
+    /// The form without its poles on or outside the unit circle (`|lambda| >= 1`, with their
+    /// rows of `B` and columns of `C`): the model's stable part, what a simulation from rest
+    /// over a long record can follow. An identified model's unstable poles are spurious
+    /// (design's 344-state a1, a2, a3 truss model has 25, `|lambda|` up to 1.11) and
+    /// harmless to its detectors, whose equations use no simulation; simulated, one at
+    /// 1.0001 grows 3e6-fold over 150 s at 1 kHz. Scaling keeps a pole inside the circle
+    /// (`|lambda^s| = |lambda|^s`), so the stable part at every scale is this one scaled.
+    /// The form itself where every pole is inside.
+    pub fn stable(&self) -> ModalForm {
+        let inside = |p: &[f64; 2]| p[0].hypot(p[1]) < 1.0;
+        if self.poles.iter().all(inside) {
+            return self.clone();
+        }
+        let mut rows = Vec::with_capacity(self.states());
+        let mut poles = Vec::with_capacity(self.poles.len());
+        let mut row = 0;
+        for p in &self.poles {
+            let size = if p[1] == 0.0 { 1 } else { 2 };
+            if inside(p) {
+                poles.push(*p);
+                rows.extend(row..row + size);
+            }
+            row += size;
+        }
+        let (r, q) = (self.b.ncols(), self.c.nrows());
+        ModalForm {
+            dt: self.dt,
+            inputs: self.inputs.clone(),
+            outputs: self.outputs.clone(),
+            poles,
+            b: Mat::from_fn(rows.len(), r, |i, j| self.b[(rows[i], j)]),
+            c: Mat::from_fn(q, rows.len(), |i, j| self.c[(i, rows[j])]),
+            d: self.d.clone(),
+            measure: self.measure,
+        }
+    }
+
     /// The response from rest to `inputs` (one slice per input, of equal lengths) of the model
     /// the form came from, as [`StateSpace::simulate`] gives it but in `O(n (r + q))` work per
     /// sample instead of `O(n^2)`: the state update is one `2 x 2` (or `1 x 1`) block per
@@ -487,6 +524,64 @@ pub fn frequency_scaled(
 mod tests {
     use super::*;
     use crate::zoh::discretize;
+
+    /// The stable part drops the blocks on or outside the unit circle with their rows of
+    /// `B` and columns of `C` (a complex pair at 1.05, a real pole at -1.0), keeps the rest in
+    /// order, and simulates as the form built from the kept blocks alone; a form whose poles
+    /// are all inside is its own stable part. The whole form overflows over 20,000 rows.
+    #[test]
+    fn the_stable_part_drops_the_poles_outside_the_unit_circle() {
+        let polar = |r: f64, w: f64| [r * w.cos(), r * w.sin()];
+        let poles = vec![
+            polar(0.98, 0.3),
+            polar(1.05, 0.9),
+            [0.7, 0.0],
+            [-1.0, 0.0],
+            polar(0.9, 1.4),
+        ];
+        // States: 0-1, 2-3 (unstable), 4, 5 (on the circle), 6-7.
+        let b = Mat::from_fn(8, 2, |i, j| 0.1 + 0.05 * (i as f64) - 0.2 * j as f64);
+        let c = Mat::from_fn(3, 8, |i, j| ((i * 8 + j) as f64 * 0.37).sin());
+        let d = Mat::from_fn(3, 2, |i, j| 0.01 * (i + 2 * j) as f64);
+        let form = ModalForm {
+            dt: 0.01,
+            inputs: vec!["u1".into(), "u2".into()],
+            outputs: vec!["y1".into(), "y2".into(), "y3".into()],
+            poles: poles.clone(),
+            b: b.clone(),
+            c: c.clone(),
+            d: d.clone(),
+            measure: OutputKind::Acceleration,
+        };
+        let kept = [0usize, 1, 4, 6, 7];
+        let by_hand = ModalForm {
+            poles: vec![poles[0], poles[2], poles[4]],
+            b: Mat::from_fn(5, 2, |i, j| b[(kept[i], j)]),
+            c: Mat::from_fn(3, 5, |i, j| c[(i, kept[j])]),
+            ..form.clone()
+        };
+        let stable = form.stable();
+        assert_eq!(stable, by_hand);
+        assert_eq!(stable.states(), 5);
+        assert_eq!(by_hand.stable(), by_hand);
+        let u: Vec<Vec<f64>> = (0..2)
+            .map(|j| {
+                (0..20_000)
+                    .map(|k| ((k * (3 + j)) as f64 * 0.01).sin())
+                    .collect()
+            })
+            .collect();
+        let us: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
+        assert!(form.simulate(&us).iter().flatten().any(|v| !v.is_finite()));
+        let y = stable.simulate(&us);
+        assert!(y.iter().flatten().all(|v| v.is_finite()));
+        assert_eq!(y, by_hand.simulate(&us));
+        // Scaled, the stable part is the scaled form's.
+        assert_eq!(
+            stable.scaled_form(0.97).unwrap().simulate(&us),
+            by_hand.scaled_form(0.97).unwrap().simulate(&us)
+        );
+    }
 
     #[test]
     fn the_modal_simulation_is_the_dense_one() {

@@ -742,9 +742,11 @@ impl Monitor {
             ResidualFilter::new(det).map_err(|e| MonitorError::InvalidDetector(e.to_string()))?;
         let q_r = self.q + self.r;
         let fit = opts.fit.or(model.fit).unwrap_or(ScaleFit::Residuals);
+        // The output error simulates the model's stable part: an identified model's
+        // spurious unstable poles would make it diverge (`ModalForm::stable`).
         let settle_rows = output_error::settle_rows(grid.form());
         let output = (fit == ScaleFit::Output)
-            .then(|| OutputTrack::new(grid.form().clone(), opts.step, opts.reach()));
+            .then(|| OutputTrack::new(grid.form().stable(), opts.step, opts.reach()));
         self.tracking = Some(Box::new(Tracking {
             grid,
             tracker: Tracker::new(opts, cal, det.dt, model.healthy),
@@ -983,15 +985,10 @@ impl Monitor {
         let ins: Vec<&[f64]> = buffer[q..].iter().map(Vec::as_slice).collect();
         // The model's output error where it reproduces the outputs, else the residuals.
         let by_output = match &tr.output {
-            Some(_) => {
-                let found = crate::output_error::search(
-                    tr.grid.form(),
-                    &outs,
-                    &ins,
-                    tr.jmax,
-                    tr.grid.step(),
-                )
-                .map_err(|e| MonitorError::Drift(e.to_string()))?;
+            Some(track) => {
+                let found =
+                    crate::output_error::search(track.form(), &outs, &ins, tr.jmax, tr.grid.step())
+                        .map_err(|e| MonitorError::Drift(e.to_string()))?;
                 (found.misfit <= crate::output_error::OUTPUT_FIT_MAX).then_some(found)
             }
             None => None,

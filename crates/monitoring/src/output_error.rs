@@ -290,6 +290,11 @@ pub struct OutputTrack {
 }
 
 impl OutputTrack {
+    /// The form it simulates.
+    pub fn form(&self) -> &ModalForm {
+        &self.form
+    }
+
     /// The tracking of `form` on the grid `1 + j step`, `|j| <= jmax`.
     pub fn new(form: ModalForm, step: f64, jmax: i64) -> Self {
         let (q, r) = (form.c.nrows(), form.b.ncols());
@@ -645,7 +650,8 @@ mod tests {
     /// rest: on 3000 rows its error overflows at every scale (|lambda| 1.3 here), and the
     /// search gives an infinite misfit, never a NaN scale (it stepped to NaN and failed the
     /// calibration: "frequency scale NaN is not a positive number"); short of overflowing
-    /// (1.1), a misfit far above the bar.
+    /// (1.1), a misfit far above the bar. (The monitor searches the model's stable part,
+    /// `ModalForm::stable`; this is the search's own guard.)
     #[test]
     fn a_model_that_diverges_from_rest_has_an_infinite_misfit() {
         let (y, u) = record(1.0, 3000, 0.01, 5);

@@ -408,9 +408,8 @@ fn calibrate_built(
         };
         // Where the output error, tried beside the residuals, fitted none of the healthy
         // records (each fell back: on the Meloland overpass the model simulated from rest
-        // leaves more than a quarter of the deck's energy; a model with an unstable
-        // spurious pole diverges), its runs are the residuals' and the residuals are the
-        // choice.
+        // leaves more than a quarter of the deck's energy), its runs are the residuals' and
+        // the residuals are the choice.
         let output_fitted = runs
             .iter()
             .find(|run| run.0 == ScaleFit::Output)
