@@ -1142,23 +1142,7 @@ fn a_held_out_scale_at_the_ranges_end_is_reported() {
 fn a_model_with_unstable_poles_is_tracked_on_its_stable_part() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    for (seed, out) in [("1400", "h1.csv"), ("1401", "h2.csv")] {
-        fdi_ok(&["simulate", "truss", "--seed", seed, "--out", out], d);
-    }
-    fdi_ok(
-        &[
-            "design",
-            "h1.csv",
-            "h2.csv",
-            "--inputs",
-            "u1,u2",
-            "--outputs",
-            "a1,a2,a3",
-            "--out",
-            "det.json",
-        ],
-        d,
-    );
+    design_on_runs(d, "a1,a2,a3", ["1400", "1401"]);
     let drift = json(d, "det.json")["drift"].clone();
     assert_eq!(drift["fit_contrast"]["output_fitted"], 1, "{drift}");
     let ev = monitored(d, 0.99, 77, &["u1:10-20:0.5"], &[], "soft");
