@@ -742,9 +742,9 @@ impl Monitor {
             ResidualFilter::new(det).map_err(|e| MonitorError::InvalidDetector(e.to_string()))?;
         let q_r = self.q + self.r;
         let fit = opts.fit.or(model.fit).unwrap_or(ScaleFit::Residuals);
+        let settle_rows = output_error::settle_rows(grid.form());
         // The output error simulates the model's stable part: an identified model's
         // spurious unstable poles would make it diverge (`ModalForm::stable`).
-        let settle_rows = output_error::settle_rows(grid.form());
         let output = (fit == ScaleFit::Output)
             .then(|| OutputTrack::new(grid.form().stable(), opts.step, opts.reach()));
         self.tracking = Some(Box::new(Tracking {
@@ -1583,10 +1583,7 @@ impl Monitor {
         if let Some(on) = residual_change {
             self.residual_change_on = on;
         }
-        let misfit_on = self
-            .tracking
-            .as_ref()
-            .is_some_and(|tr| tr.misfit_alarm.is_some());
+        let misfit_on = self.misfit_change_open();
         let local_change = match (residual_change, misfit_change) {
             (None, None) => None,
             _ => {

@@ -395,7 +395,13 @@ fn calibrate_built(
             let runs: Vec<Monitored> = runs.into_iter().map(|m| from_acquisition(det, m)).collect();
             let tracked = monitoring::healthy::calibrate_monitored(det, runs, &opts.calibration)
                 .map_err(BuildError::Calibration)?;
-            Ok((fit, healthy_scale, tracked, misfit, output_fitted))
+            Ok(TrackedWith {
+                fit,
+                healthy_scale,
+                tracked,
+                misfit,
+                output_fitted,
+            })
         };
         // Each fit's worst-actuator tracked contrast; the output error kept unless the
         // residuals' is more than the margin higher.
@@ -410,15 +416,17 @@ fn calibrate_built(
         // records (each fell back: on the Meloland overpass the model simulated from rest
         // leaves more than a quarter of the deck's energy), its runs are the residuals' and
         // the residuals are the choice.
-        let output_fitted = runs
-            .iter()
-            .find(|run| run.0 == ScaleFit::Output)
-            .map(|run| run.4);
+        let of = |fit: ScaleFit| runs.iter().find(|run| run.fit == fit);
+        let output_fitted = of(ScaleFit::Output).map(|run| run.output_fitted);
         let never = runs.len() > 1 && output_fitted == Some(0);
         let worst = |fit: ScaleFit| {
-            runs.iter()
-                .find(|run| run.0 == fit)
-                .map(|run| run.2.contrast.iter().copied().fold(f64::INFINITY, f64::min))
+            of(fit).map(|run| {
+                run.tracked
+                    .contrast
+                    .iter()
+                    .copied()
+                    .fold(f64::INFINITY, f64::min)
+            })
         };
         let fit_contrast = FitContrast {
             output: worst(ScaleFit::Output).filter(|c| c.is_finite() && !never),
@@ -426,12 +434,21 @@ fn calibrate_built(
             output_fitted,
         };
         let margin = monitoring::drift::FIT_CONTRAST_MARGIN;
-        let take = match (worst(ScaleFit::Output), worst(ScaleFit::Residuals)) {
-            _ if never => 1,
-            (Some(by_output), Some(by_residuals)) if by_residuals > margin * by_output => 1,
-            _ => 0,
+        let chosen = match (worst(ScaleFit::Output), worst(ScaleFit::Residuals)) {
+            _ if never => ScaleFit::Residuals,
+            (Some(by_output), Some(by_residuals)) if by_residuals > margin * by_output => {
+                ScaleFit::Residuals
+            }
+            _ => runs[0].fit,
         };
-        let (fit, healthy_scale, mut tracked, misfit, _) = runs.swap_remove(take);
+        let at = runs.iter().position(|run| run.fit == chosen).unwrap_or(0);
+        let TrackedWith {
+            fit,
+            healthy_scale,
+            mut tracked,
+            misfit,
+            ..
+        } = runs.swap_remove(at);
         // The tracked runs carry no bank signatures: each bank's contrast (whether it can
         // see an actuator at all) is the one measured on the same records as identified.
         for (cal, bank) in tracked.banks.iter_mut().zip(&det.sensor_banks) {
@@ -479,6 +496,16 @@ fn calibrate_built(
         }
     }
     finish(built, Some(contrast), opts)
+}
+
+/// The healthy records tracked with one fit of the scale, as calibration compares them.
+struct TrackedWith {
+    fit: ScaleFit,
+    healthy_scale: Option<HealthyScale>,
+    tracked: monitoring::healthy::Calibrated,
+    misfit: Option<monitoring::output_error::HealthyMisfit>,
+    /// How many of the records the output error fitted.
+    output_fitted: usize,
 }
 
 /// [`synthesize`], then (with healthy records) [`calibrate`].
