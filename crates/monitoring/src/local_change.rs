@@ -80,6 +80,22 @@ fn delivers(alarm: &Alarm) -> bool {
         && alarm.explained.is_some_and(|r2| r2 < GAIN_EXPLAINED)
 }
 
+/// Whether the longest window's estimate `w` reads otherwise than the absorbed alarm's
+/// estimate over its interval so far, by more than [`DELIVERED_TOL`]: what releases the
+/// alarm as a loss by its window. The alarm's estimate is the change's reading of the
+/// residual on the signature; a window of the change alone reads about the same. On the
+/// truss with member 20 at 70% (a2, a3, design's detector) the change read 0.80 over its
+/// alarms and their windows 0.74-0.75, explained 24-25% (two false shaker-2 alarms, 1.3-13.6
+/// s); with member 70 at 70% (a1, a4 and four sensors) 1.11-1.13 and 1.15-1.17 (one each);
+/// the real 50% losses inside those changes read 0.42-0.58 against 0.78-1.08. An alarm
+/// without an estimate departs.
+fn departs(w: &Estimate, alarm: &Alarm) -> bool {
+    match alarm.delivered {
+        Some(g) if g.is_finite() => (w.delivered - g).abs() > DELIVERED_TOL,
+        _ => true,
+    }
+}
+
 /// Whether a 95% interval `[lo, hi]` of the delivered fraction covers 1.
 fn covers_1([lo, hi]: [f64; 2]) -> bool {
     lo <= 1.0 && 1.0 <= hi
@@ -434,6 +450,11 @@ impl Verdict {
                             // delivered 0.68). Dismissed.
                         } else if minor && (self.change_recent() || by_change(&mut estimates)) {
                             self.absorb(actuator, alarm.start, scale);
+                        } else if faint(&alarm) && (self.alarm.is_some() || self.outside) {
+                            // Inside a change, a loss its signature explains less than
+                            // LOSS_EXPLAINED of over its interval: the change's, as at the
+                            // hold.
+                            self.absorb(actuator, alarm.start, scale);
                         } else if !minor {
                             self.kept.push(held.on(actuator));
                             self.kept.push(*c);
@@ -534,14 +555,16 @@ impl Verdict {
                         continue;
                     }
                     // Off 1 over the alarm or over its window (the window's only where its
-                    // signature explains enough of it, LOSS_EXPLAINED): a loss inside the
+                    // signature explains enough of it, LOSS_EXPLAINED, and where it reads
+                    // otherwise than the alarm so far, the change's reading: [`departs`]): a loss inside the
                     // stretch the change lit, started again at its located onset (the
                     // pipeline restarts the decision; a hold back here) and ended where its
                     // window is back at 1. Reported from the absorbed alarm's start, a loss
                     // from 10 s on the truss with a bay-1 longeron at 60% ran from 6.9 s to
                     // the end of the record, the change keeping the decision on.
-                    let lost =
-                        window(i).is_some_and(|w| window_loss(&w) && w.explained >= LOSS_EXPLAINED);
+                    let lost = window(i).is_some_and(|w| {
+                        window_loss(&w) && w.explained >= LOSS_EXPLAINED && departs(&w, &a)
+                    });
                     // Off 1 over the alarm while its signature explains less than
                     // LOSS_EXPLAINED of it: the change's residual read on the signature (as
                     // at the hold), the actuator measured against it from here.
@@ -1102,6 +1125,88 @@ mod tests {
             seen.extend(kept.into_iter().map(|c| (k, c)));
         }
         (v, seen, splits)
+    }
+
+    /// Inside a change, an absorbed alarm whose longest window reads a loss the alarm's own
+    /// estimate reads too (the truss with member 20 at 70%, a2, a3: the alarm 0.80 with 16%
+    /// explained, its window 0.745 with 24%) is the change's baseline, not released; a
+    /// window that departs from it (a real 50% loss there: 0.42, 69% explained) is.
+    #[test]
+    fn a_window_reading_what_the_change_reads_releases_nothing() {
+        let mut v = Verdict::new(2, 10, 500, 0.01);
+        let (mut released, mut rebased) = (Vec::new(), Vec::new());
+        for k in 0..160usize {
+            let t = k as f64 * 0.01;
+            let changes: Vec<AlarmChange> = if k == 20 {
+                (0..2).map(|i| on_at(i, t)).collect()
+            } else {
+                Vec::new()
+            };
+            let so_far = if k < 40 { (1.0, 0.05) } else { (0.80, 0.16) };
+            let open = || {
+                vec![
+                    Some(alarm(0.2, None, so_far.0, so_far.1)),
+                    Some(alarm(0.2, None, 1.0, 0.05)),
+                ]
+            };
+            let (wg, r2) = match k {
+                ..40 => (0.98, 0.05),
+                40..100 => (0.745, 0.24),
+                _ => (0.42, 0.69),
+            };
+            let window = |i: usize| {
+                (i == 0).then_some(Estimate {
+                    delivered: wg,
+                    ci: [wg - 0.004, wg + 0.004],
+                    explained: r2,
+                    z: 0.0,
+                    misfit: None,
+                    excitation: None,
+                })
+            };
+            let kept = v
+                .filter(t, 1.0, &changes, |_| (true, true), open, window)
+                .to_vec();
+            if !v.restarts().is_empty() {
+                released.push((k, v.restarts().to_vec()));
+            }
+            rebased.extend(v.rebases().iter().map(|&i| (k, i)));
+            // Absorbed at the hold (both lit, unexplained): nothing reported before row 100.
+            assert!(k >= 100 || kept.is_empty(), "row {k}: {kept:?}");
+        }
+        let structure = v.alarms();
+        assert!(
+            structure.len() == 1 && structure[0].end.is_none(),
+            "{structure:?}"
+        );
+        // Rebased at the first judging after the estimate turned (row 40), released at row
+        // 100 where the window departs from it.
+        assert_eq!(rebased.first(), Some(&(40, 0)), "{rebased:?}");
+        assert_eq!(released, [(100, vec![0])]);
+    }
+
+    /// With the output error's `change` open, a loss that ends within its hold and that its
+    /// signature explains less than LOSS_EXPLAINED of is the change's, as at the hold; without
+    /// the change it is reported.
+    #[test]
+    fn a_faint_loss_ending_within_its_hold_inside_a_change_is_the_changes() {
+        for outside in [true, false] {
+            let (seen, structure, _) = run_outside(
+                outside,
+                10,
+                500,
+                &[50..55, 300..300],
+                &[(0.7, 0.1), (1.0, 0.0)],
+            );
+            if outside {
+                assert!(seen.is_empty(), "{seen:?}");
+                assert_eq!(structure.len(), 1);
+                assert!(structure[0].start == 0.5 && structure[0].end.is_none());
+            } else {
+                assert_eq!(seen.len(), 2, "{seen:?}");
+                assert!(matches!(seen[0].1, AlarmChange::On { actuator: 0, .. }));
+            }
+        }
     }
 
     #[test]
