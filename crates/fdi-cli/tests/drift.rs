@@ -975,44 +975,85 @@ fn damage_the_signatures_do_not_explain_raises_no_other_actuator_alarm() {
 }
 
 /// Damage away from the root, each seen by a design on other healthy runs: bay 3's face
-/// diagonal (member 70, modes -0.02% .. -1.3%) by a1, a4 and a station member (20) by a2,
-/// a3, shaker 2 at 50% over 20-30 s. Inside the `change` each brings, windows of the change's
-/// residual alone read a loss on shaker 2 about as the absorbed alarm's own estimate does
-/// (1.15 against 1.11, 0.745 against 0.80); before only a window departing from that
-/// estimate released it, member 70 gave a false 17.10-18.07 s shaker-2 alarm ("delivered
-/// 1.13") and member 20 two, 1.34-5.07 and 5.56-13.63 s (0.83, 0.80). Member 20's loss is
-/// sized within the issue's 0.05; member 70's is not checked, being 0.556.
+/// diagonal (member 70, modes -0.02% .. -1.3%) by a1, a4, a station member (20) by a2, a3
+/// and the tip batten (44) by a1, a3, shaker 2 at 50% over 20-30 s. Inside the `change` each
+/// brings, windows of the change's residual alone read a loss on the other shaker or this
+/// one about as the absorbed alarm's own estimate does (1.15 against 1.11, 0.745 against
+/// 0.80), or within the change's own scatter of them; before only a window departing from
+/// that estimate beyond both released it, member 70 gave a false 17.10-18.07 s shaker-2
+/// alarm ("delivered 1.13"), member 20 two, 1.34-5.07 and 5.56-13.63 s (0.83, 0.80), and
+/// member 44 nine false shaker-1 alarms. Members 20's and 44's losses are sized within the
+/// issue's 0.05; member 70's is not checked, being 0.556.
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn a_window_of_the_changes_own_residual_is_no_loss() {
     for (outputs, seeds, member, seed, sized) in [
         ("a1,a4", ["1900", "1901"], "70:0.7", 1919, false),
         ("a2,a3", ["2000", "2001"], "20:0.7", 2013, true),
+        ("a1,a3", ["2000", "2001"], "44:0.7", 2015, true),
     ] {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         design_on_runs(d, outputs, seeds);
         let what = format!("{outputs} damaged {member}");
         let ev = monitored(d, 1.0, seed, &["u2:20-30:0.5"], &["--damage", member], "c");
-        assert_eq!(structure_kinds(&ev), ["change"], "{what}");
-        let found = alarms(&ev);
-        assert_eq!(found.len(), 1, "{what}: {found:?}");
-        let (a, start, end, g) = &found[0];
-        assert_eq!(a, "u2", "{what}: {found:?}");
-        assert!(
-            (start - 20.0).abs() <= 0.5 && (end - 30.0).abs() <= 1.0,
-            "{what}: {found:?}"
-        );
-        if sized {
-            assert!((g - 0.5).abs() <= 0.05, "{what}: {found:?}");
-        }
+        one_change_one_loss(&ev, &what, sized);
     }
+}
+
+/// The events `ev` (`what`) hold one structure alarm, a `change`, and one actuator alarm,
+/// shaker 2's 50% loss over 20-30 s within the issue's tolerances (its size only where
+/// `sized`).
+fn one_change_one_loss(ev: &serde_json::Value, what: &str, sized: bool) {
+    assert_eq!(structure_kinds(ev), ["change"], "{what}");
+    let found = alarms(ev);
+    assert_eq!(found.len(), 1, "{what}: {found:?}");
+    let (a, start, end, g) = &found[0];
+    assert_eq!(a, "u2", "{what}: {found:?}");
+    assert!(
+        (start - 20.0).abs() <= 0.5 && (end - 30.0).abs() <= 1.0,
+        "{what}: {found:?}"
+    );
+    if sized {
+        assert!((g - 0.5).abs() <= 0.05, "{what}: {found:?}");
+    }
+}
+
+/// The tip batten (member 44) at 70% seen by design's a1, a4 detector on seeds 1900 and 1901,
+/// whose output error fits the healthy records to 0.02% of their energy: on the damaged
+/// record no scale of the family brings it under 25% (the batten moves modes at 284-326 Hz
+/// by up to -4.7%, the bending modes not at all), and the first search then takes the
+/// output error's least as its scale, with a `change` from the first row. Before, it fell
+/// back to the residuals, whose least the change moved to 1.0101: a `drift` alarm beside
+/// the `change` and a scale 1% off.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn a_change_beyond_the_family_is_no_drift() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    design_on_runs(d, "a1,a4", ["1900", "1901"]);
+    let ev = monitored(
+        d,
+        1.0,
+        1915,
+        &["u2:20-30:0.5"],
+        &["--damage", "44:0.7"],
+        "tip",
+    );
+    let what = "a1, a4, member 44 at 70%";
+    one_change_one_loss(&ev, what, true);
+    let change = &ev["structure"]["alarms"][0];
+    assert_eq!(change["start"].as_f64(), Some(0.0), "{what}: {change}");
+    let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
+    assert!((s - 1.0).abs() < 0.005, "{what}: scale {s}");
 }
 
 /// The tip batten (member 44) at 70% seen by design's four-sensor detector: no scale of the
 /// family brings the residual energy under the first search's bar, and it falls all the way
 /// to the range's end. The lowest point nearest the model explains little of the energy at
-/// the model's scale, so the search holds that scale: the frequency scale is the truth's (1:
+/// the model's scale, so the residuals' search holds that scale (and where the output error
+/// fitted the healthy records, as here, the first search takes its least instead:
+/// [`a_change_beyond_the_family_is_no_drift`]): the frequency scale is the truth's (1:
 /// the bending modes are unchanged), a `change` is the only structure alarm, and both faults
 /// are one alarm each to the issue's tolerances. Before the search ran its doubling walk to
 /// the end (1.046), both shakers were alarmed from 0.1 s to the end (delivered 0.51 and 0.50)

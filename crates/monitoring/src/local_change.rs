@@ -73,25 +73,75 @@ fn faint(alarm: &Alarm) -> bool {
     is_loss_alarm(alarm) && alarm.explained.is_some_and(|r2| r2 < LOSS_EXPLAINED)
 }
 
-/// Whether an alarm's estimate says the actuator delivers its command, its 95% interval
-/// covering 1, and its signature does not explain the residual (under [`GAIN_EXPLAINED`]).
+/// How near 1 the delivered fraction of an alarm lit on its own says the actuator delivers
+/// its command whatever its interval ([`delivers`]): the resolution a loss is sized to. A
+/// residual the model leaves over a long alarm pins the estimate: on the truss with member 56
+/// at 70% (modes -0.01% .. -0.5%, design's a1, a4 detector, no `change` seen) shaker 2 had
+/// three alarms of 0.2-1.2 s "delivered 1.005-1.012" with intervals 0.005 wide off 1 and 8-30%
+/// explained.
+pub const DELIVERS_TOL: f64 = 0.05;
+
+/// Whether an alarm's estimate says the actuator delivers its command, within
+/// [`DELIVERS_TOL`] of 1 or its 95% interval covering 1, and its signature does not explain
+/// the residual (under [`GAIN_EXPLAINED`]).
 fn delivers(alarm: &Alarm) -> bool {
-    alarm.delivered_ci.is_some_and(covers_1)
+    let near = alarm
+        .delivered
+        .is_some_and(|g| (g - 1.0).abs() <= DELIVERS_TOL);
+    (near || alarm.delivered_ci.is_some_and(covers_1))
         && alarm.explained.is_some_and(|r2| r2 < GAIN_EXPLAINED)
 }
 
+/// The fewest readings of an absorbed alarm's longest window (one per hold) before the
+/// window may release it ([`departs`]): the change's own spread is measured on them. A loss
+/// that begins within them moves the estimate over the alarm, which releases it.
+pub const SPREAD_READINGS: usize = 3;
+
+/// How many of the change's own spreads a window must read away from it to release an
+/// absorbed alarm ([`departs`]).
+pub const SPREAD_Z: f64 = 3.0;
+
+/// The readings of an absorbed alarm's longest window against the alarm's estimate so far
+/// (`w - g`), one per hold: the change's own spread (Welford's running mean and variance).
+#[derive(Debug, Clone, Copy, Default)]
+struct Spread {
+    n: usize,
+    mean: f64,
+    m2: f64,
+}
+
+impl Spread {
+    fn add(&mut self, x: f64) {
+        self.n += 1;
+        let d = x - self.mean;
+        self.mean += d / self.n as f64;
+        self.m2 += d * (x - self.mean);
+    }
+
+    /// The readings' mean and standard deviation, with [`SPREAD_READINGS`] of them.
+    fn stats(&self) -> Option<(f64, f64)> {
+        (self.n >= SPREAD_READINGS).then(|| (self.mean, (self.m2 / (self.n - 1) as f64).sqrt()))
+    }
+}
+
 /// Whether the longest window's estimate `w` reads otherwise than the absorbed alarm's
-/// estimate over its interval so far, by more than [`DELIVERED_TOL`]: what releases the
-/// alarm as a loss by its window. The alarm's estimate is the change's reading of the
-/// residual on the signature; a window of the change alone reads about the same. On the
-/// truss with member 20 at 70% (a2, a3, design's detector) the change read 0.80 over its
-/// alarms and their windows 0.74-0.75, explained 24-25% (two false shaker-2 alarms, 1.3-13.6
-/// s); with member 70 at 70% (a1, a4 and four sensors) 1.11-1.13 and 1.15-1.17 (one each);
-/// the real 50% losses inside those changes read 0.42-0.58 against 0.78-1.08. An alarm
-/// without an estimate departs.
-fn departs(w: &Estimate, alarm: &Alarm) -> bool {
+/// estimate over its interval so far (`g`), against the change's own readings `spread`:
+/// `w - g` off their mean by more than [`DELIVERED_TOL`] and [`SPREAD_Z`] of their standard
+/// deviation, after [`SPREAD_READINGS`] of them. What releases the alarm as a loss by its
+/// window. The alarm's estimate is the change's reading of the residual on the signature,
+/// and a window of the change alone reads about the same, or about as far as the change's
+/// windows scatter. On the truss (design's detectors) with member 20 at 70%, a2, a3, the
+/// change read 0.80 over its alarms and their windows 0.745, explained 24-25% (two false
+/// shaker-2 alarms, 1.3-13.6 s); with member 70 at 70%, a1, a4 and four sensors, 1.11-1.13
+/// and 1.15-1.17 (one each); with the tip batten, member 44, at 70%, a2, a3, about 1.0 and
+/// 0.70-1.28, 0.11 apart (sd), 47-63% explained (five false shaker-1 alarms). The real 50%
+/// losses inside those changes read 0.42-0.58 against 0.78-1.08. An alarm without an
+/// estimate departs.
+fn departs(w: &Estimate, alarm: &Alarm, spread: &Spread) -> bool {
     match alarm.delivered {
-        Some(g) if g.is_finite() => (w.delivered - g).abs() > DELIVERED_TOL,
+        Some(g) if g.is_finite() => spread.stats().is_some_and(|(mean, sd)| {
+            (w.delivered - g - mean).abs() > DELIVERED_TOL.max(SPREAD_Z * sd)
+        }),
         _ => true,
     }
 }
@@ -185,6 +235,8 @@ pub(crate) struct Verdict {
     /// Per actuator, whether its reported alarm was released from absorbed (see
     /// [`Released`]).
     released: Vec<Option<Released>>,
+    /// Per actuator, its absorbed alarm's window readings ([`departs`]).
+    spread: Vec<Spread>,
     /// Per actuator: an alarm held since that sample, with its start and level.
     pending: Vec<Option<Held>>,
     reported: Vec<bool>,
@@ -217,6 +269,7 @@ impl Verdict {
             rebases: Vec::new(),
             splits: Vec::new(),
             released: vec![None; r],
+            spread: vec![Spread::default(); r],
             pending: vec![None; r],
             reported: vec![false; r],
             absorbed: vec![false; r],
@@ -337,6 +390,7 @@ impl Verdict {
 
     fn absorb(&mut self, i: usize, start: f64, scale: f64) {
         self.absorbed[i] = true;
+        self.spread[i] = Spread::default();
         // Within the linger of the last one, the same change goes on (it does not heal).
         if self.alarm.is_none() && self.change_recent() {
             if let Some(mut last) = self.alarms.pop() {
@@ -562,14 +616,27 @@ impl Verdict {
                     // window is back at 1. Reported from the absorbed alarm's start, a loss
                     // from 10 s on the truss with a bay-1 longeron at 60% ran from 6.9 s to
                     // the end of the record, the change keeping the decision on.
-                    let lost = window(i).is_some_and(|w| {
-                        window_loss(&w) && w.explained >= LOSS_EXPLAINED && departs(&w, &a)
+                    let w = window(i);
+                    let lost = w.as_ref().is_some_and(|w| {
+                        window_loss(w)
+                            && w.explained >= LOSS_EXPLAINED
+                            && departs(w, &a, &self.spread[i])
                     });
                     // Off 1 over the alarm while its signature explains less than
                     // LOSS_EXPLAINED of it: the change's residual read on the signature (as
                     // at the hold), the actuator measured against it from here.
+                    // The window's reading, where the alarm stays absorbed: the change's.
+                    let reading = match (&w, a.delivered) {
+                        (Some(w), Some(g)) if (w.delivered - g).is_finite() => {
+                            Some(w.delivered - g)
+                        }
+                        _ => None,
+                    };
                     if !lost && !unexplained(&a) && faint(&a) {
                         self.rebases.push(i);
+                        if let Some(x) = reading {
+                            self.spread[i].add(x);
+                        }
                         continue;
                     }
                     let start = if !unexplained(&a) || lost {
@@ -577,6 +644,9 @@ impl Verdict {
                         self.released[i] = Some(Released { at: now, lost });
                         (t - (self.hold - 1) as f64 * self.dt).max(a.start)
                     } else {
+                        if let Some(x) = reading {
+                            self.spread[i].add(x);
+                        }
                         continue;
                     };
                     self.absorbed[i] = false;
@@ -614,6 +684,7 @@ impl Verdict {
                     self.released[i] = None;
                     self.reported[i] = false;
                     self.absorbed[i] = true;
+                    self.spread[i] = Spread::default();
                 }
             }
         }
@@ -819,6 +890,14 @@ mod tests {
         let (seen, structure) = run(10, 5, &[20..120, 300..300], &[(1.0, 0.02), (1.0, 0.0)]);
         assert!(structure.is_empty());
         assert!(seen.is_empty(), "{seen:?}");
+        // Within DELIVERS_TOL of 1 with its interval off 1 (1.03, 1.01-1.05): the same.
+        let (seen, _) = run(10, 5, &[20..120, 300..300], &[(1.03, 0.1), (1.0, 0.0)]);
+        assert!(seen.is_empty(), "{seen:?}");
+        // Further off 1 (1.08), or explained (1.03 with 90%): reported.
+        for est in [(1.08, 0.1), (1.03, 0.9)] {
+            let (seen, _) = run(10, 5, &[20..120, 300..300], &[est, (1.0, 0.0)]);
+            assert_eq!(seen.len(), 2, "{est:?}: {seen:?}");
+        }
         let (seen, structure) = run(10, 5, &[20..120, 300..300], &[(0.5, 0.9), (1.0, 0.0)]);
         assert!(structure.is_empty());
         assert_eq!(seen.len(), 2, "{seen:?}");
@@ -1127,62 +1206,102 @@ mod tests {
         (v, seen, splits)
     }
 
-    /// Inside a change, an absorbed alarm whose longest window reads a loss the alarm's own
-    /// estimate reads too (the truss with member 20 at 70%, a2, a3: the alarm 0.80 with 16%
-    /// explained, its window 0.745 with 24%) is the change's baseline, not released; a
-    /// window that departs from it (a real 50% loss there: 0.42, 69% explained) is.
-    #[test]
-    fn a_window_reading_what_the_change_reads_releases_nothing() {
+    /// The rows and actuators [`judged_again`] released, and rebased.
+    type Judged = (Vec<(usize, Vec<usize>)>, Vec<(usize, usize)>);
+
+    /// Both actuators lit from row 20 (rows at 0.01 s, a hold of 10) and absorbed at their
+    /// hold, actuator 0's estimate so far `so_far(k)` at row `k` and its longest window's
+    /// `window(k)` (each a fraction and the share explained), actuator 1 delivering its
+    /// command: the rows and actuators released, and rebased. Nothing is reported before row
+    /// `quiet_until`.
+    fn judged_again(
+        rows: usize,
+        quiet_until: usize,
+        so_far: impl Fn(usize) -> (f64, f64),
+        window: impl Fn(usize) -> (f64, f64),
+    ) -> Judged {
         let mut v = Verdict::new(2, 10, 500, 0.01);
         let (mut released, mut rebased) = (Vec::new(), Vec::new());
-        for k in 0..160usize {
+        for k in 0..rows {
             let t = k as f64 * 0.01;
             let changes: Vec<AlarmChange> = if k == 20 {
                 (0..2).map(|i| on_at(i, t)).collect()
             } else {
                 Vec::new()
             };
-            let so_far = if k < 40 { (1.0, 0.05) } else { (0.80, 0.16) };
+            let (g, r2) = so_far(k);
             let open = || {
                 vec![
-                    Some(alarm(0.2, None, so_far.0, so_far.1)),
+                    Some(alarm(0.2, None, g, r2)),
                     Some(alarm(0.2, None, 1.0, 0.05)),
                 ]
             };
-            let (wg, r2) = match k {
-                ..40 => (0.98, 0.05),
-                40..100 => (0.745, 0.24),
-                _ => (0.42, 0.69),
-            };
-            let window = |i: usize| {
+            let (wg, wr2) = window(k);
+            let est = |i: usize| {
                 (i == 0).then_some(Estimate {
                     delivered: wg,
                     ci: [wg - 0.004, wg + 0.004],
-                    explained: r2,
+                    explained: wr2,
                     z: 0.0,
                     misfit: None,
                     excitation: None,
                 })
             };
             let kept = v
-                .filter(t, 1.0, &changes, |_| (true, true), open, window)
+                .filter(t, 1.0, &changes, |_| (true, true), open, est)
                 .to_vec();
             if !v.restarts().is_empty() {
                 released.push((k, v.restarts().to_vec()));
             }
             rebased.extend(v.rebases().iter().map(|&i| (k, i)));
-            // Absorbed at the hold (both lit, unexplained): nothing reported before row 100.
-            assert!(k >= 100 || kept.is_empty(), "row {k}: {kept:?}");
+            assert!(k >= quiet_until || kept.is_empty(), "row {k}: {kept:?}");
         }
         let structure = v.alarms();
         assert!(
             structure.len() == 1 && structure[0].end.is_none(),
             "{structure:?}"
         );
+        (released, rebased)
+    }
+
+    /// Inside a change, an absorbed alarm whose longest window reads a loss the alarm's own
+    /// estimate reads too (the truss with member 20 at 70%, a2, a3: the alarm 0.80 with 16%
+    /// explained, its window 0.745 with 24%) is the change's baseline, not released; a
+    /// window that departs from it (a real 50% loss there: 0.42, 69% explained) is.
+    #[test]
+    fn a_window_reading_what_the_change_reads_releases_nothing() {
+        let (released, rebased) = judged_again(
+            160,
+            100,
+            |k| if k < 40 { (1.0, 0.05) } else { (0.80, 0.16) },
+            |k| match k {
+                ..40 => (0.98, 0.05),
+                40..100 => (0.745, 0.24),
+                _ => (0.42, 0.69),
+            },
+        );
         // Rebased at the first judging after the estimate turned (row 40), released at row
         // 100 where the window departs from it.
         assert_eq!(rebased.first(), Some(&(40, 0)), "{rebased:?}");
         assert_eq!(released, [(100, vec![0])]);
+    }
+
+    /// Inside a change whose windows scatter about the alarm's own estimate (the tip batten
+    /// at 70%, a2, a3: about 1.0, windows 0.70-1.28, half the residual explained), a window
+    /// reading a loss within the change's spread releases nothing; one far outside it does.
+    #[test]
+    fn a_window_within_the_changes_spread_releases_nothing() {
+        let (released, _) = judged_again(
+            200,
+            150,
+            |_| (1.0, 0.55),
+            |k| match k {
+                ..150 if (k / 10) % 2 == 0 => (0.8, 0.55),
+                ..150 => (1.2, 0.55),
+                _ => (0.2, 0.9),
+            },
+        );
+        assert_eq!(released, [(150, vec![0])]);
     }
 
     /// With the output error's `change` open, a loss that ends within its hold and that its

@@ -983,13 +983,29 @@ impl Monitor {
         let times = std::mem::take(&mut tr.times);
         let outs: Vec<&[f64]> = buffer[..q].iter().map(Vec::as_slice).collect();
         let ins: Vec<&[f64]> = buffer[q..].iter().map(Vec::as_slice).collect();
-        // The model's output error where it reproduces the outputs, else the residuals.
+        // The model's output error where it reproduces the outputs, else the residuals. Where
+        // it reproduced the healthy records (its healthy level calibrated) and no scale of the
+        // family brings it near that level now, the structure changed beyond the family:
+        // `beyond`, the output error's least then the first search's scale (below).
+        let mut beyond = None;
         let by_output = match &tr.output {
             Some(track) => {
                 let found =
                     crate::output_error::search(track.form(), &outs, &ins, tr.jmax, tr.grid.step())
                         .map_err(|e| MonitorError::Drift(e.to_string()))?;
-                (found.misfit <= crate::output_error::OUTPUT_FIT_MAX).then_some(found)
+                if found.misfit <= crate::output_error::OUTPUT_FIT_MAX {
+                    Some(found)
+                } else {
+                    // In every block of the rows: actuator faults over part of them (the
+                    // Section III system's first 40 s hold four) raise the error there only.
+                    let far = tr.healthy_misfit.as_ref().is_some_and(|h| {
+                        output_error::misfit_ratio(&found.power, &found.share, h)
+                            .is_some_and(|r| r > output_error::MISFIT_CHANGE)
+                            && found.above_in_every_block(h, output_error::MISFIT_CHANGE)
+                    });
+                    beyond = far.then_some(found);
+                    None
+                }
             }
             None => None,
         };
@@ -1016,8 +1032,8 @@ impl Monitor {
             }
             None => false,
         };
-        let (estimate, se) = match &by_output {
-            Some(found) if fitted => {
+        let (estimate, se) = match (&by_output, &beyond) {
+            (Some(found), _) if fitted => {
                 tr.tracker.set_weights(
                     found
                         .power
@@ -1028,9 +1044,16 @@ impl Monitor {
                 tr.output_on = true;
                 (found.scale, found.se)
             }
+            // The structure changed beyond the family: the residuals' least is the change's
+            // as much as the scale's, the output error's least the model's best match (the
+            // tip batten, member 44, at 70% on the truss, design's a1, a4 detector: the
+            // outputs' error over 25% of their energy at every scale, 0.02% on the healthy
+            // records; the residuals' least 1.0101, the output error's 1.0000, the bending
+            // modes unchanged). Tracked on by the residuals from there.
+            (None, Some(found)) => (found.scale, found.se),
             _ => (by_residuals.scale, by_residuals.se(tr.correlation)),
         };
-        match &by_output {
+        match by_output.as_ref().or(beyond.as_ref()) {
             Some(found) => {
                 tr.misfit = Some(Misfit::new(
                     tr.forget,

@@ -58,6 +58,23 @@ pub struct OutputSearch {
     pub share: Vec<f64>,
     /// The rows searched.
     pub rows: usize,
+    /// Per block of [`BLOCKS`] of the rows, each output's least error over the scales
+    /// scanned, as a power and a share (as `power` and `share`, over the block): a local
+    /// change raises it in every block, an actuator fault over part of the rows in those only
+    /// (at the scale the fault pulls the search to, the others' error rises too).
+    pub blocks: Vec<(Vec<f64>, Vec<f64>)>,
+}
+
+impl OutputSearch {
+    /// Whether the error is above `ratio` times the healthy level `healthy` in every block
+    /// ([`misfit_ratio`]).
+    pub fn above_in_every_block(&self, healthy: &HealthyMisfit, ratio: f64) -> bool {
+        !self.blocks.is_empty()
+            && self
+                .blocks
+                .iter()
+                .all(|(p, s)| misfit_ratio(p, s, healthy).is_some_and(|r| r > ratio))
+    }
 }
 
 /// The model `form` at scale `s` simulated from rest on `ins`, and each output's error
@@ -82,6 +99,32 @@ fn errors(
         })
         .map(|e| if e.is_nan() { f64::INFINITY } else { e })
         .collect())
+}
+
+/// Per block of `block` rows, each output's error energy at `sim` against `outs` (non-finite
+/// rows skipped, NaN as infinite).
+fn block_errors(sim: &[Vec<f64>], outs: &[&[f64]], block: usize) -> Vec<Vec<f64>> {
+    let rows = outs.first().map_or(0, |y| y.len());
+    (0..rows.div_ceil(block))
+        .map(|b| {
+            let range = b * block..((b + 1) * block).min(rows);
+            sim.iter()
+                .zip(outs)
+                .map(|(m, y)| {
+                    let e: f64 = range
+                        .clone()
+                        .filter(|&k| y[k].is_finite())
+                        .map(|k| (m[k] - y[k]) * (m[k] - y[k]))
+                        .sum();
+                    if e.is_nan() {
+                        f64::INFINITY
+                    } else {
+                        e
+                    }
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// The mean over the outputs with energy of their error energy over it.
@@ -120,13 +163,24 @@ pub fn search(
         .collect();
     let lim = jmax as f64 * step;
     let (lo, hi) = (1.0 - lim, 1.0 + lim);
-    let scan = |scales: Vec<f64>| -> Result<Vec<(f64, f64)>, DriftError> {
+    let rows = ins.first().map_or(0, |u| u.len());
+    let block = rows.div_ceil(BLOCKS).max(1);
+    // Each scale's share and its error energy per block and output.
+    type Scanned = (f64, f64, Vec<Vec<f64>>);
+    let scan = |scales: Vec<f64>| -> Result<Vec<Scanned>, DriftError> {
         scales
             .into_par_iter()
-            .map(|s| Ok((s, share(&errors(form, s, outs, ins)?, &energy))))
+            .map(|s| {
+                let sim = form.scaled_form(s)?.simulate(ins);
+                let blocks = block_errors(&sim, outs, block);
+                let total: Vec<f64> = (0..outs.len())
+                    .map(|o| blocks.iter().map(|b| b[o]).sum())
+                    .collect();
+                Ok((s, share(&total, &energy), blocks))
+            })
             .collect()
     };
-    let least = |v: &[(f64, f64)]| -> usize {
+    let least = |v: &[Scanned]| -> usize {
         (0..v.len())
             .min_by(|&a, &b| v[a].1.total_cmp(&v[b].1))
             .unwrap_or(0)
@@ -161,8 +215,6 @@ pub fn search(
         .iter()
         .map(|y| if *y > 0.0 { 1.0 / y } else { 0.0 })
         .collect();
-    let rows = ins.first().map_or(0, |u| u.len());
-    let block = rows.div_ceil(BLOCKS).max(1);
     let mut se = f64::INFINITY;
     for _ in 0..2 {
         let sims: Vec<Vec<Vec<f64>>> = [scale, scale - step, scale + step]
@@ -211,6 +263,27 @@ pub fn search(
         scale = gn;
     }
     let err = errors(form, scale, outs, ins)?;
+    // Per block and output the least error over the scales scanned, as a power and a share.
+    let nb = rows.div_ceil(block);
+    let blocks = (0..nb)
+        .map(|b| {
+            let range = b * block..((b + 1) * block).min(rows);
+            let (mut power, mut share) = (Vec::new(), Vec::new());
+            for (o, y) in outs.iter().enumerate() {
+                let least = coarse
+                    .iter()
+                    .chain(&fine)
+                    .map(|(_, _, e)| e[b][o])
+                    .fold(f64::INFINITY, f64::min);
+                let finite = range.clone().filter(|&k| y[k].is_finite());
+                let n = finite.clone().count();
+                let en: f64 = finite.map(|k| y[k] * y[k]).sum();
+                power.push(least / n.max(1) as f64);
+                share.push(if en > 0.0 { least / en } else { 0.0 });
+            }
+            (power, share)
+        })
+        .collect();
     let power = err
         .iter()
         .zip(outs)
@@ -227,6 +300,7 @@ pub fn search(
             .collect(),
         power,
         rows,
+        blocks,
     })
 }
 
@@ -735,6 +809,41 @@ mod tests {
         let slowest = f.poles[0][0].hypot(f.poles[0][1]);
         assert!(slowest.powi(rows as i32) <= REPLAY_LEFT * 1.0001);
         assert!(slowest.powi(rows as i32 - 1) > REPLAY_LEFT);
+    }
+
+    /// A structure changed beyond the family (the 11 Hz mode 8% lower, the 3 Hz one not)
+    /// raises the error in every block of the rows; an actuator's total failure over the
+    /// first half raises it there only, however far the whole rows' error lies above the
+    /// healthy level.
+    #[test]
+    fn a_change_raises_the_error_in_every_block_a_fault_in_some() {
+        let (y, u) = record(1.0, 3200, 0.02, 7);
+        let healthy = search(&form(), &slices(&y), &slices(&u), 50, 0.001).unwrap();
+        assert_eq!(healthy.blocks.len(), BLOCKS);
+        let level = HealthyMisfit {
+            power: healthy.power.clone(),
+            share: healthy.share.clone(),
+        };
+        assert!(!healthy.above_in_every_block(&level, MISFIT_CHANGE));
+        // The changed structure: the second mode's pole moved, the first kept.
+        let mut changed = form();
+        let (w, z, dt) = (2.0 * std::f64::consts::PI * 11.0 * 0.92, 0.02, 0.01);
+        let (r, th) = ((-z * w * dt).exp(), w * (1.0f64 - z * z).sqrt() * dt);
+        changed.poles[1] = [r * th.cos(), r * th.sin()];
+        let us = slices(&u);
+        let yc = changed.simulate(&us);
+        let got = search(&form(), &slices(&yc), &us, 50, 0.001).unwrap();
+        let whole = misfit_ratio(&got.power, &got.share, &level).unwrap();
+        assert!(whole > MISFIT_CHANGE, "{whole}");
+        assert!(got.above_in_every_block(&level, MISFIT_CHANGE), "{got:?}");
+        // Input 1 not delivered over the first half: the outputs of what was delivered.
+        let mut delivered = u.clone();
+        delivered[0][..1600].iter_mut().for_each(|v| *v = 0.0);
+        let yf = form().simulate(&slices(&delivered));
+        let got = search(&form(), &slices(&yf), &us, 50, 0.001).unwrap();
+        let whole = misfit_ratio(&got.power, &got.share, &level).unwrap();
+        assert!(whole > MISFIT_CHANGE, "{whole}");
+        assert!(!got.above_in_every_block(&level, MISFIT_CHANGE), "{got:?}");
     }
 
     #[test]
