@@ -66,14 +66,22 @@ pub struct OutputSearch {
 }
 
 impl OutputSearch {
-    /// Whether the error is above `ratio` times the healthy level `healthy` in every block
-    /// ([`misfit_ratio`]).
+    /// Whether the error is above `ratio` times the healthy level `healthy` in every block,
+    /// on more than half of the outputs with a healthy level (each output's ratio the smaller
+    /// of its power's and its share's, as in [`misfit_ratio`]). A local change of the
+    /// structure reaches most sensors; a faulty sensor (dead, stuck, at the wrong gain from
+    /// the first row) raises its own output's error alone, and the sensor checks are its
+    /// verdict.
     pub fn above_in_every_block(&self, healthy: &HealthyMisfit, ratio: f64) -> bool {
         !self.blocks.is_empty()
-            && self
-                .blocks
-                .iter()
-                .all(|(p, s)| misfit_ratio(p, s, healthy).is_some_and(|r| r > ratio))
+            && self.blocks.iter().all(|(power, share)| {
+                let (mut far, mut n) = (0usize, 0usize);
+                for r in output_ratios(power, share, healthy) {
+                    n += 1;
+                    far += usize::from(r > ratio);
+                }
+                n > 0 && 2 * far > n
+            })
     }
 }
 
@@ -503,18 +511,27 @@ impl HealthyMisfit {
 /// whose healthy levels are positive.
 pub fn misfit_ratio(power: &[f64], share: &[f64], healthy: &HealthyMisfit) -> Option<f64> {
     let (mut sum, mut n) = (0.0, 0usize);
-    for (((p, s), hp), hs) in power
+    for r in output_ratios(power, share, healthy) {
+        sum += r;
+        n += 1;
+    }
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// Per output whose healthy levels are positive (and its own finite), the smaller of its
+/// power's and its share's ratios to them.
+fn output_ratios<'a>(
+    power: &'a [f64],
+    share: &'a [f64],
+    healthy: &'a HealthyMisfit,
+) -> impl Iterator<Item = f64> + 'a {
+    power
         .iter()
         .zip(share)
         .zip(&healthy.power)
         .zip(&healthy.share)
-    {
-        if *hp > 0.0 && *hs > 0.0 && p.is_finite() && s.is_finite() {
-            sum += (p / hp).min(s / hs);
-            n += 1;
-        }
-    }
-    (n > 0).then(|| sum / n as f64)
+        .filter(|(((p, s), hp), hs)| **hp > 0.0 && **hs > 0.0 && p.is_finite() && s.is_finite())
+        .map(|(((p, s), hp), hs)| (p / hp).min(s / hs))
 }
 
 /// Per output, the error power per row and share of the output's energy, from sums of
@@ -812,9 +829,9 @@ mod tests {
     }
 
     /// A structure changed beyond the family (the 11 Hz mode 8% lower, the 3 Hz one not)
-    /// raises the error in every block of the rows; an actuator's total failure over the
-    /// first half raises it there only, however far the whole rows' error lies above the
-    /// healthy level.
+    /// raises the error in every block of the rows on every output; an actuator's total
+    /// failure over the first half raises it there only, and a sensor at the wrong gain on
+    /// its own output only, however far the whole rows' error lies above the healthy level.
     #[test]
     fn a_change_raises_the_error_in_every_block_a_fault_in_some() {
         let (y, u) = record(1.0, 3200, 0.02, 7);
@@ -841,6 +858,13 @@ mod tests {
         delivered[0][..1600].iter_mut().for_each(|v| *v = 0.0);
         let yf = form().simulate(&slices(&delivered));
         let got = search(&form(), &slices(&yf), &us, 50, 0.001).unwrap();
+        let whole = misfit_ratio(&got.power, &got.share, &level).unwrap();
+        assert!(whole > MISFIT_CHANGE, "{whole}");
+        assert!(!got.above_in_every_block(&level, MISFIT_CHANGE), "{got:?}");
+        // A sensor at 30% of its gain from the first row: its own error alone.
+        let mut weak = y.clone();
+        weak[0].iter_mut().for_each(|v| *v *= 0.3);
+        let got = search(&form(), &slices(&weak), &us, 50, 0.001).unwrap();
         let whole = misfit_ratio(&got.power, &got.share, &level).unwrap();
         assert!(whole > MISFIT_CHANGE, "{whole}");
         assert!(!got.above_in_every_block(&level, MISFIT_CHANGE), "{got:?}");
