@@ -1222,17 +1222,7 @@ fn a_model_with_unstable_poles_is_tracked_on_its_stable_part() {
     let drift = json(d, "det.json")["drift"].clone();
     assert_eq!(drift["fit_contrast"]["output_fitted"], 1, "{drift}");
     let ev = monitored(d, 0.99, 77, &["u1:10-20:0.5"], &[], "soft");
-    let found = alarms(&ev);
-    assert_eq!(found.len(), 1, "{found:?}");
-    let (name, start, end, g) = &found[0];
-    assert_eq!(name, "u1", "{found:?}");
-    assert!(
-        (start - 10.0).abs() <= 0.5 && (end - 20.0).abs() <= 1.0,
-        "{found:?}"
-    );
-    assert!((g - 0.5).abs() <= 0.05, "{found:?}");
-    let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
-    assert!((s - 0.99).abs() <= 1e-3, "{s}");
+    the_one_alarm(&ev, "a1, a2, a3 at 0.99", ("u1", 10.0, 20.0, 0.5), 0.99);
     assert_eq!(ev["structure"]["fit"], drift["fit"], "{}", ev["structure"]);
 }
 
@@ -1275,4 +1265,50 @@ fn damage_the_residuals_miss_is_a_change_from_the_output_error() {
         (start - 30.0).abs() <= 0.5 && (end - 40.0).abs() <= 1.0 && (g - 0.5).abs() <= 0.05,
         "{what}: {found:?}"
     );
+}
+
+/// Three sensors (a1, a2, a4: each bank has as many sensors as shakers) at 2% noise and a
+/// 120 Hz band: the banks' detectors 0.3% softer amplify sensor noise 2.6 times more than at
+/// the calibration's scale, and the banks' thresholds are raised with them
+/// (`Isolation::set_bank_factors`, the file's `bank_output_norms`): the truss 0.3% softer
+/// with shaker 1 at 40% over 25-33 s gives that one alarm to the tolerances and no
+/// sensor alarm, and so does the truss as built. Before, the banks without a2 and a4 were
+/// lit all the time there and a1 was named failed over 0.25-21.3 s.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn the_banks_thresholds_follow_their_noise_gain() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = ["--noise", "0.02", "--band", "120"];
+    design_on_runs_with(d, "a1,a2,a4", ["5000", "5001"], &base);
+    let det = json(d, "det.json");
+    let norms = det["drift"]["calibration"]["bank_output_norms"]
+        .as_array()
+        .map_or(0, Vec::len);
+    assert_eq!(norms, 3, "one row of norms per bank");
+    let mut seconds = base.to_vec();
+    seconds.extend(["--seconds", "60"]);
+    for (scale, seed) in [(0.997, 5011), (1.0, 5010)] {
+        let what = format!("a1, a2, a4 at {scale}");
+        let ev = monitored(d, scale, seed, &["u1:25-33:0.4"], &seconds, "b");
+        assert_eq!(sensor_alarm_count(&ev), 0, "{what}: {}", ev["sensors"]);
+        the_one_alarm(&ev, &what, ("u1", 25.0, 33.0, 0.4), scale);
+    }
+}
+
+/// Exactly one actuator alarm in `ev`, of `fault` (actuator, start, end, delivered) to the
+/// issue's tolerances (start within 0.5 s, end within 1 s, delivered within 0.05), and the
+/// record's frequency scale within 0.001 of `scale`.
+fn the_one_alarm(ev: &serde_json::Value, what: &str, fault: (&str, f64, f64, f64), scale: f64) {
+    let found = alarms(ev);
+    assert_eq!(found.len(), 1, "{what}: {found:?}");
+    let (name, start, end, delivered) = &found[0];
+    assert_eq!(name, fault.0, "{what}: {found:?}");
+    assert!(
+        (start - fault.1).abs() <= 0.5 && (end - fault.2).abs() <= 1.0,
+        "{what}: {found:?}"
+    );
+    assert!((delivered - fault.3).abs() <= 0.05, "{what}: {found:?}");
+    let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
+    assert!((s - scale).abs() <= 1e-3, "{what}: scale {s}");
 }

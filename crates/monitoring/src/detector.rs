@@ -150,6 +150,22 @@ impl Detector {
         }
         det
     }
+
+    /// Each sensor bank as the drift grid takes it ([`crate::drift::Grid::new`]): the output
+    /// it leaves out and its equations, in bank order. The error names a bank whose sensor is
+    /// not one of the outputs.
+    pub fn bank_equations(&self) -> Result<Vec<(usize, &Equations)>, String> {
+        self.sensor_banks
+            .iter()
+            .map(|b| {
+                self.outputs
+                    .iter()
+                    .position(|o| *o == b.sensor)
+                    .map(|s| (s, &b.detector.equations))
+                    .ok_or_else(|| format!("sensor bank {:?} is not an output", b.sensor))
+            })
+            .collect()
+    }
 }
 
 impl std::ops::Deref for Detector {

@@ -137,6 +137,11 @@ pub struct TrackedCalibration {
     /// Each sensor bank's, in bank order (empty without banks).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sensor_banks: Vec<Calibration>,
+    /// Per sensor bank (in bank order) and actuator, what `output_norms` is for the full
+    /// detectors: the banks' thresholds are raised where their detectors at the tracked scale
+    /// amplify sensor noise more. Empty in files written before it (no factors).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub bank_output_norms: Vec<Vec<f64>>,
 }
 
 /// How many times higher the worst-actuator contrast of the healthy records tracked with

@@ -148,6 +148,10 @@ pub struct Isolation {
     episode: Vec<(f64, usize)>,
     /// Per bank and actuator, whether the bank can see a total failure of the actuator.
     sees: Vec<Vec<bool>>,
+    /// Per bank and actuator, the factor on its threshold and healthy RMS where its detectors
+    /// amplify sensor noise more than those it was calibrated with
+    /// ([`Isolation::set_bank_factors`]); 1 otherwise.
+    factors: Vec<Vec<f64>>,
 }
 
 /// The one-sided level at which a bank whose residuals are quiet must also be at its
@@ -199,6 +203,7 @@ impl Isolation {
                 .collect(),
             quiet: vec![(0.0, 0); q],
             episode: vec![(0.0, 0); q],
+            factors: banks.iter().map(|c| vec![1.0; c.actuators.len()]).collect(),
             sees: banks
                 .iter()
                 .map(|c| c.actuators.iter().map(|a| a.sees_total_failure()).collect())
@@ -252,6 +257,28 @@ impl Isolation {
         self.banks.iter().any(|m| m.on()[i])
     }
 
+    /// Bank `b`'s detectors now reach sensor noise `factors[i]` times as strongly as those
+    /// its thresholds were learnt with ([`crate::drift::noise_factors`], the drift tracking's
+    /// detectors at another scale): its thresholds, and the healthy level its quiet is
+    /// measured against, are raised by them. A bank that leaves one sensor out of `q = r + 1`
+    /// has as many sensors as actuators and high-gain equations: on the truss with a1, a2, a4
+    /// (2% noise, 120 Hz) the banks without a2 and a4 had 2.6 times the output coefficients'
+    /// norm 0.3% softer and residuals 2.4-2.6 times their healthy RMS, lit all the time, and
+    /// a1 was named failed for 21 s of a healthy stretch. Missing or non-finite factors are 1.
+    pub fn set_bank_factors(&mut self, b: usize, factors: &[f64]) {
+        let Some(own) = self.factors.get_mut(b) else {
+            return;
+        };
+        for (i, f) in own.iter_mut().enumerate() {
+            *f = factors
+                .get(i)
+                .copied()
+                .filter(|v| v.is_finite() && *v > 0.0)
+                .unwrap_or(1.0);
+        }
+        self.banks[b].set_threshold_factors(own);
+    }
+
     /// Whether any sensor alarm is on.
     pub fn sensor_alarm_on(&self) -> bool {
         self.open.iter().any(Option::is_some)
@@ -280,7 +307,8 @@ impl Isolation {
                 let v = e
                     .iter()
                     .zip(ms)
-                    .map(|(e, ms)| if *ms > 0.0 { e * e / ms } else { 0.0 })
+                    .zip(&self.factors[b])
+                    .map(|((e, ms), f)| if *ms > 0.0 { e * e / (ms * f * f) } else { 0.0 })
                     .sum::<f64>()
                     / ms.len().max(1) as f64;
                 *n += 1;
@@ -366,7 +394,8 @@ impl Isolation {
                         continue;
                     }
                     for (i, level) in m.levels().iter().enumerate() {
-                        open.peak = open.peak.max(level / self.thresholds[b][i]);
+                        let thr = self.thresholds[b][i] * self.factors[b][i];
+                        open.peak = open.peak.max(level / thr);
                     }
                 }
                 if open
@@ -511,18 +540,23 @@ mod tests {
         y1: impl Fn(usize) -> f64,
         quiet: f64,
     ) -> (Isolation, Vec<(usize, AlarmChange)>) {
-        run_banks([bank(), bank(), bank()], lit, bank_lit, y1, quiet)
+        run_banks([bank(), bank(), bank()], lit, bank_lit, y1, quiet, [1.0; 3])
     }
 
-    /// [`run_with`], the banks calibrated by `cals`.
+    /// [`run_with`], the banks calibrated by `cals` and their thresholds raised by
+    /// `factors` (per bank, on both actuators).
     fn run_banks(
         cals: [Calibration; 3],
         lit: usize,
         bank_lit: impl Fn(usize) -> bool,
         y1: impl Fn(usize) -> f64,
         quiet: f64,
+        factors: [f64; 3],
     ) -> (Isolation, Vec<(usize, AlarmChange)>) {
         let mut iso = Isolation::new(&[&cals[0], &cals[1], &cals[2]], 4, 10);
+        for (b, f) in factors.into_iter().enumerate() {
+            iso.set_bank_factors(b, &[f, f]);
+        }
         let mut kept = Vec::new();
         let mut was_on = false;
         for k in 0..300 {
@@ -612,6 +646,42 @@ mod tests {
         }
     }
 
+    /// Banks whose detectors at the tracked scale amplify sensor noise five times more than
+    /// those they were calibrated with: the banks without sensors 0 and 2 at 2 (four times
+    /// their threshold of 0.5) are not lit against thresholds raised to 2.5, and the bank
+    /// without sensor 1, quiet, names nothing (with the factors at 1 it names sensor 1, as
+    /// above). And the bank without sensor 1 at 0.25, 2.5 times its healthy RMS of 0.1, is
+    /// at half its healthy level once that is raised with its factor 5: sensor 1 named (no
+    /// sensor at factor 1, as above).
+    #[test]
+    fn banks_that_amplify_sensor_noise_more_are_judged_against_raised_levels() {
+        let (iso, kept) = run_banks(
+            [bank(), bank(), bank()],
+            0,
+            |b| b != 1,
+            |k| (0.4 * k as f64).sin(),
+            0.0,
+            [5.0, 1.0, 5.0],
+        );
+        assert!(kept.is_empty(), "{kept:?}");
+        assert!(
+            iso.sensor_alarms().iter().all(Vec::is_empty),
+            "{:?}",
+            iso.sensor_alarms()
+        );
+        let (iso, _) = run_banks(
+            [bank(), bank(), bank()],
+            0,
+            |b| b != 1,
+            |k| (0.4 * k as f64).sin(),
+            0.25,
+            [1.0, 5.0, 1.0],
+        );
+        let alarms = iso.sensor_alarms();
+        assert_eq!(alarms[1].len(), 1, "{alarms:?}");
+        assert!(alarms[0].is_empty() && alarms[2].is_empty(), "{alarms:?}");
+    }
+
     /// The bank without sensor 1 cannot see actuator 0 (a total failure, contrast 1 on its
     /// healthy RMS of 0.1, would lift it to 0.14 against a threshold of 0.5): quiet at its
     /// healthy level while the others are lit, it neither holds the actuator alarm back nor
@@ -630,6 +700,7 @@ mod tests {
             |b| b != 1,
             |k| (0.4 * k as f64).sin(),
             0.05,
+            [1.0; 3],
         );
         assert_eq!(kept.len(), 2, "{kept:?}");
         assert!(matches!(

@@ -275,6 +275,8 @@ struct Tracking {
     banks: bool,
     /// The output-coefficient norms the tracked thresholds were learnt with (empty: none).
     norms: Vec<f64>,
+    /// The same per sensor bank, in bank order (empty: none).
+    bank_norms: Vec<Vec<f64>>,
     /// Samples per independent one of the residuals (the energy test's window over its
     /// degrees of freedom, averaged over the actuators): the first search's spread.
     correlation: f64,
@@ -722,19 +724,7 @@ impl Monitor {
         if self.samples == 0 {
             self.offset_check = OffsetCheck::new(det);
         }
-        let banks = det
-            .sensor_banks
-            .iter()
-            .map(|b| {
-                det.outputs
-                    .iter()
-                    .position(|o| *o == b.sensor)
-                    .map(|s| (s, &b.detector.equations))
-                    .ok_or_else(|| {
-                        MonitorError::Drift(format!("sensor bank {:?} is not an output", b.sensor))
-                    })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let banks = det.bank_equations().map_err(MonitorError::Drift)?;
         let grid = grids
             .grid(det, model, &banks, opts.step)
             .map_err(MonitorError::Drift)?;
@@ -779,6 +769,11 @@ impl Monitor {
                 .calibration
                 .as_ref()
                 .map(|c| c.output_norms.clone())
+                .unwrap_or_default(),
+            bank_norms: model
+                .calibration
+                .as_ref()
+                .map(|c| c.bank_output_norms.clone())
                 .unwrap_or_default(),
             correlation: cal
                 .actuators
@@ -967,6 +962,12 @@ impl Monitor {
                 };
                 if let Some(eq) = eq {
                     f.filter.set_equations(&eq).map_err(filter_err)?;
+                    if let (Some(norms), Some(p)) = (tr.bank_norms.get(b), self.pipeline.as_mut()) {
+                        p.set_bank_threshold_factors(
+                            b,
+                            &drift::noise_factors(&drift::output_norms(&eq), norms),
+                        );
+                    }
                 }
             }
         }

@@ -116,6 +116,14 @@ impl Pipeline {
         self.decisions.set_threshold_factors(factors);
     }
 
+    /// Bank `b`'s factors on its thresholds ([`Isolation::set_bank_factors`]); nothing
+    /// without banks.
+    pub fn set_bank_threshold_factors(&mut self, b: usize, factors: &[f64]) {
+        if let Some(banks) = self.banks.as_mut() {
+            banks.isolation.set_bank_factors(b, factors);
+        }
+    }
+
     /// The structure alarms of kind `change` so far (one still on has no end).
     pub fn structure_alarms(&self) -> Vec<crate::drift::StructureAlarm> {
         self.verdict.alarms()

@@ -466,21 +466,34 @@ fn calibrate_built(
         // coefficients' norm 1% softer, and raised three false shaker-1 alarms there
         // (delivered 1.006-1.01) once its grid was fine enough that interpolation no longer
         // inflated the thresholds.
-        let output_norms = match (&healthy_scale, &built.detector.drift) {
+        // The banks' the same, at the point of their finer grid the monitor loads there
+        // ([`monitoring::drift::Grid::banks_near`]).
+        let (output_norms, bank_output_norms) = match (&healthy_scale, &built.detector.drift) {
             (Some(h), Some(model)) => {
-                monitoring::drift::Grid::new(&built.detector.equations, model, &[], drift.step)
+                let banks = built.detector.bank_equations().unwrap_or_default();
+                monitoring::drift::Grid::new(&built.detector.equations, model, &banks, drift.step)
                     .ok()
-                    .and_then(|grid| grid.exact(h.median, false).ok())
-                    .map(|p| monitoring::drift::output_norms(&p.full))
+                    .map(|grid| {
+                        let full = grid
+                            .exact(h.median, false)
+                            .map(|p| monitoring::drift::output_norms(&p.full))
+                            .unwrap_or_default();
+                        let banks = grid
+                            .banks_near(h.median)
+                            .map(|(_, b)| b.iter().map(monitoring::drift::output_norms).collect())
+                            .unwrap_or_default();
+                        (full, banks)
+                    })
                     .unwrap_or_default()
             }
-            _ => Vec::new(),
+            _ => Default::default(),
         };
         let mut view = built.detector.clone();
         tracked.apply(&mut view);
         let tracked_calibration = view.calibration.map(|calibration| TrackedCalibration {
             calibration,
             output_norms,
+            bank_output_norms,
             sensor_banks: view
                 .sensor_banks
                 .into_iter()
