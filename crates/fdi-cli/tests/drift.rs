@@ -1312,3 +1312,25 @@ fn the_one_alarm(ev: &serde_json::Value, what: &str, fault: (&str, f64, f64, f64
     let s = ev["structure"]["frequency_scale"].as_f64().unwrap();
     assert!((s - scale).abs() <= 1e-3, "{what}: scale {s}");
 }
+
+/// Four sensors at 1% noise and a 100 Hz band, the truss 1.2% stiffer with shaker 1 at 50%
+/// over 20-30 s: one bank's detectors amplify sensor noise more there and its threshold is
+/// raised (`the_banks_thresholds_follow_their_noise_gain`), so that it no longer lights for
+/// the loss. Whether it can see the shaker is judged at the raised threshold and the healthy
+/// level its quiet is measured against stays the calibrated one: the loss is the one alarm
+/// and no sensor is named. With that level raised with the factors too, a4 was named failed
+/// over 20.01-30.14 s and the loss was lost.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn a_bank_whose_raised_threshold_misses_a_loss_names_no_sensor() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = ["--noise", "0.01", "--band", "100"];
+    design_on_runs_with(d, "a1,a2,a3,a4", ["6200", "6201"], &base);
+    let mut seconds = base.to_vec();
+    seconds.extend(["--seconds", "60"]);
+    let ev = monitored(d, 1.012, 6214, &["u1:20-30:0.5"], &seconds, "stiff");
+    let what = "four sensors at 1.012";
+    assert_eq!(sensor_alarm_count(&ev), 0, "{what}: {}", ev["sensors"]);
+    the_one_alarm(&ev, what, ("u1", 20.0, 30.0, 0.5), 1.012);
+}

@@ -91,7 +91,21 @@ impl ActuatorCalibration {
     /// to the threshold (`healthy_rms^2 (1 + contrast^2) >= threshold^2`); `true` without a
     /// contrast (older files).
     pub fn sees_total_failure(&self) -> bool {
+        self.sees_total_failure_at(1.0)
+    }
+
+    /// The same for detectors that amplify sensor noise `factor` times more, their threshold
+    /// raised by it (`crate::drift::noise_factors`): the healthy residual `factor` times the
+    /// calibrated one and the signature as calibrated, so that a total failure reaches the
+    /// raised threshold when `healthy_rms^2 (1 + (contrast / factor)^2) >= threshold^2`.
+    pub fn sees_total_failure_at(&self, factor: f64) -> bool {
+        let f = if factor.is_finite() && factor > 0.0 {
+            factor
+        } else {
+            1.0
+        };
         self.contrast.is_none_or(|c| {
+            let c = c / f;
             self.healthy_rms * self.healthy_rms * (1.0 + c * c) >= self.threshold * self.threshold
         })
     }

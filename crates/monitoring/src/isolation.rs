@@ -148,10 +148,12 @@ pub struct Isolation {
     episode: Vec<(f64, usize)>,
     /// Per bank and actuator, whether the bank can see a total failure of the actuator.
     sees: Vec<Vec<bool>>,
-    /// Per bank and actuator, the factor on its threshold and healthy RMS where its detectors
-    /// amplify sensor noise more than those it was calibrated with
-    /// ([`Isolation::set_bank_factors`]); 1 otherwise.
+    /// Per bank and actuator, the factor on its threshold where its detectors amplify sensor
+    /// noise more than those it was calibrated with ([`Isolation::set_bank_factors`]); 1
+    /// otherwise.
     factors: Vec<Vec<f64>>,
+    /// Per bank, its actuators' calibrations (what `sees` is computed from).
+    cals: Vec<Vec<crate::calibration::ActuatorCalibration>>,
 }
 
 /// The one-sided level at which a bank whose residuals are quiet must also be at its
@@ -204,6 +206,7 @@ impl Isolation {
             quiet: vec![(0.0, 0); q],
             episode: vec![(0.0, 0); q],
             factors: banks.iter().map(|c| vec![1.0; c.actuators.len()]).collect(),
+            cals: banks.iter().map(|c| c.actuators.clone()).collect(),
             sees: banks
                 .iter()
                 .map(|c| c.actuators.iter().map(|a| a.sees_total_failure()).collect())
@@ -259,12 +262,17 @@ impl Isolation {
 
     /// Bank `b`'s detectors now reach sensor noise `factors[i]` times as strongly as those
     /// its thresholds were learnt with ([`crate::drift::noise_factors`], the drift tracking's
-    /// detectors at another scale): its thresholds, and the healthy level its quiet is
-    /// measured against, are raised by them. A bank that leaves one sensor out of `q = r + 1`
-    /// has as many sensors as actuators and high-gain equations: on the truss with a1, a2, a4
-    /// (2% noise, 120 Hz) the banks without a2 and a4 had 2.6 times the output coefficients'
-    /// norm 0.3% softer and residuals 2.4-2.6 times their healthy RMS, lit all the time, and
-    /// a1 was named failed for 21 s of a healthy stretch. Missing or non-finite factors are 1.
+    /// detectors at another scale): its thresholds are raised by them, and whether it can see
+    /// an actuator at all is judged at the raised threshold
+    /// ([`crate::calibration::ActuatorCalibration::sees_total_failure_at`]). A bank that
+    /// leaves one sensor out of `q = r + 1` has as many sensors as actuators and high-gain
+    /// equations: on the truss with a1, a2, a4 (2% noise, 120 Hz) the banks without a2 and a4
+    /// had 2.6 times the output coefficients' norm 0.3% softer and residuals 2.4-2.6 times
+    /// their healthy RMS, lit all the time, and a1 was named failed for 21 s of a healthy
+    /// stretch. The healthy level a quiet bank must be at before its sensor is named stays
+    /// the calibrated one: raised with the factors it let a four-sensor bank whose raised
+    /// threshold hid a 50% shaker loss (the truss 1.2% stiffer) pass for healthy, and its
+    /// sensor was named for the loss. Missing or non-finite factors are 1.
     pub fn set_bank_factors(&mut self, b: usize, factors: &[f64]) {
         let Some(own) = self.factors.get_mut(b) else {
             return;
@@ -275,6 +283,9 @@ impl Isolation {
                 .copied()
                 .filter(|v| v.is_finite() && *v > 0.0)
                 .unwrap_or(1.0);
+        }
+        for ((sees, cal), f) in self.sees[b].iter_mut().zip(&self.cals[b]).zip(own.iter()) {
+            *sees = cal.sees_total_failure_at(*f);
         }
         self.banks[b].set_threshold_factors(own);
     }
@@ -307,8 +318,7 @@ impl Isolation {
                 let v = e
                     .iter()
                     .zip(ms)
-                    .zip(&self.factors[b])
-                    .map(|((e, ms), f)| if *ms > 0.0 { e * e / (ms * f * f) } else { 0.0 })
+                    .map(|(e, ms)| if *ms > 0.0 { e * e / ms } else { 0.0 })
                     .sum::<f64>()
                     / ms.len().max(1) as f64;
                 *n += 1;
@@ -649,37 +659,41 @@ mod tests {
     /// Banks whose detectors at the tracked scale amplify sensor noise five times more than
     /// those they were calibrated with: the banks without sensors 0 and 2 at 2 (four times
     /// their threshold of 0.5) are not lit against thresholds raised to 2.5, and the bank
-    /// without sensor 1, quiet, names nothing (with the factors at 1 it names sensor 1, as
-    /// above). And the bank without sensor 1 at 0.25, 2.5 times its healthy RMS of 0.1, is
-    /// at half its healthy level once that is raised with its factor 5: sensor 1 named (no
-    /// sensor at factor 1, as above).
+    /// without sensor 1, quiet, names nothing (with the factors at 1 it names sensor 1:
+    /// [`the_quiet_bank_names_its_sensor_and_the_actuator_alarm_is_dropped`]). And a bank
+    /// that sees a total failure as calibrated (contrast 6 on its healthy RMS of 0.1: 0.61
+    /// against its threshold of 0.5) but not at five times the noise (contrast 1.2: 0.16
+    /// against 2.5), quiet at its healthy level while the others are lit, neither holds the
+    /// actuator alarm back nor names its sensor at factor 5; at factor 1 it does both.
     #[test]
-    fn banks_that_amplify_sensor_noise_more_are_judged_against_raised_levels() {
-        let (iso, kept) = run_banks(
-            [bank(), bank(), bank()],
-            0,
-            |b| b != 1,
-            |k| (0.4 * k as f64).sin(),
-            0.0,
-            [5.0, 1.0, 5.0],
-        );
+    fn banks_that_amplify_sensor_noise_more_are_judged_against_raised_thresholds() {
+        let y1 = |k: usize| (0.4 * k as f64).sin();
+        let all = || [bank(), bank(), bank()];
+        let (iso, kept) = run_banks(all(), 0, |b| b != 1, y1, 0.0, [5.0, 1.0, 5.0]);
         assert!(kept.is_empty(), "{kept:?}");
         assert!(
             iso.sensor_alarms().iter().all(Vec::is_empty),
             "{:?}",
             iso.sensor_alarms()
         );
-        let (iso, _) = run_banks(
-            [bank(), bank(), bank()],
-            0,
-            |b| b != 1,
-            |k| (0.4 * k as f64).sin(),
-            0.25,
-            [1.0, 5.0, 1.0],
+        let seeing = {
+            let mut c = bank();
+            c.actuators[0].contrast = Some(6.0);
+            c
+        };
+        assert!(seeing.actuators[0].sees_total_failure());
+        assert!(!seeing.actuators[0].sees_total_failure_at(5.0));
+        let cals = || [bank(), seeing.clone(), bank()];
+        let (iso, kept) = run_banks(cals(), 0, |b| b != 1, y1, 0.05, [1.0, 5.0, 1.0]);
+        assert_eq!(kept.len(), 2, "{kept:?}");
+        assert!(
+            iso.sensor_alarms().iter().all(Vec::is_empty),
+            "{:?}",
+            iso.sensor_alarms()
         );
-        let alarms = iso.sensor_alarms();
-        assert_eq!(alarms[1].len(), 1, "{alarms:?}");
-        assert!(alarms[0].is_empty() && alarms[2].is_empty(), "{alarms:?}");
+        let (iso, kept) = run_banks(cals(), 0, |b| b != 1, y1, 0.05, [1.0; 3]);
+        assert!(kept.is_empty(), "{kept:?}");
+        assert_eq!(iso.sensor_alarms()[1].len(), 1, "{:?}", iso.sensor_alarms());
     }
 
     /// The bank without sensor 1 cannot see actuator 0 (a total failure, contrast 1 on its
