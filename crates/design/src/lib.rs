@@ -24,7 +24,12 @@
 //! 4. Refinement around the best: the orders between its ladder neighbours, then longer
 //!    horizons (1.5 and 2 times the smallest).
 //! 5. The winner is the smallest model (order, then observer order, then horizon) whose
-//!    score is within [`DesignParams::tolerance`] of the best: simpler, no worse.
+//!    score is within [`DesignParams::tolerance`] of the best: simpler, no worse. The scores
+//!    compared are the contrasts over the detectors' drift gain ([`robust_score`]): each
+//!    candidate the choice ranks is synthesized again on its model at the scales of
+//!    [`DRIFT_CHECK`], and a contrast counts divided by how much more strongly those
+//!    detectors reach sensor noise, beyond [`DRIFT_GAIN_OK`]. Where that winner misses the
+//!    bound on the time to detect, the winner by contrast alone is tried next.
 //!
 //! Before the search, each output's coherence with the inputs is measured; when some carry
 //! mostly excitation the inputs do not measure, the search also runs without them and the
@@ -176,6 +181,45 @@ pub struct Candidate {
     /// Wall-clock seconds its scoring took (realization, synthesis, residuals on the
     /// held-out records): a measurement of this run, in no file.
     pub seconds: f64,
+    /// How much more strongly its detectors reach sensor noise at the scales of
+    /// [`DRIFT_CHECK`] around the scored one: the largest ratio, over those scales and the
+    /// actuators, of the norm of a detector's output coefficients to the scored detector's
+    /// (`monitoring::drift::output_norms`). Measured only for the candidates the choice
+    /// ranks; `None` otherwise and where a synthesis failed.
+    pub drift_gain: Option<f64>,
+}
+
+/// The frequency scales (relative to the one the candidates are scored at) at which the
+/// ranked candidates' detectors are synthesized again for their sensor-noise reach: a
+/// structure up to 2% softer or stiffer, as temperature and amplitude leave it, every 0.5%
+/// (a square interaction system's noise gain rises steeply near the scale where it turns
+/// singular: 3, 6, 22, 85 and 323 times at 0.991, 0.989, 0.987, 0.985 and 0.983 on one
+/// two-sensor truss detector, 69 at 0.98).
+pub const DRIFT_CHECK: [f64; 8] = [0.98, 0.985, 0.99, 0.995, 1.005, 1.01, 1.015, 1.02];
+
+/// Candidates whose drift gain is measured at a time, in parallel: the order they are
+/// measured in, and so the choice, does not depend on the number of threads.
+const DRIFT_BATCH: usize = 2;
+
+/// A candidate's drift gain up to this costs it nothing; beyond, its score is divided by the
+/// gain over this ([`robust_score`]). The monitor raises each threshold by the gain
+/// (`monitoring::drift::noise_factors`), so a fault must be that much larger to show:
+/// well-posed detectors stay within it (the guide's two-sensor truss detector 1.8 over
+/// 0.98-1.02, the same model's at 1.2 times its smallest horizon 1.2), while a two-sensor
+/// detector at its smallest horizon, whose interaction system is square and solved
+/// exactly, reached 18-94 times its noise gain 1.5-2% softer: with the truss 1.5% softer its
+/// residuals were 85 times their healthy RMS at the true scale, the tracking took the scale
+/// where they were least (0.991) and eleven false shaker alarms followed.
+pub const DRIFT_GAIN_OK: f64 = 2.0;
+
+/// `score` of a candidate whose detectors have drift gain `gain`: divided by `gain /`
+/// [`DRIFT_GAIN_OK`] where that exceeds 1; the score itself without a gain.
+pub fn robust_score(score: f64, gain: Option<f64>) -> f64 {
+    match gain {
+        Some(g) if g.is_finite() && g > DRIFT_GAIN_OK => score * DRIFT_GAIN_OK / g,
+        Some(g) if !g.is_finite() => 0.0,
+        _ => score,
+    }
 }
 
 /// How the healthy data were split.
@@ -481,6 +525,9 @@ impl Scorer<'_> {
     }
 
     /// The candidate of order `n` from `h`, scored, with the seconds it took.
+    // A failed candidate is the error, kept in the list beside the scored ones (why it
+    // failed is in it), and is moved once per candidate: its size does not matter.
+    #[allow(clippy::result_large_err)]
     fn score(
         &self,
         h: &Hankel,
@@ -502,6 +549,7 @@ impl Scorer<'_> {
             .map_err(timed)
     }
 
+    #[allow(clippy::result_large_err)]
     fn score_untimed(
         &self,
         h: &Hankel,
@@ -526,16 +574,9 @@ impl Scorer<'_> {
             unstable: 0,
             failed: None,
             seconds: 0.0,
+            drift_gain: None,
         };
-        let model = match StateSpace::new(
-            real.a.clone(),
-            real.b.clone(),
-            real.c.clone(),
-            real.d.clone(),
-            self.dt,
-            self.inputs.to_vec(),
-            self.outputs.to_vec(),
-        ) {
+        let model = match self.state_space(&real) {
             Ok(m) => m,
             Err(e) => {
                 cand.failed = Some(e.to_string());
@@ -584,6 +625,55 @@ impl Scorer<'_> {
                 Err(cand)
             }
         }
+    }
+}
+
+impl Scorer<'_> {
+    /// The model of realization `real`, with the records' sample time and channel names.
+    fn state_space(&self, real: &era::Realization) -> Result<StateSpace, lti::ModelError> {
+        StateSpace::new(
+            real.a.clone(),
+            real.b.clone(),
+            real.c.clone(),
+            real.d.clone(),
+            self.dt,
+            self.inputs.to_vec(),
+            self.outputs.to_vec(),
+        )
+    }
+
+    /// [`Candidate::drift_gain`] of `c`, whose model is realized from `h`; `None` where a
+    /// realization or synthesis fails.
+    fn drift_gain(&self, h: &Hankel, c: &Candidate) -> Option<f64> {
+        let model = self.state_space(&h.f.realize(c.order).ok()?).ok()?;
+        let params = |variant: Option<Variant>| SynthesisParams {
+            horizon: Some(c.horizon),
+            variant,
+            rel_tol: c.rel_tol,
+            taper: self.taper,
+            direct_term_se: Some(h.direct_term_se()),
+            parallel: false,
+            ..Default::default()
+        };
+        let base = imatrix::synthesize(
+            &at_scale(model.clone(), self.scaled).ok()?,
+            &params(self.variant),
+        )
+        .ok()?;
+        let own = monitoring::drift::output_norms(&base);
+        let (s0, measure) = self.scaled.unwrap_or((1.0, measure_of(base.variant)));
+        let form = ModalForm::with_policy(&model, measure, NegativePoles::Keep).ok()?;
+        let mut gain = 0.0f64;
+        for x in DRIFT_CHECK {
+            let det = imatrix::synthesize(&form.scaled(s0 * x).ok()?, &params(Some(base.variant)))
+                .ok()?;
+            for (n, n0) in monitoring::drift::output_norms(&det).iter().zip(&own) {
+                if *n0 > 0.0 {
+                    gain = gain.max(n / n0);
+                }
+            }
+        }
+        Some(gain)
     }
 }
 
@@ -1206,13 +1296,88 @@ fn design_about(
         });
     }
     let floor = top * (1.0 - params.tolerance);
-    let chosen = (0..candidates.len())
-        .filter(|&k| candidates[k].failed.is_none() && candidates[k].score >= floor)
-        .min_by_key(|&k| {
-            let c = &candidates[k];
-            (c.order, c.observer_order, c.horizon)
-        })
-        .unwrap_or(best);
+    let by_contrast = smallest(
+        &candidates,
+        (0..candidates.len())
+            .filter(|&k| candidates[k].failed.is_none() && candidates[k].score >= floor),
+    )
+    .unwrap_or(best);
+    // The same rule on the scores over the drift gain ([`robust_score`]), which never exceeds
+    // the contrast: the gains measured a few at a time (in parallel, each independent of the
+    // others), first from the highest contrast down until no contrast left exceeds the best
+    // robust score so far (which is then the highest), then among the candidates whose
+    // contrast is within the tolerance of it, smallest first, until one's robust score is.
+    let mut ranked: Vec<usize> = (0..candidates.len())
+        .filter(|&k| candidates[k].failed.is_none())
+        .collect();
+    ranked.sort_by(|&a, &b| {
+        candidates[b]
+            .score
+            .total_cmp(&candidates[a].score)
+            .then(a.cmp(&b))
+    });
+    let start = std::time::Instant::now();
+    let mut measured = vec![false; candidates.len()];
+    let measure = |candidates: &mut [Candidate], measured: &mut [bool], batch: &[usize]| {
+        let gains: Vec<Option<f64>> = batch
+            .par_iter()
+            .map(|&k| {
+                let c = &candidates[k];
+                factored
+                    .iter()
+                    .find(|(l, _)| *l == c.observer_order)
+                    .and_then(|(_, h)| scorer.drift_gain(h, c))
+            })
+            .collect();
+        for (&k, g) in batch.iter().zip(gains) {
+            candidates[k].drift_gain = g;
+            measured[k] = true;
+        }
+    };
+    let robust = |c: &Candidate| robust_score(c.score, c.drift_gain);
+    let (mut robust_top, mut robust_best, mut next) = (0.0f64, best, 0);
+    while next < ranked.len() && candidates[ranked[next]].score > robust_top {
+        let batch = &ranked[next..(next + DRIFT_BATCH).min(ranked.len())];
+        measure(&mut candidates, &mut measured, batch);
+        for &k in batch {
+            if robust(&candidates[k]) > robust_top {
+                (robust_top, robust_best) = (robust(&candidates[k]), k);
+            }
+        }
+        next += batch.len();
+    }
+    let robust_floor = robust_top * (1.0 - params.tolerance);
+    let mut by_size: Vec<usize> = ranked
+        .iter()
+        .copied()
+        .filter(|&k| candidates[k].score >= robust_floor)
+        .collect();
+    by_size.sort_by_key(|&k| {
+        let c = &candidates[k];
+        (c.order, c.observer_order, c.horizon, k)
+    });
+    let mut chosen = None;
+    for part in by_size.chunks(DRIFT_BATCH) {
+        let todo: Vec<usize> = part.iter().copied().filter(|&k| !measured[k]).collect();
+        measure(&mut candidates, &mut measured, &todo);
+        if let Some(&k) = part
+            .iter()
+            .find(|&&k| robust(&candidates[k]) >= robust_floor)
+        {
+            chosen = Some(k);
+            break;
+        }
+    }
+    timings.add(
+        "drift gain",
+        start.elapsed().as_secs_f64(),
+        measured.iter().filter(|&&m| m).count(),
+    );
+    let chosen = chosen.unwrap_or(by_contrast);
+    if chosen != by_contrast && !measured[by_contrast] {
+        // For the reason given.
+        measure(&mut candidates, &mut measured, &[by_contrast]);
+    }
     // The winner's detector, calibrated and judged against the bound on the time to detect;
     // where it misses the bound, the best candidates of other observer orders are tried
     // ([`calibration_order`]) before design refuses: the contrast ranks candidates, the
@@ -1390,7 +1555,14 @@ fn design_about(
                 max_detection_time,
             })
         };
-    let order = calibration_order(&candidates, chosen);
+    // The choice by contrast alone next where the choice over the drift gain misses the bound
+    // (the flexible shake table, Sine_1p0 identifying, Northridge held out: the latter catches
+    // only losses of 203% within the bound, the former is the detector design gave before).
+    let mut order = calibration_order(&candidates, chosen);
+    if by_contrast != chosen {
+        order.retain(|&k| k != by_contrast);
+        order.insert(1, by_contrast);
+    }
     let (taken, finished, missed) =
         first_within_bound(&order, |k| finish(&candidates[k], &mut timings))?;
     let win = candidates[taken].clone();
@@ -1413,6 +1585,24 @@ fn design_about(
             win.score,
             max_detection_time,
             above.join(", ")
+        )
+    } else if chosen != by_contrast {
+        let (r, c) = (&candidates[robust_best], &candidates[by_contrast]);
+        let gain = match c.drift_gain {
+            Some(g) => format!("reach sensor noise {g:.2} times more strongly"),
+            None => "could not be synthesized".into(),
+        };
+        format!(
+            "the smallest model within {:.0}% of the highest worst-actuator contrast over its detectors' drift gain beyond {DRIFT_GAIN_OK} ({:.1}, at observer order {}, order {}, horizon {}); by contrast alone, observer order {}, order {}, horizon {} (contrast {:.1}), whose detectors {gain} with the structure up to 2% softer or stiffer",
+            100.0 * params.tolerance,
+            robust_top,
+            r.observer_order,
+            r.order,
+            r.horizon,
+            c.observer_order,
+            c.order,
+            c.horizon,
+            c.score,
         )
     } else if chosen == best {
         format!(
@@ -1468,6 +1658,14 @@ fn design_about(
 /// How many candidates after the chosen one design calibrates, at most, when the chosen one
 /// misses the bound on the time to detect a total failure.
 pub const FALLBACKS: usize = 3;
+
+/// The smallest model of `pool` (order, then observer order, then horizon).
+fn smallest(candidates: &[Candidate], pool: impl Iterator<Item = usize>) -> Option<usize> {
+    pool.min_by_key(|&k| {
+        let c = &candidates[k];
+        (c.order, c.observer_order, c.horizon)
+    })
+}
 
 /// The candidates design calibrates, in order: `chosen`, then the best-scoring candidate of
 /// each other observer order (by score, the earlier of equal scores first), [`FALLBACKS`] of
@@ -1541,6 +1739,7 @@ fn failed(l: usize, n: usize, p: usize, why: String) -> Candidate {
         unstable: 0,
         failed: Some(why),
         seconds: 0.0,
+        drift_gain: None,
     }
 }
 
@@ -1579,6 +1778,18 @@ impl Hankel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A drift gain up to [`DRIFT_GAIN_OK`] costs nothing, beyond it the score is divided by
+    /// the gain over it; a gain that is not finite scores 0, none the score itself.
+    #[test]
+    fn the_robust_score_divides_by_the_gain_beyond_its_allowance() {
+        assert_eq!(robust_score(40.0, None), 40.0);
+        assert_eq!(robust_score(40.0, Some(1.5)), 40.0);
+        assert_eq!(robust_score(40.0, Some(DRIFT_GAIN_OK)), 40.0);
+        assert!((robust_score(40.0, Some(8.0)) - 40.0 * DRIFT_GAIN_OK / 8.0).abs() < 1e-12);
+        assert_eq!(robust_score(40.0, Some(f64::INFINITY)), 0.0);
+        assert_eq!(robust_score(40.0, Some(f64::NAN)), 0.0);
+    }
 
     fn scored(l: usize, n: usize, score: f64) -> Candidate {
         Candidate {

@@ -76,9 +76,13 @@ fn run(case: &Case, set: char, seeds: [u64; 4]) {
         (w.observer_order, w.order, w.horizon)
     );
     assert_eq!(det.horizon, w.horizon);
-    // The detector written is the one scored: the same contrast on the held-out record.
+    // The detector written is the one scored: the same contrast on the held-out record, to
+    // the digits that the tracked calibration's detectors (synthesized from the model's modal
+    // form at the held-out records' tracked scale, a few 1e-5 from 1) differ in: 2.7e-6 of it
+    // on set B's winner at 150 Hz (observer order 250, order 266); another candidate's
+    // contrast differs in the third digit or before.
     for (a, b) in stored.contrast.iter().zip(&w.contrast) {
-        assert!((a - b).abs() < 1e-6 * b, "stored {a}, scored {b}");
+        assert!((a - b).abs() < 1e-5 * b, "stored {a}, scored {b}");
     }
     // The prediction from healthy data alone is conservative: the measured contrast on the
     // faulty records below comes out 1.1-1.3 times higher.

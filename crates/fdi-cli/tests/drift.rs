@@ -1334,3 +1334,29 @@ fn a_bank_whose_raised_threshold_misses_a_loss_names_no_sensor() {
     assert_eq!(sensor_alarm_count(&ev), 0, "{what}: {}", ev["sensors"]);
     the_one_alarm(&ev, what, ("u1", 20.0, 30.0, 0.5), 1.012);
 }
+
+/// Two sensors (a1, a3) for two shakers at 1% noise and a 150 Hz band: by contrast alone
+/// design kept a detector at its smallest horizon (observer order 125, order 246, horizon
+/// 246), whose square interaction system reached 85 times its noise gain 1.5% softer; the
+/// truss 1.5% softer was then tracked at 0.991 with eleven false shaker-2 alarms. Scored over
+/// the drift gain (`design::robust_score`), design's detector follows the truss 1.5% softer
+/// and 1.2% stiffer with shaker 2 off over 30-35 s: that one alarm each, the scale within
+/// 0.001, and the design's reason names the drift gain.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn design_passes_over_detectors_that_do_not_survive_drift() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = ["--noise", "0.01", "--band", "150"];
+    design_on_runs_with(d, "a1,a3", ["6100", "6101"], &base);
+    let det = json(d, "det.json");
+    let reason = det["design"]["reason"].as_str().unwrap_or_default();
+    assert!(reason.contains("drift gain"), "{reason}");
+    let mut seconds = base.to_vec();
+    seconds.extend(["--seconds", "60"]);
+    for (scale, seed) in [(0.985, 6113), (1.012, 6114)] {
+        let what = format!("a1, a3 at {scale}");
+        let ev = monitored(d, scale, seed, &["u2:30-35:0"], &seconds, "t");
+        the_one_alarm(&ev, &what, ("u2", 30.0, 35.0, 0.0), scale);
+    }
+}

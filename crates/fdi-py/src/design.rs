@@ -153,7 +153,8 @@ impl Design {
 /// Observer and model orders (then horizons and Eq. 9 cut-offs) are searched; every
 /// candidate is scored on held-out healthy data by its worst actuator's contrast
 /// `RMS(signature) / RMS(residual)` (method.md section 8), and the smallest model within 5%
-/// of the best wins, calibrated on the held-out data. Outputs the inputs explain poorly are
+/// of the best wins (each contrast divided by its detectors' sensor-noise gain beyond 2 on
+/// the structure up to 2% softer or stiffer), calibrated on the held-out data. Outputs the inputs explain poorly are
 /// searched without too (`Design.outputs_reason` says which set was kept and why).
 ///
 /// Parameters
