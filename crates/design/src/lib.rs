@@ -805,9 +805,66 @@ fn held_out_scale(
         .map(|h| (h.outputs.as_slice(), h.inputs.as_slice()))
         .collect();
     // Every grid point: the energy is not unimodal in the scale away from the model's.
-    let s = monitoring::drift::estimate_scale(&grid, opts.reach(), &weight, &records, None, None)
-        .map_err(|e| e.to_string())?
-        .scale;
+    let by_residuals =
+        monitoring::drift::estimate_scale(&grid, opts.reach(), &weight, &records, None, None)
+            .map_err(|e| e.to_string())?
+            .scale;
+    // The model's output error's least where the model reproduces every held-out record (its
+    // stable part simulated from rest, as the monitor's first search fits it), taken as the
+    // monitor takes it: where the detectors' pooled inverse squared contrast there is within
+    // `FIT_CONTRAST_MARGIN` squared of that at the residuals' least. The residuals' least
+    // leans toward the scales whose detectors hear the least sensor noise: two healthy truss
+    // runs of one structure (a2, a4, 2% noise, 120 Hz) read 1.048 so, the healthy range then
+    // reached 1.049 and a record 1.2% stiffer raised no `drift`; the output error reads
+    // 1.0000. But the output error of a model identified from part of one record can lean
+    // too: a random 8-state structure's held-out segment read 0.9977 so, 1.00004 by the
+    // residuals, whose detectors' contrast is the higher there.
+    let stable = form.stable();
+    let by_output: Vec<f64> = held
+        .iter()
+        .filter_map(|h| {
+            monitoring::output_error::search(
+                &stable,
+                &h.outputs,
+                &h.inputs,
+                opts.reach(),
+                opts.step,
+            )
+            .ok()
+            .filter(|f| f.misfit <= monitoring::output_error::OUTPUT_FIT_MAX)
+            .map(|f| f.scale)
+        })
+        .collect();
+    if by_output.is_empty() || by_output.len() < held.len() {
+        return Ok((by_residuals, measure));
+    }
+    let by_output = by_output.iter().sum::<f64>() / by_output.len() as f64;
+    if (by_output - by_residuals).abs() <= SCALE_TOL {
+        return Ok((by_output, measure));
+    }
+    let inverse_contrast = |s: f64| -> Result<f64, String> {
+        let point = grid.exact(s, false).map_err(|e| e.to_string())?;
+        let mut sum = 0.0;
+        for (outs, ins) in &records {
+            let e = imatrix::residuals(&point.full, outs, ins).map_err(|e| e.to_string())?;
+            let sig = imatrix::signatures(&point.full, ins).map_err(|e| e.to_string())?;
+            let energy = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>();
+            sum += e
+                .iter()
+                .zip(&sig)
+                .map(|(e, s)| energy(e) / energy(s).max(f64::MIN_POSITIVE))
+                .sum::<f64>();
+        }
+        Ok(sum)
+    };
+    let ratio =
+        inverse_contrast(by_output)? / inverse_contrast(by_residuals)?.max(f64::MIN_POSITIVE);
+    let margin = monitoring::drift::FIT_CONTRAST_MARGIN;
+    let s = if ratio <= margin * margin {
+        by_output
+    } else {
+        by_residuals
+    };
     Ok((s, measure))
 }
 

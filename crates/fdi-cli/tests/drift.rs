@@ -1360,3 +1360,28 @@ fn design_passes_over_detectors_that_do_not_survive_drift() {
         the_one_alarm(&ev, &what, ("u2", 30.0, 35.0, 0.0), scale);
     }
 }
+
+/// Two healthy runs of one truss (a2, a4 at 2% noise and a 120 Hz band): design estimates the
+/// held-out run's scale by the model's output error, 1 within 0.001 (by the residuals' least,
+/// which leans toward the scales whose detectors hear the least sensor noise, 1.048, and the
+/// healthy range then reached 1.049), so that a record 1.2% stiffer with shaker 1 at 40% over
+/// 25-33 s raises a `drift` alarm beside the one shaker alarm.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn design_estimates_the_held_out_scale_by_the_output_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = ["--noise", "0.02", "--band", "120"];
+    design_on_runs_with(d, "a2,a4", ["5000", "5001"], &base);
+    let det = json(d, "det.json");
+    let held = det["design"]["held_out_scale"].as_f64().unwrap();
+    assert!((held - 1.0).abs() < 1e-3, "held-out scale {held}");
+    let high = det["drift"]["healthy"]["high"].as_f64().unwrap();
+    assert!(high < 1.005, "healthy range up to {high}");
+    let mut seconds = base.to_vec();
+    seconds.extend(["--seconds", "60"]);
+    let ev = monitored(d, 1.012, 5014, &["u1:25-33:0.4"], &seconds, "stiff");
+    let what = "a2, a4 at 1.012";
+    the_one_alarm(&ev, what, ("u1", 25.0, 33.0, 0.4), 1.012);
+    assert_eq!(structure_kinds(&ev), ["drift"], "{what}");
+}

@@ -36,7 +36,9 @@ pub struct Design {
     pub model: Py<Model>,
     /// Every candidate scored: dicts with `observer_order`, `order`, `alpha`, `beta`,
     /// `horizon`, `rel_tol`, `contrast` (per actuator), `score` (the worst actuator's),
-    /// `unstable`, `failed` and `seconds` (the wall-clock time its scoring took).
+    /// `unstable`, `failed`, `seconds` (the wall-clock time its scoring took) and
+    /// `drift_gain` (how much more strongly its detectors reach sensor noise with the
+    /// structure up to 2% softer or stiffer; `None` where the choice did not rank it).
     pub candidates: Py<PyAny>,
     /// Index of the winner in `candidates`.
     pub chosen: usize,

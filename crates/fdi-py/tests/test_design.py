@@ -27,6 +27,12 @@ def test_design_from_one_record_finds_every_failure():
     assert all(v >= 0 for v in out.timings.values())
     assert all(c["seconds"] >= 0 for c in out.candidates)
     assert sum(c["seconds"] for c in out.candidates) > 0
+    # The choice ranks candidates by their contrast over the drift gain: the winner's gain
+    # was measured, and the stage timed.
+    assert "drift gain" in stages
+    gain = out.candidates[out.chosen]["drift_gain"]
+    assert gain is not None and 0 < gain < 1e6
+    assert any(c["drift_gain"] is None for c in out.candidates)
     f = fdi.simulate("truss", seconds=50, seed=22, faulty=True)
     run = det.monitor(f["inputs"], f["outputs"][:, sel])
     starts = {a["name"]: [a2["start"] for a2 in a["alarms"]] for a in run.alarms["actuators"]}
