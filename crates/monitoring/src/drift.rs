@@ -984,6 +984,24 @@ impl Tracker {
         self.scale
     }
 
+    /// The interval the series shows ([`Tracker::series`], the `--structure` file, the plot,
+    /// the stream): [`Tracker::ci`], but while the updates do not yet give their own standard
+    /// error (the first three after the first search, however long frozen before), the
+    /// first search's about the latest estimate, widened to hold the scale in use, rather
+    /// than the whole range: every tracked record's series (the `--structure` file, Python's
+    /// structure table) had an interval of +-5% there, three rows 0.5 s apart. The drift
+    /// verdict keeps [`Tracker::ci`].
+    pub fn shown_ci(&self) -> [f64; 2] {
+        let h = 1.96 * self.first_se;
+        if self.se.is_finite() || !h.is_finite() {
+            return self.ci();
+        }
+        [
+            (self.estimate - h).min(self.scale),
+            (self.estimate + h).max(self.scale),
+        ]
+    }
+
     /// The latest estimate's 95% interval, widened to hold the scale in use (which moves
     /// toward the estimate only past the hysteresis, at the rate limit).
     pub fn ci(&self) -> [f64; 2] {
@@ -1119,7 +1137,7 @@ impl Tracker {
         self.series.push(ScalePoint {
             t,
             scale: self.scale,
-            ci: self.ci(),
+            ci: self.shown_ci(),
         });
         moved
     }
@@ -1841,6 +1859,42 @@ mod tests {
             assert!((s - truth).abs() < 5e-4, "open at {truth}: {s}");
             assert_eq!(follow(Gate::Change, truth, 0.3), 1.0, "change at {truth}");
         }
+    }
+
+    /// The first three updates after the first search have no standard error of their own
+    /// (the forgetting-weighted count of updates reaches 3 at the fourth): the drift
+    /// verdict's interval is the whole range there, the series shows the first search's
+    /// about the latest estimate (holding the scale in use); from the fourth on both are the
+    /// updates' own. With no first-search error either, the whole range.
+    #[test]
+    fn the_series_shows_the_first_searchs_interval_until_the_updates_have_their_own() {
+        let opts = DriftOptions::default();
+        let mut tr = Tracker::new(opts, &cal(0.1), 0.01, None);
+        tr.set_acquired(0.0, 0.99, 0.99, 1e-4);
+        let (dt, per) = (0.01, (opts.update / 0.01).round() as usize);
+        let mut k = 0;
+        let mut updates = |tr: &mut Tracker, n: usize| {
+            for _ in 0..n * per {
+                let d = (0.37 * k as f64).sin() * 50.0;
+                let e = (tr.scale() - 0.99) * d + 0.1 * (1.7 * k as f64).cos();
+                tr.push(k as f64 * dt, &[e], &[d], Gate::Open);
+                k += 1;
+            }
+        };
+        updates(&mut tr, 3);
+        assert_eq!(tr.ci(), [0.99 - opts.range, 0.99 + opts.range]);
+        updates(&mut tr, 1);
+        let series = tr.series();
+        assert_eq!(series.len(), 5, "{series:?}");
+        for p in &series[1..] {
+            let [lo, hi] = p.ci;
+            assert!(hi - lo < 1e-3, "{p:?}");
+            assert!(lo <= p.scale && p.scale <= hi, "{p:?}");
+        }
+        assert_eq!(tr.ci(), series[4].ci);
+        let mut blind = Tracker::new(opts, &cal(0.1), 0.01, None);
+        blind.set_acquired(0.0, 1.0, 1.0, f64::INFINITY);
+        assert_eq!(blind.shown_ci(), [1.0 - opts.range, 1.0 + opts.range]);
     }
 
     #[test]

@@ -801,9 +801,9 @@ impl Monitor {
         self.tracking.as_ref().map(|t| t.tracker.series())
     }
 
-    /// With drift tracking: the latest estimate's 95% interval.
+    /// With drift tracking: the latest estimate's 95% interval, as the series shows it.
     pub fn scale_ci(&self) -> Option<[f64; 2]> {
-        self.tracking.as_ref().map(|t| t.tracker.ci())
+        self.tracking.as_ref().map(|t| t.tracker.shown_ci())
     }
 
     /// With drift tracking: the scales it may follow, `(low, high)` (`1 -+ range`, on the
