@@ -745,16 +745,7 @@ fn held_out_scale(
     c: &Candidate,
 ) -> Result<(f64, OutputKind), String> {
     let real = h.f.realize(c.order).map_err(|e| e.to_string())?;
-    let model = StateSpace::new(
-        real.a,
-        real.b,
-        real.c,
-        real.d,
-        scorer.dt,
-        scorer.inputs.to_vec(),
-        scorer.outputs.to_vec(),
-    )
-    .map_err(|e| e.to_string())?;
+    let model = scorer.state_space(&real).map_err(|e| e.to_string())?;
     let det = imatrix::synthesize(
         &model,
         &SynthesisParams {
@@ -842,29 +833,8 @@ fn held_out_scale(
     if (by_output - by_residuals).abs() <= SCALE_TOL {
         return Ok((by_output, measure));
     }
-    let inverse_contrast = |s: f64| -> Result<f64, String> {
-        let point = grid.exact(s, false).map_err(|e| e.to_string())?;
-        let mut sum = 0.0;
-        for (outs, ins) in &records {
-            let e = imatrix::residuals(&point.full, outs, ins).map_err(|e| e.to_string())?;
-            let sig = imatrix::signatures(&point.full, ins).map_err(|e| e.to_string())?;
-            let energy = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>();
-            sum += e
-                .iter()
-                .zip(&sig)
-                .map(|(e, s)| energy(e) / energy(s).max(f64::MIN_POSITIVE))
-                .sum::<f64>();
-        }
-        Ok(sum)
-    };
-    let ratio =
-        inverse_contrast(by_output)? / inverse_contrast(by_residuals)?.max(f64::MIN_POSITIVE);
-    let margin = monitoring::drift::FIT_CONTRAST_MARGIN;
-    let s = if ratio <= margin * margin {
-        by_output
-    } else {
-        by_residuals
-    };
+    let holds = monitoring::drift::output_scale_holds(&grid, by_output, by_residuals, &records)?;
+    let s = if holds { by_output } else { by_residuals };
     Ok((s, measure))
 }
 

@@ -1370,6 +1370,41 @@ pub const SCAN_ABOVE_HEALTHY: f64 = 25.0;
 /// A record's outputs and inputs, one slice per channel.
 pub type Channels<'a> = (&'a [&'a [f64]], &'a [&'a [f64]]);
 
+/// Whether the scale fitted to the model's output error, `by_output`, holds against the
+/// residuals' least, `by_residuals`: the full detectors' pooled inverse squared contrast
+/// over `records` at the former (synthesized at it) is at most [`FIT_CONTRAST_MARGIN`]
+/// squared times that at the latter. The monitor's first search and design's held-out scale
+/// take the output error's scale only then.
+pub fn output_scale_holds(
+    grid: &Grid,
+    by_output: f64,
+    by_residuals: f64,
+    records: &[Channels<'_>],
+) -> Result<bool, String> {
+    let ratio = inverse_contrast(grid, by_output, records)?
+        / inverse_contrast(grid, by_residuals, records)?.max(f64::MIN_POSITIVE);
+    Ok(ratio <= FIT_CONTRAST_MARGIN * FIT_CONTRAST_MARGIN)
+}
+
+/// The full detectors' pooled inverse squared contrast at scale `s` (synthesized at it) over
+/// `records`: the sum over records and actuators of each residual's energy over its
+/// signature's.
+fn inverse_contrast(grid: &Grid, s: f64, records: &[Channels<'_>]) -> Result<f64, String> {
+    let point = grid.exact(s, false).map_err(|e| e.to_string())?;
+    let energy = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>();
+    let mut sum = 0.0;
+    for (outs, ins) in records {
+        let e = imatrix::residuals(&point.full, outs, ins).map_err(|e| e.to_string())?;
+        let sig = imatrix::signatures(&point.full, ins).map_err(|e| e.to_string())?;
+        sum += e
+            .iter()
+            .zip(&sig)
+            .map(|(e, s)| energy(e) / energy(s).max(f64::MIN_POSITIVE))
+            .sum::<f64>();
+    }
+    Ok(sum)
+}
+
 /// What [`estimate_scale`] found: the scale, and the sums of its last Gauss-Newton step for
 /// the scale's spread.
 #[derive(Debug, Clone, Copy, PartialEq)]

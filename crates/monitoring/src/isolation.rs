@@ -109,7 +109,6 @@ impl OpenSensor {
 pub struct Isolation {
     /// Per bank (one per sensor, in output order), its energy test.
     banks: Vec<AlarmMonitor>,
-    thresholds: Vec<Vec<f64>>,
     persistence: usize,
     /// Per sensor, samples the pattern has held.
     pending: Vec<usize>,
@@ -152,7 +151,8 @@ pub struct Isolation {
     /// noise more than those it was calibrated with ([`Isolation::set_bank_factors`]); 1
     /// otherwise.
     factors: Vec<Vec<f64>>,
-    /// Per bank, its actuators' calibrations (what `sees` is computed from).
+    /// Per bank, its actuators' calibrations (their thresholds, and what `sees` is computed
+    /// from).
     cals: Vec<Vec<crate::calibration::ActuatorCalibration>>,
 }
 
@@ -174,10 +174,6 @@ impl Isolation {
         let q = banks.len();
         let r = banks.first().map_or(0, |c| c.actuators.len());
         Self {
-            thresholds: banks
-                .iter()
-                .map(|c| c.actuators.iter().map(|a| a.threshold).collect())
-                .collect(),
             banks: banks.iter().map(|c| AlarmMonitor::new(c)).collect(),
             persistence: SENSOR_PERSISTENCE * window.max(1),
             pending: vec![0; q],
@@ -404,7 +400,7 @@ impl Isolation {
                         continue;
                     }
                     for (i, level) in m.levels().iter().enumerate() {
-                        let thr = self.thresholds[b][i] * self.factors[b][i];
+                        let thr = self.cals[b][i].threshold * self.factors[b][i];
                         open.peak = open.peak.max(level / thr);
                     }
                 }

@@ -622,9 +622,6 @@ impl Verdict {
                             && w.explained >= LOSS_EXPLAINED
                             && departs(w, &a, &self.spread[i])
                     });
-                    // Off 1 over the alarm while its signature explains less than
-                    // LOSS_EXPLAINED of it: the change's residual read on the signature (as
-                    // at the hold), the actuator measured against it from here.
                     // The window's reading, where the alarm stays absorbed: the change's.
                     let reading = match (&w, a.delivered) {
                         (Some(w), Some(g)) if (w.delivered - g).is_finite() => {
@@ -632,23 +629,22 @@ impl Verdict {
                         }
                         _ => None,
                     };
-                    if !lost && !unexplained(&a) && faint(&a) {
-                        self.rebases.push(i);
+                    if !(lost || (!unexplained(&a) && !faint(&a))) {
+                        // Absorbed still. Off 1 over the alarm while its signature explains
+                        // less than LOSS_EXPLAINED of it: the change's residual read on the
+                        // signature (as at the hold), the actuator measured against it from
+                        // here.
+                        if !unexplained(&a) {
+                            self.rebases.push(i);
+                        }
                         if let Some(x) = reading {
                             self.spread[i].add(x);
                         }
                         continue;
                     }
-                    let start = if !unexplained(&a) || lost {
-                        self.restarts.push(i);
-                        self.released[i] = Some(Released { at: now, lost });
-                        (t - (self.hold - 1) as f64 * self.dt).max(a.start)
-                    } else {
-                        if let Some(x) = reading {
-                            self.spread[i].add(x);
-                        }
-                        continue;
-                    };
+                    self.restarts.push(i);
+                    self.released[i] = Some(Released { at: now, lost });
+                    let start = (t - (self.hold - 1) as f64 * self.dt).max(a.start);
                     self.absorbed[i] = false;
                     self.reported[i] = true;
                     self.kept.push(AlarmChange::On {

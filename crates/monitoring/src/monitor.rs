@@ -405,25 +405,6 @@ fn residual_search(
     .map_err(|e| MonitorError::Drift(e.to_string()))
 }
 
-/// The full detectors' pooled inverse squared contrast at scale `s` (synthesized at it) over
-/// `outs`, `ins`: the sum over actuators of each residual's energy over its signature's.
-fn inverse_contrast(
-    grid: &Grid,
-    s: f64,
-    outs: &[&[f64]],
-    ins: &[&[f64]],
-) -> Result<f64, MonitorError> {
-    let err = |e: &dyn std::fmt::Display| MonitorError::Drift(e.to_string());
-    let point = grid.exact(s, false).map_err(|e| err(&e))?;
-    let e = imatrix::residuals(&point.full, outs, ins).map_err(|e| err(&e))?;
-    let sig = imatrix::signatures(&point.full, ins).map_err(|e| err(&e))?;
-    let energy = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>();
-    Ok(e.iter()
-        .zip(&sig)
-        .map(|(e, s)| energy(e) / energy(s).max(f64::MIN_POSITIVE))
-        .sum())
-}
-
 /// One sensor bank's filter in a [`Monitor`].
 #[derive(Debug, Clone)]
 struct BankFilter {
@@ -1025,12 +1006,13 @@ impl Monitor {
         // four-sensor truss detector). Where the model reproduces the outputs its error is
         // followed either way, for the structure verdict ([`output_error::MISFIT_CHANGE`]).
         let fitted = match &by_output {
-            Some(found) => {
-                let at = |s: f64| inverse_contrast(&tr.grid, s, &outs, &ins);
-                let ratio = at(found.scale)? / at(by_residuals.scale)?.max(f64::MIN_POSITIVE);
-                let margin = drift::FIT_CONTRAST_MARGIN;
-                ratio <= margin * margin
-            }
+            Some(found) => drift::output_scale_holds(
+                &tr.grid,
+                found.scale,
+                by_residuals.scale,
+                &[(&outs, &ins)],
+            )
+            .map_err(MonitorError::Drift)?,
             None => false,
         };
         let (estimate, se) = match (&by_output, &beyond) {
