@@ -838,6 +838,80 @@ fn held_out_scale(
     Ok((s, measure))
 }
 
+/// The candidates whose held-out scale [`consensus_scale`] takes the median of.
+pub const CONSENSUS_CANDIDATES: usize = 5;
+
+/// The held-out records' frequency scale: the best candidate's ([`held_out_scale`]) where it
+/// is within [`SCALE_TOL`] of `current` (the scale the candidates were scored at: the runs
+/// agree with it, the common case, at the cost of one estimate); otherwise the median of the
+/// estimates of the [`CONSENSUS_CANDIDATES`] best candidates (by score) whose estimate is
+/// determined ([`held_out_scale_problem`]: not at the range's end), at most twice as many
+/// tried, in parallel. The scale is a property of the records, and one candidate's estimate
+/// is not: on the flexible shake table (sine sweep at amplitude 1.0 identifying, Northridge
+/// held out; the runs' best-determined mode 3.789 and 3.667 Hz, 0.968) the twelve best
+/// candidates read 0.968-0.988 and three of them the range's end, 0.95; the best alone read
+/// 0.983, and after scoring there the new best 0.95, the end (0.972 before the orders stopped
+/// at the Hankel matrix's rank, from a candidate past it). `None` when no estimate is possible.
+fn consensus_scale(
+    scorer: &Scorer<'_>,
+    factored: &[(usize, Hankel)],
+    candidates: &[Candidate],
+    best: usize,
+    current: f64,
+) -> Option<(f64, OutputKind)> {
+    let estimate = |k: usize| -> Option<(f64, OutputKind)> {
+        let c = &candidates[k];
+        let (_, h) = factored.iter().find(|(l, _)| *l == c.observer_order)?;
+        held_out_scale(scorer, h, c).ok()
+    };
+    let first = estimate(best);
+    if let Some((s, _)) = first {
+        if (s - current).abs() <= SCALE_TOL && held_out_scale_problem(s).is_none() {
+            return first;
+        }
+    }
+    let mut ranked: Vec<usize> = (0..candidates.len())
+        .filter(|&k| k != best && candidates[k].failed.is_none())
+        .collect();
+    ranked.sort_by(|&a, &b| candidates[b].score.total_cmp(&candidates[a].score));
+    ranked.truncate(2 * CONSENSUS_CANDIDATES - 1);
+    let is_determined =
+        |e: &Option<(f64, OutputKind)>| e.is_some_and(|(s, _)| held_out_scale_problem(s).is_none());
+    // The next four, then (where some were not determined) the rest.
+    let mut others: Vec<Option<(f64, OutputKind)>> = Vec::new();
+    for batch in [
+        &ranked[..ranked.len().min(CONSENSUS_CANDIDATES - 1)],
+        &ranked[ranked.len().min(CONSENSUS_CANDIDATES - 1)..],
+    ] {
+        let count = std::iter::once(&first)
+            .chain(&others)
+            .filter(|e| is_determined(e))
+            .count();
+        if count >= CONSENSUS_CANDIDATES {
+            break;
+        }
+        others.extend(batch.par_iter().map(|&k| estimate(k)).collect::<Vec<_>>());
+    }
+    let mut determined: Vec<f64> = std::iter::once(&first)
+        .chain(&others)
+        .filter(|e| is_determined(e))
+        .filter_map(|e| e.map(|(s, _)| s))
+        .take(CONSENSUS_CANDIDATES)
+        .collect();
+    let measure = first.or_else(|| others.iter().find_map(|e| *e))?.1;
+    if determined.is_empty() {
+        return first;
+    }
+    determined.sort_by(f64::total_cmp);
+    let n = determined.len();
+    let median = if n % 2 == 1 {
+        determined[n / 2]
+    } else {
+        0.5 * (determined[n / 2 - 1] + determined[n / 2])
+    };
+    Some((median, measure))
+}
+
 /// One OKID fit and its system Markov parameters for an `blocks x blocks` Hankel matrix.
 fn markov_for(
     ident: &[Slices<'_>],
@@ -1196,7 +1270,7 @@ fn design_about(
             .filter(|&k| c[k].failed.is_none())
             .max_by(|&a, &b| c[a].score.total_cmp(&c[b].score))
     };
-    // The held-out records' frequency scale, from the best candidate as identified: two
+    // The held-out records' frequency scale, from the best candidates as identified: two
     // healthy runs of one structure differ by a few percent (temperature, amplitude), and
     // scored as identified every candidate carries that mismatch, the best model too. Beyond
     // SCALE_TOL the candidates are scored again at the scale, then the scale is estimated
@@ -1204,16 +1278,12 @@ fn design_about(
     let mut held_out = None;
     for _ in 0..2 {
         let Some(k) = best_of(&candidates) else { break };
-        let c = &candidates[k];
-        let Some((_, h)) = factored.iter().find(|(l, _)| *l == c.observer_order) else {
-            break;
-        };
-        let start = std::time::Instant::now();
-        let estimate = held_out_scale(&scorer, h, c);
-        timings.add("held-out scale", start.elapsed().as_secs_f64(), 1);
-        let Ok((s, measure)) = estimate else { break };
-        held_out = Some(s);
         let current = scorer.scaled.map_or(1.0, |x| x.0);
+        let start = std::time::Instant::now();
+        let estimate = consensus_scale(&scorer, &factored, &candidates, k, current);
+        timings.add("held-out scale", start.elapsed().as_secs_f64(), 1);
+        let Some((s, measure)) = estimate else { break };
+        held_out = Some(s);
         if (s - current).abs() <= SCALE_TOL {
             break;
         }

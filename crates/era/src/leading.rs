@@ -57,11 +57,124 @@ pub struct LeadingSvd {
 
 /// Whether [`leading_svd`] of `k` triplets pays against a full SVD of an `m x n` matrix:
 /// when its sketch is at most 40% of the smaller side, and the matrix is large enough for the
-/// full SVD to matter (at least 600 on the smaller side).
+/// full SVD to matter (at least [`GRAM_MIN_SIDE`] on the smaller side).
 pub fn pays(m: usize, n: usize, k: usize, opts: &LeadingOptions) -> bool {
     let small = m.min(n);
     let sketch = sketch_columns(k, small, opts);
-    small >= 600 && (sketch as f64) <= 0.4 * small as f64
+    small >= GRAM_MIN_SIDE && (sketch as f64) <= 0.4 * small as f64
+}
+
+/// How [`crate::Factored`] takes the leading `k` triplets of an `m x n` Hankel matrix.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// The eigendecomposition of its Gram matrix ([`gram_svd`]): from [`GRAM_MIN_SIDE`] to
+    /// [`GRAM_MAX_SIDE`] on the smaller side, where the sketch of `k` triplets is smaller
+    /// than that side. A full SVD of the `3332 x 1666` Hankel matrix of a four-output
+    /// record at the defaults took 1.46 s, this 0.6 s on one thread; exact to the rounding of
+    /// the squares, and where that shows (a singular value it returns below
+    /// [`GRAM_RESOLVED`] of the largest) the full SVD is taken after all.
+    Gram,
+    /// The randomized sketch ([`leading_svd`]): beyond [`GRAM_MAX_SIDE`], where it
+    /// [`pays`].
+    Sketch,
+    /// The full thin SVD.
+    Full,
+}
+
+/// The [`Method`] for the leading `k` triplets of an `m x n` matrix.
+pub fn method(m: usize, n: usize, k: usize, opts: &LeadingOptions) -> Method {
+    let small = m.min(n);
+    if (GRAM_MIN_SIDE..=GRAM_MAX_SIDE).contains(&small) && sketch_columns(k, small, opts) < small {
+        Method::Gram
+    } else if pays(m, n, k, opts) {
+        Method::Sketch
+    } else {
+        Method::Full
+    }
+}
+
+/// The smallest side for which [`Method::Gram`] or [`Method::Sketch`] is taken over the full
+/// SVD (below it the full SVD takes a few tens of milliseconds).
+pub const GRAM_MIN_SIDE: usize = 600;
+
+/// The smallest singular value, relative to the largest, that [`gram_svd`] is trusted to
+/// return: its square is then `1e-12` of the largest square, resolved to about `1e-4`
+/// relative (the eigendecomposition's rounding is about `n eps` of the largest). Noisy
+/// records stay far above it over the orders ERA keeps (the truss at 1% noise: `s_800 / s_1
+/// = 1e-3`); noise-free ones fall to a rounding cliff at `1e-12` that only the full SVD
+/// resolves.
+pub const GRAM_RESOLVED: f64 = 1e-6;
+
+/// Whether the values [`gram_svd`] returned are all resolved ([`GRAM_RESOLVED`]).
+pub fn resolved(s: &[f64]) -> bool {
+    match (s.first(), s.last()) {
+        (Some(&first), Some(&last)) => first > 0.0 && last > GRAM_RESOLVED * first,
+        _ => false,
+    }
+}
+
+/// Columns per block of [`product`]: fixed, so that how a product is split does not depend
+/// on the number of threads.
+const PRODUCT_COLUMNS: usize = 128;
+
+/// The blocks of [`PRODUCT_COLUMNS`] columns `[j0, j0 + w)` of an `n`-column result, each
+/// from `block(j0, w)`, on rayon's threads; in order.
+fn column_blocks(n: usize, block: impl Fn(usize, usize) -> Mat<f64> + Sync) -> Vec<Mat<f64>> {
+    use rayon::prelude::*;
+    (0..n.div_ceil(PRODUCT_COLUMNS))
+        .into_par_iter()
+        .map(|c| {
+            let j0 = c * PRODUCT_COLUMNS;
+            block(j0, PRODUCT_COLUMNS.min(n - j0))
+        })
+        .collect()
+}
+
+/// `lhs rhs` by faer's kernel on one thread.
+fn product_seq(lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>) -> Mat<f64> {
+    let mut out = Mat::<f64>::zeros(lhs.nrows(), rhs.ncols());
+    faer::linalg::matmul::matmul(
+        out.as_mut(),
+        faer::Accum::Replace,
+        lhs,
+        rhs,
+        1.0,
+        faer::Par::Seq,
+    );
+    out
+}
+
+/// `a b`, its columns in blocks of [`PRODUCT_COLUMNS`], each by faer's kernel on one
+/// thread, the blocks on rayon's threads: the same bits with any number of threads (faer's
+/// own parallel product is not promised to split its sums alike on every thread count).
+pub fn product(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    let n = b.ncols();
+    let blocks = column_blocks(n, |j0, w| product_seq(a, b.subcols(j0, w)));
+    let mut out = Mat::<f64>::zeros(a.nrows(), n);
+    for (c, block) in blocks.iter().enumerate() {
+        out.as_mut()
+            .subcols_mut(c * PRODUCT_COLUMNS, block.ncols())
+            .copy_from(block);
+    }
+    out
+}
+
+/// The lower triangle (and the diagonal blocks' upper part) of `x' x`, `x` being `m x n`:
+/// block column `[j0, j1)` is `x[:, j0..]' x[:, j0..j1]`, in blocks of [`PRODUCT_COLUMNS`]
+/// on rayon's threads as in [`product`] (half the flops of the whole product).
+fn gram_lower(x: MatRef<'_, f64>) -> Mat<f64> {
+    let n = x.ncols();
+    let blocks = column_blocks(n, |j0, w| {
+        product_seq(x.subcols(j0, n - j0).transpose(), x.subcols(j0, w))
+    });
+    let mut g = Mat::<f64>::zeros(n, n);
+    for (c, block) in blocks.iter().enumerate() {
+        let j0 = c * PRODUCT_COLUMNS;
+        g.as_mut()
+            .submatrix_mut(j0, j0, n - j0, block.ncols())
+            .copy_from(block);
+    }
+    g
 }
 
 /// The sketch's columns for `k` triplets of a matrix whose smaller side is `small`.
@@ -117,22 +230,15 @@ pub const GRAM_MAX_SIDE: usize = 3000;
 /// formed (half the product), and only the `k` eigenvectors kept are transformed back
 /// (`leading_eigen`). `None` when the eigendecomposition does not converge.
 pub fn gram_svd(a: MatRef<'_, f64>, l: usize, k: usize) -> Option<LeadingSvd> {
-    use faer::linalg::matmul::triangular::{matmul, BlockStructure};
     let (m, n) = (a.nrows(), a.ncols());
     let wide = m <= n;
-    let (left, dim) = if wide { (a, m) } else { (a.transpose(), n) };
-    let mut g = Mat::<f64>::zeros(dim, dim);
-    matmul(
-        g.as_mut(),
-        BlockStructure::TriangularLower,
-        faer::Accum::Replace,
-        left,
-        BlockStructure::Rectangular,
-        left.transpose(),
-        BlockStructure::Rectangular,
-        1.0,
-        faer::get_global_parallelism(),
-    );
+    let dim = m.min(n);
+    // The Gram matrix on the smaller side: `A A' = (A')' A'` when wide, else `A' A`.
+    let g = if wide {
+        gram_lower(a.transpose())
+    } else {
+        gram_lower(a)
+    };
     let l = l.min(dim);
     let (lambda, vectors) = leading_eigen(g, l, k.min(l))?;
     let s: Vec<f64> = lambda.iter().map(|&x| x.max(0.0).sqrt()).collect();
@@ -144,9 +250,9 @@ pub fn gram_svd(a: MatRef<'_, f64>, l: usize, k: usize) -> Option<LeadingSvd> {
         .count();
     let near = vectors.subcols(0, resolved).to_owned();
     let mut far = if wide {
-        a.transpose() * &near
+        product(a.transpose(), near.as_ref())
     } else {
-        a * &near
+        product(a, near.as_ref())
     };
     for j in 0..resolved {
         let inv = 1.0 / s[j];
@@ -335,5 +441,27 @@ mod tests {
         assert!(pays(2000, 2000, 400, &o));
         assert!(!pays(2000, 2000, 900, &o));
         assert!(!pays(400, 400, 20, &o));
+    }
+
+    /// The Gram path's products split by columns in fixed blocks: the same bits on one
+    /// thread and on four.
+    #[test]
+    fn the_gram_triplets_do_not_depend_on_the_threads() {
+        // As every front end runs faer's own kernels (`lti::threads::deterministic`).
+        faer::set_global_parallelism(faer::Par::Seq);
+        let s: Vec<f64> = (0..300).map(|j| 0.98f64.powi(j)).collect();
+        let a = known(900, 650, &s, 11);
+        let on = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| gram_svd(a.as_ref(), 300, 150).unwrap())
+        };
+        let (one, four) = (on(1), on(4));
+        assert_eq!(one.s, four.s);
+        assert!(one.u == four.u && one.v == four.v);
+        assert!(resolved(&one.s));
+        assert!(!resolved(&[1.0, 1e-7]));
     }
 }

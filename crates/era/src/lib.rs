@@ -112,7 +112,7 @@ pub enum EraError {
         needed: usize,
     },
     /// The order asked for exceeds what the Hankel matrix can hold.
-    #[error("order {order} is larger than the Hankel matrix allows ({max}: alpha q = {rows}, beta r = {cols}); lower the order or raise the observer order / Hankel size")]
+    #[error("order {order} is larger than the Hankel matrix allows ({max}: its numerical rank, the singular values above 1e-12 of the largest, at most alpha q = {rows} and beta r = {cols}); lower the order or raise the observer order / Hankel size")]
     OrderTooLarge {
         /// Order asked for.
         order: usize,
@@ -371,41 +371,56 @@ impl Factored {
         let h0 = hankel(markov, alpha, beta, 0);
         let no_svd = || EraError::NoConvergence("SVD of the Hankel matrix");
         let opts = LeadingOptions::default();
-        let (u, s, v) = match max_order {
-            // A few hundred states of a Hankel matrix thousands square: its leading triplets
-            // alone ([`leading`]; 2000 x 2000 for 400 states: 15 s -> about 2 s).
-            Some(k) if leading::pays(h0.nrows(), h0.ncols(), k, &opts) => {
-                // Up to a few thousand on the smaller side, the Gram matrix's eigenvectors
-                // (exact to rounding, 2.3 times faster at 2000 x 2000 for 400 states);
-                // beyond, the randomized sketch.
-                let small = h0.nrows().min(h0.ncols());
-                let l = if small <= leading::GRAM_MAX_SIDE {
-                    let cols = leading::sketch_columns(k, small, &opts);
-                    leading::gram_svd(h0.as_ref(), cols, k)
+        let full = || -> Result<_, EraError> {
+            let svd = h0.thin_svd().map_err(|_| no_svd())?;
+            let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
+            Ok((svd.U().to_owned(), s, svd.V().to_owned()))
+        };
+        let small = h0.nrows().min(h0.ncols());
+        let method = max_order.map_or(leading::Method::Full, |k| {
+            leading::method(h0.nrows(), h0.ncols(), k, &opts)
+        });
+        let (u, s, v) = match (method, max_order) {
+            // A few hundred states of a Hankel matrix thousands of rows: its leading triplets
+            // alone ([`leading`]), from its Gram matrix where they are resolved (exact to the
+            // rounding of the squares), else from the full SVD.
+            (leading::Method::Gram, Some(k)) => {
+                let cols = leading::sketch_columns(k, small, &opts);
+                let l = leading::gram_svd(h0.as_ref(), cols, k).ok_or_else(no_svd)?;
+                if leading::resolved(&l.s) {
+                    (l.u, l.s, l.v)
                 } else {
-                    leading::leading_svd(h0.as_ref(), k, &opts)
+                    full()?
                 }
-                .ok_or_else(no_svd)?;
+            }
+            (leading::Method::Sketch, Some(k)) => {
+                let l = leading::leading_svd(h0.as_ref(), k, &opts).ok_or_else(no_svd)?;
                 (l.u, l.s, l.v)
             }
-            _ => {
-                let svd = h0.thin_svd().map_err(|_| no_svd())?;
-                let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
-                (svd.U().to_owned(), s, svd.V().to_owned())
-            }
+            _ => full()?,
         };
         if s.first().is_none_or(|&v| v == 0.0) {
             return Err(EraError::ZeroHankel);
         }
-        let nonzero = s.iter().take_while(|&&v| v > 0.0).count();
+        // The numerical rank: the singular values above the rounding of the largest. Past it
+        // a direction is rounding (an observer of order `l` makes the Markov parameters of
+        // an `l q`-state system: its Hankel matrix has rank `l q` and `s_(lq+1)` is `1e-15`
+        // of `s_1`), and a realization that keeps it divides by it: its poles and its
+        // detectors then change with the last bits of the data (design scored the Meloland
+        // overpass's observer orders 11 and 23 at orders 34 and 70, one such direction each,
+        // and their contrast moved by 1-12% between two roundings of the same sums).
+        let rank = s
+            .iter()
+            .take_while(|&&v| v > order::ROUNDING_FLOOR * s[0])
+            .count();
         // (At most the vectors there are: the Gram path has none past its resolution.)
         let keep = max_order
-            .map_or(nonzero, |n| n.min(nonzero))
+            .map_or(rank, |n| n.min(rank))
             .min(u.ncols())
             .min(v.ncols());
         let (u, v) = (u.subcols(0, keep), v.subcols(0, keep));
         let h1 = hankel(markov, alpha, beta, 1);
-        let core = u.transpose() * &h1 * v;
+        let core = leading::product(u.transpose(), leading::product(h1.as_ref(), v).as_ref());
         Ok(Self {
             singular_values: s,
             u: u.to_owned(),
@@ -478,5 +493,77 @@ impl Factored {
             observability: obs,
             controllability: ctrb,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Markov parameters of a noise-free system of `n` states (two outputs, one input): its
+    /// Hankel matrix has rank `n`, the singular values past it rounding.
+    fn markov_of(n: usize, count: usize) -> Vec<Mat<f64>> {
+        let a = Mat::from_fn(n, n, |i, j| {
+            if i == j {
+                0.9 - 0.05 * i as f64
+            } else if j == i + 1 {
+                0.2
+            } else {
+                0.0
+            }
+        });
+        let b = Mat::from_fn(n, 1, |i, _| 1.0 + 0.3 * i as f64);
+        let c = Mat::from_fn(2, n, |i, j| if (i + j) % 2 == 0 { 1.0 } else { -0.4 });
+        let mut markov = vec![Mat::<f64>::zeros(2, 1)];
+        let mut akb = b;
+        for _ in 1..count {
+            markov.push(&c * &akb);
+            akb = &a * &akb;
+        }
+        markov
+    }
+
+    #[test]
+    fn the_orders_stop_at_the_numerical_rank() {
+        let markov = markov_of(6, 61);
+        let f = Factored::new(&markov, 30, 30, Some(20)).unwrap();
+        assert!(f.singular_values[6] < 1e-12 * f.singular_values[0]);
+        assert_eq!(f.max_order(), 6);
+        assert!(f.realize(6).is_ok());
+        match f.realize(7) {
+            Err(EraError::OrderTooLarge {
+                order: 7, max: 6, ..
+            }) => {}
+            other => panic!("{other:?}"),
+        }
+        // The same through the one-shot path.
+        let too_many = realize(
+            &markov,
+            &EraParams {
+                order: Some(8),
+                alpha: Some(30),
+                beta: Some(30),
+                ..Default::default()
+            },
+        );
+        assert!(
+            matches!(too_many, Err(EraError::OrderTooLarge { max: 6, .. })),
+            "{too_many:?}"
+        );
+    }
+
+    /// A noise-free Hankel matrix large enough for the Gram path: its squares cannot resolve
+    /// the rounding cliff, so the full SVD is taken after all and the cliff is where the
+    /// states end.
+    #[test]
+    fn a_noise_free_hankel_matrix_keeps_its_rounding_cliff() {
+        let markov = markov_of(6, 1402);
+        let f = Factored::new(&markov, 650, 650, Some(200)).unwrap();
+        assert_eq!(
+            leading::method(1300, 650, 200, &LeadingOptions::default()),
+            leading::Method::Gram
+        );
+        assert_eq!(rounding_cliff(&f.singular_values), Some(6));
+        assert_eq!(f.max_order(), 6);
     }
 }

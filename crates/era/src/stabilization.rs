@@ -225,8 +225,12 @@ mod tests {
         let mut markov = vec![Mat::<f64>::zeros(2, 1)];
         let mut akb = b.clone();
         for k in 0..60 {
-            // A small deterministic "noise" so that orders past 4 have something to fit.
-            let noise = Mat::from_fn(2, 1, |i, _| 1e-7 * ((k * 7 + i * 3) as f64).sin());
+            // A small deterministic "noise" so that orders past 4 have something to fit (a
+            // chirp: a sinusoid of one frequency would add only two to the Hankel's rank, and
+            // ERA realizes no order past the rank).
+            let noise = Mat::from_fn(2, 1, |i, _| {
+                1e-7 * ((k * k) as f64 * 0.37 + (i * 3) as f64).sin()
+            });
             markov.push(&(&c * &akb) + &noise);
             akb = &a * &akb;
         }

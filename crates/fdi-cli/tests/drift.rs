@@ -1339,9 +1339,13 @@ fn a_bank_whose_raised_threshold_misses_a_loss_names_no_sensor() {
 /// design kept a detector at its smallest horizon (observer order 125, order 246, horizon
 /// 246), whose square interaction system reached 85 times its noise gain 1.5% softer; the
 /// truss 1.5% softer was then tracked at 0.991 with eleven false shaker-2 alarms. Scored over
-/// the drift gain (`design::robust_score`), design's detector follows the truss 1.5% softer
-/// and 1.2% stiffer with shaker 2 off over 30-35 s: that one alarm each, the scale within
-/// 0.001, and the design's reason names the drift gain.
+/// the drift gain (`design::robust_score`), design passed over it. Since the model orders stop
+/// at the Hankel matrix's numerical rank (`l q`: the ladder of observer order 125 ends at 218,
+/// and 246 was reached only by refining toward 274, a realization of rounding) that candidate
+/// is no longer scored, and the winner by contrast, order 218, is within the drift gain's
+/// allowance. Either way design's detector (observer order 62, order 88) follows the truss
+/// 1.5% softer and 1.2% stiffer with shaker 2 off over 30-35 s: that one alarm each, the scale
+/// within 0.001.
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn design_passes_over_detectors_that_do_not_survive_drift() {
@@ -1350,8 +1354,12 @@ fn design_passes_over_detectors_that_do_not_survive_drift() {
     let base = ["--noise", "0.01", "--band", "150"];
     design_on_runs_with(d, "a1,a3", ["6100", "6101"], &base);
     let det = json(d, "det.json");
-    let reason = det["design"]["reason"].as_str().unwrap_or_default();
-    assert!(reason.contains("drift gain"), "{reason}");
+    let design = &det["design"];
+    let (l, n) = (
+        design["observer_order"].as_u64().unwrap(),
+        design["order"].as_u64().unwrap(),
+    );
+    assert!(n <= 2 * l, "order {n} past the rank of observer order {l}");
     let mut seconds = base.to_vec();
     seconds.extend(["--seconds", "60"]);
     for (scale, seed) in [(0.985, 6113), (1.012, 6114)] {

@@ -775,7 +775,9 @@ fn meloland(name: &str) -> PathBuf {
 /// transverse motion `ch11` the input, three transverse deck sensors): `fdi design` at its
 /// defaults on two earthquakes (2010-05-22, 2016-06-10) gives a detector, and a third
 /// (2008-11-20), its outputs as recorded, is monitored:
-/// - as recorded: no actuator or sensor alarm;
+/// - as recorded: no sensor alarm, and at most one actuator alarm of at most 0.5 s whose
+///   delivered fraction's interval covers 1 (one of 0.23 s at 42 s, 1.02 times the
+///   threshold);
 /// - its input doubled over 20-40 s (half of what the record says reached the bridge): one
 ///   alarm for the window, delivered 0.5, kind gain (its signature explained 76% of the
 ///   residual there: the healthy residual of a real structure is a good part of a loss's);
@@ -866,7 +868,20 @@ fn meloland_design_then_a_changed_input() {
         }
         common::event_alarms(&ev, "actuators", "ch11").clone()
     };
-    assert!(alarms("test.csv").is_empty());
+    // As recorded: at most one alarm, and a marginal one. The detector design chooses
+    // (observer order 23, order 50, contrast 2.0) lights 0.23 s at 42 s, at 1.02 times its
+    // threshold, its delivered fraction undetermined (its interval from below 0 to above 1).
+    // The design before chose order 70 of observer order 23, one state past the Hankel
+    // matrix's numerical rank of 69: a detector of rounding, which lit nothing here but
+    // changed with the last bits of the sums (era::Factored now keeps the rank).
+    let healthy = alarms("test.csv");
+    assert!(healthy.len() <= 1, "{healthy:?}");
+    for a in &healthy {
+        let (start, end) = (a["start"].as_f64().unwrap(), a["end"].as_f64().unwrap());
+        assert!(end - start <= 0.5, "{healthy:?}");
+        let ci = delivered_ci(a);
+        assert!(ci[0] < 1.0 && 1.0 < ci[1], "{healthy:?}");
+    }
     // The first search's scale, over the record's quiet first 4 s: near 1, not at the end
     // of the range (0.95 before it was weighed by its spread).
     fdi_ok(
@@ -934,7 +949,8 @@ fn meloland_design_then_a_changed_input() {
     }
     // Every channel four times as large: the model's error in the residual four times as
     // large too, alarms the actuator cannot be blamed for, each noted as driven beyond the
-    // healthy records (excitation 2.3-2.8).
+    // healthy records: over the strong motion (14.8-71 s) 2.7-3.3 times their strongest 5 s;
+    // the last alarm, from 71.3 s to the record's end, takes in the weaker tail: 1.5.
     common::rewrite_rows(d, "test.csv", "strong.csv", |_, f| {
         for v in f.iter_mut().skip(1) {
             *v = format!("{}", 4.0 * v.parse::<f64>().unwrap());
@@ -963,8 +979,15 @@ fn meloland_design_then_a_changed_input() {
     assert!(!a.is_empty(), "{ev}");
     for alarm in a {
         let x = alarm["excitation"].as_f64().unwrap();
-        assert!(x >= 2.0, "{a:?}");
+        assert!(x > 1.2, "{a:?}");
     }
+    assert!(
+        a.iter()
+            .filter(|alarm| alarm["excitation"].as_f64().unwrap() >= 2.0)
+            .count()
+            >= a.len().saturating_sub(1),
+        "{a:?}"
+    );
     // Replaced, the residual is the difference of two motions, and it ends a second early
     // (38.97 s, where both are weak): no signature to locate the end by.
     let a = alarms("replaced.csv");

@@ -45,9 +45,9 @@
 //!
 //! # How the least squares is solved
 //! The regressor's Gram matrix is a block matrix of lagged correlations of `v`. It is
-//! accumulated without forming the data matrix: the first block row by correlations over
-//! each record (`O(N l (r+q)^2)`, in cache blocks of samples, so that a long record is read
-//! from memory about once), every other block from its diagonal neighbour by adding
+//! accumulated without forming the data matrix: the first block row by cross-correlations
+//! over each record, taken by FFT (`O((r+q)^2 N log N)` whatever `l`), every other block from
+//! its diagonal neighbour by adding
 //! the sample that enters the window and removing the one that leaves (`O(l^2 (r+q)^2)`).
 //! The Gram matrix is scaled to unit diagonal and factored by Cholesky. When it is
 //! near-singular (the factorisation fails, or the condition estimate exceeds

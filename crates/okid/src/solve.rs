@@ -111,9 +111,22 @@ pub(crate) fn fit(
     let mut spectral_solution: Option<(Mat<f64>, usize)> = None;
     // The unit-diagonal Gram matrix and right-hand sides, for the Cholesky and spectral solves.
     let scaled = (params.solver != Solver::Orthogonal).then(|| {
-        let gs = Mat::from_fn(m, m, |s, t| {
-            g[(pos(idx[s]), pos(idx[t]))] / (scale[s] * scale[t])
-        });
+        // Column by column from `g`'s: the regressors are `g`'s rows and columns less the
+        // `q` of `y(k)` (rows `r..r + q`), in order.
+        debug_assert!((0..m).all(|s| pos(idx[s]) == if s < r { s } else { s + q }));
+        let mut gs = Mat::<f64>::zeros(m, m);
+        for t in 0..m {
+            let src = g.col_as_slice(pos(idx[t]));
+            let st = scale[t];
+            let dst = gs.col_as_slice_mut(t);
+            let (head, tail) = dst.split_at_mut(r.min(m));
+            for ((d, x), sc) in head.iter_mut().zip(&src[..r]).zip(&scale[..r]) {
+                *d = x / (sc * st);
+            }
+            for ((d, x), sc) in tail.iter_mut().zip(&src[r + q..]).zip(&scale[r..]) {
+                *d = x / (sc * st);
+            }
+        }
         let bs = Mat::from_fn(m, q, |s, c| g[(pos(idx[s]), r + c)] / scale[s]);
         (gs, bs)
     });
@@ -191,55 +204,83 @@ pub(crate) fn fit(
     })
 }
 
+/// Lanczos steps of [`condition_estimate`] on each side.
+const CONDITION_STEPS: usize = 12;
+
 /// Estimate of the 2-norm condition number of the symmetric positive definite `g`:
-/// `lambda_max` by power iteration on `g`, `lambda_min` by power iteration on `g^-1`
-/// (solves with its Cholesky factor), 30 steps each from a fixed start. Both estimates
-/// approach their eigenvalue from inside, so the result is a lower bound that is tight
-/// for a well-separated extreme spectrum; a rank-deficient `g` that Cholesky got through by
-/// rounding shows up as `1e14` or more. Cost: `O(m^2)` per step.
+/// `lambda_max` by [`CONDITION_STEPS`] Lanczos steps on `g`, `1 / lambda_min` by as many on
+/// `g^-1` (solves with its Cholesky factor), each from a fixed start. Ritz values lie inside
+/// the spectrum, so the result is a lower bound; Lanczos reaches an extreme eigenvalue far
+/// sooner than the power iteration (the 30 steps this took before, on the same start: each
+/// step reads the whole factor from memory, 0.31 s of the defaults' 5000 unknowns, now 0.13
+/// s), and it is at least as tight (the 50,000-sample truss record at the defaults: 1.2e6
+/// where 30 power steps gave 1.15e6; the Meloland overpass's observer orders 11-47 the same
+/// to four digits). A rank-deficient `g` that Cholesky got through by rounding shows up as
+/// `1e14` or more. Cost: `O(m^2)` per step.
 fn condition_estimate(g: &Mat<f64>, llt: &Cholesky) -> f64 {
     let m = g.nrows();
     if m == 0 {
         return 1.0;
     }
     let start = Mat::from_fn(m, 1, |i, _| 1.0 + 0.5 * ((i as f64) * 0.618_034).fract());
-    let normalize = |x: &mut Mat<f64>| -> f64 {
-        let n = x.norm_l2();
-        if n > 0.0 && n.is_finite() {
-            *x = Mat::from_fn(m, 1, |i, _| x[(i, 0)] / n);
-        }
-        n
-    };
-    // The two iterations are independent and each bound by memory: one per core.
+    // The two runs are independent and each bound by memory: one per core.
     let (lmax, inv_lmin) = rayon::join(
-        || {
-            let mut x = start.clone();
-            normalize(&mut x);
-            let mut lmax = 0.0;
-            for _ in 0..30 {
-                x = g * &x;
-                lmax = normalize(&mut x);
-            }
-            lmax
-        },
-        || {
-            let mut x = start.clone();
-            normalize(&mut x);
-            let mut inv_lmin = 0.0;
-            for _ in 0..30 {
-                x = llt.solve(&x);
-                inv_lmin = normalize(&mut x);
-                if !inv_lmin.is_finite() {
-                    return f64::INFINITY;
-                }
-            }
-            inv_lmin
-        },
+        || largest_ritz(&start, CONDITION_STEPS, |x| g * x),
+        || largest_ritz(&start, CONDITION_STEPS, |x| llt.solve(x)),
     );
     if !inv_lmin.is_finite() {
         return f64::INFINITY;
     }
     lmax * inv_lmin
+}
+
+/// The largest Ritz value of the symmetric positive (semi)definite operator `apply` after
+/// `steps` Lanczos steps from `start` (full reorthogonalization: a few vectors), a lower
+/// bound on its largest eigenvalue; infinite where the operator returns non-finite values.
+fn largest_ritz(start: &Mat<f64>, steps: usize, apply: impl Fn(&Mat<f64>) -> Mat<f64>) -> f64 {
+    let m = start.nrows();
+    let norm = start.norm_l2();
+    let mut basis: Vec<Mat<f64>> = vec![start * faer::Scale(1.0 / norm)];
+    let (mut alpha, mut beta): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
+    for k in 0..steps.min(m) {
+        let mut w = apply(&basis[k]);
+        if !w.norm_l2().is_finite() {
+            return f64::INFINITY;
+        }
+        let a = (basis[k].transpose() * &w)[(0, 0)];
+        alpha.push(a);
+        // Full reorthogonalization against every basis vector (twice is enough).
+        for _ in 0..2 {
+            for v in &basis {
+                let c = (v.transpose() * &w)[(0, 0)];
+                w -= v * faer::Scale(c);
+            }
+        }
+        let b = w.norm_l2();
+        // Done, or an invariant subspace (or a non-finite step): no further direction.
+        let exhausted = b.is_nan() || b <= 1e-14 * a.abs().max(f64::MIN_POSITIVE);
+        if k + 1 == steps.min(m) || exhausted {
+            break;
+        }
+        beta.push(b);
+        basis.push(w * faer::Scale(1.0 / b));
+    }
+    let k = alpha.len();
+    let t = Mat::from_fn(k, k, |i, j| {
+        if i == j {
+            alpha[i]
+        } else if i == j + 1 {
+            beta[j]
+        } else if j == i + 1 {
+            beta[i]
+        } else {
+            0.0
+        }
+    });
+    t.self_adjoint_eigenvalues(faer::Side::Lower)
+        .ok()
+        .and_then(|e| e.into_iter().reduce(f64::max))
+        .unwrap_or(f64::INFINITY)
 }
 
 /// What [`spectral`] gives.
@@ -481,5 +522,36 @@ mod tests {
             "{}",
             r.norm_max()
         );
+    }
+
+    /// The condition estimate against the exact eigenvalues: a lower bound, and within 2% of
+    /// the truth on a spectrum like a Gram matrix's (a spread of six decades, the extremes
+    /// a few percent apart from their neighbours; 30 power steps, the estimate before, reach
+    /// about 0.94 of it).
+    #[test]
+    fn the_condition_estimate_is_a_tight_lower_bound() {
+        let n = 300;
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut rand = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let z = Mat::from_fn(n, n, |_, _| rand());
+        let q = z.qr().compute_thin_Q();
+        let lambda: Vec<f64> = (0..n)
+            .map(|k| 10f64.powf(-6.0 * k as f64 / (n - 1) as f64))
+            .collect();
+        let g = Mat::from_fn(n, n, |i, j| {
+            (0..n)
+                .map(|k| q[(i, k)] * lambda[k] * q[(j, k)])
+                .sum::<f64>()
+        });
+        let exact = lambda[0] / lambda[n - 1];
+        let llt = Cholesky::with(&g, Par::Seq).unwrap();
+        let est = condition_estimate(&g, &llt);
+        assert!(est <= exact * (1.0 + 1e-8), "{est:e} above {exact:e}");
+        assert!(est >= 0.98 * exact, "{est:e} for {exact:e}");
     }
 }

@@ -67,21 +67,24 @@ fn stages(c: &mut Criterion) {
     let counts: Vec<(&str, String, f64)> = vec![
         (
             "okid gram",
-            format!("first block row by correlations: 2 N (l+1) w^2 (l {l}, w {w})"),
-            2.0 * n_samples * (l + 1.0) * w * w,
+            format!("first block row by FFT: (2 w + w^2) transforms of P >= N points, 5 P log2 P each, and the diagonal recursion 4 m^2 (l {l}, w {w})"),
+            {
+                let p = n_samples.log2().ceil().exp2();
+                (2.0 * w + w * w) * 5.0 * p * p.log2() + 4.0 * m * m
+            },
         ),
         (
             "okid solve",
-            format!("Cholesky m^3/3, 60 solves for the condition, m {m}"),
-            m.powi(3) / 3.0 + 60.0 * 2.0 * m * m,
+            format!("Cholesky m^3/3, 24 Lanczos steps for the condition (two solves or one product each), m {m}"),
+            m.powi(3) / 3.0 + 24.0 * 2.0 * m * m,
         ),
         (
             "okid markov",
             "prediction errors: 2 N m q".to_string(),
             2.0 * n_samples * m * q,
         ),
-        if era::leading::pays(rows as usize, cols as usize, keep as usize, &lead)
-            && small as usize <= era::leading::GRAM_MAX_SIDE
+        if era::leading::method(rows as usize, cols as usize, keep as usize, &lead)
+            == era::leading::Method::Gram
         {
             (
                 "era factor",
@@ -94,7 +97,9 @@ fn stages(c: &mut Criterion) {
                     + 2.0 * big * small * keep
                     + 2.0 * keep * rows * cols,
             )
-        } else if era::leading::pays(rows as usize, cols as usize, keep as usize, &lead) {
+        } else if era::leading::method(rows as usize, cols as usize, keep as usize, &lead)
+            == era::leading::Method::Sketch
+        {
             (
                 "era factor",
                 format!(
@@ -179,6 +184,26 @@ fn stages(c: &mut Criterion) {
         b.iter(|| {
             sysid::identify(black_box(&io), truss::DT, names("u"), names("a"), &params)
                 .expect("identify")
+        })
+    });
+    // Four accelerometers: observer order 833, 5000 unknowns per output, a 3332 x 1666 Hankel
+    // matrix.
+    let (u4, y4) = rec.channels(&[0, 1, 2, 3]);
+    let io4 = [IoRecord {
+        inputs: &u4,
+        outputs: &y4,
+    }];
+    let outs4: Vec<String> = (1..=4).map(|k| format!("a{k}")).collect();
+    g.bench_function("identify-defaults-truss-50k-2x4", |b| {
+        b.iter(|| {
+            sysid::identify(
+                black_box(&io4),
+                truss::DT,
+                names("u"),
+                outs4.clone(),
+                &params,
+            )
+            .expect("identify")
         })
     });
     g.finish();

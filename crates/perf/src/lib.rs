@@ -61,14 +61,21 @@ pub fn structure(n: usize, r: usize, q: usize, seed: u64) -> StateSpace {
 }
 
 /// Flops of one OKID fit with `N` samples, observer order `l`, `r` inputs and `q` outputs:
-/// the first block row of the Gram matrix (`2 N (l + 1) w^2`, `w = r + q`), the one-step
-/// prediction error (`2 N q m`, `m = r + l w` unknowns per output) and the Cholesky factor
-/// (`m^3 / 3`). The diagonal recursion and the condition estimate are lower order.
+/// the first block row of the Gram matrix by FFT (`2 w + w^2` transforms of `P` points, the
+/// power of two at least `N`, `5 P log2 P` each; `w = r + q`), the one-step prediction error
+/// (`2 N q m`, `m = r + l w` unknowns per output) and the Cholesky factor (`m^3 / 3`). The
+/// diagonal recursion and the condition estimate are lower order.
 pub fn okid_flops(n: usize, l: usize, r: usize, q: usize) -> f64 {
-    let (n, l, r, q) = (n as f64, l as f64, r as f64, q as f64);
+    let (p, n, l, r, q) = (
+        n.next_power_of_two() as f64,
+        n as f64,
+        l as f64,
+        r as f64,
+        q as f64,
+    );
     let w = r + q;
     let m = r + l * w;
-    2.0 * n * (l + 1.0) * w * w + 2.0 * n * q * m + m * m * m / 3.0
+    (2.0 * w + w * w) * 5.0 * p * p.log2() + 2.0 * n * q * m + m * m * m / 3.0
 }
 
 /// Flops of a dense `m x k` by `k x k` product, `2 m k^2`: the unit in which the SVD-based
@@ -172,7 +179,7 @@ mod tests {
     #[test]
     fn counts() {
         // 2 N (l+1) w^2 + 2 N q m + m^3/3 with N = 10, l = 1, r = q = 1: m = 3.
-        assert_eq!(okid_flops(10, 1, 1, 1), 160.0 + 60.0 + 9.0);
+        assert_eq!(okid_flops(10, 1, 1, 1), 8.0 * 5.0 * 16.0 * 4.0 + 60.0 + 9.0);
         assert_eq!(product_flops(3, 2), 24.0);
         assert_eq!(filter_flops(1, 1, 2), 12.0);
         assert_eq!(interaction_size(1000, 8, 16, 112), (1792, 1784));

@@ -342,8 +342,9 @@ fn main() -> Result<()> {
     let last = okid_len.xs.len() - 1;
     let record_mb = okid_len.xs[last] * 4.0 * 8.0 * 1e-6;
     println!(
-        "\nFlop counts: OKID `2 N (l+1) w^2 + 2 N q m + m^3 / 3` (`w = r + q`, `m = r + l w`: the \
-         first block row of the Gram matrix, the prediction pass, Cholesky); residual filter \
+        "\nFlop counts: OKID `(2 w + w^2) 5 P log2 P + 2 N q m + m^3 / 3` (`w = r + q`, `m = r + l w`, \
+         `P` the power of two at least N: the first block row of the Gram matrix by FFT, the \
+         prediction pass, Cholesky); residual filter \
          `2 (p + 1)(q + r)` per sample and actuator. An SVD has no fixed flop count, so ERA and \
          synthesis are measured in dense products of the same size (`m x k` times `k x k`, `2 m k^2` \
          flops at the measured product rate): how many such products their time would buy.\n"
@@ -351,17 +352,19 @@ fn main() -> Result<()> {
     println!("Where the time goes, and how far it is from the machine:\n");
     println!(
         "- **OKID** is linear in the record length (exponent {:.2} over the upper half): the first \
-         block row of the Gram matrix (`N (l+1) w^2` multiply-adds, in cache blocks of 2048 \
-         samples and their lags) and one prediction pass; the Cholesky factor and the condition \
+         block row of the Gram matrix (`2 w + w^2` FFTs of the record's length) and one prediction \
+         pass; the Cholesky factor and the condition \
          estimate do not depend on N, which is the overhead at the small end. At 10^7 samples the \
          record is {record_mb:.0} MB and the fit runs at {:.1} GFLOP/s, {:.0}% of the dense \
-         product's rate: inner products do one multiply-add per two loads, where a product reuses \
-         every load many times. Memory is not the limit: {bandwidth:.1} GB/s would stream the \
+         product's rate: the transforms and the prediction pass's inner products do few flops per \
+         load, where a product reuses every load many times. Memory is not the limit: {bandwidth:.1} GB/s would stream the \
          record {:.0} times a second. Against the observer order the time grows from linear \
-         (correlations) towards cubic (Cholesky of the `m x m` Gram matrix, `m = r + l w`): \
+         (the prediction pass; the transforms do not depend on it) towards cubic (Cholesky of \
+         the `m x m` Gram matrix, `m = r + l w`): \
          exponent {:.2} over the upper half. At l = 800 (m = 3202) four parts share it: the \
-         correlations, the Cholesky factor, the condition estimate (60 matrix-vector passes over \
-         the 82 MB Gram matrix or its factor, bound by memory bandwidth) and the prediction pass.",
+         diagonal recursion, the Cholesky factor, the condition estimate (24 Lanczos steps, each \
+         a pass over the 82 MB Gram matrix or its factor, bound by memory bandwidth) and the \
+         prediction pass.",
         okid_len.upper_slope(),
         okid_len.rate(),
         100.0 * okid_len.rate() / peak,
