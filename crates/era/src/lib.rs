@@ -330,6 +330,15 @@ pub fn realize(markov: &[Mat<f64>], params: &EraParams) -> Result<Realization, E
     factored.realize(n)
 }
 
+/// The numerical rank of a matrix of singular values `s` (largest first): how many are
+/// above the rounding of the largest (`ROUNDING_FLOOR s_1`, as the rounding cliff).
+pub fn numerical_rank(s: &[f64]) -> usize {
+    let Some(&s1) = s.first() else { return 0 };
+    s.iter()
+        .take_while(|&&v| v > order::ROUNDING_FLOOR * s1)
+        .count()
+}
+
 /// The SVD `H(0) = U S V'` and the projection `U' H(1) V` on its leading singular vectors:
 /// what plain ERA needs, once, for realizations of every order up to [`Factored::max_order`],
 /// each then a truncation (the order-`n` core is the leading `n x n` block of the largest).
@@ -350,7 +359,7 @@ pub struct Factored {
 
 impl Factored {
     /// Factors the `alpha x beta`-block Hankel matrix of `markov` for orders up to
-    /// `max_order` (`None`: every order the nonzero singular values allow).
+    /// `max_order` (`None`: every order up to the numerical rank).
     pub fn new(
         markov: &[Mat<f64>],
         alpha: usize,
@@ -409,10 +418,7 @@ impl Factored {
         // detectors then change with the last bits of the data (design scored the Meloland
         // overpass's observer orders 11 and 23 at orders 34 and 70, one such direction each,
         // and their contrast moved by 1-12% between two roundings of the same sums).
-        let rank = s
-            .iter()
-            .take_while(|&&v| v > order::ROUNDING_FLOOR * s[0])
-            .count();
+        let rank = numerical_rank(&s);
         // (At most the vectors there are: the Gram path has none past its resolution.)
         let keep = max_order
             .map_or(rank, |n| n.min(rank))
@@ -432,9 +438,15 @@ impl Factored {
         })
     }
 
-    /// The largest order [`Factored::realize`] takes.
+    /// The largest order [`Factored::realize`] takes: the order asked for, at most the
+    /// [`Factored::rank`].
     pub fn max_order(&self) -> usize {
         self.core.nrows()
+    }
+
+    /// The Hankel matrix's numerical rank ([`numerical_rank`] of its singular values).
+    pub fn rank(&self) -> usize {
+        numerical_rank(&self.singular_values)
     }
 
     /// The Hankel matrix's block rows and columns `(alpha, beta)`.
@@ -528,7 +540,8 @@ mod tests {
         let markov = markov_of(6, 61);
         let f = Factored::new(&markov, 30, 30, Some(20)).unwrap();
         assert!(f.singular_values[6] < 1e-12 * f.singular_values[0]);
-        assert_eq!(f.max_order(), 6);
+        assert_eq!((f.max_order(), f.rank()), (6, 6));
+        assert_eq!(numerical_rank(&f.singular_values), 6);
         assert!(f.realize(6).is_ok());
         match f.realize(7) {
             Err(EraError::OrderTooLarge {

@@ -657,10 +657,9 @@ fn identify_about(
         // of the physical modes, which is independent of it.
         (Some(n), None) => {
             let keep = n.max(MAX_DEFAULT_ORDER);
-            let given = computed.and_then(|c| c.factored).filter(|f| {
-                let nonzero = f.singular_values.iter().take_while(|&&v| v > 0.0).count();
-                f.blocks() == (alpha, beta) && f.max_order() >= keep.min(nonzero)
-            });
+            let given = computed
+                .and_then(|c| c.factored)
+                .filter(|f| f.blocks() == (alpha, beta) && f.max_order() >= keep.min(f.rank()));
             let factored;
             let f = match given {
                 Some(f) => f,
