@@ -1323,16 +1323,44 @@ fn the_one_alarm(ev: &serde_json::Value, what: &str, fault: (&str, f64, f64, f64
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn a_bank_whose_raised_threshold_misses_a_loss_names_no_sensor() {
+    stiffer_with_a_loss("a1,a2,a3,a4", "four sensors at 1.012");
+}
+
+/// Design on two healthy runs (seeds 6200, 6201) at 1% noise and a 100 Hz band with
+/// `outputs`, then the truss 1.2% stiffer with shaker 1 at 50% over 20-30 s (seed 6214, 60
+/// s): no sensor alarm, and the loss the one alarm, the scale within 0.001. Its events.
+fn stiffer_with_a_loss(outputs: &str, what: &str) -> serde_json::Value {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let base = ["--noise", "0.01", "--band", "100"];
-    design_on_runs_with(d, "a1,a2,a3,a4", ["6200", "6201"], &base);
+    design_on_runs_with(d, outputs, ["6200", "6201"], &base);
     let mut seconds = base.to_vec();
     seconds.extend(["--seconds", "60"]);
     let ev = monitored(d, 1.012, 6214, &["u1:20-30:0.5"], &seconds, "stiff");
-    let what = "four sensors at 1.012";
     assert_eq!(sensor_alarm_count(&ev), 0, "{what}: {}", ev["sensors"]);
     the_one_alarm(&ev, what, ("u1", 20.0, 30.0, 0.5), 1.012);
+    ev
+}
+
+/// Three sensors at 1% noise and a 100 Hz band, the truss 1.2% stiffer with shaker 1 at 50%
+/// over 20-30 s: design's detector (observer order 62, order 166) hears sensor noise less at
+/// 1.0139 than at the true 1.012, so its contrast at the output error's scale was more than
+/// 10% below that at the residuals' least and the residuals' scale was taken, 1.01385, with
+/// a `change` beside the `drift`. The model at the output error's scale reproduces the rows
+/// as well as the healthy records (misfit 0.76 of its healthy level,
+/// `output_error::MISFIT_HOLDS`): that scale is taken, 1.012, and the one structure alarm
+/// is the `drift`.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn the_output_errors_scale_holds_where_the_model_reproduces_the_rows() {
+    let what = "a1, a2, a3 at 1.012";
+    let ev = stiffer_with_a_loss("a1,a2,a3", what);
+    assert_eq!(
+        ev["structure"]["fit"], "output",
+        "{what}: {}",
+        ev["structure"]
+    );
+    assert_eq!(structure_kinds(&ev), ["drift"], "{what}");
 }
 
 /// Two sensors (a1, a3) for two shakers at 1% noise and a 150 Hz band: by contrast alone

@@ -1005,7 +1005,16 @@ impl Monitor {
         // records (this contrast moves by a factor of three within 3e-4 of the scale on a
         // four-sensor truss detector). Where the model reproduces the outputs its error is
         // followed either way, for the structure verdict ([`output_error::MISFIT_CHANGE`]).
+        // Where the model at the output error's scale reproduces these rows as well as the
+        // healthy records ([`output_error::MISFIT_HOLDS`]), that scale without the weighing.
+        let reproduces = |found: &output_error::OutputSearch| {
+            tr.healthy_misfit.as_ref().is_some_and(|h| {
+                output_error::misfit_ratio(&found.power, &found.share, h)
+                    .is_some_and(|r| r <= output_error::MISFIT_HOLDS)
+            })
+        };
         let fitted = match &by_output {
+            Some(found) if reproduces(found) => true,
             Some(found) => drift::output_scale_holds(
                 &tr.grid,
                 found.scale,

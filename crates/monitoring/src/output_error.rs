@@ -467,6 +467,18 @@ impl OutputTrack {
     }
 }
 
+/// The misfit's ratio to its healthy level ([`misfit_ratio`]) up to which the first search
+/// takes the output error's scale without weighing the detectors' contrast there against the
+/// residuals' least: the model at that scale reproduces the rows as well as it did the healthy
+/// records, so the structure is the family's, and where the residuals' least is elsewhere it
+/// leans toward the scales whose detectors hear the least sensor noise. Over 210 truss records
+/// (five noise levels and bands, seven sensor sets, design's detectors) the drifted and
+/// healthy ones (0.985-1.012) read 0.56-1.01, those with member 53 at 70% 8.4-493; a
+/// three-sensor detector (a1, a2, a3 at 1% noise and 100 Hz) on the truss 1.2% stiffer read
+/// 0.76, and weighed by contrast it was tracked at the residuals' 1.0139 (the contrast at
+/// the true 1.012 more than 10% lower), with a `change` beside the `drift`.
+pub const MISFIT_HOLDS: f64 = 2.0;
+
 /// The misfit's ratio to its healthy level above which a structure alarm of kind `change`
 /// comes on ([`misfit_ratio`]), and below which it goes off again ([`MISFIT_CLEAR`]).
 pub const MISFIT_CHANGE: f64 = 10.0;
