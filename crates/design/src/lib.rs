@@ -892,24 +892,33 @@ fn consensus_scale(
         }
         others.extend(batch.par_iter().map(|&k| estimate(k)).collect::<Vec<_>>());
     }
-    let mut determined: Vec<f64> = std::iter::once(&first)
+    let estimates: Vec<f64> = std::iter::once(&first)
         .chain(&others)
-        .filter(|e| is_determined(e))
         .filter_map(|e| e.map(|(s, _)| s))
-        .take(CONSENSUS_CANDIDATES)
         .collect();
     let measure = first.or_else(|| others.iter().find_map(|e| *e))?.1;
-    if determined.is_empty() {
-        return first;
+    match median_of_determined(&estimates) {
+        Some(median) => Some((median, measure)),
+        None => first,
     }
+}
+
+/// The median of the first [`CONSENSUS_CANDIDATES`] of `estimates` (in rank order) that are
+/// determined ([`held_out_scale_problem`]: not at the range's end); `None` when none is.
+fn median_of_determined(estimates: &[f64]) -> Option<f64> {
+    let mut determined: Vec<f64> = estimates
+        .iter()
+        .copied()
+        .filter(|&s| held_out_scale_problem(s).is_none())
+        .take(CONSENSUS_CANDIDATES)
+        .collect();
     determined.sort_by(f64::total_cmp);
     let n = determined.len();
-    let median = if n % 2 == 1 {
-        determined[n / 2]
-    } else {
-        0.5 * (determined[n / 2 - 1] + determined[n / 2])
-    };
-    Some((median, measure))
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(determined[n / 2]),
+        _ => Some(0.5 * (determined[n / 2 - 1] + determined[n / 2])),
+    }
 }
 
 /// One OKID fit and its system Markov parameters for an `blocks x blocks` Hankel matrix.
@@ -1878,6 +1887,20 @@ mod tests {
 
     /// A drift gain up to [`DRIFT_GAIN_OK`] costs nothing, beyond it the score is divided by
     /// the gain over it; a gain that is not finite scores 0, none the score itself.
+    /// The flexible shake table's twelve best candidates' held-out scales, in rank order:
+    /// the first five not at the range's end (0.95) are taken, and their median.
+    #[test]
+    fn the_held_out_scale_is_the_median_of_the_determined_estimates() {
+        let ranked = [
+            0.9834, 0.95, 0.9681, 0.9880, 0.9784, 0.9765, 0.9695, 0.95, 0.9767,
+        ];
+        assert_eq!(median_of_determined(&ranked), Some(0.9784));
+        assert_eq!(median_of_determined(&ranked[..4]), Some(0.9834));
+        assert_eq!(median_of_determined(&[0.99, 0.98, 0.95]), Some(0.985));
+        assert_eq!(median_of_determined(&[0.95, 1.05]), None);
+        assert_eq!(median_of_determined(&[]), None);
+    }
+
     #[test]
     fn the_robust_score_divides_by_the_gain_beyond_its_allowance() {
         assert_eq!(robust_score(40.0, None), 40.0);
