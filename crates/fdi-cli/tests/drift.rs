@@ -1363,6 +1363,28 @@ fn the_output_errors_scale_holds_where_the_model_reproduces_the_rows() {
     assert_eq!(structure_kinds(&ev), ["drift"], "{what}");
 }
 
+/// Three sensors (a1, a2, a3: the banks have two sensors each) at 1% noise and a 150 Hz band,
+/// the truss with member 53 at 70% and shaker 2 off over 30-35 s: every detector carries what
+/// the model misses, and the bank without a1 fell quiet for three windows at 3.58 s, naming
+/// a1 failed (gain 0.75) for 0.24 s. The model's output error is 8-490 times its healthy
+/// level on every output there, a changed structure, and no sensor is named then
+/// (`Isolation::set_structure_changed`): no sensor alarm, the loss the one alarm, a `change`.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn no_sensor_is_named_where_the_output_error_says_the_structure_changed() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = ["--noise", "0.01", "--band", "150"];
+    design_on_runs_with(d, "a1,a2,a3", ["6100", "6101"], &base);
+    let mut flags = base.to_vec();
+    flags.extend(["--seconds", "60", "--damage", "53:0.7"]);
+    let ev = monitored(d, 1.0, 6115, &["u2:30-35:0"], &flags, "bay1");
+    let what = "a1, a2, a3, member 53 at 70%";
+    assert_eq!(sensor_alarm_count(&ev), 0, "{what}: {}", ev["sensors"]);
+    the_one_alarm(&ev, what, ("u2", 30.0, 35.0, 0.0), 1.0);
+    assert!(structure_kinds(&ev).contains(&"change"), "{what}");
+}
+
 /// Two sensors (a1, a3) for two shakers at 1% noise and a 150 Hz band: by contrast alone
 /// design kept a detector at its smallest horizon (observer order 125, order 246, horizon
 /// 246), whose square interaction system reached 85 times its noise gain 1.5% softer; the

@@ -14,7 +14,9 @@
 //!   that an actuator fault, which lights the banks one after the other, is confirmed
 //!   before it could pass for a sensor fault), and that bank can see every actuator lit
 //!   (else its quiet says nothing); its alarm ends when every detector that uses the sensor
-//!   is quiet again. Its start is the earliest start of the lit alarms.
+//!   is quiet again. Its start is the earliest start of the lit alarms. No sensor is named
+//!   while the model's output error says the structure changed
+//!   ([`Isolation::set_structure_changed`]).
 //! - While a sensor alarm is on, no actuator alarm is confirmed.
 //!
 //! What the evidence says of the sensor (`kind`) comes from its own reading over the alarm
@@ -133,6 +135,8 @@ pub struct Isolation {
     drop: usize,
     /// Per sensor, whether another check has it failed ([`Isolation::set_known`]).
     known: Vec<bool>,
+    /// Whether the structure changed by the model's output error ([`Isolation::set_structure_changed`]).
+    structure_changed: bool,
     /// Per bank and actuator, the healthy mean square of its residual.
     healthy_ms: Vec<Vec<f64>>,
     /// Per bank, the degrees of freedom of one window's mean square, summed over the
@@ -191,6 +195,7 @@ impl Isolation {
             window: w,
             drop: (horizon + 2 * w + hold).div_ceil(w),
             known: vec![false; q],
+            structure_changed: false,
             healthy_ms: banks
                 .iter()
                 .map(|c| c.actuators.iter().map(|a| a.healthy_rms.powi(2)).collect())
@@ -249,6 +254,18 @@ impl Isolation {
     /// banks name no sensor for it.
     pub fn set_known(&mut self, known: &[bool]) {
         self.known.copy_from_slice(known);
+    }
+
+    /// Whether the model's output error says the structure changed (far above its healthy
+    /// level on more than half of the outputs, [`crate::output_error::most_outputs_above`]),
+    /// before the next push: the banks name no sensor then. A changed structure lights every
+    /// detector with what the model misses, and a bank's quiet is then chance: with member 53
+    /// at 70% on a three-sensor truss detector (a1, a2, a3; two-sensor banks) the bank without
+    /// a1 fell quiet for three windows at 3.58 s and a1 was named failed (gain 0.75) for
+    /// 0.24 s, while every output's error was 8-490 times its healthy level. A failed sensor
+    /// raises its own output's error alone, and is still named.
+    pub fn set_structure_changed(&mut self, changed: bool) {
+        self.structure_changed = changed;
     }
 
     /// Whether actuator `i`'s residual is lit in any bank after the last push.
@@ -372,7 +389,7 @@ impl Isolation {
                 // Checked once a window (a quantile each time), from the persistence on.
                 let due = self.pending[s] >= self.persistence
                     && (self.pending[s] - self.persistence) % self.dof[s].1 == 0;
-                if due && self.at_healthy_level(s) {
+                if due && !self.structure_changed && self.at_healthy_level(s) {
                     let start = (0..q)
                         .filter(|&b| b != s)
                         .flat_map(|b| self.banks[b].open_alarms())

@@ -370,6 +370,17 @@ impl Tracking {
         }
     }
 
+    /// Whether the model's output error is far above its healthy level
+    /// ([`output_error::MISFIT_CHANGE`]) on more than half of the outputs: the structure's
+    /// doing, not a sensor's ([`crate::isolation::Isolation::set_structure_changed`]).
+    fn outputs_changed(&self) -> bool {
+        let (Some(m), Some(healthy)) = (self.misfit.as_ref(), self.healthy_misfit.as_ref()) else {
+            return false;
+        };
+        let (power, share) = m.levels();
+        output_error::most_outputs_above(&power, &share, healthy, output_error::MISFIT_CHANGE)
+    }
+
     /// The largest window levels of the model's output error so far (with it fitted).
     fn misfit_peak(&self) -> Option<&HealthyMisfit> {
         self.misfit.as_ref().and_then(Misfit::peak)
@@ -1074,7 +1085,11 @@ impl Monitor {
         tr.tracker
             .set_change(tr.misfit_alarm.is_some() || tr.misfit_pending.is_some());
         tr.tracker.set_acquired(t, scale, estimate, se);
+        let changed = tr.outputs_changed();
         self.set_scale(scale, true)?;
+        if let Some(p) = self.pipeline.as_mut() {
+            p.set_structure_changed(changed);
+        }
         self.replay(&buffer, &times);
         let faulted = self
             .pipeline
@@ -1553,6 +1568,9 @@ impl Monitor {
                         });
                         let scale = tr.tracker.scale();
                         misfit_change = tr.misfit_verdict(t, t, actuator, scale, false);
+                        if let Some(p) = self.pipeline.as_mut() {
+                            p.set_structure_changed(tr.outputs_changed());
+                        }
                     }
                     // A move after a rest, and the first rest after moves, load the exact
                     // detectors; moves in a row the interpolated ones.

@@ -74,14 +74,10 @@ impl OutputSearch {
     /// verdict.
     pub fn above_in_every_block(&self, healthy: &HealthyMisfit, ratio: f64) -> bool {
         !self.blocks.is_empty()
-            && self.blocks.iter().all(|(power, share)| {
-                let (mut far, mut n) = (0usize, 0usize);
-                for r in output_ratios(power, share, healthy) {
-                    n += 1;
-                    far += usize::from(r > ratio);
-                }
-                n > 0 && 2 * far > n
-            })
+            && self
+                .blocks
+                .iter()
+                .all(|(power, share)| most_outputs_above(power, share, healthy, ratio))
     }
 }
 
@@ -528,6 +524,23 @@ pub fn misfit_ratio(power: &[f64], share: &[f64], healthy: &HealthyMisfit) -> Op
         n += 1;
     }
     (n > 0).then(|| sum / n as f64)
+}
+
+/// Whether more than half of the outputs (those [`output_ratios`] counts) have an error above
+/// `ratio` times their healthy level: the structure's doing, where a sensor stuck, dead or at
+/// the wrong gain raises its own output's error alone.
+pub fn most_outputs_above(
+    power: &[f64],
+    share: &[f64],
+    healthy: &HealthyMisfit,
+    ratio: f64,
+) -> bool {
+    let (mut far, mut n) = (0usize, 0usize);
+    for r in output_ratios(power, share, healthy) {
+        n += 1;
+        far += usize::from(r > ratio);
+    }
+    n > 0 && 2 * far > n
 }
 
 /// Per output whose healthy levels are positive (and its own finite), the smaller of its

@@ -124,6 +124,14 @@ impl Pipeline {
         }
     }
 
+    /// Whether the model's output error says the structure changed
+    /// ([`crate::isolation::Isolation::set_structure_changed`]): no sensor is named then.
+    pub fn set_structure_changed(&mut self, changed: bool) {
+        if let Some(banks) = self.banks.as_mut() {
+            banks.isolation.set_structure_changed(changed);
+        }
+    }
+
     /// The structure alarms of kind `change` so far (one still on has no end).
     pub fn structure_alarms(&self) -> Vec<crate::drift::StructureAlarm> {
         self.verdict.alarms()
