@@ -143,6 +143,14 @@ fn era(e: &era::EraError) -> Option<String> {
             "use smaller --alpha/--beta (their default is half the observer order), or a smaller --era-dc"
                 .into(),
         ),
+        // Below the Hankel matrix's size its numerical rank holds the order: an observer of
+        // order `l` makes Markov parameters of at most `l q` states, noise-free data of an
+        // `n`-state system `n`, whatever the Hankel size.
+        era::EraError::OrderTooLarge {
+            max, rows, cols, ..
+        } if max < rows.min(cols) => Some(format!(
+            "lower --order to {max} or less: the Markov parameters hold {max} states (an observer of order l gives at most l x outputs, so a larger --observer-order can give more; noise-free data of an n-state system give n; larger --alpha/--beta add none)"
+        )),
         era::EraError::OrderTooLarge { .. } => Some(
             "lower --order, or raise --observer-order or --alpha/--beta".into(),
         ),

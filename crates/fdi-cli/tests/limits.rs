@@ -190,6 +190,15 @@ fn absurd_identification_settings_are_refused() {
             vec!["data-correlation matrix", "above the limit"],
         ),
         (
+            // Past the Hankel matrix's numerical rank: an observer of order 2 on one output
+            // makes the Markov parameters of two states.
+            vec!["--order", "12", "--observer-order", "2"],
+            vec![
+                "order 12 is larger than the Hankel matrix allows (2: its numerical rank",
+                "lower --order to 2 or less",
+            ],
+        ),
+        (
             // Within the memory limit but beyond what the 501 samples can fit.
             vec!["--observer-order", "5000"],
             vec!["0 usable samples", "--observer-order 166 or less"],
