@@ -870,10 +870,7 @@ fn consensus_scale(
             return first;
         }
     }
-    let mut ranked: Vec<usize> = (0..candidates.len())
-        .filter(|&k| k != best && candidates[k].failed.is_none())
-        .collect();
-    ranked.sort_by(|&a, &b| candidates[b].score.total_cmp(&candidates[a].score));
+    let mut ranked = by_score(candidates, Some(best));
     ranked.truncate(2 * CONSENSUS_CANDIDATES - 1);
     let is_determined =
         |e: &Option<(f64, OutputKind)>| e.is_some_and(|(s, _)| held_out_scale_problem(s).is_none());
@@ -1413,15 +1410,7 @@ fn design_about(
     // others), first from the highest contrast down until no contrast left exceeds the best
     // robust score so far (which is then the highest), then among the candidates whose
     // contrast is within the tolerance of it, smallest first, until one's robust score is.
-    let mut ranked: Vec<usize> = (0..candidates.len())
-        .filter(|&k| candidates[k].failed.is_none())
-        .collect();
-    ranked.sort_by(|&a, &b| {
-        candidates[b]
-            .score
-            .total_cmp(&candidates[a].score)
-            .then(a.cmp(&b))
-    });
+    let ranked = by_score(&candidates, None);
     let start = std::time::Instant::now();
     let mut measured = vec![false; candidates.len()];
     let measure = |candidates: &mut [Candidate], measured: &mut [bool], batch: &[usize]| {
@@ -1773,21 +1762,27 @@ fn smallest(candidates: &[Candidate], pool: impl Iterator<Item = usize>) -> Opti
     })
 }
 
-/// The candidates design calibrates, in order: `chosen`, then the best-scoring candidate of
-/// each other observer order (by score, the earlier of equal scores first), [`FALLBACKS`] of
-/// them at most. Failed candidates are never tried.
-fn calibration_order(candidates: &[Candidate], chosen: usize) -> Vec<usize> {
-    let mut by_score: Vec<usize> = (0..candidates.len())
-        .filter(|&k| k != chosen && candidates[k].failed.is_none())
+/// The candidates that did not fail (less `skip`), highest score first, the earlier of equal
+/// scores first.
+fn by_score(candidates: &[Candidate], skip: Option<usize>) -> Vec<usize> {
+    let mut ranked: Vec<usize> = (0..candidates.len())
+        .filter(|&k| Some(k) != skip && candidates[k].failed.is_none())
         .collect();
-    by_score.sort_by(|&a, &b| {
+    ranked.sort_by(|&a, &b| {
         candidates[b]
             .score
             .total_cmp(&candidates[a].score)
             .then(a.cmp(&b))
     });
+    ranked
+}
+
+/// The candidates design calibrates, in order: `chosen`, then the best-scoring candidate of
+/// each other observer order (by score, the earlier of equal scores first), [`FALLBACKS`] of
+/// them at most. Failed candidates are never tried.
+fn calibration_order(candidates: &[Candidate], chosen: usize) -> Vec<usize> {
     let mut order = vec![chosen];
-    for k in by_score {
+    for k in by_score(candidates, Some(chosen)) {
         if order.len() > FALLBACKS {
             break;
         }

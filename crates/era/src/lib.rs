@@ -45,7 +45,7 @@ pub mod stabilization;
 
 use leading::LeadingOptions;
 pub use modes::{modes, pole_frequency_damping, Mode};
-pub use order::{choose_order, choose_order_stable, rounding_cliff, CLIFF_RATIO};
+pub use order::{choose_order, choose_order_stable, numerical_rank, rounding_cliff, CLIFF_RATIO};
 pub use stabilization::stabilization_of;
 
 use faer::Mat;
@@ -328,15 +328,6 @@ pub fn realize(markov: &[Mat<f64>], params: &EraParams) -> Result<Realization, E
         .order
         .unwrap_or_else(|| choose_order(&factored.singular_values));
     factored.realize(n)
-}
-
-/// The numerical rank of a matrix of singular values `s` (largest first): how many are
-/// above the rounding of the largest (`ROUNDING_FLOOR s_1`, as the rounding cliff).
-pub fn numerical_rank(s: &[f64]) -> usize {
-    let Some(&s1) = s.first() else { return 0 };
-    s.iter()
-        .take_while(|&&v| v > order::ROUNDING_FLOOR * s1)
-        .count()
 }
 
 /// The SVD `H(0) = U S V'` and the projection `U' H(1) V` on its leading singular vectors:

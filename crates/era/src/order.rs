@@ -22,7 +22,7 @@ pub fn choose_order(singular_values: &[f64]) -> usize {
     if s1 <= 0.0 {
         return 0;
     }
-    let kept = s.iter().take_while(|&&v| v > ROUNDING_FLOOR * s1).count();
+    let kept = numerical_rank(s);
     if kept < s.len() || kept <= 1 {
         return kept;
     }
@@ -47,8 +47,16 @@ pub fn rounding_cliff(singular_values: &[f64]) -> Option<usize> {
     if s1 <= 0.0 {
         return None;
     }
-    let k = s.iter().position(|&v| v <= ROUNDING_FLOOR * s1)?;
-    (k > 0 && s[k - 1] >= CLIFF_RATIO * s[k]).then_some(k)
+    let k = numerical_rank(s);
+    (k > 0 && k < s.len() && s[k - 1] >= CLIFF_RATIO * s[k]).then_some(k)
+}
+
+/// The numerical rank of a matrix of singular values `s` (largest first): how many are
+/// above the rounding of the largest (`ROUNDING_FLOOR s_1`), the orders a realization can
+/// take; the rounding cliff's order where there is one.
+pub fn numerical_rank(s: &[f64]) -> usize {
+    let Some(&s1) = s.first() else { return 0 };
+    s.iter().take_while(|&&v| v > ROUNDING_FLOOR * s1).count()
 }
 
 /// How sharp a rounding cliff is: the drop at it, at least `1e4` (a smooth decay drops by
