@@ -457,11 +457,32 @@ impl ModalSim {
     /// # Panics
     /// If `u` is not one value per input or `y` one per output.
     pub fn step(&mut self, u: &[f64], y: &mut [f64]) {
-        let (r, q) = (self.r, self.q);
         assert!(
-            u.len() == r && y.len() == q,
+            u.len() == self.r && y.len() == self.q,
             "one value per input and output"
         );
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx") {
+                // SAFETY: the processor has AVX (checked just above).
+                unsafe { self.step_avx(u, y) };
+                return;
+            }
+        }
+        self.step_body(u, y);
+    }
+
+    /// [`ModalSim::step`] in AVX registers: the same operations in the same order (no fused
+    /// multiply-adds), so the same bits, four values per instruction instead of two.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn step_avx(&mut self, u: &[f64], y: &mut [f64]) {
+        self.step_body(u, y);
+    }
+
+    #[inline(always)]
+    fn step_body(&mut self, u: &[f64], y: &mut [f64]) {
+        let r = self.r;
         let (np, nr) = (self.x0.len(), self.xr.len());
         for (o, v) in y.iter_mut().enumerate() {
             let mut acc = crate::kernel::dot(&self.c0[o * np..(o + 1) * np], &self.x0)
@@ -650,6 +671,17 @@ mod tests {
             }
         }
         assert!(form.scaled_form(0.0).is_err() && form.scaled_form(f64::NAN).is_err());
+        // The wide-register step (AVX, where the processor has it) is the portable one,
+        // bit for bit: the same operations in the same order.
+        let (mut wide, mut plain) = (form.simulator(), form.simulator());
+        let (mut yw, mut yp) = (vec![0.0; 3], vec![0.0; 3]);
+        for (k, (&u0, &u1)) in u[0].iter().zip(&u[1]).enumerate() {
+            let row = [u0, u1];
+            wide.step(&row, &mut yw);
+            plain.step_body(&row, &mut yp);
+            let bits = |y: &[f64]| y.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&yw), bits(&yp), "row {k}");
+        }
         // Reset goes back to rest.
         let mut sim = form.simulator();
         let mut y = vec![0.0; 3];

@@ -2,8 +2,9 @@
 
 /// Inner product with eight independent partial sums, so the compiler can keep them in
 /// vector registers. The summation order depends on the length only, so the streaming and
-/// batch filters, which call it on the same slices, agree to the last bit.
-#[inline]
+/// batch filters, which call it on the same slices, agree to the last bit. Always inlined,
+/// so that a caller compiled for wider registers ([`crate::drift::ModalSim`]) uses them.
+#[inline(always)]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     debug_assert_eq!(a.len(), b.len());
     let mut acc = [0.0f64; 8];

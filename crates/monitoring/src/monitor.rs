@@ -1002,7 +1002,6 @@ impl Monitor {
             }
             None => None,
         };
-        let by_residuals = residual_search(tr, &outs, &ins, self.horizon)?;
         // The output error's scale only where its detectors' contrast on these rows is at
         // least that at the residuals' least over [`drift::FIT_CONTRAST_MARGIN`]: where a
         // local change (damage) or unequal drifts leave the family short, the residuals'
@@ -1018,22 +1017,29 @@ impl Monitor {
         // followed either way, for the structure verdict ([`output_error::MISFIT_CHANGE`]).
         // Where the model at the output error's scale reproduces these rows as well as the
         // healthy records ([`output_error::MISFIT_HOLDS`]), that scale without the weighing.
-        let reproduces = |found: &output_error::OutputSearch| {
+        // The residuals' search (the walk's syntheses, most of a cold record's cost with a
+        // large identified model) runs only where its scale is used.
+        let reproduces = by_output.as_ref().is_some_and(|found| {
             tr.healthy_misfit.as_ref().is_some_and(|h| {
                 output_error::misfit_ratio(&found.power, &found.share, h)
                     .is_some_and(|r| r <= output_error::MISFIT_HOLDS)
             })
+        });
+        let by_residuals = if reproduces {
+            None
+        } else {
+            Some(residual_search(tr, &outs, &ins, self.horizon)?)
         };
-        let fitted = match &by_output {
-            Some(found) if reproduces(found) => true,
-            Some(found) => drift::output_scale_holds(
+        let fitted = match (&by_output, &by_residuals) {
+            (Some(_), None) => true,
+            (Some(found), Some(by_residuals)) => drift::output_scale_holds(
                 &tr.grid,
                 found.scale,
                 by_residuals.scale,
                 &[(&outs, &ins)],
             )
             .map_err(MonitorError::Drift)?,
-            None => false,
+            (None, _) => false,
         };
         let (estimate, se) = match (&by_output, &beyond) {
             (Some(found), _) if fitted => {
@@ -1054,7 +1060,13 @@ impl Monitor {
             // records; the residuals' least 1.0101, the output error's 1.0000, the bending
             // modes unchanged). Tracked on by the residuals from there.
             (None, Some(found)) => (found.scale, found.se),
-            _ => (by_residuals.scale, by_residuals.se(tr.correlation)),
+            _ => {
+                let by_residuals = match by_residuals {
+                    Some(r) => r,
+                    None => residual_search(tr, &outs, &ins, self.horizon)?,
+                };
+                (by_residuals.scale, by_residuals.se(tr.correlation))
+            }
         };
         match by_output.as_ref().or(beyond.as_ref()) {
             Some(found) => {

@@ -323,7 +323,7 @@ fn full_detectors_at_a_rest_come_from_the_nearest_point_of_the_finer_grid() {
 
 /// One detector's drift grid kept across records ([`GridCache`]): each record's results are
 /// exactly those of monitoring it alone, in either order, and the second record, near the
-/// first's scale, synthesizes none of the first search's grid points again.
+/// first's scale, synthesizes nothing again.
 #[test]
 fn a_kept_grid_serves_the_next_record_with_the_same_numbers() {
     let det = calibrated(20.0).tracking();
@@ -375,11 +375,14 @@ fn a_kept_grid_serves_the_next_record_with_the_same_numbers() {
             );
             count.push(grids.kept().expect("a grid").syntheses());
         }
-        // The first search's grid points (six walk points here, at least) come from the
-        // first record (measured: 12 syntheses against 20, each bank counted).
+        // The model's output error reproduces these records, so the first search takes its
+        // scale and runs no residual walk: the first record synthesizes the full detectors
+        // and the four banks at one point of the banks' finer grid (0.9900), and the second,
+        // whose scale rounds to the same point, nothing (before the walk was skipped there:
+        // 12 and 20, each bank counted).
         let second = count[1] - count[0];
         assert!(
-            second + 6 <= count[0],
+            second == 0 && count[0] <= 1 + det.sensor_banks.len(),
             "{order:?}: the second record synthesized {second}, the first {}",
             count[0]
         );
