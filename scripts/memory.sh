@@ -27,8 +27,12 @@ $fdi synthesize exact.json --out det.json > /dev/null 2>&1
     read -r kb secs < <(peak $fdi monitor det.json rec.csv --out res.csv)
     echo "| fdi monitor (exact truss model, 4 sensors) | $((n * 1000 + 1)) | $size | $((kb / 1024)) MB | ${secs} s |"
     if [ "$n" = 1000 ]; then
-      read -r kb secs < <(peak $fdi identify rec.csv --inputs u1,u2 --outputs a1,a4 --order 160 --out m.json)
-      echo "| fdi identify (l = 1000, 500 x 500 Hankel, n = 160) | $((n * 1000 + 1)) | $size | $((kb / 1024)) MB | ${secs} s |"
+      /usr/bin/time -o id.time -f "%M %e" $fdi identify rec.csv --inputs u1,u2 --outputs a1,a4 \
+        --order 160 --out m.json -v > id.log 2>&1
+      read -r kb secs < id.time
+      l=$(sed -n 's/.*(the first \([0-9]*\) samples.*/\1/p' id.log | head -n 1)
+      hankel=$(sed -n 's/^ERA: Hankel \([0-9]* x [0-9]*\) blocks.*/\1/p' id.log | head -n 1)
+      echo "| fdi identify (l = $l, $hankel Hankel, n = 160) | $((n * 1000 + 1)) | $size | $((kb / 1024)) MB | ${secs} s |"
     fi
     rm -f rec.csv res.csv
   done
@@ -41,8 +45,12 @@ With `--plot`, `--truth` or a MAT file it holds the record and its residuals in 
 
 `fdi identify` holds the records' channels (`8 (r + q)` bytes per sample: 32 MB for the
 1 M-sample, two-input, two-output record above) and, instead of the `N x (r + l (r + q))`
-data matrix (32 GB here), the Gram matrix of `(l + 1)(r + q)` lagged channels and its
-Cholesky factor: about `4 x 8 ((l + 1)(r + q))^2` bytes, 512 MB at `l = 1000`. ERA adds the
+data matrix (32 GB here), the Gram matrix of `(l + 1)(r + q)` lagged channels, then its
+unit-diagonal copy without the current outputs and that copy's Cholesky factor (the full
+Gram matrix is freed before the factor is allocated): two matrices of about
+`8 ((l + 1)(r + q))^2` bytes at a time, 256 MB at `l = 1000` with two inputs and two
+outputs (three before 2026-12-24: 398 MB for the whole job at the defaults on a 50,000-sample
+record, now 273 MB; with four outputs 613 MB, now 417 MB). ERA adds the
 Hankel matrix and its SVD (`alpha q x beta r`). The orthogonal fallback (only for
 near-singular Gram matrices, e.g. noise-free data) reduces the data matrix block by block,
 keeping at most about three times the Gram matrix.

@@ -130,6 +130,11 @@ pub(crate) fn fit(
         let bs = Mat::from_fn(m, q, |s, c| g[(pos(idx[s]), r + c)] / scale[s]);
         (gs, bs)
     });
+    // The outputs' energies, for the spectral solve; then the full Gram matrix is no longer
+    // needed, and it goes before the factor is allocated: at the defaults' 5000 unknowns
+    // (four outputs) three matrices of 200 MB were held at once, now two.
+    let yy: Vec<f64> = (0..q).map(|c| g[(r + c, r + c)]).collect();
+    drop(g);
     if let (Some((gs, bs)), Solver::Auto | Solver::Cholesky) = (&scaled, params.solver) {
         match Cholesky::new(gs) {
             Some(llt) => {
@@ -153,7 +158,6 @@ pub(crate) fn fit(
     if let (None, Some((gs, bs)), Solver::Auto | Solver::Spectral) =
         (&solution, &scaled, params.solver)
     {
-        let yy: Vec<f64> = (0..q).map(|c| g[(r + c, r + c)]).collect();
         let sp = spectral(gs, bs, &yy, r)?;
         let clean = sp
             .residual
