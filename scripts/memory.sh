@@ -45,12 +45,16 @@ With `--plot`, `--truth` or a MAT file it holds the record and its residuals in 
 
 `fdi identify` holds the records' channels (`8 (r + q)` bytes per sample: 32 MB for the
 1 M-sample, two-input, two-output record above) and, instead of the `N x (r + l (r + q))`
-data matrix (32 GB here), the Gram matrix of `(l + 1)(r + q)` lagged channels, then its
-unit-diagonal copy without the current outputs and that copy's Cholesky factor (the full
-Gram matrix is freed before the factor is allocated): two matrices of about
-`8 ((l + 1)(r + q))^2` bytes at a time, 256 MB at `l = 1000` with two inputs and two
-outputs (three before 2026-12-24: 398 MB for the whole job at the defaults on a 50,000-sample
-record, now 273 MB; with four outputs 613 MB, now 417 MB). ERA adds the
+data matrix (32 GB here), the Gram matrix of `(l + 1)(r + q)` lagged channels, then in
+the same buffer its unit-diagonal form without the current outputs and that form's Cholesky
+factor: one matrix of about `8 ((l + 1)(r + q))^2` bytes, 128 MB at `l = 1000` with two
+inputs and two outputs (three such matrices before 2026-12-24: the whole job at the defaults
+on a 50,000-sample record took 398 MB with two outputs, now 202 MB; with four outputs 613 MB,
+now 228 MB). Where the Gram matrix is too ill-conditioned for the factor, it is summed again
+for the spectral solve. The Gram matrix's first block row is summed by FFT: `2 (r + q)`
+spectra of the power of two at or above the record's length (16 bytes a point: 134 MB for
+the 1 M-sample record above, which is what its peak holds besides the 128 MB matrix and the
+records). ERA adds the
 Hankel matrix and its SVD (`alpha q x beta r`). The orthogonal fallback (only for
 near-singular Gram matrices, e.g. noise-free data) reduces the data matrix block by block,
 keeping at most about three times the Gram matrix.

@@ -16,27 +16,36 @@ use rayon::prelude::*;
 /// stay on one thread: faer's parallel solve with one right-hand side splits the transposed
 /// factor's dot products (the condition estimate's last digits moved with the threads).
 struct Cholesky {
-    l: Mat<f64>,
+    /// The factor in its leading `n x n` block (the rest of the buffer unused).
+    buf: Mat<f64>,
+    n: usize,
 }
 
 impl Cholesky {
     /// The factor of `a` (its lower triangle read), `None` where a pivot is not positive.
+    #[cfg(test)]
     fn new(a: &Mat<f64>) -> Option<Self> {
         Self::with(a, Par::rayon(rayon::current_num_threads()))
     }
 
     /// [`Cholesky::new`] with faer's kernels on `par`.
+    #[cfg(test)]
     fn with(a: &Mat<f64>, par: Par) -> Option<Self> {
+        Self::in_place(a.clone(), a.nrows(), par)
+    }
+
+    /// The factor of the matrix in the leading `n x n` block of `buf` (its lower triangle
+    /// read), computed there: no second matrix of that size. `None` where a pivot is not
+    /// positive (the block is then overwritten in part).
+    fn in_place(mut buf: Mat<f64>, n: usize, par: Par) -> Option<Self> {
         use faer::dyn_stack::{MemBuffer, MemStack};
         use faer::linalg::cholesky::llt::factor;
-        let n = a.nrows();
-        let mut l = Mat::<f64>::zeros(n, n);
-        l.copy_from_triangular_lower(a);
         let mut mem = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
             n,
             par,
             Default::default(),
         ));
+        let mut l = buf.as_mut().submatrix_mut(0, 0, n, n);
         factor::cholesky_in_place(
             l.as_mut(),
             Default::default(),
@@ -50,17 +59,71 @@ impl Cholesky {
                 l[(i, j)] = 0.0;
             }
         }
-        Some(Self { l })
+        Some(Self { buf, n })
+    }
+
+    /// The factor `L`.
+    fn factor(&self) -> faer::MatRef<'_, f64> {
+        self.buf.as_ref().submatrix(0, 0, self.n, self.n)
     }
 
     /// `A^-1 rhs` (on one thread).
     fn solve(&self, rhs: &Mat<f64>) -> Mat<f64> {
         use faer::linalg::triangular_solve as tri;
         let mut x = rhs.clone();
-        tri::solve_lower_triangular_in_place(self.l.as_ref(), x.as_mut(), Par::Seq);
-        tri::solve_upper_triangular_in_place(self.l.transpose(), x.as_mut(), Par::Seq);
+        tri::solve_lower_triangular_in_place(self.factor(), x.as_mut(), Par::Seq);
+        tri::solve_upper_triangular_in_place(self.factor().transpose(), x.as_mut(), Par::Seq);
         x
     }
+
+    /// `A x = L (L' x)` (on one thread), reading the factor's lower triangle alone.
+    fn apply(&self, x: &Mat<f64>) -> Mat<f64> {
+        use faer::linalg::matmul::triangular::{matmul, BlockStructure};
+        use faer::Accum;
+        let l = self.factor();
+        let mut y = Mat::<f64>::zeros(self.n, x.ncols());
+        matmul(
+            y.as_mut(),
+            BlockStructure::Rectangular,
+            Accum::Replace,
+            l.transpose(),
+            BlockStructure::TriangularUpper,
+            x.as_ref(),
+            BlockStructure::Rectangular,
+            1.0,
+            Par::Seq,
+        );
+        let mut z = Mat::<f64>::zeros(self.n, x.ncols());
+        matmul(
+            z.as_mut(),
+            BlockStructure::Rectangular,
+            Accum::Replace,
+            l,
+            BlockStructure::TriangularLower,
+            y.as_ref(),
+            BlockStructure::Rectangular,
+            1.0,
+            Par::Seq,
+        );
+        z
+    }
+}
+
+/// The unit-diagonal Gram matrix of the regressors (`m x m`: `g` without the `q` rows and
+/// columns of `y(k)`, rows `r..r + q`, each entry over its two scales) in the leading block
+/// of `g`'s own buffer, column by column: each entry comes from one at the same or a later
+/// position, which no earlier step has overwritten. The same values, bit for bit, as built
+/// apart; no second matrix of that size (200 MB at the defaults' 5000 unknowns).
+fn unit_diagonal_in_place(mut g: Mat<f64>, r: usize, q: usize, scale: &[f64]) -> Mat<f64> {
+    let m = scale.len();
+    let at = |s: usize| if s < r { s } else { s + q };
+    for t in 0..m {
+        let (ct, st) = (at(t), scale[t]);
+        for s in 0..m {
+            g[(s, t)] = g[(at(s), ct)] / (scale[s] * st);
+        }
+    }
+    g
 }
 
 /// Position of regressor `t` in the full Gram matrix: `u(k)` (lag 0, inputs) first, then
@@ -109,56 +172,48 @@ pub(crate) fn fit(
     let mut solution: Option<Mat<f64>> = None; // scaled X (m x q)
     let mut d_variance = vec![f64::NAN; r];
     let mut spectral_solution: Option<(Mat<f64>, usize)> = None;
-    // The unit-diagonal Gram matrix and right-hand sides, for the Cholesky and spectral solves.
-    let scaled = (params.solver != Solver::Orthogonal).then(|| {
-        // Column by column from `g`'s: the regressors are `g`'s rows and columns less the
-        // `q` of `y(k)` (rows `r..r + q`), in order.
-        debug_assert!((0..m).all(|s| pos(idx[s]) == if s < r { s } else { s + q }));
-        let mut gs = Mat::<f64>::zeros(m, m);
-        for t in 0..m {
-            let src = g.col_as_slice(pos(idx[t]));
-            let st = scale[t];
-            let dst = gs.col_as_slice_mut(t);
-            let (head, tail) = dst.split_at_mut(r.min(m));
-            for ((d, x), sc) in head.iter_mut().zip(&src[..r]).zip(&scale[..r]) {
-                *d = x / (sc * st);
-            }
-            for ((d, x), sc) in tail.iter_mut().zip(&src[r + q..]).zip(&scale[r..]) {
-                *d = x / (sc * st);
-            }
-        }
-        let bs = Mat::from_fn(m, q, |s, c| g[(pos(idx[s]), r + c)] / scale[s]);
-        (gs, bs)
-    });
-    // The outputs' energies, for the spectral solve; then the full Gram matrix is no longer
-    // needed, and it goes before the factor is allocated: at the defaults' 5000 unknowns
-    // (four outputs) three matrices of 200 MB were held at once, now two.
+    // The right-hand sides and the outputs' energies, before the unit-diagonal Gram matrix
+    // takes the full one's place (the regressors are `g`'s rows and columns less the `q` of
+    // `y(k)`, rows `r..r + q`, in order).
+    debug_assert!((0..m).all(|s| pos(idx[s]) == if s < r { s } else { s + q }));
+    let bs = Mat::from_fn(m, q, |s, c| g[(pos(idx[s]), r + c)] / scale[s]);
     let yy: Vec<f64> = (0..q).map(|c| g[(r + c, r + c)]).collect();
-    drop(g);
-    if let (Some((gs, bs)), Solver::Auto | Solver::Cholesky) = (&scaled, params.solver) {
-        match Cholesky::new(gs) {
-            Some(llt) => {
-                gram_condition = condition_estimate(gs, &llt);
-                if params.solver == Solver::Cholesky || gram_condition <= params.cond_limit {
-                    solution = Some(llt.solve(bs));
-                    let unit = Mat::from_fn(m, r, |s, j| if s == j { 1.0 } else { 0.0 });
-                    let inv = llt.solve(&unit);
-                    for (j, v) in d_variance.iter_mut().enumerate() {
-                        *v = inv[(j, j)] / (scale[j] * scale[j]);
+    // The unit-diagonal Gram matrix for the Cholesky and spectral solves, and the factor, each
+    // in the full Gram matrix's buffer: one matrix of that size at a time (at the defaults'
+    // 5000 unknowns, four outputs, three of 200 MB were held at once before).
+    let mut full = Some(g);
+    if let Solver::Auto | Solver::Cholesky = params.solver {
+        if let Some(g) = full.take() {
+            let gs = unit_diagonal_in_place(g, r, q, &scale);
+            match Cholesky::in_place(gs, m, Par::rayon(rayon::current_num_threads())) {
+                Some(llt) => {
+                    gram_condition = condition_estimate(&llt);
+                    if params.solver == Solver::Cholesky || gram_condition <= params.cond_limit {
+                        solution = Some(llt.solve(&bs));
+                        let unit = Mat::from_fn(m, r, |s, j| if s == j { 1.0 } else { 0.0 });
+                        let inv = llt.solve(&unit);
+                        for (j, v) in d_variance.iter_mut().enumerate() {
+                            *v = inv[(j, j)] / (scale[j] * scale[j]);
+                        }
                     }
                 }
-            }
-            None => {
-                if params.solver == Solver::Cholesky {
-                    return Err(OkidError::NotPositiveDefinite { unknowns: m });
+                None => {
+                    if params.solver == Solver::Cholesky {
+                        return Err(OkidError::NotPositiveDefinite { unknowns: m });
+                    }
                 }
             }
         }
     }
-    if let (None, Some((gs, bs)), Solver::Auto | Solver::Spectral) =
-        (&solution, &scaled, params.solver)
-    {
-        let sp = spectral(gs, bs, &yy, r)?;
+    if let (None, Solver::Auto | Solver::Spectral) = (&solution, params.solver) {
+        // The full Gram matrix again where the factor took its place (an ill-conditioned
+        // or singular one: the same sums, the same bits).
+        let g = match full.take() {
+            Some(g) => g,
+            None => full_gram(records, r, q, l),
+        };
+        let gs = unit_diagonal_in_place(g, r, q, &scale);
+        let sp = spectral(gs.as_ref().submatrix(0, 0, m, m), &bs, &yy, r)?;
         let clean = sp
             .residual
             .iter()
@@ -173,6 +228,7 @@ pub(crate) fn fit(
             spectral_solution = Some((sp.x, sp.rank));
         }
     }
+    drop(full);
     let (xs, solver, rank) = match (solution, spectral_solution) {
         (Some(x), _) => (x, Solver::Cholesky, m),
         (None, Some((x, rank))) => (x, Solver::Spectral, rank),
@@ -211,9 +267,11 @@ pub(crate) fn fit(
 /// Lanczos steps of [`condition_estimate`] on each side.
 const CONDITION_STEPS: usize = 12;
 
-/// Estimate of the 2-norm condition number of the symmetric positive definite `g`:
-/// `lambda_max` by [`CONDITION_STEPS`] Lanczos steps on `g`, `1 / lambda_min` by as many on
-/// `g^-1` (solves with its Cholesky factor), each from a fixed start. Ritz values lie inside
+/// Estimate of the 2-norm condition number of the symmetric positive definite `g = L L'`
+/// from its Cholesky factor alone (which takes `g`'s place in memory): `lambda_max` by
+/// [`CONDITION_STEPS`] Lanczos steps on `L L'` (two triangular products, reading half the
+/// matrix each, as one product with `g` read it whole), `1 / lambda_min` by as many on
+/// `g^-1` (two triangular solves), each from a fixed start. Ritz values lie inside
 /// the spectrum, so the result is a lower bound; Lanczos reaches an extreme eigenvalue far
 /// sooner than the power iteration (the 30 steps this took before, on the same start: each
 /// step reads the whole factor from memory, 0.31 s of the defaults' 5000 unknowns, now 0.13
@@ -221,15 +279,15 @@ const CONDITION_STEPS: usize = 12;
 /// where 30 power steps gave 1.15e6; the Meloland overpass's observer orders 11-47 the same
 /// to four digits). A rank-deficient `g` that Cholesky got through by rounding shows up as
 /// `1e14` or more. Cost: `O(m^2)` per step.
-fn condition_estimate(g: &Mat<f64>, llt: &Cholesky) -> f64 {
-    let m = g.nrows();
+fn condition_estimate(llt: &Cholesky) -> f64 {
+    let m = llt.n;
     if m == 0 {
         return 1.0;
     }
     let start = Mat::from_fn(m, 1, |i, _| 1.0 + 0.5 * ((i as f64) * 0.618_034).fract());
     // The two runs are independent and each bound by memory: one per core.
     let (lmax, inv_lmin) = rayon::join(
-        || largest_ritz(&start, CONDITION_STEPS, |x| g * x),
+        || largest_ritz(&start, CONDITION_STEPS, |x| llt.apply(x)),
         || largest_ritz(&start, CONDITION_STEPS, |x| llt.solve(x)),
     );
     if !inv_lmin.is_finite() {
@@ -310,7 +368,12 @@ struct Spectral {
 /// `sqrt(m eps)` of the largest is dropped where the orthogonal solve keeps it down to
 /// [`crate::OkidParams::rel_tol`]; on noisy records those directions are far below the
 /// noise. Cost: one symmetric eigendecomposition, `O(m^3)`, against `O(N m^2)` for the QR.
-fn spectral(gs: &Mat<f64>, bs: &Mat<f64>, yy: &[f64], r: usize) -> Result<Spectral, OkidError> {
+fn spectral(
+    gs: faer::MatRef<'_, f64>,
+    bs: &Mat<f64>,
+    yy: &[f64],
+    r: usize,
+) -> Result<Spectral, OkidError> {
     let m = gs.nrows();
     let q = bs.ncols();
     let evd = gs
@@ -463,10 +526,7 @@ pub(crate) fn prediction_errors(
                                 if t == 0.0 {
                                     continue;
                                 }
-                                let z = &channel(rec, r, a)[k0 - i..k1 - i];
-                                for (ek, zk) in ech.iter_mut().zip(z) {
-                                    *ek -= t * zk;
-                                }
+                                subtract_scaled(ech, t, &channel(rec, r, a)[k0 - i..k1 - i]);
                             }
                         });
                     e
@@ -474,6 +534,33 @@ pub(crate) fn prediction_errors(
                 .collect()
         })
         .collect()
+}
+
+/// `e -= t z`, element by element, in AVX registers where the processor has them: the same
+/// operations (no fused multiply-add), so the same bits, four values per instruction.
+fn subtract_scaled(e: &mut [f64], t: f64, z: &[f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the processor has AVX (checked just above).
+            unsafe { subtract_scaled_avx(e, t, z) };
+            return;
+        }
+    }
+    subtract_scaled_body(e, t, z);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn subtract_scaled_avx(e: &mut [f64], t: f64, z: &[f64]) {
+    subtract_scaled_body(e, t, z);
+}
+
+#[inline(always)]
+fn subtract_scaled_body(e: &mut [f64], t: f64, z: &[f64]) {
+    for (ek, zk) in e.iter_mut().zip(z) {
+        *ek -= t * zk;
+    }
 }
 
 #[cfg(test)]
@@ -505,7 +592,7 @@ mod tests {
                 .unwrap()
                 .install(|| {
                     let c = Cholesky::new(&g).unwrap();
-                    (c.l.clone(), c.solve(&b), c.solve(&b1))
+                    (c.factor().to_owned(), c.solve(&b), c.solve(&b1))
                 })
         };
         let (l1, x1, y1) = run(1);
@@ -516,7 +603,7 @@ mod tests {
         }
         let seq = Cholesky::with(&g, Par::Seq).unwrap();
         assert!(
-            seq.l == l1 && seq.solve(&b) == x1,
+            seq.factor() == l1 && seq.solve(&b) == x1,
             "not faer's kernels on one thread"
         );
         // And it solves: A x = b to rounding.
@@ -525,6 +612,23 @@ mod tests {
             r.norm_max() < 1e-8 * b.norm_max() * g.norm_max(),
             "{}",
             r.norm_max()
+        );
+    }
+
+    /// The prediction errors' update in wide registers is the portable one, bit for bit.
+    #[test]
+    fn the_wide_update_is_the_portable_one() {
+        let z: Vec<f64> = (0..1003).map(|i| (i as f64 * 0.37).sin() * 1e3).collect();
+        let e0: Vec<f64> = (0..1003).map(|i| (i as f64 * 1.3).cos()).collect();
+        let (mut wide, mut plain) = (e0.clone(), e0);
+        subtract_scaled(&mut wide, 0.123_456_789, &z);
+        subtract_scaled_body(&mut plain, 0.123_456_789, &z);
+        assert!(wide
+            .iter()
+            .zip(&plain)
+            .all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(
+            (plain[1] - ((1.3f64).cos() - 0.123_456_789 * (0.37f64).sin() * 1e3)).abs() < 1e-12
         );
     }
 
@@ -554,7 +658,7 @@ mod tests {
         });
         let exact = lambda[0] / lambda[n - 1];
         let llt = Cholesky::with(&g, Par::Seq).unwrap();
-        let est = condition_estimate(&g, &llt);
+        let est = condition_estimate(&llt);
         assert!(est <= exact * (1.0 + 1e-8), "{est:e} above {exact:e}");
         assert!(est >= 0.98 * exact, "{est:e} for {exact:e}");
     }
