@@ -51,10 +51,10 @@ factor: one matrix of about `8 ((l + 1)(r + q))^2` bytes, 128 MB at `l = 1000` w
 inputs and two outputs (three such matrices before 2026-12-24: the whole job at the defaults
 on a 50,000-sample record took 398 MB with two outputs, now 202 MB; with four outputs 613 MB,
 now 228 MB). Where the Gram matrix is too ill-conditioned for the factor, it is summed again
-for the spectral solve. The Gram matrix's first block row is summed by FFT: `2 (r + q)`
-spectra of the power of two at or above the record's length (16 bytes a point: 134 MB for
-the 1 M-sample record above, which is what its peak holds besides the 128 MB matrix and the
-records). ERA adds the
+for the spectral solve. The Gram matrix's first block row is summed by FFT, in blocks of
+at most 262,144 samples for a longer record: `2 (r + q)` spectra of at most that many points
+(16 bytes a point: 34 MB for two inputs and two outputs; until 2026-12-24 the whole record's,
+134 MB for the 1 M-sample record above, 2.1 GB for 10 M samples). ERA adds the
 Hankel matrix and its SVD (`alpha q x beta r`). The orthogonal fallback (only for
 near-singular Gram matrices, e.g. noise-free data) reduces the data matrix block by block,
 keeping at most about three times the Gram matrix.

@@ -33,7 +33,8 @@ pub(crate) fn channel<'a>(rec: &IoRecord<'a>, r: usize, c: usize) -> &'a [f64] {
 /// `S_ab(0, j) = sum_{k=l}^{N-1} z_a(k) z_b(k-j) = c_ab(l - j)`, the cross-correlation
 /// `c_ab(s) = sum_t x_a(t) z_b(t + s)` of `x_a(t) = z_a(l + t)` with `z_b`, at shifts
 /// `0..=l`: `conj(X_a) Z_b` transformed back, both padded to a power of two `P >= N` (a
-/// shift `s <= l` then reaches no further than sample `N - 1`: no wrap-around). `2 w + w^2`
+/// shift `s <= l` then reaches no further than sample `N - 1`: no wrap-around); a record
+/// longer than [`FIRST_ROW_SEGMENT`] in blocks, the blocks' rows added. `2 w + w^2`
 /// transforms of `P` points, `O(w^2 P log P)` whatever `l` (summed directly the row cost
 /// `2 N (l + 1) w^2` flops: 0.15 s for 833 lags of six channels over 50,000 samples, this
 /// 0.02 s). The pairs are independent and each is summed in one order: the same bits with
@@ -41,45 +42,71 @@ pub(crate) fn channel<'a>(rec: &IoRecord<'a>, r: usize, c: usize) -> &'a [f64] {
 /// `sqrt(S_aa(0, 0) S_bb(0, 0))` of the direct sum (the rounding of the transforms, of the
 /// scale the Cauchy-Schwarz bound sets).
 fn first_row(rec: &IoRecord<'_>, r: usize, w: usize, l: usize) -> Vec<f64> {
-    let n = rec.outputs[0].len();
-    let p = n.next_power_of_two();
-    let mut planner = FftPlanner::<f64>::new();
-    let forward = planner.plan_fft_forward(p);
-    let inverse = planner.plan_fft_inverse(p);
-    let spectrum = |x: &[f64]| -> Vec<Complex<f64>> {
-        let mut buf = vec![Complex::new(0.0, 0.0); p];
-        for (b, &v) in buf.iter_mut().zip(x) {
-            b.re = v;
-        }
-        forward.process(&mut buf);
-        buf
+    // Blocks whose segments (the block and the `l` samples before it) fill the transform.
+    let block = if 2 * l < FIRST_ROW_SEGMENT {
+        FIRST_ROW_SEGMENT - l
+    } else {
+        l.max(1)
     };
-    let (xs, zs): (Vec<_>, Vec<_>) = (0..w)
-        .into_par_iter()
-        .map(|c| {
-            let z = channel(rec, r, c);
-            (spectrum(&z[l..]), spectrum(z))
-        })
-        .unzip();
-    let pairs: Vec<Vec<f64>> = (0..w * w)
-        .into_par_iter()
-        .map(|ab| {
-            let (a, b) = (ab / w, ab % w);
-            let mut buf: Vec<Complex<f64>> = xs[a]
-                .iter()
-                .zip(&zs[b])
-                .map(|(x, z)| x.conj() * z)
-                .collect();
-            inverse.process(&mut buf);
-            let scale = 1.0 / p as f64;
-            (0..=l).map(|j| buf[l - j].re * scale).collect()
-        })
-        .collect();
+    first_row_in_blocks(rec, r, w, l, block)
+}
+
+/// The transform length of one block of [`first_row`]'s sum: a record of at most this many
+/// samples is one block (transforms of the power of two at or above its length, as without
+/// blocks); a longer one is summed block by block in order, each block's `x_a` its samples
+/// and `z_b` those and the `l` before them (the segment, this long), so that the spectra held
+/// at once are `2 w` of this many points (`w = 4`: 34 MB) whatever the record's length (for
+/// 10 million samples, `2 w` spectra of the whole record were 2.1 GB).
+pub(crate) const FIRST_ROW_SEGMENT: usize = 1 << 18;
+
+/// [`first_row`] summed over blocks of `block` samples.
+fn first_row_in_blocks(rec: &IoRecord<'_>, r: usize, w: usize, l: usize, block: usize) -> Vec<f64> {
+    let n = rec.outputs[0].len();
     let mut row = vec![0.0; (l + 1) * w * w];
-    for (ab, c) in pairs.iter().enumerate() {
-        for (j, v) in c.iter().enumerate() {
-            row[j * w * w + ab] = *v;
+    let mut planner = FftPlanner::<f64>::new();
+    let mut k0 = l;
+    while k0 < n {
+        let k1 = (k0 + block.max(1)).min(n);
+        // x_a(t) = z_a(k0 + t) and z_b from sample k0 - l: the shift l - j of the two is
+        // lag j, and it reaches no further than the segment's end.
+        let p = (k1 - (k0 - l)).next_power_of_two();
+        let forward = planner.plan_fft_forward(p);
+        let inverse = planner.plan_fft_inverse(p);
+        let spectrum = |x: &[f64]| -> Vec<Complex<f64>> {
+            let mut buf = vec![Complex::new(0.0, 0.0); p];
+            for (b, &v) in buf.iter_mut().zip(x) {
+                b.re = v;
+            }
+            forward.process(&mut buf);
+            buf
+        };
+        let (xs, zs): (Vec<_>, Vec<_>) = (0..w)
+            .into_par_iter()
+            .map(|c| {
+                let z = channel(rec, r, c);
+                (spectrum(&z[k0..k1]), spectrum(&z[k0 - l..k1]))
+            })
+            .unzip();
+        let pairs: Vec<Vec<f64>> = (0..w * w)
+            .into_par_iter()
+            .map(|ab| {
+                let (a, b) = (ab / w, ab % w);
+                let mut buf: Vec<Complex<f64>> = xs[a]
+                    .iter()
+                    .zip(&zs[b])
+                    .map(|(x, z)| x.conj() * z)
+                    .collect();
+                inverse.process(&mut buf);
+                let scale = 1.0 / p as f64;
+                (0..=l).map(|j| buf[l - j].re * scale).collect()
+            })
+            .collect();
+        for (ab, c) in pairs.iter().enumerate() {
+            for (j, v) in c.iter().enumerate() {
+                row[j * w * w + ab] += *v;
+            }
         }
+        k0 = k1;
     }
     row
 }
@@ -153,6 +180,58 @@ pub(crate) fn full_gram(records: &[IoRecord<'_>], r: usize, q: usize, l: usize) 
 mod tests {
     use super::*;
 
+    /// The sum of `terms` by compensated (Neumaier) summation: the plain sum of 140,000
+    /// products is itself off by 1e-8 in these tests.
+    fn compensated_sum(terms: impl Iterator<Item = f64>) -> f64 {
+        let (mut sum, mut comp) = (0.0f64, 0.0f64);
+        for x in terms {
+            let t = sum + x;
+            comp += if sum.abs() >= x.abs() {
+                (sum - t) + x
+            } else {
+                (x - t) + sum
+            };
+            sum = t;
+        }
+        sum + comp
+    }
+
+    /// In blocks (here of 1000 samples, 140 of them, the last shorter) the first row is the
+    /// direct sum's to the same rounding as in one block, and the same bits as one block
+    /// where the block holds the whole record.
+    #[test]
+    fn the_first_row_in_blocks_is_the_direct_sum() {
+        let n = 140_000;
+        let u: Vec<f64> = (0..n).map(|k| ((k * 13 % 17) as f64 - 8.0) * 0.1).collect();
+        let y: Vec<f64> = (0..n)
+            .map(|k| (k as f64 * 0.011).cos() + 0.3 * (k as f64 * 0.37).sin())
+            .collect();
+        let (ins, outs) = ([&u[..]], [&y[..]]);
+        let rec = IoRecord {
+            inputs: &ins,
+            outputs: &outs,
+        };
+        let (r, w, l) = (1, 2, 37);
+        let whole = first_row_in_blocks(&rec, r, w, l, n);
+        assert_eq!(whole, first_row(&rec, r, w, l));
+        let blocks = first_row_in_blocks(&rec, r, w, l, 1000);
+        for j in 0..=l {
+            for a in 0..w {
+                for b in 0..w {
+                    let (za, zb) = (channel(&rec, r, a), channel(&rec, r, b));
+                    let exact = compensated_sum((l..n).map(|k| za[k] * zb[k - j]));
+                    let energy = |z: &[f64]| z[l..].iter().map(|v| v * v).sum::<f64>();
+                    let scale = (energy(za) * energy(zb)).sqrt();
+                    let got = blocks[j * w * w + a * w + b];
+                    assert!(
+                        (got - exact).abs() < 1e-13 * scale,
+                        "{j} {a} {b}: {got} for {exact}"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn matches_the_dense_product_of_the_data_matrix() {
         let u0: Vec<f64> = (0..40).map(|k| ((k * 7 % 11) as f64 - 5.0) * 0.3).collect();
@@ -195,21 +274,11 @@ mod tests {
                     for b in 0..w {
                         // Compensated (Neumaier) summation: the plain sum of 140,000
                         // products is itself off by 1e-8 here.
-                        let (mut exact, mut comp) = (0.0f64, 0.0f64);
-                        for rec in &recs {
+                        let exact = compensated_sum(recs.iter().flat_map(|rec| {
                             let n = rec.outputs[0].len();
-                            for k in l..n {
-                                let x = channel(rec, r, a)[k - i] * channel(rec, r, b)[k - j];
-                                let t = exact + x;
-                                comp += if exact.abs() >= x.abs() {
-                                    (exact - t) + x
-                                } else {
-                                    (x - t) + exact
-                                };
-                                exact = t;
-                            }
-                        }
-                        let exact = exact + comp;
+                            (l..n)
+                                .map(move |k| channel(rec, r, a)[k - i] * channel(rec, r, b)[k - j])
+                        }));
                         let got = g[(i * w + a, j * w + b)];
                         // Rounding of the scale of the Cauchy-Schwarz bound.
                         let scale = (g[(i * w + a, i * w + a)] * g[(j * w + b, j * w + b)]).sqrt();
