@@ -272,8 +272,6 @@ mod tests {
             for j in 0..=l {
                 for a in 0..w {
                     for b in 0..w {
-                        // Compensated (Neumaier) summation: the plain sum of 140,000
-                        // products is itself off by 1e-8 here.
                         let exact = compensated_sum(recs.iter().flat_map(|rec| {
                             let n = rec.outputs[0].len();
                             (l..n)
