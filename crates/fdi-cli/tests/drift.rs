@@ -1363,6 +1363,29 @@ fn the_output_errors_scale_holds_where_the_model_reproduces_the_rows() {
     assert_eq!(structure_kinds(&ev), ["drift"], "{what}");
 }
 
+/// A design on two healthy runs at 1% noise and a shaker band, and a 60 s record of the
+/// truss with more simulation flags monitored with its detector.
+struct Run<'a> {
+    outputs: &'a str,
+    design_seeds: [&'a str; 2],
+    band: &'a str,
+    flags: &'a [&'a str],
+}
+
+impl Run<'_> {
+    /// The events of the record at `scale` (seed `seed`, shaker `faults`).
+    fn monitored(&self, scale: f64, seed: u64, faults: &[&str]) -> serde_json::Value {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let base = ["--noise", "0.01", "--band", self.band];
+        design_on_runs_with(d, self.outputs, self.design_seeds, &base);
+        let mut flags = base.to_vec();
+        flags.extend(["--seconds", "60"]);
+        flags.extend_from_slice(self.flags);
+        monitored(d, scale, seed, faults, &flags, "run")
+    }
+}
+
 /// Three sensors (a1, a2, a3: the banks have two sensors each) at 1% noise and a 150 Hz band,
 /// the truss with member 53 at 70% and shaker 2 off over 30-35 s: every detector carries what
 /// the model misses, and the bank without a1 fell quiet for three windows at 3.58 s, naming
@@ -1372,17 +1395,54 @@ fn the_output_errors_scale_holds_where_the_model_reproduces_the_rows() {
 #[test]
 #[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
 fn no_sensor_is_named_where_the_output_error_says_the_structure_changed() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let base = ["--noise", "0.01", "--band", "150"];
-    design_on_runs_with(d, "a1,a2,a3", ["6100", "6101"], &base);
-    let mut flags = base.to_vec();
-    flags.extend(["--seconds", "60", "--damage", "53:0.7"]);
-    let ev = monitored(d, 1.0, 6115, &["u2:30-35:0"], &flags, "bay1");
+    let run = Run {
+        outputs: "a1,a2,a3",
+        design_seeds: ["6100", "6101"],
+        band: "150",
+        flags: &["--damage", "53:0.7"],
+    };
+    let ev = run.monitored(1.0, 6115, &["u2:30-35:0"]);
     let what = "a1, a2, a3, member 53 at 70%";
     assert_eq!(sensor_alarm_count(&ev), 0, "{what}: {}", ev["sensors"]);
     the_one_alarm(&ev, what, ("u2", 30.0, 35.0, 0.0), 1.0);
     assert!(structure_kinds(&ev).contains(&"change"), "{what}");
+}
+
+/// Three sensors (a1, a2, a4: the banks have two sensors each) at 1% noise and a 100 Hz band,
+/// the truss 0.7% softer, shaker 1 at 50% over 20-30 s and a2 at 30% gain over 40-50 s: the
+/// bank without a2, whose detectors at the tracked scale hear sensor noise 2.29 times more on
+/// `u2`, sat above its calibrated healthy level all through the sensor fault, and a2 was never
+/// named. The model's output error singles a2 out (`Isolation::set_singled`), and the bank is
+/// judged at its healthy level at that scale: a2 named, kind `gain`, from 40 s; the loss the
+/// one actuator alarm, the scale within 0.001.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn a_sensor_fault_on_a_drifted_structure_is_named() {
+    let run = Run {
+        outputs: "a1,a2,a4",
+        design_seeds: ["6200", "6201"],
+        band: "100",
+        flags: &["--sensor-fault", "a2:40-50:gain=0.3"],
+    };
+    let ev = run.monitored(0.993, 6211, &["u1:20-30:0.5"]);
+    let what = "a1, a2, a4 at 0.993, a2 at 30% gain";
+    the_one_alarm(&ev, what, ("u1", 20.0, 30.0, 0.5), 0.993);
+    let sensors = ev["sensors"].as_array().expect("sensors");
+    for s in sensors {
+        let alarms = s["alarms"].as_array().expect("alarms");
+        if s["name"] == "a2" {
+            assert_eq!(alarms.len(), 1, "{what}: {s}");
+            let start = alarms[0]["start"].as_f64().unwrap();
+            let end = alarms[0]["end"].as_f64().unwrap();
+            assert!(
+                (start - 40.0).abs() < 0.5 && (end - 50.0).abs() < 1.0,
+                "{what}: {s}"
+            );
+            assert_eq!(alarms[0]["kind"], "gain", "{what}: {s}");
+        } else {
+            assert!(alarms.is_empty(), "{what}: {s}");
+        }
+    }
 }
 
 /// Two sensors (a1, a3) for two shakers at 1% noise and a 150 Hz band: by contrast alone

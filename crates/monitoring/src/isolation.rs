@@ -149,6 +149,14 @@ pub struct Isolation {
     /// Per bank, the same summed (not averaged) since a residual was last lit anywhere
     /// after all were quiet (the episode), and the samples summed.
     episode: Vec<(f64, usize)>,
+    /// Per bank, `quiet` and `episode` with each healthy mean square raised by the square of
+    /// the bank's factor ([`Isolation::set_bank_factors`]): its healthy level at the scale
+    /// the detectors run at, taken where the model's output error singles the sensor out
+    /// ([`Isolation::set_singled`]).
+    quiet_raised: Vec<(f64, usize)>,
+    episode_raised: Vec<(f64, usize)>,
+    /// Per sensor, whether the model's output error singles it out ([`Isolation::set_singled`]).
+    singled: Vec<bool>,
     /// Per bank and actuator, whether the bank can see a total failure of the actuator.
     sees: Vec<Vec<bool>>,
     /// Per bank and actuator, the factor on its threshold where its detectors amplify sensor
@@ -206,6 +214,9 @@ impl Isolation {
                 .collect(),
             quiet: vec![(0.0, 0); q],
             episode: vec![(0.0, 0); q],
+            quiet_raised: vec![(0.0, 0); q],
+            episode_raised: vec![(0.0, 0); q],
+            singled: vec![false; q],
             factors: banks.iter().map(|c| vec![1.0; c.actuators.len()]).collect(),
             cals: banks.iter().map(|c| c.actuators.clone()).collect(),
             sees: banks
@@ -233,8 +244,13 @@ impl Isolation {
             let nu = dof * samples / window as f64;
             samples <= 0.0 || ms <= crate::stats::chi2_quantile(HEALTHY_LEVEL_P, nu) / nu
         };
-        let (recent, n) = self.quiet[s];
-        let (sum, m) = self.episode[s];
+        let (quiet, episode) = if self.singled[s] {
+            (&self.quiet_raised, &self.episode_raised)
+        } else {
+            (&self.quiet, &self.episode)
+        };
+        let (recent, n) = quiet[s];
+        let (sum, m) = episode[s];
         let held = (n as f64).min(2.0 * LEVEL_WINDOWS * window as f64);
         healthy(recent, held) && healthy(sum / m.max(1) as f64, m as f64)
     }
@@ -268,6 +284,23 @@ impl Isolation {
         self.structure_changed = changed;
     }
 
+    /// Per sensor, whether the model's output error singles it out (its own output's error
+    /// far above its healthy level while most outputs' are not,
+    /// [`crate::output_error::lone_outputs_above`]), before the next push: the bank without
+    /// it is then judged at its healthy level at the scale the detectors run at, the
+    /// calibrated one raised by the bank's factors ([`Isolation::set_bank_factors`]), not at
+    /// the calibrated one. A faulty sensor is what the model's error then says, and the bank
+    /// without it hears the sensor noise its detectors at that scale hear: on the truss 0.7%
+    /// softer (a1, a2, a4, 1% noise, 100 Hz) the bank without a2, whose `u2` factor was 2.29,
+    /// sat above the calibrated level all through a 30% gain fault of a2, and a2 was never
+    /// named. An actuator loss raises every output's error (the model is driven by the
+    /// command), so it singles out no sensor. Missing entries are `false`.
+    pub fn set_singled(&mut self, singled: &[bool]) {
+        for (s, own) in self.singled.iter_mut().enumerate() {
+            *own = singled.get(s).copied().unwrap_or(false);
+        }
+    }
+
     /// Whether actuator `i`'s residual is lit in any bank after the last push.
     pub fn lit_in_a_bank(&self, i: usize) -> bool {
         self.banks.iter().any(|m| m.on()[i])
@@ -285,7 +318,9 @@ impl Isolation {
     /// stretch. The healthy level a quiet bank must be at before its sensor is named stays
     /// the calibrated one: raised with the factors it let a four-sensor bank whose raised
     /// threshold hid a 50% shaker loss (the truss 1.2% stiffer) pass for healthy, and its
-    /// sensor was named for the loss. Missing or non-finite factors are 1.
+    /// sensor was named for the loss. Only where the model's output error singles the sensor
+    /// out ([`Isolation::set_singled`]: an actuator loss singles out none) is it the raised
+    /// one. Missing or non-finite factors are 1.
     pub fn set_bank_factors(&mut self, b: usize, factors: &[f64]) {
         let Some(own) = self.factors.get_mut(b) else {
             return;
@@ -326,23 +361,42 @@ impl Isolation {
             if ready[b] {
                 self.banks[b].push(t, e);
                 let window = self.dof[b].1;
-                let (level, n) = &mut self.quiet[b];
                 let ms = &self.healthy_ms[b];
-                let v = e
-                    .iter()
-                    .zip(ms)
-                    .map(|(e, ms)| if *ms > 0.0 { e * e / ms } else { 0.0 })
-                    .sum::<f64>()
-                    / ms.len().max(1) as f64;
-                *n += 1;
-                let a = (1.0 / *n as f64).max(1.0 / (LEVEL_WINDOWS * window as f64));
-                *level += a * (v - *level);
-                let (sum, m) = &mut self.episode[b];
-                if episode {
-                    *sum += v;
-                    *m += 1;
-                } else {
-                    (*sum, *m) = (0.0, 0);
+                let mean = |raise: bool| {
+                    e.iter()
+                        .zip(ms)
+                        .zip(&self.factors[b])
+                        .map(|((e, ms), f)| {
+                            let ms = if raise { ms * f * f } else { *ms };
+                            if ms > 0.0 {
+                                e * e / ms
+                            } else {
+                                0.0
+                            }
+                        })
+                        .sum::<f64>()
+                        / ms.len().max(1) as f64
+                };
+                let (v, v_raised) = (mean(false), mean(true));
+                for (v, quiet, sums) in [
+                    (v, &mut self.quiet[b], &mut self.episode[b]),
+                    (
+                        v_raised,
+                        &mut self.quiet_raised[b],
+                        &mut self.episode_raised[b],
+                    ),
+                ] {
+                    let (level, n) = quiet;
+                    *n += 1;
+                    let a = (1.0 / *n as f64).max(1.0 / (LEVEL_WINDOWS * window as f64));
+                    *level += a * (v - *level);
+                    let (sum, m) = sums;
+                    if episode {
+                        *sum += v;
+                        *m += 1;
+                    } else {
+                        (*sum, *m) = (0.0, 0);
+                    }
                 }
             }
         }
@@ -563,23 +617,34 @@ mod tests {
         y1: impl Fn(usize) -> f64,
         quiet: f64,
     ) -> (Isolation, Vec<(usize, AlarmChange)>) {
-        run_banks([bank(), bank(), bank()], lit, bank_lit, y1, quiet, [1.0; 3])
+        run_singled(
+            [bank(), bank(), bank()],
+            lit,
+            bank_lit,
+            y1,
+            quiet,
+            [1.0; 3],
+            [false; 3],
+        )
     }
 
-    /// [`run_with`], the banks calibrated by `cals` and their thresholds raised by
-    /// `factors` (per bank, on both actuators).
-    fn run_banks(
+    /// [`run_with`], the banks calibrated by `cals` and their thresholds raised by `factors`
+    /// (per bank, on both actuators), the sensors the model's output error singles out
+    /// `singled`.
+    fn run_singled(
         cals: [Calibration; 3],
         lit: usize,
         bank_lit: impl Fn(usize) -> bool,
         y1: impl Fn(usize) -> f64,
         quiet: f64,
         factors: [f64; 3],
+        singled: [bool; 3],
     ) -> (Isolation, Vec<(usize, AlarmChange)>) {
         let mut iso = Isolation::new(&[&cals[0], &cals[1], &cals[2]], 4, 10);
         for (b, f) in factors.into_iter().enumerate() {
             iso.set_bank_factors(b, &[f, f]);
         }
+        iso.set_singled(&singled);
         let mut kept = Vec::new();
         let mut was_on = false;
         for k in 0..300 {
@@ -682,7 +747,7 @@ mod tests {
     fn banks_that_amplify_sensor_noise_more_are_judged_against_raised_thresholds() {
         let y1 = |k: usize| (0.4 * k as f64).sin();
         let all = || [bank(), bank(), bank()];
-        let (iso, kept) = run_banks(all(), 0, |b| b != 1, y1, 0.0, [5.0, 1.0, 5.0]);
+        let (iso, kept) = run_singled(all(), 0, |b| b != 1, y1, 0.0, [5.0, 1.0, 5.0], [false; 3]);
         assert!(kept.is_empty(), "{kept:?}");
         assert!(
             iso.sensor_alarms().iter().all(Vec::is_empty),
@@ -697,16 +762,40 @@ mod tests {
         assert!(seeing.actuators[0].sees_total_failure());
         assert!(!seeing.actuators[0].sees_total_failure_at(5.0));
         let cals = || [bank(), seeing.clone(), bank()];
-        let (iso, kept) = run_banks(cals(), 0, |b| b != 1, y1, 0.05, [1.0, 5.0, 1.0]);
+        let (iso, kept) = run_singled(cals(), 0, |b| b != 1, y1, 0.05, [1.0, 5.0, 1.0], [false; 3]);
         assert_eq!(kept.len(), 2, "{kept:?}");
         assert!(
             iso.sensor_alarms().iter().all(Vec::is_empty),
             "{:?}",
             iso.sensor_alarms()
         );
-        let (iso, kept) = run_banks(cals(), 0, |b| b != 1, y1, 0.05, [1.0; 3]);
+        let (iso, kept) = run_singled(cals(), 0, |b| b != 1, y1, 0.05, [1.0; 3], [false; 3]);
         assert!(kept.is_empty(), "{kept:?}");
         assert_eq!(iso.sensor_alarms()[1].len(), 1, "{:?}", iso.sensor_alarms());
+    }
+
+    /// The bank without sensor 1 quiet at 0.25, below its threshold (0.5 x its factor 2.5) and
+    /// 2.5 times its calibrated healthy RMS (0.1), as the detectors at a drifted scale leave
+    /// it: no sensor named against the calibrated level, sensor 1 named where the model's
+    /// output error singles it out (its level at the factor, 0.25, is its healthy one); and a
+    /// sensor singled out whose bank is 2.5 times that raised level (0.625) is not named.
+    #[test]
+    fn a_sensor_the_output_error_singles_out_is_judged_at_the_raised_level() {
+        let y1 = |k: usize| (0.4 * k as f64).sin();
+        let all = || [bank(), bank(), bank()];
+        let factors = [1.0, 2.5, 1.0];
+        let named = |quiet: f64, singled: [bool; 3]| {
+            let (iso, kept) = run_singled(all(), 0, |b| b != 1, y1, quiet, factors, singled);
+            assert!(kept.is_empty(), "{kept:?}");
+            let alarms = iso.sensor_alarms();
+            assert!(alarms[0].is_empty() && alarms[2].is_empty(), "{alarms:?}");
+            alarms[1].len()
+        };
+        assert_eq!(named(0.25, [false; 3]), 0);
+        assert_eq!(named(0.25, [false, true, false]), 1);
+        assert_eq!(named(0.625, [false, true, false]), 0);
+        // Singling out another sensor changes nothing for sensor 1.
+        assert_eq!(named(0.25, [true, false, false]), 0);
     }
 
     /// The bank without sensor 1 cannot see actuator 0 (a total failure, contrast 1 on its
@@ -721,13 +810,14 @@ mod tests {
             c
         };
         assert!(!blind.actuators[0].sees_total_failure());
-        let (iso, kept) = run_banks(
+        let (iso, kept) = run_singled(
             [bank(), blind, bank()],
             0,
             |b| b != 1,
             |k| (0.4 * k as f64).sin(),
             0.05,
             [1.0; 3],
+            [false; 3],
         );
         assert_eq!(kept.len(), 2, "{kept:?}");
         assert!(matches!(

@@ -381,6 +381,17 @@ impl Tracking {
         output_error::most_outputs_above(&power, &share, healthy, output_error::MISFIT_CHANGE)
     }
 
+    /// Per output, whether the model's output error singles it out
+    /// ([`output_error::lone_outputs_above`] at [`output_error::MISFIT_CHANGE`]): the sensor's
+    /// doing ([`crate::isolation::Isolation::set_singled`]). All `false` without it fitted.
+    fn outputs_singled(&self) -> Vec<bool> {
+        let (Some(m), Some(healthy)) = (self.misfit.as_ref(), self.healthy_misfit.as_ref()) else {
+            return Vec::new();
+        };
+        let (power, share) = m.levels();
+        output_error::lone_outputs_above(&power, &share, healthy, output_error::MISFIT_CHANGE)
+    }
+
     /// The largest window levels of the model's output error so far (with it fitted).
     fn misfit_peak(&self) -> Option<&HealthyMisfit> {
         self.misfit.as_ref().and_then(Misfit::peak)
@@ -1097,10 +1108,10 @@ impl Monitor {
         tr.tracker
             .set_change(tr.misfit_alarm.is_some() || tr.misfit_pending.is_some());
         tr.tracker.set_acquired(t, scale, estimate, se);
-        let changed = tr.outputs_changed();
+        let (changed, singled) = (tr.outputs_changed(), tr.outputs_singled());
         self.set_scale(scale, true)?;
         if let Some(p) = self.pipeline.as_mut() {
-            p.set_structure_changed(changed);
+            p.set_output_error(changed, &singled);
         }
         self.replay(&buffer, &times);
         let faulted = self
@@ -1581,7 +1592,7 @@ impl Monitor {
                         let scale = tr.tracker.scale();
                         misfit_change = tr.misfit_verdict(t, t, actuator, scale, false);
                         if let Some(p) = self.pipeline.as_mut() {
-                            p.set_structure_changed(tr.outputs_changed());
+                            p.set_output_error(tr.outputs_changed(), &tr.outputs_singled());
                         }
                     }
                     // A move after a rest, and the first rest after moves, load the exact

@@ -543,6 +543,28 @@ pub fn most_outputs_above(
     n > 0 && 2 * far > n
 }
 
+/// Per output, whether its error alone is far above its healthy level: above `ratio` times
+/// it ([`output_ratios`]) while most outputs' are not ([`most_outputs_above`]), the mark of
+/// a sensor stuck, dead or at the wrong gain. `false` for an output without positive healthy
+/// levels.
+pub fn lone_outputs_above(
+    power: &[f64],
+    share: &[f64],
+    healthy: &HealthyMisfit,
+    ratio: f64,
+) -> Vec<bool> {
+    let most = most_outputs_above(power, share, healthy, ratio);
+    (0..power.len())
+        .map(|o| {
+            let level = match (share.get(o), healthy.power.get(o), healthy.share.get(o)) {
+                (Some(&s), Some(&hp), Some(&hs)) => output_ratio(power[o], s, hp, hs),
+                _ => None,
+            };
+            !most && level.is_some_and(|r| r > ratio)
+        })
+        .collect()
+}
+
 /// Per output whose healthy levels are positive (and its own finite), the smaller of its
 /// power's and its share's ratios to them.
 fn output_ratios<'a>(
@@ -555,8 +577,14 @@ fn output_ratios<'a>(
         .zip(share)
         .zip(&healthy.power)
         .zip(&healthy.share)
-        .filter(|(((p, s), hp), hs)| **hp > 0.0 && **hs > 0.0 && p.is_finite() && s.is_finite())
-        .map(|(((p, s), hp), hs)| (p / hp).min(s / hs))
+        .filter_map(|(((p, s), hp), hs)| output_ratio(*p, *s, *hp, *hs))
+}
+
+/// The smaller of an output's error power's and share's ratios to their healthy levels, where
+/// those are positive and its own finite.
+fn output_ratio(power: f64, share: f64, healthy_power: f64, healthy_share: f64) -> Option<f64> {
+    (healthy_power > 0.0 && healthy_share > 0.0 && power.is_finite() && share.is_finite())
+        .then(|| (power / healthy_power).min(share / healthy_share))
 }
 
 /// Per output, the error power per row and share of the output's energy, from sums of
@@ -916,6 +944,38 @@ mod tests {
             share: vec![0.0],
         };
         assert!(misfit_ratio(&[1.0], &[1.0], &none).is_none());
+    }
+
+    /// One output's error far above its healthy level (a sensor's doing) singles it out;
+    /// two of three (the structure's) single out none; an output without a healthy level is
+    /// never singled out.
+    #[test]
+    fn an_output_alone_far_off_is_singled_out() {
+        let healthy = HealthyMisfit {
+            power: vec![1.0, 1.0, 1.0],
+            share: vec![1e-3, 1e-3, 1e-3],
+        };
+        let lone = |power: [f64; 3], share: [f64; 3]| {
+            lone_outputs_above(&power, &share, &healthy, MISFIT_CHANGE)
+        };
+        assert_eq!(
+            lone([500.0, 1.0, 1.2], [0.5, 1e-3, 1.2e-3]),
+            vec![true, false, false]
+        );
+        assert_eq!(lone([500.0, 300.0, 1.0], [0.5, 0.3, 1e-3]), vec![false; 3]);
+        // Far off in power but not in share (a stronger excitation): not singled out.
+        assert_eq!(lone([500.0, 1.0, 1.0], [2e-3, 1e-3, 1e-3]), vec![false; 3]);
+        let partial = HealthyMisfit {
+            power: vec![0.0, 1.0, 1.0],
+            share: vec![0.0, 1e-3, 1e-3],
+        };
+        let v = lone_outputs_above(
+            &[500.0, 1.0, 1.0],
+            &[0.5, 1e-3, 1e-3],
+            &partial,
+            MISFIT_CHANGE,
+        );
+        assert_eq!(v, vec![false; 3]);
     }
 
     #[test]

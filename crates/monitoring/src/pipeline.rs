@@ -124,11 +124,14 @@ impl Pipeline {
         }
     }
 
-    /// Whether the model's output error says the structure changed
-    /// ([`crate::isolation::Isolation::set_structure_changed`]): no sensor is named then.
-    pub fn set_structure_changed(&mut self, changed: bool) {
+    /// What the model's output error says: whether the structure changed
+    /// ([`crate::isolation::Isolation::set_structure_changed`]: no sensor is named then), and
+    /// per sensor whether it singles the sensor out
+    /// ([`crate::isolation::Isolation::set_singled`]).
+    pub fn set_output_error(&mut self, changed: bool, singled: &[bool]) {
         if let Some(banks) = self.banks.as_mut() {
             banks.isolation.set_structure_changed(changed);
+            banks.isolation.set_singled(singled);
         }
     }
 
