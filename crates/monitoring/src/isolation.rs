@@ -362,22 +362,16 @@ impl Isolation {
                 self.banks[b].push(t, e);
                 let window = self.dof[b].1;
                 let ms = &self.healthy_ms[b];
-                let mean = |raise: bool| {
-                    e.iter()
-                        .zip(ms)
-                        .zip(&self.factors[b])
-                        .map(|((e, ms), f)| {
-                            let ms = if raise { ms * f * f } else { *ms };
-                            if ms > 0.0 {
-                                e * e / ms
-                            } else {
-                                0.0
-                            }
-                        })
-                        .sum::<f64>()
-                        / ms.len().max(1) as f64
-                };
-                let (v, v_raised) = (mean(false), mean(true));
+                let (mut v, mut v_raised) = (0.0, 0.0);
+                for ((e, ms), f) in e.iter().zip(ms).zip(&self.factors[b]) {
+                    if *ms > 0.0 {
+                        let x = e * e / ms;
+                        v += x;
+                        v_raised += x / (f * f);
+                    }
+                }
+                let actuators = ms.len().max(1) as f64;
+                let (v, v_raised) = (v / actuators, v_raised / actuators);
                 for (v, quiet, sums) in [
                     (v, &mut self.quiet[b], &mut self.episode[b]),
                     (
