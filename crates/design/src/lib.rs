@@ -1880,8 +1880,6 @@ impl Hankel {
 mod tests {
     use super::*;
 
-    /// A drift gain up to [`DRIFT_GAIN_OK`] costs nothing, beyond it the score is divided by
-    /// the gain over it; a gain that is not finite scores 0, none the score itself.
     /// The flexible shake table's twelve best candidates' held-out scales, in rank order:
     /// the first five not at the range's end (0.95) are taken, and their median.
     #[test]
@@ -1896,6 +1894,8 @@ mod tests {
         assert_eq!(median_of_determined(&[]), None);
     }
 
+    /// A drift gain up to [`DRIFT_GAIN_OK`] costs nothing, beyond it the score is divided by
+    /// the gain over it; a gain that is not finite scores 0, none the score itself.
     #[test]
     fn the_robust_score_divides_by_the_gain_beyond_its_allowance() {
         assert_eq!(robust_score(40.0, None), 40.0);

@@ -370,26 +370,21 @@ impl Tracking {
         }
     }
 
-    /// Whether the model's output error is far above its healthy level
-    /// ([`output_error::MISFIT_CHANGE`]) on more than half of the outputs: the structure's
-    /// doing, not a sensor's ([`crate::isolation::Isolation::set_structure_changed`]).
-    fn outputs_changed(&self) -> bool {
+    /// What the model's output error says of the outputs: whether it is far above its healthy
+    /// level ([`output_error::MISFIT_CHANGE`]) on more than half of them, the structure's doing
+    /// ([`crate::isolation::Isolation::set_structure_changed`]); and per output whether it
+    /// singles that output out ([`output_error::lone_outputs_above`]), the sensor's doing
+    /// ([`crate::isolation::Isolation::set_singled`]). Nothing without it fitted.
+    fn output_error_verdict(&self) -> (bool, Vec<bool>) {
         let (Some(m), Some(healthy)) = (self.misfit.as_ref(), self.healthy_misfit.as_ref()) else {
-            return false;
+            return (false, Vec::new());
         };
         let (power, share) = m.levels();
-        output_error::most_outputs_above(&power, &share, healthy, output_error::MISFIT_CHANGE)
-    }
-
-    /// Per output, whether the model's output error singles it out
-    /// ([`output_error::lone_outputs_above`] at [`output_error::MISFIT_CHANGE`]): the sensor's
-    /// doing ([`crate::isolation::Isolation::set_singled`]). All `false` without it fitted.
-    fn outputs_singled(&self) -> Vec<bool> {
-        let (Some(m), Some(healthy)) = (self.misfit.as_ref(), self.healthy_misfit.as_ref()) else {
-            return Vec::new();
-        };
-        let (power, share) = m.levels();
-        output_error::lone_outputs_above(&power, &share, healthy, output_error::MISFIT_CHANGE)
+        let ratio = output_error::MISFIT_CHANGE;
+        (
+            output_error::most_outputs_above(&power, &share, healthy, ratio),
+            output_error::lone_outputs_above(&power, &share, healthy, ratio),
+        )
     }
 
     /// The largest window levels of the model's output error so far (with it fitted).
@@ -1108,7 +1103,7 @@ impl Monitor {
         tr.tracker
             .set_change(tr.misfit_alarm.is_some() || tr.misfit_pending.is_some());
         tr.tracker.set_acquired(t, scale, estimate, se);
-        let (changed, singled) = (tr.outputs_changed(), tr.outputs_singled());
+        let (changed, singled) = tr.output_error_verdict();
         self.set_scale(scale, true)?;
         if let Some(p) = self.pipeline.as_mut() {
             p.set_output_error(changed, &singled);
@@ -1592,7 +1587,8 @@ impl Monitor {
                         let scale = tr.tracker.scale();
                         misfit_change = tr.misfit_verdict(t, t, actuator, scale, false);
                         if let Some(p) = self.pipeline.as_mut() {
-                            p.set_output_error(tr.outputs_changed(), &tr.outputs_singled());
+                            let (changed, singled) = tr.output_error_verdict();
+                            p.set_output_error(changed, &singled);
                         }
                     }
                     // A move after a rest, and the first rest after moves, load the exact

@@ -554,13 +554,13 @@ pub fn lone_outputs_above(
     ratio: f64,
 ) -> Vec<bool> {
     let most = most_outputs_above(power, share, healthy, ratio);
-    (0..power.len())
-        .map(|o| {
-            let level = match (share.get(o), healthy.power.get(o), healthy.share.get(o)) {
-                (Some(&s), Some(&hp), Some(&hs)) => output_ratio(power[o], s, hp, hs),
-                _ => None,
-            };
-            !most && level.is_some_and(|r| r > ratio)
+    power
+        .iter()
+        .zip(share)
+        .zip(&healthy.power)
+        .zip(&healthy.share)
+        .map(|(((p, s), hp), hs)| {
+            !most && output_ratio(*p, *s, *hp, *hs).is_some_and(|r| r > ratio)
         })
         .collect()
 }

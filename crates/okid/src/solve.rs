@@ -109,18 +109,17 @@ impl Cholesky {
     }
 }
 
-/// The unit-diagonal Gram matrix of the regressors (`m x m`: `g` without the `q` rows and
-/// columns of `y(k)`, rows `r..r + q`, each entry over its two scales) in the leading block
-/// of `g`'s own buffer, column by column: each entry comes from one at the same or a later
-/// position, which no earlier step has overwritten. The same values, bit for bit, as built
-/// apart; no second matrix of that size (200 MB at the defaults' 5000 unknowns).
-fn unit_diagonal_in_place(mut g: Mat<f64>, r: usize, q: usize, scale: &[f64]) -> Mat<f64> {
-    let m = scale.len();
-    let at = |s: usize| if s < r { s } else { s + q };
-    for t in 0..m {
-        let (ct, st) = (at(t), scale[t]);
-        for s in 0..m {
-            g[(s, t)] = g[(at(s), ct)] / (scale[s] * st);
+/// The unit-diagonal Gram matrix of the regressors (`m x m`: regressor `s` is row and
+/// column `at[s]` of `g`, and each entry is over its two scales) in the leading block of
+/// `g`'s own buffer, column by column. The regressors are `g`'s rows and columns in order
+/// less some (`at[s] >= s`), so each entry comes from one at the same or a later position,
+/// which no earlier step has overwritten. The same values, bit for bit, as built apart; no
+/// second matrix of that size (200 MB at the defaults' 5000 unknowns).
+fn unit_diagonal_in_place(mut g: Mat<f64>, at: &[usize], scale: &[f64]) -> Mat<f64> {
+    debug_assert!(at.iter().enumerate().all(|(s, &a)| a >= s) && at.is_sorted());
+    for (t, (&ct, &st)) in at.iter().zip(scale).enumerate() {
+        for (s, (&cs, &ss)) in at.iter().zip(scale).enumerate() {
+            g[(s, t)] = g[(cs, ct)] / (ss * st);
         }
     }
     g
@@ -175,32 +174,33 @@ pub(crate) fn fit(
     // The right-hand sides and the outputs' energies, before the unit-diagonal Gram matrix
     // takes the full one's place (the regressors are `g`'s rows and columns less the `q` of
     // `y(k)`, rows `r..r + q`, in order).
-    debug_assert!((0..m).all(|s| pos(idx[s]) == if s < r { s } else { s + q }));
-    let bs = Mat::from_fn(m, q, |s, c| g[(pos(idx[s]), r + c)] / scale[s]);
+    let at: Vec<usize> = idx.iter().map(|&t| pos(t)).collect();
+    let bs = Mat::from_fn(m, q, |s, c| g[(at[s], r + c)] / scale[s]);
     let yy: Vec<f64> = (0..q).map(|c| g[(r + c, r + c)]).collect();
     // The unit-diagonal Gram matrix for the Cholesky and spectral solves, and the factor, each
     // in the full Gram matrix's buffer: one matrix of that size at a time (at the defaults'
     // 5000 unknowns, four outputs, three of 200 MB were held at once before).
-    let mut full = Some(g);
-    if let Solver::Auto | Solver::Cholesky = params.solver {
-        if let Some(g) = full.take() {
-            let gs = unit_diagonal_in_place(g, r, q, &scale);
-            match Cholesky::in_place(gs, m, Par::rayon(rayon::current_num_threads())) {
-                Some(llt) => {
-                    gram_condition = condition_estimate(&llt);
-                    if params.solver == Solver::Cholesky || gram_condition <= params.cond_limit {
-                        solution = Some(llt.solve(&bs));
-                        let unit = Mat::from_fn(m, r, |s, j| if s == j { 1.0 } else { 0.0 });
-                        let inv = llt.solve(&unit);
-                        for (j, v) in d_variance.iter_mut().enumerate() {
-                            *v = inv[(j, j)] / (scale[j] * scale[j]);
-                        }
+    let (for_cholesky, mut full) = match params.solver {
+        Solver::Auto | Solver::Cholesky => (Some(g), None),
+        _ => (None, Some(g)),
+    };
+    if let Some(g) = for_cholesky {
+        let gs = unit_diagonal_in_place(g, &at, &scale);
+        match Cholesky::in_place(gs, m, Par::rayon(rayon::current_num_threads())) {
+            Some(llt) => {
+                gram_condition = condition_estimate(&llt);
+                if params.solver == Solver::Cholesky || gram_condition <= params.cond_limit {
+                    solution = Some(llt.solve(&bs));
+                    let unit = Mat::from_fn(m, r, |s, j| if s == j { 1.0 } else { 0.0 });
+                    let inv = llt.solve(&unit);
+                    for (j, v) in d_variance.iter_mut().enumerate() {
+                        *v = inv[(j, j)] / (scale[j] * scale[j]);
                     }
                 }
-                None => {
-                    if params.solver == Solver::Cholesky {
-                        return Err(OkidError::NotPositiveDefinite { unknowns: m });
-                    }
+            }
+            None => {
+                if params.solver == Solver::Cholesky {
+                    return Err(OkidError::NotPositiveDefinite { unknowns: m });
                 }
             }
         }
@@ -212,7 +212,7 @@ pub(crate) fn fit(
             Some(g) => g,
             None => full_gram(records, r, q, l),
         };
-        let gs = unit_diagonal_in_place(g, r, q, &scale);
+        let gs = unit_diagonal_in_place(g, &at, &scale);
         let sp = spectral(gs.as_ref().submatrix(0, 0, m, m), &bs, &yy, r)?;
         let clean = sp
             .residual
