@@ -111,36 +111,114 @@ fn first_row_in_blocks(rec: &IoRecord<'_>, r: usize, w: usize, l: usize, block: 
     row
 }
 
-/// The full Gram matrix, `(l + 1) w` square, index `i * w + a` for lag `i`, channel `a`,
-/// summed over records.
-pub(crate) fn full_gram(records: &[IoRecord<'_>], r: usize, q: usize, l: usize) -> Mat<f64> {
-    let w = r + q;
-    let size = (l + 1) * w;
-    let mut g = Mat::<f64>::zeros(size, size);
-    // The first block row, and per record the samples entering (`z_a(l - i)`) and leaving
-    // (`z_a(N - i)`) the window at lag `i >= 1`, index `i w + a`.
-    let mut moves: Vec<(Vec<f64>, Vec<f64>)> = Vec::with_capacity(records.len());
-    for rec in records {
-        let n = rec.outputs[0].len();
-        let row = first_row(rec, r, w, l);
-        for j in 0..=l {
-            for a in 0..w {
-                for b in 0..w {
-                    g[(a, j * w + b)] += row[j * w * w + a * w + b];
+/// What every entry of the full Gram matrix follows from: its first block row summed over
+/// the records, and each record's samples entering (`z_a(l - i)`) and leaving (`z_a(N - i)`)
+/// the summation window at lag `i >= 1`, index `i w + a` (zero at lag 0).
+pub(crate) struct Correlations {
+    w: usize,
+    size: usize,
+    /// Entry `(a, c)` (`a < w`, `c < size`) at `a * size + c`.
+    first: Vec<f64>,
+    moves: Vec<(Vec<f64>, Vec<f64>)>,
+}
+
+impl Correlations {
+    pub(crate) fn new(records: &[IoRecord<'_>], r: usize, q: usize, l: usize) -> Self {
+        let w = r + q;
+        let size = (l + 1) * w;
+        let mut first = vec![0.0; w * size];
+        let mut moves: Vec<(Vec<f64>, Vec<f64>)> = Vec::with_capacity(records.len());
+        for rec in records {
+            let n = rec.outputs[0].len();
+            let row = first_row(rec, r, w, l);
+            for j in 0..=l {
+                for a in 0..w {
+                    for b in 0..w {
+                        first[a * size + j * w + b] += row[j * w * w + a * w + b];
+                    }
                 }
             }
+            let mut enter = vec![0.0; size];
+            let mut leave = vec![0.0; size];
+            for i in 1..=l {
+                for a in 0..w {
+                    let z = channel(rec, r, a);
+                    enter[i * w + a] = z[l - i];
+                    leave[i * w + a] = z[n - i];
+                }
+            }
+            moves.push((enter, leave));
         }
-        let mut enter = vec![0.0; size];
-        let mut leave = vec![0.0; size];
-        for i in 1..=l {
-            for a in 0..w {
-                let z = channel(rec, r, a);
-                enter[i * w + a] = z[l - i];
-                leave[i * w + a] = z[n - i];
+        Self {
+            w,
+            size,
+            first,
+            moves,
+        }
+    }
+
+    /// Channels `w`.
+    pub(crate) fn channels(&self) -> usize {
+        self.w
+    }
+
+    /// Each record's entering and leaving samples (index `i w + a`).
+    pub(crate) fn moves(&self) -> &[(Vec<f64>, Vec<f64>)] {
+        &self.moves
+    }
+
+    /// Entry `(p, c)` of the full Gram matrix, the same bits as [`full_gram`]'s: that of the
+    /// upper triangle (row `min(p, c)`), from the first block row down its diagonal.
+    pub(crate) fn entry(&self, p: usize, c: usize) -> f64 {
+        let (p, c) = (p.min(c), p.max(c));
+        let (w, t) = (self.w, p / self.w);
+        let (p0, c0) = (p - t * w, c - t * w);
+        let mut x = self.first[p0 * self.size + c0];
+        for k in 1..=t {
+            let (i, j) = (p0 + k * w, c0 + k * w);
+            for (enter, leave) in &self.moves {
+                x += enter[i] * enter[j] - leave[i] * leave[j];
             }
         }
-        moves.push((enter, leave));
+        x
     }
+
+    /// The diagonal of the full Gram matrix, the same bits as [`full_gram`]'s, in `O(size)`.
+    pub(crate) fn diagonal(&self) -> Vec<f64> {
+        let w = self.w;
+        let mut d = vec![0.0; self.size];
+        for p in 0..self.size {
+            d[p] = if p < w {
+                self.first[p * self.size + p]
+            } else {
+                let mut x = d[p - w];
+                for (enter, leave) in &self.moves {
+                    x += enter[p] * enter[p] - leave[p] * leave[p];
+                }
+                x
+            };
+        }
+        d
+    }
+}
+
+/// The full Gram matrix, `(l + 1) w` square, index `i * w + a` for lag `i`, channel `a`,
+/// summed over records.
+#[cfg(test)]
+pub(crate) fn full_gram(records: &[IoRecord<'_>], r: usize, q: usize, l: usize) -> Mat<f64> {
+    full_gram_of(&Correlations::new(records, r, q, l))
+}
+
+/// [`full_gram`] from its [`Correlations`].
+pub(crate) fn full_gram_of(corr: &Correlations) -> Mat<f64> {
+    let (w, size) = (corr.w, corr.size);
+    let mut g = Mat::<f64>::zeros(size, size);
+    for a in 0..w {
+        for c in 0..size {
+            g[(a, c)] = corr.first[a * size + c];
+        }
+    }
+    let moves = &corr.moves;
     // Down each diagonal, a column at a time: the upper block triangle of block column
     // `j >= 1` (rows `w..(j + 1) w`) is that of block column `j - 1` one block lower, plus
     // each record's entering and leaving products.
@@ -150,7 +228,7 @@ pub(crate) fn full_gram(records: &[IoRecord<'_>], r: usize, q: usize, l: usize) 
         prev[..rows - w].copy_from_slice(&g.col_as_slice(c - w)[..rows - w]);
         let col = &mut g.col_as_slice_mut(c)[..rows];
         col[w..].copy_from_slice(&prev[..rows - w]);
-        for (enter, leave) in &moves {
+        for (enter, leave) in moves {
             let (ec, lc) = (enter[c], leave[c]);
             for ((x, e), f) in col[w..]
                 .iter_mut()
@@ -268,6 +346,15 @@ mod tests {
         let (r, q, l) = (2, 1, 4);
         let g = full_gram(&recs, r, q, l);
         let w = r + q;
+        // Each entry and the diagonal from the correlations alone: the same bits.
+        let corr = Correlations::new(&recs, r, q, l);
+        let d = corr.diagonal();
+        for p in 0..g.nrows() {
+            assert_eq!(d[p].to_bits(), g[(p, p)].to_bits(), "{p}");
+            for c in 0..g.ncols() {
+                assert_eq!(corr.entry(p, c).to_bits(), g[(p, c)].to_bits(), "{p} {c}");
+            }
+        }
         for i in 0..=l {
             for j in 0..=l {
                 for a in 0..w {

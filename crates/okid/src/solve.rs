@@ -1,70 +1,55 @@
-//! The least-squares fit of the observer model: Cholesky of the Gram matrix, or an
-//! orthogonal solve when that is near-singular.
+//! The least-squares fit of the observer model: the Cholesky factor of the Gram matrix (from
+//! its displacement structure, [`crate::schur`]), or a spectral or orthogonal solve when that
+//! is near-singular.
 
-use crate::gram::{channel, full_gram};
+use crate::gram::{channel, full_gram_of, Correlations};
 use crate::{Fit, IoRecord, OkidError, OkidParams, Solver};
 use faer::{Mat, Par};
 use rayon::prelude::*;
 
-/// The Cholesky factor `L` of a symmetric positive definite matrix (`A = L L'`), factored
-/// with faer's kernels on rayon's threads. fdi runs faer's kernels on one thread elsewhere
-/// (`lti::threads`: its parallel SVD and eigendecompositions split reductions by the number
-/// of threads), but its Cholesky factorization splits only its outputs: the same bits with
-/// one thread as with any number
-/// (`tests::the_factor_and_its_solves_do_not_depend_on_the_threads`), and the Gram matrix of
-/// the defaults' 4002 unknowns factored in 0.46 s on 2 cores instead of 0.65 s. The solves
-/// stay on one thread: faer's parallel solve with one right-hand side splits the transposed
-/// factor's dot products (the condition estimate's last digits moved with the threads).
+/// The Cholesky factor `L` of the unit-diagonal Gram matrix (`A = L L'`), from
+/// [`crate::schur::factor`], and its solves. They run on one thread: faer's parallel
+/// triangular solve with one right-hand side splits the transposed factor's dot products (the
+/// condition estimate's last digits moved with the number of threads).
 struct Cholesky {
-    /// The factor in its leading `n x n` block (the rest of the buffer unused).
-    buf: Mat<f64>,
+    /// The factor, column-major `n x n`: its lower triangle (the strict upper one is not
+    /// read).
+    l: Vec<f64>,
     n: usize,
 }
 
 impl Cholesky {
-    /// The factor of `a` (its lower triangle read), `None` where a pivot is not positive.
-    #[cfg(test)]
-    fn new(a: &Mat<f64>) -> Option<Self> {
-        Self::with(a, Par::rayon(rayon::current_num_threads()))
-    }
-
-    /// [`Cholesky::new`] with faer's kernels on `par`.
+    /// faer's factor of `a` (its lower triangle read) on `par`, `None` where a pivot is not
+    /// positive: the reference the tests hold the Schur factor and the condition estimate to.
     #[cfg(test)]
     fn with(a: &Mat<f64>, par: Par) -> Option<Self> {
-        Self::in_place(a.clone(), a.nrows(), par)
-    }
-
-    /// The factor of the matrix in the leading `n x n` block of `buf` (its lower triangle
-    /// read), computed there: no second matrix of that size. `None` where a pivot is not
-    /// positive (the block is then overwritten in part).
-    fn in_place(mut buf: Mat<f64>, n: usize, par: Par) -> Option<Self> {
         use faer::dyn_stack::{MemBuffer, MemStack};
         use faer::linalg::cholesky::llt::factor;
+        let n = a.nrows();
+        let mut buf = a.clone();
         let mut mem = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
             n,
             par,
             Default::default(),
         ));
-        let mut l = buf.as_mut().submatrix_mut(0, 0, n, n);
         factor::cholesky_in_place(
-            l.as_mut(),
+            buf.as_mut(),
             Default::default(),
             par,
             MemStack::new(&mut mem),
             Default::default(),
         )
         .ok()?;
-        for j in 1..n {
-            for i in 0..j {
-                l[(i, j)] = 0.0;
-            }
-        }
-        Some(Self { buf, n })
+        let l = (0..n)
+            .flat_map(|j| (0..n).map(move |i| (i, j)))
+            .map(|(i, j)| if i >= j { buf[(i, j)] } else { 0.0 })
+            .collect();
+        Some(Self { l, n })
     }
 
     /// The factor `L`.
     fn factor(&self) -> faer::MatRef<'_, f64> {
-        self.buf.as_ref().submatrix(0, 0, self.n, self.n)
+        faer::MatRef::from_column_major_slice(&self.l, self.n, self.n)
     }
 
     /// `A^-1 rhs` (on one thread).
@@ -127,7 +112,7 @@ fn unit_diagonal_in_place(mut g: Mat<f64>, at: &[usize], scale: &[f64]) -> Mat<f
 
 /// Position of regressor `t` in the full Gram matrix: `u(k)` (lag 0, inputs) first, then
 /// `u(k-j), y(k-j)` for `j = 1..l`.
-fn regressors(r: usize, q: usize, l: usize) -> Vec<(usize, usize)> {
+pub(crate) fn regressors(r: usize, q: usize, l: usize) -> Vec<(usize, usize)> {
     let w = r + q;
     let mut idx: Vec<(usize, usize)> = (0..r).map(|a| (0, a)).collect();
     for i in 1..=l {
@@ -149,15 +134,17 @@ pub(crate) fn fit(
     let idx = regressors(r, q, l);
     let m = idx.len();
     let mut timings = lti::timing::Timings::new();
-    let g = timings.time("okid gram", || full_gram(records, r, q, l));
+    let corr = timings.time("okid gram", || Correlations::new(records, r, q, l));
     let solve_start = std::time::Instant::now();
     let pos = |(i, a): (usize, usize)| i * w + a;
+    let at: Vec<usize> = idx.iter().map(|&t| pos(t)).collect();
     // Unit-diagonal scaling (a zero column, e.g. an output that is identically zero, is
     // left unscaled: the orthogonal solve then drops it).
-    let scale: Vec<f64> = idx
+    let diagonal = corr.diagonal();
+    let scale: Vec<f64> = at
         .iter()
-        .map(|&t| {
-            let d = g[(pos(t), pos(t))].sqrt();
+        .map(|&p| {
+            let d = diagonal[p].sqrt();
             if d > 0.0 {
                 d
             } else {
@@ -171,23 +158,14 @@ pub(crate) fn fit(
     let mut solution: Option<Mat<f64>> = None; // scaled X (m x q)
     let mut d_variance = vec![f64::NAN; r];
     let mut spectral_solution: Option<(Mat<f64>, usize)> = None;
-    // The right-hand sides and the outputs' energies, before the unit-diagonal Gram matrix
-    // takes the full one's place (the regressors are `g`'s rows and columns less the `q` of
-    // `y(k)`, rows `r..r + q`, in order).
-    let at: Vec<usize> = idx.iter().map(|&t| pos(t)).collect();
-    let bs = Mat::from_fn(m, q, |s, c| g[(at[s], r + c)] / scale[s]);
-    let yy: Vec<f64> = (0..q).map(|c| g[(r + c, r + c)]).collect();
-    // The unit-diagonal Gram matrix for the Cholesky and spectral solves, and the factor, each
-    // in the full Gram matrix's buffer: one matrix of that size at a time (at the defaults'
-    // 5000 unknowns, four outputs, three of 200 MB were held at once before).
-    let (for_cholesky, mut full) = match params.solver {
-        Solver::Auto | Solver::Cholesky => (Some(g), None),
-        _ => (None, Some(g)),
-    };
-    if let Some(g) = for_cholesky {
-        let gs = unit_diagonal_in_place(g, &at, &scale);
-        match Cholesky::in_place(gs, m, Par::rayon(rayon::current_num_threads())) {
-            Some(llt) => {
+    // The right-hand sides (the Gram matrix's `y(k)` columns, rows `r..r + q`) and the
+    // outputs' energies.
+    let bs = Mat::from_fn(m, q, |s, c| corr.entry(at[s], r + c) / scale[s]);
+    let yy: Vec<f64> = (0..q).map(|c| corr.entry(r + c, r + c)).collect();
+    if let Solver::Auto | Solver::Cholesky = params.solver {
+        match crate::schur::factor(&corr, &at, &scale, r) {
+            Some(factor) => {
+                let llt = Cholesky { l: factor, n: m };
                 gram_condition = condition_estimate(&llt);
                 if params.solver == Solver::Cholesky || gram_condition <= params.cond_limit {
                     solution = Some(llt.solve(&bs));
@@ -206,12 +184,8 @@ pub(crate) fn fit(
         }
     }
     if let (None, Solver::Auto | Solver::Spectral) = (&solution, params.solver) {
-        // The full Gram matrix again where the factor took its place (an ill-conditioned
-        // or singular one: the same sums, the same bits).
-        let g = match full.take() {
-            Some(g) => g,
-            None => full_gram(records, r, q, l),
-        };
+        // The Gram matrix itself, for an ill-conditioned or singular one.
+        let g = full_gram_of(&corr);
         let gs = unit_diagonal_in_place(g, &at, &scale);
         let sp = spectral(gs.as_ref().submatrix(0, 0, m, m), &bs, &yy, r)?;
         let clean = sp
@@ -228,7 +202,6 @@ pub(crate) fn fit(
             spectral_solution = Some((sp.x, sp.rank));
         }
     }
-    drop(full);
     let (xs, solver, rank) = match (solution, spectral_solution) {
         (Some(x), _) => (x, Solver::Cholesky, m),
         (None, Some((x, rank))) => (x, Solver::Spectral, rank),
@@ -567,52 +540,87 @@ fn subtract_scaled_body(e: &mut [f64], t: f64, z: &[f64]) {
 mod tests {
     use super::*;
 
-    /// The factor and its solves, on a Gram matrix large enough for faer to split the work
-    /// (1500 unknowns), are the same bits in pools of 1, 2, 3 and 4 threads, and the same as
-    /// with faer's kernels on one thread (what fdi ran before): the model files do not depend
-    /// on the machine.
-    #[test]
-    fn the_factor_and_its_solves_do_not_depend_on_the_threads() {
-        let n = 1500;
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let x = Mat::from_fn(n, n + 40, |_, _| {
+    /// A lightly damped two-input, two-output response with a little output noise.
+    fn response(n: usize, seed: u64) -> Vec<Vec<f64>> {
+        let mut state = seed;
+        let mut noise = move || {
             state ^= state << 13;
             state ^= state >> 7;
             state ^= state << 17;
             (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        });
-        let g = &x * x.transpose();
-        // Three right-hand sides, and one (the condition estimate's).
-        let b = Mat::from_fn(n, 3, |i, j| ((i * 7 + j * 13) % 11) as f64 - 5.0);
-        let b1 = b.subcols(0, 1).to_owned();
+        };
+        let mut ch: Vec<Vec<f64>> = (0..4).map(|_| Vec::with_capacity(n)).collect();
+        let (mut s1, mut s2, mut v1, mut v2) = (0.0, 0.0, 0.0, 0.0);
+        for _ in 0..n {
+            let (u1, u2) = (noise(), noise());
+            let (a1, a2) = (-0.04 * s1 - 0.002 * v1 + u1, -0.3 * s2 - 0.01 * v2 + u2);
+            v1 += a1;
+            s1 += v1;
+            v2 += a2;
+            s2 += v2;
+            ch[0].push(u1);
+            ch[1].push(u2);
+            ch[2].push(a1 + 0.2 * a2 + 1e-3 * noise());
+            ch[3].push(a2 - 0.1 * a1 + 1e-3 * noise());
+        }
+        ch
+    }
+
+    /// The fit (the Schur factor with its rows split between threads, its solves, the
+    /// condition estimate) on 1202 unknowns, beyond what one step takes in one piece, is the
+    /// same bits in pools of 1, 2, 3 and 4 threads: the model files do not depend on the
+    /// machine. And it solves the normal equations to rounding.
+    #[test]
+    fn the_fit_does_not_depend_on_the_threads() {
+        let ch = response(4000, 0x9e37_79b9_7f4a_7c15);
+        let (ins, outs) = ([&ch[0][..], &ch[1][..]], [&ch[2][..], &ch[3][..]]);
+        let recs = [IoRecord {
+            inputs: &ins,
+            outputs: &outs,
+        }];
+        let (r, q, l) = (2, 2, 300);
+        // Cholesky whatever the condition (about 1e9 here: a lightly damped response).
+        let params = OkidParams {
+            solver: Solver::Cholesky,
+            ..Default::default()
+        };
         let run = |threads: usize| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| {
-                    let c = Cholesky::new(&g).unwrap();
-                    (c.factor().to_owned(), c.solve(&b), c.solve(&b1))
-                })
+                .install(|| fit(&recs, r, q, l, &params).unwrap())
         };
-        let (l1, x1, y1) = run(1);
+        let one = run(1);
+        assert_eq!(one.solver, Solver::Cholesky);
+        assert!(r + l * (r + q) > super::super::schur::PARALLEL_ROWS);
         for threads in [2, 3, 4] {
-            let (l, x, y) = run(threads);
-            assert!(l == l1, "{threads} threads: another factor");
-            assert!(x == x1 && y == y1, "{threads} threads: another solution");
+            let f = run(threads);
+            assert!(f.theta == one.theta, "{threads} threads: another solution");
+            assert_eq!(f.gram_condition.to_bits(), one.gram_condition.to_bits());
+            assert_eq!(f.d_variance, one.d_variance);
         }
-        let seq = Cholesky::with(&g, Par::Seq).unwrap();
-        assert!(
-            seq.factor() == l1 && seq.solve(&b) == x1,
-            "not faer's kernels on one thread"
-        );
-        // And it solves: A x = b to rounding.
-        let r = &g * &x1 - &b;
-        assert!(
-            r.norm_max() < 1e-8 * b.norm_max() * g.norm_max(),
-            "{}",
-            r.norm_max()
-        );
+        // The normal equations G theta' = b, with the Gram matrix summed in full.
+        let g = crate::gram::full_gram(&recs, r, q, l);
+        let w = r + q;
+        let idx = regressors(r, q, l);
+        let at: Vec<usize> = idx.iter().map(|&(i, a)| i * w + a).collect();
+        for c in 0..q {
+            let mut worst: f64 = 0.0;
+            for &ps in &at {
+                let gx: f64 = at
+                    .iter()
+                    .enumerate()
+                    .map(|(t, &pt)| g[(ps, pt)] * one.theta[(c, t)])
+                    .sum();
+                let scale = (g[(ps, ps)] * g[(r + c, r + c)]).sqrt();
+                worst = worst.max((gx - g[(ps, r + c)]).abs() / scale);
+            }
+            assert!(
+                worst < 1e-9,
+                "output {c}: normal equations off by {worst:e}"
+            );
+        }
     }
 
     /// The prediction errors' update in wide registers is the portable one, bit for bit.
