@@ -177,6 +177,70 @@ fn gram_lower(x: MatRef<'_, f64>) -> Mat<f64> {
     g
 }
 
+/// The lower triangle (and the diagonal blocks' upper part) of the Gram matrix of the block
+/// Hankel matrix `H(0)` of `markov` ([`crate::hankel`], `alpha x beta` blocks) on its
+/// smaller side: `H' H` (`beta r` square) when `wide` is false, else `H H'` (`alpha q`
+/// square). With `Z_t = Y_t` (tall) or `Y_t'` (wide) and `c` the blocks summed over
+/// (`alpha`, or `beta`), block `(j, j')` is `sum_(i<c) Z_(i+j+1)' Z_(i+j'+1)`, and each
+/// block follows from its diagonal neighbour,
+///
+/// $$G_{j j'} = G_{j-1, j'-1} - Z_j' Z_{j'} + Z_{c+j}' Z_{c+j'},$$
+///
+/// so only the first block column is summed: `O(c s^2 p)` plus `O(s^2 p)` per block
+/// (`p x s` blocks) where the product takes `O(c p)` per entry (four outputs at the
+/// defaults: 0.1 s to 0.01 s). The recursion's rounding is about `sqrt(c) eps` of the
+/// largest entry, below the eigendecomposition's own `n eps` of it.
+pub fn hankel_gram_lower(markov: &[Mat<f64>], alpha: usize, beta: usize, wide: bool) -> Mat<f64> {
+    let (q, r) = (markov[0].nrows(), markov[0].ncols());
+    // Block t as Z_t (p x s): entry (c, b).
+    let (p, s, count, size) = if wide {
+        (r, q, beta, alpha)
+    } else {
+        (q, r, alpha, beta)
+    };
+    let z = |t: usize, c: usize, b: usize| {
+        if wide {
+            markov[t][(b, c)]
+        } else {
+            markov[t][(c, b)]
+        }
+    };
+    let n = size * s;
+    let mut g = Mat::<f64>::zeros(n, n);
+    // The first block column, summed.
+    for j in 0..size {
+        for b in 0..s {
+            for b2 in 0..s {
+                let mut x = 0.0;
+                for i in 0..count {
+                    for c in 0..p {
+                        x += z(i + j + 1, c, b) * z(i + 1, c, b2);
+                    }
+                }
+                g[(j * s + b, b2)] = x;
+            }
+        }
+    }
+    // Down each block diagonal.
+    for j2 in 1..size {
+        for j in j2..size {
+            for b2 in 0..s {
+                for b in 0..s {
+                    let mut x = g[((j - 1) * s + b, (j2 - 1) * s + b2)];
+                    let (mut out, mut inn) = (0.0, 0.0);
+                    for c in 0..p {
+                        out += z(j, c, b) * z(j2, c, b2);
+                        inn += z(count + j, c, b) * z(count + j2, c, b2);
+                    }
+                    x += inn - out;
+                    g[(j * s + b, j2 * s + b2)] = x;
+                }
+            }
+        }
+    }
+    g
+}
+
 /// The sketch's columns for `k` triplets of a matrix whose smaller side is `small`.
 pub fn sketch_columns(k: usize, small: usize, opts: &LeadingOptions) -> usize {
     ((k as f64 * opts.oversampling.max(1.0)).ceil() as usize)
@@ -230,15 +294,22 @@ pub const GRAM_MAX_SIDE: usize = 3000;
 /// formed (half the product), and only the `k` eigenvectors kept are transformed back
 /// (`leading_eigen`). `None` when the eigendecomposition does not converge.
 pub fn gram_svd(a: MatRef<'_, f64>, l: usize, k: usize) -> Option<LeadingSvd> {
-    let (m, n) = (a.nrows(), a.ncols());
-    let wide = m <= n;
-    let dim = m.min(n);
     // The Gram matrix on the smaller side: `A A' = (A')' A'` when wide, else `A' A`.
-    let g = if wide {
+    let g = if a.nrows() <= a.ncols() {
         gram_lower(a.transpose())
     } else {
         gram_lower(a)
     };
+    gram_svd_of(a, g, l, k)
+}
+
+/// [`gram_svd`] with the Gram matrix on `a`'s smaller side (`A A'` when `a` has at most as
+/// many rows as columns, else `A' A`) given: its lower triangle read, and overwritten.
+pub fn gram_svd_of(a: MatRef<'_, f64>, g: Mat<f64>, l: usize, k: usize) -> Option<LeadingSvd> {
+    let (m, n) = (a.nrows(), a.ncols());
+    let wide = m <= n;
+    let dim = m.min(n);
+    debug_assert_eq!(g.nrows(), dim);
     let l = l.min(dim);
     let (lambda, vectors) = leading_eigen(g, l, k.min(l))?;
     let s: Vec<f64> = lambda.iter().map(|&x| x.max(0.0).sqrt()).collect();
@@ -281,12 +352,21 @@ fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<(Vec<f64>, Ma
         return Some((Vec::new(), Mat::zeros(n, 0)));
     }
     let par = faer::get_global_parallelism();
+    // The tridiagonal matrix's divide and conquer on rayon's threads: its two halves are
+    // independent and its merges' products split their outputs alone, so the same bits on
+    // any number of threads (`tests::the_gram_triplets_do_not_depend_on_the_threads`); 0.19
+    // to 0.14 s for the 1666 eigenvectors of a four-output truss record at the defaults.
+    let dc_par = faer::Par::rayon(rayon::current_num_threads());
+    // The tridiagonalization's products split into two column ranges whatever the pool (its
+    // sums over them in that order: the same bits on one thread as on four), 1.5-1.8 times
+    // faster on two cores (0.20 to 0.11-0.15 s at n = 1666, 0.37 to 0.21-0.25 s at 2000).
+    let trid_par = faer::Par::rayon(2);
     let bs = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(n, n);
     let mut householder = Mat::<f64>::zeros(bs, n.saturating_sub(1));
     let params = faer::Spec::<SelfAdjointEvdParams, f64>::default();
     let req = StackReq::any_of(&[
-        tridiag::tridiag_in_place_scratch::<f64>(n, par, params.config.tridiag.into()),
-        evd::self_adjoint_evd_scratch::<f64>(n, ComputeEigenvectors::Yes, par, params),
+        tridiag::tridiag_in_place_scratch::<f64>(n, trid_par, params.config.tridiag.into()),
+        evd::self_adjoint_evd_scratch::<f64>(n, ComputeEigenvectors::Yes, dc_par, params),
         faer::linalg::householder::apply_block_householder_sequence_on_the_left_in_place_scratch::<
             f64,
         >(n.saturating_sub(1), bs, k.max(1)),
@@ -295,7 +375,7 @@ fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<(Vec<f64>, Ma
     tridiag::tridiag_in_place(
         trid.as_mut(),
         householder.as_mut(),
-        par,
+        trid_par,
         MemStack::new(&mut mem),
         params.config.tridiag.into(),
     );
@@ -308,7 +388,7 @@ fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<(Vec<f64>, Ma
         sub.as_diagonal(),
         s.as_mut(),
         Some(u.as_mut()),
-        par,
+        dc_par,
         MemStack::new(&mut mem),
         params,
     )
@@ -369,7 +449,7 @@ mod tests {
     }
 
     /// A matrix of known singular values: `U diag(s) V'` with random orthonormal factors.
-    fn known(m: usize, n: usize, s: &[f64], seed: u64) -> Mat<f64> {
+    pub(super) fn known(m: usize, n: usize, s: &[f64], seed: u64) -> Mat<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut g = |r, c| Mat::from_fn(r, c, |_, _| -> f64 { StandardNormal.sample(&mut rng) });
         let u = orth(&g(m, s.len()));
@@ -441,6 +521,42 @@ mod tests {
         assert!(pays(2000, 2000, 400, &o));
         assert!(!pays(2000, 2000, 900, &o));
         assert!(!pays(400, 400, 20, &o));
+    }
+
+    /// The Hankel matrix's Gram matrix by its recursion is the product's, on both sides, with
+    /// decaying Markov parameters (the recursion subtracts the large early ones from sums
+    /// of later ones): within 1e-14 of the largest entry (a wrong index in the recursion is
+    /// off by the size of the entries).
+    #[test]
+    fn the_hankel_gram_matrix_by_its_recursion_is_the_product() {
+        let (q, r) = (3, 2);
+        let markov: Vec<Mat<f64>> = (0..90)
+            .map(|t| {
+                Mat::from_fn(q, r, |i, j| {
+                    let k = t as f64;
+                    0.97f64.powi(t) * (0.3 * k + i as f64 * 1.1 + j as f64 * 0.7).sin()
+                })
+            })
+            .collect();
+        for (alpha, beta) in [(40, 30), (25, 60)] {
+            let h = crate::hankel(&markov, alpha, beta, 0);
+            let wide = h.nrows() <= h.ncols();
+            let want = if wide {
+                gram_lower(h.transpose())
+            } else {
+                gram_lower(h.as_ref())
+            };
+            let got = hankel_gram_lower(&markov, alpha, beta, wide);
+            let n = want.nrows();
+            assert_eq!(got.nrows(), n);
+            let top = want.norm_max();
+            for j in 0..n {
+                for i in j..n {
+                    let d = (got[(i, j)] - want[(i, j)]).abs();
+                    assert!(d < 1e-14 * top, "{alpha}x{beta} ({i}, {j}): off by {d:e}");
+                }
+            }
+        }
     }
 
     /// The Gram path's products split by columns in fixed blocks: the same bits on one

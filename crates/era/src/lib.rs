@@ -386,7 +386,9 @@ impl Factored {
             // rounding of the squares), else from the full SVD.
             (leading::Method::Gram, Some(k)) => {
                 let cols = leading::sketch_columns(k, small, &opts);
-                let l = leading::gram_svd(h0.as_ref(), cols, k).ok_or_else(no_svd)?;
+                let wide = h0.nrows() <= h0.ncols();
+                let g = leading::hankel_gram_lower(markov, alpha, beta, wide);
+                let l = leading::gram_svd_of(h0.as_ref(), g, cols, k).ok_or_else(no_svd)?;
                 if leading::resolved(&l.s) {
                     (l.u, l.s, l.v)
                 } else {
