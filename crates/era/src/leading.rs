@@ -529,15 +529,7 @@ mod tests {
     /// off by the size of the entries).
     #[test]
     fn the_hankel_gram_matrix_by_its_recursion_is_the_product() {
-        let (q, r) = (3, 2);
-        let markov: Vec<Mat<f64>> = (0..90)
-            .map(|t| {
-                Mat::from_fn(q, r, |i, j| {
-                    let k = t as f64;
-                    0.97f64.powi(t) * (0.3 * k + i as f64 * 1.1 + j as f64 * 0.7).sin()
-                })
-            })
-            .collect();
+        let markov = crate::decaying_markov(3, 2, 90, 0.97, 0.0);
         for (alpha, beta) in [(40, 30), (25, 60)] {
             let h = crate::hankel(&markov, alpha, beta, 0);
             let wide = h.nrows() <= h.ncols();

@@ -48,7 +48,7 @@ pub use modes::{modes, pole_frequency_damping, Mode};
 pub use order::{choose_order, choose_order_stable, numerical_rank, rounding_cliff, CLIFF_RATIO};
 pub use stabilization::stabilization_of;
 
-use faer::Mat;
+use faer::{Mat, MatRef};
 use thiserror::Error;
 
 /// Settings of [`realize`].
@@ -348,6 +348,40 @@ pub struct Factored {
     beta: usize,
 }
 
+/// `U' H(1) V` from the triplets of `H(0)` (`U`: `alpha q x n`, `V`: `beta r x n`), without
+/// `H(1)`: its block row `a` is block row `a + 1` of `H(0)` (block `(a, b)` is `Y_(a+b+2)`)
+/// and `H(0) v_j = s_j u_j` for each triplet, so `H(1) V` is `U S` one block row up with
+/// the last block row `[Y_(alpha+1), ..., Y_(alpha+beta)] V` below it:
+///
+/// $$U' H(1) V = U_\uparrow' U_\downarrow S + U_\text{last}' Y_\text{last} V,$$
+///
+/// `U_up` and `U_down` the first and last `(alpha - 1) q` rows of `U`, `U_last` its last `q`.
+/// `2 (alpha - 1) q n^2` flops where the product with `H(1)` took `2 alpha q beta r n`
+/// more (four outputs at the defaults: 1.0 GFLOP instead of 5.1).
+fn shifted_core(
+    markov: &[Mat<f64>],
+    u: MatRef<'_, f64>,
+    s: &[f64],
+    v: MatRef<'_, f64>,
+    alpha: usize,
+    beta: usize,
+) -> Mat<f64> {
+    let (q, r) = (markov[0].nrows(), markov[0].ncols());
+    let n = u.ncols();
+    let rows = (alpha - 1) * q;
+    let mut core = leading::product(u.subrows(0, rows).transpose(), u.subrows(q, rows));
+    for (j, &sj) in s.iter().enumerate().take(n) {
+        for i in 0..n {
+            core[(i, j)] *= sj;
+        }
+    }
+    let y_last = Mat::from_fn(q, beta * r, |c, k| markov[alpha + k / r + 1][(c, k % r)]);
+    let w = leading::product(y_last.as_ref(), v);
+    let last = leading::product(u.subrows(rows, q).transpose(), w.as_ref());
+    core += last;
+    core
+}
+
 impl Factored {
     /// Factors the `alpha x beta`-block Hankel matrix of `markov` for orders up to
     /// `max_order` (`None`: every order up to the numerical rank).
@@ -418,8 +452,7 @@ impl Factored {
             .min(u.ncols())
             .min(v.ncols());
         let (u, v) = (u.subcols(0, keep), v.subcols(0, keep));
-        let h1 = hankel(markov, alpha, beta, 1);
-        let core = leading::product(u.transpose(), leading::product(h1.as_ref(), v).as_ref());
+        let core = shifted_core(markov, u, &s[..keep], v, alpha, beta);
         Ok(Self {
             singular_values: s,
             u: u.to_owned(),
@@ -501,6 +534,27 @@ impl Factored {
     }
 }
 
+/// Markov parameters `q x r` decaying by `decay` per step, with a deterministic ripple of
+/// relative size `ripple`: test matrices for the Hankel matrix's structure.
+#[cfg(test)]
+pub(crate) fn decaying_markov(
+    q: usize,
+    r: usize,
+    count: usize,
+    decay: f64,
+    ripple: f64,
+) -> Vec<Mat<f64>> {
+    (0..count)
+        .map(|t| {
+            let k = t as f64;
+            Mat::from_fn(q, r, |i, j| {
+                decay.powi(t as i32) * (0.4 * k + i as f64 * 1.3 + j as f64 * 0.5).cos()
+                    + ripple * (k * 7.1 + i as f64 * 3.3 + j as f64).sin()
+            })
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -526,6 +580,26 @@ mod tests {
             akb = &a * &akb;
         }
         markov
+    }
+
+    /// `U' H(1) V` from the shift of `H(0)`'s triplets is the product with `H(1)` itself, on
+    /// a tall and a wide Hankel matrix of decaying, noisy Markov parameters (a wrong block
+    /// of the shift is off by the size of the entries).
+    #[test]
+    fn the_core_from_the_shift_is_the_product_with_the_shifted_hankel_matrix() {
+        let markov = decaying_markov(3, 2, 80, 0.95, 1e-3);
+        for (alpha, beta) in [(30, 20), (15, 40)] {
+            let h0 = hankel(&markov, alpha, beta, 0);
+            let h1 = hankel(&markov, alpha, beta, 1);
+            let svd = h0.thin_svd().unwrap();
+            let k = 25;
+            let (u, v) = (svd.U().subcols(0, k), svd.V().subcols(0, k));
+            let s: Vec<f64> = (0..k).map(|j| svd.S()[j]).collect();
+            let want = u.transpose() * &h1 * v;
+            let got = shifted_core(&markov, u, &s, v, alpha, beta);
+            let d = (&got - &want).norm_max();
+            assert!(d < 1e-12 * h0.norm_max(), "{alpha}x{beta}: off by {d:e}");
+        }
     }
 
     #[test]
