@@ -168,11 +168,21 @@ pub(crate) fn fit(
                 let llt = Cholesky { l: factor, n: m };
                 gram_condition = condition_estimate(&llt);
                 if params.solver == Solver::Cholesky || gram_condition <= params.cond_limit {
-                    solution = Some(llt.solve(&bs));
-                    let unit = Mat::from_fn(m, r, |s, j| if s == j { 1.0 } else { 0.0 });
-                    let inv = llt.solve(&unit);
+                    // The right-hand sides and the first `r` unit vectors (the direct term's
+                    // variances) in one solve: two passes over the factor, not four.
+                    let rhs = Mat::from_fn(m, q + r, |s, c| {
+                        if c < q {
+                            bs[(s, c)]
+                        } else if s == c - q {
+                            1.0
+                        } else {
+                            0.0
+                        }
+                    });
+                    let x = llt.solve(&rhs);
+                    solution = Some(x.subcols(0, q).to_owned());
                     for (j, v) in d_variance.iter_mut().enumerate() {
-                        *v = inv[(j, j)] / (scale[j] * scale[j]);
+                        *v = x[(j, q + j)] / (scale[j] * scale[j]);
                     }
                 }
             }
