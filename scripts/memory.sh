@@ -45,13 +45,16 @@ With `--plot`, `--truth` or a MAT file it holds the record and its residuals in 
 
 `fdi identify` holds the records' channels (`8 (r + q)` bytes per sample: 32 MB for the
 1 M-sample, two-input, two-output record above) and, instead of the `N x (r + l (r + q))`
-data matrix (32 GB here), the Gram matrix of `(l + 1)(r + q)` lagged channels, then in
-the same buffer its unit-diagonal form without the current outputs and that form's Cholesky
-factor: one matrix of about `8 ((l + 1)(r + q))^2` bytes, 128 MB at `l = 1000` with two
-inputs and two outputs (three such matrices before 2026-12-24: the whole job at the defaults
-on a 50,000-sample record took 398 MB with two outputs, now 202 MB; with four outputs 613 MB,
-now 228 MB). Where the Gram matrix is too ill-conditioned for the factor, it is summed again
-for the spectral solve. The Gram matrix's first block row is summed by FFT, in blocks of
+data matrix (32 GB here), the Cholesky factor of the regressors' Gram matrix, computed from
+the Gram matrix's displacement generator (its first block row and the samples entering and
+leaving the summation window: `O(l (r + q)^2)` numbers) without the Gram matrix itself: one
+buffer of `8 m^2` bytes for `m = r + l (r + q)` unknowns, of which the lower half is
+written (64 MB resident at `l = 1000` with two inputs and two outputs). Before 2026-12-24
+the Gram matrix of `(l + 1)(r + q)` lagged channels was summed and factored in its own
+buffer (the whole job at the defaults on a 50,000-sample record: 202 MB with two outputs,
+228 MB with four; three such matrices before that, 398 and 613 MB; now 196 and 172-188 MB).
+Where the factor fails or the Gram matrix is too ill-conditioned for it, the Gram matrix is
+summed for the spectral solve (one matrix of about `8 ((l + 1)(r + q))^2` bytes). The Gram matrix's first block row is summed by FFT, in blocks of
 at most 262,144 samples for a longer record: `2 (r + q)` spectra of at most that many points
 (16 bytes a point: 34 MB for two inputs and two outputs; until 2026-12-24 the whole record's,
 134 MB for the 1 M-sample record above, 2.1 GB for 10 M samples). ERA adds the

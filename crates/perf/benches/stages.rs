@@ -67,16 +67,16 @@ fn stages(c: &mut Criterion) {
     let counts: Vec<(&str, String, f64)> = vec![
         (
             "okid gram",
-            format!("first block row by FFT: (2 w + w^2) transforms of P >= N points, 5 P log2 P each, and the diagonal recursion 4 m^2 (l {l}, w {w})"),
+            format!("first block row by FFT: (2 w + w^2) transforms of P >= N points, 5 P log2 P each, and the generator's 2 w m entries (l {l}, w {w})"),
             {
                 let p = n_samples.log2().ceil().exp2();
-                (2.0 * w + w * w) * 5.0 * p * p.log2() + 4.0 * m * m
+                (2.0 * w + w * w) * 5.0 * p * p.log2() + 2.0 * w * m
             },
         ),
         (
             "okid solve",
-            format!("Cholesky m^3/3, 24 Lanczos steps for the condition (two solves or one product each), m {m}"),
-            m.powi(3) / 3.0 + 24.0 * 2.0 * m * m,
+            format!("Cholesky factor by the generalized Schur algorithm (4 (w + 1) + 5) m^2, 24 Lanczos steps for the condition (2 m^2 each), one solve of q + r right-hand sides 2 (q + r) m^2, m {m}"),
+            (4.0 * (w + 1.0) + 5.0) * m * m + 24.0 * 2.0 * m * m + 2.0 * (q + r) * m * m,
         ),
         (
             "okid markov",
@@ -89,13 +89,13 @@ fn stages(c: &mut Criterion) {
             (
                 "era factor",
                 format!(
-                    "leading {sk} values, {keep} vectors, of {rows} x {cols} from its Gram matrix: M N^2 to form its lower half, 4 N^3 / 3 to tridiagonalize, about 4 N^3 / 3 for the tridiagonal one's vectors, 2 N^2 k to transform k back, 2 M N k for the other side's vectors, U' H(1) V"
+                    "leading {sk} values, {keep} vectors, of {rows} x {cols} from its Gram matrix: its lower half by the block recursion about N^2 (q + r), 4 N^3 / 3 to tridiagonalize, about 4 N^3 / 3 for the tridiagonal one's vectors, 2 N^2 k to transform k back, 2 M N k for the other side's vectors, U' H(1) V from the shift 2 M k^2"
                 ),
-                big * small * small
+                small * small * (q + r)
                     + 8.0 / 3.0 * small.powi(3)
                     + 2.0 * small * small * keep
                     + 2.0 * big * small * keep
-                    + 2.0 * keep * rows * cols,
+                    + 2.0 * keep * keep * rows,
             )
         } else if era::leading::method(rows as usize, cols as usize, keep as usize, &lead)
             == era::leading::Method::Sketch
@@ -103,7 +103,7 @@ fn stages(c: &mut Criterion) {
             (
                 "era factor",
                 format!(
-                    "leading {keep} triplets of {rows} x {cols}, sketch {sk}: {} products with it 2 M N k, {} thin QR 4 M k^2, thin SVD of N x k, U' H(1) V",
+                    "leading {keep} triplets of {rows} x {cols}, sketch {sk}: {} products with it 2 M N k, {} thin QR 4 M k^2, thin SVD of N x k, U' H(1) V from the shift 2 M k^2",
                     2 * lead.power_iterations + 2,
                     2 * lead.power_iterations + 1
                 ),
@@ -111,7 +111,7 @@ fn stages(c: &mut Criterion) {
                     + (2 * lead.power_iterations + 1) as f64 * 4.0 * big * sk * sk
                     + 8.0 * cols * sk * sk
                     + 8.0 * sk.powi(3)
-                    + 2.0 * keep * rows * cols,
+                    + 2.0 * keep * keep * rows,
             )
         } else {
             (
