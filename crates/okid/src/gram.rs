@@ -42,13 +42,65 @@ pub(crate) fn channel<'a>(rec: &IoRecord<'a>, r: usize, c: usize) -> &'a [f64] {
 /// `sqrt(S_aa(0, 0) S_bb(0, 0))` of the direct sum (the rounding of the transforms, of the
 /// scale the Cauchy-Schwarz bound sets).
 fn first_row(rec: &IoRecord<'_>, r: usize, w: usize, l: usize) -> Vec<f64> {
-    // Blocks whose segments (the block and the `l` samples before it) fill the transform.
-    let block = if 2 * l < FIRST_ROW_SEGMENT {
+    first_row_in_blocks(rec, r, w, l, segment_block(l))
+}
+
+/// The samples per block whose segments (the block and the `l` samples before it) fill
+/// transforms of [`FIRST_ROW_SEGMENT`] points.
+pub(crate) fn segment_block(l: usize) -> usize {
+    if 2 * l < FIRST_ROW_SEGMENT {
         FIRST_ROW_SEGMENT - l
     } else {
         l.max(1)
-    };
-    first_row_in_blocks(rec, r, w, l, block)
+    }
+}
+
+/// The transforms of one segment's length `p` (the power of two at or above it).
+pub(crate) struct Transforms {
+    /// Points.
+    pub(crate) p: usize,
+    forward: std::sync::Arc<dyn rustfft::Fft<f64>>,
+    inverse: std::sync::Arc<dyn rustfft::Fft<f64>>,
+}
+
+impl Transforms {
+    /// The spectrum of `x` padded with zeros to `p` points.
+    pub(crate) fn spectrum(&self, x: &[f64]) -> Vec<Complex<f64>> {
+        let mut buf = vec![Complex::new(0.0, 0.0); self.p];
+        for (b, &v) in buf.iter_mut().zip(x) {
+            b.re = v;
+        }
+        self.forward.process(&mut buf);
+        buf
+    }
+
+    /// `buf` transformed back (unscaled: `p` times the inverse).
+    pub(crate) fn back(&self, buf: &mut [Complex<f64>]) {
+        self.inverse.process(buf);
+    }
+}
+
+/// Calls `each(k0, k1, transforms)` for the blocks `[k0, k1)` of `block` samples that cover
+/// samples `l..n` in order, with the transforms of the segment `[k0 - l, k1)`.
+pub(crate) fn for_each_segment(
+    n: usize,
+    l: usize,
+    block: usize,
+    mut each: impl FnMut(usize, usize, &Transforms),
+) {
+    let mut planner = FftPlanner::<f64>::new();
+    let mut k0 = l;
+    while k0 < n {
+        let k1 = (k0 + block.max(1)).min(n);
+        let p = (k1 - (k0 - l)).next_power_of_two();
+        let transforms = Transforms {
+            p,
+            forward: planner.plan_fft_forward(p),
+            inverse: planner.plan_fft_inverse(p),
+        };
+        each(k0, k1, &transforms);
+        k0 = k1;
+    }
 }
 
 /// The transform length of one block of [`first_row`]'s sum: a record of at most this many
@@ -63,28 +115,14 @@ pub(crate) const FIRST_ROW_SEGMENT: usize = 1 << 18;
 fn first_row_in_blocks(rec: &IoRecord<'_>, r: usize, w: usize, l: usize, block: usize) -> Vec<f64> {
     let n = rec.outputs[0].len();
     let mut row = vec![0.0; (l + 1) * w * w];
-    let mut planner = FftPlanner::<f64>::new();
-    let mut k0 = l;
-    while k0 < n {
-        let k1 = (k0 + block.max(1)).min(n);
-        // x_a(t) = z_a(k0 + t) and z_b from sample k0 - l: the shift l - j of the two is
-        // lag j, and it reaches no further than the segment's end.
-        let p = (k1 - (k0 - l)).next_power_of_two();
-        let forward = planner.plan_fft_forward(p);
-        let inverse = planner.plan_fft_inverse(p);
-        let spectrum = |x: &[f64]| -> Vec<Complex<f64>> {
-            let mut buf = vec![Complex::new(0.0, 0.0); p];
-            for (b, &v) in buf.iter_mut().zip(x) {
-                b.re = v;
-            }
-            forward.process(&mut buf);
-            buf
-        };
+    // x_a(t) = z_a(k0 + t) and z_b from sample k0 - l: the shift l - j of the two is lag j,
+    // and it reaches no further than the segment's end.
+    for_each_segment(n, l, block, |k0, k1, t| {
         let (xs, zs): (Vec<_>, Vec<_>) = (0..w)
             .into_par_iter()
             .map(|c| {
                 let z = channel(rec, r, c);
-                (spectrum(&z[k0..k1]), spectrum(&z[k0 - l..k1]))
+                (t.spectrum(&z[k0..k1]), t.spectrum(&z[k0 - l..k1]))
             })
             .unzip();
         let pairs: Vec<Vec<f64>> = (0..w * w)
@@ -96,8 +134,8 @@ fn first_row_in_blocks(rec: &IoRecord<'_>, r: usize, w: usize, l: usize, block: 
                     .zip(&zs[b])
                     .map(|(x, z)| x.conj() * z)
                     .collect();
-                inverse.process(&mut buf);
-                let scale = 1.0 / p as f64;
+                t.back(&mut buf);
+                let scale = 1.0 / t.p as f64;
                 (0..=l).map(|j| buf[l - j].re * scale).collect()
             })
             .collect();
@@ -106,8 +144,7 @@ fn first_row_in_blocks(rec: &IoRecord<'_>, r: usize, w: usize, l: usize, block: 
                 row[j * w * w + ab] += *v;
             }
         }
-        k0 = k1;
-    }
+    });
     row
 }
 

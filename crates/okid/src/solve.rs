@@ -479,9 +479,16 @@ fn orthogonal(
     Ok((v.subcols(0, rank) * &ut_b, rank, diag))
 }
 
-/// One-step prediction errors of the fitted observer, per record and output. Computed in
-/// blocks of samples (in parallel), each block's regressor windows read from cache; every
-/// sample's error is the same sum in the same order as one pass over the whole record.
+/// The observer's one-step prediction errors `e_c(k) = y_c(k) - theta_c phi(k)`, `k = l..N-1`,
+/// per record and output, by FFT: for each output the sum over channels of the convolution
+/// of `z_a` with the filter `theta_c` gives it (`h_(c,a)(i)`, the coefficient of `z_a(k - i)`),
+/// `sum_a H_(c,a) Z_a` transformed back. A record is taken in blocks whose segments
+/// (the block and the `l` samples before it) fill transforms of at most
+/// [`crate::gram::FIRST_ROW_SEGMENT`] points (no wrap-around reaches the block's samples).
+/// `w (1 + q) + q` transforms of each block's length where the direct sums take `2 N m q`
+/// flops (the defaults' 5000 unknowns, four outputs: 34 transforms of 65,536 points against
+/// 2 GFLOP); each output on its own thread, so the same bits with any number of threads.
+/// Within about `1e-15 log2(P)` of `sum_s |theta_s| |z_s|` of the direct sums (the tests).
 pub(crate) fn prediction_errors(
     records: &[IoRecord<'_>],
     fit: &Fit,
@@ -489,7 +496,68 @@ pub(crate) fn prediction_errors(
     q: usize,
     l: usize,
 ) -> Vec<Vec<Vec<f64>>> {
-    const CHUNK: usize = 4096;
+    use rustfft::num_complex::Complex;
+    let w = r + q;
+    let idx = regressors(r, q, l);
+    // Filter taps per output and channel: h[c][a][i].
+    let mut taps = vec![vec![vec![0.0; l + 1]; w]; q];
+    for (c, tc) in taps.iter_mut().enumerate() {
+        for (s, &(i, a)) in idx.iter().enumerate() {
+            tc[a][i] = fit.theta[(c, s)];
+        }
+    }
+    records
+        .iter()
+        .map(|rec| {
+            let n = rec.outputs[0].len();
+            let mut errors: Vec<Vec<f64>> = (0..q)
+                .map(|_| Vec::with_capacity(n.saturating_sub(l)))
+                .collect();
+            crate::gram::for_each_segment(n, l, crate::gram::segment_block(l), |k0, k1, t| {
+                let zs: Vec<Vec<Complex<f64>>> = (0..w)
+                    .into_par_iter()
+                    .map(|a| t.spectrum(&channel(rec, r, a)[k0 - l..k1]))
+                    .collect();
+                let blocks: Vec<Vec<f64>> = (0..q)
+                    .into_par_iter()
+                    .map(|c| {
+                        let mut acc = vec![Complex::new(0.0, 0.0); t.p];
+                        for (a, za) in zs.iter().enumerate() {
+                            if taps[c][a].iter().all(|&v| v == 0.0) {
+                                continue;
+                            }
+                            let h = t.spectrum(&taps[c][a]);
+                            for ((x, hk), zk) in acc.iter_mut().zip(&h).zip(za) {
+                                *x += hk * zk;
+                            }
+                        }
+                        t.back(&mut acc);
+                        let scale = 1.0 / t.p as f64;
+                        rec.outputs[c][k0..k1]
+                            .iter()
+                            .zip(&acc[l..l + (k1 - k0)])
+                            .map(|(yk, fk)| yk - fk.re * scale)
+                            .collect()
+                    })
+                    .collect();
+                for (e, b) in errors.iter_mut().zip(blocks) {
+                    e.extend(b);
+                }
+            });
+            errors
+        })
+        .collect()
+}
+
+/// The prediction errors by direct sums, the reference of the tests.
+#[cfg(test)]
+fn prediction_errors_direct(
+    records: &[IoRecord<'_>],
+    fit: &Fit,
+    r: usize,
+    q: usize,
+    l: usize,
+) -> Vec<Vec<Vec<f64>>> {
     let idx = regressors(r, q, l);
     records
         .iter()
@@ -497,58 +565,33 @@ pub(crate) fn prediction_errors(
             let n = rec.outputs[0].len();
             (0..q)
                 .map(|c| {
-                    let mut e = vec![0.0; n - l];
-                    e.par_chunks_mut(CHUNK)
-                        .enumerate()
-                        .for_each(|(block, ech)| {
-                            let k0 = l + block * CHUNK;
-                            let k1 = k0 + ech.len();
-                            ech.copy_from_slice(&rec.outputs[c][k0..k1]);
-                            for (s, &(i, a)) in idx.iter().enumerate() {
-                                let t = fit.theta[(c, s)];
-                                if t == 0.0 {
-                                    continue;
-                                }
-                                subtract_scaled(ech, t, &channel(rec, r, a)[k0 - i..k1 - i]);
-                            }
-                        });
-                    e
+                    (l..n)
+                        .map(|k| {
+                            let fitted: f64 = idx
+                                .iter()
+                                .enumerate()
+                                .map(|(s, &(i, a))| fit.theta[(c, s)] * channel(rec, r, a)[k - i])
+                                .sum();
+                            rec.outputs[c][k] - fitted
+                        })
+                        .collect()
                 })
                 .collect()
         })
         .collect()
 }
 
-/// `e -= t z`, element by element, in AVX registers where the processor has them: the same
-/// operations (no fused multiply-add), so the same bits, four values per instruction.
-fn subtract_scaled(e: &mut [f64], t: f64, z: &[f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the processor has AVX (checked just above).
-            unsafe { subtract_scaled_avx(e, t, z) };
-            return;
-        }
-    }
-    subtract_scaled_body(e, t, z);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn subtract_scaled_avx(e: &mut [f64], t: f64, z: &[f64]) {
-    subtract_scaled_body(e, t, z);
-}
-
-#[inline(always)]
-fn subtract_scaled_body(e: &mut [f64], t: f64, z: &[f64]) {
-    for (ek, zk) in e.iter_mut().zip(z) {
-        *ek -= t * zk;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The Cholesky solve whatever the condition.
+    fn cholesky() -> OkidParams {
+        OkidParams {
+            solver: Solver::Cholesky,
+            ..Default::default()
+        }
+    }
 
     /// A lightly damped two-input, two-output response with a little output noise.
     fn response(n: usize, seed: u64) -> Vec<Vec<f64>> {
@@ -590,10 +633,7 @@ mod tests {
         }];
         let (r, q, l) = (2, 2, 300);
         // Cholesky whatever the condition (about 1e9 here: a lightly damped response).
-        let params = OkidParams {
-            solver: Solver::Cholesky,
-            ..Default::default()
-        };
+        let params = cholesky();
         let run = |threads: usize| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -633,21 +673,57 @@ mod tests {
         }
     }
 
-    /// The prediction errors' update in wide registers is the portable one, bit for bit.
+    /// The prediction errors by FFT against the direct sums, over a short record and one long
+    /// enough for three blocks: within 1e-13 of the scale of the sums (an off-by-one lag, or a
+    /// block that wrapped around, is off by the size of the outputs).
     #[test]
-    fn the_wide_update_is_the_portable_one() {
-        let z: Vec<f64> = (0..1003).map(|i| (i as f64 * 0.37).sin() * 1e3).collect();
-        let e0: Vec<f64> = (0..1003).map(|i| (i as f64 * 1.3).cos()).collect();
-        let (mut wide, mut plain) = (e0.clone(), e0);
-        subtract_scaled(&mut wide, 0.123_456_789, &z);
-        subtract_scaled_body(&mut plain, 0.123_456_789, &z);
-        assert!(wide
-            .iter()
-            .zip(&plain)
-            .all(|(a, b)| a.to_bits() == b.to_bits()));
-        assert!(
-            (plain[1] - ((1.3f64).cos() - 0.123_456_789 * (0.37f64).sin() * 1e3)).abs() < 1e-12
+    fn the_prediction_errors_by_fft_are_the_direct_sums() {
+        let short = response(3000, 0x51_7cc1_b727_220a);
+        let long = response(
+            2 * crate::gram::FIRST_ROW_SEGMENT + 7777,
+            0x2545_f491_4f6c_dd1d,
         );
+        let (ia, oa) = (
+            [&short[0][..], &short[1][..]],
+            [&short[2][..], &short[3][..]],
+        );
+        let (ib, ob) = ([&long[0][..], &long[1][..]], [&long[2][..], &long[3][..]]);
+        let recs = [
+            IoRecord {
+                inputs: &ia,
+                outputs: &oa,
+            },
+            IoRecord {
+                inputs: &ib,
+                outputs: &ob,
+            },
+        ];
+        let (r, q, l) = (2, 2, 12);
+        let params = cholesky();
+        let f = fit(&recs, r, q, l, &params).unwrap();
+        let got = prediction_errors(&recs, &f, r, q, l);
+        let want = prediction_errors_direct(&recs, &f, r, q, l);
+        for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+            for c in 0..q {
+                assert_eq!(g[c].len(), w[c].len());
+                let z_max = recs[k]
+                    .inputs
+                    .iter()
+                    .chain(recs[k].outputs)
+                    .flat_map(|x| x.iter())
+                    .fold(0.0f64, |m, v| m.max(v.abs()));
+                let theta: f64 = (0..f.theta.ncols()).map(|s| f.theta[(c, s)].abs()).sum();
+                let worst = g[c]
+                    .iter()
+                    .zip(&w[c])
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(
+                    worst < 1e-13 * theta * z_max,
+                    "record {k} output {c}: off by {worst:e} (scale {:e})",
+                    theta * z_max
+                );
+            }
+        }
     }
 
     /// The condition estimate against the exact eigenvalues: a lower bound, and within 2% of
