@@ -74,9 +74,39 @@ impl Transforms {
         buf
     }
 
-    /// `buf` transformed back (unscaled: `p` times the inverse).
-    pub(crate) fn back(&self, buf: &mut [Complex<f64>]) {
-        self.inverse.process(buf);
+    /// The spectra of two real signals (each padded with zeros to `p` points) from one
+    /// transform: with `S = F(x + i y)`, `X_k = (S_k + conj(S_(p-k))) / 2` and `Y_k = (S_k -
+    /// conj(S_(p-k))) / (2 i)`.
+    pub(crate) fn spectra(&self, x: &[f64], y: &[f64]) -> (Vec<Complex<f64>>, Vec<Complex<f64>>) {
+        let p = self.p;
+        let mut buf = vec![Complex::new(0.0, 0.0); p];
+        for (b, &v) in buf.iter_mut().zip(x) {
+            b.re = v;
+        }
+        for (b, &v) in buf.iter_mut().zip(y) {
+            b.im = v;
+        }
+        self.forward.process(&mut buf);
+        let (mut xs, mut ys) = (Vec::with_capacity(p), Vec::with_capacity(p));
+        for k in 0..p {
+            let (s, t) = (buf[k], buf[(p - k) % p].conj());
+            xs.push((s + t) * 0.5);
+            let d = (s - t) * 0.5;
+            ys.push(Complex::new(d.im, -d.re));
+        }
+        (xs, ys)
+    }
+
+    /// Two real signals back (unscaled) from their spectra (conjugate-symmetric) in one
+    /// transform: `F^-1(A + i B) = a + i b`.
+    pub(crate) fn back_pair(&self, a: &[Complex<f64>], b: &[Complex<f64>]) -> Vec<Complex<f64>> {
+        let mut buf: Vec<Complex<f64>> = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| Complex::new(x.re - y.im, x.im + y.re))
+            .collect();
+        self.inverse.process(&mut buf);
+        buf
     }
 }
 
@@ -118,30 +148,47 @@ fn first_row_in_blocks(rec: &IoRecord<'_>, r: usize, w: usize, l: usize, block: 
     // x_a(t) = z_a(k0 + t) and z_b from sample k0 - l: the shift l - j of the two is lag j,
     // and it reaches no further than the segment's end.
     for_each_segment(n, l, block, |k0, k1, t| {
+        // Each channel's two spectra from one transform.
         let (xs, zs): (Vec<_>, Vec<_>) = (0..w)
             .into_par_iter()
             .map(|c| {
                 let z = channel(rec, r, c);
-                (t.spectrum(&z[k0..k1]), t.spectrum(&z[k0 - l..k1]))
+                t.spectra(&z[k0..k1], &z[k0 - l..k1])
             })
             .unzip();
-        let pairs: Vec<Vec<f64>> = (0..w * w)
+        let product = |ab: usize| -> Vec<Complex<f64>> {
+            let (a, b) = (ab / w, ab % w);
+            xs[a]
+                .iter()
+                .zip(&zs[b])
+                .map(|(x, z)| x.conj() * z)
+                .collect()
+        };
+        // Two pairs' correlations (real) back from one transform.
+        let scale = 1.0 / t.p as f64;
+        let pairs: Vec<(Vec<f64>, Vec<f64>)> = (0..(w * w).div_ceil(2))
             .into_par_iter()
-            .map(|ab| {
-                let (a, b) = (ab / w, ab % w);
-                let mut buf: Vec<Complex<f64>> = xs[a]
-                    .iter()
-                    .zip(&zs[b])
-                    .map(|(x, z)| x.conj() * z)
-                    .collect();
-                t.back(&mut buf);
-                let scale = 1.0 / t.p as f64;
-                (0..=l).map(|j| buf[l - j].re * scale).collect()
+            .map(|h| {
+                let first = product(2 * h);
+                let second = if 2 * h + 1 < w * w {
+                    product(2 * h + 1)
+                } else {
+                    vec![Complex::new(0.0, 0.0); t.p]
+                };
+                let buf = t.back_pair(&first, &second);
+                (
+                    (0..=l).map(|j| buf[l - j].re * scale).collect(),
+                    (0..=l).map(|j| buf[l - j].im * scale).collect(),
+                )
             })
             .collect();
-        for (ab, c) in pairs.iter().enumerate() {
-            for (j, v) in c.iter().enumerate() {
-                row[j * w * w + ab] += *v;
+        for (h, (c1, c2)) in pairs.iter().enumerate() {
+            for (ab, c) in [(2 * h, c1), (2 * h + 1, c2)] {
+                if ab < w * w {
+                    for (j, v) in c.iter().enumerate() {
+                        row[j * w * w + ab] += *v;
+                    }
+                }
             }
         }
     });

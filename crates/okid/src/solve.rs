@@ -485,9 +485,11 @@ fn orthogonal(
 /// `sum_a H_(c,a) Z_a` transformed back. A record is taken in blocks whose segments
 /// (the block and the `l` samples before it) fill transforms of at most
 /// [`crate::gram::FIRST_ROW_SEGMENT`] points (no wrap-around reaches the block's samples).
-/// `w (1 + q) + q` transforms of each block's length where the direct sums take `2 N m q`
-/// flops (the defaults' 5000 unknowns, four outputs: 34 transforms of 65,536 points against
-/// 2 GFLOP); each output on its own thread, so the same bits with any number of threads.
+/// Two real signals' spectra come from each transform and two outputs' errors back from each
+/// inverse: `(w (1 + q) + q) / 2` transforms of each block's length where the direct sums
+/// take `2 N m q` flops (the defaults' 5000 unknowns, four outputs: 17 transforms of 65,536
+/// points against 2 GFLOP); each pair of outputs on its own thread, so the same bits with any
+/// number of threads.
 /// Within about `1e-15 log2(P)` of `sum_s |theta_s| |z_s|` of the direct sums (the tests).
 pub(crate) fn prediction_errors(
     records: &[IoRecord<'_>],
@@ -514,34 +516,74 @@ pub(crate) fn prediction_errors(
                 .map(|_| Vec::with_capacity(n.saturating_sub(l)))
                 .collect();
             crate::gram::for_each_segment(n, l, crate::gram::segment_block(l), |k0, k1, t| {
-                let zs: Vec<Vec<Complex<f64>>> = (0..w)
+                // Two real signals' spectra from each transform, two outputs' errors back
+                // from each inverse.
+                let segment = |a: usize| &channel(rec, r, a)[k0 - l..k1];
+                let zs: Vec<Vec<Complex<f64>>> = (0..w.div_ceil(2))
                     .into_par_iter()
-                    .map(|a| t.spectrum(&channel(rec, r, a)[k0 - l..k1]))
-                    .collect();
-                let blocks: Vec<Vec<f64>> = (0..q)
-                    .into_par_iter()
-                    .map(|c| {
-                        let mut acc = vec![Complex::new(0.0, 0.0); t.p];
-                        for (a, za) in zs.iter().enumerate() {
-                            if taps[c][a].iter().all(|&v| v == 0.0) {
-                                continue;
-                            }
-                            let h = t.spectrum(&taps[c][a]);
-                            for ((x, hk), zk) in acc.iter_mut().zip(&h).zip(za) {
-                                *x += hk * zk;
-                            }
+                    .flat_map_iter(|h| {
+                        let a = 2 * h;
+                        if a + 1 < w {
+                            let (x, y) = t.spectra(segment(a), segment(a + 1));
+                            vec![x, y]
+                        } else {
+                            vec![t.spectrum(segment(a))]
                         }
-                        t.back(&mut acc);
-                        let scale = 1.0 / t.p as f64;
-                        rec.outputs[c][k0..k1]
-                            .iter()
-                            .zip(&acc[l..l + (k1 - k0)])
-                            .map(|(yk, fk)| yk - fk.re * scale)
-                            .collect()
                     })
                     .collect();
-                for (e, b) in errors.iter_mut().zip(blocks) {
-                    e.extend(b);
+                let fitted = |c: usize| -> Vec<Complex<f64>> {
+                    let mut acc = vec![Complex::new(0.0, 0.0); t.p];
+                    for a in (0..w).step_by(2) {
+                        let b = (a + 1).min(w - 1);
+                        let zero = |x: &[f64]| x.iter().all(|&v| v == 0.0);
+                        if zero(&taps[c][a]) && (b == a || zero(&taps[c][b])) {
+                            continue;
+                        }
+                        let (ha, hb) = if b > a {
+                            t.spectra(&taps[c][a], &taps[c][b])
+                        } else {
+                            (t.spectrum(&taps[c][a]), vec![Complex::new(0.0, 0.0); t.p])
+                        };
+                        for (k, x) in acc.iter_mut().enumerate() {
+                            *x += ha[k] * zs[a][k];
+                            if b > a {
+                                *x += hb[k] * zs[b][k];
+                            }
+                        }
+                    }
+                    acc
+                };
+                let scale = 1.0 / t.p as f64;
+                let pairs: Vec<(Vec<f64>, Vec<f64>)> = (0..q.div_ceil(2))
+                    .into_par_iter()
+                    .map(|h| {
+                        let (c, d) = (2 * h, 2 * h + 1);
+                        let first = fitted(c);
+                        let second = if d < q {
+                            fitted(d)
+                        } else {
+                            vec![Complex::new(0.0, 0.0); t.p]
+                        };
+                        let buf = t.back_pair(&first, &second);
+                        let fit = &buf[l..l + (k1 - k0)];
+                        let error = |c: usize, part: fn(&Complex<f64>) -> f64| -> Vec<f64> {
+                            if c >= q {
+                                return Vec::new();
+                            }
+                            rec.outputs[c][k0..k1]
+                                .iter()
+                                .zip(fit)
+                                .map(|(yk, fk)| yk - part(fk) * scale)
+                                .collect()
+                        };
+                        (error(c, |z| z.re), error(d, |z| z.im))
+                    })
+                    .collect();
+                for (h, (e1, e2)) in pairs.into_iter().enumerate() {
+                    errors[2 * h].extend(e1);
+                    if 2 * h + 1 < q {
+                        errors[2 * h + 1].extend(e2);
+                    }
                 }
             });
             errors
@@ -683,45 +725,48 @@ mod tests {
             2 * crate::gram::FIRST_ROW_SEGMENT + 7777,
             0x2545_f491_4f6c_dd1d,
         );
-        let (ia, oa) = (
-            [&short[0][..], &short[1][..]],
-            [&short[2][..], &short[3][..]],
-        );
-        let (ib, ob) = ([&long[0][..], &long[1][..]], [&long[2][..], &long[3][..]]);
-        let recs = [
-            IoRecord {
-                inputs: &ia,
-                outputs: &oa,
-            },
-            IoRecord {
-                inputs: &ib,
-                outputs: &ob,
-            },
-        ];
-        let (r, q, l) = (2, 2, 12);
-        let params = cholesky();
-        let f = fit(&recs, r, q, l, &params).unwrap();
-        let got = prediction_errors(&recs, &f, r, q, l);
-        let want = prediction_errors_direct(&recs, &f, r, q, l);
-        for (k, (g, w)) in got.iter().zip(&want).enumerate() {
-            for c in 0..q {
-                assert_eq!(g[c].len(), w[c].len());
-                let z_max = recs[k]
-                    .inputs
-                    .iter()
-                    .chain(recs[k].outputs)
-                    .flat_map(|x| x.iter())
-                    .fold(0.0f64, |m, v| m.max(v.abs()));
-                let theta: f64 = (0..f.theta.ncols()).map(|s| f.theta[(c, s)].abs()).sum();
-                let worst = g[c]
-                    .iter()
-                    .zip(&w[c])
-                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-                assert!(
-                    worst < 1e-13 * theta * z_max,
-                    "record {k} output {c}: off by {worst:e} (scale {:e})",
-                    theta * z_max
-                );
+        // Two outputs (channels and outputs in pairs) and one (an odd one of each).
+        for q in [2, 1] {
+            let (ia, oa) = (
+                [&short[0][..], &short[1][..]],
+                [&short[2][..], &short[3][..]],
+            );
+            let (ib, ob) = ([&long[0][..], &long[1][..]], [&long[2][..], &long[3][..]]);
+            let recs = [
+                IoRecord {
+                    inputs: &ia,
+                    outputs: &oa[..q],
+                },
+                IoRecord {
+                    inputs: &ib,
+                    outputs: &ob[..q],
+                },
+            ];
+            let (r, l) = (2, 12);
+            let f = fit(&recs, r, q, l, &cholesky()).unwrap();
+            let got = prediction_errors(&recs, &f, r, q, l);
+            let want = prediction_errors_direct(&recs, &f, r, q, l);
+            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert_eq!(g.len(), q);
+                for c in 0..q {
+                    assert_eq!(g[c].len(), w[c].len());
+                    let z_max = recs[k]
+                        .inputs
+                        .iter()
+                        .chain(recs[k].outputs)
+                        .flat_map(|x| x.iter())
+                        .fold(0.0f64, |m, v| m.max(v.abs()));
+                    let theta: f64 = (0..f.theta.ncols()).map(|s| f.theta[(c, s)].abs()).sum();
+                    let worst = g[c]
+                        .iter()
+                        .zip(&w[c])
+                        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                    assert!(
+                        worst < 1e-13 * theta * z_max,
+                        "{q} outputs, record {k} output {c}: off by {worst:e} (scale {:e})",
+                        theta * z_max
+                    );
+                }
             }
         }
     }
