@@ -678,8 +678,36 @@ fn identify_about(
             None,
         ),
     };
+    let model = StateSpace::new(
+        real.a.clone(),
+        real.b.clone(),
+        real.c.clone(),
+        real.d.clone(),
+        dt,
+        inputs,
+        outputs,
+    )?;
+    // The realized model's modes, and its spectral radius and simulation, side by side (each
+    // an eigendecomposition of the same `A` on one thread; neither reads the other).
+    let (modes, (spectral_radius, sim)) = rayon::join(
+        || {
+            let start = std::time::Instant::now();
+            era::modes(&real, dt).map(|m| (m, start.elapsed().as_secs_f64()))
+        },
+        || {
+            let spectral_radius = model.spectral_radius();
+            let start = std::time::Instant::now();
+            let sim = (spectral_radius < 1.0).then(|| {
+                (
+                    simulation_nrmse(&model, records),
+                    start.elapsed().as_secs_f64(),
+                )
+            });
+            (spectral_radius, sim)
+        },
+    );
+    let (modes, modes_seconds) = modes?;
     let modes_start = std::time::Instant::now();
-    let modes = era::modes(&real, dt)?;
     let mut physical_modes = stab.as_ref().map_or_else(Vec::new, |s| {
         era::physical::physical_modes(s, dt, &era::physical::PhysicalParams::default())
     });
@@ -699,13 +727,17 @@ fn identify_about(
             .map(|m| m.emac);
         pm.rate();
     }
-    timings.add("modes", modes_start.elapsed().as_secs_f64(), 1);
+    timings.add(
+        "modes",
+        modes_seconds + modes_start.elapsed().as_secs_f64(),
+        1,
+    );
     let low_band = match (params.mode_band, &stab) {
         (ModeBand::Auto, Some(_)) => merge_low_band(
             records,
             dt,
-            &inputs,
-            &outputs,
+            model.inputs(),
+            model.outputs(),
             params,
             &mut physical_modes,
             &mut timings,
@@ -713,22 +745,11 @@ fn identify_about(
         _ => None,
     };
     let n = real.order();
-    let model = StateSpace::new(
-        real.a.clone(),
-        real.b.clone(),
-        real.c.clone(),
-        real.d.clone(),
-        dt,
-        inputs,
-        outputs,
-    )?;
-    let spectral_radius = model.spectral_radius();
     let diag = &markov.diagnostics;
-    let sim = if spectral_radius < 1.0 {
-        Some(timings.time("fit", || simulation_nrmse(&model, records)))
-    } else {
-        None
-    };
+    let sim = sim.map(|(s, seconds)| {
+        timings.add("fit", seconds, 1);
+        s
+    });
     let fit = (0..q)
         .map(|c| ChannelFit {
             output: model.outputs()[c].clone(),
