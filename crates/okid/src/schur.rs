@@ -39,9 +39,10 @@
 
 use crate::gram::Correlations;
 
-/// The chain start of each regressor's predecessor: `pred[s]` is the regressor `F` maps to
-/// `s` (`None` for the chain starts), for `m = r + l w` regressors in the order of
-/// [`crate::solve`] (`u(k)`, then `u(k-j), y(k-j)` for `j = 1..l`).
+/// Each regressor's predecessor: `pred[s]` is the regressor `F` maps to `s` (the same
+/// channel one lag earlier; `None` for the chain starts `u(k)` and `y(k-1)`), for `m = r + l
+/// w` regressors in the order of [`crate::solve`] (`u(k)`, then `u(k-j), y(k-j)` for `j =
+/// 1..l`).
 fn predecessors(r: usize, w: usize, m: usize) -> Vec<Option<usize>> {
     (0..m)
         .map(|s| {
