@@ -194,8 +194,7 @@ fn reflector(x: &[Vec<f64>], k: usize) -> Option<(Option<Reflector>, f64)> {
     }
     let sigma = if a0 >= 0.0 { -norm } else { norm };
     let v0 = a0 - sigma;
-    let v = x.iter().map(|c| c[k] / v0).collect::<Vec<f64>>();
-    let mut v = v;
+    let mut v: Vec<f64> = x.iter().map(|c| c[k] / v0).collect();
     v[0] = 1.0;
     let tau = (sigma - a0) / sigma;
     Some((Some(Reflector { v, tau }), sigma))
