@@ -92,3 +92,46 @@ fn files_are_byte_identical_with_1_2_and_4_threads() {
         );
     }
 }
+
+/// At identify's defaults (observer order 1000, a 2000 x 2000 Hankel matrix, 4002 unknowns
+/// per output): the Gram matrix's factor with its rows split between threads, the Hankel
+/// matrix's Gram path with its tridiagonalization split in two and its divide and conquer on
+/// the pool, the sweep's orders on the pool; the model file byte-identical with 1, 2 and 4
+/// threads. The other test's small settings take none of those paths.
+#[test]
+#[ignore = "second tier (long): cargo test --workspace --release -- --ignored"]
+fn identify_at_its_defaults_is_byte_identical_with_1_2_and_4_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    fdi_ok(&["simulate", "truss", "--seed", "1", "--out", "h1.csv"], d);
+    let models: Vec<Vec<u8>> = [1, 2, 4]
+        .iter()
+        .map(|&threads| {
+            let m = format!("m{threads}.json");
+            run(
+                &[
+                    "identify",
+                    "h1.csv",
+                    "--inputs",
+                    "u1,u2",
+                    "--outputs",
+                    "a1,a4",
+                    "--out",
+                    &m,
+                ],
+                d,
+                threads,
+            );
+            std::fs::read(d.join(&m)).unwrap()
+        })
+        .collect();
+    let text = String::from_utf8_lossy(&models[0]);
+    assert!(
+        text.contains("\"observer_order\": 1000") || text.contains("\"observer_order\":1000"),
+        "not the defaults' observer order"
+    );
+    assert!(
+        models[1] == models[0] && models[2] == models[0],
+        "the model file differs with the number of threads"
+    );
+}
