@@ -1,7 +1,8 @@
 //! ERA at order 160 from Markov parameters of a 160-state structure, 2 inputs, 2 outputs;
 //! and the defaults' Hankel factorization: the leading 400 triplets (800 values) of a
 //! 2000 x 2000 Hankel matrix (1000 x 1000 blocks) by its Gram matrix
-//! (`era::leading::gram_svd`, what `fdi identify` runs at its defaults on two outputs), with
+//! (`era::leading::gram_svd`: what `fdi identify` runs at its defaults on two outputs, there
+//! with the Gram matrix by `era::leading::hankel_gram_lower`'s recursion), with
 //! faer's own kernels on one thread as the front ends run them (`lti::threads`); and the
 //! stabilization sweep of `--order 160 --observer-order 200` ([`sweep`]).
 //!

@@ -449,7 +449,7 @@ mod tests {
     }
 
     /// A matrix of known singular values: `U diag(s) V'` with random orthonormal factors.
-    pub(super) fn known(m: usize, n: usize, s: &[f64], seed: u64) -> Mat<f64> {
+    fn known(m: usize, n: usize, s: &[f64], seed: u64) -> Mat<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut g = |r, c| Mat::from_fn(r, c, |_, _| -> f64 { StandardNormal.sample(&mut rng) });
         let u = orth(&g(m, s.len()));

@@ -20,6 +20,21 @@ fn run(args: &[&str], dir: &std::path::Path, threads: usize) {
     );
 }
 
+/// `fdi identify h1.csv` of u1, u2 to a1, a4 with `settings`, to `out`.
+fn identify(settings: &[&str], out: &str, dir: &std::path::Path, threads: usize) {
+    let mut args = vec![
+        "identify",
+        "h1.csv",
+        "--inputs",
+        "u1,u2",
+        "--outputs",
+        "a1,a4",
+    ];
+    args.extend_from_slice(settings);
+    args.extend(["--out", out]);
+    run(&args, dir, threads);
+}
+
 #[test]
 fn files_are_byte_identical_with_1_2_and_4_threads() {
     let dir = tempfile::tempdir().unwrap();
@@ -33,24 +48,7 @@ fn files_are_byte_identical_with_1_2_and_4_threads() {
             format!("det{threads}.json"),
             format!("design{threads}.json"),
         );
-        run(
-            &[
-                "identify",
-                "h1.csv",
-                "--inputs",
-                "u1,u2",
-                "--outputs",
-                "a1,a4",
-                "--order",
-                "40",
-                "--observer-order",
-                "62",
-                "--out",
-                &m,
-            ],
-            d,
-            threads,
-        );
+        identify(&["--order", "40", "--observer-order", "62"], &m, d, threads);
         run(
             &["synthesize", &m, "--calibrate", "h2.csv", "--out", &det],
             d,
@@ -108,20 +106,7 @@ fn identify_at_its_defaults_is_byte_identical_with_1_2_and_4_threads() {
         .iter()
         .map(|&threads| {
             let m = format!("m{threads}.json");
-            run(
-                &[
-                    "identify",
-                    "h1.csv",
-                    "--inputs",
-                    "u1,u2",
-                    "--outputs",
-                    "a1,a4",
-                    "--out",
-                    &m,
-                ],
-                d,
-                threads,
-            );
+            identify(&[], &m, d, threads);
             std::fs::read(d.join(&m)).unwrap()
         })
         .collect();

@@ -98,13 +98,20 @@ impl Transforms {
     }
 
     /// Two real signals back (unscaled) from their spectra (conjugate-symmetric) in one
-    /// transform: `F^-1(A + i B) = a + i b`.
-    pub(crate) fn back_pair(&self, a: &[Complex<f64>], b: &[Complex<f64>]) -> Vec<Complex<f64>> {
-        let mut buf: Vec<Complex<f64>> = a
-            .iter()
-            .zip(b)
-            .map(|(x, y)| Complex::new(x.re - y.im, x.im + y.re))
-            .collect();
+    /// transform: `F^-1(A + i B) = a + i b` (`b` zero where `B` is not given).
+    pub(crate) fn back_pair(
+        &self,
+        a: &[Complex<f64>],
+        b: Option<&[Complex<f64>]>,
+    ) -> Vec<Complex<f64>> {
+        let mut buf: Vec<Complex<f64>> = match b {
+            Some(b) => a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| Complex::new(x.re - y.im, x.im + y.re))
+                .collect(),
+            None => a.to_vec(),
+        };
         self.inverse.process(&mut buf);
         buf
     }
@@ -169,13 +176,8 @@ fn first_row_in_blocks(rec: &IoRecord<'_>, r: usize, w: usize, l: usize, block: 
         let pairs: Vec<(Vec<f64>, Vec<f64>)> = (0..(w * w).div_ceil(2))
             .into_par_iter()
             .map(|h| {
-                let first = product(2 * h);
-                let second = if 2 * h + 1 < w * w {
-                    product(2 * h + 1)
-                } else {
-                    vec![Complex::new(0.0, 0.0); t.p]
-                };
-                let buf = t.back_pair(&first, &second);
+                let second = (2 * h + 1 < w * w).then(|| product(2 * h + 1));
+                let buf = t.back_pair(&product(2 * h), second.as_deref());
                 (
                     (0..=l).map(|j| buf[l - j].re * scale).collect(),
                     (0..=l).map(|j| buf[l - j].im * scale).collect(),
@@ -251,7 +253,7 @@ impl Correlations {
         &self.moves
     }
 
-    /// Entry `(p, c)` of the full Gram matrix, the same bits as [`full_gram`]'s: that of the
+    /// Entry `(p, c)` of the full Gram matrix, the same bits as [`full_gram_of`]'s: that of the
     /// upper triangle (row `min(p, c)`), from the first block row down its diagonal.
     pub(crate) fn entry(&self, p: usize, c: usize) -> f64 {
         let (p, c) = (p.min(c), p.max(c));

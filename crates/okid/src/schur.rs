@@ -101,9 +101,9 @@ pub(crate) fn factor(
     let mut pos = vec![vec![0.0; m]; np];
     let mut neg = vec![vec![0.0; m]; nn];
     let is_start = |s: usize| pred[s].is_none();
+    let mut x = vec![0.0; ws];
     for s in 0..m {
         // Forward substitution: x C' = R_(s,P).
-        let mut x = vec![0.0; ws];
         for j in 0..ws {
             let mut v = cols[j][s];
             for k in 0..j {

@@ -251,7 +251,7 @@ pub(crate) fn fit(
 const CONDITION_STEPS: usize = 12;
 
 /// Estimate of the 2-norm condition number of the symmetric positive definite `g = L L'`
-/// from its Cholesky factor alone (which takes `g`'s place in memory): `lambda_max` by
+/// from its Cholesky factor alone (`g` itself is never formed): `lambda_max` by
 /// [`CONDITION_STEPS`] Lanczos steps on `L L'` (two triangular products, reading half the
 /// matrix each, as one product with `g` read it whole), `1 / lambda_min` by as many on
 /// `g^-1` (two triangular solves), each from a fixed start. Ritz values lie inside
@@ -533,21 +533,22 @@ pub(crate) fn prediction_errors(
                     .collect();
                 let fitted = |c: usize| -> Vec<Complex<f64>> {
                     let mut acc = vec![Complex::new(0.0, 0.0); t.p];
+                    let zero = |x: &[f64]| x.iter().all(|&v| v == 0.0);
                     for a in (0..w).step_by(2) {
-                        let b = (a + 1).min(w - 1);
-                        let zero = |x: &[f64]| x.iter().all(|&v| v == 0.0);
-                        if zero(&taps[c][a]) && (b == a || zero(&taps[c][b])) {
-                            continue;
-                        }
-                        let (ha, hb) = if b > a {
-                            t.spectra(&taps[c][a], &taps[c][b])
-                        } else {
-                            (t.spectrum(&taps[c][a]), vec![Complex::new(0.0, 0.0); t.p])
-                        };
-                        for (k, x) in acc.iter_mut().enumerate() {
-                            *x += ha[k] * zs[a][k];
-                            if b > a {
+                        let b = a + 1;
+                        if b < w {
+                            if zero(&taps[c][a]) && zero(&taps[c][b]) {
+                                continue;
+                            }
+                            let (ha, hb) = t.spectra(&taps[c][a], &taps[c][b]);
+                            for (k, x) in acc.iter_mut().enumerate() {
+                                *x += ha[k] * zs[a][k];
                                 *x += hb[k] * zs[b][k];
+                            }
+                        } else if !zero(&taps[c][a]) {
+                            let ha = t.spectrum(&taps[c][a]);
+                            for (x, (hk, zk)) in acc.iter_mut().zip(ha.iter().zip(&zs[a])) {
+                                *x += hk * zk;
                             }
                         }
                     }
@@ -558,13 +559,8 @@ pub(crate) fn prediction_errors(
                     .into_par_iter()
                     .map(|h| {
                         let (c, d) = (2 * h, 2 * h + 1);
-                        let first = fitted(c);
-                        let second = if d < q {
-                            fitted(d)
-                        } else {
-                            vec![Complex::new(0.0, 0.0); t.p]
-                        };
-                        let buf = t.back_pair(&first, &second);
+                        let second = (d < q).then(|| fitted(d));
+                        let buf = t.back_pair(&fitted(c), second.as_deref());
                         let fit = &buf[l..l + (k1 - k0)];
                         let error = |c: usize, part: fn(&Complex<f64>) -> f64| -> Vec<f64> {
                             if c >= q {
