@@ -205,6 +205,11 @@ pub fn hankel_gram_lower(markov: &[Mat<f64>], alpha: usize, beta: usize, wide: b
             markov[t][(c, b)]
         }
     };
+    // Each `Z_t`'s columns contiguous (`zt[(t s + b) p + c]`): the sums below stream them.
+    let zt: Vec<f64> = (0..count + size)
+        .flat_map(|t| (0..s).flat_map(move |b| (0..p).map(move |c| z(t, c, b))))
+        .collect();
+    let col = |t: usize, b: usize| &zt[(t * s + b) * p..][..p];
     let n = size * s;
     let mut g = Mat::<f64>::zeros(n, n);
     // The first block column, summed.
@@ -213,27 +218,31 @@ pub fn hankel_gram_lower(markov: &[Mat<f64>], alpha: usize, beta: usize, wide: b
             for b2 in 0..s {
                 let mut x = 0.0;
                 for i in 0..count {
-                    for c in 0..p {
-                        x += z(i + j + 1, c, b) * z(i + 1, c, b2);
+                    for (u, w) in col(i + j + 1, b).iter().zip(col(i + 1, b2)) {
+                        x += u * w;
                     }
                 }
                 g[(j * s + b, b2)] = x;
             }
         }
     }
-    // Down each block diagonal.
+    // Down each block diagonal: column `(j2, b2)` from column `(j2 - 1, b2)`.
     for j2 in 1..size {
-        for j in j2..size {
-            for b2 in 0..s {
+        for b2 in 0..s {
+            let here = j2 * s + b2;
+            let (before, after) = g.as_mut().split_at_col_mut(here);
+            let previous = before.col(here - s);
+            let mut current = after.col_mut(0);
+            for j in j2..size {
                 for b in 0..s {
-                    let mut x = g[((j - 1) * s + b, (j2 - 1) * s + b2)];
+                    let mut x = previous[(j - 1) * s + b];
                     let (mut out, mut inn) = (0.0, 0.0);
                     for c in 0..p {
-                        out += z(j, c, b) * z(j2, c, b2);
-                        inn += z(count + j, c, b) * z(count + j2, c, b2);
+                        out += col(j, b)[c] * col(j2, b2)[c];
+                        inn += col(count + j, b)[c] * col(count + j2, b2)[c];
                     }
                     x += inn - out;
-                    g[(j * s + b, j2 * s + b2)] = x;
+                    current[j * s + b] = x;
                 }
             }
         }

@@ -74,10 +74,6 @@ pub struct Mode {
     pub emac: f64,
 }
 
-fn to_complex(m: &Mat<f64>) -> Mat<c64> {
-    Mat::from_fn(m.nrows(), m.ncols(), |i, j| c64::new(m[(i, j)], 0.0))
-}
-
 fn coherence(identified: &[c64], predicted: &[c64]) -> f64 {
     let (mut num, mut den) = (0.0, 0.0);
     for (a, b) in identified.iter().zip(predicted) {
@@ -113,13 +109,27 @@ pub fn modes(real: &Realization, dt: f64) -> Result<Vec<Mode>, EraError> {
     let (phi, lam) = (evd.U(), evd.S());
     let phi = phi.to_owned();
     // Modal controllability needs phi^-1.
-    let phi_inv = {
-        use faer::linalg::solvers::Solve;
-        phi.partial_piv_lu().solve(Mat::<c64>::identity(n, n))
-    };
-    let obs = &to_complex(&real.observability) * &phi; // alpha q x n
-    let ctrb = &phi_inv * &to_complex(&real.controllability); // n x beta r
     let (alpha, beta) = (real.alpha, real.beta);
+    // Only the first and last block rows of the modal observability matrix and the first and
+    // last block columns of the modal controllability matrix enter (the shape and the EMAC):
+    // `2 q` rows of `O phi` and `2 r` columns of `phi^-1 K`, not all `alpha q` and `beta r`
+    // (at the defaults' 2000 x 370 matrices that was 4.4 GFLOP of complex products).
+    let ends = |blocks: usize, size: usize| (0..size).chain((blocks - 1) * size..blocks * size);
+    let obs_rows: Vec<usize> = ends(alpha, q).collect();
+    let obs_ends = Mat::from_fn(2 * q, n, |i, j| {
+        c64::new(real.observability[(obs_rows[i], j)], 0.0)
+    });
+    let ctrb_cols: Vec<usize> = ends(beta, r).collect();
+    let ctrb_ends = Mat::from_fn(n, 2 * r, |i, j| {
+        c64::new(real.controllability[(i, ctrb_cols[j])], 0.0)
+    });
+    // Block row 0 and block row `alpha - 1` (rows `q..2q` here) of `O phi`; block columns 0
+    // and `beta - 1` (columns `r..2r`) of `phi^-1 K`.
+    let obs = &obs_ends * &phi;
+    let ctrb = {
+        use faer::linalg::solvers::Solve;
+        phi.partial_piv_lu().solve(&ctrb_ends)
+    };
     let mut out = Vec::new();
     for k in 0..n {
         let l = lam[k];
@@ -133,9 +143,9 @@ pub fn modes(real: &Realization, dt: f64) -> Result<Vec<Mode>, EraError> {
         let la = l.powu((alpha - 1) as u32);
         let lb = l.powu((beta - 1) as u32);
         let out_pred: Vec<c64> = shape.iter().map(|v| v * la).collect();
-        let out_id: Vec<c64> = (0..q).map(|i| obs[((alpha - 1) * q + i, k)]).collect();
+        let out_id: Vec<c64> = (0..q).map(|i| obs[(q + i, k)]).collect();
         let in_first: Vec<c64> = (0..r).map(|j| ctrb[(k, j)] * lb).collect();
-        let in_id: Vec<c64> = (0..r).map(|j| ctrb[(k, (beta - 1) * r + j)]).collect();
+        let in_id: Vec<c64> = (0..r).map(|j| ctrb[(k, r + j)]).collect();
         let emac = coherence(&out_id, &out_pred) * coherence(&in_id, &in_first);
         out.push(Mode {
             frequency_hz,
@@ -153,6 +163,93 @@ pub fn modes(real: &Realization, dt: f64) -> Result<Vec<Mode>, EraError> {
 #[cfg(test)]
 mod pole_tests {
     use super::*;
+
+    /// The shapes and EMACs from the end blocks alone are those of the whole modal
+    /// observability and controllability matrices (`O phi` and `phi^-1 K`, the products this
+    /// took before): on a noisy realization of three outputs and two inputs, where the EMACs
+    /// lie well inside (0, 1) and a wrong block row or column moves them by far more.
+    #[test]
+    fn the_end_blocks_give_the_whole_matrices_shapes_and_emacs() {
+        // Four lightly damped modes seen by three outputs from two inputs, with noise (the
+        // Hankel matrix of full rank, the realization's extra poles noise modes).
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut a = Mat::<f64>::zeros(8, 8);
+        for (k, (rho, theta)) in [(0.97, 0.3), (0.95, 0.7), (0.9, 1.3), (0.96, 2.1)]
+            .into_iter()
+            .enumerate()
+        {
+            let (c, s) = (rho * f64::cos(theta), rho * f64::sin(theta));
+            a[(2 * k, 2 * k)] = c;
+            a[(2 * k, 2 * k + 1)] = -s;
+            a[(2 * k + 1, 2 * k)] = s;
+            a[(2 * k + 1, 2 * k + 1)] = c;
+        }
+        let mut gauss = |rows, cols| {
+            Mat::from_fn(rows, cols, |_, _| -> f64 {
+                StandardNormal.sample(&mut rng)
+            })
+        };
+        let (b, c) = (gauss(8, 2), gauss(3, 8));
+        let mut ak_b = b.clone();
+        let mut markov = vec![Mat::<f64>::zeros(3, 2)];
+        for _ in 0..60 {
+            markov.push(&(&c * &ak_b) + &(gauss(3, 2) * faer::Scale(0.02)));
+            ak_b = &a * &ak_b;
+        }
+        let params = crate::EraParams {
+            order: Some(12),
+            ..Default::default()
+        };
+        let real = crate::realize(&markov, &params).unwrap();
+        let (q, r, n) = (3, 2, real.order());
+        let (alpha, beta) = (real.alpha, real.beta);
+        assert!(alpha > 2 && beta > 2);
+        let got = modes(&real, 0.01).unwrap();
+        let complex =
+            |m: &Mat<f64>| Mat::from_fn(m.nrows(), m.ncols(), |i, j| c64::new(m[(i, j)], 0.0));
+        let evd = real.a.eigen().unwrap();
+        let (phi, lam) = (evd.U().to_owned(), evd.S());
+        let phi_inv = {
+            use faer::linalg::solvers::Solve;
+            phi.partial_piv_lu().solve(Mat::<c64>::identity(n, n))
+        };
+        let obs = &complex(&real.observability) * &phi;
+        let ctrb = &phi_inv * &complex(&real.controllability);
+        let mut want: Vec<(f64, f64, f64)> = (0..n)
+            .filter(|&k| lam[k].im >= 0.0)
+            .map(|k| {
+                let l = lam[k];
+                let shape: Vec<c64> = (0..q).map(|i| obs[(i, k)]).collect();
+                let out_pred: Vec<c64> = shape
+                    .iter()
+                    .map(|v| v * l.powu((alpha - 1) as u32))
+                    .collect();
+                let out_id: Vec<c64> = (0..q).map(|i| obs[((alpha - 1) * q + i, k)]).collect();
+                let lb = l.powu((beta - 1) as u32);
+                let in_first: Vec<c64> = (0..r).map(|j| ctrb[(k, j)] * lb).collect();
+                let in_id: Vec<c64> = (0..r).map(|j| ctrb[(k, (beta - 1) * r + j)]).collect();
+                let emac = coherence(&out_id, &out_pred) * coherence(&in_id, &in_first);
+                (
+                    pole_frequency_damping(l, 0.01).0,
+                    emac,
+                    mpc(&unit_shape(&shape)),
+                )
+            })
+            .collect();
+        want.sort_by(|a, b| a.0.total_cmp(&b.0));
+        assert_eq!(got.len(), want.len());
+        assert!(
+            got.iter().any(|m| m.emac > 0.05 && m.emac < 0.95),
+            "{got:?}"
+        );
+        for (m, (f, emac, mpc)) in got.iter().zip(&want) {
+            assert!((m.frequency_hz - f).abs() < 1e-9 * f.max(1.0));
+            assert!((m.emac - emac).abs() < 1e-9, "{} against {emac}", m.emac);
+            assert!((m.mpc - mpc).abs() < 1e-9, "{} against {mpc}", m.mpc);
+        }
+    }
 
     #[test]
     fn a_pole_gives_its_continuous_frequency_and_damping() {
