@@ -260,8 +260,22 @@ fn every_stage_is_timed_in_order_and_the_stages_fit_in_the_whole() {
         total <= wall * 1.01 + 1e-3,
         "stages {total} s > call {wall} s"
     );
-    // And most of the call is in them (the rest: copies and checks between stages).
-    assert!(total >= 0.5 * wall, "stages {total} s of a {wall} s call");
+    // And most of the call is in them (the rest: copies and checks between stages). The
+    // call is a few milliseconds, and the other tests of this binary run beside it: a thread
+    // descheduled between two stages (66 ms of wall for 4 ms of stages, seen in `.ci/run`)
+    // only ever lengthens the call, so the best of three calls is held to it (an untimed
+    // stage would fail all three).
+    let share = |id: &sysid::Identified, wall: f64| id.timings.total() / wall;
+    let mut best = share(&id, wall);
+    for _ in 0..2 {
+        let start = std::time::Instant::now();
+        let again = identify_smd(&rec, &IdentifyParams::default());
+        best = best.max(share(&again, start.elapsed().as_secs_f64()));
+    }
+    assert!(
+        best >= 0.5,
+        "stages {best:.3} of the call at best, in three calls"
+    );
     // A model asked for at an order: no sweep choosing it, the same stages otherwise.
     let at6 = identify_smd(&rec, &order6());
     assert!(at6.timings.seconds("era realize").is_some());
