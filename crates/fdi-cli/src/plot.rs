@@ -568,14 +568,21 @@ where
                 }),
         )
         .map_err(err)?;
-    let line: Vec<(f64, f64)> = (0..times.len())
-        .step_by(step)
-        .filter(|&k| g[k].is_finite())
-        .map(|k| (times[k], g[k]))
-        .collect();
-    chart
-        .draw_series(LineSeries::new(line, BLUE.stroke_width(2)))
-        .map_err(err)?;
+    // One line per stretch with an estimate: none is drawn across a stretch without one
+    // (no command there, or the window still filling).
+    let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for k in (0..times.len()).step_by(step) {
+        match runs.last_mut() {
+            Some(run) if g[k].is_finite() => run.push((times[k], g[k])),
+            Some(run) if !run.is_empty() => runs.push(Vec::new()),
+            _ => {}
+        }
+    }
+    for run in runs.into_iter().filter(|r| !r.is_empty()) {
+        chart
+            .draw_series(LineSeries::new(run, BLUE.stroke_width(2)))
+            .map_err(err)?;
+    }
     for &(a, b, f) in &truth {
         chart
             .draw_series(std::iter::once(PathElement::new(

@@ -317,16 +317,27 @@ pub fn alarms(cal: &monitoring::alarm::Calibration, found: &[Vec<monitoring::ala
             .map(|al| {
                 // Noted where what reached the structure (the delivered part of the command)
                 // was at least twice the healthy records' strongest.
+                let no_command = al
+                    .excitation
+                    .filter(|x| monitoring::changes::no_command(*x));
                 let hard = match (al.excitation, al.delivered) {
-                    (Some(x), Some(g)) if x * g.abs() >= monitoring::changes::EXCITATION_NOTE => {
+                    (Some(x), Some(g))
+                        if no_command.is_none()
+                            && x * g.abs() >= monitoring::changes::EXCITATION_NOTE =>
+                    {
                         format!(", excitation {x:.1}x")
                     }
                     _ => String::new(),
                 };
                 driven_hard |= !hard.is_empty();
-                let est = match (al.delivered, al.kind) {
+                let est = match (al.delivered, al.kind, no_command) {
+                    // A response with no command behind it: no fraction of it to give.
+                    (Some(_), Some(kind), Some(x)) => format!(
+                        ", no command over it ({x:.1e}x the healthy records'), {}",
+                        kind.name()
+                    ),
                     // No "-0.000".
-                    (Some(g), Some(kind)) => {
+                    (Some(g), Some(kind), None) => {
                         let g = if g.abs() < 5e-4 { 0.0 } else { g };
                         format!(", delivered {g:.3} {}", kind.name())
                     }

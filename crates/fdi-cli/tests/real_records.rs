@@ -947,6 +947,60 @@ fn meloland_design_then_a_changed_input() {
         let x = alarm["excitation"].as_f64().unwrap();
         assert!(x > 0.5 && x < 2.0, "{record}: {a:?}");
     }
+    // Its input silenced over 20-40 s, the bridge still shaking: what the residual then
+    // holds has no command behind it. An alarm there is of kind other, the report gives no
+    // delivered fraction for it (the estimate divides by nearly nothing: 4e5 "delivered",
+    // kind gain, before the floor), and the delivered-fraction series has none while the
+    // longest window holds no command.
+    common::rewrite_rows(d, "test.csv", "silenced.csv", |_, f| {
+        if window(f) {
+            f[input] = "0".into();
+        }
+    });
+    let o = fdi_ok(
+        &[
+            "monitor",
+            "det.json",
+            "silenced.csv",
+            "--out",
+            "r.csv",
+            "--events",
+            "s.json",
+            "--delivered",
+            "g.csv",
+        ],
+        d,
+    );
+    let ev: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("s.json")).unwrap()).unwrap();
+    let a = common::event_alarms(&ev, "actuators", "ch11");
+    let silent: Vec<&Value> = a
+        .iter()
+        .filter(|al| {
+            al["excitation"]
+                .as_f64()
+                .is_some_and(monitoring::changes::no_command)
+        })
+        .collect();
+    assert!(!silent.is_empty(), "{a:?}");
+    for al in &silent {
+        assert_eq!(al["kind"], "other", "{a:?}");
+    }
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("no command over it"), "{text}");
+    let series = std::fs::read_to_string(d.join("g.csv")).unwrap();
+    let quiet: Vec<&str> = series
+        .lines()
+        .skip(1)
+        .filter(|l| {
+            let t: f64 = l.split(',').next().unwrap().parse().unwrap();
+            (30.0..40.0).contains(&t)
+        })
+        .collect();
+    assert!(!quiet.is_empty());
+    for l in &quiet {
+        assert!(l.split(',').skip(1).all(str::is_empty), "{l}");
+    }
     // Every channel four times as large: the model's error in the residual four times as
     // large too, alarms the actuator cannot be blamed for, each noted as driven beyond the
     // healthy records: over the strong motion (14.8-71 s) 2.7-3.3 times their strongest 5 s;

@@ -698,7 +698,8 @@ pub struct Monitored {
     /// with a calibration; else `None`.
     pub alarms: Option<Py<PyAny>>,
     /// `(N - p) x r` delivered fraction over the longest full window (NaN until a window is
-    /// full), with a delivered-fraction calibration; else `None`.
+    /// full, and where the command over it is below 1% of the healthy records' strongest),
+    /// with a delivered-fraction calibration; else `None`.
     pub delivered: Option<Py<PyArray2<f64>>>,
     /// Its 95% interval's lower bound, like `delivered`.
     pub delivered_lo: Option<Py<PyArray2<f64>>>,
@@ -1186,7 +1187,8 @@ impl Stream {
     }
 
     /// The delivered fraction of each actuator over the longest full window (`None` per
-    /// actuator until one is full, or without a delivered-fraction calibration).
+    /// actuator until one is full, where the command over it is below 1% of the healthy
+    /// records' strongest, or without a delivered-fraction calibration).
     #[getter]
     fn delivered(&self) -> Vec<Option<f64>> {
         (0..self.det.inputs.len())

@@ -61,6 +61,23 @@ pub enum FaultKind {
     Other,
 }
 
+/// The smallest command over an alarm, as its [`Alarm::excitation`] (the RMS of its
+/// signature over the healthy records' strongest window), for which the delivered fraction
+/// says what kind of fault it is. Below it the estimate `sum e s / sum s^2` divides by
+/// nearly nothing: the Meloland overpass's record with its input set to zero over 20 s, the
+/// bridge still shaking, gave alarms at 3.5e-5 times the healthy command, "delivered"
+/// 413,085 and -230,287 with the signature (the offsets' trace) explaining 94-95% of the
+/// residual. A response with no command behind it is a fault of kind
+/// [`FaultKind::Other`] (the actuator acting on its own, or another source), whatever the
+/// estimate.
+pub const EXCITATION_FLOOR: f64 = 0.01;
+
+/// Whether an [`Alarm::excitation`] (or a window's) is below [`EXCITATION_FLOOR`]: no
+/// command to take a fraction of.
+pub fn no_command(excitation: f64) -> bool {
+    excitation < EXCITATION_FLOOR
+}
+
 /// The share of the residual's energy the signature must explain for a gain fault.
 pub const GAIN_EXPLAINED: f64 = 0.8;
 
@@ -86,6 +103,23 @@ impl FaultKind {
     /// The kind of a fault with this delivered fraction and explained energy.
     pub fn of(delivered: f64, explained: f64) -> Self {
         Self::of_misfit(delivered, explained, None)
+    }
+
+    /// The kind of a fault with this delivered fraction, explained energy, misfit (the RMS
+    /// of what the signature leaves over the healthy misfit's, where measured) and
+    /// excitation ([`Alarm::excitation`], where measured): [`FaultKind::Other`] below
+    /// [`EXCITATION_FLOOR`], else [`FaultKind::of_misfit`].
+    pub fn of_estimate(
+        delivered: f64,
+        explained: f64,
+        misfit: Option<f64>,
+        excitation: Option<f64>,
+    ) -> Self {
+        if excitation.is_some_and(no_command) {
+            Self::Other
+        } else {
+            Self::of_misfit(delivered, explained, misfit)
+        }
     }
 
     /// The kind of a fault with this delivered fraction, explained energy and misfit (the
@@ -201,6 +235,23 @@ mod tests {
         assert_eq!(FaultKind::of_misfit(0.5, 0.7, Some(2.5)), FaultKind::Other);
         assert_eq!(FaultKind::of_misfit(0.5, 0.7, None), FaultKind::Other);
         assert_eq!(FaultKind::of_misfit(0.5, 0.9, Some(5.0)), FaultKind::Gain);
+        // No command over the alarm: whatever the estimate says, not a share of it.
+        assert_eq!(
+            FaultKind::of_estimate(4e5, 0.95, Some(1.0), Some(3.5e-5)),
+            FaultKind::Other
+        );
+        assert_eq!(
+            FaultKind::of_estimate(-2e5, 0.94, Some(1.0), Some(0.5 * EXCITATION_FLOOR)),
+            FaultKind::Other
+        );
+        assert_eq!(
+            FaultKind::of_estimate(0.5, 0.95, Some(1.0), Some(EXCITATION_FLOOR)),
+            FaultKind::Gain
+        );
+        assert_eq!(
+            FaultKind::of_estimate(-1.0, 0.95, None, None),
+            FaultKind::Reversed
+        );
         let json = serde_json::to_string(&FaultKind::Reversed).unwrap();
         assert_eq!(json, "\"reversed\"");
     }

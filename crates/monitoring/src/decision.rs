@@ -100,10 +100,11 @@ fn with_estimate(mut alarm: Alarm, est: Option<Estimate>) -> Alarm {
         alarm.delivered = Some(est.delivered);
         alarm.delivered_ci = Some(est.ci);
         alarm.explained = Some(est.explained);
-        alarm.kind = Some(crate::changes::FaultKind::of_misfit(
+        alarm.kind = Some(crate::changes::FaultKind::of_estimate(
             est.delivered,
             est.explained,
             est.misfit,
+            est.excitation,
         ));
         alarm.excitation = est.excitation;
     }

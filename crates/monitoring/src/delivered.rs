@@ -769,11 +769,29 @@ impl FractionTest {
     /// fills).
     pub(crate) fn current(&self, i: usize) -> Option<Estimate> {
         let a = &self.cal.actuators[i];
-        (0..self.cal.windows.len()).rev().find_map(|j| {
-            self.hist[i]
-                .window(j)
-                .and_then(|s| estimate(s, self.bias(i), a.windows[j].variance_scale))
-        })
+        let (j, sums, est) = (0..self.cal.windows.len()).rev().find_map(|j| {
+            let sums = self.hist[i].window(j)?;
+            estimate(sums, self.bias(i), a.windows[j].variance_scale).map(|e| (j, sums, e))
+        })?;
+        // No command over the window: no fraction of it (`EXCITATION_FLOOR`).
+        let silent = self
+            .excitation(i, sums.1, self.cal.windows[j])
+            .is_some_and(crate::changes::no_command);
+        (!silent).then_some(est)
+    }
+
+    /// The RMS of actuator `i`'s signature over `len` samples of energy `ss`, over its
+    /// largest in one (longest) window of the calibration records (the mean level in older
+    /// files); `None` where the calibration has no such level.
+    fn excitation(&self, i: usize, ss: f64, len: usize) -> Option<f64> {
+        let healthy_ms = self.cal.actuators[i]
+            .windows
+            .last()
+            .map(|w| w.signature_max.unwrap_or(w.signature_energy) / w.window.max(1) as f64)
+            .filter(|ms| *ms > 0.0 && ms.is_finite());
+        healthy_ms
+            .filter(|_| len > 0)
+            .map(|h| (ss / len as f64 / h).sqrt())
     }
 
     /// The longest window, samples.
@@ -855,17 +873,8 @@ impl FractionTest {
             .rev()
             .find(|&j| self.cal.windows[j] <= len.max(1))
             .unwrap_or(0);
-        // The calibration's strongest signature mean square per sample, over the longest
-        // window (the mean over the records in older files).
-        let healthy_ms = a
-            .windows
-            .last()
-            .map(|w| w.signature_max.unwrap_or(w.signature_energy) / w.window.max(1) as f64)
-            .filter(|ms| *ms > 0.0 && ms.is_finite());
         estimate(sums, self.bias(i), a.windows[j].variance_scale).map(|est| Estimate {
-            excitation: healthy_ms
-                .filter(|_| len > 0)
-                .map(|h| (sums.1 / len as f64 / h).sqrt()),
+            excitation: self.excitation(i, sums.1, len),
             ..widened(est, sums, len, a.residual_mean_square)
         })
     }

@@ -206,6 +206,10 @@ pub fn run(args: &MonitorArgs) -> anyhow::Result<()> {
         crate::report::against_truth(&det, &out.time, &out.residuals, &faults);
     }
     eprintln!("wrote {} ({} rows)", out_path.display(), out.time.len());
+    let extra = [&args.events, &args.structure, &args.delivered, &args.plot];
+    for path in extra.into_iter().flatten() {
+        eprintln!("wrote {}", path.display());
+    }
     Ok(())
 }
 
@@ -333,6 +337,9 @@ fn bounded(
     crate::report::structure(structure.as_ref());
     crate::report::offsets(det, offsets.as_ref());
     eprintln!("wrote {} ({} rows)", out_path.display(), summary.rows);
+    for path in [to.events, to.structure].into_iter().flatten() {
+        eprintln!("wrote {}", path.display());
+    }
     Ok(())
 }
 
