@@ -475,6 +475,45 @@ fn stream_through_a_pipe_equals_batch() {
     assert_eq!(ev["actuators"][0]["alarms"].as_array().unwrap().len(), 2);
 }
 
+/// A record exported with a decimal-comma locale (semicolon-separated, `0,125`) or
+/// tab-separated monitors as the comma-separated one: the same residuals, byte for byte, from
+/// the row-by-row monitor, the whole-record one (`--plot`) and the stream.
+#[test]
+fn semicolon_and_tab_separated_records_monitor_as_the_comma_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    calibrated(d);
+    let text = std::fs::read_to_string(d.join("run.csv")).unwrap();
+    std::fs::write(
+        d.join("run-eu.csv"),
+        text.replace(',', ";").replace('.', ","),
+    )
+    .unwrap();
+    std::fs::write(d.join("run-tab.csv"), text.replace(',', "\t")).unwrap();
+    let residuals = |record: &str, extra: &[&str]| -> String {
+        let mut args = vec!["monitor", "det.json", record, "--out", "r.csv"];
+        args.extend_from_slice(extra);
+        fdi_ok(&args, d);
+        std::fs::read_to_string(d.join("r.csv")).unwrap()
+    };
+    let want = residuals("run.csv", &[]);
+    for record in ["run-eu.csv", "run-tab.csv"] {
+        assert_eq!(residuals(record, &[]), want, "{record}");
+        assert_eq!(
+            residuals(record, &["--plot", "p.png"]),
+            want,
+            "{record} --plot"
+        );
+        let o = fdi_ok(&["monitor", "det.json", record, "--stream"], d);
+        let streamed: String = String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        assert_eq!(streamed, want, "{record} --stream");
+    }
+}
+
 #[test]
 fn bad_row_stops_the_stream_and_keeps_what_was_written() {
     let dir = tempfile::tempdir().unwrap();

@@ -238,11 +238,12 @@ impl Record {
     /// Reads a data CSV from any reader; `path` names it in errors. See
     /// [`Record::read_csv_channels`].
     pub fn from_reader(
-        reader: impl std::io::Read,
+        reader: impl std::io::BufRead,
         path: &Path,
         wanted: Option<&[String]>,
     ) -> Result<Self, RecordError> {
-        let mut rdr = csv_reader(reader);
+        let (dialect, reader) = sniffed(reader, path)?;
+        let mut rdr = csv_reader_with(reader, dialect);
         let header = match read_header(&mut rdr, path)? {
             Some(h) => h,
             None => {
@@ -288,10 +289,10 @@ impl Record {
                 });
             }
             if let (Some(tc), Some(t)) = (time_col, time.as_mut()) {
-                t.push(parse_field(&row[tc], &header[tc], line, path)?);
+                t.push(dialect.parse(&row[tc], &header[tc], line, path)?);
             }
             for ((i, name), col) in kept.iter().zip(columns.iter_mut()) {
-                col.push(parse_field(&row[*i], name, line, path)?);
+                col.push(dialect.parse(&row[*i], name, line, path)?);
             }
         }
         let len = time.as_ref().map_or_else(
@@ -591,16 +592,141 @@ impl Record {
     }
 }
 
-/// The CSV reader settings of every data file: `#` comments, strict row lengths (a ragged row
-/// is an error). Fields are trimmed where they are used ([`read_header`], [`parse_field`]),
-/// not by the reader, which would copy every record to do it.
+/// The CSV reader settings of every comma-separated data file: `#` comments, strict row
+/// lengths (a ragged row is an error). Fields are trimmed where they are used
+/// ([`read_header`], [`parse_field`]), not by the reader, which would copy every record to do
+/// it.
 pub fn csv_reader<R: std::io::Read>(reader: R) -> csv::Reader<R> {
+    csv_reader_with(reader, Dialect::COMMA)
+}
+
+/// [`csv_reader`] with `dialect`'s delimiter.
+pub fn csv_reader_with<R: std::io::Read>(reader: R, dialect: Dialect) -> csv::Reader<R> {
     csv::ReaderBuilder::new()
         .has_headers(false)
+        .delimiter(dialect.delimiter)
         .trim(csv::Trim::None)
         .comment(Some(b'#'))
         .flexible(false)
         .from_reader(reader)
+}
+
+/// How a data CSV separates its fields and writes its decimals: comma-separated with decimal
+/// points (what fdi writes), or as spreadsheets and data loggers set to a decimal-comma locale
+/// export them, semicolon- or tab-separated, where a decimal comma is then read as a point
+/// (`0,125` is `0.125`: the comma cannot be a separator there).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Dialect {
+    /// The field separator: `,`, `;` or a tab.
+    pub delimiter: u8,
+    /// Whether a number may be written with a decimal comma.
+    pub decimal_comma: bool,
+}
+
+impl Dialect {
+    /// Comma-separated, decimal points.
+    pub const COMMA: Self = Self {
+        delimiter: b',',
+        decimal_comma: false,
+    };
+
+    /// The dialect of a header line: comma-separated where it holds a comma (outside
+    /// quotes), else semicolon- or tab-separated where it holds one of those (the more
+    /// frequent), else comma-separated (a file of one column).
+    pub fn of_header(line: &[u8]) -> Self {
+        let (mut commas, mut semicolons, mut tabs, mut quoted) = (0, 0, 0, false);
+        for &b in line {
+            match b {
+                b'"' => quoted = !quoted,
+                b',' if !quoted => commas += 1,
+                b';' if !quoted => semicolons += 1,
+                b'\t' if !quoted => tabs += 1,
+                _ => {}
+            }
+        }
+        let delimiter = if commas > 0 || semicolons + tabs == 0 {
+            b','
+        } else if semicolons >= tabs {
+            b';'
+        } else {
+            b'\t'
+        };
+        Self {
+            delimiter,
+            decimal_comma: delimiter != b',',
+        }
+    }
+
+    /// Its name in messages.
+    pub fn name(self) -> &'static str {
+        match self.delimiter {
+            b';' => "semicolon-separated",
+            b'\t' => "tab-separated",
+            _ => "comma-separated",
+        }
+    }
+
+    /// [`parse_field`] in this dialect: with decimal commas, a field with one comma and no
+    /// point reads as the same digits with a point.
+    pub fn parse(
+        self,
+        field: &str,
+        column: &str,
+        line: u64,
+        path: &Path,
+    ) -> Result<f64, RecordError> {
+        if self.decimal_comma {
+            let f = field.trim();
+            if f.bytes().filter(|&b| b == b',').count() == 1 && !f.contains('.') {
+                return parse_field(&f.replace(',', "."), column, line, path).map_err(|e| {
+                    match e {
+                        // The field as written, in the message.
+                        RecordError::NotNumber {
+                            path, line, column, ..
+                        } => RecordError::NotNumber {
+                            path,
+                            line,
+                            column,
+                            value: f.to_owned(),
+                        },
+                        other => other,
+                    }
+                });
+            }
+        }
+        parse_field(field, column, line, path)
+    }
+}
+
+/// What [`sniffed`] hands back to read: the bytes it looked at, then the rest.
+pub type Replayed<R> = std::io::Chain<std::io::Cursor<Vec<u8>>, R>;
+
+/// The dialect of the data CSV `reader` holds ([`Dialect::of_header`] of its first line that
+/// is not a `#` comment), and a reader of the same bytes from the start. `path` names it in
+/// errors.
+pub fn sniffed<R: std::io::BufRead>(
+    mut reader: R,
+    path: &Path,
+) -> Result<(Dialect, Replayed<R>), RecordError> {
+    let mut head = Vec::new();
+    let dialect = loop {
+        let start = head.len();
+        let read = reader
+            .read_until(b'\n', &mut head)
+            .map_err(|source| RecordError::Io {
+                path: path.to_owned(),
+                source,
+            })?;
+        let line = &head[start..];
+        if read == 0 {
+            break Dialect::COMMA;
+        }
+        if !line.starts_with(b"#") {
+            break Dialect::of_header(line);
+        }
+    };
+    use std::io::Read;
+    Ok((dialect, std::io::Cursor::new(head).chain(reader)))
 }
 
 /// The column of channel `name` in `header` (never the time column), or an error that
@@ -777,6 +903,45 @@ mod tests {
         assert_eq!(r.channel("u1").unwrap(), &[3.0, 4.0, 6.0]);
         let (dt, t0) = r.timing(None).unwrap();
         assert!((dt - 0.1).abs() < 1e-15 && t0 == 0.0);
+    }
+
+    /// Semicolon- and tab-separated files, with decimal commas or points, read as the
+    /// comma-separated one (comment lines before the header too); a header with a comma is
+    /// comma-separated whatever else it holds (a semicolon in a quoted name).
+    #[test]
+    fn reads_semicolon_and_tab_separated_files_with_decimal_commas() {
+        let want = parse("t,u,y\n0,1.5,-2\n0.25,2,3e-3\n0.5,-0.125,4\n").unwrap();
+        for text in [
+            "t;u;y\n0;1,5;-2\n0,25;2;3e-3\n0,5;-0,125;4\n",
+            "t;u;y\n0;1.5;-2\n0.25;2;3e-3\n0.5;-0.125;4\n",
+            "# logger export\n#\nt\tu\ty\n0\t1,5\t-2\n0,25\t2\t3e-3\n0,5\t-0,125\t4\n",
+            "t\tu\ty\r\n0\t1.5\t-2\r\n0.25\t2\t3e-3\r\n0.5\t-0.125\t4\r\n",
+        ] {
+            let r = parse(text).unwrap();
+            assert_eq!(r.names, want.names, "{text:?}");
+            assert_eq!(r.columns, want.columns, "{text:?}");
+            assert_eq!(r.time, want.time, "{text:?}");
+        }
+        assert_eq!(
+            Dialect::of_header(b"t;u;y\n"),
+            Dialect {
+                delimiter: b';',
+                decimal_comma: true
+            }
+        );
+        assert_eq!(Dialect::of_header(b"t\tu\ty\n").delimiter, b'\t');
+        assert_eq!(Dialect::of_header(b"t,\"u;1\",y\n"), Dialect::COMMA);
+        assert_eq!(Dialect::of_header(b"y\n"), Dialect::COMMA);
+        // In a comma-separated file a decimal comma is a field separator: a ragged row.
+        assert!(matches!(
+            parse("t,y\n0,1,5\n"),
+            Err(RecordError::Ragged { line: 2, .. })
+        ));
+        // Text is still no number, named as written; two commas are no decimal comma.
+        let msg = parse("t;y\n0;1,5\n0,1;1,2,3\n").unwrap_err().to_string();
+        assert!(msg.contains("line 3") && msg.contains("1,2,3"), "{msg}");
+        let msg = parse("t;y\n0;1,5\n0,1;abc\n").unwrap_err().to_string();
+        assert!(msg.contains("line 3") && msg.contains("abc"), "{msg}");
     }
 
     #[test]

@@ -12,8 +12,8 @@
 use crate::args::MonitorArgs;
 use anyhow::Context;
 use files::record::{
-    csv_error, csv_reader, format_number, header_column, is_time_name, parse_field, read_header,
-    RecordError,
+    csv_error, csv_reader_with, format_number, header_column, is_time_name, read_header, sniffed,
+    Dialect, RecordError,
 };
 use monitoring::alarm::AlarmChange;
 use monitoring::drift::GridCache;
@@ -43,7 +43,8 @@ pub fn process(
     dt: Option<f64>,
     sink: &mut Sink<'_>,
 ) -> anyhow::Result<()> {
-    let mut rdr = csv_reader(input);
+    let (dialect, input) = sniffed(std::io::BufReader::new(input), source)?;
+    let mut rdr = csv_reader_with(input, dialect);
     let header = read_header(&mut rdr, source)?.ok_or_else(|| RecordError::Empty {
         path: source.to_owned(),
         what: "the file is empty",
@@ -74,6 +75,7 @@ pub fn process(
         sink.out.flush()?;
     }
     let cols = Columns {
+        dialect,
         header,
         ycols,
         ucols,
@@ -205,6 +207,7 @@ fn pipelined<R: std::io::Read + Send>(
 /// Where the detector's channels are in each row, and the sample time for files without a
 /// time column.
 struct Columns {
+    dialect: Dialect,
     header: Vec<String>,
     ycols: Vec<usize>,
     ucols: Vec<usize>,
@@ -256,15 +259,15 @@ impl Columns {
             } else {
                 match field.parse::<f64>() {
                     Ok(x) => x,
-                    Err(_) => parse_field(field, &header[c], line, source)?,
+                    Err(_) => self.dialect.parse(field, &header[c], line, source)?,
                 }
             };
         }
         for (v, &c) in u.iter_mut().zip(&self.ucols) {
-            *v = parse_field(&record[c], &header[c], line, source)?;
+            *v = self.dialect.parse(&record[c], &header[c], line, source)?;
         }
         Ok(match self.tcol {
-            Some(c) => parse_field(&record[c], &header[c], line, source)?,
+            Some(c) => self.dialect.parse(&record[c], &header[c], line, source)?,
             None => k as f64 * self.step,
         })
     }
