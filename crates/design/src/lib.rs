@@ -378,6 +378,8 @@ pub enum DesignError {
         score: f64,
         /// What the detector can see, per actuator.
         sensitivity: Vec<monitoring::sensitivity::ActuatorSensitivity>,
+        /// What the search tried before it refused.
+        tried: Box<Tried>,
     },
     /// Identification failed for the winning setting.
     #[error(transparent)]
@@ -389,6 +391,19 @@ pub enum DesignError {
     /// The caller asked the search to stop ([`DesignParams::cancel`]).
     #[error("the design search was cancelled")]
     Cancelled,
+}
+
+/// What a refused design search tried ([`DesignError::Undetectable`]): for the front ends to
+/// show what the refusal rests on, and how long it took.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Tried {
+    /// Every candidate scored, as [`Design::candidates`].
+    pub candidates: Vec<Candidate>,
+    /// The candidates calibrated, in the order tried (the chosen one first): each would miss
+    /// the bound on the time to detect.
+    pub calibrated: Vec<usize>,
+    /// Wall-clock time by stage, as [`Design::timings`].
+    pub timings: lti::timing::Timings,
 }
 
 /// Channels of one record, borrowed.
@@ -1632,12 +1647,14 @@ fn design_about(
                     .iter()
                     .find(|s| s.total_failure_s.is_none_or(|t| t > max_detection_time))
                 {
+                    timings.add("detector", start.elapsed().as_secs_f64(), 1);
                     return Err(DesignError::Undetectable {
                         actuator: worst.name.clone(),
                         total_failure_s: worst.total_failure_s,
                         max_detection_time,
                         score: top,
                         sensitivity: sens.clone(),
+                        tried: Box::default(),
                     });
                 }
             }
@@ -1658,8 +1675,31 @@ fn design_about(
         order.retain(|&k| k != by_contrast);
         order.insert(1, by_contrast);
     }
-    let (taken, finished, missed) =
-        first_within_bound(&order, |k| finish(&candidates[k], &mut timings))?;
+    let found = first_within_bound(&order, |k| finish(&candidates[k], &mut timings));
+    let (taken, finished, missed) = match found {
+        Err(DesignError::Undetectable {
+            actuator,
+            total_failure_s,
+            max_detection_time,
+            score,
+            sensitivity,
+            ..
+        }) => {
+            return Err(DesignError::Undetectable {
+                actuator,
+                total_failure_s,
+                max_detection_time,
+                score,
+                sensitivity,
+                tried: Box::new(Tried {
+                    candidates: candidates.clone(),
+                    calibrated: order,
+                    timings,
+                }),
+            })
+        }
+        other => other?,
+    };
     let win = candidates[taken].clone();
     let max_detection_time = finished.max_detection_time;
     let built = finished.built;
@@ -1922,6 +1962,7 @@ mod tests {
             max_detection_time: 5.0,
             score,
             sensitivity: Vec::new(),
+            tried: Box::default(),
         }
     }
 

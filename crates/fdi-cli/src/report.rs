@@ -460,7 +460,58 @@ pub fn design(d: &design::Design) {
     println!(
         "score = the worst actuator's contrast RMS(signature) / RMS(residual) on the held-out healthy data: how many times its healthy level a total failure would show"
     );
-    let names = &d.detector.inputs;
+    candidates(&d.candidates, Some(d.chosen), &d.detector.inputs);
+    println!(
+        "chosen: observer order {}, order {}, horizon {}, Hankel {} x {} blocks: {}",
+        s.observer_order, s.order, s.horizon, s.alpha, s.beta, s.reason
+    );
+    let id = &d.identified;
+    let unstable = d.candidates[d.chosen].unstable;
+    println!(
+        "model: {} states, {} modes{}",
+        id.model.n(),
+        id.modes.len(),
+        if unstable > 0 {
+            format!(", {unstable} unstable (harmless to the detector, which is a finite impulse response; the model is not for simulation)")
+        } else {
+            String::new()
+        }
+    );
+    synthesis(&d.detector);
+}
+
+/// What a refused `fdi design` tried: its candidates, and those it calibrated, none of which
+/// sees a total failure within `bound` seconds (the first, the one it chose, is what the
+/// sensitivity table that follows describes).
+pub fn refused_search(tried: &design::Tried, names: &[String], bound: f64) {
+    if tried.candidates.is_empty() {
+        return;
+    }
+    println!(
+        "{} candidates scored on the held-out data (score = the worst actuator's contrast RMS(signature) / RMS(residual)):",
+        tried.candidates.len()
+    );
+    candidates(&tried.candidates, tried.calibrated.first().copied(), names);
+    let calibrated: Vec<String> = tried
+        .calibrated
+        .iter()
+        .filter_map(|&k| tried.candidates.get(k))
+        .map(|c| {
+            format!(
+                "observer order {}, order {}, horizon {} (score {:.2})",
+                c.observer_order, c.order, c.horizon, c.score
+            )
+        })
+        .collect();
+    println!(
+        "calibrated, and none sees a total failure of every actuator within {bound:.2} s: {}; the chosen one (*) can see:",
+        calibrated.join("; ")
+    );
+}
+
+/// The table of `fdi design`'s candidates: the best per observer order and `chosen` (marked
+/// `*`); every one with `-v`.
+pub fn candidates(cands: &[design::Candidate], chosen: Option<usize>, names: &[String]) {
     let all = crate::progress::verbose();
     let row = |c: &design::Candidate, mark: &str| {
         let contrast: Vec<String> = c.contrast.iter().map(|v| format!("{v:.1}")).collect();
@@ -490,44 +541,27 @@ pub fn design(d: &design::Design) {
         "Hankel",
         names.join(" / ")
     );
-    let mut orders: Vec<usize> = d.candidates.iter().map(|c| c.observer_order).collect();
+    let mut orders: Vec<usize> = cands.iter().map(|c| c.observer_order).collect();
     orders.sort_unstable();
     orders.dedup();
     for l in orders {
-        let of_l: Vec<usize> = (0..d.candidates.len())
-            .filter(|&k| d.candidates[k].observer_order == l)
+        let of_l: Vec<usize> = (0..cands.len())
+            .filter(|&k| cands[k].observer_order == l)
             .collect();
         let best = of_l
             .iter()
             .copied()
-            .max_by(|&a, &b| d.candidates[a].score.total_cmp(&d.candidates[b].score));
+            .max_by(|&a, &b| cands[a].score.total_cmp(&cands[b].score));
         for k in of_l {
-            if all || Some(k) == best || k == d.chosen {
-                let mark = if k == d.chosen { "*" } else { "" };
-                row(&d.candidates[k], mark);
+            if all || Some(k) == best || Some(k) == chosen {
+                let mark = if Some(k) == chosen { "*" } else { "" };
+                row(&cands[k], mark);
             }
         }
     }
     if !all {
         println!("(the best per observer order, and the chosen one, marked *; -v lists all)");
     }
-    println!(
-        "chosen: observer order {}, order {}, horizon {}, Hankel {} x {} blocks: {}",
-        s.observer_order, s.order, s.horizon, s.alpha, s.beta, s.reason
-    );
-    let id = &d.identified;
-    let unstable = d.candidates[d.chosen].unstable;
-    println!(
-        "model: {} states, {} modes{}",
-        id.model.n(),
-        id.modes.len(),
-        if unstable > 0 {
-            format!(", {unstable} unstable (harmless to the detector, which is a finite impulse response; the model is not for simulation)")
-        } else {
-            String::new()
-        }
-    );
-    synthesis(&d.detector);
 }
 
 /// The sensor alarms of a detector with sensor banks.

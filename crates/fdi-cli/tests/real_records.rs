@@ -341,6 +341,13 @@ fn shake_table_design_then_a_changed_input() {
         ],
         &d.join("refused.json"),
     );
+    // What the refusal rests on: the candidates scored, and those calibrated.
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        said.contains("candidates scored on the held-out data")
+            && said.contains("calibrated, and none sees a total failure of every actuator within 0.20 s: observer order"),
+        "{said}"
+    );
     let det: Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("det.json")).unwrap()).unwrap();
     assert_eq!(det["resample"]["factor"], 4);

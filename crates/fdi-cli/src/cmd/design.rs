@@ -84,14 +84,20 @@ fn run_on(args: &DesignArgs, io: &[IoRecord<'_>], dt: f64) -> anyhow::Result<()>
             max_detection_time,
             score,
             sensitivity,
+            tried,
         }) => {
+            crate::report::refused_search(&tried, &args.inputs, max_detection_time);
             crate::report::sensitivity(&sensitivity, max_detection_time);
+            if crate::progress::verbose() {
+                crate::report::timings("design", &tried.timings);
+            }
             let e = DesignError::Undetectable {
                 actuator,
                 total_failure_s,
                 max_detection_time,
                 score,
                 sensitivity,
+                tried,
             };
             return Err(anyhow::anyhow!("{e} (worst-actuator contrast {score:.2})")).context(
                 format!(
