@@ -1677,26 +1677,16 @@ fn design_about(
     }
     let found = first_within_bound(&order, |k| finish(&candidates[k], &mut timings));
     let (taken, finished, missed) = match found {
-        Err(DesignError::Undetectable {
-            actuator,
-            total_failure_s,
-            max_detection_time,
-            score,
-            sensitivity,
-            ..
-        }) => {
-            return Err(DesignError::Undetectable {
-                actuator,
-                total_failure_s,
-                max_detection_time,
-                score,
-                sensitivity,
-                tried: Box::new(Tried {
+        // The refusal with the search it ends.
+        Err(mut e @ DesignError::Undetectable { .. }) => {
+            if let DesignError::Undetectable { tried, .. } = &mut e {
+                **tried = Tried {
                     candidates: candidates.clone(),
                     calibrated: order,
                     timings,
-                }),
-            })
+                };
+            }
+            return Err(e);
         }
         other => other?,
     };
