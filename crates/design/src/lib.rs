@@ -1013,6 +1013,16 @@ pub fn design(
                 "an empty list of {what}: give at least one, or none for the ladder"
             )));
         }
+        if list.as_ref().is_some_and(|l| l.contains(&0)) {
+            return Err(DesignError::BadParameter(format!(
+                "a list of {what} with 0 in it: each must be at least 1"
+            )));
+        }
+    }
+    if params.max_order == 0 {
+        return Err(DesignError::BadParameter(
+            "max_order = 0; it must be at least 1".into(),
+        ));
     }
     // Checked before any work: the records' shapes and the split.
     split(records, params.holdout)?;

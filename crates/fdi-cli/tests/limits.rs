@@ -203,12 +203,39 @@ fn absurd_identification_settings_are_refused() {
             vec!["--observer-order", "5000"],
             vec!["0 usable samples", "--observer-order 166 or less"],
         ),
+        // Zero: refused by name (order 0 was "larger than the Hankel matrix allows", alpha 0
+        // "needs 1000" of the 1000 there are).
+        (vec!["--order", "0"], vec!["order = 0", "at least 1"]),
+        (vec!["--alpha", "0"], vec!["alpha = 0", "at least 1"]),
+        (vec!["--beta", "0"], vec!["beta = 0", "at least 1"]),
     ];
     for (flags, needles) in cases {
         let mut args: Vec<&str> = base.to_vec();
         args.extend(flags);
         args.extend(["--out", "model.json"]);
         refused(&args, d, &needles, "model.json");
+    }
+    // design alike, before any search (max_order 0 gave "no candidate setting gave a
+    // detector: " with nothing after it).
+    let base = ["design", "h.csv", "--inputs", "u1", "--outputs", "y1"];
+    for (flags, needles) in [
+        (
+            vec!["--max-order", "0"],
+            vec!["max_order = 0", "at least 1"],
+        ),
+        (
+            vec!["--orders", "0,4"],
+            vec!["model orders with 0", "at least 1"],
+        ),
+        (
+            vec!["--observer-orders", "6,0"],
+            vec!["observer orders with 0", "at least 1"],
+        ),
+    ] {
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend(flags);
+        args.extend(["--out", "det.json"]);
+        refused(&args, d, &needles, "det.json");
     }
 }
 

@@ -492,6 +492,9 @@ pub enum SysidError {
     /// What [`identify_with`] was given does not belong to its settings.
     #[error("{0}")]
     Inconsistent(String),
+    /// A setting out of range (a model order or Hankel size of 0).
+    #[error("invalid identification setting: {0}")]
+    BadParameter(String),
 }
 
 /// Identifies a model of order `n` from the records (OKID, then ERA), sampled at `dt`, with
@@ -536,6 +539,17 @@ pub fn identify_with(
     params: &IdentifyParams,
     computed: Option<Computed<'_>>,
 ) -> Result<Identified, SysidError> {
+    for (name, value) in [
+        ("order", params.order),
+        ("alpha", params.alpha),
+        ("beta", params.beta),
+    ] {
+        if value == Some(0) {
+            return Err(SysidError::BadParameter(format!(
+                "{name} = 0; it must be at least 1 (or left out for the default)"
+            )));
+        }
+    }
     if params.skip_spikes {
         return identify_centred(records, dt, inputs, outputs, params, computed);
     }
