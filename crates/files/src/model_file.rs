@@ -131,7 +131,13 @@ impl ModelFile {
     pub fn from_json(text: &str, path: &Path) -> Result<Self, ModelFileError> {
         let raw: Raw = serde_json::from_str(text).map_err(|e| ModelFileError::Json {
             path: path.to_owned(),
-            message: e.to_string(),
+            message: match serde_json::from_str::<serde_json::Value>(text) {
+                // A detector file given where its model was expected.
+                Ok(v) if v.get("format").and_then(|f| f.as_str()) == Some("fdi-detector") => {
+                    format!("it is a detector file (\"format\": \"fdi-detector\"), not a model: give the model file it was made from (what `fdi identify --out` or `fdi design --model-out` wrote) ({e})")
+                }
+                _ => e.to_string(),
+            },
         })?;
         if let Some(v) = &raw.version {
             if v.as_u64() != Some(MODEL_FILE_VERSION) {
@@ -273,6 +279,23 @@ mod tests {
             msg.contains("\"b\" row 1 has 0 entries, expected 1"),
             "{msg}"
         );
+    }
+
+    /// A detector file given for its model is named for what it is.
+    #[test]
+    fn a_detector_file_is_no_model() {
+        let text = r#"{"format": "fdi-detector", "version": 1, "horizon": 3, "actuators": []}"#;
+        let msg = ModelFile::from_json(text, Path::new("d.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("it is a detector file") && msg.contains("fdi identify --out"),
+            "{msg}"
+        );
+        let msg = ModelFile::from_json("{\"dt\": 1}", Path::new("m.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(!msg.contains("detector"), "{msg}");
     }
 
     #[test]

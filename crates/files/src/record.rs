@@ -61,6 +61,14 @@ pub enum RecordError {
         /// `duplicated` or `empty`.
         problem: &'static str,
     },
+    /// The file is not a data CSV at all (a JSON file given as a record).
+    #[error("{path}: {what}")]
+    NotCsv {
+        /// The file.
+        path: PathBuf,
+        /// What it is instead.
+        what: &'static str,
+    },
     /// A row has a different number of fields from the header.
     #[error("{path}: line {line} has {found} fields but the header has {expected}; every row needs one value per column")]
     Ragged {
@@ -759,6 +767,13 @@ pub fn read_header<R: std::io::Read>(
         Err(e) => return Err(csv_error(e, path, 0)),
     }
     let header: Vec<String> = row.iter().map(|h| h.trim().to_owned()).collect();
+    // A model or detector file given where a record was expected.
+    if header.first().is_some_and(|h| h.starts_with('{')) {
+        return Err(RecordError::NotCsv {
+            path: path.to_owned(),
+            what: "it is JSON (a model or detector file?), not a data CSV: a record starts with a header row of channel names",
+        });
+    }
     for (i, h) in header.iter().enumerate() {
         let problem = if h.is_empty() {
             Some("empty")
@@ -965,6 +980,18 @@ mod tests {
                 }
             ),
             "{err}"
+        );
+    }
+
+    /// A JSON file (a model or a detector) given as a record is named for what it is.
+    #[test]
+    fn a_json_file_is_no_record() {
+        let msg = parse("{\"dt\": 0.1, \"a\": [[0.5]]}\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("it is JSON") && msg.contains("not a data CSV"),
+            "{msg}"
         );
     }
 
