@@ -217,7 +217,11 @@ impl Design {
 /// ------
 /// FdiError
 ///     Bad arrays or settings, or no detector good enough (the message says what it could
-///     see). Ctrl-C stops the search within a second.
+///     see). Refused for `max_detection_time`, the error also has `candidates` (every one
+///     scored, as `Design.candidates`), `calibrated` (the indices of those calibrated, each
+///     missing the bound, the chosen one first), `sensitivity` (what the chosen one can
+///     see, as `Design.sensitivity`) and `timings`. Ctrl-C stops the search within a
+///     second.
 #[pyfunction]
 #[pyo3(signature = (inputs, outputs, dt, *, input_names=None, output_names=None, false_alarm_rate=0.1, window=None, observer_orders=None, orders=None, max_order=400, min_contrast=0.0, holdout=0.4, variant="auto", taper=1.0, from_rest=false, sensor_banks=true, keep_offsets=false, resample=None, max_detection_time=None, repair_spikes=false, weak_outputs="try"))]
 #[allow(clippy::too_many_arguments)]
@@ -304,10 +308,22 @@ pub fn design(
     let d = match found {
         Ok(d) => d,
         Err(e @ DesignError::Undetectable { .. }) => {
-            return Err(error(format!(
+            let err = error(format!(
                 "designing a detector: {e}. {} (max_detection_time)",
                 ::design::UNDETECTABLE_ADVICE
-            )))
+            ));
+            // What the refusal rests on, as the command line prints it.
+            if let DesignError::Undetectable {
+                tried, sensitivity, ..
+            } = &e
+            {
+                let value = err.value(py);
+                value.setattr("candidates", arrays::to_python(py, &tried.candidates)?)?;
+                value.setattr("calibrated", tried.calibrated.clone())?;
+                value.setattr("sensitivity", arrays::to_python(py, sensitivity)?)?;
+                value.setattr("timings", arrays::timings(py, &tried.timings)?)?;
+            }
+            return Err(err);
         }
         Err(e @ DesignError::LowContrast { .. }) => {
             return Err(error(format!(

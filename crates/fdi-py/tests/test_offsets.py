@@ -88,8 +88,17 @@ def test_a_design_at_a_lower_rate_monitors_records_at_their_own():
     det = d.detector
     sens = d.sensitivity[0]
     assert sens["name"] == det.inputs[0] and 0 < sens["total_failure_s"] <= d.max_detection_time
-    with pytest.raises(fdi.FdiError, match="max_detection_time"):
+    with pytest.raises(fdi.FdiError, match="max_detection_time") as refused:
         fdi.design([u1, u2], [y1, y2], dt, resample=30.0, max_detection_time=0.2)
+    # What the refusal rests on, as the command line prints it: every candidate scored, those
+    # calibrated (the chosen one first, each missing the bound), what the chosen one sees.
+    err = refused.value
+    assert len(err.candidates) == len(d.candidates) and err.calibrated
+    chosen = err.candidates[err.calibrated[0]]
+    assert chosen["failed"] is None and chosen["score"] > 0
+    assert err.sensitivity[0]["name"] == det.inputs[0]
+    assert err.sensitivity[0]["total_failure_s"] > 0.2
+    assert "score" in err.timings
     assert det.dt == pytest.approx(4 * det.record_dt) and det.record_dt == pytest.approx(dt)
     doubled = u.copy()
     window = (t >= 20.0) & (t < 30.0)
