@@ -516,11 +516,12 @@ pub fn candidates(cands: &[design::Candidate], chosen: Option<usize>, names: &[S
     let row = |c: &design::Candidate, mark: &str| {
         let contrast: Vec<String> = c.contrast.iter().map(|v| format!("{v:.1}")).collect();
         println!(
-            "{:<2}{:>8} {:>6} {:>8} {:>8.2} {:>9} {:>9}  {}",
+            "{:<2}{:>8} {:>6} {:>8} {:>8} {:>8.2} {:>9} {:>9}  {}",
             mark,
             c.observer_order,
             c.order,
             c.horizon,
+            format!("{:.0e}", c.rel_tol),
             c.score,
             c.unstable,
             c.alpha,
@@ -532,10 +533,11 @@ pub fn candidates(cands: &[design::Candidate], chosen: Option<usize>, names: &[S
         );
     };
     println!(
-        "  {:>8} {:>6} {:>8} {:>8} {:>9} {:>9}  contrast per actuator ({})",
+        "  {:>8} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9}  contrast per actuator ({})",
         "observer",
         "order",
         "horizon",
+        "cut-off",
         "score",
         "unstable",
         "Hankel",
