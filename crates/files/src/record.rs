@@ -251,7 +251,7 @@ impl Record {
         wanted: Option<&[String]>,
     ) -> Result<Self, RecordError> {
         let (dialect, reader) = sniffed(reader, path)?;
-        let mut rdr = csv_reader_with(reader, dialect);
+        let mut rdr = csv_reader(reader, dialect);
         let header = match read_header(&mut rdr, path)? {
             Some(h) => h,
             None => {
@@ -600,16 +600,11 @@ impl Record {
     }
 }
 
-/// The CSV reader settings of every comma-separated data file: `#` comments, strict row
-/// lengths (a ragged row is an error). Fields are trimmed where they are used
-/// ([`read_header`], [`parse_field`]), not by the reader, which would copy every record to do
-/// it.
-pub fn csv_reader<R: std::io::Read>(reader: R) -> csv::Reader<R> {
-    csv_reader_with(reader, Dialect::COMMA)
-}
-
-/// [`csv_reader`] with `dialect`'s delimiter.
-pub fn csv_reader_with<R: std::io::Read>(reader: R, dialect: Dialect) -> csv::Reader<R> {
+/// The CSV reader settings of every data file: `dialect`'s delimiter, `#` comments, strict
+/// row lengths (a ragged row is an error). Fields are trimmed where they are used
+/// ([`read_header`], [`Dialect::parse`]), not by the reader, which would copy every record to
+/// do it.
+pub fn csv_reader<R: std::io::Read>(reader: R, dialect: Dialect) -> csv::Reader<R> {
     csv::ReaderBuilder::new()
         .has_headers(false)
         .delimiter(dialect.delimiter)
@@ -627,16 +622,16 @@ pub fn csv_reader_with<R: std::io::Read>(reader: R, dialect: Dialect) -> csv::Re
 pub struct Dialect {
     /// The field separator: `,`, `;` or a tab.
     pub delimiter: u8,
-    /// Whether a number may be written with a decimal comma.
-    pub decimal_comma: bool,
 }
 
 impl Dialect {
     /// Comma-separated, decimal points.
-    pub const COMMA: Self = Self {
-        delimiter: b',',
-        decimal_comma: false,
-    };
+    pub const COMMA: Self = Self { delimiter: b',' };
+
+    /// Whether a number may be written with a decimal comma: where the comma is no separator.
+    pub fn decimal_comma(self) -> bool {
+        self.delimiter != b','
+    }
 
     /// The dialect of a header line: comma-separated where it holds a comma (outside
     /// quotes), else semicolon- or tab-separated where it holds one of those (the more
@@ -659,19 +654,7 @@ impl Dialect {
         } else {
             b'\t'
         };
-        Self {
-            delimiter,
-            decimal_comma: delimiter != b',',
-        }
-    }
-
-    /// Its name in messages.
-    pub fn name(self) -> &'static str {
-        match self.delimiter {
-            b';' => "semicolon-separated",
-            b'\t' => "tab-separated",
-            _ => "comma-separated",
-        }
+        Self { delimiter }
     }
 
     /// [`parse_field`] in this dialect: with decimal commas, a field with one comma and no
@@ -683,10 +666,21 @@ impl Dialect {
         line: u64,
         path: &Path,
     ) -> Result<f64, RecordError> {
-        if self.decimal_comma {
+        if self.decimal_comma() {
             let f = field.trim();
             if f.bytes().filter(|&b| b == b',').count() == 1 && !f.contains('.') {
-                return parse_field(&f.replace(',', "."), column, line, path).map_err(|e| {
+                // The point put in on the stack: no allocation per field of a record.
+                let mut buf = [0u8; 64];
+                let pointed = match buf.get_mut(..f.len()) {
+                    Some(b) => {
+                        b.copy_from_slice(f.as_bytes());
+                        b.iter_mut().filter(|c| **c == b',').for_each(|c| *c = b'.');
+                        // An ASCII byte for another: still UTF-8.
+                        std::borrow::Cow::Borrowed(std::str::from_utf8(b).unwrap_or(f))
+                    }
+                    None => std::borrow::Cow::Owned(f.replace(',', ".")),
+                };
+                return parse_field(&pointed, column, line, path).map_err(|e| {
                     match e {
                         // The field as written, in the message.
                         RecordError::NotNumber {
@@ -937,13 +931,8 @@ mod tests {
             assert_eq!(r.columns, want.columns, "{text:?}");
             assert_eq!(r.time, want.time, "{text:?}");
         }
-        assert_eq!(
-            Dialect::of_header(b"t;u;y\n"),
-            Dialect {
-                delimiter: b';',
-                decimal_comma: true
-            }
-        );
+        let semicolons = Dialect::of_header(b"t;u;y\n");
+        assert!(semicolons.delimiter == b';' && semicolons.decimal_comma());
         assert_eq!(Dialect::of_header(b"t\tu\ty\n").delimiter, b'\t');
         assert_eq!(Dialect::of_header(b"t,\"u;1\",y\n"), Dialect::COMMA);
         assert_eq!(Dialect::of_header(b"y\n"), Dialect::COMMA);

@@ -12,7 +12,7 @@
 use crate::args::MonitorArgs;
 use anyhow::Context;
 use files::record::{
-    csv_error, csv_reader_with, format_number, header_column, is_time_name, read_header, sniffed,
+    csv_error, csv_reader, format_number, header_column, is_time_name, read_header, sniffed,
     Dialect, RecordError,
 };
 use monitoring::alarm::AlarmChange;
@@ -44,7 +44,7 @@ pub fn process(
     sink: &mut Sink<'_>,
 ) -> anyhow::Result<()> {
     let (dialect, input) = sniffed(std::io::BufReader::new(input), source)?;
-    let mut rdr = csv_reader_with(input, dialect);
+    let mut rdr = csv_reader(input, dialect);
     let header = read_header(&mut rdr, source)?.ok_or_else(|| RecordError::Empty {
         path: source.to_owned(),
         what: "the file is empty",
