@@ -480,6 +480,11 @@ impl Factored {
         (self.alpha, self.beta)
     }
 
+    /// The Hankel matrix's rows and columns, `(alpha q, beta r)`.
+    pub fn hankel_shape(&self) -> (usize, usize) {
+        (self.u.nrows(), self.v.nrows())
+    }
+
     /// The kept left singular vectors `U` (`alpha q x max_order`).
     pub(crate) fn u(&self) -> &Mat<f64> {
         &self.u

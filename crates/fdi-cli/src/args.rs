@@ -184,8 +184,9 @@ pub struct IdentifyArgs {
     /// Output (sensor) channels, comma-separated.
     #[arg(long, value_name = "NAMES", value_delimiter = ',', required = true)]
     pub outputs: Vec<String>,
-    /// Model order n; default: the smallest order of a stabilization sweep (up to 400) that
-    /// holds 90% of the most consistent modes of any swept order.
+    /// Model order n; default: the smallest order of a stabilization sweep (up to half the
+    /// Hankel matrix's smaller side, at most 400) that holds 90% of the most consistent modes
+    /// of any swept order.
     #[arg(long, value_name = "N")]
     pub order: Option<usize>,
     /// Observer order l (OKID); default: N / (10 (r + q)), at most 1000, at least n / q.

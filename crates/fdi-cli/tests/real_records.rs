@@ -138,12 +138,13 @@ fn ferndale_2015_at_the_defaults() {
 
 /// Rio Dell 2014 (100 Hz; its g3 -> d7 peak, Welch with 8 s segments as for the others, at
 /// 4.125 Hz): its outputs hold 99.9% of their energy below the anti-alias cut-off of 50 Hz,
-/// so the modes below 15 Hz come from the records decimated to 50 Hz (at 100 Hz alone the
-/// sweep realizes no decaying column near the peak) and those above from the records' rate.
+/// so the modes below 15 Hz come from the records decimated to 50 Hz and those above from
+/// the records' rate. Neither sweep holds a decaying column near the peak: the one the low
+/// band's sweep to 164 held (4.47 Hz, 0.8% damping, 7 of its orders from 34 to 146, rated
+/// 0.03) went with the orders past half its Hankel matrix (`sysid::sweep_max`).
 #[test]
 fn rio_dell_2014_at_the_defaults_takes_its_low_modes_from_the_low_band() {
     let record = "riodell_19oct2014_72330211.csv";
-    first_transverse_mode_is_reported(record, 4.125);
     let dir = tempfile::tempdir().unwrap();
     let (_, m) = physical_modes(dir.path(), record, &[]);
     let id = &m["identification"];

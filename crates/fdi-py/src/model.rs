@@ -448,7 +448,8 @@ fn check_inputs(cols: &[Vec<f64>], names: &[String]) -> PyResult<()> {
 /// dt : float
 ///     Sample time, s.
 /// order : int, optional
-///     Model order (states). Default: chosen by a stabilization sweep of orders up to 400.
+///     Model order (states). Default: chosen by a stabilization sweep of orders up to half the
+///     Hankel matrix's smaller side, at most 400.
 /// observer_order : int, optional
 ///     OKID's observer order `l` (past samples in each regression). Default
 ///     `N / (10 (r + q))` for `N` samples, at most 1000.

@@ -57,11 +57,13 @@ fn stages(c: &mut Criterion) {
     let (rows, cols) = ((s.alpha as f64) * q, (s.beta as f64) * r);
     let (big, small) = (rows.max(cols), rows.min(cols));
     let n = id.model.n() as f64;
-    let sweep_orders = sysid::order_sweep(400.min(small as usize));
+    let sweep_orders = sysid::order_sweep(sysid::sweep_max(rows as usize, cols as usize));
     // The Hankel factorization keeps the sweep's orders (and the model's), from the leading
     // triplets of its Gram matrix or of a sketch when that pays (`era::leading`).
     let lead = era::leading::LeadingOptions::default();
-    let keep = (sysid::MAX_DEFAULT_ORDER as f64).max(n).min(small);
+    let keep = (sysid::sweep_max(rows as usize, cols as usize) as f64)
+        .max(n)
+        .min(small);
     let sk = era::leading::sketch_columns(keep as usize, small as usize, &lead) as f64;
     // Per stage: what it computes, its flop count.
     let counts: Vec<(&str, String, f64)> = vec![
@@ -178,6 +180,19 @@ fn stages(c: &mut Criterion) {
     });
     g.bench_function("simulate-dense-identified-50k", |b| {
         b.iter(|| black_box(id.model.simulate(black_box(&u), None)))
+    });
+    // The small case: order 160 at observer order 200 (a 400 x 400 Hankel matrix,
+    // its sweep to half of it, `sysid::sweep_max`).
+    let small = sysid::IdentifyParams {
+        order: Some(160),
+        observer_order: Some(200),
+        ..Default::default()
+    };
+    g.bench_function("identify-order160-l200-truss-50k-2x2", |b| {
+        b.iter(|| {
+            sysid::identify(black_box(&io), truss::DT, names("u"), names("a"), &small)
+                .expect("identify")
+        })
     });
     g.measurement_time(Duration::from_secs(60));
     g.bench_function("identify-defaults-truss-50k-2x2", |b| {

@@ -670,7 +670,8 @@ fn identify_about(
         // One factorisation of the Hankel matrix for the order asked for and for the sweep
         // of the physical modes, which is independent of it.
         (Some(n), None) => {
-            let keep = n.max(MAX_DEFAULT_ORDER);
+            let (q, r) = ys.first().map_or((0, 0), |y| (y.nrows(), y.ncols()));
+            let keep = n.max(sweep_max(alpha * q, beta * r));
             let given = computed
                 .and_then(|c| c.factored)
                 .filter(|f| f.blocks() == (alpha, beta) && f.max_order() >= keep.min(f.rank()));
@@ -894,6 +895,18 @@ pub fn with_decimated<T>(io: &[IoRecord<'_>], k: usize, f: impl FnOnce(&[IoRecor
 /// The largest order the default order search sweeps.
 pub const MAX_DEFAULT_ORDER: usize = 400;
 
+/// The largest order of the default sweep on a Hankel matrix of `rows x cols`: half its
+/// smaller side, at most [`MAX_DEFAULT_ORDER`]. Past half, a realization takes most of the
+/// directions the Hankel matrix has, noise and all: the physical poles break up and the
+/// noise lines up in columns of its own. On the 50,000-sample truss record at observer
+/// order 200 (a `400 x 400` Hankel matrix, two outputs) the sweep to 368 held the FE modes
+/// of 132-198 Hz but lost those of 252-402 Hz to eight columns that start at orders 146-260
+/// and match no mode of the model (EMAC 0 or none); to 200, it holds eleven FE modes of
+/// 13-402 Hz, and takes a fifth of the time (`crates/sysid/tests/truss.rs`).
+pub fn sweep_max(rows: usize, cols: usize) -> usize {
+    (rows.min(cols) / 2).min(MAX_DEFAULT_ORDER)
+}
+
 pub use era::stabilization::order_sweep;
 
 /// The realization at the default model order, from one factorisation of the Hankel matrix:
@@ -911,8 +924,9 @@ fn default_realization(
     timings: &mut lti::timing::Timings,
 ) -> Result<(era::Realization, Option<era::stabilization::Stabilization>), SysidError> {
     let (alpha, beta) = (params.alpha.unwrap_or(1), params.beta.unwrap_or(1));
+    let (q, r) = ys.first().map_or((0, 0), |y| (y.nrows(), y.ncols()));
     let f = timings.time("era factor", || {
-        era::Factored::new(ys, alpha, beta, Some(MAX_DEFAULT_ORDER))
+        era::Factored::new(ys, alpha, beta, Some(sweep_max(alpha * q, beta * r)))
     })?;
     let s = &f.singular_values;
     let cliff = era::rounding_cliff(s);
@@ -940,12 +954,13 @@ fn default_realization(
 }
 
 /// The stabilization diagram of the default sweep ([`order_sweep`] to what `f` factors, at
-/// most [`MAX_DEFAULT_ORDER`]), or `None` when no order sweeps.
+/// most [`sweep_max`] of its Hankel matrix), or `None` when no order sweeps.
 fn sweep(
     f: &era::Factored,
     dt: f64,
 ) -> Result<Option<era::stabilization::Stabilization>, SysidError> {
-    let orders = order_sweep(f.max_order().min(MAX_DEFAULT_ORDER));
+    let (rows, cols) = f.hankel_shape();
+    let orders = order_sweep(f.max_order().min(sweep_max(rows, cols)));
     if orders.is_empty() {
         return Ok(None);
     }

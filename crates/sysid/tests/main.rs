@@ -6,4 +6,5 @@ mod alarms;
 mod broadband;
 mod common;
 mod section3;
+mod sweep;
 mod truss;

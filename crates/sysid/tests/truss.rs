@@ -1,8 +1,7 @@
 //! The paper's Section IV experiment on the simulated truss: sensor sets A, B and C.
 
-use lti::IoRecord;
 use monitoring::alarm::{alarms, calibrate, score, CalibrationParams};
-use sysid::{identify, IdentifyParams};
+use sysid::IdentifyParams;
 use testbeds::faults::separation;
 use testbeds::truss;
 
@@ -31,16 +30,9 @@ fn sensor_sets_a_b_c_identify_and_isolate() {
     }
     for set in ['A', 'B', 'C'] {
         let sensors = truss::sensor_set(set).unwrap();
-        let outputs: Vec<String> = sensors.iter().map(|k| format!("a{}", k + 1)).collect();
-        let (u, y) = healthy.channels(&sensors);
-        let id = identify(
-            &[IoRecord {
-                inputs: &u,
-                outputs: &y,
-            }],
-            truss::DT,
-            vec!["u1".into(), "u2".into()],
-            outputs,
+        let id = crate::common::identify_truss(
+            &healthy,
+            &sensors,
             // The paper's fixed settings (n = 160, the default l = 1000) with the Hankel
             // size this test was written for, ceil(l / 2) blocks: at the present default of
             // l blocks, set B's shaker 2 separates at 9.7 (RMS while off over the largest
@@ -52,8 +44,7 @@ fn sensor_sets_a_b_c_identify_and_isolate() {
                 beta: Some(500),
                 ..Default::default()
             },
-        )
-        .unwrap();
+        );
         assert_eq!(id.model.n(), 160);
         // The first two horizontal bending modes within 0.5% of the FE model's.
         for f in &bending {

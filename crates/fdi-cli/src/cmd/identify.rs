@@ -120,7 +120,8 @@ fn identify_on(
                     .iter()
                     .filter(|v| **v > 0.0)
                     .count();
-                let orders = sysid::order_sweep(usable.min(sysid::MAX_DEFAULT_ORDER));
+                let (rows, cols) = (s.alpha * id.model.q(), s.beta * id.model.r());
+                let orders = sysid::order_sweep(usable.min(sysid::sweep_max(rows, cols)));
                 let spin = crate::progress::spinner("stabilization diagram");
                 computed =
                     era::stabilization::stabilization(&id.markov, s.alpha, s.beta, &orders, dt)

@@ -3,7 +3,7 @@
 
 use lti::IoRecord;
 use sysid::{identify, Identified, IdentifyParams};
-use testbeds::smd;
+use testbeds::{smd, truss};
 
 /// The commanded inputs and the outputs of a simulated record, as channel slices.
 pub fn channels(rec: &smd::SimRecord) -> (Vec<&[f64]>, Vec<&[f64]>) {
@@ -36,4 +36,25 @@ pub fn order6() -> IdentifyParams {
         order: Some(6),
         ..Default::default()
     }
+}
+
+/// Identifies the truss from one simulated record: shakers u1, u2 in, the accelerometers
+/// `sensors` (0-based: `a1` is 0) out.
+pub fn identify_truss(
+    rec: &truss::SimRecord,
+    sensors: &[usize],
+    params: &IdentifyParams,
+) -> Identified {
+    let (u, y) = rec.channels(sensors);
+    identify(
+        &[IoRecord {
+            inputs: &u,
+            outputs: &y,
+        }],
+        truss::DT,
+        vec!["u1".into(), "u2".into()],
+        sensors.iter().map(|k| format!("a{}", k + 1)).collect(),
+        params,
+    )
+    .unwrap()
 }
