@@ -61,23 +61,39 @@ impl Cholesky {
         x
     }
 
-    /// `A x = L (L' x)` (on one thread), reading the factor's lower triangle alone.
-    fn apply(&self, x: &Mat<f64>) -> Mat<f64> {
+    /// `L^-1 rhs` (on one thread).
+    fn solve_l(&self, rhs: &Mat<f64>) -> Mat<f64> {
+        use faer::linalg::triangular_solve as tri;
+        let mut x = rhs.clone();
+        tri::solve_lower_triangular_in_place(self.factor(), x.as_mut(), Par::Seq);
+        x
+    }
+
+    /// `L' x` (on one thread), reading the factor's lower triangle alone.
+    fn apply_lt(&self, x: &Mat<f64>) -> Mat<f64> {
         use faer::linalg::matmul::triangular::{matmul, BlockStructure};
         use faer::Accum;
-        let l = self.factor();
         let mut y = Mat::<f64>::zeros(self.n, x.ncols());
         matmul(
             y.as_mut(),
             BlockStructure::Rectangular,
             Accum::Replace,
-            l.transpose(),
+            self.factor().transpose(),
             BlockStructure::TriangularUpper,
             x.as_ref(),
             BlockStructure::Rectangular,
             1.0,
             Par::Seq,
         );
+        y
+    }
+
+    /// `A x = L (L' x)` (on one thread), reading the factor's lower triangle alone.
+    fn apply(&self, x: &Mat<f64>) -> Mat<f64> {
+        use faer::linalg::matmul::triangular::{matmul, BlockStructure};
+        use faer::Accum;
+        let l = self.factor();
+        let y = self.apply_lt(x);
         let mut z = Mat::<f64>::zeros(self.n, x.ncols());
         matmul(
             z.as_mut(),
@@ -256,22 +272,46 @@ const CONDITION_STEPS: usize = 12;
 /// matrix each, as one product with `g` read it whole), `1 / lambda_min` by as many on
 /// `g^-1` (two triangular solves), each from a fixed start. Ritz values lie inside
 /// the spectrum, so the result is a lower bound; Lanczos reaches an extreme eigenvalue far
-/// sooner than the power iteration (the 30 steps this took before, on the same start: each
-/// step reads the whole factor from memory, 0.31 s of the defaults' 5000 unknowns, now 0.13
-/// s), and it is at least as tight (the 50,000-sample truss record at the defaults: 1.2e6
-/// where 30 power steps gave 1.15e6; the Meloland overpass's observer orders 11-47 the same
-/// to four digits). A rank-deficient `g` that Cholesky got through by rounding shows up as
-/// `1e14` or more. Cost: `O(m^2)` per step.
+/// sooner than the power iteration (the 30 steps this took before, on the same start), and
+/// it is at least as tight (the 50,000-sample truss record at the defaults: 1.2e6 where 30
+/// power steps gave 1.15e6; the Meloland overpass's observer orders 11-47 the same to four
+/// digits). A rank-deficient `g` that Cholesky got through by rounding shows up as `1e14` or
+/// more. Cost: `O(m^2)` per step, bound by memory: each step reads the factor twice.
+///
+/// So the steps read a single-precision copy of it ([`Packed`]: half the bytes; the
+/// arithmetic in double), and the estimate is the Rayleigh quotient of the Ritz vector they
+/// end at with the factor itself, `|L' v|^2` and `|L^-1 v|^2` over `|v|^2` (one pass over
+/// it each): a lower bound on the exact operators' extreme eigenvalues again, and as tight as
+/// the Ritz value (its error is second order in the vector's; the truss record at the
+/// defaults: 852303.6 before, 852304.2 now, the Meloland overpass the same to 1e-10). OKID at
+/// observer order 1000 with two inputs and two outputs (4002 unknowns, a 64 MB factor;
+/// `cargo bench -p okid -- "Cholesky\)/1000"`): 154 -> 109 ms. Where the copy's steps give
+/// no finite vector (a pivot below single precision's range) the factor takes them.
 fn condition_estimate(llt: &Cholesky) -> f64 {
     let m = llt.n;
     if m == 0 {
         return 1.0;
     }
     let start = Mat::from_fn(m, 1, |i, _| 1.0 + 0.5 * ((i as f64) * 0.618_034).fract());
+    let packed = Packed::of(llt);
     // The two runs are independent and each bound by memory: one per core.
     let (lmax, inv_lmin) = rayon::join(
-        || largest_ritz(&start, CONDITION_STEPS, |x| llt.apply(x)),
-        || largest_ritz(&start, CONDITION_STEPS, |x| llt.solve(x)),
+        || {
+            rayleigh_bound(
+                &start,
+                |x| packed.apply(x),
+                |x| llt.apply(x),
+                |v| llt.apply_lt(v).squared_norm_l2(),
+            )
+        },
+        || {
+            rayleigh_bound(
+                &start,
+                |x| packed.solve(x),
+                |x| llt.solve(x),
+                |v| llt.solve_l(v).squared_norm_l2(),
+            )
+        },
     );
     if !inv_lmin.is_finite() {
         return f64::INFINITY;
@@ -279,10 +319,33 @@ fn condition_estimate(llt: &Cholesky) -> f64 {
     lmax * inv_lmin
 }
 
-/// The largest Ritz value of the symmetric positive (semi)definite operator `apply` after
-/// `steps` Lanczos steps from `start` (full reorthogonalization: a few vectors), a lower
-/// bound on its largest eigenvalue; infinite where the operator returns non-finite values.
-fn largest_ritz(start: &Mat<f64>, steps: usize, apply: impl Fn(&Mat<f64>) -> Mat<f64>) -> f64 {
+/// A lower bound on the largest eigenvalue of a symmetric positive definite operator: the
+/// Rayleigh quotient `quadratic(v)` (`v' A v` for unit `v`, from the factor) of the Ritz
+/// vector of [`CONDITION_STEPS`] Lanczos steps on `copy` (the operator from [`Packed`]), or
+/// on `exact` (from the factor) where those give no finite one.
+fn rayleigh_bound(
+    start: &Mat<f64>,
+    copy: impl Fn(&Mat<f64>) -> Mat<f64>,
+    exact: impl Fn(&Mat<f64>) -> Mat<f64>,
+    quadratic: impl Fn(&Mat<f64>) -> f64,
+) -> f64 {
+    largest_ritz(start, CONDITION_STEPS, copy)
+        .map(|v| quadratic(&v))
+        .filter(|q| q.is_finite())
+        .unwrap_or_else(|| {
+            largest_ritz(start, CONDITION_STEPS, exact).map_or(f64::INFINITY, |v| quadratic(&v))
+        })
+}
+
+/// The Ritz vector of the largest Ritz value of the symmetric positive (semi)definite
+/// operator `apply` after `steps` Lanczos steps from `start` (full reorthogonalization: a
+/// few vectors), unit length: its Rayleigh quotient is a lower bound on the largest
+/// eigenvalue. `None` where the operator returns non-finite values.
+fn largest_ritz(
+    start: &Mat<f64>,
+    steps: usize,
+    apply: impl Fn(&Mat<f64>) -> Mat<f64>,
+) -> Option<Mat<f64>> {
     let m = start.nrows();
     let norm = start.norm_l2();
     let mut basis: Vec<Mat<f64>> = vec![start * faer::Scale(1.0 / norm)];
@@ -290,7 +353,7 @@ fn largest_ritz(start: &Mat<f64>, steps: usize, apply: impl Fn(&Mat<f64>) -> Mat
     for k in 0..steps.min(m) {
         let mut w = apply(&basis[k]);
         if !w.norm_l2().is_finite() {
-            return f64::INFINITY;
+            return None;
         }
         let a = (basis[k].transpose() * &w)[(0, 0)];
         alpha.push(a);
@@ -322,10 +385,156 @@ fn largest_ritz(start: &Mat<f64>, steps: usize, apply: impl Fn(&Mat<f64>) -> Mat
             0.0
         }
     });
-    t.self_adjoint_eigenvalues(faer::Side::Lower)
-        .ok()
-        .and_then(|e| e.into_iter().reduce(f64::max))
-        .unwrap_or(f64::INFINITY)
+    // Ascending: the largest is the last.
+    let evd = t.self_adjoint_eigen(faer::Side::Lower).ok()?;
+    let y = evd.U().col(k - 1);
+    let mut v = Mat::<f64>::zeros(m, 1);
+    for (j, b) in basis.iter().take(k).enumerate() {
+        v += b * faer::Scale(y[j]);
+    }
+    let norm = v.norm_l2();
+    (norm.is_finite() && norm > 0.0).then(|| v * faer::Scale(1.0 / norm))
+}
+
+/// The factor's lower triangle in single precision, column by column (column `j`'s rows
+/// `j..n` from `start[j]`): what the condition estimate's Lanczos steps read (half the bytes
+/// of the factor; each product and solve accumulates in double precision).
+struct Packed {
+    data: Vec<f32>,
+    start: Vec<usize>,
+}
+
+impl Packed {
+    /// The copy, its columns in two pieces of about half the entries each on rayon's
+    /// threads (each entry rounded alike wherever it is copied).
+    fn of(llt: &Cholesky) -> Self {
+        let n = llt.n;
+        let mut start = Vec::with_capacity(n + 1);
+        let mut at = 0;
+        for j in 0..n {
+            start.push(at);
+            at += n - j;
+        }
+        start.push(at);
+        let mut data = vec![0.0f32; start[n]];
+        let half = start.partition_point(|&at| at < start[n] / 2).min(n);
+        let copy = |cols: std::ops::Range<usize>, out: &mut [f32]| {
+            let base = start[cols.start];
+            for j in cols {
+                let piece = &mut out[start[j] - base..start[j + 1] - base];
+                for (o, &v) in piece.iter_mut().zip(&llt.l[j * n + j..(j + 1) * n]) {
+                    *o = v as f32;
+                }
+            }
+        };
+        let (first, second) = data.split_at_mut(start[half]);
+        rayon::join(|| copy(0..half, first), || copy(half..n, second));
+        Self { data, start }
+    }
+
+    fn n(&self) -> usize {
+        self.start.len() - 1
+    }
+
+    fn col(&self, j: usize) -> &[f32] {
+        &self.data[self.start[j]..self.start[j + 1]]
+    }
+
+    /// `L L' x` (a column).
+    fn apply(&self, x: &Mat<f64>) -> Mat<f64> {
+        let mut v = x.col_as_slice(0).to_vec();
+        self.dispatch(&mut v, false);
+        Mat::from_fn(v.len(), 1, |i, _| v[i])
+    }
+
+    /// `(L L')^-1 x` (a column).
+    fn solve(&self, x: &Mat<f64>) -> Mat<f64> {
+        let mut v = x.col_as_slice(0).to_vec();
+        self.dispatch(&mut v, true);
+        Mat::from_fn(v.len(), 1, |i, _| v[i])
+    }
+
+    /// [`Packed::body`] in AVX registers where the processor has them: the same operations
+    /// in the same order (no fused multiply-adds), so the same bits.
+    fn dispatch(&self, x: &mut [f64], solve: bool) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx") {
+                // SAFETY: the processor has AVX (checked just above).
+                unsafe { self.body_avx(x, solve) };
+                return;
+            }
+        }
+        self.body(x, solve);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn body_avx(&self, x: &mut [f64], solve: bool) {
+        self.body(x, solve);
+    }
+
+    /// `x <- L L' x`, or `x <- (L L')^-1 x` when `solve`: one pass down the columns and one
+    /// back (axpys and dot products of contiguous column pieces).
+    #[inline(always)]
+    fn body(&self, x: &mut [f64], solve: bool) {
+        let n = self.n();
+        if solve {
+            // L y = x, column by column.
+            for j in 0..n {
+                let col = self.col(j);
+                let xj = x[j] / col[0] as f64;
+                x[j] = xj;
+                axpy(&col[1..], -xj, &mut x[j + 1..]);
+            }
+            // L' z = y, from the last row up.
+            for j in (0..n).rev() {
+                let col = self.col(j);
+                let s = dot(&col[1..], &x[j + 1..]);
+                x[j] = (x[j] - s) / col[0] as f64;
+            }
+        } else {
+            // y = L' x (row j of L' is column j of L), in place from the top: y_j reads x_j..
+            for j in 0..n {
+                x[j] = dot(self.col(j), &x[j..]);
+            }
+            // z = L y, in place from the bottom: z_i reads y_..i.
+            for j in (0..n).rev() {
+                let col = self.col(j);
+                let yj = x[j];
+                x[j] = col[0] as f64 * yj;
+                axpy(&col[1..], yj, &mut x[j + 1..]);
+            }
+        }
+    }
+}
+
+/// `y += a l`.
+#[inline(always)]
+fn axpy(l: &[f32], a: f64, y: &mut [f64]) {
+    for (yi, &li) in y.iter_mut().zip(l) {
+        *yi += li as f64 * a;
+    }
+}
+
+/// `l' x` over `l`'s length, in eight running sums added in a fixed order.
+#[inline(always)]
+fn dot(l: &[f32], x: &[f64]) -> f64 {
+    const W: usize = 8;
+    let x = &x[..l.len()];
+    let mut acc = [0.0f64; W];
+    let (lc, xc) = (l.chunks_exact(W), x.chunks_exact(W));
+    let (lr, xr) = (lc.remainder(), xc.remainder());
+    for (a, b) in lc.zip(xc) {
+        for k in 0..W {
+            acc[k] += a[k] as f64 * b[k];
+        }
+    }
+    let mut tail = 0.0;
+    for (a, b) in lr.iter().zip(xr) {
+        tail += *a as f64 * b;
+    }
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
 }
 
 /// What [`spectral`] gives.
@@ -767,6 +976,16 @@ mod tests {
         }
     }
 
+    /// Uniform numbers in `[-0.5, 0.5)` from a xorshift generator seeded with `state`.
+    fn uniform(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
     /// The condition estimate against the exact eigenvalues: a lower bound, and within 2% of
     /// the truth on a spectrum like a Gram matrix's (a spread of six decades, the extremes
     /// a few percent apart from their neighbours; 30 power steps, the estimate before, reach
@@ -774,13 +993,7 @@ mod tests {
     #[test]
     fn the_condition_estimate_is_a_tight_lower_bound() {
         let n = 300;
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut rand = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rand = uniform(0x2545_f491_4f6c_dd1d);
         let z = Mat::from_fn(n, n, |_, _| rand());
         let q = z.qr().compute_thin_Q();
         let lambda: Vec<f64> = (0..n)
@@ -796,5 +1009,47 @@ mod tests {
         let est = condition_estimate(&llt);
         assert!(est <= exact * (1.0 + 1e-8), "{est:e} above {exact:e}");
         assert!(est >= 0.98 * exact, "{est:e} for {exact:e}");
+    }
+
+    /// The single-precision copy's product and solve are the factor's to its rounding: a
+    /// random 120-unknown positive definite matrix of condition about 1e3.
+    #[test]
+    fn the_single_precision_passes_are_the_factors_to_its_rounding() {
+        let n = 120;
+        let mut rand = uniform(0x9e37_79b9_7f4a_7c15);
+        let z = Mat::from_fn(n, n, |_, _| rand());
+        let g = Mat::from_fn(n, n, |i, j| {
+            let zz: f64 = (0..n).map(|k| z[(i, k)] * z[(j, k)]).sum();
+            zz / n as f64 + if i == j { 1e-3 } else { 0.0 }
+        });
+        let llt = Cholesky::with(&g, Par::Seq).unwrap();
+        let packed = Packed::of(&llt);
+        let x = Mat::from_fn(n, 1, |_, _| rand());
+        let rel = |a: &Mat<f64>, b: &Mat<f64>| (a - b).norm_l2() / b.norm_l2();
+        let (ap, a) = (packed.apply(&x), llt.apply(&x));
+        assert!(rel(&ap, &a) < 1e-6, "{:e}", rel(&ap, &a));
+        let (sp, s) = (packed.solve(&x), llt.solve(&x));
+        assert!(rel(&sp, &s) < 1e-4, "{:e}", rel(&sp, &s));
+        // And they are the operators: `g x` and `g^-1 x` themselves.
+        assert!(rel(&a, &(&g * &x)) < 1e-12);
+        assert!(rel(&(&g * &s), &x) < 1e-10);
+    }
+
+    /// A pivot below single precision's range (here `1e-50`: 0 in the copy) leaves the copy's
+    /// solves no finite vector, and the factor takes the steps: `lambda_min = 1e-100`.
+    #[test]
+    fn a_pivot_below_single_precision_falls_back_to_the_factor() {
+        let n = 40;
+        let mut l = vec![0.0; n * n];
+        for j in 0..n {
+            l[j * n + j] = if j == n / 2 { 1e-50 } else { 1.0 };
+            if j + 1 < n {
+                l[j * n + j + 1] = 0.25;
+            }
+        }
+        let llt = Cholesky { l, n };
+        let est = condition_estimate(&llt);
+        assert!(est.is_finite(), "{est:e}");
+        assert!((1e99..=1e101).contains(&est), "{est:e}");
     }
 }
