@@ -925,8 +925,11 @@ fn default_realization(
 ) -> Result<(era::Realization, Option<era::stabilization::Stabilization>), SysidError> {
     let (alpha, beta) = (params.alpha.unwrap_or(1), params.beta.unwrap_or(1));
     let (q, r) = ys.first().map_or((0, 0), |y| (y.nrows(), y.ncols()));
+    // At least one state: the fallback order below takes one where the sweep has none (a
+    // Hankel matrix of one row or column).
+    let keep = sweep_max(alpha * q, beta * r).max(1);
     let f = timings.time("era factor", || {
-        era::Factored::new(ys, alpha, beta, Some(sweep_max(alpha * q, beta * r)))
+        era::Factored::new(ys, alpha, beta, Some(keep))
     })?;
     let s = &f.singular_values;
     let cliff = era::rounding_cliff(s);

@@ -50,3 +50,35 @@ fn a_small_hankel_matrix_is_swept_to_half_its_side() {
     );
     assert!(spurious.len() <= 3, "{spurious:?}; FE {fe_rated:?}");
 }
+
+/// The shortest records identify at their defaults: 24 samples of one input and one output
+/// give a `1 x 1` Hankel matrix, whose sweep holds no order (half of one side is 0), and the
+/// order then comes from the singular values: one state.
+#[test]
+fn a_hankel_matrix_of_one_row_still_realizes_one_state() {
+    use lti::IoRecord;
+    use testbeds::smd;
+    let rec = smd::simulate(
+        &smd::model(smd::Output::Displacement),
+        &smd::SimOptions {
+            seconds: 23.0 * smd::DT,
+            ..Default::default()
+        },
+    );
+    let (u, y) = (&rec.commanded[0][..], &rec.outputs[0][..]);
+    assert_eq!(u.len(), 24);
+    let id = sysid::identify(
+        &[IoRecord {
+            inputs: &[u],
+            outputs: &[y],
+        }],
+        smd::DT,
+        vec!["u1".into()],
+        vec!["y1".into()],
+        &IdentifyParams::default(),
+    )
+    .unwrap();
+    let s = &id.settings;
+    assert_eq!((s.alpha, s.beta), (1, 1), "{s:?}");
+    assert_eq!(id.model.n(), 1);
+}
