@@ -140,7 +140,7 @@ fn okid(e: &okid::OkidError) -> Option<String> {
 fn era(e: &era::EraError) -> Option<String> {
     match e {
         era::EraError::TooLarge { .. } => Some(
-            "use smaller --alpha/--beta (their default is half the observer order), or a smaller --era-dc"
+            "use smaller --alpha/--beta (their default is the observer order), or a smaller --era-dc"
                 .into(),
         ),
         // Below the Hankel matrix's size its numerical rank holds the order: an observer of
@@ -148,7 +148,7 @@ fn era(e: &era::EraError) -> Option<String> {
         // `n`-state system `n`, whatever the Hankel size.
         era::EraError::OrderTooLarge {
             max, rows, cols, ..
-        } if max < rows.min(cols) => Some(format!(
+        } if 0 < *max && max < rows.min(cols) => Some(format!(
             "lower --order to {max} or less: the Markov parameters hold {max} states (an observer of order l gives at most l x outputs, so a larger --observer-order can give more; noise-free data of an n-state system give n; larger --alpha/--beta add none)"
         )),
         era::EraError::OrderTooLarge { .. } => Some(
@@ -158,5 +158,27 @@ fn era(e: &era::EraError) -> Option<String> {
             Some("lower --alpha/--beta or --era-dc".into())
         }
         _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The order hint names the rank where the Markov parameters hold some states, and says
+    /// nothing of lowering the order to 0 where they hold none.
+    #[test]
+    fn the_order_hint_names_a_rank_above_zero_only() {
+        let e = |max| era::EraError::OrderTooLarge {
+            order: 5,
+            max,
+            rows: 10,
+            cols: 10,
+        };
+        let some = era(&e(3)).unwrap();
+        assert!(some.starts_with("lower --order to 3 or less"), "{some}");
+        let none = era(&e(0)).unwrap();
+        assert!(!none.contains("to 0"), "{none}");
+        assert!(none.contains("raise --observer-order"), "{none}");
     }
 }
