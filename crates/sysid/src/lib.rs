@@ -898,11 +898,11 @@ pub const MAX_DEFAULT_ORDER: usize = 400;
 /// The largest order of the default sweep on a Hankel matrix of `rows x cols`: half its
 /// smaller side, at most [`MAX_DEFAULT_ORDER`]. Past half, a realization takes most of the
 /// directions the Hankel matrix has, noise and all: the physical poles break up and the
-/// noise lines up in columns of its own. On the 50,000-sample truss record at observer
-/// order 200 (a `400 x 400` Hankel matrix, two outputs) the sweep to 368 held the FE modes
-/// of 132-198 Hz but lost those of 252-402 Hz to eight columns that start at orders 146-260
-/// and match no mode of the model (EMAC 0 or none); to 200, it holds eleven FE modes of
-/// 13-402 Hz, and takes a fifth of the time (`crates/sysid/tests/truss.rs`).
+/// noise lines up in columns of its own. On a 50,000-sample truss record at observer order
+/// 200 (a `400 x 400` Hankel matrix, two outputs) the sweep to 368 rated five FE modes
+/// consistent (13-252 Hz) and six columns that are none; to 200, twelve FE modes of 13-364
+/// Hz and three others, in half the time of the whole identification
+/// (`crates/sysid/tests/sweep.rs`, seed 31).
 pub fn sweep_max(rows: usize, cols: usize) -> usize {
     (rows.min(cols) / 2).min(MAX_DEFAULT_ORDER)
 }
