@@ -670,8 +670,7 @@ fn identify_about(
         // One factorisation of the Hankel matrix for the order asked for and for the sweep
         // of the physical modes, which is independent of it.
         (Some(n), None) => {
-            let (q, r) = ys.first().map_or((0, 0), |y| (y.nrows(), y.ncols()));
-            let keep = n.max(sweep_max(alpha * q, beta * r));
+            let keep = n.max(sweep_max_of(&ys, alpha, beta));
             let given = computed
                 .and_then(|c| c.factored)
                 .filter(|f| f.blocks() == (alpha, beta) && f.max_order() >= keep.min(f.rank()));
@@ -907,6 +906,12 @@ pub fn sweep_max(rows: usize, cols: usize) -> usize {
     (rows.min(cols) / 2).min(MAX_DEFAULT_ORDER)
 }
 
+/// [`sweep_max`] of the `alpha x beta`-block Hankel matrix of the Markov parameters `ys`.
+fn sweep_max_of(ys: &[faer::Mat<f64>], alpha: usize, beta: usize) -> usize {
+    let (q, r) = ys.first().map_or((0, 0), |y| (y.nrows(), y.ncols()));
+    sweep_max(alpha * q, beta * r)
+}
+
 pub use era::stabilization::order_sweep;
 
 /// The realization at the default model order, from one factorisation of the Hankel matrix:
@@ -924,10 +929,9 @@ fn default_realization(
     timings: &mut lti::timing::Timings,
 ) -> Result<(era::Realization, Option<era::stabilization::Stabilization>), SysidError> {
     let (alpha, beta) = (params.alpha.unwrap_or(1), params.beta.unwrap_or(1));
-    let (q, r) = ys.first().map_or((0, 0), |y| (y.nrows(), y.ncols()));
     // At least one state: the fallback order below takes one where the sweep has none (a
     // Hankel matrix of one row or column).
-    let keep = sweep_max(alpha * q, beta * r).max(1);
+    let keep = sweep_max_of(ys, alpha, beta).max(1);
     let f = timings.time("era factor", || {
         era::Factored::new(ys, alpha, beta, Some(keep))
     })?;
