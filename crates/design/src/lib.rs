@@ -187,6 +187,11 @@ pub struct Candidate {
     /// (`monitoring::drift::output_norms`). Measured only for the candidates the choice
     /// ranks; `None` otherwise and where a synthesis failed.
     pub drift_gain: Option<f64>,
+    /// The scored detectors' variant and output norms (`monitoring::drift::output_norms`):
+    /// what the drift gain divides by, kept from the scoring rather than synthesized again
+    /// (the same synthesis: one of the nine a drift gain took). In no file.
+    #[serde(skip)]
+    scored: Option<(Variant, Vec<f64>)>,
 }
 
 /// The frequency scales (relative to the one the candidates are scored at) at which the
@@ -590,6 +595,7 @@ impl Scorer<'_> {
             failed: None,
             seconds: 0.0,
             drift_gain: None,
+            scored: None,
         };
         let model = match self.state_space(&real) {
             Ok(m) => m,
@@ -625,6 +631,7 @@ impl Scorer<'_> {
             }
         };
         cand.horizon = det.horizon;
+        cand.scored = Some((det.variant, monitoring::drift::output_norms(&det)));
         match self.run(&det) {
             Ok((res, sig)) => {
                 cand.contrast = monitoring::healthy::contrast(&res, &sig);
@@ -670,18 +677,25 @@ impl Scorer<'_> {
             parallel: false,
             ..Default::default()
         };
-        let base = imatrix::synthesize(
-            &at_scale(model.clone(), self.scaled).ok()?,
-            &params(self.variant),
-        )
-        .ok()?;
-        let own = monitoring::drift::output_norms(&base);
-        let (s0, measure) = self.scaled.unwrap_or((1.0, measure_of(base.variant)));
+        // The scored detectors', as the scoring synthesized them (at the scale the candidates
+        // are scored at, which the drift gain's scales are relative to).
+        let (variant, own) = match &c.scored {
+            Some(kept) => kept.clone(),
+            None => {
+                let base = imatrix::synthesize(
+                    &at_scale(model.clone(), self.scaled).ok()?,
+                    &params(self.variant),
+                )
+                .ok()?;
+                (base.variant, monitoring::drift::output_norms(&base))
+            }
+        };
+        let (s0, measure) = self.scaled.unwrap_or((1.0, measure_of(variant)));
         let form = ModalForm::with_policy(&model, measure, NegativePoles::Keep).ok()?;
         let mut gain = 0.0f64;
         for x in DRIFT_CHECK {
-            let det = imatrix::synthesize(&form.scaled(s0 * x).ok()?, &params(Some(base.variant)))
-                .ok()?;
+            let det =
+                imatrix::synthesize(&form.scaled(s0 * x).ok()?, &params(Some(variant))).ok()?;
             for (n, n0) in monitoring::drift::output_norms(&det).iter().zip(&own) {
                 if *n0 > 0.0 {
                     gain = gain.max(n / n0);
@@ -856,6 +870,52 @@ fn held_out_scale(
 /// The candidates whose held-out scale [`consensus_scale`] takes the median of.
 pub const CONSENSUS_CANDIDATES: usize = 5;
 
+/// The held-out scales of one design's candidates ([`held_out_scale`]), each estimated once:
+/// an estimate depends on the candidate's observer order, order, horizon and cut-off alone
+/// (its model as identified, whatever scale the candidates are scored at), and the second
+/// [`consensus_scale`] of a design asks again for most of the first's. On Painter Street's
+/// three inputs (g3, g17, g20 -> d7, d9, d4; nc73201181 and nc73351710 identifying, Ferndale
+/// 2015 held out) the second asked for nine estimates, eight of them the first's (the two of
+/// order 344 and horizon 344 took 27-31 s each).
+#[derive(Debug, Default)]
+struct ScaleEstimates {
+    kept: std::sync::Mutex<std::collections::BTreeMap<ScaleKey, Option<(f64, OutputKind)>>>,
+    /// How many were estimated (the others were kept).
+    estimated: std::sync::atomic::AtomicUsize,
+}
+
+/// What a candidate's held-out scale depends on: observer order, order, horizon and the
+/// cut-off's bits.
+type ScaleKey = (usize, usize, usize, u64);
+
+impl ScaleEstimates {
+    /// The held-out scale of candidate `c`: `estimate()` the first time (`None` where it
+    /// cannot be estimated), kept.
+    fn of(
+        &self,
+        c: &Candidate,
+        estimate: impl FnOnce() -> Option<(f64, OutputKind)>,
+    ) -> Option<(f64, OutputKind)> {
+        let key = (c.observer_order, c.order, c.horizon, c.rel_tol.to_bits());
+        let kept = |k: &ScaleKey| self.kept.lock().ok().and_then(|m| m.get(k).copied());
+        if let Some(e) = kept(&key) {
+            return e;
+        }
+        let e = estimate();
+        self.estimated
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        if let Ok(mut m) = self.kept.lock() {
+            m.insert(key, e);
+        }
+        e
+    }
+
+    /// How many estimates were made.
+    fn estimated(&self) -> usize {
+        self.estimated.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
 /// The held-out records' frequency scale: the best candidate's ([`held_out_scale`]) where it
 /// is within [`SCALE_TOL`] of `current` (the scale the candidates were scored at: the runs
 /// agree with it, the common case, at the cost of one estimate); otherwise the median of the
@@ -873,11 +933,12 @@ fn consensus_scale(
     candidates: &[Candidate],
     best: usize,
     current: f64,
+    estimates: &ScaleEstimates,
 ) -> Option<(f64, OutputKind)> {
     let estimate = |k: usize| -> Option<(f64, OutputKind)> {
         let c = &candidates[k];
         let (_, h) = factored.iter().find(|(l, _)| *l == c.observer_order)?;
-        held_out_scale(scorer, h, c).ok()
+        estimates.of(c, || held_out_scale(scorer, h, c).ok())
     };
     let first = estimate(best);
     if let Some((s, _)) = first {
@@ -1307,12 +1368,18 @@ fn design_about(
     // SCALE_TOL the candidates are scored again at the scale, then the scale is estimated
     // again from the new best (once more at most).
     let mut held_out = None;
+    let estimates = ScaleEstimates::default();
     for _ in 0..2 {
         let Some(k) = best_of(&candidates) else { break };
         let current = scorer.scaled.map_or(1.0, |x| x.0);
         let start = std::time::Instant::now();
-        let estimate = consensus_scale(&scorer, &factored, &candidates, k, current);
-        timings.add("held-out scale", start.elapsed().as_secs_f64(), 1);
+        let before = estimates.estimated();
+        let estimate = consensus_scale(&scorer, &factored, &candidates, k, current, &estimates);
+        timings.add(
+            "held-out scale",
+            start.elapsed().as_secs_f64(),
+            estimates.estimated() - before,
+        );
         let Some((s, measure)) = estimate else { break };
         held_out = Some(s);
         if (s - current).abs() <= SCALE_TOL {
@@ -1881,6 +1948,7 @@ fn failed(l: usize, n: usize, p: usize, why: String) -> Candidate {
         failed: Some(why),
         seconds: 0.0,
         drift_gain: None,
+        scored: None,
     }
 }
 
@@ -1944,6 +2012,72 @@ mod tests {
         assert!((robust_score(40.0, Some(8.0)) - 40.0 * DRIFT_GAIN_OK / 8.0).abs() < 1e-12);
         assert_eq!(robust_score(40.0, Some(f64::INFINITY)), 0.0);
         assert_eq!(robust_score(40.0, Some(f64::NAN)), 0.0);
+    }
+
+    /// A candidate's held-out scale is estimated once per observer order, order, horizon
+    /// and cut-off, and kept: a second consensus of the same candidates estimates nothing
+    /// again, and a candidate that differs in any of the four is estimated on its own.
+    #[test]
+    fn each_candidates_held_out_scale_is_estimated_once() {
+        let estimates = ScaleEstimates::default();
+        let calls = std::cell::Cell::new(0);
+        let estimate = |s: f64| {
+            calls.set(calls.get() + 1);
+            Some((s, OutputKind::Acceleration))
+        };
+        let base = scored(40, 12, 3.0);
+        let others = [
+            Candidate {
+                observer_order: 20,
+                ..base.clone()
+            },
+            Candidate {
+                order: 14,
+                ..base.clone()
+            },
+            Candidate {
+                horizon: 2,
+                ..base.clone()
+            },
+            Candidate {
+                rel_tol: 1e-6,
+                ..base.clone()
+            },
+        ];
+        assert_eq!(
+            estimates.of(&base, || estimate(0.99)),
+            Some((0.99, OutputKind::Acceleration))
+        );
+        for (k, c) in others.iter().enumerate() {
+            let s = 1.0 + 0.01 * k as f64;
+            assert_eq!(estimates.of(c, || estimate(s)).map(|e| e.0), Some(s));
+        }
+        assert_eq!((calls.get(), estimates.estimated()), (5, 5));
+        // Asked again (with a different score: not part of what the estimate depends on),
+        // each returns what it was estimated at, without estimating.
+        let rescored = Candidate {
+            score: 7.0,
+            ..base.clone()
+        };
+        assert_eq!(
+            estimates.of(&rescored, || estimate(0.5)).map(|e| e.0),
+            Some(0.99)
+        );
+        for (k, c) in others.iter().enumerate() {
+            assert_eq!(
+                estimates.of(c, || estimate(0.5)).map(|e| e.0),
+                Some(1.0 + 0.01 * k as f64)
+            );
+        }
+        assert_eq!((calls.get(), estimates.estimated()), (5, 5));
+        // A candidate whose estimate failed is not estimated again either.
+        let failed = Candidate {
+            order: 30,
+            ..base.clone()
+        };
+        assert_eq!(estimates.of(&failed, || None), None);
+        assert_eq!(estimates.of(&failed, || estimate(0.5)), None);
+        assert_eq!((calls.get(), estimates.estimated()), (5, 6));
     }
 
     fn scored(l: usize, n: usize, score: f64) -> Candidate {
