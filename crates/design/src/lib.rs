@@ -46,9 +46,11 @@ use lti::offsets::OperatingPoint;
 use lti::IoRecord;
 use lti::StateSpace;
 use monitoring::alarm::CalibrationParams;
+use monitoring::drift::GridCache;
 use monitoring::{DesignSettings, Detector};
 use rayon::prelude::*;
 use serde::Serialize;
+use std::sync::Arc;
 use thiserror::Error;
 use usecases::detector::{Banks, DetectorOptions, Healthy, OperatingPointFrom};
 
@@ -772,7 +774,7 @@ fn held_out_scale(
     scorer: &Scorer<'_>,
     h: &Hankel,
     c: &Candidate,
-) -> Result<(f64, OutputKind), String> {
+) -> Result<(f64, OutputKind, Arc<monitoring::drift::Grid>), String> {
     let real = h.f.realize(c.order).map_err(|e| e.to_string())?;
     let model = scorer.state_space(&real).map_err(|e| e.to_string())?;
     let det = imatrix::synthesize(
@@ -791,12 +793,12 @@ fn held_out_scale(
     let form =
         ModalForm::with_policy(&model, measure, NegativePoles::Keep).map_err(|e| e.to_string())?;
     let opts = monitoring::drift::DriftOptions::default();
-    let grid = monitoring::drift::Grid::new(
+    let grid = Arc::new(monitoring::drift::Grid::new(
         &det,
         &monitoring::drift::DriftModel::new(&form),
         &[],
         opts.step,
-    )?;
+    )?);
     let (_, sig) = scorer.run(&det)?;
     let weight: Vec<f64> = (0..det.inputs.len())
         .map(|i| {
@@ -856,15 +858,15 @@ fn held_out_scale(
         })
         .collect();
     if by_output.is_empty() || by_output.len() < held.len() {
-        return Ok((by_residuals, measure));
+        return Ok((by_residuals, measure, grid));
     }
     let by_output = by_output.iter().sum::<f64>() / by_output.len() as f64;
     if (by_output - by_residuals).abs() <= SCALE_TOL {
-        return Ok((by_output, measure));
+        return Ok((by_output, measure, grid));
     }
     let holds = monitoring::drift::output_scale_holds(&grid, by_output, by_residuals, &records)?;
     let s = if holds { by_output } else { by_residuals };
-    Ok((s, measure))
+    Ok((s, measure, grid))
 }
 
 /// The candidates whose held-out scale [`consensus_scale`] takes the median of.
@@ -877,9 +879,15 @@ pub const CONSENSUS_CANDIDATES: usize = 5;
 /// three inputs (g3, g17, g20 -> d7, d9, d4; nc73201181 and nc73351710 identifying, Ferndale
 /// 2015 held out) the second asked for nine estimates, eight of them the first's (the two of
 /// order 344 and horizon 344 took 27-31 s each).
+///
+/// The grid each estimate's residual search synthesized (the candidate's full detectors at
+/// the drift grid's scales, as identified) is kept too: the detector of a candidate design
+/// calibrates is that candidate's, and its drift-tracked calibration searches the same
+/// held-out records over the same grid ([`ScaleEstimates::grid`]).
 #[derive(Debug, Default)]
 struct ScaleEstimates {
     kept: std::sync::Mutex<std::collections::BTreeMap<ScaleKey, Option<(f64, OutputKind)>>>,
+    grids: std::sync::Mutex<std::collections::BTreeMap<ScaleKey, Arc<monitoring::drift::Grid>>>,
     /// How many were estimated (the others were kept).
     estimated: std::sync::atomic::AtomicUsize,
 }
@@ -888,15 +896,20 @@ struct ScaleEstimates {
 /// cut-off's bits.
 type ScaleKey = (usize, usize, usize, u64);
 
+/// Candidate `c`'s [`ScaleKey`].
+fn scale_key(c: &Candidate) -> ScaleKey {
+    (c.observer_order, c.order, c.horizon, c.rel_tol.to_bits())
+}
+
 impl ScaleEstimates {
     /// The held-out scale of candidate `c`: `estimate()` the first time (`None` where it
     /// cannot be estimated), kept.
     fn of(
         &self,
         c: &Candidate,
-        estimate: impl FnOnce() -> Option<(f64, OutputKind)>,
+        estimate: impl FnOnce() -> Option<(f64, OutputKind, Option<Arc<monitoring::drift::Grid>>)>,
     ) -> Option<(f64, OutputKind)> {
-        let key = (c.observer_order, c.order, c.horizon, c.rel_tol.to_bits());
+        let key = scale_key(c);
         let kept = |k: &ScaleKey| self.kept.lock().ok().and_then(|m| m.get(k).copied());
         if let Some(e) = kept(&key) {
             return e;
@@ -904,10 +917,22 @@ impl ScaleEstimates {
         let e = estimate();
         self.estimated
             .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let (e, grid) = match e {
+            Some((s, m, g)) => (Some((s, m)), g),
+            None => (None, None),
+        };
+        if let (Some(g), Ok(mut m)) = (grid, self.grids.lock()) {
+            m.insert(key, g);
+        }
         if let Ok(mut m) = self.kept.lock() {
             m.insert(key, e);
         }
         e
+    }
+
+    /// The drift grid candidate `c`'s held-out scale was estimated on, if it was.
+    fn grid(&self, c: &Candidate) -> Option<Arc<monitoring::drift::Grid>> {
+        self.grids.lock().ok()?.get(&scale_key(c)).cloned()
     }
 
     /// How many estimates were made.
@@ -938,7 +963,11 @@ fn consensus_scale(
     let estimate = |k: usize| -> Option<(f64, OutputKind)> {
         let c = &candidates[k];
         let (_, h) = factored.iter().find(|(l, _)| *l == c.observer_order)?;
-        estimates.of(c, || held_out_scale(scorer, h, c).ok())
+        estimates.of(c, || {
+            held_out_scale(scorer, h, c)
+                .ok()
+                .map(|(s, m, g)| (s, m, Some(g)))
+        })
     };
     let first = estimate(best);
     if let Some((s, _)) = first {
@@ -1658,7 +1687,12 @@ fn design_about(
                     .or(Some(max_detection_time)),
                 ..params.calibration.clone()
             };
-            let built = usecases::detector::build(
+            // Its drift-tracked calibration searches the held-out records over the grid its
+            // held-out scale was estimated on, where it was: the same detectors, kept.
+            let grids = estimates
+                .grid(win)
+                .map_or_else(GridCache::new, GridCache::seeded);
+            let built = usecases::detector::build_with(
                 &detector_model,
                 &healthy,
                 &DetectorOptions {
@@ -1690,6 +1724,7 @@ fn design_about(
                     },
                     ..DetectorOptions::default()
                 },
+                &grids,
             )?;
             let detector = &built.detector;
             // What the calibrated detector can see, and the refusal in those terms. A detector of
@@ -2023,7 +2058,7 @@ mod tests {
         let calls = std::cell::Cell::new(0);
         let estimate = |s: f64| {
             calls.set(calls.get() + 1);
-            Some((s, OutputKind::Acceleration))
+            Some((s, OutputKind::Acceleration, None))
         };
         let base = scored(40, 12, 3.0);
         let others = [

@@ -674,6 +674,49 @@ impl Grid {
             ..SynthesisParams::default()
         }
     }
+
+    /// Whether this grid's full detectors are those of the grid [`Grid::new`] makes of these
+    /// arguments, whatever the banks: the same modal form, full detectors' horizon, variant,
+    /// cut-off and taper, and step.
+    pub fn same_full(&self, full: &Equations, model: &DriftModel, step: f64) -> bool {
+        self.step == step
+            && self.full == (full.horizon, full.variant, full.rel_tol, full.taper)
+            && model.form(full).is_ok_and(|f| f == self.form)
+    }
+
+    /// Keeps `other`'s full detectors at the grid points this grid has not synthesized, where
+    /// the two grids' full detectors are the same ([`Grid::same_full`]: what a grid point's
+    /// full detectors are depends on its scale, the modal form and the full detectors'
+    /// settings alone); the banks are synthesized here when asked for. How many points were
+    /// taken.
+    pub fn adopt_full(&self, other: &Grid) -> usize {
+        if std::ptr::eq(self, other)
+            || self.step != other.step
+            || self.full != other.full
+            || self.form != other.form
+        {
+            return 0;
+        }
+        let theirs: Vec<(i64, Equations)> = match other.cache.lock() {
+            Ok(c) => c.iter().map(|(j, p)| (*j, p.full.clone())).collect(),
+            Err(_) => return 0,
+        };
+        let Ok(mut mine) = self.cache.lock() else {
+            return 0;
+        };
+        let mut taken = 0;
+        for (j, full) in theirs {
+            mine.entry(j).or_insert_with(|| {
+                taken += 1;
+                Arc::new(GridPoint {
+                    full,
+                    banks: Vec::new(),
+                })
+            });
+        }
+        taken
+    }
+
     /// Whether this is the grid [`Grid::new`] makes of these arguments: the same modal form,
     /// full detectors' horizon, variant, cut-off and taper, banks and step (the coefficients of the
     /// equations given are not used: every point is synthesized from the modal form).
@@ -684,15 +727,13 @@ impl Grid {
         banks: &[(usize, &Equations)],
         step: f64,
     ) -> bool {
-        self.step == step
-            && self.full == (full.horizon, full.variant, full.rel_tol, full.taper)
-            && self.banks.len() == banks.len()
+        self.banks.len() == banks.len()
             && self
                 .banks
                 .iter()
                 .zip(banks)
                 .all(|(&(h, s), (bs, eq))| h == eq.horizon && s == *bs)
-            && model.form(full).is_ok_and(|f| f == self.form)
+            && self.same_full(full, model, step)
     }
 }
 
@@ -732,8 +773,18 @@ impl GridCache {
         Self::default()
     }
 
+    /// A cache holding `grid`: a grid of the same full detectors and other banks made from
+    /// it takes its full detectors ([`GridCache::grid`]). Design hands a detector's build the
+    /// grid its held-out scale was estimated on, without banks.
+    pub fn seeded(grid: Arc<Grid>) -> Self {
+        Self {
+            grid: Mutex::new(Some(grid)),
+        }
+    }
+
     /// The grid of these arguments ([`Grid::new`]): the one kept if it [`Grid::matches`]
-    /// them, else a new one, kept in its place.
+    /// them, else a new one, kept in its place, with the full detectors of the one it
+    /// replaces where they are the same ([`Grid::adopt_full`]: a grid of other banks).
     pub fn grid(
         &self,
         full: &Equations,
@@ -748,6 +799,9 @@ impl GridCache {
             }
         }
         let g = Arc::new(Grid::new(full, model, banks, step)?);
+        if let Some(old) = kept.as_ref() {
+            g.adopt_full(old);
+        }
         *kept = Some(g.clone());
         Ok(g)
     }

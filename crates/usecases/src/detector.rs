@@ -283,6 +283,7 @@ pub fn calibrate(
             no_drift: None,
             warnings: Vec::new(),
         },
+        &GridCache::new(),
         healthy,
         opts,
     )
@@ -327,6 +328,7 @@ fn operating_point(
 
 fn calibrate_built(
     mut built: Built,
+    grids: &GridCache,
     healthy: &[Healthy<'_>],
     opts: &DetectorOptions,
 ) -> Result<Built, BuildError> {
@@ -357,7 +359,6 @@ fn calibrate_built(
         // where the modes drift unequally, as on the flexible shake table, whose first mode
         // falls 3.2% between its runs and the higher ones 0.7-1.2%).
         let det = &built.detector;
-        let grids = GridCache::new();
         let tracked_with = |fit: ScaleFit| -> Result<_, BuildError> {
             let drift = DriftOptions {
                 fit: Some(fit),
@@ -367,7 +368,7 @@ fn calibrate_built(
                 .iter()
                 .enumerate()
                 .map(|(k, h)| {
-                    monitored_with(det, h, Some(drift), &grids).map_err(|error| {
+                    monitored_with(det, h, Some(drift), grids).map_err(|error| {
                         BuildError::Healthy {
                             record: k + 1,
                             error,
@@ -527,13 +528,25 @@ pub fn build(
     healthy: &[Healthy<'_>],
     opts: &DetectorOptions,
 ) -> Result<Built, BuildError> {
+    build_with(model, healthy, opts, &GridCache::new())
+}
+
+/// [`build`], the drift-tracked calibration's detectors taken from `grids` where it holds
+/// them ([`GridCache::grid`]: a grid of the same full detectors, such as the one design
+/// estimated the held-out scale on): the same detector, fewer syntheses.
+pub fn build_with(
+    model: &StateSpace,
+    healthy: &[Healthy<'_>],
+    opts: &DetectorOptions,
+    grids: &GridCache,
+) -> Result<Built, BuildError> {
     let mut built = equations(model, opts)?;
     if healthy.is_empty() {
         built.detector.operating_point = operating_point(&built.detector, healthy, opts)?;
         finish(built, None, opts)
     } else {
         let opts = with_longest_window(opts, model.lowest_mode_hz(MODE_DAMPING));
-        calibrate_built(built, healthy, &opts)
+        calibrate_built(built, grids, healthy, &opts)
     }
 }
 

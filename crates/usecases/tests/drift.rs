@@ -388,3 +388,60 @@ fn a_kept_grid_serves_the_next_record_with_the_same_numbers() {
         );
     }
 }
+
+/// A grid of the detector's full detectors without its banks (what design estimates the
+/// held-out scale on) seeds the monitor's grid: the record's results are exactly those of
+/// monitoring it alone, and the full detectors at the points the seed holds are not
+/// synthesized again (only the banks are). A seed of another step gives nothing.
+#[test]
+fn a_grid_without_banks_seeds_the_detectors_grid() {
+    let det = calibrated(20.0).tracking();
+    let model = det.drift.clone().expect("a drift model");
+    let rec = truss::simulate(&truss::SimOptions {
+        seconds: 15.0,
+        seed: 21,
+        structure: truss::Structure {
+            frequency_scale: 0.99,
+            damage: Vec::new(),
+        },
+        ..Default::default()
+    });
+    let time = Time::Uniform {
+        t0: 0.0,
+        dt: truss::DT,
+    };
+    let opts = Some(DriftOptions::default());
+    let step = DriftOptions::default().step;
+    let y: Vec<&[f64]> = rec.accelerations.iter().map(Vec::as_slice).collect();
+    let u: Vec<&[f64]> = rec.forces.iter().map(Vec::as_slice).collect();
+    let alone = monitor_with(&det, time, &y, &u, opts).expect("monitored");
+    let unseeded = GridCache::new();
+    let out = monitor_with_cached(&det, time, &y, &u, opts, &unseeded).expect("monitored");
+    assert!(out == alone, "unseeded");
+    let made = unseeded.kept().expect("a grid").syntheses();
+    for (seed_step, saved) in [(step, 1), (2.0 * step, 0)] {
+        let seed = Arc::new(Grid::new(&det, &model, &[], seed_step).expect("a seed grid"));
+        // The points about 0.99, where the record's scale lies.
+        for j in -12..=-8 {
+            seed.point((j as f64 * step / seed_step).round() as i64, false)
+                .expect("a point");
+        }
+        let cache = GridCache::seeded(seed.clone());
+        let out = monitor_with_cached(&det, time, &y, &u, opts, &cache).expect("monitored");
+        assert!(
+            out == alone,
+            "seeded at step {seed_step}: differs from alone"
+        );
+        let grid = cache.kept().expect("a grid");
+        assert!(
+            !Arc::ptr_eq(&grid, &seed),
+            "the banks' grid replaces the seed"
+        );
+        assert_eq!(
+            grid.syntheses(),
+            made - saved,
+            "seeded at step {seed_step}: {} syntheses, {made} unseeded",
+            grid.syntheses()
+        );
+    }
+}
