@@ -666,9 +666,9 @@ impl Scorer<'_> {
         )
     }
 
-    /// [`Candidate::drift_gain`] of `c`, whose model is realized from `h`; `None` where a
-    /// realization or synthesis fails.
-    fn drift_gain(&self, h: &Hankel, c: &Candidate) -> Option<f64> {
+    /// What [`Candidate::drift_gain`] of `c` (whose model is realized from `h`) is measured
+    /// against and from; `None` where the realization or a synthesis fails.
+    fn drift_check(&self, h: &Hankel, c: &Candidate) -> Option<DriftCheck> {
         let model = self.state_space(&h.f.realize(c.order).ok()?).ok()?;
         let params = |variant: Option<Variant>| SynthesisParams {
             horizon: Some(c.horizon),
@@ -694,14 +694,52 @@ impl Scorer<'_> {
         };
         let (s0, measure) = self.scaled.unwrap_or((1.0, measure_of(variant)));
         let form = ModalForm::with_policy(&model, measure, NegativePoles::Keep).ok()?;
+        Some(DriftCheck {
+            form,
+            s0,
+            params: params(Some(variant)),
+            own,
+        })
+    }
+
+    /// [`Candidate::drift_gain`] of each candidate `checks` describes (`None` where its check
+    /// is), its [`DRIFT_CHECK`] syntheses in parallel over the candidates and scales together
+    /// (each synthesis on one thread: the same gains with any number of threads, and no
+    /// thread waiting on a larger candidate's scales while a smaller one's are done).
+    fn drift_gains(checks: &[Option<DriftCheck>]) -> Vec<Option<f64>> {
+        let n = DRIFT_CHECK.len();
+        let ratios: Vec<Option<f64>> = (0..checks.len() * n)
+            .into_par_iter()
+            .map(|i| checks[i / n].as_ref()?.ratio(DRIFT_CHECK[i % n]))
+            .collect();
+        ratios
+            .chunks(n)
+            .map(|r| r.iter().try_fold(0.0f64, |gain, x| x.map(|x| gain.max(x))))
+            .collect()
+    }
+}
+
+/// What a candidate's drift gain is measured against and from ([`Scorer::drift_check`]).
+struct DriftCheck {
+    /// The model's modal form, as identified.
+    form: ModalForm,
+    /// The scale the candidates are scored at.
+    s0: f64,
+    /// The scored detectors' synthesis settings, their variant given.
+    params: SynthesisParams,
+    /// The scored detectors' output norms.
+    own: Vec<f64>,
+}
+
+impl DriftCheck {
+    /// The largest ratio over the actuators of the detectors' output norms at `x` times the
+    /// scored scale to the scored detectors'; `None` where the synthesis fails.
+    fn ratio(&self, x: f64) -> Option<f64> {
+        let det = imatrix::synthesize(&self.form.scaled(self.s0 * x).ok()?, &self.params).ok()?;
         let mut gain = 0.0f64;
-        for x in DRIFT_CHECK {
-            let det =
-                imatrix::synthesize(&form.scaled(s0 * x).ok()?, &params(Some(variant))).ok()?;
-            for (n, n0) in monitoring::drift::output_norms(&det).iter().zip(&own) {
-                if *n0 > 0.0 {
-                    gain = gain.max(n / n0);
-                }
+        for (n, n0) in monitoring::drift::output_norms(&det).iter().zip(&self.own) {
+            if *n0 > 0.0 {
+                gain = gain.max(n / n0);
             }
         }
         Some(gain)
@@ -1535,16 +1573,17 @@ fn design_about(
     let start = std::time::Instant::now();
     let mut measured = vec![false; candidates.len()];
     let measure = |candidates: &mut [Candidate], measured: &mut [bool], batch: &[usize]| {
-        let gains: Vec<Option<f64>> = batch
+        let checks: Vec<Option<DriftCheck>> = batch
             .par_iter()
             .map(|&k| {
                 let c = &candidates[k];
                 factored
                     .iter()
                     .find(|(l, _)| *l == c.observer_order)
-                    .and_then(|(_, h)| scorer.drift_gain(h, c))
+                    .and_then(|(_, h)| scorer.drift_check(h, c))
             })
             .collect();
+        let gains = Scorer::drift_gains(&checks);
         for (&k, g) in batch.iter().zip(gains) {
             candidates[k].drift_gain = g;
             measured[k] = true;
@@ -2035,6 +2074,65 @@ mod tests {
         assert_eq!(median_of_determined(&[0.99, 0.98, 0.95]), Some(0.985));
         assert_eq!(median_of_determined(&[0.95, 1.05]), None);
         assert_eq!(median_of_determined(&[]), None);
+    }
+
+    /// The drift gains measured over the candidates and scales together are each candidate's
+    /// largest ratio over its own scales, as measured one candidate at a time, to the bit and
+    /// with any number of threads; a candidate without a check has none.
+    #[test]
+    fn the_drift_gains_are_each_candidates_largest_ratio_over_its_scales() {
+        use testbeds::smd;
+        let check = |scale: f64, s0: f64| {
+            let model = smd::model_at(smd::Output::Displacement, scale);
+            let params = SynthesisParams {
+                variant: Some(Variant::Displacement),
+                parallel: false,
+                ..Default::default()
+            };
+            let base = imatrix::synthesize(&model, &params).expect("the scored detectors");
+            let form =
+                ModalForm::with_policy(&model, OutputKind::Displacement, NegativePoles::Keep)
+                    .expect("a modal form");
+            DriftCheck {
+                form,
+                s0,
+                params,
+                own: monitoring::drift::output_norms(&base),
+            }
+        };
+        let checks = vec![Some(check(1.0, 1.0)), None, Some(check(1.04, 0.99))];
+        // One candidate at a time, each scale in turn.
+        let want: Vec<Option<f64>> = checks
+            .iter()
+            .map(|c| {
+                let c = c.as_ref()?;
+                let mut gain = 0.0f64;
+                for x in DRIFT_CHECK {
+                    let det =
+                        imatrix::synthesize(&c.form.scaled(c.s0 * x).ok()?, &c.params).ok()?;
+                    for (n, n0) in monitoring::drift::output_norms(&det).iter().zip(&c.own) {
+                        if *n0 > 0.0 {
+                            gain = gain.max(n / n0);
+                        }
+                    }
+                }
+                Some(gain)
+            })
+            .collect();
+        assert!(want[0].is_some_and(|g| g > 1.0) && want[1].is_none() && want[2].is_some());
+        assert_ne!(want[0], want[2]);
+        for threads in [1, 2, 4] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("a pool");
+            let got = pool.install(|| Scorer::drift_gains(&checks));
+            assert_eq!(
+                got.iter().map(|g| g.map(f64::to_bits)).collect::<Vec<_>>(),
+                want.iter().map(|g| g.map(f64::to_bits)).collect::<Vec<_>>(),
+                "{threads} threads"
+            );
+        }
     }
 
     /// A drift gain up to [`DRIFT_GAIN_OK`] costs nothing, beyond it the score is divided by
