@@ -670,34 +670,24 @@ impl Scorer<'_> {
     /// against and from; `None` where the realization or a synthesis fails.
     fn drift_check(&self, h: &Hankel, c: &Candidate) -> Option<DriftCheck> {
         let model = self.state_space(&h.f.realize(c.order).ok()?).ok()?;
-        let params = |variant: Option<Variant>| SynthesisParams {
-            horizon: Some(c.horizon),
-            variant,
-            rel_tol: c.rel_tol,
-            taper: self.taper,
-            direct_term_se: Some(h.direct_term_se()),
-            parallel: false,
-            ..Default::default()
-        };
         // The scored detectors', as the scoring synthesized them (at the scale the candidates
-        // are scored at, which the drift gain's scales are relative to).
-        let (variant, own) = match &c.scored {
-            Some(kept) => kept.clone(),
-            None => {
-                let base = imatrix::synthesize(
-                    &at_scale(model.clone(), self.scaled).ok()?,
-                    &params(self.variant),
-                )
-                .ok()?;
-                (base.variant, monitoring::drift::output_norms(&base))
-            }
-        };
+        // are scored at, which the drift gain's scales are relative to); none where the
+        // scoring's synthesis failed, as it would again.
+        let (variant, own) = c.scored.clone()?;
         let (s0, measure) = self.scaled.unwrap_or((1.0, measure_of(variant)));
         let form = ModalForm::with_policy(&model, measure, NegativePoles::Keep).ok()?;
         Some(DriftCheck {
             form,
             s0,
-            params: params(Some(variant)),
+            params: SynthesisParams {
+                horizon: Some(c.horizon),
+                variant: Some(variant),
+                rel_tol: c.rel_tol,
+                taper: self.taper,
+                direct_term_se: Some(h.direct_term_se()),
+                parallel: false,
+                ..Default::default()
+            },
             own,
         })
     }
@@ -924,11 +914,12 @@ pub const CONSENSUS_CANDIDATES: usize = 5;
 /// held-out records over the same grid ([`ScaleEstimates::grid`]).
 #[derive(Debug, Default)]
 struct ScaleEstimates {
-    kept: std::sync::Mutex<std::collections::BTreeMap<ScaleKey, Option<(f64, OutputKind)>>>,
-    grids: std::sync::Mutex<std::collections::BTreeMap<ScaleKey, Arc<monitoring::drift::Grid>>>,
-    /// How many were estimated (the others were kept).
-    estimated: std::sync::atomic::AtomicUsize,
+    /// Each candidate's estimate (`None` where none was possible) and its grid.
+    kept: std::sync::Mutex<std::collections::BTreeMap<ScaleKey, Option<Estimate>>>,
 }
+
+/// A held-out scale, what the outputs measure, and the drift grid it was estimated on.
+type Estimate = (f64, OutputKind, Option<Arc<monitoring::drift::Grid>>);
 
 /// What a candidate's held-out scale depends on: observer order, order, horizon and the
 /// cut-off's bits.
@@ -945,37 +936,35 @@ impl ScaleEstimates {
     fn of(
         &self,
         c: &Candidate,
-        estimate: impl FnOnce() -> Option<(f64, OutputKind, Option<Arc<monitoring::drift::Grid>>)>,
+        estimate: impl FnOnce() -> Option<Estimate>,
     ) -> Option<(f64, OutputKind)> {
         let key = scale_key(c);
-        let kept = |k: &ScaleKey| self.kept.lock().ok().and_then(|m| m.get(k).copied());
-        if let Some(e) = kept(&key) {
+        let scale = |e: &Option<Estimate>| e.as_ref().map(|(s, m, _)| (*s, *m));
+        if let Some(e) = self.kept.lock().ok().and_then(|m| m.get(&key).map(scale)) {
             return e;
         }
         let e = estimate();
-        self.estimated
-            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let (e, grid) = match e {
-            Some((s, m, g)) => (Some((s, m)), g),
-            None => (None, None),
-        };
-        if let (Some(g), Ok(mut m)) = (grid, self.grids.lock()) {
-            m.insert(key, g);
-        }
+        let out = scale(&e);
         if let Ok(mut m) = self.kept.lock() {
             m.insert(key, e);
         }
-        e
+        out
     }
 
     /// The drift grid candidate `c`'s held-out scale was estimated on, if it was.
     fn grid(&self, c: &Candidate) -> Option<Arc<monitoring::drift::Grid>> {
-        self.grids.lock().ok()?.get(&scale_key(c)).cloned()
+        self.kept
+            .lock()
+            .ok()?
+            .get(&scale_key(c))?
+            .as_ref()?
+            .2
+            .clone()
     }
 
-    /// How many estimates were made.
+    /// How many estimates were made (one kept per candidate asked for).
     fn estimated(&self) -> usize {
-        self.estimated.load(std::sync::atomic::Ordering::Relaxed)
+        self.kept.lock().map_or(0, |m| m.len())
     }
 }
 
