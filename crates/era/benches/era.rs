@@ -4,7 +4,8 @@
 //! (`era::leading::gram_svd`: what `fdi identify` runs at its defaults on two outputs, there
 //! with the Gram matrix by `era::leading::hankel_gram_lower`'s recursion), with
 //! faer's own kernels on one thread as the front ends run them (`lti::threads`); and the
-//! stabilization sweep of `--order 160 --observer-order 200` ([`sweep`]).
+//! stabilization sweep of `--order 160 --observer-order 200` ([`sweep`]); and the
+//! eigenvalues of a tridiagonal matrix that size ([`tridiagonal`]).
 //!
 //! `cargo bench -p era`
 
@@ -78,5 +79,59 @@ fn sweep(c: &mut Criterion, markov: &[faer::Mat<f64>]) {
     g.finish();
 }
 
-criterion_group!(benches, bench, gram);
+/// The eigenvalues of a 2000-square symmetric tridiagonal matrix graded as a Gram matrix's
+/// (six decades), by the root-free QL/QR iteration the Gram path runs
+/// (`era::tridiagonal_eigenvalues`) and by faer's QR algorithm with rotations, without
+/// vectors, for comparison.
+fn tridiagonal(c: &mut Criterion) {
+    let n = 2000;
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut uniform = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let diag: Vec<f64> = (0..n)
+        .map(|i| 10f64.powf(-6.0 * i as f64 / n as f64) * (1.0 + 0.1 * uniform()))
+        .collect();
+    let sub: Vec<f64> = (0..n - 1)
+        .map(|i| 0.3 * (diag[i] * diag[i + 1]).sqrt() * (uniform() - 0.5))
+        .collect();
+    let mut g = c.benchmark_group("tridiagonal eigenvalues 2000");
+    g.sample_size(20);
+    g.bench_function("root-free QL/QR", |b| {
+        b.iter(|| era::tridiagonal_eigenvalues::eigenvalues(black_box(&diag), &sub).unwrap())
+    });
+    g.bench_function("faer QR, no vectors", |b| {
+        use faer::dyn_stack::{MemBuffer, MemStack};
+        use faer::linalg::evd::{self, ComputeEigenvectors, SelfAdjointEvdParams};
+        let d = faer::Col::<f64>::from_fn(n, |i| diag[i]);
+        let e = faer::Col::<f64>::from_fn(n, |i| if i + 1 < n { sub[i] } else { 0.0 });
+        let params = faer::Spec::<SelfAdjointEvdParams, f64>::default();
+        let mut mem = MemBuffer::new(evd::self_adjoint_evd_scratch::<f64>(
+            n,
+            ComputeEigenvectors::No,
+            faer::Par::Seq,
+            params,
+        ));
+        b.iter(|| {
+            let mut s = faer::diag::Diag::<f64>::zeros(n);
+            evd::tridiagonal_self_adjoint_evd(
+                black_box(d.as_diagonal()),
+                e.as_diagonal(),
+                s.as_mut(),
+                None,
+                faer::Par::Seq,
+                MemStack::new(&mut mem),
+                params,
+            )
+            .unwrap();
+            s
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench, gram, tridiagonal);
 criterion_main!(benches);

@@ -18,6 +18,7 @@
 //!   probabilistic algorithms for constructing approximate matrix decompositions", SIAM
 //!   Review 53(2), 2011, doi:10.1137/090771806.
 
+use crate::inverse_iteration::{self, Tridiagonal};
 use faer::{Mat, MatRef};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -162,7 +163,7 @@ pub fn product(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
 /// The lower triangle (and the diagonal blocks' upper part) of `x' x`, `x` being `m x n`:
 /// block column `[j0, j1)` is `x[:, j0..]' x[:, j0..j1]`, in blocks of [`PRODUCT_COLUMNS`]
 /// on rayon's threads as in [`product`] (half the flops of the whole product).
-fn gram_lower(x: MatRef<'_, f64>) -> Mat<f64> {
+pub(crate) fn gram_lower(x: MatRef<'_, f64>) -> Mat<f64> {
     let n = x.ncols();
     let blocks = column_blocks(n, |j0, w| {
         product_seq(x.subcols(j0, n - j0).transpose(), x.subcols(j0, w))
@@ -348,10 +349,13 @@ pub fn gram_svd_of(a: MatRef<'_, f64>, g: Mat<f64>, l: usize, k: usize) -> Optio
 /// read, tridiagonalized in place) and the eigenvectors of the first `k` (`n x k`), by faer's
 /// own steps ([`faer::Mat::self_adjoint_eigen`]) less what a few hundred eigenvectors of a
 /// matrix thousands square do not need: the tridiagonalization (`4/3 n^3` flops), the
-/// divide-and-conquer eigendecomposition of the tridiagonal matrix, and the
-/// back-transformation by the Householder reflections of only the `k` columns kept (`2 n^2 k`
-/// flops instead of `2 n^3`: 16 GFLOP at `n = 2000` for all of them). `None` when the
-/// eigendecomposition does not converge.
+/// tridiagonal matrix's eigenvalues by the root-free QL/QR iteration and its `k`
+/// eigenvectors by inverse iteration ([`crate::inverse_iteration`], where `3 k <= n`; else,
+/// or where inverse iteration is refused, all of them by divide and conquer), and the
+/// back-transformation by
+/// the Householder reflections of only the `k` columns kept (`2 n^2 k` flops instead of
+/// `2 n^3`: 16 GFLOP at `n = 2000` for all of them). `None` when the eigendecomposition does
+/// not converge.
 fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<(Vec<f64>, Mat<f64>)> {
     use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
     use faer::linalg::evd::{self, tridiag, ComputeEigenvectors, SelfAdjointEvdParams};
@@ -388,22 +392,50 @@ fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<(Vec<f64>, Ma
         MemStack::new(&mut mem),
         params.config.tridiag.into(),
     );
-    let diag = faer::Col::<f64>::from_fn(n, |i| trid[(i, i)]);
-    let sub = faer::Col::<f64>::from_fn(n, |i| if i + 1 < n { trid[(i + 1, i)] } else { 0.0 });
-    let mut s = faer::diag::Diag::<f64>::zeros(n);
-    let mut u = Mat::<f64>::zeros(n, n);
-    evd::tridiagonal_self_adjoint_evd(
-        diag.as_diagonal(),
-        sub.as_diagonal(),
-        s.as_mut(),
-        Some(u.as_mut()),
-        dc_par,
-        MemStack::new(&mut mem),
-        params,
-    )
-    .ok()?;
-    // Ascending: the largest are the last columns, taken largest first.
-    let mut keep = Mat::from_fn(n, k, |i, j| u[(i, n - 1 - j)]);
+    let diag: Vec<f64> = (0..n).map(|i| trid[(i, i)]).collect();
+    let sub: Vec<f64> = (0..n - 1).map(|i| trid[(i + 1, i)]).collect();
+    let t = Tridiagonal {
+        diag: &diag,
+        sub: &sub,
+    };
+    // A few eigenvectors of many by inverse iteration; where it is refused, or many of the
+    // vectors are kept, all of them by divide and conquer (on `cargo bench -p era --
+    // gram_svd`, 400 vectors of 2000: 1.24-1.37 s -> 0.81-0.89 s for the whole Gram path).
+    let inverse = (3 * k <= n)
+        .then(|| {
+            let ascending = inverse_iteration::eigenvalues(t)?;
+            let mut top: Vec<f64> = ascending.iter().rev().take(l).copied().collect();
+            let (refined, vectors) = inverse_iteration::leading_eigenvectors(t, &top[..k])?;
+            top[..k].copy_from_slice(&refined);
+            // Descending still where a quotient and the next value cross in their rounding.
+            for j in 1..top.len() {
+                top[j] = top[j].min(top[j - 1]);
+            }
+            Some((top, vectors))
+        })
+        .flatten();
+    let (values, mut keep) = match inverse {
+        Some(found) => found,
+        None => {
+            let diag = faer::Col::<f64>::from_fn(n, |i| diag[i]);
+            let sub = faer::Col::<f64>::from_fn(n, |i| if i + 1 < n { sub[i] } else { 0.0 });
+            let mut s = faer::diag::Diag::<f64>::zeros(n);
+            let mut u = Mat::<f64>::zeros(n, n);
+            evd::tridiagonal_self_adjoint_evd(
+                diag.as_diagonal(),
+                sub.as_diagonal(),
+                s.as_mut(),
+                Some(u.as_mut()),
+                dc_par,
+                MemStack::new(&mut mem),
+                params,
+            )
+            .ok()?;
+            // Ascending: the largest are the last columns, taken largest first.
+            let values = (0..l).map(|j| s[n - 1 - j]).collect();
+            (values, Mat::from_fn(n, k, |i, j| u[(i, n - 1 - j)]))
+        }
+    };
     if n > 1 && k > 0 {
         faer::linalg::householder::apply_block_householder_sequence_on_the_left_in_place_with_conj(
             trid.as_ref().submatrix(1, 0, n - 1, n - 1),
@@ -414,7 +446,6 @@ fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<(Vec<f64>, Ma
             MemStack::new(&mut mem),
         );
     }
-    let values = (0..l).map(|j| s[n - 1 - j]).collect();
     Some((values, keep))
 }
 
@@ -427,8 +458,14 @@ mod tests {
     /// matrix's action (`A v_j = s_j u_j`, orthonormal columns).
     #[test]
     fn the_gram_triplets_match_the_full_svd() {
-        for ((m, n), k) in [(700, 650), (640, 720)].into_iter().zip([200, 120]) {
-            let s: Vec<f64> = (0..640).map(|j| 0.98f64.powi(j)).collect();
+        // Inverse iteration on both shapes (`3 k <= n`), divide and conquer on the last.
+        for ((m, n), k) in [(700usize, 650usize), (640, 720), (250, 240)]
+            .into_iter()
+            .zip([200, 120, 120])
+        {
+            let s: Vec<f64> = (0..m.min(n).min(640))
+                .map(|j| 0.98f64.powi(j as i32))
+                .collect();
             let a = known(m, n, &s, 5);
             let got = gram_svd(a.as_ref(), 200, k).unwrap();
             assert_eq!(got.s.len(), 200);

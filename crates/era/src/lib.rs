@@ -37,11 +37,13 @@
 //!   doi:10.2514/3.21092.
 #![deny(missing_docs)]
 
+mod inverse_iteration;
 pub mod leading;
 mod modes;
 mod order;
 pub mod physical;
 pub mod stabilization;
+pub mod tridiagonal_eigenvalues;
 
 use leading::LeadingOptions;
 pub use modes::{modes, pole_frequency_damping, Mode};
