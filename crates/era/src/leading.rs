@@ -350,7 +350,7 @@ pub fn gram_svd_of(a: MatRef<'_, f64>, g: Mat<f64>, l: usize, k: usize) -> Optio
 /// own steps ([`faer::Mat::self_adjoint_eigen`]) less what a few hundred eigenvectors of a
 /// matrix thousands square do not need: the tridiagonalization (`4/3 n^3` flops), the
 /// tridiagonal matrix's eigenvalues by the root-free QL/QR iteration and its `k`
-/// eigenvectors by inverse iteration ([`crate::inverse_iteration`], where `3 k <= n`; else,
+/// eigenvectors by inverse iteration ([`crate::inverse_iteration`], where `2 k <= n`; else,
 /// or where inverse iteration is refused, all of them by divide and conquer), and the
 /// back-transformation by
 /// the Householder reflections of only the `k` columns kept (`2 n^2 k` flops instead of
@@ -401,7 +401,7 @@ fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<(Vec<f64>, Ma
     // A few eigenvectors of many by inverse iteration; where it is refused, or many of the
     // vectors are kept, all of them by divide and conquer (on `cargo bench -p era --
     // gram_svd`, 400 vectors of 2000: 1.24-1.37 s -> 0.81-0.89 s for the whole Gram path).
-    let inverse = (3 * k <= n)
+    let inverse = (2 * k <= n)
         .then(|| {
             let ascending = inverse_iteration::eigenvalues(t)?;
             let mut top: Vec<f64> = ascending.iter().rev().take(l).copied().collect();
@@ -458,10 +458,10 @@ mod tests {
     /// matrix's action (`A v_j = s_j u_j`, orthonormal columns).
     #[test]
     fn the_gram_triplets_match_the_full_svd() {
-        // Inverse iteration on both shapes (`3 k <= n`), divide and conquer on the last.
+        // Inverse iteration on both shapes (`2 k <= n`), divide and conquer on the last.
         for ((m, n), k) in [(700usize, 650usize), (640, 720), (250, 240)]
             .into_iter()
-            .zip([200, 120, 120])
+            .zip([200, 120, 150])
         {
             let s: Vec<f64> = (0..m.min(n).min(640))
                 .map(|j| 0.98f64.powi(j as i32))

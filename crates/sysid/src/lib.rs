@@ -702,18 +702,29 @@ fn identify_about(
         outputs,
     )?;
     // The realized model's modes, and its spectral radius and simulation, side by side (each
-    // an eigendecomposition of the same `A` on one thread; neither reads the other).
+    // an eigendecomposition of the same `A` on one thread; neither reads the other). The
+    // spectral radius is the modal form's poles' where the simulation has one (one
+    // eigendecomposition for both), else `A`'s eigenvalues'.
     let (modes, (spectral_radius, sim)) = rayon::join(
         || {
             let start = std::time::Instant::now();
             era::modes(&real, dt).map(|m| (m, start.elapsed().as_secs_f64()))
         },
         || {
-            let spectral_radius = model.spectral_radius();
             let start = std::time::Instant::now();
+            let modal = modal_form(&model);
+            let spectral_radius = modal.as_ref().map_or_else(
+                || model.spectral_radius(),
+                |form| {
+                    form.poles
+                        .iter()
+                        .map(|p| p[0].hypot(p[1]))
+                        .fold(0.0, f64::max)
+                },
+            );
             let sim = (spectral_radius < 1.0).then(|| {
                 (
-                    simulation_nrmse(&model, records),
+                    simulation_nrmse(&model, modal.as_ref(), records),
                     start.elapsed().as_secs_f64(),
                 )
             });
@@ -974,21 +985,29 @@ fn sweep(
     Ok(Some(era::stabilization_of(f, &orders, dt)?))
 }
 
-/// Normalised RMS error of the model simulated from rest on each record's inputs: in real
-/// modal coordinates ([`lti::drift::ModalForm::simulate`], `O(n)` per sample) when its
-/// eigenvectors are well conditioned, else with the dense `A`.
-fn simulation_nrmse(model: &StateSpace, records: &[IoRecord<'_>]) -> Vec<f64> {
-    let q = model.q();
-    let (mut err, mut energy) = (vec![0.0; q], vec![0.0; q]);
-    // What the outputs measure does not matter at scale 1.
-    let modal = lti::drift::ModalForm::with_policy(
+/// The real modal form [`simulation_nrmse`] simulates in, where the model's eigenvectors are
+/// well conditioned (what the outputs measure does not matter at scale 1).
+fn modal_form(model: &StateSpace) -> Option<lti::drift::ModalForm> {
+    lti::drift::ModalForm::with_policy(
         model,
         lti::drift::OutputKind::Acceleration,
         lti::drift::NegativePoles::Keep,
     )
-    .ok();
+    .ok()
+}
+
+/// Normalised RMS error of the model simulated from rest on each record's inputs: in real
+/// modal coordinates ([`lti::drift::ModalForm::simulate`], `O(n)` per sample) when `modal`
+/// is given ([`modal_form`]), else with the dense `A`.
+fn simulation_nrmse(
+    model: &StateSpace,
+    modal: Option<&lti::drift::ModalForm>,
+    records: &[IoRecord<'_>],
+) -> Vec<f64> {
+    let q = model.q();
+    let (mut err, mut energy) = (vec![0.0; q], vec![0.0; q]);
     for rec in records {
-        let y = match &modal {
+        let y = match modal {
             Some(form) => form.simulate(rec.inputs),
             None => model.simulate(rec.inputs, None),
         };
