@@ -230,15 +230,33 @@ fn inverse_iteration(t: Tridiagonal<'_>, lambda: f64, j: usize, bound: f64) -> O
 const SOLVE_ROWS: usize = 256;
 
 /// `x` with orthonormal columns spanning, column by column, what `x`'s first columns span
-/// (`x L'^-1`, `L` the Cholesky factor of `x' x`: `x' x`'s lower triangle alone, the solve by
-/// blocks of rows on rayon's threads, each block on one). `None` where `x' x` is not
-/// numerically positive definite.
+/// (`x L'^-1`, `L` the Cholesky factor of `x' x`: `x' x`'s lower triangle alone, factored on
+/// one thread, the solve by blocks of rows on rayon's threads, each block on one). `None`
+/// where `x' x` is not numerically positive definite.
 fn cholesky_qr(x: &Mat<f64>) -> Option<Mat<f64>> {
     use rayon::prelude::*;
     let (n, k) = (x.nrows(), x.ncols());
-    let gram = crate::leading::gram_lower(x.as_ref());
-    let llt = gram.llt(faer::Side::Lower).ok()?;
-    let l = llt.L();
+    // The factor on this thread whatever faer's global parallelism (the same bits).
+    let mut l = crate::leading::gram_lower(x.as_ref());
+    {
+        use faer::dyn_stack::{MemBuffer, MemStack};
+        use faer::linalg::cholesky::llt::factor;
+        let params = Default::default();
+        let mut mem = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
+            k,
+            faer::Par::Seq,
+            params,
+        ));
+        factor::cholesky_in_place(
+            l.as_mut(),
+            Default::default(),
+            faer::Par::Seq,
+            MemStack::new(&mut mem),
+            params,
+        )
+        .ok()?;
+    }
+    let l = l.as_ref();
     // Each block of rows: q' = L^-1 x'.
     let blocks: Vec<Mat<f64>> = (0..n.div_ceil(SOLVE_ROWS))
         .into_par_iter()
