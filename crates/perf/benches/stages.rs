@@ -65,6 +65,9 @@ fn stages(c: &mut Criterion) {
         .max(n)
         .min(small);
     let sk = era::leading::sketch_columns(keep as usize, small as usize, &lead) as f64;
+    // Inverse iteration for the kept vectors where at most half are kept, as
+    // `era::leading` takes it.
+    let inverse = 2.0 * keep <= small;
     // Per stage: what it computes, its flop count.
     let counts: Vec<(&str, String, f64)> = vec![
         (
@@ -91,10 +94,20 @@ fn stages(c: &mut Criterion) {
             (
                 "era factor",
                 format!(
-                    "leading {sk} values, {keep} vectors, of {rows} x {cols} from its Gram matrix: its lower half by the block recursion about N^2 (q + r), 4 N^3 / 3 to tridiagonalize, about 4 N^3 / 3 for the tridiagonal one's vectors, 2 N^2 k to transform k back, 2 M N k for the other side's vectors, U' H(1) V from the shift 2 M k^2"
+                    "leading {sk} values, {keep} vectors, of {rows} x {cols} from its Gram matrix: its lower half by the block recursion about N^2 (q + r), 4 N^3 / 3 to tridiagonalize, {}, 2 N^2 k to transform k back, 2 M N k for the other side's vectors, U' H(1) V from the shift 2 M k^2",
+                    if inverse {
+                        "the tridiagonal one's eigenvalues by the root-free QL iteration about 30 N^2 and k vectors by inverse iteration about 40 N k, Cholesky QR twice 4 N k^2"
+                    } else {
+                        "about 4 N^3 / 3 for the tridiagonal one's vectors (divide and conquer)"
+                    }
                 ),
                 small * small * (q + r)
-                    + 8.0 / 3.0 * small.powi(3)
+                    + 4.0 / 3.0 * small.powi(3)
+                    + if inverse {
+                        30.0 * small * small + 40.0 * small * keep + 4.0 * small * keep * keep
+                    } else {
+                        4.0 / 3.0 * small.powi(3)
+                    }
                     + 2.0 * small * small * keep
                     + 2.0 * big * small * keep
                     + 2.0 * keep * keep * rows,
