@@ -19,10 +19,10 @@
 //! A computed eigenvalue is within a few `eps ||T||` of one of `T`'s, so each solve
 //! multiplies the start's component along its eigenvector by about `1 / (eps ||T||)` and the
 //! others by `1 / gap` at most: the vector is accurate to `eps ||T|| / gap`, the bound of
-//! divide and conquer too. Every vector's residual `||T x - lambda x||` is checked against
-//! [`residual_bound`] after the orthonormalization; where one is not met (or a solve
-//! overflows, or the Cholesky factor fails), [`leading_eigenvectors`] returns `None` and the
-//! caller takes divide and conquer.
+//! divide and conquer too. Every vector's residual `||T x - rho x||` (`rho` its Rayleigh
+//! quotient) is checked against [`residual_bound`] after the orthonormalization; where one
+//! is not met (or a solve overflows, or the Cholesky factor fails), [`leading_eigenvectors`]
+//! returns `None` and the caller takes divide and conquer.
 //!
 //! # References
 //! - J. H. Wilkinson, *The Algebraic Eigenvalue Problem*, Oxford, 1965, ch. 9.
@@ -34,7 +34,7 @@ use faer::Mat;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Solves per vector at most; two are enough for an eigenvalue from the QR algorithm.
+/// Solves per vector at most; two are enough for an eigenvalue from the QL iteration.
 const MAX_SOLVES: usize = 5;
 
 /// A symmetric tridiagonal matrix: its diagonal (`n`) and subdiagonal (`n - 1`).

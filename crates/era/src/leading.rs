@@ -145,7 +145,7 @@ fn product_seq(lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>) -> Mat<f64> {
     out
 }
 
-/// `a b`, its columns in blocks of [`PRODUCT_COLUMNS`], each by faer's kernel on one
+/// `a b`, its columns in blocks of 128 (`PRODUCT_COLUMNS`), each by faer's kernel on one
 /// thread, the blocks on rayon's threads: the same bits with any number of threads (faer's
 /// own parallel product is not promised to split its sums alike on every thread count).
 pub fn product(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {

@@ -55,7 +55,7 @@ fn hypot1(x: f64) -> f64 {
 
 /// The eigenvalues of the symmetric tridiagonal matrix of diagonal `diag` and subdiagonal
 /// `sub` (one shorter), ascending. `None` when the iteration does not converge within
-/// [`MAX_ITERATIONS`] per eigenvalue, or an entry is not finite.
+/// 30 iterations per eigenvalue on average (LAPACK's `MAXIT`), or an entry is not finite.
 pub fn eigenvalues(diag: &[f64], sub: &[f64]) -> Option<Vec<f64>> {
     let n = diag.len();
     if diag.iter().chain(sub).any(|x| !x.is_finite()) || sub.len() + 1 < n.max(1) {
