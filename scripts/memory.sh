@@ -52,7 +52,9 @@ buffer of `8 m^2` bytes for `m = r + l (r + q)` unknowns, of which the lower hal
 written (64 MB resident at `l = 1000` with two inputs and two outputs). Before 2026-12-24
 the Gram matrix of `(l + 1)(r + q)` lagged channels was summed and factored in its own
 buffer (the whole job at the defaults on a 50,000-sample record: 202 MB with two outputs,
-228 MB with four; three such matrices before that, 398 and 613 MB; now 196 and 172-188 MB).
+228 MB with four; three such matrices before that, 398 and 613 MB; then 196 and 172-188 MB;
+since ERA keeps its eigenvectors by inverse iteration, without the tridiagonal matrix's
+`n x n` eigenvector matrix, 135 MB with two outputs, 179 MB with four).
 Where the factor fails or the Gram matrix is too ill-conditioned for it, the Gram matrix is
 summed for the spectral solve (one matrix of about `8 ((l + 1)(r + q))^2` bytes). The Gram matrix's first block row is summed by FFT, in blocks of
 at most 262,144 samples for a longer record: `2 (r + q)` spectra of at most that many points
