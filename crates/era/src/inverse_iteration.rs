@@ -63,38 +63,33 @@ impl Tridiagonal<'_> {
             .fold(0.0, f64::max)
     }
 
+    /// `(T x)_i`.
+    #[inline(always)]
+    fn row(&self, x: &[f64], i: usize) -> f64 {
+        let mut tx = self.diag[i] * x[i];
+        if i > 0 {
+            tx += self.sub[i - 1] * x[i - 1];
+        }
+        if i + 1 < self.dim() {
+            tx += self.sub[i] * x[i + 1];
+        }
+        tx
+    }
+
     /// The Rayleigh quotient `x' T x` of a unit `x`.
     fn rayleigh(&self, x: &[f64]) -> f64 {
-        let n = self.dim();
-        let mut sum = 0.0;
-        for i in 0..n {
-            let mut tx = self.diag[i] * x[i];
-            if i > 0 {
-                tx += self.sub[i - 1] * x[i - 1];
-            }
-            if i + 1 < n {
-                tx += self.sub[i] * x[i + 1];
-            }
-            sum += x[i] * tx;
-        }
-        sum
+        (0..self.dim()).map(|i| x[i] * self.row(x, i)).sum()
     }
 
     /// `||T x - lambda x||_2`.
     fn residual(&self, lambda: f64, x: &[f64]) -> f64 {
-        let n = self.dim();
-        let mut sum = 0.0;
-        for i in 0..n {
-            let mut r = (self.diag[i] - lambda) * x[i];
-            if i > 0 {
-                r += self.sub[i - 1] * x[i - 1];
-            }
-            if i + 1 < n {
-                r += self.sub[i] * x[i + 1];
-            }
-            sum += r * r;
-        }
-        sum.sqrt()
+        (0..self.dim())
+            .map(|i| {
+                let r = self.row(x, i) - lambda * x[i];
+                r * r
+            })
+            .sum::<f64>()
+            .sqrt()
     }
 }
 
@@ -104,12 +99,6 @@ impl Tridiagonal<'_> {
 /// `eps ||T||`.
 pub fn residual_bound(t: Tridiagonal<'_>) -> f64 {
     t.dim().max(16) as f64 * f64::EPSILON * t.norm()
-}
-
-/// The eigenvalues of `t`, ascending ([`crate::tridiagonal_eigenvalues`]). `None` when the
-/// iteration does not converge.
-pub fn eigenvalues(t: Tridiagonal<'_>) -> Option<Vec<f64>> {
-    crate::tridiagonal_eigenvalues::eigenvalues(t.diag, t.sub)
 }
 
 /// `T - lambda I` factored by Gaussian elimination with partial pivoting (`dgttrf`): `L`
@@ -281,8 +270,8 @@ fn cholesky_qr(x: &Mat<f64>) -> Option<Mat<f64>> {
     finite.then_some(q)
 }
 
-/// The eigenvalues of `t` nearest `values` (eigenvalues of `t` from [`eigenvalues`], in the
-/// order wanted, largest first for [`crate::leading`]) and their unit eigenvectors,
+/// The eigenvalues of `t` nearest `values` (eigenvalues of `t`, as
+/// [`crate::tridiagonal_eigenvalues::eigenvalues`] gives them, in the order wanted, largest first for [`crate::leading`]) and their unit eigenvectors,
 /// orthonormal, as columns: each vector from inverse iteration (in parallel, each on one
 /// thread: the same bits with any number of threads), then all orthonormalized in that
 /// order; each value the Rayleigh quotient of its vector (off by the square of its vector's
@@ -306,7 +295,7 @@ pub fn leading_eigenvectors(t: Tridiagonal<'_>, values: &[f64]) -> Option<(Vec<f
     let mut q = cholesky_qr(&cholesky_qr(&x)?)?;
     let mut refined = Vec::with_capacity(k);
     for j in 0..k {
-        let mut column: Vec<f64> = (0..n).map(|i| q[(i, j)]).collect();
+        let column = q.col_as_slice_mut(j);
         let big = (1..n).fold(0, |b, i| {
             if column[i].abs() > column[b].abs() {
                 i
@@ -316,10 +305,9 @@ pub fn leading_eigenvectors(t: Tridiagonal<'_>, values: &[f64]) -> Option<(Vec<f
         });
         if column[big] < 0.0 {
             column.iter_mut().for_each(|v| *v = -*v);
-            (0..n).for_each(|i| q[(i, j)] = column[i]);
         }
-        let rho = t.rayleigh(&column);
-        let residual = t.residual(rho, &column);
+        let rho = t.rayleigh(column);
+        let residual = t.residual(rho, column);
         if residual.is_nan() || residual > bound {
             return None;
         }
@@ -400,7 +388,7 @@ mod tests {
                 sub: &sub,
             };
             let n = diag.len();
-            let values = eigenvalues(t).unwrap();
+            let values = crate::tridiagonal_eigenvalues::eigenvalues(t.diag, t.sub).unwrap();
             let (want, u) = full(t);
             let norm = t.norm();
             for (g, w) in values.iter().zip(&want) {
@@ -469,7 +457,7 @@ mod tests {
             diag: &diag,
             sub: &sub,
         };
-        let values = eigenvalues(t).unwrap();
+        let values = crate::tridiagonal_eigenvalues::eigenvalues(t.diag, t.sub).unwrap();
         let top: Vec<f64> = values.iter().rev().take(3).copied().collect();
         assert!((top[0] - top[2]).abs() < 1e-14 * t.norm(), "{top:?}");
         let (refined, q) = leading_eigenvectors(t, &top).unwrap();
@@ -493,7 +481,7 @@ mod tests {
             diag: &diag,
             sub: &sub,
         };
-        let values = eigenvalues(t).unwrap();
+        let values = crate::tridiagonal_eigenvalues::eigenvalues(t.diag, t.sub).unwrap();
         assert!(leading_eigenvectors(t, &[values[49], values[49]]).is_none());
         assert!(leading_eigenvectors(t, &[values[49], values[48]]).is_some());
     }
@@ -507,7 +495,7 @@ mod tests {
             diag: &diag,
             sub: &sub,
         };
-        let values = eigenvalues(t).unwrap();
+        let values = crate::tridiagonal_eigenvalues::eigenvalues(t.diag, t.sub).unwrap();
         let top: Vec<f64> = values.iter().rev().take(100).copied().collect();
         let on = |threads: usize| {
             rayon::ThreadPoolBuilder::new()

@@ -352,10 +352,9 @@ pub fn gram_svd_of(a: MatRef<'_, f64>, g: Mat<f64>, l: usize, k: usize) -> Optio
 /// tridiagonal matrix's eigenvalues by the root-free QL/QR iteration and its `k`
 /// eigenvectors by inverse iteration ([`crate::inverse_iteration`], where `2 k <= n`; else,
 /// or where inverse iteration is refused, all of them by divide and conquer), and the
-/// back-transformation by
-/// the Householder reflections of only the `k` columns kept (`2 n^2 k` flops instead of
-/// `2 n^3`: 16 GFLOP at `n = 2000` for all of them). `None` when the eigendecomposition does
-/// not converge.
+/// back-transformation by the Householder reflections of only the `k` columns kept
+/// (`2 n^2 k` flops instead of `2 n^3`: 16 GFLOP at `n = 2000` for all of them). `None` when
+/// the eigendecomposition does not converge.
 fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<(Vec<f64>, Mat<f64>)> {
     use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
     use faer::linalg::evd::{self, tridiag, ComputeEigenvectors, SelfAdjointEvdParams};
@@ -403,7 +402,7 @@ fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<(Vec<f64>, Ma
     // gram_svd`, 400 vectors of 2000: 1.24-1.37 s -> 0.81-0.89 s for the whole Gram path).
     let inverse = (2 * k <= n)
         .then(|| {
-            let ascending = inverse_iteration::eigenvalues(t)?;
+            let ascending = crate::tridiagonal_eigenvalues::eigenvalues(&diag, &sub)?;
             let mut top: Vec<f64> = ascending.iter().rev().take(l).copied().collect();
             let (refined, vectors) = inverse_iteration::leading_eigenvectors(t, &top[..k])?;
             top[..k].copy_from_slice(&refined);

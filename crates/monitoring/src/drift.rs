@@ -678,7 +678,7 @@ impl Grid {
     /// Whether this grid's full detectors are those of the grid [`Grid::new`] makes of these
     /// arguments, whatever the banks: the same modal form, full detectors' horizon, variant,
     /// cut-off and taper, and step.
-    pub fn same_full(&self, full: &Equations, model: &DriftModel, step: f64) -> bool {
+    fn same_full(&self, full: &Equations, model: &DriftModel, step: f64) -> bool {
         self.step == step
             && self.full == (full.horizon, full.variant, full.rel_tol, full.taper)
             && model.form(full).is_ok_and(|f| f == self.form)
