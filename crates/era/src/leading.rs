@@ -213,41 +213,59 @@ pub fn hankel_gram_lower(markov: &[Mat<f64>], alpha: usize, beta: usize, wide: b
     let col = |t: usize, b: usize| &zt[(t * s + b) * p..][..p];
     let n = size * s;
     let mut g = Mat::<f64>::zeros(n, n);
-    // The first block column, summed.
-    for j in 0..size {
-        for b in 0..s {
-            for b2 in 0..s {
-                let mut x = 0.0;
-                for i in 0..count {
-                    for (u, w) in col(i + j + 1, b).iter().zip(col(i + 1, b2)) {
-                        x += u * w;
+    // Column `(j2, b2)` depends on column `(j2 - 1, b2)` alone: the `s` chains of columns
+    // `b2, s + b2, 2 s + b2, ...` are independent, one per rayon task (each entry the same
+    // operations in the same order on any number of threads).
+    let mut chains: Vec<Vec<&mut [f64]>> = (0..s).map(|_| Vec::with_capacity(size)).collect();
+    for (c, column) in g.as_mut().col_iter_mut().enumerate() {
+        let column = column
+            .try_as_col_major_mut()
+            .expect("an owned matrix's columns are contiguous")
+            .as_slice_mut();
+        chains[c % s].push(column);
+    }
+    use rayon::prelude::*;
+    chains
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(b2, mut columns)| {
+            // The first block column, summed.
+            if let Some(first) = columns.first_mut() {
+                for j in 0..size {
+                    for b in 0..s {
+                        let mut x = 0.0;
+                        for i in 0..count {
+                            for (u, w) in col(i + j + 1, b).iter().zip(col(i + 1, b2)) {
+                                x += u * w;
+                            }
+                        }
+                        first[j * s + b] = x;
                     }
                 }
-                g[(j * s + b, b2)] = x;
             }
-        }
-    }
-    // Down each block diagonal: column `(j2, b2)` from column `(j2 - 1, b2)`.
-    for j2 in 1..size {
-        for b2 in 0..s {
-            let here = j2 * s + b2;
-            let (before, after) = g.as_mut().split_at_col_mut(here);
-            let previous = before.col(here - s);
-            let mut current = after.col_mut(0);
-            for j in j2..size {
-                for b in 0..s {
-                    let mut x = previous[(j - 1) * s + b];
-                    let (mut out, mut inn) = (0.0, 0.0);
-                    for c in 0..p {
-                        out += col(j, b)[c] * col(j2, b2)[c];
-                        inn += col(count + j, b)[c] * col(count + j2, b2)[c];
+            // Down each block diagonal: column `(j2, b2)` from column `(j2 - 1, b2)`.
+            for j2 in 1..size {
+                let (before, after) = columns.split_at_mut(j2);
+                let (previous, current) = (&*before[j2 - 1], &mut *after[0]);
+                let (near, far) = (col(j2, b2), col(count + j2, b2));
+                for j in j2..size {
+                    for b in 0..s {
+                        let mut x = previous[(j - 1) * s + b];
+                        let (mut out, mut inn) = (0.0, 0.0);
+                        for ((u, w), (uf, wf)) in col(j, b)
+                            .iter()
+                            .zip(near)
+                            .zip(col(count + j, b).iter().zip(far))
+                        {
+                            out += u * w;
+                            inn += uf * wf;
+                        }
+                        x += inn - out;
+                        current[j * s + b] = x;
                     }
-                    x += inn - out;
-                    current[j * s + b] = x;
                 }
             }
-        }
-    }
+        });
     g
 }
 
@@ -316,12 +334,32 @@ pub fn gram_svd(a: MatRef<'_, f64>, l: usize, k: usize) -> Option<LeadingSvd> {
 /// [`gram_svd`] with the Gram matrix on `a`'s smaller side (`A A'` when `a` has at most as
 /// many rows as columns, else `A' A`) given: its lower triangle read, and overwritten.
 pub fn gram_svd_of(a: MatRef<'_, f64>, g: Mat<f64>, l: usize, k: usize) -> Option<LeadingSvd> {
-    let (m, n) = (a.nrows(), a.ncols());
-    let wide = m <= n;
-    let dim = m.min(n);
-    debug_assert_eq!(g.nrows(), dim);
-    let l = l.min(dim);
-    let (lambda, vectors) = leading_eigen(g, l, k.min(l))?;
+    debug_assert_eq!(g.nrows(), a.nrows().min(a.ncols()));
+    let (eigen, ()) = leading_eigen(g, l, k, || ());
+    eigen.map(|e| svd_of_gram_eigen(a, e))
+}
+
+/// [`gram_svd_of`] with the matrix itself made by `make` on another thread while the
+/// tridiagonal matrix's eigenvalues are found (that iteration runs on one thread; the
+/// Hankel matrix of two outputs at the defaults takes 0.025 s to fill): the triplets
+/// (`None` where the eigendecomposition does not converge) and the matrix.
+pub fn gram_svd_making(
+    make: impl FnOnce() -> Mat<f64> + Send,
+    g: Mat<f64>,
+    l: usize,
+    k: usize,
+) -> (Option<LeadingSvd>, Mat<f64>) {
+    let (eigen, a) = leading_eigen(g, l, k, make);
+    (eigen.map(|e| svd_of_gram_eigen(a.as_ref(), e)), a)
+}
+
+/// Leading eigenvalues (descending) and the eigenvectors of the first of them.
+type Eigenpairs = (Vec<f64>, Mat<f64>);
+
+/// The triplets of `a` from the leading eigenvalues and eigenvectors of its Gram matrix on
+/// the smaller side ([`leading_eigen`]).
+fn svd_of_gram_eigen(a: MatRef<'_, f64>, (lambda, vectors): Eigenpairs) -> LeadingSvd {
+    let wide = a.nrows() <= a.ncols();
     let s: Vec<f64> = lambda.iter().map(|&x| x.max(0.0).sqrt()).collect();
     let floor = 1e-14 * lambda.first().copied().unwrap_or(0.0);
     let resolved = lambda
@@ -342,7 +380,7 @@ pub fn gram_svd_of(a: MatRef<'_, f64>, g: Mat<f64>, l: usize, k: usize) -> Optio
         }
     }
     let (u, v) = if wide { (near, far) } else { (far, near) };
-    Some(LeadingSvd { u, s, v })
+    LeadingSvd { u, s, v }
 }
 
 /// The `l` largest eigenvalues (descending) of the symmetric `trid` (its lower triangle
@@ -354,14 +392,20 @@ pub fn gram_svd_of(a: MatRef<'_, f64>, g: Mat<f64>, l: usize, k: usize) -> Optio
 /// or where inverse iteration is refused, all of them by divide and conquer), and the
 /// back-transformation by the Householder reflections of only the `k` columns kept
 /// (`2 n^2 k` flops instead of `2 n^3`: 16 GFLOP at `n = 2000` for all of them). `None` when
-/// the eigendecomposition does not converge.
-fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<(Vec<f64>, Mat<f64>)> {
+/// the eigendecomposition does not converge. `beside` runs on another of rayon's threads
+/// while the eigenvalues are found (one thread's work), and its result is returned.
+fn leading_eigen<T: Send>(
+    mut trid: Mat<f64>,
+    l: usize,
+    k: usize,
+    beside: impl FnOnce() -> T + Send,
+) -> (Option<Eigenpairs>, T) {
     use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
     use faer::linalg::evd::{self, tridiag, ComputeEigenvectors, SelfAdjointEvdParams};
     let n = trid.nrows();
     let (l, k) = (l.min(n), k.min(l.min(n)));
     if n == 0 || l == 0 {
-        return Some((Vec::new(), Mat::zeros(n, 0)));
+        return (Some((Vec::new(), Mat::zeros(n, 0))), beside());
     }
     let par = faer::get_global_parallelism();
     // The tridiagonal matrix's divide and conquer on rayon's threads: its two halves are
@@ -400,9 +444,16 @@ fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<(Vec<f64>, Ma
     // A few eigenvectors of many by inverse iteration; where it is refused, or many of the
     // vectors are kept, all of them by divide and conquer (on `cargo bench -p era --
     // gram_svd`, 400 vectors of 2000: 1.24-1.37 s -> 0.81-0.89 s for the whole Gram path).
-    let inverse = (2 * k <= n)
-        .then(|| {
-            let ascending = crate::tridiagonal_eigenvalues::eigenvalues(&diag, &sub)?;
+    let (ascending, made) = rayon::join(
+        || {
+            (2 * k <= n)
+                .then(|| crate::tridiagonal_eigenvalues::eigenvalues(&diag, &sub))
+                .flatten()
+        },
+        beside,
+    );
+    let eigen = (|| {
+        let inverse = ascending.and_then(|ascending| {
             let mut top: Vec<f64> = ascending.iter().rev().take(l).copied().collect();
             let (refined, vectors) = inverse_iteration::leading_eigenvectors(t, &top[..k])?;
             top[..k].copy_from_slice(&refined);
@@ -411,32 +462,31 @@ fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<(Vec<f64>, Ma
                 top[j] = top[j].min(top[j - 1]);
             }
             Some((top, vectors))
-        })
-        .flatten();
-    let (values, mut keep) = match inverse {
-        Some(found) => found,
-        None => {
-            let diag = faer::Col::<f64>::from_fn(n, |i| diag[i]);
-            let sub = faer::Col::<f64>::from_fn(n, |i| if i + 1 < n { sub[i] } else { 0.0 });
-            let mut s = faer::diag::Diag::<f64>::zeros(n);
-            let mut u = Mat::<f64>::zeros(n, n);
-            evd::tridiagonal_self_adjoint_evd(
-                diag.as_diagonal(),
-                sub.as_diagonal(),
-                s.as_mut(),
-                Some(u.as_mut()),
-                dc_par,
-                MemStack::new(&mut mem),
-                params,
-            )
-            .ok()?;
-            // Ascending: the largest are the last columns, taken largest first.
-            let values = (0..l).map(|j| s[n - 1 - j]).collect();
-            (values, Mat::from_fn(n, k, |i, j| u[(i, n - 1 - j)]))
-        }
-    };
-    if n > 1 && k > 0 {
-        faer::linalg::householder::apply_block_householder_sequence_on_the_left_in_place_with_conj(
+        });
+        let (values, mut keep) = match inverse {
+            Some(found) => found,
+            None => {
+                let diag = faer::Col::<f64>::from_fn(n, |i| diag[i]);
+                let sub = faer::Col::<f64>::from_fn(n, |i| if i + 1 < n { sub[i] } else { 0.0 });
+                let mut s = faer::diag::Diag::<f64>::zeros(n);
+                let mut u = Mat::<f64>::zeros(n, n);
+                evd::tridiagonal_self_adjoint_evd(
+                    diag.as_diagonal(),
+                    sub.as_diagonal(),
+                    s.as_mut(),
+                    Some(u.as_mut()),
+                    dc_par,
+                    MemStack::new(&mut mem),
+                    params,
+                )
+                .ok()?;
+                // Ascending: the largest are the last columns, taken largest first.
+                let values = (0..l).map(|j| s[n - 1 - j]).collect();
+                (values, Mat::from_fn(n, k, |i, j| u[(i, n - 1 - j)]))
+            }
+        };
+        if n > 1 && k > 0 {
+            faer::linalg::householder::apply_block_householder_sequence_on_the_left_in_place_with_conj(
             trid.as_ref().submatrix(1, 0, n - 1, n - 1),
             householder.as_ref(),
             faer::Conj::No,
@@ -444,8 +494,10 @@ fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<(Vec<f64>, Ma
             par,
             MemStack::new(&mut mem),
         );
-    }
-    Some((values, keep))
+        }
+        Some((values, keep))
+    })();
+    (eigen, made)
 }
 
 #[cfg(test)]
@@ -616,5 +668,48 @@ mod tests {
         assert!(one.u == four.u && one.v == four.v);
         assert!(resolved(&one.s));
         assert!(!resolved(&[1.0, 1e-7]));
+    }
+
+    /// The Hankel Gram matrix's chains of columns on rayon's threads, and the Hankel matrix
+    /// filled beside the eigenvalues ([`gram_svd_making`]): the same bits on one thread and
+    /// on three, and the same triplets as [`gram_svd_of`] with the matrix given.
+    #[test]
+    fn the_hankel_gram_path_does_not_depend_on_the_threads() {
+        faer::set_global_parallelism(faer::Par::Seq);
+        // Decaying noise: a Hankel matrix of full rank, its triplets well resolved.
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let markov: Vec<Mat<f64>> = (0..700usize)
+            .map(|t| {
+                let decay = 0.995f64.powi(t as i32);
+                Mat::from_fn(3, 2, |_, _| -> f64 {
+                    let z: f64 = StandardNormal.sample(&mut rng);
+                    decay * z
+                })
+            })
+            .collect();
+        let (alpha, beta) = (210, 340);
+        let on = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    let g = hankel_gram_lower(&markov, alpha, beta, true);
+                    let made = gram_svd_making(
+                        || crate::hankel(&markov, alpha, beta, 0),
+                        g.clone(),
+                        300,
+                        150,
+                    );
+                    (g, made)
+                })
+        };
+        let ((g1, (l1, h1)), (g3, (l3, h3))) = (on(1), on(3));
+        assert!(g1 == g3 && h1 == h3);
+        let (l1, l3) = (l1.unwrap(), l3.unwrap());
+        assert!(l1.s == l3.s && l1.u == l3.u && l1.v == l3.v);
+        let given = gram_svd_of(h1.as_ref(), g1, 300, 150).unwrap();
+        assert!(given.s == l1.s && given.u == l1.u && given.v == l1.v);
+        assert_eq!(l1.u.ncols(), 150);
     }
 }

@@ -46,7 +46,7 @@ pub mod stabilization;
 pub mod tridiagonal_eigenvalues;
 
 use leading::LeadingOptions;
-pub use modes::{modes, pole_frequency_damping, Mode};
+pub use modes::{modes, modes_with, pole_frequency_damping, Mode};
 pub use order::{choose_order, choose_order_stable, numerical_rank, rounding_cliff, CLIFF_RATIO};
 pub use stabilization::stabilization_of;
 
@@ -404,38 +404,38 @@ impl Factored {
                 needed,
             });
         }
-        let h0 = hankel(markov, alpha, beta, 0);
+        let (rows, cols) = (alpha * q, beta * r);
+        let make = || hankel(markov, alpha, beta, 0);
         let no_svd = || EraError::NoConvergence("SVD of the Hankel matrix");
         let opts = LeadingOptions::default();
-        let full = || -> Result<_, EraError> {
+        let full = |h0: &Mat<f64>| -> Result<_, EraError> {
             let svd = h0.thin_svd().map_err(|_| no_svd())?;
             let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
             Ok((svd.U().to_owned(), s, svd.V().to_owned()))
         };
-        let small = h0.nrows().min(h0.ncols());
+        let small = rows.min(cols);
         let method = max_order.map_or(leading::Method::Full, |k| {
-            leading::method(h0.nrows(), h0.ncols(), k, &opts)
+            leading::method(rows, cols, k, &opts)
         });
         let (u, s, v) = match (method, max_order) {
             // A few hundred states of a Hankel matrix thousands of rows: its leading triplets
             // alone ([`leading`]), from its Gram matrix where they are resolved (exact to the
-            // rounding of the squares), else from the full SVD.
+            // rounding of the squares), else from the full SVD. The Hankel matrix itself is
+            // filled while the Gram matrix's eigenvalues are found.
             (leading::Method::Gram, Some(k)) => {
-                let cols = leading::sketch_columns(k, small, &opts);
-                let wide = h0.nrows() <= h0.ncols();
-                let g = leading::hankel_gram_lower(markov, alpha, beta, wide);
-                let l = leading::gram_svd_of(h0.as_ref(), g, cols, k).ok_or_else(no_svd)?;
-                if leading::resolved(&l.s) {
-                    (l.u, l.s, l.v)
-                } else {
-                    full()?
+                let sketch = leading::sketch_columns(k, small, &opts);
+                let g = leading::hankel_gram_lower(markov, alpha, beta, rows <= cols);
+                match leading::gram_svd_making(make, g, sketch, k) {
+                    (Some(l), _) if leading::resolved(&l.s) => (l.u, l.s, l.v),
+                    (Some(_), h0) => full(&h0)?,
+                    (None, _) => return Err(no_svd()),
                 }
             }
             (leading::Method::Sketch, Some(k)) => {
-                let l = leading::leading_svd(h0.as_ref(), k, &opts).ok_or_else(no_svd)?;
+                let l = leading::leading_svd(make().as_ref(), k, &opts).ok_or_else(no_svd)?;
                 (l.u, l.s, l.v)
             }
-            _ => full()?,
+            _ => full(&make())?,
         };
         if s.first().is_none_or(|&v| v == 0.0) {
             return Err(EraError::ZeroHankel);

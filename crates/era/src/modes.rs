@@ -97,17 +97,25 @@ fn coherence(identified: &[c64], predicted: &[c64]) -> f64 {
 
 /// The modes of a realization sampled at `dt` seconds, sorted by frequency.
 pub fn modes(real: &Realization, dt: f64) -> Result<Vec<Mode>, EraError> {
+    if real.order() == 0 {
+        return Ok(Vec::new());
+    }
+    let eigen = lti::Eigen::of(real.a.as_ref())
+        .ok_or(EraError::NoConvergence("eigendecomposition of A"))?;
+    modes_with(real, dt, &eigen)
+}
+
+/// [`modes`] from the eigendecomposition of `real.a` already made (the stabilization sweep's
+/// of the chosen order, [`crate::stabilization::stabilization_keeping`]): the same modes as
+/// from a fresh one.
+pub fn modes_with(real: &Realization, dt: f64, eigen: &lti::Eigen) -> Result<Vec<Mode>, EraError> {
     let n = real.order();
     if n == 0 {
         return Ok(Vec::new());
     }
+    debug_assert_eq!(eigen.n(), n);
     let (q, r) = (real.c.nrows(), real.b.ncols());
-    let evd = real
-        .a
-        .eigen()
-        .map_err(|_| EraError::NoConvergence("eigendecomposition of A"))?;
-    let (phi, lam) = (evd.U(), evd.S());
-    let phi = phi.to_owned();
+    let (phi, lam) = (&eigen.vectors, &eigen.values);
     // Modal controllability needs phi^-1.
     let (alpha, beta) = (real.alpha, real.beta);
     // Only the first and last block rows of the modal observability matrix and the first and
@@ -125,7 +133,7 @@ pub fn modes(real: &Realization, dt: f64) -> Result<Vec<Mode>, EraError> {
     });
     // Block row 0 and block row `alpha - 1` (rows `q..2q` here) of `O phi`; block columns 0
     // and `beta - 1` (columns `r..2r`) of `phi^-1 K`.
-    let obs = &obs_ends * &phi;
+    let obs = &obs_ends * phi;
     let ctrb = {
         use faer::linalg::solvers::Solve;
         phi.partial_piv_lu().solve(&ctrb_ends)

@@ -113,6 +113,18 @@ pub fn stabilization_of(
     orders: &[usize],
     dt: f64,
 ) -> Result<Stabilization, EraError> {
+    Ok(stabilization_keeping(f, orders, dt)?.0)
+}
+
+/// [`stabilization_of`] and the eigendecomposition of each swept order's `A_n` (one per
+/// entry of [`Stabilization::orders`]), which is bitwise [`Factored::realize`]'s `A` of that
+/// order: the chosen order's modes and modal form read it ([`crate::modes_with`],
+/// `lti::drift::ModalForm::with_eigen`) instead of decomposing the same matrix again.
+pub fn stabilization_keeping(
+    f: &Factored,
+    orders: &[usize],
+    dt: f64,
+) -> Result<(Stabilization, Vec<lti::Eigen>), EraError> {
     let nmax = orders.iter().copied().max().unwrap_or(0);
     let (u, core, q) = (f.u(), f.core(), f.outputs());
     if nmax > f.max_order() {
@@ -131,12 +143,12 @@ pub fn stabilization_of(
     // Each order's poles (frequency, damping, shape, real), the orders decomposed in
     // parallel; then classed in order against the previous one.
     type Decomposed = Vec<(f64, f64, Vec<c64>, bool)>;
-    let decompose = |n: usize| -> Result<(usize, Decomposed), EraError> {
+    let decompose = |n: usize| -> Result<(usize, Decomposed, lti::Eigen), EraError> {
+        // As `Factored::realize` forms it: the same bits.
         let a = Mat::from_fn(n, n, |i, j| core[(i, j)] / (sq[i] * sq[j]));
-        let evd = a
-            .eigen()
-            .map_err(|_| EraError::NoConvergence("eigendecomposition of A"))?;
-        let (phi, lam) = (evd.U(), evd.S());
+        let eigen =
+            lti::Eigen::of(a.as_ref()).ok_or(EraError::NoConvergence("eigendecomposition of A"))?;
+        let (phi, lam) = (&eigen.vectors, &eigen.values);
         let poles = (0..n)
             .filter(|&k| !(lam[k].im < 0.0 || lam[k].norm() == 0.0))
             .map(|k| {
@@ -152,22 +164,24 @@ pub fn stabilization_of(
                 (f, z, shape, l.im == 0.0)
             })
             .collect();
-        Ok((n, poles))
+        Ok((n, poles, eigen))
     };
     // Largest first, so that the threads finish together (the largest order alone is a
     // quarter of the work: a truss sweep to 368); each order is decomposed on its own, so the
     // bits are the same in any order.
     let mut by_size: Vec<usize> = (0..orders.len()).filter(|&k| orders[k] > 0).collect();
     by_size.sort_by_key(|&k| std::cmp::Reverse(orders[k]));
-    type Indexed = (usize, Result<(usize, Decomposed), EraError>);
+    type Indexed = (usize, Result<(usize, Decomposed, lti::Eigen), EraError>);
     let mut decomposed: Vec<Indexed> = by_size
         .par_iter()
         .map(|&k| (k, decompose(orders[k])))
         .collect();
     decomposed.sort_by_key(|(k, _)| *k);
     let mut previous: Decomposed = Vec::new();
+    let mut eigens = Vec::with_capacity(decomposed.len());
     for (_, order) in decomposed {
-        let (n, current) = order?;
+        let (n, current, eigen) = order?;
+        eigens.push(eigen);
         let mut poles = Vec::new();
         for (f, z, shape, real) in &current {
             let (f, z) = (*f, *z);
@@ -196,7 +210,7 @@ pub fn stabilization_of(
         out.orders.push(n);
         out.poles.push(poles);
     }
-    Ok(out)
+    Ok((out, eigens))
 }
 
 #[cfg(test)]
@@ -235,6 +249,21 @@ mod tests {
             akb = &a * &akb;
         }
         let st = stabilization(&markov, 20, 20, &[2, 4, 6, 8], dt).unwrap();
+        // The decompositions kept are those of the realizations' `A`, bit for bit, and the
+        // modes from them those from a fresh decomposition.
+        let f = Factored::new(&markov, 20, 20, Some(8)).unwrap();
+        let (kept, eigens) = stabilization_keeping(&f, &[2, 4, 6, 8], dt).unwrap();
+        assert_eq!(kept, st);
+        for (&n, eigen) in kept.orders.iter().zip(&eigens) {
+            let real = f.realize(n).unwrap();
+            let fresh = lti::Eigen::of(real.a.as_ref()).unwrap();
+            assert!(fresh.values == eigen.values && fresh.vectors == eigen.vectors);
+            let (with, without) = (
+                crate::modes_with(&real, dt, eigen).unwrap(),
+                crate::modes(&real, dt).unwrap(),
+            );
+            assert_eq!(with, without);
+        }
         assert_eq!(st.orders, vec![2, 4, 6, 8]);
         // At orders 6 and 8 both true modes are present and stable.
         for poles in &st.poles[2..] {

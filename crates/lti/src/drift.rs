@@ -130,19 +130,24 @@ impl ModalForm {
         measure: OutputKind,
         negative: NegativePoles,
     ) -> Result<Self, DriftError> {
+        let eigen = crate::Eigen::of(sys.a().as_ref()).ok_or(DriftError::NotDiagonalizable {
+            condition: f64::INFINITY,
+        })?;
+        Self::with_eigen(sys, measure, negative, &eigen)
+    }
+
+    /// [`ModalForm::with_policy`] from the eigendecomposition of `sys`'s `A` already made
+    /// (identification's sweep decomposes the chosen order's `A`): the same form as from a
+    /// fresh [`crate::Eigen::of`] of it. `eigen` must be of `sys.a()`.
+    pub fn with_eigen(
+        sys: &StateSpace,
+        measure: OutputKind,
+        negative: NegativePoles,
+        eigen: &crate::Eigen,
+    ) -> Result<Self, DriftError> {
         let n = sys.n();
-        let (lambda, v) = if n == 0 {
-            (Vec::new(), Mat::<c64>::zeros(0, 0))
-        } else {
-            let evd = sys.a().eigen().map_err(|_| DriftError::NotDiagonalizable {
-                condition: f64::INFINITY,
-            })?;
-            let s = evd.S();
-            (
-                (0..n).map(|k| s[k]).collect::<Vec<c64>>(),
-                evd.U().to_owned(),
-            )
-        };
+        debug_assert_eq!(eigen.n(), n);
+        let (lambda, v) = (&eigen.values, &eigen.vectors);
         // Real basis: [Re v, Im v] per pair (im > 0), the real eigenvector per real pole.
         let mut poles = Vec::new();
         let mut t = Mat::<f64>::zeros(n, n);

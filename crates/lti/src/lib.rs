@@ -45,6 +45,7 @@
 pub mod cancel;
 pub mod coherence;
 pub mod drift;
+pub mod eigen;
 mod error;
 pub mod kernel;
 pub mod offsets;
@@ -57,6 +58,7 @@ pub mod timing;
 mod view;
 pub mod zoh;
 
+pub use eigen::Eigen;
 pub use error::ModelError;
 pub use statespace::{lowest_mode_hz, pole_frequency_damping, StateSpace};
 pub use view::{with_mapped, IoRecord};

@@ -665,7 +665,9 @@ fn identify_about(
         beta: Some(beta),
         data_correlation: params.data_correlation,
     };
-    let (real, stab) = match (params.order, params.data_correlation) {
+    // The realization, its stabilization diagram, and the eigendecomposition of its `A` where
+    // the sweep made one (the chosen order swept).
+    let (real, stab, eigen) = match (params.order, params.data_correlation) {
         (None, None) => default_realization(&ys, &era_params, dt, &mut timings)?,
         // One factorisation of the Hankel matrix for the order asked for and for the sweep
         // of the physical modes, which is independent of it.
@@ -685,10 +687,16 @@ fn identify_about(
                 }
             };
             let real = timings.time("era realize", || f.realize(n))?;
-            (real, timings.time("era sweep", || sweep(f, dt))?)
+            let swept = timings.time("era sweep", || sweep(f, dt))?;
+            let (stab, eigen) = swept.map_or((None, None), |(st, eigens)| {
+                let eigen = eigen_of_order(&st, eigens, n);
+                (Some(st), eigen)
+            });
+            (real, stab, eigen)
         }
         (_, Some(_)) => (
             timings.time("era realize", || era::realize(&ys, &era_params))?,
+            None,
             None,
         ),
     };
@@ -708,11 +716,15 @@ fn identify_about(
     let (modes, (spectral_radius, sim)) = rayon::join(
         || {
             let start = std::time::Instant::now();
-            era::modes(&real, dt).map(|m| (m, start.elapsed().as_secs_f64()))
+            match &eigen {
+                Some(e) => era::modes_with(&real, dt, e),
+                None => era::modes(&real, dt),
+            }
+            .map(|m| (m, start.elapsed().as_secs_f64()))
         },
         || {
             let start = std::time::Instant::now();
-            let modal = modal_form(&model);
+            let modal = modal_form(&model, eigen.as_ref());
             let spectral_radius = modal.as_ref().map_or_else(
                 || model.spectral_radius(),
                 |form| {
@@ -938,7 +950,7 @@ fn default_realization(
     params: &EraParams,
     dt: f64,
     timings: &mut lti::timing::Timings,
-) -> Result<(era::Realization, Option<era::stabilization::Stabilization>), SysidError> {
+) -> Result<Realized, SysidError> {
     let (alpha, beta) = (params.alpha.unwrap_or(1), params.beta.unwrap_or(1));
     // At least one state: the fallback order below takes one where the sweep has none (a
     // Hankel matrix of one row or column).
@@ -959,41 +971,75 @@ fn default_realization(
                 },
             )
         })?;
-        return Ok((real, None));
+        return Ok((real, None, None));
     }
-    let stab = timings.time("era sweep", || sweep(&f, dt))?;
+    let swept = timings.time("era sweep", || sweep(&f, dt))?;
     let n = cliff.unwrap_or_else(|| {
         let fallback = era::choose_order(s).clamp(1, f.max_order().max(1));
-        stab.as_ref()
-            .and_then(|st| era::choose_order_stable(st, 0.9))
+        swept
+            .as_ref()
+            .and_then(|(st, _)| era::choose_order_stable(st, 0.9))
             .unwrap_or(fallback)
     });
-    Ok((timings.time("era realize", || f.realize(n))?, stab))
+    let real = timings.time("era realize", || f.realize(n))?;
+    Ok(match swept {
+        Some((st, eigens)) => {
+            let eigen = eigen_of_order(&st, eigens, n);
+            (real, Some(st), eigen)
+        }
+        None => (real, None, None),
+    })
 }
 
+/// A realization, its stabilization diagram where one was swept, and the eigendecomposition
+/// of its `A` where the sweep made it.
+type Realized = (
+    era::Realization,
+    Option<era::stabilization::Stabilization>,
+    Option<lti::Eigen>,
+);
+
 /// The stabilization diagram of the default sweep ([`order_sweep`] to what `f` factors, at
-/// most [`sweep_max`] of its Hankel matrix), or `None` when no order sweeps.
-fn sweep(
-    f: &era::Factored,
-    dt: f64,
-) -> Result<Option<era::stabilization::Stabilization>, SysidError> {
+/// most [`sweep_max`] of its Hankel matrix) with each order's eigendecomposition, or `None`
+/// when no order sweeps.
+fn sweep(f: &era::Factored, dt: f64) -> Result<Option<Swept>, SysidError> {
     let (rows, cols) = f.hankel_shape();
     let orders = order_sweep(f.max_order().min(sweep_max(rows, cols)));
     if orders.is_empty() {
         return Ok(None);
     }
-    Ok(Some(era::stabilization_of(f, &orders, dt)?))
+    Ok(Some(era::stabilization::stabilization_keeping(
+        f, &orders, dt,
+    )?))
 }
 
+/// A stabilization diagram and the eigendecomposition of each of its orders' `A`.
+type Swept = (era::stabilization::Stabilization, Vec<lti::Eigen>);
+
 /// The real modal form [`simulation_nrmse`] simulates in, where the model's eigenvectors are
-/// well conditioned (what the outputs measure does not matter at scale 1).
-fn modal_form(model: &StateSpace) -> Option<lti::drift::ModalForm> {
-    lti::drift::ModalForm::with_policy(
-        model,
+/// well conditioned (what the outputs measure does not matter at scale 1); from `eigen`, the
+/// eigendecomposition of its `A`, where the sweep made it.
+fn modal_form(model: &StateSpace, eigen: Option<&lti::Eigen>) -> Option<lti::drift::ModalForm> {
+    let (measure, negative) = (
         lti::drift::OutputKind::Acceleration,
         lti::drift::NegativePoles::Keep,
-    )
+    );
+    match eigen {
+        Some(e) => lti::drift::ModalForm::with_eigen(model, measure, negative, e),
+        None => lti::drift::ModalForm::with_policy(model, measure, negative),
+    }
     .ok()
+}
+
+/// The eigendecomposition the sweep `st` made of order `n`'s `A` (`eigens` one per swept
+/// order), if it swept `n`.
+fn eigen_of_order(
+    st: &era::stabilization::Stabilization,
+    eigens: Vec<lti::Eigen>,
+    n: usize,
+) -> Option<lti::Eigen> {
+    let at = st.orders.iter().position(|&o| o == n)?;
+    eigens.into_iter().nth(at)
 }
 
 /// Normalised RMS error of the model simulated from rest on each record's inputs: in real
