@@ -407,7 +407,6 @@ fn leading_eigen<T: Send>(
     if n == 0 || l == 0 {
         return (Some((Vec::new(), Mat::zeros(n, 0))), beside());
     }
-    let par = faer::get_global_parallelism();
     // The tridiagonal matrix's divide and conquer on rayon's threads: its two halves are
     // independent and its merges' products split their outputs alone, so the same bits on
     // any number of threads (`tests::the_gram_triplets_do_not_depend_on_the_threads`); 0.19
@@ -423,9 +422,6 @@ fn leading_eigen<T: Send>(
     let req = StackReq::any_of(&[
         tridiag::tridiag_in_place_scratch::<f64>(n, trid_par, params.config.tridiag.into()),
         evd::self_adjoint_evd_scratch::<f64>(n, ComputeEigenvectors::Yes, dc_par, params),
-        faer::linalg::householder::apply_block_householder_sequence_on_the_left_in_place_scratch::<
-            f64,
-        >(n.saturating_sub(1), bs, k.max(1)),
     ]);
     let mut mem = MemBuffer::new(req);
     tridiag::tridiag_in_place(
@@ -486,14 +482,36 @@ fn leading_eigen<T: Send>(
             }
         };
         if n > 1 && k > 0 {
-            faer::linalg::householder::apply_block_householder_sequence_on_the_left_in_place_with_conj(
-            trid.as_ref().submatrix(1, 0, n - 1, n - 1),
-            householder.as_ref(),
-            faer::Conj::No,
-            keep.as_mut().subrows_mut(1, n - 1),
-            par,
-            MemStack::new(&mut mem),
-        );
+            // The reflections applied to the kept columns in fixed blocks of
+            // `PRODUCT_COLUMNS`, the blocks on rayon's threads (each column's arithmetic
+            // that of its block whatever the number of threads): 3.2 GFLOP at the
+            // defaults' two outputs, 0.04-0.05 s where it ran on one core.
+            use faer::linalg::householder as hh;
+            let reflectors = trid.as_ref().submatrix(1, 0, n - 1, n - 1);
+            let applied = column_blocks(k, |j0, w| {
+                let mut block = keep.as_ref().subcols(j0, w).to_owned();
+                let mut mem = MemBuffer::new(
+                    hh::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(
+                        n - 1,
+                        bs,
+                        w,
+                    ),
+                );
+                hh::apply_block_householder_sequence_on_the_left_in_place_with_conj(
+                    reflectors,
+                    householder.as_ref(),
+                    faer::Conj::No,
+                    block.as_mut().subrows_mut(1, n - 1),
+                    faer::Par::Seq,
+                    MemStack::new(&mut mem),
+                );
+                block
+            });
+            for (c, block) in applied.iter().enumerate() {
+                keep.as_mut()
+                    .subcols_mut(c * PRODUCT_COLUMNS, block.ncols())
+                    .copy_from(block);
+            }
         }
         Some((values, keep))
     })();

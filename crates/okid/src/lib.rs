@@ -314,6 +314,18 @@ pub enum OkidError {
 
 /// Fits the observer model to the records and returns its Markov parameters.
 pub fn identify(records: &[IoRecord<'_>], params: &OkidParams) -> Result<Markov, OkidError> {
+    Ok(identify_and_system(records, params, 0)?.0)
+}
+
+/// [`identify`] and the first `count` system Markov parameters ([`Markov::system`]),
+/// computed beside the fit's prediction errors and their whiteness (each on one thread:
+/// the recursion is sequential, `O(count l)` small products). The same parameters as
+/// [`Markov::system`] of the result.
+pub fn identify_and_system(
+    records: &[IoRecord<'_>],
+    params: &OkidParams,
+    count: usize,
+) -> Result<(Markov, Vec<faer::Mat<f64>>), OkidError> {
     let (r, q) = check(records)?;
     let total: usize = records.iter().map(|rec| rec.outputs[0].len()).sum();
     let l = match params.observer_order {
@@ -382,7 +394,7 @@ pub fn identify(records: &[IoRecord<'_>], params: &OkidParams) -> Result<Markov,
             initial_state: InitialState::Unknown,
             ..params.clone()
         };
-        return identify(&recs, &unknown);
+        return identify_and_system(&recs, &unknown, count);
     }
     // A record no longer than the observer order holds no equation: leave it out here, so
     // that nothing below has to allow for it.
@@ -399,6 +411,7 @@ pub fn identify(records: &[IoRecord<'_>], params: &OkidParams) -> Result<Markov,
         l,
         params.whiteness_lags,
         &records,
+        count,
     ))
 }
 

@@ -16,7 +16,9 @@ pub struct Markov {
     pub diagnostics: Diagnostics,
     /// Where its time went: `okid gram` (the Gram matrix of the regressors), `okid solve`
     /// (its factorization, condition estimate and solve) and `okid markov` (the prediction
-    /// errors and their whiteness); not part of the result, so not compared.
+    /// errors and their whiteness, and beside them the system Markov parameters
+    /// [`crate::identify_and_system`] is asked for); not part of the result, so not
+    /// compared.
     pub timings: lti::timing::Timings,
 }
 
@@ -28,9 +30,14 @@ impl Markov {
         l: usize,
         lags: usize,
         records: &[IoRecord<'_>],
-    ) -> Self {
+        system: usize,
+    ) -> (Self, Vec<Mat<f64>>) {
         let start = std::time::Instant::now();
-        let errors = prediction_errors(records, &fit, r, q, l);
+        // The first `system` system Markov parameters beside the prediction errors.
+        let (errors, ys) = rayon::join(
+            || prediction_errors(records, &fit, r, q, l),
+            || system_markov(&fit.d, &fit.ybar1, &fit.ybar2, system),
+        );
         let mut prediction_error = Vec::with_capacity(q);
         let mut whiteness_max = Vec::with_capacity(q);
         let mut whiteness_outside = Vec::with_capacity(q);
@@ -85,13 +92,14 @@ impl Markov {
         };
         let mut timings = fit.timings;
         timings.add("okid markov", start.elapsed().as_secs_f64(), 1);
-        Self {
+        let markov = Self {
             timings,
             d: fit.d,
             ybar1: fit.ybar1,
             ybar2: fit.ybar2,
             diagnostics,
-        }
+        };
+        (markov, ys)
     }
 
     /// Observer order `l`.
@@ -117,43 +125,7 @@ impl Markov {
     /// System Markov parameters `Y_0 = D, Y_k = C A^(k-1) B`, `k = 0..count` (exclusive), by
     /// `Y_k = Ybar1_k + sum_{i=1..k} Ybar2_i Y_(k-i)` (terms with an index past `l` vanish).
     pub fn system(&self, count: usize) -> Vec<Mat<f64>> {
-        let l = self.observer_order();
-        let (q, r) = (self.d.nrows(), self.d.ncols());
-        // Row-major copies: the recursion is `count l` products of small blocks, whose cost is
-        // the per-product overhead of a matrix type rather than the arithmetic.
-        let flat = |m: &Mat<f64>| -> Vec<f64> {
-            (0..m.nrows())
-                .flat_map(|a| (0..m.ncols()).map(move |b| m[(a, b)]))
-                .collect()
-        };
-        let ybar2: Vec<Vec<f64>> = self.ybar2.iter().map(flat).collect();
-        let mut y: Vec<Vec<f64>> = Vec::with_capacity(count);
-        for k in 0..count {
-            let mut yk = if k == 0 {
-                flat(&self.d)
-            } else if k <= l {
-                flat(&self.ybar1[k - 1])
-            } else {
-                vec![0.0; q * r]
-            };
-            if k > 0 {
-                for i in 1..=k.min(l) {
-                    let (g, prev) = (&ybar2[i - 1], &y[k - i]);
-                    for a in 0..q {
-                        for c in 0..q {
-                            let gac = g[a * q + c];
-                            for b in 0..r {
-                                yk[a * r + b] += gac * prev[c * r + b];
-                            }
-                        }
-                    }
-                }
-            }
-            y.push(yk);
-        }
-        y.iter()
-            .map(|v| Mat::from_fn(q, r, |a, b| v[a * r + b]))
-            .collect()
+        system_markov(&self.d, &self.ybar1, &self.ybar2, count)
     }
 
     /// Observer-gain Markov parameters `Yo_k = C A^(k-1) G` (`q x q`), `k = 1..=count`, by
@@ -175,4 +147,50 @@ impl Markov {
         }
         yo
     }
+}
+
+/// [`Markov::system`] from the direct term and the observer Markov parameters.
+fn system_markov(
+    d: &Mat<f64>,
+    ybar1: &[Mat<f64>],
+    ybar2: &[Mat<f64>],
+    count: usize,
+) -> Vec<Mat<f64>> {
+    let l = ybar1.len();
+    let (q, r) = (d.nrows(), d.ncols());
+    // Row-major copies: the recursion is `count l` products of small blocks, whose cost is
+    // the per-product overhead of a matrix type rather than the arithmetic.
+    let flat = |m: &Mat<f64>| -> Vec<f64> {
+        (0..m.nrows())
+            .flat_map(|a| (0..m.ncols()).map(move |b| m[(a, b)]))
+            .collect()
+    };
+    let ybar2: Vec<Vec<f64>> = ybar2.iter().map(flat).collect();
+    let mut y: Vec<Vec<f64>> = Vec::with_capacity(count);
+    for k in 0..count {
+        let mut yk = if k == 0 {
+            flat(d)
+        } else if k <= l {
+            flat(&ybar1[k - 1])
+        } else {
+            vec![0.0; q * r]
+        };
+        if k > 0 {
+            for i in 1..=k.min(l) {
+                let (g, prev) = (&ybar2[i - 1], &y[k - i]);
+                for a in 0..q {
+                    for c in 0..q {
+                        let gac = g[a * q + c];
+                        for b in 0..r {
+                            yk[a * r + b] += gac * prev[c * r + b];
+                        }
+                    }
+                }
+            }
+        }
+        y.push(yk);
+    }
+    y.iter()
+        .map(|v| Mat::from_fn(q, r, |a, b| v[a * r + b]))
+        .collect()
 }

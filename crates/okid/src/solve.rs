@@ -61,6 +61,33 @@ impl Cholesky {
         x
     }
 
+    /// [`Cholesky::solve`] of `rhs`'s columns in fixed pairs (the last three where their
+    /// number is odd: faer solves a lone column by another path, a column's rounding the
+    /// same in a block of two or more), the blocks on rayon's threads: each column's
+    /// arithmetic that of its block whatever the number of threads (the defaults' two
+    /// outputs and two inputs: four columns over a 64 MB factor, 0.04 s on one core).
+    fn solve_columns(&self, rhs: &Mat<f64>) -> Mat<f64> {
+        use rayon::prelude::*;
+        const PAIR: usize = 2;
+        let k = rhs.ncols();
+        let blocks = (k / PAIR).max(1);
+        let solved: Vec<Mat<f64>> = (0..blocks)
+            .into_par_iter()
+            .map(|b| {
+                let j0 = b * PAIR;
+                let width = if b + 1 == blocks { k - j0 } else { PAIR };
+                self.solve(&rhs.subcols(j0, width).to_owned())
+            })
+            .collect();
+        let mut x = Mat::<f64>::zeros(rhs.nrows(), k);
+        for (b, block) in solved.iter().enumerate() {
+            x.as_mut()
+                .subcols_mut(b * PAIR, block.ncols())
+                .copy_from(block);
+        }
+        x
+    }
+
     /// `L^-1 rhs` (on one thread).
     fn solve_l(&self, rhs: &Mat<f64>) -> Mat<f64> {
         use faer::linalg::triangular_solve as tri;
@@ -195,7 +222,7 @@ pub(crate) fn fit(
                             0.0
                         }
                     });
-                    let x = llt.solve(&rhs);
+                    let x = llt.solve_columns(&rhs);
                     solution = Some(x.subcols(0, q).to_owned());
                     for (j, v) in d_variance.iter_mut().enumerate() {
                         *v = x[(j, q + j)] / (scale[j] * scale[j]);

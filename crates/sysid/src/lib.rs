@@ -638,8 +638,10 @@ fn identify_about(
         ..params.okid.clone()
     };
     let fitted;
-    let markov = match computed {
-        Some(c) if c.markov.observer_order() == l => c.markov,
+    // The system Markov parameters ERA reads, from a fit given or beside the fit's
+    // diagnostics.
+    let (markov, ys) = match computed {
+        Some(c) if c.markov.observer_order() == l => (c.markov, c.markov.system(needed + 1)),
         Some(c) => {
             return Err(SysidError::Inconsistent(format!(
                 "the OKID fit given has observer order {}, the settings ask for {l}",
@@ -647,18 +649,22 @@ fn identify_about(
             )))
         }
         None => {
-            fitted = okid::identify(records, &okid_params).map_err(|e| match e {
-                okid::OkidError::DeadInput { input, what } if input < r => SysidError::DeadInput {
-                    name: inputs[input].clone(),
-                    what,
+            let (fit, ys) = okid::identify_and_system(records, &okid_params, needed + 1).map_err(
+                |e| match e {
+                    okid::OkidError::DeadInput { input, what } if input < r => {
+                        SysidError::DeadInput {
+                            name: inputs[input].clone(),
+                            what,
+                        }
+                    }
+                    other => other.into(),
                 },
-                other => other.into(),
-            })?;
+            )?;
+            fitted = fit;
             timings.merge("", &fitted.timings);
-            &fitted
+            (&fitted, ys)
         }
     };
-    let ys = markov.system(needed + 1);
     let era_params = EraParams {
         order: params.order,
         alpha: Some(alpha),
@@ -713,14 +719,18 @@ fn identify_about(
     // an eigendecomposition of the same `A` on one thread; neither reads the other). The
     // spectral radius is the modal form's poles' where the simulation has one (one
     // eigendecomposition for both), else `A`'s eigenvalues'.
-    let (modes, (spectral_radius, sim)) = rayon::join(
+    let ((modes, coherence), (spectral_radius, sim)) = rayon::join(
         || {
             let start = std::time::Instant::now();
-            match &eigen {
+            let modes = match &eigen {
                 Some(e) => era::modes_with(&real, dt, e),
                 None => era::modes(&real, dt),
             }
-            .map(|m| (m, start.elapsed().as_secs_f64()))
+            .map(|m| (m, start.elapsed().as_secs_f64()));
+            // The records' coherence (the inputs' to each output) beside the simulation too.
+            let start = std::time::Instant::now();
+            let coherence = files::coherence::of(records, model.outputs());
+            (modes, (coherence, start.elapsed().as_secs_f64()))
         },
         || {
             let start = std::time::Instant::now();
@@ -794,9 +804,8 @@ fn identify_about(
             observer_nrmse: diag.prediction_error[c],
         })
         .collect();
-    let coherence = timings.time("coherence", || {
-        files::coherence::of(records, model.outputs())
-    });
+    let (coherence, coherence_seconds) = coherence;
+    timings.add("coherence", coherence_seconds, 1);
     Ok(Identified {
         settings: Settings {
             order: n,
