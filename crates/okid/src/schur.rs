@@ -124,6 +124,7 @@ pub(crate) fn factor(
             }
         }
     }
+    let runs = shift_runs(&pred);
     // Zero-initialized by the allocator: pages of the upper triangle are never touched.
     let mut l = vec![0.0; m * m];
     // The steps on one of rayon's threads, so that each step's split of its rows into two
@@ -160,14 +161,7 @@ pub(crate) fn factor(
                 &scale[k..],
             );
             // The leading column becomes F times it (rows <= k of the complement are zero).
-            let g = &mut pos[0];
-            for s in (k + 1..m).rev() {
-                g[s] = match pred[s] {
-                    Some(p) if p >= k => g[p],
-                    _ => 0.0,
-                };
-            }
-            g[k] = 0.0;
+            shift(&mut pos[0], &runs, k);
         }
         true
     });
@@ -334,6 +328,45 @@ fn reflect_rows(cols: &mut [&mut [f64]], h: &Reflector, i0: usize, i1: usize, t:
     }
 }
 
+/// The regressors in runs of one lag to their predecessors: `(start, end, d)` where
+/// `pred[s] = Some(s - d)` for every `s` in `start..end`, `d = 0` where they have none (the
+/// chain starts).
+fn shift_runs(pred: &[Option<usize>]) -> Vec<(usize, usize, usize)> {
+    let lag = |s: usize| pred[s].map_or(0, |p| s - p);
+    let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+    for s in 0..pred.len() {
+        match runs.last_mut() {
+            Some((_, end, d)) if *d == lag(s) => *end = s + 1,
+            _ => runs.push((s, s + 1, lag(s))),
+        }
+    }
+    runs
+}
+
+/// `g <- F g` below row `k` (the generator's leading column after step `k`): `g[s] =
+/// g[pred[s]]` where the predecessor is at `k` or below it, else 0, for `s > k`, and `g[k] =
+/// 0`. A run of one lag is one move of memory (`runs` from [`shift_runs`]), the runs from the
+/// last: every source is read before it is overwritten, as in the loop over the rows from
+/// the last (the same values; a tenth of the time: 4002 rows at the defaults' observer
+/// order, a shift per row).
+fn shift(g: &mut [f64], runs: &[(usize, usize, usize)], k: usize) {
+    for &(start, end, d) in runs.iter().rev() {
+        let lo = start.max(k + 1);
+        if lo >= end {
+            continue;
+        }
+        if d == 0 {
+            g[lo..end].fill(0.0);
+            continue;
+        }
+        // `s - d >= k` from `k + d` on.
+        let from = lo.max(k + d).min(end);
+        g.copy_within(from - d..end - d, from);
+        g[lo..from].fill(0.0);
+    }
+    g[k] = 0.0;
+}
+
 /// Each slice split at `mid`.
 fn split<'a>(cols: &'a mut [&mut [f64]], mid: usize) -> (Vec<&'a mut [f64]>, Vec<&'a mut [f64]>) {
     cols.iter_mut().map(|c| c.split_at_mut(mid)).unzip()
@@ -345,6 +378,32 @@ mod tests {
     use crate::gram::full_gram;
     use crate::IoRecord;
     use faer::Mat;
+
+    /// The shift by runs is the row-by-row loop, for every step, on the regressors of two
+    /// inputs and three outputs and of one input and one output.
+    #[test]
+    fn the_shift_by_runs_is_the_loop() {
+        for (r, q, l) in [(2, 3, 7), (1, 1, 5)] {
+            let w = r + q;
+            let m = r + l * w;
+            let pred = predecessors(r, w, m);
+            let runs = shift_runs(&pred);
+            for k in 0..m {
+                let g0: Vec<f64> = (0..m).map(|s| 1.0 + s as f64).collect();
+                let mut want = g0.clone();
+                for s in (k + 1..m).rev() {
+                    want[s] = match pred[s] {
+                        Some(p) if p >= k => want[p],
+                        _ => 0.0,
+                    };
+                }
+                want[k] = 0.0;
+                let mut got = g0;
+                shift(&mut got, &runs, k);
+                assert_eq!(got, want, "step {k} of {m}");
+            }
+        }
+    }
 
     /// The regressors' positions in the full Gram matrix.
     fn positions(r: usize, q: usize, l: usize) -> Vec<usize> {
