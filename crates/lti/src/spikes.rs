@@ -158,19 +158,30 @@ pub fn with_repaired<T>(
     repair: bool,
     f: impl FnOnce(&[crate::IoRecord<'_>], Vec<Found>) -> T,
 ) -> T {
-    let mut found = Vec::new();
-    for (record, rec) in io.iter().enumerate() {
-        for (channel, x) in rec.inputs.iter().chain(rec.outputs).enumerate() {
+    use rayon::prelude::*;
+    // Every channel of every record on its own (on rayon's threads), in order.
+    let channels: Vec<(usize, usize, &[f64])> = io
+        .iter()
+        .enumerate()
+        .flat_map(|(record, rec)| {
+            rec.inputs
+                .iter()
+                .chain(rec.outputs)
+                .enumerate()
+                .map(move |(channel, x)| (record, channel, &x[..]))
+        })
+        .collect();
+    let found: Vec<Found> = channels
+        .par_iter()
+        .filter_map(|&(record, channel, x)| {
             let outliers = find(x, params);
-            if !outliers.is_empty() {
-                found.push(Found {
-                    record,
-                    channel,
-                    outliers,
-                });
-            }
-        }
-    }
+            (!outliers.is_empty()).then_some(Found {
+                record,
+                channel,
+                outliers,
+            })
+        })
+        .collect();
     if !repair || found.iter().all(|c| c.outliers.to_repair().is_empty()) {
         return f(io, found);
     }
