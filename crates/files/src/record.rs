@@ -226,53 +226,43 @@ pub fn is_time_name(name: &str) -> bool {
     name.eq_ignore_ascii_case("t") || name.eq_ignore_ascii_case("time")
 }
 
-/// Files of at least two pieces and at most this size are read whole and parsed in pieces
-/// ([`Record::read_csv_channels`]); larger ones stream, read once.
-const WHOLE_MAX_BYTES: u64 = 256 << 20;
+impl Record {
+    /// Reads a data CSV, every column.
+    pub fn read_csv(path: &Path) -> Result<Self, RecordError> {
+        Self::read_csv_channels(path, None)
+    }
 
-/// Bytes of a piece of a data CSV parsed on one thread (a 50,000-sample, seven-column record
-/// is 6.3 MB: three pieces).
-const PIECE_BYTES: usize = 2 << 20;
+    /// Reads the time column and the channels `wanted` (every column when `None`) of a data
+    /// CSV. Other columns are skipped unparsed, so they may hold anything (a status text, a
+    /// date). A wanted channel missing from the header is an error before any row is read.
+    pub fn read_csv_channels(path: &Path, wanted: Option<&[String]>) -> Result<Self, RecordError> {
+        let file = std::fs::File::open(path).map_err(|source| RecordError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::from_reader(std::io::BufReader::new(file), path, wanted)
+    }
 
-/// Pieces at most, whatever the size.
-const MAX_PIECES: usize = 64;
-
-/// Whether every line of `bytes` is one record, read alike from its first byte as from the
-/// file's: no quoted field (whose quotes could hold a line end) and no carriage return (csv
-/// places a record after a `\r\n` at its `\n` and counts its line there, so a piece from the
-/// next byte would name other lines; such files are read in one piece).
-fn lines_are_records(bytes: &[u8]) -> bool {
-    !bytes.iter().any(|&b| b == b'"' || b == b'\r')
-}
-
-/// What a data CSV's header says is read: its fields, the time column's index, and the
-/// (column, name) of every channel kept.
-struct Layout {
-    header: Vec<String>,
-    time_col: Option<usize>,
-    kept: Vec<(usize, String)>,
-}
-
-/// The values read: the time column's (when there is one) and each kept channel's.
-struct Values {
-    time: Option<Vec<f64>>,
-    columns: Vec<Vec<f64>>,
-}
-
-impl Layout {
-    /// The header row of `rdr` and what it keeps of `wanted` (every channel when `None`).
-    fn read<R: std::io::Read>(
-        rdr: &mut csv::Reader<R>,
+    /// Reads a data CSV from any reader; `path` names it in errors. See
+    /// [`Record::read_csv_channels`].
+    pub fn from_reader(
+        reader: impl std::io::BufRead,
         path: &Path,
         wanted: Option<&[String]>,
     ) -> Result<Self, RecordError> {
-        let Some(header) = read_header(rdr, path)? else {
-            return Err(RecordError::Empty {
-                path: path.to_owned(),
-                what: "the file is empty",
-            });
+        let (dialect, reader) = sniffed(reader, path)?;
+        let mut rdr = csv_reader(reader, dialect);
+        let header = match read_header(&mut rdr, path)? {
+            Some(h) => h,
+            None => {
+                return Err(RecordError::Empty {
+                    path: path.to_owned(),
+                    what: "the file is empty",
+                })
+            }
         };
         let time_col = header.iter().position(|h| is_time_name(h));
+        // (column index, name) of every channel kept.
         let kept: Vec<(usize, String)> = match wanted {
             None => header
                 .iter()
@@ -288,31 +278,8 @@ impl Layout {
                 kept
             }
         };
-        Ok(Self {
-            header,
-            time_col,
-            kept,
-        })
-    }
-
-    fn empty(&self) -> Values {
-        Values {
-            time: self.time_col.map(|_| Vec::new()),
-            columns: vec![Vec::new(); self.kept.len()],
-        }
-    }
-
-    /// The rows of `rdr` into `values`, up to the row that starts at byte `end` or later
-    /// (every row when `None`).
-    fn rows<R: std::io::Read>(
-        &self,
-        rdr: &mut csv::Reader<R>,
-        dialect: Dialect,
-        path: &Path,
-        end: Option<u64>,
-        values: &mut Values,
-    ) -> Result<(), RecordError> {
-        let header = &self.header;
+        let mut columns = vec![Vec::new(); kept.len()];
+        let mut time = time_col.map(|_| Vec::new());
         let mut row = csv::StringRecord::new();
         loop {
             match rdr.read_record(&mut row) {
@@ -320,13 +287,7 @@ impl Layout {
                 Ok(true) => {}
                 Err(e) => return Err(csv_error(e, path, header.len())),
             }
-            let position = row.position();
-            if let (Some(end), Some(p)) = (end, position) {
-                if p.byte() >= end {
-                    break;
-                }
-            }
-            let line = position.map_or(0, |p| p.line());
+            let line = row.position().map_or(0, |p| p.line());
             if row.len() != header.len() {
                 return Err(RecordError::Ragged {
                     path: path.to_owned(),
@@ -335,19 +296,13 @@ impl Layout {
                     expected: header.len(),
                 });
             }
-            if let (Some(tc), Some(t)) = (self.time_col, values.time.as_mut()) {
+            if let (Some(tc), Some(t)) = (time_col, time.as_mut()) {
                 t.push(dialect.parse(&row[tc], &header[tc], line, path)?);
             }
-            for ((i, name), col) in self.kept.iter().zip(values.columns.iter_mut()) {
+            for ((i, name), col) in kept.iter().zip(columns.iter_mut()) {
                 col.push(dialect.parse(&row[*i], name, line, path)?);
             }
         }
-        Ok(())
-    }
-
-    /// The record of `values` (an error where there are no rows).
-    fn finish(self, values: Values, path: &Path) -> Result<Record, RecordError> {
-        let Values { time, columns } = values;
         let len = time.as_ref().map_or_else(
             || columns.first().map_or(0, |c: &Vec<f64>| c.len()),
             |t| t.len(),
@@ -358,124 +313,12 @@ impl Layout {
                 what: "the file has a header but no data rows",
             });
         }
-        Ok(Record {
+        Ok(Self {
             source: path.to_owned(),
-            names: self.kept.into_iter().map(|(_, n)| n).collect(),
+            names: kept.into_iter().map(|(_, n)| n).collect(),
             columns,
             time,
         })
-    }
-}
-
-impl Record {
-    /// Reads a data CSV, every column.
-    pub fn read_csv(path: &Path) -> Result<Self, RecordError> {
-        Self::read_csv_channels(path, None)
-    }
-
-    /// Reads the time column and the channels `wanted` (every column when `None`) of a data
-    /// CSV. Other columns are skipped unparsed, so they may hold anything (a status text, a
-    /// date). A wanted channel missing from the header is an error before any row is read.
-    pub fn read_csv_channels(path: &Path, wanted: Option<&[String]>) -> Result<Self, RecordError> {
-        let io = |source| RecordError::Io {
-            path: path.to_owned(),
-            source,
-        };
-        let file = std::fs::File::open(path).map_err(io)?;
-        let size = file.metadata().map_or(u64::MAX, |m| m.len());
-        if (2 * PIECE_BYTES as u64..=WHOLE_MAX_BYTES).contains(&size) {
-            // Whole, and in pieces on rayon's threads where its lines are its records.
-            use std::io::Read;
-            let mut bytes = Vec::with_capacity(size as usize);
-            std::io::BufReader::new(file)
-                .read_to_end(&mut bytes)
-                .map_err(io)?;
-            return if lines_are_records(&bytes) {
-                Self::from_bytes(&bytes, path, wanted, PIECE_BYTES)
-            } else {
-                Self::from_reader(&bytes[..], path, wanted)
-            };
-        }
-        Self::from_reader(std::io::BufReader::new(file), path, wanted)
-    }
-
-    /// Reads a data CSV from any reader; `path` names it in errors. See
-    /// [`Record::read_csv_channels`].
-    pub fn from_reader(
-        reader: impl std::io::BufRead,
-        path: &Path,
-        wanted: Option<&[String]>,
-    ) -> Result<Self, RecordError> {
-        let (dialect, reader) = sniffed(reader, path)?;
-        let mut rdr = csv_reader(reader, dialect);
-        let layout = Layout::read(&mut rdr, path, wanted)?;
-        let mut values = layout.empty();
-        layout.rows(&mut rdr, dialect, path, None, &mut values)?;
-        layout.finish(values, path)
-    }
-
-    /// [`Record::from_reader`] of a whole file whose every line is one record (no quoted
-    /// field: [`lines_are_records`]), its rows in pieces of about `piece` bytes (at most
-    /// [`MAX_PIECES`]) split at line ends, the pieces on rayon's threads, each read from its
-    /// first byte with its line number (errors name the same line); the same record, and the
-    /// first error in the file's order.
-    fn from_bytes(
-        bytes: &[u8],
-        path: &Path,
-        wanted: Option<&[String]>,
-        piece: usize,
-    ) -> Result<Self, RecordError> {
-        use rayon::prelude::*;
-        let (dialect, _) = sniffed(bytes, path)?;
-        let mut rdr = csv_reader(std::io::Cursor::new(bytes), dialect);
-        let layout = Layout::read(&mut rdr, path, wanted)?;
-        let first = (rdr.position().byte() as usize).min(bytes.len());
-        let pieces = (bytes.len() - first)
-            .div_ceil(piece.max(1))
-            .clamp(1, MAX_PIECES);
-        // Piece boundaries just past a line end, and the lines before each.
-        let mut bounds = vec![first];
-        for p in 1..pieces {
-            let at = first + (bytes.len() - first) * p / pieces;
-            let end = bytes[at..]
-                .iter()
-                .position(|&b| b == b'\n')
-                .map_or(bytes.len(), |i| at + i + 1);
-            if end > *bounds.last().unwrap_or(&first) && end < bytes.len() {
-                bounds.push(end);
-            }
-        }
-        bounds.push(bytes.len());
-        let mut lines = vec![bytes[..first].iter().filter(|&&b| b == b'\n').count() as u64];
-        for w in bounds.windows(2).take(bounds.len() - 2) {
-            let inside = bytes[w[0]..w[1]].iter().filter(|&&b| b == b'\n').count() as u64;
-            lines.push(lines[lines.len() - 1] + inside);
-        }
-        let read: Vec<Result<Values, RecordError>> = bounds
-            .par_windows(2)
-            .zip(lines.par_iter())
-            .map(|(w, &before)| {
-                let mut rdr = csv_reader(std::io::Cursor::new(bytes), dialect);
-                let mut at = csv::Position::new();
-                at.set_byte(w[0] as u64).set_line(before + 1).set_record(0);
-                rdr.seek_raw(std::io::SeekFrom::Start(w[0] as u64), at)
-                    .map_err(|e| csv_error(e, path, layout.header.len()))?;
-                let mut values = layout.empty();
-                layout.rows(&mut rdr, dialect, path, Some(w[1] as u64), &mut values)?;
-                Ok(values)
-            })
-            .collect();
-        let mut values = layout.empty();
-        for piece in read {
-            let piece = piece?;
-            if let (Some(t), Some(p)) = (values.time.as_mut(), piece.time) {
-                t.extend(p);
-            }
-            for (c, p) in values.columns.iter_mut().zip(piece.columns) {
-                c.extend(p);
-            }
-        }
-        layout.finish(values, path)
     }
 
     /// Reads a data file by its extension: MAT (`.mat`, see [`Record::read_mat`]) or CSV.
@@ -1056,81 +899,6 @@ pub fn write_csv_to(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A file parsed in pieces is the file parsed in one: the same values, and the same
-    /// first error (its line) where a row is bad, whichever piece holds it; with comments, a
-    /// decimal-comma dialect and a skipped column.
-    #[test]
-    fn pieces_read_as_the_whole() {
-        let body = |n: usize, crlf: bool, semicolon: bool| {
-            let (eol, sep) = (
-                if crlf { "\r\n" } else { "\n" },
-                if semicolon { ";" } else { "," },
-            );
-            let mut text = format!("# a comment{eol}t{sep}u{sep}note{sep}y{eol}");
-            for i in 0..n {
-                let (u, y) = ((i as f64 * 0.37).sin(), (i as f64 * 0.11).cos() * 1e-3);
-                let (u, y) = if semicolon {
-                    (
-                        format!("{u}").replace('.', ","),
-                        format!("{y}").replace('.', ","),
-                    )
-                } else {
-                    (format!("{u}"), format!("{y}"))
-                };
-                text.push_str(&format!(
-                    "{}{sep}{u}{sep}x{i}{sep}{y}{eol}",
-                    i as f64 * 0.01
-                ));
-                if i % 97 == 50 {
-                    text.push_str(&format!("# mid-file comment {i}{eol}"));
-                }
-            }
-            text
-        };
-        let path = Path::new("p.csv");
-        let wanted = ["y".to_string(), "u".to_string()];
-        for (crlf, semicolon) in [(false, false), (false, true)] {
-            let text = body(700, crlf, semicolon);
-            assert!(lines_are_records(text.as_bytes()));
-            let whole = Record::from_reader(text.as_bytes(), path, Some(&wanted)).unwrap();
-            for piece in [1, 64, 700, 5000, 1 << 30] {
-                let got = Record::from_bytes(text.as_bytes(), path, Some(&wanted), piece).unwrap();
-                assert_eq!(got.names, whole.names);
-                assert_eq!(got.time, whole.time, "piece {piece}");
-                assert_eq!(got.columns, whole.columns, "piece {piece}");
-            }
-            // A bad row early, in the middle and last: the same error.
-            let lines: Vec<&str> = text.split_inclusive('\n').collect();
-            for bad in [5, lines.len() / 2, lines.len() - 1] {
-                for wrong in ["1.0,oops", "zz"] {
-                    let mut broken = lines.clone();
-                    let replaced = if wrong == "zz" {
-                        broken[bad].replacen(char::is_numeric, "z", 1)
-                    } else {
-                        format!("{wrong}{}", if crlf { "\r\n" } else { "\n" })
-                    };
-                    broken[bad] = &replaced;
-                    let broken = broken.concat();
-                    let want = Record::from_reader(broken.as_bytes(), path, Some(&wanted))
-                        .map(|_| ())
-                        .unwrap_err()
-                        .to_string();
-                    for piece in [64, 700, 5000] {
-                        let got = Record::from_bytes(broken.as_bytes(), path, Some(&wanted), piece)
-                            .map(|_| ())
-                            .unwrap_err()
-                            .to_string();
-                        assert_eq!(got, want, "row {bad}, piece {piece}");
-                    }
-                }
-            }
-        }
-        // Quotes, or carriage returns: read in one piece.
-        assert!(!lines_are_records(b"t,\"u\"\n0,1\n"));
-        assert!(!lines_are_records(b"t,u\r0,1\n"));
-        assert!(!lines_are_records(body(10, true, false).as_bytes()));
-    }
 
     fn parse(text: &str) -> Result<Record, RecordError> {
         Record::from_reader(text.as_bytes(), Path::new("d.csv"), None)

@@ -85,8 +85,11 @@ fn stages(c: &mut Criterion) {
         ),
         (
             "okid markov",
-            "prediction errors: 2 N m q".to_string(),
-            2.0 * n_samples * m * q,
+            format!("prediction errors 2 N m q, beside them the {} system Markov parameters ERA reads: 2 q^2 r min(k, l) for the k-th", s.alpha + s.beta + 1),
+            2.0 * n_samples * m * q
+                + (0..=(s.alpha + s.beta))
+                    .map(|k| 2.0 * q * q * r * (k as f64).min(l))
+                    .sum::<f64>(),
         ),
         if era::leading::method(rows as usize, cols as usize, keep as usize, &lead)
             == era::leading::Method::Gram
@@ -143,9 +146,9 @@ fn stages(c: &mut Criterion) {
         (
             "fit",
             format!(
-                "modal form (eigen-decomposition 25 n^3) and simulation of the order-{n} model in it: 2 N n (q + r + 2)"
+                "modal form from the sweep's eigen-decomposition (its real basis inverted 8 n^3 / 3, the basis's condition by two SVDs without vectors about 8 n^3) and simulation of the order-{n} model in it: 2 N n (q + r + 2)"
             ),
-            25.0 * n.powi(3) + 2.0 * n_samples * n * (q + r + 2.0),
+            (8.0 / 3.0 + 8.0) * n.powi(3) + 2.0 * n_samples * n * (q + r + 2.0),
         ),
     ];
     println!(
