@@ -131,6 +131,23 @@ fn column_blocks(n: usize, block: impl Fn(usize, usize) -> Mat<f64> + Sync) -> V
         .collect()
 }
 
+/// [`column_blocks`] joined: the `rows x n` matrix whose columns `[j0, j0 + w)` are
+/// `block(j0, w)`.
+fn joined_column_blocks(
+    rows: usize,
+    n: usize,
+    block: impl Fn(usize, usize) -> Mat<f64> + Sync,
+) -> Mat<f64> {
+    let blocks = column_blocks(n, block);
+    let mut out = Mat::<f64>::zeros(rows, n);
+    for (c, block) in blocks.iter().enumerate() {
+        out.as_mut()
+            .subcols_mut(c * PRODUCT_COLUMNS, block.ncols())
+            .copy_from(block);
+    }
+    out
+}
+
 /// `lhs rhs` by faer's kernel on one thread.
 fn product_seq(lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>) -> Mat<f64> {
     let mut out = Mat::<f64>::zeros(lhs.nrows(), rhs.ncols());
@@ -149,15 +166,9 @@ fn product_seq(lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>) -> Mat<f64> {
 /// thread, the blocks on rayon's threads: the same bits with any number of threads (faer's
 /// own parallel product is not promised to split its sums alike on every thread count).
 pub fn product(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
-    let n = b.ncols();
-    let blocks = column_blocks(n, |j0, w| product_seq(a, b.subcols(j0, w)));
-    let mut out = Mat::<f64>::zeros(a.nrows(), n);
-    for (c, block) in blocks.iter().enumerate() {
-        out.as_mut()
-            .subcols_mut(c * PRODUCT_COLUMNS, block.ncols())
-            .copy_from(block);
-    }
-    out
+    joined_column_blocks(a.nrows(), b.ncols(), |j0, w| {
+        product_seq(a, b.subcols(j0, w))
+    })
 }
 
 /// The lower triangle (and the diagonal blocks' upper part) of `x' x`, `x` being `m x n`:
@@ -488,7 +499,7 @@ fn leading_eigen<T: Send>(
             // defaults' two outputs, 0.04-0.05 s where it ran on one core.
             use faer::linalg::householder as hh;
             let reflectors = trid.as_ref().submatrix(1, 0, n - 1, n - 1);
-            let applied = column_blocks(k, |j0, w| {
+            keep = joined_column_blocks(n, k, |j0, w| {
                 let mut block = keep.as_ref().subcols(j0, w).to_owned();
                 let mut mem = MemBuffer::new(
                     hh::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(
@@ -507,11 +518,6 @@ fn leading_eigen<T: Send>(
                 );
                 block
             });
-            for (c, block) in applied.iter().enumerate() {
-                keep.as_mut()
-                    .subcols_mut(c * PRODUCT_COLUMNS, block.ncols())
-                    .copy_from(block);
-            }
         }
         Some((values, keep))
     })();

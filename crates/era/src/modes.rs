@@ -97,9 +97,6 @@ fn coherence(identified: &[c64], predicted: &[c64]) -> f64 {
 
 /// The modes of a realization sampled at `dt` seconds, sorted by frequency.
 pub fn modes(real: &Realization, dt: f64) -> Result<Vec<Mode>, EraError> {
-    if real.order() == 0 {
-        return Ok(Vec::new());
-    }
     let eigen = lti::Eigen::of(real.a.as_ref())
         .ok_or(EraError::NoConvergence("eigendecomposition of A"))?;
     modes_with(real, dt, &eigen)

@@ -693,11 +693,7 @@ fn identify_about(
                 }
             };
             let real = timings.time("era realize", || f.realize(n))?;
-            let swept = timings.time("era sweep", || sweep(f, dt))?;
-            let (stab, eigen) = swept.map_or((None, None), |(st, eigens)| {
-                let eigen = eigen_of_order(&st, eigens, n);
-                (Some(st), eigen)
-            });
+            let (stab, eigen) = of_order(timings.time("era sweep", || sweep(f, dt))?, n);
             (real, stab, eigen)
         }
         (_, Some(_)) => (
@@ -991,13 +987,8 @@ fn default_realization(
             .unwrap_or(fallback)
     });
     let real = timings.time("era realize", || f.realize(n))?;
-    Ok(match swept {
-        Some((st, eigens)) => {
-            let eigen = eigen_of_order(&st, eigens, n);
-            (real, Some(st), eigen)
-        }
-        None => (real, None, None),
-    })
+    let (stab, eigen) = of_order(swept, n);
+    Ok((real, stab, eigen))
 }
 
 /// A realization, its stabilization diagram where one was swept, and the eigendecomposition
@@ -1040,15 +1031,26 @@ fn modal_form(model: &StateSpace, eigen: Option<&lti::Eigen>) -> Option<lti::dri
     .ok()
 }
 
-/// The eigendecomposition the sweep `st` made of order `n`'s `A` (`eigens` one per swept
-/// order), if it swept `n`.
-fn eigen_of_order(
-    st: &era::stabilization::Stabilization,
-    eigens: Vec<lti::Eigen>,
+/// The stabilization diagram of a sweep (where one was made) and the eigendecomposition it
+/// made of order `n`'s `A`, if it swept `n`.
+fn of_order(
+    swept: Option<Swept>,
     n: usize,
-) -> Option<lti::Eigen> {
-    let at = st.orders.iter().position(|&o| o == n)?;
-    eigens.into_iter().nth(at)
+) -> (
+    Option<era::stabilization::Stabilization>,
+    Option<lti::Eigen>,
+) {
+    match swept {
+        Some((st, eigens)) => {
+            let eigen = st
+                .orders
+                .iter()
+                .position(|&o| o == n)
+                .and_then(|at| eigens.into_iter().nth(at));
+            (Some(st), eigen)
+        }
+        None => (None, None),
+    }
 }
 
 /// Normalised RMS error of the model simulated from rest on each record's inputs: in real
