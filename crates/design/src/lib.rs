@@ -1050,9 +1050,11 @@ fn median_of_determined(estimates: &[f64]) -> Option<f64> {
     }
 }
 
-/// One OKID fit and its system Markov parameters for an `blocks x blocks` Hankel matrix.
+/// One OKID fit and its system Markov parameters for an `blocks x blocks` Hankel matrix
+/// (a dead channel named by `inputs` and `outputs`).
 fn markov_for(
     ident: &[Slices<'_>],
+    (inputs, outputs): (&[String], &[String]),
     l: usize,
     blocks: usize,
     initial_state: okid::InitialState,
@@ -1066,7 +1068,7 @@ fn markov_for(
             ..Default::default()
         },
     )
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| sysid::named(e, inputs, outputs).to_string())?;
     let system = markov.system(2 * blocks + 1);
     Ok((markov, system))
 }
@@ -1370,7 +1372,8 @@ fn design_about(
             return Err(DesignError::Cancelled);
         }
         let blocks = hankel_blocks(l, params.max_order, q, r);
-        let (fit, markov) = match markov_for(&ident, l, blocks, params.initial_state) {
+        let names = (inputs.as_slice(), outputs.as_slice());
+        let (fit, markov) = match markov_for(&ident, names, l, blocks, params.initial_state) {
             Ok(m) => {
                 timings.merge("", &m.0.timings);
                 m

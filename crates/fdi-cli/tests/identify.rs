@@ -146,22 +146,32 @@ fn bad_identification_requests() {
         d,
     );
     assert_fails(&o, &["short.csv", "no column named \"u9\""], &out);
-    // An input that never moves.
+    // An input that never moves, and a sensor that never moves (stuck at a level: its offset
+    // removed, all zero): column `col` of the record held at `value`.
     let text = std::fs::read_to_string(d.join("short.csv")).unwrap();
-    let zeroed: Vec<String> = text
-        .lines()
-        .enumerate()
-        .map(|(k, l)| {
-            let mut f: Vec<&str> = l.split(',').collect();
-            if k > 0 {
-                f[2] = "0";
-            }
-            f.join(",")
-        })
-        .collect();
-    std::fs::write(d.join("dead.csv"), zeroed.join("\n")).unwrap();
-    let o = fdi(&with_io(&["identify", "dead.csv"], &["--out", "m.json"]), d);
+    let held = |name: &str, col: usize, value: &str| {
+        let rows: Vec<String> = text
+            .lines()
+            .enumerate()
+            .map(|(k, l)| {
+                let mut f: Vec<&str> = l.split(',').collect();
+                if k > 0 {
+                    f[col] = value;
+                }
+                f.join(",")
+            })
+            .collect();
+        std::fs::write(d.join(name), rows.join("\n")).unwrap();
+        fdi(&with_io(&["identify", name], &["--out", "m.json"]), d)
+    };
+    let o = held("dead.csv", 2, "0");
     assert_fails(&o, &["input channel \"u2\" is all zero"], &out);
+    let o = held("stuck.csv", 5, "0.125");
+    assert_fails(
+        &o,
+        &["output channel \"y2\" is", "dead, disconnected or stuck"],
+        &out,
+    );
     // A non-finite sample and a ragged row.
     let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
     lines[7] = lines[7]

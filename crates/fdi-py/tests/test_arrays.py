@@ -50,6 +50,10 @@ def test_identify_refuses_bad_arrays(record):
     dead = u.copy()
     dead[:, 1] = 0.0
     raises(r'input channel "u2" is all zero', fdi.identify, dead, y, dt)
+    # And a sensor that never moves.
+    stuck = y.copy()
+    stuck[:, 0] = 0.25
+    raises(r'output channel "y1" is .* in every record', fdi.identify, u, stuck, dt)
 
 
 def test_detector_refuses_bad_arrays(record, detector):

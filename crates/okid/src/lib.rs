@@ -268,6 +268,16 @@ pub enum OkidError {
         /// `all zero` or `constant`.
         what: &'static str,
     },
+    /// An output channel that does not vary: a sensor that responds to nothing (dead,
+    /// disconnected or stuck) gives the model a row of zeros and the detection equations
+    /// nothing to see with.
+    #[error("output {output} is {what} in every record; a sensor that does not respond carries nothing to identify or detect with (drop the channel, or check the sensor: dead, disconnected or stuck)")]
+    DeadOutput {
+        /// 0-based output.
+        output: usize,
+        /// `all zero` or `constant`.
+        what: &'static str,
+    },
     /// Too few samples for the observer order.
     #[error("{equations} usable samples for {unknowns} unknowns per output at observer order {observer_order}; use a smaller observer order (at most {max_order}) or more data")]
     TooLittleData {
@@ -475,14 +485,7 @@ fn check(records: &[IoRecord<'_>]) -> Result<(usize, usize), OkidError> {
         }
     }
     for j in 0..r {
-        let mut lo = f64::INFINITY;
-        let mut hi = f64::NEG_INFINITY;
-        for rec in records {
-            for &v in rec.inputs[j] {
-                lo = lo.min(v);
-                hi = hi.max(v);
-            }
-        }
+        let (lo, hi) = range(records.iter().map(|rec| rec.inputs[j]));
         if hi == lo {
             return Err(OkidError::DeadInput {
                 input: j,
@@ -490,7 +493,25 @@ fn check(records: &[IoRecord<'_>]) -> Result<(usize, usize), OkidError> {
             });
         }
     }
+    for j in 0..q {
+        let (lo, hi) = range(records.iter().map(|rec| rec.outputs[j]));
+        if hi == lo {
+            return Err(OkidError::DeadOutput {
+                output: j,
+                what: if hi == 0.0 { "all zero" } else { "constant" },
+            });
+        }
+    }
     Ok((r, q))
+}
+
+/// The smallest and largest sample of one channel over all its records.
+fn range<'a>(channel: impl Iterator<Item = &'a [f64]>) -> (f64, f64) {
+    channel
+        .flatten()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        })
 }
 
 /// The fitted observer: `D` and `Ybar1_j`, `Ybar2_j` for `j = 1..l`.
@@ -510,4 +531,60 @@ pub(crate) struct Fit {
     /// (the pseudo-inverse's on the orthogonal path): `D`'s standard error is the
     /// prediction error's standard deviation times its square root.
     pub d_variance: Vec<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A channel of `n` samples that varies.
+    fn moving(n: usize, phase: f64) -> Vec<f64> {
+        (0..n).map(|k| (0.3 * k as f64 + phase).sin()).collect()
+    }
+
+    #[test]
+    fn a_channel_that_never_varies_is_refused_and_numbered() {
+        let n = 200;
+        let (u0, u1, y0) = (moving(n, 0.0), moving(n, 1.0), moving(n, 2.0));
+        let (zero, level) = (vec![0.0; n], vec![1.25; n]);
+        let run = |inputs: &[&[f64]], outputs: &[&[f64]]| {
+            check(&[IoRecord { inputs, outputs }]).map(|_| ())
+        };
+        assert!(run(&[&u0, &u1], &[&y0, &u1]).is_ok());
+        assert!(matches!(
+            run(&[&u0, &zero], &[&y0]),
+            Err(OkidError::DeadInput {
+                input: 1,
+                what: "all zero"
+            })
+        ));
+        assert!(matches!(
+            run(&[&u0, &u1], &[&y0, &zero]),
+            Err(OkidError::DeadOutput {
+                output: 1,
+                what: "all zero"
+            })
+        ));
+        assert!(matches!(
+            run(&[&u0], &[&level, &y0]),
+            Err(OkidError::DeadOutput {
+                output: 0,
+                what: "constant"
+            })
+        ));
+        // Constant in one record and moving in another is a channel that varies.
+        let (a, b) = ([&u0[..]], [&y0[..]]);
+        let (c, d) = ([&u1[..]], [&level[..]]);
+        let both = [
+            IoRecord {
+                inputs: &a,
+                outputs: &b,
+            },
+            IoRecord {
+                inputs: &c,
+                outputs: &d,
+            },
+        ];
+        assert!(check(&both).is_ok());
+    }
 }

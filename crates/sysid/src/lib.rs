@@ -486,6 +486,14 @@ pub enum SysidError {
         /// `all zero` or `constant`.
         what: &'static str,
     },
+    /// An output channel that does not vary: a sensor that responds to nothing.
+    #[error("output channel {name:?} is {what} in every record; a sensor that does not respond carries nothing to identify or detect with (drop it from the outputs, or check the sensor: dead, disconnected or stuck)")]
+    DeadOutput {
+        /// The channel's name.
+        name: String,
+        /// `all zero` or `constant`.
+        what: &'static str,
+    },
     /// The realized model is not a valid model (non-finite entries).
     #[error("the realized model is invalid: {0}")]
     Model(#[from] lti::ModelError),
@@ -495,6 +503,26 @@ pub enum SysidError {
     /// A setting out of range (a model order or Hankel size of 0).
     #[error("invalid identification setting: {0}")]
     BadParameter(String),
+}
+
+/// OKID's error with the channels it numbers named: a dead input or output by the name
+/// given to it (`inputs`, `outputs` in the records' order); any other as it is.
+pub fn named(e: okid::OkidError, inputs: &[String], outputs: &[String]) -> SysidError {
+    match e {
+        okid::OkidError::DeadInput { input, what } if input < inputs.len() => {
+            SysidError::DeadInput {
+                name: inputs[input].clone(),
+                what,
+            }
+        }
+        okid::OkidError::DeadOutput { output, what } if output < outputs.len() => {
+            SysidError::DeadOutput {
+                name: outputs[output].clone(),
+                what,
+            }
+        }
+        other => other.into(),
+    }
 }
 
 /// Identifies a model of order `n` from the records (OKID, then ERA), sampled at `dt`, with
@@ -649,17 +677,8 @@ fn identify_about(
             )))
         }
         None => {
-            let (fit, ys) = okid::identify_and_system(records, &okid_params, needed + 1).map_err(
-                |e| match e {
-                    okid::OkidError::DeadInput { input, what } if input < r => {
-                        SysidError::DeadInput {
-                            name: inputs[input].clone(),
-                            what,
-                        }
-                    }
-                    other => other.into(),
-                },
-            )?;
+            let (fit, ys) = okid::identify_and_system(records, &okid_params, needed + 1)
+                .map_err(|e| named(e, &inputs, &outputs))?;
             fitted = fit;
             timings.merge("", &fitted.timings);
             (&fitted, ys)
