@@ -25,6 +25,25 @@ fn bench_synthesis(c: &mut Criterion) {
     });
 }
 
+/// The size of a design search's largest candidates on Painter Street (order 344, horizon
+/// 344, three inputs and three outputs: three 1032-square interaction systems), with faer's
+/// own kernels on one thread as the front ends run them.
+fn bench_synthesis_large(c: &mut Criterion) {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let sys = structure(344, 3, 3, 4);
+    let params = SynthesisParams {
+        horizon: Some(344),
+        variant: Some(Variant::Acceleration),
+        ..Default::default()
+    };
+    let mut g = c.benchmark_group("synthesize n=344 q=r=3 p=344");
+    g.sample_size(10);
+    g.bench_function("three 1032-square systems", |b| {
+        b.iter(|| synthesize(black_box(&sys), &params).unwrap())
+    });
+    g.finish();
+}
+
 fn bench_filter(c: &mut Criterion) {
     let sys = structure(160, 2, 2, 2);
     let det = synthesize(
@@ -65,6 +84,11 @@ fn bench_filter(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_synthesis, bench_filter);
+criterion_group!(
+    benches,
+    bench_synthesis,
+    bench_synthesis_large,
+    bench_filter
+);
 
 criterion_main!(benches);

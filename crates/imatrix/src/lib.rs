@@ -51,6 +51,7 @@ pub mod check;
 mod equations;
 mod error;
 pub mod filter;
+mod min_norm;
 mod synthesis;
 
 pub use equations::{ActuatorEquation, Diagnostics, Equations, MAX_DT, MIN_DT};

@@ -540,7 +540,12 @@ impl Shared<'_> {
 
 /// Eq. 9 solved for the minimum-norm `CM_i = R G^+`, each singular value `s_k` inverted with
 /// its weight [`cutoff_weight`] about `rel_tol * s_max` (with `taper = 1`, those at or below
-/// it treated as zero): `CM_i = sum_k w_k / s_k (R v_k) u_k'`. `None` if the SVD fails.
+/// it treated as zero): `CM_i = sum_k w_k / s_k (R v_k) u_k'`, from the SVD of `G` without
+/// its singular vectors formed ([`crate::min_norm`]: the rotations and reflections applied
+/// to `R`'s `q` rows: the synthesis of a design search's order-344 candidates, three
+/// 1032-square systems, 1.05 -> 0.54 s on `cargo bench -p imatrix -- n=344`), or where that
+/// is not possible (a wide `G`, or no convergence) from faer's thin SVD. `None` if that fails
+/// too.
 ///
 /// Each column of `G` and `R` is one scalar equation per row of `CM_i`; scaling an
 /// equation changes neither the solution set nor its minimum-norm member, and unit columns
@@ -563,23 +568,14 @@ fn solve_eq9(mut g: Mat<f64>, mut rhs: Mat<f64>, rel_tol: f64, taper: f64) -> Op
             }
         }
     }
-    let svd = g.thin_svd().ok()?;
-    let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
+    let weight = |v: f64, smax: f64| cutoff_weight(v, rel_tol * smax, taper);
+    let (s, cm) = match crate::min_norm::solve(g.as_ref(), rhs.as_ref(), weight) {
+        Some(solved) => (solved.singular_values, solved.x),
+        None => with_singular_vectors(g.as_ref(), rhs.as_ref(), weight)?,
+    };
     let smax = s.first().copied().unwrap_or(0.0);
     let cutoff = rel_tol * smax;
     let rank = s.iter().take_while(|&&v| v > cutoff && v > 0.0).count();
-    let weights: Vec<f64> = s.iter().map(|&v| cutoff_weight(v, cutoff, taper)).collect();
-    let kept = weights.iter().take_while(|&&w| w > 0.0).count();
-    let (u, v) = (svd.U(), svd.V());
-    // (R V_k W_k S_k^-1) U_k'
-    let mut rv = &rhs * v.subcols(0, kept);
-    for k in 0..kept {
-        let inv = weights[k] / s[k];
-        for row in 0..q {
-            rv[(row, k)] *= inv;
-        }
-    }
-    let cm = &rv * u.subcols(0, kept).transpose();
     let mut resid = &(&cm * &g) - &rhs;
     for (col, norm) in col_norms.iter().enumerate() {
         for row in 0..q {
@@ -598,6 +594,30 @@ fn solve_eq9(mut g: Mat<f64>, mut rhs: Mat<f64>, rel_tol: f64, taper: f64) -> Op
         cutoff,
         residual,
     })
+}
+
+/// The singular values of `g` (descending) and `sum_k w_k / s_k (R v_k) u_k'` from faer's
+/// thin SVD, `w_k = weight(s_k, s_max)`. `None` if the SVD fails.
+fn with_singular_vectors(
+    g: faer::MatRef<'_, f64>,
+    rhs: faer::MatRef<'_, f64>,
+    weight: impl Fn(f64, f64) -> f64,
+) -> Option<(Vec<f64>, Mat<f64>)> {
+    let svd = g.thin_svd().ok()?;
+    let s: Vec<f64> = (0..svd.S().dim()).map(|k| svd.S()[k]).collect();
+    let smax = s.first().copied().unwrap_or(0.0);
+    let weights: Vec<f64> = s.iter().map(|&v| weight(v, smax)).collect();
+    let kept = weights.iter().take_while(|&&w| w > 0.0).count();
+    let (u, v) = (svd.U(), svd.V());
+    // (R V_k W_k S_k^-1) U_k'
+    let mut rv = rhs * v.subcols(0, kept);
+    for k in 0..kept {
+        let inv = weights[k] / s[k];
+        for row in 0..rhs.nrows() {
+            rv[(row, k)] *= inv;
+        }
+    }
+    Some((s, &rv * u.subcols(0, kept).transpose()))
 }
 
 #[cfg(test)]
