@@ -448,6 +448,85 @@ mod tests {
         }
     }
 
+    /// Many seeded systems of random shape, spectrum and structure (Gaussian, with exact
+    /// zero and repeated columns, rows of very different size, nearly rank-deficient), with
+    /// hard and tapered weights: the singular values and the residual as faer's thin SVD's.
+    #[test]
+    fn random_systems_agree_with_the_full_svd() {
+        use rand::{Rng, SeedableRng};
+        use rand_distr::{Distribution, StandardNormal};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let eps = f64::EPSILON;
+        for case in 0..150 {
+            let m = rng.random_range(1..40usize);
+            let p = m + rng.random_range(0..30usize);
+            let q = rng.random_range(1..5usize);
+            let mut g = Mat::from_fn(p, m, |_, _| -> f64 { StandardNormal.sample(&mut rng) });
+            match case % 5 {
+                1 if m > 2 => {
+                    for i in 0..p {
+                        g[(i, 1)] = 0.0;
+                        g[(i, m - 1)] = g[(i, 0)];
+                    }
+                }
+                2 => {
+                    for i in 0..p {
+                        let f = 10f64.powi(-(i as i32 % 12));
+                        for j in 0..m {
+                            g[(i, j)] *= f;
+                        }
+                    }
+                }
+                3 if m > 1 => {
+                    // A column within 1e-13 of another's direction.
+                    for i in 0..p {
+                        g[(i, m - 1)] = g[(i, 0)] * (1.0 + 1e-13 * (i as f64).sin());
+                    }
+                }
+                _ => {}
+            }
+            let rhs = Mat::from_fn(q, m, |_, _| -> f64 { StandardNormal.sample(&mut rng) });
+            let taper = if case % 2 == 0 { 1.0 } else { 4.0 };
+            let weight = move |s: f64, smax: f64| {
+                let c = 1e-10 * smax;
+                if taper == 1.0 {
+                    if s > c {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                } else if s <= c / taper {
+                    0.0
+                } else if s >= c * taper {
+                    1.0
+                } else {
+                    let t = ((s / c).ln() / taper.ln() + 1.0) / 2.0;
+                    t * t * (3.0 - 2.0 * t)
+                }
+            };
+            let got = solve(g.as_ref(), rhs.as_ref(), weight).unwrap();
+            let (sv, want) = reference(&g, &rhs, weight);
+            for (a, b) in got.singular_values.iter().zip(&sv) {
+                assert!(
+                    (a - b).abs() <= 1e-13 * sv[0].max(1e-300),
+                    "case {case} ({p}x{m}): {a:e} against {b:e}"
+                );
+            }
+            let kept_min = sv
+                .iter()
+                .copied()
+                .filter(|&v| weight(v, sv[0]) > 0.0)
+                .fold(sv[0], f64::min);
+            let cond = sv[0] / kept_min.max(1e-300);
+            let res = |x: &Mat<f64>| (&(x * &g) - &rhs).norm_l2() / rhs.norm_l2();
+            let (a, b) = (res(&got.x), res(&want));
+            assert!(
+                a <= 1.01 * b + 1e3 * eps * cond,
+                "case {case} ({p}x{m}, q {q}, taper {taper}): residual {a:e} against {b:e} (cond {cond:e})"
+            );
+        }
+    }
+
     #[test]
     fn a_wide_system_is_left_to_the_full_svd() {
         let g = Mat::<f64>::zeros(3, 5);
