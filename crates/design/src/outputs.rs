@@ -112,13 +112,15 @@ pub fn choose(tried: &[OutputSet], tolerance: f64) -> Option<usize> {
 
 /// The reason for keeping `tried[kept]`, in words.
 pub fn reason(coherence: &[ChannelCoherence], tried: &[OutputSet], kept: usize) -> String {
+    let of = |name: &str| coherence.iter().find(|c| c.output == name);
     let share = |name: &str| {
-        coherence
-            .iter()
-            .find(|c| c.output == name)
-            .map_or(String::new(), |c| {
+        of(name).map_or(String::new(), |c| {
+            if c.silent {
+                " (does not vary)".into()
+            } else {
                 format!(" ({:.0}% explained)", 100.0 * c.explained)
-            })
+            }
+        })
     };
     let scored = |s: &OutputSet| match (s.score, &s.failed) {
         (Some(x), _) => format!("{x:.2}"),
@@ -150,11 +152,24 @@ pub fn reason(coherence: &[ChannelCoherence], tried: &[OutputSet], kept: usize) 
         .filter(|o| !k.outputs.contains(o))
         .map(|o| format!("{o}{}", share(o)))
         .collect();
+    let silent: Vec<bool> = tried[0]
+        .outputs
+        .iter()
+        .filter(|o| !k.outputs.contains(o))
+        .map(|o| of(o).is_some_and(|c| c.silent))
+        .collect();
+    let why = match (silent.iter().any(|&s| s), silent.iter().all(|&s| s)) {
+        (true, true) => "a sensor that does not vary (dead, disconnected or stuck)",
+        (true, false) => {
+            "a sensor that does not vary (dead, disconnected or stuck), or much excitation the inputs do not measure"
+        }
+        _ => "much excitation the inputs do not measure",
+    };
     let head = if dropped.is_empty() {
         format!("every output kept (worst-actuator contrast {})", scored(k))
     } else {
         format!(
-            "{} dropped: much excitation the inputs do not measure; without {} the worst-actuator contrast is {}",
+            "{} dropped: {why}; without {} the worst-actuator contrast is {}",
             dropped.join(", "),
             if dropped.len() > 1 { "them" } else { "it" },
             scored(k)
@@ -173,6 +188,7 @@ mod tests {
             .map(|(c, &e)| ChannelCoherence {
                 output: format!("y{}", c + 1),
                 explained: e,
+                silent: false,
             })
             .collect()
     }
@@ -224,6 +240,14 @@ mod tests {
                 "every output kept (worst-actuator contrast 3.00), against without y2: 2.00"
             ),
             "{kept}"
+        );
+        // A sensor that does not vary is named as one, not as unexplained excitation.
+        let mut dead = coh(&[0.8, 0.0, 0.9]);
+        dead[1].silent = true;
+        let r = reason(&dead, &tried, 1);
+        assert!(
+            r.starts_with("y2 (does not vary) dropped: a sensor that does not vary (dead, disconnected or stuck); without it"),
+            "{r}"
         );
     }
 }

@@ -723,11 +723,18 @@ pub fn coherence(channels: &[sysid::ChannelCoherence], what: &str) {
         .into_iter()
         .map(|k| &channels[k])
     {
-        println!(
-            "  {} carries much excitation the inputs do not measure ({:.0}% explained): a detection equation on it hears that as a fault; {what}",
-            c.output,
-            100.0 * c.explained
-        );
+        if c.silent {
+            println!(
+                "  {} does not vary in any record (a dead, disconnected or stuck sensor): a detection equation has nothing to see with it; {what}",
+                c.output
+            );
+        } else {
+            println!(
+                "  {} carries much excitation the inputs do not measure ({:.0}% explained): a detection equation on it hears that as a fault; {what}",
+                c.output,
+                100.0 * c.explained
+            );
+        }
     }
 }
 

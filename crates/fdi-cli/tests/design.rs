@@ -337,3 +337,58 @@ fn design_on_the_section3_system_finds_every_failure() {
         }
     }
 }
+
+/// A sensor that never moves (dead: all zero in every record) is named as one where the
+/// coherence is reported and where the output set without it is chosen, and the detector is
+/// designed on the others.
+#[test]
+fn design_names_a_dead_sensor_and_designs_without_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    fdi_ok(
+        &[
+            "simulate",
+            "truss",
+            "--seconds",
+            "20",
+            "--seed",
+            "4",
+            "--out",
+            "h.csv",
+        ],
+        d,
+    );
+    // Column 5 (from 0) of t,u1,u2,a1,a2,a3,a4 is a3.
+    let text = std::fs::read_to_string(d.join("h.csv")).unwrap();
+    assert!(text.starts_with("t,u1,u2,a1,a2,a3,a4"));
+    std::fs::write(d.join("dead.csv"), common::hold_column(&text, 5, "0")).unwrap();
+    let o = fdi_ok(
+        &[
+            "design",
+            "dead.csv",
+            "--inputs",
+            "u1,u2",
+            "--outputs",
+            "a1,a3,a4",
+            "--observer-orders",
+            "20,40",
+            "--out",
+            "det.json",
+        ],
+        d,
+    );
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("a3 does not vary in any record (a dead, disconnected or stuck sensor)"),
+        "{out}"
+    );
+    assert!(
+        out.contains("a3 (does not vary) dropped: a sensor that does not vary"),
+        "{out}"
+    );
+    assert!(out.contains("output channel \"a3\" is all zero"), "{out}");
+    assert!(!out.contains("a3 carries much excitation"), "{out}");
+    let det: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("det.json")).unwrap()).unwrap();
+    assert_eq!(det["outputs"], serde_json::json!(["a1", "a4"]));
+}

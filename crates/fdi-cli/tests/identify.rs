@@ -150,18 +150,7 @@ fn bad_identification_requests() {
     // removed, all zero): column `col` of the record held at `value`.
     let text = std::fs::read_to_string(d.join("short.csv")).unwrap();
     let held = |name: &str, col: usize, value: &str| {
-        let rows: Vec<String> = text
-            .lines()
-            .enumerate()
-            .map(|(k, l)| {
-                let mut f: Vec<&str> = l.split(',').collect();
-                if k > 0 {
-                    f[col] = value;
-                }
-                f.join(",")
-            })
-            .collect();
-        std::fs::write(d.join(name), rows.join("\n")).unwrap();
+        std::fs::write(d.join(name), common::hold_column(&text, col, value)).unwrap();
         fdi(&with_io(&["identify", name], &["--out", "m.json"]), d)
     };
     let o = held("dead.csv", 2, "0");

@@ -12,6 +12,11 @@ pub struct ChannelCoherence {
     /// The share of its energy about its mean the inputs explain, 0..1
     /// ([`lti::coherence::Coherence::explained`]).
     pub explained: f64,
+    /// Whether it does not vary at all in any record (no energy to explain: a dead,
+    /// disconnected or stuck sensor), which its share of 0 does not tell from a channel
+    /// the inputs do not explain. Written only when true; absent in older files.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub silent: bool,
 }
 
 /// Each output's coherence with the inputs over `records` at the default settings, under
@@ -22,11 +27,25 @@ pub fn of(records: &[IoRecord<'_>], outputs: &[String]) -> Vec<ChannelCoherence>
             outputs
                 .iter()
                 .zip(c.explained)
-                .map(|(name, explained)| ChannelCoherence {
+                .enumerate()
+                .map(|(c, (name, explained))| ChannelCoherence {
                     output: name.clone(),
                     explained,
+                    silent: silent(records, c),
                 })
                 .collect()
         })
         .unwrap_or_default()
+}
+
+/// Whether output `c` holds one value over every sample of every record.
+fn silent(records: &[IoRecord<'_>], c: usize) -> bool {
+    let mut samples = records
+        .iter()
+        .filter_map(|rec| rec.outputs.get(c))
+        .flat_map(|ch| ch.iter());
+    match samples.next() {
+        Some(&first) => samples.all(|&v| v == first),
+        None => false,
+    }
 }

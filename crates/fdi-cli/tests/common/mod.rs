@@ -244,3 +244,20 @@ pub fn healthy_smd_pair(dir: &Path) {
         );
     }
 }
+
+/// A data CSV's text with column `col` (0-based, the header kept) set to `value` on every
+/// row: a channel that never moves.
+pub fn hold_column(text: &str, col: usize, value: &str) -> String {
+    let rows: Vec<String> = text
+        .lines()
+        .enumerate()
+        .map(|(k, l)| {
+            let mut f: Vec<&str> = l.split(',').collect();
+            if k > 0 {
+                f[col] = value;
+            }
+            f.join(",")
+        })
+        .collect();
+    rows.join("\n")
+}
