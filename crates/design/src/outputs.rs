@@ -146,24 +146,20 @@ pub fn reason(coherence: &[ChannelCoherence], tried: &[OutputSet], kept: usize) 
         })
         .collect();
     let k = &tried[kept];
-    let dropped: Vec<String> = tried[0]
+    let names: Vec<&String> = tried[0]
         .outputs
         .iter()
         .filter(|o| !k.outputs.contains(o))
-        .map(|o| format!("{o}{}", share(o)))
         .collect();
-    let silent: Vec<bool> = tried[0]
-        .outputs
+    let dropped: Vec<String> = names.iter().map(|o| format!("{o}{}", share(o))).collect();
+    let silent = names
         .iter()
-        .filter(|o| !k.outputs.contains(o))
-        .map(|o| of(o).is_some_and(|c| c.silent))
-        .collect();
-    let why = match (silent.iter().any(|&s| s), silent.iter().all(|&s| s)) {
-        (true, true) => "a sensor that does not vary (dead, disconnected or stuck)",
-        (true, false) => {
-            "a sensor that does not vary (dead, disconnected or stuck), or much excitation the inputs do not measure"
-        }
-        _ => "much excitation the inputs do not measure",
+        .filter(|o| of(o).is_some_and(|c| c.silent))
+        .count();
+    let why = match silent {
+        0 => "much excitation the inputs do not measure",
+        n if n == names.len() => "a sensor that does not vary (dead, disconnected or stuck)",
+        _ => "a sensor that does not vary (dead, disconnected or stuck), or much excitation the inputs do not measure",
     };
     let head = if dropped.is_empty() {
         format!("every output kept (worst-actuator contrast {})", scored(k))

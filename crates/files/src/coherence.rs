@@ -31,21 +31,12 @@ pub fn of(records: &[IoRecord<'_>], outputs: &[String]) -> Vec<ChannelCoherence>
                 .map(|(c, (name, explained))| ChannelCoherence {
                     output: name.clone(),
                     explained,
-                    silent: silent(records, c),
+                    silent: lti::constant_value(
+                        records.iter().filter_map(|rec| rec.outputs.get(c).copied()),
+                    )
+                    .is_some(),
                 })
                 .collect()
         })
         .unwrap_or_default()
-}
-
-/// Whether output `c` holds one value over every sample of every record.
-fn silent(records: &[IoRecord<'_>], c: usize) -> bool {
-    let mut samples = records
-        .iter()
-        .filter_map(|rec| rec.outputs.get(c))
-        .flat_map(|ch| ch.iter());
-    match samples.next() {
-        Some(&first) => samples.all(|&v| v == first),
-        None => false,
-    }
 }

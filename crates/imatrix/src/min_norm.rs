@@ -47,15 +47,15 @@ pub(crate) fn solve(
     let bs = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(p, m);
     let mut bid = g.to_owned();
     let mut hl = Mat::<f64>::zeros(bs, m);
-    let mut hr = Mat::<f64>::zeros(bs, m.saturating_sub(1).max(1));
+    // (At least one column: faer's kernels are not asked for empty factors.)
+    let mr = (m - 1).max(1);
+    let mut hr = Mat::<f64>::zeros(bs, mr);
     let params: faer::Spec<faer::linalg::svd::bidiag::BidiagParams, f64> = Default::default();
     let scratch = faer::dyn_stack::StackReq::any_of(&[
         faer::linalg::svd::bidiag::bidiag_in_place_scratch::<f64>(p, m, Par::Seq, params),
         householder::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(p, bs, q),
         householder::apply_block_householder_sequence_transpose_on_the_left_in_place_scratch::<f64>(
-            m.saturating_sub(1).max(1),
-            bs,
-            q,
+            mr, bs, q,
         ),
     ]);
     let mut mem = MemBuffer::new(scratch);
@@ -97,19 +97,14 @@ pub(crate) fn solve(
     // kept.
     let mut left = Vec::new();
     bidiagonal_svd(&mut d, &mut e, &mut yt, &mut left)?;
+    // Z' = diag(w / s) Y' with `s = |d|` (a negative `d_k` is `s_k` with `v_k` negated),
+    // then U_B Z' (the left rotations' transposes, last first).
+    let smax = d.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
     for (k, dk) in d.iter_mut().enumerate() {
-        if *dk < 0.0 {
-            *dk = -*dk;
-            for c in 0..q {
-                yt[(k, c)] = -yt[(k, c)];
-            }
-        }
-    }
-    let smax = d.iter().copied().fold(0.0, f64::max);
-    // Z' = diag(w / s) Y', then U_B Z' (the left rotations' transposes, last first).
-    for (k, &s) in d.iter().enumerate() {
+        let s = dk.abs();
         let w = weight(s, smax);
-        let f = if w > 0.0 && s > 0.0 { w / s } else { 0.0 };
+        let f = if w > 0.0 && s > 0.0 { w / *dk } else { 0.0 };
+        *dk = s;
         for c in 0..q {
             yt[(k, c)] *= f;
         }

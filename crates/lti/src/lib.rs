@@ -61,7 +61,7 @@ pub mod zoh;
 pub use eigen::Eigen;
 pub use error::ModelError;
 pub use statespace::{lowest_mode_hz, pole_frequency_damping, StateSpace};
-pub use view::{with_mapped, IoRecord};
+pub use view::{constant_value, with_mapped, IoRecord};
 
 /// Re-export of the matrix type used across fdi's crates.
 pub use faer::Mat;

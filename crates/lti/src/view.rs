@@ -11,6 +11,14 @@ pub struct IoRecord<'a> {
     pub outputs: &'a [&'a [f64]],
 }
 
+/// The one value a channel holds over every sample of every record (its records' pieces in
+/// turn), `None` where it varies or has no samples: a dead, disconnected or stuck channel.
+pub fn constant_value<'a>(pieces: impl IntoIterator<Item = &'a [f64]>) -> Option<f64> {
+    let mut samples = pieces.into_iter().flatten();
+    let &first = samples.next()?;
+    samples.all(|&v| v == first).then_some(first)
+}
+
 /// Runs `f` on the records with every channel mapped by `map` (each record's inputs, then its
 /// outputs, channel by channel): the records decimated, or their offsets removed, without
 /// the caller keeping the copies. `map` is given the record's index, the channel's index
@@ -58,4 +66,19 @@ pub fn with_mapped<T>(
         })
         .collect();
     f(&records)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_channel_is_constant_only_if_every_piece_holds_one_value() {
+        let (a, b, c) = ([0.5, 0.5], [0.5], [0.5, 0.25]);
+        assert_eq!(constant_value([&a[..], &b[..]]), Some(0.5));
+        assert_eq!(constant_value([&a[..], &c[..]]), None);
+        assert_eq!(constant_value([&[0.0, -0.0][..]]), Some(0.0));
+        assert_eq!(constant_value([&[][..]]), None);
+        assert_eq!(constant_value([&[f64::NAN, f64::NAN][..]]), None);
+    }
 }

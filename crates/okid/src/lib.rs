@@ -484,34 +484,24 @@ fn check(records: &[IoRecord<'_>]) -> Result<(usize, usize), OkidError> {
             return Err(OkidError::Scale { channel: c, max });
         }
     }
+    let what = |v: f64| if v == 0.0 { "all zero" } else { "constant" };
     for j in 0..r {
-        let (lo, hi) = range(records.iter().map(|rec| rec.inputs[j]));
-        if hi == lo {
+        if let Some(v) = lti::constant_value(records.iter().map(|rec| rec.inputs[j])) {
             return Err(OkidError::DeadInput {
                 input: j,
-                what: if hi == 0.0 { "all zero" } else { "constant" },
+                what: what(v),
             });
         }
     }
     for j in 0..q {
-        let (lo, hi) = range(records.iter().map(|rec| rec.outputs[j]));
-        if hi == lo {
+        if let Some(v) = lti::constant_value(records.iter().map(|rec| rec.outputs[j])) {
             return Err(OkidError::DeadOutput {
                 output: j,
-                what: if hi == 0.0 { "all zero" } else { "constant" },
+                what: what(v),
             });
         }
     }
     Ok((r, q))
-}
-
-/// The smallest and largest sample of one channel over all its records.
-fn range<'a>(channel: impl Iterator<Item = &'a [f64]>) -> (f64, f64) {
-    channel
-        .flatten()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
-            (lo.min(v), hi.max(v))
-        })
 }
 
 /// The fitted observer: `D` and `Ybar1_j`, `Ybar2_j` for `j = 1..l`.
