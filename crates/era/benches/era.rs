@@ -4,7 +4,8 @@
 //! (`era::leading::gram_svd`: what `fdi identify` runs at its defaults on two outputs, there
 //! with the Gram matrix by `era::leading::hankel_gram_lower`'s recursion), with
 //! faer's own kernels on one thread as the front ends run them (`lti::threads`); and the
-//! stabilization sweep of `--order 160 --observer-order 200` ([`sweep`]); and the
+//! stabilization sweep of `--order 160 --observer-order 200` ([`sweep`]); the whole
+//! factorization at the defaults for two and three outputs (`era::Factored::new`); and the
 //! eigenvalues of a tridiagonal matrix that size ([`tridiagonal`]).
 //!
 //! `cargo bench -p era`
@@ -37,13 +38,60 @@ fn bench(c: &mut Criterion) {
 fn gram(c: &mut Criterion) {
     // As the front ends run it: faer's own kernels on one thread, fdi's pieces in parallel.
     faer::set_global_parallelism(faer::Par::Seq);
-    let sys = testbeds::random::structure(160, 2, 2, true, 7);
+    let noisy = noisy_markov(2, 7);
+    sweep(c, &noisy);
+    let h = era::hankel(&noisy, 1000, 1000, 0);
+    let mut g = c.benchmark_group("era hankel 2000x2000");
+    g.sample_size(10);
+    g.bench_function("gram_svd 800 values, 400 vectors", |b| {
+        b.iter(|| era::leading::gram_svd(black_box(h.as_ref()), 800, 400).unwrap())
+    });
+    g.finish();
+    // The whole factorization `fdi identify` runs at its defaults (orders up to 400): the
+    // Gram matrix by its recursion, its leading triplets, and the shifted core; on the
+    // 2000 x 2000 Hankel matrix of two outputs and the 3000 x 2000 one of three.
+    let mut g = c.benchmark_group("era factored 1000x1000 blocks");
+    g.sample_size(10);
+    for q in [2, 3] {
+        let markov = if q == 2 {
+            noisy.clone()
+        } else {
+            noisy_markov(q, 7)
+        };
+        g.bench_with_input(BenchmarkId::new("outputs", q), &markov, |b, markov| {
+            b.iter(|| era::Factored::new(black_box(markov), 1000, 1000, Some(400)).unwrap())
+        });
+    }
+    g.finish();
+    // The other side's 400 vectors from the kept ones (`U = H V`, before the scaling by
+    // `S^-1`) on the three-output 3000 x 2000 Hankel matrix: the dense product with the
+    // filled matrix, and by FFT from the Markov parameters (`era::hankel_product`).
+    let markov = noisy_markov(3, 7);
+    let h = era::hankel(&markov, 1000, 1000, 0);
+    let v = faer::Mat::from_fn(2000, 400, |i, j| ((i * 7 + j * 13) % 17) as f64 - 8.0);
+    let mut g = c.benchmark_group("era far side 3000x2000, 400 vectors");
+    g.sample_size(10);
+    g.bench_function("dense product", |b| {
+        b.iter(|| era::leading::product(black_box(h.as_ref()), v.as_ref()))
+    });
+    g.bench_function("by FFT", |b| {
+        b.iter(|| {
+            era::hankel_product::HankelProduct::new(black_box(&markov), 1000, 1000)
+                .times(v.as_ref())
+        })
+    });
+    g.finish();
+}
+
+/// 2001 Markov parameters of a random 160-state structure with two inputs and `q` outputs,
+/// with 1% noise, as identified ones: a slowly decaying tail of singular values, not a
+/// rank-160 matrix.
+fn noisy_markov(q: usize, seed: u64) -> Vec<faer::Mat<f64>> {
+    let sys = testbeds::random::structure(160, 2, q, true, seed);
     let markov = sys.markov(2001);
-    // Markov parameters with 1% noise, as identified ones: a slowly decaying tail of
-    // singular values, not a rank-160 matrix.
     let mut state = 0x2545_f491_4f6c_dd1du64;
     let scale = markov.iter().map(|y| y.norm_l2()).fold(0.0, f64::max) * 1e-2;
-    let noisy: Vec<_> = markov
+    markov
         .iter()
         .map(|y| {
             faer::Mat::from_fn(y.nrows(), y.ncols(), |i, j| {
@@ -53,15 +101,7 @@ fn gram(c: &mut Criterion) {
                 y[(i, j)] + scale * ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
             })
         })
-        .collect();
-    sweep(c, &noisy);
-    let h = era::hankel(&noisy, 1000, 1000, 0);
-    let mut g = c.benchmark_group("era hankel 2000x2000");
-    g.sample_size(10);
-    g.bench_function("gram_svd 800 values, 400 vectors", |b| {
-        b.iter(|| era::leading::gram_svd(black_box(h.as_ref()), 800, 400).unwrap())
-    });
-    g.finish();
+        .collect()
 }
 
 /// The stabilization sweep `fdi identify --order 160 --observer-order 200` runs: the orders

@@ -346,31 +346,40 @@ pub fn gram_svd(a: MatRef<'_, f64>, l: usize, k: usize) -> Option<LeadingSvd> {
 /// many rows as columns, else `A' A`) given: its lower triangle read, and overwritten.
 pub fn gram_svd_of(a: MatRef<'_, f64>, g: Mat<f64>, l: usize, k: usize) -> Option<LeadingSvd> {
     debug_assert_eq!(g.nrows(), a.nrows().min(a.ncols()));
-    let (eigen, ()) = leading_eigen(g, l, k, || ());
-    eigen.map(|e| svd_of_gram_eigen(a, e))
+    let wide = a.nrows() <= a.ncols();
+    gram_svd_by(g, l, k, wide, |near| {
+        if wide {
+            product(a.transpose(), near)
+        } else {
+            product(a, near)
+        }
+    })
 }
 
-/// [`gram_svd_of`] with the matrix itself made by `make` on another thread while the
-/// tridiagonal matrix's eigenvalues are found (that iteration runs on one thread; the
-/// Hankel matrix of two outputs at the defaults takes 0.025 s to fill): the triplets
-/// (`None` where the eigendecomposition does not converge) and the matrix.
-pub fn gram_svd_making(
-    make: impl FnOnce() -> Mat<f64> + Send,
+/// [`gram_svd_of`] with the matrix given by its products alone: `g` is the Gram matrix of a
+/// matrix `A` on its smaller side, `A A'` where `wide`, else `A' A`, and `far` makes `A' x`
+/// (where `wide`) or `A x` of the kept eigenvectors `x` (the Hankel matrix's by FFT:
+/// [`crate::hankel_product`]).
+pub fn gram_svd_by(
     g: Mat<f64>,
     l: usize,
     k: usize,
-) -> (Option<LeadingSvd>, Mat<f64>) {
-    let (eigen, a) = leading_eigen(g, l, k, make);
-    (eigen.map(|e| svd_of_gram_eigen(a.as_ref(), e)), a)
+    wide: bool,
+    far: impl FnOnce(MatRef<'_, f64>) -> Mat<f64>,
+) -> Option<LeadingSvd> {
+    leading_eigen(g, l, k).map(|e| svd_of_gram_eigen(wide, far, e))
 }
 
 /// Leading eigenvalues (descending) and the eigenvectors of the first of them.
 type Eigenpairs = (Vec<f64>, Mat<f64>);
 
-/// The triplets of `a` from the leading eigenvalues and eigenvectors of its Gram matrix on
-/// the smaller side ([`leading_eigen`]).
-fn svd_of_gram_eigen(a: MatRef<'_, f64>, (lambda, vectors): Eigenpairs) -> LeadingSvd {
-    let wide = a.nrows() <= a.ncols();
+/// The triplets of `A` from the leading eigenvalues and eigenvectors of its Gram matrix on
+/// the smaller side ([`leading_eigen`]), the other side's vectors from `far` ([`gram_svd_by`]).
+fn svd_of_gram_eigen(
+    wide: bool,
+    far: impl FnOnce(MatRef<'_, f64>) -> Mat<f64>,
+    (lambda, vectors): Eigenpairs,
+) -> LeadingSvd {
     let s: Vec<f64> = lambda.iter().map(|&x| x.max(0.0).sqrt()).collect();
     let floor = 1e-14 * lambda.first().copied().unwrap_or(0.0);
     let resolved = lambda
@@ -379,11 +388,7 @@ fn svd_of_gram_eigen(a: MatRef<'_, f64>, (lambda, vectors): Eigenpairs) -> Leadi
         .take_while(|&&x| x > floor)
         .count();
     let near = vectors.subcols(0, resolved).to_owned();
-    let mut far = if wide {
-        product(a.transpose(), near.as_ref())
-    } else {
-        product(a, near.as_ref())
-    };
+    let mut far = far(near.as_ref());
     for j in 0..resolved {
         let inv = 1.0 / s[j];
         for i in 0..far.nrows() {
@@ -403,20 +408,14 @@ fn svd_of_gram_eigen(a: MatRef<'_, f64>, (lambda, vectors): Eigenpairs) -> Leadi
 /// or where inverse iteration is refused, all of them by divide and conquer), and the
 /// back-transformation by the Householder reflections of only the `k` columns kept
 /// (`2 n^2 k` flops instead of `2 n^3`: 16 GFLOP at `n = 2000` for all of them). `None` when
-/// the eigendecomposition does not converge. `beside` runs on another of rayon's threads
-/// while the eigenvalues are found (one thread's work), and its result is returned.
-fn leading_eigen<T: Send>(
-    mut trid: Mat<f64>,
-    l: usize,
-    k: usize,
-    beside: impl FnOnce() -> T + Send,
-) -> (Option<Eigenpairs>, T) {
+/// the eigendecomposition does not converge.
+fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<Eigenpairs> {
     use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
     use faer::linalg::evd::{self, tridiag, ComputeEigenvectors, SelfAdjointEvdParams};
     let n = trid.nrows();
     let (l, k) = (l.min(n), k.min(l.min(n)));
     if n == 0 || l == 0 {
-        return (Some((Vec::new(), Mat::zeros(n, 0))), beside());
+        return Some((Vec::new(), Mat::zeros(n, 0)));
     }
     // The tridiagonal matrix's divide and conquer on rayon's threads: its two halves are
     // independent and its merges' products split their outputs alone, so the same bits on
@@ -451,15 +450,10 @@ fn leading_eigen<T: Send>(
     // A few eigenvectors of many by inverse iteration; where it is refused, or many of the
     // vectors are kept, all of them by divide and conquer (on `cargo bench -p era --
     // gram_svd`, 400 vectors of 2000: 1.24-1.37 s -> 0.81-0.89 s for the whole Gram path).
-    let (ascending, made) = rayon::join(
-        || {
-            (2 * k <= n)
-                .then(|| crate::tridiagonal_eigenvalues::eigenvalues(&diag, &sub))
-                .flatten()
-        },
-        beside,
-    );
-    let eigen = (|| {
+    let ascending = (2 * k <= n)
+        .then(|| crate::tridiagonal_eigenvalues::eigenvalues(&diag, &sub))
+        .flatten();
+    (|| {
         let inverse = ascending.and_then(|ascending| {
             let mut top: Vec<f64> = ascending.iter().rev().take(l).copied().collect();
             let (refined, vectors) = inverse_iteration::leading_eigenvectors(t, &top[..k])?;
@@ -520,8 +514,7 @@ fn leading_eigen<T: Send>(
             });
         }
         Some((values, keep))
-    })();
-    (eigen, made)
+    })()
 }
 
 #[cfg(test)]
@@ -694,9 +687,10 @@ mod tests {
         assert!(!resolved(&[1.0, 1e-7]));
     }
 
-    /// The Hankel Gram matrix's chains of columns on rayon's threads, and the Hankel matrix
-    /// filled beside the eigenvalues ([`gram_svd_making`]): the same bits on one thread and
-    /// on three, and the same triplets as [`gram_svd_of`] with the matrix given.
+    /// The Hankel Gram matrix's chains of columns and the products by FFT on rayon's threads
+    /// ([`gram_svd_by`] with [`crate::hankel_product`]): the same bits on one thread and on
+    /// three, and the triplets of [`gram_svd_of`] with the matrix given and its products
+    /// dense (the other side's vectors to `1e-12`, the same values and near side).
     #[test]
     fn the_hankel_gram_path_does_not_depend_on_the_threads() {
         faer::set_global_parallelism(faer::Par::Seq);
@@ -711,29 +705,41 @@ mod tests {
                 })
             })
             .collect();
-        let (alpha, beta) = (210, 340);
-        let on = |threads: usize| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| {
-                    let g = hankel_gram_lower(&markov, alpha, beta, true);
-                    let made = gram_svd_making(
-                        || crate::hankel(&markov, alpha, beta, 0),
-                        g.clone(),
-                        300,
-                        150,
-                    );
-                    (g, made)
-                })
-        };
-        let ((g1, (l1, h1)), (g3, (l3, h3))) = (on(1), on(3));
-        assert!(g1 == g3 && h1 == h3);
-        let (l1, l3) = (l1.unwrap(), l3.unwrap());
-        assert!(l1.s == l3.s && l1.u == l3.u && l1.v == l3.v);
-        let given = gram_svd_of(h1.as_ref(), g1, 300, 150).unwrap();
-        assert!(given.s == l1.s && given.u == l1.u && given.v == l1.v);
-        assert_eq!(l1.u.ncols(), 150);
+        for (alpha, beta) in [(210, 340), (300, 200)] {
+            let wide = alpha * 3 <= beta * 2;
+            let on = |threads: usize| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap()
+                    .install(|| {
+                        let g = hankel_gram_lower(&markov, alpha, beta, wide);
+                        let op = crate::hankel_product::HankelProduct::new(&markov, alpha, beta);
+                        let l = gram_svd_by(g.clone(), 300, 150, wide, |x| {
+                            if wide {
+                                op.transpose_times(x)
+                            } else {
+                                op.times(x)
+                            }
+                        });
+                        (g, l.unwrap())
+                    })
+            };
+            let ((g1, l1), (g3, l3)) = (on(1), on(3));
+            assert!(g1 == g3);
+            assert!(l1.s == l3.s && l1.u == l3.u && l1.v == l3.v);
+            let h = crate::hankel(&markov, alpha, beta, 0);
+            let given = gram_svd_of(h.as_ref(), g1, 300, 150).unwrap();
+            assert_eq!(given.s, l1.s);
+            let (near, far, near_given, far_given) = if wide {
+                (&l1.u, &l1.v, &given.u, &given.v)
+            } else {
+                (&l1.v, &l1.u, &given.v, &given.u)
+            };
+            assert!(near == near_given);
+            assert_eq!(l1.u.ncols(), 150);
+            let d = (far - far_given).norm_max();
+            assert!(d < 1e-12, "{alpha}x{beta}: the far side off by {d:e}");
+        }
     }
 }

@@ -37,6 +37,7 @@
 //!   doi:10.2514/3.21092.
 #![deny(missing_docs)]
 
+pub mod hankel_product;
 mod inverse_iteration;
 pub mod leading;
 mod modes;
@@ -420,15 +421,25 @@ impl Factored {
         let (u, s, v) = match (method, max_order) {
             // A few hundred states of a Hankel matrix thousands of rows: its leading triplets
             // alone ([`leading`]), from its Gram matrix where they are resolved (exact to the
-            // rounding of the squares), else from the full SVD. The Hankel matrix itself is
-            // filled while the Gram matrix's eigenvalues are found.
+            // rounding of the squares), else from the full SVD. The other side's vectors are
+            // the Hankel matrix's products with the kept ones, by FFT ([`hankel_product`]):
+            // the matrix itself is filled only for the full SVD.
             (leading::Method::Gram, Some(k)) => {
                 let sketch = leading::sketch_columns(k, small, &opts);
-                let g = leading::hankel_gram_lower(markov, alpha, beta, rows <= cols);
-                match leading::gram_svd_making(make, g, sketch, k) {
-                    (Some(l), _) if leading::resolved(&l.s) => (l.u, l.s, l.v),
-                    (Some(_), h0) => full(&h0)?,
-                    (None, _) => return Err(no_svd()),
+                let wide = rows <= cols;
+                let g = leading::hankel_gram_lower(markov, alpha, beta, wide);
+                let far = |x: MatRef<'_, f64>| {
+                    let op = hankel_product::HankelProduct::new(markov, alpha, beta);
+                    if wide {
+                        op.transpose_times(x)
+                    } else {
+                        op.times(x)
+                    }
+                };
+                match leading::gram_svd_by(g, sketch, k, wide, far) {
+                    Some(l) if leading::resolved(&l.s) => (l.u, l.s, l.v),
+                    Some(_) => full(&make())?,
+                    None => return Err(no_svd()),
                 }
             }
             (leading::Method::Sketch, Some(k)) => {
