@@ -63,6 +63,16 @@ fn gram(c: &mut Criterion) {
         });
     }
     g.finish();
+    // Beyond the Gram path (the smaller side over 3000): the randomized sketch of a
+    // 4000 x 3200 Hankel matrix (four outputs, 1000 x 1600 blocks, orders up to 400), as
+    // `fdi identify --alpha 1000 --beta 1600` runs it on four outputs.
+    let markov = noisy_markov(4, 7);
+    let mut g = c.benchmark_group("era factored 1000x1600 blocks, sketch");
+    g.sample_size(10);
+    g.bench_function("outputs/4", |b| {
+        b.iter(|| era::Factored::new(black_box(&markov), 1000, 1600, Some(400)).unwrap())
+    });
+    g.finish();
     // The other side's 400 vectors from the kept ones (`U = H V`, before the scaling by
     // `S^-1`) on the three-output 3000 x 2000 Hankel matrix: the dense product with the
     // filled matrix, and by FFT from the Markov parameters (`era::hankel_product`).
@@ -83,12 +93,12 @@ fn gram(c: &mut Criterion) {
     g.finish();
 }
 
-/// 2001 Markov parameters of a random 160-state structure with two inputs and `q` outputs,
+/// 2601 Markov parameters of a random 160-state structure with two inputs and `q` outputs,
 /// with 1% noise, as identified ones: a slowly decaying tail of singular values, not a
 /// rank-160 matrix.
 fn noisy_markov(q: usize, seed: u64) -> Vec<faer::Mat<f64>> {
     let sys = testbeds::random::structure(160, 2, q, true, seed);
-    let markov = sys.markov(2001);
+    let markov = sys.markov(2601);
     let mut state = 0x2545_f491_4f6c_dd1du64;
     let scale = markov.iter().map(|y| y.norm_l2()).fold(0.0, f64::max) * 1e-2;
     markov

@@ -112,6 +112,16 @@ impl HankelProduct {
         self.apply(u, true)
     }
 
+    /// Rows of `H`: `alpha q`.
+    pub fn nrows(&self) -> usize {
+        self.alpha * self.q
+    }
+
+    /// Columns of `H`: `beta r`.
+    pub fn ncols(&self) -> usize {
+        self.beta * self.r
+    }
+
     /// `H x`, or `H' x` where `transpose`: the columns in blocks of [`BLOCK_COLUMNS`] on
     /// rayon's threads, joined in order.
     fn apply(&self, x: MatRef<'_, f64>, transpose: bool) -> Mat<f64> {
@@ -182,6 +192,21 @@ impl HankelProduct {
                 .copy_from(part);
         }
         joined
+    }
+}
+
+impl crate::leading::Products for HankelProduct {
+    fn nrows(&self) -> usize {
+        HankelProduct::nrows(self)
+    }
+    fn ncols(&self) -> usize {
+        HankelProduct::ncols(self)
+    }
+    fn times(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        HankelProduct::times(self, x)
+    }
+    fn transpose_times(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        HankelProduct::transpose_times(self, x)
     }
 }
 

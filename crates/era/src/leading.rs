@@ -76,7 +76,7 @@ pub enum Method {
     /// [`GRAM_RESOLVED`] of the largest) the full SVD is taken after all.
     Gram,
     /// The randomized sketch ([`leading_svd`]): beyond [`GRAM_MAX_SIDE`], where it
-    /// [`pays`].
+    /// [`pays`]; the Hankel matrix's products by FFT ([`crate::hankel_product`]).
     Sketch,
     /// The full thin SVD.
     Full,
@@ -287,25 +287,95 @@ pub fn sketch_columns(k: usize, small: usize, opts: &LeadingOptions) -> usize {
         .min(small)
 }
 
-/// Orthonormal columns spanning `y`'s (the thin `Q` of its QR factorization).
+/// Orthonormal columns spanning `y`'s (the thin `Q` of its QR factorization): faer's
+/// Householder QR, its products split in two whatever the pool (as the tridiagonalization's:
+/// the same bits on any number of threads), and `Q` formed in fixed blocks of
+/// [`PRODUCT_COLUMNS`] columns on rayon's threads (each column's arithmetic that of its
+/// block). The 4000 x 800 sketches of a four-output Hankel matrix of 1000 x 1600 blocks:
+/// 0.34 s each where faer's `qr().compute_thin_Q()` ran on one thread.
 fn orth(y: &Mat<f64>) -> Mat<f64> {
-    y.qr().compute_thin_Q()
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::householder as hh;
+    use faer::linalg::qr::no_pivoting::factor;
+    let (m, l) = (y.nrows(), y.ncols());
+    let k = m.min(l);
+    if k == 0 {
+        return Mat::zeros(m, 0);
+    }
+    let par = faer::Par::rayon(2);
+    let bs = factor::recommended_block_size::<f64>(m, l);
+    let mut qr = y.clone();
+    let mut coeff = Mat::<f64>::zeros(bs, k);
+    let params = Default::default();
+    let mut mem = MemBuffer::new(factor::qr_in_place_scratch::<f64>(m, l, bs, par, params));
+    factor::qr_in_place(
+        qr.as_mut(),
+        coeff.as_mut(),
+        par,
+        MemStack::new(&mut mem),
+        params,
+    );
+    let basis = qr.as_ref().subcols(0, k);
+    joined_column_blocks(m, k, |j0, w| {
+        let mut block = Mat::from_fn(m, w, |i, j| if i == j0 + j { 1.0 } else { 0.0 });
+        let mut mem = MemBuffer::new(
+            hh::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(m, bs, w),
+        );
+        hh::apply_block_householder_sequence_on_the_left_in_place_with_conj(
+            basis,
+            coeff.as_ref(),
+            faer::Conj::No,
+            block.as_mut(),
+            faer::Par::Seq,
+            MemStack::new(&mut mem),
+        );
+        block
+    })
+}
+
+/// A matrix by its products with columns, which is all [`leading_svd`] needs of it: a dense
+/// one ([`MatRef`], by [`product`]) or the Hankel matrix by FFT
+/// ([`crate::hankel_product::HankelProduct`], never filled).
+pub trait Products {
+    /// Rows.
+    fn nrows(&self) -> usize;
+    /// Columns.
+    fn ncols(&self) -> usize;
+    /// `A x`.
+    fn times(&self, x: MatRef<'_, f64>) -> Mat<f64>;
+    /// `A' x`.
+    fn transpose_times(&self, x: MatRef<'_, f64>) -> Mat<f64>;
+}
+
+impl Products for MatRef<'_, f64> {
+    fn nrows(&self) -> usize {
+        MatRef::nrows(self)
+    }
+    fn ncols(&self) -> usize {
+        MatRef::ncols(self)
+    }
+    fn times(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        product(*self, x)
+    }
+    fn transpose_times(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        product(self.transpose(), x)
+    }
 }
 
 /// The leading `k` (or more: the sketch's) singular triplets of `a`. `None` when the SVD of
 /// the sketch does not converge.
-pub fn leading_svd(a: MatRef<'_, f64>, k: usize, opts: &LeadingOptions) -> Option<LeadingSvd> {
+pub fn leading_svd(a: &impl Products, k: usize, opts: &LeadingOptions) -> Option<LeadingSvd> {
     let (m, n) = (a.nrows(), a.ncols());
     let l = sketch_columns(k, m.min(n), opts);
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
     let omega = Mat::from_fn(n, l, |_, _| -> f64 { StandardNormal.sample(&mut rng) });
-    let mut q = orth(&(a * &omega));
+    let mut q = orth(&a.times(omega.as_ref()));
     for _ in 0..opts.power_iterations {
-        let w = orth(&(a.transpose() * &q));
-        q = orth(&(a * &w));
+        let w = orth(&a.transpose_times(q.as_ref()));
+        q = orth(&a.times(w.as_ref()));
     }
     // Q' A = (A' Q)': the SVD of the tall A' Q (n x l) gives V and U~ swapped.
-    let bt = a.transpose() * &q;
+    let bt = a.transpose_times(q.as_ref());
     let svd = bt.thin_svd().ok()?;
     let s: Vec<f64> = (0..svd.S().dim()).map(|j| svd.S()[j]).collect();
     let u = &q * svd.V();
@@ -578,7 +648,7 @@ mod tests {
         let (m, n, k) = (700, 650, 60);
         let s: Vec<f64> = (0..650).map(|j| 0.99f64.powi(j)).collect();
         let a = known(m, n, &s, 3);
-        let got = leading_svd(a.as_ref(), k, &LeadingOptions::default()).unwrap();
+        let got = leading_svd(&a.as_ref(), k, &LeadingOptions::default()).unwrap();
         assert!(got.s.len() >= k);
         for j in 0..k {
             let rel = (got.s[j] - s[j]).abs() / s[j];
@@ -595,7 +665,7 @@ mod tests {
         // the matrix's to rounding: A v_j = s_j u_j.
         let s: Vec<f64> = (0..650).map(|j| 0.95f64.powi(j)).collect();
         let a = known(m, n, &s, 4);
-        let got = leading_svd(a.as_ref(), k, &LeadingOptions::default()).unwrap();
+        let got = leading_svd(&a.as_ref(), k, &LeadingOptions::default()).unwrap();
         let av = &a * got.v.as_ref().subcols(0, 20);
         for j in 0..20 {
             for i in 0..m {
@@ -617,7 +687,7 @@ mod tests {
     fn a_low_rank_matrix_has_its_rank_and_a_cliff_after_it() {
         let s: Vec<f64> = (0..30).map(|j| 10f64.powf(-(j as f64) / 10.0)).collect();
         let a = known(800, 900, &s, 5);
-        let got = leading_svd(a.as_ref(), 40, &LeadingOptions::default()).unwrap();
+        let got = leading_svd(&a.as_ref(), 40, &LeadingOptions::default()).unwrap();
         for j in 0..30 {
             assert!((got.s[j] - s[j]).abs() < 1e-12 * s[0], "s_{j}");
         }
@@ -629,8 +699,8 @@ mod tests {
         let s: Vec<f64> = (0..100).map(|j| 0.97f64.powi(j)).collect();
         let a = known(300, 300, &s, 7);
         let o = LeadingOptions::default();
-        let x = leading_svd(a.as_ref(), 20, &o).unwrap();
-        let y = leading_svd(a.as_ref(), 20, &o).unwrap();
+        let x = leading_svd(&a.as_ref(), 20, &o).unwrap();
+        let y = leading_svd(&a.as_ref(), 20, &o).unwrap();
         assert_eq!(x.s, y.s);
         assert!(pays(2000, 2000, 400, &o));
         assert!(!pays(2000, 2000, 900, &o));
@@ -687,6 +757,62 @@ mod tests {
         assert!(!resolved(&[1.0, 1e-7]));
     }
 
+    /// 700 Markov parameters `3 x 2` of seeded Gaussian noise decaying by `decay` per step:
+    /// a Hankel matrix of full rank.
+    fn noisy_markov(decay: f64, seed: u64) -> Vec<Mat<f64>> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..700)
+            .map(|t| {
+                let scale = decay.powi(t);
+                Mat::from_fn(3, 2, |_, _| -> f64 {
+                    let z: f64 = StandardNormal.sample(&mut rng);
+                    scale * z
+                })
+            })
+            .collect()
+    }
+
+    /// The sketch of a Hankel matrix by its products by FFT ([`Products`] of
+    /// [`crate::hankel_product::HankelProduct`]) is the dense matrix's sketch: the same
+    /// values to `1e-12` relative and the leading triplets the matrix's (`H v_j = s_j u_j`
+    /// with the filled matrix), tall and wide; and the same bits on one thread and on three.
+    #[test]
+    fn the_hankel_sketch_by_its_products_is_the_dense_ones() {
+        faer::set_global_parallelism(faer::Par::Seq);
+        // Fast-decaying noise: a Hankel matrix of full rank whose leading triplets the
+        // sketch resolves to rounding.
+        let markov = noisy_markov(0.9, 9);
+        let opts = LeadingOptions::default();
+        for (alpha, beta) in [(300, 200), (150, 340)] {
+            let h = crate::hankel(&markov, alpha, beta, 0);
+            let op = crate::hankel_product::HankelProduct::new(&markov, alpha, beta);
+            let on = |threads: usize| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap()
+                    .install(|| leading_svd(&op, 30, &opts).unwrap())
+            };
+            let (got, three) = (on(1), on(3));
+            assert!(got.s == three.s && got.u == three.u && got.v == three.v);
+            let want = leading_svd(&h.as_ref(), 30, &opts).unwrap();
+            assert_eq!(got.s.len(), want.s.len());
+            for (j, (x, y)) in got.s.iter().zip(&want.s).enumerate().take(30) {
+                assert!(
+                    (x - y).abs() <= 1e-12 * y,
+                    "{alpha}x{beta} s_{j}: {x} for {y}"
+                );
+            }
+            let hv = &h * got.v.as_ref().subcols(0, 10);
+            for j in 0..10 {
+                for i in 0..h.nrows() {
+                    let d = (hv[(i, j)] - got.u[(i, j)] * got.s[j]).abs();
+                    assert!(d < 1e-11 * got.s[0], "{alpha}x{beta} ({i}, {j}): {d:e}");
+                }
+            }
+        }
+    }
+
     /// The Hankel Gram matrix's chains of columns and the products by FFT on rayon's threads
     /// ([`gram_svd_by`] with [`crate::hankel_product`]): the same bits on one thread and on
     /// three, and the triplets of [`gram_svd_of`] with the matrix given and its products
@@ -695,16 +821,7 @@ mod tests {
     fn the_hankel_gram_path_does_not_depend_on_the_threads() {
         faer::set_global_parallelism(faer::Par::Seq);
         // Decaying noise: a Hankel matrix of full rank, its triplets well resolved.
-        let mut rng = ChaCha8Rng::seed_from_u64(7);
-        let markov: Vec<Mat<f64>> = (0..700usize)
-            .map(|t| {
-                let decay = 0.995f64.powi(t as i32);
-                Mat::from_fn(3, 2, |_, _| -> f64 {
-                    let z: f64 = StandardNormal.sample(&mut rng);
-                    decay * z
-                })
-            })
-            .collect();
+        let markov = noisy_markov(0.995, 7);
         for (alpha, beta) in [(210, 340), (300, 200)] {
             let wide = alpha * 3 <= beta * 2;
             let on = |threads: usize| {

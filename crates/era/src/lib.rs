@@ -442,8 +442,11 @@ impl Factored {
                     None => return Err(no_svd()),
                 }
             }
+            // Larger still: the randomized sketch, its products with the Hankel matrix by
+            // FFT as well (the matrix is never filled).
             (leading::Method::Sketch, Some(k)) => {
-                let l = leading::leading_svd(make().as_ref(), k, &opts).ok_or_else(no_svd)?;
+                let op = hankel_product::HankelProduct::new(markov, alpha, beta);
+                let l = leading::leading_svd(&op, k, &opts).ok_or_else(no_svd)?;
                 (l.u, l.s, l.v)
             }
             _ => full(&make())?,
