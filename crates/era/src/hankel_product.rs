@@ -47,8 +47,9 @@ pub struct HankelProduct {
 }
 
 /// The smallest `2^i 3^j` at or above `n` (transforms of such lengths take rustfft's fastest
-/// butterflies).
-fn smooth_length(n: usize) -> usize {
+/// butterflies): the transforms' length for `alpha x beta` blocks is
+/// `smooth_length(alpha + beta - 1)`.
+pub fn smooth_length(n: usize) -> usize {
     let mut best = n.max(1).next_power_of_two();
     let mut three = 1;
     while three < best {
@@ -70,6 +71,7 @@ impl HankelProduct {
         let lags = alpha + beta - 1;
         debug_assert!(markov.len() > lags);
         let points = smooth_length(lags);
+        debug_assert_eq!(points, Self::transform_length(alpha, beta));
         let mut planner = FftPlanner::<f64>::new();
         let forward = planner.plan_fft_forward(points);
         let inverse = planner.plan_fft_inverse(points);
@@ -98,6 +100,18 @@ impl HankelProduct {
             forward,
             inverse,
         }
+    }
+
+    /// The transforms' length `P` for `alpha x beta` blocks.
+    pub fn transform_length(alpha: usize, beta: usize) -> usize {
+        smooth_length(alpha + beta - 1)
+    }
+
+    /// The flops of a product with `k` columns: `ceil(k / 2)` pairs, each `q + r` transforms
+    /// of `P` points (about `5 P log2 P` each) and `q r P` complex products (8 each).
+    pub fn product_flops(q: usize, r: usize, alpha: usize, beta: usize, k: usize) -> f64 {
+        let p = Self::transform_length(alpha, beta) as f64;
+        k.div_ceil(2) as f64 * ((q + r) as f64 * 5.0 * p * p.log2() + 8.0 * (q * r) as f64 * p)
     }
 
     /// `H x` (`x`: `beta r` rows).
@@ -241,6 +255,11 @@ mod tests {
         assert_eq!(smooth_length(2304), 2304);
         assert_eq!(smooth_length(2305), 2592);
         assert_eq!(smooth_length(2999), 3072);
+        // The defaults' 1000 x 1000 blocks: 2048 points; 400 columns are 200 pairs of
+        // four transforms (11 levels) and four spectra's products.
+        assert_eq!(HankelProduct::transform_length(1000, 1000), 2048);
+        let want = 200.0 * (4.0 * 5.0 * 2048.0 * 11.0 + 8.0 * 4.0 * 2048.0);
+        assert_eq!(HankelProduct::product_flops(2, 2, 1000, 1000, 400), want);
     }
 
     /// `H x` and `H' u` by FFT against the dense products with [`crate::hankel`]'s matrix:

@@ -68,6 +68,13 @@ fn stages(c: &mut Criterion) {
     // Inverse iteration for the kept vectors where at most half are kept, as
     // `era::leading` takes it.
     let inverse = 2.0 * keep <= small;
+    // The Hankel matrix's products with `k` columns by FFT (`era::hankel_product`).
+    let fft = era::hankel_product::HankelProduct::transform_length(s.alpha, s.beta);
+    let far = |k: usize| {
+        era::hankel_product::HankelProduct::product_flops(
+            q as usize, r as usize, s.alpha, s.beta, k,
+        )
+    };
     // Per stage: what it computes, its flop count.
     let counts: Vec<(&str, String, f64)> = vec![
         (
@@ -97,7 +104,7 @@ fn stages(c: &mut Criterion) {
             (
                 "era factor",
                 format!(
-                    "leading {sk} values, {keep} vectors, of {rows} x {cols} from its Gram matrix: its lower half by the block recursion about N^2 (q + r), 4 N^3 / 3 to tridiagonalize, {}, 2 N^2 k to transform k back, 2 M N k for the other side's vectors, U' H(1) V from the shift 2 M k^2",
+                    "leading {sk} values, {keep} vectors, of {rows} x {cols} from its Gram matrix: its lower half by the block recursion about N^2 (q + r), 4 N^3 / 3 to tridiagonalize, {}, 2 N^2 k to transform k back, the other side's vectors by FFT (k / 2 pairs, each q + r transforms of {fft} points and q r P complex products), U' H(1) V from the shift 2 M k^2",
                     if inverse {
                         "the tridiagonal one's eigenvalues by the root-free QL iteration about 30 N^2 and k vectors by inverse iteration about 40 N k, Cholesky QR twice 4 N k^2"
                     } else {
@@ -112,7 +119,7 @@ fn stages(c: &mut Criterion) {
                         4.0 / 3.0 * small.powi(3)
                     }
                     + 2.0 * small * small * keep
-                    + 2.0 * big * small * keep
+                    + far(keep as usize)
                     + 2.0 * keep * keep * rows,
             )
         } else if era::leading::method(rows as usize, cols as usize, keep as usize, &lead)
@@ -121,11 +128,11 @@ fn stages(c: &mut Criterion) {
             (
                 "era factor",
                 format!(
-                    "leading {keep} triplets of {rows} x {cols}, sketch {sk}: {} products with it 2 M N k, {} thin QR 4 M k^2, thin SVD of N x k, U' H(1) V from the shift 2 M k^2",
+                    "leading {keep} triplets of {rows} x {cols}, sketch {sk}: {} products with it by FFT (k / 2 pairs, each q + r transforms of {fft} points and q r P complex products), {} thin QR 4 M k^2, thin SVD of N x k, U' H(1) V from the shift 2 M k^2",
                     2 * lead.power_iterations + 2,
                     2 * lead.power_iterations + 1
                 ),
-                (2 * lead.power_iterations + 2) as f64 * 2.0 * rows * cols * sk
+                (2 * lead.power_iterations + 2) as f64 * far(sk as usize)
                     + (2 * lead.power_iterations + 1) as f64 * 4.0 * big * sk * sk
                     + 8.0 * cols * sk * sk
                     + 8.0 * sk.powi(3)
