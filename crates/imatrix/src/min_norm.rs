@@ -164,13 +164,30 @@ fn rotate_right(vt: &mut Mat<f64>, i: usize, j: usize, c: f64, s: f64) {
     }
 }
 
-/// `(c, s, r)` with `c x + s y = r`, `-s x + c y = 0`, `r = hypot(x, y)`.
+/// The range in which `x^2 + y^2` neither overflows nor loses `x` or `y` to underflow
+/// (LAPACK's `dlartg`: `sqrt(safmin)` and `sqrt(safmax / 2)`).
+const ROOT_MIN: f64 = 1.4916681462400413e-154;
+const ROOT_MAX: f64 = 9.480751908109176e153;
+
+/// `(c, s, r)` with `c x + s y = r`, `-s x + c y = 0`, `r = hypot(x, y)`: `sqrt(x^2 + y^2)`
+/// where both are inside [`ROOT_MIN`, `ROOT_MAX`] in magnitude (as LAPACK's `dlartg`; one
+/// reciprocal for the two quotients), else `hypot`'s scaling. Two per Golub-Kahan step's
+/// column: libm's `hypot` was a tenth of `fdi design`'s time on Painter Street's order-344
+/// candidates.
 fn givens(x: f64, y: f64) -> (f64, f64, f64) {
     if y == 0.0 {
         return (1.0, 0.0, x);
     }
-    let r = x.hypot(y);
-    (x / r, y / r, r)
+    let (ax, ay) = (x.abs(), y.abs());
+    if ax > ROOT_MIN && ax < ROOT_MAX && ay > ROOT_MIN && ay < ROOT_MAX {
+        let r = (x * x + y * y).sqrt();
+        let inv = 1.0 / r;
+        (x * inv, y * inv, r)
+    } else {
+        // (The quotients themselves: `1 / r` of a subnormal `r` overflows.)
+        let r = x.hypot(y);
+        (x / r, y / r, r)
+    }
 }
 
 /// The SVD of the upper bidiagonal `B` (diagonal `d`, superdiagonal `e`): on return `d`
@@ -520,6 +537,41 @@ mod tests {
                 "case {case} ({p}x{m}, q {q}, taper {taper}): residual {a:e} against {b:e} (cond {cond:e})"
             );
         }
+    }
+
+    #[test]
+    fn a_rotation_zeroes_its_second_entry_at_every_scale() {
+        // Inside the fast range, at its edges, beyond it (a square overflows or underflows),
+        // a subnormal and a zero first entry: `c x + s y = r`, `-s x + c y = 0`, `c^2 + s^2 =
+        // 1`, all to rounding of `r`.
+        let cases = [
+            (3.0, 4.0),
+            (-3.0, 4.0),
+            (1e-3, -2.5),
+            (1e200, 3e199),
+            (1e-200, -4e-201),
+            (2e-154, 3e-154),
+            (1e154, 1e154),
+            (1e-310, 3e-310),
+            (0.0, 5e-324),
+            (0.0, -2.0),
+            (7.0, 1e-170),
+        ];
+        for (x, y) in cases {
+            let (c, s, r) = givens(x, y);
+            assert!(
+                c.is_finite() && s.is_finite() && r.is_finite(),
+                "{x:e}, {y:e}"
+            );
+            // (Plus a few of the subnormals' spacing: their products round absolutely.)
+            let tol = 4.0 * f64::EPSILON * x.abs().max(y.abs()) + 8.0 * f64::from_bits(1);
+            assert!((r.abs() - x.hypot(y)).abs() <= tol, "{x:e}, {y:e}");
+            assert!((c * x + s * y - r).abs() <= tol, "{x:e}, {y:e}");
+            assert!((-s * x + c * y).abs() <= tol, "{x:e}, {y:e}");
+            let rel = 4.0 * f64::EPSILON + 8.0 * f64::from_bits(1) / r.abs();
+            assert!((c * c + s * s - 1.0).abs() <= rel, "{x:e}, {y:e}");
+        }
+        assert_eq!(givens(-2.0, 0.0), (1.0, 0.0, -2.0));
     }
 
     #[test]
