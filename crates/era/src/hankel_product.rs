@@ -68,7 +68,7 @@ impl HankelProduct {
     /// `Y_0 ..= Y_(alpha + beta - 1)` at least.
     pub fn new(markov: &[Mat<f64>], alpha: usize, beta: usize) -> Self {
         let (q, r) = (markov[0].nrows(), markov[0].ncols());
-        let lags = alpha + beta - 1;
+        let lags = (alpha + beta).saturating_sub(1);
         debug_assert!(markov.len() > lags);
         let points = smooth_length(lags);
         debug_assert_eq!(points, Self::transform_length(alpha, beta));
@@ -104,7 +104,7 @@ impl HankelProduct {
 
     /// The transforms' length `P` for `alpha x beta` blocks.
     pub fn transform_length(alpha: usize, beta: usize) -> usize {
-        smooth_length(alpha + beta - 1)
+        smooth_length((alpha + beta).saturating_sub(1))
     }
 
     /// The flops of a product with `k` columns: `ceil(k / 2)` pairs, each `q + r` transforms
@@ -147,6 +147,10 @@ impl HankelProduct {
             (self.r, self.beta, self.q, self.alpha)
         };
         let k = x.ncols();
+        if count_in == 0 || count_out == 0 {
+            // An empty sum, or nothing to make.
+            return Mat::zeros(count_out * outs, k);
+        }
         let blocks: Vec<Mat<f64>> = (0..k.div_ceil(BLOCK_COLUMNS))
             .into_par_iter()
             .map(|block| {
@@ -307,6 +311,21 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// No blocks on the side summed over: an empty sum, not a panic.
+    #[test]
+    fn an_empty_side_gives_zeros() {
+        let markov = crate::decaying_markov(2, 3, 10, 0.9, 0.0);
+        let op = HankelProduct::new(&markov, 4, 0);
+        assert_eq!(
+            op.times(Mat::<f64>::zeros(0, 3).as_ref()),
+            Mat::<f64>::zeros(8, 3)
+        );
+        assert_eq!(
+            op.transpose_times(Mat::<f64>::zeros(8, 2).as_ref()).nrows(),
+            0
+        );
     }
 
     /// The blocks of columns on rayon's threads: the same bits on one thread and on three.
