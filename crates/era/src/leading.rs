@@ -295,7 +295,6 @@ pub fn sketch_columns(k: usize, small: usize, opts: &LeadingOptions) -> usize {
 /// 0.34 s each where faer's `qr().compute_thin_Q()` ran on one thread.
 fn orth(y: &Mat<f64>) -> Mat<f64> {
     use faer::dyn_stack::{MemBuffer, MemStack};
-    use faer::linalg::householder as hh;
     use faer::linalg::qr::no_pivoting::factor;
     let (m, l) = (y.nrows(), y.ncols());
     let k = m.min(l);
@@ -315,17 +314,41 @@ fn orth(y: &Mat<f64>) -> Mat<f64> {
         MemStack::new(&mut mem),
         params,
     );
-    let basis = qr.as_ref().subcols(0, k);
-    joined_column_blocks(m, k, |j0, w| {
-        let mut block = Mat::from_fn(m, w, |i, j| if i == j0 + j { 1.0 } else { 0.0 });
+    reflected_in_blocks(
+        qr.as_ref().subcols(0, k),
+        coeff.as_ref(),
+        0,
+        m,
+        k,
+        |j0, w| Mat::from_fn(m, w, |i, j| if i == j0 + j { 1.0 } else { 0.0 }),
+    )
+}
+
+/// The `rows x cols` matrix whose columns `[j0, j0 + w)` are `start(j0, w)` with the block
+/// Householder sequence (`basis`, `coeff`: faer's layout) applied from the left to their rows
+/// from `offset` on, in fixed blocks of [`PRODUCT_COLUMNS`] columns on rayon's threads, each
+/// on one (each column's arithmetic that of its block whatever the number of threads).
+fn reflected_in_blocks(
+    basis: MatRef<'_, f64>,
+    coeff: MatRef<'_, f64>,
+    offset: usize,
+    rows: usize,
+    cols: usize,
+    start: impl Fn(usize, usize) -> Mat<f64> + Sync,
+) -> Mat<f64> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::householder as hh;
+    let (n, bs) = (basis.nrows(), coeff.nrows());
+    joined_column_blocks(rows, cols, |j0, w| {
+        let mut block = start(j0, w);
         let mut mem = MemBuffer::new(
-            hh::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(m, bs, w),
+            hh::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(n, bs, w),
         );
         hh::apply_block_householder_sequence_on_the_left_in_place_with_conj(
             basis,
-            coeff.as_ref(),
+            coeff,
             faer::Conj::No,
-            block.as_mut(),
+            block.as_mut().subrows_mut(offset, n),
             faer::Par::Seq,
             MemStack::new(&mut mem),
         );
@@ -415,41 +438,24 @@ pub fn gram_svd(a: MatRef<'_, f64>, l: usize, k: usize) -> Option<LeadingSvd> {
 /// [`gram_svd`] with the Gram matrix on `a`'s smaller side (`A A'` when `a` has at most as
 /// many rows as columns, else `A' A`) given: its lower triangle read, and overwritten.
 pub fn gram_svd_of(a: MatRef<'_, f64>, g: Mat<f64>, l: usize, k: usize) -> Option<LeadingSvd> {
-    debug_assert_eq!(g.nrows(), a.nrows().min(a.ncols()));
-    let wide = a.nrows() <= a.ncols();
-    gram_svd_by(g, l, k, wide, |near| {
-        if wide {
-            product(a.transpose(), near)
-        } else {
-            product(a, near)
-        }
-    })
+    gram_svd_by(&a, g, l, k)
 }
 
-/// [`gram_svd_of`] with the matrix given by its products alone: `g` is the Gram matrix of a
-/// matrix `A` on its smaller side, `A A'` where `wide`, else `A' A`, and `far` makes `A' x`
-/// (where `wide`) or `A x` of the kept eigenvectors `x` (the Hankel matrix's by FFT:
-/// [`crate::hankel_product`]).
-pub fn gram_svd_by(
-    g: Mat<f64>,
-    l: usize,
-    k: usize,
-    wide: bool,
-    far: impl FnOnce(MatRef<'_, f64>) -> Mat<f64>,
-) -> Option<LeadingSvd> {
-    leading_eigen(g, l, k).map(|e| svd_of_gram_eigen(wide, far, e))
+/// [`gram_svd_of`] with the matrix given by its products alone ([`Products`]: the Hankel
+/// matrix's by FFT, [`crate::hankel_product`]): `g` is the Gram matrix of `a` on its
+/// smaller side, and the other side's vectors are `a`'s products with the kept ones.
+pub fn gram_svd_by(a: &impl Products, g: Mat<f64>, l: usize, k: usize) -> Option<LeadingSvd> {
+    debug_assert_eq!(g.nrows(), a.nrows().min(a.ncols()));
+    leading_eigen(g, l, k).map(|e| svd_of_gram_eigen(a, e))
 }
 
 /// Leading eigenvalues (descending) and the eigenvectors of the first of them.
 type Eigenpairs = (Vec<f64>, Mat<f64>);
 
-/// The triplets of `A` from the leading eigenvalues and eigenvectors of its Gram matrix on
-/// the smaller side ([`leading_eigen`]), the other side's vectors from `far` ([`gram_svd_by`]).
-fn svd_of_gram_eigen(
-    wide: bool,
-    far: impl FnOnce(MatRef<'_, f64>) -> Mat<f64>,
-    (lambda, vectors): Eigenpairs,
-) -> LeadingSvd {
+/// The triplets of `a` from the leading eigenvalues and eigenvectors of its Gram matrix on
+/// the smaller side ([`leading_eigen`]), the other side's vectors by its products.
+fn svd_of_gram_eigen(a: &impl Products, (lambda, vectors): Eigenpairs) -> LeadingSvd {
+    let wide = a.nrows() <= a.ncols();
     let s: Vec<f64> = lambda.iter().map(|&x| x.max(0.0).sqrt()).collect();
     let floor = 1e-14 * lambda.first().copied().unwrap_or(0.0);
     let resolved = lambda
@@ -458,7 +464,11 @@ fn svd_of_gram_eigen(
         .take_while(|&&x| x > floor)
         .count();
     let near = vectors.subcols(0, resolved).to_owned();
-    let mut far = far(near.as_ref());
+    let mut far = if wide {
+        a.transpose_times(near.as_ref())
+    } else {
+        a.times(near.as_ref())
+    };
     for j in 0..resolved {
         let inv = 1.0 / s[j];
         for i in 0..far.nrows() {
@@ -557,30 +567,12 @@ fn leading_eigen(mut trid: Mat<f64>, l: usize, k: usize) -> Option<Eigenpairs> {
             }
         };
         if n > 1 && k > 0 {
-            // The reflections applied to the kept columns in fixed blocks of
-            // `PRODUCT_COLUMNS`, the blocks on rayon's threads (each column's arithmetic
-            // that of its block whatever the number of threads): 3.2 GFLOP at the
-            // defaults' two outputs, 0.04-0.05 s where it ran on one core.
-            use faer::linalg::householder as hh;
+            // The reflections applied to the kept columns in fixed blocks (the same bits
+            // whatever the number of threads): 3.2 GFLOP at the defaults' two outputs,
+            // 0.04-0.05 s where it ran on one core.
             let reflectors = trid.as_ref().submatrix(1, 0, n - 1, n - 1);
-            keep = joined_column_blocks(n, k, |j0, w| {
-                let mut block = keep.as_ref().subcols(j0, w).to_owned();
-                let mut mem = MemBuffer::new(
-                    hh::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(
-                        n - 1,
-                        bs,
-                        w,
-                    ),
-                );
-                hh::apply_block_householder_sequence_on_the_left_in_place_with_conj(
-                    reflectors,
-                    householder.as_ref(),
-                    faer::Conj::No,
-                    block.as_mut().subrows_mut(1, n - 1),
-                    faer::Par::Seq,
-                    MemStack::new(&mut mem),
-                );
-                block
+            keep = reflected_in_blocks(reflectors, householder.as_ref(), 1, n, k, |j0, w| {
+                keep.as_ref().subcols(j0, w).to_owned()
             });
         }
         Some((values, keep))
@@ -832,13 +824,7 @@ mod tests {
                     .install(|| {
                         let g = hankel_gram_lower(&markov, alpha, beta, wide);
                         let op = crate::hankel_product::HankelProduct::new(&markov, alpha, beta);
-                        let l = gram_svd_by(g.clone(), 300, 150, wide, |x| {
-                            if wide {
-                                op.transpose_times(x)
-                            } else {
-                                op.times(x)
-                            }
-                        });
+                        let l = gram_svd_by(&op, g.clone(), 300, 150);
                         (g, l.unwrap())
                     })
             };

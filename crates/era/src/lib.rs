@@ -426,17 +426,9 @@ impl Factored {
             // the matrix itself is filled only for the full SVD.
             (leading::Method::Gram, Some(k)) => {
                 let sketch = leading::sketch_columns(k, small, &opts);
-                let wide = rows <= cols;
-                let g = leading::hankel_gram_lower(markov, alpha, beta, wide);
-                let far = |x: MatRef<'_, f64>| {
-                    let op = hankel_product::HankelProduct::new(markov, alpha, beta);
-                    if wide {
-                        op.transpose_times(x)
-                    } else {
-                        op.times(x)
-                    }
-                };
-                match leading::gram_svd_by(g, sketch, k, wide, far) {
+                let g = leading::hankel_gram_lower(markov, alpha, beta, rows <= cols);
+                let op = hankel_product::HankelProduct::new(markov, alpha, beta);
+                match leading::gram_svd_by(&op, g, sketch, k) {
                     Some(l) if leading::resolved(&l.s) => (l.u, l.s, l.v),
                     Some(_) => full(&make())?,
                     None => return Err(no_svd()),

@@ -28,11 +28,11 @@ pub fn of(records: &[IoRecord<'_>], outputs: &[String]) -> Vec<ChannelCoherence>
                 .iter()
                 .zip(c.explained)
                 .enumerate()
-                .map(|(c, (name, explained))| ChannelCoherence {
+                .map(|(j, (name, explained))| ChannelCoherence {
                     output: name.clone(),
                     explained,
                     silent: lti::constant_value(
-                        records.iter().filter_map(|rec| rec.outputs.get(c).copied()),
+                        records.iter().filter_map(|rec| rec.outputs.get(j).copied()),
                     )
                     .is_some(),
                 })
