@@ -139,7 +139,6 @@ impl HankelProduct {
     /// `H x`, or `H' x` where `transpose`: the columns in blocks of [`BLOCK_COLUMNS`] on
     /// rayon's threads, joined in order.
     fn apply(&self, x: MatRef<'_, f64>, transpose: bool) -> Mat<f64> {
-        use rayon::prelude::*;
         // The side summed over (`x`'s channels and blocks) and the side made.
         let (ins, count_in, outs, count_out) = if transpose {
             (self.q, self.alpha, self.r, self.beta)
@@ -151,65 +150,51 @@ impl HankelProduct {
             // An empty sum, or nothing to make.
             return Mat::zeros(count_out * outs, k);
         }
-        let blocks: Vec<Mat<f64>> = (0..k.div_ceil(BLOCK_COLUMNS))
-            .into_par_iter()
-            .map(|block| {
-                let j0 = block * BLOCK_COLUMNS;
-                let w = BLOCK_COLUMNS.min(k - j0);
-                let mut out = Mat::<f64>::zeros(count_out * outs, w);
-                let p = self.points;
-                let mut scratch = vec![
-                    Complex::default();
-                    self.forward
-                        .get_inplace_scratch_len()
-                        .max(self.inverse.get_inplace_scratch_len())
-                ];
-                let mut inputs = vec![vec![Complex::<f64>::default(); p]; ins];
-                let mut sum = vec![Complex::<f64>::default(); p];
-                for j in (0..w).step_by(2) {
-                    let second = j + 1 < w;
-                    // Channel `e` of the pair, reversed: entry `count_in - 1 - b` is block
-                    // `b`'s, the first column real, the second imaginary.
-                    for (e, input) in inputs.iter_mut().enumerate() {
-                        input.fill(Complex::default());
-                        for b in 0..count_in {
-                            let i = b * ins + e;
-                            let im = if second { x[(i, j0 + j + 1)] } else { 0.0 };
-                            input[count_in - 1 - b] = Complex::new(x[(i, j0 + j)], im);
-                        }
-                        self.forward.process_with_scratch(input, &mut scratch);
+        crate::leading::joined_column_blocks(count_out * outs, k, BLOCK_COLUMNS, |j0, w| {
+            let mut out = Mat::<f64>::zeros(count_out * outs, w);
+            let p = self.points;
+            let mut scratch = vec![
+                Complex::default();
+                self.forward
+                    .get_inplace_scratch_len()
+                    .max(self.inverse.get_inplace_scratch_len())
+            ];
+            let mut inputs = vec![vec![Complex::<f64>::default(); p]; ins];
+            let mut sum = vec![Complex::<f64>::default(); p];
+            for j in (0..w).step_by(2) {
+                let second = j + 1 < w;
+                // Channel `e` of the pair, reversed: entry `count_in - 1 - b` is block
+                // `b`'s, the first column real, the second imaginary.
+                for (e, input) in inputs.iter_mut().enumerate() {
+                    input.fill(Complex::default());
+                    for b in 0..count_in {
+                        let i = b * ins + e;
+                        let im = if second { x[(i, j0 + j + 1)] } else { 0.0 };
+                        input[count_in - 1 - b] = Complex::new(x[(i, j0 + j)], im);
                     }
-                    for o in 0..outs {
-                        sum.fill(Complex::default());
-                        for (e, input) in inputs.iter().enumerate() {
-                            let (c, d) = if transpose { (e, o) } else { (o, e) };
-                            let h = &self.spectra[c * self.r + d];
-                            for ((s, a), b) in sum.iter_mut().zip(h).zip(input) {
-                                *s += a * b;
-                            }
+                    self.forward.process_with_scratch(input, &mut scratch);
+                }
+                for o in 0..outs {
+                    sum.fill(Complex::default());
+                    for (e, input) in inputs.iter().enumerate() {
+                        let (c, d) = if transpose { (e, o) } else { (o, e) };
+                        let h = &self.spectra[c * self.r + d];
+                        for ((s, a), b) in sum.iter_mut().zip(h).zip(input) {
+                            *s += a * b;
                         }
-                        self.inverse.process_with_scratch(&mut sum, &mut scratch);
-                        for a in 0..count_out {
-                            let z = sum[a + count_in - 1];
-                            out[(a * outs + o, j)] = z.re;
-                            if second {
-                                out[(a * outs + o, j + 1)] = z.im;
-                            }
+                    }
+                    self.inverse.process_with_scratch(&mut sum, &mut scratch);
+                    for a in 0..count_out {
+                        let z = sum[a + count_in - 1];
+                        out[(a * outs + o, j)] = z.re;
+                        if second {
+                            out[(a * outs + o, j + 1)] = z.im;
                         }
                     }
                 }
-                out
-            })
-            .collect();
-        let mut joined = Mat::<f64>::zeros(count_out * outs, k);
-        for (block, part) in blocks.iter().enumerate() {
-            let j0 = block * BLOCK_COLUMNS;
-            joined
-                .as_mut()
-                .subcols_mut(j0, part.ncols())
-                .copy_from(part);
-        }
-        joined
+            }
+            out
+        })
     }
 }
 

@@ -118,31 +118,37 @@ pub fn resolved(s: &[f64]) -> bool {
 /// on the number of threads.
 const PRODUCT_COLUMNS: usize = 128;
 
-/// The blocks of [`PRODUCT_COLUMNS`] columns `[j0, j0 + w)` of an `n`-column result, each
-/// from `block(j0, w)`, on rayon's threads; in order.
-fn column_blocks(n: usize, block: impl Fn(usize, usize) -> Mat<f64> + Sync) -> Vec<Mat<f64>> {
+/// The blocks of `width` columns `[j0, j0 + w)` of an `n`-column result, each from
+/// `block(j0, w)`, on rayon's threads; in order. The split depends on `n` and `width` alone,
+/// so each block's bits do not depend on the number of threads.
+fn column_blocks(
+    n: usize,
+    width: usize,
+    block: impl Fn(usize, usize) -> Mat<f64> + Sync,
+) -> Vec<Mat<f64>> {
     use rayon::prelude::*;
-    (0..n.div_ceil(PRODUCT_COLUMNS))
+    (0..n.div_ceil(width))
         .into_par_iter()
         .map(|c| {
-            let j0 = c * PRODUCT_COLUMNS;
-            block(j0, PRODUCT_COLUMNS.min(n - j0))
+            let j0 = c * width;
+            block(j0, width.min(n - j0))
         })
         .collect()
 }
 
 /// [`column_blocks`] joined: the `rows x n` matrix whose columns `[j0, j0 + w)` are
 /// `block(j0, w)`.
-fn joined_column_blocks(
+pub(crate) fn joined_column_blocks(
     rows: usize,
     n: usize,
+    width: usize,
     block: impl Fn(usize, usize) -> Mat<f64> + Sync,
 ) -> Mat<f64> {
-    let blocks = column_blocks(n, block);
+    let blocks = column_blocks(n, width, block);
     let mut out = Mat::<f64>::zeros(rows, n);
     for (c, block) in blocks.iter().enumerate() {
         out.as_mut()
-            .subcols_mut(c * PRODUCT_COLUMNS, block.ncols())
+            .subcols_mut(c * width, block.ncols())
             .copy_from(block);
     }
     out
@@ -166,7 +172,7 @@ fn product_seq(lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>) -> Mat<f64> {
 /// thread, the blocks on rayon's threads: the same bits with any number of threads (faer's
 /// own parallel product is not promised to split its sums alike on every thread count).
 pub fn product(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
-    joined_column_blocks(a.nrows(), b.ncols(), |j0, w| {
+    joined_column_blocks(a.nrows(), b.ncols(), PRODUCT_COLUMNS, |j0, w| {
         product_seq(a, b.subcols(j0, w))
     })
 }
@@ -176,7 +182,7 @@ pub fn product(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
 /// on rayon's threads as in [`product`] (half the flops of the whole product).
 pub(crate) fn gram_lower(x: MatRef<'_, f64>) -> Mat<f64> {
     let n = x.ncols();
-    let blocks = column_blocks(n, |j0, w| {
+    let blocks = column_blocks(n, PRODUCT_COLUMNS, |j0, w| {
         product_seq(x.subcols(j0, n - j0).transpose(), x.subcols(j0, w))
     });
     let mut g = Mat::<f64>::zeros(n, n);
@@ -339,7 +345,7 @@ fn reflected_in_blocks(
     use faer::dyn_stack::{MemBuffer, MemStack};
     use faer::linalg::householder as hh;
     let (n, bs) = (basis.nrows(), coeff.nrows());
-    joined_column_blocks(rows, cols, |j0, w| {
+    joined_column_blocks(rows, cols, PRODUCT_COLUMNS, |j0, w| {
         let mut block = start(j0, w);
         let mut mem = MemBuffer::new(
             hh::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(n, bs, w),
