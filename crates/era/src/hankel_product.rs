@@ -218,13 +218,10 @@ mod tests {
     use super::*;
 
     /// Seeded values in `[-1, 1)`.
-    fn uniform(mut state: u64) -> impl FnMut() -> f64 {
-        move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            2.0 * ((state >> 11) as f64 / (1u64 << 53) as f64) - 1.0
-        }
+    fn uniform(seed: u64) -> impl FnMut() -> f64 {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        move || rng.random_range(-1.0..1.0)
     }
 
     #[test]
